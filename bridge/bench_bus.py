@@ -1,0 +1,142 @@
+"""``skyground bench bus``: the bus step rate beside a raw zenoh tick/ack loop.
+
+The baseline is the least a lockstep bus can do over the same transport: one process puts
+a tick, N peer processes each put an ack, the first waits for all N. The bus runs the same
+number of no-op participants through the full protocol (join, tick with messages, done,
+sorting, failure checks). Both use the same zenoh configuration (peer mode, loopback TCP,
+express, blocking congestion control) and alternate within one invocation, so load on the
+machine affects both alike; the best of ``repeats`` is kept for each.
+"""
+
+from __future__ import annotations
+
+import queue
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import zenoh
+
+from bridge.connection import ConnectionOptions, direct, hub_and_spokes, open_session
+from bridge.launcher import LaunchOptions, launch
+from bridge.scenario import ParticipantSpec, Scenario
+
+RAW_PREFIX = "sgbench"
+
+
+def raw_peer_main(argv: list[str]) -> int:
+    """A raw baseline peer: ack every tick. ``argv`` = [endpoint, prefix, index]."""
+    endpoint, prefix, index = argv
+    ticks: queue.SimpleQueue[bytes] = queue.SimpleQueue()
+    with open_session(ConnectionOptions(connect=(endpoint,))) as session:
+        sub = session.declare_subscriber(f"{prefix}/tick", direct(lambda s: ticks.put(s.payload.to_bytes())))
+        ack = session.declare_publisher(
+            f"{prefix}/ack/{index}", congestion_control=zenoh.CongestionControl.BLOCK, express=True
+        )
+        token = session.liveliness().declare_token(f"{prefix}/alive/{index}")
+        while True:
+            try:
+                tick = ticks.get(timeout=30.0)
+            except queue.Empty:
+                return 1
+            ack.put(tick)
+            if tick == b"stop":
+                break
+        del sub, token
+    return 0
+
+
+def measure_raw(n: int, steps: int) -> float:
+    """Steps per second of the raw tick/ack loop with ``n`` peers."""
+    hub, spoke = hub_and_spokes()
+    prefix = f"{RAW_PREFIX}/{time.monotonic_ns()}"
+    acks: queue.SimpleQueue[bytes] = queue.SimpleQueue()
+    with open_session(hub) as session:
+        tick_pub = session.declare_publisher(
+            f"{prefix}/tick", congestion_control=zenoh.CongestionControl.BLOCK, express=True
+        )
+        sub = session.declare_subscriber(f"{prefix}/ack/*", direct(lambda s: acks.put(s.payload.to_bytes())))
+        procs = [
+            subprocess.Popen(
+                [sys.executable, "-m", "bridge.bench_bus", spoke.connect[0], prefix, str(i)]
+            )
+            for i in range(n)
+        ]
+        try:
+            _wait_ready(session, prefix, n, tick_pub, acks)
+            start = time.perf_counter()
+            for step in range(steps):
+                tick_pub.put(step.to_bytes(8, "little"))
+                for _ in range(n):
+                    acks.get(timeout=10.0)
+            elapsed = time.perf_counter() - start
+            tick_pub.put(b"stop")
+        finally:
+            for proc in procs:
+                try:
+                    proc.wait(5.0)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.wait()
+        del sub
+    return steps / elapsed
+
+
+def _wait_ready(session, prefix, n, tick_pub, acks) -> None:
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline:
+        alive = list(session.liveliness().get(f"{prefix}/alive/*", timeout=1.0))
+        if len([r for r in alive if r.ok is not None]) >= n:
+            # a warm-up tick that every peer must answer: the links carry data both ways
+            tick_pub.put(b"warm")
+            got = 0
+            try:
+                while got < n:
+                    acks.get(timeout=2.0)
+                    got += 1
+                return
+            except queue.Empty:
+                while not acks.empty():
+                    acks.get_nowait()
+        time.sleep(0.05)
+    raise RuntimeError("raw benchmark peers did not come up")
+
+
+def measure_bus(n: int, steps: int) -> float:
+    """Steps per second of the skyground bus with ``n`` no-op participants."""
+    scenario = Scenario(
+        name="bench-bus",
+        source="<bench>",
+        seed=0,
+        step_s=0.01,
+        duration_s=steps * 0.01,
+        participants=tuple(ParticipantSpec(f"noop{i}", "bridge.noop") for i in range(n)),
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        outcome = launch(scenario, LaunchOptions(out_dir=Path(tmp)))
+    if outcome.error or outcome.result is None:
+        raise RuntimeError(f"bus benchmark run failed: {outcome.error}")
+    return outcome.result.steps / outcome.result.loop_wall_s
+
+
+def run_bench(counts: list[int], steps: int, repeats: int) -> dict:
+    """Measure both at every count; return the report printed by the CLI."""
+    report: dict = {"steps": steps, "repeats": repeats, "counts": {}}
+    for n in counts:
+        bus, raw = [], []
+        for _ in range(repeats):
+            raw.append(measure_raw(n, steps))
+            bus.append(measure_bus(n, steps))
+        best_bus, best_raw = max(bus), max(raw)
+        report["counts"][str(n)] = {
+            "bus_steps_per_s": round(best_bus, 1),
+            "raw_steps_per_s": round(best_raw, 1),
+            "ratio": round(best_bus / best_raw, 3),
+        }
+    return report
+
+
+if __name__ == "__main__":
+    sys.exit(raw_peer_main(sys.argv[1:]))

@@ -1,0 +1,141 @@
+"""The ``skyground`` command: run, list, bench.
+
+Exit codes: 0 success, 1 the run failed (a participant crashed or hung), 2 bad input
+(scenario file, option).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import sys
+from pathlib import Path
+
+from bridge import scenario as scenarios
+from bridge.connection import add_connection_arguments
+from bridge.launcher import LaunchOptions, default_out_dir, launch
+
+EXIT_BAD_INPUT = 2
+
+
+def _positive_float(text: str) -> float:
+    value = float(text)
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"{text}: must be >= 0")
+    return value
+
+
+def _add_run(subparsers) -> None:
+    parser = subparsers.add_parser("run", help="run a scenario", description="Run a scenario.")
+    parser.add_argument("scenario", help="bundled scenario name (see `skyground list`) or TOML file")
+    parser.add_argument("--seed", type=int, help="override the scenario seed")
+    parser.add_argument("--out", type=Path, help="output folder (default runs/<scenario>-<stamp>)")
+    parser.add_argument("--rtf", type=_positive_float, help="real-time factor; 0 = as fast as possible")
+    parser.add_argument("--duration", type=_positive_float, help="simulated seconds to run")
+    parser.add_argument(
+        "--set",
+        dest="assignments",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario field (seed, bus.timeout_s, <participant>.<param>, ...)",
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_connection_arguments(parser)
+    parser.set_defaults(handler=_run)
+
+
+def _run(args) -> int:
+    assignments = list(args.assignments)
+    for flag, key in ((args.seed, "seed"), (args.rtf, "rtf"), (args.duration, "duration_s")):
+        if flag is not None:
+            assignments.append(f"{key}={flag}")
+    scenario = scenarios.apply_overrides(scenarios.load(args.scenario), assignments)
+    out_dir = args.out or default_out_dir(scenario)
+    if out_dir.exists() and any(out_dir.iterdir()):
+        print(f"skyground: {out_dir}: output folder exists and is not empty", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    options = LaunchOptions(
+        out_dir=out_dir,
+        connect=tuple(args.connect),
+        listen=tuple(args.listen),
+        progress=not args.no_progress and sys.stderr.isatty(),
+    )
+    outcome = launch(scenario, options)
+    if outcome.error:
+        print(f"skyground: run failed: {outcome.error}", file=sys.stderr)
+        print(f"skyground: outputs so far in {out_dir}", file=sys.stderr)
+    else:
+        s = outcome.summary
+        print(f"{out_dir}  ({s['steps']} steps, {s['sim_time_s']:g} s simulated, rtf {s['rtf']:g}x)")
+    return outcome.exit_code
+
+
+def _add_list(subparsers) -> None:
+    parser = subparsers.add_parser("list", help="list the bundled scenarios")
+    parser.set_defaults(handler=_list)
+
+
+def _list(args) -> int:
+    import tomllib
+
+    for name, path in scenarios.bundled_scenarios().items():
+        try:
+            description = tomllib.loads(path.read_text()).get("description", "")
+        except tomllib.TOMLDecodeError:
+            description = "(unreadable)"
+        print(f"{name}\t{description}")
+    return 0
+
+
+def _add_bench(subparsers) -> None:
+    parser = subparsers.add_parser("bench", help="benchmarks with a same-run baseline")
+    bench = parser.add_subparsers(dest="what", required=True)
+    bus = bench.add_parser("bus", help="bus step rate beside a raw zenoh tick/ack loop")
+    bus.add_argument("--json", action="store_true", help="print JSON only")
+    bus.add_argument("--steps", type=int, default=2000, help="steps per measurement")
+    bus.add_argument("--counts", default="1,2,4,8", help="participant counts")
+    bus.add_argument("--repeats", type=int, default=3, help="alternating repeats; best kept")
+    bus.set_defaults(handler=_bench_bus)
+
+
+def _bench_bus(args) -> int:
+    from bridge.bench_bus import run_bench
+
+    counts = [int(c) for c in args.counts.split(",")]
+    report = run_bench(counts, args.steps, args.repeats)
+    if args.json:
+        print(json.dumps(report, indent=2))
+    else:
+        print(f"{'n':>3} {'bus steps/s':>12} {'raw steps/s':>12} {'ratio':>6}")
+        for n, row in report["counts"].items():
+            print(f"{n:>3} {row['bus_steps_per_s']:>12.0f} {row['raw_steps_per_s']:>12.0f} {row['ratio']:>6.2f}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="skyground",
+        description="Lockstep co-simulation of aerial-ground robot teams over zenoh and MAVLink.",
+    )
+    subparsers = parser.add_subparsers(dest="command", required=True)
+    _add_run(subparsers)
+    _add_list(subparsers)
+    _add_bench(subparsers)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    logging.basicConfig(level=os.environ.get("SKYGROUND_LOG", "WARNING"))
+    args = build_parser().parse_args(argv)
+    try:
+        return args.handler(args)
+    except scenarios.ScenarioError as exc:
+        print(f"skyground: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,147 @@
+"""Zenoh connection options shared by every skyground process.
+
+Like zenoh-python's examples share one ``common.py``, every process (coordinator,
+participants, benchmarks, observers) builds its session from one
+:class:`ConnectionOptions`, so mode, endpoints and scouting are set in exactly one place.
+
+On one machine the coordinator listens on a free loopback TCP port and every participant
+connects to it in peer mode with multicast scouting off: no router, nothing leaves the
+host. Across machines every process gets ``--connect tcp/<router>:7447`` instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import socket
+from collections.abc import Iterator
+from dataclasses import dataclass, field, replace
+
+import zenoh
+
+
+@dataclass(frozen=True)
+class ConnectionOptions:
+    """How a process joins the zenoh bus.
+
+    Attributes
+    ----------
+    mode : str
+        ``"peer"`` (default) or ``"client"``.
+    connect : tuple of str
+        Endpoints to connect to, e.g. ``("tcp/127.0.0.1:7447",)``.
+    listen : tuple of str
+        Endpoints to listen on. Loopback only unless told otherwise.
+    multicast_scouting : bool
+        Multicast discovery; off by default so that runs never find each other by accident.
+    """
+
+    mode: str = "peer"
+    connect: tuple[str, ...] = ()
+    listen: tuple[str, ...] = ("tcp/127.0.0.1:0",)
+    multicast_scouting: bool = False
+    extra: tuple[tuple[str, str], ...] = field(default=())
+
+    def to_config(self) -> zenoh.Config:
+        """Return the equivalent :class:`zenoh.Config`."""
+        config = zenoh.Config()
+        config.insert_json5("mode", json.dumps(self.mode))
+        config.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
+        listen = list(self.listen) if self.mode != "client" else []
+        config.insert_json5("listen/endpoints", json.dumps(listen))
+        config.insert_json5("scouting/multicast/enabled", json.dumps(self.multicast_scouting))
+        for key, value in self.extra:
+            config.insert_json5(key, value)
+        return config
+
+    def to_json(self) -> dict:
+        """Plain-data form, for handing to a child process."""
+        return {
+            "mode": self.mode,
+            "connect": list(self.connect),
+            "listen": list(self.listen),
+            "multicast_scouting": self.multicast_scouting,
+            "extra": [list(item) for item in self.extra],
+        }
+
+    @classmethod
+    def from_json(cls, data: dict) -> ConnectionOptions:
+        return cls(
+            mode=data["mode"],
+            connect=tuple(data["connect"]),
+            listen=tuple(data["listen"]),
+            multicast_scouting=bool(data["multicast_scouting"]),
+            extra=tuple(tuple(item) for item in data.get("extra", ())),
+        )
+
+
+def free_loopback_endpoint(host: str = "127.0.0.1") -> str:
+    """Return ``tcp/<host>:<port>`` with a port that was free a moment ago."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind((host, 0))
+        port = sock.getsockname()[1]
+    return f"tcp/{host}:{port}"
+
+
+def hub_and_spokes(
+    connect: tuple[str, ...] = (), listen: tuple[str, ...] = ()
+) -> tuple[ConnectionOptions, ConnectionOptions]:
+    """Options for the coordinator (hub) and for the processes that join it (spokes).
+
+    With nothing given, the hub listens on a free loopback port and the spokes connect to
+    it. ``listen`` makes the hub listen there instead (so participants on other hosts can
+    join a remote coordinator). ``connect`` (a zenoh router) makes everyone connect there.
+    """
+    if connect:
+        hub = ConnectionOptions(connect=tuple(connect), listen=tuple(listen) or ("tcp/127.0.0.1:0",))
+        return hub, ConnectionOptions(connect=tuple(connect))
+    endpoints = tuple(listen) or (free_loopback_endpoint(),)
+    hub = ConnectionOptions(listen=endpoints)
+    spoke = ConnectionOptions(connect=tuple(_reachable(e) for e in endpoints))
+    return hub, spoke
+
+
+def _reachable(endpoint: str) -> str:
+    """An endpoint a local process can connect to, for one the hub listens on."""
+    return endpoint.replace("/0.0.0.0:", "/127.0.0.1:").replace("/[::]:", "/[::1]:")
+
+
+@contextlib.contextmanager
+def open_session(options: ConnectionOptions) -> Iterator[zenoh.Session]:
+    """Open a zenoh session and close it on exit."""
+    session = zenoh.open(options.to_config())
+    try:
+        yield session
+    finally:
+        session.close()
+
+
+def direct(callback):
+    """Run ``callback`` on zenoh's own thread instead of a Python relay thread.
+
+    zenoh-python relays callbacks through a Python thread by default (``indirect=True``);
+    on the lockstep hot path that extra hop costs a thread wake-up per message. Our
+    callbacks only put into a queue, so they are safe to run directly.
+    """
+    return zenoh.handlers.Callback(callback, indirect=False)
+
+
+def add_connection_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``--connect`` option every skyground command shares."""
+    parser.add_argument(
+        "--connect",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="zenoh endpoint of a router or remote coordinator, e.g. tcp/10.0.0.2:7447 "
+        "(repeatable); default: a private loopback bus on this machine",
+    )
+    parser.add_argument(
+        "--listen",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="endpoint the coordinator listens on, e.g. tcp/10.0.0.1:7447, so participants "
+        "on other hosts can join; default: a free loopback port",
+    )

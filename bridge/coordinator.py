@@ -1,0 +1,270 @@
+"""The lockstep coordinator: join barrier, ticks, dones, pacing, failure detection.
+
+See :mod:`bridge.schemas.clock` for the protocol. The coordinator owns simulated time: it
+sends tick ``k`` (time ``k * step_us``) carrying every message of step ``k-1``, and waits
+for every participant's done ``k`` before anything else happens. A participant that does
+not answer within ``timeout_s``, whose liveliness token disappears, or whose process the
+launcher sees die, ends the run with a :class:`CoordinatorError` naming it and the step.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import zenoh
+
+from bridge.connection import direct
+
+from bridge.schemas.clock import (
+    Done,
+    JoinReply,
+    JoinRequest,
+    SchemaError,
+    SenderBlock,
+    Tick,
+    TickKind,
+)
+from bridge.schemas.keys import RunKeys
+
+log = logging.getLogger(__name__)
+
+POLL_S = 0.2  # how often a waiting coordinator looks at the processes' health
+RESEND_S = 1.0  # re-send a tick that got no answer this long (lost-on-connect safety net)
+
+
+class CoordinatorError(RuntimeError):
+    """The run cannot go on. ``step`` is the step that could not complete."""
+
+    def __init__(self, message: str, step: int) -> None:
+        super().__init__(message)
+        self.step = step
+
+
+@dataclass
+class RunResult:
+    """What a finished (or failed) run did."""
+
+    steps: int = 0
+    summaries: dict[str, dict] = field(default_factory=dict)
+    joined: dict[str, JoinRequest] = field(default_factory=dict)
+    wall_time_s: float = 0.0
+    loop_wall_s: float = 0.0
+    stopped_by_user: bool = False
+
+
+HealthCheck = Callable[[bool], str | None]
+Progress = Callable[[int, float], None]
+
+
+class Coordinator:
+    """Drive one run of ``expected`` participants over an open zenoh session.
+
+    Parameters
+    ----------
+    session : zenoh.Session
+        Open session; the coordinator declares its entities on construction, so that it
+        is ready before any participant starts.
+    keys : RunKeys
+        Keys of this run.
+    expected : list of str
+        Names of the participants that must join.
+    step_us : int
+        Bus step, microseconds.
+    steps : int or None
+        Steps to run; None runs until :meth:`request_stop`.
+    rtf : float
+        Real-time factor to pace at; 0 runs as fast as possible.
+    timeout_s, join_timeout_s : float
+        Silence after which a participant is declared failed; time allowed for joining.
+    health_check : callable, optional
+        Called while waiting with ``stopping``; returns an error message when a local
+        process died (the launcher's view of its children).
+    progress : callable, optional
+        Called now and then with the completed step count and the wall time.
+    """
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        keys: RunKeys,
+        expected: list[str],
+        step_us: int,
+        steps: int | None,
+        rtf: float = 0.0,
+        timeout_s: float = 10.0,
+        join_timeout_s: float = 30.0,
+        health_check: HealthCheck | None = None,
+        progress: Progress | None = None,
+    ) -> None:
+        self.keys = keys
+        self.expected = sorted(expected)
+        self.step_us = step_us
+        self.steps = steps
+        self.rtf = rtf
+        self.timeout_s = timeout_s
+        self.join_timeout_s = join_timeout_s
+        self.health_check = health_check or (lambda stopping: None)
+        self.progress = progress or (lambda step, wall: None)
+        self.result = RunResult()
+        self._events: queue.SimpleQueue[tuple[str, str, bytes]] = queue.SimpleQueue()
+        self._joined: dict[str, JoinRequest] = {}
+        self._join_lock = threading.Lock()
+        self._all_joined = threading.Event()
+        self._stop = threading.Event()
+        self._tick_pub = session.declare_publisher(
+            keys.tick, congestion_control=zenoh.CongestionControl.BLOCK, express=True
+        )
+        self._done_sub = session.declare_subscriber(keys.done_any, direct(self._on_done))
+        self._alive_sub = session.liveliness().declare_subscriber(keys.alive_any, direct(self._on_alive))
+        self._join_queryable = session.declare_queryable(keys.join, direct(self._on_join))
+
+    # -- callbacks (zenoh threads) ---------------------------------------------------
+    def _on_done(self, sample: zenoh.Sample) -> None:
+        name = str(sample.key_expr).rsplit("/", 1)[-1]
+        self._events.put(("done", name, sample.payload.to_bytes()))
+
+    def _on_alive(self, sample: zenoh.Sample) -> None:
+        if sample.kind == zenoh.SampleKind.DELETE:
+            self._events.put(("left", str(sample.key_expr).rsplit("/", 1)[-1], b""))
+
+    def _on_join(self, query: zenoh.Query) -> None:
+        try:
+            request = JoinRequest.decode(query.payload.to_bytes() if query.payload else b"")
+        except SchemaError as exc:
+            query.reply(self.keys.join, JoinReply(False, str(exc)).encode())
+            return
+        with self._join_lock:
+            known = self._joined.get(request.name)
+            if request.name not in self.expected:
+                reply = JoinReply(False, f"{request.name!r} is not a participant of this run")
+            elif known is not None and (known.pid, known.host) != (request.pid, request.host):
+                reply = JoinReply(False, f"{request.name!r} has already joined from another process")
+            else:
+                self._joined[request.name] = request
+                reply = JoinReply(True)
+                if len(self._joined) == len(self.expected):
+                    self._all_joined.set()
+        query.reply(self.keys.join, reply.encode())
+
+    # -- control ------------------------------------------------------------------------
+    def request_stop(self) -> None:
+        """Finish at the next step boundary (Ctrl-C); summaries are still collected."""
+        self._stop.set()
+
+    def run(self) -> RunResult:
+        """Run to the end. Raises :class:`CoordinatorError` on failure."""
+        start = time.monotonic()
+        self._wait_for_joins(start)
+        self.result.joined = dict(self._joined)
+        loop_start = time.monotonic()
+        try:
+            self._loop(start, loop_start)
+        finally:
+            now = time.monotonic()
+            self.result.wall_time_s = now - start
+            if not self.result.loop_wall_s:
+                self.result.loop_wall_s = now - loop_start
+        self.progress(self.result.steps, self.result.wall_time_s)
+        return self.result
+
+    def _loop(self, start: float, loop_start: float) -> None:
+        blocks: tuple[SenderBlock, ...] = ()
+        step = 0
+        last_progress = 0.0
+        while True:
+            stopping = (self.steps is not None and step >= self.steps) or self._stop.is_set()
+            if self.rtf > 0 and not stopping:
+                delay = loop_start + step * self.step_us * 1e-6 / self.rtf - time.monotonic()
+                if delay > 0:
+                    self._stop.wait(delay)
+            if stopping:
+                self.result.loop_wall_s = time.monotonic() - loop_start
+            kind = TickKind.STOP if stopping else TickKind.STEP
+            tick = Tick(step, step * self.step_us, kind, blocks).encode()
+            self._tick_pub.put(tick)
+            dones = self._collect(step, tick, stopping)
+            if stopping:
+                self.result.summaries = {name: dones[name].summary for name in self.expected}
+                self.result.stopped_by_user = self.steps is None or step < self.steps
+                return
+            blocks = tuple(
+                SenderBlock(name, dones[name].n_messages, dones[name].block)
+                for name in self.expected
+                if dones[name].n_messages
+            )
+            step += 1
+            self.result.steps = step
+            now = time.monotonic()
+            if now - last_progress > 0.1:
+                self.progress(step, now - start)
+                last_progress = now
+
+    def _wait_for_joins(self, start: float) -> None:
+        while not self._all_joined.wait(POLL_S):
+            problem = self.health_check(False)
+            if problem:
+                raise CoordinatorError(f"{problem} before the run started", 0)
+            if self._stop.is_set():
+                raise CoordinatorError("stopped before every participant joined", 0)
+            if time.monotonic() - start > self.join_timeout_s:
+                with self._join_lock:
+                    missing = [n for n in self.expected if n not in self._joined]
+                raise CoordinatorError(
+                    f"participant(s) {', '.join(missing)} did not join within "
+                    f"{self.join_timeout_s:g} s",
+                    0,
+                )
+
+    def _why_left(self, name: str, stopping: bool) -> str:
+        """Prefer the launcher's account (exit code, signal) of a vanished participant."""
+        deadline = time.monotonic() + 1.0
+        while time.monotonic() < deadline:
+            problem = self.health_check(stopping)
+            if problem and repr(name) in problem:
+                return problem
+            time.sleep(0.05)
+        return f"participant {name!r} left the bus"
+
+    def _collect(self, step: int, tick: bytes, stopping: bool) -> dict[str, Done]:
+        pending = set(self.expected)
+        dones: dict[str, Done] = {}
+        started = last_sent = time.monotonic()
+        events = self._events
+        while pending:
+            try:
+                what, name, data = events.get(timeout=POLL_S)
+            except queue.Empty:
+                now = time.monotonic()
+                problem = self.health_check(stopping)
+                if problem:
+                    raise CoordinatorError(f"{problem} at step {step}", step) from None
+                if now - started > self.timeout_s:
+                    raise CoordinatorError(
+                        f"participant(s) {', '.join(sorted(pending))} did not finish step "
+                        f"{step} within {self.timeout_s:g} s",
+                        step,
+                    ) from None
+                if now - last_sent > RESEND_S:
+                    self._tick_pub.put(tick)
+                    last_sent = now
+                continue
+            if what == "left":
+                if name in pending:
+                    raise CoordinatorError(f"{self._why_left(name, stopping)} at step {step}", step)
+                continue
+            if name not in pending:
+                continue  # a repeated done, or a stranger's
+            try:
+                done = Done.decode(data)
+            except SchemaError as exc:
+                raise CoordinatorError(f"participant {name!r} sent a bad done: {exc}", step) from exc
+            if done.step != step or done.final != stopping:
+                continue  # a late repeat of an earlier step
+            dones[name] = done
+            pending.discard(name)
+        return dones

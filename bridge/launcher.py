@@ -1,0 +1,281 @@
+"""Launch a scenario: one OS process per participant, the coordinator in this one.
+
+The launcher opens the hub zenoh session, declares the coordinator, starts every
+participant as ``python -m bridge.runner`` (its config on standard input, its standard
+error in ``<run>/logs/<name>.log``), runs the coordinator, and always ends with every child
+gone and ``summary.json`` written, also when the run fails.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import secrets
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO
+
+from bridge.connection import hub_and_spokes, open_session
+from bridge.coordinator import Coordinator, CoordinatorError, RunResult
+from bridge.runner import RunnerConfig
+from bridge.scenario import Scenario
+from bridge.schemas.keys import RunKeys
+
+log = logging.getLogger(__name__)
+
+NONDETERMINISTIC_KEYS = ("wall_time_s", "startup_s", "rtf")
+EXIT_OK, EXIT_FAILED = 0, 1
+GRACE_S = 5.0
+
+
+@dataclass
+class LaunchOptions:
+    """How to launch, beyond what the scenario says."""
+
+    out_dir: Path
+    connect: tuple[str, ...] = ()
+    listen: tuple[str, ...] = ()
+    progress: bool = False
+    run_id: str = field(default_factory=lambda: secrets.token_hex(6))
+    mirror_data: bool = True
+
+
+@dataclass
+class LaunchOutcome:
+    """What :func:`launch` did: exit code, summary written, error if any."""
+
+    exit_code: int
+    summary: dict
+    error: str | None = None
+    result: RunResult | None = None
+
+
+class _Children:
+    """The participant processes of one run, and their health."""
+
+    def __init__(self) -> None:
+        self.procs: dict[str, subprocess.Popen] = {}
+        self._logs: list[IO[bytes]] = []
+
+    def start(self, config: RunnerConfig, log_path: Path) -> None:
+        log_file = open(log_path, "wb")  # noqa: SIM115 - closed in stop_all
+        self._logs.append(log_file)
+        env = dict(os.environ, SKYGROUND_RUN_ID=config.run_id, SKYGROUND_PARTICIPANT=config.name)
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "bridge.runner"],
+            env=env,
+            stdin=subprocess.PIPE,
+            stdout=log_file,
+            stderr=log_file,
+            start_new_session=True,  # Ctrl-C reaches the launcher only; it stops them
+        )
+        assert proc.stdin is not None
+        proc.stdin.write(config.to_json().encode())
+        proc.stdin.close()
+        self.procs[config.name] = proc
+
+    def health(self, stopping: bool) -> str | None:
+        for name, proc in sorted(self.procs.items()):
+            code = proc.poll()
+            if code is None or (code == 0 and stopping):
+                continue
+            if code < 0:
+                how = f"was killed by {signal.Signals(-code).name}"
+            else:
+                how = f"exited with code {code}"
+            return f"participant {name!r} {how}"
+        return None
+
+    def stop_all(self, grace_s: float = GRACE_S) -> None:
+        """Wait a moment for clean exits, then terminate, then kill."""
+        deadline = time.monotonic() + grace_s
+        for proc in self.procs.values():
+            try:
+                proc.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+        for sig, wait_s in ((signal.SIGTERM, 3.0), (signal.SIGKILL, 5.0)):
+            alive = [p for p in self.procs.values() if p.poll() is None]
+            for proc in alive:
+                try:
+                    os.killpg(proc.pid, sig)
+                except ProcessLookupError:
+                    pass
+            for proc in alive:
+                try:
+                    proc.wait(wait_s)
+                except subprocess.TimeoutExpired:
+                    pass
+        for log_file in self._logs:
+            log_file.close()
+
+    def log_tail(self, name: str, out_dir: Path, lines: int = 5) -> str:
+        path = out_dir / "logs" / f"{name}.log"
+        try:
+            text = path.read_text(errors="replace").strip().splitlines()
+        except OSError:
+            return ""
+        return "\n".join(text[-lines:])
+
+
+class ProgressBar:
+    """One line on standard error: sim time, real-time factor."""
+
+    def __init__(self, scenario: Scenario, stream=sys.stderr) -> None:
+        self.total = scenario.steps
+        self.step_s = scenario.step_s
+        self.stream = stream
+
+    def __call__(self, step: int, wall_s: float) -> None:
+        sim = step * self.step_s
+        rtf = sim / wall_s if wall_s > 0 else 0.0
+        if self.total:
+            frac = step / self.total
+            bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
+            text = f"\r[{bar}] sim {sim:8.2f}/{self.total * self.step_s:.2f} s  rtf {rtf:7.1f}x"
+        else:
+            text = f"\rsim {sim:10.2f} s  rtf {rtf:7.2f}x  (Ctrl-C stops)"
+        self.stream.write(text)
+        self.stream.flush()
+
+    def close(self) -> None:
+        self.stream.write("\n")
+        self.stream.flush()
+
+
+def _summary(scenario: Scenario, result: RunResult | None, error: str | None) -> dict:
+    steps = result.steps if result else 0
+    wall = result.wall_time_s if result else 0.0
+    loop = result.loop_wall_s if result else 0.0
+    sim = steps * scenario.step_s
+    participants = {}
+    for spec in scenario.participants:
+        entry = {"module": spec.module}
+        if result and spec.name in result.summaries:
+            entry.update(result.summaries[spec.name])
+        participants[spec.name] = entry
+    return {
+        "scenario": scenario.name,
+        "seed": scenario.seed,
+        "step_s": scenario.step_s,
+        "steps": steps,
+        "sim_time_s": round(sim, 9),
+        "wall_time_s": round(wall, 3),
+        "startup_s": round(wall - loop, 3),
+        "rtf": round(sim / loop, 2) if loop > 0 else 0.0,
+        "completed": error is None,
+        "error": error,
+        "stopped_by_user": bool(result and result.stopped_by_user),
+        "participants": participants,
+        "nondeterministic_keys": list(NONDETERMINISTIC_KEYS),
+    }
+
+
+def write_summary(out_dir: Path, summary: dict) -> None:
+    tmp = out_dir / "summary.json.tmp"
+    tmp.write_text(json.dumps(summary, indent=2, sort_keys=True, allow_nan=False) + "\n")
+    tmp.replace(out_dir / "summary.json")
+
+
+def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
+    """Run ``scenario`` to the end; never leaves a child process behind."""
+    out_dir = options.out_dir
+    (out_dir / "logs").mkdir(parents=True, exist_ok=True)
+    keys = RunKeys(options.run_id)
+    hub, spoke = hub_and_spokes(options.connect, options.listen)
+    children = _Children()
+    bar = ProgressBar(scenario) if options.progress else None
+    result: RunResult | None = None
+    error: str | None = None
+    with open_session(hub) as session:
+        coordinator = Coordinator(
+            session,
+            keys,
+            [p.name for p in scenario.participants],
+            scenario.step_us,
+            scenario.steps,
+            rtf=scenario.rtf,
+            timeout_s=scenario.timeout_s,
+            join_timeout_s=scenario.join_timeout_s,
+            health_check=children.health,
+            progress=bar,
+        )
+        previous = signal.getsignal(signal.SIGINT)
+        interrupted = []
+
+        def on_sigint(signum, frame):
+            if interrupted:  # second Ctrl-C: give up at once
+                raise KeyboardInterrupt
+            interrupted.append(True)
+            coordinator.request_stop()
+
+        signal.signal(signal.SIGINT, on_sigint)
+        try:
+            for spec in scenario.participants:
+                config = RunnerConfig(
+                    run_id=options.run_id,
+                    name=spec.name,
+                    module=spec.module,
+                    params=spec.params,
+                    seed=scenario.seed,
+                    step_us=scenario.step_us,
+                    out_dir=str(out_dir.resolve()),
+                    scenario=scenario.name,
+                    participants=tuple(p.name for p in scenario.participants),
+                    connection=spoke.to_json(),
+                    timeout_s=scenario.timeout_s,
+                    join_timeout_s=scenario.join_timeout_s,
+                    mirror_data=options.mirror_data,
+                )
+                if spec.external:
+                    _announce_external(config, out_dir)
+                    continue
+                children.start(config, out_dir / "logs" / f"{spec.name}.log")
+            result = coordinator.run()
+        except CoordinatorError as exc:
+            error = str(exc)
+            result = coordinator.result
+        except KeyboardInterrupt:
+            error = "interrupted"
+            result = coordinator.result
+        finally:
+            signal.signal(signal.SIGINT, previous)
+            if bar:
+                bar.close()
+            children.stop_all(GRACE_S if error is None else 0.5)
+    summary = _summary(scenario, result, error)
+    write_summary(out_dir, summary)
+    if error:
+        for name in children.procs:
+            tail = children.log_tail(name, out_dir)
+            if tail and name in error:
+                error = f"{error}\n  last lines of {out_dir / 'logs' / (name + '.log')}:\n    " + tail.replace("\n", "\n    ")
+    return LaunchOutcome(EXIT_OK if error is None else EXIT_FAILED, summary, error, result)
+
+
+def _announce_external(config: RunnerConfig, out_dir: Path) -> None:
+    """Write the config an external participant needs and say how to start it."""
+    path = out_dir / "logs" / f"{config.name}.config.json"
+    path.write_text(config.to_json())
+    log.warning(
+        "waiting for external participant %s: start it with "
+        "`python -m bridge.runner --config %s` (edit connection/out_dir for its host)",
+        config.name,
+        path,
+    )
+
+
+def default_out_dir(scenario: Scenario, root: Path = Path("runs")) -> Path:
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    path = root / f"{scenario.name}-{stamp}"
+    suffix = 1
+    while path.exists():
+        suffix += 1
+        path = root / f"{scenario.name}-{stamp}-{suffix}"
+    return path
+

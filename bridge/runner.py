@@ -1,0 +1,223 @@
+"""One participant process: join the bus, follow the ticks, report, exit.
+
+Started by the launcher as ``python -m bridge.runner`` with its :class:`RunnerConfig` as
+JSON on standard input, or by hand on another host with ``--config FILE``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import importlib
+import json
+import logging
+import os
+import queue
+import signal
+import socket
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import zenoh
+
+from bridge.connection import ConnectionOptions, direct, open_session
+from bridge.participant import (
+    InboxFilter,
+    ParticipantContext,
+    StepInfo,
+    expand_keys,
+    jsonable,
+)
+from bridge.schemas.clock import Done, JoinReply, JoinRequest, SchemaError, Tick, TickKind
+from bridge.schemas.keys import RunKeys
+
+log = logging.getLogger(__name__)
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+
+
+class RunAborted(RuntimeError):
+    """The run cannot go on for this participant (coordinator gone, refused, bad tick)."""
+
+
+@dataclass(frozen=True)
+class RunnerConfig:
+    """Everything a participant process needs, handed over as JSON."""
+
+    run_id: str
+    name: str
+    module: str
+    params: dict
+    seed: int
+    step_us: int
+    out_dir: str
+    scenario: str
+    participants: tuple[str, ...]
+    connection: dict
+    timeout_s: float = 10.0
+    join_timeout_s: float = 30.0
+    mirror_data: bool = True
+
+    def to_json(self) -> str:
+        return json.dumps(asdict(self), sort_keys=True)
+
+    @classmethod
+    def from_json(cls, text: str) -> RunnerConfig:
+        raw = json.loads(text)
+        raw["participants"] = tuple(raw["participants"])
+        return cls(**raw)
+
+
+def _die_with_parent() -> None:
+    """Ask Linux to SIGTERM us when the launcher dies, so no participant is orphaned."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        pr_set_pdeathsig = 1
+        libc.prctl(pr_set_pdeathsig, signal.SIGTERM)
+    except OSError:
+        log.debug("prctl unavailable; relying on the tick timeout")
+
+
+def _join(session: zenoh.Session, keys: RunKeys, request: JoinRequest, timeout_s: float) -> None:
+    deadline = time.monotonic() + timeout_s
+    payload = request.encode()
+    while time.monotonic() < deadline:
+        for reply in session.get(keys.join, payload=payload, timeout=1.0):
+            if reply.ok is None:
+                continue
+            answer = JoinReply.decode(reply.ok.payload.to_bytes())
+            if not answer.accepted:
+                raise RunAborted(f"coordinator refused {request.name!r}: {answer.reason}")
+            return
+        time.sleep(0.05)
+    raise RunAborted(f"no coordinator answered within {timeout_s:.0f} s on {keys.join}")
+
+
+class _Mirror:
+    """Best-effort copy of data messages on their own keys for read-only observers.
+
+    Puts happen only while someone matches and use congestion control DROP, so observers
+    can never slow the clock.
+    """
+
+    def __init__(self, session: zenoh.Session, keys: RunKeys) -> None:
+        self._session = session
+        self._keys = keys
+        self._publishers: dict[str, zenoh.Publisher] = {}
+
+    def put(self, outbox: list[tuple[int, str, bytes]]) -> None:
+        for _, key, payload in outbox:
+            publisher = self._publishers.get(key)
+            if publisher is None:
+                publisher = self._session.declare_publisher(
+                    self._keys.data(key), congestion_control=zenoh.CongestionControl.DROP
+                )
+                self._publishers[key] = publisher
+            if publisher.matching_status.matching:
+                publisher.put(payload)
+
+
+def run(config: RunnerConfig) -> int:
+    """Take part in a run until the stop tick; return the exit code."""
+    keys = RunKeys(config.run_id)
+    module = importlib.import_module(config.module)
+    context = ParticipantContext(
+        name=config.name,
+        params=config.params,
+        seed=config.seed,
+        step_us=config.step_us,
+        out_dir=Path(config.out_dir),
+        scenario=config.scenario,
+        scenario_participants=config.participants,
+    )
+    ticks: queue.SimpleQueue[bytes] = queue.SimpleQueue()
+    with open_session(ConnectionOptions.from_json(config.connection)) as session:
+        participant = module.create(context)
+        try:
+            publishes = expand_keys(participant.publishes, config.name)
+            subscribes = expand_keys(participant.subscribes, config.name)
+            context._publishes = tuple(zenoh.KeyExpr(k) for k in publishes)
+            inbox_filter = InboxFilter(subscribes)
+            _token = session.liveliness().declare_token(keys.alive(config.name))
+            _sub = session.declare_subscriber(keys.tick, direct(lambda s: ticks.put(s.payload.to_bytes())))
+            done_pub = session.declare_publisher(
+                keys.done(config.name),
+                congestion_control=zenoh.CongestionControl.BLOCK,
+                express=True,
+            )
+            mirror = _Mirror(session, keys) if config.mirror_data else None
+            request = JoinRequest(config.name, publishes, subscribes, os.getpid(), socket.gethostname())
+            _join(session, keys, request, config.join_timeout_s)
+            _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, mirror)
+        finally:
+            participant.close()
+    return EXIT_OK
+
+
+def _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, mirror) -> None:
+    expected = 0
+    last_done: bytes | None = None
+    wait_s = config.join_timeout_s  # the first tick waits for everyone to join
+    while True:
+        try:
+            raw = ticks.get(timeout=wait_s)
+        except queue.Empty:
+            raise RunAborted(
+                f"no tick for {wait_s:.0f} s while waiting for step {expected}: coordinator gone"
+            ) from None
+        wait_s = config.timeout_s
+        try:
+            tick = Tick.decode(raw)
+        except SchemaError as exc:
+            raise RunAborted(f"bad tick: {exc}") from exc
+        if tick.step < expected:
+            if last_done is not None and tick.step == expected - 1:
+                done_pub.put(last_done)  # the coordinator missed our done: say it again
+            continue
+        if tick.step > expected:
+            raise RunAborted(f"tick {tick.step} arrived while expecting {expected}")
+        inbox = inbox_filter.select(tick.messages())
+        if tick.kind == TickKind.STOP:
+            summary = jsonable(
+                participant.finish(StepInfo(tick.step, tick.t_us, config.step_us), inbox)
+            )
+            n, block, outbox = context.take_outbox()
+            done_pub.put(Done(tick.step, n, block, final=True, summary=summary).encode())
+            return
+        participant.step(StepInfo(tick.step, tick.t_us, config.step_us), inbox)
+        n, block, outbox = context.take_outbox()
+        last_done = Done(tick.step, n, block).encode()
+        done_pub.put(last_done)
+        if mirror is not None and outbox:
+            mirror.put(outbox)
+        expected += 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bridge.runner", description=__doc__)
+    parser.add_argument("--config", help="RunnerConfig JSON file (default: standard input)")
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=os.environ.get("SKYGROUND_LOG", "WARNING"),
+        format="%(asctime)s %(name)s %(levelname)s %(message)s",
+    )
+    _die_with_parent()
+    # The launcher, not the terminal, decides when to stop; SIGTERM unwinds cleanly.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(EXIT_FAILED))
+    text = Path(args.config).read_text() if args.config else sys.stdin.read()
+    config = RunnerConfig.from_json(text)
+    try:
+        return run(config)
+    except RunAborted as exc:
+        print(f"skyground participant {config.name}: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,307 @@
+"""Scenario files: which participants take part in a run, with what parameters.
+
+A scenario is a TOML file::
+
+    name = "pingpong"          # optional, defaults to the file name
+    description = "..."
+    seed = 1
+    step_s = 0.01              # bus step
+    duration_s = 10.0          # inf: run until stopped
+    rtf = 0.0                  # 0: as fast as possible; 1: real time
+
+    [bus]
+    timeout_s = 10.0           # a participant silent this long ends the run
+    join_timeout_s = 30.0
+
+    [[participants]]
+    name = "ping1"
+    module = "mission.pingpong"   # must define create(context)
+    external = false              # true: started by hand, e.g. on another host
+    [participants.params]
+    rate = 3
+
+Every mistake (unknown key, wrong type, unknown module) is reported as one
+:class:`ScenarioError` naming the file and the field.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.resources
+import importlib.util
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-")
+BUNDLED_PACKAGE = "mission.scenarios"
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be run, with the file and field at fault."""
+
+
+@dataclass(frozen=True)
+class ParticipantSpec:
+    """One participant of a scenario.
+
+    Attributes
+    ----------
+    name : str
+        Unique name; also its key chunk and the stem of its output files.
+    module : str
+        Importable module defining ``create(context)``.
+    params : dict
+        Free-form parameters handed to ``create``.
+    external : bool
+        Started outside the launcher (another host); the launcher only waits for it.
+    """
+
+    name: str
+    module: str
+    params: dict = field(default_factory=dict)
+    external: bool = False
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario (see the module docstring for the file format)."""
+
+    name: str
+    source: str
+    seed: int = 0
+    step_s: float = 0.01
+    duration_s: float = 10.0
+    rtf: float = 0.0
+    timeout_s: float = 10.0
+    join_timeout_s: float = 30.0
+    description: str = ""
+    participants: tuple[ParticipantSpec, ...] = ()
+
+    @property
+    def step_us(self) -> int:
+        return round(self.step_s * 1e6)
+
+    @property
+    def steps(self) -> int | None:
+        """Number of steps to run, or None to run until stopped."""
+        if math.isinf(self.duration_s):
+            return None
+        return round(self.duration_s / self.step_s)
+
+    def to_json(self) -> dict:
+        return {
+            "name": self.name,
+            "seed": self.seed,
+            "step_s": self.step_s,
+            "duration_s": self.duration_s,
+            "participants": [
+                {"name": p.name, "module": p.module, "params": p.params, "external": p.external}
+                for p in self.participants
+            ],
+        }
+
+
+_TOP = {
+    "name": str,
+    "description": str,
+    "seed": int,
+    "step_s": float,
+    "duration_s": float,
+    "rtf": float,
+    "bus": dict,
+    "participants": list,
+}
+_BUS = {"timeout_s": float, "join_timeout_s": float}
+_PARTICIPANT = {"name": str, "module": str, "params": dict, "external": bool}
+
+
+def _check_type(source: str, where: str, value: Any, expected: type) -> Any:
+    if expected is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if expected is int and isinstance(value, bool):
+        raise ScenarioError(f"{source}: {where}: expected an integer, got {value!r}")
+    if not isinstance(value, expected):
+        kind = {str: "a string", int: "an integer", float: "a number", dict: "a table",
+                list: "an array of tables", bool: "true or false"}[expected]
+        raise ScenarioError(f"{source}: {where}: expected {kind}, got {value!r}")
+    return value
+
+
+def _check_table(source: str, where: str, table: dict, schema: dict) -> dict:
+    out = {}
+    for key, value in table.items():
+        path = f"{where}.{key}" if where else key
+        if key not in schema:
+            raise ScenarioError(f"{source}: {path}: unknown key (allowed: {', '.join(schema)})")
+        out[key] = _check_type(source, path, value, schema[key])
+    return out
+
+
+def _check_module(source: str, where: str, module: str) -> None:
+    try:
+        spec = importlib.util.find_spec(module)
+    except (ImportError, ValueError) as exc:
+        raise ScenarioError(f"{source}: {where}: cannot import module {module!r}: {exc}") from exc
+    if spec is None:
+        raise ScenarioError(f"{source}: {where}: no module named {module!r}")
+    try:
+        loaded = importlib.import_module(module)
+    except Exception as exc:  # a broken participant module is a scenario error here
+        raise ScenarioError(f"{source}: {where}: importing {module!r} failed: {exc}") from exc
+    if not callable(getattr(loaded, "create", None)):
+        raise ScenarioError(f"{source}: {where}: module {module!r} defines no create(context)")
+
+
+def parse_scenario(data: dict, source: str, default_name: str) -> Scenario:
+    """Validate the parsed TOML ``data`` of a scenario read from ``source``."""
+    top = _check_table(source, "", data, _TOP)
+    bus = _check_table(source, "bus", top.pop("bus", {}), _BUS)
+    raw_participants = top.pop("participants", [])
+    if not raw_participants:
+        raise ScenarioError(f"{source}: participants: a scenario needs at least one participant")
+    participants = []
+    seen = set()
+    for index, raw in enumerate(raw_participants):
+        where = f"participants[{index}]"
+        if not isinstance(raw, dict):
+            raise ScenarioError(f"{source}: {where}: expected a table")
+        table = _check_table(source, where, raw, _PARTICIPANT)
+        for required in ("name", "module"):
+            if required not in table:
+                raise ScenarioError(f"{source}: {where}.{required}: missing")
+        name = table["name"]
+        if not name or not set(name) <= NAME_CHARS:
+            raise ScenarioError(f"{source}: {where}.name: {name!r} must be letters, digits, _ or -")
+        if name in seen:
+            raise ScenarioError(f"{source}: {where}.name: duplicate participant {name!r}")
+        seen.add(name)
+        _check_module(source, f"{where}.module", table["module"])
+        participants.append(
+            ParticipantSpec(name, table["module"], table.get("params", {}), table.get("external", False))
+        )
+    scenario = Scenario(
+        name=top.get("name", default_name),
+        source=source,
+        seed=top.get("seed", 0),
+        step_s=top.get("step_s", 0.01),
+        duration_s=top.get("duration_s", 10.0),
+        rtf=top.get("rtf", 0.0),
+        timeout_s=bus.get("timeout_s", 10.0),
+        join_timeout_s=bus.get("join_timeout_s", 30.0),
+        description=top.get("description", ""),
+        participants=tuple(participants),
+    )
+    return check_values(scenario)
+
+
+def check_values(scenario: Scenario) -> Scenario:
+    """Range checks that apply after overrides too."""
+    src = scenario.source
+    if not scenario.step_s > 0 or scenario.step_us <= 0:
+        raise ScenarioError(f"{src}: step_s: must be positive, got {scenario.step_s}")
+    if abs(scenario.step_us - scenario.step_s * 1e6) > 1e-6:
+        raise ScenarioError(f"{src}: step_s: must be a whole number of microseconds")
+    if not scenario.duration_s > 0:
+        raise ScenarioError(f"{src}: duration_s: must be positive, got {scenario.duration_s}")
+    if scenario.rtf < 0 or math.isnan(scenario.rtf):
+        raise ScenarioError(f"{src}: rtf: must be >= 0 (0 = as fast as possible)")
+    for field_name in ("timeout_s", "join_timeout_s"):
+        if not getattr(scenario, field_name) > 0:
+            raise ScenarioError(f"{src}: bus.{field_name}: must be positive")
+    if scenario.seed < 0:
+        raise ScenarioError(f"{src}: seed: must be >= 0")
+    return scenario
+
+
+def bundled_scenarios() -> dict[str, Path]:
+    """Bundled scenario names mapped to their files."""
+    folder = importlib.resources.files(BUNDLED_PACKAGE)
+    return {
+        Path(entry.name).stem: Path(str(entry))
+        for entry in sorted(folder.iterdir(), key=lambda e: e.name)
+        if entry.name.endswith(".toml")
+    }
+
+
+def resolve(name_or_path: str) -> Path:
+    """The file of a bundled scenario name or of a path."""
+    bundled = bundled_scenarios()
+    if name_or_path in bundled:
+        return bundled[name_or_path]
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        if not path.is_file():
+            raise ScenarioError(f"{name_or_path}: no such scenario file")
+        return path
+    raise ScenarioError(
+        f"{name_or_path}: not a bundled scenario ({', '.join(bundled)}) nor a TOML file"
+    )
+
+
+def load(name_or_path: str) -> Scenario:
+    """Read and validate a bundled scenario or a scenario file."""
+    path = resolve(name_or_path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{path}: cannot read: {exc}") from exc
+    return parse_scenario(data, str(path), path.stem)
+
+
+def _parse_value(text: str) -> Any:
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def apply_overrides(scenario: Scenario, assignments: list[str]) -> Scenario:
+    """Apply ``--set key=value`` assignments.
+
+    ``key`` is a top-level field (``seed``), ``bus.<field>``, or ``<participant>.<param>``
+    (dots go deeper into nested parameter tables). ``value`` is read as a TOML value, or
+    as a plain string when it is not one.
+    """
+    src = scenario.source
+    for assignment in assignments:
+        key, sep, text = assignment.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ScenarioError(f"--set {assignment}: expected key=value")
+        value = _parse_value(text.strip())
+        head, _, rest = key.partition(".")
+        where = f"--set {key}"
+        if not rest and head in _TOP and head not in ("bus", "participants"):
+            scenario = replace(scenario, **{head: _check_type(src, where, value, _TOP[head])})
+        elif head == "bus" and rest in _BUS:
+            scenario = replace(scenario, **{rest: _check_type(src, where, value, _BUS[rest])})
+        elif rest and head in {p.name for p in scenario.participants}:
+            specs = []
+            for spec in scenario.participants:
+                if spec.name == head:
+                    params = _set_nested(dict(spec.params), rest.split("."), value)
+                    spec = replace(spec, params=params)
+                specs.append(spec)
+            scenario = replace(scenario, participants=tuple(specs))
+        else:
+            names = ", ".join(p.name for p in scenario.participants)
+            raise ScenarioError(
+                f"{src}: {where}: unknown key (a top-level field, bus.<field>, or one of "
+                f"{names} followed by .<param>)"
+            )
+    return check_values(scenario)
+
+
+def _set_nested(params: dict, path: list[str], value: Any) -> dict:
+    head, rest = path[0], path[1:]
+    if rest:
+        inner = params.get(head, {})
+        params[head] = _set_nested(dict(inner) if isinstance(inner, dict) else {}, rest, value)
+    else:
+        params[head] = value
+    return params

@@ -1,0 +1,281 @@
+"""Wire format of the lockstep protocol: join, tick and done (DESIGN.md, "Lockstep contract").
+
+Step ``k`` of a run goes like this::
+
+    coordinator --tick(k, t_k, messages of step k-1)--> every participant
+    participant  --done(k, its messages of step k)-->   coordinator
+
+The coordinator sends tick ``k+1`` only when every participant's done ``k`` is in, and
+the tick carries the step-``k`` messages grouped by sender (sorted by name) in each
+sender's publication order. Delivery and order are therefore fixed by the protocol, not by
+the machine's timing.
+
+Ticks and dones are compact binary (``struct``): they are on the hot path. Join messages
+are rare and stay JSON. Every payload starts with :data:`VERSION`.
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+from dataclasses import dataclass, field
+from enum import IntEnum
+
+VERSION = 1
+
+_TICK_HEADER = struct.Struct("<BBQQH")  # version, kind, step, t_us, n_senders
+_SENDER_HEADER = struct.Struct("<HII")  # name length, message count, block length
+_DONE_HEADER = struct.Struct("<BBQIII")  # version, kind, step, n_messages, block len, summary len
+_MESSAGE_HEADER = struct.Struct("<HII")  # key length, sequence number, payload length
+
+
+class SchemaError(ValueError):
+    """A payload that is not a valid message of this schema version."""
+
+
+class TickKind(IntEnum):
+    STEP = 0
+    STOP = 1
+
+
+@dataclass(frozen=True)
+class Message:
+    """One data message on the bus.
+
+    Attributes
+    ----------
+    sender : str
+        Participant that published it.
+    seq : int
+        Per-sender sequence number, counting from 0 over the whole run.
+    key : str
+        Key relative to the run prefix, e.g. ``"state/quad1"``.
+    payload : bytes
+        Encoded body (see the other schema modules).
+    """
+
+    sender: str
+    seq: int
+    key: str
+    payload: bytes
+
+
+def encode_messages(messages: list[tuple[int, str, bytes]]) -> bytes:
+    """Encode ``(seq, key, payload)`` triples of one sender into a message block."""
+    parts = []
+    for seq, key, payload in messages:
+        key_bytes = key.encode()
+        parts.append(_MESSAGE_HEADER.pack(len(key_bytes), seq, len(payload)))
+        parts.append(key_bytes)
+        parts.append(payload)
+    return b"".join(parts)
+
+
+def decode_messages(sender: str, block: memoryview | bytes, count: int) -> list[Message]:
+    """Decode a message block produced by :func:`encode_messages`."""
+    view = memoryview(block)
+    messages = []
+    offset = 0
+    try:
+        for _ in range(count):
+            key_len, seq, payload_len = _MESSAGE_HEADER.unpack_from(view, offset)
+            offset += _MESSAGE_HEADER.size
+            key = bytes(view[offset : offset + key_len]).decode()
+            offset += key_len
+            payload = bytes(view[offset : offset + payload_len])
+            if len(payload) != payload_len:
+                raise SchemaError("truncated message payload")
+            offset += payload_len
+            messages.append(Message(sender, seq, key, payload))
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise SchemaError(f"malformed message block from {sender!r}: {exc}") from exc
+    if offset != len(view):
+        raise SchemaError(f"{len(view) - offset} stray bytes in message block from {sender!r}")
+    return messages
+
+
+@dataclass(frozen=True)
+class Done:
+    """A participant's report that it finished a step.
+
+    Attributes
+    ----------
+    step : int
+        The step finished.
+    n_messages : int
+        Number of messages in ``block``.
+    block : bytes
+        The messages it published during the step (:func:`encode_messages`).
+    final : bool
+        True for the answer to the stop tick.
+    summary : dict
+        Its contribution to ``summary.json`` (final done only).
+    """
+
+    step: int
+    n_messages: int = 0
+    block: bytes = b""
+    final: bool = False
+    summary: dict = field(default_factory=dict)
+
+    def encode(self) -> bytes:
+        summary = json.dumps(self.summary, sort_keys=True).encode() if self.final else b""
+        header = _DONE_HEADER.pack(
+            VERSION, int(self.final), self.step, self.n_messages, len(self.block), len(summary)
+        )
+        return b"".join((header, self.block, summary))
+
+    @classmethod
+    def decode(cls, data: bytes) -> Done:
+        try:
+            version, final, step, n_messages, block_len, summary_len = _DONE_HEADER.unpack_from(
+                data
+            )
+        except struct.error as exc:
+            raise SchemaError(f"malformed done: {exc}") from exc
+        if version != VERSION:
+            raise SchemaError(f"done has schema version {version}, expected {VERSION}")
+        start = _DONE_HEADER.size
+        if len(data) != start + block_len + summary_len:
+            raise SchemaError("done length does not match its header")
+        block = data[start : start + block_len]
+        summary = {}
+        if summary_len:
+            try:
+                summary = json.loads(data[start + block_len :])
+            except ValueError as exc:
+                raise SchemaError(f"malformed summary in done: {exc}") from exc
+        return cls(step, n_messages, block, bool(final), summary)
+
+
+@dataclass(frozen=True)
+class SenderBlock:
+    """The step messages of one sender, as carried by a tick."""
+
+    sender: str
+    n_messages: int
+    block: bytes
+
+
+@dataclass(frozen=True)
+class Tick:
+    """The coordinator's order to compute a step.
+
+    Attributes
+    ----------
+    step : int
+        Step to compute, from 0.
+    t_us : int
+        Simulated time at the start of the step, microseconds.
+    kind : TickKind
+        ``STEP``, or ``STOP`` to finish and report a summary.
+    blocks : tuple of SenderBlock
+        Messages of the previous step, sorted by sender name.
+    """
+
+    step: int
+    t_us: int
+    kind: TickKind = TickKind.STEP
+    blocks: tuple[SenderBlock, ...] = ()
+
+    def encode(self) -> bytes:
+        parts = [_TICK_HEADER.pack(VERSION, int(self.kind), self.step, self.t_us, len(self.blocks))]
+        for item in self.blocks:
+            name = item.sender.encode()
+            parts.append(_SENDER_HEADER.pack(len(name), item.n_messages, len(item.block)))
+            parts.append(name)
+            parts.append(item.block)
+        return b"".join(parts)
+
+    @classmethod
+    def decode(cls, data: bytes) -> Tick:
+        view = memoryview(data)
+        try:
+            version, kind, step, t_us, n_senders = _TICK_HEADER.unpack_from(view)
+            if version != VERSION:
+                raise SchemaError(f"tick has schema version {version}, expected {VERSION}")
+            offset = _TICK_HEADER.size
+            blocks = []
+            for _ in range(n_senders):
+                name_len, n_messages, block_len = _SENDER_HEADER.unpack_from(view, offset)
+                offset += _SENDER_HEADER.size
+                name = bytes(view[offset : offset + name_len]).decode()
+                offset += name_len
+                block = bytes(view[offset : offset + block_len])
+                offset += block_len
+                blocks.append(SenderBlock(name, n_messages, block))
+            if offset != len(view):
+                raise SchemaError("tick length does not match its contents")
+            return cls(step, t_us, TickKind(kind), tuple(blocks))
+        except (struct.error, UnicodeDecodeError, ValueError) as exc:
+            if isinstance(exc, SchemaError):
+                raise
+            raise SchemaError(f"malformed tick: {exc}") from exc
+
+    def messages(self) -> list[Message]:
+        """All carried messages, in delivery order."""
+        out: list[Message] = []
+        for item in self.blocks:
+            out.extend(decode_messages(item.sender, item.block, item.n_messages))
+        return out
+
+
+@dataclass(frozen=True)
+class JoinRequest:
+    """A participant asking to take part in a run (sent as a zenoh query payload)."""
+
+    name: str
+    publishes: tuple[str, ...]
+    subscribes: tuple[str, ...]
+    pid: int
+    host: str
+
+    def encode(self) -> bytes:
+        return json.dumps(
+            {
+                "version": VERSION,
+                "name": self.name,
+                "publishes": list(self.publishes),
+                "subscribes": list(self.subscribes),
+                "pid": self.pid,
+                "host": self.host,
+            },
+            sort_keys=True,
+        ).encode()
+
+    @classmethod
+    def decode(cls, data: bytes) -> JoinRequest:
+        try:
+            raw = json.loads(data)
+            if raw.get("version") != VERSION:
+                raise SchemaError(f"join request has schema version {raw.get('version')}")
+            return cls(
+                str(raw["name"]),
+                tuple(raw["publishes"]),
+                tuple(raw["subscribes"]),
+                int(raw["pid"]),
+                str(raw["host"]),
+            )
+        except (ValueError, KeyError, TypeError) as exc:
+            if isinstance(exc, SchemaError):
+                raise
+            raise SchemaError(f"malformed join request: {exc}") from exc
+
+
+@dataclass(frozen=True)
+class JoinReply:
+    """The coordinator's answer to a :class:`JoinRequest`."""
+
+    accepted: bool
+    reason: str = ""
+
+    def encode(self) -> bytes:
+        return json.dumps({"version": VERSION, "accepted": self.accepted, "reason": self.reason}).encode()
+
+    @classmethod
+    def decode(cls, data: bytes) -> JoinReply:
+        try:
+            raw = json.loads(data)
+            return cls(bool(raw["accepted"]), str(raw.get("reason", "")))
+        except (ValueError, KeyError, TypeError) as exc:
+            raise SchemaError(f"malformed join reply: {exc}") from exc

@@ -1,0 +1,1 @@
+"""skyground mission package."""

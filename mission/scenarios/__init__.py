@@ -1,0 +1,1 @@
+"""Bundled scenarios (TOML), listed by ``skyground list``."""

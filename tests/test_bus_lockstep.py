@@ -1,0 +1,217 @@
+"""The lockstep contract with real processes and a real zenoh bus (no mocks).
+
+Delivery and order across >= 4 processes over >= 1000 steps, byte-identical outputs under
+CPU load, and a crashed or hung participant ending the run with a named error.
+"""
+
+from __future__ import annotations
+
+import filecmp
+import json
+import multiprocessing
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from conftest import REPO, processes_of_run, read_summary, run_cli
+
+pytestmark = pytest.mark.usefixtures("no_leftover_processes")
+
+
+def _burn(stop_at: float) -> None:
+    while time.monotonic() < stop_at:
+        pass
+
+
+def test_every_message_arrives_once_in_order_next_step(tmp_path):
+    out = tmp_path / "run"
+    result = run_cli("run", "pingpong", "--out", str(out), "--duration", "12", "--no-progress")
+    assert result.returncode == 0, result.stderr
+    summary = read_summary(out)
+    assert summary["steps"] == 1200 and summary["completed"] is True
+    participants = summary["participants"]
+    assert len(participants) >= 4
+    sent = {name: p["sent"] for name, p in participants.items()}
+    assert all(n >= 1200 for n in sent.values())  # at least one message per step each
+    digests = set()
+    for name, p in participants.items():
+        assert p["received"] == sent, f"{name} lost or duplicated messages"
+        assert p["late"] == 0 and p["out_of_order"] == 0
+        digests.add(p["digest"])
+    assert len(digests) == 1, "participants saw different message sequences"
+
+
+def _outputs(folder: Path) -> dict[str, bytes]:
+    files = {}
+    for path in sorted(folder.rglob("*")):
+        rel = path.relative_to(folder)
+        if path.is_file() and rel.parts[0] != "logs":
+            files[str(rel)] = path.read_bytes()
+    return files
+
+
+def _deterministic_summary(data: bytes) -> dict:
+    summary = json.loads(data)
+    for key in summary["nondeterministic_keys"]:
+        summary.pop(key)
+    return summary
+
+
+def test_same_seed_same_bytes_under_cpu_load(tmp_path):
+    ctx = multiprocessing.get_context("spawn")
+    burner = ctx.Process(target=_burn, args=(time.monotonic() + 120,))
+    burner.start()
+    try:
+        runs = []
+        for index, extra in enumerate(([], [], ["--seed", "2"])):
+            out = tmp_path / f"run{index}"
+            result = run_cli(
+                "run", "pingpong", "--out", str(out), "--duration", "5", "--no-progress",
+                "--set", "charlie.work_us=300", *extra,
+            )
+            assert result.returncode == 0, result.stderr
+            runs.append(_outputs(out))
+    finally:
+        burner.terminate()
+        burner.join()
+    first, second, other_seed = runs
+    assert first.keys() == second.keys()
+    for name in first:
+        if name == "summary.json":
+            assert _deterministic_summary(first[name]) == _deterministic_summary(second[name])
+            # and the deterministic part is byte-for-byte the same text
+            strip = lambda b: b"\n".join(l for l in b.splitlines() if not any(
+                f'"{k}":' in l.decode() for k in ("wall_time_s", "startup_s", "rtf")))
+            assert strip(first[name]) == strip(second[name])
+        else:
+            assert first[name] == second[name], f"{name} differs between identical runs"
+    assert _deterministic_summary(other_seed["summary.json"]) != _deterministic_summary(
+        first["summary.json"]
+    ), "a different seed should change the run"
+
+
+def test_sigkilled_participant_ends_run_with_named_error(tmp_path):
+    out = tmp_path / "run"
+    started = time.monotonic()
+    result = run_cli(
+        "run", "pingpong", "--out", str(out), "--duration", "30", "--no-progress",
+        "--set", "bravo.kill_self_at_step=250", "--set", "bus.timeout_s=5",
+    )
+    elapsed = time.monotonic() - started
+    assert result.returncode == 1
+    assert "participant 'bravo' was killed by SIGKILL at step 250" in result.stderr
+    assert elapsed < 5 + 15  # timeout plus start-up and shutdown, far below the 30 s run
+    summary = read_summary(out)
+    assert summary["completed"] is False and "bravo" in summary["error"]
+    assert summary["steps"] == 250
+
+
+def test_hung_participant_ends_run_within_timeout(tmp_path):
+    out = tmp_path / "run"
+    result = run_cli(
+        "run", "pingpong", "--out", str(out), "--duration", "60", "--no-progress",
+        "--set", "delta.hang_at_step=100", "--set", "bus.timeout_s=2",
+    )
+    assert result.returncode == 1
+    assert "delta" in result.stderr and "did not finish step 100 within 2 s" in result.stderr
+    summary = read_summary(out)
+    assert summary["steps"] == 100 and summary["completed"] is False
+
+
+def test_externally_killed_participant_leaves_no_process(tmp_path):
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "bridge", "run", "pingpong", "--out", str(out),
+         "--duration", "120", "--rtf", "1", "--no-progress"],
+        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    try:
+        victim = None
+        deadline = time.monotonic() + 30
+        while victim is None and time.monotonic() < deadline:
+            for pid in _children_of(proc.pid):
+                if b"SKYGROUND_PARTICIPANT=charlie" in Path(f"/proc/{pid}/environ").read_bytes().split(b"\0"):
+                    victim = pid
+            time.sleep(0.2)
+        assert victim is not None, "participant charlie never started"
+        time.sleep(1.0)
+        run_id = _run_id_of(victim)
+        os.kill(victim, signal.SIGKILL)
+        _, stderr = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 1
+    assert "charlie" in stderr
+    assert processes_of_run(run_id) == []
+    assert read_summary(out)["completed"] is False
+
+
+def _children_of(pid: int) -> list[int]:
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                out.append(int(entry.name))
+    return out
+
+
+def _run_id_of(pid: int) -> str:
+    for item in Path(f"/proc/{pid}/environ").read_bytes().split(b"\0"):
+        if item.startswith(b"SKYGROUND_RUN_ID="):
+            return item.split(b"=", 1)[1].decode()
+    raise AssertionError("no run id")
+
+
+def test_missing_participant_fails_the_join_barrier(tmp_path):
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(
+        'duration_s = 1.0\n[bus]\njoin_timeout_s = 3.0\n'
+        '[[participants]]\nname = "here"\nmodule = "mission.pingpong"\n'
+        '[[participants]]\nname = "away"\nmodule = "mission.pingpong"\nexternal = true\n'
+    )
+    result = run_cli("run", str(scenario), "--out", str(tmp_path / "out"), "--no-progress")
+    assert result.returncode == 1
+    assert "away did not join within 3 s" in result.stderr
+    assert read_summary(tmp_path / "out")["steps"] == 0
+
+
+def test_ctrl_c_stops_an_unbounded_run_cleanly(tmp_path):
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(
+        "duration_s = inf\n"
+        + "".join(f'[[participants]]\nname = "p{i}"\nmodule = "mission.pingpong"\n' for i in range(2))
+    )
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "bridge", "run", str(scenario), "--out", str(out), "--rtf", "1"],
+        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    time.sleep(4.0)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=30)
+    assert proc.returncode == 0, stderr
+    summary = read_summary(out)
+    assert summary["completed"] and summary["stopped_by_user"]
+    assert summary["steps"] > 50
+    for p in summary["participants"].values():
+        assert p["late"] == 0 and p["received_total"] > 0
+
+
+def test_real_time_pacing(tmp_path):
+    out = tmp_path / "run"
+    started = time.monotonic()
+    result = run_cli("run", "pingpong", "--out", str(out), "--duration", "2", "--rtf", "1", "--no-progress")
+    assert result.returncode == 0, result.stderr
+    summary = read_summary(out)
+    assert time.monotonic() - started >= 2.0
+    assert 0.9 <= summary["rtf"] <= 1.02

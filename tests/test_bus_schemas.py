@@ -1,0 +1,94 @@
+"""Round trips and rejection of the lockstep wire format."""
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from bridge.schemas.clock import (
+    Done,
+    JoinReply,
+    JoinRequest,
+    SchemaError,
+    SenderBlock,
+    Tick,
+    TickKind,
+    decode_messages,
+    encode_messages,
+)
+from bridge.schemas.keys import RunKeys, validate_relative_key
+
+keys_st = st.lists(st.sampled_from(["a", "b1", "state", "net", "rx", "x-y"]), min_size=1, max_size=4).map("/".join)
+messages_st = st.lists(
+    st.tuples(st.integers(0, 2**32 - 1), keys_st, st.binary(max_size=64)), max_size=8
+)
+
+
+@given(messages_st)
+def test_message_block_round_trip(messages):
+    block = encode_messages(messages)
+    decoded = decode_messages("sender", block, len(messages))
+    assert [(m.seq, m.key, m.payload) for m in decoded] == messages
+    assert all(m.sender == "sender" for m in decoded)
+
+
+@given(
+    st.integers(0, 2**63),
+    st.integers(0, 2**63),
+    st.sampled_from(list(TickKind)),
+    st.lists(st.tuples(st.sampled_from(["a", "bb", "c_c"]), messages_st), max_size=3),
+)
+def test_tick_round_trip(step, t_us, kind, senders):
+    blocks = tuple(SenderBlock(name, len(m), encode_messages(m)) for name, m in senders)
+    tick = Tick(step, t_us, kind, blocks)
+    again = Tick.decode(tick.encode())
+    assert again == tick
+    expected = [(name, seq, key, payload) for name, ms in senders for seq, key, payload in ms]
+    assert [(m.sender, m.seq, m.key, m.payload) for m in again.messages()] == expected
+
+
+@given(st.integers(0, 2**63), messages_st, st.booleans(), st.dictionaries(st.text(max_size=5), st.integers()))
+def test_done_round_trip(step, messages, final, summary):
+    done = Done(step, len(messages), encode_messages(messages), final, summary if final else {})
+    assert Done.decode(done.encode()) == done
+
+
+def test_join_round_trip():
+    request = JoinRequest("quad1", ("state/quad1",), ("mav/1/in",), 42, "host")
+    assert JoinRequest.decode(request.encode()) == request
+    reply = JoinReply(False, "nope")
+    assert JoinReply.decode(reply.encode()) == reply
+
+
+@pytest.mark.parametrize(
+    "data",
+    [b"", b"\x01", b"\x02" + b"\0" * 30, Tick(1, 2).encode() + b"x", Tick(1, 2).encode()[:-1]],
+)
+def test_bad_tick_is_a_schema_error(data):
+    with pytest.raises(SchemaError):
+        Tick.decode(data)
+
+
+@pytest.mark.parametrize("data", [b"", Done(3, 0).encode()[:-1], Done(3, 0).encode() + b"x"])
+def test_bad_done_is_a_schema_error(data):
+    with pytest.raises(SchemaError):
+        Done.decode(data)
+
+
+def test_truncated_message_block_is_a_schema_error():
+    block = encode_messages([(0, "a/b", b"payload")])
+    with pytest.raises(SchemaError):
+        decode_messages("s", block[:-2], 1)
+    with pytest.raises(SchemaError):
+        decode_messages("s", block + b"zz", 1)
+
+
+def test_run_keys_are_prefixed_and_validated():
+    keys = RunKeys("abc123")
+    assert keys.tick == "sg/abc123/clock/tick"
+    assert keys.done("quad1") == "sg/abc123/clock/done/quad1"
+    assert keys.data("state/quad1") == "sg/abc123/state/quad1"
+    with pytest.raises(ValueError):
+        RunKeys("a/b")
+    for bad in ("", "/state", "state/", "a//b", "clock/tick"):
+        with pytest.raises(ValueError):
+            validate_relative_key(bad)

@@ -1,0 +1,1 @@
+"""skyground vehicles package."""
