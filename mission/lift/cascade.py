@@ -1,0 +1,209 @@
+"""Cascade position controller by nonlinear dynamic inversion, (2.46)-(2.51).
+
+Outer loop of Fig. 2.12(b): the PD law (2.51) gives a pseudo-control
+acceleration a_q, which (2.49)-(2.50) invert into roll, pitch and collective
+thrust for the AscTec FCU attitude loop, with the cable tension T mu of (2.46)
+chosen by mode as in (2.47). Roll and pitch follow the z-x-y convention of
+(2.48); the caller turns the desired rotation into whatever its link needs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from mission.lift.modes import LiftMode, cable_direction, pull_tension, raise_tension
+
+_E3 = np.array([0.0, 0.0, 1.0])
+
+
+@dataclass(frozen=True)
+class CascadeGains:
+    """Gains of (2.51) plus the safety limits of the inversion.
+
+    Attributes
+    ----------
+    k_p : ndarray
+        Diagonal of K_p, 1/s^2, shape (3,).
+    k_v : ndarray
+        Diagonal of K_v, 1/s, shape (3,).
+    k_yaw : float
+        Yaw-hold gain, 1/s: yaw-rate command -k_yaw * psi (the text commands 0).
+    max_tilt : float
+        Largest commanded tilt of z_B from z_W, rad.
+    min_vertical_force : float
+        Floor on f_z as a fraction of m_q g, keeps the thrust axis up.
+    switching : bool
+        True: T from (2.47) by mode (Experiment 1). False: T = m_l g in every
+        mode (the no-switching controller of Experiment 2).
+    """
+
+    k_p: NDArray[np.float64]
+    k_v: NDArray[np.float64]
+    k_yaw: float = 1.0
+    max_tilt: float = 0.5
+    min_vertical_force: float = 0.2
+    switching: bool = True
+
+
+@dataclass(frozen=True)
+class CascadeInput:
+    """Observations of the cascade at one step.
+
+    Attributes
+    ----------
+    r_q, v_q : ndarray
+        Quadrotor position, m, and velocity, m/s; ENU; shape (3,).
+    rotation : ndarray
+        Measured R, body to world, shape (3, 3).
+    r_l : ndarray
+        Load position, m, ENU, shape (3,).
+    a_l : ndarray
+        Load acceleration, m/s^2, ENU, shape (3,) (for (2.19) in Raise).
+    mode : LiftMode
+        Estimated discrete state.
+    last_thrust : float
+        Thrust commanded at the previous step, N (for (2.15) in Pull).
+    quad_mass, load_mass : float
+        m_q and m_l (nominal or estimated), kg.
+    gravity : float
+        g, m/s^2.
+    """
+
+    r_q: NDArray[np.float64]
+    v_q: NDArray[np.float64]
+    rotation: NDArray[np.float64]
+    r_l: NDArray[np.float64]
+    a_l: NDArray[np.float64]
+    mode: LiftMode
+    last_thrust: float
+    quad_mass: float
+    load_mass: float
+    gravity: float = 9.81
+
+
+@dataclass(frozen=True)
+class AttitudeCommand:
+    """Input Upsilon = [phi, theta, psi_dot, F] of the FCU, Sec. 2.6.1.
+
+    Attributes
+    ----------
+    roll, pitch : float
+        phi, theta of (2.48), rad (z-x-y sequence, FLU body, ENU world).
+    yaw_rate : float
+        psi_dot, rad/s.
+    thrust : float
+        Collective thrust F, N (the caller normalises it).
+    rotation : ndarray
+        Desired R of (2.48) with the measured yaw, shape (3, 3).
+    """
+
+    roll: float
+    pitch: float
+    yaw_rate: float
+    thrust: float
+    rotation: NDArray[np.float64]
+
+
+def rotation_zxy(roll: float, pitch: float, yaw: float) -> NDArray[np.float64]:
+    """Rotation matrix R = R_z(psi) R_x(phi) R_y(theta), (2.48)."""
+    cf, sf = np.cos(roll), np.sin(roll)
+    ct, st = np.cos(pitch), np.sin(pitch)
+    cp, sp = np.cos(yaw), np.sin(yaw)
+    return np.array(
+        [
+            [cp * ct - sf * sp * st, -cf * sp, cp * st + ct * sf * sp],
+            [ct * sp + cp * sf * st, cf * cp, sp * st - cp * ct * sf],
+            [-cf * st, sf, cf * ct],
+        ]
+    )
+
+
+def yaw_zxy(rotation: ArrayLike) -> float:
+    """Yaw psi of a rotation in the z-x-y sequence of (2.48)."""
+    r = np.asarray(rotation, dtype=float)
+    return float(np.arctan2(-r[0, 1], r[1, 1]))
+
+
+def pseudo_acceleration(
+    r_ref: ArrayLike, v_ref: ArrayLike, a_ref: ArrayLike, r_q: ArrayLike, v_q: ArrayLike, gains: CascadeGains
+) -> NDArray[np.float64]:
+    """PD pseudo-control a_q = a_ref + K_v (v_ref - v_q) + K_p (r_ref - r_q), (2.51)."""
+    return (
+        np.asarray(a_ref, dtype=float)
+        + gains.k_v * (np.asarray(v_ref, dtype=float) - np.asarray(v_q, dtype=float))
+        + gains.k_p * (np.asarray(r_ref, dtype=float) - np.asarray(r_q, dtype=float))
+    )
+
+
+def cable_force(obs: CascadeInput, switching: bool = True) -> NDArray[np.float64]:
+    """Tension force T mu on the quadrotor side, with T from (2.47), N, shape (3,).
+
+    Pull uses (2.15) with the previous thrust command (the current one is the
+    unknown being solved for); Raise uses (2.19) with the load acceleration.
+    ``switching=False`` gives T = m_l g throughout (Experiment 2).
+    """
+    mu = cable_direction(obs.r_q, obs.r_l)
+    if not switching:
+        return obs.load_mass * obs.gravity * mu
+    if obs.mode == LiftMode.SETUP:
+        return np.zeros(3)
+    if obs.mode == LiftMode.PULL:
+        return pull_tension(obs.last_thrust, obs.rotation, obs.quad_mass, obs.gravity, mu) * mu
+    return raise_tension(obs.a_l, obs.load_mass, obs.gravity) * mu
+
+
+def invert_dynamics(
+    a_q: ArrayLike, tension_force: ArrayLike, quad_mass: float, yaw: float = 0.0, gravity: float = 9.81,
+    gains: CascadeGains | None = None,
+) -> tuple[float, float, float]:
+    """Roll, pitch and thrust that realise a_q under (2.46), (2.49)-(2.50).
+
+    The force f = m_q a_q + m_q g e3 + T mu is expressed in the heading frame
+    R_z(psi)^T, so (2.50) holds for any measured yaw (the text has psi = 0).
+    With ``gains`` the force is limited to keep f_z >= min_vertical_force m_q g
+    and the tilt below max_tilt.
+
+    Returns
+    -------
+    tuple of float
+        (phi, theta, F) in rad, rad, N.
+    """
+    f = quad_mass * (np.asarray(a_q, dtype=float) + gravity * _E3) + np.asarray(tension_force, dtype=float)
+    c, s = np.cos(yaw), np.sin(yaw)
+    fx, fy, fz = c * f[0] + s * f[1], -s * f[0] + c * f[1], f[2]
+    if gains is not None:
+        fz = max(fz, gains.min_vertical_force * quad_mass * gravity)
+        horizontal = np.hypot(fx, fy)
+        limit = fz * np.tan(gains.max_tilt)
+        if horizontal > limit:
+            fx, fy = fx * limit / horizontal, fy * limit / horizontal
+    thrust = float(np.sqrt(fx**2 + fy**2 + fz**2))
+    pitch = float(np.arcsin(fx / thrust))
+    roll = float(-np.arctan2(fy, fz))
+    return roll, pitch, thrust
+
+
+def cascade_command(
+    obs: CascadeInput, r_ref: ArrayLike, v_ref: ArrayLike, a_ref: ArrayLike, gains: CascadeGains
+) -> AttitudeCommand:
+    """Full outer-loop step of Fig. 2.12(b): (2.51), (2.47), (2.50).
+
+    Parameters
+    ----------
+    obs : CascadeInput
+    r_ref, v_ref, a_ref : array_like
+        Reference of (2.30), m, m/s, m/s^2, ENU, shape (3,).
+    gains : CascadeGains
+
+    Returns
+    -------
+    AttitudeCommand
+    """
+    a_q = pseudo_acceleration(r_ref, v_ref, a_ref, obs.r_q, obs.v_q, gains)
+    tf = cable_force(obs, gains.switching)
+    yaw = yaw_zxy(obs.rotation)
+    roll, pitch, thrust = invert_dynamics(a_q, tf, obs.quad_mass, yaw, obs.gravity, gains)
+    return AttitudeCommand(roll, pitch, -gains.k_yaw * yaw, thrust, rotation_zxy(roll, pitch, yaw))
