@@ -264,7 +264,8 @@ def _announce_external(config: RunnerConfig, out_dir: Path) -> None:
     path.write_text(config.to_json())
     log.warning(
         "waiting for external participant %s: start it with "
-        "`python -m bridge.runner --config %s` (edit connection/out_dir for its host)",
+        "`python -m bridge.runner --config %s --connect <this coordinator's endpoint> "
+        "--out-dir <folder>` on its host",
         config.name,
         path,
     )

@@ -17,7 +17,7 @@ import signal
 import socket
 import sys
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import zenoh
@@ -201,6 +201,14 @@ def _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, m
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bridge.runner", description=__doc__)
     parser.add_argument("--config", help="RunnerConfig JSON file (default: standard input)")
+    parser.add_argument(
+        "--connect",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="join through this endpoint instead of the one in the config (another host)",
+    )
+    parser.add_argument("--out-dir", help="write outputs here instead of the config's out_dir")
     args = parser.parse_args(argv)
     logging.basicConfig(
         level=os.environ.get("SKYGROUND_LOG", "WARNING"),
@@ -212,6 +220,12 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(EXIT_FAILED))
     text = Path(args.config).read_text() if args.config else sys.stdin.read()
     config = RunnerConfig.from_json(text)
+    if args.connect:
+        options = ConnectionOptions(connect=tuple(args.connect), listen=())
+        config = replace(config, connection=options.to_json())
+    if args.out_dir:
+        Path(args.out_dir).mkdir(parents=True, exist_ok=True)
+        config = replace(config, out_dir=str(Path(args.out_dir).resolve()))
     try:
         return run(config)
     except RunAborted as exc:
