@@ -1,0 +1,73 @@
+"""One step of the RF measurement update: every pair, every antenna, the graph.
+
+This is the pure core the channel service runs each bus step: antenna placement from
+the bodies' poses, shadowing, per-antenna RSS (3.16)-(3.20), diversity (3.21), aggregate
+RSS (3.19) and the connectivity graph (3.22)-(3.24).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from channel.antenna import RadioBatch, antenna_geometry
+from channel.network import Connectivity, connectivity
+from channel.params import AntennaParams, RfParams
+from channel.rf import aggregate_rss, diversity, neighbours, rss_matrix
+from channel.shadowing import draw_shadowing, evolve_shadowing
+
+
+@dataclass(frozen=True)
+class RfMeasurement:
+    """RF measurements of one step.
+
+    Attributes
+    ----------
+    rss_per_antenna : dBW, shape (N, N, 4), ``[rx, tx, rx antenna]``.
+    pair_rss : RSS_{n_i,n_j} after selection diversity, dBW, shape (N, N), (3.20)-(3.21).
+    best_antenna : 0-based receive antenna chosen per pair, shape (N, N).
+    aggregate_per_antenna : aggregate RSS per antenna, dBW, shape (N, 4), (3.19)/(3.27).
+    aggregate : aggregate RSS after diversity, dBW, shape (N,), (3.28).
+    shadowing_db : the chi used, dB, shape (N, 4, N, 4) (state for correlated shadowing).
+    graph : connectivity graph, (3.22)-(3.24).
+    """
+
+    rss_per_antenna: np.ndarray
+    pair_rss: np.ndarray
+    best_antenna: np.ndarray
+    aggregate_per_antenna: np.ndarray
+    aggregate: np.ndarray
+    shadowing_db: np.ndarray
+    graph: Connectivity
+
+
+def measure_rf(radios: RadioBatch, rf: RfParams, antenna: AntennaParams,
+               rng: np.random.Generator, previous_shadowing_db: np.ndarray | None = None,
+               rho: float | np.ndarray = 0.0) -> RfMeasurement:
+    """Full RF measurement update for one step.
+
+    Parameters
+    ----------
+    radios : poses and radio kinds of every radio-carrying body.
+    rf, antenna : parameters (e.g. ``load_rf("rf_table_3_1")``, ``load_antenna()``).
+    rng : seeded generator of the channel participant.
+    previous_shadowing_db : last step's chi for correlated shadowing, or None.
+    rho : correlation with the previous chi, scalar or broadcastable to (N, 4, N, 4)
+        (see :mod:`channel.shadowing`); ignored without ``previous_shadowing_db``.
+    """
+    directional = radios.directional
+    if rf.shadowing_sigma_db <= 0.0:
+        chi = np.zeros((len(directional), 4, len(directional), 4))
+    elif previous_shadowing_db is None:
+        chi = draw_shadowing(rng, directional, rf.shadowing_sigma_db)
+    else:
+        chi = evolve_shadowing(previous_shadowing_db, rng, directional,
+                               rf.shadowing_sigma_db, rho)
+    geometry = antenna_geometry(radios, antenna)
+    per_antenna = rss_matrix(geometry, rf, antenna, chi)
+    best, best_k = diversity(per_antenna)
+    agg_k = aggregate_rss(per_antenna, neighbours(radios.positions, rf.vicinity_m))
+    agg, _ = diversity(agg_k)
+    return RfMeasurement(per_antenna, best, best_k, agg_k, agg, chi,
+                         connectivity(best, rf.rss_threshold_db))

@@ -1,0 +1,1 @@
+"""Channel parameter presets (TOML), one file per dissertation table."""

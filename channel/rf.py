@@ -1,0 +1,170 @@
+"""RF received signal strength: log-distance path loss with a Friis reference.
+
+Equations (3.15)-(3.21), (3.27)-(3.28) and (4.35)-(4.36). All powers in dBW (the
+dissertation's "dB": p_TX = 60 mW = -12.22 dB). Pair tensors are indexed
+``[i, k, j, l]`` = receiver node i, its antenna k, transmitter node j, its antenna l.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from channel.antenna import AntennaGeometry, directional_gain_db
+from channel.params import AntennaParams, RfParams
+
+
+def reference_path_loss_db(params: RfParams, g_tx_db: np.ndarray | float = 0.0,
+                           g_rx_db: np.ndarray | float = 0.0) -> np.ndarray:
+    """Friis reference loss P_o at d_o, dB, (4.36); equals -10 log10(kappa) of (3.17)."""
+    free = 20.0 * np.log10(4.0 * np.pi * params.reference_distance_m / params.wavelength_m)
+    return free - np.asarray(g_tx_db) - np.asarray(g_rx_db)
+
+
+def path_loss_db(distance_m: np.ndarray, params: RfParams) -> np.ndarray:
+    """Isotropic path loss, dB: free space up to d_o, slope 10 alpha dB/decade beyond.
+
+    The two-segment log-distance model of Section 3.2.1 / (3.16), (4.35). Distances are
+    clamped to lambda / (4 pi), where free-space loss reaches 0 dB, so that the received
+    power never exceeds the transmitted power.
+    """
+    d_o = params.reference_distance_m
+    lam = params.wavelength_m
+    log_d = np.log10(np.maximum(np.asarray(distance_m, dtype=float), lam / (4.0 * np.pi)))
+    ref = 20.0 * np.log10(4.0 * np.pi * d_o / lam)
+    slope = np.where(log_d <= np.log10(d_o), 20.0, 10.0 * params.path_loss_exponent)
+    return ref + slope * (log_d - np.log10(d_o))
+
+
+def rss_db(distance_m: np.ndarray, params: RfParams, g_tx_db: np.ndarray | float = 0.0,
+           g_rx_db: np.ndarray | float = 0.0, chi_db: np.ndarray | float = 0.0) -> np.ndarray:
+    """Received signal strength of one antenna pair, dBW, (4.35) with (4.36) / (3.20).
+
+    ``P_Tx + G_Tx + G_Rx - PL(d) + chi``; chi is the log-normal shadowing of (3.18) in dB.
+    """
+    return (params.tx_power_dbw + np.asarray(g_tx_db) + np.asarray(g_rx_db)
+            - path_loss_db(distance_m, params) + np.asarray(chi_db))
+
+
+def antenna_pair_rss(geometry: AntennaGeometry, rf: RfParams, antenna: AntennaParams,
+                     chi_db: np.ndarray | None = None) -> np.ndarray:
+    """RSS of every receive antenna from every transmit antenna, dBW, shape (N, 4, N, 4).
+
+    Distances are taken antenna to antenna and each antenna's gain toward the other end
+    follows from its boresight (Section 3.2.2); this is (4.35)-(4.36) per antenna pair
+    with the pattern of :func:`channel.antenna.directional_gain_db`. Self pairs (i == j)
+    are ``-inf``.
+
+    Parameters
+    ----------
+    geometry : world-frame antenna placement, from :func:`channel.antenna.antenna_geometry`.
+    rf, antenna : link and pattern parameters.
+    chi_db : shadowing, dB, shape (N, 4, N, 4), symmetric under (i, k) <-> (j, l);
+        ``None`` for the noise-free mean.
+    """
+    n, k = geometry.positions.shape[:2]
+    m = n * k
+    centre = geometry.positions.reshape(m, 3).mean(axis=0) if m else np.zeros(3)
+    pos = geometry.positions.reshape(m, 3) - centre
+    bore = geometry.boresights.reshape(m, 3)
+    # Gram form of |p_a - p_b|^2 (positions centred, so cancellation stays ~1e-14 m^2)
+    sq = np.einsum("ac,ac->a", pos, pos)
+    dist2 = pos @ pos.T
+    dist2 *= -2.0
+    dist2 += sq[:, None]
+    dist2 += sq[None, :]
+    d_floor = rf.wavelength_m / (4.0 * np.pi)
+    np.maximum(dist2, d_floor * d_floor, out=dist2)
+    # float32 from here on: 1e-6 dB resolution, half the memory traffic
+    dist2 = dist2.astype(np.float32)
+    inv = np.sqrt(dist2)
+    np.reciprocal(inv, out=inv)
+    # cos of the angle off boresight, receive side and transmit side
+    bp = (bore @ pos.T).astype(np.float32)
+    self_term = np.einsum("ac,ac->a", bore, pos).astype(np.float32)
+    cos_rx = bp - self_term[:, None]
+    cos_rx *= inv
+    cos_tx = bp.T - self_term[None, :]
+    cos_tx *= inv
+    weight = np.repeat(geometry.directional, k).astype(np.float32)
+    gain = directional_gain_db(cos_rx, antenna)
+    gain *= weight[:, None]
+    g_tx = directional_gain_db(cos_tx, antenna)
+    g_tx *= weight[None, :]
+    gain += g_tx
+    omni = np.float32(rf.omni_gain_db) * (np.float32(1.0) - weight)
+    gain += omni[:, None]
+    gain += omni[None, :]
+    # log-distance path loss with free space below d_o, (3.16)-(3.17) / (4.35)-(4.36)
+    log_ratio = np.log10(dist2)
+    log_ratio *= 0.5
+    log_ratio -= np.log10(rf.reference_distance_m)
+    near = np.minimum(log_ratio, 0.0)
+    near *= 20.0 - 10.0 * rf.path_loss_exponent
+    log_ratio *= 10.0 * rf.path_loss_exponent
+    log_ratio += near
+    gain -= log_ratio
+    gain += rf.tx_power_dbw - float(reference_path_loss_db(rf))
+    rss = gain.reshape(n, k, n, k)
+    if chi_db is not None:
+        rss += chi_db
+    rss[np.arange(n), :, np.arange(n), :] = -np.inf
+    return rss
+
+
+def rss_matrix(geometry: AntennaGeometry, rf: RfParams, antenna: AntennaParams,
+               chi_db: np.ndarray | None = None) -> np.ndarray:
+    """RSS per receive antenna, dBW, shape (N, N, 4): ``[i, j, k]`` = Rx i, Tx j, antenna k.
+
+    A four-antenna transmitter sends on its best antenna for the pair (transmit
+    selection, the reciprocal of (3.21)); omnidirectional receivers repeat one value over k.
+    """
+    rss = antenna_pair_rss(geometry, rf, antenna, chi_db)
+    # elementwise maxima of the four slices beat a reduction over a length-4 axis
+    best = np.maximum(np.maximum(rss[..., 0], rss[..., 1]), np.maximum(rss[..., 2], rss[..., 3]))
+    return np.moveaxis(best, 1, 2)
+
+
+def diversity(rss_per_antenna: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Selection diversity, (3.21) and (3.28): best RSS and its antenna index.
+
+    Parameters
+    ----------
+    rss_per_antenna : dB, shape (..., 4).
+
+    Returns
+    -------
+    rss : dB, shape (...): the maximum over antennas.
+    antenna : 0-based index of that antenna (the dissertation's A_{r_j} minus one).
+    """
+    return rss_per_antenna.max(axis=-1), rss_per_antenna.argmax(axis=-1)
+
+
+def pair_rss(rss_per_antenna: np.ndarray) -> np.ndarray:
+    """Per-neighbour RSS_{n_i, n_j}, dBW, shape (N, N), (3.20) after diversity (3.21)."""
+    return rss_per_antenna.max(axis=-1)
+
+
+def neighbours(positions: np.ndarray, vicinity_m: float | np.ndarray) -> np.ndarray:
+    """Vicinity sets (3.15) as a mask, bool, shape (N, N), no self-loops.
+
+    Parameters
+    ----------
+    positions : m, world ENU, shape (N, 3).
+    vicinity_m : delta_{n_i}, m, scalar or shape (N,) (row i uses delta of node i).
+    """
+    diff = positions[None, :, :] - positions[:, None, :]
+    dist = np.sqrt(np.einsum("ijc,ijc->ij", diff, diff))
+    mask = dist <= np.asarray(vicinity_m, dtype=float).reshape(-1, 1)
+    np.fill_diagonal(mask, False)
+    return mask
+
+
+def aggregate_rss(rss_per_antenna: np.ndarray, neighbour_mask: np.ndarray) -> np.ndarray:
+    """Aggregate RSS of each node per antenna, dBW, shape (N, 4), (3.19) / (3.27).
+
+    Powers P_ij of the neighbours in ``neighbour_mask`` (N, N) are summed linearly;
+    a node with no neighbour gets ``-inf``. Apply :func:`diversity` for (3.21) / (3.28).
+    """
+    lin = np.where(neighbour_mask[:, :, None], 10.0 ** (rss_per_antenna / 10.0), 0.0)
+    with np.errstate(divide="ignore"):
+        return 10.0 * np.log10(lin.sum(axis=1))
