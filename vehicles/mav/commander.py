@@ -1,0 +1,278 @@
+"""Arming, flight modes, offboard semantics and the setpoint-loss failsafe (pure state).
+
+Mirrors what PX4's commander does for the subset skyground simulates. All times are sim
+microseconds passed in by the caller; nothing here reads a clock.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from vehicles.frames import euler_zxy_from_quat
+from vehicles.mav.commands import AttitudeSetpoint, RoverSetpoint
+from vehicles.mav.params_protocol import ParamTable
+from vehicles.mav.position_hold import (HoldGains, heading_rate, quadrotor_track, rover_hold,
+                                        rover_heading)
+from vehicles.mav.px4_modes import FlightMode, mode_name
+from vehicles.mav.types import VehicleCommand, VehicleSnapshot
+
+ACCEPTED = mavlink.MAV_RESULT_ACCEPTED
+REJECTED = mavlink.MAV_RESULT_TEMPORARILY_REJECTED
+DENIED = mavlink.MAV_RESULT_DENIED
+UNSUPPORTED = mavlink.MAV_RESULT_UNSUPPORTED
+WARNING = mavlink.MAV_SEVERITY_WARNING
+CRITICAL = mavlink.MAV_SEVERITY_CRITICAL
+INFO = mavlink.MAV_SEVERITY_INFO
+ENTERABLE = {
+    "quadrotor": (FlightMode.POSCTL, FlightMode.AUTO_LOITER, FlightMode.AUTO_TAKEOFF,
+                  FlightMode.AUTO_LAND, FlightMode.OFFBOARD),
+    "rover": (FlightMode.POSCTL, FlightMode.AUTO_LOITER, FlightMode.OFFBOARD),
+}
+TAKEOFF_ACCEPTANCE_M = 0.2
+
+
+@dataclasses.dataclass
+class _QuadSetpoint:
+    roll_rad: float = 0.0
+    pitch_rad: float = 0.0
+    yaw_rad: float = math.nan  # tracked heading when yaw_rate_radps is None
+    yaw_rate_radps: float | None = 0.0
+    thrust_normalized: float = 0.0
+
+
+class Commander:
+    """Vehicle state machine behind one MAVLink endpoint.
+
+    Parameters
+    ----------
+    kind : str
+        "quadrotor" or "rover".
+    params : ParamTable
+        Live parameter table (COM_OF_LOSS_T, COM_OBL_RC_ACT, MPC_*, ... read on use).
+    gravity_mps2 : float
+        g, m/s^2.
+    """
+
+    def __init__(self, kind: str, params: ParamTable, gravity_mps2: float = 9.81) -> None:
+        self.kind = kind
+        self.params = params
+        self.gravity_mps2 = gravity_mps2
+        self.armed = False
+        self.mode = FlightMode.AUTO_LOITER
+        self.failsafe = False
+        self.events: list[tuple[int, str]] = []  # (MAV_SEVERITY, text) for STATUSTEXT
+        self.snapshot: VehicleSnapshot | None = None
+        self._quad = _QuadSetpoint()
+        self._rover = RoverSetpoint(0.0, 0.0)
+        self._last_setpoint_us: int | None = None
+        self._hold: tuple[np.ndarray, float] | None = None
+        self._takeoff_up_m = math.nan
+        self._landed_since_us: int | None = None
+        self._airborne = False
+
+    def _param(self, name: str, default: float) -> float:
+        return self.params.get(name) if name in self.params else default
+
+    def _setpoints_fresh(self, t_us: int) -> bool:
+        loss_us = self._param("COM_OF_LOSS_T", 1.0) * 1e6
+        return self._last_setpoint_us is not None and t_us - self._last_setpoint_us <= loss_us
+
+    def _capture_hold(self) -> None:
+        if self.snapshot is None:
+            self._hold = None
+            return
+        yaw = euler_zxy_from_quat(self.snapshot.attitude_q)[2]
+        self._hold = (np.array(self.snapshot.position_m, dtype=float), yaw)
+
+    def _enter(self, mode: FlightMode) -> None:
+        self.mode = mode
+        if mode.holds_position:
+            self._capture_hold()
+
+    # --- inputs -------------------------------------------------------------------
+    def observe(self, t_us: int, snapshot: VehicleSnapshot) -> None:
+        """Take the newest ground truth; runs takeoff completion and landing auto-disarm."""
+        self.snapshot = snapshot
+        if self._hold is None and self.mode.holds_position:
+            self._capture_hold()
+        if snapshot.landed:
+            self._landed_since_us = t_us if self._landed_since_us is None else self._landed_since_us
+        else:
+            self._landed_since_us = None
+            self._airborne = self._airborne or self.armed
+        if self.mode is FlightMode.AUTO_TAKEOFF and self._hold is not None:
+            if abs(snapshot.position_m[2] - self._hold[0][2]) < TAKEOFF_ACCEPTANCE_M:
+                self.mode = FlightMode.AUTO_LOITER  # keeps the takeoff point as hold target
+                self.events.append((INFO, "Takeoff complete, holding"))
+        disarm_after = self._param("COM_DISARM_LAND", -1.0)
+        if (self.armed and self._airborne and disarm_after > 0.0
+                and self._landed_since_us is not None
+                and t_us - self._landed_since_us >= disarm_after * 1e6):
+            self.armed = False
+            self.events.append((INFO, "Disarmed by landing"))
+        self.tick(t_us)
+
+    def tick(self, t_us: int) -> None:
+        """Offboard setpoint-loss failsafe: no setpoint for COM_OF_LOSS_T sim seconds."""
+        if self.mode is not FlightMode.OFFBOARD or self._setpoints_fresh(t_us):
+            return
+        self.failsafe = True
+        action = int(self._param("COM_OBL_RC_ACT", 5))
+        if action in (6, 7):
+            self.armed = False
+            self._enter(FlightMode.AUTO_LOITER)
+        elif action == 4 and self.kind == "quadrotor":
+            self._enter(FlightMode.AUTO_LAND)
+        else:  # Position/Altitude/Manual need RC, absent in simulation: PX4 falls back to Hold
+            self._enter(FlightMode.AUTO_LOITER)
+        self.events.append((CRITICAL, f"Failsafe: offboard control lost, {mode_name(self.mode)}"
+                            + (" and disarmed" if action in (6, 7) else "")))
+
+    def accept_attitude(self, t_us: int, sp: AttitudeSetpoint) -> None:
+        """Merge a validated SET_ATTITUDE_TARGET into the offboard setpoint."""
+        q = self._quad
+        if sp.roll_rad is not None:
+            q.roll_rad, q.pitch_rad, q.yaw_rad = sp.roll_rad, sp.pitch_rad, sp.yaw_rad
+        if sp.yaw_rate_radps is not None:
+            q.yaw_rate_radps = sp.yaw_rate_radps
+        elif sp.yaw_rad is not None:
+            q.yaw_rate_radps = None  # track the quaternion's heading
+        if sp.thrust_normalized is not None:
+            q.thrust_normalized = sp.thrust_normalized
+        self._last_setpoint_us = t_us
+
+    def accept_rover(self, t_us: int, sp: RoverSetpoint) -> None:
+        """Merge a validated rover setpoint into the offboard setpoint."""
+        old = self._rover
+        self._rover = RoverSetpoint(
+            old.forward_accel_mps2 if sp.forward_accel_mps2 is None else sp.forward_accel_mps2,
+            old.turn_rate_radps if sp.turn_rate_radps is None else sp.turn_rate_radps)
+        self._last_setpoint_us = t_us
+
+    # --- commands (return MAV_RESULT) ------------------------------------------------
+    def arm(self, t_us: int, arm: bool, force: bool) -> int:
+        """MAV_CMD_COMPONENT_ARM_DISARM."""
+        if arm:
+            if self.armed:
+                return ACCEPTED
+            if self.mode is FlightMode.OFFBOARD and not self._setpoints_fresh(t_us) and not force:
+                self.events.append((CRITICAL, "Arming denied: offboard signal lost"))
+                return REJECTED
+            self.armed, self._airborne = True, False
+            if self.mode.holds_position:
+                self._capture_hold()
+            self.events.append((INFO, "Armed by external command"))
+            return ACCEPTED
+        if not self.armed:
+            return ACCEPTED
+        landed = self.snapshot is None or self.snapshot.landed
+        if not landed and not force:
+            self.events.append((CRITICAL, "Disarming denied: not landed"))
+            return REJECTED
+        self.armed = False
+        self.events.append((INFO, "Disarmed by external command"))
+        return ACCEPTED
+
+    def set_mode(self, t_us: int, mode: FlightMode) -> int:
+        """MAV_CMD_DO_SET_MODE / SET_MODE with a PX4 custom mode."""
+        if mode not in ENTERABLE[self.kind]:
+            self.events.append((CRITICAL, f"Switching to {mode_name(mode)} is currently not available"))
+            return REJECTED
+        if mode is FlightMode.OFFBOARD and not self._setpoints_fresh(t_us):
+            self.events.append((CRITICAL, "Switching to Offboard is currently not available"))
+            return REJECTED
+        if mode is FlightMode.AUTO_TAKEOFF:
+            return self.takeoff(t_us, math.nan)
+        if mode is not self.mode:
+            self._enter(mode)
+        self.failsafe = False
+        return ACCEPTED
+
+    def takeoff(self, t_us: int, up_m: float) -> int:
+        """MAV_CMD_NAV_TAKEOFF to ``up_m`` (ENU z, m; NaN: MIS_TAKEOFF_ALT above here)."""
+        if self.kind != "quadrotor":
+            return UNSUPPORTED
+        if not self.armed or self.snapshot is None:
+            self.events.append((CRITICAL, "Takeoff denied: disarm or no state"))
+            return REJECTED
+        z = float(self.snapshot.position_m[2])
+        target = z + self._param("MIS_TAKEOFF_ALT", 2.5) if math.isnan(up_m) else up_m
+        if not target > z + TAKEOFF_ACCEPTANCE_M:
+            self.events.append((WARNING, "Takeoff denied: altitude below vehicle"))
+            return DENIED
+        self._enter(FlightMode.AUTO_TAKEOFF)
+        position, yaw = self._hold
+        position[2] = target
+        self.failsafe = False
+        return ACCEPTED
+
+    def land(self, t_us: int) -> int:
+        """MAV_CMD_NAV_LAND at the current horizontal position."""
+        return UNSUPPORTED if self.kind != "quadrotor" else self.set_mode(t_us, FlightMode.AUTO_LAND)
+
+    # --- outputs ----------------------------------------------------------------------
+    def landed_state(self) -> int:
+        """MAV_LANDED_STATE for EXTENDED_SYS_STATE."""
+        if self.snapshot is None or self.snapshot.landed:
+            return mavlink.MAV_LANDED_STATE_ON_GROUND
+        if self.mode is FlightMode.AUTO_TAKEOFF:
+            return mavlink.MAV_LANDED_STATE_TAKEOFF
+        if self.mode is FlightMode.AUTO_LAND:
+            return mavlink.MAV_LANDED_STATE_LANDING
+        return mavlink.MAV_LANDED_STATE_IN_AIR
+
+    def command(self, t_us: int) -> VehicleCommand:
+        """The command the physics should track at ``t_us`` (see docs/mavlink.md)."""
+        self.tick(t_us)
+        base = dict(armed=self.armed, mode=self.mode, failsafe=self.failsafe)
+        if not self.armed:
+            return VehicleCommand(**base)
+        snap = self.snapshot
+        if self.kind == "rover":
+            if self.mode is FlightMode.OFFBOARD:
+                return VehicleCommand(**base, forward_accel_mps2=self._rover.forward_accel_mps2,
+                                      turn_rate_radps=self._rover.turn_rate_radps)
+            if snap is None:
+                return VehicleCommand(**base)
+            accel, turn = rover_hold(snap, self._param("GND_SPEED_P", 2.0),
+                                     self._param("GND_MAX_ACC", 1.0))
+            return VehicleCommand(**base, forward_accel_mps2=accel, turn_rate_radps=turn,
+                                  yaw_rad=rover_heading(snap))
+        if self.mode is FlightMode.OFFBOARD:
+            q = self._quad
+            rate = q.yaw_rate_radps
+            if rate is None:
+                yaw = 0.0 if snap is None else euler_zxy_from_quat(snap.attitude_q)[2]
+                rate = heading_rate(q.yaw_rad, yaw, self._param("MC_YAW_P", 2.8),
+                                    math.radians(self._param("MC_YAWRATE_MAX", 200.0)))
+            return VehicleCommand(**base, roll_rad=q.roll_rad, pitch_rad=q.pitch_rad,
+                                  yaw_rate_radps=rate, thrust_normalized=q.thrust_normalized,
+                                  yaw_rad=q.yaw_rad)
+        if snap is None or self._hold is None:
+            return VehicleCommand(**base)
+        position, yaw_ref = self._hold
+        velocity = np.zeros(3)
+        if self.mode is FlightMode.AUTO_LAND:
+            position = np.array([position[0], position[1], snap.position_m[2]])
+            velocity[2] = -self._param("MPC_LAND_SPEED", 0.7)
+        if snap.landed and (self.mode is FlightMode.AUTO_LAND
+                            or position[2] <= snap.position_m[2] + TAKEOFF_ACCEPTANCE_M):
+            return VehicleCommand(**base, yaw_rad=yaw_ref)  # on the ground: idle
+        roll, pitch, rate, thrust = quadrotor_track(snap, position, velocity, yaw_ref,
+                                                    self.hold_gains())
+        return VehicleCommand(**base, roll_rad=roll, pitch_rad=pitch, yaw_rate_radps=rate,
+                              thrust_normalized=thrust, yaw_rad=yaw_ref)
+
+    def hold_gains(self) -> HoldGains:
+        """HoldGains from the live MPC_*/MC_* parameters."""
+        p = self._param
+        return HoldGains(
+            xy_p=p("MPC_XY_P", 0.95), z_p=p("MPC_Z_P", 1.0), xy_vel_p=p("MPC_XY_VEL_P_ACC", 1.8),
+            z_vel_p=p("MPC_Z_VEL_P_ACC", 4.0), thrust_hover=p("MPC_THR_HOVER", 0.5),
+            tilt_max_rad=math.radians(p("MPC_TILTMAX_AIR", 45.0)), yaw_p=p("MC_YAW_P", 2.8),
+            yaw_rate_max_radps=math.radians(p("MC_YAWRATE_MAX", 200.0)),
+            gravity_mps2=self.gravity_mps2)

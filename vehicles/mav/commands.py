@@ -1,0 +1,159 @@
+"""Decoding and validation of offboard setpoints (pure; NED/FRD in, ENU/FLU out).
+
+Each decoder returns a partial setpoint (None where the type_mask says "ignore") or a
+string naming why the message is refused; the endpoint merges partial setpoints into the
+active one, so an ignored field keeps its previous value.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from vehicles.frames import euler_zxy_from_quat, quat_ned_frd_to_enu_flu
+
+_ATT_ROLL_RATE = mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE
+_ATT_PITCH_RATE = mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE
+_ATT_YAW_RATE = mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE
+_ATT_THRUST = mavlink.ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE
+_ATT_ATTITUDE = mavlink.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE
+_POS_VEL_IGNORE = 0b111111  # x, y, z, vx, vy, vz
+_POS_AX = mavlink.POSITION_TARGET_TYPEMASK_AX_IGNORE
+_POS_AY = mavlink.POSITION_TARGET_TYPEMASK_AY_IGNORE
+_POS_FORCE = mavlink.POSITION_TARGET_TYPEMASK_FORCE_SET
+_POS_YAW = mavlink.POSITION_TARGET_TYPEMASK_YAW_IGNORE
+_POS_YAW_RATE = mavlink.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE
+_LOCAL_FRAMES = (mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_OFFSET_NED)
+_BODY_FRAMES = (mavlink.MAV_FRAME_BODY_NED, mavlink.MAV_FRAME_BODY_OFFSET_NED,
+                mavlink.MAV_FRAME_BODY_FRD)
+
+
+@dataclasses.dataclass(frozen=True)
+class AttitudeSetpoint:
+    """Partial quadrotor setpoint from SET_ATTITUDE_TARGET (ENU/FLU; None = ignored).
+
+    roll_rad, pitch_rad, yaw_rad are the z-x-y angles (2.48) of the commanded attitude;
+    yaw_rate_radps is about body z up; thrust_normalized in [0, 1].
+    """
+
+    roll_rad: float | None = None
+    pitch_rad: float | None = None
+    yaw_rad: float | None = None
+    yaw_rate_radps: float | None = None
+    thrust_normalized: float | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class RoverSetpoint:
+    """Partial rover setpoint from SET_POSITION_TARGET_LOCAL_NED (None = ignored).
+
+    forward_accel_mps2 is ``a_i`` and turn_rate_radps is ``omega_i`` of (3.3), ENU.
+    """
+
+    forward_accel_mps2: float | None = None
+    turn_rate_radps: float | None = None
+
+
+def _finite(*values: float) -> bool:
+    return all(math.isfinite(v) for v in values)
+
+
+def decode_set_attitude_target(msg: mavlink.MAVLink_set_attitude_target_message,
+                               tilt_max_rad: float, yaw_rate_max_radps: float,
+                               ) -> AttitudeSetpoint | str:
+    """SET_ATTITUDE_TARGET -> AttitudeSetpoint, or the reason it is refused.
+
+    The NED/FRD quaternion becomes an ENU/FLU one (vehicles.frames) and is split into the
+    z-x-y angles of (2.48). body_yaw_rate (FRD, z down) becomes an ENU yaw rate by a sign
+    flip. Body roll/pitch rates are not FCU inputs: with the attitude present they are
+    ignored; without it (rate control) the setpoint is refused.
+    """
+    mask = int(msg.type_mask)
+    use_att = not mask & _ATT_ATTITUDE
+    use_rate = not mask & _ATT_YAW_RATE
+    use_thrust = not mask & _ATT_THRUST
+    if not (use_att or use_rate or use_thrust):
+        return "SET_ATTITUDE_TARGET ignores every field"
+    if not use_att and not (mask & _ATT_ROLL_RATE and mask & _ATT_PITCH_RATE):
+        return "roll/pitch rate setpoints unsupported"
+    fields: dict[str, float] = {}
+    if use_att:
+        q = np.asarray(msg.q, dtype=float)
+        if not _finite(*q):
+            return "attitude quaternion not finite"
+        norm = float(np.linalg.norm(q))
+        if abs(norm - 1.0) > 0.1:
+            return f"attitude quaternion norm {norm:.3g} not 1"
+        roll, pitch, yaw = euler_zxy_from_quat(quat_ned_frd_to_enu_flu(q / norm))
+        tilt = math.acos(max(-1.0, min(1.0, math.cos(roll) * math.cos(pitch))))
+        if tilt > tilt_max_rad:
+            return f"tilt {math.degrees(tilt):.0f} deg above {math.degrees(tilt_max_rad):.0f}"
+        fields.update(roll_rad=roll, pitch_rad=pitch, yaw_rad=yaw)
+    if use_rate:
+        rate = float(msg.body_yaw_rate)
+        if not _finite(rate):
+            return "body_yaw_rate not finite"
+        if abs(rate) > yaw_rate_max_radps:
+            return f"body_yaw_rate {rate:.3g} rad/s out of range"
+        fields["yaw_rate_radps"] = -rate
+    if use_thrust:
+        thrust = float(msg.thrust)
+        if not _finite(thrust):
+            return "thrust not finite"
+        if not 0.0 <= thrust <= 1.0:
+            return f"thrust {thrust:.3g} outside [0, 1]"
+        fields["thrust_normalized"] = thrust
+    return AttitudeSetpoint(**fields)
+
+
+def decode_rover_position_target(msg: mavlink.MAVLink_set_position_target_local_ned_message,
+                                 heading_rad: float, accel_max: float, turn_rate_max: float,
+                                 ) -> RoverSetpoint | str:
+    """SET_POSITION_TARGET_LOCAL_NED -> RoverSetpoint, or the reason it is refused.
+
+    Only acceleration (+ yaw rate) setpoints are accepted (position and velocity bits all
+    set to ignore). In MAV_FRAME_LOCAL_NED / LOCAL_OFFSET_NED the horizontal NED
+    acceleration is projected on the rover heading ``heading_rad`` (ENU); in BODY_NED,
+    BODY_OFFSET_NED and BODY_FRD ``afx`` is the forward acceleration. The lateral part is
+    dropped (a unicycle (3.3) cannot accelerate sideways). yaw_rate (NED, z down) becomes
+    the ENU turn rate by a sign flip.
+    """
+    mask = int(msg.type_mask)
+    frame = int(msg.coordinate_frame)
+    if frame not in _LOCAL_FRAMES + _BODY_FRAMES:
+        return f"coordinate frame {frame} unsupported"
+    if mask & _POS_FORCE:
+        return "force setpoints unsupported"
+    if mask & _POS_VEL_IGNORE != _POS_VEL_IGNORE:
+        return "rover accepts acceleration setpoints only"
+    if not mask & _POS_YAW and mask & _POS_YAW_RATE:
+        return "yaw setpoints unsupported, send yaw_rate"
+    fields: dict[str, float] = {}
+    if not mask & _POS_AX:
+        if frame in _LOCAL_FRAMES:
+            if mask & _POS_AY:
+                return "local-frame acceleration needs afx and afy"
+            a_north, a_east = float(msg.afx), float(msg.afy)
+            if not _finite(a_north, a_east):
+                return "acceleration not finite"
+            accel = a_east * math.cos(heading_rad) + a_north * math.sin(heading_rad)
+        else:
+            accel = float(msg.afx)
+            if not _finite(accel):
+                return "acceleration not finite"
+        if abs(accel) > accel_max:
+            return f"forward acceleration {accel:.3g} m/s^2 out of range"
+        fields["forward_accel_mps2"] = accel
+    if not mask & _POS_YAW_RATE:
+        rate = float(msg.yaw_rate)
+        if not _finite(rate):
+            return "yaw_rate not finite"
+        if abs(rate) > turn_rate_max:
+            return f"yaw_rate {rate:.3g} rad/s out of range"
+        fields["turn_rate_radps"] = -rate
+    if not fields:
+        return "setpoint ignores every field"
+    return RoverSetpoint(**fields)

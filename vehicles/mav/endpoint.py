@@ -1,0 +1,316 @@
+"""VehicleEndpoint: one vehicle's MAVLink 2 codec, looking like a PX4 SITL autopilot.
+
+Pure: bytes in (:meth:`VehicleEndpoint.receive`), frames out (:meth:`drain`), ground truth
+in (:meth:`update`), actuator command out (:meth:`active_command`). No sockets, no zenoh,
+no clock: every time is the simulated ``t_us`` the caller passes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from vehicles.mav import telemetry
+from vehicles.mav.commander import Commander
+from vehicles.mav.commands import decode_rover_position_target, decode_set_attitude_target
+from vehicles.mav.config import EndpointConfig
+from vehicles.mav.handlers import CommandHandlers
+from vehicles.mav.params_protocol import ParamTable
+from vehicles.mav.position_hold import rover_heading
+from vehicles.mav.signing import advance_timestamp, enable_outgoing, require_signatures
+from vehicles.mav.streams import StreamScheduler
+from vehicles.mav.types import VehicleCommand, VehicleSnapshot
+
+logger = logging.getLogger(__name__)
+SOURCES = ("bus", "udp")
+
+
+@dataclasses.dataclass
+class EndpointCounters:
+    """Frame accounting for summary.json (all counts since construction)."""
+
+    frames_received: int = 0
+    frames_handled: int = 0
+    bad_crc: int = 0
+    bad_frames: int = 0
+    truncated: int = 0
+    unknown_messages: int = 0
+    other_target: int = 0
+    rejected_setpoints: int = 0
+    rejected_commands: int = 0
+    rejected_params: int = 0
+    unsigned_refused: int = 0
+    bad_signature_refused: int = 0
+    failsafes: int = 0
+    frames_sent: int = 0
+    internal_errors: int = 0
+
+
+class _FrameSink:
+    """File-like object collecting each packed frame separately."""
+
+    def __init__(self) -> None:
+        self.frames: list[bytes] = []
+
+    def write(self, data: bytes) -> None:
+        self.frames.append(bytes(data))
+
+
+class VehicleEndpoint:
+    """MAVLink endpoint of vehicle ``config.system_id`` (see docs/mavlink.md).
+
+    Parameters
+    ----------
+    config : EndpointConfig
+        Ids, vehicle kind, home, stream rates, parameter table, signing.
+    """
+
+    def __init__(self, config: EndpointConfig) -> None:
+        self.config = config
+        self.counters = EndpointCounters()
+        self.params = ParamTable(config.params)
+        self.commander = Commander(config.vehicle_kind, self.params, config.gravity_mps2)
+        self.streams = StreamScheduler(config.stream_rates_hz)
+        self._sink = _FrameSink()
+        self._mav = mavlink.MAVLink(self._sink, config.system_id, config.component_id)
+        if config.signing.sign_outgoing:
+            enable_outgoing(self._mav, config.signing)
+        self._parsers = {}
+        for source in SOURCES:
+            parser = mavlink.MAVLink(None, 0, 0)
+            parser.robust_parsing = True
+            self._parsers[source] = parser
+        if config.signing.required:
+            require_signatures(self._parsers["udp"], config.signing)
+        self._handlers = CommandHandlers(self)
+        self._t_us = 0
+        self._failsafe_seen = False
+
+    @property
+    def system_id(self) -> int:
+        """MAVLink system id of this vehicle."""
+        return self.config.system_id
+
+    # --- frames out -----------------------------------------------------------------
+    def send(self, msg: mavlink.MAVLink_message) -> None:
+        """Pack ``msg`` (sequence number, optional signature) into the outbox."""
+        if self.config.signing.sign_outgoing:
+            advance_timestamp(self._mav, self.config.epoch_us, self._t_us)
+        self._mav.send(msg)
+        self.counters.frames_sent += 1
+
+    def statustext(self, severity: int, text: str) -> None:
+        """Queue a STATUSTEXT (text cut to the 50 characters MAVLink carries)."""
+        logger.info("sys %d statustext %d: %s", self.system_id, severity, text)
+        self.send(mavlink.MAVLink_statustext_message(severity, text[:50].encode("ascii", "replace")))
+
+    def drain(self) -> list[bytes]:
+        """Frames produced since the last call, one complete MAVLink 2 frame each."""
+        frames, self._sink.frames = self._sink.frames, []
+        return frames
+
+    # --- time and state -------------------------------------------------------------
+    def _advance(self, t_us: int) -> int:
+        t_us = int(t_us)
+        if t_us < self._t_us:
+            logger.warning("sim time went back from %d to %d us; holding", self._t_us, t_us)
+            t_us = self._t_us
+        self._t_us = t_us
+        return t_us
+
+    def _flush_events(self) -> None:
+        cmd = self.commander
+        if cmd.failsafe and not self._failsafe_seen:
+            self.counters.failsafes += 1
+        self._failsafe_seen = cmd.failsafe
+        for severity, text in cmd.events:
+            self.statustext(severity, text)
+        cmd.events.clear()
+
+    def update(self, t_us: int, snapshot: VehicleSnapshot) -> None:
+        """Advance to ``t_us`` with the newest ground truth and queue the due telemetry."""
+        t_us = self._advance(t_us)
+        self.commander.observe(t_us, snapshot)
+        self._flush_events()
+        for name in self.streams.due(t_us):
+            self.send(self.stream_message(name, t_us))
+
+    def active_command(self, t_us: int) -> VehicleCommand:
+        """Command for the physics at ``t_us`` (runs the failsafe timer first)."""
+        t_us = self._advance(t_us)
+        command = self.commander.command(t_us)
+        self._flush_events()
+        return command
+
+    def stream_message(self, name: str, t_us: int) -> mavlink.MAVLink_message:
+        """The telemetry message ``name`` (a STREAM_NAMES entry) at ``t_us``."""
+        cmd = self.commander
+        snap = cmd.snapshot or VehicleSnapshot.at_rest(gravity_mps2=self.config.gravity_mps2)
+        home = self.config.home
+        if name == "HEARTBEAT":
+            return telemetry.heartbeat(self.config.vehicle_kind, cmd.mode, cmd.armed, cmd.failsafe)
+        if name == "SYS_STATUS":
+            return telemetry.sys_status(snap)
+        if name == "EXTENDED_SYS_STATE":
+            return telemetry.extended_sys_state(cmd.landed_state())
+        if name == "ATTITUDE":
+            return telemetry.attitude(snap, t_us)
+        if name == "ATTITUDE_QUATERNION":
+            return telemetry.attitude_quaternion(snap, t_us)
+        if name == "LOCAL_POSITION_NED":
+            return telemetry.local_position_ned(snap, t_us)
+        if name == "GLOBAL_POSITION_INT":
+            return telemetry.global_position_int(snap, home, t_us)
+        if name == "HIGHRES_IMU":
+            return telemetry.highres_imu(snap, home, self.config.magnetic_field_gauss, t_us)
+        if name == "ATTITUDE_TARGET":
+            return telemetry.attitude_target(cmd.command(t_us), cmd.snapshot, t_us)
+        if name == "GPS_RAW_INT":
+            return telemetry.gps_raw_int(snap, home, t_us)
+        if name == "VFR_HUD":
+            return telemetry.vfr_hud(snap, cmd.command(t_us), home)
+        if name == "HOME_POSITION":
+            return telemetry.home_position(home, t_us)
+        raise KeyError(name)
+
+    # --- frames in ------------------------------------------------------------------
+    def receive(self, data: bytes, t_us: int, source: str) -> None:
+        """Consume one datagram / bus sample of MAVLink bytes; never raises on bad data.
+
+        Parameters
+        ----------
+        data : bytes
+            Zero or more complete frames (a trailing partial frame is dropped, counted as
+            truncated: UDP datagrams and bus samples carry whole frames).
+        t_us : int
+            Sim time of arrival, us.
+        source : str
+            "bus" (trusted) or "udp" (ground tools; signature checked when required).
+        """
+        if source not in SOURCES:
+            raise ValueError(f"source must be one of {SOURCES}, not {source!r}")
+        t_us = self._advance(t_us)
+        parser = self._parsers[source]
+        try:
+            messages = parser.parse_buffer(bytes(data)) or []
+        except Exception:  # pymavlink raises odd errors on pathological input
+            logger.exception("parser failure on %d bytes", len(data))
+            messages = []
+            self.counters.internal_errors += 1
+        if parser.buf_len() > 0:
+            self.counters.truncated += 1
+        parser.buf, parser.buf_index = bytearray(), 0
+        parser.expected_length = mavlink.HEADER_LEN_V1 + 2
+        for msg in messages:
+            self._dispatch(msg, t_us)
+        self._flush_events()
+
+    def _dispatch(self, msg: mavlink.MAVLink_message, t_us: int) -> None:
+        kind = msg.get_type()
+        if kind == "BAD_DATA":
+            reason = str(getattr(msg, "reason", ""))
+            if "CRC" in reason:
+                self.counters.bad_crc += 1
+            elif "signature" in reason:
+                data = bytes(msg.data)
+                signed = len(data) > 2 and data[0] == 0xFD and data[2] & 0x01
+                if signed:
+                    self.counters.bad_signature_refused += 1
+                else:
+                    self.counters.unsigned_refused += 1
+            else:
+                self.counters.bad_frames += 1
+            return
+        self.counters.frames_received += 1
+        if kind.startswith("UNKNOWN"):
+            self.counters.unknown_messages += 1
+            return
+        try:
+            handled = self._handle(msg, kind, t_us)
+        except Exception:  # a handler bug must not take the vehicle down
+            logger.exception("handler failure on %s", kind)
+            self.counters.internal_errors += 1
+            return
+        if handled:
+            self.counters.frames_handled += 1
+
+    def _targets_me(self, target_system: int, target_component: int, broadcast_ok: bool) -> bool:
+        system_ok = target_system == self.system_id or (broadcast_ok and target_system == 0)
+        ok = system_ok and target_component in (0, self.config.component_id)
+        if not ok:
+            self.counters.other_target += 1
+        return ok
+
+    def _handle(self, msg: mavlink.MAVLink_message, kind: str, t_us: int) -> bool:
+        if kind in ("COMMAND_LONG", "COMMAND_INT"):
+            broadcast = msg.command in (mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
+                                        mavlink.MAV_CMD_REQUEST_PROTOCOL_VERSION)
+            if self._targets_me(msg.target_system, msg.target_component, broadcast):
+                self._handlers.command(msg, t_us)
+                return True
+            return False
+        if kind == "SET_ATTITUDE_TARGET":
+            if not self._targets_me(msg.target_system, msg.target_component, True):
+                return False
+            return self._attitude_target(msg, t_us)
+        if kind == "SET_POSITION_TARGET_LOCAL_NED":
+            if not self._targets_me(msg.target_system, msg.target_component, True):
+                return False
+            return self._position_target(msg, t_us)
+        if kind == "SET_MODE":
+            if msg.target_system != self.system_id:
+                self.counters.other_target += 1
+                return False
+            self._handlers.set_mode(msg.base_mode, msg.custom_mode, t_us)
+            return True
+        if kind in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET", "MISSION_REQUEST_LIST"):
+            if not self._targets_me(msg.target_system, msg.target_component, False):
+                return False
+            self._handlers.param_or_mission(msg, kind)
+            return True
+        if kind == "PING":
+            if msg.target_system == 0:
+                self.send(mavlink.MAVLink_ping_message(msg.time_usec, msg.seq,
+                                                       msg.get_srcSystem(), msg.get_srcComponent()))
+            return True
+        if kind == "TIMESYNC":
+            if msg.tc1 == 0:
+                self.send(mavlink.MAVLink_timesync_message(int(t_us) * 1000, msg.ts1))
+            return True
+        return kind == "HEARTBEAT"
+
+    def _refuse_setpoint(self, kind: str, reason: str) -> bool:
+        self.counters.rejected_setpoints += 1
+        self.statustext(mavlink.MAV_SEVERITY_WARNING, f"{kind[:14]} refused: {reason}")
+        return False
+
+    def _attitude_target(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
+        if self.config.vehicle_kind != "quadrotor":
+            return self._refuse_setpoint("SET_ATT_TARGET", "not a multicopter")
+        p = self.params.get
+        result = decode_set_attitude_target(msg, math.radians(p("MPC_TILTMAX_AIR")),
+                                            math.radians(p("MC_YAWRATE_MAX")))
+        if isinstance(result, str):
+            return self._refuse_setpoint("SET_ATT_TARGET", result)
+        self.commander.accept_attitude(t_us, result)
+        return True
+
+    def _position_target(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
+        if self.config.vehicle_kind != "rover":
+            return self._refuse_setpoint("SET_POS_TARGET", "use SET_ATTITUDE_TARGET")
+        snap = self.commander.snapshot
+        heading = 0.0 if snap is None else rover_heading(snap)
+        p = self.params.get
+        result = decode_rover_position_target(msg, heading, p("GND_MAX_ACC"),
+                                              math.radians(p("GND_MAX_YAWRATE")))
+        if isinstance(result, str):
+            return self._refuse_setpoint("SET_POS_TARGET", result)
+        self.commander.accept_rover(t_us, result)
+        return True
+
+    def counters_dict(self) -> dict[str, int]:
+        """Counters as a plain dict (summary.json)."""
+        return dataclasses.asdict(self.counters)

@@ -1,0 +1,110 @@
+"""Data crossing the MAVLink endpoint: vehicle snapshots in, commands out (ENU/FLU)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from vehicles.mav.px4_modes import FlightMode
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleSnapshot:
+    """Ground-truth vehicle state the endpoint reports as telemetry.
+
+    Attributes
+    ----------
+    position_m : ndarray
+        Position of the body origin, m, world ENU, shape (3,).
+    velocity_mps : ndarray
+        Velocity, m/s, world ENU, shape (3,).
+    attitude_q : ndarray
+        Unit quaternion (w, x, y, z) rotating body FLU into world ENU, shape (4,).
+    angular_rate_radps : ndarray
+        Body angular rate, rad/s, body FLU, shape (3,).
+    specific_force_mps2 : ndarray
+        Accelerometer reading (acceleration minus gravity), m/s^2, body FLU, shape (3,);
+        (0, 0, +9.81) at rest.
+    landed : bool
+        Whether the vehicle rests on the ground (drives EXTENDED_SYS_STATE).
+    battery_voltage_v, battery_current_a : float
+        Battery voltage, V, and current, A; NaN when not modeled.
+    battery_remaining : float
+        Remaining charge as a fraction in [0, 1]; NaN when not modeled.
+    """
+
+    position_m: np.ndarray
+    velocity_mps: np.ndarray
+    attitude_q: np.ndarray
+    angular_rate_radps: np.ndarray
+    specific_force_mps2: np.ndarray
+    landed: bool = True
+    battery_voltage_v: float = math.nan
+    battery_current_a: float = math.nan
+    battery_remaining: float = math.nan
+
+    def __post_init__(self) -> None:
+        for name, size in (("position_m", 3), ("velocity_mps", 3), ("attitude_q", 4),
+                           ("angular_rate_radps", 3), ("specific_force_mps2", 3)):
+            value = np.asarray(getattr(self, name), dtype=float)
+            if value.shape != (size,) or not np.all(np.isfinite(value)):
+                raise ValueError(f"VehicleSnapshot.{name} must be finite with shape ({size},),"
+                                 f" got {value!r}")
+            object.__setattr__(self, name, value)
+        norm = float(np.linalg.norm(self.attitude_q))
+        if abs(norm - 1.0) > 1e-3:
+            raise ValueError(f"VehicleSnapshot.attitude_q must be a unit quaternion (|q| = {norm})")
+
+    @classmethod
+    def at_rest(cls, position_m: np.ndarray | None = None, yaw_rad: float = 0.0,
+                gravity_mps2: float = 9.81) -> "VehicleSnapshot":
+        """A vehicle standing still and level on the ground, heading ``yaw_rad`` (ENU)."""
+        p = np.zeros(3) if position_m is None else np.asarray(position_m, dtype=float)
+        q = np.array([math.cos(yaw_rad / 2), 0.0, 0.0, math.sin(yaw_rad / 2)])
+        return cls(p, np.zeros(3), q, np.zeros(3), np.array([0.0, 0.0, gravity_mps2]))
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleCommand:
+    """What the vehicle's low-level controller should track now (ENU/FLU).
+
+    The quadrotor fields are what the AscTec FCU takes (Section 2.6.1): roll, pitch,
+    yaw rate and collective thrust. The rover fields are the inputs of the unicycle
+    (3.3): forward acceleration ``a_i`` and turn rate ``omega_i``.
+
+    Attributes
+    ----------
+    armed : bool
+        Motors may spin; when False every actuation field is zero.
+    mode : FlightMode
+        Current PX4 flight mode.
+    failsafe : bool
+        True after the offboard setpoint-loss failsafe fired (until a new mode is set).
+    roll_rad, pitch_rad : float
+        z-y-x Euler roll and pitch of body FLU w.r.t. world ENU, rad (positive pitch tilts
+        the thrust forward).
+    yaw_rate_radps : float
+        Body yaw rate about FLU z (up), rad/s, counter-clockwise seen from above.
+    thrust_normalized : float
+        Collective thrust in [0, 1].
+    forward_accel_mps2 : float
+        Rover forward acceleration ``a_i`` of (3.3), m/s^2.
+    turn_rate_radps : float
+        Rover turn rate ``omega_i`` of (3.3), rad/s, ENU (counter-clockwise).
+    yaw_rad : float
+        Heading of the commanded attitude, rad, ENU (z-x-y yaw (2.48)); informational,
+        the FCU tracks ``yaw_rate_radps``. NaN when no heading was ever commanded.
+    """
+
+    armed: bool
+    mode: FlightMode
+    failsafe: bool = False
+    roll_rad: float = 0.0
+    pitch_rad: float = 0.0
+    yaw_rate_radps: float = 0.0
+    thrust_normalized: float = 0.0
+    forward_accel_mps2: float = 0.0
+    turn_rate_radps: float = 0.0
+    yaw_rad: float = math.nan
