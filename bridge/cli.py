@@ -42,6 +42,13 @@ def _add_run(subparsers) -> None:
         metavar="KEY=VALUE",
         help="override a scenario field (seed, bus.timeout_s, <participant>.<param>, ...)",
     )
+    parser.add_argument(
+        "--external",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="do not start participant NAME here; wait for it to join (another host)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_connection_arguments(parser)
     parser.set_defaults(handler=_run)
@@ -53,6 +60,7 @@ def _run(args) -> int:
         if flag is not None:
             assignments.append(f"{key}={flag}")
     scenario = scenarios.apply_overrides(scenarios.load(args.scenario), assignments)
+    scenario = scenarios.mark_external(scenario, args.external)
     out_dir = args.out or default_out_dir(scenario)
     if out_dir.exists() and any(out_dir.iterdir()):
         print(f"skyground: {out_dir}: output folder exists and is not empty", file=sys.stderr)

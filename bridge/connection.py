@@ -14,11 +14,15 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import logging
 import socket
+import threading
 from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
 
 import zenoh
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -67,11 +71,12 @@ class ConnectionOptions:
 
     @classmethod
     def from_json(cls, data: dict) -> ConnectionOptions:
+        defaults = cls()
         return cls(
-            mode=data["mode"],
-            connect=tuple(data["connect"]),
-            listen=tuple(data["listen"]),
-            multicast_scouting=bool(data["multicast_scouting"]),
+            mode=data.get("mode", defaults.mode),
+            connect=tuple(data.get("connect", defaults.connect)),
+            listen=tuple(data.get("listen", defaults.listen)),
+            multicast_scouting=bool(data.get("multicast_scouting", defaults.multicast_scouting)),
             extra=tuple(tuple(item) for item in data.get("extra", ())),
         )
 
@@ -91,11 +96,14 @@ def hub_and_spokes(
 
     With nothing given, the hub listens on a free loopback port and the spokes connect to
     it. ``listen`` makes the hub listen there instead (so participants on other hosts can
-    join a remote coordinator). ``connect`` (a zenoh router) makes everyone connect there.
+    join a remote coordinator). ``connect`` (a zenoh router) makes everyone a client of
+    that router.
     """
     if connect:
-        hub = ConnectionOptions(connect=tuple(connect), listen=tuple(listen) or ("tcp/127.0.0.1:0",))
-        return hub, ConnectionOptions(connect=tuple(connect))
+        # A zenoh router does not route between peers (it expects them to reach each
+        # other directly); clients it does route for. Behind a router everyone is a client.
+        router = ConnectionOptions(mode="client", connect=tuple(connect), listen=())
+        return router, router
     endpoints = tuple(listen) or (free_loopback_endpoint(),)
     hub = ConnectionOptions(listen=endpoints)
     spoke = ConnectionOptions(connect=tuple(_reachable(e) for e in endpoints))
@@ -114,7 +122,33 @@ def open_session(options: ConnectionOptions) -> Iterator[zenoh.Session]:
     try:
         yield session
     finally:
-        session.close()
+        _close(session)
+
+
+CLOSE_WAIT_S = 2.0
+
+
+def _close(session: zenoh.Session) -> None:
+    """Close ``session``, waiting at most :data:`CLOSE_WAIT_S`.
+
+    After a network cut zenoh's close waits ~10 s for the dead link and then raises; a run
+    that has already failed must not hang on it, so the close goes on in the background.
+    """
+    errors: list[Exception] = []
+
+    def close() -> None:
+        try:
+            session.close()
+        except zenoh.ZError as exc:
+            errors.append(exc)
+
+    closer = threading.Thread(target=close, name="zenoh-close", daemon=True)
+    closer.start()
+    closer.join(CLOSE_WAIT_S)
+    if closer.is_alive():
+        log.warning("zenoh session still closing after %.0f s; not waiting", CLOSE_WAIT_S)
+    elif errors:
+        log.warning("zenoh session did not close cleanly: %s", errors[0])
 
 
 def direct(callback):

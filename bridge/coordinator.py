@@ -21,13 +21,12 @@ import zenoh
 from bridge.connection import direct
 
 from bridge.schemas.clock import (
-    Done,
     JoinReply,
     JoinRequest,
     SchemaError,
-    SenderBlock,
-    Tick,
     TickKind,
+    decode_done,
+    encode_tick,
 )
 from bridge.schemas.keys import RunKeys
 
@@ -173,7 +172,7 @@ class Coordinator:
         return self.result
 
     def _loop(self, start: float, loop_start: float) -> None:
-        blocks: tuple[SenderBlock, ...] = ()
+        blocks: list[tuple[str, int, bytes]] = []
         step = 0
         last_progress = 0.0
         while True:
@@ -185,18 +184,15 @@ class Coordinator:
             if stopping:
                 self.result.loop_wall_s = time.monotonic() - loop_start
             kind = TickKind.STOP if stopping else TickKind.STEP
-            tick = Tick(step, step * self.step_us, kind, blocks).encode()
+            tick = encode_tick(step, step * self.step_us, kind, blocks)
             self._tick_pub.put(tick)
             dones = self._collect(step, tick, stopping)
             if stopping:
-                self.result.summaries = {name: dones[name].summary for name in self.expected}
+                self.result.summaries = {name: dones[name][3] for name in self.expected}
                 self.result.stopped_by_user = self.steps is None or step < self.steps
                 return
-            blocks = tuple(
-                SenderBlock(name, dones[name].n_messages, dones[name].block)
-                for name in self.expected
-                if dones[name].n_messages
-            )
+            # sorted by sender name (self.expected is sorted), each in publication order
+            blocks = [(name, dones[name][0], dones[name][1]) for name in self.expected if dones[name][0]]
             step += 1
             self.result.steps = step
             now = time.monotonic()
@@ -230,9 +226,10 @@ class Coordinator:
             time.sleep(0.05)
         return f"participant {name!r} left the bus"
 
-    def _collect(self, step: int, tick: bytes, stopping: bool) -> dict[str, Done]:
+    def _collect(self, step: int, tick: bytes, stopping: bool) -> dict[str, tuple]:
+        """Wait for every done of ``step``: name -> (n_messages, block, final, summary)."""
         pending = set(self.expected)
-        dones: dict[str, Done] = {}
+        dones: dict[str, tuple] = {}
         started = last_sent = time.monotonic()
         events = self._events
         while pending:
@@ -260,11 +257,11 @@ class Coordinator:
             if name not in pending:
                 continue  # a repeated done, or a stranger's
             try:
-                done = Done.decode(data)
+                done_step, n_messages, block, final, summary = decode_done(data)
             except SchemaError as exc:
                 raise CoordinatorError(f"participant {name!r} sent a bad done: {exc}", step) from exc
-            if done.step != step or done.final != stopping:
+            if done_step != step or final != stopping:
                 continue  # a late repeat of an earlier step
-            dones[name] = done
+            dones[name] = (n_messages, block, final, summary)
             pending.discard(name)
         return dones

@@ -72,7 +72,10 @@ class _Children:
             stdin=subprocess.PIPE,
             stdout=log_file,
             stderr=log_file,
-            start_new_session=True,  # Ctrl-C reaches the launcher only; it stops them
+            # Own process group: a terminal's Ctrl-C reaches the launcher only, which stops
+            # them. Not a new session: with CFS autogroup each session is scheduled as its
+            # own group, which measurably slows the lockstep round trip.
+            process_group=0,
         )
         assert proc.stdin is not None
         proc.stdin.write(config.to_json().encode())
@@ -243,13 +246,17 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
         except KeyboardInterrupt:
             error = "interrupted"
             result = coordinator.result
+        except BaseException as exc:  # recorded in summary.json, then re-raised
+            error = f"internal error in the launcher: {exc!r}"
+            result = coordinator.result
+            raise
         finally:
             signal.signal(signal.SIGINT, previous)
             if bar:
                 bar.close()
             children.stop_all(GRACE_S if error is None else 0.5)
-    summary = _summary(scenario, result, error)
-    write_summary(out_dir, summary)
+            summary = _summary(scenario, result, error)
+            write_summary(out_dir, summary)  # before the session closes, which may stall
     if error:
         for name in children.procs:
             tail = children.log_tail(name, out_dir)
@@ -261,7 +268,9 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
 def _announce_external(config: RunnerConfig, out_dir: Path) -> None:
     """Write the config an external participant needs and say how to start it."""
     path = out_dir / "logs" / f"{config.name}.config.json"
-    path.write_text(config.to_json())
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(config.to_json())
+    tmp.replace(path)  # a watcher never reads it half-written
     log.warning(
         "waiting for external participant %s: start it with "
         "`python -m bridge.runner --config %s --connect <this coordinator's endpoint> "

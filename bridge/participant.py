@@ -24,7 +24,7 @@ import logging
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 import zenoh
@@ -45,8 +45,7 @@ def participant_seed(seed: int, name: str) -> np.random.SeedSequence:
     return np.random.SeedSequence(entropy=seed, spawn_key=(int.from_bytes(digest[:8], "little"),))
 
 
-@dataclass(frozen=True)
-class StepInfo:
+class StepInfo(NamedTuple):
     """Where the run is.
 
     Attributes
@@ -154,6 +153,8 @@ class ParticipantContext:
 
     def take_outbox(self) -> tuple[int, bytes, list[tuple[int, str, bytes]]]:
         """Remove and return what was published since the last call (count, block, raw)."""
+        if not self._outbox:
+            return 0, b"", []
         outbox, self._outbox = self._outbox, []
         return len(outbox), encode_messages(outbox), outbox
 

@@ -30,7 +30,15 @@ from bridge.participant import (
     expand_keys,
     jsonable,
 )
-from bridge.schemas.clock import Done, JoinReply, JoinRequest, SchemaError, Tick, TickKind
+from bridge.schemas.clock import (
+    JoinReply,
+    JoinRequest,
+    SchemaError,
+    TickKind,
+    block_messages,
+    decode_tick,
+    encode_done,
+)
 from bridge.schemas.keys import RunKeys
 
 log = logging.getLogger(__name__)
@@ -163,6 +171,7 @@ def _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, m
     expected = 0
     last_done: bytes | None = None
     wait_s = config.join_timeout_s  # the first tick waits for everyone to join
+    step_us = config.step_us
     while True:
         try:
             raw = ticks.get(timeout=wait_s)
@@ -172,26 +181,25 @@ def _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, m
             ) from None
         wait_s = config.timeout_s
         try:
-            tick = Tick.decode(raw)
+            step, t_us, kind, blocks = decode_tick(raw)
+            inbox = inbox_filter.select(block_messages(blocks)) if blocks else []
         except SchemaError as exc:
             raise RunAborted(f"bad tick: {exc}") from exc
-        if tick.step < expected:
-            if last_done is not None and tick.step == expected - 1:
+        if step < expected:
+            if last_done is not None and step == expected - 1:
                 done_pub.put(last_done)  # the coordinator missed our done: say it again
             continue
-        if tick.step > expected:
-            raise RunAborted(f"tick {tick.step} arrived while expecting {expected}")
-        inbox = inbox_filter.select(tick.messages())
-        if tick.kind == TickKind.STOP:
-            summary = jsonable(
-                participant.finish(StepInfo(tick.step, tick.t_us, config.step_us), inbox)
-            )
-            n, block, outbox = context.take_outbox()
-            done_pub.put(Done(tick.step, n, block, final=True, summary=summary).encode())
+        if step > expected:
+            raise RunAborted(f"tick {step} arrived while expecting {expected}")
+        info = StepInfo(step, t_us, step_us)
+        if kind == TickKind.STOP:
+            summary = jsonable(participant.finish(info, inbox))
+            n, block, _ = context.take_outbox()
+            done_pub.put(encode_done(step, n, block, final=True, summary=summary))
             return
-        participant.step(StepInfo(tick.step, tick.t_us, config.step_us), inbox)
+        participant.step(info, inbox)
         n, block, outbox = context.take_outbox()
-        last_done = Done(tick.step, n, block).encode()
+        last_done = encode_done(step, n, block)
         done_pub.put(last_done)
         if mirror is not None and outbox:
             mirror.put(outbox)
@@ -221,7 +229,10 @@ def main(argv: list[str] | None = None) -> int:
     text = Path(args.config).read_text() if args.config else sys.stdin.read()
     config = RunnerConfig.from_json(text)
     if args.connect:
-        options = ConnectionOptions(connect=tuple(args.connect), listen=())
+        # keep the run's mode: peer to a remote coordinator, client behind a router
+        options = replace(
+            ConnectionOptions.from_json(config.connection), connect=tuple(args.connect), listen=()
+        )
         config = replace(config, connection=options.to_json())
     if args.out_dir:
         Path(args.out_dir).mkdir(parents=True, exist_ok=True)

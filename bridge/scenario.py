@@ -297,6 +297,19 @@ def apply_overrides(scenario: Scenario, assignments: list[str]) -> Scenario:
     return check_values(scenario)
 
 
+def mark_external(scenario: Scenario, names: list[str]) -> Scenario:
+    """Mark participants ``names`` as started elsewhere (``--external``)."""
+    known = {p.name for p in scenario.participants}
+    for name in names:
+        if name not in known:
+            raise ScenarioError(
+                f"{scenario.source}: --external {name}: no such participant "
+                f"(one of {', '.join(sorted(known))})"
+            )
+    specs = tuple(replace(p, external=p.external or p.name in names) for p in scenario.participants)
+    return replace(scenario, participants=specs)
+
+
 def _set_nested(params: dict, path: list[str], value: Any) -> dict:
     head, rest = path[0], path[1:]
     if rest:

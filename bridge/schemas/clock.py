@@ -119,33 +119,42 @@ class Done:
     summary: dict = field(default_factory=dict)
 
     def encode(self) -> bytes:
-        summary = json.dumps(self.summary, sort_keys=True).encode() if self.final else b""
-        header = _DONE_HEADER.pack(
-            VERSION, int(self.final), self.step, self.n_messages, len(self.block), len(summary)
-        )
-        return b"".join((header, self.block, summary))
+        return encode_done(self.step, self.n_messages, self.block, self.final, self.summary)
 
     @classmethod
     def decode(cls, data: bytes) -> Done:
+        step, n_messages, block, final, summary = decode_done(data)
+        return cls(step, n_messages, block, final, summary)
+
+
+def encode_done(
+    step: int, n_messages: int, block: bytes, final: bool = False, summary: dict | None = None
+) -> bytes:
+    """Encode a done (the hot-path form of :meth:`Done.encode`)."""
+    text = json.dumps(summary or {}, sort_keys=True).encode() if final else b""
+    header = _DONE_HEADER.pack(VERSION, int(final), step, n_messages, len(block), len(text))
+    return b"".join((header, block, text))
+
+
+def decode_done(data: bytes) -> tuple[int, int, bytes, bool, dict]:
+    """Decode a done into ``(step, n_messages, block, final, summary)``."""
+    try:
+        version, final, step, n_messages, block_len, summary_len = _DONE_HEADER.unpack_from(data)
+    except struct.error as exc:
+        raise SchemaError(f"malformed done: {exc}") from exc
+    if version != VERSION:
+        raise SchemaError(f"done has schema version {version}, expected {VERSION}")
+    start = _DONE_HEADER.size
+    if len(data) != start + block_len + summary_len:
+        raise SchemaError("done length does not match its header")
+    block = data[start : start + block_len]
+    summary = {}
+    if summary_len:
         try:
-            version, final, step, n_messages, block_len, summary_len = _DONE_HEADER.unpack_from(
-                data
-            )
-        except struct.error as exc:
-            raise SchemaError(f"malformed done: {exc}") from exc
-        if version != VERSION:
-            raise SchemaError(f"done has schema version {version}, expected {VERSION}")
-        start = _DONE_HEADER.size
-        if len(data) != start + block_len + summary_len:
-            raise SchemaError("done length does not match its header")
-        block = data[start : start + block_len]
-        summary = {}
-        if summary_len:
-            try:
-                summary = json.loads(data[start + block_len :])
-            except ValueError as exc:
-                raise SchemaError(f"malformed summary in done: {exc}") from exc
-        return cls(step, n_messages, block, bool(final), summary)
+            summary = json.loads(data[start + block_len :])
+        except ValueError as exc:
+            raise SchemaError(f"malformed summary in done: {exc}") from exc
+    return step, n_messages, block, bool(final), summary
 
 
 @dataclass(frozen=True)
@@ -179,45 +188,19 @@ class Tick:
     blocks: tuple[SenderBlock, ...] = ()
 
     def encode(self) -> bytes:
-        parts = [_TICK_HEADER.pack(VERSION, int(self.kind), self.step, self.t_us, len(self.blocks))]
-        for item in self.blocks:
-            name = item.sender.encode()
-            parts.append(_SENDER_HEADER.pack(len(name), item.n_messages, len(item.block)))
-            parts.append(name)
-            parts.append(item.block)
-        return b"".join(parts)
+        return encode_tick(
+            self.step, self.t_us, self.kind, [(b.sender, b.n_messages, b.block) for b in self.blocks]
+        )
 
     @classmethod
     def decode(cls, data: bytes) -> Tick:
-        view = memoryview(data)
-        try:
-            version, kind, step, t_us, n_senders = _TICK_HEADER.unpack_from(view)
-            if version != VERSION:
-                raise SchemaError(f"tick has schema version {version}, expected {VERSION}")
-            offset = _TICK_HEADER.size
-            blocks = []
-            for _ in range(n_senders):
-                name_len, n_messages, block_len = _SENDER_HEADER.unpack_from(view, offset)
-                offset += _SENDER_HEADER.size
-                name = bytes(view[offset : offset + name_len]).decode()
-                offset += name_len
-                block = bytes(view[offset : offset + block_len])
-                offset += block_len
-                blocks.append(SenderBlock(name, n_messages, block))
-            if offset != len(view):
-                raise SchemaError("tick length does not match its contents")
-            return cls(step, t_us, TickKind(kind), tuple(blocks))
-        except (struct.error, UnicodeDecodeError, ValueError) as exc:
-            if isinstance(exc, SchemaError):
-                raise
-            raise SchemaError(f"malformed tick: {exc}") from exc
+        step, t_us, kind, raw_blocks = decode_tick(data)
+        blocks = tuple(SenderBlock(name, n, block) for name, n, block in raw_blocks)
+        return cls(step, t_us, TickKind(kind), blocks)
 
     def messages(self) -> list[Message]:
         """All carried messages, in delivery order."""
-        out: list[Message] = []
-        for item in self.blocks:
-            out.extend(decode_messages(item.sender, item.block, item.n_messages))
-        return out
+        return block_messages([(b.sender, b.n_messages, b.block) for b in self.blocks])
 
 
 @dataclass(frozen=True)
@@ -279,3 +262,47 @@ class JoinReply:
             return cls(bool(raw["accepted"]), str(raw.get("reason", "")))
         except (ValueError, KeyError, TypeError) as exc:
             raise SchemaError(f"malformed join reply: {exc}") from exc
+
+
+def encode_tick(step: int, t_us: int, kind: int, blocks: list[tuple[str, int, bytes]]) -> bytes:
+    """Encode a tick from ``(sender, n_messages, block)`` triples (hot-path form)."""
+    parts = [_TICK_HEADER.pack(VERSION, int(kind), step, t_us, len(blocks))]
+    for sender, n_messages, block in blocks:
+        name = sender.encode()
+        parts.append(_SENDER_HEADER.pack(len(name), n_messages, len(block)))
+        parts.append(name)
+        parts.append(block)
+    return b"".join(parts)
+
+
+def decode_tick(data: bytes) -> tuple[int, int, int, list[tuple[str, int, bytes]]]:
+    """Decode a tick into ``(step, t_us, kind, [(sender, n_messages, block), ...])``."""
+    view = memoryview(data)
+    try:
+        version, kind, step, t_us, n_senders = _TICK_HEADER.unpack_from(view)
+        if version != VERSION:
+            raise SchemaError(f"tick has schema version {version}, expected {VERSION}")
+        if kind not in (TickKind.STEP, TickKind.STOP):
+            raise SchemaError(f"tick has unknown kind {kind}")
+        offset = _TICK_HEADER.size
+        blocks = []
+        for _ in range(n_senders):
+            name_len, n_messages, block_len = _SENDER_HEADER.unpack_from(view, offset)
+            offset += _SENDER_HEADER.size
+            name = bytes(view[offset : offset + name_len]).decode()
+            offset += name_len
+            blocks.append((name, n_messages, bytes(view[offset : offset + block_len])))
+            offset += block_len
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise SchemaError(f"malformed tick: {exc}") from exc
+    if offset != len(view):
+        raise SchemaError("tick length does not match its contents")
+    return step, t_us, kind, blocks
+
+
+def block_messages(blocks: list[tuple[str, int, bytes]]) -> list[Message]:
+    """All messages of decoded tick blocks, in delivery order."""
+    out: list[Message] = []
+    for sender, n_messages, block in blocks:
+        out.extend(decode_messages(sender, block, n_messages))
+    return out

@@ -1,0 +1,96 @@
+# skyground across containers (or hosts): a zenoh router, the coordinator, and the
+# participants that run outside the coordinator's container.
+#
+#   docker compose -f docker/docker-compose.yml up --build --exit-code-from coordinator
+#   docker compose -f docker/docker-compose.yml cp coordinator:/runs/pingpong ./runs/
+#   docker compose -f docker/docker-compose.yml down -v   # before the next run
+#
+# The coordinator runs the pingpong scenario with charlie and delta marked external: its
+# launcher spawns alpha and bravo in its own container, writes
+# /runs/pingpong/logs/<name>.config.json for the others and waits for them to join
+# (bus.join_timeout_s). The charlie and delta services wait for their config on the
+# shared `runs` volume and join through the router. On a real second host, copy that
+# config file over and run the same `python -m bridge.runner ...` command with
+# --connect tcp/<docker-host-ip>:7447 (the router's published port). See docs/multihost.md.
+name: skyground
+
+x-skyground: &skyground
+  image: skyground:0.1.0
+  # Every skyground service names the build, so none of them tries to pull the image
+  # (the second and third builds are cache hits).
+  build:
+    context: ..
+    dockerfile: docker/Dockerfile
+  init: true  # signals reach python, zombies are reaped
+  environment:
+    SKYGROUND_LOG: INFO
+  volumes:
+    - runs:/runs
+
+x-participant: &participant
+  <<: *skyground
+  depends_on:
+    - router
+    - coordinator
+  # sh -c SCRIPT NAME FILE ARGV...: wait until FILE (the config the launcher writes) is
+  # there, then exec ARGV (the participant runner).
+  entrypoint:
+    - sh
+    - -c
+    - 'until [ -s "$$1" ]; do sleep 0.5; done; shift; exec "$$@"'
+    - wait-for-config
+
+services:
+  router:
+    image: eclipse/zenoh:1.10.2  # same zenoh release as the eclipse-zenoh Python package
+    init: true
+    command: ["-c", "/etc/zenoh/zenohd.json5"]
+    volumes:
+      - ./zenohd.json5:/etc/zenoh/zenohd.json5:ro
+    ports:
+      - "7447:7447"  # participants on other hosts connect to tcp/<docker-host>:7447
+
+  coordinator:
+    <<: *skyground
+    depends_on:
+      - router
+    command:
+      - skyground
+      - run
+      - /opt/skyground/scenarios/pingpong-split.toml
+      - --connect
+      - tcp/router:7447
+      - --out
+      - /runs/pingpong
+      - --no-progress
+
+  charlie:
+    <<: *participant
+    command:
+      - /runs/pingpong/logs/charlie.config.json
+      - python
+      - -m
+      - bridge.runner
+      - --config
+      - /runs/pingpong/logs/charlie.config.json
+      - --connect
+      - tcp/router:7447
+      - --out-dir
+      - /runs/pingpong
+
+  delta:
+    <<: *participant
+    command:
+      - /runs/pingpong/logs/delta.config.json
+      - python
+      - -m
+      - bridge.runner
+      - --config
+      - /runs/pingpong/logs/delta.config.json
+      - --connect
+      - tcp/router:7447
+      - --out-dir
+      - /runs/pingpong
+
+volumes:
+  runs:

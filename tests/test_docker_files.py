@@ -1,0 +1,292 @@
+"""docker/ checked without a Docker engine: every name the files use must exist.
+
+The compose file, Dockerfile and zenohd config are parsed and cross-checked against the
+repository and the real CLI: files copied or mounted exist, commands name real modules,
+subcommands, options and scenarios, ports agree, and the external participants of the
+coordinator's scenario are exactly the participant services.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.metadata
+import importlib.util
+import json
+import re
+import shlex
+import subprocess
+import time
+import tomllib
+from pathlib import Path, PurePosixPath
+
+import pytest
+import zenoh
+
+from bridge import runner
+from bridge import scenario as scenarios
+from bridge.cli import build_parser
+from conftest import REPO, run_cli
+
+yaml = pytest.importorskip("yaml")
+
+DOCKER = REPO / "docker"
+COMPOSE = DOCKER / "docker-compose.yml"
+DOCKERFILE = DOCKER / "Dockerfile"
+ZENOHD = DOCKER / "zenohd.json5"
+
+
+@pytest.fixture(scope="module")
+def compose() -> dict:
+    return yaml.safe_load(COMPOSE.read_text())
+
+
+@pytest.fixture(scope="module")
+def dockerfile() -> list[tuple[str, str]]:
+    """(instruction, arguments) pairs, continuation lines joined, comments dropped."""
+    text = re.sub(r"\\\n", " ", DOCKERFILE.read_text())
+    lines = [line.strip() for line in text.splitlines()]
+    return [tuple(line.split(None, 1)) for line in lines if line and not line.startswith("#")]
+
+
+def _services(compose: dict) -> dict:
+    return compose["services"]
+
+
+def _image_workdir_paths(dockerfile) -> dict[str, Path]:
+    """Image path -> repository path for every COPY (sources relative to the context)."""
+    context = (DOCKER / ".." ).resolve()  # compose: build.context = ".."
+    workdir = PurePosixPath("/")
+    mapping = {}
+    for instruction, args in dockerfile:
+        if instruction == "WORKDIR":
+            workdir = workdir / args
+        elif instruction == "COPY":
+            *sources, dest = shlex.split(args)
+            assert not any(s.startswith("--from") for s in sources)
+            target = workdir / dest
+            for source in sources:
+                src = context / source
+                if dest.endswith("/") and len(sources) > 1:
+                    mapping[str(target / Path(source).name)] = src
+                else:
+                    mapping[str(target)] = src
+    return mapping
+
+
+def _skyground_services(compose: dict) -> dict:
+    return {name: s for name, s in _services(compose).items() if s.get("image", "").startswith("skyground")}
+
+
+def _argv(service: dict) -> list[str]:
+    """The argv a participant service execs after its wait-for-config entrypoint."""
+    command = service["command"]
+    return command[1:] if service.get("entrypoint") else command
+
+
+# -- Dockerfile --------------------------------------------------------------------------
+
+
+def test_dockerfile_base_image_and_copy_sources_exist(dockerfile):
+    assert dockerfile[0] == ("FROM", "python:3.11-slim")
+    copies = [args for instruction, args in dockerfile if instruction == "COPY"]
+    assert copies, "the Dockerfile copies nothing"
+    for args in copies:
+        for source in shlex.split(args)[:-1]:
+            assert (REPO / source).exists(), f"COPY source {source} does not exist"
+
+
+def test_dockerfile_copies_everything_pip_install_needs(dockerfile):
+    """pyproject's packages and its readme must be in the image before `pip install .`."""
+    project = tomllib.loads((REPO / "pyproject.toml").read_text())
+    mapping = _image_workdir_paths(dockerfile)
+    copied = {src.resolve() for src in mapping.values()}
+    needed = {REPO / "pyproject.toml", REPO / project["project"]["readme"]}
+    needed |= {REPO / pattern.rstrip("*") for pattern in project["tool"]["setuptools"]["packages"]["find"]["include"]}
+    assert needed <= copied, f"not copied: {sorted(str(p) for p in needed - copied)}"
+    instructions = [i for i, _ in dockerfile]
+    install = next(n for n, (i, a) in enumerate(dockerfile) if i == "RUN" and "pip install ." in a)
+    last_package_copy = max(
+        n for n, (i, a) in enumerate(dockerfile)
+        if i == "COPY" and any(p.name in a for p in needed)
+    )
+    assert last_package_copy < install, "pip install runs before the sources are copied"
+    assert instructions.count("FROM") == 1
+
+
+def test_dockerignore_keeps_what_the_dockerfile_copies(dockerfile):
+    ignore = (DOCKER / "Dockerfile.dockerignore").read_text().splitlines()
+    allowed = {line[1:].rstrip("/") for line in ignore if line.startswith("!")}
+    for instruction, args in dockerfile:
+        if instruction == "COPY":
+            for source in shlex.split(args)[:-1]:
+                assert source.rstrip("/") in allowed, f"{source} is copied but excluded from the context"
+
+
+# -- compose ------------------------------------------------------------------------------
+
+
+def test_compose_builds_from_this_dockerfile(compose):
+    for name, service in _skyground_services(compose).items():
+        build = service["build"]
+        context = (DOCKER / build["context"]).resolve()
+        assert context == REPO, f"{name}: build context {context} is not the repository"
+        assert (context / build["dockerfile"]).resolve() == DOCKERFILE.resolve()
+
+
+def test_router_service_uses_zenohd_config_and_matching_zenoh(compose):
+    router = _services(compose)["router"]
+    image, _, tag = router["image"].partition(":")
+    assert image == "eclipse/zenoh"
+    # zenoh's wire protocol is only promised within a release line: match the Python package
+    installed = importlib.metadata.version("eclipse-zenoh")
+    assert tag.split(".")[:2] == installed.split(".")[:2], (tag, installed)
+    mounts = dict(volume.rsplit(":", 2)[:2] if volume.count(":") == 2 else volume.split(":")
+                  for volume in router["volumes"])
+    config_arg = router["command"][router["command"].index("-c") + 1]
+    assert config_arg in mounts.values()
+    host_file = next(h for h, c in mounts.items() if c == config_arg)
+    assert (DOCKER / host_file).resolve() == ZENOHD.resolve()
+
+
+def _router_port(compose) -> int:
+    config = zenoh.Config.from_file(str(ZENOHD))  # zenoh itself must accept the file
+    assert json.loads(config.get_json("mode")) == "router"
+    assert json.loads(config.get_json("scouting/multicast/enabled")) is False
+    (endpoint,) = json.loads(config.get_json("listen/endpoints"))
+    match = re.fullmatch(r"tcp/0\.0\.0\.0:(\d+)", endpoint)
+    assert match, f"the router must listen on every interface, not {endpoint}"
+    return int(match.group(1))
+
+
+def test_router_ports_match_zenohd_config(compose):
+    port = _router_port(compose)
+    published = [str(p).split(":") for p in _services(compose)["router"]["ports"]]
+    assert [str(port), str(port)] in published
+
+
+def _connect_endpoints(argv: list[str]) -> list[str]:
+    return [argv[i + 1] for i, a in enumerate(argv) if a == "--connect"]
+
+
+def test_every_skyground_process_connects_to_the_router_service(compose):
+    port = _router_port(compose)
+    services = _skyground_services(compose)
+    assert services
+    for name, service in services.items():
+        endpoints = _connect_endpoints(_argv(service))
+        assert endpoints == [f"tcp/router:{port}"], f"{name}: --connect {endpoints}"
+        assert "router" in service["depends_on"], f"{name} may start before the router"
+
+
+def _coordinator_args(compose) -> argparse.Namespace:
+    argv = _services(compose)["coordinator"]["command"]
+    assert argv[0] == "skyground"
+    args = build_parser().parse_args(argv[1:])  # SystemExit on a bad subcommand/option
+    assert args.command == "run"
+    return args
+
+
+def _image_path_to_repo(dockerfile, image_path: str) -> Path:
+    for dest, src in sorted(_image_workdir_paths(dockerfile).items(), key=lambda kv: -len(kv[0])):
+        if image_path == dest or image_path.startswith(dest + "/"):
+            return src / PurePosixPath(image_path).relative_to(dest)
+    raise AssertionError(f"{image_path} is not in the image")
+
+
+def _coordinator_scenario(compose, dockerfile) -> scenarios.Scenario:
+    name = _coordinator_args(compose).scenario
+    if name in scenarios.bundled_scenarios():
+        return scenarios.load(name)
+    return scenarios.load(str(_image_path_to_repo(dockerfile, name)))
+
+
+def test_coordinator_command_is_a_real_run_of_a_real_scenario(compose, dockerfile):
+    args = _coordinator_args(compose)
+    scenario = _coordinator_scenario(compose, dockerfile)
+    assert scenario.name in run_cli("list").stdout.split(), "the scenario is not bundled pingpong"
+    assert args.out is not None and str(args.out).startswith("/runs/")
+    mounts = [v.split(":")[1] for v in _services(compose)["coordinator"]["volumes"]]
+    assert "/runs" in mounts
+
+
+def test_split_scenario_is_the_bundled_one_but_for_external(compose, dockerfile):
+    """So a compose run has the digests of `skyground run pingpong` on one machine."""
+    split = _coordinator_scenario(compose, dockerfile)
+    bundled = scenarios.load(split.name)
+    strip = lambda s: [(p.name, p.module, p.params) for p in s.participants]
+    assert strip(split) == strip(bundled)
+    assert (split.seed, split.step_us, split.duration_s, split.timeout_s) == (
+        bundled.seed, bundled.step_us, bundled.duration_s, bundled.timeout_s)
+    assert any(p.external for p in split.participants)
+    assert not all(p.external for p in split.participants)
+
+
+def test_participant_services_are_exactly_the_external_participants(compose, dockerfile):
+    scenario = _coordinator_scenario(compose, dockerfile)
+    external = {p.name for p in scenario.participants if p.external}
+    out = str(_coordinator_args(compose).out)
+    services = {n: s for n, s in _skyground_services(compose).items() if n != "coordinator"}
+    started = {}
+    for name, service in services.items():
+        argv = _argv(service)
+        assert argv[:3] == ["python", "-m", "bridge.runner"], f"{name}: {argv}"
+        assert importlib.util.find_spec(argv[2]) is not None
+        options = argv[3:]
+        runner_parser_options = {"--config", "--connect", "--out-dir"}
+        assert set(options[::2]) <= runner_parser_options, f"{name}: unknown runner option"
+        config = options[options.index("--config") + 1]
+        # the file the launcher writes for that participant, on the shared volume
+        match = re.fullmatch(re.escape(out) + r"/logs/([A-Za-z0-9_-]+)\.config\.json", config)
+        assert match, f"{name}: --config {config} is not a file the coordinator writes"
+        # the entrypoint waits for that very file
+        assert service["command"][0] == config
+        assert "runs:/runs" in service["volumes"]
+        assert "coordinator" in service["depends_on"]
+        started[match.group(1)] = name
+    assert set(started) == external, "every external participant needs a service, and only those"
+
+
+def test_runner_accepts_the_participant_service_arguments(compose, monkeypatch, tmp_path):
+    """Parse each service's runner arguments with the runner's own parser."""
+    seen = []
+
+    def fake_run(config):
+        seen.append(config)
+        return 0
+
+    monkeypatch.setattr(runner, "run", fake_run)
+    monkeypatch.setattr(runner, "_die_with_parent", lambda: None)
+    config = runner.RunnerConfig(
+        run_id="r1", name="x", module="mission.pingpong", params={}, seed=1, step_us=10000,
+        out_dir="/nowhere", scenario="pingpong", participants=("x",), connection={},
+    )
+    services = {n: s for n, s in _skyground_services(compose).items() if n != "coordinator"}
+    for name, service in services.items():
+        argv = list(_argv(service)[3:])
+        file = tmp_path / f"{name}.json"
+        file.write_text(config.to_json())
+        argv[argv.index("--config") + 1] = str(file)
+        argv[argv.index("--out-dir") + 1] = str(tmp_path / name)
+        assert runner.main(argv) == 0
+    assert len(seen) == len(services)
+    assert all(c.connection["connect"] == ["tcp/router:7447"] for c in seen)
+
+
+def test_participant_entrypoint_waits_for_the_config_then_execs(compose, tmp_path):
+    """Run each service's entrypoint with sh: nothing happens until the file appears."""
+    services = {n: s for n, s in _skyground_services(compose).items() if n != "coordinator"}
+    for name, service in services.items():
+        entry = [part.replace("$$", "$") for part in service["entrypoint"]]  # compose's $ escape
+        config = tmp_path / f"{name}.config.json"
+        marker = tmp_path / f"{name}.ran"
+        proc = subprocess.Popen([*entry, str(config), "touch", str(marker)])
+        try:
+            time.sleep(1.0)
+            assert proc.poll() is None and not marker.exists(), f"{name} did not wait"
+            config.write_text("{}")
+            assert proc.wait(5) == 0
+            assert marker.exists(), f"{name} did not exec its command"
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
