@@ -92,3 +92,42 @@ def test_run_keys_are_prefixed_and_validated():
     for bad in ("", "/state", "state/", "a//b", "clock/tick"):
         with pytest.raises(ValueError):
             validate_relative_key(bad)
+
+
+finite = st.floats(-1e6, 1e6, allow_nan=False)
+vec3 = st.lists(finite, min_size=3, max_size=3)
+
+
+@given(vec3, vec3, st.booleans(), st.booleans(), st.integers(0, 255), st.one_of(st.none(), vec3))
+def test_state_round_trip(position, velocity, armed, on_ground, sysid, load):
+    import numpy as np
+
+    from bridge.schemas.state import BodyKind, BodyState
+
+    state = BodyState(
+        BodyKind.QUADROTOR, 123456, np.array(position), np.array(velocity),
+        np.array([0.5, 0.5, 0.5, 0.5]), np.array([0.1, 0.2, 0.3]), np.array([0.0, 0.0, 1.0]),
+        armed, on_ground, sysid,
+        load_position=None if load is None else np.array(load),
+        load_velocity=None if load is None else np.array(velocity),
+        load_mode=-1 if load is None else 2, cable_tension_n=1.74 if load else 0.0,
+    )
+    again = BodyState.decode(state.encode())
+    assert again.kind == state.kind and again.t_us == state.t_us
+    assert (again.armed, again.on_ground, again.system_id) == (armed, on_ground, sysid)
+    np.testing.assert_array_equal(again.position, position)
+    np.testing.assert_array_equal(again.velocity, velocity)
+    np.testing.assert_array_equal(again.attitude_q, state.attitude_q)
+    assert again.has_load == (load is not None)
+    if load is not None:
+        np.testing.assert_array_equal(again.load_position, load)
+        assert again.load_mode == 2 and again.cable_tension_n == 1.74
+
+
+def test_bad_state_is_a_schema_error():
+    from bridge.schemas.state import BodyKind, BodyState
+
+    good = BodyState(BodyKind.SENSOR, 0).encode()
+    for bad in (good[:-1], b"\x09" + good[1:], good[:1] + b"\x63" + good[2:]):
+        with pytest.raises(SchemaError):
+            BodyState.decode(bad)
