@@ -1,0 +1,154 @@
+"""MAVLink over UDP for ground tools, the way PX4 SITL offers it.
+
+For vehicle instance ``i`` (its position in ``vehicles``), like PX4 SITL:
+
+* GCS link: bound to ``bind:gcs_local_port + i``, sending to ``remote_host:gcs_remote_port``
+  (QGroundControl listens on 14550);
+* API link: bound to ``bind:api_local_port + i``, sending to
+  ``remote_host:api_remote_port + i`` (MAVSDK, MAVROS and other offboard APIs use 14540+i).
+
+Each link also answers whoever sends to it. Frames the vehicle published during step k
+(``mav/<sysid>/out``) are sent at step k+1; datagrams received by then are published on
+``mav/<sysid>/in/udp``, so the vehicle sees them at step k+2 and checks their signature
+when it requires one. UDP input is the one nondeterministic thing in a run: it is whatever
+the tools send.
+
+Parameters: ``vehicles`` (system ids), ``bind`` ("127.0.0.1"), ``remote_host``
+("127.0.0.1"), ``gcs_local_port`` (18570), ``gcs_remote_port`` (14550), ``api_local_port``
+(14580), ``api_remote_port`` (14540), ``max_peers`` (8).
+"""
+
+from __future__ import annotations
+
+import errno
+import logging
+import socket
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from bridge.participant import ParticipantContext, StepInfo
+from bridge.schemas.clock import Message
+from bridge.schemas.keys import mav_in, mav_out
+
+log = logging.getLogger(__name__)
+
+MAX_DATAGRAMS_PER_STEP = 2000  # per link; bounds a step's work under a flood
+
+
+@dataclass
+class UdpLink:
+    """One bound UDP socket of one vehicle, with the peers it answers."""
+
+    name: str
+    sock: socket.socket
+    default_peer: tuple[str, int]
+    max_peers: int
+    peers: list[tuple[str, int]] = field(default_factory=list)
+    datagrams_in: int = 0
+    bytes_in: int = 0
+    datagrams_out: int = 0
+    send_errors: int = 0
+
+    def send(self, data: bytes) -> None:
+        for peer in [self.default_peer, *self.peers]:
+            try:
+                self.sock.sendto(data, peer)
+                self.datagrams_out += 1
+            except OSError as exc:  # nobody listening, buffer full: UDP may drop
+                self.send_errors += 1
+                if exc.errno not in (errno.ECONNREFUSED, errno.EAGAIN, errno.ENOBUFS):
+                    log.debug("%s: sendto %s failed: %s", self.name, peer, exc)
+
+    def receive(self) -> list[bytes]:
+        datagrams = []
+        for _ in range(MAX_DATAGRAMS_PER_STEP):
+            try:
+                data, peer = self.sock.recvfrom(65535)
+            except BlockingIOError:
+                break
+            except OSError as exc:  # e.g. ICMP port unreachable reported on a later call
+                log.debug("%s: recvfrom failed: %s", self.name, exc)
+                continue
+            if peer != self.default_peer and peer not in self.peers:
+                if len(self.peers) >= self.max_peers:
+                    self.peers.pop(0)
+                self.peers.append(peer)
+            self.datagrams_in += 1
+            self.bytes_in += len(data)
+            datagrams.append(data)
+        return datagrams
+
+
+def _bind(host: str, port: int) -> socket.socket:
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sock.bind((host, port))
+    except OSError as exc:
+        sock.close()
+        raise OSError(f"cannot bind MAVLink UDP port {host}:{port}: {exc.strerror}") from exc
+    sock.setblocking(False)
+    return sock
+
+
+class MavlinkUdp:
+    """The UDP endpoint participant (see the module docstring)."""
+
+    def __init__(self, context: ParticipantContext) -> None:
+        p = dict(context.params)
+        self.context = context
+        self.system_ids = [int(s) for s in p.get("vehicles", [1])]
+        bind = str(p.get("bind", "127.0.0.1"))
+        remote = str(p.get("remote_host", "127.0.0.1"))
+        ports = {k: int(p.get(k, d)) for k, d in (
+            ("gcs_local_port", 18570), ("gcs_remote_port", 14550),
+            ("api_local_port", 14580), ("api_remote_port", 14540))}
+        max_peers = int(p.get("max_peers", 8))
+        self.links: dict[int, list[UdpLink]] = {}
+        try:
+            for i, sysid in enumerate(self.system_ids):
+                self.links[sysid] = [
+                    UdpLink(f"sys{sysid}/gcs", _bind(bind, ports["gcs_local_port"] + i),
+                            (remote, ports["gcs_remote_port"]), max_peers),
+                    UdpLink(f"sys{sysid}/api", _bind(bind, ports["api_local_port"] + i),
+                            (remote, ports["api_remote_port"] + i), max_peers),
+                ]
+        except OSError:
+            self.close()
+            raise
+        self.publishes = [f"{mav_in(s)}/udp" for s in self.system_ids]
+        self.subscribes = [mav_out(s) for s in self.system_ids]
+        self._out_keys = {mav_out(s): s for s in self.system_ids}
+
+    def step(self, info: StepInfo, inbox: Sequence[Message]) -> None:
+        for message in inbox:
+            sysid = self._out_keys.get(message.key)
+            if sysid is not None:
+                for link in self.links[sysid]:
+                    link.send(message.payload)
+        for sysid, links in self.links.items():
+            for link in links:
+                for datagram in link.receive():
+                    self.context.publish(f"{mav_in(sysid)}/udp", datagram)
+
+    def finish(self, info: StepInfo, inbox: Sequence[Message]) -> dict:
+        return {
+            link.name: {
+                "local": "%s:%d" % link.sock.getsockname(),
+                "datagrams_in": link.datagrams_in,
+                "bytes_in": link.bytes_in,
+                "datagrams_out": link.datagrams_out,
+                "send_errors": link.send_errors,
+                "peers": ["%s:%d" % peer for peer in link.peers],
+            }
+            for links in self.links.values()
+            for link in links
+        }
+
+    def close(self) -> None:
+        for links in self.links.values():
+            for link in links:
+                link.sock.close()
+
+
+def create(context: ParticipantContext) -> MavlinkUdp:
+    return MavlinkUdp(context)

@@ -1,0 +1,105 @@
+"""MAVLink side of a vehicle participant: one :class:`VehicleEndpoint` per vehicle.
+
+Frames arrive on ``mav/<sysid>/in`` (missions on the bus: trusted) and
+``mav/<sysid>/in/udp`` (ground tools relayed by ``bridge.mavlink_udp``: subject to
+signing when required). Each step's outgoing frames go out concatenated in one
+``mav/<sysid>/out`` message and into ``<run>/<name>.tlog``, stamped with simulated time.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+from bridge.participant import ParticipantContext
+from bridge.schemas.clock import Message
+from bridge.schemas.keys import mav_in, mav_out
+from vehicles.mav import TlogWriter, VehicleCommand, VehicleEndpoint, VehicleSnapshot, load_endpoint_config
+
+
+def udp_in(sysid: int) -> str:
+    """Frames from UDP ground tools to vehicle ``sysid``."""
+    return f"{mav_in(sysid)}/udp"
+
+
+class MavlinkGroup:
+    """The endpoints, tlogs and bus keys of the vehicles of one participant.
+
+    Parameters
+    ----------
+    context : ParticipantContext
+    names : sequence of str
+        Vehicle names (output file stems).
+    system_ids : sequence of int
+        MAVLink system ids, one per vehicle.
+    vehicle_kind : str
+        ``"quadrotor"`` or ``"rover"``.
+    overrides : dict
+        The scenario's ``mavlink`` table (streams, home, params, signing, epoch_us).
+    """
+
+    def __init__(
+        self,
+        context: ParticipantContext,
+        names: Sequence[str],
+        system_ids: Sequence[int],
+        vehicle_kind: str,
+        overrides: dict,
+    ) -> None:
+        if len(set(system_ids)) != len(system_ids):
+            raise ValueError(f"duplicate MAVLink system ids {list(system_ids)}")
+        for sysid in system_ids:
+            if not 1 <= sysid <= 255:
+                raise ValueError(f"system id {sysid} outside 1..255")
+        self.context = context
+        self.names = list(names)
+        self.system_ids = list(system_ids)
+        self.endpoints = [load_endpoint_config(s, vehicle_kind, overrides) for s in system_ids]
+        self.endpoints = [VehicleEndpoint(config) for config in self.endpoints]
+        self._index = {sysid: i for i, sysid in enumerate(system_ids)}
+        self._sources = {}
+        for sysid in system_ids:
+            self._sources[mav_in(sysid)] = (self._index[sysid], "bus")
+            self._sources[udp_in(sysid)] = (self._index[sysid], "udp")
+        epoch = self.endpoints[0].config.epoch_us
+        out_dir = Path(context.out_dir)
+        self.tlogs = [TlogWriter(out_dir / f"{name}.tlog", epoch) for name in self.names]
+
+    @property
+    def publishes(self) -> list[str]:
+        return [mav_out(s) for s in self.system_ids]
+
+    @property
+    def subscribes(self) -> list[str]:
+        return [key for s in self.system_ids for key in (mav_in(s), udp_in(s))]
+
+    def receive(self, inbox: Sequence[Message], t_us: int) -> None:
+        """Hand every frame addressed to our vehicles to its endpoint."""
+        for message in inbox:
+            target = self._sources.get(message.key)
+            if target is not None:
+                index, source = target
+                self.endpoints[index].receive(message.payload, t_us, source)
+
+    def commands(self, t_us: int) -> list[VehicleCommand]:
+        """What each vehicle's low-level controller tracks from ``t_us`` on."""
+        return [endpoint.active_command(t_us) for endpoint in self.endpoints]
+
+    def report(self, t_us: int, snapshots: Sequence[VehicleSnapshot]) -> None:
+        """Queue the telemetry due at ``t_us``; publish and log this step's frames."""
+        for index, (endpoint, snapshot) in enumerate(zip(self.endpoints, snapshots, strict=True)):
+            endpoint.update(t_us, snapshot)
+            frames = endpoint.drain()
+            if frames:
+                self.tlogs[index].write_all(t_us, frames)
+                self.context.publish(mav_out(self.system_ids[index]), b"".join(frames))
+
+    def summary(self) -> dict:
+        return {
+            name: {"system_id": sysid, "mavlink": endpoint.counters_dict()}
+            for name, sysid, endpoint in zip(self.names, self.system_ids, self.endpoints, strict=True)
+        }
+
+    def close(self) -> None:
+        for tlog in self.tlogs:
+            tlog.close()

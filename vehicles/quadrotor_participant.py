@@ -1,0 +1,182 @@
+"""Quadrotor participant: AscTec Hummingbird physics behind a PX4-SITL-like MAVLink endpoint.
+
+One process may fly many quadrotors (``count``): their physics is stepped as one batch.
+Each bus step: frames received -> endpoint -> FCU setpoint (roll, pitch, yaw rate,
+thrust) -> physics over the step at ``physics_rate_hz`` -> telemetry, tlog, ``state/<name>``.
+
+Scenario parameters
+-------------------
+system_id : int
+    MAVLink system id of the first vehicle (the others count up). Default 1.
+count : int
+    Number of vehicles; names are ``<name>`` for one, ``<name>-<i>`` for several.
+position : [x, y, z] or positions : [[x, y, z], ...]
+    Start positions, m, ENU (z = 0: on the ground).
+yaw_deg : float
+    Start heading, deg, ENU (0 = east).
+load : table
+    Cable-suspended load: ``mass_kg``, ``cable_length_m``, ``position`` (start, m, ENU),
+    and any other ``vehicles.params.LoadParams`` field.
+physics : table
+    Overrides of ``vehicles.params.QuadrotorParams`` fields.
+mavlink : table
+    Overrides of the endpoint configuration (streams, home, params, signing, epoch_us).
+timeseries : bool
+    Write ``<name>.csv`` (default true).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from bridge.participant import ParticipantContext, StepInfo
+from bridge.schemas.clock import Message
+from bridge.schemas.keys import state as state_key
+from bridge.schemas.state import BodyKind, BodyState
+from bridge.timeseries import TimeSeriesWriter
+from vehicles import quadrotor
+from vehicles.attitude_control import AttitudeCommand
+from vehicles.load import initial_load_state
+from vehicles.mav import VehicleSnapshot
+from vehicles.mav_group import MavlinkGroup
+from vehicles.params import load_load_params, load_quadrotor_params, substeps
+from vehicles.so3 import euler_from_rotation
+
+COLUMNS = (
+    "t_s", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "roll_rad", "pitch_rad",
+    "yaw_rad", "thrust_cmd_n", "armed", "on_ground", "load_x_m", "load_y_m", "load_z_m",
+    "load_mode", "tension_n",
+)
+
+
+def _positions(params: dict, count: int) -> np.ndarray:
+    if "positions" in params:
+        positions = np.asarray(params["positions"], dtype=float)
+    else:
+        single = np.asarray(params.get("position", [0.0, 0.0, 0.0]), dtype=float)
+        positions = single + np.arange(count)[:, None] * np.array([1.0, 0.0, 0.0])
+    if positions.shape != (count, 3) or not np.all(np.isfinite(positions)):
+        raise ValueError(f"positions must be {count} finite [x, y, z] triples, got {positions.tolist()}")
+    return positions
+
+
+class QuadrotorParticipant:
+    """A batch of quadrotors on the bus (see the module docstring)."""
+
+    def __init__(self, context: ParticipantContext) -> None:
+        p = dict(context.params)
+        self.context = context
+        count = int(p.get("count", 1))
+        if count < 1:
+            raise ValueError("count must be >= 1")
+        self.names = [context.name] if count == 1 else [f"{context.name}-{i}" for i in range(count)]
+        first_id = int(p.get("system_id", 1))
+        self.system_ids = list(range(first_id, first_id + count))
+        params = load_quadrotor_params()
+        if "physics" in p:
+            params = dataclasses.replace(params, **p["physics"])
+        self.params = params
+        self.dt_s = context.step_us * 1e-6
+        substeps(self.dt_s, params.physics_rate_hz)  # refuses a bus step the physics can't divide
+        positions = _positions(p, count)
+        yaw = np.deg2rad(float(p.get("yaw_deg", 0.0)))
+        self.load_params = None
+        load_state = None
+        carried = 0.0
+        if "load" in p:
+            load = dict(p["load"])
+            load_position = np.asarray(load.pop("position"), dtype=float)
+            self.load_params = dataclasses.replace(load_load_params(), **load)
+            carried = self.load_params.mass_kg
+            load_positions = np.broadcast_to(load_position, (count, 3)) + (positions - positions[0])
+            load_state = initial_load_state(self.load_params, positions, load_positions,
+                                            params.ground_height_m)
+        self.state = quadrotor.initial_state(params, positions, yaw=yaw, load=load_state)
+        mavlink = dict(p.get("mavlink", {}))
+        mav_params = dict(mavlink.get("params", {}))
+        hover = (params.mass_kg + carried) * params.gravity_m_s2 / params.max_total_thrust_n
+        mav_params.setdefault("MPC_THR_HOVER", round(float(hover), 4))
+        mavlink["params"] = mav_params
+        self.mav = MavlinkGroup(context, self.names, self.system_ids, "quadrotor", mavlink)
+        self.publishes = [state_key(n) for n in self.names] + self.mav.publishes
+        self.subscribes = self.mav.subscribes
+        self.series = None
+        if p.get("timeseries", True):
+            out = Path(context.out_dir)
+            self.series = [TimeSeriesWriter(out / f"{n}.csv", COLUMNS) for n in self.names]
+        self.max_altitude = np.full(count, -np.inf)
+        self.armed_steps = np.zeros(count, dtype=int)
+
+    def _command(self, t_us: int) -> AttitudeCommand:
+        commands = self.mav.commands(t_us)
+        return AttitudeCommand(
+            roll_rad=np.array([c.roll_rad for c in commands]),
+            pitch_rad=np.array([c.pitch_rad for c in commands]),
+            yaw_rate_rad_s=np.array([c.yaw_rate_radps for c in commands]),
+            thrust_n=np.array([c.thrust_normalized for c in commands]) * self.params.max_total_thrust_n,
+            armed=np.array([c.armed for c in commands]),
+        )
+
+    def step(self, info: StepInfo, inbox: Sequence[Message]) -> None:
+        self.mav.receive(inbox, info.t_us)
+        command = self._command(info.t_us)
+        self.state = quadrotor.step(self.params, self.state, command, self.dt_s,
+                                    load_params=self.load_params)
+        t_next = info.t_us + info.dt_us
+        s = self.state
+        quats = quadrotor.quaternion_from_rotation(s.rotation)
+        force = quadrotor.specific_force_body(self.params, s)
+        snapshots = [
+            VehicleSnapshot(s.position[i], s.velocity[i], quats[i], s.angular_rate[i], force[i],
+                            landed=bool(s.on_ground[i]))
+            for i in range(len(self.names))
+        ]
+        self.mav.report(t_next, snapshots)
+        self._publish_states(t_next, command, quats)
+        self.max_altitude = np.maximum(self.max_altitude, s.position[:, 2])
+        self.armed_steps += command.armed
+
+    def _publish_states(self, t_us: int, command: AttitudeCommand, quats: np.ndarray) -> None:
+        s, load = self.state, self.state.load
+        euler = np.stack(euler_from_rotation(s.rotation), axis=1) if self.series else None
+        for i, name in enumerate(self.names):
+            body = BodyState(
+                BodyKind.QUADROTOR, t_us, s.position[i], s.velocity[i], quats[i],
+                s.angular_rate[i], s.acceleration[i], bool(command.armed[i]),
+                bool(s.on_ground[i]), self.system_ids[i],
+                load_position=None if load is None else load.position[i],
+                load_velocity=None if load is None else load.velocity[i],
+                load_mode=-1 if load is None else int(load.mode[i]),
+                cable_tension_n=0.0 if load is None else float(load.tension_n[i]),
+            )
+            self.context.publish(state_key(name), body.encode())
+            if self.series:
+                lp = load.position[i] if load is not None else (np.nan,) * 3
+                self.series[i].write((
+                    t_us / 1e6, *map(float, s.position[i]), *map(float, s.velocity[i]),
+                    *map(float, euler[i]), float(command.thrust_n[i]), bool(command.armed[i]),
+                    bool(s.on_ground[i]), *map(float, lp), body.load_mode, body.cable_tension_n,
+                ))
+
+    def finish(self, info: StepInfo, inbox: Sequence[Message]) -> dict:
+        vehicles = self.mav.summary()
+        for i, name in enumerate(self.names):
+            vehicles[name].update(
+                final_position_m=[round(float(v), 6) for v in self.state.position[i]],
+                max_altitude_m=round(float(self.max_altitude[i]), 6),
+                armed_time_s=round(float(self.armed_steps[i] * self.dt_s), 6),
+            )
+        return {"vehicles": vehicles}
+
+    def close(self) -> None:
+        self.mav.close()
+        for series in self.series or ():
+            series.close()
+
+
+def create(context: ParticipantContext) -> QuadrotorParticipant:
+    return QuadrotorParticipant(context)

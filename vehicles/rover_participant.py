@@ -1,0 +1,117 @@
+"""Ground rover participant: unicycle (3.3) behind a PX4-SITL-like MAVLink endpoint.
+
+Takes SET_POSITION_TARGET_LOCAL_NED acceleration + yaw-rate setpoints in offboard
+(docs/mavlink.md). Parameters as for ``vehicles.quadrotor_participant`` (system_id, count,
+position(s), yaw_deg, physics, mavlink, timeseries), without a load.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from bridge.participant import ParticipantContext, StepInfo
+from bridge.schemas.clock import Message
+from bridge.schemas.keys import state as state_key
+from bridge.schemas.state import BodyKind, BodyState
+from bridge.timeseries import TimeSeriesWriter
+from vehicles import rover
+from vehicles.mav import VehicleSnapshot
+from vehicles.mav_group import MavlinkGroup
+from vehicles.params import load_rover_params, substeps
+from vehicles.quadrotor_participant import _positions
+
+GRAVITY = 9.81
+COLUMNS = ("t_s", "x_m", "y_m", "heading_rad", "speed_mps", "accel_cmd_mps2", "turn_cmd_radps", "armed")
+
+
+class RoverParticipant:
+    """A batch of rovers on the bus."""
+
+    def __init__(self, context: ParticipantContext) -> None:
+        p = dict(context.params)
+        self.context = context
+        count = int(p.get("count", 1))
+        if count < 1:
+            raise ValueError("count must be >= 1")
+        self.names = [context.name] if count == 1 else [f"{context.name}-{i}" for i in range(count)]
+        first_id = int(p.get("system_id", 1))
+        self.system_ids = list(range(first_id, first_id + count))
+        params = load_rover_params()
+        if "physics" in p:
+            params = dataclasses.replace(params, **p["physics"])
+        self.params = params
+        self.dt_s = context.step_us * 1e-6
+        substeps(self.dt_s, params.physics_rate_hz)
+        heading = np.deg2rad(float(p.get("yaw_deg", 0.0)))
+        self.state = rover.initial_rover_state(_positions(p, count), heading)
+        self.mav = MavlinkGroup(context, self.names, self.system_ids, "rover", dict(p.get("mavlink", {})))
+        self.publishes = [state_key(n) for n in self.names] + self.mav.publishes
+        self.subscribes = self.mav.subscribes
+        self.series = None
+        if p.get("timeseries", True):
+            out = Path(context.out_dir)
+            self.series = [TimeSeriesWriter(out / f"{n}.csv", COLUMNS) for n in self.names]
+        self.distance = np.zeros(count)
+
+    def step(self, info: StepInfo, inbox: Sequence[Message]) -> None:
+        self.mav.receive(inbox, info.t_us)
+        commands = self.mav.commands(info.t_us)
+        armed = np.array([c.armed for c in commands])
+        command = rover.RoverCommand(
+            np.where(armed, [c.forward_accel_mps2 for c in commands], 0.0),
+            np.where(armed, [c.turn_rate_radps for c in commands], 0.0),
+        )
+        before = self.state.position
+        self.state = rover.step(self.params, self.state, command, self.dt_s)
+        # a disarmed rover brakes to rest
+        speed = np.where(armed, self.state.speed_m_s, 0.0)
+        self.state = dataclasses.replace(self.state, speed_m_s=speed)
+        self.distance += np.linalg.norm(self.state.position - before, axis=1)
+        t_next = info.t_us + info.dt_us
+        s = self.state
+        half = 0.5 * s.heading_rad
+        quats = np.stack((np.cos(half), np.zeros_like(half), np.zeros_like(half), np.sin(half)), axis=1)
+        velocity = np.stack((s.speed_m_s * np.cos(s.heading_rad), s.speed_m_s * np.sin(s.heading_rad),
+                             np.zeros_like(half)), axis=1)
+        snapshots = []
+        for i, name in enumerate(self.names):
+            yaw_rate = command.turn_rate_rad_s[i]
+            snapshots.append(VehicleSnapshot(
+                s.position[i], velocity[i], quats[i], np.array([0.0, 0.0, yaw_rate]),
+                np.array([command.acceleration_m_s2[i], yaw_rate * s.speed_m_s[i], GRAVITY]),
+                landed=True,
+            ))
+            body = BodyState(
+                BodyKind.ROVER, t_next, s.position[i], velocity[i], quats[i],
+                np.array([0.0, 0.0, yaw_rate]), np.zeros(3), bool(armed[i]), True, self.system_ids[i],
+            )
+            self.context.publish(state_key(name), body.encode())
+            if self.series:
+                self.series[i].write((
+                    t_next / 1e6, float(s.position[i, 0]), float(s.position[i, 1]),
+                    float(s.heading_rad[i]), float(s.speed_m_s[i]),
+                    float(command.acceleration_m_s2[i]), float(yaw_rate), bool(armed[i]),
+                ))
+        self.mav.report(t_next, snapshots)
+
+    def finish(self, info: StepInfo, inbox: Sequence[Message]) -> dict:
+        vehicles = self.mav.summary()
+        for i, name in enumerate(self.names):
+            vehicles[name].update(
+                final_position_m=[round(float(v), 6) for v in self.state.position[i]],
+                distance_m=round(float(self.distance[i]), 6),
+            )
+        return {"vehicles": vehicles}
+
+    def close(self) -> None:
+        self.mav.close()
+        for series in self.series or ():
+            series.close()
+
+
+def create(context: ParticipantContext) -> RoverParticipant:
+    return RoverParticipant(context)
