@@ -123,6 +123,27 @@ def _bench_bus(args) -> int:
     return 0
 
 
+def _add_link(subparsers) -> None:
+    from channel import link_budget
+
+    link = link_budget.add_link_parser(subparsers)
+    link.set_defaults(handler=link_budget.run)
+
+
+def _add_plot(subparsers) -> None:
+    parser = subparsers.add_parser("plot", help="draw model figures to PNG")
+    what = parser.add_subparsers(dest="what", required=True)
+    channel = what.add_parser("channel", help="contour maps like Figs. 4.2 and 4.14")
+    channel.add_argument("--out", type=Path, default=Path("."), help="output folder")
+    channel.set_defaults(handler=_plot_channel)
+
+
+def _plot_channel(args) -> int:
+    from channel import plots
+
+    return plots.main(["--out", str(args.out)])
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="skyground",
@@ -132,6 +153,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run(subparsers)
     _add_list(subparsers)
     _add_bench(subparsers)
+    _add_link(subparsers)
+    _add_plot(subparsers)
     return parser
 
 

@@ -29,7 +29,7 @@ from bridge.schemas.keys import RunKeys
 log = logging.getLogger(__name__)
 
 NONDETERMINISTIC_KEYS = ("wall_time_s", "startup_s", "rtf")
-EXIT_OK, EXIT_FAILED = 0, 1
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 GRACE_S = 5.0
 
 
@@ -60,6 +60,7 @@ class _Children:
 
     def __init__(self) -> None:
         self.procs: dict[str, subprocess.Popen] = {}
+        self.bad_input = False  # a participant refused its parameters
         self._logs: list[IO[bytes]] = []
 
     def start(self, config: RunnerConfig, log_path: Path) -> None:
@@ -87,6 +88,8 @@ class _Children:
             code = proc.poll()
             if code is None or (code == 0 and stopping):
                 continue
+            if code == EXIT_BAD_INPUT:
+                self.bad_input = True
             if code < 0:
                 how = f"was killed by {signal.Signals(-code).name}"
             else:
@@ -259,10 +262,16 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
             write_summary(out_dir, summary)  # before the session closes, which may stall
     if error:
         for name in children.procs:
-            tail = children.log_tail(name, out_dir)
-            if tail and name in error:
-                error = f"{error}\n  last lines of {out_dir / 'logs' / (name + '.log')}:\n    " + tail.replace("\n", "\n    ")
-    return LaunchOutcome(EXIT_OK if error is None else EXIT_FAILED, summary, error, result)
+            tail = children.log_tail(name, out_dir, lines=1)
+            if tail and repr(name) in error:
+                error = f"{error}: {tail} (log: {out_dir / 'logs' / (name + '.log')})"
+    if error is None:
+        code = EXIT_OK
+    elif children.bad_input and not (result and result.steps):
+        code = EXIT_BAD_INPUT
+    else:
+        code = EXIT_FAILED
+    return LaunchOutcome(code, summary, error, result)
 
 
 def _announce_external(config: RunnerConfig, out_dir: Path) -> None:

@@ -17,6 +17,7 @@ import signal
 import socket
 import sys
 import time
+import traceback
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
@@ -45,10 +46,15 @@ log = logging.getLogger(__name__)
 
 EXIT_OK = 0
 EXIT_FAILED = 1
+EXIT_BAD_INPUT = 2
 
 
 class RunAborted(RuntimeError):
     """The run cannot go on for this participant (coordinator gone, refused, bad tick)."""
+
+
+class BadParameters(ValueError):
+    """The participant refused its scenario parameters."""
 
 
 @dataclass(frozen=True)
@@ -145,7 +151,10 @@ def run(config: RunnerConfig) -> int:
     )
     ticks: queue.SimpleQueue[bytes] = queue.SimpleQueue()
     with open_session(ConnectionOptions.from_json(config.connection)) as session:
-        participant = module.create(context)
+        try:
+            participant = module.create(context)
+        except (ValueError, TypeError, KeyError, OSError) as exc:
+            raise BadParameters(f"cannot start with these parameters: {exc}") from exc
         try:
             publishes = expand_keys(participant.publishes, config.name)
             subscribes = expand_keys(participant.subscribes, config.name)
@@ -241,6 +250,13 @@ def main(argv: list[str] | None = None) -> int:
         return run(config)
     except RunAborted as exc:
         print(f"skyground participant {config.name}: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except BadParameters as exc:
+        print(f"skyground participant {config.name}: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except Exception as exc:
+        traceback.print_exc()
+        print(f"skyground participant {config.name}: crashed: {exc!r}", file=sys.stderr)
         return EXIT_FAILED
 
 

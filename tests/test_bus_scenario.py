@@ -90,3 +90,11 @@ def test_list_prints_bundled_scenarios_name_first():
     assert result.returncode == 0
     names = [line.split("\t")[0] for line in result.stdout.splitlines()]
     assert "pingpong" in names
+
+
+def test_bad_participant_parameters_exit_2_naming_participant(tmp_path):
+    path = write(tmp_path, GOOD.replace("burst = 2", "burst = 0"))
+    result = run_cli("run", str(path), "--out", str(tmp_path / "out"), "--no-progress", timeout=60)
+    assert result.returncode == 2
+    assert "participant 'a'" in result.stderr and "burst must be >= 1" in result.stderr
+    assert (tmp_path / "out" / "summary.json").exists()

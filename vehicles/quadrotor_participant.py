@@ -58,6 +58,8 @@ def _positions(params: dict, count: int) -> np.ndarray:
         positions = np.asarray(params["positions"], dtype=float)
     else:
         single = np.asarray(params.get("position", [0.0, 0.0, 0.0]), dtype=float)
+        if single.shape != (3,):
+            raise ValueError(f"position must be [x, y, z] in m, got {single.tolist()}")
         positions = single + np.arange(count)[:, None] * np.array([1.0, 0.0, 0.0])
     if positions.shape != (count, 3) or not np.all(np.isfinite(positions)):
         raise ValueError(f"positions must be {count} finite [x, y, z] triples, got {positions.tolist()}")
