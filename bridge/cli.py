@@ -105,7 +105,7 @@ def _add_bench(subparsers) -> None:
     bus.add_argument("--json", action="store_true", help="print JSON only")
     bus.add_argument("--steps", type=int, default=2000, help="steps per measurement")
     bus.add_argument("--counts", default="1,2,4,8", help="participant counts")
-    bus.add_argument("--repeats", type=int, default=3, help="alternating repeats; best kept")
+    bus.add_argument("--repeats", type=int, default=5, help="alternating repeats; best kept")
     bus.set_defaults(handler=_bench_bus)
 
 
