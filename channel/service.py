@@ -1,0 +1,216 @@
+"""The channel service: a lockstep participant standing for every radio of the run.
+
+Each step it takes the bodies' ground truth (``state/<node>``), evaluates every RF and
+optical link at once (:mod:`channel.links`), and publishes what the radios would measure:
+
+- ``net/rss/<node>``: the node's whole neighbour table, per antenna, after selection
+  diversity (3.21)/(3.28), aggregate (3.19), per neighbour (3.20), C_ij (3.22);
+- ``net/optical/<tx>/<rx>``: power, (4.37) strength, SNR, (4.9) bit rate, in-cone flag,
+  for every ordered pair of optical transceivers;
+- ``net/graph``: C (3.22), rank of L (3.23), index (3.24), components.
+
+It also carries mission payloads: ``net/tx/<node>`` in, ``net/rx/<dst>`` out, only over
+the links of the step, at most rate x dt bytes per link and step, store-and-forward
+through relays (:class:`channel.traffic.TrafficEngine`). Per-link byte counters go to
+``summary.json``; ``<name>_graph.csv`` holds the connectivity index over time.
+
+Timing: a body publishes at step k its state at t_{k+1}; the service computes at step
+k+1 (whose start time is t_{k+1}) and stamps its measurements t_{k+1}; missions read them
+at step k+2. A payload published in step k is taken at t_{k+1} and is delivered at the
+end of the step in which its last byte crosses its last hop.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+
+import numpy as np
+
+from bridge.participant import ParticipantContext, StepInfo
+from bridge.schemas import net
+from bridge.schemas.clock import Message, SchemaError
+from bridge.schemas.state import BodyKind, BodyState
+from channel.links import (Poses, link_rates, optical_axes, optical_step, quat_batch_to_rotmat,
+                           rf_step, shadowing_rho)
+from channel.service_config import ServiceConfig
+from channel.traffic import BROADCAST, TrafficEngine
+
+log = logging.getLogger(__name__)
+
+_MEDIUM_NAME = {net.Medium.RF: "rf", net.Medium.OPTICAL: "optical"}
+_MEDIUM = {"rf": net.Medium.RF, "optical": net.Medium.OPTICAL}
+
+
+class ChannelService:
+    """Lockstep participant of the channel (see the module docstring)."""
+
+    publishes = ("net/rss/*", "net/optical/*/*", "net/graph", "net/rx/*")
+    subscribes = ("state/*", "net/tx/*", "mission/*/gimbal")
+
+    def __init__(self, context: ParticipantContext) -> None:
+        self.context = context
+        self.config = ServiceConfig.from_params(context.params)
+        n = len(self.config.nodes)
+        self.shadow_rng = context.rng("shadowing")
+        self.traffic_rng = context.rng("traffic")
+        self.positions = np.zeros((n, 3))
+        self.quats = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+        self.kinds = ["omni"] * n
+        self.aerial = np.zeros(n, bool)
+        self.active = np.zeros(n, bool)
+        self.chi: np.ndarray | None = None
+        self.chi_active: np.ndarray | None = None
+        self.last_positions: np.ndarray | None = None
+        oc = self.config.optical
+        self.optical_nodes = np.array([self.config.index[m] for m in (oc.modes if oc else {})], int)
+        self.optical_modes = list(oc.modes.values()) if oc else []
+        m = len(self.optical_nodes)
+        self.gimbal = np.tile([0.0, np.pi / 2], (m, 1))  # looking straight down until told
+        self.gimbal_body = np.zeros(m, bool)
+        self.engine = TrafficEngine(n, self.config.queue_limit_bytes, self.config.ttl_steps)
+        self.counts = {"accepted": 0, "rejected": 0, "queue_full": 0, "delivered": 0,
+                       "delivered_bytes": 0}
+        self.index_sum, self.index_min, self.steps = 0.0, 1.0, 0
+        self.csv = (context.out_dir / f"{context.name}_graph.csv").open("w", encoding="utf-8")
+        self.csv.write("t_us,index,rank,n_components,edges\n")
+
+    # -- inputs ---------------------------------------------------------------------
+
+    def _take(self, inbox: Sequence[Message]) -> list[tuple[str, net.PayloadTx]]:
+        sends = []
+        for msg in inbox:
+            head, _, rest = msg.key.partition("/")
+            try:
+                if head == "state":
+                    self._place(rest, BodyState.decode(msg.payload))
+                elif head == "net":
+                    sends.append((rest.partition("/")[2], net.PayloadTx.decode(msg.payload)))
+                elif head == "mission":
+                    self._point(rest.partition("/")[0], net.GimbalReport.decode(msg.payload))
+            except SchemaError as exc:
+                self.counts["rejected"] += head == "net"
+                log.warning("ignoring %s from %s: %s", msg.key, msg.sender, exc)
+        return sends
+
+    def _place(self, name: str, state: BodyState) -> None:
+        i = self.config.index.get(name)
+        if i is None:
+            return
+        self.positions[i] = state.position
+        self.quats[i] = state.attitude_q
+        quad = state.kind == BodyKind.QUADROTOR
+        self.aerial[i] = quad
+        self.kinds[i] = "quad4" if quad and name not in self.config.omni else "omni"
+        self.active[i] = True
+
+    def _point(self, name: str, report: net.GimbalReport) -> None:
+        i = self.config.index.get(name)
+        hits = np.flatnonzero(self.optical_nodes == i) if i is not None else []
+        for row in hits:
+            self.gimbal[row] = (report.pan_rad, report.tilt_rad)
+            self.gimbal_body[row] = report.frame == net.GimbalFrame.BODY
+
+    def _enqueue(self, t_us: int, src_name: str, tx: net.PayloadTx) -> None:
+        index = self.config.index
+        src = index.get(src_name)
+        dst = BROADCAST if tx.dst == net.BROADCAST else index.get(tx.dst)
+        if src is None or dst is None or dst == src:
+            self.counts["rejected"] += 1
+            log.warning("rejected payload %d: %s -> %s is not a pair of radio nodes",
+                        tx.message_id, src_name, tx.dst)
+            return
+        item = (tx.message_id, src_name, tx.payload, tx.link_bytes, t_us)
+        got = self.engine.enqueue(src, dst, tx.link_bytes, item, _MEDIUM_NAME[tx.medium], tx.reliable)
+        self.counts["accepted" if got is not None else "queue_full"] += 1
+
+    # -- step -----------------------------------------------------------------------
+
+    def _poses(self) -> Poses:
+        return Poses(self.positions.copy(), quat_batch_to_rotmat(self.quats), tuple(self.kinds),
+                     self.aerial.copy(), self.active.copy())
+
+    def step(self, info: StepInfo, inbox: Sequence[Message]) -> None:
+        sends = self._take(inbox)
+        poses = self._poses()
+        if self.chi_active is None or not np.array_equal(self.chi_active, poses.active):
+            self.chi, self.last_positions = None, None  # a node joined: fresh shadowing
+        moved = (np.zeros(len(poses.kinds)) if self.last_positions is None
+                 else np.linalg.norm(poses.positions - self.last_positions, axis=1))
+        rho = shadowing_rho(self.config, info.dt_s, moved[poses.active])
+        rf, self.chi = rf_step(poses, self.config, self.shadow_rng, self.chi, rho)
+        self.chi_active, self.last_positions = poses.active, poses.positions
+        self._publish_rf(info.t_us, rf, poses)
+        optical = None
+        if len(self.optical_nodes):
+            axes = optical_axes(poses, self.optical_nodes, self.optical_modes, self.gimbal,
+                                self.gimbal_body)
+            optical = optical_step(poses, self.config, self.optical_nodes, axes)
+            self._publish_optical(info.t_us, optical, poses)
+        for src_name, tx in sends:
+            self._enqueue(info.t_us, src_name, tx)
+        rates, loss = link_rates(self.config, rf.graph, optical)
+        for d in self.engine.step(rates, info.dt_s, loss, self.traffic_rng):
+            message_id, src_name, payload, size, sent_t_us = d.payload
+            rx = net.PayloadRx(message_id, src_name, self.config.nodes[d.dst], _MEDIUM[d.medium],
+                               d.hops, size, sent_t_us, info.t_us + info.dt_us, payload)
+            self.context.publish(net.rx_key(rx.dst), rx.encode())
+            self.counts["delivered"] += 1
+            self.counts["delivered_bytes"] += size
+
+    def _publish_rf(self, t_us: int, rf, poses: Poses) -> None:
+        g = rf.graph
+        nodes = self.config.nodes
+        active = np.flatnonzero(poses.active)
+        if active.size:
+            antennas = np.array([4 if k == "quad4" else 1 for k in poses.kinds])
+            payloads = net.encode_rss_batch(t_us, nodes, active, antennas, rf.rss_per_antenna,
+                                            rf.pair_rss, rf.best_antenna, g.matrix,
+                                            rf.aggregate_per_antenna, rf.aggregate)
+            for i, payload in zip(active, payloads):
+                self.context.publish(net.rss_key(nodes[i]), payload)
+        report = net.GraphReport(t_us, nodes, g.matrix, g.rank, g.index,
+                                 g.labels.astype(np.uint16), g.n_components)
+        self.context.publish(net.GRAPH_KEY, report.encode())
+        self.steps += 1
+        self.index_sum += g.index
+        self.index_min = min(self.index_min, g.index)
+        self.csv.write(f"{t_us},{g.index:.6f},{g.rank},{g.n_components},{int(g.matrix.sum()) // 2}\n")
+
+    def _publish_optical(self, t_us: int, o, poses: Poses) -> None:
+        nodes = self.config.nodes
+        for a, i in enumerate(o.nodes):
+            for b, j in enumerate(o.nodes):
+                if a == b or not (poses.active[i] and poses.active[j]):
+                    continue
+                report = net.OpticalReport(
+                    t_us, nodes[i], nodes[j], float(o.distance[a, b]), float(o.phi[a, b]),
+                    float(o.psi[a, b]), float(o.power_w[a, b]), float(o.strength_db[a, b]),
+                    float(o.snr_db[a, b]), float(o.bit_rate[a, b]), bool(o.in_cone[a, b]),
+                    bool(o.link[a, b]))
+                self.context.publish(net.optical_key(nodes[i], nodes[j]), report.encode())
+
+    # -- end ------------------------------------------------------------------------
+
+    def finish(self, info: StepInfo, inbox: Sequence[Message]) -> dict:
+        nodes = self.config.nodes
+        traffic = self.engine.summary()
+        for row in traffic["links"]:
+            row["src"], row["dst"] = nodes[row["src"]], nodes[row["dst"]]
+        for row in traffic["node_drops"]:
+            row["node"] = nodes[row["node"]]
+        return {
+            "nodes": list(nodes),
+            "payloads": dict(self.counts),
+            "links": traffic["links"],
+            "node_drops": traffic["node_drops"],
+            "connectivity": {"steps": self.steps, "min_index": self.index_min,
+                             "mean_index": self.index_sum / max(self.steps, 1)},
+        }
+
+    def close(self) -> None:
+        self.csv.close()
+
+
+def create(context: ParticipantContext) -> ChannelService:
+    return ChannelService(context)
