@@ -46,26 +46,34 @@ def processes_of_run(run_id: str) -> list[int]:
     return pids
 
 
-def skyground_processes() -> list[int]:
-    """PIDs of any live skyground participant processes on this machine."""
+def skyground_processes(mark: str | None = None) -> list[int]:
+    """PIDs of live skyground participant processes (only those carrying ``mark``)."""
+    wanted = None if mark is None else f"SKYGROUND_TEST_MARK={mark}".encode()
     pids = []
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit() or int(entry.name) == os.getpid():
             continue
         try:
-            environ = (entry / "environ").read_bytes()
+            environ = (entry / "environ").read_bytes().split(b"\0")
             state = (entry / "stat").read_text().rsplit(")", 1)[1].split()[0]
         except OSError:
             continue
-        if b"SKYGROUND_RUN_ID=" in environ and state != "Z":
+        if state == "Z" or not any(item.startswith(b"SKYGROUND_RUN_ID=") for item in environ):
+            continue
+        if wanted is None or wanted in environ:
             pids.append(int(entry.name))
     return pids
 
 
 @pytest.fixture
-def no_leftover_processes():
-    """Fail if the test leaves a participant process behind."""
-    before = set(skyground_processes())
+def no_leftover_processes(monkeypatch, request):
+    """Fail if the test leaves a participant process behind.
+
+    Everything the test starts inherits a mark in its environment, so processes of other
+    jobs on the machine are not counted.
+    """
+    mark = f"{os.getpid()}-{request.node.nodeid}"
+    monkeypatch.setenv("SKYGROUND_TEST_MARK", mark)
     yield
-    left = set(skyground_processes()) - before
+    left = skyground_processes(mark)
     assert not left, f"participant processes left behind: {sorted(left)}"
