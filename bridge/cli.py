@@ -107,6 +107,11 @@ def _add_bench(subparsers) -> None:
     bus.add_argument("--counts", default="1,2,4,8", help="participant counts")
     bus.add_argument("--repeats", type=int, default=5, help="alternating repeats; best kept")
     bus.set_defaults(handler=_bench_bus)
+    channel = bench.add_parser("channel", help="channel service cost per step beside a naive loop")
+    channel.add_argument("--json", action="store_true", help="print JSON only")
+    channel.add_argument("--counts", default="10,50,200", help="radio counts")
+    channel.add_argument("--steps", type=int, default=30, help="steps per measurement")
+    channel.set_defaults(handler=_bench_channel)
 
 
 def _bench_bus(args) -> int:
@@ -142,6 +147,14 @@ def _plot_channel(args) -> int:
     from channel import plots
 
     return plots.main(["--out", str(args.out)])
+
+
+def _bench_channel(args) -> int:
+    from channel.bench import run_bench
+
+    report = run_bench([int(c) for c in args.counts.split(",")], steps=args.steps)
+    print(json.dumps(report, indent=2))
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
