@@ -1,5 +1,7 @@
 """Bounded-gain-forgetting mass estimator (2.41)-(2.45) on synthetic vertical dynamics."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -7,7 +9,8 @@ from mission.lift.params import load_params
 from mission.lift.estimator import BgfParams, bgf_step, forgetting_rate, initial_state, mass_estimate, regressor
 
 G, MQ, ML, DT = 9.81, 0.531, 0.178, 0.01
-PARAMS = load_params().estimator  # the bundled lift.toml tuning
+# The bundled lift.toml tuning, with the regression (2.42) as printed (4 parameters).
+PARAMS = replace(load_params().estimator, structure="full")
 
 
 def run(t_end, noise_std=0.0, seed=0, params=PARAMS):
@@ -72,3 +75,17 @@ def test_regressor_and_hover_fixed_point():
     state = initial_state(MQ, PARAMS, G)
     after = bgf_step(state, regressor(MQ * G, np.eye(3)), np.zeros(3), DT, PARAMS)
     np.testing.assert_allclose(after.theta, state.theta, atol=1e-12)
+
+
+def test_known_gravity_structure_identifies_mass_at_constant_thrust():
+    # Hover of the system m_q + m_l at constant thrust: a = 0, F = (m_q + m_l) g. The weight being
+    # known, one row gives 1/m = g / F; the estimate starts at m_q and must reach m_q + m_l.
+    known = load_params().estimator
+    assert known.structure == "known_gravity"
+    state = initial_state(MQ, known, G)
+    thrust = (MQ + ML) * G
+    from mission.lift.estimator import regression
+    for _ in range(500):
+        w, y = regression(thrust, np.eye(3), np.zeros(3), known, G)
+        state = bgf_step(state, w, y, DT, known)
+    assert mass_estimate(state, known) == pytest.approx(MQ + ML, rel=0.01)

@@ -40,7 +40,10 @@ def test_pull_to_raise_when_load_seen_off_ground():
 
 
 def test_pull_to_setup_when_slack():
-    assert next_mode(LiftMode.PULL, ob([0.0, 0.0, 1.038], MQ * G), P) == LiftMode.SETUP
+    # (2.17) T <= eps counts once the cable is no longer taut by (2.10) (2 cm short of l) ...
+    assert next_mode(LiftMode.PULL, ob([0.0, 0.0, 1.018], MQ * G), P) == LiftMode.SETUP
+    # ... not at full length, where hover thrust (T ~ 0) would flip Setup/Pull every step.
+    assert next_mode(LiftMode.PULL, ob([0.0, 0.0, 1.038], MQ * G), P) == LiftMode.PULL
     assert next_mode(LiftMode.PULL, ob([0.0, 0.0, 0.95], MQ * G + 1.0), P) == LiftMode.SETUP
 
 

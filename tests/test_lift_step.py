@@ -67,8 +67,6 @@ def test_no_switching_and_direct_trajectory_still_lift():
         assert log[-1][3][2] - P.experiments[name].r_l0[2] == pytest.approx(1.0, abs=0.1)
 
 
-@pytest.mark.xfail(strict=True, reason="known gap: closed-loop BGF through Pull/ground contact ends at 0.88 kg, "
-                   "not 0.709 kg; see docs/lift-algorithms.md")
 def test_event_triggered_with_estimator_converges_to_system_mass():
     log = simulate("sim3d", t_end=20.0)
     t_raise = first_time(log, LiftMode.RAISE)

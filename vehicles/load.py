@@ -35,6 +35,10 @@ class LoadMode(enum.IntEnum):
     SLACK = 3
 
 
+# Relative approach speed along the cable above which a taut cable goes slack, m/s
+# (integration round-off stays far below it).
+APPROACH_TOLERANCE_M_S = 1e-4
+
 # plain ints for the hot loop (IntEnum attribute access costs microseconds)
 DETACHED, SETUP, PULL, RAISE, SLACK = (int(m) for m in LoadMode)
 
@@ -180,6 +184,14 @@ def resolve_cable(params: LoadParams, mass_q: float, hop_speed_m_s: float, z_con
         mode = np.where(collide, after, mode).astype(np.int8)
         impulse = delta
     taut = (mode == PULL) | (mode == RAISE)
+    # A cable cannot push: bodies approaching each other along mu leave the taut modes
+    # (Raise -> Slack, Pull -> Setup) instead of being projected apart, which would keep
+    # the approach velocity forever while the distance stays at l.
+    vr = np.einsum("ij,ij->i", v_q - v_l, mu)
+    approach = taut & (vr < -APPROACH_TOLERANCE_M_S)
+    if approach.any():
+        mode = np.where(approach, np.where(mode == RAISE, SLACK, SETUP), mode).astype(np.int8)
+        taut = taut & ~approach
     fix = active & (taut | (dist > length)) & (dist != length)
     if fix.any():
         err = np.where(fix, length - dist, 0.0)

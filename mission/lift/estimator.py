@@ -40,12 +40,22 @@ class BgfParams:
         Diagonal of the initial gain P_0, shape (4,); ||P_0|| <= k_0.
     mass_bounds : tuple of float
         Range the reported mass is clipped to, kg.
+    structure : str
+        ``"full"``: theta = [1/m, f_x/m, f_y/m, f_z/m] as printed in (2.42).
+        ``"known_gravity"``: the weight part of f_z is known (-m g), so the
+        regression is a_q + g e3 = [F z_B, e_x, e_y] [1/m, f_x/m, f_y/m]; the
+        first three entries of p_0 are used. See docs/lift.md.
     """
 
     gamma_0: float
     k_0: float
     p_0: NDArray[np.float64]
     mass_bounds: tuple[float, float] = (0.1, 5.0)
+    structure: str = "full"
+
+    def __post_init__(self) -> None:
+        if self.structure not in ("full", "known_gravity"):
+            raise ValueError(f"estimator structure must be 'full' or 'known_gravity', not {self.structure!r}")
 
 
 @dataclass(frozen=True)
@@ -66,14 +76,37 @@ class BgfState:
 
 def initial_state(mass_guess: float, params: BgfParams, gravity: float = 9.81) -> BgfState:
     """Start from m~ = mass_guess, no lateral force and f_z = -m~ g (hover)."""
+    p_0 = np.asarray(params.p_0, dtype=float)
+    if params.structure == "known_gravity":
+        return BgfState(np.array([1.0 / mass_guess, 0.0, 0.0]), np.diag(p_0[:3]))
     theta = np.array([1.0 / mass_guess, 0.0, 0.0, -gravity])
-    return BgfState(theta, np.diag(np.asarray(params.p_0, dtype=float)))
+    return BgfState(theta, np.diag(p_0))
+
+
+def reset_gain(state: BgfState, params: BgfParams) -> BgfState:
+    """Keep theta, restore P = P_0: the mass has just jumped (Pull -> Raise)."""
+    n = state.theta.size
+    return BgfState(state.theta, np.diag(np.asarray(params.p_0, dtype=float)[:n]))
 
 
 def regressor(thrust: float, rotation: ArrayLike) -> NDArray[np.float64]:
     """W of (2.42): [F z_B, I_3], shape (3, 4)."""
     z_b = np.asarray(rotation, dtype=float)[:, 2]
     return np.column_stack([thrust * z_b, np.eye(3)])
+
+
+def regression(thrust: float, rotation: ArrayLike, a_q: ArrayLike, params: BgfParams,
+               gravity: float = 9.81) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Regressor W and measurement y with y = W theta, for ``params.structure``.
+
+    ``"full"``: (2.42), W = [F z_B, I_3], y = a_q. ``"known_gravity"``:
+    W = [F z_B, e_x, e_y], y = a_q + g e3 (the weight of (2.41) moved left).
+    """
+    w = regressor(thrust, rotation)
+    a = np.asarray(a_q, dtype=float)
+    if params.structure == "known_gravity":
+        return w[:, :3], a + np.array([0.0, 0.0, gravity])
+    return w, a
 
 
 def forgetting_rate(p: ArrayLike, params: BgfParams) -> float:

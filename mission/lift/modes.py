@@ -8,7 +8,8 @@ cable tension directly. The guards of the automaton H are evaluated from those:
 * Pull -> Raise, (2.16): T > m_l g, T from the Pull equilibrium (2.15) with the
   last thrust command and the measured attitude; or, state-based, the load seen
   by mocap more than eps above its resting height (needs no m_l).
-* Pull -> Setup, (2.17): T <= eps, or the distance falls clearly below l.
+* Pull -> Setup, (2.17): T <= eps with the cable no longer taut by (2.10), or the
+  distance falls clearly below l.
 * Raise -> Pull, (2.20): |z_l - z_l0| <= eps, and the Pull tension (2.15) is back
   below the load weight (without the second condition (2.20) would already hold
   at the instant of lift-off and the automaton would chatter).
@@ -145,7 +146,11 @@ def next_mode(mode: LiftMode, obs: ModeObservation, p: GuardParams) -> LiftMode:
     tension = pull_tension(obs.thrust, obs.rotation, p.quad_mass, p.gravity, mu)
     on_ground = abs(obs.r_l[2] - obs.z_l0) <= p.ground_epsilon
     if mode == LiftMode.PULL:
-        if tension <= p.tension_epsilon or dist < p.cable_length - p.slack_margin:
+        # (2.17) from the commanded thrust is only evidence of slack once the cable is no
+        # longer taut by the (2.10) test: near hover F ~ m_q g gives T ~ 0 at every step,
+        # and without this hysteresis Setup and Pull would alternate each step.
+        slack = dist < p.cable_length - p.length_tolerance and tension <= p.tension_epsilon
+        if slack or dist < p.cable_length - p.slack_margin:
             return LiftMode.SETUP
         if tension > weight or obs.r_l[2] - obs.z_l0 > p.ground_epsilon:
             return LiftMode.RAISE

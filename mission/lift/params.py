@@ -43,6 +43,10 @@ class Experiment:
         Start the last segment when (2.16) holds (Sec. 2.5.2).
     use_estimator : bool
         Use the BGF mass estimate instead of the nominal load mass.
+    load_mass_known : bool
+        The mission knows m_l (Experiments 1-3). When False it uses
+        m_hat - m_q (estimator on) or 0 (estimator off: "mass taken as m_q",
+        Fig. 2.11), and the Pull -> Raise guard is the state-based one.
     """
 
     name: str
@@ -55,6 +59,7 @@ class Experiment:
     switching: bool
     event_triggered: bool
     use_estimator: bool
+    load_mass_known: bool = True
 
 
 @dataclass(frozen=True)
@@ -118,6 +123,7 @@ def parse_params(data: dict[str, Any]) -> LiftParams:
             switching=bool(e.get("switching", True)),
             event_triggered=bool(e.get("event_triggered", False)),
             use_estimator=bool(e.get("use_estimator", False)),
+            load_mass_known=bool(e.get("load_mass_known", True)),
         )
         for name, e in data.get("experiments", {}).items()
     }
@@ -135,6 +141,7 @@ def parse_params(data: dict[str, Any]) -> LiftParams:
         estimator=BgfParams(
             gamma_0=float(est["gamma_0"]), k_0=float(est["k_0"]), p_0=_vec(est["p_0"]),
             mass_bounds=(float(est["mass_bounds"][0]), float(est["mass_bounds"][1])),
+            structure=str(est.get("structure", "full")),
         ),
         guards=GuardParams(
             cable_length=float(ld["cable_length"]), load_mass=float(ld["mass"]), quad_mass=float(v["quad_mass"]),

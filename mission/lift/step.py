@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mission.lift.cascade import AttitudeCommand, CascadeInput, cascade_command
-from mission.lift.estimator import BgfState, bgf_step, initial_state, mass_estimate, regressor
+from mission.lift.estimator import BgfState, bgf_step, initial_state, mass_estimate, regression
 from mission.lift.modes import LiftMode, ModeObservation, next_mode
 from mission.lift.params import Experiment, LiftParams
 from mission.lift.trajectory import FlatReference, LiftTrajectory, evaluate, retime_last_segment
@@ -39,6 +39,9 @@ class LiftObservation:
     a_q : ndarray
         Quadrotor acceleration, m/s^2, ENU, shape (3,) (IMU specific force
         rotated to world minus g e3, or differentiated mocap).
+    airborne : bool
+        The quadrotor is off the ground (the estimator is frozen on the ground,
+        where the ground reaction enters (2.41)).
     """
 
     t: float
@@ -49,6 +52,7 @@ class LiftObservation:
     r_l: NDArray[np.float64]
     a_l: NDArray[np.float64]
     a_q: NDArray[np.float64]
+    airborne: bool = True
 
 
 @dataclass(frozen=True)
@@ -86,6 +90,8 @@ class LiftOutput:
     command: AttitudeCommand
     reference: FlatReference
     mass_estimate: float
+    load_mass_used: float = 0.0
+    estimator_active: bool = False
 
 
 def initial_memory(params: LiftParams, experiment: Experiment, t0: float = 0.0) -> LiftMemory:
@@ -100,6 +106,17 @@ def initial_memory(params: LiftParams, experiment: Experiment, t0: float = 0.0) 
     )
 
 
+def estimator_active(mode: LiftMode, airborne: bool) -> bool:
+    """Whether (2.41) describes the data: Setup (quad alone) or Raise (quad + load), airborne.
+
+    In Pull the ground holds the load through the cable: the quadrotor does not
+    accelerate under a growing thrust, which (2.41) would read as a growing mass
+    (the closed-loop failure noted in docs/lift-algorithms.md). Adaptation is
+    frozen there and on the ground, keeping theta and P.
+    """
+    return airborne and mode in (LiftMode.SETUP, LiftMode.RAISE)
+
+
 def lift_step(
     memory: LiftMemory, obs: LiftObservation, params: LiftParams, experiment: Experiment
 ) -> tuple[LiftMemory, LiftOutput]:
@@ -107,24 +124,35 @@ def lift_step(
 
     Order: guards of H on the new measurements and the last thrust; on the
     first lift-off, retime the last segment if event-triggered (Sec. 2.5.2);
-    BGF update with the regressor of the last command, (2.42)-(2.45); then the
-    cascade controller (2.46)-(2.51) on the reference (2.30).
+    BGF update with the regressor of the last command, (2.42)-(2.45), only
+    while :func:`estimator_active`; then the cascade controller (2.46)-(2.51)
+    on the reference (2.30).
     """
+    guards = params.guards
+    if not experiment.load_mass_known:
+        # m_l unknown: (2.16) cannot be evaluated; the state-based guard remains.
+        guards = replace(guards, load_mass=float("inf"))
     mode = next_mode(
         memory.mode,
         ModeObservation(obs.r_q, obs.rotation, obs.r_l, memory.z_l0, memory.last_thrust),
-        params.guards,
+        guards,
     )
     traj, t_raise = memory.trajectory, memory.t_raise
     if mode == LiftMode.RAISE and t_raise is None:
         t_raise = obs.t
         if experiment.event_triggered and len(traj.segments) > 1:
             traj = retime_last_segment(traj, obs.t)
-    est = bgf_step(memory.estimator, regressor(memory.last_thrust, obs.rotation), obs.a_q, obs.dt, params.estimator)
+    est = memory.estimator
+    active = estimator_active(mode, obs.airborne)
+    if active:
+        w, y = regression(memory.last_thrust, obs.rotation, obs.a_q, params.estimator, params.gravity)
+        est = bgf_step(est, w, y, obs.dt, params.estimator)
     m_hat = mass_estimate(est, params.estimator)
     load_mass = params.load_mass
-    if experiment.use_estimator:
-        load_mass = max(0.0, m_hat - params.quad_mass) if mode == LiftMode.RAISE else params.load_mass
+    if not experiment.load_mass_known:
+        load_mass = max(0.0, m_hat - params.quad_mass) if experiment.use_estimator else 0.0
+    elif experiment.use_estimator and mode == LiftMode.RAISE:
+        load_mass = max(0.0, m_hat - params.quad_mass)
     if experiment.event_triggered and t_raise is None and len(traj.segments) > 1:
         first = traj.segments[0]
         ref = evaluate(LiftTrajectory((first,)), obs.t)
@@ -144,4 +172,4 @@ def lift_step(
         ref.position, ref.velocity, ref.acceleration, gains,
     )
     new_memory = LiftMemory(mode, traj, cmd.thrust, est, memory.z_l0, t_raise)
-    return new_memory, LiftOutput(cmd, ref, m_hat)
+    return new_memory, LiftOutput(cmd, ref, m_hat, load_mass, active)

@@ -1,0 +1,260 @@
+"""The lift mission as a MAVLink client of one quadrotor (Sec. 2.6.1-2.6.2), transport-free.
+
+:class:`LiftClient` turns what the mission receives at a bus step (the motion-capture
+state ``state/<quad>`` and the vehicle's MAVLink frames) into the MAVLink frames it sends
+(``mav/<sysid>/in``). It commands the vehicle only with SET_ATTITUDE_TARGET (roll, pitch,
+yaw rate, normalized thrust: the AscTec FCU input Upsilon of Sec. 2.6.1), after arming it
+and switching it to OFFBOARD, and takes the acceleration of (2.41) from HIGHRES_IMU,
+which it requests at the mocap rate with MAV_CMD_SET_MESSAGE_INTERVAL.
+
+Phases: ``PREFLIGHT`` (stream idle setpoints, arm, OFFBOARD), ``TAKEOFF`` (minimum-jerk
+climb from the ground to r_q0 with the Setup controller, then a hold), ``LIFT`` (the
+maneuver, :func:`mission.lift.step.lift_step`, with mission time 0 at its start).
+No zenoh and no clock here: the participant and the in-process harness both call it.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+from pymavlink.dialects.v20 import common as mavlink
+
+from bridge.schemas.state import BodyState
+from mission.lift.cascade import AttitudeCommand, CascadeInput, cascade_command
+from mission.lift.modes import LiftMode
+from mission.lift.params import Experiment, LiftParams
+from mission.lift.step import LiftMemory, LiftObservation, initial_memory, lift_step
+from mission.lift.trajectory import LiftTrajectory, Segment, evaluate
+from vehicles.frames import frd_to_flu, quat_enu_flu_to_ned_frd, quat_from_euler_zxy, quat_to_rotmat
+
+log = logging.getLogger(__name__)
+_E3 = np.array([0.0, 0.0, 1.0])
+_ATTITUDE_MASK = (mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE
+                  | mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE)
+_OFFBOARD_MAIN = 6  # PX4 custom main mode OFFBOARD
+
+
+class Phase(enum.IntEnum):
+    """Where the mission is."""
+
+    PREFLIGHT = 0
+    TAKEOFF = 1
+    LIFT = 2
+
+
+@dataclass(frozen=True)
+class ClientConfig:
+    """How the client talks to its vehicle.
+
+    Attributes
+    ----------
+    target_system : int
+        MAVLink system id of the quadrotor.
+    max_total_thrust_n : float
+        Thrust of normalized command 1, N (the vehicle's 4 f_max).
+    system_id, component_id : int
+        The mission's own MAVLink ids (an onboard/offboard computer).
+    takeoff_s : float
+        Duration of the minimum-jerk climb to r_q0, s.
+    settle_s : float
+        Hold at r_q0 before the maneuver starts, s.
+    imu_rate_hz : float
+        HIGHRES_IMU rate requested from the vehicle, Hz (mocap rate, Sec. 2.6.2).
+    step_s : float
+        Bus step, s (differentiation of the mocap velocities).
+    fir_taps : int
+        Length of the moving-average FIR on the load acceleration (6: fifth order).
+    """
+
+    target_system: int
+    max_total_thrust_n: float
+    system_id: int = 245
+    component_id: int = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER
+    takeoff_s: float = 3.0
+    settle_s: float = 1.0
+    imu_rate_hz: float = 100.0
+    step_s: float = 0.01
+    fir_taps: int = 6
+
+
+@dataclass(frozen=True)
+class LogRow:
+    """What the mission logs at one step (ENU, SI units; t is mission time of the maneuver)."""
+
+    t_s: float
+    phase: Phase
+    mode: LiftMode
+    r_q: NDArray[np.float64]
+    v_q: NDArray[np.float64]
+    r_l: NDArray[np.float64]
+    r_ref: NDArray[np.float64]
+    v_ref: NDArray[np.float64]
+    mass_estimate: float
+    load_mass_used: float
+    estimator_active: bool
+    command: AttitudeCommand
+    a_q: NDArray[np.float64]
+
+
+class _Sink:
+    def __init__(self) -> None:
+        self.frames: list[bytes] = []
+
+    def write(self, data: bytes) -> None:
+        self.frames.append(bytes(data))
+
+
+class LiftClient:
+    """Lift mission client (see the module docstring)."""
+
+    def __init__(self, params: LiftParams, experiment: Experiment, config: ClientConfig) -> None:
+        self.params, self.experiment, self.config = params, experiment, config
+        self._sink = _Sink()
+        self._mav = mavlink.MAVLink(self._sink, config.system_id, config.component_id)
+        self._parser = mavlink.MAVLink(None, 0, 0)
+        self._parser.robust_parsing = True
+        self.phase = Phase.PREFLIGHT
+        self.armed_ack = False
+        self.offboard_ack = False
+        self._arm_sent_us: int | None = None
+        self._mode_sent_us: int | None = None
+        self._takeoff: LiftTrajectory | None = None
+        self.t_lift0_us: int | None = None
+        self.memory: LiftMemory | None = None
+        self._last_thrust = 0.0
+        self._prev_load_velocity: NDArray[np.float64] | None = None
+        self._load_acc_taps: list[NDArray[np.float64]] = []
+        self._prev_velocity: NDArray[np.float64] | None = None
+        self.imu_used = 0
+        self.imu_missing = 0
+        self.refused: list[str] = []
+
+    # --- MAVLink -------------------------------------------------------------------------
+    def _send(self, msg: mavlink.MAVLink_message) -> None:
+        self._mav.send(msg)
+
+    def _command_long(self, command: int, *p: float) -> None:
+        p = tuple(p) + (0.0,) * (7 - len(p))
+        self._send(self._mav.command_long_encode(self.config.target_system, 1, command, 0, *p))
+
+    def _setpoint(self, t_us: int, roll: float, pitch: float, yaw: float, yaw_rate: float,
+                  thrust_n: float) -> None:
+        q = quat_enu_flu_to_ned_frd(quat_from_euler_zxy(roll, pitch, yaw))
+        thrust = float(np.clip(thrust_n / self.config.max_total_thrust_n, 0.0, 1.0))
+        self._send(self._mav.set_attitude_target_encode(
+            (t_us // 1000) & 0xFFFFFFFF, self.config.target_system, 1, _ATTITUDE_MASK,
+            [float(v) for v in q], 0.0, 0.0, -float(yaw_rate), thrust))  # FRD yaw rate: z down
+
+    def _parse(self, frames: bytes, t_us: int) -> NDArray[np.float64] | None:
+        """Handle ACKs and STATUSTEXT; return the FLU specific force stamped ``t_us`` if any."""
+        force = None
+        for msg in self._parser.parse_buffer(bytes(frames)) or []:
+            kind = msg.get_type()
+            if kind == "COMMAND_ACK" and msg.get_srcSystem() == self.config.target_system:
+                ok = msg.result == mavlink.MAV_RESULT_ACCEPTED
+                if msg.command == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
+                    self.armed_ack = self.armed_ack or ok
+                elif msg.command == mavlink.MAV_CMD_DO_SET_MODE:
+                    self.offboard_ack = self.offboard_ack or ok
+                if not ok:
+                    self.refused.append(f"command {msg.command} result {msg.result}")
+            elif kind == "STATUSTEXT":
+                log.info("vehicle %d: %s", self.config.target_system, msg.text)
+            elif kind == "HIGHRES_IMU" and int(msg.time_usec) == t_us:
+                force = frd_to_flu(np.array([msg.xacc, msg.yacc, msg.zacc], dtype=float))
+        return force
+
+    # --- one step ------------------------------------------------------------------------
+    def step(self, t_us: int, state: BodyState | None, frames: bytes = b"") -> tuple[list[bytes], LogRow | None]:
+        """Consume one step's observations and return the frames to send and a log row.
+
+        Parameters
+        ----------
+        t_us : int
+            Bus time of this step, us (the state of the vehicle holds for it).
+        state : BodyState or None
+            Latest mocap state of the quadrotor (None before the first one arrives).
+        frames : bytes
+            MAVLink frames the vehicle sent at the previous step, concatenated.
+        """
+        force = self._parse(frames, state.t_us if state is not None else -1)
+        row = None
+        if t_us == 0 or state is None:
+            self._command_long(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAVLINK_MSG_ID_HIGHRES_IMU,
+                               1e6 / self.config.imu_rate_hz)
+        if state is None:
+            self._setpoint(t_us, 0.0, 0.0, 0.0, 0.0, 0.0)
+        elif self.phase == Phase.PREFLIGHT:
+            self._preflight(t_us, state)
+        else:
+            row = self._fly(t_us, state, force)
+        out, self._sink.frames = self._sink.frames, []
+        return out, row
+
+    def _preflight(self, t_us: int, state: BodyState) -> None:
+        self._setpoint(t_us, 0.0, 0.0, 0.0, 0.0, 0.0)
+        if not self.armed_ack:
+            if self._arm_sent_us is None or t_us - self._arm_sent_us >= 500_000:
+                self._command_long(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
+                self._arm_sent_us = t_us
+        elif not self.offboard_ack:
+            if self._mode_sent_us is None or t_us - self._mode_sent_us >= 500_000:
+                self._command_long(mavlink.MAV_CMD_DO_SET_MODE, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+                                   _OFFBOARD_MAIN)
+                self._mode_sent_us = t_us
+        else:
+            t0 = t_us * 1e-6
+            seg = Segment(t0, self.config.takeoff_s, np.asarray(state.position, float), self.experiment.r_q0)
+            self._takeoff = LiftTrajectory((seg,))
+            self.t_lift0_us = t_us + round((self.config.takeoff_s + self.config.settle_s) * 1e6)
+            self.phase = Phase.TAKEOFF
+
+    def _observation(self, t_us: int, state: BodyState, force: NDArray[np.float64] | None) -> LiftObservation:
+        dt = self.config.step_s
+        r = quat_to_rotmat(state.attitude_q)
+        v_l = np.asarray(state.load_velocity if state.load_velocity is not None else np.zeros(3), float)
+        v_q = np.asarray(state.velocity, float)
+        a_l_raw = np.zeros(3) if self._prev_load_velocity is None else (v_l - self._prev_load_velocity) / dt
+        # Fifth-order FIR low-pass (6-tap moving average) of the differentiated load velocity,
+        # as the Quadrotor Interface of Sec. 2.6.2 filters its inputs: the raw difference
+        # carries the impulses of cable re-tautening into (2.19) and sustains a bounce.
+        self._load_acc_taps = (self._load_acc_taps + [a_l_raw])[-self.config.fir_taps:]
+        a_l = np.mean(self._load_acc_taps, axis=0)
+        if force is not None:
+            a_q = r @ force - self.params.gravity * _E3
+            self.imu_used += 1
+        else:
+            a_q = np.zeros(3) if self._prev_velocity is None else (v_q - self._prev_velocity) / dt
+            self.imu_missing += 1
+        self._prev_load_velocity, self._prev_velocity = v_l, v_q
+        r_l = np.asarray(state.load_position if state.load_position is not None else self.experiment.r_l0, float)
+        t = (t_us - (self.t_lift0_us or 0)) * 1e-6
+        return LiftObservation(t, dt, np.asarray(state.position, float), v_q, r, r_l, a_l, a_q,
+                               airborne=not state.on_ground)
+
+
+    def _fly(self, t_us: int, state: BodyState, force: NDArray[np.float64] | None) -> LogRow:
+        obs = self._observation(t_us, state, force)
+        if self.phase == Phase.TAKEOFF and t_us >= self.t_lift0_us:
+            self.phase = Phase.LIFT
+            self.memory = replace(initial_memory(self.params, self.experiment), z_l0=float(obs.r_l[2]))
+        if self.phase == Phase.TAKEOFF:
+            ref = evaluate(self._takeoff, t_us * 1e-6)
+            cmd = cascade_command(
+                CascadeInput(obs.r_q, obs.v_q, obs.rotation, obs.r_l, obs.a_l, LiftMode.SETUP,
+                             self._last_thrust, self.params.quad_mass, 0.0, self.params.gravity),
+                ref.position, ref.velocity, ref.acceleration, replace(self.params.cascade, switching=True))
+            mode, m_hat, m_l, active = LiftMode.SETUP, self.params.quad_mass, 0.0, False
+        else:
+            self.memory, out = lift_step(self.memory, obs, self.params, self.experiment)
+            ref, cmd, mode = out.reference, out.command, self.memory.mode
+            m_hat, m_l, active = out.mass_estimate, out.load_mass_used, out.estimator_active
+        self._last_thrust = cmd.thrust
+        yaw = float(np.arctan2(-cmd.rotation[0, 1], cmd.rotation[1, 1]))
+        self._setpoint(t_us, cmd.roll, cmd.pitch, yaw, cmd.yaw_rate, cmd.thrust)
+        return LogRow(obs.t, self.phase, mode, obs.r_q, obs.v_q, obs.r_l, ref.position, ref.velocity,
+                      m_hat, m_l, active, cmd, obs.a_q)

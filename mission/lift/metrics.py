@@ -1,0 +1,106 @@
+"""Figures of merit of a lift run (Sec. 2.6.3), from the mission's log: pure functions.
+
+The errors are the dissertation's: e_rq = r_q_ref - r_q, e_vq = v_q_ref - v_q and
+e_rl = r_lf - r_l with r_lf = r_l0 + h e3 (the load's goal, h above its rest).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mission.lift.client import LogRow, Phase
+from mission.lift.modes import LiftMode
+
+LIFT_BAND_M = 0.05   # "lifted": load within 5 cm of h ...
+LIFT_HOLD_S = 2.0    # ... and staying there 2 s (issue 4)
+
+
+@dataclass(frozen=True)
+class LiftSeries:
+    """The maneuver part of a log as arrays (rows of the LIFT phase).
+
+    Attributes
+    ----------
+    t : ndarray
+        Mission time, s, shape (N,).
+    mode : ndarray
+        LiftMode values, shape (N,).
+    r_q, v_q, r_ref, v_ref, r_l : ndarray
+        m, m/s, ENU, shape (N, 3).
+    mass : ndarray
+        Estimated system mass, kg, shape (N,).
+    thrust : ndarray
+        Commanded thrust, N, shape (N,).
+    """
+
+    t: NDArray[np.float64]
+    mode: NDArray[np.int64]
+    r_q: NDArray[np.float64]
+    v_q: NDArray[np.float64]
+    r_ref: NDArray[np.float64]
+    v_ref: NDArray[np.float64]
+    r_l: NDArray[np.float64]
+    mass: NDArray[np.float64]
+    thrust: NDArray[np.float64]
+
+
+def lift_series(rows: Sequence[LogRow]) -> LiftSeries:
+    """Stack the LIFT-phase rows into arrays."""
+    rows = [r for r in rows if r.phase == Phase.LIFT]
+    if not rows:
+        z = np.zeros((0, 3))
+        return LiftSeries(np.zeros(0), np.zeros(0, int), z, z, z, z, z, np.zeros(0), np.zeros(0))
+    return LiftSeries(
+        np.array([r.t_s for r in rows]), np.array([int(r.mode) for r in rows]),
+        np.array([r.r_q for r in rows]), np.array([r.v_q for r in rows]),
+        np.array([r.r_ref for r in rows]), np.array([r.v_ref for r in rows]),
+        np.array([r.r_l for r in rows]), np.array([r.mass_estimate for r in rows]),
+        np.array([r.command.thrust for r in rows]),
+    )
+
+
+def first_time(s: LiftSeries, mode: LiftMode) -> float | None:
+    """Mission time of the first step in ``mode``, s (first firing of its guard)."""
+    hit = np.flatnonzero(s.mode == int(mode))
+    return float(s.t[hit[0]]) if hit.size else None
+
+
+def lifted_since(s: LiftSeries, z_goal: float, hold_s: float = LIFT_HOLD_S, band: float = LIFT_BAND_M) -> float | None:
+    """Start of the final stretch with |z_l - z_goal| < band, if it lasts >= hold_s; else None."""
+    inside = np.abs(s.r_l[:, 2] - z_goal) < band
+    if not inside.size or not inside[-1]:
+        return None
+    outside = np.flatnonzero(~inside)
+    start = s.t[outside[-1] + 1] if outside.size else s.t[0]
+    return float(start) if s.t[-1] - start >= hold_s - 1e-9 else None
+
+
+def summarize(s: LiftSeries, r_l0: NDArray[np.float64], height: float) -> dict:
+    """The mission's section of summary.json (issue 4), rounded to 1e-6."""
+    r_lf = np.asarray(r_l0, float) + np.array([0.0, 0.0, height])
+    t_pull, t_raise = first_time(s, LiftMode.PULL), first_time(s, LiftMode.RAISE)
+    e_r, e_v = s.r_ref - s.r_q, s.v_ref - s.v_q
+    e_l = r_lf - s.r_l
+    swing = e_l[s.t >= t_raise][:, :2] if t_raise is not None else np.zeros((0, 2))
+    since = lifted_since(s, r_lf[2])
+
+    def r(x):
+        return None if x is None else [round(float(v), 6) for v in np.atleast_1d(x)]
+
+    return {
+        "t_setup_to_pull_s": None if t_pull is None else round(t_pull, 6),
+        "t_pull_to_raise_s": None if t_raise is None else round(t_raise, 6),
+        "mode_switches": int(np.count_nonzero(np.diff(s.mode))) if s.mode.size else 0,
+        "max_quad_pos_error_m": r(np.abs(e_r).max(axis=0)) if s.t.size else None,
+        "max_quad_vel_error_mps": r(np.abs(e_v).max(axis=0)) if s.t.size else None,
+        "final_load_error_m": r(e_l[-1]) if s.t.size else None,
+        "max_load_swing_m": r(np.abs(swing).max(axis=0)) if swing.size else [0.0, 0.0],
+        "estimated_mass_kg": round(float(s.mass[-1]), 6) if s.t.size else None,
+        "lifted": since is not None,
+        "t_lifted_s": None if since is None else round(since, 6),
+        "duration_s": round(float(s.t[-1]), 6) if s.t.size else 0.0,
+    }

@@ -1,0 +1,80 @@
+"""PNG figures of a lift run like Figs. 2.14-2.17 and 2.10(b) (matplotlib, Agg backend)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from mission.lift.metrics import LiftSeries, first_time  # noqa: E402
+from mission.lift.modes import LiftMode  # noqa: E402
+
+
+def _mode_lines(ax, s: LiftSeries) -> None:
+    for mode in (LiftMode.PULL, LiftMode.RAISE):
+        t = first_time(s, mode)
+        if t is not None:
+            ax.axvline(t, color="k", linestyle="--", linewidth=0.8)
+
+
+def write_plots(s: LiftSeries, out_dir: Path, stem: str, r_l0: np.ndarray, height: float,
+                true_mass_kg: float | None = None) -> list[Path]:
+    """Write ``<stem>_z.png`` (Fig. 2.14/2.16), ``<stem>_errors.png`` (Fig. 2.15/2.17) and
+    ``<stem>_mass.png`` (Fig. 2.10(b)); return their paths."""
+    out_dir = Path(out_dir)
+    paths = []
+    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    axes[0].plot(s.t, s.r_ref[:, 2], "r", label="reference")
+    axes[0].plot(s.t, s.r_q[:, 2], "b", label="quadrotor")
+    axes[0].set_ylabel("z_q (m)")
+    axes[0].legend(loc="lower right")
+    axes[1].plot(s.t, s.v_ref[:, 2], "r")
+    axes[1].plot(s.t, s.v_q[:, 2], "b")
+    axes[1].set_ylabel("dz_q/dt (m/s)")
+    axes[1].set_xlabel("t (s)")
+    for ax in axes:
+        _mode_lines(ax, s)
+        ax.grid(True, alpha=0.3)
+    fig.suptitle(f"{stem}: z position and velocity (cf. Fig. 2.14)")
+    paths.append(out_dir / f"{stem}_z.png")
+    fig.savefig(paths[-1], dpi=100)
+    plt.close(fig)
+
+    r_lf = np.asarray(r_l0, float) + np.array([0.0, 0.0, height])
+    errors = ((s.r_ref - s.r_q, "e_rq (m)"), (s.v_ref - s.v_q, "e_vq (m/s)"), (r_lf - s.r_l, "e_rl (m)"))
+    fig, axes = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
+    for ax, (e, label) in zip(axes, errors):
+        for i, (name, color) in enumerate(zip("xyz", "rgb")):
+            ax.plot(s.t, e[:, i], color, label=name)
+        ax.set_ylabel(label)
+        _mode_lines(ax, s)
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(loc="upper right")
+    axes[-1].set_xlabel("t (s)")
+    fig.suptitle(f"{stem}: tracking and load errors (cf. Fig. 2.15)")
+    paths.append(out_dir / f"{stem}_errors.png")
+    fig.savefig(paths[-1], dpi=100)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ax.plot(s.t, s.mass, "b", label="estimated")
+    if true_mass_kg is not None:
+        t_raise = first_time(s, LiftMode.RAISE)
+        quad = s.mass[0] if s.mass.size else 0.0
+        truth = np.where(s.t >= (t_raise if t_raise is not None else np.inf), true_mass_kg, quad)
+        ax.plot(s.t, truth, "r--", label="true")
+    _mode_lines(ax, s)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("system mass (kg)")
+    ax.legend(loc="lower right")
+    ax.grid(True, alpha=0.3)
+    fig.suptitle(f"{stem}: BGF mass estimate (cf. Fig. 2.10(b))")
+    paths.append(out_dir / f"{stem}_mass.png")
+    fig.savefig(paths[-1], dpi=100)
+    plt.close(fig)
+    return paths
