@@ -112,6 +112,9 @@ def _add_bench(subparsers) -> None:
     channel.add_argument("--counts", default="10,50,200", help="radio counts")
     channel.add_argument("--steps", type=int, default=30, help="steps per measurement")
     channel.set_defaults(handler=_bench_channel)
+    missions = bench.add_parser("missions", help="real-time factor of the lift mission")
+    missions.add_argument("--json", action="store_true", help="print JSON only")
+    missions.set_defaults(handler=_bench_missions)
 
 
 def _bench_bus(args) -> int:
@@ -154,6 +157,13 @@ def _bench_channel(args) -> int:
 
     report = run_bench([int(c) for c in args.counts.split(",")], steps=args.steps)
     print(json.dumps(report, indent=2))
+    return 0
+
+
+def _bench_missions(args) -> int:
+    from mission.lift.bench import run_bench
+
+    print(json.dumps({"lift": run_bench()}, indent=2))
     return 0
 
 
