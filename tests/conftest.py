@@ -47,7 +47,7 @@ def processes_of_run(run_id: str) -> list[int]:
 
 
 def skyground_processes(mark: str | None = None) -> list[int]:
-    """PIDs of live skyground participant processes (only those carrying ``mark``)."""
+    """PIDs of live participant processes, or of every process carrying ``mark``."""
     wanted = None if mark is None else f"SKYGROUND_TEST_MARK={mark}".encode()
     pids = []
     for entry in Path("/proc").iterdir():
@@ -58,16 +58,18 @@ def skyground_processes(mark: str | None = None) -> list[int]:
             state = (entry / "stat").read_text().rsplit(")", 1)[1].split()[0]
         except OSError:
             continue
-        if state == "Z" or not any(item.startswith(b"SKYGROUND_RUN_ID=") for item in environ):
+        if state == "Z":
             continue
-        if wanted is None or wanted in environ:
+        if wanted is not None and wanted in environ:
+            pids.append(int(entry.name))  # anything the test started: launcher, tools, ...
+        elif wanted is None and any(item.startswith(b"SKYGROUND_RUN_ID=") for item in environ):
             pids.append(int(entry.name))
     return pids
 
 
 @pytest.fixture
 def no_leftover_processes(monkeypatch, request):
-    """Fail if the test leaves a participant process behind.
+    """Fail if the test leaves a process behind (launcher, participant, tool).
 
     Everything the test starts inherits a mark in its environment, so processes of other
     jobs on the machine are not counted.

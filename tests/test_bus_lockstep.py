@@ -6,9 +6,7 @@ CPU load, and a crashed or hung participant ending the run with a named error.
 
 from __future__ import annotations
 
-import filecmp
 import json
-import multiprocessing
 import os
 import signal
 import subprocess
@@ -21,11 +19,6 @@ import pytest
 from conftest import REPO, processes_of_run, read_summary, run_cli
 
 pytestmark = pytest.mark.usefixtures("no_leftover_processes")
-
-
-def _burn(stop_at: float) -> None:
-    while time.monotonic() < stop_at:
-        pass
 
 
 def test_every_message_arrives_once_in_order_next_step(tmp_path):
@@ -63,9 +56,7 @@ def _deterministic_summary(data: bytes) -> dict:
 
 
 def test_same_seed_same_bytes_under_cpu_load(tmp_path):
-    ctx = multiprocessing.get_context("spawn")
-    burner = ctx.Process(target=_burn, args=(time.monotonic() + 120,))
-    burner.start()
+    burner = subprocess.Popen([sys.executable, "-c", "while True: pass"])
     try:
         runs = []
         for index, extra in enumerate(([], [], ["--seed", "2"])):
@@ -77,8 +68,8 @@ def test_same_seed_same_bytes_under_cpu_load(tmp_path):
             assert result.returncode == 0, result.stderr
             runs.append(_outputs(out))
     finally:
-        burner.terminate()
-        burner.join()
+        burner.kill()
+        burner.wait()
     first, second, other_seed = runs
     assert first.keys() == second.keys()
     for name in first:

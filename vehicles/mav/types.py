@@ -10,6 +10,10 @@ import numpy as np
 from vehicles.mav.px4_modes import FlightMode
 
 
+_SNAPSHOT_FIELDS = (("position_m", 3), ("velocity_mps", 3), ("attitude_q", 4),
+                    ("angular_rate_radps", 3), ("specific_force_mps2", 3))
+
+
 @dataclasses.dataclass(frozen=True)
 class VehicleSnapshot:
     """Ground-truth vehicle state the endpoint reports as telemetry.
@@ -46,14 +50,20 @@ class VehicleSnapshot:
     battery_remaining: float = math.nan
 
     def __post_init__(self) -> None:
-        for name, size in (("position_m", 3), ("velocity_mps", 3), ("attitude_q", 4),
-                           ("angular_rate_radps", 3), ("specific_force_mps2", 3)):
+        values = []
+        for name, size in _SNAPSHOT_FIELDS:
             value = np.asarray(getattr(self, name), dtype=float)
-            if value.shape != (size,) or not np.all(np.isfinite(value)):
-                raise ValueError(f"VehicleSnapshot.{name} must be finite with shape ({size},),"
-                                 f" got {value!r}")
+            if value.shape != (size,):
+                raise ValueError(f"VehicleSnapshot.{name} must have shape ({size},), got {value!r}")
             object.__setattr__(self, name, value)
-        norm = float(np.linalg.norm(self.attitude_q))
+            values.append(value)
+        # one finiteness check for all fields (built per vehicle and step: keep it cheap)
+        if not np.isfinite(np.concatenate(values)).all():
+            for name, value in zip((n for n, _ in _SNAPSHOT_FIELDS), values, strict=True):
+                if not np.isfinite(value).all():
+                    raise ValueError(f"VehicleSnapshot.{name} must be finite, got {value!r}")
+        q = self.attitude_q
+        norm = math.sqrt(float(q @ q))
         if abs(norm - 1.0) > 1e-3:
             raise ValueError(f"VehicleSnapshot.attitude_q must be a unit quaternion (|q| = {norm})")
 

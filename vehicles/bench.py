@@ -1,0 +1,159 @@
+"""``skyground bench vehicles``: sim-seconds per wall-second of N quadrotors on the bus.
+
+For each count N, one quadrotor participant process flies ``count = N`` vehicles (1 kHz
+physics, PX4-like MAVLink endpoints, tlogs and CSV time series, as in any run), all armed
+and climbing under one bus mission that arms them and streams attitude setpoints, through
+a real multi-process lockstep run at full speed. Beside it, in the same invocation, the
+baseline: the same participant class (same physics batch, same endpoints, same frames
+in) stepped in this process with no bus, so the ratio is what the bus costs.
+
+Target (issue 3): 50 quadrotors at >= 1x real time on a 2-core machine.
+"""
+
+from __future__ import annotations
+
+import logging
+import tempfile
+import time
+from pathlib import Path
+
+import zenoh
+
+from bridge.launcher import LaunchOptions, launch
+from bridge.participant import ParticipantContext, StepInfo
+from bridge.scenario import ParticipantSpec, Scenario
+from bridge.schemas.clock import Message
+
+log = logging.getLogger(__name__)
+STEP_US = 10_000
+
+
+def _specs(n: int) -> tuple[ParticipantSpec, ...]:
+    quads = ParticipantSpec("quad", "vehicles.quadrotor_participant",
+                            {"system_id": 1, "count": n, "position": [0.0, 0.0, 0.0]})
+    pilot = ParticipantSpec("pilot", "vehicles.bench", {"vehicles": n})
+    return quads, pilot
+
+
+def measure_bus(n: int, sim_s: float) -> dict:
+    """Run the N-vehicle scenario through the launcher; sim-s per loop wall-s."""
+    scenario = Scenario(name="bench-vehicles", source="<bench>", seed=0, step_s=STEP_US * 1e-6,
+                        duration_s=sim_s, participants=_specs(n))
+    with tempfile.TemporaryDirectory() as tmp:
+        outcome = launch(scenario, LaunchOptions(out_dir=Path(tmp)))
+    if outcome.error or outcome.result is None:
+        raise RuntimeError(f"vehicles benchmark run failed: {outcome.error}")
+    summary = outcome.summary
+    vehicles = summary["participants"]["quad"]["vehicles"]
+    flying = sum(v["max_altitude_m"] > 0.5 for v in vehicles.values())
+    return {"sim_s_per_wall_s": summary["sim_time_s"] / outcome.result.loop_wall_s,
+            "flying": flying}
+
+
+def _context(spec: ParticipantSpec, out_dir: Path) -> ParticipantContext:
+    return ParticipantContext(spec.name, dict(spec.params), 0, STEP_US, out_dir, "bench-vehicles")
+
+
+def measure_inprocess(n: int, sim_s: float) -> float:
+    """The same two participants stepped in this process, messages handed over directly."""
+    with tempfile.TemporaryDirectory() as tmp:
+        specs = _specs(n)
+        contexts = [_context(s, Path(tmp)) for s in specs]
+        module = __import__("vehicles.quadrotor_participant", fromlist=["create"])
+        parts = [module.create(contexts[0]), create(contexts[1])]
+        for ctx, part in zip(contexts, parts, strict=True):
+            ctx._publishes = tuple(zenoh.KeyExpr(k.replace("{name}", ctx.name))
+                                   for k in part.publishes)
+        inbox: list[Message] = []
+        steps = round(sim_s * 1e6 / STEP_US)
+        start = time.perf_counter()
+        for k in range(steps):
+            info = StepInfo(k, k * STEP_US, STEP_US)
+            outbox: list[Message] = []
+            for ctx, part in zip(contexts, parts, strict=True):
+                part.step(info, inbox)
+                for _, key, payload in ctx.take_outbox()[2]:
+                    outbox.append(Message(ctx.name, len(outbox), key, payload))
+            inbox = outbox  # every participant subscribes to what it needs; filtering is cheap
+        elapsed = time.perf_counter() - start
+        for part in parts:
+            part.close()
+    return sim_s / elapsed
+
+
+def run_bench(counts: tuple[int, ...] = (1, 10, 50), sim_s: float = 10.0) -> dict:
+    """Sim-seconds per wall-second on the bus and in-process, for each vehicle count.
+
+    Returns
+    -------
+    dict
+        ``{"sim_s": ..., "physics_rate_hz": 1000, "counts": {"N": {"bus_rtf": ...,
+        "inprocess_rtf": ..., "ratio": bus/inprocess, "flying": vehicles above 0.5 m}}}``.
+    """
+    report: dict = {"sim_s": sim_s, "step_s": STEP_US * 1e-6, "physics_rate_hz": 1000,
+                    "counts": {}}
+    for n in counts:
+        base = measure_inprocess(n, sim_s)
+        bus = measure_bus(n, sim_s)
+        report["counts"][str(n)] = {
+            "bus_rtf": round(bus["sim_s_per_wall_s"], 3),
+            "inprocess_rtf": round(base, 3),
+            "ratio": round(bus["sim_s_per_wall_s"] / base, 3),
+            "flying": bus["flying"],
+        }
+        log.info("%d vehicles: bus %.2fx, in-process %.2fx", n, bus["sim_s_per_wall_s"], base)
+    return report
+
+
+# --- the benchmark's pilot: a bus participant arming every vehicle and climbing slowly ---
+class _Pilot:
+    """Arms vehicles 1..N at 0.1 s, streams level setpoints, OFFBOARD at 0.2 s."""
+
+    def __init__(self, context: ParticipantContext) -> None:
+        from pymavlink.dialects.v20 import common as mavlink
+
+        from bridge.schemas.keys import mav_in
+
+        self.context = context
+        self.n = int(context.params["vehicles"])
+        self._keys = [mav_in(s) for s in range(1, self.n + 1)]
+        self.publishes = list(self._keys)
+        self.subscribes: list[str] = []
+        mav = mavlink.MAVLink(None, 190, 191)
+        self._frames = {}
+        for sysid, key in enumerate(self._keys, start=1):
+            self._frames[key] = (
+                mavlink.MAVLink_set_attitude_target_message(
+                    0, sysid, 1, 0b011, [1.0, 0, 0, 0], 0, 0, 0, 0.38).pack(mav),
+                mavlink.MAVLink_command_long_message(sysid, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)
+                .pack(mav),
+                mavlink.MAVLink_command_long_message(sysid, 1, 176, 0, 1, 6, 0, 0, 0, 0, 0)
+                .pack(mav),
+            )
+
+    def step(self, info: StepInfo, inbox) -> None:
+        for key in self._keys:
+            setpoint, arm, offboard = self._frames[key]
+            extra = arm if info.t_us == 100_000 else offboard if info.t_us == 200_000 else b""
+            self.context.publish(key, setpoint + extra)
+
+    def finish(self, info: StepInfo, inbox) -> dict:
+        return {"vehicles": self.n}
+
+    def close(self) -> None:
+        pass
+
+
+def create(context: ParticipantContext) -> _Pilot:
+    return _Pilot(context)
+
+
+def main() -> int:
+    import json
+
+    print(json.dumps(run_bench(), indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
