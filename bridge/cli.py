@@ -112,6 +112,11 @@ def _add_bench(subparsers) -> None:
     channel.add_argument("--counts", default="10,50,200", help="radio counts")
     channel.add_argument("--steps", type=int, default=30, help="steps per measurement")
     channel.set_defaults(handler=_bench_channel)
+    vehicles = bench.add_parser("vehicles", help="sim-s per wall-s for 1, 10, 50 quadrotors")
+    vehicles.add_argument("--json", action="store_true", help="print JSON only")
+    vehicles.add_argument("--counts", default="1,10,50", help="quadrotor counts")
+    vehicles.add_argument("--sim-s", type=float, default=10.0, help="simulated seconds per run")
+    vehicles.set_defaults(handler=_bench_vehicles)
     missions = bench.add_parser("missions", help="real-time factor of the lift mission")
     missions.add_argument("--json", action="store_true", help="print JSON only")
     missions.set_defaults(handler=_bench_missions)
@@ -157,6 +162,14 @@ def _bench_channel(args) -> int:
 
     report = run_bench([int(c) for c in args.counts.split(",")], steps=args.steps)
     print(json.dumps(report, indent=2))
+    return 0
+
+
+def _bench_vehicles(args) -> int:
+    from vehicles.bench import run_bench
+
+    counts = tuple(int(c) for c in args.counts.split(","))
+    print(json.dumps(run_bench(counts, sim_s=args.sim_s), indent=2))
     return 0
 
 
