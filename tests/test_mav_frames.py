@@ -49,7 +49,8 @@ def test_quaternion_round_trip_and_euler_mapping(roll, pitch, yaw):
     assert min(np.abs(back - q).max(), np.abs(back + q).max()) < 1e-12  # q and -q: same rotation
     expected = frames.euler_flu_to_frd(roll, pitch, yaw)
     got = frames.euler_from_quat(q_ned)
-    assert got[0] == pytest.approx(expected[0], abs=1e-9)
+    # roll and yaw are angles: -pi and +pi are the same roll
+    assert frames.wrap_pi(got[0] - expected[0]) == pytest.approx(0.0, abs=1e-9)
     assert got[1] == pytest.approx(expected[1], abs=1e-9)
     assert frames.wrap_pi(got[2] - expected[2]) == pytest.approx(0.0, abs=1e-9)
 

@@ -31,8 +31,8 @@ _SQRT_HALF = math.sqrt(0.5)
 T_ENU_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 # Rotation taking FLU components to FRD components (and back): negate y and z.
 T_FLU_FRD = np.diag([1.0, -1.0, -1.0])
-_Q_ENU_NED = np.array([0.0, _SQRT_HALF, _SQRT_HALF, 0.0])
-_Q_FLU_FRD = np.array([0.0, 1.0, 0.0, 0.0])
+_Q_ENU_NED = (0.0, _SQRT_HALF, _SQRT_HALF, 0.0)
+_Q_FLU_FRD = (0.0, 1.0, 0.0, 0.0)
 
 
 def enu_to_ned(v: np.ndarray) -> np.ndarray:
@@ -53,33 +53,49 @@ def flu_to_frd(v: np.ndarray) -> np.ndarray:
 frd_to_flu = flu_to_frd  # the permutation is an involution
 
 
-def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product ``a * b`` of quaternions ``(w, x, y, z)``, shape (4,)."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.array([
+def _qmul(a, b) -> tuple[float, float, float, float]:
+    aw, ax, ay, az = a.tolist() if isinstance(a, np.ndarray) else a
+    bw, bx, by, bz = b.tolist() if isinstance(b, np.ndarray) else b
+    return (
         aw * bw - ax * bx - ay * by - az * bz,
         aw * bx + ax * bw + ay * bz - az * by,
         aw * by - ax * bz + ay * bw + az * bx,
         aw * bz + ax * by - ay * bx + az * bw,
-    ])
+    )
+
+
+def _qnorm(q) -> tuple[float, float, float, float]:
+    # scalar math on purpose: numpy's per-call overhead dominates on 4-vectors, and this
+    # runs for every setpoint and telemetry message of every vehicle
+    w, x, y, z = q.tolist() if isinstance(q, np.ndarray) else q
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    if w < 0.0:
+        n = -n
+    return w / n, x / n, y / n, z / n
+
+
+def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product ``a * b`` of quaternions ``(w, x, y, z)``, shape (4,)."""
+    return np.array(_qmul(a, b))
 
 
 def quat_normalize(q: np.ndarray) -> np.ndarray:
     """Unit quaternion with non-negative w (the two signs are one rotation)."""
-    q = np.asarray(q, dtype=float)
-    q = q / np.linalg.norm(q)
-    return -q if q[0] < 0.0 else q
+    return np.array(_qnorm(q))
+
+
+def _rotmat_rows(q):
+    w, x, y, z = _qnorm(q)
+    return (
+        (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+        (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+        (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
+    )
 
 
 def quat_to_rotmat(q: np.ndarray) -> np.ndarray:
     """Rotation matrix (3, 3) of unit quaternion ``(w, x, y, z)``: ``v_world = R @ v_body``."""
-    w, x, y, z = quat_normalize(q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
+    return np.array(_rotmat_rows(q))
 
 
 def quat_from_euler(roll: float, pitch: float, yaw: float) -> np.ndarray:
@@ -87,17 +103,17 @@ def quat_from_euler(roll: float, pitch: float, yaw: float) -> np.ndarray:
     cr, sr = math.cos(roll / 2), math.sin(roll / 2)
     cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
     cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return quat_normalize(np.array([
+    return np.array(_qnorm((
         cr * cp * cy + sr * sp * sy,
         sr * cp * cy - cr * sp * sy,
         cr * sp * cy + sr * cp * sy,
         cr * cp * sy - sr * sp * cy,
-    ]))
+    )))
 
 
 def euler_from_quat(q: np.ndarray) -> tuple[float, float, float]:
     """z-y-x Euler angles ``(roll, pitch, yaw)`` in rad of a quaternion; yaw in (-pi, pi]."""
-    w, x, y, z = quat_normalize(q)
+    w, x, y, z = _qnorm(q)
     roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
     pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
     yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
@@ -110,10 +126,10 @@ def quat_from_euler_zxy(roll: float, pitch: float, yaw: float) -> np.ndarray:
     This is the roll/pitch convention of the AscTec FCU inputs (Section 2.6.1) and of
     :class:`vehicles.mav.types.VehicleCommand`.
     """
-    qz = np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
-    qx = np.array([math.cos(roll / 2), math.sin(roll / 2), 0.0, 0.0])
-    qy = np.array([math.cos(pitch / 2), 0.0, math.sin(pitch / 2), 0.0])
-    return quat_normalize(quat_multiply(quat_multiply(qz, qx), qy))
+    qz = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+    qx = (math.cos(roll / 2), math.sin(roll / 2), 0.0, 0.0)
+    qy = (math.cos(pitch / 2), 0.0, math.sin(pitch / 2), 0.0)
+    return np.array(_qnorm(_qmul(_qmul(qz, qx), qy)))
 
 
 def euler_zxy_from_quat(q: np.ndarray) -> tuple[float, float, float]:
@@ -122,17 +138,16 @@ def euler_zxy_from_quat(q: np.ndarray) -> tuple[float, float, float]:
     From (2.48): R[2, 1] = sin(roll), R[2, 0] = -cos(roll) sin(pitch),
     R[2, 2] = cos(roll) cos(pitch), R[0, 1] = -cos(roll) sin(yaw), R[1, 1] = cos(roll) cos(yaw).
     """
-    r = quat_to_rotmat(q)
-    roll = math.asin(max(-1.0, min(1.0, r[2, 1])))
-    pitch = math.atan2(-r[2, 0], r[2, 2])
-    yaw = math.atan2(-r[0, 1], r[1, 1])
+    r = _rotmat_rows(q)
+    roll = math.asin(max(-1.0, min(1.0, r[2][1])))
+    pitch = math.atan2(-r[2][0], r[2][2])
+    yaw = math.atan2(-r[0][1], r[1][1])
     return roll, pitch, yaw
 
 
 def quat_enu_flu_to_ned_frd(q_enu_flu: np.ndarray) -> np.ndarray:
     """Attitude FLU->ENU to attitude FRD->NED: ``q_ned_frd = q_ned_enu * q * q_flu_frd``."""
-    q = quat_multiply(quat_multiply(_Q_ENU_NED, np.asarray(q_enu_flu, dtype=float)), _Q_FLU_FRD)
-    return quat_normalize(q)
+    return np.array(_qnorm(_qmul(_qmul(_Q_ENU_NED, q_enu_flu), _Q_FLU_FRD)))
 
 
 quat_ned_frd_to_enu_flu = quat_enu_flu_to_ned_frd  # both factors are involutions
