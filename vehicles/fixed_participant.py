@@ -13,7 +13,7 @@ from bridge.schemas.clock import Message
 from bridge.schemas.keys import state as state_key
 from bridge.schemas.state import BodyKind, BodyState
 from vehicles.fixed_node import NodeKind, initial_fixed_state
-from vehicles.quadrotor_participant import _positions
+from vehicles.batch import positions
 
 _KINDS = {NodeKind.BASE_STATION: BodyKind.BASE_STATION, NodeKind.SENSOR: BodyKind.SENSOR}
 
@@ -32,7 +32,7 @@ class FixedParticipant:
             raise ValueError(f"kind must be one of {[k.value for k in NodeKind]}") from None
         count = int(p.get("count", 1))
         self.names = [context.name] if count == 1 else [f"{context.name}-{i}" for i in range(count)]
-        self.state = initial_fixed_state(_positions(p, count))
+        self.state = initial_fixed_state(positions(p, count))
         self.publishes = [state_key(n) for n in self.names]
 
     def step(self, info: StepInfo, inbox: Sequence[Message]) -> None:

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 
@@ -37,11 +36,11 @@ from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.clock import Message
 from bridge.schemas.keys import state as state_key
 from bridge.schemas.state import BodyKind, BodyState
-from bridge.timeseries import TimeSeriesWriter
 from vehicles import quadrotor
 from vehicles.attitude_control import AttitudeCommand
 from vehicles.load import initial_load_state
 from vehicles.mav import VehicleSnapshot
+from vehicles.batch import open_series, read_batch, with_overrides
 from vehicles.mav_group import MavlinkGroup
 from vehicles.params import load_load_params, load_quadrotor_params, substeps
 from vehicles.so3 import euler_from_rotation
@@ -53,39 +52,19 @@ COLUMNS = (
 )
 
 
-def _positions(params: dict, count: int) -> np.ndarray:
-    if "positions" in params:
-        positions = np.asarray(params["positions"], dtype=float)
-    else:
-        single = np.asarray(params.get("position", [0.0, 0.0, 0.0]), dtype=float)
-        if single.shape != (3,):
-            raise ValueError(f"position must be [x, y, z] in m, got {single.tolist()}")
-        positions = single + np.arange(count)[:, None] * np.array([1.0, 0.0, 0.0])
-    if positions.shape != (count, 3) or not np.all(np.isfinite(positions)):
-        raise ValueError(f"positions must be {count} finite [x, y, z] triples, got {positions.tolist()}")
-    return positions
-
-
 class QuadrotorParticipant:
     """A batch of quadrotors on the bus (see the module docstring)."""
 
     def __init__(self, context: ParticipantContext) -> None:
         p = dict(context.params)
         self.context = context
-        count = int(p.get("count", 1))
-        if count < 1:
-            raise ValueError("count must be >= 1")
-        self.names = [context.name] if count == 1 else [f"{context.name}-{i}" for i in range(count)]
-        first_id = int(p.get("system_id", 1))
-        self.system_ids = list(range(first_id, first_id + count))
-        params = load_quadrotor_params()
-        if "physics" in p:
-            params = dataclasses.replace(params, **p["physics"])
+        batch = read_batch(context)
+        self.names, self.system_ids, count = batch.names, batch.system_ids, batch.count
+        params = with_overrides(load_quadrotor_params(), p.get("physics"))
         self.params = params
         self.dt_s = context.step_us * 1e-6
         substeps(self.dt_s, params.physics_rate_hz)  # refuses a bus step the physics can't divide
-        positions = _positions(p, count)
-        yaw = np.deg2rad(float(p.get("yaw_deg", 0.0)))
+        positions, yaw = batch.positions, batch.yaw_rad
         self.load_params = None
         load_state = None
         carried = 0.0
@@ -106,10 +85,7 @@ class QuadrotorParticipant:
         self.mav = MavlinkGroup(context, self.names, self.system_ids, "quadrotor", mavlink)
         self.publishes = [state_key(n) for n in self.names] + self.mav.publishes
         self.subscribes = self.mav.subscribes
-        self.series = None
-        if p.get("timeseries", True):
-            out = Path(context.out_dir)
-            self.series = [TimeSeriesWriter(out / f"{n}.csv", COLUMNS) for n in self.names]
+        self.series = open_series(context, self.names, COLUMNS)
         self.max_altitude = np.full(count, -np.inf)
         self.armed_steps = np.zeros(count, dtype=int)
 

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 
@@ -17,12 +16,11 @@ from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.clock import Message
 from bridge.schemas.keys import state as state_key
 from bridge.schemas.state import BodyKind, BodyState
-from bridge.timeseries import TimeSeriesWriter
 from vehicles import rover
 from vehicles.mav import VehicleSnapshot
 from vehicles.mav_group import MavlinkGroup
 from vehicles.params import load_rover_params, substeps
-from vehicles.quadrotor_participant import _positions
+from vehicles.batch import open_series, read_batch, with_overrides
 
 GRAVITY = 9.81
 COLUMNS = ("t_s", "x_m", "y_m", "heading_rad", "speed_mps", "accel_cmd_mps2", "turn_cmd_radps", "armed")
@@ -34,28 +32,17 @@ class RoverParticipant:
     def __init__(self, context: ParticipantContext) -> None:
         p = dict(context.params)
         self.context = context
-        count = int(p.get("count", 1))
-        if count < 1:
-            raise ValueError("count must be >= 1")
-        self.names = [context.name] if count == 1 else [f"{context.name}-{i}" for i in range(count)]
-        first_id = int(p.get("system_id", 1))
-        self.system_ids = list(range(first_id, first_id + count))
-        params = load_rover_params()
-        if "physics" in p:
-            params = dataclasses.replace(params, **p["physics"])
-        self.params = params
+        batch = read_batch(context)
+        self.names, self.system_ids = batch.names, batch.system_ids
+        self.params = with_overrides(load_rover_params(), p.get("physics"))
         self.dt_s = context.step_us * 1e-6
-        substeps(self.dt_s, params.physics_rate_hz)
-        heading = np.deg2rad(float(p.get("yaw_deg", 0.0)))
-        self.state = rover.initial_rover_state(_positions(p, count), heading)
+        substeps(self.dt_s, self.params.physics_rate_hz)
+        self.state = rover.initial_rover_state(batch.positions, batch.yaw_rad)
         self.mav = MavlinkGroup(context, self.names, self.system_ids, "rover", dict(p.get("mavlink", {})))
         self.publishes = [state_key(n) for n in self.names] + self.mav.publishes
         self.subscribes = self.mav.subscribes
-        self.series = None
-        if p.get("timeseries", True):
-            out = Path(context.out_dir)
-            self.series = [TimeSeriesWriter(out / f"{n}.csv", COLUMNS) for n in self.names]
-        self.distance = np.zeros(count)
+        self.series = open_series(context, self.names, COLUMNS)
+        self.distance = np.zeros(batch.count)
 
     def step(self, info: StepInfo, inbox: Sequence[Message]) -> None:
         self.mav.receive(inbox, info.t_us)
