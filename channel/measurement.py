@@ -14,8 +14,9 @@ import numpy as np
 from channel.antenna import RadioBatch, antenna_geometry
 from channel.network import Connectivity, connectivity
 from channel.params import AntennaParams, RfParams
-from channel.rf import aggregate_rss, diversity, neighbours, rss_matrix
-from channel.shadowing import draw_shadowing, evolve_shadowing
+from channel.rf import aggregate_rss, diversity, neighbours
+from channel.rf_kernel import AntennaIndex, distinct_pair_rss, rss_per_antenna
+from channel.shadowing import draw_distinct_shadowing, evolve_distinct_shadowing
 
 
 @dataclass(frozen=True)
@@ -29,7 +30,9 @@ class RfMeasurement:
     best_antenna : 0-based receive antenna chosen per pair, shape (N, N).
     aggregate_per_antenna : aggregate RSS per antenna, dBW, shape (N, 4), (3.19)/(3.27).
     aggregate : aggregate RSS after diversity, dBW, shape (N,), (3.28).
-    shadowing_db : the chi used, dB, shape (N, 4, N, 4) (state for correlated shadowing).
+    shadowing_db : the chi used, dB, float32, on distinct antennas, shape (M, M) with
+        M = 4 N_directional + N_omni (:class:`channel.rf_kernel.AntennaIndex`); the state
+        for correlated shadowing. Expand with ``chi[np.ix_(index.slot, index.slot)]``.
     graph : connectivity graph, (3.22)-(3.24).
     """
 
@@ -53,21 +56,28 @@ def measure_rf(radios: RadioBatch, rf: RfParams, antenna: AntennaParams,
     rf, antenna : parameters (e.g. ``load_rf("rf_table_3_1")``, ``load_antenna()``).
     rng : seeded generator of the channel participant.
     previous_shadowing_db : last step's chi for correlated shadowing, or None.
-    rho : correlation with the previous chi, scalar or broadcastable to (N, 4, N, 4)
-        (see :mod:`channel.shadowing`); ignored without ``previous_shadowing_db``.
+    rho : correlation with the previous chi, scalar or per node pair, (N, N) or
+        (N, 1, N, 1) (see :mod:`channel.shadowing`); ignored without ``previous_shadowing_db``.
     """
     directional = radios.directional
+    index = AntennaIndex.of(directional)
+    m = index.size
     if rf.shadowing_sigma_db <= 0.0:
-        chi = np.zeros((len(directional), 4, len(directional), 4))
+        chi = None
     elif previous_shadowing_db is None:
-        chi = draw_shadowing(rng, directional, rf.shadowing_sigma_db)
+        chi = draw_distinct_shadowing(rng, m, rf.shadowing_sigma_db)
     else:
-        chi = evolve_shadowing(previous_shadowing_db, rng, directional,
-                               rf.shadowing_sigma_db, rho)
+        if previous_shadowing_db.shape != (m, m):
+            raise ValueError(f"previous shadowing has shape {previous_shadowing_db.shape}, "
+                             f"expected {(m, m)} for this batch's antennas")
+        chi = evolve_distinct_shadowing(previous_shadowing_db, rng, rf.shadowing_sigma_db,
+                                        index.pair_values(rho))
     geometry = antenna_geometry(radios, antenna)
-    per_antenna = rss_matrix(geometry, rf, antenna, chi)
+    per_antenna = rss_per_antenna(distinct_pair_rss(geometry, index, rf, antenna, chi), index)
     best, best_k = diversity(per_antenna)
     agg_k = aggregate_rss(per_antenna, neighbours(radios.positions, rf.vicinity_m))
     agg, _ = diversity(agg_k)
+    if chi is None:
+        chi = np.zeros((m, m), np.float32)
     return RfMeasurement(per_antenna, best, best_k, agg_k, agg, chi,
                          connectivity(best, rf.rss_threshold_db))

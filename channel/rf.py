@@ -152,6 +152,9 @@ def neighbours(positions: np.ndarray, vicinity_m: float | np.ndarray) -> np.ndar
     positions : m, world ENU, shape (N, 3).
     vicinity_m : delta_{n_i}, m, scalar or shape (N,) (row i uses delta of node i).
     """
+    n = positions.shape[0]
+    if np.ndim(vicinity_m) == 0 and float(vicinity_m) == np.inf:
+        return ~np.eye(n, dtype=bool)  # Table 3.1: every finite distance is in the vicinity
     diff = positions[None, :, :] - positions[:, None, :]
     dist = np.sqrt(np.einsum("ijc,ijc->ij", diff, diff))
     mask = dist <= np.asarray(vicinity_m, dtype=float).reshape(-1, 1)
@@ -165,6 +168,10 @@ def aggregate_rss(rss_per_antenna: np.ndarray, neighbour_mask: np.ndarray) -> np
     Powers P_ij of the neighbours in ``neighbour_mask`` (N, N) are summed linearly;
     a node with no neighbour gets ``-inf``. Apply :func:`diversity` for (3.21) / (3.28).
     """
-    lin = np.where(neighbour_mask[:, :, None], 10.0 ** (rss_per_antenna / 10.0), 0.0)
+    lin = 10.0 ** (rss_per_antenna / 10.0)
+    if not np.array_equal(neighbour_mask, ~np.eye(neighbour_mask.shape[0], dtype=bool)):
+        lin = np.where(neighbour_mask[:, :, None], lin, 0.0)
+    else:  # every other node is a neighbour: only the self pair is zeroed, as the mask would
+        lin[np.arange(lin.shape[0]), np.arange(lin.shape[0])] = 0.0
     with np.errstate(divide="ignore"):
         return 10.0 * np.log10(lin.sum(axis=1))

@@ -39,8 +39,7 @@ def draw_shadowing(rng: np.random.Generator, directional: np.ndarray,
     n = directional.shape[0]
     if per_antenna:
         m, idx = _antenna_index(directional)
-        z = rng.standard_normal((m, m), dtype=np.float32)
-        sym = (z + z.T) * np.float32(sigma_db / np.sqrt(2.0))
+        sym = draw_distinct_shadowing(rng, m, sigma_db)
         return sym[np.ix_(idx, idx)].reshape(n, N_ANTENNAS, n, N_ANTENNAS)
     z = rng.standard_normal((n, n), dtype=np.float32)
     sym = (z + z.T) * np.float32(sigma_db / np.sqrt(2.0))
@@ -75,6 +74,30 @@ def evolve_shadowing(previous_db: np.ndarray, rng: np.random.Generator,
     ``rho = 0`` gives independent draws, ``rho = 1`` frozen shadowing.
     """
     fresh = draw_shadowing(rng, directional, sigma_db, per_antenna)
+    rho = np.asarray(rho, dtype=np.float32)
+    fresh *= np.sqrt(np.float32(1.0) - rho * rho)
+    fresh += rho * previous_db
+    return fresh
+
+
+def draw_distinct_shadowing(rng: np.random.Generator, n_antennas: int, sigma_db: float) -> np.ndarray:
+    """Independent reciprocal shadowing on distinct antennas, dB, float32, (M, M), std sigma.
+
+    The compact form of :func:`draw_shadowing` (same draws from ``rng``, so the same
+    values): entry ``[a, b]`` is chi between distinct antennas a and b
+    (:class:`channel.rf_kernel.AntennaIndex`), symmetric as (3.18) is reciprocal.
+    """
+    z = rng.standard_normal((n_antennas, n_antennas), dtype=np.float32)
+    return (z + z.T) * np.float32(sigma_db / np.sqrt(2.0))
+
+
+def evolve_distinct_shadowing(previous_db: np.ndarray, rng: np.random.Generator,
+                              sigma_db: float, rho: float | np.ndarray) -> np.ndarray:
+    """:func:`evolve_shadowing` on the compact (M, M) form, same draws and values.
+
+    ``rho`` is a scalar or an (M, M) array on distinct antenna pairs.
+    """
+    fresh = draw_distinct_shadowing(rng, previous_db.shape[0], sigma_db)
     rho = np.asarray(rho, dtype=np.float32)
     fresh *= np.sqrt(np.float32(1.0) - rho * rho)
     fresh += rho * previous_db

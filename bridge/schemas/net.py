@@ -511,26 +511,44 @@ def encode_rss_batch(t_us: int, names: tuple[str, ...], active: np.ndarray, ante
     Each active node reports every other active node. Arrays are all-node, indexed
     ``[rx, tx, antenna]`` as in :class:`channel.measurement.RfMeasurement`; ``antennas``
     (N,) is 4 or 1 per node; ``active`` the indices of the nodes on the air, increasing.
+
+    Every table is gathered and serialised once for all receivers (one ``tobytes`` per
+    field and antenna count); each payload is then a join of memoryview slices of those
+    buffers, the receiver's own entry cut out, so no per-neighbour or per-field numpy
+    work remains in the per-node loop.
     """
-    encoded = [_name(names[i]) for i in active]
-    offsets = np.concatenate([[0], np.cumsum([len(e) for e in encoded])]).astype(int)
-    all_names = b"".join(encoded)
+    act = np.asarray(active, dtype=np.intp)
+    m = act.size
+    encoded = [_name(names[i]) for i in act]
+    offsets = np.concatenate([[0], np.cumsum([len(e) for e in encoded], dtype=np.int64)]).tolist()
+    all_names = memoryview(b"".join(encoded))
     head = _head(Tag.RSS)
-    count = _U16.pack(len(active) - 1)
-    per_antenna = np.asarray(rss_per_antenna, "<f4")
-    pair = np.asarray(pair_rss, "<f4")
-    best = np.asarray(best_antenna).astype("u1")
-    conn = np.asarray(connected).astype("u1")
-    agg_k = np.asarray(aggregate_per_antenna, "<f4")
+    count = _U16.pack(max(m - 1, 0))
+    grid = np.ix_(act, act)
+    per_antenna = np.asarray(rss_per_antenna)[grid]
+    a_of = np.asarray(antennas)[act].astype(np.intp)
+    blobs = {int(a): memoryview(np.ascontiguousarray(per_antenna[..., :a], "<f4").tobytes())
+             for a in np.unique(a_of)}
+    pair = memoryview(np.ascontiguousarray(np.asarray(pair_rss)[grid], "<f4").tobytes())
+    best = memoryview(np.asarray(best_antenna)[grid].astype("u1").tobytes())
+    conn = memoryview(np.asarray(connected)[grid].astype("u1").tobytes())
+    agg_k = np.asarray(aggregate_per_antenna, "<f4")[act]
+    agg_blob, agg_stride = memoryview(agg_k.tobytes()), 4 * agg_k.shape[1]
+    # argmax over each node's own antennas: slots beyond A masked with -inf (A = 0 -> 0)
+    beyond = np.arange(agg_k.shape[1])[None, :] >= a_of[:, None]
+    arg = np.where(beyond, np.float32(-np.inf), agg_k).argmax(axis=1).tolist()
+    aggregate_row = np.asarray(aggregate, dtype=float)[act].tolist()
     out = []
-    for p, i in enumerate(active):
-        nb = np.delete(active, p)
-        a = int(antennas[i])
-        agg_row = agg_k[i, :a]
+    for p, a in enumerate(a_of.tolist()):
+        row, cell = p * m, 4 * a
+        blob = blobs[a]
         out.append(b"".join((
-            head, _RSS.pack(t_us, a, float(aggregate[i]), int(np.argmax(agg_row)) if a else 0),
+            head, _RSS.pack(t_us, a, aggregate_row[p], arg[p]),
             encoded[p], count, all_names[:offsets[p]], all_names[offsets[p + 1]:],
-            agg_row.tobytes(), per_antenna[i, nb, :a].tobytes(), pair[i, nb].tobytes(),
-            best[i, nb].tobytes(), conn[i, nb].tobytes(),
+            agg_blob[agg_stride * p:agg_stride * p + cell],
+            blob[row * cell:(row + p) * cell], blob[(row + p + 1) * cell:(row + m) * cell],
+            pair[4 * row:4 * (row + p)], pair[4 * (row + p + 1):4 * (row + m)],
+            best[row:row + p], best[row + p + 1:row + m],
+            conn[row:row + p], conn[row + p + 1:row + m],
         )))
     return out
