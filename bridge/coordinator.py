@@ -118,14 +118,22 @@ class Coordinator:
         self._tick_pub = session.declare_publisher(
             keys.tick, congestion_control=zenoh.CongestionControl.BLOCK, express=True
         )
-        self._done_sub = session.declare_subscriber(keys.done_any, direct(self._on_done))
+        # one subscriber per participant: the callback knows the sender without parsing keys
+        self._done_subs = [
+            session.declare_subscriber(keys.done(name), direct(self._on_done(name)))
+            for name in self.expected
+        ]
         self._alive_sub = session.liveliness().declare_subscriber(keys.alive_any, direct(self._on_alive))
         self._join_queryable = session.declare_queryable(keys.join, direct(self._on_join))
 
     # -- callbacks (zenoh threads) ---------------------------------------------------
-    def _on_done(self, sample: zenoh.Sample) -> None:
-        name = str(sample.key_expr).rsplit("/", 1)[-1]
-        self._events.put(("done", name, sample.payload.to_bytes()))
+    def _on_done(self, name: str) -> Callable[[zenoh.Sample], None]:
+        put = self._events.put
+
+        def on_done(sample: zenoh.Sample) -> None:
+            put(("done", name, sample.payload.to_bytes()))
+
+        return on_done
 
     def _on_alive(self, sample: zenoh.Sample) -> None:
         if sample.kind == zenoh.SampleKind.DELETE:

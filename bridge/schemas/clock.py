@@ -133,7 +133,7 @@ def encode_done(
     """Encode a done (the hot-path form of :meth:`Done.encode`)."""
     text = json.dumps(summary or {}, sort_keys=True).encode() if final else b""
     header = _DONE_HEADER.pack(VERSION, int(final), step, n_messages, len(block), len(text))
-    return b"".join((header, block, text))
+    return header + block + text if block or text else header
 
 
 def decode_done(data: bytes) -> tuple[int, int, bytes, bool, dict]:

@@ -42,10 +42,6 @@ class RunKeys:
         return f"{self.prefix}/clock/done/{participant}"
 
     @property
-    def done_any(self) -> str:
-        return f"{self.prefix}/clock/done/*"
-
-    @property
     def join(self) -> str:
         """Queryable of the coordinator answering join requests."""
         return f"{self.prefix}/clock/join"
