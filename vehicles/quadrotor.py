@@ -11,11 +11,13 @@ exponential map R <- R exp(h hat(Omega_mid)), so R stays on SO(3) (docs/vehicles
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Protocol
 
 import numpy as np
 
 from vehicles import load as load_model
+from vehicles import quadrotor_scalar
 from vehicles.attitude_control import AttitudeCommand, attitude_moment, prepare_setpoint
 from vehicles.params import LoadParams, QuadrotorParams, substeps
 from vehicles.rotor import allocation_matrix, lag_factor, mixer_matrix, rotor_lag
@@ -24,7 +26,11 @@ from vehicles.so3 import (cayley_so3, euler_from_rotation, level_rotation, quate
 
 __all__ = ["AttitudeCommand", "QuadrotorModel", "QuadrotorState", "VehicleModel",
            "euler_from_rotation", "initial_state", "quaternion_from_rotation",
-           "specific_force_body", "step"]
+           "specific_force_body", "step", "step_batched", "step_scalar"]
+
+# Batches up to this size take the per-vehicle float path (vehicles.quadrotor_scalar): below
+# it the ~150 numpy calls per substep cost more than the arithmetic itself (docs/vehicles.md).
+SCALAR_MAX_VEHICLES = 12
 
 
 class VehicleModel(Protocol):
@@ -97,6 +103,22 @@ def _principal_inertia(params: QuadrotorParams) -> np.ndarray:
     return np.diag(j).copy()
 
 
+@functools.lru_cache(maxsize=16)
+def _batched_constants(params: QuadrotorParams) -> tuple[np.ndarray, ...]:
+    """1/J, gyro coefficients, allocation and mixer parts (read-only, memoised per params)."""
+    jd = _principal_inertia(params)
+    inv_j = 1.0 / jd
+    gc = np.array([jd[1] - jd[2], jd[2] - jd[0], jd[0] - jd[1]])
+    gci = gc * inv_j
+    alloc = allocation_matrix(params)
+    mixer = mixer_matrix(params)
+    out = (inv_j, gc, gci, alloc[0].copy(), alloc[1:].T.copy(), mixer[:, 0].copy(),
+           mixer[:, 1:].T.copy())
+    for x in out:
+        x.flags.writeable = False
+    return out
+
+
 def _gyro_products(omega: np.ndarray) -> np.ndarray:
     # [w1 w2, w2 w0, w0 w1]: with gc = [J1-J2, J2-J0, J0-J1], Omega x J Omega = -gc * this
     ww = np.concatenate((omega, omega), axis=1)
@@ -107,6 +129,9 @@ def step(params: QuadrotorParams, state: QuadrotorState, command: AttitudeComman
          rng: np.random.Generator | None = None, load_params: LoadParams | None = None
          ) -> QuadrotorState:
     """Advance N quadrotors by ``dt_s`` under the FCU setpoint ``command`` (pure function).
+
+    Batches of up to ``SCALAR_MAX_VEHICLES`` run :func:`step_scalar`, larger ones
+    :func:`step_batched`; the two agree to rounding (a few ulp per step, docs/vehicles.md).
 
     Parameters
     ----------
@@ -128,18 +153,56 @@ def step(params: QuadrotorParams, state: QuadrotorState, command: AttitudeComman
     QuadrotorState
         State at t + dt_s.  Deterministic: same inputs give bit-identical outputs.
     """
+    if state.position.shape[0] <= SCALAR_MAX_VEHICLES:
+        return step_scalar(params, state, command, dt_s, rng, load_params)
+    return step_batched(params, state, command, dt_s, rng, load_params)
+
+
+def step_scalar(params: QuadrotorParams, state: QuadrotorState, command: AttitudeCommand,
+                dt_s: float, rng: np.random.Generator | None = None,
+                load_params: LoadParams | None = None) -> QuadrotorState:
+    """:func:`step` vehicle by vehicle on Python floats (vehicles.quadrotor_scalar)."""
+    del rng
+    n_sub = substeps(dt_s, params.physics_rate_hz)
+    ctrl_every = params.physics_rate_hz // params.attitude_rate_hz
+    h = 1.0 / params.physics_rate_hz
+    n = state.position.shape[0]
+    ld = state.load
+    if ld is not None and load_params is None:
+        raise ValueError("state has a load: pass load_params")
+    cols = [state.position, state.velocity, state.rotation.reshape(n, 9), state.angular_rate,
+            state.rotor_thrust, state.acceleration, state.on_ground[:, None],
+            state.yaw_setpoint_rad[:, None]]
+    if ld is not None:
+        cols += [ld.position, ld.velocity, ld.mode[:, None], ld.tension_n[:, None],
+                 ld.impulse_n_s[:, None]]
+    rows = np.concatenate(cols, axis=1, dtype=float).tolist()
+    u = np.empty((4, n))
+    u[0], u[1], u[2], u[3] = command.roll_rad, command.pitch_rad, command.yaw_rate_rad_s, command.thrust_n
+    armed = [None] * n if command.armed is None else np.broadcast_to(
+        np.asarray(command.armed, dtype=bool), (n,)).tolist()
+    cmds = zip(*u.tolist(), armed)
+    out = [quadrotor_scalar.step_vehicle(params, load_params, n_sub, h, ctrl_every, row, cmd)
+           for row, cmd in zip(rows, cmds)]
+    a = np.array(out, dtype=float).T              # fields contiguous after the copies below
+    new_load = None
+    if ld is not None:
+        new_load = load_model.LoadState(a[27:30].T.copy(), a[30:33].T.copy(), a[33].astype(np.int8),
+                                        a[34].copy(), a[35].copy())
+    return QuadrotorState(a[0:3].T.copy(), a[3:6].T.copy(), a[6:15].T.copy().reshape(n, 3, 3),
+                          a[15:18].T.copy(), a[18:22].T.copy(), a[22:25].T.copy(), a[25] != 0.0,
+                          a[26].copy(), new_load)
+
+
+def step_batched(params: QuadrotorParams, state: QuadrotorState, command: AttitudeCommand,
+                 dt_s: float, rng: np.random.Generator | None = None,
+                 load_params: LoadParams | None = None) -> QuadrotorState:
+    """:func:`step` as numpy operations over the batch axis (fast for many vehicles)."""
     del rng
     n_sub = substeps(dt_s, params.physics_rate_hz)
     h = 1.0 / params.physics_rate_hz
     ctrl_every = params.physics_rate_hz // params.attitude_rate_hz
-    jd = _principal_inertia(params)
-    inv_j = 1.0 / jd
-    gc = np.array([jd[1] - jd[2], jd[2] - jd[0], jd[0] - jd[1]])
-    gci = gc * inv_j
-    alloc = allocation_matrix(params)
-    alloc_f, alloc_m = alloc[0].copy(), alloc[1:].T.copy()
-    mixer = mixer_matrix(params)
-    mix_f, mix_m = mixer[:, 0].copy(), mixer[:, 1:].T.copy()
+    inv_j, gc, gci, alloc_f, alloc_m, mix_f, mix_m = _batched_constants(params)
     alpha = lag_factor(params, h)
     m, g, zg, fmax = params.mass_kg, params.gravity_m_s2, params.ground_height_m, params.max_thrust_n
     sp = prepare_setpoint(params, command)

@@ -7,6 +7,8 @@ All functions are pure and accept a leading batch axis N.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -139,6 +141,8 @@ def quaternion_from_rotation(r: np.ndarray) -> np.ndarray:
     Shepperd's method: pick the largest of 4 w^2, 4 x^2, 4 y^2, 4 z^2 for accuracy.
     """
     r = np.asarray(r, dtype=float)
+    if r.ndim == 3 and r.shape[0] <= _FLOAT_PATH_MAX_N:
+        return np.array([_quaternion_one(*m) for m in r.reshape(-1, 9).tolist()]).reshape(-1, 4)
     tr = r[..., 0, 0] + r[..., 1, 1] + r[..., 2, 2]
     k = np.argmax(np.stack((tr, 2 * r[..., 0, 0] - tr, 2 * r[..., 1, 1] - tr,
                             2 * r[..., 2, 2] - tr), axis=-1), axis=-1)
@@ -153,6 +157,28 @@ def quaternion_from_rotation(r: np.ndarray) -> np.ndarray:
     q = np.take_along_axis(cands, k[..., None, None], axis=-2)[..., 0, :]
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     return np.where(q[..., :1] < 0.0, -q, q)
+
+
+# below this batch size Python floats beat ~30 numpy calls (same operations, same order)
+_FLOAT_PATH_MAX_N = 8
+
+
+def _quaternion_one(r00, r01, r02, r10, r11, r12, r20, r21, r22) -> list[float]:
+    """:func:`quaternion_from_rotation` of one matrix on floats (Shepperd's method)."""
+    tr = r00 + r11 + r22
+    diag = (tr, 2 * r00 - tr, 2 * r11 - tr, 2 * r22 - tr)
+    k = diag.index(max(diag))                   # first maximum, as numpy's argmax
+    if k == 0:
+        q = (1 + tr, r21 - r12, r02 - r20, r10 - r01)
+    elif k == 1:
+        q = (r21 - r12, 1 + 2 * r00 - tr, r01 + r10, r02 + r20)
+    elif k == 2:
+        q = (r02 - r20, r01 + r10, 1 + 2 * r11 - tr, r12 + r21)
+    else:
+        q = (r10 - r01, r02 + r20, r12 + r21, 1 + 2 * r22 - tr)
+    norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    q = [c / norm for c in q]
+    return [-c for c in q] if q[0] < 0.0 else q
 
 
 def rotation_from_quaternion(q: np.ndarray) -> np.ndarray:

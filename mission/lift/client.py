@@ -144,7 +144,7 @@ class LiftClient:
     def _setpoint(self, t_us: int, roll: float, pitch: float, yaw: float, yaw_rate: float,
                   thrust_n: float) -> None:
         q = quat_enu_flu_to_ned_frd(quat_from_euler_zxy(roll, pitch, yaw))
-        thrust = float(np.clip(thrust_n / self.config.max_total_thrust_n, 0.0, 1.0))
+        thrust = min(max(float(thrust_n) / self.config.max_total_thrust_n, 0.0), 1.0)
         self._send(self._mav.set_attitude_target_encode(
             (t_us // 1000) & 0xFFFFFFFF, self.config.target_system, 1, _ATTITUDE_MASK,
             [float(v) for v in q], 0.0, 0.0, -float(yaw_rate), thrust))  # FRD yaw rate: z down
@@ -223,7 +223,10 @@ class LiftClient:
         # as the Quadrotor Interface of Sec. 2.6.2 filters its inputs: the raw difference
         # carries the impulses of cable re-tautening into (2.19) and sustains a bounce.
         self._load_acc_taps = (self._load_acc_taps + [a_l_raw])[-self.config.fir_taps:]
-        a_l = np.mean(self._load_acc_taps, axis=0)
+        a_l = self._load_acc_taps[0]
+        for tap in self._load_acc_taps[1:]:
+            a_l = a_l + tap                     # as np.mean(taps, axis=0): same sums, in order
+        a_l = a_l / len(self._load_acc_taps)
         if force is not None:
             a_q = r @ force - self.params.gravity * _E3
             self.imu_used += 1

@@ -91,8 +91,10 @@ def reset_gain(state: BgfState, params: BgfParams) -> BgfState:
 
 def regressor(thrust: float, rotation: ArrayLike) -> NDArray[np.float64]:
     """W of (2.42): [F z_B, I_3], shape (3, 4)."""
-    z_b = np.asarray(rotation, dtype=float)[:, 2]
-    return np.column_stack([thrust * z_b, np.eye(3)])
+    w = np.zeros((3, 4))
+    w[:, 0] = thrust * np.asarray(rotation, dtype=float)[:, 2]
+    w[0, 1] = w[1, 2] = w[2, 3] = 1.0
+    return w
 
 
 def regression(thrust: float, rotation: ArrayLike, a_q: ArrayLike, params: BgfParams,
@@ -111,7 +113,9 @@ def regression(thrust: float, rotation: ArrayLike, a_q: ArrayLike, params: BgfPa
 
 def forgetting_rate(p: ArrayLike, params: BgfParams) -> float:
     """gamma = gamma_0 (1 - ||P|| / k_0) of (2.45), clipped at zero."""
-    return max(0.0, params.gamma_0 * (1.0 - float(np.linalg.norm(p, 2)) / params.k_0))
+    # ||P||_2 = largest singular value: what np.linalg.norm(p, 2) computes, without its wrapping
+    norm = float(np.linalg.svd(np.asarray(p, dtype=float), compute_uv=False)[0])
+    return max(0.0, params.gamma_0 * (1.0 - norm / params.k_0))
 
 
 def bgf_step(

@@ -9,6 +9,7 @@ vectorised over time.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -109,7 +110,30 @@ def segment_coefficients(seg: Segment) -> NDArray[np.float64]:
     ndarray
         Shape (6, 3): row i multiplies tau**i, tau = t - t_start in s.
     """
-    tf = seg.duration
+    return _coefficients(seg.duration, tuple(seg.p_start.tolist()), tuple(seg.p_end.tolist()))[0]
+
+
+@functools.lru_cache(maxsize=64)
+def _coefficients(tf: float, p_start: tuple, p_end: tuple) -> tuple[NDArray[np.float64], ...]:
+    """Memoised :func:`segment_coefficients` (read-only) and the derivative table.
+
+    The table, shape (6, 5, 3), holds in row i the tau**i coefficients of the value and
+    its first four derivatives (zero-padded), for one Horner pass over all five.
+    """
+    coeffs = _monomial_coefficients(tf, np.array(p_start), np.array(p_end))
+    table = np.zeros((6, 5, 3))
+    c = coeffs
+    for order in range(5):
+        table[:c.shape[0], order] = c
+        c = c[1:] * np.arange(1, c.shape[0])[:, None]
+    coeffs.flags.writeable = False
+    table.flags.writeable = False
+    return coeffs, table
+
+
+def _monomial_coefficients(tf: float, p_start: NDArray[np.float64], p_end: NDArray[np.float64]
+                           ) -> NDArray[np.float64]:
+    seg = Segment(0.0, tf, p_start, p_end)
     lam = adjoint_final_conditions(seg.p_start, seg.p_end, tf)  # (3, 3)
     l1, l2, l3 = lam[:, 0], lam[:, 1], lam[:, 2]
     k = l1 * tf**2 + 2.0 * l2 * tf + 2.0 * l3
@@ -143,6 +167,8 @@ def evaluate(traj: LiftTrajectory, t: ArrayLike) -> FlatReference:
     t : array_like
         Time, s; scalar or shape (N,).
     """
+    if np.ndim(t) == 0:
+        return _evaluate_scalar(traj, float(t))
     t_arr = np.atleast_1d(np.asarray(t, dtype=float))
     out = np.zeros((5, t_arr.size, 3))
     out[0] = traj.segments[0].p_start
@@ -154,8 +180,25 @@ def evaluate(traj: LiftTrajectory, t: ArrayLike) -> FlatReference:
         inside = (tau >= 0.0) & ~after
         if np.any(inside):
             out[:, inside] = _poly_derivatives(segment_coefficients(seg), tau[inside])
-    if np.ndim(t) == 0:
-        out = out[:, 0]
+    return FlatReference(*(np.array(o) for o in out))
+
+
+def _evaluate_scalar(traj: LiftTrajectory, t: float) -> FlatReference:
+    """:func:`evaluate` at one time: one Horner pass (as numpy's polyval) over the table."""
+    hold, out = traj.segments[0].p_start, None
+    for seg in traj.segments:
+        tau = t - seg.t_start
+        if tau >= seg.duration:
+            hold, out = seg.p_end, None
+        elif tau >= 0.0:
+            table = _coefficients(seg.duration, tuple(seg.p_start.tolist()),
+                                  tuple(seg.p_end.tolist()))[1]
+            out = table[-1] + tau * 0
+            for i in range(2, 7):
+                out = table[-i] + out * tau
+    if out is None:
+        out = np.zeros((5, 3))
+        out[0] = hold
     return FlatReference(*(np.array(o) for o in out))
 
 
