@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from mission.lift.geometric import (
-    GeometricGains,
     RigidBodyState,
     desired_rotation,
     geometric_control,
