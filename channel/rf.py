@@ -45,6 +45,30 @@ def rss_db(distance_m: np.ndarray, params: RfParams, g_tx_db: np.ndarray | float
             - path_loss_db(distance_m, params) + np.asarray(chi_db))
 
 
+def pair_terms(pos: np.ndarray, bore: np.ndarray, rf: RfParams):
+    """Shared geometry of every antenna pair (a, b), positions centred, shape (M, 3).
+
+    Returns ``(dist2, inv, bp, self_term)``: squared distance floored at the near-field
+    limit and 1/distance, float32 (M, M); ``bore_a . pos_b`` and ``bore_a . pos_a``, from
+    which the cosine off boresight on either side follows.
+    """
+    # Gram form of |p_a - p_b|^2 (positions centred, so cancellation stays ~1e-14 m^2)
+    sq = np.einsum("ac,ac->a", pos, pos)
+    dist2 = pos @ pos.T
+    dist2 *= -2.0
+    dist2 += sq[:, None]
+    dist2 += sq[None, :]
+    d_floor = rf.wavelength_m / (4.0 * np.pi)
+    np.maximum(dist2, d_floor * d_floor, out=dist2)
+    # float32 from here on: 1e-6 dB resolution, half the memory traffic
+    dist2 = dist2.astype(np.float32)
+    inv = np.sqrt(dist2)
+    np.reciprocal(inv, out=inv)
+    bp = (bore @ pos.T).astype(np.float32)
+    self_term = np.einsum("ac,ac->a", bore, pos).astype(np.float32)
+    return dist2, inv, bp, self_term
+
+
 def antenna_pair_rss(geometry: AntennaGeometry, rf: RfParams, antenna: AntennaParams,
                      chi_db: np.ndarray | None = None) -> np.ndarray:
     """RSS of every receive antenna from every transmit antenna, dBW, shape (N, 4, N, 4).
@@ -66,21 +90,7 @@ def antenna_pair_rss(geometry: AntennaGeometry, rf: RfParams, antenna: AntennaPa
     centre = geometry.positions.reshape(m, 3).mean(axis=0) if m else np.zeros(3)
     pos = geometry.positions.reshape(m, 3) - centre
     bore = geometry.boresights.reshape(m, 3)
-    # Gram form of |p_a - p_b|^2 (positions centred, so cancellation stays ~1e-14 m^2)
-    sq = np.einsum("ac,ac->a", pos, pos)
-    dist2 = pos @ pos.T
-    dist2 *= -2.0
-    dist2 += sq[:, None]
-    dist2 += sq[None, :]
-    d_floor = rf.wavelength_m / (4.0 * np.pi)
-    np.maximum(dist2, d_floor * d_floor, out=dist2)
-    # float32 from here on: 1e-6 dB resolution, half the memory traffic
-    dist2 = dist2.astype(np.float32)
-    inv = np.sqrt(dist2)
-    np.reciprocal(inv, out=inv)
-    # cos of the angle off boresight, receive side and transmit side
-    bp = (bore @ pos.T).astype(np.float32)
-    self_term = np.einsum("ac,ac->a", bore, pos).astype(np.float32)
+    dist2, inv, bp, self_term = pair_terms(pos, bore, rf)
     cos_rx = bp - self_term[:, None]
     cos_rx *= inv
     cos_tx = bp.T - self_term[None, :]

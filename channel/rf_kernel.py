@@ -19,7 +19,7 @@ import numpy as np
 
 from channel.antenna import N_ANTENNAS, AntennaGeometry
 from channel.params import AntennaParams, RfParams
-from channel.rf import reference_path_loss_db
+from channel.rf import pair_terms, reference_path_loss_db
 
 
 @dataclass(frozen=True)
@@ -101,18 +101,7 @@ def distinct_pair_rss(geometry: AntennaGeometry, index: AntennaIndex, rf: RfPara
     centre = padded.mean(axis=0) if n * k else np.zeros(3)
     pos = padded[index.rep] - centre
     bore = geometry.boresights.reshape(n * k, 3)[index.rep]
-    sq = np.einsum("ac,ac->a", pos, pos)
-    dist2 = pos @ pos.T
-    dist2 *= -2.0
-    dist2 += sq[:, None]
-    dist2 += sq[None, :]
-    d_floor = rf.wavelength_m / (4.0 * np.pi)
-    np.maximum(dist2, d_floor * d_floor, out=dist2)
-    dist2 = dist2.astype(np.float32)
-    inv = np.sqrt(dist2)
-    np.reciprocal(inv, out=inv)
-    bp = (bore @ pos.T).astype(np.float32)
-    self_term = np.einsum("ac,ac->a", bore, pos).astype(np.float32)
+    dist2, inv, bp, self_term = pair_terms(pos, bore, rf)
     weight = geometry.directional[index.node].astype(np.float32)
     gain = np.subtract(bp, self_term[:, None])
     gain *= inv
