@@ -28,7 +28,7 @@ def write_plots(s: LiftSeries, out_dir: Path, stem: str, r_l0: np.ndarray, heigh
     ``<stem>_mass.png`` (Fig. 2.10(b)); return their paths."""
     out_dir = Path(out_dir)
     paths = []
-    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True, layout="constrained")
     axes[0].plot(s.t, s.r_ref[:, 2], "r", label="reference")
     axes[0].plot(s.t, s.r_q[:, 2], "b", label="quadrotor")
     axes[0].set_ylabel("z_q (m)")
@@ -47,7 +47,7 @@ def write_plots(s: LiftSeries, out_dir: Path, stem: str, r_l0: np.ndarray, heigh
 
     r_lf = np.asarray(r_l0, float) + np.array([0.0, 0.0, height])
     errors = ((s.r_ref - s.r_q, "e_rq (m)"), (s.v_ref - s.v_q, "e_vq (m/s)"), (r_lf - s.r_l, "e_rl (m)"))
-    fig, axes = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(7, 8), sharex=True, layout="constrained")
     for ax, (e, label) in zip(axes, errors):
         for i, (name, color) in enumerate(zip("xyz", "rgb")):
             ax.plot(s.t, e[:, i], color, label=name)
@@ -61,7 +61,7 @@ def write_plots(s: LiftSeries, out_dir: Path, stem: str, r_l0: np.ndarray, heigh
     fig.savefig(paths[-1], dpi=100)
     plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(7, 3.5))
+    fig, ax = plt.subplots(figsize=(7, 3.5), layout="constrained")
     ax.plot(s.t, s.mass, "b", label="estimated")
     if true_mass_kg is not None:
         t_raise = first_time(s, LiftMode.RAISE)
