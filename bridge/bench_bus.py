@@ -1,7 +1,8 @@
 """``skyground bench bus``: the bus step rate beside a raw zenoh tick/ack loop.
 
 The baseline is the least a lockstep bus can do over the same transport: one process puts
-a tick, N peer processes each put an ack, the first waits for all N. The bus runs the same
+a tick, N peer processes each put an ack, the first waits for all N, everyone reading
+zenoh's FIFO handler in its own thread (faster than a callback feeding a queue). The bus runs the same
 number of no-op participants through the full protocol (join, tick with messages, done,
 sorting, failure checks). Both use the same zenoh configuration (peer mode, loopback TCP,
 express, blocking congestion control) and alternate within one invocation, so load on the
@@ -19,7 +20,7 @@ from pathlib import Path
 
 import zenoh
 
-from bridge.connection import ConnectionOptions, direct, hub_and_spokes, open_session
+from bridge.connection import ConnectionOptions, hub_and_spokes, open_session
 from bridge.launcher import LaunchOptions, launch
 from bridge.scenario import ParticipantSpec, Scenario
 
@@ -29,22 +30,18 @@ RAW_PREFIX = "sgbench"
 def raw_peer_main(argv: list[str]) -> int:
     """A raw baseline peer: ack every tick. ``argv`` = [endpoint, prefix, index]."""
     endpoint, prefix, index = argv
-    ticks: queue.SimpleQueue[bytes] = queue.SimpleQueue()
     with open_session(ConnectionOptions(connect=(endpoint,))) as session:
-        sub = session.declare_subscriber(f"{prefix}/tick", direct(lambda s: ticks.put(s.payload.to_bytes())))
+        sub = session.declare_subscriber(f"{prefix}/tick")  # zenoh's FIFO, read here
         ack = session.declare_publisher(
             f"{prefix}/ack/{index}", congestion_control=zenoh.CongestionControl.BLOCK, express=True
         )
         token = session.liveliness().declare_token(f"{prefix}/alive/{index}")
         while True:
-            try:
-                tick = ticks.get(timeout=30.0)
-            except queue.Empty:
-                return 1
+            tick = sub.recv().payload.to_bytes()
             ack.put(tick)
             if tick == b"stop":
                 break
-        del sub, token
+        del token
     return 0
 
 
@@ -52,12 +49,12 @@ def measure_raw(n: int, steps: int) -> float:
     """Steps per second of the raw tick/ack loop with ``n`` peers."""
     hub, spoke = hub_and_spokes()
     prefix = f"{RAW_PREFIX}/{time.monotonic_ns()}"
-    acks: queue.SimpleQueue[bytes] = queue.SimpleQueue()
     with open_session(hub) as session:
         tick_pub = session.declare_publisher(
             f"{prefix}/tick", congestion_control=zenoh.CongestionControl.BLOCK, express=True
         )
-        sub = session.declare_subscriber(f"{prefix}/ack/*", direct(lambda s: acks.put(s.payload.to_bytes())))
+        sub = session.declare_subscriber(f"{prefix}/ack/*")
+        acks = _Acks(sub)
         procs = [
             subprocess.Popen(
                 [sys.executable, "-m", "bridge.bench_bus", spoke.connect[0], prefix, str(i)]
@@ -70,7 +67,7 @@ def measure_raw(n: int, steps: int) -> float:
             for step in range(steps):
                 tick_pub.put(step.to_bytes(8, "little"))
                 for _ in range(n):
-                    acks.get(timeout=10.0)
+                    sub.recv()
             elapsed = time.perf_counter() - start
             tick_pub.put(b"stop")
         finally:
@@ -82,6 +79,24 @@ def measure_raw(n: int, steps: int) -> float:
                     proc.wait()
         del sub
     return steps / elapsed
+
+
+class _Acks:
+    """Non-blocking view of the ack FIFO for the start-up handshake."""
+
+    def __init__(self, sub) -> None:
+        self._sub = sub
+
+    def get(self, timeout: float) -> None:
+        deadline = time.monotonic() + timeout
+        while self._sub.try_recv() is None:
+            if time.monotonic() > deadline:
+                raise queue.Empty
+            time.sleep(0.001)
+
+    def drain(self) -> None:
+        while self._sub.try_recv() is not None:
+            pass
 
 
 def _wait_ready(session, prefix, n, tick_pub, acks) -> None:
@@ -98,8 +113,7 @@ def _wait_ready(session, prefix, n, tick_pub, acks) -> None:
                     got += 1
                 return
             except queue.Empty:
-                while not acks.empty():
-                    acks.get_nowait()
+                acks.drain()
         time.sleep(0.05)
     raise RuntimeError("raw benchmark peers did not come up")
 

@@ -10,7 +10,6 @@ launcher sees die, ends the run with a :class:`CoordinatorError` naming it and t
 from __future__ import annotations
 
 import logging
-import queue
 import threading
 import time
 from collections.abc import Callable
@@ -28,7 +27,7 @@ from bridge.schemas.clock import (
     decode_done,
     encode_tick,
 )
-from bridge.schemas.keys import RunKeys
+from bridge.schemas.keys import WAKE_CHUNK, RunKeys
 
 log = logging.getLogger(__name__)
 
@@ -110,7 +109,7 @@ class Coordinator:
         self.health_check = health_check or (lambda stopping: None)
         self.progress = progress or (lambda step, wall: None)
         self.result = RunResult()
-        self._events: queue.SimpleQueue[tuple[str, str, bytes]] = queue.SimpleQueue()
+        self._left: set[str] = set()
         self._joined: dict[str, JoinRequest] = {}
         self._join_lock = threading.Lock()
         self._all_joined = threading.Event()
@@ -118,26 +117,32 @@ class Coordinator:
         self._tick_pub = session.declare_publisher(
             keys.tick, congestion_control=zenoh.CongestionControl.BLOCK, express=True
         )
-        # one subscriber per participant: the callback knows the sender without parsing keys
-        self._done_subs = [
-            session.declare_subscriber(keys.done(name), direct(self._on_done(name)))
-            for name in self.expected
-        ]
+        # Dones are read from zenoh's FIFO in this thread (no Python relay per message,
+        # measured 20-40 % faster than callback + queue); a watchdog pokes the FIFO with a
+        # session-local sample every POLL_S so that health checks and timeouts still run.
+        self._done_sub = session.declare_subscriber(keys.done_any)
+        self._session = session
+        self._closed = threading.Event()
+        self._watchdog = threading.Thread(target=self._poke_loop, name="coordinator-watchdog", daemon=True)
+        self._watchdog.start()
         self._alive_sub = session.liveliness().declare_subscriber(keys.alive_any, direct(self._on_alive))
         self._join_queryable = session.declare_queryable(keys.join, direct(self._on_join))
 
     # -- callbacks (zenoh threads) ---------------------------------------------------
-    def _on_done(self, name: str) -> Callable[[zenoh.Sample], None]:
-        put = self._events.put
+    def _poke(self) -> None:
+        self._session.put(self.keys.done_wake, b"", allowed_destination=zenoh.Locality.SESSION_LOCAL)
 
-        def on_done(sample: zenoh.Sample) -> None:
-            put(("done", name, sample.payload.to_bytes()))
-
-        return on_done
+    def _poke_loop(self) -> None:
+        while not self._closed.wait(POLL_S):
+            try:
+                self._poke()
+            except zenoh.ZError:  # session closing
+                return
 
     def _on_alive(self, sample: zenoh.Sample) -> None:
         if sample.kind == zenoh.SampleKind.DELETE:
-            self._events.put(("left", str(sample.key_expr).rsplit("/", 1)[-1], b""))
+            self._left.add(str(sample.key_expr).rsplit("/", 1)[-1])
+            self._poke()
 
     def _on_join(self, query: zenoh.Query) -> None:
         try:
@@ -165,13 +170,14 @@ class Coordinator:
 
     def run(self) -> RunResult:
         """Run to the end. Raises :class:`CoordinatorError` on failure."""
-        start = time.monotonic()
-        self._wait_for_joins(start)
-        self.result.joined = dict(self._joined)
-        loop_start = time.monotonic()
+        start = loop_start = time.monotonic()
         try:
+            self._wait_for_joins(start)
+            self.result.joined = dict(self._joined)
+            loop_start = time.monotonic()
             self._loop(start, loop_start)
         finally:
+            self._closed.set()
             now = time.monotonic()
             self.result.wall_time_s = now - start
             if not self.result.loop_wall_s:
@@ -239,33 +245,33 @@ class Coordinator:
         pending = set(self.expected)
         dones: dict[str, tuple] = {}
         started = last_sent = time.monotonic()
-        events = self._events
+        recv = self._done_sub.recv
         while pending:
-            try:
-                what, name, data = events.get(timeout=POLL_S)
-            except queue.Empty:
+            sample = recv()
+            name = str(sample.key_expr).rsplit("/", 1)[-1]
+            if name == WAKE_CHUNK:
                 now = time.monotonic()
+                left = self._left & pending
+                if left:
+                    gone = sorted(left)[0]
+                    raise CoordinatorError(f"{self._why_left(gone, stopping)} at step {step}", step)
                 problem = self.health_check(stopping)
                 if problem:
-                    raise CoordinatorError(f"{problem} at step {step}", step) from None
+                    raise CoordinatorError(f"{problem} at step {step}", step)
                 if now - started > self.timeout_s:
                     raise CoordinatorError(
                         f"participant(s) {', '.join(sorted(pending))} did not finish step "
                         f"{step} within {self.timeout_s:g} s",
                         step,
-                    ) from None
+                    )
                 if now - last_sent > RESEND_S:
                     self._tick_pub.put(tick)
                     last_sent = now
                 continue
-            if what == "left":
-                if name in pending:
-                    raise CoordinatorError(f"{self._why_left(name, stopping)} at step {step}", step)
-                continue
             if name not in pending:
                 continue  # a repeated done, or a stranger's
             try:
-                done_step, n_messages, block, final, summary = decode_done(data)
+                done_step, n_messages, block, final, summary = decode_done(sample.payload.to_bytes())
             except SchemaError as exc:
                 raise CoordinatorError(f"participant {name!r} sent a bad done: {exc}", step) from exc
             if done_step != step or final != stopping:

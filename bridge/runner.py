@@ -12,10 +12,10 @@ import importlib
 import json
 import logging
 import os
-import queue
 import signal
 import socket
 import sys
+import threading
 import time
 import traceback
 from dataclasses import asdict, dataclass, replace
@@ -23,7 +23,7 @@ from pathlib import Path
 
 import zenoh
 
-from bridge.connection import ConnectionOptions, direct, open_session
+from bridge.connection import ConnectionOptions, open_session
 from bridge.participant import (
     InboxFilter,
     ParticipantContext,
@@ -149,7 +149,6 @@ def run(config: RunnerConfig) -> int:
         scenario=config.scenario,
         scenario_participants=config.participants,
     )
-    ticks: queue.SimpleQueue[bytes] = queue.SimpleQueue()
     with open_session(ConnectionOptions.from_json(config.connection)) as session:
         try:
             participant = module.create(context)
@@ -161,7 +160,10 @@ def run(config: RunnerConfig) -> int:
             context._publishes = tuple(zenoh.KeyExpr(k) for k in publishes)
             inbox_filter = InboxFilter(subscribes)
             _token = session.liveliness().declare_token(keys.alive(config.name))
-            _sub = session.declare_subscriber(keys.tick, direct(lambda s: ticks.put(s.payload.to_bytes())))
+            # ticks are read from zenoh's FIFO in this thread; a poker wakes it every
+            # POKE_S with an empty session-local sample so timeouts and SIGTERM still work
+            ticks = session.declare_subscriber(keys.tick)
+            poker = _Poker(session, keys.tick)
             done_pub = session.declare_publisher(
                 keys.done(config.name),
                 congestion_control=zenoh.CongestionControl.BLOCK,
@@ -170,10 +172,38 @@ def run(config: RunnerConfig) -> int:
             mirror = _Mirror(session, keys) if config.mirror_data else None
             request = JoinRequest(config.name, publishes, subscribes, os.getpid(), socket.gethostname())
             _join(session, keys, request, config.join_timeout_s)
-            _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, mirror)
+            try:
+                _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, mirror)
+            finally:
+                poker.stop()
         finally:
             participant.close()
     return EXIT_OK
+
+
+POKE_S = 0.2
+
+
+class _Poker:
+    """Puts an empty session-local sample on ``key`` every :data:`POKE_S`."""
+
+    def __init__(self, session: zenoh.Session, key: str) -> None:
+        self._session = session
+        self._key = key
+        self._stopped = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="tick-poker", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stopped.wait(POKE_S):
+            try:
+                self._session.put(self._key, b"", allowed_destination=zenoh.Locality.SESSION_LOCAL)
+            except zenoh.ZError:
+                return
+
+    def stop(self) -> None:
+        self._stopped.set()
+        self._thread.join(1.0)
 
 
 def _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, mirror) -> None:
@@ -181,13 +211,17 @@ def _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, m
     last_done: bytes | None = None
     wait_s = config.join_timeout_s  # the first tick waits for everyone to join
     step_us = config.step_us
+    last_tick = time.monotonic()
+    recv = ticks.recv
     while True:
-        try:
-            raw = ticks.get(timeout=wait_s)
-        except queue.Empty:
-            raise RunAborted(
-                f"no tick for {wait_s:.0f} s while waiting for step {expected}: coordinator gone"
-            ) from None
+        raw = recv().payload.to_bytes()
+        if not raw:  # the poker: only check the clock
+            if time.monotonic() - last_tick > wait_s:
+                raise RunAborted(
+                    f"no tick for {wait_s:.0f} s while waiting for step {expected}: coordinator gone"
+                )
+            continue
+        last_tick = time.monotonic()
         wait_s = config.timeout_s
         try:
             step, t_us, kind, blocks = decode_tick(raw)

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 ROOT = "sg"
+WAKE_CHUNK = "wake.local"  # "." is not allowed in participant names
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,15 @@ class RunKeys:
     def done(self, participant: str) -> str:
         """Participant -> coordinator: step k finished (carries its step-k messages)."""
         return f"{self.prefix}/clock/done/{participant}"
+
+    @property
+    def done_any(self) -> str:
+        return f"{self.prefix}/clock/done/*"
+
+    @property
+    def done_wake(self) -> str:
+        """Session-local poke that wakes a coordinator blocked on dones (not a name chunk)."""
+        return f"{self.prefix}/clock/done/{WAKE_CHUNK}"
 
     @property
     def join(self) -> str:
