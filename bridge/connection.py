@@ -18,7 +18,7 @@ import logging
 import socket
 import threading
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import zenoh
 
@@ -45,7 +45,6 @@ class ConnectionOptions:
     connect: tuple[str, ...] = ()
     listen: tuple[str, ...] = ("tcp/127.0.0.1:0",)
     multicast_scouting: bool = False
-    extra: tuple[tuple[str, str], ...] = field(default=())
 
     def to_config(self) -> zenoh.Config:
         """Return the equivalent :class:`zenoh.Config`."""
@@ -55,8 +54,6 @@ class ConnectionOptions:
         listen = list(self.listen) if self.mode != "client" else []
         config.insert_json5("listen/endpoints", json.dumps(listen))
         config.insert_json5("scouting/multicast/enabled", json.dumps(self.multicast_scouting))
-        for key, value in self.extra:
-            config.insert_json5(key, value)
         return config
 
     def to_json(self) -> dict:
@@ -66,7 +63,6 @@ class ConnectionOptions:
             "connect": list(self.connect),
             "listen": list(self.listen),
             "multicast_scouting": self.multicast_scouting,
-            "extra": [list(item) for item in self.extra],
         }
 
     @classmethod
@@ -77,7 +73,6 @@ class ConnectionOptions:
             connect=tuple(data.get("connect", defaults.connect)),
             listen=tuple(data.get("listen", defaults.listen)),
             multicast_scouting=bool(data.get("multicast_scouting", defaults.multicast_scouting)),
-            extra=tuple(tuple(item) for item in data.get("extra", ())),
         )
 
 
@@ -154,9 +149,10 @@ def _close(session: zenoh.Session) -> None:
 def direct(callback):
     """Run ``callback`` on zenoh's own thread instead of a Python relay thread.
 
-    zenoh-python relays callbacks through a Python thread by default (``indirect=True``);
-    on the lockstep hot path that extra hop costs a thread wake-up per message. Our
-    callbacks only put into a queue, so they are safe to run directly.
+    zenoh-python relays callbacks through a Python thread by default (``indirect=True``),
+    a thread wake-up per message. For short callbacks that never block (liveliness
+    events, join replies) running them directly is safe and cheaper. The lockstep hot path
+    (ticks, dones) reads zenoh's FIFO handler instead.
     """
     return zenoh.handlers.Callback(callback, indirect=False)
 

@@ -49,7 +49,6 @@ class RunResult:
 
     steps: int = 0
     summaries: dict[str, dict] = field(default_factory=dict)
-    joined: dict[str, JoinRequest] = field(default_factory=dict)
     wall_time_s: float = 0.0
     loop_wall_s: float = 0.0
     stopped_by_user: bool = False
@@ -173,7 +172,6 @@ class Coordinator:
         start = loop_start = time.monotonic()
         try:
             self._wait_for_joins(start)
-            self.result.joined = dict(self._joined)
             loop_start = time.monotonic()
             self._loop(start, loop_start)
         finally:

@@ -116,6 +116,8 @@ class ParticipantContext:
         Run output folder; write files named after ``name``.
     scenario : str
         Scenario name.
+    scenario_participants : tuple of str
+        Names of every participant of the run (e.g. to know the other radios).
     """
 
     name: str
@@ -129,10 +131,6 @@ class ParticipantContext:
     _outbox: list[tuple[int, str, bytes]] = field(default_factory=list)
     _seq: int = 0
     _allowed: dict[str, bool] = field(default_factory=dict)
-
-    @property
-    def seed_sequence(self) -> np.random.SeedSequence:
-        return participant_seed(self.seed, self.name)
 
     def rng(self, stream: str = "") -> np.random.Generator:
         """A generator seeded from the scenario seed, this participant's name and ``stream``."""

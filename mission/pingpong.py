@@ -47,7 +47,6 @@ class PingPong:
         self.sent = 0
         self.late = 0
         self.out_of_order = 0
-        self.self_seen = 0
 
     def _check(self, step: int, inbox: Sequence[Message]) -> None:
         for message in inbox:
@@ -59,8 +58,6 @@ class PingPong:
                 self.out_of_order += 1
             self.next_seq[message.sender] = message.seq + 1
             self.received[message.sender] = self.received.get(message.sender, 0) + 1
-            if message.sender == self.context.name:
-                self.self_seen += 1
             self.digest.update(message.sender.encode() + message.key.encode() + message.payload)
 
     def step(self, info: StepInfo, inbox: Sequence[Message]) -> None:
