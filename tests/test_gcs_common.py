@@ -19,6 +19,8 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from vehicles.mav.gcs import GroundStation as CodecStation
+
 from conftest import REPO
 
 GCS_SYSID, GCS_COMPID = 255, mavlink.MAV_COMP_ID_MISSIONPLANNER
@@ -106,14 +108,6 @@ def read_csv(path: Path) -> dict[int, dict[str, float]]:
     return rows
 
 
-class _Sink:
-    def __init__(self) -> None:
-        self.frames: list[bytes] = []
-
-    def write(self, data: bytes) -> None:
-        self.frames.append(bytes(data))
-
-
 class GroundStation:
     """A pymavlink ground station on ``udpin:127.0.0.1:<port>`` (see the module docstring)."""
 
@@ -121,9 +115,8 @@ class GroundStation:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(("127.0.0.1", port))
         self.sock.settimeout(0.01)
-        self._sink = _Sink()
-        self.mav = mavlink.MAVLink(self._sink, GCS_SYSID, GCS_COMPID)
-        self.mav.robust_parsing = True
+        self.codec = CodecStation(GCS_SYSID, GCS_COMPID)  # packing/parsing, no sockets
+        self.mav = self.codec.mav
         if signing_key is not None:
             self.sign_with(signing_key)
         self.peer: tuple[str, int] | None = None
@@ -186,10 +179,7 @@ class GroundStation:
 
     def send(self, msg: mavlink.MAVLink_message) -> None:
         assert self.peer is not None, "no vehicle heard yet"
-        self.mav.send(msg)
-        for frame in self._sink.frames:
-            self.sock.sendto(frame, self.peer)
-        self._sink.frames.clear()
+        self.sock.sendto(self.codec.frame(msg), self.peer)
 
     def send_raw(self, data: bytes) -> None:
         assert self.peer is not None, "no vehicle heard yet"
