@@ -5,24 +5,32 @@ physics, PX4-like MAVLink endpoints, tlogs and CSV time series, as in any run), 
 and climbing under one bus mission that arms them and streams attitude setpoints, through
 a real multi-process lockstep run at full speed. Beside it, in the same invocation, the
 baseline: the same participant class (same physics batch, same endpoints, same frames
-in) stepped in this process with no bus, so the ratio is what the bus costs.
+in) stepped in this process with no bus, so the ratio is what the bus costs. The physics
+alone (``physics_ms_per_step``; ``python -m vehicles.bench physics`` prints it with and
+without a load) shows what is left for MAVLink and the participant.
 
 Target (issue 3): 50 quadrotors at >= 1x real time on a 2-core machine.
 """
 
 from __future__ import annotations
 
+import json
 import logging
+import sys
 import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import zenoh
 
 from bridge.launcher import LaunchOptions, launch
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.scenario import ParticipantSpec, Scenario
 from bridge.schemas.clock import Message
+from vehicles import load as load_model
+from vehicles import quadrotor
+from vehicles.params import load_load_params, load_quadrotor_params
 
 log = logging.getLogger(__name__)
 STEP_US = 10_000
@@ -96,6 +104,7 @@ def run_bench(counts: tuple[int, ...] = (1, 10, 50), sim_s: float = 10.0) -> dic
         base = measure_inprocess(n, sim_s)
         bus = measure_bus(n, sim_s)
         report["counts"][str(n)] = {
+            "physics_ms_per_step": round(physics_step_cost_s(n, with_load=False) * 1e3, 3),
             "bus_rtf": round(bus["sim_s_per_wall_s"], 3),
             "inprocess_rtf": round(base, 3),
             "ratio": round(bus["sim_s_per_wall_s"] / base, 3),
@@ -103,6 +112,35 @@ def run_bench(counts: tuple[int, ...] = (1, 10, 50), sim_s: float = 10.0) -> dic
         }
         log.info("%d vehicles: bus %.2fx, in-process %.2fx", n, bus["sim_s_per_wall_s"], base)
     return report
+
+
+# --- physics alone, without participant, MAVLink or bus ---
+def _batch(n: int, with_load: bool):
+    params, load_params = load_quadrotor_params(), load_load_params()
+    pos = np.zeros((n, 3))
+    pos[:, 0] = np.arange(n)
+    pos[:, 2] = 3.0
+    total = params.mass_kg + (load_params.mass_kg if with_load else 0.0)
+    load = None
+    if with_load:
+        load = load_model.initial_load_state(load_params, pos, pos - [0.0, 0.0, load_params.cable_length_m])
+    state = quadrotor.initial_state(params, pos, rotor_thrust_n=total * params.gravity_m_s2 / 4, load=load)
+    cmd = quadrotor.AttitudeCommand(np.full(n, 0.05), np.full(n, -0.03), np.full(n, 0.1),
+                                    np.full(n, total * params.gravity_m_s2))
+    return params, load_params, state, cmd
+
+
+def physics_step_cost_s(n: int, with_load: bool, steps: int = 100, repeats: int = 5, dt_s: float = 0.01) -> float:
+    """Physics alone: best-of-``repeats`` mean wall time of one 0.01 s bus step (10 substeps), s."""
+    params, load_params, state, cmd = _batch(n, with_load)
+    best = np.inf
+    for _ in range(repeats):
+        s = state
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            s = quadrotor.step(params, s, cmd, dt_s, None, load_params)
+        best = min(best, (time.perf_counter() - t0) / steps)
+    return best
 
 
 # --- the benchmark's pilot: a bus participant arming every vehicle and climbing slowly ---
@@ -148,12 +186,18 @@ def create(context: ParticipantContext) -> _Pilot:
     return _Pilot(context)
 
 
-def main() -> int:
-    import json
-
+def main(argv: list[str]) -> int:
+    """``python -m vehicles.bench`` (the CLI report) or ``python -m vehicles.bench physics``."""
+    if argv[:1] == ["physics"]:
+        print("vehicles  load   ms/step  real-time factor (0.01 s step)")
+        for with_load in (False, True):
+            for n in (1, 10, 50):
+                cost = physics_step_cost_s(n, with_load)
+                print(f"{n:8d}  {'yes' if with_load else 'no ':5s} {cost * 1e3:8.3f}  {0.01 / cost:8.1f}")
+        return 0
     print(json.dumps(run_bench(), indent=2))
     return 0
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(main(sys.argv[1:]))
