@@ -136,6 +136,11 @@ class ParticipantContext:
         """A generator seeded from the scenario seed, this participant's name and ``stream``."""
         return np.random.default_rng(participant_seed(self.seed, f"{self.name}/{stream}"))
 
+    def declare_publishes(self, keys: Sequence[str]) -> None:
+        """Set the keys this participant may publish on (expanded patterns, at join)."""
+        self._publishes = tuple(zenoh.KeyExpr(k) for k in keys)
+        self._allowed.clear()
+
     def publish(self, key: str, payload: bytes) -> None:
         """Publish ``payload`` on ``key`` (relative); subscribers get it at the next step."""
         allowed = self._allowed.get(key)
@@ -198,3 +203,19 @@ def jsonable(value: Any) -> Any:
     if isinstance(value, np.generic):
         return value.item()
     return value
+
+
+def in_process(
+    module, name: str, params: dict, out_dir: Path, step_us: int = 10_000, seed: int = 0
+) -> tuple[ParticipantContext, Participant]:
+    """A participant of ``module`` and its context, set up as the runner does, without a bus.
+
+    For tests and in-process benchmark baselines: call ``participant.step`` directly and
+    read ``context.take_outbox()``.
+    """
+    context = ParticipantContext(name=name, params=params, seed=seed, step_us=step_us,
+                                 out_dir=Path(out_dir))
+    participant = module.create(context)
+    context.declare_publishes(expand_keys(participant.publishes, name))
+    return context, participant
+

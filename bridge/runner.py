@@ -157,7 +157,7 @@ def run(config: RunnerConfig) -> int:
         try:
             publishes = expand_keys(participant.publishes, config.name)
             subscribes = expand_keys(participant.subscribes, config.name)
-            context._publishes = tuple(zenoh.KeyExpr(k) for k in publishes)
+            context.declare_publishes(publishes)
             inbox_filter = InboxFilter(subscribes)
             _token = session.liveliness().declare_token(keys.alive(config.name))
             # ticks are read from zenoh's FIFO in this thread; a poker wakes it every

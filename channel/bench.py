@@ -21,9 +21,8 @@ import time
 from pathlib import Path
 
 import numpy as np
-import zenoh
 
-from bridge.participant import ParticipantContext, StepInfo, expand_keys
+from bridge.participant import StepInfo, in_process
 from bridge.schemas.clock import Message
 from bridge.schemas.state import BodyKind, BodyState
 from channel.antenna import RadioBatch, antenna_geometry
@@ -49,21 +48,6 @@ def measure(n_radios: int, steps: int = 50, seed: int = 0) -> float:
         chi = measure_rf(radios, rf, antenna, rng, chi, 0.9).shadowing_db
         times[step] = time.perf_counter() - start
     return float(np.median(times))
-
-
-def in_process(module, name: str, params: dict, out_dir: Path, step_us: int = 10_000,
-               seed: int = 0) -> tuple[ParticipantContext, object]:
-    """A participant of ``module`` and its context, run without a bus (tests, benchmarks).
-
-    Publications are declared as the runner declares them; call ``participant.step``
-    directly and read ``context.take_outbox()``.
-    """
-    context = ParticipantContext(name=name, params=params, seed=seed, step_us=step_us,
-                                 out_dir=Path(out_dir))
-    participant = module.create(context)
-    keys = expand_keys(participant.publishes, name)
-    context._publishes = tuple(zenoh.KeyExpr(k) for k in keys)
-    return context, participant
 
 
 def naive_rf(positions: np.ndarray, yaw: np.ndarray, kinds: tuple[str, ...], rf: RfParams,

@@ -11,7 +11,8 @@ from bridge.schemas import net
 from bridge.schemas.clock import Message
 from bridge.schemas.state import BodyKind, BodyState
 from channel import service
-from channel.bench import in_process, naive_rf
+from bridge.participant import in_process
+from channel.bench import naive_rf
 from channel.params import load_antenna, load_rf
 from channel.pointing import pan_tilt_towards
 from channel.rf import rss_db

@@ -14,6 +14,7 @@ Target (issue 3): 50 quadrotors at >= 1x real time on a 2-core machine.
 
 from __future__ import annotations
 
+import importlib
 import json
 import logging
 import sys
@@ -22,10 +23,9 @@ import time
 from pathlib import Path
 
 import numpy as np
-import zenoh
 
 from bridge.launcher import LaunchOptions, launch
-from bridge.participant import ParticipantContext, StepInfo
+from bridge.participant import ParticipantContext, StepInfo, in_process
 from bridge.scenario import ParticipantSpec, Scenario
 from bridge.schemas.clock import Message
 from vehicles import load as load_model
@@ -58,20 +58,13 @@ def measure_bus(n: int, sim_s: float) -> dict:
             "flying": flying}
 
 
-def _context(spec: ParticipantSpec, out_dir: Path) -> ParticipantContext:
-    return ParticipantContext(spec.name, dict(spec.params), 0, STEP_US, out_dir, "bench-vehicles")
-
-
 def measure_inprocess(n: int, sim_s: float) -> float:
     """The same two participants stepped in this process, messages handed over directly."""
     with tempfile.TemporaryDirectory() as tmp:
-        specs = _specs(n)
-        contexts = [_context(s, Path(tmp)) for s in specs]
-        module = __import__("vehicles.quadrotor_participant", fromlist=["create"])
-        parts = [module.create(contexts[0]), create(contexts[1])]
-        for ctx, part in zip(contexts, parts, strict=True):
-            ctx._publishes = tuple(zenoh.KeyExpr(k.replace("{name}", ctx.name))
-                                   for k in part.publishes)
+        made = [in_process(importlib.import_module(spec.module), spec.name, dict(spec.params),
+                           Path(tmp), STEP_US) for spec in _specs(n)]
+        contexts = [ctx for ctx, _ in made]
+        parts = [part for _, part in made]
         inbox: list[Message] = []
         steps = round(sim_s * 1e6 / STEP_US)
         start = time.perf_counter()
