@@ -1,9 +1,7 @@
 """In-process closed loop of the lift mission: the bus's data path without the bus.
 
-The vehicle side mirrors ``vehicles.quadrotor_participant`` step for step (MAVLink frames
-into a :class:`vehicles.mav.VehicleEndpoint`, its active command mapped to the FCU setpoint
-with thrust_n = thrust_normalized * max_total_thrust_n, :func:`vehicles.quadrotor.step`
-with the cable-suspended load, telemetry out); the mission side is the same
+The vehicle side is the real ``vehicles.quadrotor_participant`` (created as the runner
+creates it, stepped directly); the mission side is the same
 :class:`mission.lift.client.LiftClient` the bus participant runs. The lockstep delivery
 rule is kept: what either side produces at step k reaches the other at step k+1, so the
 state at t_{k+1} is seen by the mission at step k+1 and its command acts from t_{k+2}.
@@ -12,19 +10,21 @@ Used by the tests (fast tuning) and by :mod:`mission.lift.bench` as the baseline
 
 from __future__ import annotations
 
-import dataclasses
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 
-import numpy as np
-
-from bridge.schemas.state import BodyKind, BodyState
+from bridge.participant import StepInfo, in_process
+from bridge.schemas.clock import Message
+from bridge.schemas.keys import mav_in, mav_out
+from bridge.schemas.keys import state as state_topic
+from bridge.schemas.state import BodyState
 from mission.lift.client import ClientConfig, LiftClient, LogRow
 from mission.lift.params import LiftParams, load_params
-from vehicles import quadrotor
-from vehicles.attitude_control import AttitudeCommand
-from vehicles.load import initial_load_state
-from vehicles.mav import VehicleEndpoint, VehicleSnapshot, load_endpoint_config
-from vehicles.params import load_load_params, load_quadrotor_params
+from vehicles import quadrotor_participant
+from vehicles.params import load_quadrotor_params
+
+VEHICLE = "quad1"
 
 
 @dataclass(frozen=True)
@@ -59,43 +59,41 @@ def run_closed_loop(experiment: str, setup: HarnessSetup = HarnessSetup(),
     """Fly ``experiment`` (a name in lift.toml) in process; return the mission's log rows."""
     params = params or load_params()
     qp = load_quadrotor_params()
-    lp = dataclasses.replace(load_load_params(), mass_kg=setup.load_mass_kg,
-                             cable_length_m=setup.cable_length_m)
-    q0 = np.array([setup.quad_position], dtype=float)
-    load = initial_load_state(lp, q0, np.array([setup.load_position], dtype=float), qp.ground_height_m)
-    state = quadrotor.initial_state(qp, q0, load=load)
     config = client_config or ClientConfig(target_system=1, max_total_thrust_n=qp.max_total_thrust_n,
                                            step_s=setup.step_s)
     client = LiftClient(params, params.experiments[experiment], config)
-    endpoint = VehicleEndpoint(load_endpoint_config(config.target_system, "quadrotor"))
     dt_us = round(setup.step_s * 1e6)
-    to_vehicle: list[bytes] = []
-    to_mission = b""
-    body: BodyState | None = None
+    vehicle_params = {
+        "system_id": config.target_system,
+        "position": list(setup.quad_position),
+        "load": {"mass_kg": setup.load_mass_kg, "cable_length_m": setup.cable_length_m,
+                 "position": list(setup.load_position)},
+        "timeseries": False,
+    }
+    state_key, out_key = state_topic(VEHICLE), mav_out(config.target_system)
     rows: list[LogRow] = []
-    for k in range(round(setup.duration_s / setup.step_s)):
-        t_us = k * dt_us
-        # vehicle participant, step k: inbox = the mission's frames of step k-1
-        for frame in to_vehicle:
-            endpoint.receive(frame, t_us, "bus")
-        c = endpoint.active_command(t_us)
-        cmd = AttitudeCommand(np.array([c.roll_rad]), np.array([c.pitch_rad]), np.array([c.yaw_rate_radps]),
-                              np.array([c.thrust_normalized * qp.max_total_thrust_n]), np.array([c.armed]))
-        state = quadrotor.step(qp, state, cmd, setup.step_s, load_params=lp)
-        quat = quadrotor.quaternion_from_rotation(state.rotation)[0]
-        force = quadrotor.specific_force_body(qp, state)[0]
-        endpoint.update(t_us + dt_us, VehicleSnapshot(state.position[0], state.velocity[0], quat,
-                                                      state.angular_rate[0], force,
-                                                      landed=bool(state.on_ground[0])))
-        vehicle_out = b"".join(endpoint.drain())
-        new_body = BodyState(BodyKind.QUADROTOR, t_us + dt_us, state.position[0], state.velocity[0], quat,
-                             state.angular_rate[0], state.acceleration[0], bool(c.armed),
-                             bool(state.on_ground[0]), config.target_system,
-                             load_position=state.load.position[0], load_velocity=state.load.velocity[0],
-                             load_mode=int(state.load.mode[0]), cable_tension_n=float(state.load.tension_n[0]))
-        # mission participant, step k: inbox = the vehicle's state and frames of step k-1
-        frames, row = client.step(t_us, body, to_mission)
-        if row is not None:
-            rows.append(row)
-        to_vehicle, to_mission, body = frames, vehicle_out, new_body
+    with tempfile.TemporaryDirectory() as tmp:
+        context, vehicle = in_process(quadrotor_participant, VEHICLE, vehicle_params, Path(tmp), dt_us)
+        to_vehicle: list[Message] = []
+        to_mission = b""
+        body: BodyState | None = None
+        try:
+            for k in range(round(setup.duration_s / setup.step_s)):
+                t_us = k * dt_us
+                # vehicle participant, step k: inbox = the mission's frames of step k-1
+                vehicle.step(StepInfo(k, t_us, dt_us), to_vehicle)
+                new_body, vehicle_out = body, b""
+                for _, key, payload in context.take_outbox()[2]:
+                    if key == state_key:
+                        new_body = BodyState.decode(payload)
+                    elif key == out_key:
+                        vehicle_out = payload
+                # mission participant, step k: inbox = the vehicle's state and frames of step k-1
+                frames, row = client.step(t_us, body, to_mission)
+                if row is not None:
+                    rows.append(row)
+                to_vehicle = [Message("lift", k, mav_in(config.target_system), b"".join(frames))] if frames else []
+                to_mission, body = vehicle_out, new_body
+        finally:
+            vehicle.close()
     return rows, client
