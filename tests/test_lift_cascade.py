@@ -10,7 +10,10 @@ from hypothesis import strategies as st
 from mission.lift.cascade import (
     CascadeGains,
     CascadeInput,
+    bumpless_integral,
+    cable_force,
     cascade_command,
+    integrate_error,
     invert_dynamics,
     rotation_zxy,
     yaw_zxy,
@@ -124,3 +127,48 @@ def test_closed_loop_point_mass_tracks_reference():
         errors.append(np.linalg.norm(r - evaluate(traj, (k + 1) * dt).position))
     assert max(errors) <= 0.2 + 1e-9
     assert errors[-1] < 2e-3
+
+
+def test_no_switching_feed_forward_is_the_load_weight_in_every_mode():
+    # Experiment 2 (decision 9): T mu = m_l g e3 whatever the mode and cable angle.
+    for mode in LiftMode:
+        f = cable_force(obs(mode, r_q=(-0.5, 0.5, 0.5)), switching=False)
+        np.testing.assert_allclose(f, ML * G * E3)
+
+
+def test_bumpless_hand_over_keeps_the_thrust_vector():
+    gains = replace(GAINS, k_i=np.array([2.0, 2.0, 4.0]))
+    ref = (np.array([-0.4, 0.5, 0.55]), np.array([0.1, 0.0, 0.05]), np.zeros(3))
+    o = obs(LiftMode.SETUP, r_q=(-0.5, 0.5, 0.5))
+    integral = np.array([0.01, -0.02, 0.03])
+    before = cascade_command(o, *ref, gains, integral)             # takeoff controller, T = 0 in Setup
+    handed = bumpless_integral(integral, cable_force(o, switching=False), MQ, gains)
+    after = cascade_command(o, *ref, replace(gains, switching=False), handed)
+    assert (after.roll, after.pitch, after.thrust) == pytest.approx((before.roll, before.pitch, before.thrust), abs=1e-12)
+    # and K_i I now holds the feed-forward with the opposite sign: -m_l g / m_q on z
+    assert gains.k_i[2] * handed[2] - gains.k_i[2] * integral[2] == pytest.approx(-ML * G / MQ)
+
+
+def test_error_integral_is_clamped_in_acceleration():
+    gains = replace(GAINS, k_i=np.array([2.0, 0.0, 4.0]), integral_limit=1.0)
+    i = np.zeros(3)
+    for _ in range(1000):
+        i = integrate_error(i, [1.0, 1.0, -1.0], [0.0, 0.0, 0.0], 0.01, gains)
+    np.testing.assert_allclose(gains.k_i * i, [1.0, 0.0, -1.0])
+    assert i[1] == 0.0  # no gain, no integral
+
+
+def test_integral_action_removes_a_constant_force_offset():
+    # PD alone leaves m_l g / (m_q k_p) of offset under an unmodelled weight; PID removes it.
+    def final_error(k_i):
+        gains = replace(GAINS, k_i=np.array([0.0, 0.0, k_i]))
+        r, v, i, dt = 1.0, 0.0, np.zeros(3), 0.001
+        for _ in range(30000):
+            o = replace(obs(LiftMode.SETUP), r_q=np.array([0.0, 0.0, r]), v_q=np.array([0.0, 0.0, v]))
+            i = integrate_error(i, [0.0, 0.0, 1.0], o.r_q, dt, gains) if k_i else i
+            cmd = cascade_command(o, np.array([0.0, 0.0, 1.0]), np.zeros(3), np.zeros(3), gains, i if k_i else None)
+            v += (cmd.thrust / (MQ + ML) - G) * dt   # the load rides along, unknown to the controller
+            r += v * dt
+        return 1.0 - r
+    assert final_error(0.0) == pytest.approx(ML * G / (MQ * 9.0), rel=0.02)
+    assert abs(final_error(4.0)) < 1e-3

@@ -37,16 +37,18 @@ def test_lift_experiment_1_acceptance(runs):
         assert (folder / stem).stat().st_size > 0
 
 
-@pytest.mark.xfail(strict=True, reason="our no-switching run lifts earlier than Exp. 1: the m_l g feed-forward "
-                   "pulls the cable taut during segment 1 (docs/lift.md)")
 def test_no_switching_raises_later(runs):
-    assert runs["lift-no-switching"][1]["t_pull_to_raise_s"] > runs["lift"][1]["t_pull_to_raise_s"]
+    assert runs["lift-no-switching"][1]["t_pull_to_raise_s"] > runs["lift"][1]["t_pull_to_raise_s"] + 1.0
 
 
-def test_no_switching_pulls_taut_early_and_swings_more(runs):
+def test_no_switching_pulls_taut_when_lift_does_and_lags_in_z(runs):
+    # Sec. 2.6.3: "Similarly as for the first experiment, the system jumps from Setup to Pull
+    # approximately at 4.8 s": the blind m_l g feed-forward does not move the free quadrotor;
+    # without the tension of (2.47) in Pull, the climb lags the reference (Fig. 2.16(a)).
     lift, nosw = runs["lift"][1], runs["lift-no-switching"][1]
-    assert nosw["t_setup_to_pull_s"] < lift["t_setup_to_pull_s"]
-    assert max(nosw["max_load_swing_m"]) > 10 * max(lift["max_load_swing_m"])
+    assert nosw["t_setup_to_pull_s"] == pytest.approx(lift["t_setup_to_pull_s"], abs=0.1)
+    assert nosw["max_quad_pos_error_m"][2] > 5 * lift["max_quad_pos_error_m"][2]
+    assert nosw["lifted"] is True
 
 
 def test_no_viapoint_swings_more(runs):

@@ -9,7 +9,7 @@ chosen by mode as in (2.47). Roll and pitch follow the z-x-y convention of
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -36,8 +36,14 @@ class CascadeGains:
     min_vertical_force : float
         Floor on f_z as a fraction of m_q g, keeps the thrust axis up.
     switching : bool
-        True: T from (2.47) by mode (Experiment 1). False: T = m_l g in every
-        mode (the no-switching controller of Experiment 2).
+        True: T from (2.47) by mode (Experiment 1). False: T mu = m_l g e3 in
+        every mode (the no-switching controller of Experiment 2).
+    k_i : ndarray
+        Diagonal of an integral gain K_i on the position error, 1/s^3, shape (3,);
+        zeros (the default) is (2.51) as printed. The hardware experiments use it
+        (docs/lift.md, decision 9).
+    integral_limit : float
+        Clamp on each component of K_i times the error integral, m/s^2 (anti-windup).
     """
 
     k_p: NDArray[np.float64]
@@ -46,6 +52,8 @@ class CascadeGains:
     max_tilt: float = 0.5
     min_vertical_force: float = 0.2
     switching: bool = True
+    k_i: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    integral_limit: float = 4.0
 
 
 @dataclass(frozen=True)
@@ -128,14 +136,22 @@ def yaw_zxy(rotation: ArrayLike) -> float:
 
 
 def pseudo_acceleration(
-    r_ref: ArrayLike, v_ref: ArrayLike, a_ref: ArrayLike, r_q: ArrayLike, v_q: ArrayLike, gains: CascadeGains
+    r_ref: ArrayLike, v_ref: ArrayLike, a_ref: ArrayLike, r_q: ArrayLike, v_q: ArrayLike, gains: CascadeGains,
+    error_integral: ArrayLike | None = None,
 ) -> NDArray[np.float64]:
-    """PD pseudo-control a_q = a_ref + K_v (v_ref - v_q) + K_p (r_ref - r_q), (2.51)."""
-    return (
+    """PD pseudo-control a_q = a_ref + K_v (v_ref - v_q) + K_p (r_ref - r_q), (2.51).
+
+    With ``error_integral`` (the integral of r_ref - r_q, m s) the term K_i times it
+    is added: (2.51) with integral action (docs/lift.md, decision 9).
+    """
+    a_q = (
         np.asarray(a_ref, dtype=float)
         + gains.k_v * (np.asarray(v_ref, dtype=float) - np.asarray(v_q, dtype=float))
         + gains.k_p * (np.asarray(r_ref, dtype=float) - np.asarray(r_q, dtype=float))
     )
+    if error_integral is not None:
+        a_q = a_q + gains.k_i * np.asarray(error_integral, dtype=float)
+    return a_q
 
 
 def cable_force(obs: CascadeInput, switching: bool = True) -> NDArray[np.float64]:
@@ -143,16 +159,43 @@ def cable_force(obs: CascadeInput, switching: bool = True) -> NDArray[np.float64
 
     Pull uses (2.15) with the previous thrust command (the current one is the
     unknown being solved for); Raise uses (2.19) with the load acceleration.
-    ``switching=False`` gives T = m_l g throughout (Experiment 2).
+    ``switching=False`` is Experiment 2's controller, blind to the modes: T = m_l g
+    throughout, on a load taken to hang at rest below the quadrotor, mu = e3
+    (docs/lift.md, decision 9).
     """
-    mu = cable_direction(obs.r_q, obs.r_l)
     if not switching:
-        return obs.load_mass * obs.gravity * mu
+        return obs.load_mass * obs.gravity * _E3
+    mu = cable_direction(obs.r_q, obs.r_l)
     if obs.mode == LiftMode.SETUP:
         return np.zeros(3)
     if obs.mode == LiftMode.PULL:
         return pull_tension(obs.last_thrust, obs.rotation, obs.quad_mass, obs.gravity, mu) * mu
     return raise_tension(obs.a_l, obs.load_mass, obs.gravity) * mu
+
+
+def integrate_error(
+    error_integral: ArrayLike, r_ref: ArrayLike, r_q: ArrayLike, dt: float, gains: CascadeGains
+) -> NDArray[np.float64]:
+    """One step of the integral of r_ref - r_q, m s, clamped so |K_i I| <= integral_limit per axis."""
+    integral = np.asarray(error_integral, dtype=float) + (np.asarray(r_ref, dtype=float) - np.asarray(r_q, dtype=float)) * dt
+    bound = np.divide(gains.integral_limit, gains.k_i, out=np.zeros(3), where=gains.k_i > 0)
+    return np.clip(integral, -bound, bound)
+
+
+def bumpless_integral(
+    error_integral: ArrayLike, tension_force_change: ArrayLike, quad_mass: float, gains: CascadeGains
+) -> NDArray[np.float64]:
+    """Integral that keeps the thrust vector continuous when the feed-forward T mu jumps.
+
+    Bumpless transfer: a controller handing over to one whose (2.46) feed-forward differs
+    by ``tension_force_change`` (N, shape (3,)) starts with K_i I lowered by that change
+    over m_q, so f of (2.50) is the same at the hand-over, as if the new controller had
+    been flying the hover before it (docs/lift.md, decision 9). Axes with K_i = 0 keep I.
+    """
+    change = np.asarray(tension_force_change, dtype=float) / quad_mass
+    shift = np.divide(change, gains.k_i, out=np.zeros(3), where=gains.k_i > 0)
+    bound = np.divide(gains.integral_limit, gains.k_i, out=np.zeros(3), where=gains.k_i > 0)
+    return np.clip(np.asarray(error_integral, dtype=float) - shift, -bound, bound)
 
 
 def invert_dynamics(
@@ -187,7 +230,8 @@ def invert_dynamics(
 
 
 def cascade_command(
-    obs: CascadeInput, r_ref: ArrayLike, v_ref: ArrayLike, a_ref: ArrayLike, gains: CascadeGains
+    obs: CascadeInput, r_ref: ArrayLike, v_ref: ArrayLike, a_ref: ArrayLike, gains: CascadeGains,
+    error_integral: ArrayLike | None = None,
 ) -> AttitudeCommand:
     """Full outer-loop step of Fig. 2.12(b): (2.51), (2.47), (2.50).
 
@@ -197,12 +241,14 @@ def cascade_command(
     r_ref, v_ref, a_ref : array_like
         Reference of (2.30), m, m/s, m/s^2, ENU, shape (3,).
     gains : CascadeGains
+    error_integral : array_like, optional
+        Integral of r_ref - r_q, m s, shape (3,), for the K_i term.
 
     Returns
     -------
     AttitudeCommand
     """
-    a_q = pseudo_acceleration(r_ref, v_ref, a_ref, obs.r_q, obs.v_q, gains)
+    a_q = pseudo_acceleration(r_ref, v_ref, a_ref, obs.r_q, obs.v_q, gains, error_integral)
     tf = cable_force(obs, gains.switching)
     yaw = yaw_zxy(obs.rotation)
     roll, pitch, thrust = invert_dynamics(a_q, tf, obs.quad_mass, yaw, obs.gravity, gains)

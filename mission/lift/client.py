@@ -24,7 +24,9 @@ from numpy.typing import NDArray
 from pymavlink.dialects.v20 import common as mavlink
 
 from bridge.schemas.state import BodyState
-from mission.lift.cascade import AttitudeCommand, CascadeInput, cascade_command
+from mission.lift.cascade import (
+    AttitudeCommand, CascadeInput, bumpless_integral, cable_force, cascade_command, integrate_error,
+)
 from mission.lift.modes import LiftMode
 from mission.lift.params import Experiment, LiftParams
 from mission.lift.step import LiftMemory, LiftObservation, initial_memory, lift_step
@@ -126,6 +128,7 @@ class LiftClient:
         self.t_lift0_us: int | None = None
         self.memory: LiftMemory | None = None
         self._last_thrust = 0.0
+        self._takeoff_integral = np.zeros(3)
         self._prev_load_velocity: NDArray[np.float64] | None = None
         self._load_acc_taps: list[NDArray[np.float64]] = []
         self._prev_velocity: NDArray[np.float64] | None = None
@@ -242,15 +245,33 @@ class LiftClient:
 
     def _fly(self, t_us: int, state: BodyState, force: NDArray[np.float64] | None) -> LogRow:
         obs = self._observation(t_us, state, force)
+        integral_action = self.experiment.integral_action
         if self.phase == Phase.TAKEOFF and t_us >= self.t_lift0_us:
             self.phase = Phase.LIFT
-            self.memory = replace(initial_memory(self.params, self.experiment), z_l0=float(obs.r_l[2]))
+            memory = replace(initial_memory(self.params, self.experiment), z_l0=float(obs.r_l[2]))
+            if integral_action:
+                # Hand over from the takeoff controller (T = 0) to the experiment's one:
+                # bumpless, as if the experiment's controller had flown the hover.
+                setup = CascadeInput(obs.r_q, obs.v_q, obs.rotation, obs.r_l, obs.a_l, LiftMode.SETUP,
+                                     self._last_thrust, self.params.quad_mass, self.params.load_mass,
+                                     self.params.gravity)
+                change = cable_force(setup, self.experiment.switching)
+                memory = replace(memory, error_integral=bumpless_integral(
+                    self._takeoff_integral, change, self.params.quad_mass, self.params.cascade))
+            self.memory = memory
         if self.phase == Phase.TAKEOFF:
             ref = evaluate(self._takeoff, t_us * 1e-6)
+            gains = replace(self.params.cascade, switching=True)
+            integral = None
+            if integral_action:
+                if not state.on_ground:
+                    self._takeoff_integral = integrate_error(self._takeoff_integral, ref.position, obs.r_q,
+                                                             obs.dt, gains)
+                integral = self._takeoff_integral
             cmd = cascade_command(
                 CascadeInput(obs.r_q, obs.v_q, obs.rotation, obs.r_l, obs.a_l, LiftMode.SETUP,
                              self._last_thrust, self.params.quad_mass, 0.0, self.params.gravity),
-                ref.position, ref.velocity, ref.acceleration, replace(self.params.cascade, switching=True))
+                ref.position, ref.velocity, ref.acceleration, gains, integral)
             mode, m_hat, m_l, active = LiftMode.SETUP, self.params.quad_mass, 0.0, False
         else:
             self.memory, out = lift_step(self.memory, obs, self.params, self.experiment)

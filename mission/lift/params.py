@@ -47,6 +47,8 @@ class Experiment:
         The mission knows m_l (Experiments 1-3). When False it uses
         m_hat - m_q (estimator on) or 0 (estimator off: "mass taken as m_q",
         Fig. 2.11), and the Pull -> Raise guard is the state-based one.
+    integral_action : bool
+        Add the K_i term of :class:`CascadeGains` to (2.51) (docs/lift.md, decision 9).
     """
 
     name: str
@@ -60,6 +62,7 @@ class Experiment:
     event_triggered: bool
     use_estimator: bool
     load_mass_known: bool = True
+    integral_action: bool = False
 
 
 @dataclass(frozen=True)
@@ -124,6 +127,7 @@ def parse_params(data: dict[str, Any]) -> LiftParams:
             event_triggered=bool(e.get("event_triggered", False)),
             use_estimator=bool(e.get("use_estimator", False)),
             load_mass_known=bool(e.get("load_mass_known", True)),
+            integral_action=bool(e.get("integral_action", False)),
         )
         for name, e in data.get("experiments", {}).items()
     }
@@ -136,6 +140,7 @@ def parse_params(data: dict[str, Any]) -> LiftParams:
         cascade=CascadeGains(
             k_p=_vec(c["k_p"]), k_v=_vec(c["k_v"]), k_yaw=float(c["k_yaw"]),
             max_tilt=float(c["max_tilt"]), min_vertical_force=float(c["min_vertical_force"]),
+            k_i=_vec(c.get("k_i", [0.0, 0.0, 0.0])), integral_limit=float(c.get("integral_limit", 0.5)),
         ),
         geometric=GeometricGains(k_p=_vec(g["k_p"]), k_v=_vec(g["k_v"]), k_r=_vec(g["k_r"]), k_omega=_vec(g["k_omega"])),
         estimator=BgfParams(

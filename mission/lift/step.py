@@ -8,12 +8,12 @@ in :class:`LiftMemory`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
-from mission.lift.cascade import AttitudeCommand, CascadeInput, cascade_command
+from mission.lift.cascade import AttitudeCommand, CascadeInput, cascade_command, integrate_error
 from mission.lift.estimator import BgfState, bgf_step, initial_state, mass_estimate, regression
 from mission.lift.modes import LiftMode, ModeObservation, next_mode
 from mission.lift.params import Experiment, LiftParams
@@ -73,6 +73,9 @@ class LiftMemory:
         Resting height of the load, m.
     t_raise : float or None
         Time of the first Pull -> Raise jump, s.
+    error_integral : ndarray
+        Integral of r_ref - r_q since the maneuver started, m s, shape (3,)
+        (used only when the experiment has integral action).
     """
 
     mode: LiftMode
@@ -81,6 +84,7 @@ class LiftMemory:
     estimator: BgfState
     z_l0: float
     t_raise: float | None = None
+    error_integral: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
 
 
 @dataclass(frozen=True)
@@ -164,12 +168,16 @@ def lift_step(
         # the tension; pull with a margin over the load weight until (2.16) fires.
         gains = replace(gains, switching=False)
         load_mass = params.load_mass * (1.0 + params.pull_margin)
+    integral = memory.error_integral
+    if experiment.integral_action:
+        integral = integrate_error(integral, ref.position, obs.r_q, obs.dt, gains) if obs.airborne else integral
     cmd = cascade_command(
         CascadeInput(
             obs.r_q, obs.v_q, obs.rotation, obs.r_l, obs.a_l, mode, memory.last_thrust,
             params.quad_mass, load_mass, params.gravity,
         ),
         ref.position, ref.velocity, ref.acceleration, gains,
+        integral if experiment.integral_action else None,
     )
-    new_memory = LiftMemory(mode, traj, cmd.thrust, est, memory.z_l0, t_raise)
+    new_memory = LiftMemory(mode, traj, cmd.thrust, est, memory.z_l0, t_raise, integral)
     return new_memory, LiftOutput(cmd, ref, m_hat, load_mass, active)
