@@ -22,10 +22,17 @@ def _mode_lines(ax, s: LiftSeries) -> None:
             ax.axvline(t, color="k", linestyle="--", linewidth=0.8)
 
 
+# The dissertation's figures of each experiment: (z and z-dot, errors).
+FIGURES = {"exp2": ("2.16(a)-(b)", "2.17(a)"), "exp3": ("2.16(c)-(d)", "2.17(b)")}
+DEFAULT_FIGURES = ("2.14", "2.15")
+
+
 def write_plots(s: LiftSeries, out_dir: Path, stem: str, r_l0: np.ndarray, height: float,
-                true_mass_kg: float | None = None) -> list[Path]:
+                true_mass_kg: float | None = None, experiment: str = "exp1") -> list[Path]:
     """Write ``<stem>_z.png`` (Fig. 2.14/2.16), ``<stem>_errors.png`` (Fig. 2.15/2.17) and
-    ``<stem>_mass.png`` (Fig. 2.10(b)); return their paths."""
+    ``<stem>_mass.png`` (Fig. 2.10(b)); return their paths. ``experiment`` picks the
+    figure numbers named in the titles."""
+    fig_z, fig_err = FIGURES.get(experiment, DEFAULT_FIGURES)
     out_dir = Path(out_dir)
     paths = []
     fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True, layout="constrained")
@@ -40,7 +47,7 @@ def write_plots(s: LiftSeries, out_dir: Path, stem: str, r_l0: np.ndarray, heigh
     for ax in axes:
         _mode_lines(ax, s)
         ax.grid(True, alpha=0.3)
-    fig.suptitle(f"{stem}: z position and velocity (cf. Fig. 2.14)")
+    fig.suptitle(f"{stem}: z position and velocity (cf. Fig. {fig_z})")
     paths.append(out_dir / f"{stem}_z.png")
     fig.savefig(paths[-1], dpi=100)
     plt.close(fig)
@@ -56,7 +63,7 @@ def write_plots(s: LiftSeries, out_dir: Path, stem: str, r_l0: np.ndarray, heigh
         ax.grid(True, alpha=0.3)
     axes[0].legend(loc="upper right")
     axes[-1].set_xlabel("t (s)")
-    fig.suptitle(f"{stem}: tracking and load errors (cf. Fig. 2.15)")
+    fig.suptitle(f"{stem}: tracking and load errors (cf. Fig. {fig_err})")
     paths.append(out_dir / f"{stem}_errors.png")
     fig.savefig(paths[-1], dpi=100)
     plt.close(fig)
