@@ -85,7 +85,8 @@ def step_vehicle(params: QuadrotorParams, load_params: LoadParams | None, n_sub:
     tt, yaw_rate, thrust = _setpoint(params, *cmd[:4], cmd[4])
     tt00, tt01, tt02, tt10, tt11, tt12, tt20, tt21, tt22 = tt
     armed = cmd[4]
-    tp = [thrust * c for c in mix_f]
+    tp0, tp1, tp2, tp3 = (thrust * c for c in mix_f)
+    (mm00, mm01, mm02), (mm10, mm11, mm12), (mm20, mm21, mm22), (mm30, mm31, mm32) = mix_m
     (p0, p1, p2, v0, v1, v2, r00, r01, r02, r10, r11, r12, r20, r21, r22, w0, w1, w2,
      f0, f1, f2, f3, a0, a1, a2, on_ground, psi_ref) = x[:27]
     has_load = len(x) > 27
@@ -118,8 +119,11 @@ def step_vehicle(params: QuadrotorParams, load_params: LoadParams | None, n_sub:
             mc0 = ng0 * q0 - kr0 * e0 - kw0 * (w0 - yaw_rate * r20)             # (2.38)-(2.40)
             mc1 = ng1 * q1 - kr1 * e1 - kw1 * (w1 - yaw_rate * r21)
             mc2 = ng2 * q2 - kr2 * e2 - kw2 * (w2 - yaw_rate * r22)
-            fc = [min(max(tp[i] + (mc0 * row[0] + mc1 * row[1] + mc2 * row[2]), 0.0), fmax)
-                  for i, row in enumerate(mix_m)]     # np.clip(x, 0, f_max)
+            # np.clip(tp + mix_m @ mc, 0, f_max), unrolled over the four rotors
+            fc = [min(max(tp0 + (mc0 * mm00 + mc1 * mm01 + mc2 * mm02), 0.0), fmax),
+                  min(max(tp1 + (mc0 * mm10 + mc1 * mm11 + mc2 * mm12), 0.0), fmax),
+                  min(max(tp2 + (mc0 * mm20 + mc1 * mm21 + mc2 * mm22), 0.0), fmax),
+                  min(max(tp3 + (mc0 * mm30 + mc1 * mm31 + mc2 * mm32), 0.0), fmax)]
             if armed is not None and not armed:
                 fc = [0.0, 0.0, 0.0, 0.0]
         f0, f1, f2, f3 = (f0 + alpha * (fc[0] - f0), f1 + alpha * (fc[1] - f1),

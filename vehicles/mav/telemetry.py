@@ -62,7 +62,7 @@ def _ms(t_us: int) -> int:
 
 
 def _i16(x: float) -> int:
-    return int(np.clip(round(x), -32768, 32767))
+    return min(max(round(x), -32768), 32767)
 
 
 def _cdeg_heading(yaw_ned: float) -> int:
