@@ -25,9 +25,10 @@ from bridge.schemas.clock import (
     SchemaError,
     TickKind,
     decode_done,
+    encode_done,
     encode_tick,
 )
-from bridge.schemas.keys import WAKE_CHUNK, RunKeys
+from bridge.schemas.keys import RunKeys
 
 log = logging.getLogger(__name__)
 
@@ -120,6 +121,8 @@ class Coordinator:
         # measured 20-40 % faster than callback + queue); a watchdog pokes the FIFO with a
         # session-local sample every POLL_S so that health checks and timeouts still run.
         self._done_sub = session.declare_subscriber(keys.done_any)
+        self._names_by_key = {keys.done(name): name for name in self.expected}
+        self._wake_key = keys.done_wake
         self._session = session
         self._closed = threading.Event()
         self._watchdog = threading.Thread(target=self._poke_loop, name="coordinator-watchdog", daemon=True)
@@ -184,33 +187,48 @@ class Coordinator:
         return self.result
 
     def _loop(self, start: float, loop_start: float) -> None:
+        # Once per step, and on two shared cores every bytecode here costs throughput
+        # (perf: ~2.5x the interpreter CPU per step of the raw loop's tick side): bind what
+        # the loop uses, and do the bookkeeping while the participants compute, not
+        # between the last done and the next tick.
         blocks: list[tuple[str, int, bytes]] = []
         step = 0
         last_progress = 0.0
+        last_step = self.steps
+        stop_requested = self._stop.is_set
+        put = self._tick_pub.put
+        collect = self._collect
+        step_us = self.step_us
+        result = self.result
+        step_kind, stop_kind = TickKind.STEP, TickKind.STOP
+        quiet_tick = encode_tick(0, 0, step_kind, [])  # tick `step` if nobody published
         while True:
-            stopping = (self.steps is not None and step >= self.steps) or self._stop.is_set()
+            stopping = (last_step is not None and step >= last_step) or stop_requested()
             if self.rtf > 0 and not stopping:
-                delay = loop_start + step * self.step_us * 1e-6 / self.rtf - time.monotonic()
+                delay = loop_start + step * step_us * 1e-6 / self.rtf - time.monotonic()
                 if delay > 0:
                     self._stop.wait(delay)
             if stopping:
-                self.result.loop_wall_s = time.monotonic() - loop_start
-            kind = TickKind.STOP if stopping else TickKind.STEP
-            tick = encode_tick(step, step * self.step_us, kind, blocks)
-            self._tick_pub.put(tick)
-            dones = self._collect(step, tick, stopping)
-            if stopping:
-                self.result.summaries = {name: dones[name][3] for name in self.expected}
-                self.result.stopped_by_user = self.steps is None or step < self.steps
-                return
-            # sorted by sender name (self.expected is sorted), each in publication order
-            blocks = [(name, dones[name][0], dones[name][1]) for name in self.expected if dones[name][0]]
-            step += 1
-            self.result.steps = step
+                result.loop_wall_s = time.monotonic() - loop_start
+            if blocks or stopping:
+                tick = encode_tick(step, step * step_us, stop_kind if stopping else step_kind, blocks)
+            else:
+                tick = quiet_tick
+            put(tick)
+            result.steps = step
             now = time.monotonic()
             if now - last_progress > 0.1:
                 self.progress(step, now - start)
                 last_progress = now
+            quiet_tick = encode_tick(step + 1, (step + 1) * step_us, step_kind, [])
+            dones, senders = collect(step, tick, stopping)
+            if stopping:
+                result.summaries = {name: dones[name][3] for name in self.expected}
+                result.stopped_by_user = last_step is None or step < last_step
+                return
+            # sorted by sender name, each in publication order
+            blocks = [(name, dones[name][0], dones[name][1]) for name in sorted(senders)] if senders else []
+            step += 1
 
     def _wait_for_joins(self, start: float) -> None:
         while not self._all_joined.wait(POLL_S):
@@ -238,18 +256,34 @@ class Coordinator:
             time.sleep(0.05)
         return f"participant {name!r} left the bus"
 
-    def _collect(self, step: int, tick: bytes, stopping: bool) -> dict[str, tuple]:
-        """Wait for every done of ``step``: name -> (n_messages, block, final, summary)."""
-        pending = set(self.expected)
+    def _collect(self, step: int, tick: bytes, stopping: bool) -> tuple[dict[str, tuple], list[str]]:
+        """Wait for every done of ``step``.
+
+        Returns name -> (n_messages, block, final, summary), and the names of those that
+        published something (unsorted). A done without messages is recognised by its bytes,
+        without decoding. The clock is read only when the watchdog pokes: the timeout and
+        the re-send count from the step's first poke (at most POLL_S late).
+        """
+        pending = len(self.expected)
         dones: dict[str, tuple] = {}
-        started = last_sent = time.monotonic()
+        senders: list[str] = []
+        quiet = encode_done(step, 0, b"")
+        quiet_entry = (0, b"", False, {})
+        names = self._names_by_key
+        wake = self._wake_key
         recv = self._done_sub.recv
+        started = last_sent = None
         while pending:
             sample = recv()
-            name = str(sample.key_expr).rsplit("/", 1)[-1]
-            if name == WAKE_CHUNK:
+            key = str(sample.key_expr)
+            name = names.get(key)
+            if name is None:
+                if key != wake:
+                    continue  # a stranger's
                 now = time.monotonic()
-                left = self._left & pending
+                if started is None:
+                    started = last_sent = now
+                left = self._left.difference(dones).intersection(self.expected)
                 if left:
                     gone = sorted(left)[0]
                     raise CoordinatorError(f"{self._why_left(gone, stopping)} at step {step}", step)
@@ -257,8 +291,9 @@ class Coordinator:
                 if problem:
                     raise CoordinatorError(f"{problem} at step {step}", step)
                 if now - started > self.timeout_s:
+                    waiting = sorted(set(self.expected).difference(dones))
                     raise CoordinatorError(
-                        f"participant(s) {', '.join(sorted(pending))} did not finish step "
+                        f"participant(s) {', '.join(waiting)} did not finish step "
                         f"{step} within {self.timeout_s:g} s",
                         step,
                     )
@@ -266,14 +301,21 @@ class Coordinator:
                     self._tick_pub.put(tick)
                     last_sent = now
                 continue
-            if name not in pending:
-                continue  # a repeated done, or a stranger's
+            if name in dones:
+                continue  # a repeated done
+            data = sample.payload.to_bytes()
+            if data == quiet and not stopping:
+                dones[name] = quiet_entry
+                pending -= 1
+                continue
             try:
-                done_step, n_messages, block, final, summary = decode_done(sample.payload.to_bytes())
+                done_step, n_messages, block, final, summary = decode_done(data)
             except SchemaError as exc:
                 raise CoordinatorError(f"participant {name!r} sent a bad done: {exc}", step) from exc
             if done_step != step or final != stopping:
                 continue  # a late repeat of an earlier step
             dones[name] = (n_messages, block, final, summary)
-            pending.discard(name)
-        return dones
+            if n_messages:
+                senders.append(name)
+            pending -= 1
+        return dones, senders

@@ -39,6 +39,7 @@ from bridge.schemas.clock import (
     block_messages,
     decode_tick,
     encode_done,
+    encode_tick,
 )
 from bridge.schemas.keys import RunKeys
 
@@ -207,46 +208,75 @@ class _Poker:
 
 
 def _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, mirror) -> None:
+    """Answer every tick with a done until the stop tick.
+
+    This loop runs once per step in every participant, and on two shared cores every
+    bytecode of it costs throughput (perf: with one no-op participant the interpreter
+    took ~2x the CPU per step of the raw tick/ack peer's). So methods are bound once, the
+    clock is not read per tick (the poker's visits count the ticks seen since the previous
+    one instead), and the tick of a step without messages is recognised by comparing
+    bytes with the one expected next, encoded while waiting for it.
+    """
     expected = 0
     last_done: bytes | None = None
     wait_s = config.join_timeout_s  # the first tick waits for everyone to join
     step_us = config.step_us
-    last_tick = time.monotonic()
     recv = ticks.recv
+    put = done_pub.put
+    step_participant = participant.step
+    take_outbox = context.take_outbox
+    step_kind, stop_kind = TickKind.STEP, TickKind.STOP  # member lookups cost ~70 ns each
+    # the tick, step info and done of step `expected` when nobody publishes, prepared
+    # while waiting for it
+    quiet_tick = encode_tick(0, 0, step_kind, [])
+    quiet_info = StepInfo(0, 0, step_us)
+    quiet_done = encode_done(0, 0, b"")
+    n_ticks = seen_ticks = 0  # ticks received; and at the poke that last saw one arrive
+    quiet_since = time.monotonic()
     while True:
         raw = recv().payload.to_bytes()
-        if not raw:  # the poker: only check the clock
-            if time.monotonic() - last_tick > wait_s:
+        if raw == quiet_tick:
+            step_participant(quiet_info, [])
+        elif not raw:  # the poker: only check the clock
+            now = time.monotonic()
+            if n_ticks != seen_ticks:
+                seen_ticks, quiet_since = n_ticks, now
+                wait_s = config.timeout_s
+            elif now - quiet_since > wait_s:
                 raise RunAborted(
                     f"no tick for {wait_s:.0f} s while waiting for step {expected}: coordinator gone"
                 )
             continue
-        last_tick = time.monotonic()
-        wait_s = config.timeout_s
-        try:
-            step, t_us, kind, blocks = decode_tick(raw)
-            inbox = inbox_filter.select(block_messages(blocks)) if blocks else []
-        except SchemaError as exc:
-            raise RunAborted(f"bad tick: {exc}") from exc
-        if step < expected:
-            if last_done is not None and step == expected - 1:
-                done_pub.put(last_done)  # the coordinator missed our done: say it again
-            continue
-        if step > expected:
-            raise RunAborted(f"tick {step} arrived while expecting {expected}")
-        info = StepInfo(step, t_us, step_us)
-        if kind == TickKind.STOP:
-            summary = jsonable(participant.finish(info, inbox))
-            n, block, _ = context.take_outbox()
-            done_pub.put(encode_done(step, n, block, final=True, summary=summary))
-            return
-        participant.step(info, inbox)
-        n, block, outbox = context.take_outbox()
-        last_done = encode_done(step, n, block)
-        done_pub.put(last_done)
-        if mirror is not None and outbox:
+        else:
+            try:
+                step, t_us, kind, blocks = decode_tick(raw)
+                inbox = inbox_filter.select(block_messages(blocks)) if blocks else []
+            except SchemaError as exc:
+                raise RunAborted(f"bad tick: {exc}") from exc
+            if step != expected:
+                if step > expected:
+                    raise RunAborted(f"tick {step} arrived while expecting {expected}")
+                if last_done is not None and step == expected - 1:
+                    put(last_done)  # the coordinator missed our done: say it again
+                n_ticks += 1
+                continue
+            info = StepInfo(step, t_us, step_us)
+            if kind == stop_kind:
+                summary = jsonable(participant.finish(info, inbox))
+                n, block, _ = take_outbox()
+                put(encode_done(step, n, block, final=True, summary=summary))
+                return
+            step_participant(info, inbox)
+        n, block, outbox = take_outbox()
+        last_done = encode_done(expected, n, block) if n else quiet_done
+        put(last_done)
+        n_ticks += 1
+        if outbox and mirror is not None:
             mirror.put(outbox)
         expected += 1
+        quiet_tick = encode_tick(expected, expected * step_us, step_kind, [])
+        quiet_info = StepInfo(expected, expected * step_us, step_us)
+        quiet_done = encode_done(expected, 0, b"")
 
 
 def main(argv: list[str] | None = None) -> int:

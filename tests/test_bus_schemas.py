@@ -68,7 +68,29 @@ def test_bad_tick_is_a_schema_error(data):
         Tick.decode(data)
 
 
-@pytest.mark.parametrize("data", [b"", Done(3, 0).encode()[:-1], Done(3, 0).encode() + b"x"])
+def _with_byte(data: bytes, index: int, value: int) -> bytes:
+    return data[:index] + bytes([value]) + data[index + 1 :]
+
+
+@pytest.mark.parametrize(
+    "data",
+    # header-only ticks take a fast path in decoding; it must reject what the full one does
+    [_with_byte(Tick(1, 2).encode(), 0, 2), _with_byte(Tick(1, 2).encode(), 1, 7),
+     _with_byte(Tick(1, 2).encode(), 18, 1)],
+)
+def test_bad_header_only_tick_is_a_schema_error(data):
+    assert len(data) == len(Tick(1, 2).encode())
+    with pytest.raises(SchemaError):
+        Tick.decode(data)
+
+
+@pytest.mark.parametrize(
+    "data",
+    # header-only dones take a fast path too
+    [b"", Done(3, 0).encode()[:-1], Done(3, 0).encode() + b"x",
+     _with_byte(Done(3, 0).encode(), 0, 2), _with_byte(Done(3, 0).encode(), 14, 1),
+     _with_byte(Done(3, 0).encode(), 18, 1)],
+)
 def test_bad_done_is_a_schema_error(data):
     with pytest.raises(SchemaError):
         Done.decode(data)

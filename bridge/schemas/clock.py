@@ -38,6 +38,17 @@ class TickKind(IntEnum):
     STOP = 1
 
 
+# Bound once: ticks and dones without messages are decoded and encoded on every step by
+# every process, and on two shared cores each lookup per step per process costs throughput.
+_TICK_KINDS = frozenset(int(kind) for kind in TickKind)
+_TICK_SIZE = _TICK_HEADER.size
+_TICK_PACK = _TICK_HEADER.pack
+_TICK_UNPACK = _TICK_HEADER.unpack
+_DONE_SIZE = _DONE_HEADER.size
+_DONE_PACK = _DONE_HEADER.pack
+_DONE_UNPACK = _DONE_HEADER.unpack
+
+
 @dataclass(frozen=True)
 class Message:
     """One data message on the bus.
@@ -131,6 +142,8 @@ def encode_done(
     step: int, n_messages: int, block: bytes, final: bool = False, summary: dict | None = None
 ) -> bytes:
     """Encode a done (the hot-path form of :meth:`Done.encode`)."""
+    if not block and not final:  # a step that published nothing: the header is the done
+        return _DONE_PACK(VERSION, 0, step, n_messages, 0, 0)
     text = json.dumps(summary or {}, sort_keys=True).encode() if final else b""
     header = _DONE_HEADER.pack(VERSION, int(final), step, n_messages, len(block), len(text))
     return header + block + text if block or text else header
@@ -138,6 +151,10 @@ def encode_done(
 
 def decode_done(data: bytes) -> tuple[int, int, bytes, bool, dict]:
     """Decode a done into ``(step, n_messages, block, final, summary)``."""
+    if len(data) == _DONE_SIZE:  # nothing published, not final: the common case
+        version, final, step, n_messages, block_len, summary_len = _DONE_UNPACK(data)
+        if version == VERSION and not block_len and not summary_len:
+            return step, n_messages, b"", bool(final), {}
     try:
         version, final, step, n_messages, block_len, summary_len = _DONE_HEADER.unpack_from(data)
     except struct.error as exc:
@@ -266,6 +283,8 @@ class JoinReply:
 
 def encode_tick(step: int, t_us: int, kind: int, blocks: list[tuple[str, int, bytes]]) -> bytes:
     """Encode a tick from ``(sender, n_messages, block)`` triples (hot-path form)."""
+    if not blocks:  # nobody published during the previous step: the header is the tick
+        return _TICK_PACK(VERSION, kind, step, t_us, 0)
     parts = [_TICK_HEADER.pack(VERSION, int(kind), step, t_us, len(blocks))]
     for sender, n_messages, block in blocks:
         name = sender.encode()
@@ -277,12 +296,16 @@ def encode_tick(step: int, t_us: int, kind: int, blocks: list[tuple[str, int, by
 
 def decode_tick(data: bytes) -> tuple[int, int, int, list[tuple[str, int, bytes]]]:
     """Decode a tick into ``(step, t_us, kind, [(sender, n_messages, block), ...])``."""
+    if len(data) == _TICK_SIZE:  # no messages: the common case, without a memoryview
+        version, kind, step, t_us, n_senders = _TICK_UNPACK(data)
+        if version == VERSION and not n_senders and kind in _TICK_KINDS:
+            return step, t_us, kind, []
     view = memoryview(data)
     try:
         version, kind, step, t_us, n_senders = _TICK_HEADER.unpack_from(view)
         if version != VERSION:
             raise SchemaError(f"tick has schema version {version}, expected {VERSION}")
-        if kind not in (TickKind.STEP, TickKind.STOP):
+        if kind not in _TICK_KINDS:
             raise SchemaError(f"tick has unknown kind {kind}")
         offset = _TICK_HEADER.size
         blocks = []
