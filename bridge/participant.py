@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import hashlib
 import logging
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple, Protocol
@@ -131,6 +131,7 @@ class ParticipantContext:
     _outbox: list[tuple[int, str, bytes]] = field(default_factory=list)
     _seq: int = 0
     _allowed: dict[str, bool] = field(default_factory=dict)
+    _deferred: list[Callable[[], object]] = field(default_factory=list)
 
     def rng(self, stream: str = "") -> np.random.Generator:
         """A generator seeded from the scenario seed, this participant's name and ``stream``."""
@@ -153,6 +154,25 @@ class ParticipantContext:
             raise PublishError(f"participant {self.name!r} did not declare publishing on {key!r}")
         self._outbox.append((self._seq, key, bytes(payload)))
         self._seq += 1
+
+    def defer(self, work: Callable[[], object]) -> None:
+        """Run ``work`` after this step's done is on the bus, before the next step.
+
+        For what no other participant waits for (CSV rows, logs, tlogs): the runner does
+        it while the coordinator gathers the other dones, so it leaves the lockstep
+        critical path. Deferred work runs in order, once; an exception in it fails the
+        participant like one in ``step``.
+        """
+        self._deferred.append(work)
+
+    def run_deferred(self) -> None:
+        """Run and forget the work given to :meth:`defer` (the runner calls this)."""
+        work = self._deferred
+        while work:  # work deferred by deferred work runs too
+            batch = work[:]
+            work.clear()
+            for item in batch:
+                item()
 
     def take_outbox(self) -> tuple[int, bytes, list[tuple[int, str, bytes]]]:
         """Remove and return what was published since the last call (count, block, raw)."""
@@ -210,8 +230,8 @@ def in_process(
 ) -> tuple[ParticipantContext, Participant]:
     """A participant of ``module`` and its context, set up as the runner does, without a bus.
 
-    For tests and in-process benchmark baselines: call ``participant.step`` directly and
-    read ``context.take_outbox()``.
+    For tests and in-process benchmark baselines: call ``participant.step`` directly, read
+    ``context.take_outbox()`` and call ``context.run_deferred()`` as the runner does.
     """
     context = ParticipantContext(name=name, params=params, seed=seed, step_us=step_us,
                                  out_dir=Path(out_dir))

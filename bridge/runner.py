@@ -225,6 +225,7 @@ def _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, m
     put = done_pub.put
     step_participant = participant.step
     take_outbox = context.take_outbox
+    run_deferred = context.run_deferred
     step_kind, stop_kind = TickKind.STEP, TickKind.STOP  # member lookups cost ~70 ns each
     # the tick, step info and done of step `expected` when nobody publishes, prepared
     # while waiting for it
@@ -263,6 +264,7 @@ def _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, m
             info = StepInfo(step, t_us, step_us)
             if kind == stop_kind:
                 summary = jsonable(participant.finish(info, inbox))
+                run_deferred()
                 n, block, _ = take_outbox()
                 put(encode_done(step, n, block, final=True, summary=summary))
                 return
@@ -273,6 +275,7 @@ def _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, m
         n_ticks += 1
         if outbox and mirror is not None:
             mirror.put(outbox)
+        run_deferred()  # the participant's file output, off the critical path
         expected += 1
         quiet_tick = encode_tick(expected, expected * step_us, step_kind, [])
         quiet_info = StepInfo(expected, expected * step_us, step_us)

@@ -124,6 +124,7 @@ def service_step_seconds(n_radios: int, steps: int = 30, seed: int = 0) -> tuple
                 svc.step(StepInfo(step, step * 10_000, 10_000), inbox)
                 elapsed = time.perf_counter() - start
                 published = context.take_outbox()[2]
+                context.run_deferred()
                 if step:  # step 0 is the warm-up
                     times[step - 1] = elapsed
                     nbytes = sum(len(p) for _, _, p in published)

@@ -34,6 +34,7 @@ def run(svc, context, steps, bodies, extra=None):
         inbox = [state(*b, t_us=k * DT) for b in bodies] + (extra(k) if extra else [])
         svc.step(StepInfo(k, k * DT, DT), inbox)
         outs.append(context.take_outbox()[2])
+        context.run_deferred()
     return outs
 
 

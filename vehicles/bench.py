@@ -75,6 +75,7 @@ def measure_inprocess(n: int, sim_s: float) -> float:
                 part.step(info, inbox)
                 for _, key, payload in ctx.take_outbox()[2]:
                     outbox.append(Message(ctx.name, len(outbox), key, payload))
+                ctx.run_deferred()
             inbox = outbox  # every participant subscribes to what it needs; filtering is cheap
         elapsed = time.perf_counter() - start
         for part in parts:

@@ -8,6 +8,8 @@ signing when required). Each step's outgoing frames go out concatenated in one
 
 from __future__ import annotations
 
+import functools
+
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -91,7 +93,8 @@ class MavlinkGroup:
             endpoint.update(t_us, snapshot)
             frames = endpoint.drain()
             if frames:
-                self.tlogs[index].write_all(t_us, frames)
+                # the tlog waits until the done is sent (ParticipantContext.defer)
+                self.context.defer(functools.partial(self.tlogs[index].write_all, t_us, frames))
                 self.context.publish(mav_out(self.system_ids[index]), b"".join(frames))
 
     def summary(self) -> dict:

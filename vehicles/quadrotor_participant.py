@@ -28,6 +28,7 @@ timeseries : bool
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Sequence
 
 import numpy as np
@@ -120,7 +121,6 @@ class QuadrotorParticipant:
 
     def _publish_states(self, t_us: int, command: AttitudeCommand, quats: np.ndarray) -> None:
         s, load = self.state, self.state.load
-        euler = np.stack(euler_from_rotation(s.rotation), axis=1) if self.series else None
         for i, name in enumerate(self.names):
             body = BodyState(
                 BodyKind.QUADROTOR, t_us, s.position[i], s.velocity[i], quats[i],
@@ -132,13 +132,21 @@ class QuadrotorParticipant:
                 cable_tension_n=0.0 if load is None else float(load.tension_n[i]),
             )
             self.context.publish(state_key(name), body.encode())
-            if self.series:
-                lp = load.position[i] if load is not None else (np.nan,) * 3
-                self.series[i].write((
-                    t_us / 1e6, *map(float, s.position[i]), *map(float, s.velocity[i]),
-                    *map(float, euler[i]), float(command.thrust_n[i]), bool(command.armed[i]),
-                    bool(s.on_ground[i]), *map(float, lp), body.load_mode, body.cable_tension_n,
-                ))
+        if self.series:
+            # the CSV rows wait until the done is sent (states and commands are not mutated)
+            self.context.defer(functools.partial(self._write_series, t_us, s, command))
+
+    def _write_series(self, t_us: int, s: quadrotor.QuadrotorState, command: AttitudeCommand) -> None:
+        load = s.load
+        euler = np.stack(euler_from_rotation(s.rotation), axis=1)
+        for i, series in enumerate(self.series):
+            lp = load.position[i] if load is not None else (np.nan,) * 3
+            series.write((
+                t_us / 1e6, *map(float, s.position[i]), *map(float, s.velocity[i]),
+                *map(float, euler[i]), float(command.thrust_n[i]), bool(command.armed[i]),
+                bool(s.on_ground[i]), *map(float, lp),
+                -1 if load is None else int(load.mode[i]), 0.0 if load is None else float(load.tension_n[i]),
+            ))
 
     def finish(self, info: StepInfo, inbox: Sequence[Message]) -> dict:
         vehicles = self.mav.summary()

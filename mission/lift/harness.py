@@ -88,6 +88,7 @@ def run_closed_loop(experiment: str, setup: HarnessSetup = HarnessSetup(),
                         new_body = BodyState.decode(payload)
                     elif key == out_key:
                         vehicle_out = payload
+                context.run_deferred()
                 # mission participant, step k: inbox = the vehicle's state and frames of step k-1
                 frames, row = client.step(t_us, body, to_mission)
                 if row is not None:

@@ -24,6 +24,7 @@ plots : bool
 
 from __future__ import annotations
 
+import functools
 import logging
 from collections.abc import Sequence
 from pathlib import Path
@@ -93,13 +94,17 @@ class LiftParticipant:
             self.context.publish(mav_in(self.system_id), b"".join(out))
         if row is not None:
             self.rows.append(row)
-            c = row.command
-            self.series.write((
-                row.t_s, int(row.phase), int(row.mode), *map(float, row.r_q), *map(float, row.v_q),
-                *map(float, row.r_ref), *map(float, row.v_ref), *map(float, row.r_l),
-                float(row.mass_estimate), float(row.load_mass_used), bool(row.estimator_active),
-                float(c.roll), float(c.pitch), float(c.yaw_rate), float(c.thrust), *map(float, row.a_q),
-            ))
+            self.context.defer(functools.partial(self._write_row, row))
+
+    def _write_row(self, row: LogRow) -> None:
+        """One CSV row, written after the step's done is sent (ParticipantContext.defer)."""
+        c = row.command
+        self.series.write((
+            row.t_s, int(row.phase), int(row.mode), *map(float, row.r_q), *map(float, row.v_q),
+            *map(float, row.r_ref), *map(float, row.v_ref), *map(float, row.r_l),
+            float(row.mass_estimate), float(row.load_mass_used), bool(row.estimator_active),
+            float(c.roll), float(c.pitch), float(c.yaw_rate), float(c.thrust), *map(float, row.a_q),
+        ))
 
     def finish(self, info: StepInfo, inbox: Sequence[Message]) -> dict:
         s = lift_series(self.rows)
