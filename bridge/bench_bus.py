@@ -6,12 +6,14 @@ zenoh's FIFO handler in its own thread (faster than a callback feeding a queue).
 number of no-op participants through the full protocol (join, tick with messages, done,
 sorting, failure checks). Both use the same zenoh configuration (peer mode, loopback TCP,
 express, blocking congestion control) and alternate within one invocation, so load on the
-machine affects both alike; the best of ``repeats`` is kept for each.
+machine affects both alike; the best of ``repeats`` is kept for each (the ``ratio``), and
+the medians are printed beside it.
 """
 
 from __future__ import annotations
 
 import queue
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -144,10 +146,15 @@ def run_bench(counts: list[int], steps: int, repeats: int) -> dict:
             raw.append(measure_raw(n, steps))
             bus.append(measure_bus(n, steps))
         best_bus, best_raw = max(bus), max(raw)
+        median_bus, median_raw = statistics.median(bus), statistics.median(raw)
         report["counts"][str(n)] = {
             "bus_steps_per_s": round(best_bus, 1),
             "raw_steps_per_s": round(best_raw, 1),
             "ratio": round(best_bus / best_raw, 3),
+            # the typical run beside the best one: on a shared VM the raw loop is bimodal
+            "bus_median_steps_per_s": round(median_bus, 1),
+            "raw_median_steps_per_s": round(median_raw, 1),
+            "median_ratio": round(median_bus / median_raw, 3),
         }
     return report
 

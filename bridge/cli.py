@@ -130,9 +130,10 @@ def _bench_bus(args) -> int:
     if args.json:
         print(json.dumps(report, indent=2))
     else:
-        print(f"{'n':>3} {'bus steps/s':>12} {'raw steps/s':>12} {'ratio':>6}")
+        print(f"{'n':>3} {'bus steps/s':>12} {'raw steps/s':>12} {'ratio':>6} {'median ratio':>13}")
         for n, row in report["counts"].items():
-            print(f"{n:>3} {row['bus_steps_per_s']:>12.0f} {row['raw_steps_per_s']:>12.0f} {row['ratio']:>6.2f}")
+            print(f"{n:>3} {row['bus_steps_per_s']:>12.0f} {row['raw_steps_per_s']:>12.0f} {row['ratio']:>6.2f}"
+                  f" {row['median_ratio']:>13.2f}")
     return 0
 
 
