@@ -178,8 +178,13 @@ def integrate_error(
 ) -> NDArray[np.float64]:
     """One step of the integral of r_ref - r_q, m s, clamped so |K_i I| <= integral_limit per axis."""
     integral = np.asarray(error_integral, dtype=float) + (np.asarray(r_ref, dtype=float) - np.asarray(r_q, dtype=float)) * dt
-    bound = np.divide(gains.integral_limit, gains.k_i, out=np.zeros(3), where=gains.k_i > 0)
+    bound = _integral_bound(gains)
     return np.clip(integral, -bound, bound)
+
+
+def _integral_bound(gains: CascadeGains) -> NDArray[np.float64]:
+    """Largest |I| per axis, m s: integral_limit / K_i (0 where K_i = 0)."""
+    return np.divide(gains.integral_limit, gains.k_i, out=np.zeros(3), where=gains.k_i > 0)
 
 
 def bumpless_integral(
@@ -194,7 +199,7 @@ def bumpless_integral(
     """
     change = np.asarray(tension_force_change, dtype=float) / quad_mass
     shift = np.divide(change, gains.k_i, out=np.zeros(3), where=gains.k_i > 0)
-    bound = np.divide(gains.integral_limit, gains.k_i, out=np.zeros(3), where=gains.k_i > 0)
+    bound = _integral_bound(gains)
     return np.clip(np.asarray(error_integral, dtype=float) - shift, -bound, bound)
 
 
