@@ -103,7 +103,9 @@ def _add_bench(subparsers) -> None:
     bench = parser.add_subparsers(dest="what", required=True)
     bus = bench.add_parser("bus", help="bus step rate beside a raw zenoh tick/ack loop")
     bus.add_argument("--json", action="store_true", help="print JSON only")
-    bus.add_argument("--steps", type=int, default=2000, help="steps per measurement")
+    bus.add_argument("--steps", type=int, default=10000,
+                     help="steps per measurement (a sustained rate: 2000-step samples catch "
+                     "the raw loop's short fast episodes on a shared VM)")
     bus.add_argument("--counts", default="1,2,4,8", help="participant counts")
     bus.add_argument("--repeats", type=int, default=5, help="alternating repeats; best kept")
     bus.set_defaults(handler=_bench_bus)
