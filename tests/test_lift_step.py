@@ -1,8 +1,11 @@
 """lift_step closed loop on a minimal point-mass quad + cable + load plant (Exp. 1-3 shape)."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
+from mission.lift.cascade import CascadeInput, bumpless_integral, cable_force
 from mission.lift.modes import LiftMode
 from mission.lift.params import load_params
 from mission.lift.step import LiftObservation, initial_memory, lift_step
@@ -16,6 +19,11 @@ def simulate(name, t_end=18.0, k_cable=2000.0, c_cable=20.0):
     """Ideal attitude loop; cable = unilateral stiff spring-damper; rigid ground under the load."""
     exp = P.experiments[name]
     mem = initial_memory(P, exp)
+    if exp.integral_action:  # hovering at r_q0 under the experiment's controller, as the client hands over
+        hover = CascadeInput(exp.r_q0, np.zeros(3), np.eye(3), exp.r_l0, np.zeros(3), LiftMode.SETUP,
+                             MQ * G, MQ, ML, G)
+        mem = replace(mem, error_integral=bumpless_integral(
+            mem.error_integral, cable_force(hover, exp.switching), MQ, P.cascade))
     rq, vq = exp.r_q0.copy(), np.zeros(3)
     rl, vl = exp.r_l0.copy(), np.zeros(3)
     aq, al = np.zeros(3), np.zeros(3)
@@ -73,3 +81,10 @@ def test_event_triggered_with_estimator_converges_to_system_mass():
     masses = np.array([m for t, *_, m in log if t > t_raise + 8.0])
     assert masses.size > 0
     assert np.all(np.abs(masses / (MQ + ML) - 1.0) < 0.05)
+
+
+def test_no_switching_pulls_with_exp1_and_raises_later_in_the_plant():
+    # Decision 9 (docs/lift.md) on the minimal plant: same Setup -> Pull, later Pull -> Raise.
+    exp1, exp2 = simulate("exp1"), simulate("exp2")
+    assert first_time(exp2, LiftMode.PULL) == pytest.approx(first_time(exp1, LiftMode.PULL), abs=0.1)
+    assert first_time(exp2, LiftMode.RAISE) > first_time(exp1, LiftMode.RAISE) + 1.0
