@@ -9,7 +9,6 @@ signing when required). Each step's outgoing frames go out concatenated in one
 from __future__ import annotations
 
 import functools
-
 from collections.abc import Sequence
 from pathlib import Path
 

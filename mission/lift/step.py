@@ -169,8 +169,8 @@ def lift_step(
         gains = replace(gains, switching=False)
         load_mass = params.load_mass * (1.0 + params.pull_margin)
     integral = memory.error_integral
-    if experiment.integral_action:
-        integral = integrate_error(integral, ref.position, obs.r_q, obs.dt, gains) if obs.airborne else integral
+    if experiment.integral_action and obs.airborne:
+        integral = integrate_error(integral, ref.position, obs.r_q, obs.dt, gains)
     cmd = cascade_command(
         CascadeInput(
             obs.r_q, obs.v_q, obs.rotation, obs.r_l, obs.a_l, mode, memory.last_thrust,
