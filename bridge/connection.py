@@ -12,12 +12,10 @@ host. Across machines every process gets ``--connect tcp/<router>:7447`` instead
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import logging
 import socket
 import threading
-from collections.abc import Iterator
 from dataclasses import dataclass
 
 import zenoh
@@ -110,21 +108,38 @@ def _reachable(endpoint: str) -> str:
     return endpoint.replace("/0.0.0.0:", "/127.0.0.1:").replace("/[::]:", "/[::1]:")
 
 
-@contextlib.contextmanager
-def open_session(options: ConnectionOptions) -> Iterator[zenoh.Session]:
-    """Open a zenoh session and close it on exit."""
-    session = zenoh.open(options.to_config())
-    try:
-        yield session
-    finally:
-        _close(session)
-
-
 CLOSE_WAIT_S = 2.0
+FAILED_CLOSE_WAIT_S = 0.5  # a failed run has written its outputs; a dead link must not delay its exit
 
 
-def _close(session: zenoh.Session) -> None:
-    """Close ``session``, waiting at most :data:`CLOSE_WAIT_S`.
+class BusSession:
+    """A zenoh session as a context manager that closes it on exit.
+
+    ``close_wait_s`` is how long the exit waits for zenoh's close (see :func:`_close`);
+    a caller that knows the run failed may shorten it before leaving the block.
+    """
+
+    def __init__(self, options: ConnectionOptions) -> None:
+        self.options = options
+        self.close_wait_s = CLOSE_WAIT_S
+        self.session: zenoh.Session | None = None
+
+    def __enter__(self) -> zenoh.Session:
+        self.session = zenoh.open(self.options.to_config())
+        return self.session
+
+    def __exit__(self, *exc_info) -> None:
+        assert self.session is not None
+        _close(self.session, self.close_wait_s)
+
+
+def open_session(options: ConnectionOptions) -> BusSession:
+    """Open a zenoh session (``with open_session(options) as session:``), closed on exit."""
+    return BusSession(options)
+
+
+def _close(session: zenoh.Session, wait_s: float = CLOSE_WAIT_S) -> None:
+    """Close ``session``, waiting at most ``wait_s``.
 
     After a network cut zenoh's close waits ~10 s for the dead link and then raises; a run
     that has already failed must not hang on it, so the close goes on in the background.
@@ -139,9 +154,9 @@ def _close(session: zenoh.Session) -> None:
 
     closer = threading.Thread(target=close, name="zenoh-close", daemon=True)
     closer.start()
-    closer.join(CLOSE_WAIT_S)
+    closer.join(wait_s)
     if closer.is_alive():
-        log.warning("zenoh session still closing after %.0f s; not waiting", CLOSE_WAIT_S)
+        log.warning("zenoh session still closing after %.1f s; not waiting", wait_s)
     elif errors:
         log.warning("zenoh session did not close cleanly: %s", errors[0])
 

@@ -125,6 +125,9 @@ class Coordinator:
         self._wake_key = keys.done_wake
         self._session = session
         self._closed = threading.Event()
+        # When the waiting step times out (set at its first poke): the watchdog pokes then
+        # too, so a timeout fires on time rather than up to POLL_S after it.
+        self._poke_at: float | None = None
         self._watchdog = threading.Thread(target=self._poke_loop, name="coordinator-watchdog", daemon=True)
         self._watchdog.start()
         self._alive_sub = session.liveliness().declare_subscriber(keys.alive_any, direct(self._on_alive))
@@ -135,7 +138,14 @@ class Coordinator:
         self._session.put(self.keys.done_wake, b"", allowed_destination=zenoh.Locality.SESSION_LOCAL)
 
     def _poke_loop(self) -> None:
-        while not self._closed.wait(POLL_S):
+        """Poke every POLL_S, and once more at a step's timeout deadline when one is set."""
+        while True:
+            due = self._poke_at
+            wait_s = POLL_S if due is None else min(POLL_S, max(0.0, due - time.monotonic()))
+            if self._closed.wait(wait_s):
+                return
+            if due is not None and self._poke_at == due and time.monotonic() >= due:
+                self._poke_at = None  # the deadline poke is this one
             try:
                 self._poke()
             except zenoh.ZError:  # session closing
@@ -262,7 +272,8 @@ class Coordinator:
         Returns name -> (n_messages, block, final, summary), and the names of those that
         published something (unsorted). A done without messages is recognised by its bytes,
         without decoding. The clock is read only when the watchdog pokes: the timeout and
-        the re-send count from the step's first poke (at most POLL_S late).
+        the re-send count from the step's first poke (at most POLL_S after the tick), and
+        the watchdog pokes again at the timeout's deadline.
         """
         pending = len(self.expected)
         dones: dict[str, tuple] = {}
@@ -283,6 +294,7 @@ class Coordinator:
                 now = time.monotonic()
                 if started is None:
                     started = last_sent = now
+                    self._poke_at = started + self.timeout_s
                 left = self._left.difference(dones).intersection(self.expected)
                 if left:
                     gone = sorted(left)[0]
@@ -290,7 +302,7 @@ class Coordinator:
                 problem = self.health_check(stopping)
                 if problem:
                     raise CoordinatorError(f"{problem} at step {step}", step)
-                if now - started > self.timeout_s:
+                if now - started >= self.timeout_s:
                     waiting = sorted(set(self.expected).difference(dones))
                     raise CoordinatorError(
                         f"participant(s) {', '.join(waiting)} did not finish step "

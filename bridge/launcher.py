@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
-from bridge.connection import hub_and_spokes, open_session
+from bridge.connection import FAILED_CLOSE_WAIT_S, hub_and_spokes, open_session
 from bridge.coordinator import Coordinator, CoordinatorError, RunResult
 from bridge.runner import RunnerConfig
 from bridge.scenario import Scenario
@@ -202,7 +202,8 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
     bar = ProgressBar(scenario) if options.progress else None
     result: RunResult | None = None
     error: str | None = None
-    with open_session(hub) as session:
+    bus = open_session(hub)
+    with bus as session:
         coordinator = Coordinator(
             session,
             keys,
@@ -264,6 +265,8 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
             children.stop_all(GRACE_S if error is None else 0.5)
             summary = _summary(scenario, result, error)
             write_summary(out_dir, summary)  # before the session closes, which may stall
+            if error is not None:
+                bus.close_wait_s = FAILED_CLOSE_WAIT_S
     if error:
         for name in children.procs:
             tail = children.log_tail(name, out_dir, lines=1)
