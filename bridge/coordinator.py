@@ -20,12 +20,14 @@ import zenoh
 from bridge.connection import direct
 
 from bridge.schemas.clock import (
+    DONE_ON_PEERS,
     JoinReply,
     JoinRequest,
     SchemaError,
     TickKind,
     decode_done,
     encode_done,
+    encode_grant,
     encode_tick,
 )
 from bridge.schemas.keys import RunKeys
@@ -34,6 +36,12 @@ log = logging.getLogger(__name__)
 
 POLL_S = 0.2  # how often a waiting coordinator looks at the processes' health
 RESEND_S = 1.0  # re-send a tick that got no answer this long (lost-on-connect safety net)
+LEFT_GRACE_S = 0.3  # how long a done may trail its sender's vanished liveliness token
+# One-hop barrier (docs/bus.md): a grant lets participants run this many steps ahead of
+# the last step the coordinator has seen complete, and is renewed when half is used.
+FANOUT_WINDOW = 32
+# Steps in a row in which every done must say "on peers" before the coordinator grants.
+FANOUT_PROBATION = 3
 
 
 class CoordinatorError(RuntimeError):
@@ -53,6 +61,8 @@ class RunResult:
     wall_time_s: float = 0.0
     loop_wall_s: float = 0.0
     stopped_by_user: bool = False
+    ticks_sent: int = 0  # step and stop ticks (fewer than steps under the one-hop barrier)
+    grants_sent: int = 0
 
 
 HealthCheck = Callable[[bool], str | None]
@@ -84,6 +94,9 @@ class Coordinator:
         process died (the launcher's view of its children).
     progress : callable, optional
         Called now and then with the completed step count and the wall time.
+    fanout : bool
+        The participants read each other's dones (the one-hop barrier, docs/bus.md): grant
+        them horizons while every done says it started on them. Never with ``rtf`` pacing.
     """
 
     def __init__(
@@ -98,6 +111,7 @@ class Coordinator:
         join_timeout_s: float = 30.0,
         health_check: HealthCheck | None = None,
         progress: Progress | None = None,
+        fanout: bool = False,
     ) -> None:
         self.keys = keys
         self.expected = sorted(expected)
@@ -108,7 +122,11 @@ class Coordinator:
         self.join_timeout_s = join_timeout_s
         self.health_check = health_check or (lambda stopping: None)
         self.progress = progress or (lambda step, wall: None)
+        self.fanout = fanout and rtf == 0
         self.result = RunResult()
+        # dones of later steps, by step: under the one-hop barrier participants may run up
+        # to the granted horizon ahead of the step this coordinator is gathering
+        self._early: dict[int, list[tuple[str, bytes]]] = {}
         self._left: set[str] = set()
         self._joined: dict[str, JoinRequest] = {}
         self._join_lock = threading.Lock()
@@ -201,8 +219,16 @@ class Coordinator:
         # (perf: ~2.5x the interpreter CPU per step of the raw loop's tick side): bind what
         # the loop uses, and do the bookkeeping while the participants compute, not
         # between the last done and the next tick.
+        #
+        # Under the one-hop barrier the participants start step k+1 on each other's dones
+        # while k+1 is below the granted horizon; the coordinator still gathers every done
+        # (timeouts, health, the stop tick's messages) but sends a tick only for step 0,
+        # at the horizon, at the stop, and whenever a done says its sender lacked another's.
         blocks: list[tuple[str, int, bytes]] = []
         step = 0
+        granted = 0  # the horizon: participants may compute steps below it without a tick
+        streak = 0  # steps in a row whose every done said "on peers"
+        half_window = FANOUT_WINDOW // 2
         last_progress = 0.0
         last_step = self.steps
         stop_requested = self._stop.is_set
@@ -210,10 +236,14 @@ class Coordinator:
         collect = self._collect
         step_us = self.step_us
         result = self.result
+        fanout = self.fanout
         step_kind, stop_kind = TickKind.STEP, TickKind.STOP
         quiet_tick = encode_tick(0, 0, step_kind, [])  # tick `step` if nobody published
         while True:
-            stopping = (last_step is not None and step >= last_step) or stop_requested()
+            # a user's stop waits for the horizon already granted: everyone stops there
+            stopping = (last_step is not None and step >= last_step) or (
+                step >= granted and stop_requested()
+            )
             if self.rtf > 0 and not stopping:
                 delay = loop_start + step * step_us * 1e-6 / self.rtf - time.monotonic()
                 if delay > 0:
@@ -224,18 +254,31 @@ class Coordinator:
                 tick = encode_tick(step, step * step_us, stop_kind if stopping else step_kind, blocks)
             else:
                 tick = quiet_tick
-            put(tick)
+            send = stopping or step >= granted or streak < FANOUT_PROBATION
+            if send:
+                put(tick)
+                result.ticks_sent += 1
             result.steps = step
             now = time.monotonic()
             if now - last_progress > 0.1:
                 self.progress(step, now - start)
                 last_progress = now
             quiet_tick = encode_tick(step + 1, (step + 1) * step_us, step_kind, [])
-            dones, senders = collect(step, tick, stopping)
+            dones, senders, on_peers = collect(step, tick, stopping)
             if stopping:
                 result.summaries = {name: dones[name][3] for name in self.expected}
                 result.stopped_by_user = last_step is None or step < last_step
                 return
+            if fanout:
+                streak = streak + 1 if on_peers else 0
+                if streak >= FANOUT_PROBATION and granted - step <= half_window and not stop_requested():
+                    horizon = step + 1 + FANOUT_WINDOW
+                    if last_step is not None:
+                        horizon = min(horizon, last_step)
+                    if horizon > max(granted, step + 1):
+                        put(encode_grant(horizon))
+                        granted = horizon
+                        result.grants_sent += 1
             # sorted by sender name, each in publication order
             blocks = [(name, dones[name][0], dones[name][1]) for name in sorted(senders)] if senders else []
             step += 1
@@ -266,68 +309,90 @@ class Coordinator:
             time.sleep(0.05)
         return f"participant {name!r} left the bus"
 
-    def _collect(self, step: int, tick: bytes, stopping: bool) -> tuple[dict[str, tuple], list[str]]:
+    def _collect(self, step: int, tick: bytes, stopping: bool) -> tuple[dict[str, tuple], list[str], bool]:
         """Wait for every done of ``step``.
 
-        Returns name -> (n_messages, block, final, summary), and the names of those that
-        published something (unsorted). A done without messages is recognised by its bytes,
-        without decoding. The clock is read only when the watchdog pokes: the timeout and
-        the re-send count from the step's first poke (at most POLL_S after the tick), and
-        the watchdog pokes again at the timeout's deadline.
+        Returns name -> (n_messages, block, final, summary), the names of those that
+        published something (unsorted), and whether every done said "on peers". A done
+        without messages is recognised by its bytes, without decoding. Dones of later steps
+        (the one-hop barrier lets participants run ahead) are kept for their call. The clock is read only when the watchdog pokes: the timeout and
+        the re-send of ``tick`` (also one never sent, under the one-hop barrier) count
+        from the step's first poke (at most POLL_S after the tick), and the watchdog pokes
+        again at the timeout's deadline.
         """
         pending = len(self.expected)
         dones: dict[str, tuple] = {}
         senders: list[str] = []
+        all_on_peers = True
         quiet = encode_done(step, 0, b"")
+        quiet_on_peers = encode_done(step, 0, b"", on_peers=True)
         quiet_entry = (0, b"", False, {})
         names = self._names_by_key
         wake = self._wake_key
         recv = self._done_sub.recv
-        started = last_sent = None
+        early = self._early.pop(step, [])
+        early.reverse()  # popped from the end, in arrival order
+        started = last_sent = left_since = None
         while pending:
-            sample = recv()
-            key = str(sample.key_expr)
-            name = names.get(key)
-            if name is None:
-                if key != wake:
-                    continue  # a stranger's
-                now = time.monotonic()
-                if started is None:
-                    started = last_sent = now
-                    self._poke_at = started + self.timeout_s
-                left = self._left.difference(dones).intersection(self.expected)
-                if left:
-                    gone = sorted(left)[0]
-                    raise CoordinatorError(f"{self._why_left(gone, stopping)} at step {step}", step)
-                problem = self.health_check(stopping)
-                if problem:
-                    raise CoordinatorError(f"{problem} at step {step}", step)
-                if now - started >= self.timeout_s:
-                    waiting = sorted(set(self.expected).difference(dones))
-                    raise CoordinatorError(
-                        f"participant(s) {', '.join(waiting)} did not finish step "
-                        f"{step} within {self.timeout_s:g} s",
-                        step,
-                    )
-                if now - last_sent > RESEND_S:
-                    self._tick_pub.put(tick)
-                    last_sent = now
-                continue
-            if name in dones:
-                continue  # a repeated done
-            data = sample.payload.to_bytes()
-            if data == quiet and not stopping:
-                dones[name] = quiet_entry
-                pending -= 1
+            if early:
+                name, data = early.pop()
+            else:
+                sample = recv()
+                key = str(sample.key_expr)
+                name = names.get(key)
+                if name is None:
+                    if key != wake:
+                        continue  # a stranger's
+                    now = time.monotonic()
+                    if started is None:
+                        started = last_sent = now
+                        self._poke_at = started + self.timeout_s
+                    problem = self.health_check(stopping)
+                    if problem:
+                        raise CoordinatorError(f"{problem} at step {step}", step)
+                    left = self._left.difference(dones).intersection(self.expected)
+                    if left:
+                        # A participant that answered the stop tick exits at once; behind a
+                        # router its token's removal can overtake its last done. Give the
+                        # done LEFT_GRACE_S to arrive before calling the participant gone.
+                        if left_since is None:
+                            left_since = now
+                        elif now - left_since >= LEFT_GRACE_S:
+                            gone = sorted(left)[0]
+                            raise CoordinatorError(f"{self._why_left(gone, stopping)} at step {step}", step)
+                    if now - started >= self.timeout_s:
+                        waiting = sorted(set(self.expected).difference(dones))
+                        raise CoordinatorError(
+                            f"participant(s) {', '.join(waiting)} did not finish step "
+                            f"{step} within {self.timeout_s:g} s",
+                            step,
+                        )
+                    if now - last_sent > RESEND_S:
+                        self._tick_pub.put(tick)
+                        self.result.ticks_sent += 1
+                        last_sent = now
+                    continue
+                data = sample.payload.to_bytes()
+            if not stopping and (data == quiet_on_peers or data == quiet):
+                if name not in dones:
+                    dones[name] = quiet_entry
+                    pending -= 1
+                    if data != quiet_on_peers:
+                        all_on_peers = False
                 continue
             try:
                 done_step, n_messages, block, final, summary = decode_done(data)
             except SchemaError as exc:
                 raise CoordinatorError(f"participant {name!r} sent a bad done: {exc}", step) from exc
-            if done_step != step or final != stopping:
-                continue  # a late repeat of an earlier step
+            if done_step > step and not final:
+                self._early.setdefault(done_step, []).append((name, data))
+                continue
+            if done_step != step or final != stopping or name in dones:
+                continue  # a late repeat of an earlier step, or a repeated done
             dones[name] = (n_messages, block, final, summary)
+            if not data[1] & DONE_ON_PEERS:
+                all_on_peers = False
             if n_messages:
                 senders.append(name)
             pending -= 1
-        return dones, senders
+        return dones, senders, all_on_peers

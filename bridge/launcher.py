@@ -28,7 +28,9 @@ from bridge.schemas.keys import RunKeys
 
 log = logging.getLogger(__name__)
 
-NONDETERMINISTIC_KEYS = ("wall_time_s", "startup_s", "rtf")
+# "barrier": how steps were started (ticks or the one-hop barrier) depends on timing and
+# topology, never what they computed
+NONDETERMINISTIC_KEYS = ("wall_time_s", "startup_s", "rtf", "barrier")
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 GRACE_S = 5.0
 
@@ -158,7 +160,7 @@ class ProgressBar:
         self.stream.flush()
 
 
-def _summary(scenario: Scenario, result: RunResult | None, error: str | None) -> dict:
+def _summary(scenario: Scenario, result: RunResult | None, error: str | None, fanout: bool) -> dict:
     steps = result.steps if result else 0
     wall = result.wall_time_s if result else 0.0
     loop = result.loop_wall_s if result else 0.0
@@ -181,6 +183,11 @@ def _summary(scenario: Scenario, result: RunResult | None, error: str | None) ->
         "completed": error is None,
         "error": error,
         "stopped_by_user": bool(result and result.stopped_by_user),
+        "barrier": {
+            "mode": "one-hop" if fanout else "tick",
+            "ticks_sent": result.ticks_sent if result else 0,
+            "grants_sent": result.grants_sent if result else 0,
+        },
         "participants": participants,
         "nondeterministic_keys": list(NONDETERMINISTIC_KEYS),
     }
@@ -203,6 +210,7 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
     result: RunResult | None = None
     error: str | None = None
     bus = open_session(hub)
+    fanout = uses_one_hop_barrier(scenario)
     with bus as session:
         coordinator = Coordinator(
             session,
@@ -215,6 +223,7 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
             join_timeout_s=scenario.join_timeout_s,
             health_check=children.health,
             progress=bar,
+            fanout=fanout,
         )
         previous = signal.getsignal(signal.SIGINT)
         interrupted = []
@@ -242,6 +251,7 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
                     timeout_s=scenario.timeout_s,
                     join_timeout_s=scenario.join_timeout_s,
                     mirror_data=options.mirror_data,
+                    barrier="fanout" if fanout else "tick",
                 )
                 if spec.external:
                     _announce_external(config, out_dir)
@@ -263,7 +273,7 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
             if bar:
                 bar.close()
             children.stop_all(GRACE_S if error is None else 0.5)
-            summary = _summary(scenario, result, error)
+            summary = _summary(scenario, result, error, fanout)
             write_summary(out_dir, summary)  # before the session closes, which may stall
             if error is not None:
                 bus.close_wait_s = FAILED_CLOSE_WAIT_S
@@ -279,6 +289,28 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
     else:
         code = EXIT_FAILED
     return LaunchOutcome(code, summary, error, result)
+
+
+# Every participant reads every other's done under the one-hop barrier: n(n-1) messages a
+# step instead of n. `skyground bench bus` (no-op participants, best-of ratio to the raw
+# tick/ack loop): 1.84 at 2, 0.997 at 3, 0.69 at 4, 0.36 at 8 participants.
+FANOUT_MAX_PARTICIPANTS = 3
+
+
+def uses_one_hop_barrier(scenario: Scenario) -> bool:
+    """Whether a run of ``scenario`` uses the one-hop barrier (docs/bus.md).
+
+    Only with ``bus.barrier = "auto"``, at most :data:`FANOUT_MAX_PARTICIPANTS`, no
+    ``rtf`` pacing (a grant lets participants run ahead of the wall clock), and no
+    external participant: processes on other hosts in peer mode reach the coordinator but
+    not each other's loopback endpoints.
+    """
+    return (
+        scenario.barrier == "auto"
+        and len(scenario.participants) <= FANOUT_MAX_PARTICIPANTS
+        and scenario.rtf == 0
+        and not any(p.external for p in scenario.participants)
+    )
 
 
 def _announce_external(config: RunnerConfig, out_dir: Path) -> None:

@@ -37,6 +37,7 @@ from bridge.schemas.clock import (
     SchemaError,
     TickKind,
     block_messages,
+    decode_done,
     decode_tick,
     encode_done,
     encode_tick,
@@ -75,6 +76,9 @@ class RunnerConfig:
     timeout_s: float = 10.0
     join_timeout_s: float = 30.0
     mirror_data: bool = True
+    # "tick": wait for the coordinator's tick every step; "fanout": also read the other
+    # participants' dones and start a step on them when granted (docs/bus.md)
+    barrier: str = "tick"
 
     def to_json(self) -> str:
         return json.dumps(asdict(self), sort_keys=True)
@@ -163,7 +167,8 @@ def run(config: RunnerConfig) -> int:
             _token = session.liveliness().declare_token(keys.alive(config.name))
             # ticks are read from zenoh's FIFO in this thread; a poker wakes it every
             # POKE_S with an empty session-local sample so timeouts and SIGTERM still work
-            ticks = session.declare_subscriber(keys.tick)
+            fanout = config.barrier == "fanout"
+            ticks = session.declare_subscriber(keys.clock_any if fanout else keys.tick)
             poker = _Poker(session, keys.tick)
             done_pub = session.declare_publisher(
                 keys.done(config.name),
@@ -174,7 +179,10 @@ def run(config: RunnerConfig) -> int:
             request = JoinRequest(config.name, publishes, subscribes, os.getpid(), socket.gethostname())
             _join(session, keys, request, config.join_timeout_s)
             try:
-                _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, mirror)
+                if fanout:
+                    _follow_fanout(config, keys, participant, context, inbox_filter, ticks, done_pub, mirror)
+                else:
+                    _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, mirror)
             finally:
                 poker.stop()
         finally:
@@ -280,6 +288,124 @@ def _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, m
         quiet_tick = encode_tick(expected, expected * step_us, step_kind, [])
         quiet_info = StepInfo(expected, expected * step_us, step_us)
         quiet_done = encode_done(expected, 0, b"")
+
+
+def _follow_fanout(config, keys, participant, context, inbox_filter, clock, done_pub, mirror) -> None:
+    """Take part under the one-hop barrier until the stop tick (docs/bus.md).
+
+    Reads ticks and the other participants' dones from one FIFO. Step ``k`` starts on
+    tick ``k``, or, when ``k`` is below the horizon the coordinator granted, as soon as
+    every other participant's done ``k-1`` is in: the inbox is then built from those dones
+    and this participant's own block exactly as the coordinator builds tick ``k`` (senders
+    sorted by name, each in publication order), so both ways deliver the same messages.
+    A peer cannot get more than one step ahead (it needs this participant's done too), so
+    two slots hold the dones: of the step before and of the current one.
+    """
+    me = config.name
+    names = sorted(config.participants)
+    peers = {keys.done(name): name for name in names if name != me}
+    n_peers = len(peers)
+    tick_key = keys.tick
+    step_us = config.step_us
+    recv = clock.recv
+    put = done_pub.put
+    step_participant = participant.step
+    take_outbox = context.take_outbox
+    run_deferred = context.run_deferred
+    select = inbox_filter.select
+    stop_kind, grant_kind = TickKind.STOP, TickKind.GRANT
+
+    def run_step(info: StepInfo, inbox: list, on_peers: bool) -> tuple[bytes, tuple[int, bytes]]:
+        """Compute one step and put its done; return the done and this step's own block."""
+        step_participant(info, inbox)
+        n, block, outbox = take_outbox()
+        done = encode_done(info.step, n, block, on_peers=on_peers)
+        put(done)
+        if outbox and mirror is not None:
+            mirror.put(outbox)
+        run_deferred()  # the participant's file output, off the critical path
+        return done, (n, block)
+
+    expected = 0  # the next step to compute
+    horizon = 0  # steps below it may start on the others' dones
+    before: dict[str, tuple[int, bytes]] = {}  # others' dones of step expected - 1
+    current: dict[str, tuple[int, bytes]] = {}  # others' dones of step expected (early)
+    own: tuple[int, bytes] = (0, b"")  # this participant's block of step expected - 1
+    last_done: bytes | None = None
+    wait_s = config.join_timeout_s  # the first tick waits for everyone to join
+    n_seen = seen_at_poke = 0  # clock messages received; and at the poke that last saw one
+    quiet_since = time.monotonic()
+    while True:
+        sample = recv()
+        key = str(sample.key_expr)
+        peer = peers.get(key)
+        inbox = None
+        if peer is not None:
+            n_seen += 1
+            try:
+                step, n, block, final, _ = decode_done(sample.payload.to_bytes())
+            except SchemaError as exc:
+                raise RunAborted(f"bad done from {peer!r}: {exc}") from exc
+            if final:
+                continue
+            if step == expected - 1:
+                before[peer] = (n, block)
+            elif step == expected:
+                current[peer] = (n, block)
+            elif step > expected:
+                raise RunAborted(f"done {step} of {peer!r} arrived while at step {expected}")
+        elif key == tick_key:
+            raw = sample.payload.to_bytes()
+            if not raw:  # the poker: only check the clock
+                now = time.monotonic()
+                if n_seen != seen_at_poke:
+                    seen_at_poke, quiet_since = n_seen, now
+                    wait_s = config.timeout_s
+                elif now - quiet_since > wait_s:
+                    raise RunAborted(
+                        f"no tick or done for {wait_s:.0f} s while waiting for step {expected}: "
+                        "coordinator gone"
+                    )
+                continue
+            n_seen += 1
+            try:
+                step, t_us, kind, blocks = decode_tick(raw)
+                if kind != grant_kind and step == expected:
+                    inbox = select(block_messages(blocks)) if blocks else []
+            except SchemaError as exc:
+                raise RunAborted(f"bad tick: {exc}") from exc
+            if kind == grant_kind:
+                horizon = max(horizon, step)
+            elif step == expected:
+                on_peers = expected > 0 and len(before) == n_peers
+                info = StepInfo(step, t_us, step_us)
+                if kind == stop_kind:
+                    summary = jsonable(participant.finish(info, inbox))
+                    run_deferred()
+                    n, block, _ = take_outbox()
+                    put(encode_done(step, n, block, final=True, summary=summary))
+                    return
+                last_done, own = run_step(info, inbox, on_peers)
+                expected += 1
+                before, current = current, {}
+            elif step > expected:
+                raise RunAborted(f"tick {step} arrived while expecting {expected}")
+            elif last_done is not None and step == expected - 1:
+                put(last_done)  # the coordinator missed our done: say it again
+                continue
+        else:
+            continue  # this participant's own done, or a stranger's
+        # every step the others' dones and the horizon allow, in a row
+        while 0 < expected < horizon and len(before) == n_peers:
+            before[me] = own
+            blocks = [(name, *before[name]) for name in names if before[name][0]]
+            try:
+                inbox = select(block_messages(blocks)) if blocks else []
+            except SchemaError as exc:
+                raise RunAborted(f"bad message block in a done: {exc}") from exc
+            last_done, own = run_step(StepInfo(expected, expected * step_us, step_us), inbox, True)
+            expected += 1
+            before, current = current, {}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -12,6 +12,8 @@ A scenario is a TOML file::
     [bus]
     timeout_s = 10.0           # a participant silent this long ends the run
     join_timeout_s = 30.0
+    barrier = "auto"           # "tick": every step waits for the coordinator's tick;
+                               # "auto": the one-hop barrier where it can work (docs/bus.md)
 
     [[participants]]
     name = "ping1"
@@ -77,6 +79,7 @@ class Scenario:
     rtf: float = 0.0
     timeout_s: float = 10.0
     join_timeout_s: float = 30.0
+    barrier: str = "auto"
     description: str = ""
     participants: tuple[ParticipantSpec, ...] = ()
 
@@ -114,7 +117,8 @@ _TOP = {
     "bus": dict,
     "participants": list,
 }
-_BUS = {"timeout_s": float, "join_timeout_s": float}
+_BUS = {"timeout_s": float, "join_timeout_s": float, "barrier": str}
+BARRIERS = ("auto", "tick")
 _PARTICIPANT = {"name": str, "module": str, "params": dict, "external": bool}
 
 
@@ -191,6 +195,7 @@ def parse_scenario(data: dict, source: str, default_name: str) -> Scenario:
         rtf=top.get("rtf", 0.0),
         timeout_s=bus.get("timeout_s", 10.0),
         join_timeout_s=bus.get("join_timeout_s", 30.0),
+        barrier=bus.get("barrier", "auto"),
         description=top.get("description", ""),
         participants=tuple(participants),
     )
@@ -213,6 +218,8 @@ def check_values(scenario: Scenario) -> Scenario:
             raise ScenarioError(f"{src}: bus.{field_name}: must be positive")
     if scenario.seed < 0:
         raise ScenarioError(f"{src}: seed: must be >= 0")
+    if scenario.barrier not in BARRIERS:
+        raise ScenarioError(f"{src}: bus.barrier: must be one of {', '.join(BARRIERS)}, got {scenario.barrier!r}")
     return scenario
 
 

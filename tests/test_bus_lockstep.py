@@ -76,8 +76,9 @@ def test_same_seed_same_bytes_under_cpu_load(tmp_path):
         if name == "summary.json":
             assert _deterministic_summary(first[name]) == _deterministic_summary(second[name])
             # and the deterministic part is byte-for-byte the same text
+            varying = ("wall_time_s", "startup_s", "rtf", "barrier", "ticks_sent", "grants_sent", "mode")
             strip = lambda b: b"\n".join(l for l in b.splitlines() if not any(
-                f'"{k}":' in l.decode() for k in ("wall_time_s", "startup_s", "rtf")))
+                f'"{k}":' in l.decode() for k in varying))
             assert strip(first[name]) == strip(second[name])
         else:
             assert first[name] == second[name], f"{name} differs between identical runs"

@@ -12,7 +12,11 @@ from bridge.schemas.clock import (
     SenderBlock,
     Tick,
     TickKind,
+    decode_done,
     decode_messages,
+    done_on_peers,
+    encode_done,
+    encode_grant,
     encode_messages,
 )
 from bridge.schemas.keys import RunKeys, validate_relative_key
@@ -50,6 +54,25 @@ def test_tick_round_trip(step, t_us, kind, senders):
 def test_done_round_trip(step, messages, final, summary):
     done = Done(step, len(messages), encode_messages(messages), final, summary if final else {})
     assert Done.decode(done.encode()) == done
+
+
+@given(st.integers(0, 2**63), messages_st, st.booleans(), st.booleans())
+def test_done_on_peers_flag_round_trip(step, messages, final, on_peers):
+    block = encode_messages(messages)
+    data = encode_done(step, len(messages), block, final, {"x": 1} if final else None, on_peers=on_peers)
+    assert done_on_peers(data) is on_peers
+    assert decode_done(data) == (step, len(messages), block, final, {"x": 1} if final else {})
+
+
+def test_grant_is_a_tick_naming_the_horizon():
+    assert Tick.decode(encode_grant(40)) == Tick(40, 0, TickKind.GRANT)
+
+
+@pytest.mark.parametrize("kind", [4, 8, 255])
+@pytest.mark.parametrize("done", [Done(3, 0), Done(3, 1, encode_messages([(0, "a", b"p")]))])
+def test_done_with_unknown_kind_bits_is_a_schema_error(kind, done):
+    with pytest.raises(SchemaError):
+        Done.decode(_with_byte(done.encode(), 1, kind))
 
 
 def test_join_round_trip():

@@ -10,6 +10,14 @@ the tick carries the step-``k`` messages grouped by sender (sorted by name) in e
 sender's publication order. Delivery and order are therefore fixed by the protocol, not by
 the machine's timing.
 
+The one-hop barrier (docs/bus.md) changes who waits for whom, not what is delivered: a
+participant that also reads the other participants' dones may start step ``k+1`` as soon
+as all dones of step ``k`` are in, with exactly the messages tick ``k+1`` would carry, if
+the coordinator has granted it a horizon above ``k+1`` (a ``GRANT`` tick). A done records
+whether its sender started the step that way or held every other done of the step before
+when it started (:data:`DONE_ON_PEERS`); the coordinator grants horizons only while every
+done says so, and sends ticks again otherwise.
+
 Ticks and dones are compact binary (``struct``): they are on the hot path. Join messages
 are rare and stay JSON. Every payload starts with :data:`VERSION`.
 """
@@ -34,8 +42,15 @@ class SchemaError(ValueError):
 
 
 class TickKind(IntEnum):
+    """``STEP`` k, ``STOP`` at k, or ``GRANT``: steps below ``step`` need no tick."""
+
     STEP = 0
     STOP = 1
+    GRANT = 2
+
+
+DONE_FINAL = 1  # done kind bit: the answer to the stop tick, with a summary
+DONE_ON_PEERS = 2  # done kind bit: the sender held every other done of the step before
 
 
 # Bound once: ticks and dones without messages are decoded and encoded on every step by
@@ -139,28 +154,51 @@ class Done:
 
 
 def encode_done(
-    step: int, n_messages: int, block: bytes, final: bool = False, summary: dict | None = None
+    step: int,
+    n_messages: int,
+    block: bytes,
+    final: bool = False,
+    summary: dict | None = None,
+    on_peers: bool = False,
 ) -> bytes:
-    """Encode a done (the hot-path form of :meth:`Done.encode`)."""
+    """Encode a done (the hot-path form of :meth:`Done.encode`).
+
+    ``on_peers``: the sender held every other participant's done of step ``step - 1`` when
+    it started ``step`` (see the module docstring).
+    """
+    kind = (DONE_FINAL if final else 0) | (DONE_ON_PEERS if on_peers else 0)
     if not block and not final:  # a step that published nothing: the header is the done
-        return _DONE_PACK(VERSION, 0, step, n_messages, 0, 0)
+        return _DONE_PACK(VERSION, kind, step, n_messages, 0, 0)
     text = json.dumps(summary or {}, sort_keys=True).encode() if final else b""
-    header = _DONE_HEADER.pack(VERSION, int(final), step, n_messages, len(block), len(text))
+    header = _DONE_HEADER.pack(VERSION, kind, step, n_messages, len(block), len(text))
     return header + block + text if block or text else header
+
+
+def done_on_peers(data: bytes) -> bool:
+    """Whether an encoded done carries :data:`DONE_ON_PEERS` (no other decoding)."""
+    return len(data) > 1 and bool(data[1] & DONE_ON_PEERS)
+
+
+def encode_grant(horizon: int) -> bytes:
+    """A ``GRANT`` tick: participants may compute every step below ``horizon`` on dones."""
+    return _TICK_PACK(VERSION, TickKind.GRANT, horizon, 0, 0)
 
 
 def decode_done(data: bytes) -> tuple[int, int, bytes, bool, dict]:
     """Decode a done into ``(step, n_messages, block, final, summary)``."""
     if len(data) == _DONE_SIZE:  # nothing published, not final: the common case
-        version, final, step, n_messages, block_len, summary_len = _DONE_UNPACK(data)
-        if version == VERSION and not block_len and not summary_len:
-            return step, n_messages, b"", bool(final), {}
+        version, kind, step, n_messages, block_len, summary_len = _DONE_UNPACK(data)
+        if version == VERSION and not block_len and not summary_len and kind < 4:
+            return step, n_messages, b"", bool(kind & DONE_FINAL), {}
     try:
-        version, final, step, n_messages, block_len, summary_len = _DONE_HEADER.unpack_from(data)
+        version, kind, step, n_messages, block_len, summary_len = _DONE_HEADER.unpack_from(data)
     except struct.error as exc:
         raise SchemaError(f"malformed done: {exc}") from exc
     if version != VERSION:
         raise SchemaError(f"done has schema version {version}, expected {VERSION}")
+    if kind >= 4:
+        raise SchemaError(f"done has unknown kind bits {kind:#x}")
+    final = kind & DONE_FINAL
     start = _DONE_HEADER.size
     if len(data) != start + block_len + summary_len:
         raise SchemaError("done length does not match its header")

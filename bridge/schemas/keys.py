@@ -47,6 +47,11 @@ class RunKeys:
         return f"{self.prefix}/clock/done/*"
 
     @property
+    def clock_any(self) -> str:
+        """Ticks and every done: what a participant under the one-hop barrier reads."""
+        return f"{self.prefix}/clock/**"
+
+    @property
     def done_wake(self) -> str:
         """Session-local poke that wakes a coordinator blocked on dones (not a name chunk)."""
         return f"{self.prefix}/clock/done/{WAKE_CHUNK}"

@@ -1,0 +1,151 @@
+"""The one-hop barrier (docs/bus.md) with real processes and a real zenoh bus.
+
+Under the barrier, participants start step k+1 on each other's dones instead of waiting
+for the coordinator's tick. These tests hold it to the lockstep contract: what every
+participant receives, and every output byte, is what the tick path gives; a hung or
+killed participant still ends the run at its step; Ctrl-C still stops everyone at one
+step. The tick path itself keeps its own tests (test_bus_lockstep.py, the netns tests).
+"""
+
+from __future__ import annotations
+
+import re
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from bridge.launcher import FANOUT_MAX_PARTICIPANTS, uses_one_hop_barrier
+from bridge.scenario import load
+from conftest import REPO, read_summary, run_cli
+
+pytestmark = pytest.mark.usefixtures("no_leftover_processes")
+
+BURSTS = {"alpha": 3, "bravo": 5, "charlie": 1}
+
+
+def _scenario(folder: Path, duration: str = "8.0", barrier: str = "auto", external: str = "") -> Path:
+    path = folder / "trio.toml"
+    text = f'duration_s = {duration}\nseed = 3\n[bus]\nbarrier = "{barrier}"\n'
+    for name, burst in BURSTS.items():
+        text += f'[[participants]]\nname = "{name}"\nmodule = "mission.pingpong"\nparams = {{ burst = {burst} }}\n'
+        if name == external:
+            text += "external = true\n"
+    path.write_text(text)
+    return path
+
+
+def _outputs(folder: Path) -> dict[str, bytes]:
+    return {
+        str(p.relative_to(folder)): p.read_bytes()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file() and p.relative_to(folder).parts[0] != "logs" and p.name != "summary.json"
+    }
+
+
+def _deterministic(summary: dict) -> dict:
+    return {k: v for k, v in summary.items() if k not in summary["nondeterministic_keys"]}
+
+
+def _assert_lockstep(summary: dict) -> None:
+    participants = summary["participants"]
+    sent = {name: p["sent"] for name, p in participants.items()}
+    assert all(n >= summary["steps"] for n in sent.values())
+    for name, p in participants.items():
+        assert p["received"] == sent, f"{name} lost or duplicated messages"
+        assert p["late"] == 0 and p["out_of_order"] == 0
+    assert len({p["digest"] for p in participants.values()}) == 1
+
+
+def test_one_hop_barrier_delivers_exactly_what_ticks_deliver(tmp_path):
+    runs = {}
+    for barrier in ("auto", "tick"):
+        out = tmp_path / barrier
+        scenario = _scenario(tmp_path, barrier=barrier)
+        result = run_cli("run", str(scenario), "--out", str(out), "--no-progress")
+        assert result.returncode == 0, result.stderr
+        runs[barrier] = (read_summary(out), _outputs(out))
+    (fan, fan_files), (tick, tick_files) = runs["auto"], runs["tick"]
+    assert fan["steps"] == tick["steps"] == 800
+    _assert_lockstep(fan)
+    _assert_lockstep(tick)
+    # the barrier really carried the run: most steps started without a tick
+    assert fan["barrier"]["mode"] == "one-hop" and fan["barrier"]["grants_sent"] > 0
+    assert fan["barrier"]["ticks_sent"] < fan["steps"] / 4, fan["barrier"]
+    assert tick["barrier"] == {"mode": "tick", "ticks_sent": tick["barrier"]["ticks_sent"], "grants_sent": 0}
+    assert tick["barrier"]["ticks_sent"] >= tick["steps"] + 1
+    assert _deterministic(fan) == _deterministic(tick)
+    assert fan_files == tick_files
+
+
+def test_hung_participant_under_one_hop_barrier_is_named_at_its_step(tmp_path):
+    out = tmp_path / "run"
+    result = run_cli(
+        "run", str(_scenario(tmp_path, duration="60")), "--out", str(out), "--no-progress",
+        "--set", "bravo.hang_at_step=300", "--set", "bus.timeout_s=2",
+    )
+    assert result.returncode == 1
+    assert "participant(s) bravo did not finish step 300 within 2 s" in result.stderr
+    summary = read_summary(out)
+    assert summary["steps"] == 300 and summary["completed"] is False
+    assert summary["barrier"]["mode"] == "one-hop"
+
+
+def test_killed_participant_under_one_hop_barrier_is_named_at_its_step(tmp_path):
+    out = tmp_path / "run"
+    result = run_cli(
+        "run", str(_scenario(tmp_path, duration="60")), "--out", str(out), "--no-progress",
+        "--set", "charlie.kill_self_at_step=250", "--set", "bus.timeout_s=5",
+    )
+    assert result.returncode == 1
+    match = re.search(r"participant 'charlie' was killed by SIGKILL at step (\d+)", result.stderr)
+    assert match, result.stderr
+    # The named step is the one the run could not complete. Under the barrier charlie
+    # starts step 250 on the others' dones, so its own done 249 may still be in flight
+    # when it dies (with ticks it had to be delivered first): 249 or 250, never earlier.
+    step = int(match.group(1))
+    assert step in (249, 250)
+    summary = read_summary(out)
+    assert summary["steps"] == step and summary["completed"] is False
+
+
+def test_ctrl_c_under_one_hop_barrier_stops_everyone_at_one_step(tmp_path):
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "bridge", "run", str(_scenario(tmp_path, duration="inf")),
+         "--out", str(out), "--no-progress"],
+        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    time.sleep(5.0)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=30)
+    assert proc.returncode == 0, stderr
+    summary = read_summary(out)
+    assert summary["completed"] and summary["stopped_by_user"]
+    assert summary["barrier"]["mode"] == "one-hop" and summary["steps"] > 100
+    # every participant received every message sent before the stop step: one stop step
+    _assert_lockstep(summary)
+
+
+def test_one_hop_barrier_only_where_it_can_work(tmp_path):
+    def scenario(**kwargs):
+        return load(str(_scenario(tmp_path, **kwargs)))
+
+    assert uses_one_hop_barrier(scenario())
+    assert not uses_one_hop_barrier(scenario(barrier="tick"))
+    # an external participant may sit on another host, out of reach of the others
+    assert not uses_one_hop_barrier(scenario(external="bravo"))
+    # pacing: a grant would let participants run ahead of the wall clock
+    assert not uses_one_hop_barrier(replace(scenario(), rtf=1.0))
+    many = replace(scenario(), participants=scenario().participants * 2)
+    assert len(many.participants) > FANOUT_MAX_PARTICIPANTS and not uses_one_hop_barrier(many)
+
+
+def test_bad_barrier_value_is_a_one_line_error(tmp_path):
+    result = run_cli("run", str(_scenario(tmp_path, barrier="fast")), "--out", str(tmp_path / "o"))
+    assert result.returncode == 2
+    assert "bus.barrier: must be one of auto, tick, got 'fast'" in result.stderr
