@@ -23,7 +23,7 @@ from pathlib import Path
 
 import zenoh
 
-from bridge.connection import ConnectionOptions, open_session
+from bridge.connection import ConnectionOptions, direct, open_session
 from bridge.participant import (
     InboxFilter,
     ParticipantContext,
@@ -121,23 +121,42 @@ class _Mirror:
     """Best-effort copy of data messages on their own keys for read-only observers.
 
     Puts happen only while someone matches and use congestion control DROP, so observers
-    can never slow the clock.
+    can never slow the clock. Who matches is tracked by zenoh matching listeners, so a step
+    with no observer costs one membership test per message.
     """
 
     def __init__(self, session: zenoh.Session, keys: RunKeys) -> None:
         self._session = session
         self._keys = keys
         self._publishers: dict[str, zenoh.Publisher] = {}
+        self._listeners: list = []
+        self._matching: set[str] = set()  # keys with an observer now (updated by zenoh)
+
+    def _declare(self, key: str) -> zenoh.Publisher:
+        publisher = self._session.declare_publisher(
+            self._keys.data(key), congestion_control=zenoh.CongestionControl.DROP
+        )
+        self._publishers[key] = publisher
+
+        def on_matching(status, key=key) -> None:
+            if status.matching:
+                self._matching.add(key)
+            else:
+                self._matching.discard(key)
+
+        self._listeners.append(publisher.declare_matching_listener(direct(on_matching)))
+        if publisher.matching_status.matching:
+            self._matching.add(key)
+        return publisher
 
     def put(self, outbox: list[tuple[int, str, bytes]]) -> None:
+        publishers = self._publishers
+        matching = self._matching
         for _, key, payload in outbox:
-            publisher = self._publishers.get(key)
+            publisher = publishers.get(key)
             if publisher is None:
-                publisher = self._session.declare_publisher(
-                    self._keys.data(key), congestion_control=zenoh.CongestionControl.DROP
-                )
-                self._publishers[key] = publisher
-            if publisher.matching_status.matching:
+                publisher = self._declare(key)
+            if key in matching:
                 publisher.put(payload)
 
 

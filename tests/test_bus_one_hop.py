@@ -9,6 +9,7 @@ step. The tick path itself keeps its own tests (test_bus_lockstep.py, the netns 
 
 from __future__ import annotations
 
+import json
 import re
 import signal
 import subprocess
@@ -149,3 +150,54 @@ def test_bad_barrier_value_is_a_one_line_error(tmp_path):
     result = run_cli("run", str(_scenario(tmp_path, barrier="fast")), "--out", str(tmp_path / "o"))
     assert result.returncode == 2
     assert "bus.barrier: must be one of auto, tick, got 'fast'" in result.stderr
+
+
+OBSERVER_SCRIPT = """
+import json, sys, time, zenoh
+config = zenoh.Config()
+config.insert_json5("mode", '"peer"')
+config.insert_json5("connect/endpoints", json.dumps([sys.argv[1]]))
+config.insert_json5("listen/endpoints", "[]")
+config.insert_json5("scouting/multicast/enabled", "false")
+seen = {}
+def on_sample(sample):
+    key = str(sample.key_expr).split("/", 2)[2]  # drop sg/<run>/
+    seen[key] = seen.get(key, 0) + 1
+with zenoh.open(config) as session:
+    session.declare_subscriber("sg/*/ping/**", on_sample)
+    deadline = time.monotonic() + float(sys.argv[2])
+    while time.monotonic() < deadline:
+        time.sleep(0.1)
+print(json.dumps(seen))
+"""
+
+
+@pytest.mark.parametrize("barrier", ["auto", "tick"])
+def test_observer_sees_data_keys_without_slowing_or_changing_the_run(tmp_path, barrier):
+    from bridge.connection import free_loopback_endpoint
+
+    endpoint = free_loopback_endpoint()
+    out = tmp_path / "run"
+    run = subprocess.Popen(
+        [sys.executable, "-m", "bridge", "run", str(_scenario(tmp_path, duration="40", barrier=barrier)),
+         "--out", str(out), "--no-progress", "--listen", endpoint],
+        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    try:
+        time.sleep(1.0)
+        observer = subprocess.run([sys.executable, "-c", OBSERVER_SCRIPT, endpoint, "2.0"],
+                                  capture_output=True, text=True, timeout=30)
+        _, stderr = run.communicate(timeout=60)
+    finally:
+        if run.poll() is None:
+            run.kill()
+            run.wait()
+    assert run.returncode == 0, stderr
+    assert observer.returncode == 0, observer.stderr
+    seen = json.loads(observer.stdout)
+    # every participant's data key reached the observer, many steps' worth each
+    assert set(seen) == {f"ping/{name}" for name in BURSTS}, seen
+    assert all(count >= 50 for count in seen.values()), seen
+    summary = read_summary(out)
+    _assert_lockstep(summary)
+    assert summary["barrier"]["mode"] == ("one-hop" if barrier == "auto" else "tick")

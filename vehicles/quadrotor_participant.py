@@ -138,14 +138,19 @@ class QuadrotorParticipant:
 
     def _write_series(self, t_us: int, s: quadrotor.QuadrotorState, command: AttitudeCommand) -> None:
         load = s.load
-        euler = np.stack(euler_from_rotation(s.rotation), axis=1)
+        # tolist() gives the same Python floats, ints and bools as float()/int()/bool() per
+        # element, without a numpy scalar for each
+        roll, pitch, yaw = (angle.tolist() for angle in euler_from_rotation(s.rotation))
+        position, velocity = s.position.tolist(), s.velocity.tolist()
+        thrust, armed, on_ground = command.thrust_n.tolist(), command.armed.tolist(), s.on_ground.tolist()
+        if load is not None:
+            load_position, load_mode, tension = load.position.tolist(), load.mode.tolist(), load.tension_n.tolist()
+        t_s = t_us / 1e6
         for i, series in enumerate(self.series):
-            lp = load.position[i] if load is not None else (np.nan,) * 3
             series.write((
-                t_us / 1e6, *map(float, s.position[i]), *map(float, s.velocity[i]),
-                *map(float, euler[i]), float(command.thrust_n[i]), bool(command.armed[i]),
-                bool(s.on_ground[i]), *map(float, lp),
-                -1 if load is None else int(load.mode[i]), 0.0 if load is None else float(load.tension_n[i]),
+                t_s, *position[i], *velocity[i], roll[i], pitch[i], yaw[i], thrust[i], armed[i],
+                on_ground[i], *(load_position[i] if load is not None else (np.nan,) * 3),
+                -1 if load is None else load_mode[i], 0.0 if load is None else tension[i],
             ))
 
     def finish(self, info: StepInfo, inbox: Sequence[Message]) -> dict:

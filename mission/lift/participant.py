@@ -29,6 +29,8 @@ import logging
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.clock import Message
 from bridge.schemas.keys import mav_in, mav_out, state as state_key
@@ -47,6 +49,13 @@ COLUMNS = (
     "estimator_active", "roll_cmd_rad", "pitch_cmd_rad", "yaw_rate_cmd_radps", "thrust_cmd_n",
     "ax_mps2", "ay_mps2", "az_mps2",
 )
+
+
+def _floats(vector) -> list[float]:
+    """The elements as Python floats: ``tolist()`` for arrays (no numpy scalar each)."""
+    if isinstance(vector, np.ndarray) and vector.dtype == np.float64:
+        return vector.tolist()
+    return [float(v) for v in vector]
 
 
 class LiftParticipant:
@@ -100,10 +109,10 @@ class LiftParticipant:
         """One CSV row, written after the step's done is sent (ParticipantContext.defer)."""
         c = row.command
         self.series.write((
-            row.t_s, int(row.phase), int(row.mode), *map(float, row.r_q), *map(float, row.v_q),
-            *map(float, row.r_ref), *map(float, row.v_ref), *map(float, row.r_l),
+            row.t_s, int(row.phase), int(row.mode), *_floats(row.r_q), *_floats(row.v_q),
+            *_floats(row.r_ref), *_floats(row.v_ref), *_floats(row.r_l),
             float(row.mass_estimate), float(row.load_mass_used), bool(row.estimator_active),
-            float(c.roll), float(c.pitch), float(c.yaw_rate), float(c.thrust), *map(float, row.a_q),
+            float(c.roll), float(c.pitch), float(c.yaw_rate), float(c.thrust), *_floats(row.a_q),
         ))
 
     def finish(self, info: StepInfo, inbox: Sequence[Message]) -> dict:
