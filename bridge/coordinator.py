@@ -42,9 +42,6 @@ LEFT_GRACE_S = 0.3  # how long a done may trail its sender's vanished liveliness
 FANOUT_WINDOW = 32
 # Steps in a row in which every done must say "on peers" before the coordinator grants.
 FANOUT_PROBATION = 3
-# While participants run on a grant nobody waits for the coordinator, so it reads dones in
-# batches: when none is queued it sleeps this long instead of waking for each one.
-FANOUT_POLL_S = 0.004
 
 
 class CoordinatorError(RuntimeError):
@@ -267,7 +264,7 @@ class Coordinator:
                 self.progress(step, now - start)
                 last_progress = now
             quiet_tick = encode_tick(step + 1, (step + 1) * step_us, step_kind, [])
-            dones, senders, on_peers = collect(step, tick, stopping, lazy=not send)
+            dones, senders, on_peers = collect(step, tick, stopping)
             if stopping:
                 result.summaries = {name: dones[name][3] for name in self.expected}
                 result.stopped_by_user = last_step is None or step < last_step
@@ -312,9 +309,7 @@ class Coordinator:
             time.sleep(0.05)
         return f"participant {name!r} left the bus"
 
-    def _collect(
-        self, step: int, tick: bytes, stopping: bool, lazy: bool = False
-    ) -> tuple[dict[str, tuple], list[str], bool]:
+    def _collect(self, step: int, tick: bytes, stopping: bool) -> tuple[dict[str, tuple], list[str], bool]:
         """Wait for every done of ``step``.
 
         Returns name -> (n_messages, block, final, summary), the names of those that
@@ -323,8 +318,7 @@ class Coordinator:
         (the one-hop barrier lets participants run ahead) are kept for their call. The clock is read only when the watchdog pokes: the timeout and
         the re-send of ``tick`` (also one never sent, under the one-hop barrier) count
         from the step's first poke (at most POLL_S after the tick), and the watchdog pokes
-        again at the timeout's deadline. ``lazy`` (no tick was sent: nobody waits for this
-        step's outcome) reads in batches, sleeping FANOUT_POLL_S when nothing is queued.
+        again at the timeout's deadline.
         """
         pending = len(self.expected)
         dones: dict[str, tuple] = {}
@@ -336,16 +330,6 @@ class Coordinator:
         names = self._names_by_key
         wake = self._wake_key
         recv = self._done_sub.recv
-        if lazy:
-            try_recv = self._done_sub.try_recv
-
-            def recv():
-                while True:
-                    sample = try_recv()
-                    if sample is not None:
-                        return sample
-                    time.sleep(FANOUT_POLL_S)
-
         early = self._early.pop(step, [])
         early.reverse()  # popped from the end, in arrival order
         started = last_sent = left_since = None
@@ -389,12 +373,16 @@ class Coordinator:
                         last_sent = now
                     continue
                 data = sample.payload.to_bytes()
-            if not stopping and (data == quiet_on_peers or data == quiet):
+            if data == quiet and not stopping:  # the tick path's common case first
                 if name not in dones:
                     dones[name] = quiet_entry
                     pending -= 1
-                    if data != quiet_on_peers:
-                        all_on_peers = False
+                    all_on_peers = False
+                continue
+            if data == quiet_on_peers and not stopping:
+                if name not in dones:
+                    dones[name] = quiet_entry
+                    pending -= 1
                 continue
             try:
                 done_step, n_messages, block, final, summary = decode_done(data)
