@@ -121,6 +121,8 @@ def _add_bench(subparsers) -> None:
     vehicles.set_defaults(handler=_bench_vehicles)
     missions = bench.add_parser("missions", help="real-time factor of the lift mission")
     missions.add_argument("--json", action="store_true", help="print JSON only")
+    missions.add_argument("--repeats", type=int, default=3,
+                          help="alternating runs of the bus and each baseline; medians reported")
     missions.set_defaults(handler=_bench_missions)
 
 
@@ -179,7 +181,10 @@ def _bench_vehicles(args) -> int:
 def _bench_missions(args) -> int:
     from mission.lift.bench import run_bench
 
-    print(json.dumps({"lift": run_bench()}, indent=2))
+    if args.repeats < 1:
+        print("skyground bench missions: --repeats must be >= 1", file=sys.stderr)
+        return 2
+    print(json.dumps({"lift": run_bench(repeats=args.repeats)}, indent=2))
     return 0
 
 

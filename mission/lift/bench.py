@@ -1,16 +1,19 @@
-"""Benchmark of the lift mission: real-time factor on the bus against the in-process loop.
+"""Benchmark of the lift mission: real-time factor on the bus against two baselines.
 
 ``run_bench()`` runs the bundled ``lift`` scenario as real processes over zenoh (the
-``skyground run`` command, in a temporary folder) and, in the same call, the identical
-closed loop in one process without the bus (:mod:`mission.lift.harness`), and reports
-both real-time factors and their ratio (the cost of the bus and process boundaries).
-Figures, not assertions: ``python -m mission.lift.bench`` prints them as JSON.
+``skyground run`` command, in a temporary folder) and, in the same call and alternated
+with it, two baselines: the same scenario on the tick path (``bus.barrier = "tick"``, the
+protocol without the one-hop barrier, docs/bus.md) and the identical closed loop in one
+process without the bus (:mod:`mission.lift.harness`). Each is measured ``repeats`` times;
+the medians are reported with every sample, since on a shared two-core VM run-to-run
+scatter is +-20 %. Figures, not assertions: ``python -m mission.lift.bench`` prints them.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -20,32 +23,50 @@ from pathlib import Path
 from mission.lift.harness import HarnessSetup, run_closed_loop
 
 
-def run_bench(scenario: str = "lift", experiment: str = "exp1", sim_s: float = 21.0) -> dict:
-    """Measure the bus run of ``scenario`` and the in-process baseline; return the figures."""
+def _bus_run(scenario: str, sim_s: float, barrier: str) -> tuple[dict, float]:
+    """One ``skyground run``; its summary and the command's wall time."""
     with tempfile.TemporaryDirectory(prefix="skyground-bench-") as tmp:
         out = Path(tmp) / "run"
         start = time.perf_counter()
         result = subprocess.run([sys.executable, "-m", "bridge", "run", scenario, "--out", str(out),
-                                 "--duration", str(sim_s), "--no-progress"],
+                                 "--duration", str(sim_s), "--no-progress", "--set", f"bus.barrier={barrier}"],
                                 capture_output=True, text=True, timeout=600)
-        wall_bus = time.perf_counter() - start
+        wall = time.perf_counter() - start
         if result.returncode != 0:
             raise RuntimeError(f"{scenario} run failed: {result.stderr.strip()[-400:]}")
-        summary = json.loads((out / "summary.json").read_text())
-    start = time.perf_counter()
-    run_closed_loop(experiment, HarnessSetup(duration_s=sim_s))
-    wall_local = time.perf_counter() - start
-    rtf_bus = float(summary["rtf"])
+        return json.loads((out / "summary.json").read_text()), wall
+
+
+def run_bench(scenario: str = "lift", experiment: str = "exp1", sim_s: float = 21.0,
+              repeats: int = 3) -> dict:
+    """Measure ``scenario`` on the bus and both baselines ``repeats`` times; the figures."""
+    bus, tick, local, startup, command = [], [], [], [], []
+    mode = "tick"
+    for _ in range(repeats):
+        summary, wall = _bus_run(scenario, sim_s, "auto")
+        bus.append(float(summary["rtf"]))
+        startup.append(float(summary.get("startup_s", 0.0)))
+        command.append(wall)
+        mode = summary.get("barrier", {}).get("mode", "tick")
+        tick.append(float(_bus_run(scenario, sim_s, "tick")[0]["rtf"]))
+        start = time.perf_counter()
+        run_closed_loop(experiment, HarnessSetup(duration_s=sim_s))
+        local.append(round(sim_s / (time.perf_counter() - start), 3))
+    rtf, rtf_tick, rtf_local = (statistics.median(x) for x in (bus, tick, local))
     return {
         "scenario": scenario,
         "sim_time_s": sim_s,
-        "rtf": rtf_bus,
-        "bus_wall_time_s": round(float(summary["wall_time_s"]), 3),
-        "bus_startup_s": round(float(summary.get("startup_s", 0.0)), 3),
-        "command_wall_time_s": round(wall_bus, 3),
-        "baseline_in_process_rtf": round(sim_s / wall_local, 3),
-        "baseline_wall_time_s": round(wall_local, 3),
-        "bus_over_baseline": round(rtf_bus / (sim_s / wall_local), 3),
+        "rtf": rtf,
+        "rtf_runs": bus,
+        "barrier": mode,
+        "bus_startup_s": round(statistics.median(startup), 3),
+        "command_wall_time_s": round(statistics.median(command), 3),
+        "baseline_tick_path_rtf": rtf_tick,
+        "baseline_tick_path_runs": tick,
+        "baseline_in_process_rtf": rtf_local,
+        "baseline_in_process_runs": local,
+        "bus_over_in_process": round(rtf / rtf_local, 3),
+        "repeats": repeats,
         "cpus": os.cpu_count(),
         "load_average_1min": round(os.getloadavg()[0], 2),
     }

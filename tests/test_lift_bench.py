@@ -1,0 +1,29 @@
+"""`skyground bench missions`: the lift runs really happen on both paths and in process."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from conftest import run_cli
+
+pytestmark = pytest.mark.usefixtures("no_leftover_processes")
+
+
+def test_bench_missions_reports_the_bus_beside_both_baselines():
+    result = run_cli("bench", "missions", "--json", "--repeats", "2", timeout=300.0)
+    assert result.returncode == 0, result.stderr
+    lift = json.loads(result.stdout)["lift"]
+    assert lift["scenario"] == "lift" and lift["repeats"] == 2
+    # two participants: the mission and its vehicle run under the one-hop barrier
+    assert lift["barrier"] == "one-hop"
+    for key in ("rtf_runs", "baseline_tick_path_runs", "baseline_in_process_runs"):
+        assert len(lift[key]) == 2 and all(rtf > 0.5 for rtf in lift[key]), lift
+    assert lift["rtf"] == pytest.approx(sum(lift["rtf_runs"]) / 2)  # median of two
+    assert lift["bus_over_in_process"] == pytest.approx(lift["rtf"] / lift["baseline_in_process_rtf"], rel=1e-2)
+
+
+def test_bench_missions_refuses_zero_repeats():
+    result = run_cli("bench", "missions", "--repeats", "0")
+    assert result.returncode == 2 and "--repeats must be >= 1" in result.stderr
