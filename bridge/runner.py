@@ -309,6 +309,21 @@ def _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, m
         quiet_done = encode_done(expected, 0, b"")
 
 
+TEST_DEAFNESS_ENV = "SKYGROUND_TEST_DEAF"
+
+
+def _test_deafness(me: str) -> tuple[str | None, int]:
+    """A test hook: ``SKYGROUND_TEST_DEAF=<listener>:<peer>:<step>`` makes ``listener``
+    ignore ``peer``'s dones from ``step`` on, as if the link between them had failed, so
+    that the tests can watch the one-hop barrier fall back to ticks. Unset: (None, 0)."""
+    spec = os.environ.get(TEST_DEAFNESS_ENV, "")
+    listener, _, rest = spec.partition(":")
+    peer, _, step = rest.partition(":")
+    if listener != me or not peer or not step.isdigit():
+        return None, 0
+    return peer, int(step)
+
+
 def _follow_fanout(config, keys, participant, context, inbox_filter, clock, done_pub, mirror) -> None:
     """Take part under the one-hop barrier until the stop tick (docs/bus.md).
 
@@ -324,6 +339,7 @@ def _follow_fanout(config, keys, participant, context, inbox_filter, clock, done
     names = sorted(config.participants)
     peers = {keys.done(name): name for name in names if name != me}
     n_peers = len(peers)
+    deaf_to, deaf_from = _test_deafness(me)
     tick_key = keys.tick
     step_us = config.step_us
     recv = clock.recv
@@ -365,7 +381,7 @@ def _follow_fanout(config, keys, participant, context, inbox_filter, clock, done
                 step, n, block, final, _ = decode_done(sample.payload.to_bytes())
             except SchemaError as exc:
                 raise RunAborted(f"bad done from {peer!r}: {exc}") from exc
-            if final:
+            if final or (deaf_to is not None and peer == deaf_to and step >= deaf_from):
                 continue
             if step == expected - 1:
                 before[peer] = (n, block)

@@ -10,6 +10,7 @@ step. The tick path itself keeps its own tests (test_bus_lockstep.py, the netns 
 from __future__ import annotations
 
 import json
+import os
 import re
 import signal
 import subprocess
@@ -201,3 +202,24 @@ def test_observer_sees_data_keys_without_slowing_or_changing_the_run(tmp_path, b
     summary = read_summary(out)
     _assert_lockstep(summary)
     assert summary["barrier"]["mode"] == ("one-hop" if barrier == "auto" else "tick")
+
+
+@pytest.mark.parametrize("from_step", [0, 300])
+def test_participant_that_cannot_hear_a_peer_falls_back_to_ticks(tmp_path, from_step):
+    """alpha stops hearing bravo's dones (a failed link between the two, the coordinator's
+    links fine): it waits, the coordinator's 1 s re-send brings the tick, alpha's done says
+    it lacked a done, and the run goes on on ticks: same outputs, nothing lost."""
+    runs = {}
+    for barrier, env in (("auto", {"SKYGROUND_TEST_DEAF": f"alpha:bravo:{from_step}"}), ("tick", {})):
+        out = tmp_path / barrier
+        result = run_cli("run", str(_scenario(tmp_path, duration="6", barrier=barrier)), "--out", str(out),
+                         "--no-progress", env={**os.environ, **env})
+        assert result.returncode == 0, result.stderr
+        runs[barrier] = (read_summary(out), _outputs(out))
+    (fan, fan_files), (tick, tick_files) = runs["auto"], runs["tick"]
+    _assert_lockstep(fan)
+    assert _deterministic(fan) == _deterministic(tick) and fan_files == tick_files
+    # from the failure on, every step went out as a tick: at most one window ran on dones
+    assert fan["barrier"]["ticks_sent"] >= fan["steps"] - from_step - 40, fan["barrier"]
+    if from_step == 0:  # deaf from the start: no grant was ever earned
+        assert fan["barrier"]["grants_sent"] == 0
