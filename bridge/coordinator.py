@@ -314,11 +314,12 @@ class Coordinator:
 
         Returns name -> (n_messages, block, final, summary), the names of those that
         published something (unsorted), and whether every done said "on peers". A done
-        without messages is recognised by its bytes, without decoding. Dones of later steps
-        (the one-hop barrier lets participants run ahead) are kept for their call. The clock is read only when the watchdog pokes: the timeout and
-        the re-send of ``tick`` (also one never sent, under the one-hop barrier) count
-        from the step's first poke (at most POLL_S after the tick), and the watchdog pokes
-        again at the timeout's deadline.
+        without messages is recognised by its bytes, without decoding. Dones of later
+        steps (the one-hop barrier lets participants run ahead) are kept for their call.
+        The clock is read only when the watchdog pokes: the timeout and the re-send of
+        ``tick`` (also one never sent, under the one-hop barrier) count from the step's
+        first poke (at most POLL_S after the tick), and the watchdog pokes again at the
+        timeout's deadline.
         """
         pending = len(self.expected)
         dones: dict[str, tuple] = {}

@@ -234,6 +234,40 @@ class _Poker:
         self._thread.join(1.0)
 
 
+class _Silence:
+    """Gives up when no clock message came between two pokes for too long.
+
+    The first wait (for tick 0, while everyone joins) is ``join_timeout_s``, later ones
+    ``timeout_s``. Called on the poker's visits only, so the clock is not read per step.
+    """
+
+    def __init__(self, config: RunnerConfig, what: str) -> None:
+        self.wait_s = config.join_timeout_s
+        self.timeout_s = config.timeout_s
+        self.what = what
+        self.seen = 0
+        self.since = time.monotonic()
+
+    def check(self, n_seen: int, expected: int) -> None:
+        now = time.monotonic()
+        if n_seen != self.seen:
+            self.seen, self.since = n_seen, now
+            self.wait_s = self.timeout_s
+        elif now - self.since > self.wait_s:
+            raise RunAborted(
+                f"no {self.what} for {self.wait_s:.0f} s while waiting for step {expected}: "
+                "coordinator gone"
+            )
+
+
+def _finish(participant, context: ParticipantContext, info: StepInfo, inbox, put) -> None:
+    """Answer the stop tick: the summary, the last deferred work, the final done."""
+    summary = jsonable(participant.finish(info, inbox))
+    context.run_deferred()
+    n, block, _ = context.take_outbox()
+    put(encode_done(info.step, n, block, final=True, summary=summary))
+
+
 def _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, mirror) -> None:
     """Answer every tick with a done until the stop tick.
 
@@ -246,7 +280,7 @@ def _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, m
     """
     expected = 0
     last_done: bytes | None = None
-    wait_s = config.join_timeout_s  # the first tick waits for everyone to join
+    silence = _Silence(config, "tick")
     step_us = config.step_us
     recv = ticks.recv
     put = done_pub.put
@@ -259,21 +293,13 @@ def _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, m
     quiet_tick = encode_tick(0, 0, step_kind, [])
     quiet_info = StepInfo(0, 0, step_us)
     quiet_done = encode_done(0, 0, b"")
-    n_ticks = seen_ticks = 0  # ticks received; and at the poke that last saw one arrive
-    quiet_since = time.monotonic()
+    n_ticks = 0  # ticks received
     while True:
         raw = recv().payload.to_bytes()
         if raw == quiet_tick:
             step_participant(quiet_info, [])
         elif not raw:  # the poker: only check the clock
-            now = time.monotonic()
-            if n_ticks != seen_ticks:
-                seen_ticks, quiet_since = n_ticks, now
-                wait_s = config.timeout_s
-            elif now - quiet_since > wait_s:
-                raise RunAborted(
-                    f"no tick for {wait_s:.0f} s while waiting for step {expected}: coordinator gone"
-                )
+            silence.check(n_ticks, expected)
             continue
         else:
             try:
@@ -290,10 +316,7 @@ def _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, m
                 continue
             info = StepInfo(step, t_us, step_us)
             if kind == stop_kind:
-                summary = jsonable(participant.finish(info, inbox))
-                run_deferred()
-                n, block, _ = take_outbox()
-                put(encode_done(step, n, block, final=True, summary=summary))
+                _finish(participant, context, info, inbox, put)
                 return
             step_participant(info, inbox)
         n, block, outbox = take_outbox()
@@ -367,14 +390,12 @@ def _follow_fanout(config, keys, participant, context, inbox_filter, clock, done
     current: dict[str, tuple[int, bytes]] = {}  # others' dones of step expected (early)
     own: tuple[int, bytes] = (0, b"")  # this participant's block of step expected - 1
     last_done: bytes | None = None
-    wait_s = config.join_timeout_s  # the first tick waits for everyone to join
-    n_seen = seen_at_poke = 0  # clock messages received; and at the poke that last saw one
-    quiet_since = time.monotonic()
+    silence = _Silence(config, "tick or done")
+    n_seen = 0  # clock messages received
     while True:
         sample = recv()
         key = str(sample.key_expr)
         peer = peers.get(key)
-        inbox = None
         if peer is not None:
             n_seen += 1
             try:
@@ -392,15 +413,7 @@ def _follow_fanout(config, keys, participant, context, inbox_filter, clock, done
         elif key == tick_key:
             raw = sample.payload.to_bytes()
             if not raw:  # the poker: only check the clock
-                now = time.monotonic()
-                if n_seen != seen_at_poke:
-                    seen_at_poke, quiet_since = n_seen, now
-                    wait_s = config.timeout_s
-                elif now - quiet_since > wait_s:
-                    raise RunAborted(
-                        f"no tick or done for {wait_s:.0f} s while waiting for step {expected}: "
-                        "coordinator gone"
-                    )
+                silence.check(n_seen, expected)
                 continue
             n_seen += 1
             try:
@@ -415,10 +428,7 @@ def _follow_fanout(config, keys, participant, context, inbox_filter, clock, done
                 on_peers = expected > 0 and len(before) == n_peers
                 info = StepInfo(step, t_us, step_us)
                 if kind == stop_kind:
-                    summary = jsonable(participant.finish(info, inbox))
-                    run_deferred()
-                    n, block, _ = take_outbox()
-                    put(encode_done(step, n, block, final=True, summary=summary))
+                    _finish(participant, context, info, inbox, put)
                     return
                 last_done, own = run_step(info, inbox, on_peers)
                 expected += 1
