@@ -20,6 +20,7 @@ import zenoh
 from bridge.connection import direct
 
 from bridge.schemas.clock import (
+    DONE_ANSWER,
     DONE_ON_PEERS,
     JoinReply,
     JoinRequest,
@@ -28,6 +29,7 @@ from bridge.schemas.clock import (
     decode_done,
     encode_done,
     encode_grant,
+    encode_report_request,
     encode_tick,
 )
 from bridge.schemas.keys import RunKeys
@@ -42,6 +44,12 @@ LEFT_GRACE_S = 0.3  # how long a done may trail its sender's vanished liveliness
 FANOUT_WINDOW = 32
 # Steps in a row in which every done must say "on peers" before the coordinator grants.
 FANOUT_PROBATION = 3
+# Under a horizon (and with two participants or more) the coordinator sees checkpoint
+# dones only (CHECKPOINT_STEPS apart). When none advances for this long it asks everyone
+# for their last dones (a REPORT tick) and goes back to ticks where they stand.
+CHECKPOINT_STALL_S = 0.5
+# How long a failing run waits for the others' answers to name the step that failed.
+REPORT_WAIT_S = 0.5
 
 
 class CoordinatorError(RuntimeError):
@@ -63,6 +71,8 @@ class RunResult:
     stopped_by_user: bool = False
     ticks_sent: int = 0  # step and stop ticks (fewer than steps under the one-hop barrier)
     grants_sent: int = 0
+    report_requests: int = 0  # REPORT ticks (checkpoints stalled, or a failure to name)
+    dones_received: int = 0  # fewer than steps x participants when following checkpoints
 
 
 HealthCheck = Callable[[bool], str | None]
@@ -128,6 +138,7 @@ class Coordinator:
         # to the granted horizon ahead of the step this coordinator is gathering
         self._early: dict[int, list[tuple[str, bytes]]] = {}
         self._left: set[str] = set()
+        self._started = time.monotonic()
         self._joined: dict[str, JoinRequest] = {}
         self._join_lock = threading.Lock()
         self._all_joined = threading.Event()
@@ -200,7 +211,7 @@ class Coordinator:
 
     def run(self) -> RunResult:
         """Run to the end. Raises :class:`CoordinatorError` on failure."""
-        start = loop_start = time.monotonic()
+        start = loop_start = self._started = time.monotonic()
         try:
             self._wait_for_joins(start)
             loop_start = time.monotonic()
@@ -224,6 +235,8 @@ class Coordinator:
         # while k+1 is below the granted horizon; the coordinator still gathers every done
         # (timeouts, health, the stop tick's messages) but sends a tick only for step 0,
         # at the horizon, at the stop, and whenever a done says its sender lacked another's.
+        # With two participants or more, once a horizon is granted it follows checkpoint
+        # dones only (_follow_checkpoints) until the horizon, a stall or a failure.
         blocks: list[tuple[str, int, bytes]] = []
         step = 0
         granted = 0  # the horizon: participants may compute steps below it without a tick
@@ -237,6 +250,7 @@ class Coordinator:
         step_us = self.step_us
         result = self.result
         fanout = self.fanout
+        checkpoints = fanout and len(self.expected) > 1  # alone, a participant reports every done
         step_kind, stop_kind = TickKind.STEP, TickKind.STOP
         quiet_tick = encode_tick(0, 0, step_kind, [])  # tick `step` if nobody published
         while True:
@@ -269,6 +283,7 @@ class Coordinator:
                 result.summaries = {name: dones[name][3] for name in self.expected}
                 result.stopped_by_user = last_step is None or step < last_step
                 return
+            granted_now = False
             if fanout:
                 streak = streak + 1 if on_peers else 0
                 if streak >= FANOUT_PROBATION and granted - step <= half_window and not stop_requested():
@@ -279,9 +294,143 @@ class Coordinator:
                         put(encode_grant(horizon))
                         granted = horizon
                         result.grants_sent += 1
+                        granted_now = True
             # sorted by sender name, each in publication order
             blocks = [(name, dones[name][0], dones[name][1]) for name in sorted(senders)] if senders else []
             step += 1
+            if granted_now and checkpoints:
+                step, blocks, granted = self._follow_checkpoints(step, blocks, granted, last_step)
+                streak = 0
+                quiet_tick = encode_tick(step, step * step_us, step_kind, [])
+
+    def _follow_checkpoints(self, step: int, blocks: list, granted: int, last_step: int | None,
+                            ) -> tuple[int, list, int]:
+        """Follow a granted run from ``step`` (the first step not ticked; ``blocks`` are its
+        messages) on the checkpoint dones, renewing the grant; return the step to tick
+        next, its messages and the horizon.
+
+        Participants send the coordinator every CHECKPOINT_STEPS-th done and the one
+        before the horizon (bridge.schemas.clock). The step after the newest done all of
+        them have sent is the run's progress. It returns when everyone has done the step
+        before the horizon, or, after CHECKPOINT_STALL_S without progress, with the step
+        where they stand after a REPORT round. It raises when a participant dies or does
+        not answer the round within ``timeout_s``, naming the step the others finished.
+        """
+        names = self._names_by_key
+        wake = self._wake_key
+        recv = self._done_sub.recv
+        stop_requested = self._stop.is_set
+        latest = dict.fromkeys(self.expected, step - 1)  # newest done seen from each
+        reports: dict[int, dict[str, bytes]] = {}  # step -> name -> done, from progress on
+        progress = step - 1  # every participant has done this step
+        stall_s = min(CHECKPOINT_STALL_S, self.timeout_s / 2)
+        since = last_shown = time.monotonic()
+        while progress < granted - 1:
+            sample = recv()
+            name = names.get(str(sample.key_expr))
+            if name is None:
+                if str(sample.key_expr) != wake:
+                    continue
+                now = time.monotonic()
+                self._check_health_in_checkpoints(latest, reports)
+                if now - since < stall_s:
+                    continue
+                silent = self._report_round(latest, reports, self.timeout_s, fail_fast=True)
+                if silent:
+                    at = max(latest.values())
+                    self.result.steps = at
+                    raise CoordinatorError(
+                        f"participant(s) {', '.join(silent)} did not finish step {at} within "
+                        f"{self.timeout_s:g} s", at)
+                progress = min(latest.values())
+                break
+            self._record(name, sample.payload.to_bytes(), latest, reports)
+            now_progress = min(latest.values())
+            if now_progress <= progress:
+                continue
+            progress = now_progress
+            for old in [k for k in reports if k < progress]:
+                del reports[old]
+            since = now = time.monotonic()
+            self.result.steps = progress + 1
+            if now - last_shown > 0.1:
+                self.progress(progress + 1, now - self._started)
+                last_shown = now
+            if granted - progress <= FANOUT_WINDOW // 2 and not stop_requested():
+                horizon = progress + 1 + FANOUT_WINDOW
+                if last_step is not None:
+                    horizon = min(horizon, last_step)
+                if horizon > granted:
+                    self._tick_pub.put(encode_grant(horizon))
+                    granted = horizon
+                    self.result.grants_sent += 1
+        resume = progress + 1
+        if resume > step:
+            done_before = reports[progress]
+            blocks = []
+            for sender in self.expected:
+                _, n_messages, block, _, _ = decode_done(done_before[sender])
+                if n_messages:
+                    blocks.append((sender, n_messages, block))
+        self._early = {k: list(by_name.items()) for k, by_name in reports.items() if k >= resume}
+        self.result.steps = resume
+        return resume, blocks, granted
+
+    def _record(self, name: str, data: bytes, latest: dict[str, int], reports: dict) -> bool:
+        """Keep a done seen while following checkpoints; whether it answers a REPORT."""
+        self.result.dones_received += 1
+        try:
+            done_step, _, _, final, _ = decode_done(data)
+        except SchemaError as exc:
+            raise CoordinatorError(f"participant {name!r} sent a bad done: {exc}", latest[name] + 1) from exc
+        if final or done_step < min(latest.values()):
+            return False  # a stop answer cannot come here; an old repeat changes nothing
+        reports.setdefault(done_step, {})[name] = data
+        if done_step > latest[name]:
+            latest[name] = done_step
+        return bool(data[1] & DONE_ANSWER)
+
+    def _report_round(self, latest: dict[str, int], reports: dict, wait_s: float,
+                      fail_fast: bool) -> list[str]:
+        """Send a REPORT tick and gather the answers for up to ``wait_s``; the names of
+        those that did not answer. With ``fail_fast`` a dead participant ends it at once."""
+        self._tick_pub.put(encode_report_request())
+        self.result.report_requests += 1
+        names = self._names_by_key
+        wake = self._wake_key
+        recv = self._done_sub.recv
+        answered: set[str] = set()
+        deadline = time.monotonic() + wait_s
+        self._poke_at = deadline
+        while len(answered) < len(self.expected):
+            sample = recv()
+            name = names.get(str(sample.key_expr))
+            if name is not None:
+                if self._record(name, sample.payload.to_bytes(), latest, reports):
+                    answered.add(name)
+                continue
+            if str(sample.key_expr) != wake:
+                continue
+            if fail_fast:
+                self._check_health_in_checkpoints(latest, reports)
+            if time.monotonic() >= deadline:
+                break
+        self._poke_at = None
+        return sorted(set(self.expected) - answered)
+
+    def _check_health_in_checkpoints(self, latest: dict[str, int], reports: dict) -> None:
+        """Raise when a participant died or left; the step named is the newest the others
+        finished (a participant that stops computing step k holds the others after k)."""
+        problem = self.health_check(False)
+        left = self._left.intersection(self.expected)
+        if not problem and not left:
+            return
+        self._report_round(latest, reports, REPORT_WAIT_S, fail_fast=False)
+        if not problem:
+            problem = self._why_left(sorted(left)[0], False)
+        at = max(latest.values())
+        self.result.steps = at
+        raise CoordinatorError(f"{problem} at step {at}", at)
 
     def _wait_for_joins(self, start: float) -> None:
         while not self._all_joined.wait(POLL_S):
@@ -331,6 +480,7 @@ class Coordinator:
         names = self._names_by_key
         wake = self._wake_key
         recv = self._done_sub.recv
+        result = self.result
         early = self._early.pop(step, [])
         early.reverse()  # popped from the end, in arrival order
         started = last_sent = left_since = None
@@ -374,6 +524,7 @@ class Coordinator:
                         last_sent = now
                     continue
                 data = sample.payload.to_bytes()
+                result.dones_received += 1
             if data == quiet and not stopping:  # the tick path's common case first
                 if name not in dones:
                     dones[name] = quiet_entry

@@ -187,6 +187,8 @@ def _summary(scenario: Scenario, result: RunResult | None, error: str | None, fa
             "mode": "one-hop" if fanout else "tick",
             "ticks_sent": result.ticks_sent if result else 0,
             "grants_sent": result.grants_sent if result else 0,
+            "report_requests": result.report_requests if result else 0,
+            "dones_received": result.dones_received if result else 0,
         },
         "participants": participants,
         "nondeterministic_keys": list(NONDETERMINISTIC_KEYS),

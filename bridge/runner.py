@@ -32,10 +32,12 @@ from bridge.participant import (
     jsonable,
 )
 from bridge.schemas.clock import (
+    CHECKPOINT_STEPS,
     JoinReply,
     JoinRequest,
     SchemaError,
     TickKind,
+    as_answer,
     block_messages,
     decode_done,
     decode_tick,
@@ -187,19 +189,25 @@ def run(config: RunnerConfig) -> int:
             # ticks are read from zenoh's FIFO in this thread; a poker wakes it every
             # POKE_S with an empty session-local sample so timeouts and SIGTERM still work
             fanout = config.barrier == "fanout"
-            ticks = session.declare_subscriber(keys.clock_any if fanout else keys.tick)
+            ticks = session.declare_subscriber(keys.tick_and_peers if fanout else keys.tick)
             poker = _Poker(session, keys.tick)
             done_pub = session.declare_publisher(
                 keys.done(config.name),
                 congestion_control=zenoh.CongestionControl.BLOCK,
                 express=True,
             )
+            peer_pub = session.declare_publisher(
+                keys.peer_done(config.name),
+                congestion_control=zenoh.CongestionControl.BLOCK,
+                express=True,
+            ) if fanout else None
             mirror = _Mirror(session, keys) if config.mirror_data else None
             request = JoinRequest(config.name, publishes, subscribes, os.getpid(), socket.gethostname())
             _join(session, keys, request, config.join_timeout_s)
             try:
                 if fanout:
-                    _follow_fanout(config, keys, participant, context, inbox_filter, ticks, done_pub, mirror)
+                    _follow_fanout(config, keys, participant, context, inbox_filter, ticks, done_pub, peer_pub,
+                                   mirror)
                 else:
                     _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, mirror)
             finally:
@@ -347,7 +355,7 @@ def _test_deafness(me: str) -> tuple[str | None, int]:
     return peer, int(step)
 
 
-def _follow_fanout(config, keys, participant, context, inbox_filter, clock, done_pub, mirror) -> None:
+def _follow_fanout(config, keys, participant, context, inbox_filter, clock, done_pub, peer_pub, mirror) -> None:
     """Take part under the one-hop barrier until the stop tick (docs/bus.md).
 
     Reads ticks and the other participants' dones from one FIFO. Step ``k`` starts on
@@ -357,41 +365,59 @@ def _follow_fanout(config, keys, participant, context, inbox_filter, clock, done
     sorted by name, each in publication order), so both ways deliver the same messages.
     A peer cannot get more than one step ahead (it needs this participant's done too), so
     two slots hold the dones: of the step before and of the current one.
+
+    Every done goes to the peers. The coordinator gets every done until the first grant,
+    after a tick and after a ``REPORT`` request; under a grant only every
+    ``CHECKPOINT_STEPS``-th and the one before the horizon (without peers: every done).
+    A ``REPORT`` request is answered with the last two dones, the newer one marked.
     """
     me = config.name
     names = sorted(config.participants)
-    peers = {keys.done(name): name for name in names if name != me}
+    peers = {keys.peer_done(name): name for name in names if name != me}
     n_peers = len(peers)
     deaf_to, deaf_from = _test_deafness(me)
     tick_key = keys.tick
     step_us = config.step_us
     recv = clock.recv
-    put = done_pub.put
+    report = done_pub.put
+    tell_peers = peer_pub.put if n_peers else None
     step_participant = participant.step
     take_outbox = context.take_outbox
     run_deferred = context.run_deferred
     select = inbox_filter.select
-    stop_kind, grant_kind = TickKind.STOP, TickKind.GRANT
-
-    def run_step(info: StepInfo, inbox: list, on_peers: bool) -> tuple[bytes, tuple[int, bytes]]:
-        """Compute one step and put its done; return the done and this step's own block."""
-        step_participant(info, inbox)
-        n, block, outbox = take_outbox()
-        done = encode_done(info.step, n, block, on_peers=on_peers)
-        put(done)
-        if outbox and mirror is not None:
-            mirror.put(outbox)
-        run_deferred()  # the participant's file output, off the critical path
-        return done, (n, block)
+    stop_kind, grant_kind, report_kind = TickKind.STOP, TickKind.GRANT, TickKind.REPORT
+    every = CHECKPOINT_STEPS
 
     expected = 0  # the next step to compute
     horizon = 0  # steps below it may start on the others' dones
+    # the coordinator gets every done (until a grant) or checkpoints only (under one)
+    dense = True
     before: dict[str, tuple[int, bytes]] = {}  # others' dones of step expected - 1
     current: dict[str, tuple[int, bytes]] = {}  # others' dones of step expected (early)
     own: tuple[int, bytes] = (0, b"")  # this participant's block of step expected - 1
-    last_done: bytes | None = None
+    last_done: bytes | None = None  # of step expected - 1
+    prior_done: bytes | None = None  # of step expected - 2
     silence = _Silence(config, "tick or done")
     n_seen = 0  # clock messages received
+
+    def run_step(info: StepInfo, inbox: list, on_peers: bool) -> None:
+        """Compute one step, send its done; the dones and blocks move on by one step."""
+        nonlocal expected, before, current, own, last_done, prior_done
+        step = info.step
+        step_participant(info, inbox)
+        n, block, outbox = take_outbox()
+        done = encode_done(step, n, block, on_peers=on_peers)
+        if tell_peers is not None:
+            tell_peers(done)
+        if dense or tell_peers is None or step % every == 0 or step + 1 >= horizon:
+            report(done)
+        if outbox and mirror is not None:
+            mirror.put(outbox)
+        run_deferred()  # the participant's file output, off the critical path
+        prior_done, last_done, own = last_done, done, (n, block)
+        expected = step + 1
+        before, current = current, {}
+
     while True:
         sample = recv()
         key = str(sample.key_expr)
@@ -418,28 +444,37 @@ def _follow_fanout(config, keys, participant, context, inbox_filter, clock, done
             n_seen += 1
             try:
                 step, t_us, kind, blocks = decode_tick(raw)
-                if kind != grant_kind and step == expected:
+                if step == expected and kind in (TickKind.STEP, stop_kind):
                     inbox = select(block_messages(blocks)) if blocks else []
             except SchemaError as exc:
                 raise RunAborted(f"bad tick: {exc}") from exc
             if kind == grant_kind:
                 horizon = max(horizon, step)
+                dense = False
+            elif kind == report_kind:
+                dense = True
+                if prior_done is not None:
+                    report(prior_done)
+                if last_done is not None:
+                    report(as_answer(last_done))
+                continue
             elif step == expected:
+                dense = True
                 on_peers = expected > 0 and len(before) == n_peers
                 info = StepInfo(step, t_us, step_us)
                 if kind == stop_kind:
-                    _finish(participant, context, info, inbox, put)
+                    _finish(participant, context, info, inbox, report)
                     return
-                last_done, own = run_step(info, inbox, on_peers)
-                expected += 1
-                before, current = current, {}
+                run_step(info, inbox, on_peers)
             elif step > expected:
                 raise RunAborted(f"tick {step} arrived while expecting {expected}")
-            elif last_done is not None and step == expected - 1:
-                put(last_done)  # the coordinator missed our done: say it again
+            else:
+                dense = True
+                if last_done is not None and step == expected - 1:
+                    report(last_done)  # the coordinator missed our done: say it again
                 continue
         else:
-            continue  # this participant's own done, or a stranger's
+            continue  # a stranger's
         # every step the others' dones and the horizon allow, in a row
         while 0 < expected < horizon and len(before) == n_peers:
             before[me] = own
@@ -448,9 +483,7 @@ def _follow_fanout(config, keys, participant, context, inbox_filter, clock, done
                 inbox = select(block_messages(blocks)) if blocks else []
             except SchemaError as exc:
                 raise RunAborted(f"bad message block in a done: {exc}") from exc
-            last_done, own = run_step(StepInfo(expected, expected * step_us, step_us), inbox, True)
-            expected += 1
-            before, current = current, {}
+            run_step(StepInfo(expected, expected * step_us, step_us), inbox, True)
 
 
 def main(argv: list[str] | None = None) -> int:

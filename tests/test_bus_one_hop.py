@@ -78,7 +78,12 @@ def test_one_hop_barrier_delivers_exactly_what_ticks_deliver(tmp_path):
     # the barrier really carried the run: most steps started without a tick
     assert fan["barrier"]["mode"] == "one-hop" and fan["barrier"]["grants_sent"] > 0
     assert fan["barrier"]["ticks_sent"] < fan["steps"] / 4, fan["barrier"]
-    assert tick["barrier"] == {"mode": "tick", "ticks_sent": tick["barrier"]["ticks_sent"], "grants_sent": 0}
+    assert tick["barrier"] == {"mode": "tick", "ticks_sent": tick["barrier"]["ticks_sent"], "grants_sent": 0,
+                              "report_requests": 0, "dones_received": tick["barrier"]["dones_received"]}
+    # the coordinator followed checkpoint dones only (CHECKPOINT_STEPS apart), no stall
+    assert fan["barrier"]["report_requests"] == 0
+    assert fan["barrier"]["dones_received"] < len(BURSTS) * fan["steps"] / 4, fan["barrier"]
+    assert tick["barrier"]["dones_received"] >= len(BURSTS) * (tick["steps"] + 1)
     assert tick["barrier"]["ticks_sent"] >= tick["steps"] + 1
     assert _deterministic(fan) == _deterministic(tick)
     assert fan_files == tick_files
@@ -95,6 +100,7 @@ def test_hung_participant_under_one_hop_barrier_is_named_at_its_step(tmp_path):
     summary = read_summary(out)
     assert summary["steps"] == 300 and summary["completed"] is False
     assert summary["barrier"]["mode"] == "one-hop"
+    assert summary["barrier"]["report_requests"] >= 1  # found among checkpoint dones
 
 
 def test_killed_participant_under_one_hop_barrier_is_named_at_its_step(tmp_path):
@@ -207,7 +213,8 @@ def test_observer_sees_data_keys_without_slowing_or_changing_the_run(tmp_path, b
 @pytest.mark.parametrize("from_step", [0, 300])
 def test_participant_that_cannot_hear_a_peer_falls_back_to_ticks(tmp_path, from_step):
     """alpha stops hearing bravo's dones (a failed link between the two, the coordinator's
-    links fine): it waits, the coordinator's 1 s re-send brings the tick, alpha's done says
+    links fine): it waits; the coordinator's 1 s re-send (from step 0) or, under a grant,
+    its REPORT round after 0.5 s without a checkpoint brings the tick, alpha's done says
     it lacked a done, and the run goes on on ticks: same outputs, nothing lost."""
     runs = {}
     for barrier, env in (("auto", {"SKYGROUND_TEST_DEAF": f"alpha:bravo:{from_step}"}), ("tick", {})):
@@ -223,3 +230,5 @@ def test_participant_that_cannot_hear_a_peer_falls_back_to_ticks(tmp_path, from_
     assert fan["barrier"]["ticks_sent"] >= fan["steps"] - from_step - 40, fan["barrier"]
     if from_step == 0:  # deaf from the start: no grant was ever earned
         assert fan["barrier"]["grants_sent"] == 0
+    else:  # the stall among checkpoint dones was found by asking everyone where they stand
+        assert fan["barrier"]["report_requests"] >= 1

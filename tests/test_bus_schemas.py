@@ -13,11 +13,15 @@ from bridge.schemas.clock import (
     Tick,
     TickKind,
     decode_done,
+    as_answer,
     decode_messages,
+    decode_tick,
+    done_is_answer,
     done_on_peers,
     encode_done,
     encode_grant,
     encode_messages,
+    encode_report_request,
 )
 from bridge.schemas.keys import RunKeys, validate_relative_key
 
@@ -68,7 +72,21 @@ def test_grant_is_a_tick_naming_the_horizon():
     assert Tick.decode(encode_grant(40)) == Tick(40, 0, TickKind.GRANT)
 
 
-@pytest.mark.parametrize("kind", [4, 8, 255])
+def test_report_request_is_a_tick_of_its_own_kind():
+    assert decode_tick(encode_report_request())[2] == TickKind.REPORT
+
+
+@given(st.integers(0, 2**63), messages_st, st.booleans())
+def test_answer_mark_keeps_everything_else_of_the_done(step, messages, on_peers):
+    block = encode_messages(messages)
+    data = encode_done(step, len(messages), block, on_peers=on_peers)
+    answer = as_answer(data)
+    assert done_is_answer(answer) and not done_is_answer(data)
+    assert done_on_peers(answer) is on_peers
+    assert decode_done(answer) == decode_done(data)
+
+
+@pytest.mark.parametrize("kind", [8, 16, 255])
 @pytest.mark.parametrize("done", [Done(3, 0), Done(3, 1, encode_messages([(0, "a", b"p")]))])
 def test_done_with_unknown_kind_bits_is_a_schema_error(kind, done):
     with pytest.raises(SchemaError):

@@ -18,6 +18,11 @@ whether its sender started the step that way or held every other done of the ste
 when it started (:data:`DONE_ON_PEERS`); the coordinator grants horizons only while every
 done says so, and sends ticks again otherwise.
 
+Under a horizon, participants send the coordinator only every :data:`CHECKPOINT_STEPS`-th
+done and the one before the horizon; the others go to the peers alone. A ``REPORT`` tick
+asks each participant for its last two dones again (the newer one marked
+:data:`DONE_ANSWER`) and for every done from then on, until the next ``GRANT``.
+
 Ticks and dones are compact binary (``struct``): they are on the hot path. Join messages
 are rare and stay JSON. Every payload starts with :data:`VERSION`.
 """
@@ -42,15 +47,22 @@ class SchemaError(ValueError):
 
 
 class TickKind(IntEnum):
-    """``STEP`` k, ``STOP`` at k, or ``GRANT``: steps below ``step`` need no tick."""
+    """``STEP`` k, ``STOP`` at k, ``GRANT``: steps below ``step`` need no tick, or
+    ``REPORT``: send the last two dones again, and every done until the next grant."""
 
     STEP = 0
     STOP = 1
     GRANT = 2
+    REPORT = 3
 
 
 DONE_FINAL = 1  # done kind bit: the answer to the stop tick, with a summary
 DONE_ON_PEERS = 2  # done kind bit: the sender held every other done of the step before
+DONE_ANSWER = 4  # done kind bit: the sender's newest done, sent again for a REPORT tick
+_DONE_KINDS = DONE_FINAL | DONE_ON_PEERS | DONE_ANSWER
+# Under a granted horizon a participant with peers sends the coordinator every
+# CHECKPOINT_STEPS-th done (and the one before the horizon), the peers every done.
+CHECKPOINT_STEPS = 8
 
 
 # Bound once: ticks and dones without messages are decoded and encoded on every step by
@@ -167,6 +179,11 @@ def encode_done(
     it started ``step`` (see the module docstring).
     """
     kind = (DONE_FINAL if final else 0) | (DONE_ON_PEERS if on_peers else 0)
+    return _encode_done(kind, step, n_messages, block, final, summary)
+
+
+def _encode_done(kind: int, step: int, n_messages: int, block: bytes, final: bool,
+                 summary: dict | None) -> bytes:
     if not block and not final:  # a step that published nothing: the header is the done
         return _DONE_PACK(VERSION, kind, step, n_messages, 0, 0)
     text = json.dumps(summary or {}, sort_keys=True).encode() if final else b""
@@ -179,6 +196,23 @@ def done_on_peers(data: bytes) -> bool:
     return len(data) > 1 and bool(data[1] & DONE_ON_PEERS)
 
 
+def done_is_answer(data: bytes) -> bool:
+    """Whether an encoded done carries :data:`DONE_ANSWER` (no other decoding)."""
+    return len(data) > 1 and bool(data[1] & DONE_ANSWER)
+
+
+def as_answer(done: bytes) -> bytes:
+    """``done`` (an encoded done) marked :data:`DONE_ANSWER`, otherwise the same bytes."""
+    if len(done) < _DONE_SIZE:
+        raise SchemaError("malformed done: too short to mark")
+    return done[:1] + bytes((done[1] | DONE_ANSWER,)) + done[2:]
+
+
+def encode_report_request() -> bytes:
+    """A ``REPORT`` tick (see the module docstring)."""
+    return _TICK_PACK(VERSION, TickKind.REPORT, 0, 0, 0)
+
+
 def encode_grant(horizon: int) -> bytes:
     """A ``GRANT`` tick: participants may compute every step below ``horizon`` on dones."""
     return _TICK_PACK(VERSION, TickKind.GRANT, horizon, 0, 0)
@@ -188,7 +222,7 @@ def decode_done(data: bytes) -> tuple[int, int, bytes, bool, dict]:
     """Decode a done into ``(step, n_messages, block, final, summary)``."""
     if len(data) == _DONE_SIZE:  # nothing published, not final: the common case
         version, kind, step, n_messages, block_len, summary_len = _DONE_UNPACK(data)
-        if version == VERSION and not block_len and not summary_len and kind < 4:
+        if version == VERSION and not block_len and not summary_len and not kind & ~_DONE_KINDS:
             return step, n_messages, b"", bool(kind & DONE_FINAL), {}
     try:
         version, kind, step, n_messages, block_len, summary_len = _DONE_HEADER.unpack_from(data)
@@ -196,7 +230,7 @@ def decode_done(data: bytes) -> tuple[int, int, bytes, bool, dict]:
         raise SchemaError(f"malformed done: {exc}") from exc
     if version != VERSION:
         raise SchemaError(f"done has schema version {version}, expected {VERSION}")
-    if kind >= 4:
+    if kind & ~_DONE_KINDS:
         raise SchemaError(f"done has unknown kind bits {kind:#x}")
     final = kind & DONE_FINAL
     start = _DONE_HEADER.size

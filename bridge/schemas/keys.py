@@ -46,10 +46,18 @@ class RunKeys:
     def done_any(self) -> str:
         return f"{self.prefix}/clock/done/*"
 
+    def peer_done(self, participant: str) -> str:
+        """Participant -> the other participants: step k finished (the one-hop barrier).
+
+        Below the tick key, so that one subscriber (:attr:`tick_and_peers`) reads ticks
+        and the peers' dones in the order they arrive, and not the dones meant for the
+        coordinator."""
+        return f"{self.tick}/{participant}"
+
     @property
-    def clock_any(self) -> str:
-        """Ticks and every done: what a participant under the one-hop barrier reads."""
-        return f"{self.prefix}/clock/**"
+    def tick_and_peers(self) -> str:
+        """Ticks and every peer done: what a participant under the one-hop barrier reads."""
+        return f"{self.tick}/**"
 
     @property
     def done_wake(self) -> str:
