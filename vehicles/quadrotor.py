@@ -179,8 +179,11 @@ def step_scalar(params: QuadrotorParams, state: QuadrotorState, command: Attitud
     rows = np.concatenate(cols, axis=1, dtype=float).tolist()
     u = np.empty((4, n))
     u[0], u[1], u[2], u[3] = command.roll_rad, command.pitch_rad, command.yaw_rate_rad_s, command.thrust_n
-    armed = [None] * n if command.armed is None else np.broadcast_to(
-        np.asarray(command.armed, dtype=bool), (n,)).tolist()
+    if command.armed is None:
+        armed = [None] * n
+    else:
+        armed = np.asarray(command.armed, dtype=bool)
+        armed = (armed if armed.shape == (n,) else np.broadcast_to(armed, (n,))).tolist()
     cmds = zip(*u.tolist(), armed)
     out = [quadrotor_scalar.step_vehicle(params, load_params, n_sub, h, ctrl_every, row, cmd)
            for row, cmd in zip(rows, cmds)]
@@ -292,6 +295,10 @@ def specific_force_body(params: QuadrotorParams, state: QuadrotorState) -> np.nd
     """Accelerometer reading R^T (a + g z_W), m/s^2, body frame, shape (N, 3) (HIGHRES_IMU)."""
     a = state.acceleration.copy()
     a[:, 2] += params.gravity_m_s2
+    if a.shape[0] <= SCALAR_MAX_VEHICLES:  # Python floats: numpy's call overhead dominates
+        return np.array([[r0 * a0 + r3 * a1 + r6 * a2, r1 * a0 + r4 * a1 + r7 * a2, r2 * a0 + r5 * a1 + r8 * a2]
+                         for (r0, r1, r2, r3, r4, r5, r6, r7, r8), (a0, a1, a2)
+                         in zip(state.rotation.reshape(-1, 9).tolist(), a.tolist())]).reshape(-1, 3)
     return np.einsum("nji,nj->ni", state.rotation, a)
 
 
