@@ -98,13 +98,14 @@ class BodyState:
         flags = (_ARMED * self.armed) | (_ON_GROUND * self.on_ground) | (_HAS_LOAD * self.has_load)
         load_p = self.load_position if self.has_load else _vec(3)
         load_v = self.load_velocity if self.load_velocity is not None else _vec(3)
-        return _LAYOUT.pack(
-            VERSION, int(self.kind), self.t_us, flags, self.system_id,
-            *np.asarray(self.position, float), *np.asarray(self.velocity, float),
-            *np.asarray(self.attitude_q, float), *np.asarray(self.angular_rate, float),
-            *np.asarray(self.acceleration, float), *np.asarray(load_p, float),
-            *np.asarray(load_v, float), self.load_mode, float(self.cable_tension_n),
-        )
+        # one array of the 22 floats, as Python floats (not a numpy scalar per value)
+        values = np.concatenate([
+            np.asarray(v, float).reshape(n) for v, n in (
+                (self.position, 3), (self.velocity, 3), (self.attitude_q, 4), (self.angular_rate, 3),
+                (self.acceleration, 3), (load_p, 3), (load_v, 3))
+        ]).tolist()
+        return _LAYOUT.pack(VERSION, int(self.kind), self.t_us, flags, self.system_id, *values,
+                            self.load_mode, float(self.cable_tension_n))
 
     @classmethod
     def decode(cls, data: bytes) -> BodyState:

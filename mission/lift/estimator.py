@@ -158,4 +158,4 @@ def mass_estimate(state: BgfState, params: BgfParams) -> float:
     inv = state.theta[0]
     if inv <= 1.0 / hi:
         return hi
-    return float(np.clip(1.0 / inv, lo, hi))
+    return min(max(float(1.0 / inv), lo), hi)  # np.clip on one value, without its call cost

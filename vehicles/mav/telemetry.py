@@ -142,10 +142,10 @@ def gps_raw_int(snapshot: VehicleSnapshot, home: HomeConfig, t_us: int,
 def highres_imu(snapshot: VehicleSnapshot, home: HomeConfig, field_gauss: np.ndarray,
                 t_us: int) -> mavlink.MAVLink_highres_imu_message:
     """HIGHRES_IMU: FRD specific force, rates, magnetometer; ISA barometer at altitude."""
-    ax, ay, az = flu_to_frd(snapshot.specific_force_mps2)
-    gx, gy, gz = flu_to_frd(snapshot.angular_rate_radps)
+    ax, ay, az = flu_to_frd(snapshot.specific_force_mps2).tolist()
+    gx, gy, gz = flu_to_frd(snapshot.angular_rate_radps).tolist()
     mag_flu = quat_to_rotmat(snapshot.attitude_q).T @ np.asarray(field_gauss, dtype=float)
-    mx, my, mz = flu_to_frd(mag_flu)
+    mx, my, mz = flu_to_frd(mag_flu).tolist()
     alt = home.alt_m + float(snapshot.position_m[2])
     pressure_hpa = 1013.25 * (1.0 - 2.25577e-5 * alt) ** 5.25588
     temperature = 15.0 - 6.5e-3 * alt
