@@ -232,3 +232,24 @@ def test_participant_that_cannot_hear_a_peer_falls_back_to_ticks(tmp_path, from_
         assert fan["barrier"]["grants_sent"] == 0
     else:  # the stall among checkpoint dones was found by asking everyone where they stand
         assert fan["barrier"]["report_requests"] >= 1
+
+
+def test_slow_participant_under_checkpoint_dones_is_waited_for_not_failed(tmp_path):
+    """bravo takes 0.12 s a step, longer than the checkpoint stall (half of the 0.3 s
+    timeout): the coordinator keeps asking everyone where they stand (REPORT rounds),
+    bravo answers after its step, and the run completes as on the tick path."""
+    text = 'duration_s = 0.3\nseed = 3\n[bus]\ntimeout_s = 0.3\n'
+    for name, params in (("alpha", "{ burst = 3 }"), ("bravo", "{ burst = 5, work_us = 120000 }")):
+        text += f'[[participants]]\nname = "{name}"\nmodule = "mission.pingpong"\nparams = {params}\n'
+    (tmp_path / "slow.toml").write_text(text)
+    runs = {}
+    for barrier in ("auto", "tick"):
+        out = tmp_path / barrier
+        result = run_cli("run", str(tmp_path / "slow.toml"), "--out", str(out), "--no-progress",
+                         "--set", f"bus.barrier={barrier}")
+        assert result.returncode == 0, result.stderr
+        runs[barrier] = (read_summary(out), _outputs(out))
+    (fan, fan_files), (tick, tick_files) = runs["auto"], runs["tick"]
+    _assert_lockstep(fan)
+    assert _deterministic(fan) == _deterministic(tick) and fan_files == tick_files
+    assert fan["barrier"]["grants_sent"] >= 1 and fan["barrier"]["report_requests"] >= 1, fan["barrier"]
