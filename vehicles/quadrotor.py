@@ -187,14 +187,23 @@ def step_scalar(params: QuadrotorParams, state: QuadrotorState, command: Attitud
     cmds = zip(*u.tolist(), armed)
     out = [quadrotor_scalar.step_vehicle(params, load_params, n_sub, h, ctrl_every, row, cmd)
            for row, cmd in zip(rows, cmds)]
-    a = np.array(out, dtype=float).T              # fields contiguous after the copies below
+    a = np.array(out, dtype=float)
+    if n > 1:  # fields contiguous after the copies below
+        a = a.T
+        new_load = None
+        if ld is not None:
+            new_load = load_model.LoadState(a[27:30].T.copy(), a[30:33].T.copy(), a[33].astype(np.int8),
+                                            a[34].copy(), a[35].copy())
+        return QuadrotorState(a[0:3].T.copy(), a[3:6].T.copy(), a[6:15].T.copy().reshape(n, 3, 3),
+                              a[15:18].T.copy(), a[18:22].T.copy(), a[22:25].T.copy(), a[25] != 0.0,
+                              a[26].copy(), new_load)
+    # one vehicle: every field is a contiguous slice of the one row, no copies needed (the
+    # state's arrays are never written in place)
     new_load = None
     if ld is not None:
-        new_load = load_model.LoadState(a[27:30].T.copy(), a[30:33].T.copy(), a[33].astype(np.int8),
-                                        a[34].copy(), a[35].copy())
-    return QuadrotorState(a[0:3].T.copy(), a[3:6].T.copy(), a[6:15].T.copy().reshape(n, 3, 3),
-                          a[15:18].T.copy(), a[18:22].T.copy(), a[22:25].T.copy(), a[25] != 0.0,
-                          a[26].copy(), new_load)
+        new_load = load_model.LoadState(a[:, 27:30], a[:, 30:33], a[:, 33].astype(np.int8), a[:, 34], a[:, 35])
+    return QuadrotorState(a[:, 0:3], a[:, 3:6], a[:, 6:15].reshape(1, 3, 3), a[:, 15:18], a[:, 18:22],
+                          a[:, 22:25], a[:, 25] != 0.0, a[:, 26], new_load)
 
 
 def step_batched(params: QuadrotorParams, state: QuadrotorState, command: AttitudeCommand,

@@ -92,11 +92,12 @@ class QuadrotorParticipant:
 
     def _command(self, t_us: int) -> AttitudeCommand:
         commands = self.mav.commands(t_us)
+        # one (4, N) array, its rows the fields: one numpy call instead of four
+        u = np.array([[c.roll_rad for c in commands], [c.pitch_rad for c in commands],
+                      [c.yaw_rate_radps for c in commands], [c.thrust_normalized for c in commands]])
         return AttitudeCommand(
-            roll_rad=np.array([c.roll_rad for c in commands]),
-            pitch_rad=np.array([c.pitch_rad for c in commands]),
-            yaw_rate_rad_s=np.array([c.yaw_rate_radps for c in commands]),
-            thrust_n=np.array([c.thrust_normalized for c in commands]) * self.params.max_total_thrust_n,
+            roll_rad=u[0], pitch_rad=u[1], yaw_rate_rad_s=u[2],
+            thrust_n=u[3] * self.params.max_total_thrust_n,
             armed=np.array([c.armed for c in commands]),
         )
 

@@ -10,7 +10,6 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from vehicles.frames import euler_zxy_from_quat, quat_ned_frd_to_enu_flu
@@ -81,13 +80,15 @@ def decode_set_attitude_target(msg: mavlink.MAVLink_set_attitude_target_message,
         return "roll/pitch rate setpoints unsupported"
     fields: dict[str, float] = {}
     if use_att:
-        q = np.asarray(msg.q, dtype=float)
+        # Python floats: numpy's per-call cost dominates on a 4-vector, on every setpoint
+        q = [float(v) for v in msg.q]
         if not _finite(*q):
             return "attitude quaternion not finite"
-        norm = float(np.linalg.norm(q))
+        w, x, y, z = q
+        norm = math.sqrt(w * w + x * x + y * y + z * z)
         if abs(norm - 1.0) > 0.1:
             return f"attitude quaternion norm {norm:.3g} not 1"
-        roll, pitch, yaw = euler_zxy_from_quat(quat_ned_frd_to_enu_flu(q / norm))
+        roll, pitch, yaw = euler_zxy_from_quat(quat_ned_frd_to_enu_flu((w / norm, x / norm, y / norm, z / norm)))
         tilt = math.acos(max(-1.0, min(1.0, math.cos(roll) * math.cos(pitch))))
         if tilt > tilt_max_rad:
             return f"tilt {math.degrees(tilt):.0f} deg above {math.degrees(tilt_max_rad):.0f}"

@@ -10,6 +10,7 @@ import numpy as np
 from vehicles.mav.px4_modes import FlightMode
 
 
+_FLOAT = np.dtype(float)
 _SNAPSHOT_FIELDS = (("position_m", 3), ("velocity_mps", 3), ("attitude_q", 4),
                     ("angular_rate_radps", 3), ("specific_force_mps2", 3))
 
@@ -52,10 +53,12 @@ class VehicleSnapshot:
     def __post_init__(self) -> None:
         values = []
         for name, size in _SNAPSHOT_FIELDS:
-            value = np.asarray(getattr(self, name), dtype=float)
+            value = getattr(self, name)
+            if type(value) is not np.ndarray or value.dtype != _FLOAT:  # the participants pass float arrays
+                value = np.asarray(value, dtype=float)
+                object.__setattr__(self, name, value)
             if value.shape != (size,):
                 raise ValueError(f"VehicleSnapshot.{name} must have shape ({size},), got {value!r}")
-            object.__setattr__(self, name, value)
             values.append(value)
         # one finiteness check for all fields (built per vehicle and step: keep it cheap)
         if not np.isfinite(np.concatenate(values)).all():
