@@ -9,6 +9,8 @@ chosen by mode as in (2.47). Roll and pitch follow the z-x-y convention of
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -117,9 +119,9 @@ class AttitudeCommand:
 
 def rotation_zxy(roll: float, pitch: float, yaw: float) -> NDArray[np.float64]:
     """Rotation matrix R = R_z(psi) R_x(phi) R_y(theta), (2.48)."""
-    cf, sf = np.cos(roll), np.sin(roll)
-    ct, st = np.cos(pitch), np.sin(pitch)
-    cp, sp = np.cos(yaw), np.sin(yaw)
+    cf, sf = math.cos(roll), math.sin(roll)
+    ct, st = math.cos(pitch), math.sin(pitch)
+    cp, sp = math.cos(yaw), math.sin(yaw)
     return np.array(
         [
             [cp * ct - sf * sp * st, -cf * sp, cp * st + ct * sf * sp],
@@ -132,7 +134,7 @@ def rotation_zxy(roll: float, pitch: float, yaw: float) -> NDArray[np.float64]:
 def yaw_zxy(rotation: ArrayLike) -> float:
     """Yaw psi of a rotation in the z-x-y sequence of (2.48)."""
     r = np.asarray(rotation, dtype=float)
-    return float(np.arctan2(-r[0, 1], r[1, 1]))
+    return math.atan2(-float(r[0, 1]), float(r[1, 1]))
 
 
 def pseudo_acceleration(
@@ -220,17 +222,18 @@ def invert_dynamics(
         (phi, theta, F) in rad, rad, N.
     """
     f = quad_mass * (np.asarray(a_q, dtype=float) + gravity * _E3) + np.asarray(tension_force, dtype=float)
-    c, s = np.cos(yaw), np.sin(yaw)
-    fx, fy, fz = c * f[0] + s * f[1], -s * f[0] + c * f[1], f[2]
+    c, s = math.cos(yaw), math.sin(yaw)  # scalars: math, not numpy's per-call dispatch
+    f0, f1, f2 = f.tolist()
+    fx, fy, fz = c * f0 + s * f1, -s * f0 + c * f1, f2
     if gains is not None:
         fz = max(fz, gains.min_vertical_force * quad_mass * gravity)
-        horizontal = np.hypot(fx, fy)
-        limit = fz * np.tan(gains.max_tilt)
+        horizontal = math.hypot(fx, fy)
+        limit = fz * math.tan(gains.max_tilt)
         if horizontal > limit:
             fx, fy = fx * limit / horizontal, fy * limit / horizontal
-    thrust = float(np.sqrt(fx**2 + fy**2 + fz**2))
-    pitch = float(np.arcsin(fx / thrust))
-    roll = float(-np.arctan2(fy, fz))
+    thrust = math.sqrt(fx**2 + fy**2 + fz**2)
+    pitch = float(np.arcsin(fx / thrust))  # numpy's asin: math.asin differs in the last bit
+    roll = -math.atan2(fy, fz)
     return roll, pitch, thrust
 
 

@@ -15,6 +15,8 @@ No zenoh and no clock here: the participant and the in-process harness both call
 
 from __future__ import annotations
 
+import math
+
 import enum
 import logging
 from dataclasses import dataclass, replace
@@ -278,7 +280,7 @@ class LiftClient:
             ref, cmd, mode = out.reference, out.command, self.memory.mode
             m_hat, m_l, active = out.mass_estimate, out.load_mass_used, out.estimator_active
         self._last_thrust = cmd.thrust
-        yaw = float(np.arctan2(-cmd.rotation[0, 1], cmd.rotation[1, 1]))
+        yaw = math.atan2(-float(cmd.rotation[0, 1]), float(cmd.rotation[1, 1]))
         self._setpoint(t_us, cmd.roll, cmd.pitch, yaw, cmd.yaw_rate, cmd.thrust)
         return LogRow(obs.t, self.phase, mode, obs.r_q, obs.v_q, obs.r_l, ref.position, ref.velocity,
                       m_hat, m_l, active, cmd, obs.a_q)
