@@ -232,8 +232,8 @@ class Coordinator:
         # between the last done and the next tick.
         #
         # Under the one-hop barrier the participants start step k+1 on each other's dones
-        # while k+1 is below the granted horizon; the coordinator still gathers every done
-        # (timeouts, health, the stop tick's messages) but sends a tick only for step 0,
+        # while k+1 is below the granted horizon; this loop gathers every done (timeouts,
+        # health, the stop tick's messages) but sends a tick only for step 0,
         # at the horizon, at the stop, and whenever a done says its sender lacked another's.
         # With two participants or more, once a horizon is granted it follows checkpoint
         # dones only (_follow_checkpoints) until the horizon, a stall or a failure.
