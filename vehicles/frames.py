@@ -93,6 +93,11 @@ def _rotmat_rows(q):
     )
 
 
+def rotmat_rows(q) -> tuple[tuple[float, float, float], ...]:
+    """The rows of :func:`quat_to_rotmat` as Python floats, for per-step scalar code."""
+    return _rotmat_rows(q)
+
+
 def quat_to_rotmat(q: np.ndarray) -> np.ndarray:
     """Rotation matrix (3, 3) of unit quaternion ``(w, x, y, z)``: ``v_world = R @ v_body``."""
     return np.array(_rotmat_rows(q))
