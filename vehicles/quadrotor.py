@@ -302,12 +302,15 @@ def step_batched(params: QuadrotorParams, state: QuadrotorState, command: Attitu
 
 def specific_force_body(params: QuadrotorParams, state: QuadrotorState) -> np.ndarray:
     """Accelerometer reading R^T (a + g z_W), m/s^2, body frame, shape (N, 3) (HIGHRES_IMU)."""
-    a = state.acceleration.copy()
-    a[:, 2] += params.gravity_m_s2
-    if a.shape[0] <= SCALAR_MAX_VEHICLES:  # Python floats: numpy's call overhead dominates
-        return np.array([[r0 * a0 + r3 * a1 + r6 * a2, r1 * a0 + r4 * a1 + r7 * a2, r2 * a0 + r5 * a1 + r8 * a2]
+    g = params.gravity_m_s2
+    if state.acceleration.shape[0] <= SCALAR_MAX_VEHICLES:  # Python floats: numpy's call overhead dominates
+        return np.array([[r0 * a0 + r3 * a1 + r6 * (a2 + g), r1 * a0 + r4 * a1 + r7 * (a2 + g),
+                          r2 * a0 + r5 * a1 + r8 * (a2 + g)]
                          for (r0, r1, r2, r3, r4, r5, r6, r7, r8), (a0, a1, a2)
-                         in zip(state.rotation.reshape(-1, 9).tolist(), a.tolist())]).reshape(-1, 3)
+                         in zip(state.rotation.reshape(-1, 9).tolist(), state.acceleration.tolist())],
+                        dtype=float).reshape(-1, 3)
+    a = state.acceleration.copy()
+    a[:, 2] += g
     return np.einsum("nji,nj->ni", state.rotation, a)
 
 

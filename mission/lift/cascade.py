@@ -167,9 +167,9 @@ def cable_force(obs: CascadeInput, switching: bool = True) -> NDArray[np.float64
     """
     if not switching:
         return obs.load_mass * obs.gravity * _E3
-    mu = cable_direction(obs.r_q, obs.r_l)
     if obs.mode == LiftMode.SETUP:
         return np.zeros(3)
+    mu = cable_direction(obs.r_q, obs.r_l)
     if obs.mode == LiftMode.PULL:
         return pull_tension(obs.last_thrust, obs.rotation, obs.quad_mass, obs.gravity, mu) * mu
     return raise_tension(obs.a_l, obs.load_mass, obs.gravity) * mu
@@ -181,7 +181,7 @@ def integrate_error(
     """One step of the integral of r_ref - r_q, m s, clamped so |K_i I| <= integral_limit per axis."""
     integral = np.asarray(error_integral, dtype=float) + (np.asarray(r_ref, dtype=float) - np.asarray(r_q, dtype=float)) * dt
     bound = _integral_bound(gains)
-    return np.clip(integral, -bound, bound)
+    return np.minimum(np.maximum(integral, -bound), bound)  # np.clip without its wrappers
 
 
 def _integral_bound(gains: CascadeGains) -> NDArray[np.float64]:

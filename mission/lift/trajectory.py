@@ -167,7 +167,7 @@ def evaluate(traj: LiftTrajectory, t: ArrayLike) -> FlatReference:
     t : array_like
         Time, s; scalar or shape (N,).
     """
-    if np.ndim(t) == 0:
+    if type(t) is float or np.ndim(t) == 0:
         return _evaluate_scalar(traj, float(t))
     t_arr = np.atleast_1d(np.asarray(t, dtype=float))
     out = np.zeros((5, t_arr.size, 3))
@@ -199,7 +199,7 @@ def _evaluate_scalar(traj: LiftTrajectory, t: float) -> FlatReference:
     if out is None:
         out = np.zeros((5, 3))
         out[0] = hold
-    return FlatReference(*(np.array(o) for o in out))
+    return FlatReference(*out)  # rows of a fresh array: views, no copies
 
 
 def pull_point(r_l0: ArrayLike, cable_length: float) -> NDArray[np.float64]:
