@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -56,6 +56,11 @@ class CascadeGains:
     switching: bool = True
     k_i: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
     integral_limit: float = 4.0
+
+    def with_switching(self, switching: bool) -> CascadeGains:
+        """These gains with ``switching`` set: the same object when it already is (the
+        common case, asked every step)."""
+        return self if self.switching == switching else replace(self, switching=switching)
 
 
 @dataclass(frozen=True)

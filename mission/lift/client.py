@@ -132,7 +132,7 @@ class LiftClient:
         self._last_thrust = 0.0
         self._takeoff_integral = np.zeros(3)
         self._prev_load_velocity: NDArray[np.float64] | None = None
-        self._load_acc_taps: list[NDArray[np.float64]] = []
+        self._load_acc_taps: list[tuple[float, float, float]] = []
         self._prev_velocity: NDArray[np.float64] | None = None
         self.imu_used = 0
         self.imu_missing = 0
@@ -223,15 +223,18 @@ class LiftClient:
         r = quat_to_rotmat(state.attitude_q)
         v_l = np.asarray(state.load_velocity if state.load_velocity is not None else np.zeros(3), float)
         v_q = np.asarray(state.velocity, float)
-        a_l_raw = np.zeros(3) if self._prev_load_velocity is None else (v_l - self._prev_load_velocity) / dt
+        if self._prev_load_velocity is None:
+            a_l_raw = (0.0, 0.0, 0.0)
+        else:  # on Python floats: the same IEEE operations as numpy's, without its calls
+            a_l_raw = tuple((v - p) / dt for v, p in zip(v_l.tolist(), self._prev_load_velocity.tolist()))
         # Fifth-order FIR low-pass (6-tap moving average) of the differentiated load velocity,
         # as the Quadrotor Interface of Sec. 2.6.2 filters its inputs: the raw difference
         # carries the impulses of cable re-tautening into (2.19) and sustains a bounce.
-        self._load_acc_taps = (self._load_acc_taps + [a_l_raw])[-self.config.fir_taps:]
-        a_l = self._load_acc_taps[0]
-        for tap in self._load_acc_taps[1:]:
-            a_l = a_l + tap                     # as np.mean(taps, axis=0): same sums, in order
-        a_l = a_l / len(self._load_acc_taps)
+        taps = self._load_acc_taps = (self._load_acc_taps + [a_l_raw])[-self.config.fir_taps:]
+        sums = list(taps[0])
+        for tap in taps[1:]:                    # as np.mean(taps, axis=0): same sums, in order
+            sums = [a + b for a, b in zip(sums, tap)]
+        a_l = np.array(sums) / len(taps)
         if force is not None:
             a_q = r @ force - self.params.gravity * _E3
             self.imu_used += 1
@@ -263,7 +266,7 @@ class LiftClient:
             self.memory = memory
         if self.phase == Phase.TAKEOFF:
             ref = evaluate(self._takeoff, t_us * 1e-6)
-            gains = replace(self.params.cascade, switching=True)
+            gains = self.params.cascade.with_switching(True)
             integral = None
             if integral_action:
                 if not state.on_ground:

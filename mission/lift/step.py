@@ -162,7 +162,7 @@ def lift_step(
         ref = evaluate(LiftTrajectory((first,)), obs.t)
     else:
         ref = evaluate(traj, obs.t)
-    gains = replace(params.cascade, switching=experiment.switching)
+    gains = params.cascade.with_switching(experiment.switching)
     if experiment.event_triggered and mode == LiftMode.PULL and t_raise is None:
         # The reference is held at r_pull, so (2.15) with no tracking error never grows
         # the tension; pull with a margin over the load weight until (2.16) fires.
