@@ -20,13 +20,13 @@ import zenoh
 from bridge.connection import direct
 
 from bridge.schemas.clock import (
-    DONE_ANSWER,
     DONE_ON_PEERS,
     JoinReply,
     JoinRequest,
     SchemaError,
     TickKind,
     decode_done,
+    done_is_answer,
     encode_done,
     encode_grant,
     encode_report_request,
@@ -286,15 +286,9 @@ class Coordinator:
             granted_now = False
             if fanout:
                 streak = streak + 1 if on_peers else 0
-                if streak >= FANOUT_PROBATION and granted - step <= half_window and not stop_requested():
-                    horizon = step + 1 + FANOUT_WINDOW
-                    if last_step is not None:
-                        horizon = min(horizon, last_step)
-                    if horizon > max(granted, step + 1):
-                        put(encode_grant(horizon))
-                        granted = horizon
-                        result.grants_sent += 1
-                        granted_now = True
+                if streak >= FANOUT_PROBATION and granted - step <= half_window:
+                    horizon = self._renew_grant(step, granted, last_step)
+                    granted_now, granted = horizon > granted, horizon
             # sorted by sender name, each in publication order
             blocks = [(name, dones[name][0], dones[name][1]) for name in sorted(senders)] if senders else []
             step += 1
@@ -319,7 +313,6 @@ class Coordinator:
         names = self._names_by_key
         wake = self._wake_key
         recv = self._done_sub.recv
-        stop_requested = self._stop.is_set
         latest = dict.fromkeys(self.expected, step - 1)  # newest done seen from each
         reports: dict[int, dict[str, bytes]] = {}  # step -> name -> done, from progress on
         progress = step - 1  # every participant has done this step
@@ -327,9 +320,10 @@ class Coordinator:
         since = last_shown = time.monotonic()
         while progress < granted - 1:
             sample = recv()
-            name = names.get(str(sample.key_expr))
+            key = str(sample.key_expr)
+            name = names.get(key)
             if name is None:
-                if str(sample.key_expr) != wake:
+                if key != wake:
                     continue
                 now = time.monotonic()
                 self._check_health_in_checkpoints(latest, reports)
@@ -356,14 +350,8 @@ class Coordinator:
             if now - last_shown > 0.1:
                 self.progress(progress + 1, now - self._started)
                 last_shown = now
-            if granted - progress <= FANOUT_WINDOW // 2 and not stop_requested():
-                horizon = progress + 1 + FANOUT_WINDOW
-                if last_step is not None:
-                    horizon = min(horizon, last_step)
-                if horizon > granted:
-                    self._tick_pub.put(encode_grant(horizon))
-                    granted = horizon
-                    self.result.grants_sent += 1
+            if granted - progress <= FANOUT_WINDOW // 2:
+                granted = self._renew_grant(progress, granted, last_step)
         resume = progress + 1
         if resume > step:
             done_before = reports[progress]
@@ -375,6 +363,20 @@ class Coordinator:
         self._early = {k: list(by_name.items()) for k, by_name in reports.items() if k >= resume}
         self.result.steps = resume
         return resume, blocks, granted
+
+    def _renew_grant(self, done_step: int, granted: int, last_step: int | None) -> int:
+        """Grant FANOUT_WINDOW steps past ``done_step`` (which everyone has done), never past
+        the run's last step nor after a user's stop; the horizon now in force."""
+        if self._stop.is_set():
+            return granted
+        horizon = done_step + 1 + FANOUT_WINDOW
+        if last_step is not None:
+            horizon = min(horizon, last_step)
+        if horizon <= max(granted, done_step + 1):
+            return granted
+        self._tick_pub.put(encode_grant(horizon))
+        self.result.grants_sent += 1
+        return horizon
 
     def _record(self, name: str, data: bytes, latest: dict[str, int], reports: dict) -> bool:
         """Keep a done seen while following checkpoints; whether it answers a REPORT."""
@@ -388,7 +390,7 @@ class Coordinator:
         reports.setdefault(done_step, {})[name] = data
         if done_step > latest[name]:
             latest[name] = done_step
-        return bool(data[1] & DONE_ANSWER)
+        return done_is_answer(data)
 
     def _report_round(self, latest: dict[str, int], reports: dict, wait_s: float,
                       fail_fast: bool) -> list[str]:
@@ -404,12 +406,13 @@ class Coordinator:
         self._poke_at = deadline
         while len(answered) < len(self.expected):
             sample = recv()
-            name = names.get(str(sample.key_expr))
+            key = str(sample.key_expr)
+            name = names.get(key)
             if name is not None:
                 if self._record(name, sample.payload.to_bytes(), latest, reports):
                     answered.add(name)
                 continue
-            if str(sample.key_expr) != wake:
+            if key != wake:
                 continue
             if fail_fast:
                 self._check_health_in_checkpoints(latest, reports)

@@ -179,11 +179,6 @@ def encode_done(
     it started ``step`` (see the module docstring).
     """
     kind = (DONE_FINAL if final else 0) | (DONE_ON_PEERS if on_peers else 0)
-    return _encode_done(kind, step, n_messages, block, final, summary)
-
-
-def _encode_done(kind: int, step: int, n_messages: int, block: bytes, final: bool,
-                 summary: dict | None) -> bytes:
     if not block and not final:  # a step that published nothing: the header is the done
         return _DONE_PACK(VERSION, kind, step, n_messages, 0, 0)
     text = json.dumps(summary or {}, sort_keys=True).encode() if final else b""
