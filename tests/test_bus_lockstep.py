@@ -39,6 +39,22 @@ def test_every_message_arrives_once_in_order_next_step(tmp_path):
     assert len(digests) == 1, "participants saw different message sequences"
 
 
+def test_bus_floor_pair_burns_the_work_it_is_given_and_keeps_the_contract(tmp_path):
+    """The bundled pair behind docs/lift.md's bus-floor figures: work_us really costs time."""
+    out = tmp_path / "run"
+    result = run_cli("run", "bus-floor-pair", "--out", str(out), "--duration", "0.3", "--no-progress",
+                     "--set", "alpha.work_us=2000", "--set", "bravo.work_us=2000")
+    assert result.returncode == 0, result.stderr
+    summary = read_summary(out)
+    assert summary["completed"] is True and summary["steps"] == 30
+    # 2 ms of busy work in a 10 ms step: at most 5x, whatever the bus costs (with no work
+    # the pair runs at ~40x on the project's 2-core VM)
+    assert 0 < summary["rtf"] <= 5.0
+    alpha, bravo = summary["participants"]["alpha"], summary["participants"]["bravo"]
+    assert alpha["received"]["bravo"] == bravo["sent"] and bravo["received"]["alpha"] == alpha["sent"]
+    assert alpha["late"] == bravo["late"] == 0 and alpha["out_of_order"] == bravo["out_of_order"] == 0
+
+
 def _outputs(folder: Path) -> dict[str, bytes]:
     files = {}
     for path in sorted(folder.rglob("*")):
