@@ -24,13 +24,15 @@ from bridge.connection import FAILED_CLOSE_WAIT_S, hub_and_spokes, open_session
 from bridge.coordinator import Coordinator, CoordinatorError, RunResult
 from bridge.runner import RunnerConfig
 from bridge.scenario import Scenario
+from bridge.schemas.clock import RUNNER_SUMMARY_KEY
 from bridge.schemas.keys import RunKeys
 
 log = logging.getLogger(__name__)
 
 # "barrier": how steps were started (ticks or the one-hop barrier) depends on timing and
 # topology, never what they computed
-NONDETERMINISTIC_KEYS = ("wall_time_s", "startup_s", "rtf", "barrier")
+# "cpu": each participant's CPU per step (bridge.runner._cpu_report), measured, not simulated
+NONDETERMINISTIC_KEYS = ("wall_time_s", "startup_s", "rtf", "barrier", "cpu")
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 GRACE_S = 5.0
 
@@ -165,11 +167,15 @@ def _summary(scenario: Scenario, result: RunResult | None, error: str | None, fa
     wall = result.wall_time_s if result else 0.0
     loop = result.loop_wall_s if result else 0.0
     sim = steps * scenario.step_s
-    participants = {}
+    participants, cpu = {}, {}
     for spec in scenario.participants:
         entry = {"module": spec.module}
         if result and spec.name in result.summaries:
-            entry.update(result.summaries[spec.name])
+            own = dict(result.summaries[spec.name])
+            runner = own.pop(RUNNER_SUMMARY_KEY, None)
+            if isinstance(runner, dict) and "cpu" in runner:
+                cpu[spec.name] = runner["cpu"]
+            entry.update(own)
         participants[spec.name] = entry
     return {
         "scenario": scenario.name,
@@ -191,6 +197,7 @@ def _summary(scenario: Scenario, result: RunResult | None, error: str | None, fa
             "dones_received": result.dones_received if result else 0,
         },
         "participants": participants,
+        "cpu": cpu,
         "nondeterministic_keys": list(NONDETERMINISTIC_KEYS),
     }
 

@@ -33,6 +33,7 @@ from bridge.participant import (
 )
 from bridge.schemas.clock import (
     CHECKPOINT_STEPS,
+    RUNNER_SUMMARY_KEY,
     JoinReply,
     JoinRequest,
     SchemaError,
@@ -268,12 +269,24 @@ class _Silence:
             )
 
 
-def _finish(participant, context: ParticipantContext, info: StepInfo, inbox, put) -> None:
+def _finish(participant, context: ParticipantContext, info: StepInfo, inbox, put, cpu: dict) -> None:
     """Answer the stop tick: the summary, the last deferred work, the final done."""
     summary = jsonable(participant.finish(info, inbox))
     context.run_deferred()
     n, block, _ = context.take_outbox()
+    summary[RUNNER_SUMMARY_KEY] = {"cpu": cpu}
     put(encode_done(info.step, n, block, final=True, summary=summary))
+
+
+def _cpu_report(steps: int, step_ns: int, deferred_ns: int) -> dict:
+    """The participant's own CPU per step, us (thread CPU time of this process's main thread).
+
+    ``step_us`` is its ``step`` call, the work on the critical path; ``deferred_us`` what it
+    deferred until after its done (file output). The bus's own work is in neither.
+    """
+    per_step = 1e-3 / steps if steps else 0.0
+    return {"steps": steps, "step_us": round(step_ns * per_step, 1),
+            "deferred_us": round(deferred_ns * per_step, 1)}
 
 
 def _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, mirror) -> None:
@@ -302,10 +315,14 @@ def _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, m
     quiet_info = StepInfo(0, 0, step_us)
     quiet_done = encode_done(0, 0, b"")
     n_ticks = 0  # ticks received
+    cpu = time.thread_time_ns
+    step_ns = deferred_ns = 0  # this thread's CPU in the participant's step, deferred work
     while True:
         raw = recv().payload.to_bytes()
         if raw == quiet_tick:
+            t0 = cpu()
             step_participant(quiet_info, [])
+            step_ns += cpu() - t0
         elif not raw:  # the poker: only check the clock
             silence.check(n_ticks, expected)
             continue
@@ -324,16 +341,20 @@ def _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, m
                 continue
             info = StepInfo(step, t_us, step_us)
             if kind == stop_kind:
-                _finish(participant, context, info, inbox, put)
+                _finish(participant, context, info, inbox, put, _cpu_report(expected, step_ns, deferred_ns))
                 return
+            t0 = cpu()
             step_participant(info, inbox)
+            step_ns += cpu() - t0
         n, block, outbox = take_outbox()
         last_done = encode_done(expected, n, block) if n else quiet_done
         put(last_done)
         n_ticks += 1
         if outbox and mirror is not None:
             mirror.put(outbox)
+        t0 = cpu()
         run_deferred()  # the participant's file output, off the critical path
+        deferred_ns += cpu() - t0
         expected += 1
         quiet_tick = encode_tick(expected, expected * step_us, step_kind, [])
         quiet_info = StepInfo(expected, expected * step_us, step_us)
@@ -399,12 +420,16 @@ def _follow_fanout(config, keys, participant, context, inbox_filter, clock, done
     prior_done: bytes | None = None  # of step expected - 2
     silence = _Silence(config, "tick or done")
     n_seen = 0  # clock messages received
+    cpu = time.thread_time_ns
+    step_ns = deferred_ns = 0  # this thread's CPU in the participant's step, deferred work
 
     def run_step(info: StepInfo, inbox: list, on_peers: bool) -> None:
         """Compute one step, send its done; the dones and blocks move on by one step."""
-        nonlocal expected, before, current, own, last_done, prior_done
+        nonlocal expected, before, current, own, last_done, prior_done, step_ns, deferred_ns
         step = info.step
+        t0 = cpu()
         step_participant(info, inbox)
+        step_ns += cpu() - t0
         n, block, outbox = take_outbox()
         done = encode_done(step, n, block, on_peers=on_peers)
         if tell_peers is not None:
@@ -413,7 +438,9 @@ def _follow_fanout(config, keys, participant, context, inbox_filter, clock, done
             report(done)
         if outbox and mirror is not None:
             mirror.put(outbox)
+        t0 = cpu()
         run_deferred()  # the participant's file output, off the critical path
+        deferred_ns += cpu() - t0
         prior_done, last_done, own = last_done, done, (n, block)
         expected = step + 1
         before, current = current, {}
@@ -463,7 +490,7 @@ def _follow_fanout(config, keys, participant, context, inbox_filter, clock, done
                 on_peers = expected > 0 and len(before) == n_peers
                 info = StepInfo(step, t_us, step_us)
                 if kind == stop_kind:
-                    _finish(participant, context, info, inbox, report)
+                    _finish(participant, context, info, inbox, report, _cpu_report(expected, step_ns, deferred_ns))
                     return
                 run_step(info, inbox, on_peers)
             elif step > expected:

@@ -53,6 +53,12 @@ def test_bus_floor_pair_burns_the_work_it_is_given_and_keeps_the_contract(tmp_pa
     alpha, bravo = summary["participants"]["alpha"], summary["participants"]["bravo"]
     assert alpha["received"]["bravo"] == bravo["sent"] and bravo["received"]["alpha"] == alpha["sent"]
     assert alpha["late"] == bravo["late"] == 0 and alpha["out_of_order"] == bravo["out_of_order"] == 0
+    # summary.json's cpu: the runner's thread-CPU measure of each participant's step sees
+    # the 2 ms busy loop (less only if the host preempts the loop), and nothing deferred
+    for name in ("alpha", "bravo"):
+        cpu = summary["cpu"][name]
+        assert cpu["steps"] == 30 and 1000 <= cpu["step_us"] <= 10_000 and cpu["deferred_us"] < 1000, cpu
+    assert "cpu" in summary["nondeterministic_keys"]
 
 
 def _outputs(folder: Path) -> dict[str, bytes]:
@@ -92,7 +98,8 @@ def test_same_seed_same_bytes_under_cpu_load(tmp_path):
         if name == "summary.json":
             assert _deterministic_summary(first[name]) == _deterministic_summary(second[name])
             # and the deterministic part is byte-for-byte the same text
-            varying = ("wall_time_s", "startup_s", "rtf", "barrier", "ticks_sent", "grants_sent", "mode")
+            varying = ("wall_time_s", "startup_s", "rtf", "barrier", "ticks_sent", "grants_sent", "mode",
+                       "step_us", "deferred_us")  # the last two: "cpu", measured CPU per step
             strip = lambda b: b"\n".join(l for l in b.splitlines() if not any(
                 f'"{k}":' in l.decode() for k in varying))
             assert strip(first[name]) == strip(second[name])

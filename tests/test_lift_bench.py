@@ -22,6 +22,13 @@ def test_bench_missions_reports_the_bus_beside_both_baselines():
         assert len(lift[key]) == 2 and all(rtf > 0.5 for rtf in lift[key]), lift
     assert lift["rtf"] == pytest.approx(sum(lift["rtf_runs"]) / 2)  # median of two
     assert lift["bus_over_in_process"] == pytest.approx(lift["rtf"] / lift["baseline_in_process_rtf"], rel=1e-2)
+    # the equal-work pair burns what each lift participant's step cost in the bus run
+    assert set(lift["participants_step_cpu_us"]) == {"lift", "quad1"}
+    assert all(50 < us < 10_000 for us in lift["participants_step_cpu_us"].values()), lift
+    assert len(lift["baseline_equal_work_pair_runs"]) == 2
+    assert all(rtf > 0.5 for rtf in lift["baseline_equal_work_pair_runs"]), lift
+    assert lift["bus_over_equal_work_pair"] == pytest.approx(
+        lift["rtf"] / lift["baseline_equal_work_pair_rtf"], rel=1e-2)
 
 
 def test_bench_missions_refuses_zero_repeats():

@@ -2,11 +2,15 @@
 
 ``run_bench()`` runs the bundled ``lift`` scenario as real processes over zenoh (the
 ``skyground run`` command, in a temporary folder) and, in the same call and alternated
-with it, two baselines: the same scenario on the tick path (``bus.barrier = "tick"``, the
-protocol without the one-hop barrier, docs/bus.md) and the identical closed loop in one
-process without the bus (:mod:`mission.lift.harness`). Each is measured ``repeats`` times;
-the medians are reported with every sample, since on a shared two-core VM run-to-run
-scatter is +-20 %. Figures, not assertions: ``python -m mission.lift.bench`` prints them.
+with it, three baselines: the same scenario on the tick path (``bus.barrier = "tick"``, the
+protocol without the one-hop barrier, docs/bus.md); the identical closed loop in one
+process without the bus (:mod:`mission.lift.harness`); and the bundled ``bus-floor-pair``
+with each of its two participants burning, as a busy loop, the CPU per step that the
+corresponding ``lift`` participant's step took in the bus run just before (``cpu`` of its
+summary.json): the rtf the bus gives any pair of participants of lift's per-step cost.
+Each is measured ``repeats`` times; the medians are reported with every sample, since on
+a shared two-core VM run-to-run scatter is +-20 %. Figures, not assertions:
+``python -m mission.lift.bench`` prints them.
 """
 
 from __future__ import annotations
@@ -23,13 +27,18 @@ from pathlib import Path
 from mission.lift.harness import HarnessSetup, run_closed_loop
 
 
-def _bus_run(scenario: str, sim_s: float, barrier: str) -> tuple[dict, float]:
+PAIR_SCENARIO = "bus-floor-pair"
+PAIR_NAMES = ("alpha", "bravo")
+
+
+def _bus_run(scenario: str, sim_s: float, barrier: str, *overrides: str) -> tuple[dict, float]:
     """One ``skyground run``; its summary and the command's wall time."""
+    sets = [arg for value in (f"bus.barrier={barrier}", *overrides) for arg in ("--set", value)]
     with tempfile.TemporaryDirectory(prefix="skyground-bench-") as tmp:
         out = Path(tmp) / "run"
         start = time.perf_counter()
         result = subprocess.run([sys.executable, "-m", "bridge", "run", scenario, "--out", str(out),
-                                 "--duration", str(sim_s), "--no-progress", "--set", f"bus.barrier={barrier}"],
+                                 "--duration", str(sim_s), "--no-progress", *sets],
                                 capture_output=True, text=True, timeout=600)
         wall = time.perf_counter() - start
         if result.returncode != 0:
@@ -40,7 +49,9 @@ def _bus_run(scenario: str, sim_s: float, barrier: str) -> tuple[dict, float]:
 def run_bench(scenario: str = "lift", experiment: str = "exp1", sim_s: float = 21.0,
               repeats: int = 3) -> dict:
     """Measure ``scenario`` on the bus and both baselines ``repeats`` times; the figures."""
-    bus, tick, local, startup, command = [], [], [], [], []
+    bus, tick, local, pair, startup, command = [], [], [], [], [], []
+    step_cpu: dict[str, list[float]] = {}
+    deferred_cpu: dict[str, list[float]] = {}
     mode = "tick"
     for _ in range(repeats):
         summary, wall = _bus_run(scenario, sim_s, "auto")
@@ -48,6 +59,14 @@ def run_bench(scenario: str = "lift", experiment: str = "exp1", sim_s: float = 2
         startup.append(float(summary.get("startup_s", 0.0)))
         command.append(wall)
         mode = summary.get("barrier", {}).get("mode", "tick")
+        cpu = summary["cpu"]
+        for name, figures in cpu.items():
+            step_cpu.setdefault(name, []).append(figures["step_us"])
+            deferred_cpu.setdefault(name, []).append(figures["deferred_us"])
+        work = [round(cpu[name]["step_us"]) for name in sorted(cpu)]
+        if len(work) == len(PAIR_NAMES):
+            sets = (f"{who}.work_us={us}" for who, us in zip(PAIR_NAMES, work))
+            pair.append(float(_bus_run(PAIR_SCENARIO, sim_s, "auto", *sets)[0]["rtf"]))
         tick.append(float(_bus_run(scenario, sim_s, "tick")[0]["rtf"]))
         start = time.perf_counter()
         run_closed_loop(experiment, HarnessSetup(duration_s=sim_s))
@@ -66,6 +85,11 @@ def run_bench(scenario: str = "lift", experiment: str = "exp1", sim_s: float = 2
         "baseline_in_process_rtf": rtf_local,
         "baseline_in_process_runs": local,
         "bus_over_in_process": round(rtf / rtf_local, 3),
+        "participants_step_cpu_us": {name: statistics.median(v) for name, v in step_cpu.items()},
+        "participants_deferred_cpu_us": {name: statistics.median(v) for name, v in deferred_cpu.items()},
+        "baseline_equal_work_pair_rtf": statistics.median(pair) if pair else None,
+        "baseline_equal_work_pair_runs": pair,
+        "bus_over_equal_work_pair": round(rtf / statistics.median(pair), 3) if pair else None,
         "repeats": repeats,
         "cpus": os.cpu_count(),
         "load_average_1min": round(os.getloadavg()[0], 2),
