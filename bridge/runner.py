@@ -271,7 +271,9 @@ class _Silence:
 
 def _finish(participant, context: ParticipantContext, info: StepInfo, inbox, put, cpu: dict) -> None:
     """Answer the stop tick: the summary, the last deferred work, the final done."""
-    summary = jsonable(participant.finish(info, inbox))
+    summary = jsonable(participant.finish(info, inbox)) or {}
+    if not isinstance(summary, dict):
+        raise RunAborted(f"finish() returned a {type(summary).__name__}, not a dict for summary.json")
     context.run_deferred()
     n, block, _ = context.take_outbox()
     summary[RUNNER_SUMMARY_KEY] = {"cpu": cpu}

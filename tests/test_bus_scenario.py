@@ -1,10 +1,12 @@
 """Scenario files: validation errors are one clear line and exit code 2."""
 
+import os
+
 import pytest
 
 from bridge import scenario as scenarios
 from bridge.scenario import ScenarioError
-from conftest import run_cli
+from conftest import read_summary, run_cli
 
 GOOD = """
 seed = 3
@@ -98,3 +100,49 @@ def test_bad_participant_parameters_exit_2_naming_participant(tmp_path):
     assert result.returncode == 2
     assert "participant 'a'" in result.stderr and "burst must be >= 1" in result.stderr
     assert (tmp_path / "out" / "summary.json").exists()
+
+
+FINISHING = """
+class Quiet:
+    publishes = ()
+    subscribes = ()
+
+    def __init__(self, context):
+        pass
+
+    def step(self, info, inbox):
+        pass
+
+    def finish(self, info, inbox):
+        return RESULT
+
+    def close(self):
+        pass
+
+
+def create(context):
+    return Quiet(context)
+"""
+
+
+def _run_finishing(tmp_path, result_expr):
+    (tmp_path / "finishing.py").write_text(FINISHING.replace("RESULT", result_expr))
+    path = write(tmp_path, GOOD.replace("mission.pingpong", "finishing").replace("params = { burst = 2 }", ""))
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, (str(tmp_path), os.environ.get("PYTHONPATH"))))}
+    out = tmp_path / "out"
+    return run_cli("run", str(path), "--out", str(out), "--no-progress", timeout=60, env=env), out
+
+
+def test_a_participant_without_a_summary_still_gets_its_cpu_figures(tmp_path):
+    result, out = _run_finishing(tmp_path, "None")
+    assert result.returncode == 0, result.stderr
+    summary = read_summary(out)
+    assert summary["participants"]["a"] == {"module": "finishing"}
+    assert summary["cpu"]["a"]["steps"] == summary["steps"] == 100
+
+
+def test_a_summary_that_is_not_a_dict_fails_the_run_naming_the_participant(tmp_path):
+    result, out = _run_finishing(tmp_path, "[1, 2]")
+    assert result.returncode != 0
+    assert "a" in result.stderr and "finish() returned a list" in result.stderr, result.stderr
+    assert read_summary(out)["completed"] is False
