@@ -57,12 +57,13 @@ class TickKind(IntEnum):
 
 
 DONE_FINAL = 1  # done kind bit: the answer to the stop tick, with a summary
-# key of a final done's summary under which the runner (not the participant) reports what it
-# measured, e.g. the participant's CPU per step; summary.json lists it apart ("cpu")
-RUNNER_SUMMARY_KEY = "__runner__"
 DONE_ON_PEERS = 2  # done kind bit: the sender held every other done of the step before
 DONE_ANSWER = 4  # done kind bit: the sender's newest done, sent again for a REPORT tick
 _DONE_KINDS = DONE_FINAL | DONE_ON_PEERS | DONE_ANSWER
+# key of a final done's summary under which the runner (not the participant) reports what it
+# measured, e.g. the participant's CPU per step; summary.json lists it apart ("cpu")
+RUNNER_SUMMARY_KEY = "__runner__"
+
 # Under a granted horizon a participant with peers sends the coordinator every
 # CHECKPOINT_STEPS-th done (and the one before the horizon), the peers every done.
 CHECKPOINT_STEPS = 8

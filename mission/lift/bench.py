@@ -48,7 +48,7 @@ def _bus_run(scenario: str, sim_s: float, barrier: str, *overrides: str) -> tupl
 
 def run_bench(scenario: str = "lift", experiment: str = "exp1", sim_s: float = 21.0,
               repeats: int = 3) -> dict:
-    """Measure ``scenario`` on the bus and both baselines ``repeats`` times; the figures."""
+    """Measure ``scenario`` on the bus and the three baselines ``repeats`` times; the figures."""
     bus, tick, local, pair, startup, command = [], [], [], [], [], []
     step_cpu: dict[str, list[float]] = {}
     deferred_cpu: dict[str, list[float]] = {}
