@@ -24,7 +24,7 @@ from bridge.connection import FAILED_CLOSE_WAIT_S, hub_and_spokes, open_session
 from bridge.coordinator import Coordinator, CoordinatorError, RunResult
 from bridge.runner import RunnerConfig
 from bridge.scenario import Scenario
-from bridge.schemas.clock import RUNNER_SUMMARY_KEY
+from bridge.summary import build_summary, write_summary
 from bridge.schemas.keys import RunKeys
 
 log = logging.getLogger(__name__)
@@ -32,7 +32,6 @@ log = logging.getLogger(__name__)
 # "barrier": how steps were started (ticks or the one-hop barrier) depends on timing and
 # topology, never what they computed
 # "cpu": each participant's CPU per step (bridge.runner._cpu_report), measured, not simulated
-NONDETERMINISTIC_KEYS = ("wall_time_s", "startup_s", "rtf", "barrier", "cpu")
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 GRACE_S = 5.0
 
@@ -163,49 +162,23 @@ class ProgressBar:
 
 
 def _summary(scenario: Scenario, result: RunResult | None, error: str | None, fanout: bool) -> dict:
-    steps = result.steps if result else 0
-    wall = result.wall_time_s if result else 0.0
-    loop = result.loop_wall_s if result else 0.0
-    sim = steps * scenario.step_s
-    participants, cpu = {}, {}
-    for spec in scenario.participants:
-        entry = {"module": spec.module}
-        if result and spec.name in result.summaries:
-            own = dict(result.summaries[spec.name])
-            runner = own.pop(RUNNER_SUMMARY_KEY, None)
-            if isinstance(runner, dict) and "cpu" in runner:
-                cpu[spec.name] = runner["cpu"]
-            entry.update(own)
-        participants[spec.name] = entry
-    return {
-        "scenario": scenario.name,
-        "seed": scenario.seed,
-        "step_s": scenario.step_s,
-        "steps": steps,
-        "sim_time_s": round(sim, 9),
-        "wall_time_s": round(wall, 3),
-        "startup_s": round(wall - loop, 3),
-        "rtf": round(sim / loop, 2) if loop > 0 else 0.0,
-        "completed": error is None,
-        "error": error,
-        "stopped_by_user": bool(result and result.stopped_by_user),
-        "barrier": {
-            "mode": "one-hop" if fanout else "tick",
-            "ticks_sent": result.ticks_sent if result else 0,
-            "grants_sent": result.grants_sent if result else 0,
-            "report_requests": result.report_requests if result else 0,
-            "dones_received": result.dones_received if result else 0,
-        },
-        "participants": participants,
-        "cpu": cpu,
-        "nondeterministic_keys": list(NONDETERMINISTIC_KEYS),
+    barrier = {
+        "mode": "one-hop" if fanout else "tick",
+        "ticks_sent": result.ticks_sent if result else 0,
+        "grants_sent": result.grants_sent if result else 0,
+        "report_requests": result.report_requests if result else 0,
+        "dones_received": result.dones_received if result else 0,
     }
-
-
-def write_summary(out_dir: Path, summary: dict) -> None:
-    tmp = out_dir / "summary.json.tmp"
-    tmp.write_text(json.dumps(summary, indent=2, sort_keys=True, allow_nan=False) + "\n")
-    tmp.replace(out_dir / "summary.json")
+    return build_summary(
+        scenario,
+        steps=result.steps if result else 0,
+        wall_s=result.wall_time_s if result else 0.0,
+        loop_s=result.loop_wall_s if result else 0.0,
+        summaries=result.summaries if result else {},
+        error=error,
+        stopped_by_user=bool(result and result.stopped_by_user),
+        barrier=barrier,
+    )
 
 
 def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:

@@ -1,27 +1,35 @@
 """Participant SDK: what a vehicle, channel or mission process is written against.
 
-A participant module defines ``create(context) -> Participant``. The SDK joins the bus,
-then for every tick delivers the messages of the previous step that match the
-participant's subscriptions, calls :meth:`Participant.step`, and hands everything it
-published to the coordinator with its "done". The participant never sees zenoh.
+A participant module declares its parameters (``Params``, a frozen dataclass of
+:func:`bridge.params.param` fields) and defines ``create(context) -> Participant``. The
+participant declares the keys it publishes and the key patterns it subscribes to, each
+with the decoder of its schema. The SDK parses and validates the parameters before step 0
+(``context.params`` is the parsed ``Params``), joins the bus, and for every tick hands
+:meth:`Participant.step` an :class:`bridge.inbox.Inbox` of the previous step's messages,
+decoded and routed by pattern; everything published goes to the others with the "done".
+The participant never sees zenoh, never parses a key or a parameter.
 
 Example
 -------
+>>> from dataclasses import dataclass
+>>> from bridge.params import param
+>>> @dataclass(frozen=True)
+... class Params:
+...     greeting: str = param("hi", doc="what to say")
 >>> class Echo:
 ...     publishes = ("echo/{name}",)
-...     subscribes = ("echo/*",)
+...     subscribes = {"echo/*": bytes.decode}
 ...     def __init__(self, context): self.context = context
 ...     def step(self, info, inbox):
-...         self.context.publish(f"echo/{self.context.name}", b"hi")
-...     def finish(self, info, inbox): return {"seen": 0}
-...     def close(self): pass
+...         heard = inbox.values("echo/*")
+...         self.context.publish(f"echo/{self.context.name}", self.context.params.greeting.encode())
 """
 
 from __future__ import annotations
 
 import hashlib
 import logging
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple, Protocol
@@ -29,6 +37,8 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 import zenoh
 
+from bridge.inbox import Decoder, Inbox, Router, subscriptions_of
+from bridge.params import params_class, parse_params
 from bridge.schemas.clock import Message, encode_messages
 from bridge.schemas.keys import validate_relative_key
 
@@ -74,17 +84,21 @@ class StepInfo(NamedTuple):
 class Participant(Protocol):
     """The role every lockstep participant plays.
 
-    ``publishes`` and ``subscribes`` are key expressions relative to the run prefix;
-    ``{name}`` is replaced by the participant's name. They are declared once, at join.
+    ``publishes`` (keys) and ``subscribes`` (key patterns mapped to decoders, or a plain
+    sequence of patterns for raw payloads) are relative to the run prefix; ``{name}`` is
+    replaced by the participant's name. They are declared once, at join.
+
+    ``finish`` and ``close`` are optional: without ``finish`` the summary is empty, without
+    ``close`` there is nothing to release.
     """
 
     publishes: Sequence[str]
-    subscribes: Sequence[str]
+    subscribes: Sequence[str] | Mapping[str, Decoder]
 
-    def step(self, info: StepInfo, inbox: Sequence[Message]) -> None:
+    def step(self, info: StepInfo, inbox: Inbox) -> None:
         """Compute one step from the messages of the previous one; publish through the context."""
 
-    def finish(self, info: StepInfo, inbox: Sequence[Message]) -> dict:
+    def finish(self, info: StepInfo, inbox: Inbox) -> dict:
         """Take the messages of the last step and return this participant's summary.
 
         ``info.step`` is the number of steps that were run (the stop tick's step).
@@ -98,6 +112,10 @@ class PublishError(RuntimeError):
     """Publishing on a key the participant did not declare."""
 
 
+class SummaryError(TypeError):
+    """``finish`` returned something that is not a summary table."""
+
+
 @dataclass
 class ParticipantContext:
     """What the SDK gives a participant: identity, parameters, randomness, outputs, publishing.
@@ -106,8 +124,8 @@ class ParticipantContext:
     ----------
     name : str
         Participant name.
-    params : dict
-        Its parameters from the scenario.
+    params : Params dataclass
+        Its parameters from the scenario, parsed into the module's ``Params``.
     seed : int
         Scenario seed.
     step_us : int
@@ -121,7 +139,7 @@ class ParticipantContext:
     """
 
     name: str
-    params: dict
+    params: Any
     seed: int
     step_us: int
     out_dir: Path
@@ -193,25 +211,6 @@ def expand_keys(patterns: Sequence[str], name: str) -> tuple[str, ...]:
     return tuple(out)
 
 
-class InboxFilter:
-    """Selects the messages matching a participant's subscriptions (cached per key)."""
-
-    def __init__(self, subscribes: Sequence[str]) -> None:
-        self._exprs = tuple(zenoh.KeyExpr(s) for s in subscribes)
-        self._cache: dict[str, bool] = {}
-
-    def matches(self, key: str) -> bool:
-        hit = self._cache.get(key)
-        if hit is None:
-            expr = zenoh.KeyExpr(key)
-            hit = any(sub.intersects(expr) for sub in self._exprs)
-            self._cache[key] = hit
-        return hit
-
-    def select(self, messages: Sequence[Message]) -> list[Message]:
-        return [m for m in messages if self.matches(m.key)]
-
-
 def jsonable(value: Any) -> Any:
     """Convert numpy scalars/arrays inside a summary to plain JSON types."""
     if isinstance(value, dict):
@@ -225,17 +224,69 @@ def jsonable(value: Any) -> Any:
     return value
 
 
-def in_process(
-    module, name: str, params: dict, out_dir: Path, step_us: int = 10_000, seed: int = 0
-) -> tuple[ParticipantContext, Participant]:
-    """A participant of ``module`` and its context, set up as the runner does, without a bus.
+def create_context(module: Any, name: str, raw_params: Mapping[str, Any], *, seed: int, step_us: int,
+                   out_dir: Path, scenario: str = "", participants: tuple[str, ...] = ()
+                   ) -> ParticipantContext:
+    """The context of participant ``name`` of ``module``, its parameters parsed as declared.
 
-    For tests and in-process benchmark baselines: call ``participant.step`` directly, read
-    ``context.take_outbox()`` and call ``context.run_deferred()`` as the runner does.
+    Raises
+    ------
+    ParamError
+        When ``raw_params`` does not fit the module's ``Params`` (bridge.params).
     """
-    context = ParticipantContext(name=name, params=params, seed=seed, step_us=step_us,
-                                 out_dir=Path(out_dir))
-    participant = module.create(context)
-    context.declare_publishes(expand_keys(participant.publishes, name))
-    return context, participant
+    params = parse_params(params_class(module), raw_params)
+    return ParticipantContext(name=name, params=params, seed=seed, step_us=step_us,
+                              out_dir=Path(out_dir), scenario=scenario,
+                              scenario_participants=tuple(participants))
 
+
+class Mounted:
+    """A participant as the SDK drives it: created, its keys declared, its inbox routed.
+
+    The runner (multi-process bus) and :class:`bridge.local_bus.LocalBus` (in-process) both
+    drive participants through this, so both apply the same declaration and routing rules.
+    """
+
+    def __init__(self, module: Any, context: ParticipantContext) -> None:
+        self.context = context
+        self.participant = module.create(context)
+        self.publishes = expand_keys(self.participant.publishes, context.name)
+        subscriptions = subscriptions_of(self.participant.subscribes)
+        self.subscribes = expand_keys(tuple(subscriptions), context.name)
+        self.router = Router(dict(zip(self.subscribes, subscriptions.values(), strict=True)))
+        context.declare_publishes(self.publishes)
+
+    @property
+    def name(self) -> str:
+        return self.context.name
+
+    def step(self, info: StepInfo, messages: Sequence[Message]) -> None:
+        """Route the previous step's ``messages`` and compute one step."""
+        self.participant.step(info, self.router.inbox(messages))
+
+    def finish(self, info: StepInfo, messages: Sequence[Message]) -> dict:
+        """The participant's summary (``{}`` without a ``finish``), JSON-ready."""
+        finish = getattr(self.participant, "finish", None)
+        summary = jsonable(finish(info, self.router.inbox(messages))) if finish else None
+        if summary is None:
+            return {}
+        if not isinstance(summary, dict):
+            raise SummaryError(f"finish() returned a {type(summary).__name__}, not a dict for summary.json")
+        return summary
+
+    def close(self) -> None:
+        close = getattr(self.participant, "close", None)
+        if close is not None:
+            close()
+
+
+def in_process(module, name: str, params: Mapping[str, Any], out_dir: Path, step_us: int = 10_000,
+               seed: int = 0) -> Mounted:
+    """One participant of ``module`` set up as the runner sets it up, without a bus.
+
+    For unit tests of one participant: call ``mounted.step(info, messages)``, read
+    ``mounted.context.take_outbox()`` and call ``mounted.context.run_deferred()`` as the
+    runner does. Several participants together: :class:`bridge.local_bus.LocalBus`.
+    """
+    context = create_context(module, name, params, seed=seed, step_us=step_us, out_dir=Path(out_dir))
+    return Mounted(module, context)

@@ -24,13 +24,8 @@ from pathlib import Path
 import zenoh
 
 from bridge.connection import ConnectionOptions, direct, open_session
-from bridge.participant import (
-    InboxFilter,
-    ParticipantContext,
-    StepInfo,
-    expand_keys,
-    jsonable,
-)
+from bridge.params import ParamError
+from bridge.participant import Mounted, ParticipantContext, StepInfo, SummaryError, create_context
 from bridge.schemas.clock import (
     CHECKPOINT_STEPS,
     RUNNER_SUMMARY_KEY,
@@ -167,25 +162,19 @@ def run(config: RunnerConfig) -> int:
     """Take part in a run until the stop tick; return the exit code."""
     keys = RunKeys(config.run_id)
     module = importlib.import_module(config.module)
-    context = ParticipantContext(
-        name=config.name,
-        params=config.params,
-        seed=config.seed,
-        step_us=config.step_us,
-        out_dir=Path(config.out_dir),
-        scenario=config.scenario,
-        scenario_participants=config.participants,
-    )
+    try:
+        context = create_context(module, config.name, config.params, seed=config.seed,
+                                 step_us=config.step_us, out_dir=Path(config.out_dir),
+                                 scenario=config.scenario, participants=config.participants)
+    except ParamError as exc:
+        raise BadParameters(f"parameter {exc}") from exc
     with open_session(ConnectionOptions.from_json(config.connection)) as session:
         try:
-            participant = module.create(context)
+            participant = Mounted(module, context)
         except (ValueError, TypeError, KeyError, OSError) as exc:
             raise BadParameters(f"cannot start with these parameters: {exc}") from exc
         try:
-            publishes = expand_keys(participant.publishes, config.name)
-            subscribes = expand_keys(participant.subscribes, config.name)
-            context.declare_publishes(publishes)
-            inbox_filter = InboxFilter(subscribes)
+            publishes, subscribes = participant.publishes, participant.subscribes
             _token = session.liveliness().declare_token(keys.alive(config.name))
             # ticks are read from zenoh's FIFO in this thread; a poker wakes it every
             # POKE_S with an empty session-local sample so timeouts and SIGTERM still work
@@ -207,10 +196,9 @@ def run(config: RunnerConfig) -> int:
             _join(session, keys, request, config.join_timeout_s)
             try:
                 if fanout:
-                    _follow_fanout(config, keys, participant, context, inbox_filter, ticks, done_pub, peer_pub,
-                                   mirror)
+                    _follow_fanout(config, keys, participant, context, ticks, done_pub, peer_pub, mirror)
                 else:
-                    _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, mirror)
+                    _follow_ticks(config, participant, context, ticks, done_pub, mirror)
             finally:
                 poker.stop()
         finally:
@@ -271,9 +259,10 @@ class _Silence:
 
 def _finish(participant, context: ParticipantContext, info: StepInfo, inbox, put, cpu: dict) -> None:
     """Answer the stop tick: the summary, the last deferred work, the final done."""
-    summary = jsonable(participant.finish(info, inbox)) or {}
-    if not isinstance(summary, dict):
-        raise RunAborted(f"finish() returned a {type(summary).__name__}, not a dict for summary.json")
+    try:
+        summary = participant.finish(info, inbox)
+    except SummaryError as exc:
+        raise RunAborted(str(exc)) from exc
     context.run_deferred()
     n, block, _ = context.take_outbox()
     summary[RUNNER_SUMMARY_KEY] = {"cpu": cpu}
@@ -291,7 +280,7 @@ def _cpu_report(steps: int, step_ns: int, deferred_ns: int) -> dict:
             "deferred_us": round(deferred_ns * per_step, 1)}
 
 
-def _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, mirror) -> None:
+def _follow_ticks(config, participant, context, ticks, done_pub, mirror) -> None:
     """Answer every tick with a done until the stop tick.
 
     This loop runs once per step in every participant, and on two shared cores every
@@ -331,7 +320,7 @@ def _follow_ticks(config, participant, context, inbox_filter, ticks, done_pub, m
         else:
             try:
                 step, t_us, kind, blocks = decode_tick(raw)
-                inbox = inbox_filter.select(block_messages(blocks)) if blocks else []
+                inbox = block_messages(blocks) if blocks else []
             except SchemaError as exc:
                 raise RunAborted(f"bad tick: {exc}") from exc
             if step != expected:
@@ -378,7 +367,7 @@ def _test_deafness(me: str) -> tuple[str | None, int]:
     return peer, int(step)
 
 
-def _follow_fanout(config, keys, participant, context, inbox_filter, clock, done_pub, peer_pub, mirror) -> None:
+def _follow_fanout(config, keys, participant, context, clock, done_pub, peer_pub, mirror) -> None:
     """Take part under the one-hop barrier until the stop tick (docs/bus.md).
 
     Reads ticks and the other participants' dones from one FIFO. Step ``k`` starts on
@@ -407,7 +396,6 @@ def _follow_fanout(config, keys, participant, context, inbox_filter, clock, done
     step_participant = participant.step
     take_outbox = context.take_outbox
     run_deferred = context.run_deferred
-    select = inbox_filter.select
     stop_kind, grant_kind, report_kind = TickKind.STOP, TickKind.GRANT, TickKind.REPORT
     every = CHECKPOINT_STEPS
 
@@ -474,7 +462,7 @@ def _follow_fanout(config, keys, participant, context, inbox_filter, clock, done
             try:
                 step, t_us, kind, blocks = decode_tick(raw)
                 if step == expected and kind in (TickKind.STEP, stop_kind):
-                    inbox = select(block_messages(blocks)) if blocks else []
+                    inbox = block_messages(blocks) if blocks else []
             except SchemaError as exc:
                 raise RunAborted(f"bad tick: {exc}") from exc
             if kind == grant_kind:
@@ -509,7 +497,7 @@ def _follow_fanout(config, keys, participant, context, inbox_filter, clock, done
             before[me] = own
             blocks = [(name, *before[name]) for name in names if before[name][0]]
             try:
-                inbox = select(block_messages(blocks)) if blocks else []
+                inbox = block_messages(blocks) if blocks else []
             except SchemaError as exc:
                 raise RunAborted(f"bad message block in a done: {exc}") from exc
             run_step(StepInfo(expected, expected * step_us, step_us), inbox, True)

@@ -22,8 +22,10 @@ A scenario is a TOML file::
     [participants.params]
     rate = 3
 
-Every mistake (unknown key, wrong type, unknown module) is reported as one
-:class:`ScenarioError` naming the file and the field.
+Every mistake (unknown key, wrong type, unknown module, a parameter the participant does
+not declare or an out-of-range value, a reference to a vehicle that is not there) is
+reported as one :class:`ScenarioError` naming the file, the TOML path and the nearest valid
+key, before anything runs.
 """
 
 from __future__ import annotations
@@ -36,6 +38,8 @@ import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
+
+from bridge.params import ParamError, check_references, nearest, params_class, parse_params
 
 NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-")
 BUNDLED_PACKAGE = "mission.scenarios"
@@ -56,7 +60,7 @@ class ParticipantSpec:
     module : str
         Importable module defining ``create(context)``.
     params : dict
-        Free-form parameters handed to ``create``.
+        Its parameters as written; checked against the module's declared ``Params``.
     external : bool
         Started outside the launcher (another host); the launcher only waits for it.
     """
@@ -139,12 +143,12 @@ def _check_table(source: str, where: str, table: dict, schema: dict) -> dict:
     for key, value in table.items():
         path = f"{where}.{key}" if where else key
         if key not in schema:
-            raise ScenarioError(f"{source}: {path}: unknown key (allowed: {', '.join(schema)})")
+            raise ScenarioError(f"{source}: {path}: unknown key{nearest(key, schema)}")
         out[key] = _check_type(source, path, value, schema[key])
     return out
 
 
-def _check_module(source: str, where: str, module: str) -> None:
+def _check_module(source: str, where: str, module: str) -> Any:
     try:
         spec = importlib.util.find_spec(module)
     except (ImportError, ValueError) as exc:
@@ -157,6 +161,32 @@ def _check_module(source: str, where: str, module: str) -> None:
         raise ScenarioError(f"{source}: {where}: importing {module!r} failed: {exc}") from exc
     if not callable(getattr(loaded, "create", None)):
         raise ScenarioError(f"{source}: {where}: module {module!r} defines no create(context)")
+    return loaded
+
+
+def check_parameters(scenario: Scenario) -> dict[str, Any]:
+    """Parse every participant's parameters as its module declares them, then check the
+    references between participants; return the parsed ``Params`` by participant name.
+
+    Raises
+    ------
+    ScenarioError
+        ``<file>: participants[i].params.<key> (participant '<name>'): <reason>``.
+    """
+    parsed = {}
+    for index, spec in enumerate(scenario.participants):
+        module = _check_module(scenario.source, f"participants[{index}].module", spec.module)
+        try:
+            parsed[spec.name] = parse_params(params_class(module), spec.params)
+        except ParamError as exc:
+            raise ScenarioError(
+                f"{scenario.source}: participants[{index}].{exc.path} (participant {spec.name!r}): {exc.reason}"
+            ) from None
+    index_of = {spec.name: i for i, spec in enumerate(scenario.participants)}
+    for name, path, reason in check_references(parsed):
+        raise ScenarioError(
+            f"{scenario.source}: participants[{index_of[name]}].{path} (participant {name!r}): {reason}")
+    return parsed
 
 
 def parse_scenario(data: dict, source: str, default_name: str) -> Scenario:
@@ -220,6 +250,7 @@ def check_values(scenario: Scenario) -> Scenario:
         raise ScenarioError(f"{src}: seed: must be >= 0")
     if scenario.barrier not in BARRIERS:
         raise ScenarioError(f"{src}: bus.barrier: must be one of {', '.join(BARRIERS)}, got {scenario.barrier!r}")
+    check_parameters(scenario)
     return scenario
 
 

@@ -1,0 +1,65 @@
+"""``summary.json``: what a run reports, the same for the multi-process and in-process bus."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from pathlib import Path
+
+from bridge.scenario import Scenario
+from bridge.schemas.clock import RUNNER_SUMMARY_KEY
+
+# keys of summary.json that depend on the machine, not on the scenario and seed
+NONDETERMINISTIC_KEYS = ("wall_time_s", "startup_s", "rtf", "barrier", "cpu")
+
+
+def build_summary(scenario: Scenario, *, steps: int, wall_s: float, loop_s: float,
+                  summaries: Mapping[str, dict], error: str | None, stopped_by_user: bool,
+                  barrier: dict) -> dict:
+    """The summary of a run of ``scenario`` that completed ``steps`` steps.
+
+    Parameters
+    ----------
+    wall_s, loop_s : float
+        Wall time of the whole run and of its step loop, s.
+    summaries : mapping
+        Participant name -> what its ``finish`` returned (with the runner's CPU figures
+        under ``RUNNER_SUMMARY_KEY``, which move to ``cpu``).
+    barrier : dict
+        How the run was stepped (``mode`` and its counters).
+    """
+    sim = steps * scenario.step_s
+    participants, cpu = {}, {}
+    for spec in scenario.participants:
+        entry = {"module": spec.module}
+        if spec.name in summaries:
+            own = dict(summaries[spec.name])
+            runner = own.pop(RUNNER_SUMMARY_KEY, None)
+            if isinstance(runner, dict) and "cpu" in runner:
+                cpu[spec.name] = runner["cpu"]
+            entry.update(own)
+        participants[spec.name] = entry
+    return {
+        "scenario": scenario.name,
+        "seed": scenario.seed,
+        "step_s": scenario.step_s,
+        "steps": steps,
+        "sim_time_s": round(sim, 9),
+        "wall_time_s": round(wall_s, 3),
+        "startup_s": round(wall_s - loop_s, 3),
+        "rtf": round(sim / loop_s, 2) if loop_s > 0 else 0.0,
+        "completed": error is None,
+        "error": error,
+        "stopped_by_user": stopped_by_user,
+        "barrier": barrier,
+        "participants": participants,
+        "cpu": cpu,
+        "nondeterministic_keys": list(NONDETERMINISTIC_KEYS),
+    }
+
+
+def write_summary(out_dir: Path, summary: dict) -> None:
+    """Write ``summary.json`` atomically (a reader never sees half of it)."""
+    tmp = out_dir / "summary.json.tmp"
+    tmp.write_text(json.dumps(summary, indent=2, sort_keys=True, allow_nan=False) + "\n")
+    tmp.replace(out_dir / "summary.json")
