@@ -13,7 +13,7 @@ Each link also answers whoever sends to it. Frames the vehicle published during 
 when it requires one. UDP input is the one nondeterministic thing in a run: it is whatever
 the tools send.
 
-Parameters: ``vehicles`` (system ids), ``bind`` ("127.0.0.1"), ``remote_host``
+Parameters (:class:`Params`): ``vehicles`` (system ids), ``bind`` ("127.0.0.1"), ``remote_host``
 ("127.0.0.1"), ``gcs_local_port`` (18570), ``gcs_remote_port`` (14550), ``api_local_port``
 (14580), ``api_remote_port`` (14540), ``max_peers`` (8).
 """
@@ -26,6 +26,7 @@ import socket
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+from bridge.params import param
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.clock import Message
 from bridge.schemas.keys import mav_in, mav_out
@@ -90,27 +91,35 @@ def _bind(host: str, port: int) -> socket.socket:
     return sock
 
 
+@dataclass(frozen=True)
+class Params:
+    """Scenario parameters of the UDP endpoint (see the module docstring)."""
+
+    vehicles: tuple[int, ...] = param((1,), ref="system_id", doc="MAVLink system ids to serve, instance order")
+    bind: str = param("127.0.0.1", doc="local address of every link")
+    remote_host: str = param("127.0.0.1", doc="where the GCS and API links send")
+    gcs_local_port: int = param(18570, ge=1, le=65535, doc="GCS link of instance i binds this + i")
+    gcs_remote_port: int = param(14550, ge=1, le=65535, doc="QGroundControl's port")
+    api_local_port: int = param(14580, ge=1, le=65535, doc="API link of instance i binds this + i")
+    api_remote_port: int = param(14540, ge=1, le=65535, doc="MAVSDK/MAVROS port of instance 0 (+ i)")
+    max_peers: int = param(8, ge=0, doc="peers a link answers besides its default one")
+
+
 class MavlinkUdp:
     """The UDP endpoint participant (see the module docstring)."""
 
     def __init__(self, context: ParticipantContext) -> None:
-        p = dict(context.params)
+        p = context.params
         self.context = context
-        self.system_ids = [int(s) for s in p.get("vehicles", [1])]
-        bind = str(p.get("bind", "127.0.0.1"))
-        remote = str(p.get("remote_host", "127.0.0.1"))
-        ports = {k: int(p.get(k, d)) for k, d in (
-            ("gcs_local_port", 18570), ("gcs_remote_port", 14550),
-            ("api_local_port", 14580), ("api_remote_port", 14540))}
-        max_peers = int(p.get("max_peers", 8))
+        self.system_ids = list(p.vehicles)
         self.links: dict[int, list[UdpLink]] = {}
         try:
             for i, sysid in enumerate(self.system_ids):
                 self.links[sysid] = [
-                    UdpLink(f"sys{sysid}/gcs", _bind(bind, ports["gcs_local_port"] + i),
-                            (remote, ports["gcs_remote_port"]), max_peers),
-                    UdpLink(f"sys{sysid}/api", _bind(bind, ports["api_local_port"] + i),
-                            (remote, ports["api_remote_port"] + i), max_peers),
+                    UdpLink(f"sys{sysid}/gcs", _bind(p.bind, p.gcs_local_port + i),
+                            (p.remote_host, p.gcs_remote_port), p.max_peers),
+                    UdpLink(f"sys{sysid}/api", _bind(p.bind, p.api_local_port + i),
+                            (p.remote_host, p.api_remote_port + i), p.max_peers),
                 ]
         except OSError:
             self.close()

@@ -1,11 +1,13 @@
-"""A participant that does nothing: the bus benchmark's load, and a template."""
+"""A participant that does nothing: the bus benchmark's load, and a template.
+
+It declares no parameters (an empty table only), publishes and subscribes to nothing, and
+relies on the SDK's defaults for ``finish`` (empty summary) and ``close``.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
+from bridge.inbox import Inbox
 from bridge.participant import ParticipantContext, StepInfo
-from bridge.schemas.clock import Message
 
 
 class Noop:
@@ -15,13 +17,7 @@ class Noop:
     def __init__(self, context: ParticipantContext) -> None:
         self.context = context
 
-    def step(self, info: StepInfo, inbox: Sequence[Message]) -> None:
-        pass
-
-    def finish(self, info: StepInfo, inbox: Sequence[Message]) -> dict:
-        return {}
-
-    def close(self) -> None:
+    def step(self, info: StepInfo, inbox: Inbox) -> None:
         pass
 
 

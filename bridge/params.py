@@ -13,6 +13,9 @@ Supported annotations: ``bool``, ``int``, ``float``, ``str``; ``tuple[float, flo
 frozen dataclass (a sub-table, parsed recursively); ``X | None`` (absent means None);
 ``dict`` (a free table, optionally restricted to ``keys``).
 
+A ``__post_init__`` checks what depends on several fields or on files; it raises
+``ParamError(field, reason)`` to name the field, or ``ValueError`` for the table.
+
 References between participants: a field with ``ref="body"`` (or ``"system_id"``,
 ``"participant"``) must name something another participant of the scenario provides;
 a ``Params`` says what it provides with a ``provides(name)`` method (see
@@ -156,6 +159,8 @@ def _describe_type(tp: Any) -> str:
 
 
 def _plural(tp: Any) -> str:
+    if typing.get_origin(tp) is tuple:
+        return "arrays"
     return {bool: "booleans", int: "integers", float: "numbers", str: "strings"}.get(
         tp, "tables" if dataclasses.is_dataclass(tp) else _describe_type(tp))
 
@@ -249,6 +254,8 @@ def parse_params(cls: type, raw: Mapping[str, Any], path: str = "params") -> Any
             raise ParamError(where, f"missing (expected {_describe_type(hints[name])})")
     try:
         instance = cls(**values)
+    except ParamError as exc:  # a __post_init__ check naming its field
+        raise ParamError(f"{path}.{exc.path}", exc.reason) from None
     except (ValueError, TypeError) as exc:  # a __post_init__ cross-field check
         raise ParamError(path, str(exc)) from None
     return instance

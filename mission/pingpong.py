@@ -18,11 +18,23 @@ import signal
 import struct
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 
+from bridge.params import param
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.clock import Message
 
 _PING = struct.Struct("<QQI d")  # step, t_us, index within step, value
+
+
+@dataclass(frozen=True)
+class Params:
+    """Scenario parameters of a pingpong participant (see the module docstring)."""
+
+    burst: int = param(3, ge=1, doc="at most this many messages a step (seeded draw from 1)")
+    work_us: int = param(0, ge=0, unit="us", doc="CPU burned a step (a busy loop)")
+    hang_at_step: int | None = param(None, ge=0, doc="test only: stop answering at this step")
+    kill_self_at_step: int | None = param(None, ge=0, doc="test only: SIGKILL itself at this step")
 
 
 class PingPong:
@@ -34,12 +46,10 @@ class PingPong:
     def __init__(self, context: ParticipantContext) -> None:
         self.context = context
         params = context.params
-        self.burst = int(params.get("burst", 3))
-        if self.burst < 1:
-            raise ValueError("burst must be >= 1")
-        self.hang_at_step = params.get("hang_at_step")
-        self.kill_self_at_step = params.get("kill_self_at_step")
-        self.work_us = int(params.get("work_us", 0))
+        self.burst = params.burst
+        self.hang_at_step = params.hang_at_step
+        self.kill_self_at_step = params.kill_self_at_step
+        self.work_us = params.work_us
         self.rng = context.rng("ping")
         self.digest = hashlib.sha256()
         self.received: dict[str, int] = {}
@@ -87,9 +97,6 @@ class PingPong:
             "out_of_order": self.out_of_order,
             "digest": self.digest.hexdigest(),
         }
-
-    def close(self) -> None:
-        pass
 
 
 def create(context: ParticipantContext) -> PingPong:

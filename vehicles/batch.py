@@ -1,14 +1,17 @@
-"""What every vehicle participant reads from its scenario table: how many, named how,
-with which MAVLink ids, starting where, with which physics overrides."""
+"""What every vehicle participant declares in its scenario table: how many, named how,
+with which MAVLink ids, starting where, with which physics overrides (bridge.params)."""
 
 from __future__ import annotations
 
 import dataclasses
+import math
+import typing
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from bridge.params import ParamError, nearest, param
 from bridge.participant import ParticipantContext
 from bridge.timeseries import TimeSeriesWriter
 
@@ -39,30 +42,70 @@ class Batch:
         return len(self.names)
 
 
-def positions(params: dict, count: int) -> np.ndarray:
-    """Start positions from ``position`` (spread 1 m apart along x) or ``positions``."""
-    if "positions" in params:
-        result = np.asarray(params["positions"], dtype=float)
-    else:
-        single = np.asarray(params.get("position", [0.0, 0.0, 0.0]), dtype=float)
-        if single.shape != (3,):
-            raise ValueError(f"position must be [x, y, z] in m, got {single.tolist()}")
-        result = single + np.arange(count)[:, None] * np.array([1.0, 0.0, 0.0])
-    if result.shape != (count, 3) or not np.all(np.isfinite(result)):
-        raise ValueError(f"positions must be {count} finite [x, y, z] triples, got {result.tolist()}")
-    return result
+MAVLINK_KEYS = ("streams", "home", "params", "signing", "epoch_us", "component_id")
+
+
+def body_names(name: str, count: int) -> list[str]:
+    """``<name>`` for one vehicle, ``<name>-<i>`` for several."""
+    return [name] if count == 1 else [f"{name}-{i}" for i in range(count)]
+
+
+@dataclasses.dataclass(frozen=True)
+class PlacementParams:
+    """Where the bodies of one participant start (shared by every vehicle participant)."""
+
+    count: int = param(1, ge=1, doc="number of bodies; named <name> for one, <name>-<i> for several")
+    position: tuple[float, float, float] = param(
+        (0.0, 0.0, 0.0), unit="m", doc="start of the first body, ENU (z = 0: on the ground); "
+        "the others 1 m apart along x")
+    positions: tuple[tuple[float, float, float], ...] | None = param(
+        None, unit="m", doc="start of every body, ENU (instead of position)")
+
+    def __post_init__(self) -> None:
+        if self.positions is not None and len(self.positions) != self.count:
+            raise ValueError(f"positions has {len(self.positions)} entries for count = {self.count}")
+        values = np.asarray(self.positions if self.positions is not None else self.position, float)
+        if not np.all(np.isfinite(values)):
+            raise ValueError("positions must be finite")
+
+    def start_positions(self) -> np.ndarray:
+        """Start positions, m, ENU, shape (count, 3)."""
+        if self.positions is not None:
+            return np.asarray(self.positions, dtype=float)
+        return np.asarray(self.position, float) + np.arange(self.count)[:, None] * np.array([1.0, 0.0, 0.0])
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleParams(PlacementParams):
+    """What every MAVLink vehicle participant takes (quadrotor, rover)."""
+
+    system_id: int = param(1, ge=1, le=255, doc="MAVLink system id of the first vehicle; the others count up")
+    yaw_deg: float = param(0.0, unit="deg", doc="start heading, ENU (0 = east)")
+    physics: dict = param(default_factory=dict, doc="overrides of the vehicle's physics parameters")
+    mavlink: dict = param(default_factory=dict, keys=MAVLINK_KEYS,
+                          doc="endpoint overrides: streams, home, params, signing, epoch_us, component_id")
+    timeseries: bool = param(True, doc="write <name>.csv")
+
+    physics_fields: typing.ClassVar[tuple[str, ...]] = ()
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.system_id + self.count - 1 > 255:
+            raise ValueError(f"system ids {self.system_id}..{self.system_id + self.count - 1} exceed 255")
+        for key in self.physics:
+            if key not in self.physics_fields:
+                raise ParamError(f"physics.{key}", f"unknown physics parameter{nearest(key, self.physics_fields)}")
+
+    def provides(self, name: str) -> dict[str, set]:
+        return {"body": set(body_names(name, self.count)),
+                "system_id": set(range(self.system_id, self.system_id + self.count))}
 
 
 def read_batch(context: ParticipantContext) -> Batch:
-    """The :class:`Batch` of a participant's ``count``, ``system_id``, position(s), ``yaw_deg``."""
+    """The :class:`Batch` of a participant's declared :class:`VehicleParams`."""
     p = context.params
-    count = int(p.get("count", 1))
-    if count < 1:
-        raise ValueError("count must be >= 1")
-    names = [context.name] if count == 1 else [f"{context.name}-{i}" for i in range(count)]
-    first_id = int(p.get("system_id", 1))
-    return Batch(names, list(range(first_id, first_id + count)), positions(p, count),
-                 float(np.deg2rad(float(p.get("yaw_deg", 0.0)))))
+    return Batch(body_names(context.name, p.count), list(range(p.system_id, p.system_id + p.count)),
+                 p.start_positions(), math.radians(p.yaw_deg))
 
 
 def with_overrides(params, overrides: dict | None):
@@ -72,7 +115,7 @@ def with_overrides(params, overrides: dict | None):
 
 def open_series(context: ParticipantContext, names: Sequence[str], columns: Sequence[str]):
     """One CSV time series per vehicle, or None when ``timeseries = false``."""
-    if not context.params.get("timeseries", True):
+    if not context.params.timeseries:
         return None
     out = Path(context.out_dir)
     return [TimeSeriesWriter(out / f"{name}.csv", columns) for name in names]

@@ -1,21 +1,33 @@
 """Fixed node participant: a base station or static sensor node publishing its state.
 
-Parameters: ``kind`` ("base_station" or "sensor"), ``position`` [x, y, z] (m, ENU) or
-``positions`` with ``count``. No MAVLink: fixed nodes carry radios, not autopilots.
+Parameters (:class:`Params`): ``kind`` ("base_station" or "sensor"), ``position`` [x, y, z]
+(m, ENU) or ``positions`` with ``count``. No MAVLink: fixed nodes carry radios, not autopilots.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
+from bridge.params import param
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.clock import Message
 from bridge.schemas.keys import state as state_key
 from bridge.schemas.state import BodyKind, BodyState
 from vehicles.fixed_node import NodeKind, initial_fixed_state
-from vehicles.batch import positions
+from vehicles.batch import PlacementParams, body_names
 
 _KINDS = {NodeKind.BASE_STATION: BodyKind.BASE_STATION, NodeKind.SENSOR: BodyKind.SENSOR}
+
+
+@dataclass(frozen=True)
+class Params(PlacementParams):
+    """Scenario parameters of fixed nodes (see vehicles.batch.PlacementParams)."""
+
+    kind: str = param("sensor", choices=tuple(k.value for k in NodeKind), doc="base station or static sensor node")
+
+    def provides(self, name: str) -> dict[str, set]:
+        return {"body": set(body_names(name, self.count))}
 
 
 class FixedParticipant:
@@ -24,15 +36,11 @@ class FixedParticipant:
     subscribes: tuple[str, ...] = ()
 
     def __init__(self, context: ParticipantContext) -> None:
-        p = dict(context.params)
+        p = context.params
         self.context = context
-        try:
-            self.kind = _KINDS[NodeKind(p.get("kind", "sensor"))]
-        except ValueError:
-            raise ValueError(f"kind must be one of {[k.value for k in NodeKind]}") from None
-        count = int(p.get("count", 1))
-        self.names = [context.name] if count == 1 else [f"{context.name}-{i}" for i in range(count)]
-        self.state = initial_fixed_state(positions(p, count))
+        self.kind = _KINDS[NodeKind(p.kind)]
+        self.names = body_names(context.name, p.count)
+        self.state = initial_fixed_state(p.start_positions())
         self.publishes = [state_key(n) for n in self.names]
 
     def step(self, info: StepInfo, inbox: Sequence[Message]) -> None:

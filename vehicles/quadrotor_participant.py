@@ -29,10 +29,12 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import typing
 from collections.abc import Sequence
 
 import numpy as np
 
+from bridge.params import param
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.clock import Message
 from bridge.schemas.keys import state as state_key
@@ -41,9 +43,9 @@ from vehicles import quadrotor
 from vehicles.attitude_control import AttitudeCommand
 from vehicles.load import initial_load_state
 from vehicles.mav import VehicleSnapshot
-from vehicles.batch import open_series, read_batch, with_overrides
+from vehicles.batch import VehicleParams, open_series, read_batch, with_overrides
 from vehicles.mav_group import MavlinkGroup
-from vehicles.params import load_load_params, load_quadrotor_params, substeps
+from vehicles.params import LoadParams, QuadrotorParams, load_load_params, load_quadrotor_params, substeps
 from vehicles.so3 import euler_from_rotation
 
 COLUMNS = (
@@ -53,15 +55,42 @@ COLUMNS = (
 )
 
 
+@dataclasses.dataclass(frozen=True)
+class LoadTable:
+    """The cable-suspended load of Sec. 2.1-2.3 (Experiment 1 values: Sec. 2.6.2-2.6.3)."""
+
+    position: tuple[float, float, float] = param(unit="m", doc="start of the load centre, ENU", symbol="r_l0")
+    mass_kg: float | None = param(None, unit="kg", gt=0, symbol="m_l", doc="load mass (default: params/load_experiment1.toml)")
+    cable_length_m: float | None = param(None, unit="m", gt=0, symbol="l", doc="cable length")
+    radius_m: float | None = param(None, unit="m", ge=0, doc="ball radius: the centre rests this high")
+    elasticity: float | None = param(None, ge=0, le=1, symbol="k_e (2.13)", doc="cable-collision restitution")
+    tension_epsilon_n: float | None = param(None, unit="N", gt=0, symbol="epsilon (2.17)", doc="Pull -> Raise guard")
+
+    def load_params(self) -> LoadParams:
+        """The experiment's load parameters with the values given here."""
+        given = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                 if f.name != "position" and getattr(self, f.name) is not None}
+        return dataclasses.replace(load_load_params(), **given)
+
+
+@dataclasses.dataclass(frozen=True)
+class Params(VehicleParams):
+    """Scenario parameters of a quadrotor participant (see the module docstring)."""
+
+    load: LoadTable | None = param(None, doc="a cable-suspended load under every vehicle")
+
+    physics_fields: typing.ClassVar[tuple[str, ...]] = tuple(f.name for f in dataclasses.fields(QuadrotorParams))
+
+
 class QuadrotorParticipant:
     """A batch of quadrotors on the bus (see the module docstring)."""
 
     def __init__(self, context: ParticipantContext) -> None:
-        p = dict(context.params)
+        p = context.params
         self.context = context
         batch = read_batch(context)
         self.names, self.system_ids, count = batch.names, batch.system_ids, batch.count
-        params = with_overrides(load_quadrotor_params(), p.get("physics"))
+        params = with_overrides(load_quadrotor_params(), p.physics)
         self.params = params
         self.dt_s = context.step_us * 1e-6
         substeps(self.dt_s, params.physics_rate_hz)  # refuses a bus step the physics can't divide
@@ -69,16 +98,15 @@ class QuadrotorParticipant:
         self.load_params = None
         load_state = None
         carried = 0.0
-        if "load" in p:
-            load = dict(p["load"])
-            load_position = np.asarray(load.pop("position"), dtype=float)
-            self.load_params = dataclasses.replace(load_load_params(), **load)
+        if p.load is not None:
+            load_position = np.asarray(p.load.position, dtype=float)
+            self.load_params = p.load.load_params()
             carried = self.load_params.mass_kg
             load_positions = np.broadcast_to(load_position, (count, 3)) + (positions - positions[0])
             load_state = initial_load_state(self.load_params, positions, load_positions,
                                             params.ground_height_m)
         self.state = quadrotor.initial_state(params, positions, yaw=yaw, load=load_state)
-        mavlink = dict(p.get("mavlink", {}))
+        mavlink = dict(p.mavlink)
         mav_params = dict(mavlink.get("params", {}))
         hover = (params.mass_kg + carried) * params.gravity_m_s2 / params.max_total_thrust_n
         mav_params.setdefault("MPC_THR_HOVER", round(float(hover), 4))

@@ -8,6 +8,7 @@ position(s), yaw_deg, physics, mavlink, timeseries), without a load.
 from __future__ import annotations
 
 import dataclasses
+import typing
 from collections.abc import Sequence
 
 import numpy as np
@@ -19,26 +20,33 @@ from bridge.schemas.state import BodyKind, BodyState
 from vehicles import rover
 from vehicles.mav import VehicleSnapshot
 from vehicles.mav_group import MavlinkGroup
-from vehicles.params import load_rover_params, substeps
-from vehicles.batch import open_series, read_batch, with_overrides
+from vehicles.params import RoverParams, load_rover_params, substeps
+from vehicles.batch import VehicleParams, open_series, read_batch, with_overrides
 
 GRAVITY = 9.81
 COLUMNS = ("t_s", "x_m", "y_m", "heading_rad", "speed_mps", "accel_cmd_mps2", "turn_cmd_radps", "armed")
+
+
+@dataclasses.dataclass(frozen=True)
+class Params(VehicleParams):
+    """Scenario parameters of a rover participant (see vehicles.batch.VehicleParams)."""
+
+    physics_fields: typing.ClassVar[tuple[str, ...]] = tuple(f.name for f in dataclasses.fields(RoverParams))
 
 
 class RoverParticipant:
     """A batch of rovers on the bus."""
 
     def __init__(self, context: ParticipantContext) -> None:
-        p = dict(context.params)
+        p = context.params
         self.context = context
         batch = read_batch(context)
         self.names, self.system_ids = batch.names, batch.system_ids
-        self.params = with_overrides(load_rover_params(), p.get("physics"))
+        self.params = with_overrides(load_rover_params(), p.physics)
         self.dt_s = context.step_us * 1e-6
         substeps(self.dt_s, self.params.physics_rate_hz)
         self.state = rover.initial_rover_state(batch.positions, batch.yaw_rad)
-        self.mav = MavlinkGroup(context, self.names, self.system_ids, "rover", dict(p.get("mavlink", {})))
+        self.mav = MavlinkGroup(context, self.names, self.system_ids, "rover", dict(p.mavlink))
         self.publishes = [state_key(n) for n in self.names] + self.mav.publishes
         self.subscribes = self.mav.subscribes
         self.series = open_series(context, self.names, COLUMNS)

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bridge.params import param
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.clock import Message
 from bridge.schemas.keys import state as state_key
@@ -70,6 +71,23 @@ class Waypoints:
         return pos, (p[seg + 1] - p[seg]) / (t[seg + 1] - t[seg])
 
 
+@dataclass(frozen=True)
+class Params:
+    """Scenario parameters of a scripted body (see the module docstring)."""
+
+    kind: str = param("rover", choices=tuple(_KINDS), doc="what the body is (its BodyKind)")
+    waypoints: tuple[tuple[float, float, float, float], ...] = param(
+        ((0.0, 0.0, 0.0, 0.0),), unit="s, m", doc="[t_s, x, y, z] rows, ENU, times strictly increasing")
+    yaw_deg: float = param(0.0, unit="deg", doc="constant heading from +x (ENU)")
+    system_id: int = param(0, ge=0, le=255, doc="MAVLink id reported in the state (0: none)")
+
+    def __post_init__(self) -> None:
+        Waypoints.from_rows(self.waypoints)  # refuses empty, non-finite or unordered rows
+
+    def provides(self, name: str) -> dict[str, set]:
+        return {"body": {name}}
+
+
 class ScriptedBody:
     """Participant publishing the scripted pose of one body (see the module docstring)."""
 
@@ -78,17 +96,11 @@ class ScriptedBody:
 
     def __init__(self, context: ParticipantContext) -> None:
         params = context.params
-        unknown = set(params) - {"kind", "waypoints", "yaw_deg", "system_id"}
-        if unknown:
-            raise ValueError(f"scripted body {context.name!r}: unknown params {sorted(unknown)}")
-        kind = params.get("kind", "rover")
-        if kind not in _KINDS:
-            raise ValueError(f"scripted body {context.name!r}: kind must be one of {sorted(_KINDS)}")
         self.context = context
-        self.kind = _KINDS[kind]
-        self.path = Waypoints.from_rows(params.get("waypoints", [[0.0, 0.0, 0.0, 0.0]]))
-        self.attitude = quat_from_euler(0.0, 0.0, np.deg2rad(float(params.get("yaw_deg", 0.0))))
-        self.system_id = int(params.get("system_id", 0))
+        self.kind = _KINDS[params.kind]
+        self.path = Waypoints.from_rows(params.waypoints)
+        self.attitude = quat_from_euler(0.0, 0.0, np.deg2rad(params.yaw_deg))
+        self.system_id = params.system_id
         self.published = 0
 
     def _state(self, t_us: int) -> BodyState:

@@ -6,33 +6,21 @@ Subscribes to the quadrotor's mocap state ``state/<quad>`` and its MAVLink frame
 ``<name>_z.png``, ``<name>_errors.png``, ``<name>_mass.png`` and returns the metrics of
 :func:`mission.lift.metrics.summarize`.
 
-Scenario parameters
--------------------
-experiment : str
-    Experiment in ``mission/lift/lift.toml`` (exp1, exp2, exp3, unknown_mass, no_estimator).
-quad : str
-    Name of the quadrotor participant (default "quad1").
-system_id : int
-    Its MAVLink system id (default 1).
-true_mass_kg : float
-    m_q + m_l of the rig, for the mass plot only (never used by the controller).
-takeoff_s, settle_s : float
-    Climb to r_q0 and hold before the maneuver, s (defaults 3 and 1).
-plots : bool
-    Write the PNG figures (default true).
+Scenario parameters: :class:`Params`.
 """
 
 from __future__ import annotations
 
 import functools
 import logging
-from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from bridge.inbox import Inbox
+from bridge.params import ParamError, nearest, param
 from bridge.participant import ParticipantContext, StepInfo
-from bridge.schemas.clock import Message
 from bridge.schemas.keys import mav_in, mav_out, state as state_key
 from bridge.schemas.state import BodyState
 from bridge.timeseries import TimeSeriesWriter
@@ -58,47 +46,56 @@ def _floats(vector) -> list[float]:
     return [float(v) for v in vector]
 
 
+@dataclass(frozen=True)
+class Params:
+    """Scenario parameters of the lift mission."""
+
+    experiment: str = param("exp1", doc="experiment of lift.toml (exp1, exp2, exp3, unknown_mass, "
+                            "no_estimator, ...): Sec. 2.5.2 and 2.6.3")
+    quad: str = param("quad1", ref="body", doc="the quadrotor to fly (its state/<quad> mocap stream)")
+    system_id: int = param(1, ref="system_id", doc="its MAVLink system id")
+    true_mass_kg: float | None = param(None, unit="kg", gt=0, symbol="m_q + m_l",
+                                       doc="true total mass, for the mass plot only (never used by the controller)")
+    takeoff_s: float = param(3.0, unit="s", gt=0, doc="minimum-jerk climb to r_q0")
+    settle_s: float = param(1.0, unit="s", ge=0, doc="hold at r_q0 before the maneuver")
+    max_total_thrust_n: float | None = param(None, unit="N", gt=0, symbol="4 f_max",
+                                             doc="thrust of normalized command 1 (default: the vehicle's)")
+    plots: bool = param(True, doc="write the PNG figures")
+    lift_toml: str | None = param(None, doc="controller and experiment parameters (default: the bundled lift.toml)")
+
+    def __post_init__(self) -> None:
+        experiments = load_params(self.lift_toml).experiments
+        if self.experiment not in experiments:
+            raise ParamError("experiment", f"unknown lift experiment {self.experiment!r}"
+                             f"{nearest(self.experiment, sorted(experiments))}")
+
+
 class LiftParticipant:
     """The lift mission on the bus (see the module docstring)."""
 
     def __init__(self, context: ParticipantContext) -> None:
-        p = dict(context.params)
+        p = context.params
         self.context = context
-        self.params = load_params(p.get("lift_toml"))
-        name = str(p.get("experiment", "exp1"))
-        if name not in self.params.experiments:
-            raise ValueError(f"unknown lift experiment {name!r}; known: {sorted(self.params.experiments)}")
-        self.experiment = self.params.experiments[name]
-        self.quad = str(p.get("quad", "quad1"))
-        self.system_id = int(p.get("system_id", 1))
-        self.true_mass = p.get("true_mass_kg")
-        self.plots = bool(p.get("plots", True))
-        config = ClientConfig(
-            target_system=self.system_id,
-            max_total_thrust_n=float(p.get("max_total_thrust_n", load_quadrotor_params().max_total_thrust_n)),
-            takeoff_s=float(p.get("takeoff_s", 3.0)), settle_s=float(p.get("settle_s", 1.0)),
-            step_s=context.step_us * 1e-6,
-        )
+        self.params = load_params(p.lift_toml)
+        self.experiment = self.params.experiments[p.experiment]
+        self.quad = p.quad
+        self.system_id = p.system_id
+        self.true_mass = p.true_mass_kg
+        self.plots = p.plots
+        thrust = p.max_total_thrust_n or load_quadrotor_params().max_total_thrust_n
+        config = ClientConfig(target_system=self.system_id, max_total_thrust_n=thrust,
+                              takeoff_s=p.takeoff_s, settle_s=p.settle_s, step_s=context.step_us * 1e-6)
         self.client = LiftClient(self.params, self.experiment, config)
-        self.publishes = (mav_in(self.system_id),)
-        self.subscribes = (state_key(self.quad), mav_out(self.system_id))
         self._state_key, self._mav_key = state_key(self.quad), mav_out(self.system_id)
+        self.publishes = (mav_in(self.system_id),)
+        self.subscribes = {self._state_key: BodyState.decode, self._mav_key: None}
         self.state: BodyState | None = None
         self.rows: list[LogRow] = []
         self.series = TimeSeriesWriter(Path(context.out_dir) / f"{context.name}.csv", COLUMNS)
 
-    def _take(self, inbox: Sequence[Message]) -> bytes:
-        frames = []
-        for message in inbox:
-            if message.key == self._state_key:
-                self.state = BodyState.decode(message.payload)
-            elif message.key == self._mav_key:
-                frames.append(message.payload)
-        return b"".join(frames)
-
-    def step(self, info: StepInfo, inbox: Sequence[Message]) -> None:
-        frames = self._take(inbox)
-        out, row = self.client.step(info.t_us, self.state, frames)
+    def step(self, info: StepInfo, inbox: Inbox) -> None:
+        self.state = inbox.latest(self._state_key, self.state)
+        out, row = self.client.step(info.t_us, self.state, inbox.payload(self._mav_key))
         if out:
             self.context.publish(mav_in(self.system_id), b"".join(out))
         if row is not None:
@@ -115,7 +112,7 @@ class LiftParticipant:
             float(c.roll), float(c.pitch), float(c.yaw_rate), float(c.thrust), *_floats(row.a_q),
         ))
 
-    def finish(self, info: StepInfo, inbox: Sequence[Message]) -> dict:
+    def finish(self, info: StepInfo, inbox: Inbox) -> dict:
         s = lift_series(self.rows)
         summary = {"experiment": self.experiment.name, **summarize(s, self.experiment.r_l0, self.experiment.height)}
         summary.update(imu_samples=self.client.imu_used, imu_missing=self.client.imu_missing,
