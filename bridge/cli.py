@@ -15,7 +15,9 @@ from pathlib import Path
 
 from bridge import scenario as scenarios
 from bridge.connection import add_connection_arguments
-from bridge.launcher import LaunchOptions, default_out_dir, launch
+from bridge.describe import describe_scenario
+from bridge.launcher import LaunchOptions, ProgressBar, default_out_dir, launch
+from bridge.local_bus import run_in_process
 
 EXIT_BAD_INPUT = 2
 
@@ -50,6 +52,17 @@ def _add_run(subparsers) -> None:
         help="do not start participant NAME here; wait for it to join (another host)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--in-process",
+        action="store_true",
+        help="step every participant in this one process (same delivery rule and outputs as the "
+        "multi-process bus; for sweeps and debugging with breakpoints; no ground tools or observers)",
+    )
+    parser.add_argument(
+        "--describe",
+        action="store_true",
+        help="print every participant's parameters (value, unit, default, range) and exit",
+    )
     add_connection_arguments(parser)
     parser.set_defaults(handler=_run)
 
@@ -61,10 +74,15 @@ def _run(args) -> int:
             assignments.append(f"{key}={flag}")
     scenario = scenarios.apply_overrides(scenarios.load(args.scenario), assignments)
     scenario = scenarios.mark_external(scenario, args.external)
+    if args.describe:
+        print(describe_scenario(scenario))
+        return 0
     out_dir = args.out or default_out_dir(scenario)
     if out_dir.exists() and any(out_dir.iterdir()):
         print(f"skyground: {out_dir}: output folder exists and is not empty", file=sys.stderr)
         return EXIT_BAD_INPUT
+    if args.in_process:
+        return _run_in_process(scenario, out_dir, not args.no_progress and sys.stderr.isatty())
     options = LaunchOptions(
         out_dir=out_dir,
         connect=tuple(args.connect),
@@ -79,6 +97,22 @@ def _run(args) -> int:
         s = outcome.summary
         print(f"{out_dir}  ({s['steps']} steps, {s['sim_time_s']:g} s simulated, rtf {s['rtf']:g}x)")
     return outcome.exit_code
+
+
+def _run_in_process(scenario, out_dir: Path, progress: bool) -> int:
+    bar = ProgressBar(scenario) if progress else None
+    try:
+        outcome = run_in_process(scenario, out_dir, bar)
+    finally:
+        if bar:
+            bar.close()
+    if outcome.error:
+        print(f"skyground: run failed: {outcome.error}", file=sys.stderr)
+        print(f"skyground: outputs so far in {out_dir}", file=sys.stderr)
+        return 1
+    s = outcome.summary
+    print(f"{out_dir}  ({s['steps']} steps, {s['sim_time_s']:g} s simulated, rtf {s['rtf']:g}x, in-process)")
+    return 0
 
 
 def _add_list(subparsers) -> None:

@@ -1,0 +1,193 @@
+"""The in-process bus: a scenario's participants stepped in one process, same delivery rule.
+
+``skyground run SCENARIO --in-process`` runs the very participant objects the
+multi-process bus runs, created the same way (:func:`bridge.participant.create_context`,
+:class:`bridge.participant.Mounted`), with the lockstep contract of the coordinator: the
+messages every participant publishes during step ``k`` reach every subscriber at step
+``k + 1``, grouped by sender (sorted by name), each sender's in publication order; the
+stop step hands the last step's messages to ``finish``. Outputs are byte-identical to a
+multi-process run of the same scenario and seed (tests/test_local_bus.py checks it).
+
+What it is for: fast sweeps (no process start-up, no zenoh), a debugger with breakpoints
+in any participant, and unit tests of several participants together. What it is not: a
+way to attach observers or ground tools from other processes (there is no zenoh session),
+or to run participants on other hosts.
+"""
+
+from __future__ import annotations
+
+import importlib
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from bridge.params import ParamError
+from bridge.participant import Mounted, StepInfo, create_context
+from bridge.scenario import Scenario, ScenarioError
+from bridge.schemas.clock import RUNNER_SUMMARY_KEY, Message
+from bridge.summary import build_summary, write_summary
+
+log = logging.getLogger(__name__)
+IN_PROCESS_MODE = "in-process"
+
+
+class ParticipantFailed(RuntimeError):
+    """A participant raised; ``step`` is the step it was computing."""
+
+    def __init__(self, name: str, step: int, exc: BaseException) -> None:
+        super().__init__(f"participant {name!r} failed at step {step}: {exc!r}")
+        self.name, self.step = name, step
+
+
+@dataclass(frozen=True)
+class LocalOutcome:
+    """What an in-process run produced.
+
+    Attributes
+    ----------
+    summary : dict
+        What was written to ``summary.json``.
+    error : str or None
+        Why the run stopped early, or None.
+    steps : int
+        Steps completed.
+    """
+
+    summary: dict
+    error: str | None
+    steps: int
+
+
+class LocalBus:
+    """The participants of ``scenario`` in this process (see the module docstring).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A validated scenario; external participants cannot join an in-process run.
+    out_dir : Path
+        Output folder (created); participants write their files here.
+    """
+
+    def __init__(self, scenario: Scenario, out_dir: Path) -> None:
+        external = [p.name for p in scenario.participants if p.external]
+        if external:
+            raise ScenarioError(f"{scenario.source}: {', '.join(external)}: external participants "
+                                "cannot join an in-process run")
+        self.scenario = scenario
+        self.out_dir = Path(out_dir)
+        self.mounted: list[Mounted] = []
+        self.cpu_ns = {spec.name: 0 for spec in scenario.participants}
+        self.deferred_ns = dict(self.cpu_ns)
+
+    def _mount(self) -> None:
+        scenario = self.scenario
+        names = tuple(p.name for p in scenario.participants)
+        for spec in scenario.participants:
+            module = importlib.import_module(spec.module)
+            try:
+                context = create_context(module, spec.name, spec.params, seed=scenario.seed,
+                                         step_us=scenario.step_us, out_dir=self.out_dir,
+                                         scenario=scenario.name, participants=names)
+                self.mounted.append(Mounted(module, context))
+            except (ParamError, ValueError, TypeError, KeyError, OSError) as exc:
+                # as the runner's exit 2: the participant refused its parameters
+                raise ScenarioError(f"{scenario.source}: participant {spec.name!r} cannot start "
+                                    f"with these parameters: {exc}") from None
+
+    def _step_all(self, info: StepInfo, inbox: list[Message]) -> list[Message]:
+        """Step every participant on ``inbox``; return the step's messages in delivery order."""
+        published: dict[str, list[Message]] = {}
+        cpu = time.thread_time_ns
+        for mounted in self.mounted:
+            name = mounted.name
+            t0 = cpu()
+            try:
+                mounted.step(info, inbox)
+            except Exception as exc:
+                raise ParticipantFailed(name, info.step, exc) from exc
+            self.cpu_ns[name] += cpu() - t0
+            _, _, outbox = mounted.context.take_outbox()
+            published[name] = [Message(name, seq, key, payload) for seq, key, payload in outbox]
+        for mounted in self.mounted:  # file output, after every step of this tick, as on the bus
+            t0 = cpu()
+            try:
+                mounted.context.run_deferred()
+            except Exception as exc:
+                raise ParticipantFailed(mounted.name, info.step, exc) from exc
+            self.deferred_ns[mounted.name] += cpu() - t0
+        return [message for name in sorted(published) for message in published[name]]
+
+    def _finish_all(self, info: StepInfo, inbox: list[Message]) -> dict[str, dict]:
+        summaries = {}
+        for mounted in self.mounted:
+            try:
+                summary = mounted.finish(info, inbox)
+                mounted.context.run_deferred()
+                mounted.context.take_outbox()  # nobody steps after the stop
+            except Exception as exc:
+                raise ParticipantFailed(mounted.name, info.step, exc) from exc
+            per_step = 1e-3 / info.step if info.step else 0.0
+            summary[RUNNER_SUMMARY_KEY] = {"cpu": {
+                "steps": info.step, "step_us": round(self.cpu_ns[mounted.name] * per_step, 1),
+                "deferred_us": round(self.deferred_ns[mounted.name] * per_step, 1)}}
+            summaries[mounted.name] = summary
+        return summaries
+
+    def run(self, progress: Callable[[int, float], None] | None = None) -> LocalOutcome:
+        """Run to the scenario's duration (or Ctrl-C); write ``summary.json``; close everyone.
+
+        Parameters
+        ----------
+        progress : callable, optional
+            Called as ``progress(step, wall_s)`` after every step.
+        """
+        scenario = self.scenario
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        step_us, total = scenario.step_us, scenario.steps
+        start = time.perf_counter()
+        loop_start = start
+        k, inbox, error, stopped, summaries = 0, [], None, False, {}
+        try:
+            self._mount()
+            loop_start = time.perf_counter()
+            while total is None or k < total:
+                inbox = self._step_all(StepInfo(k, k * step_us, step_us), inbox)
+                k += 1
+                if progress is not None:
+                    progress(k, time.perf_counter() - loop_start)
+                if scenario.rtf > 0:  # pace: step k ends no earlier than k dt / rtf
+                    lag = loop_start + k * step_us * 1e-6 / scenario.rtf - time.perf_counter()
+                    if lag > 0:
+                        time.sleep(lag)
+        except KeyboardInterrupt:
+            stopped = True
+        except ParticipantFailed as exc:
+            log.error("%s", exc, exc_info=exc.__cause__)
+            error = str(exc)
+        loop_s = time.perf_counter() - loop_start
+        try:
+            if error is None:
+                summaries = self._finish_all(StepInfo(k, k * step_us, step_us), inbox)
+        except ParticipantFailed as exc:
+            log.error("%s", exc, exc_info=exc.__cause__)
+            error = str(exc)
+        finally:
+            for mounted in self.mounted:
+                try:
+                    mounted.close()
+                except Exception:  # one participant's close must not keep the others open
+                    log.exception("closing %s failed", mounted.name)
+            summary = build_summary(scenario, steps=k, wall_s=time.perf_counter() - start, loop_s=loop_s,
+                                    summaries=summaries, error=error, stopped_by_user=stopped,
+                                    barrier={"mode": IN_PROCESS_MODE})
+            write_summary(self.out_dir, summary)
+        return LocalOutcome(summary, error, k)
+
+
+def run_in_process(scenario: Scenario, out_dir: Path,
+                   progress: Callable[[int, float], None] | None = None) -> LocalOutcome:
+    """Run ``scenario`` on the in-process bus into ``out_dir``."""
+    return LocalBus(scenario, out_dir).run(progress)
