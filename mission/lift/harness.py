@@ -1,11 +1,10 @@
-"""In-process closed loop of the lift mission: the bus's data path without the bus.
+"""The lift closed loop in this process: the bundled ``lift`` scenario on the in-process bus.
 
-The vehicle side is the real ``vehicles.quadrotor_participant`` (created as the runner
-creates it, stepped directly); the mission side is the same
-:class:`mission.lift.client.LiftClient` the bus participant runs. The lockstep delivery
-rule is kept: what either side produces at step k reaches the other at step k+1, so the
-state at t_{k+1} is seen by the mission at step k+1 and its command acts from t_{k+2}.
-Used by the tests (fast tuning) and by :mod:`mission.lift.bench` as the baseline.
+The vehicle is the real ``vehicles.quadrotor_participant`` and the mission the real
+``mission.lift.participant``, stepped by :class:`bridge.local_bus.LocalBus` with the bus's
+delivery rule (what either side publishes at step k reaches the other at step k+1). Used
+by the tests (fast tuning, the mission's internals at hand) and by :mod:`mission.lift.bench`
+as the in-process baseline.
 """
 
 from __future__ import annotations
@@ -14,22 +13,17 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from bridge.participant import StepInfo, in_process
-from bridge.schemas.clock import Message
-from bridge.schemas.keys import mav_in, mav_out
-from bridge.schemas.keys import state as state_topic
-from bridge.schemas.state import BodyState
-from mission.lift.client import ClientConfig, LiftClient, LogRow
-from mission.lift.params import LiftParams, load_params
-from vehicles import quadrotor_participant
-from vehicles.params import load_quadrotor_params
+from bridge.local_bus import LocalBus
+from bridge.scenario import apply_overrides, load
+from mission.lift.client import LiftClient, LogRow
 
-VEHICLE = "quad1"
+SCENARIO = "lift"
+VEHICLE, MISSION = "quad1", "lift"
 
 
 @dataclass(frozen=True)
 class HarnessSetup:
-    """The Experiment-1 rig of Sec. 2.6.2-2.6.3.
+    """The Experiment-1 rig of Sec. 2.6.2-2.6.3 (the bundled ``lift`` scenario's values).
 
     Attributes
     ----------
@@ -52,49 +46,26 @@ class HarnessSetup:
     duration_s: float = 20.0
     step_s: float = 0.01
 
+    def overrides(self, experiment: str) -> list[str]:
+        """The ``--set`` assignments that put this rig and ``experiment`` in the scenario."""
+        return [
+            f"duration_s={self.duration_s!r}", f"step_s={self.step_s!r}",
+            f"{VEHICLE}.position={list(self.quad_position)!r}",
+            f"{VEHICLE}.load.position={list(self.load_position)!r}",
+            f"{VEHICLE}.load.mass_kg={self.load_mass_kg!r}",
+            f"{VEHICLE}.load.cable_length_m={self.cable_length_m!r}",
+            f"{VEHICLE}.timeseries=false",
+            f'{MISSION}.experiment="{experiment}"', f"{MISSION}.plots=false",
+        ]
 
-def run_closed_loop(experiment: str, setup: HarnessSetup = HarnessSetup(),
-                    params: LiftParams | None = None, client_config: ClientConfig | None = None,
-                    ) -> tuple[list[LogRow], LiftClient]:
-    """Fly ``experiment`` (a name in lift.toml) in process; return the mission's log rows."""
-    params = params or load_params()
-    qp = load_quadrotor_params()
-    config = client_config or ClientConfig(target_system=1, max_total_thrust_n=qp.max_total_thrust_n,
-                                           step_s=setup.step_s)
-    client = LiftClient(params, params.experiments[experiment], config)
-    dt_us = round(setup.step_s * 1e6)
-    vehicle_params = {
-        "system_id": config.target_system,
-        "position": list(setup.quad_position),
-        "load": {"mass_kg": setup.load_mass_kg, "cable_length_m": setup.cable_length_m,
-                 "position": list(setup.load_position)},
-        "timeseries": False,
-    }
-    state_key, out_key = state_topic(VEHICLE), mav_out(config.target_system)
-    rows: list[LogRow] = []
+
+def run_closed_loop(experiment: str, setup: HarnessSetup = HarnessSetup()) -> tuple[list[LogRow], LiftClient]:
+    """Fly ``experiment`` (a name in lift.toml) in process; the mission's log rows and client."""
+    scenario = apply_overrides(load(SCENARIO), setup.overrides(experiment))
     with tempfile.TemporaryDirectory() as tmp:
-        context, vehicle = in_process(quadrotor_participant, VEHICLE, vehicle_params, Path(tmp), dt_us)
-        to_vehicle: list[Message] = []
-        to_mission = b""
-        body: BodyState | None = None
-        try:
-            for k in range(round(setup.duration_s / setup.step_s)):
-                t_us = k * dt_us
-                # vehicle participant, step k: inbox = the mission's frames of step k-1
-                vehicle.step(StepInfo(k, t_us, dt_us), to_vehicle)
-                new_body, vehicle_out = body, b""
-                for _, key, payload in context.take_outbox()[2]:
-                    if key == state_key:
-                        new_body = BodyState.decode(payload)
-                    elif key == out_key:
-                        vehicle_out = payload
-                context.run_deferred()
-                # mission participant, step k: inbox = the vehicle's state and frames of step k-1
-                frames, row = client.step(t_us, body, to_mission)
-                if row is not None:
-                    rows.append(row)
-                to_vehicle = [Message("lift", k, mav_in(config.target_system), b"".join(frames))] if frames else []
-                to_mission, body = vehicle_out, new_body
-        finally:
-            vehicle.close()
-    return rows, client
+        bus = LocalBus(scenario, Path(tmp))
+        outcome = bus.run()
+    if outcome.error:
+        raise RuntimeError(f"in-process lift failed: {outcome.error}")
+    mission = next(m.participant for m in bus.mounted if m.name == MISSION)
+    return mission.rows, mission.client
