@@ -14,7 +14,6 @@ Target (issue 3): 50 quadrotors at >= 1x real time on a 2-core machine.
 
 from __future__ import annotations
 
-import importlib
 import json
 import logging
 import sys
@@ -25,9 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from bridge.launcher import LaunchOptions, launch
-from bridge.participant import ParticipantContext, StepInfo, in_process
+from bridge.local_bus import LocalBus
+from bridge.participant import ParticipantContext, StepInfo
 from bridge.scenario import ParticipantSpec, Scenario
-from bridge.schemas.clock import Message
 from vehicles import load as load_model
 from vehicles import quadrotor
 from vehicles.params import load_load_params, load_quadrotor_params
@@ -59,28 +58,14 @@ def measure_bus(n: int, sim_s: float) -> dict:
 
 
 def measure_inprocess(n: int, sim_s: float) -> float:
-    """The same two participants stepped in this process, messages handed over directly."""
+    """The same two participants on the in-process bus (bridge.local_bus): sim-s per loop wall-s."""
+    scenario = Scenario(name="bench-vehicles", source="<bench>", seed=0, step_s=STEP_US * 1e-6,
+                        duration_s=sim_s, participants=_specs(n))
     with tempfile.TemporaryDirectory() as tmp:
-        made = [in_process(importlib.import_module(spec.module), spec.name, dict(spec.params),
-                           Path(tmp), STEP_US) for spec in _specs(n)]
-        contexts = [ctx for ctx, _ in made]
-        parts = [part for _, part in made]
-        inbox: list[Message] = []
-        steps = round(sim_s * 1e6 / STEP_US)
-        start = time.perf_counter()
-        for k in range(steps):
-            info = StepInfo(k, k * STEP_US, STEP_US)
-            outbox: list[Message] = []
-            for ctx, part in zip(contexts, parts, strict=True):
-                part.step(info, inbox)
-                for _, key, payload in ctx.take_outbox()[2]:
-                    outbox.append(Message(ctx.name, len(outbox), key, payload))
-                ctx.run_deferred()
-            inbox = outbox  # every participant subscribes to what it needs; filtering is cheap
-        elapsed = time.perf_counter() - start
-        for part in parts:
-            part.close()
-    return sim_s / elapsed
+        outcome = LocalBus(scenario, Path(tmp)).run()
+    if outcome.error:
+        raise RuntimeError(f"vehicles benchmark in-process run failed: {outcome.error}")
+    return float(outcome.summary["rtf"])
 
 
 def run_bench(counts: tuple[int, ...] = (1, 10, 50), sim_s: float = 10.0) -> dict:
