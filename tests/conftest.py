@@ -25,6 +25,24 @@ def run_cli(*args: str, timeout: float = 120.0, **kwargs) -> subprocess.Complete
     )
 
 
+def call_in_fresh_interpreter(module: str, function: str, *args: str, timeout: float = 120.0) -> bytes:
+    """The bytes ``module.function(*args)`` returns in a new Python process.
+
+    The child gets another string-hash seed than this process, so output that depends on
+    set iteration order, wall time, process ids or global random state differs from the
+    same call made here.
+    """
+    code = ("import importlib, sys; sys.path.insert(0, sys.argv[1]); "
+            "sys.stdout.buffer.write(getattr(importlib.import_module(sys.argv[2]), sys.argv[3])(*sys.argv[4:]))")
+    seed = "2" if os.environ.get("PYTHONHASHSEED") == "1" else "1"
+    result = subprocess.run(
+        [sys.executable, "-c", code, str(REPO / "tests"), module, function, *args],
+        capture_output=True, timeout=timeout, cwd=REPO, env={**os.environ, "PYTHONHASHSEED": seed},
+    )
+    assert result.returncode == 0, result.stderr.decode(errors="replace")
+    return result.stdout
+
+
 def read_summary(out_dir: Path) -> dict:
     return json.loads((out_dir / "summary.json").read_text())
 

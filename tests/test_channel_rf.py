@@ -119,11 +119,15 @@ def test_correlated_shadowing_keeps_variance_and_correlation():
     assert rho[0, 0, 1, 0] == pytest.approx(np.exp(-0.5))
 
 
-def test_same_seed_same_measurement():
+def test_the_seed_decides_the_shadowing_and_nothing_else():
     radios = RadioBatch.level(np.arange(12.0).reshape(4, 3), ("quad4", "omni", "quad4", "omni"))
     a = measure_rf(radios, RF31, ANT, np.random.default_rng(5))
-    b = measure_rf(radios, RF31, ANT, np.random.default_rng(5))
-    assert a.rss_per_antenna.tobytes() == b.rss_per_antenna.tobytes()
+    b = measure_rf(radios, RF31, ANT, np.random.default_rng(6))
+    assert not np.array_equal(a.rss_per_antenna, b.rss_per_antenna)  # the draw is the generator's
+    calm = load_rf("rf_table_3_1", shadowing_sigma_db=0.0)
+    c = measure_rf(radios, calm, ANT, np.random.default_rng(5))
+    d = measure_rf(radios, calm, ANT, np.random.default_rng(6))
+    np.testing.assert_array_equal(c.rss_per_antenna, d.rss_per_antenna)  # no other randomness
 
 
 def _rotation(r, p, y):

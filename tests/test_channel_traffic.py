@@ -106,13 +106,15 @@ def test_media_are_separate():
 def test_unreliable_loss_rate_follows_the_probability_and_is_seeded():
     def run(seed):
         eng = TrafficEngine(2)
-        for _ in range(2000):
-            eng.enqueue(0, 1, 10, medium="rf", reliable=False)
+        for i in range(2000):
+            eng.enqueue(0, 1, 10, i, medium="rf", reliable=False)
         rates = _rates(2, {(0, 1): 1e9}, "rf")
         loss = {"rf": np.array([[0.0, 0.3], [0.0, 0.0]])}
-        return len(eng.step(rates, 0.01, loss, np.random.default_rng(seed))), eng.summary()
-    n, summary = run(1)
+        out = eng.step(rates, 0.01, loss, np.random.default_rng(seed))
+        return {d.payload for d in out}, eng.summary()
+    delivered, summary = run(1)
+    n = len(delivered)
     assert abs(n / 2000 - 0.7) < 4 * math.sqrt(0.21 / 2000)
     assert summary["links"][0]["bytes_dropped"] == (2000 - n) * 10
-    assert run(1)[0] == n
+    assert run(2)[0] != delivered  # the losses are drawn from the generator passed in
     json.dumps(summary)

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
+from conftest import call_in_fresh_interpreter
 from vehicles.frames import quat_from_euler
 from vehicles.mav import FlightMode, VehicleEndpoint, VehicleSnapshot, load_endpoint_config
 from vehicles.mav.gcs import GroundStation
@@ -217,18 +218,22 @@ def test_mission_list_is_empty_and_ping_timesync_use_sim_time():
     assert (msgs[2].tc1, msgs[2].ts1) == (t_us * 1000, 777)
 
 
-def test_outputs_are_deterministic():
-    def session():
-        ep, gcs = make(), GroundStation()
-        out = []
-        for t in range(0, 2_000_000, STEP_US):
-            if t == 500_000:
-                ep.receive(gcs.command_long(SYSID, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1), t, "bus")
-            ep.update(t, moving_snapshot())
-            ep.active_command(t)
-            out.extend(ep.drain())
-        return b"".join(out)
-    assert session() == session()
+def session() -> bytes:
+    """Every frame a vehicle sends in 2 s of sim time with an ARM at 0.5 s."""
+    ep, gcs = make(), GroundStation()
+    out = []
+    for t in range(0, 2_000_000, STEP_US):
+        if t == 500_000:
+            ep.receive(gcs.command_long(SYSID, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1), t, "bus")
+        ep.update(t, moving_snapshot())
+        ep.active_command(t)
+        out.extend(ep.drain())
+    return b"".join(out)
+
+
+def test_outputs_are_the_same_bytes_in_another_process():
+    here = session()
+    assert here and here == call_in_fresh_interpreter("test_mav_endpoint", "session")
 
 
 def test_snapshot_rejects_nan_and_bad_shapes_and_telemetry_saturates():

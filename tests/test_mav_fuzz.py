@@ -90,7 +90,6 @@ def test_fuzz_frames_never_raise_and_command_stays_sane():
     endpoints = [VehicleEndpoint(load_endpoint_config(SYSID, kind)) for kind in ("quadrotor", "rover")]
     snap = VehicleSnapshot(np.array([0.0, 0.0, 1.0]), np.zeros(3), np.array([1.0, 0, 0, 0]),
                            np.zeros(3), np.array([0.0, 0.0, 9.81]), landed=False)
-    sent = 0
     t_us = 0
     for i in range(12_000):
         frame = gcs.frame(random_message(rng))
@@ -99,17 +98,21 @@ def test_fuzz_frames_never_raise_and_command_stays_sane():
             data = data + gcs.frame(random_message(rng))  # several frames per datagram
         ep = endpoints[i % 2]
         ep.receive(data, t_us, "udp" if rng.random() < 0.5 else "bus")
-        sent += 1
         if i % 50 == 0:
             t_us += 10_000
             ep.update(t_us, snap)
             assert command_is_sane(ep.active_command(t_us))
             ep.drain()
-    assert sent >= 10_000
     total = {k: sum(ep.counters_dict()[k] for ep in endpoints) for k in endpoints[0].counters_dict()}
-    print(total)
-    assert total["internal_errors"] == 0  # no parser or handler exception was swallowed
+    assert total["internal_errors"] == 0, total  # no parser or handler exception was swallowed
     # the corpus did reach the interesting paths
     assert total["bad_crc"] > 500 and total["truncated"] > 500
     assert total["rejected_setpoints"] > 100 and total["rejected_commands"] > 100
     assert total["frames_handled"] > 1000
+    # after the fuzz each vehicle still answers a well-formed frame from a fresh tool
+    for ep in endpoints:
+        ep.drain()
+        tool = GroundStation()
+        ep.receive(tool.frame(mavlink.MAVLink_ping_message(42, 9, 0, 0)), t_us, "udp")
+        pings = [m for m in tool.parse(ep.drain()) if m.get_type() == "PING"]
+        assert [(m.time_usec, m.seq, m.target_system) for m in pings] == [(42, 9, 255)]

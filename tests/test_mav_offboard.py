@@ -150,7 +150,7 @@ def test_failsafe_after_com_of_loss_t_sim_seconds_only():
     assert cmd.thrust_normalized == pytest.approx(0.5)
     ep.update(1_010_000, snap)
     hb = [m for m in gcs.parse(ep.drain()) if m.get_type() == "HEARTBEAT"]
-    assert hb == [] or hb[0].system_status == mavlink.MAV_STATE_CRITICAL
+    assert [m.system_status for m in hb] == [mavlink.MAV_STATE_CRITICAL]  # the 1 Hz one due at 1 s
 
 
 def test_failsafe_timeout_follows_param_and_land_action():

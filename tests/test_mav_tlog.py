@@ -3,9 +3,11 @@
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 from pymavlink import mavutil
 
+from conftest import call_in_fresh_interpreter
 from vehicles.mav import TlogWriter, VehicleEndpoint, VehicleSnapshot, load_endpoint_config
 from vehicles.mav.config import DEFAULT_EPOCH_US
 
@@ -33,10 +35,17 @@ def test_tlog_reads_back_with_sim_time_stamps(tmp_path):
     assert all(m.get_srcSystem() == 4 for m in msgs)
 
 
-def test_tlog_is_byte_identical_run_to_run(tmp_path):
-    write_run(tmp_path / "a.tlog")
-    write_run(tmp_path / "b.tlog")
-    assert (tmp_path / "a.tlog").read_bytes() == (tmp_path / "b.tlog").read_bytes()
+def tlog_bytes(folder: str) -> bytes:
+    path = Path(folder) / "vehicle4.tlog"
+    write_run(path)
+    return path.read_bytes()
+
+
+def test_tlog_is_byte_identical_in_another_process(tmp_path):
+    (tmp_path / "here").mkdir()
+    (tmp_path / "there").mkdir()
+    here = tlog_bytes(str(tmp_path / "here"))
+    assert here and here == call_in_fresh_interpreter("test_mav_tlog", "tlog_bytes", str(tmp_path / "there"))
 
 
 def test_mavlogdump_reads_tlog(tmp_path):

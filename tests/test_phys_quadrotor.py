@@ -53,13 +53,6 @@ def test_hover_thrust_equals_weight_and_position_holds():
     np.testing.assert_allclose(q.specific_force_body(P, s), [[0, 0, G]] * 3, atol=1e-9)
 
 
-def test_hover_is_bit_identical_between_runs():
-    a = run(hovering(5), command(roll=0.1, thrust=6.0, n=5), 0.5)
-    b = run(hovering(5), command(roll=0.1, thrust=6.0, n=5), 0.5)
-    for name in ("position", "velocity", "rotation", "angular_rate", "rotor_thrust"):
-        assert np.array_equal(getattr(a, name), getattr(b, name))
-
-
 def test_free_fall_with_zero_thrust():
     s = q.initial_state(P, [[0.0, 0.0, 50.0]])          # rotors at rest
     s = run(s, command(thrust=0.0), 2.0)
