@@ -22,12 +22,12 @@ def test_deferred_work_runs_once_in_order_including_work_it_defers(tmp_path):
 
 
 def _one_step(folder, run_deferred):
-    context, vehicle = in_process(quadrotor_participant, "quad1", {"position": [0.0, 0.0, 0.0]}, folder)
+    vehicle = in_process(quadrotor_participant, "quad1", {"position": [0.0, 0.0, 0.0]}, folder)
     try:
         vehicle.step(StepInfo(0, 0, 10_000), [])
-        context.take_outbox()
+        vehicle.context.take_outbox()
         if run_deferred:
-            context.run_deferred()
+            vehicle.context.run_deferred()
     finally:
         vehicle.close()
     lines = [line for line in (folder / "quad1.csv").read_text().splitlines() if line]
