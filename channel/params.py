@@ -2,18 +2,22 @@
 
 Each preset in ``channel/presets/`` names the dissertation table beside every value:
 ``rf_table_3_1`` and ``rf_table_4_3`` (Tables 3.1, 4.3/4.4), ``optical_table_4_1`` and
-``optical_table_4_3`` (Tables 4.1, 4.3) and ``antenna_fig_3_4`` (Fig. 3.4).
+``optical_table_4_3`` (Tables 4.1, 4.3) and ``antenna_fig_3_4`` (Fig. 3.4). The fields
+are declared with :func:`bridge.params.param` (unit, bounds, the dissertation's symbol), so
+a preset or an override of the wrong type or out of range is refused by key.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any, TypeVar
+
+from bridge.params import nearest, param, parse_params
 
 SPEED_OF_LIGHT_M_PER_S = 299_792_458.0
 ELECTRON_CHARGE_C = 1.602176634e-19
@@ -37,14 +41,14 @@ class RfParams:
     omni_gain_db : gain of an omnidirectional antenna, dBi (0 means G = 1).
     """
 
-    tx_power_dbw: float
-    frequency_hz: float
-    path_loss_exponent: float
-    reference_distance_m: float
-    shadowing_sigma_db: float
-    rss_threshold_db: float
-    vicinity_m: float = math.inf
-    omni_gain_db: float = 0.0
+    tx_power_dbw: float = param(unit="dBW", symbol="p_TX (3.16), Table 3.1")
+    frequency_hz: float = param(unit="Hz", gt=0, symbol="f, Table 3.1")
+    path_loss_exponent: float = param(gt=0, symbol="alpha (3.16) / kappa (4.35)")
+    reference_distance_m: float = param(unit="m", gt=0, symbol="d_o (3.16)")
+    shadowing_sigma_db: float = param(unit="dB", ge=0, symbol="sigma of chi (3.18)")
+    rss_threshold_db: float = param(unit="dBW", symbol="v (3.22)")
+    vicinity_m: float = param(math.inf, unit="m", gt=0, symbol="delta (3.15)")
+    omni_gain_db: float = param(0.0, unit="dBi", symbol="G, Section 3.2.1")
 
     @property
     def wavelength_m(self) -> float:
@@ -64,10 +68,10 @@ class AntennaParams:
     max_attenuation_db : floor of the pattern (side and back lobes), dB below peak.
     """
 
-    arm_length_m: float
-    arm_azimuths_deg: tuple[float, ...]
-    main_lobe_deg: float
-    max_attenuation_db: float
+    arm_length_m: float = param(unit="m", ge=0, symbol="arm, Fig. 3.4 / Table 4.4")
+    arm_azimuths_deg: tuple[float, float, float, float] = param(unit="deg", symbol="Fig. 3.4(a)")
+    main_lobe_deg: float = param(unit="deg", gt=0, le=180, symbol="main lobe, Fig. 3.4(b)")
+    max_attenuation_db: float = param(unit="dB", ge=0, doc="side/back-lobe floor below peak")
 
 
 @dataclass(frozen=True)
@@ -88,16 +92,22 @@ class OpticalParams:
     ber : target bit-error rate for (4.9)-(4.10).
     """
 
-    tx_power_w: float
-    half_power_angle_deg: float
-    area_m2: float
-    fov_half_angle_deg: float
-    refractive_index: float
-    responsivity_a_per_w: float
-    ambient_irradiance_w_per_nm_m2: float
-    filter_bandwidth_nm: float
-    filter_transmission: float
-    ber: float = 1e-4
+    tx_power_w: float = param(unit="W", gt=0, symbol="P, Table 4.1")
+    half_power_angle_deg: float = param(unit="deg", gt=0, lt=90, symbol="Phi_1/2 (4.1)")
+    area_m2: float = param(unit="m^2", gt=0, symbol="A (4.2)")
+    fov_half_angle_deg: float = param(unit="deg", gt=0, lt=90, symbol="Psi_c (4.3)")
+    refractive_index: float = param(ge=1, symbol="n (4.3)")
+    responsivity_a_per_w: float = param(unit="A/W", gt=0, symbol="R (4.5)")
+    ambient_irradiance_w_per_nm_m2: float = param(unit="W/(nm m^2)", ge=0, symbol="p_n (4.6)")
+    filter_bandwidth_nm: float = param(unit="nm", gt=0, symbol="Delta lambda (4.6)")
+    filter_transmission: float = param(gt=0, le=1, symbol="T_0 (4.6)")
+    ber: float = param(1e-4, gt=0, lt=0.5, symbol="BER (4.9)-(4.10)")
+
+
+def preset_names() -> list[str]:
+    """Names of the bundled presets (``channel/presets/*.toml``)."""
+    folder = resources.files("channel.presets")
+    return sorted(p.name.removesuffix(".toml") for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
 def _read_preset(name_or_path: str | Path) -> dict[str, Any]:
@@ -108,29 +118,40 @@ def _read_preset(name_or_path: str | Path) -> dict[str, Any]:
     name = str(name_or_path).removesuffix(".toml")
     resource = resources.files("channel.presets").joinpath(f"{name}.toml")
     if not resource.is_file():
-        raise FileNotFoundError(f"no channel preset named {name!r} (and no such file)")
+        raise FileNotFoundError(f"no channel preset named {name!r} (and no such file)"
+                                + nearest(name, preset_names()))
     return tomllib.loads(resource.read_text(encoding="utf-8"))
 
 
-def _build(cls: type[T], data: dict[str, Any], source: str) -> T:
-    fields = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    unknown = set(data) - fields
-    if unknown:
-        raise ValueError(f"{source}: unknown {cls.__name__} keys {sorted(unknown)}")
-    values = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
-    return cls(**values)
+def load(cls: type[T], name_or_path: str | Path, overrides: Mapping[str, Any] | None = None,
+         where: str = "overrides") -> T:
+    """Load ``cls`` from a preset name or TOML file, then apply ``overrides``.
+
+    Raises
+    ------
+    FileNotFoundError
+        No such preset or file (with the nearest preset name).
+    bridge.params.ParamError
+        A value of the preset (path ``<preset>.<key>``) or of ``overrides`` (path
+        ``<where>.<key>``) of the wrong type or out of range, or an unknown key.
+    """
+    raw = _read_preset(name_or_path)
+    params = parse_params(cls, raw, str(name_or_path))
+    if overrides:
+        params = parse_params(cls, {**raw, **overrides}, where)  # the preset alone parsed
+    return params
 
 
 def load_rf(name_or_path: str | Path = "rf_table_3_1", **overrides: Any) -> RfParams:
     """Load :class:`RfParams` from a preset name or TOML file, then apply overrides."""
-    return _build(RfParams, {**_read_preset(name_or_path), **overrides}, str(name_or_path))
+    return load(RfParams, name_or_path, overrides)
 
 
 def load_antenna(name_or_path: str | Path = "antenna_fig_3_4", **overrides: Any) -> AntennaParams:
     """Load :class:`AntennaParams` from a preset name or TOML file, then apply overrides."""
-    return _build(AntennaParams, {**_read_preset(name_or_path), **overrides}, str(name_or_path))
+    return load(AntennaParams, name_or_path, overrides)
 
 
 def load_optical(name_or_path: str | Path = "optical_table_4_1", **overrides: Any) -> OpticalParams:
     """Load :class:`OpticalParams` from a preset name or TOML file, then apply overrides."""
-    return _build(OpticalParams, {**_read_preset(name_or_path), **overrides}, str(name_or_path))
+    return load(OpticalParams, name_or_path, overrides)
