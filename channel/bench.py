@@ -113,18 +113,18 @@ def service_step_seconds(n_radios: int, steps: int = 30, seed: int = 0) -> tuple
     rng = np.random.default_rng(seed)
     params = {"nodes": [f"n{i}" for i in range(n_radios)], "shadowing": "temporal"}
     with tempfile.TemporaryDirectory() as folder:
-        context, svc = in_process(service, "channel", params, Path(folder))
+        svc = in_process(service, "channel", params, Path(folder))
         try:
             positions = rng.uniform(0.0, 20.0, (n_radios, 3))
             times, nbytes = np.empty(steps), 0
             for step in range(steps + 1):
                 positions += rng.normal(0.0, 0.01, positions.shape)
-                inbox = _states(rng, positions, step * 10_000)
+                messages = _states(rng, positions, step * 10_000)
                 start = time.perf_counter()
-                svc.step(StepInfo(step, step * 10_000, 10_000), inbox)
+                svc.step(StepInfo(step, step * 10_000, 10_000), messages)  # routing and decoding included
                 elapsed = time.perf_counter() - start
-                published = context.take_outbox()[2]
-                context.run_deferred()
+                published = svc.context.take_outbox()[2]
+                svc.context.run_deferred()
                 if step:  # step 0 is the warm-up
                     times[step - 1] = elapsed
                     nbytes = sum(len(p) for _, _, p in published)

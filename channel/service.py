@@ -14,6 +14,10 @@ the links of the step, at most rate x dt bytes per link and step, store-and-forw
 through relays (:class:`channel.traffic.TrafficEngine`). Per-link byte counters go to
 ``summary.json``; ``<name>_graph.csv`` holds the connectivity index over time.
 
+Parameters are declared in :class:`channel.service_config.Params` (the SDK parses and
+checks them before step 0); the inbox is routed by pattern to the schema decoders, a
+malformed message is logged and, if it is a payload, counted as rejected.
+
 Timing: a body publishes at step k its state at t_{k+1}; the service computes at step
 k+1 (whose start time is t_{k+1}) and stamps its measurements t_{k+1}; missions read them
 at step k+2. A payload published in step k is taken at t_{k+1} and is delivered at the
@@ -23,18 +27,22 @@ end of the step in which its last byte crosses its last hop.
 from __future__ import annotations
 
 import logging
-from collections.abc import Sequence
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
+from bridge.inbox import Inbox, Received
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas import net
-from bridge.schemas.clock import Message, SchemaError
+from bridge.schemas.clock import SchemaError
 from bridge.schemas.state import BodyKind, BodyState
 from channel.links import (Poses, link_rates, optical_axes, optical_step, quat_batch_to_rotmat,
                            rf_step, shadowing_rho)
-from channel.service_config import ServiceConfig
+from channel.service_config import Params, ServiceConfig
 from channel.traffic import BROADCAST, TrafficEngine
+
+__all__ = ["ChannelService", "Params", "create"]  # Params: what the SDK parses the params into
 
 log = logging.getLogger(__name__)
 
@@ -42,11 +50,34 @@ _MEDIUM_NAME = {net.Medium.RF: "rf", net.Medium.OPTICAL: "optical"}
 _MEDIUM = {"rf": net.Medium.RF, "optical": net.Medium.OPTICAL}
 
 
+def _tolerant(decode: Callable[[bytes], Any]) -> Callable[[bytes], Any]:
+    """``decode``, but a malformed payload gives its SchemaError instead of raising.
+
+    Missions' payloads come from code the channel does not trust to be right: a bad one
+    is counted and logged, not a reason to end the run.
+    """
+    def decode_or_error(payload: bytes) -> Any:
+        try:
+            return decode(payload)
+        except SchemaError as exc:
+            return exc
+    return decode_or_error
+
+
+def _node(key: str, chunk: int) -> str:
+    """Chunk ``chunk`` of ``key``: the node of ``state/<node>``, ``net/tx/<node>``, ..."""
+    return key.split("/")[chunk]
+
+
 class ChannelService:
     """Lockstep participant of the channel (see the module docstring)."""
 
     publishes = ("net/rss/*", "net/optical/*/*", "net/graph", "net/rx/*")
-    subscribes = ("state/*", "net/tx/*", "mission/*/gimbal")
+    subscribes = {
+        "state/*": _tolerant(BodyState.decode),
+        "net/tx/*": _tolerant(net.PayloadTx.decode),
+        "mission/*/gimbal": _tolerant(net.GimbalReport.decode),
+    }
 
     def __init__(self, context: ParticipantContext) -> None:
         self.context = context
@@ -77,21 +108,23 @@ class ChannelService:
 
     # -- inputs ---------------------------------------------------------------------
 
-    def _take(self, inbox: Sequence[Message]) -> list[tuple[str, net.PayloadTx]]:
-        sends = []
-        for msg in inbox:
-            head, _, rest = msg.key.partition("/")
-            try:
-                if head == "state":
-                    self._place(rest, BodyState.decode(msg.payload))
-                elif head == "net":
-                    sends.append((rest.partition("/")[2], net.PayloadTx.decode(msg.payload)))
-                elif head == "mission":
-                    self._point(rest.partition("/")[0], net.GimbalReport.decode(msg.payload))
-            except SchemaError as exc:
-                self.counts["rejected"] += head == "net"
-                log.warning("ignoring %s from %s: %s", msg.key, msg.sender, exc)
-        return sends
+    def _take(self, inbox: Inbox) -> list[tuple[str, net.PayloadTx]]:
+        for item in self._decoded(inbox, "state/*"):
+            self._place(_node(item.key, 1), item.value)
+        for item in self._decoded(inbox, "mission/*/gimbal"):
+            self._point(_node(item.key, 1), item.value)
+        return [(_node(item.key, 2), item.value) for item in self._decoded(inbox, "net/tx/*")]
+
+    def _decoded(self, inbox: Inbox, pattern: str) -> list[Received]:
+        """The messages of ``pattern`` that decoded; the others logged (and counted if payloads)."""
+        good = []
+        for item in inbox.get(pattern):
+            if isinstance(item.value, SchemaError):
+                self.counts["rejected"] += pattern == "net/tx/*"
+                log.warning("ignoring %s from %s: %s", item.key, item.sender, item.value)
+            else:
+                good.append(item)
+        return good
 
     def _place(self, name: str, state: BodyState) -> None:
         i = self.config.index.get(name)
@@ -130,7 +163,7 @@ class ChannelService:
         return Poses(self.positions.copy(), quat_batch_to_rotmat(self.quats), tuple(self.kinds),
                      self.aerial.copy(), self.active.copy())
 
-    def step(self, info: StepInfo, inbox: Sequence[Message]) -> None:
+    def step(self, info: StepInfo, inbox: Inbox) -> None:
         sends = self._take(inbox)
         poses = self._poses()
         if self.chi_active is None or not np.array_equal(self.chi_active, poses.active):
@@ -192,7 +225,7 @@ class ChannelService:
 
     # -- end ------------------------------------------------------------------------
 
-    def finish(self, info: StepInfo, inbox: Sequence[Message]) -> dict:
+    def finish(self, info: StepInfo, inbox: Inbox) -> dict:
         nodes = self.config.nodes
         traffic = self.engine.summary()
         for row in traffic["links"]:

@@ -1,4 +1,4 @@
-"""Parameters of the channel service, as data: parsed once from the scenario params.
+"""Parameters of the channel service: declared once (:class:`Params`), resolved once.
 
 Scenario entry (every key but ``nodes`` optional)::
 
@@ -17,7 +17,7 @@ Scenario entry (every key but ``nodes`` optional)::
     rf_rate_bps = 250e3              # ZigBee / IEEE 802.15.4 top rate, Section 4.2.5
     rf_loss_probability = 0.0        # loss of unreliable RF payloads per hop
     queue_limit_bytes = 64e6         # per node and medium
-    ttl_steps = 500                  # steps a payload may wait without a route (omit: forever)
+    ttl_steps = 500                  # steps a payload may wait without a route
     [participants.params.optical]
     preset = "optical_table_4_1"     # Table 4.1
     min_bit_rate_bps = 10e6          # B_min, Section 4.2.5: a link exists at or above it
@@ -25,23 +25,114 @@ Scenario entry (every key but ``nodes`` optional)::
     max_pointing_error_deg = 25.0    # phi_max of the connectivity cone, Section 4.2.5
     mtu_bytes = 1500                 # packet size for the loss of unreliable payloads
     nodes = { quad = "gimbal", sensor = "up" }   # gimbal | down | up | auto
+
+The SDK parses the table into :class:`Params` before step 0 (every key, type, range and
+node name checked, presets loaded); the service resolves it into a :class:`ServiceConfig`
+(presets loaded into :mod:`channel.params` dataclasses, node indices).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from channel.params import AntennaParams, OpticalParams, RfParams, load_antenna, load_optical, load_rf
+from bridge.params import ParamError, nearest, param
+from channel.params import AntennaParams, OpticalParams, RfParams, load
 
 SHADOWING_MODES = ("iid", "temporal", "spatial", "frozen")
 OPTICAL_MODES = ("gimbal", "down", "up", "auto")
-_TOP = {"nodes", "rf", "rf_overrides", "antenna", "antenna_overrides", "omni", "shadowing",
-        "shadowing_tau_s", "shadowing_decorrelation_m", "rf_rate_bps", "rf_loss_probability",
-        "queue_limit_bytes", "ttl_steps", "optical"}
-_OPTICAL = {"preset", "overrides", "min_bit_rate_bps", "max_bit_rate_bps",
-            "max_pointing_error_deg", "mtu_bytes", "nodes"}
+
+
+def _field_names(cls: type) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(cls))
+
+
+def _load(cls: type, preset: str, key: str, overrides: dict[str, Any], overrides_key: str) -> Any:
+    """The preset ``preset`` with ``overrides``; a mistake is a ParamError naming the key."""
+    try:
+        return load(cls, preset, overrides, overrides_key)
+    except OSError as exc:
+        raise ParamError(key, str(exc)) from None
+    except ParamError as exc:
+        if exc.path.startswith(f"{overrides_key}."):
+            raise
+        inside = exc.path.removeprefix(f"{preset}.")  # a value in the preset file
+        raise ParamError(key, f"{preset}: {inside}: {exc.reason}") from None
+
+
+@dataclass(frozen=True)
+class OpticalTable:
+    """``[participants.params.optical]``: the optical transceivers of the run, (4.1)-(4.11)."""
+
+    preset: str = param("optical_table_4_1", doc="optical preset name or TOML path",
+                        symbol="Table 4.1 / 4.3")
+    overrides: dict = param(default_factory=dict, keys=_field_names(OpticalParams),
+                            doc="values replacing the preset's (OpticalParams fields)")
+    min_bit_rate_bps: float = param(10e6, unit="bit/s", gt=0, symbol="B_min, Section 4.2.5",
+                                    doc="a link carries payloads when (4.9) reaches it")
+    max_bit_rate_bps: float = param(math.inf, unit="bit/s", gt=0,
+                                    doc="transceiver cap on the (4.9) rate")
+    max_pointing_error_deg: float = param(25.0, unit="deg", ge=0, lt=90,
+                                          symbol="phi_max (4.10)-(4.11)",
+                                          doc="pointing error of the connectivity cone")
+    mtu_bytes: int = param(1500, unit="B", ge=1,
+                           doc="packet size of the packet error rate of unreliable payloads")
+    nodes: dict = param(default_factory=dict,
+                        doc="transceiver mode per optical node: " + " | ".join(OPTICAL_MODES))
+
+    def __post_init__(self) -> None:
+        for node, mode in self.nodes.items():
+            if mode not in OPTICAL_MODES:
+                hint = nearest(mode, OPTICAL_MODES) if isinstance(mode, str) else ""
+                raise ParamError(f"nodes.{node}", f"must be one of {', '.join(OPTICAL_MODES)}, "
+                                 f"got {mode!r}{hint}")
+        if self.min_bit_rate_bps > self.max_bit_rate_bps:
+            raise ParamError("min_bit_rate_bps", f"{self.min_bit_rate_bps:g} exceeds "
+                             f"max_bit_rate_bps ({self.max_bit_rate_bps:g})")
+        _load(OpticalParams, self.preset, "preset", self.overrides, "overrides")
+
+
+@dataclass(frozen=True)
+class Params:
+    """``[participants.params]`` of the channel service (see the module docstring)."""
+
+    nodes: tuple[str, ...] = param(ref="body", doc="bodies carrying a radio, in index order")
+    rf: str = param("rf_table_3_1", doc="RF preset (rf_table_3_1, rf_table_4_3) or TOML path",
+                    symbol="Table 3.1 / Tables 4.3-4.4")
+    rf_overrides: dict = param(default_factory=dict, keys=_field_names(RfParams),
+                               doc="values replacing the preset's (RfParams fields)")
+    antenna: str = param("antenna_fig_3_4", doc="arm-antenna preset or TOML path", symbol="Fig. 3.4")
+    antenna_overrides: dict = param(default_factory=dict, keys=_field_names(AntennaParams),
+                                    doc="values replacing the preset's (AntennaParams fields)")
+    omni: tuple[str, ...] = param((), doc="quadrotor nodes given one omni antenna instead of four")
+    shadowing: str = param("iid", choices=SHADOWING_MODES, symbol="chi (3.18)",
+                           doc="step-to-step correlation of the shadowing")
+    shadowing_tau_s: float = param(1.0, unit="s", ge=0, symbol="tau",
+                                   doc="temporal correlation time, rho = exp(-dt / tau)")
+    shadowing_decorrelation_m: float = param(1.0, unit="m", gt=0, symbol="d_corr",
+                                             doc="spatial decorrelation distance (Gudmundson)")
+    rf_rate_bps: float = param(250e3, unit="bit/s", gt=0, symbol="Section 4.2.5",
+                               doc="payload rate of an RF link (IEEE 802.15.4 top rate)")
+    rf_loss_probability: float = param(0.0, ge=0, le=1, doc="loss of unreliable RF payloads per hop")
+    queue_limit_bytes: float = param(64e6, unit="B", gt=0, doc="payload queue per node and medium")
+    ttl_steps: int = param(500, ge=0, doc="steps a payload may wait without a route")
+    optical: OpticalTable | None = param(None, doc="optical transceivers (none: RF only)")
+
+    def __post_init__(self) -> None:
+        if not self.nodes:
+            raise ParamError("nodes", "must list the radio-carrying bodies")
+        for i, name in enumerate(self.nodes):
+            if name in self.nodes[:i]:
+                raise ParamError(f"nodes[{i}]", f"{name!r} is listed twice")
+        names = [(f"omni[{i}]", n) for i, n in enumerate(self.omni)]
+        names += [(f"optical.nodes.{n}", n) for n in (self.optical.nodes if self.optical else ())]
+        for key, name in names:
+            if name not in self.nodes:
+                raise ParamError(key, f"{name!r} is not one of nodes{nearest(name, self.nodes)}")
+        _load(RfParams, self.rf, "rf", self.rf_overrides, "rf_overrides")
+        _load(AntennaParams, self.antenna, "antenna", self.antenna_overrides, "antenna_overrides")
 
 
 @dataclass(frozen=True)
@@ -70,7 +161,7 @@ class OpticalConfig:
 
 @dataclass(frozen=True)
 class ServiceConfig:
-    """Validated channel-service parameters (see the module docstring for the keys)."""
+    """The channel service's parameters resolved: presets loaded, nodes indexed."""
 
     nodes: tuple[str, ...]
     rf: RfParams
@@ -82,72 +173,34 @@ class ServiceConfig:
     rf_rate_bps: float = 250e3
     rf_loss_probability: float = 0.0
     queue_limit_bytes: float = 64e6
-    ttl_steps: int | None = 500
+    ttl_steps: int = 500
     optical: OpticalConfig | None = None
     index: dict[str, int] = field(default_factory=dict)
 
     @classmethod
-    def from_params(cls, params: dict[str, Any]) -> ServiceConfig:
-        """Build from scenario params; every mistake raises ValueError naming the key."""
-        unknown = set(params) - _TOP
-        if unknown:
-            raise ValueError(f"channel service: unknown params {sorted(unknown)} (allowed: {sorted(_TOP)})")
-        nodes = tuple(str(n) for n in params.get("nodes", ()))
-        if not nodes:
-            raise ValueError("channel service: params.nodes must list the radio-carrying bodies")
-        if len(set(nodes)) != len(nodes):
-            raise ValueError("channel service: params.nodes has duplicates")
-        omni = frozenset(params.get("omni", ()))
-        if not omni <= set(nodes):
-            raise ValueError(f"channel service: omni names {sorted(omni - set(nodes))} are not nodes")
-        shadowing = params.get("shadowing", "iid")
-        if shadowing not in SHADOWING_MODES:
-            raise ValueError(f"channel service: shadowing must be one of {SHADOWING_MODES}")
-        ttl = params.get("ttl_steps", 500)
-        rf_rate = float(params.get("rf_rate_bps", 250e3))
-        loss = float(params.get("rf_loss_probability", 0.0))
-        if rf_rate <= 0.0 or not 0.0 <= loss <= 1.0:
-            raise ValueError("channel service: rf_rate_bps must be > 0 and rf_loss_probability in [0, 1]")
-        return cls(
-            nodes=nodes,
-            rf=load_rf(params.get("rf", "rf_table_3_1"), **params.get("rf_overrides", {})),
-            antenna=load_antenna(params.get("antenna", "antenna_fig_3_4"),
-                                 **params.get("antenna_overrides", {})),
-            omni=omni,
-            shadowing=shadowing,
-            shadowing_tau_s=float(params.get("shadowing_tau_s", 1.0)),
-            shadowing_decorrelation_m=float(params.get("shadowing_decorrelation_m", 1.0)),
-            rf_rate_bps=rf_rate,
-            rf_loss_probability=loss,
-            queue_limit_bytes=float(params.get("queue_limit_bytes", 64e6)),
-            ttl_steps=None if ttl is None else int(ttl),
-            optical=_optical(params.get("optical"), nodes),
-            index={n: i for i, n in enumerate(nodes)},
+    def from_params(cls, params: Params) -> ServiceConfig:
+        """Resolve the parsed (and so already validated) :class:`Params`."""
+        oc = params.optical
+        optical = None if oc is None else OpticalConfig(
+            params=load(OpticalParams, oc.preset, oc.overrides),
+            modes=dict(oc.nodes),
+            min_bit_rate_bps=oc.min_bit_rate_bps,
+            max_bit_rate_bps=oc.max_bit_rate_bps,
+            max_pointing_error_deg=oc.max_pointing_error_deg,
+            mtu_bytes=oc.mtu_bytes,
         )
-
-
-def _optical(table: dict[str, Any] | None, nodes: tuple[str, ...]) -> OpticalConfig | None:
-    if table is None:
-        return None
-    unknown = set(table) - _OPTICAL
-    if unknown:
-        raise ValueError(f"channel service: unknown optical params {sorted(unknown)}")
-    modes = {str(k): str(v) for k, v in table.get("nodes", {}).items()}
-    bad_nodes = set(modes) - set(nodes)
-    if bad_nodes:
-        raise ValueError(f"channel service: optical nodes {sorted(bad_nodes)} are not in params.nodes")
-    bad_modes = {m for m in modes.values() if m not in OPTICAL_MODES}
-    if bad_modes:
-        raise ValueError(f"channel service: optical modes {sorted(bad_modes)}; use {OPTICAL_MODES}")
-    b_min = float(table.get("min_bit_rate_bps", 10e6))
-    b_max = float(table.get("max_bit_rate_bps", math.inf))
-    if not 0.0 < b_min <= b_max:
-        raise ValueError("channel service: need 0 < min_bit_rate_bps <= max_bit_rate_bps")
-    return OpticalConfig(
-        params=load_optical(table.get("preset", "optical_table_4_1"), **table.get("overrides", {})),
-        modes=modes,
-        min_bit_rate_bps=b_min,
-        max_bit_rate_bps=b_max,
-        max_pointing_error_deg=float(table.get("max_pointing_error_deg", 25.0)),
-        mtu_bytes=int(table.get("mtu_bytes", 1500)),
-    )
+        return cls(
+            nodes=params.nodes,
+            rf=load(RfParams, params.rf, params.rf_overrides),
+            antenna=load(AntennaParams, params.antenna, params.antenna_overrides),
+            omni=frozenset(params.omni),
+            shadowing=params.shadowing,
+            shadowing_tau_s=params.shadowing_tau_s,
+            shadowing_decorrelation_m=params.shadowing_decorrelation_m,
+            rf_rate_bps=params.rf_rate_bps,
+            rf_loss_probability=params.rf_loss_probability,
+            queue_limit_bytes=params.queue_limit_bytes,
+            ttl_steps=params.ttl_steps,
+            optical=optical,
+            index={n: i for i, n in enumerate(params.nodes)},
+        )

@@ -28,11 +28,11 @@ def state(name, kind, position, yaw=0.0, t_us=0):
 
 
 def run(svc, context, steps, bodies, extra=None):
-    """Step the service; ``extra(step) -> list[Message]``; returns the outbox per step."""
+    """Step the mounted service; ``extra(step) -> list[Message]``; returns the outbox per step."""
     outs = []
     for k in range(steps):
-        inbox = [state(*b, t_us=k * DT) for b in bodies] + (extra(k) if extra else [])
-        svc.step(StepInfo(k, k * DT, DT), inbox)
+        messages = [state(*b, t_us=k * DT) for b in bodies] + (extra(k) if extra else [])
+        svc.step(StepInfo(k, k * DT, DT), messages)
         outs.append(context.take_outbox()[2])
         context.run_deferred()
     return outs
@@ -49,9 +49,9 @@ def make(tmp_path):
     def _make(params, seed=0):
         folder = tmp_path / f"c{len(made)}"
         folder.mkdir()
-        context, svc = in_process(service, "channel", params, folder, DT, seed)
-        made.append(svc)
-        return context, svc
+        mounted = in_process(service, "channel", params, folder, DT, seed)
+        made.append(mounted)
+        return mounted.context, mounted
     yield _make
     for svc in made:
         svc.close()
@@ -155,7 +155,19 @@ def test_relay_carries_what_the_direct_link_cannot_and_unknown_nodes_are_rejecte
     outs = run(svc, ctx, 5, bodies, lambda k: [_tx("a", 1, "b", 100), _tx("a", 2, "zz", 100)] if k == 0 else [])
     got = [(k, rx) for k, o in enumerate(outs) for rx in decoded(o, "net/rx/b", net.PayloadRx)]
     assert [(k, rx.hops) for k, rx in got] == [(1, 2)]  # one hop per step, through r
-    assert svc.counts["rejected"] == 1 and svc.counts["accepted"] == 1
+    counts = svc.participant.counts
+    assert counts["rejected"] == 1 and counts["accepted"] == 1
+
+
+def test_a_malformed_payload_is_rejected_and_the_channel_goes_on(make):
+    ctx, svc = make({"nodes": ["a", "b"], "rf_overrides": NOISE_FREE})
+    bodies = [("a", BodyKind.SENSOR, (0, 0, 0)), ("b", BodyKind.SENSOR, (2, 0, 0))]
+    broken = Message("a_m", 0, "net/tx/a", _tx("a", 1, "b", 100).payload[:5])
+    outs = run(svc, ctx, 3, bodies, lambda k: [broken, _tx("a", 2, "b", 100)] if k == 0 else [])
+    got = [rx.message_id for o in outs for rx in decoded(o, "net/rx/b", net.PayloadRx)]
+    assert got == [2]
+    counts = svc.participant.counts
+    assert counts["rejected"] == 1 and counts["accepted"] == 1
 
 
 def _optical_bit_rate(d, phi, psi):
@@ -189,15 +201,6 @@ def test_gimbal_pointing_sets_phi_and_the_bit_rate(make):
     assert not far.in_cone  # r = 3 m > rho = 2 m (Alg. 4.3)
     # SNR at B_min = 10 Mbit/s, (4.8): SNR / SNR(BER 1e-4) = B(4.9) / B_min
     assert after.snr_db == pytest.approx(10 * math.log10(ndtri(1e-4) ** 2 * after.bit_rate_bps / 10e6))
-
-
-def test_bad_params_name_the_key():
-    from channel.service_config import ServiceConfig
-
-    with pytest.raises(ValueError, match="unknown params"):
-        ServiceConfig.from_params({"nodes": ["a"], "colour": 1})
-    with pytest.raises(ValueError, match="not in params.nodes"):
-        ServiceConfig.from_params({"nodes": ["a"], "optical": {"nodes": {"b": "up"}}})
 
 
 def test_scripted_waypoints_interpolate_and_hold():
