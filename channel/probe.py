@@ -15,6 +15,11 @@ exactly as a mission would (``net/tx/<node>`` out; ``net/rx/<node>`` and
               carried = true }]                  # carried: real bytes through the bus
     watch = ["b"]                                # neighbours whose RSS is logged
 
+Every key is declared in :class:`Params`, :class:`Flow` and :class:`Bulk` (with
+``reliable = false`` a payload is lost with the link's packet error rate instead of
+retransmitted); node names must be bodies of the scenario. Broadcast (``dst = "*"``) is
+the channel's, not the probe's: a probe always names its destination.
+
 Outputs: ``<name>_rx.csv`` (one row per payload received, with the channel's stamps and
 whether its content arrived intact), ``<name>_rss.csv`` (per step, the RSS of each
 watched neighbour as reported on ``net/rss/<node>``), and a summary.
@@ -25,11 +30,12 @@ from __future__ import annotations
 import hashlib
 import math
 import struct
-from collections.abc import Sequence
+from dataclasses import dataclass
 
+from bridge.inbox import Inbox
+from bridge.params import ParamError, param
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas import net
-from bridge.schemas.clock import Message
 
 _STAMP = struct.Struct("<QQ")  # message id, publication step time
 _MEDIA = {"rf": net.Medium.RF, "optical": net.Medium.OPTICAL}
@@ -43,22 +49,67 @@ def content(message_id: int, t_us: int, size: int) -> bytes:
     return head + body
 
 
+@dataclass(frozen=True)
+class Flow:
+    """``flows[i]``: a payload of ``size_bytes`` every ``every_steps`` steps in [start_s, stop_s)."""
+
+    dst: str = param(ref="body", doc="destination radio node")
+    medium: str = param("rf", choices=tuple(_MEDIA), doc="physical layer")
+    size_bytes: int = param(100, unit="B", ge=_STAMP.size, doc="payload size (its 16-byte stamp included)")
+    every_steps: int = param(1, ge=1, doc="send at every n-th bus step")
+    start_s: float = param(0.0, unit="s", ge=0, doc="first send at or after")
+    stop_s: float = param(math.inf, unit="s", ge=0, doc="no send at or after")
+    reliable: bool = param(True, doc="false: lost with the link's packet error rate")
+
+    def __post_init__(self) -> None:
+        if self.stop_s < self.start_s:
+            raise ParamError("stop_s", f"{self.stop_s:g} is before start_s ({self.start_s:g})")
+
+
+@dataclass(frozen=True)
+class Bulk:
+    """``bulk[i]``: one payload of ``size_bytes`` at ``at_s``."""
+
+    dst: str = param(ref="body", doc="destination radio node")
+    medium: str = param("rf", choices=tuple(_MEDIA), doc="physical layer")
+    size_bytes: int = param(100, unit="B", ge=_STAMP.size, doc="payload size on the link")
+    at_s: float = param(0.0, unit="s", ge=0, doc="sent at the first step at or after")
+    carried: bool = param(True, doc="real bytes through the bus (false: a 16-byte stand-in)")
+    reliable: bool = param(True, doc="false: lost with the link's packet error rate")
+
+
+@dataclass(frozen=True)
+class Params:
+    """``[participants.params]`` of a probe (see the module docstring)."""
+
+    node: str = param(ref="body", doc="the radio node it speaks for")
+    flows: tuple[Flow, ...] = param((), doc="periodic payloads")
+    bulk: tuple[Bulk, ...] = param((), doc="one-off payloads")
+    watch: tuple[str, ...] = param((), ref="body", doc="neighbours whose RSS is logged")
+
+    def __post_init__(self) -> None:
+        for key, specs in (("flows", self.flows), ("bulk", self.bulk)):
+            for i, spec in enumerate(specs):
+                if spec.dst == self.node:
+                    raise ParamError(f"{key}[{i}].dst", f"{spec.dst!r} is this probe's own node")
+
+
 class Probe:
     """Traffic probe participant (see the module docstring)."""
 
     publishes = ("net/tx/*",)
-    subscribes = ("net/rx/*", "net/rss/*")
 
     def __init__(self, context: ParticipantContext) -> None:
-        params = context.params
+        params: Params = context.params
         self.context = context
-        self.node = str(params["node"])
-        self.flows = [dict(f) for f in params.get("flows", [])]
-        self.bulk = [dict(b) for b in params.get("bulk", [])]
-        self.watch = tuple(params.get("watch", ()))
-        for flow in self.flows + self.bulk:
-            if flow.get("medium", "rf") not in _MEDIA:
-                raise ValueError(f"probe {context.name!r}: medium must be rf or optical")
+        self.node = params.node
+        self.flows = params.flows
+        self.bulk = params.bulk
+        self.bulk_sent = [False] * len(self.bulk)
+        self.watch = params.watch
+        self.subscribes = {net.rx_key(self.node): net.PayloadRx.decode}
+        if self.watch:  # without neighbours to log, the RSS table is not worth decoding
+            self.subscribes[net.rss_key(self.node)] = net.RssReport.decode
         self.next_id = 0
         self.sent = 0
         self.received = 0
@@ -70,50 +121,45 @@ class Probe:
         self.rss_csv = (context.out_dir / f"{context.name}_rss.csv").open("w", encoding="utf-8")
         self.rss_csv.write("step_t_us,measured_t_us,neighbour,pair_rss_db,connected\n")
 
-    def _send(self, t_us: int, spec: dict, carried: bool = True) -> None:
-        size = int(spec.get("size_bytes", 100))
+    def _send(self, t_us: int, spec: Flow | Bulk, carried: bool = True) -> None:
         message_id, self.next_id = self.next_id, self.next_id + 1
-        payload = content(message_id, t_us, size) if carried else _STAMP.pack(message_id, t_us)
-        tx = net.PayloadTx(message_id, str(spec["dst"]), _MEDIA[spec.get("medium", "rf")],
-                           payload, 0 if carried else size, bool(spec.get("reliable", True)))
+        payload = (content(message_id, t_us, spec.size_bytes) if carried
+                   else _STAMP.pack(message_id, t_us))
+        tx = net.PayloadTx(message_id, spec.dst, _MEDIA[spec.medium], payload,
+                           0 if carried else spec.size_bytes, spec.reliable)
         self.context.publish(net.tx_key(self.node), tx.encode())
         self.sent += 1
 
-    def _read(self, info: StepInfo, inbox: Sequence[Message]) -> None:
-        for msg in inbox:
-            if msg.key == net.rx_key(self.node):
-                rx = net.PayloadRx.decode(msg.payload)
-                mid, t_pub = _STAMP.unpack_from(rx.payload)
-                ok = (rx.payload == content(mid, t_pub, rx.size_bytes)
-                      if len(rx.payload) == rx.size_bytes else len(rx.payload) == _STAMP.size)
-                self.received += 1
-                self.intact += ok
-                self.hops[str(rx.hops)] = self.hops.get(str(rx.hops), 0) + 1
-                self.rx_csv.write(f"{info.t_us},{rx.message_id},{rx.src},{rx.medium.name.lower()},"
-                                  f"{rx.hops},{rx.size_bytes},{rx.sent_t_us},{rx.delivered_t_us},"
-                                  f"{int(ok)}\n")
-            elif msg.key == net.rss_key(self.node) and self.watch:
-                report = net.RssReport.decode(msg.payload)
-                for nb in self.watch:
-                    if nb in report.neighbours:
-                        k = report.neighbours.index(nb)
-                        self.rss_csv.write(f"{info.t_us},{report.t_us},{nb},"
-                                           f"{report.pair_rss[k]:.4f},{int(report.connected[k])}\n")
+    def _read(self, info: StepInfo, inbox: Inbox) -> None:
+        for rx in inbox.values(net.rx_key(self.node)):
+            mid, t_pub = _STAMP.unpack_from(rx.payload)
+            ok = (rx.payload == content(mid, t_pub, rx.size_bytes)
+                  if len(rx.payload) == rx.size_bytes else len(rx.payload) == _STAMP.size)
+            self.received += 1
+            self.intact += ok
+            self.hops[str(rx.hops)] = self.hops.get(str(rx.hops), 0) + 1
+            self.rx_csv.write(f"{info.t_us},{rx.message_id},{rx.src},{rx.medium.name.lower()},"
+                              f"{rx.hops},{rx.size_bytes},{rx.sent_t_us},{rx.delivered_t_us},"
+                              f"{int(ok)}\n")
+        for report in inbox.values(net.rss_key(self.node)):
+            for nb in self.watch:
+                if nb in report.neighbours:
+                    k = report.neighbours.index(nb)
+                    self.rss_csv.write(f"{info.t_us},{report.t_us},{nb},"
+                                       f"{report.pair_rss[k]:.4f},{int(report.connected[k])}\n")
 
-    def step(self, info: StepInfo, inbox: Sequence[Message]) -> None:
+    def step(self, info: StepInfo, inbox: Inbox) -> None:
         self._read(info, inbox)
         t_s = info.t_s
         for flow in self.flows:
-            every = int(flow.get("every_steps", 1))
-            start, stop = float(flow.get("start_s", 0.0)), float(flow.get("stop_s", math.inf))
-            if start <= t_s < stop and info.step % every == 0:
+            if flow.start_s <= t_s < flow.stop_s and info.step % flow.every_steps == 0:
                 self._send(info.t_us, flow)
-        for bulk in self.bulk:
-            if not bulk.get("_done") and t_s >= float(bulk.get("at_s", 0.0)):
-                bulk["_done"] = True
-                self._send(info.t_us, bulk, bool(bulk.get("carried", True)))
+        for i, bulk in enumerate(self.bulk):
+            if not self.bulk_sent[i] and t_s >= bulk.at_s:
+                self.bulk_sent[i] = True
+                self._send(info.t_us, bulk, bulk.carried)
 
-    def finish(self, info: StepInfo, inbox: Sequence[Message]) -> dict:
+    def finish(self, info: StepInfo, inbox: Inbox) -> dict:
         self._read(info, inbox)
         return {"node": self.node, "sent": self.sent, "received": self.received,
                 "intact": self.intact, "hops": dict(sorted(self.hops.items()))}
