@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from bridge.params import param
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.clock import Message
-from bridge.schemas.keys import mav_in, mav_out
+from bridge.schemas.keys import mav_in_udp, mav_out
 
 log = logging.getLogger(__name__)
 
@@ -124,7 +124,7 @@ class MavlinkUdp:
         except OSError:
             self.close()
             raise
-        self.publishes = [f"{mav_in(s)}/udp" for s in self.system_ids]
+        self.publishes = [mav_in_udp(s) for s in self.system_ids]
         self.subscribes = [mav_out(s) for s in self.system_ids]
         self._out_keys = {mav_out(s): s for s in self.system_ids}
 
@@ -137,7 +137,7 @@ class MavlinkUdp:
         for sysid, links in self.links.items():
             for link in links:
                 for datagram in link.receive():
-                    self.context.publish(f"{mav_in(sysid)}/udp", datagram)
+                    self.context.publish(mav_in_udp(sysid), datagram)
 
     def finish(self, info: StepInfo, inbox: Sequence[Message]) -> dict:
         return {

@@ -110,3 +110,12 @@ def mav_in(sysid: int) -> str:
 def state(name: str) -> str:
     """Ground-truth state of body ``name``."""
     return f"state/{name}"
+
+
+def mav_in_udp(sysid: int) -> str:
+    """Raw MAVLink 2 frames to vehicle ``sysid`` from UDP ground tools (``bridge.mavlink_udp``).
+
+    Beside ``mav/<sysid>/in`` because the vehicle treats them differently: they are checked
+    for a signature when signing is required, bus frames are trusted.
+    """
+    return f"{mav_in(sysid)}/udp"
