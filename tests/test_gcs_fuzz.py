@@ -20,6 +20,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from conftest import read_summary
 from test_gcs_common import (GroundStation, custom_main_mode, finish_run, free_ports, is_armed,
                              read_csv, start_run, write_scenario)
+from vehicles.mav.codec import MavCodec
 
 pytestmark = pytest.mark.usefixtures("no_leftover_processes")
 
@@ -28,19 +29,6 @@ ALTITUDE_M = 1.5
 N_FRAMES = 12_000
 AUTO, LOITER = 4, 3
 NAN, INF = float("nan"), float("inf")
-
-
-class _Sink:
-    def __init__(self) -> None:
-        self.frames: list[bytes] = []
-
-    def write(self, data: bytes) -> None:
-        self.frames.append(bytes(data))
-
-
-def _packer(sysid: int = 255) -> tuple[mavlink.MAVLink, _Sink]:
-    sink = _Sink()
-    return mavlink.MAVLink(sink, sysid, 190), sink
 
 
 def _bad_setpoints() -> list[mavlink.MAVLink_message]:
@@ -98,7 +86,7 @@ def _other_targets(rng: np.random.Generator) -> mavlink.MAVLink_message:
 
 def fuzz_frames(rng: np.random.Generator, n: int) -> tuple[list[bytes], dict[str, int]]:
     """``n`` hostile datagrams, and how many of each kind."""
-    mav, sink = _packer()
+    codec = MavCodec(255, 190)
     setpoints, commands = _bad_setpoints(), _bad_commands()
     kinds = ("garbage", "truncated", "bad_crc", "header", "other_target", "bad_setpoint",
              "bad_command")
@@ -107,8 +95,7 @@ def fuzz_frames(rng: np.random.Generator, n: int) -> tuple[list[bytes], dict[str
 
     def valid_frame() -> bytes:
         msg = (setpoints + commands)[int(rng.integers(len(setpoints) + len(commands)))]
-        mav.send(msg)
-        return sink.frames.pop()
+        return codec.pack(msg)
 
     for _ in range(n):
         kind = kinds[int(rng.integers(len(kinds)))]
@@ -135,14 +122,11 @@ def fuzz_frames(rng: np.random.Generator, n: int) -> tuple[list[bytes], dict[str
                 frame[field] = int(rng.integers(0, 256))
             out.append(bytes(frame))
         elif kind == "other_target":
-            mav.send(_other_targets(rng))
-            out.append(sink.frames.pop())
+            out.append(codec.pack(_other_targets(rng)))
         elif kind == "bad_setpoint":
-            mav.send(setpoints[int(rng.integers(len(setpoints)))])
-            out.append(sink.frames.pop())
+            out.append(codec.pack(setpoints[int(rng.integers(len(setpoints)))]))
         else:
-            mav.send(commands[int(rng.integers(len(commands)))])
-            out.append(sink.frames.pop())
+            out.append(codec.pack(commands[int(rng.integers(len(commands)))]))
     return out, counts
 
 

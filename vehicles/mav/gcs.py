@@ -1,6 +1,9 @@
-"""A minimal ground-station-side codec for tests and tools (pure, in-memory).
+"""A ground-station-side codec for tests and tools (pure, in-memory).
 
-Plays QGC/MAVSDK: packs frames addressed to a vehicle and parses what the vehicle sends.
+Plays QGC/MAVSDK at the frame level: packs single frames addressed to a vehicle and parses
+what the vehicle sends, through the same :class:`~vehicles.mav.codec.MavCodec` as the
+vehicles and :class:`~vehicles.mav.client.VehicleClient` (which adds command tracking and
+typed telemetry on top).
 """
 
 from __future__ import annotations
@@ -9,16 +12,10 @@ from collections.abc import Iterable
 
 from pymavlink.dialects.v20 import common as mavlink
 
-
-class _Sink:
-    def __init__(self) -> None:
-        self.frames: list[bytes] = []
-
-    def write(self, data: bytes) -> None:
-        self.frames.append(bytes(data))
+from vehicles.mav.codec import MavCodec, command_long
 
 
-class GroundStation:
+class GroundStation(MavCodec):
     """Pack and parse MAVLink 2 frames as system ``system_id`` (255 = GCS).
 
     Parameters
@@ -29,14 +26,14 @@ class GroundStation:
         Sign outgoing frames with this 32-byte key.
     signing_timestamp : int
         Initial signing timestamp (10 us units since 2015-01-01).
+    link_id : int
+        Link id of the signatures.
     """
 
     def __init__(self, system_id: int = 255, component_id: int = 190,
                  secret_key: bytes | None = None, signing_timestamp: int = 1,
                  link_id: int = 1) -> None:
-        self._sink = _Sink()
-        self.mav = mavlink.MAVLink(self._sink, system_id, component_id)
-        self.mav.robust_parsing = True
+        super().__init__(system_id, component_id)
         if secret_key is not None:
             self.mav.signing.secret_key = secret_key
             self.mav.signing.sign_outgoing = True
@@ -45,21 +42,16 @@ class GroundStation:
 
     def frame(self, msg: mavlink.MAVLink_message) -> bytes:
         """One packed frame of ``msg`` (sequence number advanced)."""
-        self.mav.send(msg)
-        return self._sink.frames.pop()
+        return self.pack(msg)
 
     def parse(self, frames: Iterable[bytes]) -> list[mavlink.MAVLink_message]:
         """Decoded messages of ``frames`` (BAD_DATA entries dropped)."""
         out = []
         for data in frames:
-            for msg in self.mav.parse_buffer(data) or []:
-                if msg.get_type() != "BAD_DATA":
-                    out.append(msg)
+            out.extend(msg for msg in self.mav.parse_buffer(data) or [] if msg.get_type() != "BAD_DATA")
         return out
 
     def command_long(self, target: int, command: int, *params: float,
                      target_component: int = 1) -> bytes:
         """COMMAND_LONG frame with up to seven params (missing ones 0)."""
-        p = list(params) + [0.0] * (7 - len(params))
-        return self.frame(mavlink.MAVLink_command_long_message(target, target_component, command,
-                                                               0, *p))
+        return self.pack(command_long(target, target_component, command, params))
