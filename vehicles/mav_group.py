@@ -14,13 +14,9 @@ from pathlib import Path
 
 from bridge.participant import ParticipantContext
 from bridge.schemas.clock import Message
-from bridge.schemas.keys import mav_in, mav_out
+from bridge.schemas.keys import mav_in, mav_in_udp, mav_out
 from vehicles.mav import TlogWriter, VehicleCommand, VehicleEndpoint, VehicleSnapshot, load_endpoint_config
-
-
-def udp_in(sysid: int) -> str:
-    """Frames from UDP ground tools to vehicle ``sysid``."""
-    return f"{mav_in(sysid)}/udp"
+from vehicles.mav.profile import VehicleProfile
 
 
 class MavlinkGroup:
@@ -33,8 +29,8 @@ class MavlinkGroup:
         Vehicle names (output file stems).
     system_ids : sequence of int
         MAVLink system ids, one per vehicle.
-    vehicle_kind : str
-        ``"quadrotor"`` or ``"rover"``.
+    profile : VehicleProfile
+        What kind of vehicles they are (vehicles.mav.profile).
     overrides : dict
         The scenario's ``mavlink`` table (streams, home, params, signing, epoch_us).
     """
@@ -44,7 +40,7 @@ class MavlinkGroup:
         context: ParticipantContext,
         names: Sequence[str],
         system_ids: Sequence[int],
-        vehicle_kind: str,
+        profile: VehicleProfile,
         overrides: dict,
     ) -> None:
         if len(set(system_ids)) != len(system_ids):
@@ -55,13 +51,14 @@ class MavlinkGroup:
         self.context = context
         self.names = list(names)
         self.system_ids = list(system_ids)
-        self.endpoints = [load_endpoint_config(s, vehicle_kind, overrides) for s in system_ids]
+        self.profile = profile
+        self.endpoints = [load_endpoint_config(s, profile, overrides) for s in system_ids]
         self.endpoints = [VehicleEndpoint(config) for config in self.endpoints]
         self._index = {sysid: i for i, sysid in enumerate(system_ids)}
         self._sources = {}
         for sysid in system_ids:
             self._sources[mav_in(sysid)] = (self._index[sysid], "bus")
-            self._sources[udp_in(sysid)] = (self._index[sysid], "udp")
+            self._sources[mav_in_udp(sysid)] = (self._index[sysid], "udp")
         epoch = self.endpoints[0].config.epoch_us
         out_dir = Path(context.out_dir)
         self.tlogs = [TlogWriter(out_dir / f"{name}.tlog", epoch) for name in self.names]
@@ -72,7 +69,7 @@ class MavlinkGroup:
 
     @property
     def subscribes(self) -> list[str]:
-        return [key for s in self.system_ids for key in (mav_in(s), udp_in(s))]
+        return [key for s in self.system_ids for key in (mav_in(s), mav_in_udp(s))]
 
     def receive(self, inbox: Sequence[Message], t_us: int) -> None:
         """Hand every frame addressed to our vehicles to its endpoint."""

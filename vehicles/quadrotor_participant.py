@@ -38,12 +38,13 @@ from bridge.params import param
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.clock import Message
 from bridge.schemas.keys import state as state_key
-from bridge.schemas.state import BodyKind, BodyState
+from bridge.schemas.state import BodyState
 from vehicles import quadrotor
 from vehicles.attitude_control import AttitudeCommand
 from vehicles.load import initial_load_state
 from vehicles.mav import VehicleSnapshot
 from vehicles.batch import VehicleParams, open_series, read_batch, with_overrides
+from vehicles.mav.profile import QUADROTOR
 from vehicles.mav_group import MavlinkGroup
 from vehicles.params import LoadParams, QuadrotorParams, load_load_params, load_quadrotor_params, substeps
 from vehicles.so3 import euler_from_rotation
@@ -111,7 +112,7 @@ class QuadrotorParticipant:
         hover = (params.mass_kg + carried) * params.gravity_m_s2 / params.max_total_thrust_n
         mav_params.setdefault("MPC_THR_HOVER", round(float(hover), 4))
         mavlink["params"] = mav_params
-        self.mav = MavlinkGroup(context, self.names, self.system_ids, "quadrotor", mavlink)
+        self.mav = MavlinkGroup(context, self.names, self.system_ids, QUADROTOR, mavlink)
         self.publishes = [state_key(n) for n in self.names] + self.mav.publishes
         self.subscribes = self.mav.subscribes
         self.series = open_series(context, self.names, COLUMNS)
@@ -152,7 +153,7 @@ class QuadrotorParticipant:
         s, load = self.state, self.state.load
         for i, name in enumerate(self.names):
             body = BodyState(
-                BodyKind.QUADROTOR, t_us, s.position[i], s.velocity[i], quats[i],
+                self.mav.profile.body_kind, t_us, s.position[i], s.velocity[i], quats[i],
                 s.angular_rate[i], s.acceleration[i], bool(command.armed[i]),
                 bool(s.on_ground[i]), self.system_ids[i],
                 load_position=None if load is None else load.position[i],

@@ -16,9 +16,10 @@ import numpy as np
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.clock import Message
 from bridge.schemas.keys import state as state_key
-from bridge.schemas.state import BodyKind, BodyState
+from bridge.schemas.state import BodyState
 from vehicles import rover
 from vehicles.mav import VehicleSnapshot
+from vehicles.mav.profile import ROVER
 from vehicles.mav_group import MavlinkGroup
 from vehicles.params import RoverParams, load_rover_params, substeps
 from vehicles.batch import VehicleParams, open_series, read_batch, with_overrides
@@ -46,7 +47,7 @@ class RoverParticipant:
         self.dt_s = context.step_us * 1e-6
         substeps(self.dt_s, self.params.physics_rate_hz)
         self.state = rover.initial_rover_state(batch.positions, batch.yaw_rad)
-        self.mav = MavlinkGroup(context, self.names, self.system_ids, "rover", dict(p.mavlink))
+        self.mav = MavlinkGroup(context, self.names, self.system_ids, ROVER, dict(p.mavlink))
         self.publishes = [state_key(n) for n in self.names] + self.mav.publishes
         self.subscribes = self.mav.subscribes
         self.series = open_series(context, self.names, COLUMNS)
@@ -81,7 +82,7 @@ class RoverParticipant:
                 landed=True,
             ))
             body = BodyState(
-                BodyKind.ROVER, t_next, s.position[i], velocity[i], quats[i],
+                self.mav.profile.body_kind, t_next, s.position[i], velocity[i], quats[i],
                 np.array([0.0, 0.0, yaw_rate]), np.zeros(3), bool(armed[i]), True, self.system_ids[i],
             )
             self.context.publish(state_key(name), body.encode())

@@ -31,8 +31,7 @@ from bridge.schemas.keys import state as state_key
 from bridge.schemas.state import BodyKind, BodyState
 from vehicles.frames import quat_from_euler
 
-_KINDS = {"quadrotor": BodyKind.QUADROTOR, "rover": BodyKind.ROVER,
-          "base_station": BodyKind.BASE_STATION, "sensor": BodyKind.SENSOR}
+_KINDS = {kind.name.lower(): kind for kind in BodyKind}  # quadrotor, rover, base_station, sensor
 
 
 @dataclass(frozen=True)

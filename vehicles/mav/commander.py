@@ -17,6 +17,7 @@ from vehicles.mav.commands import AttitudeSetpoint, RoverSetpoint
 from vehicles.mav.params_protocol import ParamTable
 from vehicles.mav.position_hold import (HoldGains, heading_rate, quadrotor_track, rover_hold,
                                         rover_heading)
+from vehicles.mav.profile import VehicleProfile
 from vehicles.mav.px4_modes import FlightMode, mode_name
 from vehicles.mav.types import VehicleCommand, VehicleSnapshot
 
@@ -27,11 +28,6 @@ UNSUPPORTED = mavlink.MAV_RESULT_UNSUPPORTED
 WARNING = mavlink.MAV_SEVERITY_WARNING
 CRITICAL = mavlink.MAV_SEVERITY_CRITICAL
 INFO = mavlink.MAV_SEVERITY_INFO
-ENTERABLE = {
-    "quadrotor": (FlightMode.POSCTL, FlightMode.AUTO_LOITER, FlightMode.AUTO_TAKEOFF,
-                  FlightMode.AUTO_LAND, FlightMode.OFFBOARD),
-    "rover": (FlightMode.POSCTL, FlightMode.AUTO_LOITER, FlightMode.OFFBOARD),
-}
 TAKEOFF_ACCEPTANCE_M = 0.2
 
 
@@ -49,16 +45,16 @@ class Commander:
 
     Parameters
     ----------
-    kind : str
-        "quadrotor" or "rover".
+    profile : VehicleProfile
+        What kind of vehicle it commands (modes it may enter, whether it flies).
     params : ParamTable
         Live parameter table (COM_OF_LOSS_T, COM_OBL_RC_ACT, MPC_*, ... read on use).
     gravity_mps2 : float
         g, m/s^2.
     """
 
-    def __init__(self, kind: str, params: ParamTable, gravity_mps2: float = 9.81) -> None:
-        self.kind = kind
+    def __init__(self, profile: VehicleProfile, params: ParamTable, gravity_mps2: float = 9.81) -> None:
+        self.profile = profile
         self.params = params
         self.gravity_mps2 = gravity_mps2
         self.armed = False
@@ -125,7 +121,7 @@ class Commander:
         if action in (6, 7):
             self.armed = False
             self._enter(FlightMode.AUTO_LOITER)
-        elif action == 4 and self.kind == "quadrotor":
+        elif action == 4 and self.profile.multicopter:
             self._enter(FlightMode.AUTO_LAND)
         else:  # Position/Altitude/Manual need RC, absent in simulation: PX4 falls back to Hold
             self._enter(FlightMode.AUTO_LOITER)
@@ -179,7 +175,7 @@ class Commander:
 
     def set_mode(self, t_us: int, mode: FlightMode) -> int:
         """MAV_CMD_DO_SET_MODE / SET_MODE with a PX4 custom mode."""
-        if mode not in ENTERABLE[self.kind]:
+        if mode not in self.profile.enterable_modes:
             self.events.append((CRITICAL, f"Switching to {mode_name(mode)} is currently not available"))
             return REJECTED
         if mode is FlightMode.OFFBOARD and not self._setpoints_fresh(t_us):
@@ -194,7 +190,7 @@ class Commander:
 
     def takeoff(self, t_us: int, up_m: float) -> int:
         """MAV_CMD_NAV_TAKEOFF to ``up_m`` (ENU z, m; NaN: MIS_TAKEOFF_ALT above here)."""
-        if self.kind != "quadrotor":
+        if not self.profile.multicopter:
             return UNSUPPORTED
         if not self.armed or self.snapshot is None:
             self.events.append((CRITICAL, "Takeoff denied: disarm or no state"))
@@ -212,7 +208,7 @@ class Commander:
 
     def land(self, t_us: int) -> int:
         """MAV_CMD_NAV_LAND at the current horizontal position."""
-        return UNSUPPORTED if self.kind != "quadrotor" else self.set_mode(t_us, FlightMode.AUTO_LAND)
+        return self.set_mode(t_us, FlightMode.AUTO_LAND) if self.profile.multicopter else UNSUPPORTED
 
     # --- outputs ----------------------------------------------------------------------
     def landed_state(self) -> int:
@@ -232,7 +228,7 @@ class Commander:
         if not self.armed:
             return VehicleCommand(**base)
         snap = self.snapshot
-        if self.kind == "rover":
+        if not self.profile.multicopter:
             if self.mode is FlightMode.OFFBOARD:
                 return VehicleCommand(**base, forward_accel_mps2=self._rover.forward_accel_mps2,
                                       turn_rate_radps=self._rover.turn_rate_radps)

@@ -10,8 +10,8 @@ from collections.abc import Mapping
 from typing import Any
 
 from vehicles.mav.params_protocol import ParamSpec, specs_from_toml
+from vehicles.mav.profile import QUADROTOR, VehicleProfile, vehicle_profile
 
-VEHICLE_KINDS = ("quadrotor", "rover")
 # 2024-01-01T00:00:00Z in Unix microseconds: sim time 0 of every run unless configured.
 DEFAULT_EPOCH_US = 1_704_067_200_000_000
 
@@ -63,8 +63,8 @@ class EndpointConfig:
     ----------
     system_id, component_id : int
         MAVLink ids of the vehicle (1-255; component 1 = autopilot).
-    vehicle_kind : str
-        "quadrotor" (MAV_TYPE_QUADROTOR) or "rover" (MAV_TYPE_GROUND_ROVER).
+    profile : VehicleProfile
+        What kind of vehicle it is (vehicles.mav.profile.PROFILES).
     home : HomeConfig
         Origin of the local frame on the globe.
     stream_rates_hz : Mapping[str, float]
@@ -83,7 +83,7 @@ class EndpointConfig:
 
     system_id: int
     component_id: int = 1
-    vehicle_kind: str = "quadrotor"
+    profile: VehicleProfile = QUADROTOR
     home: HomeConfig = HomeConfig(35.0844, -106.6504, 1619.0)
     stream_rates_hz: Mapping[str, float] = dataclasses.field(default_factory=dict)
     params: tuple[ParamSpec, ...] = ()
@@ -95,8 +95,6 @@ class EndpointConfig:
     def __post_init__(self) -> None:
         if not 1 <= self.system_id <= 255 or not 1 <= self.component_id <= 255:
             raise ValueError("system_id and component_id must be in 1..255")
-        if self.vehicle_kind not in VEHICLE_KINDS:
-            raise ValueError(f"vehicle_kind must be one of {VEHICLE_KINDS}")
         for name, rate in self.stream_rates_hz.items():
             if not (math.isfinite(rate) and rate >= 0.0):
                 raise ValueError(f"stream rate of {name} must be finite and >= 0")
@@ -107,7 +105,7 @@ def _defaults() -> dict[str, Any]:
     return tomllib.loads(text)
 
 
-def load_endpoint_config(system_id: int, vehicle_kind: str = "quadrotor",
+def load_endpoint_config(system_id: int, vehicle_kind: str | VehicleProfile = "quadrotor",
                          overrides: Mapping[str, Any] | None = None) -> EndpointConfig:
     """EndpointConfig from px4_defaults.toml, updated by a scenario's TOML table.
 
@@ -115,8 +113,8 @@ def load_endpoint_config(system_id: int, vehicle_kind: str = "quadrotor",
     ----------
     system_id : int
         MAVLink system id of the vehicle.
-    vehicle_kind : str
-        "quadrotor" or "rover".
+    vehicle_kind : str or VehicleProfile
+        A name in vehicles.mav.profile.PROFILES ("quadrotor", "rover"), or the profile.
     overrides : mapping, optional
         Parsed TOML with optional keys ``streams`` (name -> Hz), ``home`` (lat_deg,
         lon_deg, alt_m), ``params`` (name -> value), ``signing`` (required, secret_key_hex,
@@ -128,11 +126,10 @@ def load_endpoint_config(system_id: int, vehicle_kind: str = "quadrotor",
     """
     overrides = dict(overrides or {})
     base = _defaults()
-    if vehicle_kind not in VEHICLE_KINDS:
-        raise ValueError(f"vehicle_kind must be one of {VEHICLE_KINDS}")
+    profile = vehicle_profile(vehicle_kind)
     rates = {**base["streams"], **overrides.get("streams", {})}
     home = HomeConfig(**{**base["home"], **overrides.get("home", {})})
-    specs = specs_from_toml(base["params"][vehicle_kind])
+    specs = specs_from_toml(base["params"][profile.name])
     specs.insert(0, ParamSpec("MAV_SYS_ID", "INT32", float(system_id), 1.0, 255.0))
     values = overrides.get("params", {})
     unknown = set(values) - {spec.name for spec in specs}
@@ -145,5 +142,5 @@ def load_endpoint_config(system_id: int, vehicle_kind: str = "quadrotor",
     signing = SigningConfig(secret_key=bytes.fromhex(key_hex) if key_hex else None, **sig)
     return EndpointConfig(
         system_id=system_id, component_id=int(overrides.get("component_id", 1)),
-        vehicle_kind=vehicle_kind, home=home, stream_rates_hz=rates, params=tuple(specs),
+        profile=profile, home=home, stream_rates_hz=rates, params=tuple(specs),
         signing=signing, epoch_us=int(overrides.get("epoch_us", DEFAULT_EPOCH_US)))

@@ -14,6 +14,7 @@ import math
 from pymavlink.dialects.v20 import common as mavlink
 
 from vehicles.mav import telemetry
+from vehicles.mav.codec import MavCodec, new_parser, parse_datagram
 from vehicles.mav.commander import Commander
 from vehicles.mav.commands import decode_rover_position_target, decode_set_attitude_target
 from vehicles.mav.config import EndpointConfig
@@ -26,6 +27,8 @@ from vehicles.mav.types import VehicleCommand, VehicleSnapshot
 
 logger = logging.getLogger(__name__)
 SOURCES = ("bus", "udp")
+# offboard setpoint messages, and the short names their refusals use (STATUSTEXT holds 50 chars)
+_SETPOINT_NAMES = {"SET_ATTITUDE_TARGET": "SET_ATT_TARGET", "SET_POSITION_TARGET_LOCAL_NED": "SET_POS_TARGET"}
 
 
 @dataclasses.dataclass
@@ -49,40 +52,27 @@ class EndpointCounters:
     internal_errors: int = 0
 
 
-class _FrameSink:
-    """File-like object collecting each packed frame separately."""
-
-    def __init__(self) -> None:
-        self.frames: list[bytes] = []
-
-    def write(self, data: bytes) -> None:
-        self.frames.append(bytes(data))
-
-
 class VehicleEndpoint:
     """MAVLink endpoint of vehicle ``config.system_id`` (see docs/mavlink.md).
 
     Parameters
     ----------
     config : EndpointConfig
-        Ids, vehicle kind, home, stream rates, parameter table, signing.
+        Ids, vehicle profile, home, stream rates, parameter table, signing.
     """
 
     def __init__(self, config: EndpointConfig) -> None:
         self.config = config
         self.counters = EndpointCounters()
         self.params = ParamTable(config.params)
-        self.commander = Commander(config.vehicle_kind, self.params, config.gravity_mps2)
+        self.commander = Commander(config.profile, self.params, config.gravity_mps2)
         self.streams = StreamScheduler(config.stream_rates_hz)
-        self._sink = _FrameSink()
-        self._mav = mavlink.MAVLink(self._sink, config.system_id, config.component_id)
+        self._codec = MavCodec(config.system_id, config.component_id)
         if config.signing.sign_outgoing:
-            enable_outgoing(self._mav, config.signing)
-        self._parsers = {}
-        for source in SOURCES:
-            parser = mavlink.MAVLink(None, 0, 0)
-            parser.robust_parsing = True
-            self._parsers[source] = parser
+            enable_outgoing(self._codec.mav, config.signing)
+        self._parsers = {source: new_parser() for source in SOURCES}
+        self._setpoint_decoders = {"SET_ATTITUDE_TARGET": self._attitude_target,
+                                   "SET_POSITION_TARGET_LOCAL_NED": self._position_target}
         if config.signing.required:
             require_signatures(self._parsers["udp"], config.signing)
         self._handlers = CommandHandlers(self)
@@ -98,8 +88,8 @@ class VehicleEndpoint:
     def send(self, msg: mavlink.MAVLink_message) -> None:
         """Pack ``msg`` (sequence number, optional signature) into the outbox."""
         if self.config.signing.sign_outgoing:
-            advance_timestamp(self._mav, self.config.epoch_us, self._t_us)
-        self._mav.send(msg)
+            advance_timestamp(self._codec.mav, self.config.epoch_us, self._t_us)
+        self._codec.send(msg)
         self.counters.frames_sent += 1
 
     def statustext(self, severity: int, text: str) -> None:
@@ -109,8 +99,7 @@ class VehicleEndpoint:
 
     def drain(self) -> list[bytes]:
         """Frames produced since the last call, one complete MAVLink 2 frame each."""
-        frames, self._sink.frames = self._sink.frames, []
-        return frames
+        return self._codec.take()
 
     # --- time and state -------------------------------------------------------------
     def _advance(self, t_us: int) -> int:
@@ -151,7 +140,7 @@ class VehicleEndpoint:
         snap = cmd.snapshot or VehicleSnapshot.at_rest(gravity_mps2=self.config.gravity_mps2)
         home = self.config.home
         if name == "HEARTBEAT":
-            return telemetry.heartbeat(self.config.vehicle_kind, cmd.mode, cmd.armed, cmd.failsafe)
+            return telemetry.heartbeat(self.config.profile.mav_type, cmd.mode, cmd.armed, cmd.failsafe)
         if name == "SYS_STATUS":
             return telemetry.sys_status(snap)
         if name == "EXTENDED_SYS_STATE":
@@ -193,17 +182,9 @@ class VehicleEndpoint:
         if source not in SOURCES:
             raise ValueError(f"source must be one of {SOURCES}, not {source!r}")
         t_us = self._advance(t_us)
-        parser = self._parsers[source]
-        try:
-            messages = parser.parse_buffer(bytes(data)) or []
-        except Exception:  # pymavlink raises odd errors on pathological input
-            logger.exception("parser failure on %d bytes", len(data))
-            messages = []
-            self.counters.internal_errors += 1
-        if parser.buf_len() > 0:
-            self.counters.truncated += 1
-        parser.buf, parser.buf_index = bytearray(), 0
-        parser.expected_length = mavlink.HEADER_LEN_V1 + 2
+        messages, truncated, failed = parse_datagram(self._parsers[source], data)
+        self.counters.internal_errors += failed
+        self.counters.truncated += truncated
         for msg in messages:
             self._dispatch(msg, t_us)
         self._flush_events()
@@ -252,14 +233,13 @@ class VehicleEndpoint:
                 self._handlers.command(msg, t_us)
                 return True
             return False
-        if kind == "SET_ATTITUDE_TARGET":
+        if kind in _SETPOINT_NAMES:
             if not self._targets_me(msg.target_system, msg.target_component, True):
                 return False
-            return self._attitude_target(msg, t_us)
-        if kind == "SET_POSITION_TARGET_LOCAL_NED":
-            if not self._targets_me(msg.target_system, msg.target_component, True):
-                return False
-            return self._position_target(msg, t_us)
+            taken = self.config.profile.setpoint_message
+            if kind != taken:
+                return self._refuse_setpoint(_SETPOINT_NAMES[kind], f"use {_SETPOINT_NAMES[taken]}")
+            return self._setpoint_decoders[kind](msg, t_us)
         if kind == "SET_MODE":
             if msg.target_system != self.system_id:
                 self.counters.other_target += 1
@@ -282,14 +262,12 @@ class VehicleEndpoint:
             return True
         return kind == "HEARTBEAT"
 
-    def _refuse_setpoint(self, kind: str, reason: str) -> bool:
+    def _refuse_setpoint(self, name: str, reason: str) -> bool:
         self.counters.rejected_setpoints += 1
-        self.statustext(mavlink.MAV_SEVERITY_WARNING, f"{kind[:14]} refused: {reason}")
+        self.statustext(mavlink.MAV_SEVERITY_WARNING, f"{name} refused: {reason}")
         return False
 
     def _attitude_target(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
-        if self.config.vehicle_kind != "quadrotor":
-            return self._refuse_setpoint("SET_ATT_TARGET", "not a multicopter")
         p = self.params.get
         result = decode_set_attitude_target(msg, math.radians(p("MPC_TILTMAX_AIR")),
                                             math.radians(p("MC_YAWRATE_MAX")))
@@ -299,8 +277,6 @@ class VehicleEndpoint:
         return True
 
     def _position_target(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
-        if self.config.vehicle_kind != "rover":
-            return self._refuse_setpoint("SET_POS_TARGET", "use SET_ATTITUDE_TARGET")
         snap = self.commander.snapshot
         heading = 0.0 if snap is None else rover_heading(snap)
         p = self.params.get

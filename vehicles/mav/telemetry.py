@@ -37,7 +37,6 @@ _CAPABILITIES = (mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
                  | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
                  | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2)
 PX4_VERSION = (1 << 24) | (14 << 16) | (0 << 8) | 255  # v1.14.0, FIRMWARE_VERSION_TYPE_OFFICIAL
-MAV_TYPES = {"quadrotor": mavlink.MAV_TYPE_QUADROTOR, "rover": mavlink.MAV_TYPE_GROUND_ROVER}
 
 
 def geodetic_from_enu(position_m: np.ndarray, home: HomeConfig) -> tuple[float, float, float]:
@@ -69,13 +68,13 @@ def _cdeg_heading(yaw_ned: float) -> int:
     return int(round(math.degrees(yaw_ned) * 100.0)) % 36000
 
 
-def heartbeat(kind: str, mode: FlightMode, armed: bool, failsafe: bool,
+def heartbeat(mav_type: int, mode: FlightMode, armed: bool, failsafe: bool,
               ) -> mavlink.MAVLink_heartbeat_message:
-    """HEARTBEAT as PX4 sends it (MAV_AUTOPILOT_PX4, PX4 custom mode)."""
+    """HEARTBEAT as PX4 sends it (MAV_AUTOPILOT_PX4, PX4 custom mode) for a ``mav_type`` vehicle."""
     state = mavlink.MAV_STATE_CRITICAL if failsafe else (
         mavlink.MAV_STATE_ACTIVE if armed else mavlink.MAV_STATE_STANDBY)
     return mavlink.MAVLink_heartbeat_message(
-        MAV_TYPES[kind], mavlink.MAV_AUTOPILOT_PX4, base_mode_flags(mode, armed),
+        mav_type, mavlink.MAV_AUTOPILOT_PX4, base_mode_flags(mode, armed),
         mode.custom_mode, state, 3)
 
 
