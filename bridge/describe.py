@@ -9,9 +9,14 @@ from bridge.params import describe, params_class
 from bridge.scenario import Scenario, check_parameters
 
 
+_PER_ELEMENT = object()  # a field of the tables of an array: no single value to show
+
+
 def _value_at(params, path: str):
     value = params
     for part in path.split("."):
+        if isinstance(value, tuple):
+            return _PER_ELEMENT
         if value is None or not dataclasses.is_dataclass(value):
             return None
         value = getattr(value, part)
@@ -30,9 +35,13 @@ def describe_scenario(scenario: Scenario) -> str:
         lines.append(f"[{spec.name}] {spec.module}" + ("" if rows else ": no parameters"))
         for row in rows:
             value = _value_at(parsed[spec.name], row.path)
-            shown = "" if dataclasses.is_dataclass(value) else repr(value)
             unit = f" {row.unit}" if row.unit else ""
+            if value is _PER_ELEMENT:  # a field of each table of an array
+                head = f"{row.path} (each element,{unit or ' no unit'})"
+            else:
+                shown = "" if dataclasses.is_dataclass(value) else repr(value)
+                head = f"{row.path} = {shown}{unit}"
             extra = "; ".join(x for x in (row.allowed, row.symbol) if x)
-            lines.append(f"  {row.path} = {shown}{unit}   (default {row.default}{'; ' + extra if extra else ''})"
+            lines.append(f"  {head}   (default {row.default}{'; ' + extra if extra else ''})"
                          f"{'  ' + row.doc if row.doc else ''}")
     return "\n".join(lines)
