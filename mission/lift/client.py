@@ -10,15 +10,15 @@ which it requests at the mocap rate with MAV_CMD_SET_MESSAGE_INTERVAL.
 Phases: ``PREFLIGHT`` (stream idle setpoints, arm, OFFBOARD), ``TAKEOFF`` (minimum-jerk
 climb from the ground to r_q0 with the Setup controller, then a hold), ``LIFT`` (the
 maneuver, :func:`mission.lift.step.lift_step`, with mission time 0 at its start).
-No zenoh and no clock here: the participant and the in-process harness both call it.
+All MAVLink goes through :class:`vehicles.mav.client.VehicleClient`. No zenoh and no
+clock here: the participant and the in-process harness both call it.
 """
 
 from __future__ import annotations
 
-import math
-
 import enum
 import logging
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -33,13 +33,12 @@ from mission.lift.modes import LiftMode
 from mission.lift.params import Experiment, LiftParams
 from mission.lift.step import LiftMemory, LiftObservation, initial_memory, lift_step
 from mission.lift.trajectory import LiftTrajectory, Segment, evaluate
-from vehicles.frames import frd_to_flu, quat_enu_flu_to_ned_frd, quat_from_euler_zxy, quat_to_rotmat
+from vehicles.frames import quat_to_rotmat
+from vehicles.mav.client import Imu, VehicleClient
+from vehicles.mav.px4_modes import FlightMode
 
 log = logging.getLogger(__name__)
 _E3 = np.array([0.0, 0.0, 1.0])
-_ATTITUDE_MASK = (mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE
-                  | mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE)
-_OFFBOARD_MAIN = 6  # PX4 custom main mode OFFBOARD
 
 
 class Phase(enum.IntEnum):
@@ -104,74 +103,47 @@ class LogRow:
     a_q: NDArray[np.float64]
 
 
-class _Sink:
-    def __init__(self) -> None:
-        self.frames: list[bytes] = []
-
-    def write(self, data: bytes) -> None:
-        self.frames.append(bytes(data))
-
-
 class LiftClient:
     """Lift mission client (see the module docstring)."""
 
     def __init__(self, params: LiftParams, experiment: Experiment, config: ClientConfig) -> None:
         self.params, self.experiment, self.config = params, experiment, config
-        self._sink = _Sink()
-        self._mav = mavlink.MAVLink(self._sink, config.system_id, config.component_id)
-        self._parser = mavlink.MAVLink(None, 0, 0)
-        self._parser.robust_parsing = True
+        self.mav = VehicleClient(config.target_system, system_id=config.system_id,
+                                 component_id=config.component_id)
         self.phase = Phase.PREFLIGHT
-        self.armed_ack = False
-        self.offboard_ack = False
-        self._arm_sent_us: int | None = None
-        self._mode_sent_us: int | None = None
+        self._arm: int | None = None
+        self._offboard: int | None = None
         self._takeoff: LiftTrajectory | None = None
         self.t_lift0_us: int | None = None
         self.memory: LiftMemory | None = None
         self._last_thrust = 0.0
         self._takeoff_integral = np.zeros(3)
         self._prev_load_velocity: NDArray[np.float64] | None = None
-        self._load_acc_taps: list[tuple[float, float, float]] = []
+        self._load_acc_taps: list[NDArray[np.float64]] = []
         self._prev_velocity: NDArray[np.float64] | None = None
         self.imu_used = 0
         self.imu_missing = 0
-        self.refused: list[str] = []
 
     # --- MAVLink -------------------------------------------------------------------------
-    def _send(self, msg: mavlink.MAVLink_message) -> None:
-        self._mav.send(msg)
+    @property
+    def armed_ack(self) -> bool:
+        """Whether the vehicle accepted the arm command."""
+        return self._arm is not None and self.mav.result(self._arm).accepted
 
-    def _command_long(self, command: int, *p: float) -> None:
-        p = tuple(p) + (0.0,) * (7 - len(p))
-        self._send(self._mav.command_long_encode(self.config.target_system, 1, command, 0, *p))
+    @property
+    def offboard_ack(self) -> bool:
+        """Whether the vehicle accepted the switch to OFFBOARD."""
+        return self._offboard is not None and self.mav.result(self._offboard).accepted
+
+    @property
+    def refused(self) -> list[str]:
+        """Every COMMAND_ACK that did not accept, as "command <MAV_CMD> result <MAV_RESULT>"."""
+        return [f"command {ack.command} result {ack.result}" for ack in self.mav.acks if not ack.accepted]
 
     def _setpoint(self, t_us: int, roll: float, pitch: float, yaw: float, yaw_rate: float,
                   thrust_n: float) -> None:
-        q = quat_enu_flu_to_ned_frd(quat_from_euler_zxy(roll, pitch, yaw))
         thrust = min(max(float(thrust_n) / self.config.max_total_thrust_n, 0.0), 1.0)
-        self._send(self._mav.set_attitude_target_encode(
-            (t_us // 1000) & 0xFFFFFFFF, self.config.target_system, 1, _ATTITUDE_MASK,
-            [float(v) for v in q], 0.0, 0.0, -float(yaw_rate), thrust))  # FRD yaw rate: z down
-
-    def _parse(self, frames: bytes, t_us: int) -> NDArray[np.float64] | None:
-        """Handle ACKs and STATUSTEXT; return the FLU specific force stamped ``t_us`` if any."""
-        force = None
-        for msg in self._parser.parse_buffer(bytes(frames)) or []:
-            kind = msg.get_type()
-            if kind == "COMMAND_ACK" and msg.get_srcSystem() == self.config.target_system:
-                ok = msg.result == mavlink.MAV_RESULT_ACCEPTED
-                if msg.command == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
-                    self.armed_ack = self.armed_ack or ok
-                elif msg.command == mavlink.MAV_CMD_DO_SET_MODE:
-                    self.offboard_ack = self.offboard_ack or ok
-                if not ok:
-                    self.refused.append(f"command {msg.command} result {msg.result}")
-            elif kind == "STATUSTEXT":
-                log.info("vehicle %d: %s", self.config.target_system, msg.text)
-            elif kind == "HIGHRES_IMU" and int(msg.time_usec) == t_us:
-                force = frd_to_flu(np.array([msg.xacc, msg.yacc, msg.zacc], dtype=float))
-        return force
+        self.mav.attitude_setpoint(t_us, roll, pitch, yaw, yaw_rate, thrust)
 
     # --- one step ------------------------------------------------------------------------
     def step(self, t_us: int, state: BodyState | None, frames: bytes = b"") -> tuple[list[bytes], LogRow | None]:
@@ -186,32 +158,30 @@ class LiftClient:
         frames : bytes
             MAVLink frames the vehicle sent at the previous step, concatenated.
         """
-        force = self._parse(frames, state.t_us if state is not None else -1)
+        stamp = state.t_us if state is not None else -1
+        imu = [m for m in self.mav.receive(frames, t_us) if isinstance(m, Imu) and m.time_usec == stamp]
+        force = imu[-1].specific_force_mps2 if imu else None  # the vehicle's reading at the mocap time
         row = None
-        if t_us == 0 or state is None:
-            self._command_long(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAVLINK_MSG_ID_HIGHRES_IMU,
-                               1e6 / self.config.imu_rate_hz)
+        if self.mav.last(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL) is None:
+            self.mav.request_interval(mavlink.MAVLINK_MSG_ID_HIGHRES_IMU, self.config.imu_rate_hz)
         if state is None:
             self._setpoint(t_us, 0.0, 0.0, 0.0, 0.0, 0.0)
         elif self.phase == Phase.PREFLIGHT:
             self._preflight(t_us, state)
         else:
             row = self._fly(t_us, state, force)
-        out, self._sink.frames = self._sink.frames, []
-        return out, row
+        out = self.mav.take_frames()
+        return ([out] if out else []), row
 
     def _preflight(self, t_us: int, state: BodyState) -> None:
         self._setpoint(t_us, 0.0, 0.0, 0.0, 0.0, 0.0)
-        if not self.armed_ack:
-            if self._arm_sent_us is None or t_us - self._arm_sent_us >= 500_000:
-                self._command_long(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
-                self._arm_sent_us = t_us
-        elif not self.offboard_ack:
-            if self._mode_sent_us is None or t_us - self._mode_sent_us >= 500_000:
-                self._command_long(mavlink.MAV_CMD_DO_SET_MODE, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-                                   _OFFBOARD_MAIN)
-                self._mode_sent_us = t_us
-        else:
+        # the client resends each command until its ACK; one that ends refused or timed out
+        # keeps the mission here (summary: refused_commands)
+        if self._arm is None:
+            self._arm = self.mav.arm()
+        elif self.armed_ack and self._offboard is None:
+            self._offboard = self.mav.set_mode(FlightMode.OFFBOARD)
+        elif self.offboard_ack:
             t0 = t_us * 1e-6
             seg = Segment(t0, self.config.takeoff_s, np.asarray(state.position, float), self.experiment.r_q0)
             self._takeoff = LiftTrajectory((seg,))
@@ -223,18 +193,12 @@ class LiftClient:
         r = quat_to_rotmat(state.attitude_q)
         v_l = np.asarray(state.load_velocity if state.load_velocity is not None else np.zeros(3), float)
         v_q = np.asarray(state.velocity, float)
-        if self._prev_load_velocity is None:
-            a_l_raw = (0.0, 0.0, 0.0)
-        else:  # on Python floats: the same IEEE operations as numpy's, without its calls
-            a_l_raw = tuple((v - p) / dt for v, p in zip(v_l.tolist(), self._prev_load_velocity.tolist()))
+        a_l_raw = np.zeros(3) if self._prev_load_velocity is None else (v_l - self._prev_load_velocity) / dt
         # Fifth-order FIR low-pass (6-tap moving average) of the differentiated load velocity,
         # as the Quadrotor Interface of Sec. 2.6.2 filters its inputs: the raw difference
         # carries the impulses of cable re-tautening into (2.19) and sustains a bounce.
-        taps = self._load_acc_taps = (self._load_acc_taps + [a_l_raw])[-self.config.fir_taps:]
-        sums = list(taps[0])
-        for tap in taps[1:]:                    # as np.mean(taps, axis=0): same sums, in order
-            sums = [a + b for a, b in zip(sums, tap)]
-        a_l = np.array(sums) / len(taps)
+        self._load_acc_taps = (self._load_acc_taps + [a_l_raw])[-self.config.fir_taps:]
+        a_l = np.mean(self._load_acc_taps, axis=0)
         if force is not None:
             a_q = r @ force - self.params.gravity * _E3
             self.imu_used += 1
