@@ -19,16 +19,20 @@ import logging
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from bridge.launcher import LaunchOptions, launch
 from bridge.local_bus import LocalBus
+from bridge.params import param
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.scenario import ParticipantSpec, Scenario
 from vehicles import load as load_model
 from vehicles import quadrotor
+from vehicles.mav.client import VehicleClient
+from vehicles.mav.px4_modes import FlightMode
 from vehicles.params import load_load_params, load_quadrotor_params
 
 log = logging.getLogger(__name__)
@@ -123,42 +127,35 @@ def physics_step_cost_s(n: int, with_load: bool, steps: int = 100, repeats: int 
 
 
 # --- the benchmark's pilot: a bus participant arming every vehicle and climbing slowly ---
+@dataclass(frozen=True)
+class Params:
+    """Parameters of the benchmark's pilot."""
+
+    vehicles: int = param(1, ge=1, le=255, doc="how many vehicles to fly: MAVLink system ids 1..N")
+
+
 class _Pilot:
     """Arms vehicles 1..N at 0.1 s, streams level setpoints, OFFBOARD at 0.2 s."""
 
     def __init__(self, context: ParticipantContext) -> None:
-        from pymavlink.dialects.v20 import common as mavlink
-
-        from bridge.schemas.keys import mav_in
-
         self.context = context
-        self.n = int(context.params["vehicles"])
-        self._keys = [mav_in(s) for s in range(1, self.n + 1)]
-        self.publishes = list(self._keys)
-        self.subscribes: list[str] = []
-        mav = mavlink.MAVLink(None, 190, 191)
-        self._frames = {}
-        for sysid, key in enumerate(self._keys, start=1):
-            self._frames[key] = (
-                mavlink.MAVLink_set_attitude_target_message(
-                    0, sysid, 1, 0b011, [1.0, 0, 0, 0], 0, 0, 0, 0.38).pack(mav),
-                mavlink.MAVLink_command_long_message(sysid, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)
-                .pack(mav),
-                mavlink.MAVLink_command_long_message(sysid, 1, 176, 0, 1, 6, 0, 0, 0, 0, 0)
-                .pack(mav),
-            )
+        self.clients = [VehicleClient(s, system_id=190) for s in range(1, context.params.vehicles + 1)]
+        self.publishes = tuple(mav.in_key for mav in self.clients)
+        self.subscribes = {mav.out_key: None for mav in self.clients}
 
     def step(self, info: StepInfo, inbox) -> None:
-        for key in self._keys:
-            setpoint, arm, offboard = self._frames[key]
-            extra = arm if info.t_us == 100_000 else offboard if info.t_us == 200_000 else b""
-            self.context.publish(key, setpoint + extra)
+        for mav in self.clients:
+            mav.receive(inbox.payload(mav.out_key), info.t_us)
+            mav.attitude_setpoint(info.t_us, 0.0, 0.0, yaw_rate=0.0, thrust=0.38)
+            if info.t_us == 100_000:
+                mav.arm()
+            elif info.t_us == 200_000:
+                mav.set_mode(FlightMode.OFFBOARD)
+            self.context.publish(mav.in_key, mav.take_frames())
 
     def finish(self, info: StepInfo, inbox) -> dict:
-        return {"vehicles": self.n}
-
-    def close(self) -> None:
-        pass
+        offboard = sum(all(r.accepted for r in mav.results()) for mav in self.clients)
+        return {"vehicles": len(self.clients), "armed_and_offboard": offboard}
 
 
 def create(context: ParticipantContext) -> _Pilot:

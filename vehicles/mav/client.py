@@ -91,6 +91,7 @@ class VehicleClient:
         self._parser = new_parser()
         self.t_us = 0
         self._commands: list[_Command] = []
+        self._last_attitude: tuple = (None, None, None)
         self._pending: list[_Command] = []
         self.heartbeat: Heartbeat | None = None
         self.imu: Imu | None = None
@@ -114,7 +115,8 @@ class VehicleClient:
             decode = DECODERS.get(msg.get_type())
             if decode is None or msg.get_srcSystem() != self.target_system:
                 continue
-            if isinstance(msg, mavlink.MAVLink_heartbeat_message) and msg.get_srcComponent() != self.target_component:
+            heartbeat = isinstance(msg, mavlink.MAVLink_heartbeat_message)
+            if heartbeat and msg.get_srcComponent() != self.target_component:
                 continue  # a camera or gimbal of the vehicle
             if isinstance(msg, mavlink.MAVLink_command_ack_message) and not self._for_me(msg):
                 continue
@@ -286,11 +288,14 @@ class VehicleClient:
             if yaw is None:
                 raise ValueError("an attitude setpoint needs a yaw or a yaw rate")
             mask |= mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE
-        q = quat_enu_flu_to_ned_frd(quat_from_euler_zxy(roll, pitch, 0.0 if yaw is None else yaw))
-        rate_frd = 0.0 if yaw_rate is None else float(flu_to_frd((0.0, 0.0, yaw_rate))[2])
+        angles = (roll, pitch, 0.0 if yaw is None else yaw, 0.0 if yaw_rate is None else yaw_rate)
+        if angles != self._last_attitude[0]:  # a held setpoint is converted once
+            q = quat_enu_flu_to_ned_frd(quat_from_euler_zxy(*angles[:3]))
+            self._last_attitude = angles, [float(v) for v in q], float(flu_to_frd((0.0, 0.0, angles[3]))[2])
+        _, q_ned_frd, rate_frd = self._last_attitude
         self._codec.send(mavlink.MAVLink_set_attitude_target_message(
-            _time_boot_ms(t_us), self.target_system, self.target_component, mask,
-            [float(v) for v in q], 0.0, 0.0, rate_frd, float(thrust)))
+            _time_boot_ms(t_us), self.target_system, self.target_component, mask, q_ned_frd,
+            0.0, 0.0, rate_frd, float(thrust)))
 
     def rover_setpoint(self, t_us: int, forward_accel: float, turn_rate: float) -> None:
         """SET_POSITION_TARGET_LOCAL_NED of a rover: ``a_i`` (m/s^2) and ``omega_i`` (rad/s, ENU) of (3.3)."""
