@@ -45,6 +45,7 @@ def test_bad_preset_is_a_one_line_error(capsys):
     assert "nope" in capsys.readouterr().err
 
 
+@pytest.mark.bench
 def test_bench_returns_seconds_per_step():
     t = measure(5, steps=3)
     assert 0.0 < t < 1.0

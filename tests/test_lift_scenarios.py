@@ -6,7 +6,8 @@ import pytest
 
 from conftest import read_summary, run_cli
 
-pytestmark = pytest.mark.usefixtures("no_leftover_processes")
+# five full-length (21 s) runs in the module fixture: about 50 s on the project's 2-core VM
+pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("no_leftover_processes")]
 SCENARIOS = ("lift", "lift-no-switching", "lift-no-viapoint", "lift-unknown-mass", "lift-no-estimator")
 SYSTEM_MASS = 0.531 + 0.178  # m_q + m_l, Sec. 2.6.2 / Table 4.4
 
