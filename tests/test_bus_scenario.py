@@ -75,10 +75,12 @@ def test_unknown_scenario_name_exit_2(tmp_path):
 def test_overrides(tmp_path):
     scenario = scenarios.load(str(write(tmp_path, GOOD)))
     changed = scenarios.apply_overrides(
-        scenario, ["seed=9", "bus.timeout_s=2.5", "a.burst=7", "a.nested.k=true", "duration_s=3"]
+        scenario, ["seed=9", "bus.timeout_s=2.5", "a.burst=7", "duration_s=3"]
     )
     assert changed.seed == 9 and changed.timeout_s == 2.5 and changed.duration_s == 3.0
-    assert changed.participants[0].params == {"burst": 7, "nested": {"k": True}}
+    assert changed.participants[0].params == {"burst": 7}
+    with pytest.raises(ScenarioError, match=r"participants\[0\]\.params\.nested .*unknown parameter"):
+        scenarios.apply_overrides(scenario, ["a.nested.k=true"])
     with pytest.raises(ScenarioError, match="--set nobody.x"):
         scenarios.apply_overrides(scenario, ["nobody.x=1"])
     with pytest.raises(ScenarioError, match="seed"):
@@ -98,8 +100,9 @@ def test_bad_participant_parameters_exit_2_naming_participant(tmp_path):
     path = write(tmp_path, GOOD.replace("burst = 2", "burst = 0"))
     result = run_cli("run", str(path), "--out", str(tmp_path / "out"), "--no-progress", timeout=60)
     assert result.returncode == 2
-    assert "participant 'a'" in result.stderr and "burst must be >= 1" in result.stderr
-    assert (tmp_path / "out" / "summary.json").exists()
+    assert result.stderr.strip() == (f"skyground: {path}: participants[0].params.burst (participant 'a'): "
+                                     "must be >= 1, got 0")
+    assert not (tmp_path / "out").exists()  # refused before anything ran
 
 
 FINISHING = """
