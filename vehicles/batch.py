@@ -13,6 +13,7 @@ import numpy as np
 
 from bridge.params import ParamError, nearest, param
 from bridge.participant import ParticipantContext
+from vehicles.mav.config import load_endpoint_config
 from bridge.timeseries import TimeSeriesWriter
 
 
@@ -87,6 +88,7 @@ class VehicleParams(PlacementParams):
     timeseries: bool = param(True, doc="write <name>.csv")
 
     physics_fields: typing.ClassVar[tuple[str, ...]] = ()
+    vehicle_kind: typing.ClassVar[str] = ""  # its vehicles.mav.profile name
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -95,6 +97,13 @@ class VehicleParams(PlacementParams):
         for key in self.physics:
             if key not in self.physics_fields:
                 raise ParamError(f"physics.{key}", f"unknown physics parameter{nearest(key, self.physics_fields)}")
+        if self.vehicle_kind:  # the endpoint's own checks (PX4 parameter names, signing), before step 0
+            try:
+                load_endpoint_config(self.system_id, self.vehicle_kind, self.mavlink)
+            except ParamError as exc:
+                raise ParamError(f"mavlink.{exc.path}", exc.reason) from None
+            except (ValueError, TypeError, KeyError) as exc:
+                raise ParamError("mavlink", str(exc)) from None
 
     def provides(self, name: str) -> dict[str, set]:
         return {"body": set(body_names(name, self.count)),

@@ -81,6 +81,7 @@ class Params(VehicleParams):
     load: LoadTable | None = param(None, doc="a cable-suspended load under every vehicle")
 
     physics_fields: typing.ClassVar[tuple[str, ...]] = tuple(f.name for f in dataclasses.fields(QuadrotorParams))
+    vehicle_kind: typing.ClassVar[str] = "quadrotor"
 
 
 class QuadrotorParticipant:

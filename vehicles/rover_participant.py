@@ -33,6 +33,7 @@ class Params(VehicleParams):
     """Scenario parameters of a rover participant (see vehicles.batch.VehicleParams)."""
 
     physics_fields: typing.ClassVar[tuple[str, ...]] = tuple(f.name for f in dataclasses.fields(RoverParams))
+    vehicle_kind: typing.ClassVar[str] = "rover"
 
 
 class RoverParticipant:

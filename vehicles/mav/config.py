@@ -9,6 +9,7 @@ import tomllib
 from collections.abc import Mapping
 from typing import Any
 
+from bridge.params import ParamError, nearest
 from vehicles.mav.params_protocol import ParamSpec, specs_from_toml
 from vehicles.mav.profile import QUADROTOR, VehicleProfile, vehicle_profile
 
@@ -132,9 +133,9 @@ def load_endpoint_config(system_id: int, vehicle_kind: str | VehicleProfile = "q
     specs = specs_from_toml(base["params"][profile.name])
     specs.insert(0, ParamSpec("MAV_SYS_ID", "INT32", float(system_id), 1.0, 255.0))
     values = overrides.get("params", {})
-    unknown = set(values) - {spec.name for spec in specs}
-    if unknown:
-        raise ValueError(f"unknown parameters {sorted(unknown)}")
+    known = [spec.name for spec in specs]
+    for name in sorted(set(values) - set(known)):
+        raise ParamError(f"params.{name}", f"unknown PX4 parameter{nearest(name, known)}")
     specs = [dataclasses.replace(spec, default=float(values.get(spec.name, spec.default)))
              for spec in specs]
     sig = dict(overrides.get("signing", {}))
