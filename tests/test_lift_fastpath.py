@@ -1,4 +1,4 @@
-"""Scalar-time trajectory evaluation (one Horner pass, memoised coefficients) vs the vector path."""
+"""Trajectory evaluation at one time and at many (memoised coefficients), and estimator pieces."""
 
 import numpy as np
 
@@ -8,15 +8,17 @@ from mission.lift.trajectory import LiftTrajectory, Segment, evaluate, segment_c
 FIELDS = ("position", "velocity", "acceleration", "jerk", "snap")
 
 
-def test_scalar_time_evaluation_is_bit_identical_to_vector_evaluation():
+def test_scalar_time_gives_the_row_of_the_vector_evaluation():
     params = load_params()
     for name in params.experiments:
         traj = params.trajectory(name, 0.5)
-        ts = np.linspace(-1.0, traj.t_end + 1.0, 701)
+        joints = [t for seg in traj.segments for t in (seg.t_start, seg.t_start + seg.duration)]
+        ts = np.concatenate((np.linspace(-1.0, traj.t_end + 1.0, 701), joints))
         vec = evaluate(traj, ts)
         for i, t in enumerate(ts):
             ref = evaluate(traj, float(t))
             for f in FIELDS:
+                assert getattr(ref, f).shape == (3,)
                 np.testing.assert_array_equal(getattr(ref, f), getattr(vec, f)[i],
                                               err_msg=f"{name} t={t} {f}")
 

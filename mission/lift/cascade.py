@@ -58,9 +58,8 @@ class CascadeGains:
     integral_limit: float = 4.0
 
     def with_switching(self, switching: bool) -> CascadeGains:
-        """These gains with ``switching`` set: the same object when it already is (the
-        common case, asked every step)."""
-        return self if self.switching == switching else replace(self, switching=switching)
+        """These gains with ``switching`` set."""
+        return replace(self, switching=switching)
 
 
 @dataclass(frozen=True)
@@ -139,7 +138,7 @@ def rotation_zxy(roll: float, pitch: float, yaw: float) -> NDArray[np.float64]:
 def yaw_zxy(rotation: ArrayLike) -> float:
     """Yaw psi of a rotation in the z-x-y sequence of (2.48)."""
     r = np.asarray(rotation, dtype=float)
-    return math.atan2(-float(r[0, 1]), float(r[1, 1]))
+    return math.atan2(-r[0, 1], r[1, 1])
 
 
 def pseudo_acceleration(
@@ -186,7 +185,7 @@ def integrate_error(
     """One step of the integral of r_ref - r_q, m s, clamped so |K_i I| <= integral_limit per axis."""
     integral = np.asarray(error_integral, dtype=float) + (np.asarray(r_ref, dtype=float) - np.asarray(r_q, dtype=float)) * dt
     bound = _integral_bound(gains)
-    return np.minimum(np.maximum(integral, -bound), bound)  # np.clip without its wrappers
+    return np.clip(integral, -bound, bound)
 
 
 def _integral_bound(gains: CascadeGains) -> NDArray[np.float64]:
@@ -227,8 +226,8 @@ def invert_dynamics(
         (phi, theta, F) in rad, rad, N.
     """
     f = quad_mass * (np.asarray(a_q, dtype=float) + gravity * _E3) + np.asarray(tension_force, dtype=float)
-    c, s = math.cos(yaw), math.sin(yaw)  # scalars: math, not numpy's per-call dispatch
-    f0, f1, f2 = f.tolist()
+    c, s = math.cos(yaw), math.sin(yaw)
+    f0, f1, f2 = f
     fx, fy, fz = c * f0 + s * f1, -s * f0 + c * f1, f2
     if gains is not None:
         fz = max(fz, gains.min_vertical_force * quad_mass * gravity)
@@ -237,7 +236,7 @@ def invert_dynamics(
         if horizontal > limit:
             fx, fy = fx * limit / horizontal, fy * limit / horizontal
     thrust = math.sqrt(fx**2 + fy**2 + fz**2)
-    pitch = float(np.arcsin(fx / thrust))  # numpy's asin: math.asin differs in the last bit
+    pitch = math.asin(fx / thrust)
     roll = -math.atan2(fy, fz)
     return roll, pitch, thrust
 

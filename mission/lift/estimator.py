@@ -113,7 +113,7 @@ def regression(thrust: float, rotation: ArrayLike, a_q: ArrayLike, params: BgfPa
 
 def forgetting_rate(p: ArrayLike, params: BgfParams) -> float:
     """gamma = gamma_0 (1 - ||P|| / k_0) of (2.45), clipped at zero."""
-    # ||P||_2 = largest singular value: what np.linalg.norm(p, 2) computes, without its wrapping
+    # ||P|| of (2.45) is the spectral norm, the largest singular value
     norm = float(np.linalg.svd(np.asarray(p, dtype=float), compute_uv=False)[0])
     return max(0.0, params.gamma_0 * (1.0 - norm / params.k_0))
 
@@ -158,4 +158,4 @@ def mass_estimate(state: BgfState, params: BgfParams) -> float:
     inv = state.theta[0]
     if inv <= 1.0 / hi:
         return hi
-    return min(max(float(1.0 / inv), lo), hi)  # np.clip on one value, without its call cost
+    return min(max(1.0 / float(inv), lo), hi)

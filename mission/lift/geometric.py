@@ -7,6 +7,7 @@ or an estimated mass.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -95,7 +96,7 @@ def system_mass(mode: LiftMode, quad_mass: float, load_mass: float) -> float:
 def desired_rotation(z_b_des: ArrayLike, yaw: float = 0.0) -> NDArray[np.float64]:
     """R_des = [y x z, y, z] with y = z x x_des / ||z x x_des||, (2.36)."""
     z = np.asarray(z_b_des, dtype=float)
-    x_c = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+    x_c = np.array([math.cos(yaw), math.sin(yaw), 0.0])
     y = np.cross(z, x_c)
     y = y / np.linalg.norm(y)
     return np.column_stack([np.cross(y, z), y, z])

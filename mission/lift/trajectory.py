@@ -3,8 +3,7 @@
 The reference for the quadrotor goes r_q0 -> r_pull -> r_qf (Fig. 2.5), each
 segment starting and ending at rest. Each segment and axis is the solution of
 the optimal-control problem (2.24)-(2.25), whose adjoint final conditions are
-(2.31) and whose state trajectory is the quintic (2.30). Evaluation is
-vectorised over time.
+(2.31) and whose state trajectory is the quintic (2.30).
 """
 
 from __future__ import annotations
@@ -145,16 +144,6 @@ def _monomial_coefficients(tf: float, p_start: NDArray[np.float64], p_end: NDArr
     return coeffs
 
 
-def _poly_derivatives(coeffs: NDArray[np.float64], tau: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Value and first four derivatives of a quintic; shape (5, N, 3)."""
-    out = np.empty((5, tau.size, coeffs.shape[1]))
-    c = coeffs
-    for order in range(5):
-        out[order] = np.polynomial.polynomial.polyval(tau, c).T
-        c = (c[1:] * np.arange(1, c.shape[0])[:, None]) if c.shape[0] > 1 else c * 0.0
-    return out
-
-
 def evaluate(traj: LiftTrajectory, t: ArrayLike) -> FlatReference:
     """Reference position and derivatives at time(s) t, (2.30).
 
@@ -167,39 +156,26 @@ def evaluate(traj: LiftTrajectory, t: ArrayLike) -> FlatReference:
     t : array_like
         Time, s; scalar or shape (N,).
     """
-    if type(t) is float or np.ndim(t) == 0:
-        return _evaluate_scalar(traj, float(t))
-    t_arr = np.atleast_1d(np.asarray(t, dtype=float))
-    out = np.zeros((5, t_arr.size, 3))
-    out[0] = traj.segments[0].p_start
-    for seg in traj.segments:
-        tau = t_arr - seg.t_start
-        after = tau >= seg.duration
-        out[0, after] = seg.p_end
-        out[1:, after] = 0.0
-        inside = (tau >= 0.0) & ~after
-        if np.any(inside):
-            out[:, inside] = _poly_derivatives(segment_coefficients(seg), tau[inside])
-    return FlatReference(*(np.array(o) for o in out))
+    if np.ndim(t) == 0:
+        return FlatReference(*_derivatives_at(traj, float(t)))
+    rows = [_derivatives_at(traj, ti) for ti in np.asarray(t, dtype=float).ravel().tolist()]
+    return FlatReference(*np.stack(rows, axis=1))
 
 
-def _evaluate_scalar(traj: LiftTrajectory, t: float) -> FlatReference:
-    """:func:`evaluate` at one time: one Horner pass (as numpy's polyval) over the table."""
-    hold, out = traj.segments[0].p_start, None
+def _derivatives_at(traj: LiftTrajectory, t: float) -> NDArray[np.float64]:
+    """Value and first four derivatives of the reference at time t, shape (5, 3)."""
+    hold = traj.segments[0].p_start
     for seg in traj.segments:
         tau = t - seg.t_start
-        if tau >= seg.duration:
-            hold, out = seg.p_end, None
-        elif tau >= 0.0:
-            table = _coefficients(seg.duration, tuple(seg.p_start.tolist()),
-                                  tuple(seg.p_end.tolist()))[1]
-            out = table[-1] + tau * 0
-            for i in range(2, 7):
-                out = table[-i] + out * tau
-    if out is None:
-        out = np.zeros((5, 3))
-        out[0] = hold
-    return FlatReference(*out)  # rows of a fresh array: views, no copies
+        if tau < 0.0:
+            break
+        if tau < seg.duration:
+            table = _coefficients(seg.duration, tuple(seg.p_start.tolist()), tuple(seg.p_end.tolist()))[1]
+            return np.polynomial.polynomial.polyval(tau, table)   # Horner over all five
+        hold = seg.p_end
+    out = np.zeros((5, 3))
+    out[0] = hold
+    return out
 
 
 def pull_point(r_l0: ArrayLike, cable_length: float) -> NDArray[np.float64]:
