@@ -54,8 +54,8 @@ frd_to_flu = flu_to_frd  # the permutation is an involution
 
 
 def _qmul(a, b) -> tuple[float, float, float, float]:
-    aw, ax, ay, az = a.tolist() if isinstance(a, np.ndarray) else a
-    bw, bx, by, bz = b.tolist() if isinstance(b, np.ndarray) else b
+    aw, ax, ay, az = map(float, a)
+    bw, bx, by, bz = map(float, b)
     return (
         aw * bw - ax * bx - ay * by - az * bz,
         aw * bx + ax * bw + ay * bz - az * by,
@@ -65,9 +65,7 @@ def _qmul(a, b) -> tuple[float, float, float, float]:
 
 
 def _qnorm(q) -> tuple[float, float, float, float]:
-    # scalar math on purpose: numpy's per-call overhead dominates on 4-vectors, and this
-    # runs for every setpoint and telemetry message of every vehicle
-    w, x, y, z = q.tolist() if isinstance(q, np.ndarray) else q
+    w, x, y, z = map(float, q)
     n = math.sqrt(w * w + x * x + y * y + z * z)
     if w < 0.0:
         n = -n
@@ -84,7 +82,8 @@ def quat_normalize(q: np.ndarray) -> np.ndarray:
     return np.array(_qnorm(q))
 
 
-def _rotmat_rows(q):
+def rotmat_rows(q) -> tuple[tuple[float, float, float], ...]:
+    """The rows of :func:`quat_to_rotmat` as tuples of floats."""
     w, x, y, z = _qnorm(q)
     return (
         (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
@@ -93,14 +92,9 @@ def _rotmat_rows(q):
     )
 
 
-def rotmat_rows(q) -> tuple[tuple[float, float, float], ...]:
-    """The rows of :func:`quat_to_rotmat` as Python floats, for per-step scalar code."""
-    return _rotmat_rows(q)
-
-
 def quat_to_rotmat(q: np.ndarray) -> np.ndarray:
     """Rotation matrix (3, 3) of unit quaternion ``(w, x, y, z)``: ``v_world = R @ v_body``."""
-    return np.array(_rotmat_rows(q))
+    return np.array(rotmat_rows(q))
 
 
 def quat_from_euler(roll: float, pitch: float, yaw: float) -> np.ndarray:
@@ -143,7 +137,7 @@ def euler_zxy_from_quat(q: np.ndarray) -> tuple[float, float, float]:
     From (2.48): R[2, 1] = sin(roll), R[2, 0] = -cos(roll) sin(pitch),
     R[2, 2] = cos(roll) cos(pitch), R[0, 1] = -cos(roll) sin(yaw), R[1, 1] = cos(roll) cos(yaw).
     """
-    r = _rotmat_rows(q)
+    r = rotmat_rows(q)
     roll = math.asin(max(-1.0, min(1.0, r[2][1])))
     pitch = math.atan2(-r[2][0], r[2][2])
     yaw = math.atan2(-r[0][1], r[1][1])

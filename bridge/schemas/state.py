@@ -29,7 +29,6 @@ import numpy as np
 from bridge.schemas.clock import SchemaError
 
 VERSION = 1
-_FLOAT = np.dtype(float)
 _LAYOUT = struct.Struct("<BBQBB3d3d4d3d3d3d3dbd")
 
 _ARMED, _ON_GROUND, _HAS_LOAD = 1, 2, 4
@@ -99,11 +98,9 @@ class BodyState:
         flags = (_ARMED * self.armed) | (_ON_GROUND * self.on_ground) | (_HAS_LOAD * self.has_load)
         load_p = self.load_position if self.has_load else _vec(3)
         load_v = self.load_velocity if self.load_velocity is not None else _vec(3)
-        # the 22 floats as Python floats (not a numpy scalar per value)
-        values = []
-        for v in (self.position, self.velocity, self.attitude_q, self.angular_rate, self.acceleration,
-                  load_p, load_v):
-            values += v.tolist() if type(v) is np.ndarray and v.dtype == _FLOAT else np.asarray(v, float).tolist()
+        vectors = (self.position, self.velocity, self.attitude_q, self.angular_rate, self.acceleration,
+                   load_p, load_v)
+        values = np.concatenate(vectors, dtype=float)
         return _LAYOUT.pack(VERSION, int(self.kind), self.t_us, flags, self.system_id, *values,
                             self.load_mode, float(self.cable_tension_n))
 
