@@ -15,10 +15,7 @@ import dataclasses
 import numpy as np
 
 from vehicles.params import QuadrotorParams
-from vehicles.so3 import rotation_from_euler
-
-_VEE = np.array((7, 2, 3))  # flat indices of (2,1), (0,2), (1,0) in a 3x3 matrix: the vee map
-_VEE.flags.writeable = False
+from vehicles.so3 import rotation_from_euler, vee
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -116,8 +113,7 @@ def attitude_moment(sp: AttitudeSetpoint, r: np.ndarray, omega: np.ndarray, gyro
     y[:, 1] = c * r[:, 1] - s * r[:, 0]
     y[:, 2] = r[:, 2]
     m = np.matmul(sp.tilt_t, y)                 # R_des^T R
-    d = (m - np.swapaxes(m, 1, 2)).reshape(-1, 9)
-    e_r = 0.5 * d[:, _VEE]                     # (2.37)
+    e_r = 0.5 * vee(m - np.swapaxes(m, 1, 2))   # (2.37)
     e_omega = omega - sp.yaw_rate_rad_s * r[:, 2]   # Omega_d = psi_dot R^T z_W, (2.38)-(2.39)
     return gyro - sp.k_r * e_r - sp.k_omega * e_omega  # (2.40)
 

@@ -39,7 +39,7 @@ class LoadMode(enum.IntEnum):
 # (integration round-off stays far below it).
 APPROACH_TOLERANCE_M_S = 1e-4
 
-# plain ints for the hot loop (IntEnum attribute access costs microseconds)
+# the modes as plain ints, for the int8 mode arrays and the per-substep scalar path
 DETACHED, SETUP, PULL, RAISE, SLACK = (int(m) for m in LoadMode)
 
 

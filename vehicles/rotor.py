@@ -13,6 +13,8 @@ moment of +c f_i about z_B with c = k_M / k_F.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from vehicles.params import QuadrotorParams
@@ -24,7 +26,7 @@ def rotor_layout(params: QuadrotorParams) -> tuple[np.ndarray, np.ndarray]:
     if params.configuration == "plus":
         xy = np.array([[arm, 0.0], [0.0, arm], [-arm, 0.0], [0.0, -arm]])
     else:
-        d = arm / np.sqrt(2.0)
+        d = arm / math.sqrt(2.0)
         xy = np.array([[d, d], [-d, d], [-d, -d], [d, -d]])
     return xy, np.array([1.0, -1.0, 1.0, -1.0])
 
@@ -58,7 +60,7 @@ def lag_factor(params: QuadrotorParams, dt_s: float) -> float:
     """Exact zero-order-hold discretisation of the first-order lag: 1 - exp(-dt / tau)."""
     if params.rotor_time_constant_s <= 0.0:
         return 1.0
-    return float(-np.expm1(-dt_s / params.rotor_time_constant_s))
+    return -math.expm1(-dt_s / params.rotor_time_constant_s)
 
 
 def rotor_lag(thrust_n: np.ndarray, command_n: np.ndarray, factor: float) -> np.ndarray:
