@@ -28,8 +28,9 @@ __all__ = ["AttitudeCommand", "QuadrotorModel", "QuadrotorState", "VehicleModel"
            "euler_from_rotation", "initial_state", "quaternion_from_rotation",
            "specific_force_body", "step", "step_batched", "step_scalar"]
 
-# Batches up to this size take the per-vehicle float path (vehicles.quadrotor_scalar): below
-# it the ~150 numpy calls per substep cost more than the arithmetic itself (docs/vehicles.md).
+# Batches up to this size step vehicle by vehicle on Python floats (vehicles.quadrotor_scalar):
+# for so few vehicles numpy's per-call overhead, not the arithmetic, sets the cost of the
+# batched step (measured crossover 15-25 vehicles, docs/vehicles.md "Fast path").
 SCALAR_MAX_VEHICLES = 12
 
 
@@ -121,8 +122,7 @@ def _batched_constants(params: QuadrotorParams) -> tuple[np.ndarray, ...]:
 
 def _gyro_products(omega: np.ndarray) -> np.ndarray:
     # [w1 w2, w2 w0, w0 w1]: with gc = [J1-J2, J2-J0, J0-J1], Omega x J Omega = -gc * this
-    ww = np.concatenate((omega, omega), axis=1)
-    return ww[:, 1:4] * ww[:, 2:5]
+    return omega[:, [1, 2, 0]] * omega[:, [2, 0, 1]]
 
 
 def step(params: QuadrotorParams, state: QuadrotorState, command: AttitudeCommand, dt_s: float,
@@ -177,33 +177,18 @@ def step_scalar(params: QuadrotorParams, state: QuadrotorState, command: Attitud
         cols += [ld.position, ld.velocity, ld.mode[:, None], ld.tension_n[:, None],
                  ld.impulse_n_s[:, None]]
     rows = np.concatenate(cols, axis=1, dtype=float).tolist()
-    u = np.empty((4, n))
-    u[0], u[1], u[2], u[3] = command.roll_rad, command.pitch_rad, command.yaw_rate_rad_s, command.thrust_n
-    if command.armed is None:
-        armed = [None] * n
-    else:
-        armed = np.asarray(command.armed, dtype=bool)
-        armed = (armed if armed.shape == (n,) else np.broadcast_to(armed, (n,))).tolist()
-    cmds = zip(*u.tolist(), armed)
-    out = [quadrotor_scalar.step_vehicle(params, load_params, n_sub, h, ctrl_every, row, cmd)
-           for row, cmd in zip(rows, cmds)]
-    a = np.array(out, dtype=float)
-    if n > 1:  # fields contiguous after the copies below
-        a = a.T
-        new_load = None
-        if ld is not None:
-            new_load = load_model.LoadState(a[27:30].T.copy(), a[30:33].T.copy(), a[33].astype(np.int8),
-                                            a[34].copy(), a[35].copy())
-        return QuadrotorState(a[0:3].T.copy(), a[3:6].T.copy(), a[6:15].T.copy().reshape(n, 3, 3),
-                              a[15:18].T.copy(), a[18:22].T.copy(), a[22:25].T.copy(), a[25] != 0.0,
-                              a[26].copy(), new_load)
-    # one vehicle: every field is a contiguous slice of the one row, no copies needed (the
-    # state's arrays are never written in place)
+    setpoints = np.array([command.roll_rad, command.pitch_rad, command.yaw_rate_rad_s,
+                          command.thrust_n], dtype=float).reshape(4, n).tolist()
+    armed = [None] * n if command.armed is None else np.asarray(command.armed, dtype=bool).tolist()
+    out = np.array([quadrotor_scalar.step_vehicle(params, load_params, n_sub, h, ctrl_every, row, cmd)
+                    for row, cmd in zip(rows, zip(*setpoints, armed))], dtype=float)
     new_load = None
     if ld is not None:
-        new_load = load_model.LoadState(a[:, 27:30], a[:, 30:33], a[:, 33].astype(np.int8), a[:, 34], a[:, 35])
-    return QuadrotorState(a[:, 0:3], a[:, 3:6], a[:, 6:15].reshape(1, 3, 3), a[:, 15:18], a[:, 18:22],
-                          a[:, 22:25], a[:, 25] != 0.0, a[:, 26], new_load)
+        new_load = load_model.LoadState(out[:, 27:30].copy(), out[:, 30:33].copy(),
+                                        out[:, 33].astype(np.int8), out[:, 34].copy(), out[:, 35].copy())
+    return QuadrotorState(out[:, 0:3].copy(), out[:, 3:6].copy(), out[:, 6:15].copy().reshape(n, 3, 3),
+                          out[:, 15:18].copy(), out[:, 18:22].copy(), out[:, 22:25].copy(),
+                          out[:, 25] != 0.0, out[:, 26].copy(), new_load)
 
 
 def step_batched(params: QuadrotorParams, state: QuadrotorState, command: AttitudeCommand,
@@ -302,15 +287,7 @@ def step_batched(params: QuadrotorParams, state: QuadrotorState, command: Attitu
 
 def specific_force_body(params: QuadrotorParams, state: QuadrotorState) -> np.ndarray:
     """Accelerometer reading R^T (a + g z_W), m/s^2, body frame, shape (N, 3) (HIGHRES_IMU)."""
-    g = params.gravity_m_s2
-    if state.acceleration.shape[0] <= SCALAR_MAX_VEHICLES:  # Python floats: numpy's call overhead dominates
-        return np.array([[r0 * a0 + r3 * a1 + r6 * (a2 + g), r1 * a0 + r4 * a1 + r7 * (a2 + g),
-                          r2 * a0 + r5 * a1 + r8 * (a2 + g)]
-                         for (r0, r1, r2, r3, r4, r5, r6, r7, r8), (a0, a1, a2)
-                         in zip(state.rotation.reshape(-1, 9).tolist(), state.acceleration.tolist())],
-                        dtype=float).reshape(-1, 3)
-    a = state.acceleration.copy()
-    a[:, 2] += g
+    a = state.acceleration + np.array([0.0, 0.0, params.gravity_m_s2])
     return np.einsum("nji,nj->ni", state.rotation, a)
 
 

@@ -138,36 +138,20 @@ def quaternion_from_rotation(r: np.ndarray) -> np.ndarray:
     """Unit quaternion (w, x, y, z), w >= 0, of rotations (N, 3, 3) -> (N, 4).
 
     Same frames as R (body FLU -> world ENU); NED/FRD conversion lives in vehicles/frames.py.
-    Shepperd's method: pick the largest of 4 w^2, 4 x^2, 4 y^2, 4 z^2 for accuracy.
+    Shepperd's method: pick the largest of 4 w^2, 4 x^2, 4 y^2, 4 z^2 for accuracy.  One
+    matrix at a time on floats, ~2 us each; array code with the branch selection costs ~75 us
+    whatever N, so this is cheaper up to ~40 matrices, more than a participant usually flies.
     """
     r = np.asarray(r, dtype=float)
-    if r.ndim == 3 and r.shape[0] <= _FLOAT_PATH_MAX_N:
-        return np.array([_quaternion_one(*m) for m in r.reshape(-1, 9).tolist()]).reshape(-1, 4)
-    tr = r[..., 0, 0] + r[..., 1, 1] + r[..., 2, 2]
-    k = np.argmax(np.stack((tr, 2 * r[..., 0, 0] - tr, 2 * r[..., 1, 1] - tr,
-                            2 * r[..., 2, 2] - tr), axis=-1), axis=-1)
-    d21, d12 = r[..., 2, 1], r[..., 1, 2]
-    d02, d20 = r[..., 0, 2], r[..., 2, 0]
-    d10, d01 = r[..., 1, 0], r[..., 0, 1]
-    cands = np.empty(r.shape[:-2] + (4, 4))
-    cands[..., 0, :] = np.stack((1 + tr, d21 - d12, d02 - d20, d10 - d01), axis=-1)
-    cands[..., 1, :] = np.stack((d21 - d12, 1 + 2 * r[..., 0, 0] - tr, d01 + d10, d02 + d20), axis=-1)
-    cands[..., 2, :] = np.stack((d02 - d20, d01 + d10, 1 + 2 * r[..., 1, 1] - tr, d12 + d21), axis=-1)
-    cands[..., 3, :] = np.stack((d10 - d01, d02 + d20, d12 + d21, 1 + 2 * r[..., 2, 2] - tr), axis=-1)
-    q = np.take_along_axis(cands, k[..., None, None], axis=-2)[..., 0, :]
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    return np.where(q[..., :1] < 0.0, -q, q)
-
-
-# below this batch size Python floats beat ~30 numpy calls (same operations, same order)
-_FLOAT_PATH_MAX_N = 8
+    quats = [_quaternion_one(*m) for m in r.reshape(-1, 9).tolist()]
+    return np.array(quats, dtype=float).reshape(r.shape[:-2] + (4,))
 
 
 def _quaternion_one(r00, r01, r02, r10, r11, r12, r20, r21, r22) -> list[float]:
-    """:func:`quaternion_from_rotation` of one matrix on floats (Shepperd's method)."""
+    """:func:`quaternion_from_rotation` of one matrix (Shepperd's method)."""
     tr = r00 + r11 + r22
     diag = (tr, 2 * r00 - tr, 2 * r11 - tr, 2 * r22 - tr)
-    k = diag.index(max(diag))                   # first maximum, as numpy's argmax
+    k = diag.index(max(diag))
     if k == 0:
         q = (1 + tr, r21 - r12, r02 - r20, r10 - r01)
     elif k == 1:
@@ -176,9 +160,10 @@ def _quaternion_one(r00, r01, r02, r10, r11, r12, r20, r21, r22) -> list[float]:
         q = (r02 - r20, r01 + r10, 1 + 2 * r11 - tr, r12 + r21)
     else:
         q = (r10 - r01, r02 + r20, r12 + r21, 1 + 2 * r22 - tr)
-    norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    q = [c / norm for c in q]
-    return [-c for c in q] if q[0] < 0.0 else q
+    norm = math.sqrt(sum(c * c for c in q))
+    if q[0] < 0.0:
+        norm = -norm                            # q and -q are one rotation: keep w >= 0
+    return [c / norm for c in q]
 
 
 def rotation_from_quaternion(q: np.ndarray) -> np.ndarray:
