@@ -42,7 +42,7 @@ class TimeSeriesWriter:
     def write(self, row: Sequence) -> None:
         if len(row) != len(self.columns):
             raise ValueError(f"row of {len(row)} values for {len(self.columns)} columns")
-        self._writer.writerow([repr(v) if type(v) is float else _cell(v) for v in row])  # floats first: the common case
+        self._writer.writerow([_cell(v) for v in row])
         self._rows += 1
         if self._rows % self._flush_every == 0:
             self._file.flush()

@@ -122,12 +122,11 @@ class QuadrotorParticipant:
 
     def _command(self, t_us: int) -> AttitudeCommand:
         commands = self.mav.commands(t_us)
-        # one (4, N) array, its rows the fields: one numpy call instead of four
-        u = np.array([[c.roll_rad for c in commands], [c.pitch_rad for c in commands],
-                      [c.yaw_rate_radps for c in commands], [c.thrust_normalized for c in commands]])
         return AttitudeCommand(
-            roll_rad=u[0], pitch_rad=u[1], yaw_rate_rad_s=u[2],
-            thrust_n=u[3] * self.params.max_total_thrust_n,
+            roll_rad=np.array([c.roll_rad for c in commands]),
+            pitch_rad=np.array([c.pitch_rad for c in commands]),
+            yaw_rate_rad_s=np.array([c.yaw_rate_radps for c in commands]),
+            thrust_n=np.array([c.thrust_normalized for c in commands]) * self.params.max_total_thrust_n,
             armed=np.array([c.armed for c in commands]),
         )
 
@@ -169,8 +168,7 @@ class QuadrotorParticipant:
 
     def _write_series(self, t_us: int, s: quadrotor.QuadrotorState, command: AttitudeCommand) -> None:
         load = s.load
-        # tolist() gives the same Python floats, ints and bools as float()/int()/bool() per
-        # element, without a numpy scalar for each
+        # the arrays as Python lists (CSV cells), one row per vehicle
         roll, pitch, yaw = (angle.tolist() for angle in euler_from_rotation(s.rotation))
         position, velocity = s.position.tolist(), s.velocity.tolist()
         thrust, armed, on_ground = command.thrust_n.tolist(), command.armed.tolist(), s.on_ground.tolist()

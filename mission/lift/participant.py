@@ -16,7 +16,6 @@ import logging
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 
 from bridge.inbox import Inbox
 from bridge.params import ParamError, nearest, param
@@ -40,9 +39,7 @@ COLUMNS = (
 
 
 def _floats(vector) -> list[float]:
-    """The elements as Python floats: ``tolist()`` for arrays (no numpy scalar each)."""
-    if isinstance(vector, np.ndarray) and vector.dtype == np.float64:
-        return vector.tolist()
+    """The elements of a vector as Python floats (CSV cells)."""
     return [float(v) for v in vector]
 
 
