@@ -16,10 +16,9 @@ from pathlib import Path
 from bridge import scenario as scenarios
 from bridge.connection import add_connection_arguments
 from bridge.describe import describe_scenario
+from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from bridge.launcher import LaunchOptions, ProgressBar, default_out_dir, launch
 from bridge.local_bus import run_in_process
-
-EXIT_BAD_INPUT = 2
 
 
 def _positive_float(text: str) -> float:
@@ -76,7 +75,7 @@ def _run(args) -> int:
     scenario = scenarios.mark_external(scenario, args.external)
     if args.describe:
         print(describe_scenario(scenario))
-        return 0
+        return EXIT_OK
     out_dir = args.out or default_out_dir(scenario)
     if out_dir.exists() and any(out_dir.iterdir()):
         print(f"skyground: {out_dir}: output folder exists and is not empty", file=sys.stderr)
@@ -109,10 +108,10 @@ def _run_in_process(scenario, out_dir: Path, progress: bool) -> int:
     if outcome.error:
         print(f"skyground: run failed: {outcome.error}", file=sys.stderr)
         print(f"skyground: outputs so far in {out_dir}", file=sys.stderr)
-        return 1
+        return EXIT_FAILED
     s = outcome.summary
     print(f"{out_dir}  ({s['steps']} steps, {s['sim_time_s']:g} s simulated, rtf {s['rtf']:g}x, in-process)")
-    return 0
+    return EXIT_OK
 
 
 def _add_list(subparsers) -> None:
@@ -129,7 +128,7 @@ def _list(args) -> int:
         except tomllib.TOMLDecodeError:
             description = "(unreadable)"
         print(f"{name}\t{description}")
-    return 0
+    return EXIT_OK
 
 
 def _add_bench(subparsers) -> None:
@@ -172,7 +171,7 @@ def _bench_bus(args) -> int:
         for n, row in report["counts"].items():
             print(f"{n:>3} {row['bus_steps_per_s']:>12.0f} {row['raw_steps_per_s']:>12.0f} {row['ratio']:>6.2f}"
                   f" {row['median_ratio']:>13.2f}")
-    return 0
+    return EXIT_OK
 
 
 def _add_link(subparsers) -> None:
@@ -201,7 +200,7 @@ def _bench_channel(args) -> int:
 
     report = run_bench([int(c) for c in args.counts.split(",")], steps=args.steps)
     print(json.dumps(report, indent=2))
-    return 0
+    return EXIT_OK
 
 
 def _bench_vehicles(args) -> int:
@@ -209,7 +208,7 @@ def _bench_vehicles(args) -> int:
 
     counts = tuple(int(c) for c in args.counts.split(","))
     print(json.dumps(run_bench(counts, sim_s=args.sim_s), indent=2))
-    return 0
+    return EXIT_OK
 
 
 def _bench_missions(args) -> int:
@@ -217,9 +216,9 @@ def _bench_missions(args) -> int:
 
     if args.repeats < 1:
         print("skyground bench missions: --repeats must be >= 1", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     print(json.dumps({"lift": run_bench(repeats=args.repeats)}, indent=2))
-    return 0
+    return EXIT_OK
 
 
 def build_parser() -> argparse.ArgumentParser:

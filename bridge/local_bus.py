@@ -23,6 +23,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from bridge.barrier import BarrierMode
 from bridge.params import ParamError
 from bridge.participant import Mounted, StepInfo, create_context
 from bridge.scenario import Scenario, ScenarioError
@@ -30,7 +31,7 @@ from bridge.schemas.clock import RUNNER_SUMMARY_KEY, Message
 from bridge.summary import build_summary, write_summary
 
 log = logging.getLogger(__name__)
-IN_PROCESS_MODE = "in-process"
+IN_PROCESS_MODE = BarrierMode.IN_PROCESS
 
 
 class ParticipantFailed(RuntimeError):

@@ -39,6 +39,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from bridge.barrier import AUTO, SCENARIO_CHOICES
 from bridge.params import ParamError, check_references, nearest, params_class, parse_params
 
 NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-")
@@ -83,7 +84,7 @@ class Scenario:
     rtf: float = 0.0
     timeout_s: float = 10.0
     join_timeout_s: float = 30.0
-    barrier: str = "auto"
+    barrier: str = AUTO  # bus.barrier, one of bridge.barrier.SCENARIO_CHOICES
     description: str = ""
     participants: tuple[ParticipantSpec, ...] = ()
 
@@ -122,7 +123,6 @@ _TOP = {
     "participants": list,
 }
 _BUS = {"timeout_s": float, "join_timeout_s": float, "barrier": str}
-BARRIERS = ("auto", "tick")
 _PARTICIPANT = {"name": str, "module": str, "params": dict, "external": bool}
 
 
@@ -225,7 +225,7 @@ def parse_scenario(data: dict, source: str, default_name: str) -> Scenario:
         rtf=top.get("rtf", 0.0),
         timeout_s=bus.get("timeout_s", 10.0),
         join_timeout_s=bus.get("join_timeout_s", 30.0),
-        barrier=bus.get("barrier", "auto"),
+        barrier=bus.get("barrier", AUTO),
         description=top.get("description", ""),
         participants=tuple(participants),
     )
@@ -248,8 +248,8 @@ def check_values(scenario: Scenario) -> Scenario:
             raise ScenarioError(f"{src}: bus.{field_name}: must be positive")
     if scenario.seed < 0:
         raise ScenarioError(f"{src}: seed: must be >= 0")
-    if scenario.barrier not in BARRIERS:
-        raise ScenarioError(f"{src}: bus.barrier: must be one of {', '.join(BARRIERS)}, got {scenario.barrier!r}")
+    if scenario.barrier not in SCENARIO_CHOICES:
+        raise ScenarioError(f"{src}: bus.barrier: must be one of {', '.join(SCENARIO_CHOICES)}, got {scenario.barrier!r}")
     check_parameters(scenario)
     return scenario
 

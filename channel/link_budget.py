@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_OK
 from channel.cone import connectivity_cone
 from channel.params import OpticalParams, RfParams, load_optical, load_rf
 from channel.rf import path_loss_db, reference_path_loss_db, rss_db
@@ -92,9 +93,9 @@ def run(args: argparse.Namespace) -> int:
         result = args.func(args)
     except (ValueError, FileNotFoundError) as exc:
         print(f"skyground link: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     print(json.dumps(result, indent=2, sort_keys=True))
-    return 0
+    return EXIT_OK
 
 
 def main(argv: list[str] | None = None) -> int:
