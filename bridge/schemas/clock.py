@@ -69,15 +69,7 @@ RUNNER_SUMMARY_KEY = "__runner__"
 CHECKPOINT_STEPS = 8
 
 
-# Bound once: ticks and dones without messages are decoded and encoded on every step by
-# every process, and on two shared cores each lookup per step per process costs throughput.
 _TICK_KINDS = frozenset(int(kind) for kind in TickKind)
-_TICK_SIZE = _TICK_HEADER.size
-_TICK_PACK = _TICK_HEADER.pack
-_TICK_UNPACK = _TICK_HEADER.unpack
-_DONE_SIZE = _DONE_HEADER.size
-_DONE_PACK = _DONE_HEADER.pack
-_DONE_UNPACK = _DONE_HEADER.unpack
 
 
 @dataclass(frozen=True)
@@ -184,7 +176,7 @@ def encode_done(
     """
     kind = (DONE_FINAL if final else 0) | (DONE_ON_PEERS if on_peers else 0)
     if not block and not final:  # a step that published nothing: the header is the done
-        return _DONE_PACK(VERSION, kind, step, n_messages, 0, 0)
+        return _DONE_HEADER.pack(VERSION, kind, step, n_messages, 0, 0)
     text = json.dumps(summary or {}, sort_keys=True).encode() if final else b""
     header = _DONE_HEADER.pack(VERSION, kind, step, n_messages, len(block), len(text))
     return header + block + text if block or text else header
@@ -202,25 +194,25 @@ def done_is_answer(data: bytes) -> bool:
 
 def as_answer(done: bytes) -> bytes:
     """``done`` (an encoded done) marked :data:`DONE_ANSWER`, otherwise the same bytes."""
-    if len(done) < _DONE_SIZE:
+    if len(done) < _DONE_HEADER.size:
         raise SchemaError("malformed done: too short to mark")
     return done[:1] + bytes((done[1] | DONE_ANSWER,)) + done[2:]
 
 
 def encode_report_request() -> bytes:
     """A ``REPORT`` tick (see the module docstring)."""
-    return _TICK_PACK(VERSION, TickKind.REPORT, 0, 0, 0)
+    return _TICK_HEADER.pack(VERSION, TickKind.REPORT, 0, 0, 0)
 
 
 def encode_grant(horizon: int) -> bytes:
     """A ``GRANT`` tick: participants may compute every step below ``horizon`` on dones."""
-    return _TICK_PACK(VERSION, TickKind.GRANT, horizon, 0, 0)
+    return _TICK_HEADER.pack(VERSION, TickKind.GRANT, horizon, 0, 0)
 
 
 def decode_done(data: bytes) -> tuple[int, int, bytes, bool, dict]:
     """Decode a done into ``(step, n_messages, block, final, summary)``."""
-    if len(data) == _DONE_SIZE:  # nothing published, not final: the common case
-        version, kind, step, n_messages, block_len, summary_len = _DONE_UNPACK(data)
+    if len(data) == _DONE_HEADER.size:  # nothing published, not final: the common case
+        version, kind, step, n_messages, block_len, summary_len = _DONE_HEADER.unpack(data)
         if version == VERSION and not block_len and not summary_len and not kind & ~_DONE_KINDS:
             return step, n_messages, b"", bool(kind & DONE_FINAL), {}
     try:
@@ -355,7 +347,7 @@ class JoinReply:
 def encode_tick(step: int, t_us: int, kind: int, blocks: list[tuple[str, int, bytes]]) -> bytes:
     """Encode a tick from ``(sender, n_messages, block)`` triples (hot-path form)."""
     if not blocks:  # nobody published during the previous step: the header is the tick
-        return _TICK_PACK(VERSION, kind, step, t_us, 0)
+        return _TICK_HEADER.pack(VERSION, kind, step, t_us, 0)
     parts = [_TICK_HEADER.pack(VERSION, int(kind), step, t_us, len(blocks))]
     for sender, n_messages, block in blocks:
         name = sender.encode()
@@ -367,8 +359,8 @@ def encode_tick(step: int, t_us: int, kind: int, blocks: list[tuple[str, int, by
 
 def decode_tick(data: bytes) -> tuple[int, int, int, list[tuple[str, int, bytes]]]:
     """Decode a tick into ``(step, t_us, kind, [(sender, n_messages, block), ...])``."""
-    if len(data) == _TICK_SIZE:  # no messages: the common case, without a memoryview
-        version, kind, step, t_us, n_senders = _TICK_UNPACK(data)
+    if len(data) == _TICK_HEADER.size:  # no messages: the common case, without a memoryview
+        version, kind, step, t_us, n_senders = _TICK_HEADER.unpack(data)
         if version == VERSION and not n_senders and kind in _TICK_KINDS:
             return step, t_us, kind, []
     view = memoryview(data)
