@@ -8,7 +8,6 @@ gone and ``summary.json`` written, also when the run fails.
 
 from __future__ import annotations
 
-import json
 import logging
 import os
 import secrets
@@ -20,19 +19,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
+from bridge.barrier import BarrierMode, barrier_mode
 from bridge.connection import FAILED_CLOSE_WAIT_S, hub_and_spokes, open_session
 from bridge.coordinator import Coordinator, CoordinatorError, RunResult
-from bridge.runner import RunnerConfig
+from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
+from bridge.runner import Faults, RunnerConfig
 from bridge.scenario import Scenario
-from bridge.summary import build_summary, write_summary
 from bridge.schemas.keys import RunKeys
+from bridge.summary import build_summary, write_summary
 
 log = logging.getLogger(__name__)
 
-# "barrier": how steps were started (ticks or the one-hop barrier) depends on timing and
-# topology, never what they computed
-# "cpu": each participant's CPU per step (bridge.runner._cpu_report), measured, not simulated
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 GRACE_S = 5.0
 
 
@@ -46,6 +43,7 @@ class LaunchOptions:
     progress: bool = False
     run_id: str = field(default_factory=lambda: secrets.token_hex(6))
     mirror_data: bool = True
+    faults: Faults | None = None  # test-only fault injection (bridge.runner.faults); never set in a real run
 
 
 @dataclass
@@ -161,9 +159,9 @@ class ProgressBar:
         self.stream.flush()
 
 
-def _summary(scenario: Scenario, result: RunResult | None, error: str | None, fanout: bool) -> dict:
+def _summary(scenario: Scenario, result: RunResult | None, error: str | None, mode: BarrierMode) -> dict:
     barrier = {
-        "mode": "one-hop" if fanout else "tick",
+        "mode": mode,
         "ticks_sent": result.ticks_sent if result else 0,
         "grants_sent": result.grants_sent if result else 0,
         "report_requests": result.report_requests if result else 0,
@@ -192,7 +190,7 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
     result: RunResult | None = None
     error: str | None = None
     bus = open_session(hub)
-    fanout = uses_one_hop_barrier(scenario)
+    mode = barrier_mode(scenario)
     with bus as session:
         coordinator = Coordinator(
             session,
@@ -205,7 +203,7 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
             join_timeout_s=scenario.join_timeout_s,
             health_check=children.health,
             progress=bar,
-            fanout=fanout,
+            barrier=mode,
         )
         previous = signal.getsignal(signal.SIGINT)
         interrupted = []
@@ -233,7 +231,8 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
                     timeout_s=scenario.timeout_s,
                     join_timeout_s=scenario.join_timeout_s,
                     mirror_data=options.mirror_data,
-                    barrier="fanout" if fanout else "tick",
+                    barrier=mode,
+                    faults=options.faults,
                 )
                 if spec.external:
                     _announce_external(config, out_dir)
@@ -255,7 +254,7 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
             if bar:
                 bar.close()
             children.stop_all(GRACE_S if error is None else 0.5)
-            summary = _summary(scenario, result, error, fanout)
+            summary = _summary(scenario, result, error, mode)
             write_summary(out_dir, summary)  # before the session closes, which may stall
             if error is not None:
                 bus.close_wait_s = FAILED_CLOSE_WAIT_S
@@ -271,28 +270,6 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
     else:
         code = EXIT_FAILED
     return LaunchOutcome(code, summary, error, result)
-
-
-# Every participant reads every other's done under the one-hop barrier: n(n-1) messages a
-# step instead of n. `skyground bench bus` (no-op participants, best-of ratio to the raw
-# tick/ack loop): 1.84 at 2, 0.997 at 3, 0.69 at 4, 0.36 at 8 participants.
-FANOUT_MAX_PARTICIPANTS = 3
-
-
-def uses_one_hop_barrier(scenario: Scenario) -> bool:
-    """Whether a run of ``scenario`` uses the one-hop barrier (docs/bus.md).
-
-    Only with ``bus.barrier = "auto"``, at most :data:`FANOUT_MAX_PARTICIPANTS`, no
-    ``rtf`` pacing (a grant lets participants run ahead of the wall clock), and no
-    external participant: processes on other hosts in peer mode reach the coordinator but
-    not each other's loopback endpoints.
-    """
-    return (
-        scenario.barrier == "auto"
-        and len(scenario.participants) <= FANOUT_MAX_PARTICIPANTS
-        and scenario.rtf == 0
-        and not any(p.external for p in scenario.participants)
-    )
 
 
 def _announce_external(config: RunnerConfig, out_dir: Path) -> None:

@@ -10,9 +10,7 @@ step. The tick path itself keeps its own tests (test_bus_lockstep.py, the netns 
 from __future__ import annotations
 
 import json
-import os
 import re
-import signal
 import subprocess
 import sys
 import time
@@ -21,8 +19,12 @@ from pathlib import Path
 
 import pytest
 
-from bridge.launcher import FANOUT_MAX_PARTICIPANTS, uses_one_hop_barrier
+from bridge.barrier import ONE_HOP_MAX_PARTICIPANTS, BarrierMode, barrier_mode
+from bridge.exit_codes import EXIT_OK
+from bridge.launcher import LaunchOptions, launch
+from bridge.runner import Deafness, Faults
 from bridge.scenario import load
+from bus_helpers import assert_lockstep, deterministic, failing_run, interrupted_run, outputs
 from conftest import REPO, read_summary, run_cli
 
 pytestmark = pytest.mark.usefixtures("no_leftover_processes")
@@ -42,25 +44,7 @@ def _scenario(folder: Path, duration: str = "8.0", barrier: str = "auto", extern
 
 
 def _outputs(folder: Path) -> dict[str, bytes]:
-    return {
-        str(p.relative_to(folder)): p.read_bytes()
-        for p in sorted(folder.rglob("*"))
-        if p.is_file() and p.relative_to(folder).parts[0] != "logs" and p.name != "summary.json"
-    }
-
-
-def _deterministic(summary: dict) -> dict:
-    return {k: v for k, v in summary.items() if k not in summary["nondeterministic_keys"]}
-
-
-def _assert_lockstep(summary: dict) -> None:
-    participants = summary["participants"]
-    sent = {name: p["sent"] for name, p in participants.items()}
-    assert all(n >= summary["steps"] for n in sent.values())
-    for name, p in participants.items():
-        assert p["received"] == sent, f"{name} lost or duplicated messages"
-        assert p["late"] == 0 and p["out_of_order"] == 0
-    assert len({p["digest"] for p in participants.values()}) == 1
+    return outputs(folder, with_summary=False)  # summaries are compared without their timings
 
 
 def test_one_hop_barrier_delivers_exactly_what_ticks_deliver(tmp_path):
@@ -71,45 +55,36 @@ def test_one_hop_barrier_delivers_exactly_what_ticks_deliver(tmp_path):
         result = run_cli("run", str(scenario), "--out", str(out), "--no-progress")
         assert result.returncode == 0, result.stderr
         runs[barrier] = (read_summary(out), _outputs(out))
-    (fan, fan_files), (tick, tick_files) = runs["auto"], runs["tick"]
-    assert fan["steps"] == tick["steps"] == 800
-    _assert_lockstep(fan)
-    _assert_lockstep(tick)
+    (hop, hop_files), (tick, tick_files) = runs["auto"], runs["tick"]
+    assert hop["steps"] == tick["steps"] == 800
+    assert_lockstep(hop)
+    assert_lockstep(tick)
     # the barrier really carried the run: most steps started without a tick
-    assert fan["barrier"]["mode"] == "one-hop" and fan["barrier"]["grants_sent"] > 0
-    assert fan["barrier"]["ticks_sent"] < fan["steps"] / 4, fan["barrier"]
+    assert hop["barrier"]["mode"] == "one-hop" and hop["barrier"]["grants_sent"] > 0
+    assert hop["barrier"]["ticks_sent"] < hop["steps"] / 4, hop["barrier"]
     assert tick["barrier"] == {"mode": "tick", "ticks_sent": tick["barrier"]["ticks_sent"], "grants_sent": 0,
                               "report_requests": 0, "dones_received": tick["barrier"]["dones_received"]}
     # the coordinator followed checkpoint dones only (CHECKPOINT_STEPS apart), no stall
-    assert fan["barrier"]["report_requests"] == 0
-    assert fan["barrier"]["dones_received"] < len(BURSTS) * fan["steps"] / 4, fan["barrier"]
+    assert hop["barrier"]["report_requests"] == 0
+    assert hop["barrier"]["dones_received"] < len(BURSTS) * hop["steps"] / 4, hop["barrier"]
     assert tick["barrier"]["dones_received"] >= len(BURSTS) * (tick["steps"] + 1)
     assert tick["barrier"]["ticks_sent"] >= tick["steps"] + 1
-    assert _deterministic(fan) == _deterministic(tick)
-    assert fan_files == tick_files
+    assert deterministic(hop) == deterministic(tick)
+    assert hop_files == tick_files
 
 
 def test_hung_participant_under_one_hop_barrier_is_named_at_its_step(tmp_path):
-    out = tmp_path / "run"
-    result = run_cli(
-        "run", str(_scenario(tmp_path, duration="60")), "--out", str(out), "--no-progress",
-        "--set", "bravo.hang_at_step=300", "--set", "bus.timeout_s=2",
-    )
-    assert result.returncode == 1
+    result, summary = failing_run(str(_scenario(tmp_path, duration="60")), tmp_path / "run",
+                                  "bravo.hang_at_step=300", "bus.timeout_s=2")
     assert "participant(s) bravo did not finish step 300 within 2 s" in result.stderr
-    summary = read_summary(out)
     assert summary["steps"] == 300 and summary["completed"] is False
     assert summary["barrier"]["mode"] == "one-hop"
     assert summary["barrier"]["report_requests"] >= 1  # found among checkpoint dones
 
 
 def test_killed_participant_under_one_hop_barrier_is_named_at_its_step(tmp_path):
-    out = tmp_path / "run"
-    result = run_cli(
-        "run", str(_scenario(tmp_path, duration="60")), "--out", str(out), "--no-progress",
-        "--set", "charlie.kill_self_at_step=250", "--set", "bus.timeout_s=5",
-    )
-    assert result.returncode == 1
+    result, summary = failing_run(str(_scenario(tmp_path, duration="60")), tmp_path / "run",
+                                  "charlie.kill_self_at_step=250", "bus.timeout_s=5")
     match = re.search(r"participant 'charlie' was killed by SIGKILL at step (\d+)", result.stderr)
     assert match, result.stderr
     # The named step is the one the run could not complete. Under the barrier charlie
@@ -117,40 +92,28 @@ def test_killed_participant_under_one_hop_barrier_is_named_at_its_step(tmp_path)
     # when it dies (with ticks it had to be delivered first): 249 or 250, never earlier.
     step = int(match.group(1))
     assert step in (249, 250)
-    summary = read_summary(out)
     assert summary["steps"] == step and summary["completed"] is False
 
 
 def test_ctrl_c_under_one_hop_barrier_stops_everyone_at_one_step(tmp_path):
-    out = tmp_path / "out"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "bridge", "run", str(_scenario(tmp_path, duration="inf")),
-         "--out", str(out), "--no-progress"],
-        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )
-    time.sleep(5.0)
-    proc.send_signal(signal.SIGINT)
-    _, stderr = proc.communicate(timeout=30)
-    assert proc.returncode == 0, stderr
-    summary = read_summary(out)
-    assert summary["completed"] and summary["stopped_by_user"]
+    summary = interrupted_run(str(_scenario(tmp_path, duration="inf")), tmp_path / "out", 5.0, "--no-progress")
     assert summary["barrier"]["mode"] == "one-hop" and summary["steps"] > 100
     # every participant received every message sent before the stop step: one stop step
-    _assert_lockstep(summary)
+    assert_lockstep(summary)
 
 
 def test_one_hop_barrier_only_where_it_can_work(tmp_path):
     def scenario(**kwargs):
         return load(str(_scenario(tmp_path, **kwargs)))
 
-    assert uses_one_hop_barrier(scenario())
-    assert not uses_one_hop_barrier(scenario(barrier="tick"))
+    assert barrier_mode(scenario()) is BarrierMode.ONE_HOP
+    assert barrier_mode(scenario(barrier="tick")) is BarrierMode.TICK
     # an external participant may sit on another host, out of reach of the others
-    assert not uses_one_hop_barrier(scenario(external="bravo"))
+    assert barrier_mode(scenario(external="bravo")) is BarrierMode.TICK
     # pacing: a grant would let participants run ahead of the wall clock
-    assert not uses_one_hop_barrier(replace(scenario(), rtf=1.0))
+    assert barrier_mode(replace(scenario(), rtf=1.0)) is BarrierMode.TICK
     many = replace(scenario(), participants=scenario().participants * 2)
-    assert len(many.participants) > FANOUT_MAX_PARTICIPANTS and not uses_one_hop_barrier(many)
+    assert len(many.participants) > ONE_HOP_MAX_PARTICIPANTS and barrier_mode(many) is BarrierMode.TICK
 
 
 def test_bad_barrier_value_is_a_one_line_error(tmp_path):
@@ -206,7 +169,7 @@ def test_observer_sees_data_keys_without_slowing_or_changing_the_run(tmp_path, b
     assert set(seen) == {f"ping/{name}" for name in BURSTS}, seen
     assert all(count >= 50 for count in seen.values()), seen
     summary = read_summary(out)
-    _assert_lockstep(summary)
+    assert_lockstep(summary)
     assert summary["barrier"]["mode"] == ("one-hop" if barrier == "auto" else "tick")
 
 
@@ -217,21 +180,22 @@ def test_participant_that_cannot_hear_a_peer_falls_back_to_ticks(tmp_path, from_
     its REPORT round after 0.5 s without a checkpoint brings the tick, alpha's done says
     it lacked a done, and the run goes on on ticks: same outputs, nothing lost."""
     runs = {}
-    for barrier, env in (("auto", {"SKYGROUND_TEST_DEAF": f"alpha:bravo:{from_step}"}), ("tick", {})):
+    deaf = Faults(deaf=(Deafness(listener="alpha", peer="bravo", from_step=from_step),))
+    for barrier, faults in (("auto", deaf), ("tick", None)):
         out = tmp_path / barrier
-        result = run_cli("run", str(_scenario(tmp_path, duration="6", barrier=barrier)), "--out", str(out),
-                         "--no-progress", env={**os.environ, **env})
-        assert result.returncode == 0, result.stderr
+        scenario = load(str(_scenario(tmp_path, duration="6", barrier=barrier)))
+        outcome = launch(scenario, LaunchOptions(out_dir=out, faults=faults))
+        assert outcome.exit_code == EXIT_OK, outcome.error
         runs[barrier] = (read_summary(out), _outputs(out))
-    (fan, fan_files), (tick, tick_files) = runs["auto"], runs["tick"]
-    _assert_lockstep(fan)
-    assert _deterministic(fan) == _deterministic(tick) and fan_files == tick_files
+    (hop, hop_files), (tick, tick_files) = runs["auto"], runs["tick"]
+    assert_lockstep(hop)
+    assert deterministic(hop) == deterministic(tick) and hop_files == tick_files
     # from the failure on, every step went out as a tick: at most one window ran on dones
-    assert fan["barrier"]["ticks_sent"] >= fan["steps"] - from_step - 40, fan["barrier"]
+    assert hop["barrier"]["ticks_sent"] >= hop["steps"] - from_step - 40, hop["barrier"]
     if from_step == 0:  # deaf from the start: no grant was ever earned
-        assert fan["barrier"]["grants_sent"] == 0
+        assert hop["barrier"]["grants_sent"] == 0
     else:  # the stall among checkpoint dones was found by asking everyone where they stand
-        assert fan["barrier"]["report_requests"] >= 1
+        assert hop["barrier"]["report_requests"] >= 1
 
 
 def test_slow_participant_under_checkpoint_dones_is_waited_for_not_failed(tmp_path):
@@ -249,7 +213,7 @@ def test_slow_participant_under_checkpoint_dones_is_waited_for_not_failed(tmp_pa
                          "--set", f"bus.barrier={barrier}")
         assert result.returncode == 0, result.stderr
         runs[barrier] = (read_summary(out), _outputs(out))
-    (fan, fan_files), (tick, tick_files) = runs["auto"], runs["tick"]
-    _assert_lockstep(fan)
-    assert _deterministic(fan) == _deterministic(tick) and fan_files == tick_files
-    assert fan["barrier"]["grants_sent"] >= 1 and fan["barrier"]["report_requests"] >= 1, fan["barrier"]
+    (hop, hop_files), (tick, tick_files) = runs["auto"], runs["tick"]
+    assert_lockstep(hop)
+    assert deterministic(hop) == deterministic(tick) and hop_files == tick_files
+    assert hop["barrier"]["grants_sent"] >= 1 and hop["barrier"]["report_requests"] >= 1, hop["barrier"]

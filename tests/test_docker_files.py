@@ -22,7 +22,7 @@ from pathlib import Path, PurePosixPath
 import pytest
 import zenoh
 
-from bridge import runner
+from bridge.runner import process as runner  # main, run and RunnerConfig of python -m bridge.runner
 from bridge import scenario as scenarios
 from bridge.cli import build_parser
 from conftest import REPO, run_cli

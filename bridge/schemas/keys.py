@@ -1,21 +1,82 @@
-"""Key expressions of the skyground bus (DESIGN.md, "Keys").
+"""Key expressions of the skyground bus, every one built here (DESIGN.md, "Keys").
 
 Every key lives under ``sg/<run-id>/`` so that runs sharing a router never mix. Inside a
 run, participants name keys relative to that prefix (``state/quad1``); only the bus
-prepends the prefix.
+prepends it (:class:`RunKeys`). A family of keys is one :class:`KeyTemplate`, whose holes
+are filled in order: ``mav_in(1) == "mav/1/in"``, and ``mav_in.any == "mav/*/in"``
+matches the whole family. Payload schemas: :mod:`bridge.schemas.net`,
+:mod:`bridge.schemas.state`, MAVLink through pymavlink.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import re
 
 ROOT = "sg"
 WAKE_CHUNK = "wake.local"  # "." is not allowed in participant names
+_HOLE = re.compile(r"\{\w*\}")
 
 
-@dataclass(frozen=True)
+class KeyTemplate:
+    """A family of keys: ``template`` with a ``{name}`` hole per varying chunk.
+
+    Calling it fills the holes in order (``KeyTemplate("net/optical/{tx}/{rx}")("a", "b")
+    == "net/optical/a/b"``); :attr:`any` is the key expression of the whole family.
+    """
+
+    __slots__ = ("template", "any", "_format")
+
+    def __init__(self, template: str) -> None:
+        self.template = template
+        self.any = _HOLE.sub("*", template)
+        self._format = _HOLE.sub("{}", template).format
+
+    def __call__(self, *chunks: object) -> str:
+        return self._format(*chunks)
+
+    def under(self, prefix: str) -> KeyTemplate:
+        """The same family below ``prefix``."""
+        return KeyTemplate(f"{prefix}/{self.template}")
+
+    def __repr__(self) -> str:
+        return f"KeyTemplate({self.template!r})"
+
+
+# -- data keys, relative to the run prefix --------------------------------------------
+mav_out = KeyTemplate("mav/{sysid}/out")  # raw MAVLink 2 frames from vehicle sysid
+mav_in = KeyTemplate("mav/{sysid}/in")  # raw MAVLink 2 frames to vehicle sysid
+# Raw MAVLink 2 frames to vehicle sysid from UDP ground tools (bridge.mavlink_udp). Beside
+# mav/<sysid>/in because the vehicle treats them differently: they are checked for a
+# signature when signing is required, bus frames are trusted.
+mav_in_udp = KeyTemplate("mav/{sysid}/in/udp")
+state = KeyTemplate("state/{name}")  # ground-truth state of body name (bridge.schemas.state)
+# the channel service's topics (payloads in bridge.schemas.net)
+rss_key = KeyTemplate("net/rss/{node}")  # RssReport: node's whole neighbour table
+optical_key = KeyTemplate("net/optical/{tx}/{rx}")  # OpticalReport of the link tx -> rx
+tx_key = KeyTemplate("net/tx/{node}")  # PayloadTx: mission of node -> channel
+rx_key = KeyTemplate("net/rx/{node}")  # PayloadRx: channel -> mission of node
+gimbal_key = KeyTemplate("mission/{node}/gimbal")  # GimbalReport: node's pan/tilt
+GRAPH_KEY = "net/graph"  # GraphReport (3.22)-(3.24)
+
+# -- the lockstep protocol's keys (bridge.schemas.clock), reserved ----------------------
+TICK = "clock/tick"  # coordinator -> everyone: compute step k (carries step k-1's messages)
+# Participant -> the other participants under the one-hop barrier: step k finished. Below
+# the tick key, so that one subscriber (TICK_AND_PEERS) reads ticks and the peers' dones in
+# the order they arrive, and not the dones meant for the coordinator.
+PEER_DONE = KeyTemplate(TICK + "/{participant}")
+TICK_AND_PEERS = TICK + "/**"
+DONE = KeyTemplate("clock/done/{participant}")  # participant -> coordinator: step k finished
+JOIN = "clock/join"  # the coordinator's queryable answering join requests
+ALIVE = KeyTemplate("alive/{participant}")  # liveliness token of a participant
+RESERVED = frozenset(key.split("/", 1)[0] for key in (TICK, JOIN, ALIVE.template))
+
+
 class RunKeys:
-    """Absolute key expressions of one run.
+    """Absolute keys of one run: ``sg/<run-id>/`` and a relative key of this module.
+
+    ``tick``, ``tick_and_peers`` and ``join`` are keys; ``done``, ``peer_done`` and
+    ``alive`` key templates (``keys.done("quad1")``, ``keys.done.any``); ``done_wake`` is
+    the session-local poke that wakes a coordinator blocked on dones (not a name chunk).
 
     Parameters
     ----------
@@ -23,62 +84,17 @@ class RunKeys:
         Identifier of the run; a single key chunk (no ``/``, ``*``, ``$``, ``#`` or ``?``).
     """
 
-    run_id: str
-
-    def __post_init__(self) -> None:
-        if not self.run_id or any(c in self.run_id for c in "/*$#?"):
-            raise ValueError(f"invalid run id {self.run_id!r}")
-
-    @property
-    def prefix(self) -> str:
-        return f"{ROOT}/{self.run_id}"
-
-    @property
-    def tick(self) -> str:
-        """Coordinator -> everyone: compute step k (carries the messages of step k-1)."""
-        return f"{self.prefix}/clock/tick"
-
-    def done(self, participant: str) -> str:
-        """Participant -> coordinator: step k finished (carries its step-k messages)."""
-        return f"{self.prefix}/clock/done/{participant}"
-
-    @property
-    def done_any(self) -> str:
-        return f"{self.prefix}/clock/done/*"
-
-    def peer_done(self, participant: str) -> str:
-        """Participant -> the other participants: step k finished (the one-hop barrier).
-
-        Below the tick key, so that one subscriber (:attr:`tick_and_peers`) reads ticks
-        and the peers' dones in the order they arrive, and not the dones meant for the
-        coordinator."""
-        return f"{self.tick}/{participant}"
-
-    @property
-    def tick_and_peers(self) -> str:
-        """Ticks and every peer done: what a participant under the one-hop barrier reads."""
-        return f"{self.tick}/**"
-
-    @property
-    def done_wake(self) -> str:
-        """Session-local poke that wakes a coordinator blocked on dones (not a name chunk)."""
-        return f"{self.prefix}/clock/done/{WAKE_CHUNK}"
-
-    @property
-    def join(self) -> str:
-        """Queryable of the coordinator answering join requests."""
-        return f"{self.prefix}/clock/join"
-
-    def alive(self, participant: str) -> str:
-        """Liveliness token of a participant."""
-        return f"{self.prefix}/alive/{participant}"
-
-    @property
-    def alive_any(self) -> str:
-        return f"{self.prefix}/alive/*"
+    def __init__(self, run_id: str) -> None:
+        if not run_id or any(c in run_id for c in "/*$#?"):
+            raise ValueError(f"invalid run id {run_id!r}")
+        self.run_id = run_id
+        self.prefix = f"{ROOT}/{run_id}"
+        self.tick, self.tick_and_peers, self.join = map(self.data, (TICK, TICK_AND_PEERS, JOIN))
+        self.done, self.peer_done, self.alive = (t.under(self.prefix) for t in (DONE, PEER_DONE, ALIVE))
+        self.done_wake = self.done(WAKE_CHUNK)
 
     def data(self, relative_key: str) -> str:
-        """Absolute key of a data message (mirrored for read-only observers)."""
+        """Absolute key of a relative one (data messages are mirrored there for observers)."""
         return f"{self.prefix}/{relative_key}"
 
 
@@ -92,30 +108,6 @@ def validate_relative_key(key: str) -> str:
     """
     if not key or key.startswith("/") or key.endswith("/") or "//" in key:
         raise ValueError(f"invalid key {key!r}")
-    if key.split("/", 1)[0] in {"clock", "alive"}:
+    if key.split("/", 1)[0] in RESERVED:
         raise ValueError(f"key {key!r} is reserved for the lockstep protocol")
     return key
-
-
-def mav_out(sysid: int) -> str:
-    """Raw MAVLink 2 frames from vehicle ``sysid``."""
-    return f"mav/{sysid}/out"
-
-
-def mav_in(sysid: int) -> str:
-    """Raw MAVLink 2 frames to vehicle ``sysid``."""
-    return f"mav/{sysid}/in"
-
-
-def state(name: str) -> str:
-    """Ground-truth state of body ``name``."""
-    return f"state/{name}"
-
-
-def mav_in_udp(sysid: int) -> str:
-    """Raw MAVLink 2 frames to vehicle ``sysid`` from UDP ground tools (``bridge.mavlink_udp``).
-
-    Beside ``mav/<sysid>/in`` because the vehicle treats them differently: they are checked
-    for a signature when signing is required, bus frames are trusted.
-    """
-    return f"{mav_in(sysid)}/udp"

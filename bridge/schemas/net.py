@@ -27,10 +27,11 @@ from enum import IntEnum
 import numpy as np
 
 from bridge.schemas.clock import SchemaError
+# the keys of these topics are built in bridge.schemas.keys with every other key
+from bridge.schemas.keys import GRAPH_KEY, gimbal_key, optical_key, rss_key, rx_key, tx_key  # noqa: F401
 
 VERSION = 1
 BROADCAST = "*"
-GRAPH_KEY = "net/graph"
 
 
 class Tag(IntEnum):
@@ -49,26 +50,6 @@ class Medium(IntEnum):
 
     RF = 0
     OPTICAL = 1
-
-
-def rss_key(node: str) -> str:
-    return f"net/rss/{node}"
-
-
-def optical_key(tx: str, rx: str) -> str:
-    return f"net/optical/{tx}/{rx}"
-
-
-def tx_key(node: str) -> str:
-    return f"net/tx/{node}"
-
-
-def rx_key(node: str) -> str:
-    return f"net/rx/{node}"
-
-
-def gimbal_key(node: str) -> str:
-    return f"mission/{node}/gimbal"
 
 
 _HEAD = struct.Struct("<BB")

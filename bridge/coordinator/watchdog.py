@@ -1,0 +1,102 @@
+"""Failure detection: a participant that died, left or stopped answering ends the run.
+
+Three independent signals (docs/bus.md, "Failure detection"): the launcher's view of its
+children (``health_check``), a vanished liveliness token (:attr:`Joins.left`), and no done
+within ``timeout_s``. All are looked at on the poker's visits only, so no step pays for a
+clock read; the poker also visits at a step's timeout deadline.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Container
+
+from bridge.coordinator.bus import CoordinatorBus
+from bridge.coordinator.joins import Joins
+from bridge.coordinator.reports import Ledger, report_round
+from bridge.coordinator.result import CoordinatorError
+
+HealthCheck = Callable[[bool], str | None]  # (stopping) -> why a local process died, or None
+RESEND_S = 1.0  # re-send a tick that got no answer this long (lost-on-connect safety net)
+LEFT_GRACE_S = 0.3  # how long a done may trail its sender's vanished liveliness token
+REPORT_WAIT_S = 0.5  # how long a failing run waits for the others' answers to name the step
+
+
+class Watchdog:
+    """Raises :class:`CoordinatorError` naming the participant and the step."""
+
+    def __init__(self, bus: CoordinatorBus, joins: Joins, timeout_s: float, health_check: HealthCheck) -> None:
+        self.bus = bus
+        self.joins = joins
+        self.expected = joins.expected
+        self.timeout_s = timeout_s
+        self.health_check = health_check
+
+    def watch_step(self, step: int, tick: bytes, stopping: bool) -> StepWatch:
+        """Start watching the gathering of ``step``'s dones (at its first poke)."""
+        return StepWatch(self, step, tick, stopping)
+
+    def check_checkpoints(self, ledger: Ledger) -> None:
+        """While following checkpoints: raise when a participant died or left, at the
+        newest step the others finished (asked for with a REPORT round)."""
+        problem = self.health_check(False)
+        left = self.joins.left.intersection(self.expected)
+        if not problem and not left:
+            return
+        report_round(self.bus, ledger, REPORT_WAIT_S)
+        if not problem:
+            problem = self.why_left(sorted(left)[0], False)
+        at = ledger.newest
+        self.bus.result.steps = at
+        raise CoordinatorError(f"{problem} at step {at}", at)
+
+    def why_left(self, name: str, stopping: bool) -> str:
+        """Prefer the launcher's account (exit code, signal) of a vanished participant."""
+        deadline = time.monotonic() + 1.0
+        while time.monotonic() < deadline:
+            problem = self.health_check(stopping)
+            if problem and repr(name) in problem:
+                return problem
+            time.sleep(0.05)
+        return f"participant {name!r} left the bus"
+
+
+class StepWatch:
+    """The watch over one step: its timeout and the re-send of its tick count from the
+    step's first poke (at most ``POKE_S`` after the tick); ``tick`` is re-sent also when
+    it never went out (under the one-hop barrier)."""
+
+    def __init__(self, watchdog: Watchdog, step: int, tick: bytes, stopping: bool) -> None:
+        self.watchdog = watchdog
+        self.step = step
+        self.tick = tick
+        self.stopping = stopping
+        self.started = self.last_sent = time.monotonic()
+        self.left_since: float | None = None
+        watchdog.bus.poker.poke_at(self.started + watchdog.timeout_s)
+
+    def check(self, finished: Container[str]) -> None:
+        """On a poke, ``finished`` holding those whose done is in."""
+        dog, step = self.watchdog, self.step
+        now = time.monotonic()
+        problem = dog.health_check(self.stopping)
+        if problem:
+            raise CoordinatorError(f"{problem} at step {step}", step)
+        left = [name for name in dog.expected if name in dog.joins.left and name not in finished]
+        if left:
+            # A participant that answered the stop tick exits at once; behind a router its
+            # token's removal can overtake its last done. Give the done LEFT_GRACE_S to
+            # arrive before calling the participant gone.
+            if self.left_since is None:
+                self.left_since = now
+            elif now - self.left_since >= LEFT_GRACE_S:
+                raise CoordinatorError(f"{dog.why_left(left[0], self.stopping)} at step {step}", step)
+        if now - self.started >= dog.timeout_s:
+            waiting = [name for name in dog.expected if name not in finished]
+            raise CoordinatorError(
+                f"participant(s) {', '.join(waiting)} did not finish step {step} within {dog.timeout_s:g} s",
+                step,
+            )
+        if now - self.last_sent > RESEND_S:
+            dog.bus.send_tick(self.tick)
+            self.last_sent = now

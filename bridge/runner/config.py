@@ -1,0 +1,61 @@
+"""What a participant process is told: :class:`RunnerConfig`, handed over as JSON."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+
+from bridge.barrier import BarrierMode
+from bridge.runner.faults import Faults
+
+
+class RunAborted(RuntimeError):
+    """The run cannot go on for this participant (coordinator gone, refused, bad tick)."""
+
+
+class BadParameters(ValueError):
+    """The participant refused its scenario parameters."""
+
+
+@dataclass(frozen=True)
+class RunnerConfig:
+    """Everything a participant process needs (the launcher writes it, docs/multihost.md).
+
+    Attributes
+    ----------
+    barrier : BarrierMode
+        ``TICK``: wait for the coordinator's tick every step; ``ONE_HOP``: also read the
+        other participants' dones and start a granted step on them (docs/bus.md).
+    faults : Faults or None
+        Test-only fault injection (:mod:`bridge.runner.faults`); None in every real run.
+    """
+
+    run_id: str
+    name: str
+    module: str
+    params: dict
+    seed: int
+    step_us: int
+    out_dir: str
+    scenario: str
+    participants: tuple[str, ...]
+    connection: dict
+    timeout_s: float = 10.0
+    join_timeout_s: float = 30.0
+    mirror_data: bool = True
+    barrier: BarrierMode = BarrierMode.TICK
+    faults: Faults | None = None
+
+    def to_json(self) -> str:
+        raw = asdict(self)
+        raw["faults"] = self.faults.to_json() if self.faults else None
+        return json.dumps(raw, sort_keys=True)
+
+    @classmethod
+    def from_json(cls, text: str) -> RunnerConfig:
+        raw = json.loads(text)
+        raw["participants"] = tuple(raw["participants"])
+        raw["barrier"] = BarrierMode(raw.get("barrier", BarrierMode.TICK))
+        faults = raw.get("faults")
+        raw["faults"] = Faults.from_json(faults) if faults else None
+        return cls(**raw)

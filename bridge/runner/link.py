@@ -1,0 +1,98 @@
+"""A participant's end of the clock: its zenoh entities, joining the run, and giving up when
+the clock goes quiet (the coordinator is gone)."""
+
+from __future__ import annotations
+
+import os
+import socket
+import time
+
+import zenoh
+
+from bridge.barrier import BarrierMode
+from bridge.poker import Poker
+from bridge.runner.config import RunAborted, RunnerConfig
+from bridge.schemas.clock import JoinReply, JoinRequest
+from bridge.schemas.keys import RunKeys
+
+
+class ClockLink:
+    """The zenoh entities a participant steps with, declared before it joins.
+
+    Attributes
+    ----------
+    clock : zenoh.Subscriber
+        FIFO of ticks and, under the one-hop barrier, the peers' dones; read in the main
+        thread, woken by :attr:`poker` (:mod:`bridge.poker`).
+    to_coordinator : zenoh.Publisher
+        Where this participant's dones go to the coordinator.
+    to_peers : zenoh.Publisher or None
+        Where its dones go to the other participants (one-hop barrier only).
+    """
+
+    def __init__(self, session: zenoh.Session, keys: RunKeys, config: RunnerConfig) -> None:
+        one_hop = config.barrier is BarrierMode.ONE_HOP
+        self._token = session.liveliness().declare_token(keys.alive(config.name))
+        self.clock = session.declare_subscriber(keys.tick_and_peers if one_hop else keys.tick)
+        self.poker = Poker(session, keys.tick, "tick-poker")
+        self.to_coordinator = _done_publisher(session, keys.done(config.name))
+        self.to_peers = _done_publisher(session, keys.peer_done(config.name)) if one_hop else None
+
+    def close(self) -> None:
+        self.poker.stop()
+
+
+def _done_publisher(session: zenoh.Session, key: str) -> zenoh.Publisher:
+    return session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK, express=True)
+
+
+def join(session: zenoh.Session, keys: RunKeys, config: RunnerConfig, publishes: tuple[str, ...],
+         subscribes: tuple[str, ...]) -> None:
+    """Ask the coordinator to let this process take part; raise :class:`RunAborted` when
+    refused or when no coordinator answers within ``config.join_timeout_s``."""
+    request = JoinRequest(config.name, publishes, subscribes, os.getpid(), socket.gethostname())
+    payload = request.encode()
+    deadline = time.monotonic() + config.join_timeout_s
+    while time.monotonic() < deadline:
+        for reply in session.get(keys.join, payload=payload, timeout=1.0):
+            if reply.ok is None:
+                continue
+            answer = JoinReply.decode(reply.ok.payload.to_bytes())
+            if not answer.accepted:
+                raise RunAborted(f"coordinator refused {config.name!r}: {answer.reason}")
+            return
+        time.sleep(0.05)
+    raise RunAborted(f"no coordinator answered within {config.join_timeout_s:.0f} s on {keys.join}")
+
+
+class Silence:
+    """Raises :class:`RunAborted` when no clock message came for too long.
+
+    The first wait (for tick 0, while everyone joins) is ``join_timeout_s``, later ones
+    ``timeout_s``. Checked on the poker's visits only (:mod:`bridge.poker`), so the step
+    loops never read the clock.
+
+    Parameters
+    ----------
+    what : str
+        What the loop waits for, for the message ("tick", "tick or done").
+    """
+
+    def __init__(self, config: RunnerConfig, what: str) -> None:
+        self.wait_s = config.join_timeout_s
+        self.timeout_s = config.timeout_s
+        self.what = what
+        self.seen = 0
+        self.since = time.monotonic()
+
+    def check(self, n_seen: int, expected: int) -> None:
+        """On a poke: ``n_seen`` clock messages so far, waiting for step ``expected``."""
+        now = time.monotonic()
+        if n_seen != self.seen:
+            self.seen, self.since = n_seen, now
+            self.wait_s = self.timeout_s
+        elif now - self.since > self.wait_s:
+            raise RunAborted(
+                f"no {self.what} for {self.wait_s:.0f} s while waiting for step {expected}: "
+                "coordinator gone"
+            )

@@ -1,0 +1,121 @@
+"""The participant process: :func:`run` one participant, :func:`main` behind ``python -m bridge.runner``."""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import importlib
+import logging
+import os
+import signal
+import sys
+import traceback
+from dataclasses import replace
+from pathlib import Path
+
+from bridge.barrier import BarrierMode
+from bridge.connection import ConnectionOptions, open_session
+from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
+from bridge.params import ParamError
+from bridge.participant import Mounted, create_context
+from bridge.runner.config import BadParameters, RunAborted, RunnerConfig
+from bridge.runner.link import ClockLink, join
+from bridge.runner.mirror import Mirror
+from bridge.runner.one_hop_loop import OneHopLoop
+from bridge.runner.step import StepTail
+from bridge.runner.tick_loop import follow_ticks
+from bridge.schemas.keys import RunKeys
+
+log = logging.getLogger(__name__)
+
+
+def run(config: RunnerConfig) -> int:
+    """Take part in a run until the stop tick; return the exit code."""
+    keys = RunKeys(config.run_id)
+    module = importlib.import_module(config.module)
+    try:
+        context = create_context(module, config.name, config.params, seed=config.seed,
+                                 step_us=config.step_us, out_dir=Path(config.out_dir),
+                                 scenario=config.scenario, participants=config.participants)
+    except ParamError as exc:
+        raise BadParameters(f"parameter {exc}") from exc
+    with open_session(ConnectionOptions.from_json(config.connection)) as session:
+        try:
+            participant = Mounted(module, context)
+        except (ValueError, TypeError, KeyError, OSError) as exc:
+            raise BadParameters(f"cannot start with these parameters: {exc}") from exc
+        try:
+            link = ClockLink(session, keys, config)
+            try:
+                tail = StepTail(participant, Mirror(session, keys) if config.mirror_data else None)
+                join(session, keys, config, participant.publishes, participant.subscribes)
+                if config.barrier is BarrierMode.ONE_HOP:
+                    OneHopLoop(config, keys, link, tail).run()
+                else:
+                    follow_ticks(config, link, tail)
+            finally:
+                link.close()
+        finally:
+            participant.close()
+    return EXIT_OK
+
+
+def _die_with_parent() -> None:
+    """Ask Linux to SIGTERM us when the launcher dies, so no participant is orphaned."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        pr_set_pdeathsig = 1
+        libc.prctl(pr_set_pdeathsig, signal.SIGTERM)
+    except OSError:
+        log.debug("prctl unavailable; relying on the tick timeout")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m bridge.runner",
+        description="One participant process: join the bus, follow the clock, report, exit. "
+        "Its RunnerConfig comes as JSON on standard input (the launcher) or from --config.",
+    )
+    parser.add_argument("--config", help="RunnerConfig JSON file (default: standard input)")
+    parser.add_argument(
+        "--connect",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="join through this endpoint instead of the one in the config (another host)",
+    )
+    parser.add_argument("--out-dir", help="write outputs here instead of the config's out_dir")
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=os.environ.get("SKYGROUND_LOG", "WARNING"),
+        format="%(asctime)s %(name)s %(levelname)s %(message)s",
+    )
+    _die_with_parent()
+    # The launcher, not the terminal, decides when to stop; SIGTERM unwinds cleanly.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(EXIT_FAILED))
+    text = Path(args.config).read_text() if args.config else sys.stdin.read()
+    config = RunnerConfig.from_json(text)
+    if args.connect:
+        # keep the run's mode: peer to a remote coordinator, client behind a router
+        options = replace(
+            ConnectionOptions.from_json(config.connection), connect=tuple(args.connect), listen=()
+        )
+        config = replace(config, connection=options.to_json())
+    if args.out_dir:
+        Path(args.out_dir).mkdir(parents=True, exist_ok=True)
+        config = replace(config, out_dir=str(Path(args.out_dir).resolve()))
+    try:
+        return run(config)
+    except RunAborted as exc:
+        print(f"skyground participant {config.name}: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except BadParameters as exc:
+        print(f"skyground participant {config.name}: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except Exception as exc:
+        traceback.print_exc()
+        print(f"skyground participant {config.name}: crashed: {exc!r}", file=sys.stderr)
+        return EXIT_FAILED
