@@ -6,7 +6,6 @@ CPU load, and a crashed or hung participant ending the run with a named error.
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import subprocess
@@ -16,6 +15,7 @@ from pathlib import Path
 
 import pytest
 
+from bus_helpers import assert_lockstep, deterministic, failing_run, interrupted_run, outputs
 from conftest import REPO, processes_of_run, read_summary, run_cli
 
 pytestmark = pytest.mark.usefixtures("no_leftover_processes")
@@ -27,16 +27,8 @@ def test_every_message_arrives_once_in_order_next_step(tmp_path):
     assert result.returncode == 0, result.stderr
     summary = read_summary(out)
     assert summary["steps"] == 1200 and summary["completed"] is True
-    participants = summary["participants"]
-    assert len(participants) >= 4
-    sent = {name: p["sent"] for name, p in participants.items()}
-    assert all(n >= 1200 for n in sent.values())  # at least one message per step each
-    digests = set()
-    for name, p in participants.items():
-        assert p["received"] == sent, f"{name} lost or duplicated messages"
-        assert p["late"] == 0 and p["out_of_order"] == 0
-        digests.add(p["digest"])
-    assert len(digests) == 1, "participants saw different message sequences"
+    assert len(summary["participants"]) >= 4
+    assert_lockstep(summary)
 
 
 def test_bus_floor_pair_burns_the_work_it_is_given_and_keeps_the_contract(tmp_path):
@@ -61,22 +53,6 @@ def test_bus_floor_pair_burns_the_work_it_is_given_and_keeps_the_contract(tmp_pa
     assert "cpu" in summary["nondeterministic_keys"]
 
 
-def _outputs(folder: Path) -> dict[str, bytes]:
-    files = {}
-    for path in sorted(folder.rglob("*")):
-        rel = path.relative_to(folder)
-        if path.is_file() and rel.parts[0] != "logs":
-            files[str(rel)] = path.read_bytes()
-    return files
-
-
-def _deterministic_summary(data: bytes) -> dict:
-    summary = json.loads(data)
-    for key in summary["nondeterministic_keys"]:
-        summary.pop(key)
-    return summary
-
-
 def test_same_seed_same_bytes_under_cpu_load(tmp_path):
     burner = subprocess.Popen([sys.executable, "-c", "while True: pass"])
     try:
@@ -88,7 +64,7 @@ def test_same_seed_same_bytes_under_cpu_load(tmp_path):
                 "--set", "charlie.work_us=300", *extra,
             )
             assert result.returncode == 0, result.stderr
-            runs.append(_outputs(out))
+            runs.append(outputs(out))
     finally:
         burner.kill()
         burner.wait()
@@ -96,7 +72,7 @@ def test_same_seed_same_bytes_under_cpu_load(tmp_path):
     assert first.keys() == second.keys()
     for name in first:
         if name == "summary.json":
-            assert _deterministic_summary(first[name]) == _deterministic_summary(second[name])
+            assert deterministic(first[name]) == deterministic(second[name])
             # and the deterministic part is byte-for-byte the same text
             varying = ("wall_time_s", "startup_s", "rtf", "barrier", "ticks_sent", "grants_sent", "mode",
                        "step_us", "deferred_us")  # the last two: "cpu", measured CPU per step
@@ -105,36 +81,25 @@ def test_same_seed_same_bytes_under_cpu_load(tmp_path):
             assert strip(first[name]) == strip(second[name])
         else:
             assert first[name] == second[name], f"{name} differs between identical runs"
-    assert _deterministic_summary(other_seed["summary.json"]) != _deterministic_summary(
-        first["summary.json"]
-    ), "a different seed should change the run"
+    assert deterministic(other_seed["summary.json"]) != deterministic(first["summary.json"]), (
+        "a different seed should change the run")
 
 
 def test_sigkilled_participant_ends_run_with_named_error(tmp_path):
-    out = tmp_path / "run"
     started = time.monotonic()
-    result = run_cli(
-        "run", "pingpong", "--out", str(out), "--duration", "30", "--no-progress",
-        "--set", "bravo.kill_self_at_step=250", "--set", "bus.timeout_s=5",
-    )
+    result, summary = failing_run("pingpong", tmp_path / "run", "duration_s=30", "bravo.kill_self_at_step=250",
+                                  "bus.timeout_s=5")
     elapsed = time.monotonic() - started
-    assert result.returncode == 1
     assert "participant 'bravo' was killed by SIGKILL at step 250" in result.stderr
     assert elapsed < 5 + 15  # timeout plus start-up and shutdown, far below the 30 s run
-    summary = read_summary(out)
     assert summary["completed"] is False and "bravo" in summary["error"]
     assert summary["steps"] == 250
 
 
 def test_hung_participant_ends_run_within_timeout(tmp_path):
-    out = tmp_path / "run"
-    result = run_cli(
-        "run", "pingpong", "--out", str(out), "--duration", "60", "--no-progress",
-        "--set", "delta.hang_at_step=100", "--set", "bus.timeout_s=2",
-    )
-    assert result.returncode == 1
+    result, summary = failing_run("pingpong", tmp_path / "run", "duration_s=60", "delta.hang_at_step=100",
+                                  "bus.timeout_s=2")
     assert "delta" in result.stderr and "did not finish step 100 within 2 s" in result.stderr
-    summary = read_summary(out)
     assert summary["steps"] == 100 and summary["completed"] is False
 
 
@@ -206,17 +171,7 @@ def test_ctrl_c_stops_an_unbounded_run_cleanly(tmp_path):
         "duration_s = inf\n"
         + "".join(f'[[participants]]\nname = "p{i}"\nmodule = "mission.pingpong"\n' for i in range(2))
     )
-    out = tmp_path / "out"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "bridge", "run", str(scenario), "--out", str(out), "--rtf", "1"],
-        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )
-    time.sleep(4.0)
-    proc.send_signal(signal.SIGINT)
-    _, stderr = proc.communicate(timeout=30)
-    assert proc.returncode == 0, stderr
-    summary = read_summary(out)
-    assert summary["completed"] and summary["stopped_by_user"]
+    summary = interrupted_run(str(scenario), tmp_path / "out", 4.0, "--rtf", "1")
     assert summary["steps"] > 50
     for p in summary["participants"].values():
         assert p["late"] == 0 and p["received_total"] > 0
