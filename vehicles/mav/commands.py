@@ -80,7 +80,6 @@ def decode_set_attitude_target(msg: mavlink.MAVLink_set_attitude_target_message,
         return "roll/pitch rate setpoints unsupported"
     fields: dict[str, float] = {}
     if use_att:
-        # Python floats: numpy's per-call cost dominates on a 4-vector, on every setpoint
         q = [float(v) for v in msg.q]
         if not _finite(*q):
             return "attitude quaternion not finite"

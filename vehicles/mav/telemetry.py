@@ -13,7 +13,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from vehicles.frames import (enu_to_ned, euler_from_quat, euler_zxy_from_quat, flu_to_frd,
-                             quat_enu_flu_to_ned_frd, quat_from_euler_zxy, rotmat_rows)
+                             quat_enu_flu_to_ned_frd, quat_from_euler_zxy, quat_to_rotmat)
 from vehicles.mav.config import HomeConfig
 from vehicles.mav.px4_modes import FlightMode, base_mode_flags
 from vehicles.mav.types import VehicleCommand, VehicleSnapshot
@@ -141,14 +141,11 @@ def gps_raw_int(snapshot: VehicleSnapshot, home: HomeConfig, t_us: int,
 def highres_imu(snapshot: VehicleSnapshot, home: HomeConfig, field_gauss: np.ndarray,
                 t_us: int) -> mavlink.MAVLink_highres_imu_message:
     """HIGHRES_IMU: FRD specific force, rates, magnetometer; ISA barometer at altitude."""
-    # Python floats throughout: numpy's per-call cost dominates on 3-vectors (FLU -> FRD
-    # negates y and z; the field goes into the body frame as R^T b)
-    ax, ay, az = snapshot.specific_force_mps2.tolist()
-    gx, gy, gz = snapshot.angular_rate_radps.tolist()
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rotmat_rows(snapshot.attitude_q)
-    b0, b1, b2 = np.asarray(field_gauss, dtype=float).tolist()
-    mx, my, mz = r00 * b0 + r10 * b1 + r20 * b2, r01 * b0 + r11 * b1 + r21 * b2, r02 * b0 + r12 * b1 + r22 * b2
-    ay, az, gy, gz, my, mz = -ay, -az, -gy, -gz, -my, -mz
+    ax, ay, az = flu_to_frd(snapshot.specific_force_mps2).tolist()
+    gx, gy, gz = flu_to_frd(snapshot.angular_rate_radps).tolist()
+    # the earth field in the body frame: R^T b
+    body_field = quat_to_rotmat(snapshot.attitude_q).T @ np.asarray(field_gauss, dtype=float)
+    mx, my, mz = flu_to_frd(body_field).tolist()
     alt = home.alt_m + float(snapshot.position_m[2])
     pressure_hpa = 1013.25 * (1.0 - 2.25577e-5 * alt) ** 5.25588
     temperature = 15.0 - 6.5e-3 * alt
