@@ -14,7 +14,7 @@ import pytest
 
 from bridge.local_bus import LocalBus
 from bridge.scenario import apply_overrides, load
-from tests.conftest import run_cli
+from conftest import run_cli
 
 
 def _files(out: Path) -> dict[str, bytes]:

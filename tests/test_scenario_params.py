@@ -15,7 +15,7 @@ import pytest
 
 from bridge.params import ParamError, param, parse_params
 from bridge.scenario import ScenarioError, bundled_scenarios, load
-from tests.conftest import run_cli
+from conftest import run_cli
 
 
 def _misspell(key: str) -> str:
