@@ -1,4 +1,4 @@
-"""The ``skyground`` command: run, list, bench.
+"""The ``skyground`` command: run, list, bench, trials.
 
 Exit codes: 0 success, 1 the run failed (a participant crashed or hung), 2 bad input
 (scenario file, option).
@@ -221,6 +221,12 @@ def _bench_missions(args) -> int:
     return EXIT_OK
 
 
+def _add_trials(subparsers) -> None:
+    from bridge.trials_cli import add_trials_parser
+
+    add_trials_parser(subparsers)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="skyground",
@@ -232,6 +238,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_bench(subparsers)
     _add_link(subparsers)
     _add_plot(subparsers)
+    _add_trials(subparsers)
     return parser
 
 

@@ -1,0 +1,295 @@
+"""``skyground trials``: one scenario over many seeds, in parallel, sharded, resumable.
+
+Each trial is a real ``skyground run SCENARIO --seed S --out DIR/seed-S`` subprocess (or
+``--in-process``); up to ``jobs`` run at a time. ``--shard K/N`` keeps every N-th seed of
+the sorted list, starting at the K-th, so the tasks of a cluster's job array share a sweep;
+``skyground trials merge DIR...`` aggregates their folders as if one sweep had run. A seed
+whose folder holds a completed ``summary.json`` is skipped with ``--resume``; any other
+folder of a seed is removed and run again. See docs/trials.md.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from bridge import scenario as scenarios
+from bridge.aggregate import read_trials, run_error, write_aggregate
+
+SWEEP_FILE = "sweep.json"
+POLL_S = 0.05
+
+
+class TrialsError(ValueError):
+    """Bad input to ``skyground trials``: nothing was run."""
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``0-19``, ``1,4,7`` or ``0-4,10``: the sorted distinct seeds."""
+    seeds: set[int] = set()
+    for part in text.split(","):
+        lo, sep, hi = part.strip().partition("-")
+        try:
+            first, last = int(lo), int(hi) if sep else int(lo)
+        except ValueError:
+            raise TrialsError(f"--seeds {text!r}: expected seeds such as 0-19 or 1,4,7") from None
+        if first < 0 or last < first:
+            raise TrialsError(f"--seeds {text!r}: {part!r} is not a range of seeds >= 0")
+        seeds.update(range(first, last + 1))
+    return sorted(seeds)
+
+
+def parse_shard(text: str) -> tuple[int, int]:
+    """``K/N`` with 1 <= K <= N."""
+    k, sep, n = text.partition("/")
+    try:
+        shard, count = int(k), int(n)
+    except ValueError:
+        raise TrialsError(f"--shard {text!r}: expected K/N, e.g. 1/4") from None
+    if not sep or count < 1 or not 1 <= shard <= count:
+        raise TrialsError(f"--shard {text!r}: expected K/N with 1 <= K <= N")
+    return shard, count
+
+
+def shard_seeds(seeds: list[int], shard: tuple[int, int]) -> list[int]:
+    k, n = shard
+    return seeds[k - 1::n]
+
+
+def seed_folder(out_dir: Path, seed: int) -> Path:
+    return out_dir / f"seed-{seed}"
+
+
+def seed_folders(out_dir: Path) -> dict[int, Path]:
+    """The ``seed-<S>`` folders in ``out_dir``."""
+    found = {}
+    for path in out_dir.glob("seed-*"):
+        suffix = path.name[len("seed-"):]
+        if path.is_dir() and suffix.isdigit():
+            found[int(suffix)] = path
+    return found
+
+
+def read_sweep(out_dir: Path) -> dict | None:
+    try:
+        return json.loads((out_dir / SWEEP_FILE).read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def write_sweep(out_dir: Path, sweep: dict) -> None:
+    tmp = out_dir / f"{SWEEP_FILE}.{os.getpid()}.tmp"  # shards may share the folder
+    tmp.write_text(json.dumps(sweep, indent=2, sort_keys=True) + "\n")
+    tmp.replace(out_dir / SWEEP_FILE)
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    """What to run: the sweep (identical across its shards) and this invocation's share."""
+
+    scenario: str
+    assignments: tuple[str, ...]
+    in_process: bool
+    seeds: tuple[int, ...]  # of the whole sweep
+    mine: tuple[int, ...]  # this shard's
+    out_dir: Path
+    jobs: int
+    timeout_s: float
+    resume: bool
+
+    @property
+    def sweep(self) -> dict:
+        return {"scenario": self.scenario, "sets": list(self.assignments), "in_process": self.in_process,
+                "seeds": list(self.seeds)}
+
+    def command(self, seed: int) -> list[str]:
+        cmd = [sys.executable, "-m", "bridge", "run", self.scenario, "--seed", str(seed),
+               "--out", str(seed_folder(self.out_dir, seed)), "--no-progress"]
+        for assignment in self.assignments:
+            cmd += ["--set", assignment]
+        return cmd + (["--in-process"] if self.in_process else [])
+
+
+def check_plan(plan: SweepPlan) -> None:
+    """Refuse bad input before anything runs (the scenario is loaded with every override)."""
+    if any(a.split("=", 1)[0].strip() == "seed" for a in plan.assignments):
+        raise TrialsError("--set seed=...: the seeds come from --seeds")
+    scenario = scenarios.apply_overrides(scenarios.load(plan.scenario), list(plan.assignments))
+    if scenario.steps is None:
+        raise TrialsError(f"{plan.scenario}: duration_s is inf; a trial must end (--set duration_s=...)")
+    if plan.jobs < 1:
+        raise TrialsError("--jobs must be >= 1")
+    out = plan.out_dir
+    if out.exists() and not out.is_dir():
+        raise TrialsError(f"{out}: not a folder")
+    if out.exists() and any(out.iterdir()):
+        if not plan.resume:
+            raise TrialsError(f"{out}: output folder exists and is not empty (--resume continues a sweep)")
+        before = read_sweep(out)
+        if before is None:
+            raise TrialsError(f"{out}: not a trials folder (no {SWEEP_FILE})")
+        same = {k: before.get(k) for k in ("scenario", "sets", "in_process")}
+        if same != {k: plan.sweep[k] for k in same}:
+            raise TrialsError(f"{out}: holds another sweep ({json.dumps(same, sort_keys=True)})")
+
+
+@dataclass
+class Progress:
+    """One line on standard error, rewritten in place: done/total, failed, elapsed."""
+
+    total: int
+    enabled: bool
+    start: float = field(default_factory=time.monotonic)
+    done: int = 0
+    failed: int = 0
+    running: int = 0
+
+    def show(self) -> None:
+        if self.enabled:
+            elapsed = time.monotonic() - self.start
+            sys.stderr.write(f"\rtrials {self.done}/{self.total} done, {self.failed} failed, "
+                             f"{self.running} running, {elapsed:7.1f} s")
+            sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    """Ask a trial to stop (its launcher stops its participants), then insist."""
+    for sig, wait_s in ((signal.SIGINT, 5.0), (signal.SIGTERM, 3.0), (signal.SIGKILL, 5.0)):
+        if proc.poll() is not None:
+            return
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            return
+        try:
+            proc.wait(wait_s)
+        except subprocess.TimeoutExpired:
+            pass
+
+
+@dataclass
+class _Running:
+    seed: int
+    proc: subprocess.Popen
+    log_path: Path
+    started: float
+
+
+def _finish(plan: SweepPlan, job: _Running, note: str | None = None) -> str | None:
+    """Move the trial's output into its folder; its error line, or None if it completed."""
+    folder = seed_folder(plan.out_dir, job.seed)
+    folder.mkdir(parents=True, exist_ok=True)
+    if note:
+        with open(job.log_path, "a") as log:
+            log.write(f"\n{note}\n")
+    job.log_path.replace(folder / "trial.log")
+    error = run_error(folder)
+    if note:
+        return note
+    if error is None and job.proc.returncode != 0:
+        error = f"exit code {job.proc.returncode}"
+    return error
+
+
+def _child_env() -> dict[str, str]:
+    env = dict(os.environ)
+    # trials already fill the cores: BLAS thread pools would only contend
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        env.setdefault(var, "1")
+    return env
+
+
+def run_sweep(plan: SweepPlan, progress: bool) -> dict[int, str]:
+    """Run this shard's seeds that are not done yet; return seed -> error of the failures.
+
+    Raises KeyboardInterrupt after stopping every running trial.
+    """
+    plan.out_dir.mkdir(parents=True, exist_ok=True)
+    write_sweep(plan.out_dir, plan.sweep)
+    todo = []
+    for seed in plan.mine:
+        folder = seed_folder(plan.out_dir, seed)
+        if plan.resume and folder.is_dir() and run_error(folder) is None:
+            continue
+        if folder.exists():
+            shutil.rmtree(folder)  # an unfinished run of this seed: run it again
+        todo.append(seed)
+    bar = Progress(total=len(plan.mine), enabled=progress, done=len(plan.mine) - len(todo))
+    failures: dict[int, str] = {}
+    running: list[_Running] = []
+    env = _child_env()
+    try:
+        while todo or running:
+            while todo and len(running) < plan.jobs:
+                seed = todo.pop(0)
+                log_path = plan.out_dir / f".seed-{seed}.log"
+                with open(log_path, "wb") as log:
+                    proc = subprocess.Popen(plan.command(seed), stdin=subprocess.DEVNULL, stdout=log,
+                                            stderr=subprocess.STDOUT, env=env, process_group=0)
+                running.append(_Running(seed, proc, log_path, time.monotonic()))
+            bar.running = len(running)
+            bar.show()
+            time.sleep(POLL_S)
+            for job in list(running):
+                note = None
+                if job.proc.poll() is None:
+                    if time.monotonic() - job.started < plan.timeout_s:
+                        continue
+                    _stop(job.proc)
+                    note = f"timed out after {plan.timeout_s:g} s"
+                running.remove(job)
+                error = _finish(plan, job, note)
+                bar.done += 1
+                if error is not None:
+                    failures[job.seed] = error
+                    bar.failed += 1
+        bar.running = 0
+        bar.show()
+    finally:
+        for job in running:  # interrupted: leave no trial behind
+            _stop(job.proc)
+            _finish(plan, job, "interrupted")
+        bar.close()
+    return failures
+
+
+def aggregate_folder(out_dir: Path, seeds, sweep: dict, metrics=()) -> dict:
+    """Aggregate the run folders of ``seeds`` in ``out_dir`` into ``out_dir``."""
+    folders = {seed: seed_folder(out_dir, seed) for seed in seeds}
+    return write_aggregate(read_trials(folders, sweep), out_dir, metrics)
+
+
+def merge(dirs: list[Path], out_dir: Path, metrics=()) -> dict:
+    """Aggregate the run folders of several shard folders of one sweep into ``out_dir``."""
+    folders: dict[int, Path] = {}
+    sweeps = []
+    for d in dirs:
+        sweep = read_sweep(d)
+        if sweep is None:
+            raise TrialsError(f"{d}: not a trials folder (no {SWEEP_FILE})")
+        sweeps.append(sweep)
+        for seed, folder in seed_folders(d).items():
+            if seed in folders and run_error(folders[seed]) is None:
+                continue  # the first completed run of a seed counts
+            folders[seed] = folder
+    identity = {json.dumps({k: s.get(k) for k in ("scenario", "sets", "in_process")}, sort_keys=True)
+                for s in sweeps}
+    if len(identity) != 1:
+        raise TrialsError(f"the folders hold different sweeps: {' / '.join(sorted(identity))}")
+    seeds = sorted(set().union(*(s.get("seeds", []) for s in sweeps)) | set(folders))
+    for seed in seeds:
+        folders.setdefault(seed, dirs[0] / f"seed-{seed}")
+    sweep = dict(sweeps[0], seeds=seeds)
+    return write_aggregate(read_trials(folders, sweep), out_dir, metrics)
