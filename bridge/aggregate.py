@@ -21,6 +21,7 @@ import csv
 import fnmatch
 import json
 import math
+import statistics
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -111,11 +112,11 @@ def metric_table(trials: Trials) -> dict[str, dict]:
     table = {}
     for key in keys:
         values = [per_seed[seed].get(key) for seed in per_seed]
-        present = np.array([v for v in values if v is not None], dtype=float)
-        table[key] = {
-            "n": int(present.size),
-            "mean": float(np.mean(present)),
-            "std": float(np.std(present, ddof=1)) if present.size > 1 else None,
+        present = [float(v) for v in values if v is not None]
+        table[key] = {  # statistics: exact sums, so equal values give std 0.0, not 1e-15
+            "n": len(present),
+            "mean": statistics.fmean(present),
+            "std": statistics.stdev(present) if len(present) > 1 else None,
             "min": min(v for v in values if v is not None),
             "max": max(v for v in values if v is not None),
             "values": values,
@@ -161,6 +162,12 @@ def timeseries_table(folders: Iterable[Path], name: str) -> tuple[list[str], lis
         np.add.at(dev, idx, (d - mean[idx]) ** 2)
     with np.errstate(invalid="ignore", divide="ignore"):
         std = np.sqrt(dev / (count[:, None] - 1.0))
+    low, high = np.full_like(total, np.inf), np.full_like(total, -np.inf)
+    for d, idx in zip(data, index):
+        np.minimum.at(low, idx, d)
+        np.maximum.at(high, idx, d)
+    same = low == high  # a bin where every seed agrees: its value and 0, without rounding
+    mean[same], std[same] = low[same], 0.0
     others = [j for j in range(len(columns)) if j != ti]
     header = ["t_s", "n"] + [f"{columns[j]}_{what}" for j in others for what in ("mean", "std")]
     rows = []

@@ -164,19 +164,21 @@ class Progress:
             sys.stderr.flush()
 
 
-def _stop(proc: subprocess.Popen) -> None:
-    """Ask a trial to stop (its launcher stops its participants), then insist."""
+def _stop(procs: list[subprocess.Popen]) -> None:
+    """Ask trials to stop (each launcher stops its participants), then insist."""
     for sig, wait_s in ((signal.SIGINT, 5.0), (signal.SIGTERM, 3.0), (signal.SIGKILL, 5.0)):
-        if proc.poll() is not None:
-            return
-        try:
-            os.killpg(proc.pid, sig)
-        except ProcessLookupError:
-            return
-        try:
-            proc.wait(wait_s)
-        except subprocess.TimeoutExpired:
-            pass
+        alive = [p for p in procs if p.poll() is None]
+        for proc in alive:
+            try:
+                os.killpg(proc.pid, sig)
+            except ProcessLookupError:
+                pass
+        deadline = time.monotonic() + wait_s
+        for proc in alive:
+            try:
+                proc.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
 
 
 @dataclass
@@ -247,7 +249,7 @@ def run_sweep(plan: SweepPlan, progress: bool) -> dict[int, str]:
                 if job.proc.poll() is None:
                     if time.monotonic() - job.started < plan.timeout_s:
                         continue
-                    _stop(job.proc)
+                    _stop([job.proc])
                     note = f"timed out after {plan.timeout_s:g} s"
                 running.remove(job)
                 error = _finish(plan, job, note)
@@ -258,8 +260,8 @@ def run_sweep(plan: SweepPlan, progress: bool) -> dict[int, str]:
         bar.running = 0
         bar.show()
     finally:
-        for job in running:  # interrupted: leave no trial behind
-            _stop(job.proc)
+        _stop([job.proc for job in running])  # interrupted: leave no trial behind
+        for job in running:
             _finish(plan, job, "interrupted")
         bar.close()
     return failures

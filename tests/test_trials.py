@@ -192,3 +192,13 @@ def test_multi_process_sweep_and_ctrl_c_leaves_nothing_behind(tmp_path, no_lefto
     assert proc.returncode == 1 and "--resume" in err
     for folder in slow.glob("seed-*"):
         assert not read_summary(folder)["completed"] or read_summary(folder)["stopped_by_user"]
+
+
+def test_a_hung_trial_times_out_by_seed(tmp_path, no_leftover_processes):
+    out = tmp_path / "sweep"
+    result = run_cli("trials", "pingpong", "--seeds", "0-1", "--in-process", "--set", "duration_s=0.2",
+                     "--set", "alpha.hang_at_step=2", "--timeout", "2", "--out", str(out), timeout=60)
+    assert result.returncode == 1
+    failed = json.loads((out / "aggregate.json").read_text())["failed"]
+    assert [f["seed"] for f in failed] == [0, 1]
+    assert all(f["error"] == "timed out after 2 s" for f in failed)
