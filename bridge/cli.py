@@ -10,6 +10,7 @@ import argparse
 import json
 import logging
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -100,9 +101,13 @@ def _run(args) -> int:
 
 def _run_in_process(scenario, out_dir: Path, progress: bool) -> int:
     bar = ProgressBar(scenario) if progress else None
+    # Ctrl-C stops the run (LocalBus ends it at a step boundary), even when this process
+    # inherited SIGINT ignored, as a background job of a non-interactive shell does
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         outcome = run_in_process(scenario, out_dir, bar)
     finally:
+        signal.signal(signal.SIGINT, previous)
         if bar:
             bar.close()
     if outcome.error:

@@ -74,14 +74,17 @@ def _run_sweep(args) -> int:
                      seeds=tuple(seeds), mine=tuple(shard_seeds(seeds, parse_shard(args.shard))),
                      out_dir=out, jobs=args.jobs, timeout_s=args.timeout, resume=args.resume)
     check_plan(plan)
-    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    # Installed explicitly: a process started in the background of a non-interactive shell
+    # inherits SIGINT ignored, and Python then never turns Ctrl-C into KeyboardInterrupt.
+    previous = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         run_sweep(plan, progress=not args.no_progress and sys.stderr.isatty())
     except KeyboardInterrupt:
         print(f"skyground trials: interrupted; `--resume --out {out}` runs what is unfinished", file=sys.stderr)
         return EXIT_FAILED
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return _report(aggregate_folder(out, plan.mine, plan.sweep, args.metrics), out)
 
 
