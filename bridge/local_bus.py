@@ -28,7 +28,7 @@ from bridge.params import ParamError
 from bridge.participant import Mounted, StepInfo, create_context
 from bridge.scenario import Scenario, ScenarioError
 from bridge.schemas.clock import RUNNER_SUMMARY_KEY, Message
-from bridge.summary import build_summary, write_summary
+from bridge.summary import build_summary, cpu_report, write_summary
 
 log = logging.getLogger(__name__)
 IN_PROCESS_MODE = BarrierMode.IN_PROCESS
@@ -130,10 +130,8 @@ class LocalBus:
                 mounted.context.take_outbox()  # nobody steps after the stop
             except Exception as exc:
                 raise ParticipantFailed(mounted.name, info.step, exc) from exc
-            per_step = 1e-3 / info.step if info.step else 0.0
-            summary[RUNNER_SUMMARY_KEY] = {"cpu": {
-                "steps": info.step, "step_us": round(self.cpu_ns[mounted.name] * per_step, 1),
-                "deferred_us": round(self.deferred_ns[mounted.name] * per_step, 1)}}
+            summary[RUNNER_SUMMARY_KEY] = {"cpu": cpu_report(
+                info.step, self.cpu_ns[mounted.name], self.deferred_ns[mounted.name])}
             summaries[mounted.name] = summary
         return summaries
 

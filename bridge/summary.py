@@ -13,6 +13,18 @@ from bridge.schemas.clock import RUNNER_SUMMARY_KEY
 NONDETERMINISTIC_KEYS = ("wall_time_s", "startup_s", "rtf", "barrier", "cpu")
 
 
+def cpu_report(steps: int, step_ns: int, deferred_ns: int) -> dict:
+    """A participant's own CPU per step over ``steps`` steps, us (``summary.json`` ``cpu``).
+
+    ``step_ns`` is this thread's CPU in its ``step`` calls, the work on the critical path;
+    ``deferred_ns`` in what it deferred until after its done (file output). The bus's work
+    is in neither.
+    """
+    per_step = 1e-3 / steps if steps else 0.0
+    return {"steps": steps, "step_us": round(step_ns * per_step, 1),
+            "deferred_us": round(deferred_ns * per_step, 1)}
+
+
 def build_summary(scenario: Scenario, *, steps: int, wall_s: float, loop_s: float,
                   summaries: Mapping[str, dict], error: str | None, stopped_by_user: bool,
                   barrier: dict) -> dict:

@@ -14,6 +14,7 @@ from collections.abc import Callable
 from bridge.participant import Mounted, StepInfo, SummaryError
 from bridge.runner.config import RunAborted
 from bridge.runner.mirror import Mirror
+from bridge.summary import cpu_report
 from bridge.schemas.clock import (
     RUNNER_SUMMARY_KEY,
     Message,
@@ -88,15 +89,5 @@ class StepTail:
             raise RunAborted(str(exc)) from exc
         self.context.run_deferred()
         n, block, _ = self.context.take_outbox()
-        summary[RUNNER_SUMMARY_KEY] = {"cpu": self.cpu_report(info.step)}
+        summary[RUNNER_SUMMARY_KEY] = {"cpu": cpu_report(info.step, self.step_ns, self.deferred_ns)}
         send(encode_done(info.step, n, block, final=True, summary=summary))
-
-    def cpu_report(self, steps: int) -> dict:
-        """The participant's own CPU per step over ``steps`` steps, us.
-
-        ``step_us`` is its ``step`` call, the work on the critical path; ``deferred_us``
-        what it deferred until after its done (file output). The bus's work is in neither.
-        """
-        per_step = 1e-3 / steps if steps else 0.0
-        return {"steps": steps, "step_us": round(self.step_ns * per_step, 1),
-                "deferred_us": round(self.deferred_ns * per_step, 1)}
