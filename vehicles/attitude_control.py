@@ -6,6 +6,14 @@ Output is the body moment M (N m).  The FCU itself is a black box in the dissert
 we use the geometric attitude law (2.37)-(2.40) with a desired attitude built from the
 commanded roll / pitch and a heading setpoint integrated from psi_dot (heading hold), and a
 desired rate of psi_dot about z_W.
+
+Rate mode (PX4's offboard body-rate input, SET_ATTITUDE_TARGET with ATTITUDE_IGNORE): the
+command carries body rates Omega_cmd and thrust, and the FCU's rate loop applies
+
+    M = Omega x J Omega - K_Omega (Omega - Omega_cmd),
+
+the K_Omega and feed-forward part of (2.40); a mission sending
+Omega_cmd = Omega_des - K_Omega^-1 K_R e_R gets (2.40) itself (docs/lift.md).
 """
 
 from __future__ import annotations
@@ -34,6 +42,10 @@ class AttitudeCommand:
         Desired collective thrust F, N, shape (N,).
     armed : numpy.ndarray or None
         Motors enabled, bool, shape (N,); None means all armed.  Disarmed rotors spin down.
+    body_rate_rad_s : numpy.ndarray or None
+        Rate mode: body-rate setpoint Omega_cmd, rad/s, body FLU, shape (N, 3); rows with
+        NaN (or None for all) fly the attitude mode from roll, pitch and yaw rate.  In rate
+        mode ``yaw_rate_rad_s`` is ignored and there is no tilt limit (as PX4's rate mode).
     """
 
     roll_rad: np.ndarray
@@ -41,6 +53,14 @@ class AttitudeCommand:
     yaw_rate_rad_s: np.ndarray
     thrust_n: np.ndarray
     armed: np.ndarray | None = None
+    body_rate_rad_s: np.ndarray | None = None
+
+    def rate_mode(self) -> np.ndarray | None:
+        """Rows in rate mode, bool, shape (N,); None when no row is."""
+        if self.body_rate_rad_s is None:
+            return None
+        rows = np.isfinite(np.asarray(self.body_rate_rad_s, dtype=float)).all(axis=1)
+        return rows if rows.any() else None
 
     @classmethod
     def hover(cls, params: QuadrotorParams, n: int, extra_mass_kg: float = 0.0) -> "AttitudeCommand":
@@ -73,6 +93,10 @@ class AttitudeSetpoint:
         F, N, in [0, 4 f_max], zero when disarmed, shape (N,).
     k_r, k_omega : numpy.ndarray
         Gains of (2.40), shape (3,).
+    rate_mode : numpy.ndarray or None
+        Rows in rate mode, bool, shape (N, 1); None when none is.
+    body_rate_rad_s : numpy.ndarray or None
+        Omega_cmd of the rate-mode rows (zero elsewhere), rad/s, shape (N, 3).
     """
 
     tilt_t: np.ndarray
@@ -80,13 +104,23 @@ class AttitudeSetpoint:
     thrust_n: np.ndarray
     k_r: np.ndarray
     k_omega: np.ndarray
+    rate_mode: np.ndarray | None = None
+    body_rate_rad_s: np.ndarray | None = None
 
 
 def prepare_setpoint(params: QuadrotorParams, command: AttitudeCommand) -> AttitudeSetpoint:
     """Limit the command (:func:`limit_command`) and precompute the tilt part of R_des."""
     roll, pitch, yaw_rate, thrust = limit_command(params, command)
+    rows = command.rate_mode()
+    rates = None
+    if rows is not None:
+        rates = np.where(rows[:, None], np.nan_to_num(np.asarray(command.body_rate_rad_s, dtype=float)), 0.0)
+        rates[:, 2] = np.clip(rates[:, 2], -params.max_yaw_rate_rad_s, params.max_yaw_rate_rad_s)
+        # the heading setpoint follows the body yaw rate in rate mode (bumpless back to attitude)
+        yaw_rate = np.where(rows, rates[:, 2], yaw_rate)
+        rows = rows[:, None]
     tilt_t = np.swapaxes(desired_tilt(roll, pitch), 1, 2).copy()
-    return AttitudeSetpoint(tilt_t, yaw_rate[:, None], thrust, params.k_r, params.k_omega)
+    return AttitudeSetpoint(tilt_t, yaw_rate[:, None], thrust, params.k_r, params.k_omega, rows, rates)
 
 
 def attitude_moment(sp: AttitudeSetpoint, r: np.ndarray, omega: np.ndarray, gyro: np.ndarray,
@@ -115,7 +149,11 @@ def attitude_moment(sp: AttitudeSetpoint, r: np.ndarray, omega: np.ndarray, gyro
     m = np.matmul(sp.tilt_t, y)                 # R_des^T R
     e_r = 0.5 * vee(m - np.swapaxes(m, 1, 2))   # (2.37)
     e_omega = omega - sp.yaw_rate_rad_s * r[:, 2]   # Omega_d = psi_dot R^T z_W, (2.38)-(2.39)
-    return gyro - sp.k_r * e_r - sp.k_omega * e_omega  # (2.40)
+    moment = gyro - sp.k_r * e_r - sp.k_omega * e_omega  # (2.40)
+    if sp.rate_mode is not None:
+        rate_moment = gyro - sp.k_omega * (omega - sp.body_rate_rad_s)   # the rate loop
+        moment = np.where(sp.rate_mode, rate_moment, moment)
+    return moment
 
 
 def limit_command(params: QuadrotorParams, command: AttitudeCommand

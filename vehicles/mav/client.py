@@ -2,7 +2,7 @@
 
 What a MAVSDK user gets, for the lockstep bus: commands tracked until their COMMAND_ACK
 (resent every ``retry_s`` of *simulated* time, a bounded number of tries, with a visible
-result), PX4 modes by :class:`~vehicles.mav.px4_modes.FlightMode`, attitude and rover
+result), PX4 modes by :class:`~vehicles.mav.px4_modes.FlightMode`, attitude, body-rate and rover
 setpoints from ENU/FLU values, telemetry decoded into the typed values of
 :mod:`vehicles.mav.client_telemetry`. No zenoh and no clock: each step the caller hands
 :meth:`VehicleClient.receive` the frames of ``out_key`` with the step's sim time and
@@ -296,6 +296,27 @@ class VehicleClient:
         self._codec.send(mavlink.MAVLink_set_attitude_target_message(
             _time_boot_ms(t_us), self.target_system, self.target_component, mask, q_ned_frd,
             0.0, 0.0, rate_frd, float(thrust)))
+
+    def rate_setpoint(self, t_us: int, roll_rate: float, pitch_rate: float, yaw_rate: float,
+                      thrust: float) -> None:
+        """SET_ATTITUDE_TARGET body-rate setpoint (PX4 offboard rate mode), from FLU values.
+
+        The attitude is ignored (ATTITUDE_IGNORE set) and the three body rates are sent in
+        FRD, as MAVSDK's ``set_attitude_rate`` does.
+
+        Parameters
+        ----------
+        t_us : int
+            Sim time, us (time_boot_ms).
+        roll_rate, pitch_rate, yaw_rate : float
+            Body rates about FLU x (forward), y (left), z (up), rad/s.
+        thrust : float
+            Normalized collective thrust in [0, 1].
+        """
+        p, q, r = (float(v) for v in flu_to_frd((roll_rate, pitch_rate, yaw_rate)))
+        self._codec.send(mavlink.MAVLink_set_attitude_target_message(
+            _time_boot_ms(t_us), self.target_system, self.target_component,
+            mavlink.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE, [1.0, 0.0, 0.0, 0.0], p, q, r, float(thrust)))
 
     def rover_setpoint(self, t_us: int, forward_accel: float, turn_rate: float) -> None:
         """SET_POSITION_TARGET_LOCAL_NED of a rover: ``a_i`` (m/s^2) and ``omega_i`` (rad/s, ENU) of (3.3)."""

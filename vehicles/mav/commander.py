@@ -38,6 +38,7 @@ class _QuadSetpoint:
     yaw_rad: float = math.nan  # tracked heading when yaw_rate_radps is None
     yaw_rate_radps: float | None = 0.0
     thrust_normalized: float = 0.0
+    body_rate: tuple[float, float, float] | None = None  # (p, q, r) FLU: rate mode
 
 
 class Commander:
@@ -131,6 +132,11 @@ class Commander:
     def accept_attitude(self, t_us: int, sp: AttitudeSetpoint) -> None:
         """Merge a validated SET_ATTITUDE_TARGET into the offboard setpoint."""
         q = self._quad
+        if sp.body_rates:
+            # PX4 offboard rate mode: the rates replace the attitude until the next attitude
+            q.body_rate = (sp.roll_rate_radps, sp.pitch_rate_radps, sp.yaw_rate_radps)
+        elif sp.roll_rad is not None:
+            q.body_rate = None
         if sp.roll_rad is not None:
             q.roll_rad, q.pitch_rad, q.yaw_rad = sp.roll_rad, sp.pitch_rad, sp.yaw_rad
         if sp.yaw_rate_radps is not None:
@@ -240,6 +246,12 @@ class Commander:
                                   yaw_rad=rover_heading(snap))
         if self.mode is FlightMode.OFFBOARD:
             q = self._quad
+            if q.body_rate is not None:
+                # roll and pitch echo the current attitude (ATTITUDE_TARGET), the FCU ignores them
+                roll, pitch, yaw = (0.0, 0.0, math.nan) if snap is None else euler_zxy_from_quat(snap.attitude_q)
+                return VehicleCommand(**base, roll_rad=roll, pitch_rad=pitch, yaw_rate_radps=q.body_rate[2],
+                                      thrust_normalized=q.thrust_normalized, yaw_rad=yaw,
+                                      body_rate_radps=q.body_rate)
             rate = q.yaw_rate_radps
             if rate is None:
                 yaw = 0.0 if snap is None else euler_zxy_from_quat(snap.attitude_q)[2]

@@ -35,7 +35,9 @@ class AttitudeSetpoint:
     """Partial quadrotor setpoint from SET_ATTITUDE_TARGET (ENU/FLU; None = ignored).
 
     roll_rad, pitch_rad, yaw_rad are the z-x-y angles (2.48) of the commanded attitude;
-    yaw_rate_radps is about body z up; thrust_normalized in [0, 1].
+    yaw_rate_radps is about body z up; thrust_normalized in [0, 1]. roll_rate_radps and
+    pitch_rate_radps (body FLU x and y, rad/s) are set only by a body-rate setpoint
+    (attitude ignored, PX4's offboard rate mode), which always carries all three rates.
     """
 
     roll_rad: float | None = None
@@ -43,6 +45,13 @@ class AttitudeSetpoint:
     yaw_rad: float | None = None
     yaw_rate_radps: float | None = None
     thrust_normalized: float | None = None
+    roll_rate_radps: float | None = None
+    pitch_rate_radps: float | None = None
+
+    @property
+    def body_rates(self) -> bool:
+        """Whether this is a body-rate setpoint (roll, pitch and yaw rate, no attitude)."""
+        return self.roll_rate_radps is not None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -62,23 +71,38 @@ def _finite(*values: float) -> bool:
 
 def decode_set_attitude_target(msg: mavlink.MAVLink_set_attitude_target_message,
                                tilt_max_rad: float, yaw_rate_max_radps: float,
+                               roll_pitch_rate_max_radps: float = math.radians(220.0),
                                ) -> AttitudeSetpoint | str:
     """SET_ATTITUDE_TARGET -> AttitudeSetpoint, or the reason it is refused.
 
-    The NED/FRD quaternion becomes an ENU/FLU one (vehicles.frames) and is split into the
-    z-x-y angles of (2.48). body_yaw_rate (FRD, z down) becomes an ENU yaw rate by a sign
-    flip. Body roll/pitch rates are not FCU inputs: with the attitude present they are
-    ignored; without it (rate control) the setpoint is refused.
+    Two setpoints are accepted, as PX4's offboard attitude and rate modes (MAVSDK
+    ``set_attitude`` and ``set_attitude_rate``):
+
+    * attitude: the NED/FRD quaternion becomes an ENU/FLU one (vehicles.frames) and is
+      split into the z-x-y angles of (2.48); body_yaw_rate (FRD, z down) becomes an ENU yaw
+      rate by a sign flip; body roll/pitch rates are ignored (the FCU's attitude law makes
+      its own);
+    * body rates: ATTITUDE_IGNORE set and all three body rates given (FRD, converted to
+      FLU: p kept, q and r negated); the FCU's rate loop tracks them. A rate setpoint
+      that leaves out some of the three rates is refused (PX4 needs all three too).
     """
     mask = int(msg.type_mask)
     use_att = not mask & _ATT_ATTITUDE
     use_rate = not mask & _ATT_YAW_RATE
     use_thrust = not mask & _ATT_THRUST
+    use_rp = not mask & _ATT_ROLL_RATE, not mask & _ATT_PITCH_RATE
     if not (use_att or use_rate or use_thrust):
         return "SET_ATTITUDE_TARGET ignores every field"
-    if not use_att and not (mask & _ATT_ROLL_RATE and mask & _ATT_PITCH_RATE):
-        return "roll/pitch rate setpoints unsupported"
     fields: dict[str, float] = {}
+    if not use_att and any(use_rp):
+        if not (all(use_rp) and use_rate):
+            return "body-rate setpoint needs roll, pitch and yaw rates"
+        p, q = float(msg.body_roll_rate), float(msg.body_pitch_rate)
+        if not _finite(p, q):
+            return "body roll/pitch rate not finite"
+        if max(abs(p), abs(q)) > roll_pitch_rate_max_radps:
+            return f"body roll/pitch rate {max(abs(p), abs(q)):.3g} rad/s out of range"
+        fields.update(roll_rate_radps=p, pitch_rate_radps=-q)
     if use_att:
         q = [float(v) for v in msg.q]
         if not _finite(*q):

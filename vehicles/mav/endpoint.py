@@ -269,8 +269,9 @@ class VehicleEndpoint:
 
     def _attitude_target(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
         p = self.params.get
+        rp_max = min(p("MC_ROLLRATE_MAX"), p("MC_PITCHRATE_MAX"))
         result = decode_set_attitude_target(msg, math.radians(p("MPC_TILTMAX_AIR")),
-                                            math.radians(p("MC_YAWRATE_MAX")))
+                                            math.radians(p("MC_YAWRATE_MAX")), math.radians(rp_max))
         if isinstance(result, str):
             return self._refuse_setpoint("SET_ATT_TARGET", result)
         self.commander.accept_attitude(t_us, result)

@@ -109,6 +109,10 @@ class VehicleCommand:
     yaw_rad : float
         Heading of the commanded attitude, rad, ENU (z-x-y yaw (2.48)); informational,
         the FCU tracks ``yaw_rate_radps``. NaN when no heading was ever commanded.
+    body_rate_radps : tuple of float or None
+        Body-rate setpoint (p, q, r) about body FLU x, y, z, rad/s, of PX4's offboard rate
+        mode: the FCU's rate loop tracks it instead of roll and pitch (``yaw_rate_radps``
+        is then r). None: attitude mode.
     """
 
     armed: bool
@@ -121,3 +125,4 @@ class VehicleCommand:
     forward_accel_mps2: float = 0.0
     turn_rate_radps: float = 0.0
     yaw_rad: float = math.nan
+    body_rate_radps: tuple[float, float, float] | None = None
