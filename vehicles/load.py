@@ -96,10 +96,13 @@ def initial_load_state(params: LoadParams, quad_positions: np.ndarray, load_posi
 
 def cable_tension(params: LoadParams, mass_q: float, g: float, a_q_free: np.ndarray,
                   p_q: np.ndarray, v_q: np.ndarray, p_l: np.ndarray, v_l: np.ndarray,
-                  mode: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                  mode: np.ndarray, a_l_external: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Tension T (N,), unit vector mu load -> quadrotor (N, 3) and the updated mode (N,).
 
-    ``a_q_free`` is the quadrotor acceleration without the cable, m/s^2, (N, 3).  Applies
+    ``a_q_free`` is the quadrotor acceleration without the cable, m/s^2, (N, 3).
+    ``a_l_external`` is the load's acceleration by forces other than gravity and the cable
+    (drag, wind), m/s^2, (N, 3); it enters the tension with the load in the air.  Applies
     guards (2.16) and (2.17).  T is zero in Setup, Slack and Detached.
     """
     d = p_q - p_l
@@ -118,7 +121,10 @@ def cable_tension(params: LoadParams, mass_q: float, g: float, a_q_free: np.ndar
     lift = pull & (t_pull * mu[:, 2] > m_l * g)                 # guard (2.16)
     rise = (mode == RAISE) | lift
     m_red = mass_q * m_l / (mass_q + m_l)
-    t_raise = m_red * (aq_mu + g * mu[:, 2] + centripetal)      # (2.19) at rest
+    relative = aq_mu + g * mu[:, 2]                             # a_q_free - a_l_free along mu
+    if a_l_external is not None:
+        relative = relative - np.einsum("ij,ij->i", a_l_external, mu)
+    t_raise = m_red * (relative + centripetal)                  # (2.19) at rest
     tension = np.where(rise, t_raise, np.where(pull, t_pull, 0.0))
     slack = (pull | rise) & (tension <= params.tension_epsilon_n)  # guard (2.17)
     tension = np.where(slack, 0.0, tension)

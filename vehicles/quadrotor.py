@@ -24,7 +24,7 @@ from vehicles.rotor import allocation_matrix, lag_factor, mixer_matrix, rotor_la
 from vehicles.so3 import (cayley_so3, euler_from_rotation, level_rotation, quaternion_from_rotation,
                           reorthonormalize, rotation_from_euler)
 
-__all__ = ["AttitudeCommand", "QuadrotorModel", "QuadrotorState", "VehicleModel",
+__all__ = ["AttitudeCommand", "ExternalForce", "QuadrotorModel", "QuadrotorState", "VehicleModel",
            "euler_from_rotation", "initial_state", "quaternion_from_rotation",
            "specific_force_body", "step", "step_batched", "step_scalar"]
 
@@ -78,6 +78,23 @@ class QuadrotorState:
     load: load_model.LoadState | None = None
 
 
+@dataclasses.dataclass(frozen=True, eq=False)
+class ExternalForce:
+    """Forces besides rotors, gravity, cable and ground, held over one bus step (drag, wind).
+
+    Attributes
+    ----------
+    body_n : numpy.ndarray
+        Force on each quadrotor, N, ENU, shape (N, 3).
+    load_n : numpy.ndarray or None
+        Force on each load, N, ENU, shape (N, 3); it acts while the load is in the air
+        (on the ground the ground holds it).
+    """
+
+    body_n: np.ndarray
+    load_n: np.ndarray | None = None
+
+
 def initial_state(params: QuadrotorParams, positions: np.ndarray, yaw: float | np.ndarray = 0.0,
                   rotor_thrust_n: float | np.ndarray = 0.0,
                   load: load_model.LoadState | None = None) -> QuadrotorState:
@@ -126,8 +143,8 @@ def _gyro_products(omega: np.ndarray) -> np.ndarray:
 
 
 def step(params: QuadrotorParams, state: QuadrotorState, command: AttitudeCommand, dt_s: float,
-         rng: np.random.Generator | None = None, load_params: LoadParams | None = None
-         ) -> QuadrotorState:
+         rng: np.random.Generator | None = None, load_params: LoadParams | None = None,
+         external: ExternalForce | None = None) -> QuadrotorState:
     """Advance N quadrotors by ``dt_s`` under the FCU setpoint ``command`` (pure function).
 
     Batches of up to ``SCALAR_MAX_VEHICLES`` run :func:`step_scalar`, larger ones
@@ -147,6 +164,8 @@ def step(params: QuadrotorParams, state: QuadrotorState, command: AttitudeComman
         Unused (the model is noise-free); part of the VehicleModel protocol.
     load_params : LoadParams, optional
         Required when ``state.load`` is not None.
+    external : ExternalForce, optional
+        Drag and wind forces, held over the step (vehicles.noise.drag); none if None.
 
     Returns
     -------
@@ -154,13 +173,14 @@ def step(params: QuadrotorParams, state: QuadrotorState, command: AttitudeComman
         State at t + dt_s.  Deterministic: same inputs give bit-identical outputs.
     """
     if state.position.shape[0] <= SCALAR_MAX_VEHICLES:
-        return step_scalar(params, state, command, dt_s, rng, load_params)
-    return step_batched(params, state, command, dt_s, rng, load_params)
+        return step_scalar(params, state, command, dt_s, rng, load_params, external)
+    return step_batched(params, state, command, dt_s, rng, load_params, external)
 
 
 def step_scalar(params: QuadrotorParams, state: QuadrotorState, command: AttitudeCommand,
                 dt_s: float, rng: np.random.Generator | None = None,
-                load_params: LoadParams | None = None) -> QuadrotorState:
+                load_params: LoadParams | None = None,
+                external: ExternalForce | None = None) -> QuadrotorState:
     """:func:`step` vehicle by vehicle on Python floats (vehicles.quadrotor_scalar)."""
     del rng
     n_sub = substeps(dt_s, params.physics_rate_hz)
@@ -180,8 +200,10 @@ def step_scalar(params: QuadrotorParams, state: QuadrotorState, command: Attitud
     setpoints = np.array([command.roll_rad, command.pitch_rad, command.yaw_rate_rad_s,
                           command.thrust_n], dtype=float).reshape(4, n).tolist()
     armed = [None] * n if command.armed is None else np.asarray(command.armed, dtype=bool).tolist()
-    out = np.array([quadrotor_scalar.step_vehicle(params, load_params, n_sub, h, ctrl_every, row, cmd)
-                    for row, cmd in zip(rows, zip(*setpoints, armed))], dtype=float)
+    accelerations = [None] * n if external is None else _external_accelerations(
+        params, load_params, external).tolist()
+    out = np.array([quadrotor_scalar.step_vehicle(params, load_params, n_sub, h, ctrl_every, row, cmd, acc)
+                    for row, cmd, acc in zip(rows, zip(*setpoints, armed), accelerations)], dtype=float)
     new_load = None
     if ld is not None:
         new_load = load_model.LoadState(out[:, 27:30].copy(), out[:, 30:33].copy(),
@@ -191,9 +213,19 @@ def step_scalar(params: QuadrotorParams, state: QuadrotorState, command: Attitud
                           out[:, 25] != 0.0, out[:, 26].copy(), new_load)
 
 
+def _external_accelerations(params: QuadrotorParams, load_params: LoadParams | None,
+                            external: ExternalForce) -> np.ndarray:
+    """[a_q(3), a_l(3)] of the external forces per vehicle, m/s^2, shape (N, 6)."""
+    body = np.asarray(external.body_n, dtype=float) / params.mass_kg
+    if external.load_n is None or load_params is None:
+        return np.concatenate([body, np.zeros_like(body)], axis=1)
+    return np.concatenate([body, np.asarray(external.load_n, dtype=float) / load_params.mass_kg], axis=1)
+
+
 def step_batched(params: QuadrotorParams, state: QuadrotorState, command: AttitudeCommand,
                  dt_s: float, rng: np.random.Generator | None = None,
-                 load_params: LoadParams | None = None) -> QuadrotorState:
+                 load_params: LoadParams | None = None,
+                 external: ExternalForce | None = None) -> QuadrotorState:
     """:func:`step` as numpy operations over the batch axis (fast for many vehicles)."""
     del rng
     n_sub = substeps(dt_s, params.physics_rate_hz)
@@ -215,6 +247,10 @@ def step_batched(params: QuadrotorParams, state: QuadrotorState, command: Attitu
         p_l, v_l, mode, tension = ld.position, ld.velocity, ld.mode, ld.tension_n
         m_l, z_lc = load_params.mass_kg, load_model.contact_height(load_params, zg)
         impulse = np.zeros(p.shape[0])
+    a_ext = a_l_ext = None
+    if external is not None:
+        accelerations = _external_accelerations(params, load_params, external)
+        a_ext, a_l_ext = accelerations[:, :3], (accelerations[:, 3:] if ld is not None else None)
     a = state.acceleration
     on_ground = state.on_ground
     psi_ref = state.yaw_setpoint_rad
@@ -235,12 +271,17 @@ def step_batched(params: QuadrotorParams, state: QuadrotorState, command: Attitu
         moment = f @ alloc_m
         a = ((f @ alloc_f) / m)[:, None] * r[:, :, 2]
         a[:, 2] -= g
+        if a_ext is not None:
+            a = a + a_ext
         if ld is not None:
-            tension, mu, mode = load_model.cable_tension(load_params, m, g, a, p, v, p_l, v_l, mode)
+            tension, mu, mode = load_model.cable_tension(load_params, m, g, a, p, v, p_l, v_l, mode,
+                                                         a_l_ext)
             a = a - (tension / m)[:, None] * mu
             airborne = mode >= load_model.RAISE
             a_l = (tension / m_l)[:, None] * mu
             a_l[:, 2] -= g
+            if a_l_ext is not None:
+                a_l = a_l + a_l_ext
             a_l = np.where(airborne[:, None], a_l, 0.0)
         on_ground = (p[:, 2] <= zg) & (a[:, 2] <= 0.0)
         if on_ground.any():
@@ -304,6 +345,7 @@ class QuadrotorModel:
     load_params: LoadParams | None = None
 
     def step(self, state: QuadrotorState, command: AttitudeCommand, dt_s: float,
-             rng: np.random.Generator | None = None) -> QuadrotorState:
+             rng: np.random.Generator | None = None,
+             external: ExternalForce | None = None) -> QuadrotorState:
         """Advance the batch by dt_s, see :func:`step`."""
-        return step(self.params, state, command, dt_s, rng, self.load_params)
+        return step(self.params, state, command, dt_s, rng, self.load_params, external)

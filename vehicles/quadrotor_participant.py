@@ -21,8 +21,17 @@ physics : table
     Overrides of ``vehicles.params.QuadrotorParams`` fields.
 mavlink : table
     Overrides of the endpoint configuration (streams, home, params, signing, epoch_us).
+realism : str
+    Realism profile, ``ideal`` (default: no noise, no disturbance) or ``lab``
+    (vehicles.realism, docs/vehicles.md "Realism models").
+realism_overrides : table
+    Fields of single models over the profile, e.g. ``{ wind = { mean_m_s = [1, 0, 0] } }``.
 timeseries : bool
     Write ``<name>.csv`` (default true).
+
+Besides ``state/<name>`` (the exact state) every vehicle publishes ``mocap/<name>``
+(bridge.schemas.mocap), the motion-capture samples a mission observes, at the profile's
+rate, latency and noise.
 """
 
 from __future__ import annotations
@@ -34,19 +43,23 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from bridge.params import param
+from bridge.params import ParamError, param
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.clock import Message
+from bridge.schemas.keys import mocap as mocap_key
 from bridge.schemas.keys import state as state_key
+from bridge.schemas.mocap import MocapSample
 from bridge.schemas.state import BodyState
 from vehicles import quadrotor
 from vehicles.attitude_control import AttitudeCommand
-from vehicles.load import initial_load_state
+from vehicles.load import LoadMode, initial_load_state
 from vehicles.mav import VehicleSnapshot
 from vehicles.batch import VehicleParams, open_series, read_batch, with_overrides
 from vehicles.mav.profile import QUADROTOR
 from vehicles.mav_group import MavlinkGroup
 from vehicles.params import LoadParams, QuadrotorParams, load_load_params, load_quadrotor_params, substeps
+from vehicles.realism import MODEL_NAMES, PROFILES, resolve
+from vehicles.realism_models import RealismModels
 from vehicles.so3 import euler_from_rotation
 
 COLUMNS = (
@@ -79,6 +92,19 @@ class Params(VehicleParams):
     """Scenario parameters of a quadrotor participant (see the module docstring)."""
 
     load: LoadTable | None = param(None, doc="a cable-suspended load under every vehicle")
+    realism: str = param("ideal", choices=tuple(PROFILES),
+                         doc="noise and disturbance profile (docs/vehicles.md, Realism models)")
+    realism_overrides: dict = param(default_factory=dict, keys=MODEL_NAMES,
+                                    doc="single model fields over the profile, e.g. wind.mean_m_s")
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        try:
+            resolve(self.realism, self.realism_overrides)
+        except ParamError:
+            raise
+        except (ValueError, TypeError) as exc:
+            raise ParamError("realism_overrides", str(exc)) from None
 
     physics_fields: typing.ClassVar[tuple[str, ...]] = tuple(f.name for f in dataclasses.fields(QuadrotorParams))
     vehicle_kind: typing.ClassVar[str] = "quadrotor"
@@ -108,13 +134,18 @@ class QuadrotorParticipant:
             load_state = initial_load_state(self.load_params, positions, load_positions,
                                             params.ground_height_m)
         self.state = quadrotor.initial_state(params, positions, yaw=yaw, load=load_state)
+        self.realism_name = p.realism
+        self.realism = RealismModels(resolve(p.realism, p.realism_overrides), count, context.step_us,
+                                     context.rng)
+        self.load_transitions = LoadTransitions(self.names, None if load_state is None else load_state.mode)
         mavlink = dict(p.mavlink)
         mav_params = dict(mavlink.get("params", {}))
         hover = (params.mass_kg + carried) * params.gravity_m_s2 / params.max_total_thrust_n
         mav_params.setdefault("MPC_THR_HOVER", round(float(hover), 4))
         mavlink["params"] = mav_params
         self.mav = MavlinkGroup(context, self.names, self.system_ids, QUADROTOR, mavlink)
-        self.publishes = [state_key(n) for n in self.names] + self.mav.publishes
+        self.publishes = ([state_key(n) for n in self.names] + [mocap_key(n) for n in self.names]
+                          + self.mav.publishes)
         self.subscribes = self.mav.subscribes
         self.series = open_series(context, self.names, COLUMNS)
         self.max_altitude = np.full(count, -np.inf)
@@ -122,30 +153,35 @@ class QuadrotorParticipant:
 
     def _command(self, t_us: int) -> AttitudeCommand:
         commands = self.mav.commands(t_us)
-        return AttitudeCommand(
+        command = AttitudeCommand(
             roll_rad=np.array([c.roll_rad for c in commands]),
             pitch_rad=np.array([c.pitch_rad for c in commands]),
             yaw_rate_rad_s=np.array([c.yaw_rate_radps for c in commands]),
             thrust_n=np.array([c.thrust_normalized for c in commands]) * self.params.max_total_thrust_n,
             armed=np.array([c.armed for c in commands]),
         )
+        return self.realism.command(t_us, command)  # latency, thrust-map error, battery sag
 
     def step(self, info: StepInfo, inbox: Sequence[Message]) -> None:
         self.mav.receive(inbox, info.t_us)
         command = self._command(info.t_us)
+        external = self.realism.external_force(self.state)
         self.state = quadrotor.step(self.params, self.state, command, self.dt_s,
-                                    load_params=self.load_params)
+                                    load_params=self.load_params, external=external)
         t_next = info.t_us + info.dt_us
         s = self.state
         quats = quadrotor.quaternion_from_rotation(s.rotation)
-        force = quadrotor.specific_force_body(self.params, s)
+        accel, gyro = self.realism.imu(quadrotor.specific_force_body(self.params, s), s.angular_rate)
         snapshots = [
-            VehicleSnapshot(s.position[i], s.velocity[i], quats[i], s.angular_rate[i], force[i],
+            VehicleSnapshot(s.position[i], s.velocity[i], quats[i], gyro[i], accel[i],
                             landed=bool(s.on_ground[i]))
             for i in range(len(self.names))
         ]
         self.mav.report(t_next, snapshots)
         self._publish_states(t_next, command, quats)
+        self._publish_mocap(t_next)
+        if s.load is not None:
+            self.load_transitions.observe(t_next, s.load.mode)
         self.max_altitude = np.maximum(self.max_altitude, s.position[:, 2])
         self.armed_steps += command.armed
 
@@ -165,6 +201,18 @@ class QuadrotorParticipant:
         if self.series:
             # the CSV rows wait until the done is sent (states and commands are not mutated)
             self.context.defer(functools.partial(self._write_series, t_us, s, command))
+
+    def _publish_mocap(self, t_us: int) -> None:
+        s = self.state
+        load = None if s.load is None else s.load.position
+        out = self.realism.mocap(t_us, s.position, s.rotation, load)
+        if not out.fresh:
+            return
+        quats = quadrotor.quaternion_from_rotation(out.rotation)
+        for i, name in enumerate(self.names):
+            sample = MocapSample(out.t_us, t_us, out.position[i], quats[i],
+                                 None if out.load_position is None else out.load_position[i])
+            self.context.publish(mocap_key(name), sample.encode())
 
     def _write_series(self, t_us: int, s: quadrotor.QuadrotorState, command: AttitudeCommand) -> None:
         load = s.load
@@ -189,13 +237,56 @@ class QuadrotorParticipant:
                 final_position_m=[round(float(v), 6) for v in self.state.position[i]],
                 max_altitude_m=round(float(self.max_altitude[i]), 6),
                 armed_time_s=round(float(self.armed_steps[i] * self.dt_s), 6),
+                realism=self.realism_name,
             )
+            if self.realism.params.thrust.enabled:
+                vehicles[name]["thrust_gain"] = round(float(self.realism.thrust_gains[i]), 6)
+            if self.state.load is not None:
+                vehicles[name]["load_transitions"] = self.load_transitions.summary(i)
         return {"vehicles": vehicles}
 
     def close(self) -> None:
         self.mav.close()
         for series in self.series or ():
             series.close()
+
+
+class LoadTransitions:
+    """The load automaton's own mode changes, as the physics made them (bus-step resolution).
+
+    The mission reports when its guards fired; this reports when the cable went taut and
+    the load left the ground, so the two can be set side by side (summary.json).
+    """
+
+    MAX_LISTED = 100  # transitions listed per vehicle; the count covers all of them
+
+    def __init__(self, names: Sequence[str], modes: np.ndarray | None) -> None:
+        self.names = list(names)
+        self._last = None if modes is None else modes.copy()
+        self._events: list[list[tuple[float, int, int]]] = [[] for _ in self.names]
+        self._counts = [0] * len(self.names)
+
+    def observe(self, t_us: int, modes: np.ndarray) -> None:
+        changed = np.flatnonzero(modes != self._last)
+        for i in changed.tolist():
+            self._counts[i] += 1
+            if len(self._events[i]) < self.MAX_LISTED:
+                self._events[i].append((t_us / 1e6, int(self._last[i]), int(modes[i])))
+        if changed.size:
+            self._last = modes.copy()
+
+    def summary(self, i: int) -> dict:
+        """First entry into each mode, the count and the listed changes of vehicle i."""
+        events = self._events[i]
+        first = {}
+        for t_s, _, to in events:
+            first.setdefault(LoadMode(to).name.lower(), round(t_s, 6))
+        return {
+            "first_s": first,
+            "count": self._counts[i],
+            "changes": [{"t_s": round(t, 6), "from": LoadMode(a).name, "to": LoadMode(b).name}
+                        for t, a, b in events],
+        }
 
 
 def create(context: ParticipantContext) -> QuadrotorParticipant:

@@ -83,11 +83,12 @@ def _setpoint(params: QuadrotorParams, roll: float, pitch: float, yaw_rate: floa
 
 
 def _cable_tension(lp: LoadParams, m: float, g: float, mode: int, a0, a1, a2, p0, p1, p2, v0, v1, v2,
-                   l0, l1, l2, u0, u1, u2) -> tuple:
+                   l0, l1, l2, u0, u1, u2, b: tuple | None = None) -> tuple:
     """Scalar :func:`vehicles.load.cable_tension`, guards (2.16)-(2.17), and what T does.
 
-    ``a`` is the quadrotor acceleration without the cable.  Returns T, the new mode, the
-    quadrotor acceleration with the cable and the load acceleration (zero unless airborne).
+    ``a`` is the quadrotor acceleration without the cable, ``b`` the load's acceleration by
+    external forces (drag, wind) or None.  Returns T, the new mode, the quadrotor
+    acceleration with the cable and the load acceleration (zero unless airborne).
     """
     tension = 0.0
     mu0 = mu1 = mu2 = 0.0
@@ -105,7 +106,10 @@ def _cable_tension(lp: LoadParams, m: float, g: float, mode: int, a0, a1, a2, p0
         rise = mode == RAISE or t_pull * mu2 > m_l * g           # guard (2.16)
         if rise:
             m_red = m * m_l / (m + m_l)
-            tension = m_red * (aq_mu + g * mu2 + centripetal)    # (2.19) at rest
+            relative = aq_mu + g * mu2                           # a_q_free - a_l_free along mu
+            if b is not None:
+                relative = relative - (b[0] * mu0 + b[1] * mu1 + b[2] * mu2)
+            tension = m_red * (relative + centripetal)           # (2.19) at rest
         else:
             tension = t_pull
         if tension <= lp.tension_epsilon_n:                      # guard (2.17)
@@ -118,16 +122,20 @@ def _cable_tension(lp: LoadParams, m: float, g: float, mode: int, a0, a1, a2, p0
     if mode < RAISE:
         return tension, mode, a0, a1, a2, 0.0, 0.0, 0.0
     tl = tension / lp.mass_kg
+    if b is not None:
+        return tension, mode, a0, a1, a2, tl * mu0 + b[0], tl * mu1 + b[1], tl * mu2 - g + b[2]
     return tension, mode, a0, a1, a2, tl * mu0, tl * mu1, tl * mu2 - g
 
 
 def step_vehicle(params: QuadrotorParams, load_params: LoadParams | None, n_sub: int, h: float,
-                 ctrl_every: int, x: list, cmd: tuple) -> list:
+                 ctrl_every: int, x: list, cmd: tuple, external: list | None = None) -> list:
     """Advance one vehicle by ``n_sub`` substeps of ``h`` s (see :func:`vehicles.quadrotor.step`).
 
     ``x`` is the flat row [p(3), v(3), R(9, row-major), Omega(3), f(4), a(3), on_ground,
     psi_ref, and with a load p_l(3), v_l(3), mode, T, impulse]; ``cmd`` is
-    (roll, pitch, yaw_rate, thrust, armed or None).  Returns the row at t + n_sub h.
+    (roll, pitch, yaw_rate, thrust, armed or None); ``external`` is None or the
+    accelerations [a_q(3), a_l(3)] of the drag and wind forces, m/s^2, held over the step.
+    Returns the row at t + n_sub h.
     """
     c = constants(params)
     ij0, ij1, ij2 = c.inv_j
@@ -154,6 +162,9 @@ def step_vehicle(params: QuadrotorParams, load_params: LoadParams | None, n_sub:
     if on_ground or disarmed:
         psi_ref = math.atan2(-r01, r11)              # the heading of R, as euler_from_rotation
     hh, h2, h6 = 0.5 * h, 0.5 * h * h, h / 6.0
+    ext_q = ext_l = None
+    if external is not None:
+        ext_q, ext_l = external[:3], tuple(external[3:])
     fc = None
     for k in range(n_sub):
         q0, q1, q2 = w1 * w2, w2 * w0, w0 * w1      # -(Omega x J Omega) / gyro coefficients
@@ -187,9 +198,12 @@ def step_vehicle(params: QuadrotorParams, load_params: LoadParams | None, n_sub:
         mo2 = f0 * am2[0] + f1 * am2[1] + f2 * am2[2] + f3 * am2[3]
         fm = (f0 + f1 + f2 + f3) / m
         a0, a1, a2 = fm * r02, fm * r12, fm * r22 - g
+        if ext_q is not None:
+            a0, a1, a2 = a0 + ext_q[0], a1 + ext_q[1], a2 + ext_q[2]
         if has_load:
             tension, mode, a0, a1, a2, la0, la1, la2 = _cable_tension(
-                load_params, m, g, mode, a0, a1, a2, p0, p1, p2, v0, v1, v2, l0, l1, l2, u0, u1, u2)
+                load_params, m, g, mode, a0, a1, a2, p0, p1, p2, v0, v1, v2, l0, l1, l2, u0, u1, u2,
+                ext_l)
         on_ground = p2 <= zg and a2 <= 0.0
         if on_ground:
             # normal force and static friction hold a resting vehicle: no sinking, no jitter

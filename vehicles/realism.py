@@ -14,9 +14,10 @@ import dataclasses
 import math
 import types
 
-from bridge.params import nearest, param
+from bridge.params import ParamError, nearest, param, parse_params
 from vehicles.noise.delay import CommandLatencyParams
 from vehicles.noise.drag import DragParams
+from vehicles.noise.gauss_markov import GaussMarkov
 from vehicles.noise.imu import ImuNoiseParams
 from vehicles.noise.mocap import MocapParams
 from vehicles.noise.thrust import ThrustErrorParams
@@ -43,6 +44,9 @@ class RealismParams:
         Mean wind and gusts.
     command_latency : CommandLatencyParams
         Setpoint-to-FCU latency.
+    attitude_estimate : GaussMarkov
+        Error of the FCU's own roll and pitch estimate, rad: the attitude loop holds the
+        commanded attitude relative to its estimate, so the true attitude is off by it.
     """
 
     mocap: MocapParams = param(default_factory=MocapParams, doc="motion-capture stream")
@@ -53,6 +57,8 @@ class RealismParams:
     wind: WindParams = param(default_factory=WindParams, doc="wind and gusts")
     command_latency: CommandLatencyParams = param(default_factory=CommandLatencyParams,
                                                   doc="setpoint-to-FCU latency")
+    attitude_estimate: GaussMarkov = param(default_factory=GaussMarkov,
+                                           doc="FCU roll/pitch estimate error, rad")
 
     @property
     def enabled(self) -> bool:
@@ -79,6 +85,7 @@ _LAB = RealismParams(
     wind=WindParams(mean_m_s=(0.0, 0.0, 0.0), gust_sigma_m_s=(0.05, 0.05, 0.02),
                     correlation_time_s=2.0),
     command_latency=CommandLatencyParams(latency_us=10_000),
+    attitude_estimate=GaussMarkov(sigma=0.5 * _DEG, tau_s=5.0),
 )
 
 PROFILES = types.MappingProxyType({"ideal": RealismParams(), "lab": _LAB})
@@ -96,3 +103,30 @@ def profile(name: str) -> RealismParams:
         return PROFILES[name]
     except KeyError:
         raise ValueError(f"unknown realism profile {name!r}" + nearest(name, PROFILES)) from None
+
+
+MODEL_NAMES = tuple(f.name for f in dataclasses.fields(RealismParams))
+
+
+def resolve(name: str, overrides: dict | None = None) -> RealismParams:
+    """The profile ``name`` with the scenario's ``realism_overrides`` applied.
+
+    ``overrides`` maps a model (``mocap``, ``imu``, ``thrust``, ``drag``, ``load_drag``,
+    ``wind``, ``command_latency``) to a table of its fields, e.g.
+    ``{"wind": {"mean_m_s": [1.0, 0.0, 0.0]}}``; the fields not given keep the profile's.
+
+    Raises
+    ------
+    ParamError
+        Naming ``realism_overrides.<model>.<field>`` for an unknown model or field or a
+        value out of range.
+    """
+    base = profile(name)
+    changes = {}
+    for model, table in (overrides or {}).items():
+        if model not in MODEL_NAMES:
+            raise ParamError(f"realism_overrides.{model}", "unknown realism model" + nearest(model, MODEL_NAMES))
+        current = getattr(base, model)
+        merged = {**dataclasses.asdict(current), **table}
+        changes[model] = parse_params(type(current), merged, f"realism_overrides.{model}")
+    return dataclasses.replace(base, **changes)

@@ -50,6 +50,7 @@ mav_in = KeyTemplate("mav/{sysid}/in")  # raw MAVLink 2 frames to vehicle sysid
 # signature when signing is required, bus frames are trusted.
 mav_in_udp = KeyTemplate("mav/{sysid}/in/udp")
 state = KeyTemplate("state/{name}")  # ground-truth state of body name (bridge.schemas.state)
+mocap = KeyTemplate("mocap/{name}")  # motion-capture sample of body name (bridge.schemas.mocap)
 # the channel service's topics (payloads in bridge.schemas.net)
 rss_key = KeyTemplate("net/rss/{node}")  # RssReport: node's whole neighbour table
 optical_key = KeyTemplate("net/optical/{tx}/{rx}")  # OpticalReport of the link tx -> rx

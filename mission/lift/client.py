@@ -1,8 +1,10 @@
 """The lift mission as a MAVLink client of one quadrotor (Sec. 2.6.1-2.6.2), transport-free.
 
 :class:`LiftClient` turns what the mission receives at a bus step (the motion-capture
-state ``state/<quad>`` and the vehicle's MAVLink frames) into the MAVLink frames it sends
-(``mav/<sysid>/in``). It commands the vehicle only with SET_ATTITUDE_TARGET (roll, pitch,
+samples ``mocap/<quad>`` and the vehicle's MAVLink frames) into the MAVLink frames it sends
+(``mav/<sysid>/in``). As in the dissertation's experiments (Sec. 2.6.2) it sees poses only:
+velocities and the load acceleration come from numeric differentiation and a fifth-order
+FIR (mission.mocap_filter), and "in the air" means 2 cm above where the quadrotor stood. It commands the vehicle only with SET_ATTITUDE_TARGET (roll, pitch,
 yaw rate, normalized thrust: the AscTec FCU input Upsilon of Sec. 2.6.1), after arming it
 and switching it to OFFBOARD, and takes the acceleration of (2.41) from HIGHRES_IMU,
 which it requests at the mocap rate with MAV_CMD_SET_MESSAGE_INTERVAL.
@@ -25,7 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 from pymavlink.dialects.v20 import common as mavlink
 
-from bridge.schemas.state import BodyState
+from bridge.schemas.mocap import MocapSample
 from mission.lift.cascade import (
     AttitudeCommand, CascadeInput, bumpless_integral, cable_force, cascade_command, integrate_error,
 )
@@ -33,12 +35,14 @@ from mission.lift.modes import LiftMode
 from mission.lift.params import Experiment, LiftParams
 from mission.lift.step import LiftMemory, LiftObservation, initial_memory, lift_step
 from mission.lift.trajectory import LiftTrajectory, Segment, evaluate
+from mission.mocap_filter import MocapDifferentiator
 from vehicles.frames import quat_to_rotmat
 from vehicles.mav.client import Imu, VehicleClient
 from vehicles.mav.px4_modes import FlightMode
 
 log = logging.getLogger(__name__)
 _E3 = np.array([0.0, 0.0, 1.0])
+AIRBORNE_HEIGHT_M = 0.02  # above the first mocap height: the quadrotor has left the ground
 
 
 class Phase(enum.IntEnum):
@@ -68,9 +72,10 @@ class ClientConfig:
     imu_rate_hz : float
         HIGHRES_IMU rate requested from the vehicle, Hz (mocap rate, Sec. 2.6.2).
     step_s : float
-        Bus step, s (differentiation of the mocap velocities).
+        Bus step, s (the controller's sample time).
     fir_taps : int
-        Length of the moving-average FIR on the load acceleration (6: fifth order).
+        Length of the moving-average FIR on the differentiated mocap velocities and load
+        acceleration (6: fifth order, Sec. 2.6.2).
     """
 
     target_system: int
@@ -118,9 +123,9 @@ class LiftClient:
         self.memory: LiftMemory | None = None
         self._last_thrust = 0.0
         self._takeoff_integral = np.zeros(3)
-        self._prev_load_velocity: NDArray[np.float64] | None = None
-        self._load_acc_taps: list[NDArray[np.float64]] = []
-        self._prev_velocity: NDArray[np.float64] | None = None
+        self._quad_motion = MocapDifferentiator(config.fir_taps)
+        self._load_motion = MocapDifferentiator(config.fir_taps)
+        self._ground_z: float | None = None
         self.imu_used = 0
         self.imu_missing = 0
 
@@ -146,21 +151,20 @@ class LiftClient:
         self.mav.attitude_setpoint(t_us, roll, pitch, yaw, yaw_rate, thrust)
 
     # --- one step ------------------------------------------------------------------------
-    def step(self, t_us: int, state: BodyState | None, frames: bytes = b"") -> tuple[list[bytes], LogRow | None]:
+    def step(self, t_us: int, state: MocapSample | None, frames: bytes = b"") -> tuple[list[bytes], LogRow | None]:
         """Consume one step's observations and return the frames to send and a log row.
 
         Parameters
         ----------
         t_us : int
-            Bus time of this step, us (the state of the vehicle holds for it).
-        state : BodyState or None
-            Latest mocap state of the quadrotor (None before the first one arrives).
+            Bus time of this step, us.
+        state : MocapSample or None
+            Latest mocap sample of the quadrotor and its load (None before the first one).
         frames : bytes
             MAVLink frames the vehicle sent at the previous step, concatenated.
         """
-        stamp = state.t_us if state is not None else -1
-        imu = [m for m in self.mav.receive(frames, t_us) if isinstance(m, Imu) and m.time_usec == stamp]
-        force = imu[-1].specific_force_mps2 if imu else None  # the vehicle's reading at the mocap time
+        imu = [m for m in self.mav.receive(frames, t_us) if isinstance(m, Imu)]
+        force = imu[-1].specific_force_mps2 if imu else None  # the vehicle's newest reading
         row = None
         if self.mav.last(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL) is None:
             self.mav.request_interval(mavlink.MAVLINK_MSG_ID_HIGHRES_IMU, self.config.imu_rate_hz)
@@ -173,7 +177,7 @@ class LiftClient:
         out = self.mav.take_frames()
         return ([out] if out else []), row
 
-    def _preflight(self, t_us: int, state: BodyState) -> None:
+    def _preflight(self, t_us: int, state: MocapSample) -> None:
         self._setpoint(t_us, 0.0, 0.0, 0.0, 0.0, 0.0)
         # the client resends each command until its ACK; one that ends refused or timed out
         # keeps the mission here (summary: refused_commands)
@@ -188,31 +192,30 @@ class LiftClient:
             self.t_lift0_us = t_us + round((self.config.takeoff_s + self.config.settle_s) * 1e6)
             self.phase = Phase.TAKEOFF
 
-    def _observation(self, t_us: int, state: BodyState, force: NDArray[np.float64] | None) -> LiftObservation:
+    def _observation(self, t_us: int, state: MocapSample, force: NDArray[np.float64] | None) -> LiftObservation:
         dt = self.config.step_s
         r = quat_to_rotmat(state.attitude_q)
-        v_l = np.asarray(state.load_velocity if state.load_velocity is not None else np.zeros(3), float)
-        v_q = np.asarray(state.velocity, float)
-        a_l_raw = np.zeros(3) if self._prev_load_velocity is None else (v_l - self._prev_load_velocity) / dt
-        # Fifth-order FIR low-pass (6-tap moving average) of the differentiated load velocity,
-        # as the Quadrotor Interface of Sec. 2.6.2 filters its inputs: the raw difference
-        # carries the impulses of cable re-tautening into (2.19) and sustains a bounce.
-        self._load_acc_taps = (self._load_acc_taps + [a_l_raw])[-self.config.fir_taps:]
-        a_l = np.mean(self._load_acc_taps, axis=0)
+        r_q = np.asarray(state.position, float)
+        r_l = np.asarray(state.load_position if state.load_position is not None else self.experiment.r_l0, float)
+        # Sec. 2.6.2: velocities by numeric differentiation, low-passed by a fifth-order FIR;
+        # the load acceleration of (2.19) is the filtered difference of the filtered velocity
+        # (unfiltered, the impulses of cable re-tautening sustain a bounce).
+        v_q, a_q_mocap = self._quad_motion.update(state.t_us, r_q)
+        _, a_l = self._load_motion.update(state.t_us, r_l)
         if force is not None:
             a_q = r @ force - self.params.gravity * _E3
             self.imu_used += 1
         else:
-            a_q = np.zeros(3) if self._prev_velocity is None else (v_q - self._prev_velocity) / dt
+            a_q = a_q_mocap
             self.imu_missing += 1
-        self._prev_load_velocity, self._prev_velocity = v_l, v_q
-        r_l = np.asarray(state.load_position if state.load_position is not None else self.experiment.r_l0, float)
+        if self._ground_z is None:
+            self._ground_z = float(r_q[2])
         t = (t_us - (self.t_lift0_us or 0)) * 1e-6
-        return LiftObservation(t, dt, np.asarray(state.position, float), v_q, r, r_l, a_l, a_q,
-                               airborne=not state.on_ground)
+        return LiftObservation(t, dt, r_q, v_q, r, r_l, a_l, a_q,
+                               airborne=bool(r_q[2] > self._ground_z + AIRBORNE_HEIGHT_M))
 
 
-    def _fly(self, t_us: int, state: BodyState, force: NDArray[np.float64] | None) -> LogRow:
+    def _fly(self, t_us: int, state: MocapSample, force: NDArray[np.float64] | None) -> LogRow:
         obs = self._observation(t_us, state, force)
         integral_action = self.experiment.integral_action
         if self.phase == Phase.TAKEOFF and t_us >= self.t_lift0_us:
@@ -233,7 +236,7 @@ class LiftClient:
             gains = self.params.cascade.with_switching(True)
             integral = None
             if integral_action:
-                if not state.on_ground:
+                if obs.airborne:
                     self._takeoff_integral = integrate_error(self._takeoff_integral, ref.position, obs.r_q,
                                                              obs.dt, gains)
                 integral = self._takeoff_integral

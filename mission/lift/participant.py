@@ -1,6 +1,6 @@
 """Lift mission participant: the Chapter 2 maneuver as its own client process on the bus.
 
-Subscribes to the quadrotor's mocap state ``state/<quad>`` and its MAVLink frames
+Subscribes to the quadrotor's motion-capture samples ``mocap/<quad>`` and its MAVLink frames
 ``mav/<sysid>/out``; publishes SET_ATTITUDE_TARGET and commands on ``mav/<sysid>/in``
 (see :mod:`mission.lift.client`). At finish it writes ``<name>.csv`` (what it logged),
 ``<name>_z.png``, ``<name>_errors.png``, ``<name>_mass.png`` and returns the metrics of
@@ -20,8 +20,8 @@ from pathlib import Path
 from bridge.inbox import Inbox
 from bridge.params import ParamError, nearest, param
 from bridge.participant import ParticipantContext, StepInfo
-from bridge.schemas.keys import mav_in, mav_out, state as state_key
-from bridge.schemas.state import BodyState
+from bridge.schemas.keys import mav_in, mav_out, mocap as mocap_key
+from bridge.schemas.mocap import MocapSample
 from bridge.timeseries import TimeSeriesWriter
 from mission.lift.client import ClientConfig, LiftClient, LogRow
 from mission.lift.metrics import lift_series, summarize
@@ -49,7 +49,7 @@ class Params:
 
     experiment: str = param("exp1", doc="experiment of lift.toml (exp1, exp2, exp3, unknown_mass, "
                             "no_estimator, ...): Sec. 2.5.2 and 2.6.3")
-    quad: str = param("quad1", ref="body", doc="the quadrotor to fly (its state/<quad> mocap stream)")
+    quad: str = param("quad1", ref="body", doc="the quadrotor to fly (its mocap/<quad> stream)")
     system_id: int = param(1, ref="system_id", doc="its MAVLink system id")
     true_mass_kg: float | None = param(None, unit="kg", gt=0, symbol="m_q + m_l",
                                        doc="true total mass, for the mass plot only (never used by the controller)")
@@ -83,15 +83,15 @@ class LiftParticipant:
         config = ClientConfig(target_system=self.system_id, max_total_thrust_n=thrust,
                               takeoff_s=p.takeoff_s, settle_s=p.settle_s, step_s=context.step_us * 1e-6)
         self.client = LiftClient(self.params, self.experiment, config)
-        self._state_key, self._mav_key = state_key(self.quad), mav_out(self.system_id)
+        self._mocap_key, self._mav_key = mocap_key(self.quad), mav_out(self.system_id)
         self.publishes = (mav_in(self.system_id),)
-        self.subscribes = {self._state_key: BodyState.decode, self._mav_key: None}
-        self.state: BodyState | None = None
+        self.subscribes = {self._mocap_key: MocapSample.decode, self._mav_key: None}
+        self.state: MocapSample | None = None
         self.rows: list[LogRow] = []
         self.series = TimeSeriesWriter(Path(context.out_dir) / f"{context.name}.csv", COLUMNS)
 
     def step(self, info: StepInfo, inbox: Inbox) -> None:
-        self.state = inbox.latest(self._state_key, self.state)
+        self.state = inbox.latest(self._mocap_key, self.state)
         out, row = self.client.step(info.t_us, self.state, inbox.payload(self._mav_key))
         if out:
             self.context.publish(mav_in(self.system_id), b"".join(out))
