@@ -159,6 +159,7 @@ class QuadrotorParticipant:
             yaw_rate_rad_s=np.array([c.yaw_rate_radps for c in commands]),
             thrust_n=np.array([c.thrust_normalized for c in commands]) * self.params.max_total_thrust_n,
             armed=np.array([c.armed for c in commands]),
+            body_rate_rad_s=_body_rates(commands),
         )
         return self.realism.command(t_us, command)  # latency, thrust-map error, battery sag
 
@@ -249,6 +250,14 @@ class QuadrotorParticipant:
         self.mav.close()
         for series in self.series or ():
             series.close()
+
+
+def _body_rates(commands) -> np.ndarray | None:
+    """Rate-mode setpoints Omega_cmd, (N, 3) with NaN rows in attitude mode; None if no row is."""
+    if all(c.body_rate_radps is None for c in commands):
+        return None
+    nan = (np.nan, np.nan, np.nan)
+    return np.array([nan if c.body_rate_radps is None else c.body_rate_radps for c in commands], dtype=float)
 
 
 class LoadTransitions:
