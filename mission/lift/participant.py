@@ -115,6 +115,9 @@ class LiftParticipant:
         summary.update(imu_samples=self.client.imu_used, imu_missing=self.client.imu_missing,
                        refused_commands=list(self.client.refused),
                        reached_lift_phase=bool(s.t.size))
+        if self.client.t_lift0_us is not None:
+            # bus time of mission time 0: the physics' load_transitions are in bus time
+            summary["maneuver_start_s"] = self.client.t_lift0_us / 1e6
         if self.plots and s.t.size:
             try:
                 self.series.close()
