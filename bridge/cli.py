@@ -161,6 +161,7 @@ def _add_bench(subparsers) -> None:
     missions.add_argument("--json", action="store_true", help="print JSON only")
     missions.add_argument("--repeats", type=int, default=3,
                           help="alternating runs of the bus and each baseline; medians reported")
+    missions.add_argument("--sim-s", type=float, default=21.0, help="simulated seconds per run")
     missions.set_defaults(handler=_bench_missions)
 
 
@@ -222,7 +223,10 @@ def _bench_missions(args) -> int:
     if args.repeats < 1:
         print("skyground bench missions: --repeats must be >= 1", file=sys.stderr)
         return EXIT_BAD_INPUT
-    print(json.dumps({"lift": run_bench(repeats=args.repeats)}, indent=2))
+    if not args.sim_s > 0:
+        print("skyground bench missions: --sim-s must be > 0", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(json.dumps({"lift": run_bench(sim_s=args.sim_s, repeats=args.repeats)}, indent=2))
     return EXIT_OK
 
 

@@ -1,7 +1,7 @@
 """`skyground bench missions`: the lift runs really happen on both paths and in process.
 
-The bench runs at a tiny size through :func:`mission.lift.bench.run_bench`: the command has
-no flag for the simulated duration (21 s per run, four runs per repeat).
+The bench runs at a tiny size through :func:`mission.lift.bench.run_bench` (the command's
+``--sim-s``; 21 s per run and five runs per repeat by default).
 """
 
 from __future__ import annotations
@@ -22,7 +22,10 @@ def test_bench_missions_reports_the_bus_beside_both_baselines():
     json.dumps(lift)  # what the command prints
     # two participants: the mission and its vehicle run under the one-hop barrier
     assert lift["barrier"] == "one-hop"
-    for key in ("rtf_runs", "baseline_tick_path_runs", "baseline_in_process_runs"):
+    # lift flies the lab profile; the same run on ideal is measured beside it
+    assert lift["realism"] == "lab"
+    assert lift["realism_over_ideal"] == pytest.approx(lift["rtf"] / lift["ideal_rtf"], rel=1e-2)
+    for key in ("rtf_runs", "ideal_runs", "baseline_tick_path_runs", "baseline_in_process_runs"):
         assert len(lift[key]) == 2 and all(rtf > 0.5 for rtf in lift[key]), lift
     assert lift["rtf"] == pytest.approx(sum(lift["rtf_runs"]) / 2)  # median of two
     assert lift["bus_over_in_process"] == pytest.approx(lift["rtf"] / lift["baseline_in_process_rtf"], rel=1e-2)
@@ -35,6 +38,8 @@ def test_bench_missions_reports_the_bus_beside_both_baselines():
         lift["rtf"] / lift["baseline_equal_work_pair_rtf"], rel=1e-2)
 
 
-def test_bench_missions_refuses_zero_repeats():
+def test_bench_missions_refuses_zero_repeats_and_durations():
     result = run_cli("bench", "missions", "--repeats", "0")
     assert result.returncode == 2 and "--repeats must be >= 1" in result.stderr
+    result = run_cli("bench", "missions", "--sim-s", "0")
+    assert result.returncode == 2 and "--sim-s must be > 0" in result.stderr

@@ -8,7 +8,9 @@ process without the bus (:mod:`mission.lift.harness`); and the bundled ``bus-flo
 with each of its two participants burning, as a busy loop, the CPU per step that the
 corresponding ``lift`` participant's step took in the bus run just before (``cpu`` of its
 summary.json): the rtf the bus gives any pair of participants of lift's per-step cost.
-Each is measured ``repeats`` times; the medians are reported with every sample, since on
+The scenario flies its own realism profile (``lab`` for ``lift``); the same bus run with
+the vehicle on ``ideal`` is measured beside it, so the cost of the noise and disturbance
+models shows as ``realism_over_ideal``. Each is measured ``repeats`` times; the medians are reported with every sample, since on
 a shared two-core VM run-to-run scatter is +-20 %. Figures, not assertions:
 ``python -m mission.lift.bench`` prints them.
 """
@@ -47,9 +49,10 @@ def _bus_run(scenario: str, sim_s: float, barrier: str, *overrides: str) -> tupl
 
 
 def run_bench(scenario: str = "lift", experiment: str = "exp1", sim_s: float = 21.0,
-              repeats: int = 3) -> dict:
-    """Measure ``scenario`` on the bus and the three baselines ``repeats`` times; the figures."""
-    bus, tick, local, pair, startup, command = [], [], [], [], [], []
+              repeats: int = 3, vehicle: str = "quad1") -> dict:
+    """Measure ``scenario`` on the bus and the baselines ``repeats`` times; the figures."""
+    bus, ideal, tick, local, pair, startup, command = [], [], [], [], [], [], []
+    realism = "ideal"
     step_cpu: dict[str, list[float]] = {}
     deferred_cpu: dict[str, list[float]] = {}
     mode = "tick"
@@ -59,6 +62,8 @@ def run_bench(scenario: str = "lift", experiment: str = "exp1", sim_s: float = 2
         startup.append(float(summary.get("startup_s", 0.0)))
         command.append(wall)
         mode = summary.get("barrier", {}).get("mode", "tick")
+        realism = summary["participants"][vehicle]["vehicles"][vehicle].get("realism", "ideal")
+        ideal.append(float(_bus_run(scenario, sim_s, "auto", f"{vehicle}.realism=ideal")[0]["rtf"]))
         cpu = summary["cpu"]
         for name, figures in cpu.items():
             step_cpu.setdefault(name, []).append(figures["step_us"])
@@ -71,12 +76,16 @@ def run_bench(scenario: str = "lift", experiment: str = "exp1", sim_s: float = 2
         start = time.perf_counter()
         run_closed_loop(experiment, HarnessSetup(duration_s=sim_s))
         local.append(round(sim_s / (time.perf_counter() - start), 3))
-    rtf, rtf_tick, rtf_local = (statistics.median(x) for x in (bus, tick, local))
+    rtf, rtf_ideal, rtf_tick, rtf_local = (statistics.median(x) for x in (bus, ideal, tick, local))
     return {
         "scenario": scenario,
         "sim_time_s": sim_s,
+        "realism": realism,
         "rtf": rtf,
         "rtf_runs": bus,
+        "ideal_rtf": rtf_ideal,
+        "ideal_runs": ideal,
+        "realism_over_ideal": round(rtf / rtf_ideal, 3),
         "barrier": mode,
         "bus_startup_s": round(statistics.median(startup), 3),
         "command_wall_time_s": round(statistics.median(command), 3),
