@@ -86,6 +86,39 @@ def test_float_path_matches_batched_path_step_by_step_through_all_load_modes():
     assert impulses > 0 and landings > 0
 
 
+def test_float_path_matches_batched_path_in_rate_mode_mixed_with_attitude_rows():
+    """PX4 rate mode (body rates + thrust): both paths apply the same rate loop, per row."""
+    rng = np.random.default_rng(5)
+    n = 6
+    state = _rig(n, rng)
+    rate_rows = 0
+    for k in range(300):
+        cmd = _command(n, rng, k)
+        rates = rng.uniform(-1.5, 1.5, (n, 3))
+        rates[2 * np.arange(n // 2) + k % 2] = np.nan     # half the rows stay in attitude mode
+        rates[0, 2] = 5.0 * np.sign(rates[0, 2])          # above MC_YAWRATE_MAX: clipped alike
+        cmd = AttitudeCommand(cmd.roll_rad, cmd.pitch_rad, cmd.yaw_rate_rad_s, cmd.thrust_n, cmd.armed,
+                              body_rate_rad_s=rates)
+        ref = q.step_batched(P, state, cmd, 0.01, None, LP)
+        _assert_close(ref, q.step_scalar(P, state, cmd, 0.01, None, LP), f"step {k}")
+        rate_rows += int(cmd.rate_mode().sum())
+        state = ref
+    assert rate_rows >= 300 * (n // 2) - 300
+
+
+def test_rate_mode_tracks_a_commanded_body_rate():
+    """In rate mode the vehicle turns at the commanded rate (the attitude setpoint is ignored)."""
+    state = q.initial_state(P, np.array([[0.0, 0.0, 2.0]]), rotor_thrust_n=P.weight_n / 4)
+    hover = np.array([P.weight_n])
+    cmd = AttitudeCommand(np.zeros(1), np.zeros(1), np.zeros(1), hover, body_rate_rad_s=np.array([[0.3, 0.0, 0.0]]))
+    for _ in range(20):
+        state = q.step(P, state, cmd, 0.01)
+    # K_Omega / J_xx = 36 /s and a 20 ms rotor lag: after 0.2 s the roll rate is the commanded one
+    assert state.angular_rate[0] == pytest.approx([0.3, 0.0, 0.0], abs=5e-3)
+    roll = np.arctan2(state.rotation[0, 2, 1], state.rotation[0, 2, 2])
+    assert 0.04 < roll < 0.06                      # about 0.3 rad/s * (0.2 s - 1/36 s lag)
+
+
 def test_float_path_matches_batched_path_without_load_and_with_armed_none():
     rng = np.random.default_rng(3)
     n = 5

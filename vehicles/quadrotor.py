@@ -202,8 +202,13 @@ def step_scalar(params: QuadrotorParams, state: QuadrotorState, command: Attitud
     armed = [None] * n if command.armed is None else np.asarray(command.armed, dtype=bool).tolist()
     accelerations = [None] * n if external is None else _external_accelerations(
         params, load_params, external).tolist()
+    rate_rows = command.rate_mode()
+    rates = [None] * n
+    if rate_rows is not None:
+        rates = [tuple(r) if use else None
+                 for r, use in zip(np.asarray(command.body_rate_rad_s, dtype=float).tolist(), rate_rows.tolist())]
     out = np.array([quadrotor_scalar.step_vehicle(params, load_params, n_sub, h, ctrl_every, row, cmd, acc)
-                    for row, cmd, acc in zip(rows, zip(*setpoints, armed), accelerations)], dtype=float)
+                    for row, cmd, acc in zip(rows, zip(*setpoints, armed, rates), accelerations)], dtype=float)
     new_load = None
     if ld is not None:
         new_load = load_model.LoadState(out[:, 27:30].copy(), out[:, 30:33].copy(),

@@ -133,7 +133,8 @@ def step_vehicle(params: QuadrotorParams, load_params: LoadParams | None, n_sub:
 
     ``x`` is the flat row [p(3), v(3), R(9, row-major), Omega(3), f(4), a(3), on_ground,
     psi_ref, and with a load p_l(3), v_l(3), mode, T, impulse]; ``cmd`` is
-    (roll, pitch, yaw_rate, thrust, armed or None); ``external`` is None or the
+    (roll, pitch, yaw_rate, thrust, armed or None[, body rates (p, q, r) FLU rad/s or None:
+    rate mode, see vehicles.attitude_control]); ``external`` is None or the
     accelerations [a_q(3), a_l(3)] of the drag and wind forces, m/s^2, held over the step.
     Returns the row at t + n_sub h.
     """
@@ -146,10 +147,14 @@ def step_vehicle(params: QuadrotorParams, load_params: LoadParams | None, n_sub:
     kw0, kw1, kw2 = c.k_omega
     alpha = lag_factor(params, h)
     m, g, zg, fmax = params.mass_kg, params.gravity_m_s2, params.ground_height_m, params.max_thrust_n
-    roll, pitch, yaw_rate, thrust, armed = cmd
+    roll, pitch, yaw_rate, thrust, armed = cmd[:5]
+    rates = cmd[5] if len(cmd) > 5 else None     # rate mode: body rates (p, q, r), FLU
     disarmed = armed is not None and not armed
     (tt00, tt01, tt02, tt10, tt11, tt12, tt20, tt21, tt22), yaw_rate, thrust = _setpoint(
         params, roll, pitch, yaw_rate, thrust, armed)
+    if rates is not None:
+        rp, rq = rates[0], rates[1]
+        yaw_rate = rr = _clip(rates[2], -params.max_yaw_rate_rad_s, params.max_yaw_rate_rad_s)
     thrust_part = [thrust * f for f in c.mix_thrust]
     (p0, p1, p2, v0, v1, v2, r00, r01, r02, r10, r11, r12, r20, r21, r22, w0, w1, w2,
      f0, f1, f2, f3, a0, a1, a2, on_ground, psi_ref) = x[:27]
@@ -183,6 +188,9 @@ def step_vehicle(params: QuadrotorParams, load_params: LoadParams | None, n_sub:
             mc0 = ng0 * q0 - kr0 * e0 - kw0 * (w0 - yaw_rate * r20)             # (2.38)-(2.40)
             mc1 = ng1 * q1 - kr1 * e1 - kw1 * (w1 - yaw_rate * r21)
             mc2 = ng2 * q2 - kr2 * e2 - kw2 * (w2 - yaw_rate * r22)
+            if rates is not None:
+                # rate mode: M = Omega x J Omega - K_Omega (Omega - Omega_cmd), the FCU's rate loop
+                mc0, mc1, mc2 = ng0 * q0 - kw0 * (w0 - rp), ng1 * q1 - kw1 * (w1 - rq), ng2 * q2 - kw2 * (w2 - rr)
             # mixer, each rotor saturated to [0, f_max]
             if disarmed:
                 fc = (0.0, 0.0, 0.0, 0.0)
