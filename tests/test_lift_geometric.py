@@ -7,6 +7,7 @@ from mission.lift.geometric import (
     RigidBodyState,
     desired_rotation,
     geometric_control,
+    geometric_rates,
     hat,
     system_mass,
     vee,
@@ -55,7 +56,7 @@ def test_attitude_error_produces_restoring_moment():
     tilt = expm_so3([0.2, 0.0, 0.0])  # rolled about +x_B
     s = RigidBodyState(np.zeros(3), np.zeros(3), tilt, np.zeros(3))
     u = geometric_control(s, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), MQ, J, P.geometric, G)
-    assert u.moment[0] == pytest.approx(-0.25 * np.sin(0.2), rel=1e-9)  # -K_R e_R, (2.37) with Table 4.4
+    assert u.moment[0] == pytest.approx(-P.geometric.k_r[0] * np.sin(0.2), rel=1e-9)  # -K_R e_R, (2.37)
 
 
 def test_closed_loop_tracks_min_jerk_segment():
@@ -75,3 +76,32 @@ def test_closed_loop_tracks_min_jerk_segment():
     assert err[-1] < 5e-3
     assert max(err[1000:]) < 0.08
     np.testing.assert_allclose(rot.T @ rot, np.eye(3), atol=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_rate_setpoint_through_the_fcu_rate_loop_is_2_40(seed):
+    """Omega_cmd = Omega_des - K_Omega^-1 K_R e_R in M = Omega x J Omega - K_Omega (Omega - Omega_cmd)
+    gives the moment of (2.40) when the rate loop's K_Omega is the controller's."""
+    rng = np.random.default_rng(seed)
+    s = RigidBodyState(rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3), expm_so3(rng.uniform(-0.4, 0.4, 3)),
+                       rng.uniform(-1, 1, 3))
+    ref = [rng.uniform(-1, 1, 3) for _ in range(4)]
+    mass = MQ + rng.uniform(0.0, 0.2)
+    u = geometric_control(s, *ref, mass, J, P.geometric, G)
+    r = geometric_rates(s, *ref, mass, P.geometric, G)
+    w = s.angular_velocity
+    fcu = np.cross(w, J @ w) - P.geometric.k_omega * (w - r.body_rate)
+    np.testing.assert_allclose(fcu, u.moment, rtol=0, atol=1e-12)
+    assert r.thrust == u.thrust
+    np.testing.assert_array_equal(r.rotation_des, u.rotation_des)
+
+
+def test_gains_of_2_40_are_the_fcu_rate_loop_gains_not_table_4_4():
+    from vehicles.params import load_quadrotor_params
+
+    fcu = load_quadrotor_params()
+    # the equivalence above needs the vehicle's rate gain; Table 4.4's 0.17 I is (4.41)'s
+    np.testing.assert_array_equal(P.geometric.k_omega, fcu.k_omega)
+    jxx = J[0, 0]
+    assert np.sqrt(P.geometric.k_r[0] / jxx) == pytest.approx(20.0, rel=0.01)          # omega_n, rad/s
+    assert P.geometric.k_omega[0] / (2 * np.sqrt(P.geometric.k_r[0] * jxx)) == pytest.approx(0.9, abs=0.01)

@@ -1,4 +1,8 @@
-"""The five bundled lift scenarios as real multi-process runs (issue 4 acceptance)."""
+"""The five bundled lift scenarios as real multi-process runs (issue 4 acceptance).
+
+lift-unknown-mass and lift-no-estimator follow Sec. 2.5.2 (geometric controller), the
+others Sec. 2.6.3; tests/test_lift_sim_scenarios.py judges the Sec. 2.5 runs in detail.
+"""
 
 from __future__ import annotations
 
@@ -57,13 +61,17 @@ def test_no_viapoint_swings_more(runs):
 
 
 def test_unknown_mass_estimated_and_lifted(runs):
+    # Sec. 2.5.2 set-up (geometric controller, r_pull held until the load leaves the ground)
     s = runs["lift-unknown-mass"][1]
     assert s["estimated_mass_kg"] == pytest.approx(SYSTEM_MASS, rel=0.05)
     assert s["lifted"] is True
+    assert s["t_pull_to_raise_s"] == pytest.approx(8.62, abs=0.4)
 
 
 def test_no_estimator_does_not_lift(runs):
     s, unknown = runs["lift-no-estimator"][1], runs["lift-unknown-mass"][1]
     assert unknown["duration_s"] <= s["duration_s"]
     assert s["lifted"] is False
-    assert abs(s["final_load_error_m"][2]) > 0.2  # the quad alone sags ~ m_l g / (m_q k_p) = 0.37 m
+    # (2.33) with m~ = m_q in Raise: the pair sags m_l g / K_p,z = 1.746 / 4.779 = 0.37 m
+    assert abs(s["final_load_error_m"][2]) > 0.2
+    assert "estimated_mass_kg" not in s  # no estimate is used, none is reported

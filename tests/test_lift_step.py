@@ -10,7 +10,15 @@ from mission.lift.modes import LiftMode
 from mission.lift.params import load_params
 from mission.lift.step import LiftObservation, initial_memory, lift_step
 
-P = load_params()
+def _with_cascade_sim3d(params):
+    """Add the event-triggered cascade with estimator on Exp. 1's geometry (lift_step's branch
+    that holds r_pull until (2.16)); the bundled sim3d now flies the geometric controller."""
+    exp = replace(params.experiments["sim3d"], name="cascade_sim3d", controller="cascade",
+                  durations=(4.0, 8.0), pull_ramp_n_per_s=0.0)
+    return replace(params, experiments={**params.experiments, exp.name: exp})
+
+
+P = _with_cascade_sim3d(load_params())
 G, MQ, ML, L = P.gravity, P.quad_mass, P.load_mass, P.cable_length
 E3 = np.array([0.0, 0.0, 1.0])
 
@@ -76,7 +84,7 @@ def test_no_switching_and_direct_trajectory_still_lift():
 
 
 def test_event_triggered_with_estimator_converges_to_system_mass():
-    log = simulate("sim3d", t_end=20.0)
+    log = simulate("cascade_sim3d", t_end=20.0)
     t_raise = first_time(log, LiftMode.RAISE)
     masses = np.array([m for t, *_, m in log if t > t_raise + 8.0])
     assert masses.size > 0

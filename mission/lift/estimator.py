@@ -89,6 +89,18 @@ def reset_gain(state: BgfState, params: BgfParams) -> BgfState:
     return BgfState(state.theta, np.diag(np.asarray(params.p_0, dtype=float)[:n]))
 
 
+def restart_at(state: BgfState, mass: float, params: BgfParams) -> BgfState:
+    """Estimate m~ = ``mass`` (kg) with P = P_0, keeping the force estimates.
+
+    Used at lift-off: the thrust of the Pull mode was holding the whole system, so F / g
+    is a better start for the jumped mass than the quadrotor-only estimate.
+    """
+    lo, hi = params.mass_bounds
+    theta = state.theta.copy()
+    theta[0] = 1.0 / min(max(float(mass), lo), hi)
+    return reset_gain(BgfState(theta, state.p), params)
+
+
 def regressor(thrust: float, rotation: ArrayLike) -> NDArray[np.float64]:
     """W of (2.42): [F z_B, I_3], shape (3, 4)."""
     w = np.zeros((3, 4))

@@ -1,8 +1,12 @@
 """Geometric tracking controller on SO(3), (2.32)-(2.40).
 
-Produces collective thrust F and body moment M (thrust/moment interface) from
-the reference r_des and its derivatives, with the mode-dependent mass (2.34)
-or an estimated mass.
+Produces collective thrust F and body moment M (thrust/moment interface,
+:func:`geometric_control`) from the reference r_des and its derivatives, with
+the mode-dependent mass (2.34) or an estimated mass; or, for a flight stack that
+takes thrust and body rates (PX4's offboard rate mode), F and the rate setpoint
+Omega_cmd = Omega_des - K_Omega^-1 K_R e_R (:func:`geometric_rates`), which the
+vehicle's rate loop M = Omega x J Omega - K_Omega (Omega - Omega_cmd) turns into
+(2.40) itself (docs/lift.md, "Simulations of Sec. 2.5").
 """
 
 from __future__ import annotations
@@ -27,8 +31,9 @@ class GeometricGains:
     k_p, k_v : ndarray
         Diagonals of K_p, N/m, and K_v, N s/m, shape (3,).
     k_r, k_omega : ndarray
-        Diagonals of K_R, N m/rad, and K_Omega, N m s/rad, shape (3,)
-        (0.25 and 0.17, Table 4.4).
+        Diagonals of K_R, N m/rad, and K_Omega, N m s/rad, shape (3,). Table 4.4's
+        0.25 and 0.17 are the gains of the data mule's controller (4.41), not of
+        (2.40); lift.toml chooses these (and says why).
     """
 
     k_p: NDArray[np.float64]
@@ -133,6 +138,57 @@ def geometric_control(
     h_omega of (2.38) is taken with the jerk of the reference (the text prints
     the second derivative, which does not give an angular rate).
     """
+    out = geometric_rates(state, r_des, v_des, a_des, j_des, mass, gains, gravity)
+    e_w = state.angular_velocity - out.omega_des  # (2.39)
+    jmat = np.asarray(inertia, dtype=float)
+    w = state.angular_velocity
+    moment = -gains.k_r * out.e_r - gains.k_omega * e_w + np.cross(w, jmat @ w)  # (2.40)
+    return ThrustMoment(out.thrust, moment, out.rotation_des)
+
+
+@dataclass(frozen=True)
+class ThrustRates:
+    """Thrust and body-rate setpoint of the geometric controller (rate interface).
+
+    Attributes
+    ----------
+    thrust : float
+        F of (2.35), N.
+    body_rate : ndarray
+        Omega_cmd = Omega_des - K_Omega^-1 K_R e_R, rad/s, body FLU, shape (3,).
+    rotation_des : ndarray
+        R_des of (2.36), shape (3, 3).
+    e_r : ndarray
+        Attitude error (2.37), shape (3,).
+    omega_des : ndarray
+        Omega_des of (2.38) in the body frame, rad/s, shape (3,).
+    """
+
+    thrust: float
+    body_rate: NDArray[np.float64]
+    rotation_des: NDArray[np.float64]
+    e_r: NDArray[np.float64]
+    omega_des: NDArray[np.float64]
+
+
+def geometric_rates(
+    state: RigidBodyState,
+    r_des: ArrayLike,
+    v_des: ArrayLike,
+    a_des: ArrayLike,
+    j_des: ArrayLike,
+    mass: float,
+    gains: GeometricGains,
+    gravity: float = 9.81,
+) -> ThrustRates:
+    """Thrust (2.35) and the body-rate setpoint with which a rate loop applies (2.40).
+
+    A rate loop M = Omega x J Omega - K_Omega (Omega - Omega_cmd) with
+    Omega_cmd = Omega_des - K_Omega^-1 K_R e_R gives
+    M = -K_R e_R - K_Omega e_Omega + Omega x J Omega, i.e. (2.40), when its K_Omega
+    is ``gains.k_omega``. Arguments as :func:`geometric_control` (no inertia: the
+    gyroscopic term is the rate loop's). h_omega of (2.38) uses the jerk.
+    """
     e_p = state.position - np.asarray(r_des, dtype=float)  # (2.32)
     e_v = state.velocity - np.asarray(v_des, dtype=float)
     f_des = -gains.k_p * e_p - gains.k_v * e_v + mass * (gravity * _E3 + np.asarray(a_des, dtype=float))  # (2.33)
@@ -147,8 +203,5 @@ def geometric_control(
     # (2.38) is a world-frame vector; the error (2.39) compares body rates.
     omega_des_world = -np.dot(h_w, y_des) * x_des + np.dot(h_w, x_des) * y_des
     omega_des = r.T @ omega_des_world
-    e_w = state.angular_velocity - omega_des  # (2.39)
-    jmat = np.asarray(inertia, dtype=float)
-    w = state.angular_velocity
-    moment = -gains.k_r * e_r - gains.k_omega * e_w + np.cross(w, jmat @ w)  # (2.40)
-    return ThrustMoment(thrust, moment, r_des_m)
+    body_rate = omega_des - gains.k_r / gains.k_omega * e_r
+    return ThrustRates(thrust, body_rate, r_des_m, e_r, omega_des)

@@ -32,7 +32,7 @@ class LiftSeries:
     r_q, v_q, r_ref, v_ref, r_l : ndarray
         m, m/s, ENU, shape (N, 3).
     mass : ndarray
-        Estimated system mass, kg, shape (N,).
+        Estimated system mass, kg, shape (N,); NaN where the mission runs no estimator.
     thrust : ndarray
         Commanded thrust, N, shape (N,).
     """
@@ -79,8 +79,29 @@ def lifted_since(s: LiftSeries, z_goal: float, hold_s: float = LIFT_HOLD_S, band
     return float(start) if s.t[-1] - start >= hold_s - 1e-9 else None
 
 
-def summarize(s: LiftSeries, r_l0: NDArray[np.float64], height: float) -> dict:
-    """The mission's section of summary.json (issue 4), rounded to 1e-6."""
+def collision_impulse(s: LiftSeries, cable_length: float, quad_mass: float, load_mass: float) -> float | None:
+    """Impulse delta of the cable collision (2.14), N s, from the mission's log.
+
+    |delta| = m_q m_l / (m_q + m_l) v_q . mu with the quadrotor velocity along the cable
+    at the last step before ||r_q - r_l|| first reaches l (within 1 mm); None if it never does.
+    """
+    d = s.r_q - s.r_l
+    dist = np.linalg.norm(d, axis=1)
+    hit = np.flatnonzero(dist >= cable_length - 1e-3)
+    if not hit.size or hit[0] == 0:
+        return None
+    i = hit[0] - 1
+    speed = max(0.0, float(np.dot(s.v_q[i], d[i] / dist[i])))
+    return quad_mass * load_mass / (quad_mass + load_mass) * speed
+
+
+def summarize(s: LiftSeries, r_l0: NDArray[np.float64], height: float, cable_length: float | None = None,
+              masses: tuple[float, float] | None = None) -> dict:
+    """The mission's section of summary.json (issue 4), rounded to 1e-6.
+
+    With ``cable_length`` and the nominal ``masses`` (m_q, m_l) it also gives the cable
+    collision impulse (2.14), ``cable_impulse_n_s``.
+    """
     r_lf = np.asarray(r_l0, float) + np.array([0.0, 0.0, height])
     t_pull, t_raise = first_time(s, LiftMode.PULL), first_time(s, LiftMode.RAISE)
     e_r, e_v = s.r_ref - s.r_q, s.v_ref - s.v_q
@@ -91,7 +112,7 @@ def summarize(s: LiftSeries, r_l0: NDArray[np.float64], height: float) -> dict:
     def r(x):
         return None if x is None else [round(float(v), 6) for v in np.atleast_1d(x)]
 
-    return {
+    out = {
         "t_setup_to_pull_s": None if t_pull is None else round(t_pull, 6),
         "t_pull_to_raise_s": None if t_raise is None else round(t_raise, 6),
         "mode_switches": int(np.count_nonzero(np.diff(s.mode))) if s.mode.size else 0,
@@ -104,3 +125,9 @@ def summarize(s: LiftSeries, r_l0: NDArray[np.float64], height: float) -> dict:
         "t_lifted_s": None if since is None else round(since, 6),
         "duration_s": round(float(s.t[-1]), 6) if s.t.size else 0.0,
     }
+    if cable_length is not None and masses is not None and s.t.size:
+        delta = collision_impulse(s, cable_length, *masses)
+        out["cable_impulse_n_s"] = None if delta is None else round(delta, 6)
+    if s.t.size and np.isnan(s.mass).all():
+        del out["estimated_mass_kg"]  # the mission used no estimate: nothing to report
+    return out

@@ -49,6 +49,14 @@ class Experiment:
         Fig. 2.11), and the Pull -> Raise guard is the state-based one.
     integral_action : bool
         Add the K_i term of :class:`CascadeGains` to (2.51) (docs/lift.md, decision 9).
+    controller : str
+        ``"cascade"``: (2.46)-(2.51) through attitude + thrust setpoints (Sec. 2.6);
+        ``"geometric"``: (2.32)-(2.40) through body-rate + thrust setpoints (Sec. 2.5,
+        :mod:`mission.lift.geometric_flight`).
+    pull_ramp_n_per_s : float
+        Geometric controller with a held r_pull (event-triggered): in Pull the thrust
+        grows by this many N/s over the hover thrust until the load lifts, the
+        "thrust is increased" of Sec. 2.3 (needs no m_l). 0: the mass of (2.34).
     """
 
     name: str
@@ -63,6 +71,13 @@ class Experiment:
     use_estimator: bool
     load_mass_known: bool = True
     integral_action: bool = False
+    controller: str = "cascade"
+    pull_ramp_n_per_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.controller not in ("cascade", "geometric"):
+            raise ValueError(f"experiment {self.name}: controller must be 'cascade' or 'geometric', "
+                             f"not {self.controller!r}")
 
 
 @dataclass(frozen=True)
@@ -128,6 +143,8 @@ def parse_params(data: dict[str, Any]) -> LiftParams:
             use_estimator=bool(e.get("use_estimator", False)),
             load_mass_known=bool(e.get("load_mass_known", True)),
             integral_action=bool(e.get("integral_action", False)),
+            controller=str(e.get("controller", "cascade")),
+            pull_ramp_n_per_s=float(e.get("pull_ramp_n_per_s", 0.0)),
         )
         for name, e in data.get("experiments", {}).items()
     }
@@ -140,7 +157,7 @@ def parse_params(data: dict[str, Any]) -> LiftParams:
         cascade=CascadeGains(
             k_p=_vec(c["k_p"]), k_v=_vec(c["k_v"]), k_yaw=float(c["k_yaw"]),
             max_tilt=float(c["max_tilt"]), min_vertical_force=float(c["min_vertical_force"]),
-            k_i=_vec(c.get("k_i", [0.0, 0.0, 0.0])), integral_limit=float(c.get("integral_limit", 0.5)),
+            k_i=_vec(c.get("k_i", [0.0, 0.0, 0.0])), integral_limit=float(c.get("integral_limit", CascadeGains.integral_limit)),
         ),
         geometric=GeometricGains(k_p=_vec(g["k_p"]), k_v=_vec(g["k_v"]), k_r=_vec(g["k_r"]), k_omega=_vec(g["k_omega"])),
         estimator=BgfParams(

@@ -24,6 +24,7 @@ from bridge.schemas.keys import mav_in, mav_out, mocap as mocap_key
 from bridge.schemas.mocap import MocapSample
 from bridge.timeseries import TimeSeriesWriter
 from mission.lift.client import ClientConfig, LiftClient, LogRow
+from mission.lift.geometric_client import GeometricLiftClient
 from mission.lift.metrics import lift_series, summarize
 from mission.lift.params import load_params
 from vehicles.params import load_quadrotor_params
@@ -82,7 +83,8 @@ class LiftParticipant:
         thrust = p.max_total_thrust_n or load_quadrotor_params().max_total_thrust_n
         config = ClientConfig(target_system=self.system_id, max_total_thrust_n=thrust,
                               takeoff_s=p.takeoff_s, settle_s=p.settle_s, step_s=context.step_us * 1e-6)
-        self.client = LiftClient(self.params, self.experiment, config)
+        client = GeometricLiftClient if self.experiment.controller == "geometric" else LiftClient
+        self.client = client(self.params, self.experiment, config)
         self._mocap_key, self._mav_key = mocap_key(self.quad), mav_out(self.system_id)
         self.publishes = (mav_in(self.system_id),)
         self.subscribes = {self._mocap_key: MocapSample.decode, self._mav_key: None}
@@ -111,7 +113,9 @@ class LiftParticipant:
 
     def finish(self, info: StepInfo, inbox: Inbox) -> dict:
         s = lift_series(self.rows)
-        summary = {"experiment": self.experiment.name, **summarize(s, self.experiment.r_l0, self.experiment.height)}
+        summary = {"experiment": self.experiment.name, **summarize(
+            s, self.experiment.r_l0, self.experiment.height, self.params.cable_length,
+            (self.params.quad_mass, self.params.load_mass))}
         summary.update(imu_samples=self.client.imu_used, imu_missing=self.client.imu_missing,
                        refused_commands=list(self.client.refused),
                        reached_lift_phase=bool(s.t.size))

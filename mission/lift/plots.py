@@ -1,4 +1,4 @@
-"""PNG figures of a lift run like Figs. 2.14-2.17 and 2.10(b) (matplotlib, Agg backend)."""
+"""PNG figures of a lift run like Figs. 2.7-2.11 and 2.14-2.17 (matplotlib, Agg backend)."""
 
 from __future__ import annotations
 
@@ -23,15 +23,19 @@ def _mode_lines(ax, s: LiftSeries) -> None:
 
 
 # The dissertation's figures of each experiment: (z and z-dot, errors).
-FIGURES = {"exp2": ("2.16(a)-(b)", "2.17(a)"), "exp3": ("2.16(c)-(d)", "2.17(b)")}
+FIGURES = {
+    "exp2": ("2.16(a)-(b)", "2.17(a)"), "exp3": ("2.16(c)-(d)", "2.17(b)"),
+    "sim2d": ("2.7(b)", "2.8(a)"), "sim3d": ("2.9(b)", "2.10(a)"), "unknown_mass": ("2.9(b)", "2.10(a)"),
+    "no_estimator": ("2.11(a)", "2.11(b)"),
+}
 DEFAULT_FIGURES = ("2.14", "2.15")
 
 
 def write_plots(s: LiftSeries, out_dir: Path, stem: str, r_l0: np.ndarray, height: float,
                 true_mass_kg: float | None = None, experiment: str = "exp1") -> list[Path]:
-    """Write ``<stem>_z.png`` (Fig. 2.14/2.16), ``<stem>_errors.png`` (Fig. 2.15/2.17) and
-    ``<stem>_mass.png`` (Fig. 2.10(b)); return their paths. ``experiment`` picks the
-    figure numbers named in the titles."""
+    """Write ``<stem>_z.png`` (Fig. 2.14/2.16), ``<stem>_errors.png`` (Fig. 2.15/2.17) and,
+    when the mission ran an estimator, ``<stem>_mass.png`` (Fig. 2.10(b)); return their
+    paths. ``experiment`` picks the figure numbers named in the titles."""
     fig_z, fig_err = FIGURES.get(experiment, DEFAULT_FIGURES)
     out_dir = Path(out_dir)
     paths = []
@@ -68,6 +72,8 @@ def write_plots(s: LiftSeries, out_dir: Path, stem: str, r_l0: np.ndarray, heigh
     fig.savefig(paths[-1], dpi=100)
     plt.close(fig)
 
+    if not np.isfinite(s.mass).any():
+        return paths  # no estimate (e.g. Fig. 2.11): no mass figure
     fig, ax = plt.subplots(figsize=(7, 3.5), layout="constrained")
     ax.plot(s.t, s.mass, "b", label="estimated")
     if true_mass_kg is not None:
