@@ -161,3 +161,28 @@ def test_the_differentiator_recovers_a_ramp_and_cuts_white_noise():
     estimates = [diff.update(k * STEP_US, 1e-3 * rng.standard_normal(3))[0] for k in range(20000)]
     # (r_k - r_{k-6}) / (6 dt): sigma sqrt(2) / 0.06 = 0.0236 m/s for 1 mm noise
     np.testing.assert_allclose(np.std(estimates[10:], axis=0), np.sqrt(2) * 1e-3 / 0.06, rtol=0.05)
+
+
+def test_rovers_publish_mocap_too_exact_on_ideal_and_noisy_on_lab(tmp_path):
+    from vehicles import rover_participant
+
+    streams = {}
+    for realism in ("ideal", "lab"):
+        (tmp_path / realism).mkdir()
+        mounted = in_process(rover_participant, "rover", {"position": [1.0, 2.0, 0.0], "yaw_deg": 30.0,
+                                                          "realism": realism, "timeseries": False},
+                             tmp_path / realism)
+        samples = []
+        for k in range(200):
+            mounted.step(StepInfo(k, k * STEP_US, STEP_US), [])
+            samples += [MocapSample.decode(p) for _, key, p in mounted.context.take_outbox()[2]
+                        if key.endswith("mocap/rover")]
+            mounted.context.run_deferred()
+        mounted.close()
+        streams[realism] = samples
+    ideal, lab = streams["ideal"], streams["lab"]
+    assert len(ideal) == len(lab) == 200
+    np.testing.assert_array_equal(ideal[-1].position, [1.0, 2.0, 0.0])
+    np.testing.assert_allclose(ideal[-1].attitude_q, [np.cos(np.radians(15)), 0, 0, np.sin(np.radians(15))])
+    assert {s.latency_us for s in lab[5:]} == {10_000}
+    np.testing.assert_allclose(np.std([s.position for s in lab], axis=0), 1e-3, rtol=0.3)

@@ -14,6 +14,7 @@ import numpy as np
 from bridge.params import ParamError, nearest, param
 from bridge.participant import ParticipantContext
 from vehicles.mav.config import load_endpoint_config
+from vehicles.realism import MODEL_NAMES, PROFILES, RealismParams, resolve
 from bridge.timeseries import TimeSeriesWriter
 
 
@@ -86,6 +87,10 @@ class VehicleParams(PlacementParams):
     mavlink: dict = param(default_factory=dict, keys=MAVLINK_KEYS,
                           doc="endpoint overrides: streams, home, params, signing, epoch_us, component_id")
     timeseries: bool = param(True, doc="write <name>.csv")
+    realism: str = param("ideal", choices=tuple(PROFILES),
+                         doc="noise and disturbance profile (docs/vehicles.md, Realism models)")
+    realism_overrides: dict = param(default_factory=dict, keys=MODEL_NAMES,
+                                    doc="single model fields over the profile, e.g. wind.mean_m_s")
 
     physics_fields: typing.ClassVar[tuple[str, ...]] = ()
     vehicle_kind: typing.ClassVar[str] = ""  # its vehicles.mav.profile name
@@ -104,6 +109,11 @@ class VehicleParams(PlacementParams):
                 raise ParamError(f"mavlink.{exc.path}", exc.reason) from None
             except (ValueError, TypeError, KeyError) as exc:
                 raise ParamError("mavlink", str(exc)) from None
+        self.realism_params()  # an unknown model or field is refused here, before step 0
+
+    def realism_params(self) -> RealismParams:
+        """The realism profile with the overrides applied (vehicles.realism.resolve)."""
+        return resolve(self.realism, self.realism_overrides)
 
     def provides(self, name: str) -> dict[str, set]:
         return {"body": set(body_names(name, self.count)),

@@ -43,7 +43,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from bridge.params import ParamError, param
+from bridge.params import param
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.clock import Message
 from bridge.schemas.keys import mocap as mocap_key
@@ -58,7 +58,6 @@ from vehicles.batch import VehicleParams, open_series, read_batch, with_override
 from vehicles.mav.profile import QUADROTOR
 from vehicles.mav_group import MavlinkGroup
 from vehicles.params import LoadParams, QuadrotorParams, load_load_params, load_quadrotor_params, substeps
-from vehicles.realism import MODEL_NAMES, PROFILES, resolve
 from vehicles.realism_models import RealismModels
 from vehicles.so3 import euler_from_rotation
 
@@ -92,19 +91,6 @@ class Params(VehicleParams):
     """Scenario parameters of a quadrotor participant (see the module docstring)."""
 
     load: LoadTable | None = param(None, doc="a cable-suspended load under every vehicle")
-    realism: str = param("ideal", choices=tuple(PROFILES),
-                         doc="noise and disturbance profile (docs/vehicles.md, Realism models)")
-    realism_overrides: dict = param(default_factory=dict, keys=MODEL_NAMES,
-                                    doc="single model fields over the profile, e.g. wind.mean_m_s")
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        try:
-            resolve(self.realism, self.realism_overrides)
-        except ParamError:
-            raise
-        except (ValueError, TypeError) as exc:
-            raise ParamError("realism_overrides", str(exc)) from None
 
     physics_fields: typing.ClassVar[tuple[str, ...]] = tuple(f.name for f in dataclasses.fields(QuadrotorParams))
     vehicle_kind: typing.ClassVar[str] = "quadrotor"
@@ -135,8 +121,7 @@ class QuadrotorParticipant:
                                             params.ground_height_m)
         self.state = quadrotor.initial_state(params, positions, yaw=yaw, load=load_state)
         self.realism_name = p.realism
-        self.realism = RealismModels(resolve(p.realism, p.realism_overrides), count, context.step_us,
-                                     context.rng)
+        self.realism = RealismModels(p.realism_params(), count, context.step_us, context.rng)
         self.load_transitions = LoadTransitions(self.names, None if load_state is None else load_state.mode)
         mavlink = dict(p.mavlink)
         mav_params = dict(mavlink.get("params", {}))

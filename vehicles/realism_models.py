@@ -98,10 +98,15 @@ class RealismModels:
     def enabled(self) -> bool:
         return self.params.enabled
 
+    def delay(self, command):
+        """Any vehicle's setpoint as its controller gets it: ``command_latency`` later."""
+        self._commands, command = self._commands.push(command)
+        return command
+
     def command(self, t_us: int, command: AttitudeCommand) -> AttitudeCommand:
         """The setpoint the FCU acts on at ``t_us``: delayed, with the thrust error applied,
         and tilted by the FCU's attitude-estimate error (small-angle: added to roll, pitch)."""
-        self._commands, command = self._commands.push(command)
+        command = self.delay(command)
         thrust = thrust_model.apply(self.params.thrust, self.thrust_gains, t_us * 1e-6, command.thrust_n)
         if thrust is not command.thrust_n:
             command = dataclasses.replace(command, thrust_n=thrust)

@@ -2,7 +2,10 @@
 
 Takes SET_POSITION_TARGET_LOCAL_NED acceleration + yaw-rate setpoints in offboard
 (docs/mavlink.md). Parameters as for ``vehicles.quadrotor_participant`` (system_id, count,
-position(s), yaw_deg, physics, mavlink, timeseries), without a load.
+position(s), yaw_deg, physics, mavlink, timeseries, realism, realism_overrides), without a
+load. Of the realism models a ground rover meets the command latency, the IMU noise and
+the motion capture (``mocap/<name>``); thrust, drag, wind and the attitude estimate are
+quadrotor models and do not act on it.
 """
 
 from __future__ import annotations
@@ -15,7 +18,9 @@ import numpy as np
 
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.clock import Message
+from bridge.schemas.keys import mocap as mocap_key
 from bridge.schemas.keys import state as state_key
+from bridge.schemas.mocap import MocapSample
 from bridge.schemas.state import BodyState
 from vehicles import rover
 from vehicles.mav import VehicleSnapshot
@@ -23,6 +28,8 @@ from vehicles.mav.profile import ROVER
 from vehicles.mav_group import MavlinkGroup
 from vehicles.params import RoverParams, load_rover_params, substeps
 from vehicles.batch import VehicleParams, open_series, read_batch, with_overrides
+from vehicles.realism_models import RealismModels
+from vehicles.so3 import quaternion_from_rotation, rotation_from_euler
 
 GRAVITY = 9.81
 COLUMNS = ("t_s", "x_m", "y_m", "heading_rad", "speed_mps", "accel_cmd_mps2", "turn_cmd_radps", "armed")
@@ -49,7 +56,9 @@ class RoverParticipant:
         substeps(self.dt_s, self.params.physics_rate_hz)
         self.state = rover.initial_rover_state(batch.positions, batch.yaw_rad)
         self.mav = MavlinkGroup(context, self.names, self.system_ids, ROVER, dict(p.mavlink))
-        self.publishes = [state_key(n) for n in self.names] + self.mav.publishes
+        self.realism = RealismModels(p.realism_params(), batch.count, context.step_us, context.rng)
+        self.publishes = ([state_key(n) for n in self.names] + [mocap_key(n) for n in self.names]
+                          + self.mav.publishes)
         self.subscribes = self.mav.subscribes
         self.series = open_series(context, self.names, COLUMNS)
         self.distance = np.zeros(batch.count)
@@ -58,10 +67,10 @@ class RoverParticipant:
         self.mav.receive(inbox, info.t_us)
         commands = self.mav.commands(info.t_us)
         armed = np.array([c.armed for c in commands])
-        command = rover.RoverCommand(
+        command = self.realism.delay(rover.RoverCommand(
             np.where(armed, [c.forward_accel_mps2 for c in commands], 0.0),
             np.where(armed, [c.turn_rate_radps for c in commands], 0.0),
-        )
+        ))
         before = self.state.position
         self.state = rover.step(self.params, self.state, command, self.dt_s)
         # a disarmed rover brakes to rest
@@ -74,14 +83,15 @@ class RoverParticipant:
         quats = np.stack((np.cos(half), np.zeros_like(half), np.zeros_like(half), np.sin(half)), axis=1)
         velocity = np.stack((s.speed_m_s * np.cos(s.heading_rad), s.speed_m_s * np.sin(s.heading_rad),
                              np.zeros_like(half)), axis=1)
+        rates = np.stack((np.zeros_like(half), np.zeros_like(half), command.turn_rate_rad_s), axis=1)
+        forces = np.stack((command.acceleration_m_s2, command.turn_rate_rad_s * s.speed_m_s,
+                           np.full_like(half, GRAVITY)), axis=1)
+        accel, gyro = self.realism.imu(forces, rates)
         snapshots = []
         for i, name in enumerate(self.names):
             yaw_rate = command.turn_rate_rad_s[i]
-            snapshots.append(VehicleSnapshot(
-                s.position[i], velocity[i], quats[i], np.array([0.0, 0.0, yaw_rate]),
-                np.array([command.acceleration_m_s2[i], yaw_rate * s.speed_m_s[i], GRAVITY]),
-                landed=True,
-            ))
+            snapshots.append(VehicleSnapshot(s.position[i], velocity[i], quats[i], gyro[i], accel[i],
+                                             landed=True))
             body = BodyState(
                 self.mav.profile.body_kind, t_next, s.position[i], velocity[i], quats[i],
                 np.array([0.0, 0.0, yaw_rate]), np.zeros(3), bool(armed[i]), True, self.system_ids[i],
@@ -94,6 +104,17 @@ class RoverParticipant:
                     float(command.acceleration_m_s2[i]), float(yaw_rate), bool(armed[i]),
                 ))
         self.mav.report(t_next, snapshots)
+        self._publish_mocap(t_next)
+
+    def _publish_mocap(self, t_us: int) -> None:
+        s = self.state
+        zeros = np.zeros_like(s.heading_rad)
+        out = self.realism.mocap(t_us, s.position, rotation_from_euler(zeros, zeros, s.heading_rad), None)
+        if not out.fresh:
+            return
+        quats = quaternion_from_rotation(out.rotation)
+        for i, name in enumerate(self.names):
+            self.context.publish(mocap_key(name), MocapSample(out.t_us, t_us, out.position[i], quats[i]).encode())
 
     def finish(self, info: StepInfo, inbox: Sequence[Message]) -> dict:
         vehicles = self.mav.summary()
@@ -101,6 +122,7 @@ class RoverParticipant:
             vehicles[name].update(
                 final_position_m=[round(float(v), 6) for v in self.state.position[i]],
                 distance_m=round(float(self.distance[i]), 6),
+                realism=self.context.params.realism,
             )
         return {"vehicles": vehicles}
 
