@@ -1,0 +1,65 @@
+"""Figures like Fig. 3.3: the x-y paths among obstacles and target regions, and the
+relay-sensor distances over time with delta_r (matplotlib, Agg)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Circle, Polygon  # noqa: E402
+
+from mission.relays.obstacles import World  # noqa: E402
+from mission.relays.summary import Record, relay_sensor_distances  # noqa: E402
+
+
+def write_plots(record: Record, world: World, delta_r: float, d_osens: float, out_dir: Path,
+                name: str) -> list[Path]:
+    """``<name>_paths.png`` (Fig. 3.3(b)) and ``<name>_distances.png`` (Fig. 3.3(c)/(d))."""
+    out_dir = Path(out_dir)
+    t = record.t_s - (record.start_us or 0) / 1e6
+    sensors, relays = record.sensor_positions, record.relay_positions
+    paths = []
+
+    fig, ax = plt.subplots(figsize=(6, 6))
+    x0, x1, y0, y1, _ = world.workspace
+    for o in world.obstacles:
+        ax.add_patch(Polygon(o.vertices, closed=True, color="0.45", alpha=0.8))
+        ax.annotate(o.name, o.centre, ha="center", va="center", color="w", fontsize=8)
+    for target in world.targets:
+        ax.add_patch(Circle(target.centre, target.radius_m, color="tab:green", alpha=0.5))
+        ax.add_patch(Circle(target.centre, d_osens, fill=False, ls=":", color="tab:green"))
+        ax.annotate(target.name, target.centre, ha="center", va="center", fontsize=8)
+    ax.plot(*world.base, "ks", ms=8, label="base station")
+    for i, s in enumerate(record.sensors):
+        ax.plot(sensors[:, i, 0], sensors[:, i, 1], lw=1.2, label=s)
+        ax.plot(sensors[-1, i, 0], sensors[-1, i, 1], "o", color=ax.lines[-1].get_color())
+    for j, r in enumerate(record.relays):
+        ax.plot(relays[:, j, 0], relays[:, j, 1], "k--", lw=1.0, label=f"{r} (aerial)")
+        ax.add_patch(Circle(relays[-1, j, :2], delta_r, fill=False, ls="--", color="k", alpha=0.5))
+    ax.set(xlim=(x0, x1), ylim=(y0, y1), xlabel="x (m)", ylabel="y (m)", aspect="equal",
+           title="Paths, obstacles and target regions (cf. Fig. 3.3(b))")
+    ax.legend(loc="lower left", fontsize=7)
+    path = out_dir / f"{name}_paths.png"
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    paths.append(path)
+
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    d = relay_sensor_distances(record, planar=True)
+    for j, r in enumerate(record.relays):
+        for i, s in enumerate(record.sensors):
+            ax.plot(t, d[:, j, i], lw=1.0, label=f"{r}-{s}")
+    ax.axhline(delta_r, color="r", ls="--", label="delta_r")
+    ax.axvline(0.0, color="0.6", ls=":")
+    ax.set(xlabel="mission time (s)", ylabel="x-y distance (m)", ylim=(0, max(1.2 * delta_r, float(np.nanmax(d)))),
+           title="Relay-sensor distance (cf. Fig. 3.3(c))")
+    ax.legend(fontsize=7, ncol=2)
+    path = out_dir / f"{name}_distances.png"
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    paths.append(path)
+    return paths
