@@ -106,7 +106,7 @@ def antenna_geometry(radios: RadioBatch, params: AntennaParams) -> AntennaGeomet
 
 
 def directional_gain_db(cos_off_boresight: np.ndarray, params: AntennaParams) -> np.ndarray:
-    """Gain of one arm antenna, dBi, peak 0 dB (G <= 1 as in Section 3.2.1).
+    """Gain of one arm antenna, dBi, peak ``params.peak_gain_dbi`` (0 dB: G <= 1, Section 3.2.1).
 
     A circularly symmetric parabolic-in-dB main lobe with a floor (the 3GPP
     TR 38.901 element shape): ``-min(12 (theta / theta_3dB)^2, A_m)``, where theta is the
@@ -124,4 +124,6 @@ def directional_gain_db(cos_off_boresight: np.ndarray, params: AntennaParams) ->
     theta *= theta
     np.minimum(theta, params.max_attenuation_db, out=theta)
     theta *= -1.0
+    if params.normalisation != "peak":
+        theta += params.peak_gain_dbi
     return theta

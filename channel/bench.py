@@ -68,7 +68,7 @@ def naive_rf(positions: np.ndarray, yaw: np.ndarray, kinds: tuple[str, ...], rf:
         b = geometry.boresights[i, k]
         c = sum(b[x] * toward[x] for x in range(3))
         theta = math.acos(max(-1.0, min(1.0, c)))
-        return -min(12.0 * (theta / theta_3db) ** 2, antenna.max_attenuation_db)
+        return antenna.peak_gain_dbi - min(12.0 * (theta / theta_3db) ** 2, antenna.max_attenuation_db)
 
     rss = np.full((n, n, 4), -np.inf)
     for i in range(n):

@@ -96,7 +96,9 @@ def rf_step(poses: Poses, config: ServiceConfig, rng: np.random.Generator,
     full = act.size == n
     radios = RadioBatch(poses.positions[act], poses.rotations[act],
                         tuple(poses.kinds[i] for i in act))
-    meas: RfMeasurement = measure_rf(radios, config.rf, config.antenna, rng, previous_chi, rho)
+    vicinity = None if config.vicinity_m is None else config.vicinity_m[act]
+    meas: RfMeasurement = measure_rf(radios, config.rf, config.antenna, rng, previous_chi, rho,
+                                     vicinity)
     if full:
         return RfStep(meas.rss_per_antenna, meas.pair_rss, meas.best_antenna,
                       meas.aggregate_per_antenna, meas.aggregate, meas.graph), meas.shadowing_db
@@ -111,7 +113,11 @@ def rf_step(poses: Poses, config: ServiceConfig, rng: np.random.Generator,
     agg_k[act] = meas.aggregate_per_antenna
     agg = np.full(n, -np.inf)
     agg[act] = meas.aggregate
-    graph = connectivity(pair, config.rf.rss_threshold_db)
+    allowed = None
+    if meas.link_allowed is not None:
+        allowed = np.zeros((n, n), bool)
+        allowed[grid] = meas.link_allowed
+    graph = connectivity(pair, config.rf.rss_threshold_db, allowed)
     return RfStep(per_antenna, pair, best, agg_k, agg, graph), meas.shadowing_db
 
 

@@ -34,6 +34,8 @@ class RfMeasurement:
         M = 4 N_directional + N_omni (:class:`channel.rf_kernel.AntennaIndex`); the state
         for correlated shadowing. Expand with ``chi[np.ix_(index.slot, index.slot)]``.
     graph : connectivity graph, (3.22)-(3.24).
+    link_allowed : pairs mutually in each other's vicinity (3.15), bool, (N, N), when the
+        vicinity gates the edges (``rf.vicinity_gates_links``), else None.
     """
 
     rss_per_antenna: np.ndarray
@@ -43,11 +45,13 @@ class RfMeasurement:
     aggregate: np.ndarray
     shadowing_db: np.ndarray
     graph: Connectivity
+    link_allowed: np.ndarray | None = None
 
 
 def measure_rf(radios: RadioBatch, rf: RfParams, antenna: AntennaParams,
                rng: np.random.Generator, previous_shadowing_db: np.ndarray | None = None,
-               rho: float | np.ndarray = 0.0) -> RfMeasurement:
+               rho: float | np.ndarray = 0.0,
+               vicinity_m: float | np.ndarray | None = None) -> RfMeasurement:
     """Full RF measurement update for one step.
 
     Parameters
@@ -58,6 +62,9 @@ def measure_rf(radios: RadioBatch, rf: RfParams, antenna: AntennaParams,
     previous_shadowing_db : last step's chi for correlated shadowing, or None.
     rho : correlation with the previous chi, scalar or per node pair, (N, N) or
         (N, 1, N, 1) (see :mod:`channel.shadowing`); ignored without ``previous_shadowing_db``.
+    vicinity_m : delta_{n_i} of (3.15) per node, m, shape (N,), or a scalar; ``None``:
+        ``rf.vicinity_m`` for every node. It bounds the aggregate (3.19) and, with
+        ``rf.vicinity_gates_links``, the edges of (3.22) (both ends in each other's vicinity).
     """
     directional = radios.directional
     index = AntennaIndex.of(directional)
@@ -75,9 +82,12 @@ def measure_rf(radios: RadioBatch, rf: RfParams, antenna: AntennaParams,
     geometry = antenna_geometry(radios, antenna)
     per_antenna = rss_per_antenna(distinct_pair_rss(geometry, index, rf, antenna, chi), index)
     best, best_k = diversity(per_antenna)
-    agg_k = aggregate_rss(per_antenna, neighbours(radios.positions, rf.vicinity_m))
+    vicinity = neighbours(radios.positions, rf.vicinity_m if vicinity_m is None else vicinity_m,
+                          rf.vicinity_horizontal)
+    agg_k = aggregate_rss(per_antenna, vicinity)
     agg, _ = diversity(agg_k)
     if chi is None:
         chi = np.zeros((m, m), np.float32)
+    allowed = (vicinity & vicinity.T) if rf.vicinity_gates_links else None
     return RfMeasurement(per_antenna, best, best_k, agg_k, agg, chi,
-                         connectivity(best, rf.rss_threshold_db))
+                         connectivity(best, rf.rss_threshold_db, allowed), allowed)

@@ -37,15 +37,20 @@ class Connectivity:
     n_components: int
 
 
-def connectivity_matrix(pair_rss_db: np.ndarray, threshold_db: float | np.ndarray) -> np.ndarray:
+def connectivity_matrix(pair_rss_db: np.ndarray, threshold_db: float | np.ndarray,
+                        allowed: np.ndarray | None = None) -> np.ndarray:
     """C_ij = 1 iff i != j and RSS_{n_i,n_j} >= v_ij in both directions, (3.22).
 
     Parameters
     ----------
     pair_rss_db : RSS of Rx i from Tx j, dB, shape (N, N).
     threshold_db : v, dB, scalar or shape (N, N).
+    allowed : pairs that may link at all, bool, (N, N), symmetric (e.g. both ends in each
+        other's vicinity (3.15)); None: every pair.
     """
     ok = pair_rss_db >= threshold_db
+    if allowed is not None:
+        ok &= allowed
     c = (ok & ok.T).astype(np.int8)
     np.fill_diagonal(c, 0)
     return c
@@ -85,9 +90,10 @@ def relative_connectivity_index(rank: int, n_nodes: int) -> float:
     return float(rank) / (n_nodes - 1) if n_nodes > 1 else 1.0
 
 
-def connectivity(pair_rss_db: np.ndarray, threshold_db: float | np.ndarray) -> Connectivity:
+def connectivity(pair_rss_db: np.ndarray, threshold_db: float | np.ndarray,
+                 allowed: np.ndarray | None = None) -> Connectivity:
     """Build C, L, rank(L), c and the components from per-pair RSS, (3.22)-(3.24)."""
-    c = connectivity_matrix(pair_rss_db, threshold_db)
+    c = connectivity_matrix(pair_rss_db, threshold_db, allowed)
     n = c.shape[0]
     count, labels = components(c)
     rank = n - count

@@ -9,6 +9,7 @@ a preset or an override of the wrong type or out of range is refused by key.
 
 from __future__ import annotations
 
+import functools
 import math
 import tomllib
 from collections.abc import Mapping
@@ -17,12 +18,15 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, TypeVar
 
+import numpy as np
+
 from bridge.params import nearest, param, parse_params
 
 SPEED_OF_LIGHT_M_PER_S = 299_792_458.0
 ELECTRON_CHARGE_C = 1.602176634e-19
 
 T = TypeVar("T")
+ANTENNA_NORMALISATIONS = ("peak", "lossless")
 
 
 @dataclass(frozen=True)
@@ -38,6 +42,10 @@ class RfParams:
     shadowing_sigma_db : standard deviation of chi in (3.18), dB.
     rss_threshold_db : link threshold v of (3.22), dBW.
     vicinity_m : vicinity range delta of (3.15), m (``inf`` for everyone).
+    vicinity_horizontal : measure the vicinity distance of (3.15) in the x-y plane (the
+        circles of Figs. 3.5-3.7) instead of in 3-D.
+    vicinity_gates_links : an edge of (3.22) also needs each end in the other's vicinity
+        (3.15), not only RSS >= v (the disconnections of Sec. 3.2.5 / Fig. 3.7).
     omni_gain_db : gain of an omnidirectional antenna, dBi (0 means G = 1).
     """
 
@@ -48,6 +56,9 @@ class RfParams:
     shadowing_sigma_db: float = param(unit="dB", ge=0, symbol="sigma of chi (3.18)")
     rss_threshold_db: float = param(unit="dBW", symbol="v (3.22)")
     vicinity_m: float = param(math.inf, unit="m", gt=0, symbol="delta (3.15)")
+    vicinity_horizontal: bool = param(False, doc="vicinity distance in the x-y plane, not 3-D")
+    vicinity_gates_links: bool = param(False, symbol="(3.15) in (3.22)",
+                                       doc="an edge also needs both ends in each other's vicinity")
     omni_gain_db: float = param(0.0, unit="dBi", symbol="G, Section 3.2.1")
 
     @property
@@ -66,12 +77,39 @@ class AntennaParams:
     arm_azimuths_deg : azimuth of each arm in the body x-y plane, deg, length 4.
     main_lobe_deg : half-power beamwidth of the main lobe, deg.
     max_attenuation_db : floor of the pattern (side and back lobes), dB below peak.
+    normalisation : ``"peak"``: peak gain 0 dBi (G <= 1, Section 3.2.1; the antenna then
+        radiates only the pattern's mean gain, -12.1 dB of its input for Fig. 3.4);
+        ``"lossless"``: the pattern scaled so it radiates all its input power (peak gain =
+        directivity, :attr:`peak_gain_dbi`).
     """
 
     arm_length_m: float = param(unit="m", ge=0, symbol="arm, Fig. 3.4 / Table 4.4")
     arm_azimuths_deg: tuple[float, float, float, float] = param(unit="deg", symbol="Fig. 3.4(a)")
     main_lobe_deg: float = param(unit="deg", gt=0, le=180, symbol="main lobe, Fig. 3.4(b)")
     max_attenuation_db: float = param(unit="dB", ge=0, doc="side/back-lobe floor below peak")
+    normalisation: str = param("peak", choices=ANTENNA_NORMALISATIONS,
+                               doc="peak: peak gain 0 dBi (G <= 1); lossless: peak = directivity")
+
+    @property
+    def peak_gain_dbi(self) -> float:
+        """Gain at boresight, dBi: 0 (``"peak"``) or the pattern's directivity (``"lossless"``)."""
+        if self.normalisation == "peak":
+            return 0.0
+        return pattern_directivity_db(self.main_lobe_deg, self.max_attenuation_db)
+
+
+@functools.cache
+def pattern_directivity_db(main_lobe_deg: float, max_attenuation_db: float) -> float:
+    """Directivity of the arm-antenna pattern, dBi: -10 log10 of its mean gain over the sphere.
+
+    The pattern ``-min(12 (theta / theta_3dB)^2, A_m)`` (peak 0 dB, circularly symmetric
+    about boresight) integrated over theta with the sin(theta) weight; 12.15 dBi for the
+    45 deg lobe and 20 dB floor of Fig. 3.4 (Kraus's 41253 / theta^2 gives 13.1 dBi).
+    """
+    theta = np.linspace(0.0, np.pi, 20001)
+    attenuation = np.minimum(12.0 * (theta / np.deg2rad(main_lobe_deg)) ** 2, max_attenuation_db)
+    mean_gain = np.trapezoid(10.0 ** (-attenuation / 10.0) * np.sin(theta), theta) / 2.0
+    return float(-10.0 * np.log10(mean_gain))
 
 
 @dataclass(frozen=True)

@@ -154,18 +154,21 @@ def pair_rss(rss_per_antenna: np.ndarray) -> np.ndarray:
     return rss_per_antenna.max(axis=-1)
 
 
-def neighbours(positions: np.ndarray, vicinity_m: float | np.ndarray) -> np.ndarray:
+def neighbours(positions: np.ndarray, vicinity_m: float | np.ndarray,
+               horizontal: bool = False) -> np.ndarray:
     """Vicinity sets (3.15) as a mask, bool, shape (N, N), no self-loops.
 
     Parameters
     ----------
     positions : m, world ENU, shape (N, 3).
     vicinity_m : delta_{n_i}, m, scalar or shape (N,) (row i uses delta of node i).
+    horizontal : distance in the x-y plane (the vicinity circles of Figs. 3.5-3.7).
     """
     n = positions.shape[0]
-    if np.ndim(vicinity_m) == 0 and float(vicinity_m) == np.inf:
-        return ~np.eye(n, dtype=bool)  # Table 3.1: every finite distance is in the vicinity
-    diff = positions[None, :, :] - positions[:, None, :]
+    if np.all(np.asarray(vicinity_m, dtype=float) == np.inf):
+        return ~np.eye(n, dtype=bool)  # unbounded: every finite distance is in the vicinity
+    axes = 2 if horizontal else 3
+    diff = positions[None, :, :axes] - positions[:, None, :axes]
     dist = np.sqrt(np.einsum("ijc,ijc->ij", diff, diff))
     mask = dist <= np.asarray(vicinity_m, dtype=float).reshape(-1, 1)
     np.fill_diagonal(mask, False)

@@ -75,6 +75,8 @@ def _gain_db(cos: np.ndarray, params: AntennaParams) -> np.ndarray:
     cos *= cos
     np.minimum(cos, params.max_attenuation_db, out=cos)
     cos *= -1.0
+    if params.normalisation != "peak":
+        cos += params.peak_gain_dbi
     return cos
 
 

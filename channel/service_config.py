@@ -11,6 +11,7 @@ Scenario entry (every key but ``nodes`` optional)::
     rf_overrides = { shadowing_sigma_db = 0.0 }
     antenna = "antenna_fig_3_4"      # Fig. 3.4
     omni = []                        # quadrotors given one omni antenna instead of four
+    vicinity = { relay = inf }       # delta_{n_i} (3.15) per node, m (default: the preset's)
     shadowing = "iid"                # iid | temporal | spatial | frozen, (3.18)
     shadowing_tau_s = 1.0            # temporal correlation time, s
     shadowing_decorrelation_m = 1.0  # spatial decorrelation distance, m
@@ -37,6 +38,8 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 from bridge.params import ParamError, nearest, param
 from channel.params import AntennaParams, OpticalParams, RfParams, load
@@ -107,6 +110,8 @@ class Params:
     antenna_overrides: dict = param(default_factory=dict, keys=_field_names(AntennaParams),
                                     doc="values replacing the preset's (AntennaParams fields)")
     omni: tuple[str, ...] = param((), doc="quadrotor nodes given one omni antenna instead of four")
+    vicinity: dict = param(default_factory=dict, unit="m", symbol="delta_{n_i} (3.15)",
+                           doc="vicinity range per node, replacing the RF preset's vicinity_m")
     shadowing: str = param("iid", choices=SHADOWING_MODES, symbol="chi (3.18)",
                            doc="step-to-step correlation of the shadowing")
     shadowing_tau_s: float = param(1.0, unit="s", ge=0, symbol="tau",
@@ -128,6 +133,10 @@ class Params:
                 raise ParamError(f"nodes[{i}]", f"{name!r} is listed twice")
         names = [(f"omni[{i}]", n) for i, n in enumerate(self.omni)]
         names += [(f"optical.nodes.{n}", n) for n in (self.optical.nodes if self.optical else ())]
+        names += [(f"vicinity.{n}", n) for n in self.vicinity]
+        for node, value in self.vicinity.items():
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+                raise ParamError(f"vicinity.{node}", f"must be a number > 0 (m), got {value!r}")
         for key, name in names:
             if name not in self.nodes:
                 raise ParamError(key, f"{name!r} is not one of nodes{nearest(name, self.nodes)}")
@@ -176,6 +185,8 @@ class ServiceConfig:
     ttl_steps: int = 500
     optical: OpticalConfig | None = None
     index: dict[str, int] = field(default_factory=dict)
+    vicinity_m: np.ndarray | None = None
+    """delta_{n_i} of (3.15) per node, m, shape (N,); None: the preset's for every node."""
 
     @classmethod
     def from_params(cls, params: Params) -> ServiceConfig:
@@ -189,9 +200,10 @@ class ServiceConfig:
             max_pointing_error_deg=oc.max_pointing_error_deg,
             mtu_bytes=oc.mtu_bytes,
         )
+        rf = load(RfParams, params.rf, params.rf_overrides)
         return cls(
             nodes=params.nodes,
-            rf=load(RfParams, params.rf, params.rf_overrides),
+            rf=rf,
             antenna=load(AntennaParams, params.antenna, params.antenna_overrides),
             omni=frozenset(params.omni),
             shadowing=params.shadowing,
@@ -203,4 +215,6 @@ class ServiceConfig:
             ttl_steps=params.ttl_steps,
             optical=optical,
             index={n: i for i, n in enumerate(params.nodes)},
+            vicinity_m=None if not params.vicinity else np.array(
+                [float(params.vicinity.get(n, rf.vicinity_m)) for n in params.nodes]),
         )

@@ -58,8 +58,10 @@ def test_boresight_antenna_gets_peak_gain_and_opposite_the_floor():
     rss = rss_matrix(antenna_geometry(radios, ANT), RF31, ANT)
     r = rss[0, 1]  # quad receiving from the omni on its +x axis
     d = 10.0 - ANT.arm_length_m
-    assert r[0] == pytest.approx(float(rss_db(d, RF31)), abs=1e-4)  # 0 dB peak gain
-    assert r[2] == pytest.approx(float(rss_db(10.0 + ANT.arm_length_m, RF31)) - ANT.max_attenuation_db, abs=1e-4)
+    peak = ANT.peak_gain_dbi  # lossless pattern: peak gain = directivity
+    assert r[0] == pytest.approx(float(rss_db(d, RF31)) + peak, abs=1e-4)
+    assert r[2] == pytest.approx(float(rss_db(10.0 + ANT.arm_length_m, RF31)) + peak
+                                 - ANT.max_attenuation_db, abs=1e-4)
     # 45 deg half-power main lobe: 3 dB down at 22.5 deg off boresight (minus geometry)
     assert np.argmax(r) == 0
 
@@ -67,7 +69,8 @@ def test_boresight_antenna_gets_peak_gain_and_opposite_the_floor():
 def test_half_power_at_half_the_main_lobe():
     from channel.antenna import directional_gain_db
     g = directional_gain_db(np.cos(np.deg2rad([0.0, 22.5, 90.0, 180.0])), ANT)
-    np.testing.assert_allclose(g, [0.0, -3.0, -ANT.max_attenuation_db, -ANT.max_attenuation_db], atol=1e-9)
+    np.testing.assert_allclose(g - ANT.peak_gain_dbi,
+                               [0.0, -3.0, -ANT.max_attenuation_db, -ANT.max_attenuation_db], atol=1e-9)
 
 
 def test_yaw_rotates_the_best_antenna():

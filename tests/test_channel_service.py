@@ -19,7 +19,7 @@ from channel.rf import rss_db
 from vehicles.frames import quat_from_euler
 
 DT = 10_000
-NOISE_FREE = {"shadowing_sigma_db": 0.0}
+NOISE_FREE = {"shadowing_sigma_db": 0.0, "vicinity_m": math.inf}  # aggregate over every node
 
 
 def state(name, kind, position, yaw=0.0, t_us=0):
