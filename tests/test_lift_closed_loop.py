@@ -12,9 +12,18 @@ from mission.lift.params import load_params
 P = load_params()
 
 
+class IdealSetup(HarnessSetup):
+    """The harness rig on the ``ideal`` profile: the bundled ``lift`` flies ``lab`` now, whose
+    thrust-map gain error biases the estimate by the same few percent (the estimator reads the
+    commanded thrust), which is not what these closed-form bounds test."""
+
+    def overrides(self, experiment: str) -> list[str]:
+        return super().overrides(experiment) + ['quad1.realism="ideal"']
+
+
 @pytest.fixture(scope="module")
 def exp1():
-    rows, client = run_closed_loop("exp1", HarnessSetup(duration_s=19.0))
+    rows, client = run_closed_loop("exp1", IdealSetup(duration_s=19.0))
     e = P.experiments["exp1"]
     return summarize(lift_series(rows), e.r_l0, e.height), client
 
