@@ -10,6 +10,10 @@ their roll and pitch are those of R_des (2.36), their yaw rate the commanded bod
 
 from __future__ import annotations
 
+import numpy as np
+from numpy.typing import NDArray
+
+from bridge.schemas.mocap import MocapSample
 from mission.lift.cascade import AttitudeCommand
 from mission.lift.client import LiftClient, LogRow, Phase
 from mission.lift.geometric_flight import GeometricMemory, geometric_memory, geometric_step, zxy_angles
@@ -20,7 +24,7 @@ class GeometricLiftClient(LiftClient):
 
     geometric: GeometricMemory | None = None
 
-    def _fly(self, t_us, state, force) -> LogRow:
+    def _fly(self, t_us: int, state: MocapSample, force: NDArray[np.float64] | None) -> LogRow:
         if self.phase == Phase.TAKEOFF and t_us < self.t_lift0_us:
             return super()._fly(t_us, state, force)
         obs = self._observation(t_us, state, force)
