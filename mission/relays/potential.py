@@ -45,6 +45,9 @@ class SensorGains:
         Influence distance of the obstacles in (3.10), m.
     footprint_radius_m : float
         Radius of the circle around the sensor platform g_i, m: rho_o is measured from it.
+    fixed_eta : tuple of float or None
+        (eta_t, eta_c, eta_rep) of (3.25) (Sec. 3.2.4): fixed weights and no cohesion term
+        (U_c only repels within d_ocol); None: Algorithm 3.1 and (3.7)-(3.8).
     """
 
     beta: tuple[float, float, float] = (0.295, 0.125, 0.105)
@@ -52,9 +55,10 @@ class SensorGains:
     k1: float = 0.75
     delta_r: float = 1.0
     d_osens: float = 0.4
-    d_ocol: float = 0.3
+    d_ocol: float = 0.4
     d_obj: float = 0.3
     footprint_radius_m: float = 0.0716
+    fixed_eta: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
         b1, b2, b3 = self.beta
@@ -146,13 +150,13 @@ def sensor_terms(q: ArrayLike, others: Sequence[ArrayLike], target: TargetRegion
         near.append((o, rho_o))
     rho_min = min((r for _, r in near), default=math.inf)
     e_o = abs(rho_min - g.d_obj) if rho_min <= g.d_obj else 0.0
-    eta_t, eta_c, eta_o = scaling_factors(e_t, e_c, e_o, g.beta)
+    eta_t, eta_c, eta_o = scaling_factors(e_t, e_c, e_o, g.beta) if g.fixed_eta is None else g.fixed_eta
     # gradient of (3.6), (3.7)-(3.8), (3.9)-(3.10)
     grad = np.zeros(2)
     if target is not None and rho_t >= g.d_osens:
         grad += eta_t * (q - target.centre)
     for delta, rho in pairs:
-        if rho > half:
+        if rho > half and g.fixed_eta is None:  # (3.25) has no cohesion term
             grad += eta_c * delta
         elif rho <= g.d_ocol:
             unit = delta / rho if rho > 0.0 else np.array([1.0, 0.0])

@@ -54,6 +54,13 @@ class Params:
                                       doc="circle around the 0.13 x 0.06 m platform; rho_o is measured from it")
     max_accel: float = param(1.0, unit="m/s^2", gt=0, doc="|a_i| bound (the rover's GND_MAX_ACC)")
     max_turn_rate: float = param(3.0, unit="rad/s", gt=0, doc="|omega_i| bound (the rover's physics)")
+    target: str | None = param(None, doc="the one target region assigned to this sensor (Sec. 3.2.4); "
+                                         "none: the team visits the world's targets in order")
+    start_at_s: float | None = param(None, unit="s", ge=0,
+                                     doc="start at this bus time instead of when the relay is at its height")
+    eta: tuple[float, float, float] | None = param(None, symbol="eta_t, eta_c, eta_rep (3.25)",
+                                                   doc="fixed weights of (3.25) (Sec. 3.2.4, Table 3.1: "
+                                                       "0.6, 0.4, 0.4), no cohesion term; none: Algorithm 3.1")
     report_to: str | None = param("base", doc="radio node the sensor data goes to (none: no reports)")
     report_bytes: int = param(100, unit="B", ge=1, doc="size of one sensor report")
     report_every_s: float = param(0.1, unit="s", gt=0, doc="period of the reports")
@@ -68,6 +75,8 @@ class Params:
             load_world(self.world)
         except (OSError, KeyError, ValueError) as exc:
             raise ParamError("world", str(exc)) from None
+        if self.target is not None and self.target not in {t.name for t in load_world(self.world).targets}:
+            raise ParamError("target", f"no target {self.target!r} in world {self.world!r}")
 
 
 class SensorController:
@@ -78,7 +87,8 @@ class SensorController:
         self.context = context
         self.world = load_world(p.world)
         self.gains = SensorGains(p.beta, p.k0, p.k1, p.delta_r, p.d_osens, p.d_ocol, p.d_obj,
-                                 p.footprint_radius_m)
+                                 p.footprint_radius_m, p.eta)
+        self.assigned = None if p.target is None else {t.name: t for t in self.world.targets}[p.target]
         self.team = tuple(dict.fromkeys((p.sensor, *p.team)))
         self.others = tuple(n for n in self.team if n != p.sensor)
         self.bodies = BodyTracker((*self.team, p.relay))
@@ -97,13 +107,14 @@ class SensorController:
         p = self.p
         self.bodies.update(inbox)
         accel = turn = 0.0
-        if self.start_us is None and relay_at_height(self.bodies.get(p.relay), p.relay_height_m,
-                                                     p.start_tolerance_m):
+        if self.start_us is None and (info.t_us >= round(p.start_at_s * 1e6) if p.start_at_s is not None
+                                      else relay_at_height(self.bodies.get(p.relay), p.relay_height_m,
+                                                           p.start_tolerance_m)):
             self.start_us = info.t_us
         me = self.bodies.get(p.sensor)
         if self.start_us is not None and me is not None and self.bodies.ready():
             positions = [self.bodies.position(n) for n in self.team]
-            target = self.schedule.update(info.t_us, positions)
+            target = self.schedule.update(info.t_us, positions) if self.assigned is None else self.assigned
             terms = sensor_terms(me.position, [self.bodies.position(n) for n in self.others], target,
                                  self.world.obstacles, self.gains)
             if terms.eta != self._last_eta:

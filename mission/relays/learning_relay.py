@@ -1,0 +1,189 @@
+"""One aerial relay of Sec. 3.2 as its own mission process: springs (3.26) + Algorithm 3.2.
+
+Observes its own and its spring neighbours' poses on ``mocap/<name>``, the sensors' poses
+(which sensors are in its vicinity, (3.15)), and its radio's RSS table ``net/rss/<relay>``
+(the per-antenna RSS of every sensor, from which (3.27)-(3.28) give the state and (3.29)
+the reward). Flies through MAVLink (:class:`mission.relays.vehicle_control.RelayFlight`:
+takeoff to its height, then the horizontal acceleration of (3.26) by dynamic inversion).
+
+Schedule (bus time): takeoff; from ``deploy_at_s`` the initial deployment (Sec. 3.2.5:
+(3.26) with q_ref fixed at ``deploy_reference``, or k4 = 0 without one) for ``deploy_s``;
+then Algorithm 3.2 every ``learn_period_s`` on a grid shared by every relay, each call
+choosing q_ref = q_rj + Delta_l e_u and sending Q-bar_j to each relay in ``learn_with``
+as a payload through the channel (``net/tx/<relay>``); tables arrive on ``net/rx/<relay>``.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from bridge.inbox import Inbox
+from bridge.params import ParamError, param
+from bridge.participant import ParticipantContext, StepInfo
+from bridge.schemas.keys import rx_key, tx_key
+from bridge.schemas.net import Medium, PayloadRx, PayloadTx
+from bridge.timeseries import TimeSeriesWriter
+from mission.relays.antenna_state import antenna_state, reward, sensor_aggregate
+from mission.relays.exchange import ExchangeLedger, encode_table
+from mission.relays.obstacles import load_world
+from mission.relays.observe import BodyTracker, RssTracker
+from mission.relays.qlearning import ACTIONS, RelayLearner, reference_position
+from mission.relays.springs import SpringGains, spring_acceleration
+from mission.relays.vehicle_control import RelayFlight, RelayFlightConfig
+from vehicles.params import load_quadrotor_params
+
+
+@dataclass(frozen=True)
+class Params:
+    """Scenario parameters of one learning relay (Table 3.1 defaults)."""
+
+    relay: str = param(ref="body", doc="the quadrotor relay (its mocap/<relay> stream and radio)")
+    system_id: int = param(ref="system_id", doc="its MAVLink system id")
+    springs: tuple[str, ...] = param(doc="D_rj of (3.26): the relays (bodies) and the base it keeps mu_r from")
+    sensors: tuple[str, ...] = param(ref="body", doc="the ground sensors (S)")
+    learn_with: tuple[str, ...] = param((), ref="body", doc="B_rj of (3.31): relays it exchanges Q-bar with")
+    deploy_reference: tuple[float, float] | None = param(None, unit="m",
+                                                         doc="fixed q_ref of the deployment (none: k4 = 0)")
+    base: str = param("base", doc="name of the base station in springs (its position is the world's)")
+    world: str = param("fig_3_3", doc="world of the run (mission/relays/worlds/<name>.toml or a path): the base")
+    w: float = param(0.5, ge=0, le=1, symbol="w (3.31)", doc="trust weight: 1 independent, 0.5 cooperative")
+    eta: float = param(0.2, gt=0, le=1, symbol="eta (3.30)", doc="learning rate, Table 3.1")
+    gamma: float = param(0.25, gt=0, le=1, symbol="gamma (3.30)", doc="discount factor, Table 3.1")
+    delta_l: float = param(0.75, unit="m", gt=0, symbol="Delta L", doc="reference step of an action, Table 3.1")
+    k2: float = param(5.75, unit="1/s^2", ge=0, symbol="k_2 (3.26)", doc="spring constant, Table 3.1")
+    k3: float = param(3.75, unit="1/s", ge=0, symbol="k_3 (3.26)", doc="damping, Table 3.1")
+    k4: float = param(2.5, unit="1/s^2", ge=0, symbol="k_4 (3.26)", doc="pull to q_ref, Table 3.1")
+    mu_r: float = param(1.5, unit="m", gt=0, symbol="mu_r (3.26)", doc="spring rest length, Table 3.1")
+    vicinity_m: float = param(1.0, unit="m", gt=0, symbol="delta (3.15)",
+                              doc="sensors within this (x-y) are in N_rj for (3.27), Sec. 3.2.5")
+    threshold_db: float = param(-70.0, unit="dBW", symbol="v (3.29)", doc="reward threshold, Table 3.1")
+    reduce: str = param("mean", choices=("mean", "sum"), doc="neighbours' term of (3.31) (docs/relays.md)")
+    height_m: float = param(1.0, unit="m", gt=0, doc="flight height above the obstacles (chosen)")
+    takeoff_s: float = param(3.0, unit="s", gt=0, doc="minimum-jerk climb to the height")
+    deploy_at_s: float = param(4.0, unit="s", ge=0, doc="bus time the deployment starts (every relay is up)")
+    deploy_s: float = param(4.0, unit="s", gt=0, doc="length of the deployment, Sec. 3.2.5 (~4 s)")
+    learn_period_s: float = param(0.25, unit="s", gt=0, doc="Algorithm 3.2 is called this often, Sec. 3.2.5")
+    settle_s: float = param(0.2, unit="s", gt=0, doc="a table not arrived this long after it was sent is lost")
+    max_total_thrust_n: float | None = param(None, unit="N", gt=0, symbol="4 f_max",
+                                             doc="thrust of normalized command 1 (default: the vehicle's)")
+
+    def __post_init__(self) -> None:
+        if self.relay in self.springs or self.relay in self.learn_with:
+            raise ParamError("springs", f"{self.relay!r} cannot be its own neighbour")
+        if self.settle_s >= self.learn_period_s:
+            raise ParamError("settle_s", "must be shorter than learn_period_s")
+
+
+class LearningRelay:
+    """The relay's mission process (see the module docstring)."""
+
+    def __init__(self, context: ParticipantContext) -> None:
+        p = self.p = context.params
+        self.context = context
+        step = context.step_us
+        self.gains = SpringGains(p.k2, p.k3, p.k4, p.mu_r)
+        thrust = p.max_total_thrust_n or load_quadrotor_params().max_total_thrust_n
+        self.flight = RelayFlight(p.system_id, RelayFlightConfig(p.height_m, thrust, takeoff_s=p.takeoff_s,
+                                                                 step_s=step * 1e-6))
+        self.base_position = np.array([*load_world(p.world).base, 0.0])  # fixed: no mocap stream
+        self.bodies = BodyTracker(dict.fromkeys((p.relay, *(n for n in p.springs if n != p.base), *p.sensors)))
+        self.rss = RssTracker(p.relay)
+        self.tx, self.rx = tx_key(p.relay), rx_key(p.relay)
+        self.publishes = (self.flight.in_key, self.tx)
+        self.subscribes = {**self.bodies.subscribes, **self.rss.subscribes, self.flight.out_key: None,
+                           self.rx: PayloadRx.decode}
+        self.deploy_us = round(p.deploy_at_s * 1e6)
+        self.learn_us = self.deploy_us + round(p.deploy_s * 1e6)
+        self.period_us = round(p.learn_period_s * 1e6)
+        if self.period_us % step or self.learn_us % step:
+            raise ParamError("learn_period_s", f"must be a multiple of the bus step ({step} us)")
+        self.learner = RelayLearner(p.eta, p.gamma, p.w, context.rng("learning"), p.reduce)
+        self.ledger = ExchangeLedger(tuple(sorted(p.learn_with)), max(1, round(p.settle_s * 1e6 / step)))
+        self.q_ref: np.ndarray | None = None if p.deploy_reference is None else np.array(p.deploy_reference)
+        self.rewards: list[float] = []
+        self.states = np.zeros(4, int)
+        self.actions = np.zeros(len(ACTIONS), int)
+        self.message_id = 0
+        self.series = TimeSeriesWriter(Path(context.out_dir) / f"{context.name}.csv",
+                                       ["t_s", "t", "state", "rss_dbw", "reward", "action",  # 1-based
+                                        "q_ref_x_m", "q_ref_y_m", "tables_combined"])
+
+    def _acceleration(self, info: StepInfo) -> np.ndarray | None:
+        p, t = self.p, info.t_us
+        if not self.flight.flying or not self.bodies.ready() or t < self.deploy_us:
+            return None
+        me = self.bodies.get(p.relay)
+        neighbours = [self.base_position if n == p.base else self.bodies.position(n) for n in p.springs]
+        if t < self.learn_us:  # initial deployment, Sec. 3.2.5
+            return spring_acceleration(me.position, me.velocity, neighbours, self.q_ref, self.gains,
+                                       k4=None if self.q_ref is not None else 0.0)
+        if (t - self.learn_us) % self.period_us == 0:
+            self._learn(info, me.position)
+        return spring_acceleration(me.position, me.velocity, neighbours, self.q_ref, self.gains)
+
+    def _learn(self, info: StepInfo, position: np.ndarray) -> None:
+        """One call of Algorithm 3.2 and the exchange of Q-bar."""
+        p = self.p
+        report = self.rss.report
+        rss = np.full((len(p.sensors), 4), -np.inf)
+        if report is not None:
+            for i, s in enumerate(p.sensors):
+                if s in report.neighbours:
+                    rss[i] = report.rss_per_antenna[report.neighbours.index(s)]
+        near = [math.hypot(*(self.bodies.position(s)[:2] - position[:2])) <= p.vicinity_m for s in p.sensors]
+        rss_rj, x = antenna_state(sensor_aggregate(rss, near))
+        rho = reward(rss_rj, p.threshold_db)
+        tables = self.ledger.take()
+        u = self.learner.learn(x, rho, tables)
+        self.q_ref = reference_position(position, u, p.delta_l)
+        self.rewards.append(rho)
+        self.states[x] += 1
+        self.actions[u] += 1
+        for dst in self.ledger.neighbours:
+            payload = encode_table(self.learner.t - 1, self.learner.q_bar)
+            self.context.publish(self.tx, PayloadTx(self.message_id, dst, Medium.RF, payload,
+                                                    reliable=False).encode())
+            self.message_id += 1
+        self.ledger.record_sent(info.step, len(self.ledger.neighbours))
+        row = (info.t_us / 1e6, self.learner.t - 1, x + 1, rss_rj, rho, u + 1,
+               float(self.q_ref[0]), float(self.q_ref[1]), len(tables))
+        self.context.defer(functools.partial(self.series.write, row))
+
+    def step(self, info: StepInfo, inbox: Inbox) -> None:
+        self.bodies.update(inbox)
+        self.rss.update(inbox)
+        for rx in inbox.values(self.rx):
+            self.ledger.receive(rx.src, rx.payload)
+        u = self._acceleration(info)
+        frames = self.flight.step(info.t_us, inbox.payload(self.flight.out_key), self.bodies.get(self.p.relay), u)
+        if frames:
+            self.context.publish(self.flight.in_key, frames)
+
+    def finish(self, info: StepInfo, inbox: Inbox) -> dict:
+        learned = len(self.rewards)
+        return {
+            "relay": self.p.relay,
+            "w": self.p.w,
+            "phase": self.flight.phase.name.lower(),
+            "learning_steps": learned,
+            "reward_fraction": round(float(np.mean(self.rewards)) / 100.0, 4) if learned else None,
+            "states": {f"antenna_{k + 1}": int(n) for k, n in enumerate(self.states)},
+            "actions": {a: int(n) for a, n in zip(ACTIONS, self.actions)},
+            "q_exchange": {"sent": self.ledger.sent, "received": self.ledger.delivered,
+                           "expected": self.ledger.settled(info.step), "lost": self.ledger.lost(info.step),
+                           "rejected": self.ledger.rejected},
+            "q_max": round(float(self.learner.q.max()), 4),
+            "refused_commands": self.flight.refused,
+        }
+
+    def close(self) -> None:
+        self.series.close()
+
+
+def create(context: ParticipantContext) -> LearningRelay:
+    return LearningRelay(context)

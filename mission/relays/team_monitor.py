@@ -1,0 +1,105 @@
+"""Connectivity figures of a several-relays run (Sec. 3.2.5, Fig. 3.8).
+
+Observes the channel's ``net/graph`` (3.22)-(3.24) and the bodies' ``state/<name>`` and,
+from ``start_s`` (the end of the relays' deployment, when the sensors set off and the
+learning starts) to the end, records at every step the relative connectivity index c
+(3.24), how many sensors are in the base station's component, and the closest approach of
+any two relays. Writes ``<name>.csv`` (``t_s``, ``c``, ``sensors_connected``) every
+``every_s`` for the Fig. 3.8 plot (:mod:`mission.relays.fig_3_8`) and the summary entry.
+"""
+
+from __future__ import annotations
+
+import functools
+import itertools
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from bridge.inbox import Inbox
+from bridge.params import param
+from bridge.participant import ParticipantContext, StepInfo
+from bridge.schemas.keys import GRAPH_KEY
+from bridge.schemas.keys import state as state_key
+from bridge.schemas.net import GraphReport
+from bridge.schemas.state import BodyState
+from bridge.timeseries import TimeSeriesWriter
+
+
+@dataclass(frozen=True)
+class Params:
+    """Scenario parameters of the team monitor."""
+
+    sensors: tuple[str, ...] = param(ref="body", doc="the ground sensors")
+    relays: tuple[str, ...] = param(ref="body", doc="the aerial relays")
+    base: str = param("base", ref="body", doc="the base station's radio node")
+    start_s: float = param(8.0, unit="s", ge=0, doc="bus time the figures start (end of the deployment)")
+    every_s: float = param(0.1, unit="s", gt=0, doc="period of the CSV rows")
+
+
+def sensors_connected(graph: GraphReport, base: str, sensors: tuple[str, ...]) -> int:
+    """Number of sensors in the base station's connected component."""
+    index = {n: i for i, n in enumerate(graph.nodes)}
+    label = graph.labels[index[base]]
+    return int(sum(graph.labels[index[s]] == label for s in sensors))
+
+
+class TeamMonitor:
+    """The run's connectivity figures (see the module docstring)."""
+
+    def __init__(self, context: ParticipantContext) -> None:
+        p = self.p = context.params
+        self.context = context
+        self.keys = {r: state_key(r) for r in p.relays}
+        self.subscribes = {GRAPH_KEY: GraphReport.decode, **{k: BodyState.decode for k in self.keys.values()}}
+        self.publishes = ()
+        self.start_us = round(p.start_s * 1e6)
+        self.every = max(1, round(p.every_s * 1e6 / context.step_us))
+        self.c: list[float] = []
+        self.connected: list[int] = []
+        self.relay_gap = np.inf
+        self.relays: dict[str, BodyState] = {}
+        self.series = TimeSeriesWriter(Path(context.out_dir) / f"{context.name}.csv",
+                                       ["t_s", "c", "sensors_connected"])
+
+    def step(self, info: StepInfo, inbox: Inbox) -> None:
+        graph = inbox.latest(GRAPH_KEY)
+        for name, key in self.keys.items():
+            self.relays[name] = inbox.latest(key, self.relays.get(name))
+        if graph is None or graph.t_us < self.start_us:
+            return
+        n = sensors_connected(graph, self.p.base, self.p.sensors)
+        self.c.append(float(graph.index))
+        self.connected.append(n)
+        if len(self.relays) == len(self.keys):
+            for a, b in itertools.combinations(self.relays.values(), 2):
+                self.relay_gap = min(self.relay_gap, float(np.linalg.norm(a.position - b.position)))
+        if (len(self.c) - 1) % self.every == 0:
+            row = ((graph.t_us - self.start_us) / 1e6, float(graph.index), n)
+            self.context.defer(functools.partial(self.series.write, row))
+
+    def finish(self, info: StepInfo, inbox: Inbox) -> dict:
+        if not self.c:
+            return {"steps": 0}
+        c, n = np.array(self.c), np.array(self.connected)
+        total = len(self.p.sensors)
+        return {
+            "steps": len(c),
+            "duration_s": round(len(c) * self.context.step_us / 1e6, 3),
+            "c_mean": round(float(c.mean()), 5),
+            "c_std": round(float(c.std()), 5),
+            "c_min": round(float(c.min()), 5),
+            "connected_fraction": round(float(np.mean(c >= 1.0 - 1e-9)), 5),
+            "sensors_connected_mean": round(float(n.mean()), 5),
+            "sensors_connected_min": int(n.min()),
+            "fraction_3_or_4_connected": round(float(np.mean(n >= total - 1)), 5),
+            "min_relay_relay_distance_m": round(self.relay_gap, 4) if np.isfinite(self.relay_gap) else None,
+        }
+
+    def close(self) -> None:
+        self.series.close()
+
+
+def create(context: ParticipantContext) -> TeamMonitor:
+    return TeamMonitor(context)

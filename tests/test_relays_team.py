@@ -1,0 +1,49 @@
+"""The several-relays scenarios in process: learners, springs, exchange over the channel."""
+
+import json
+
+import pytest
+
+from bridge.local_bus import LocalBus
+from bridge.scenario import apply_overrides, load
+
+RELAYS = ("r1_learn", "r2_learn", "r3_learn")
+
+
+def run(tmp_path, name, *sets):
+    scenario = apply_overrides(load(name), ["duration_s=10.0", "monitor.plots=false", *sets])
+    LocalBus(scenario, tmp_path).run()
+    return json.loads((tmp_path / "summary.json").read_text())["participants"]
+
+
+@pytest.fixture(scope="module")
+def cooperative(tmp_path_factory):
+    return run(tmp_path_factory.mktemp("coop"), "relays-cooperative")
+
+
+def test_every_relay_learns_every_quarter_second(cooperative):
+    for name in RELAYS:
+        relay = cooperative[name]
+        assert relay["phase"] == "flying" and relay["refused_commands"] == []
+        assert relay["learning_steps"] == 8  # 8.0 s .. 9.75 s, every 0.25 s (Sec. 3.2.5)
+        ex = relay["q_exchange"]
+        assert ex["sent"] == 16  # one table to each of its two relay neighbours per step
+        assert ex["received"] + ex["lost"] <= ex["sent"] and ex["rejected"] == 0
+
+
+def test_relays_in_range_deliver_their_tables(cooperative):
+    # relays 1.2-1.5 m apart at 1 m height: their links are RSS-only and strong
+    assert sum(cooperative[n]["q_exchange"]["lost"] for n in RELAYS) == 0
+    team = cooperative["team"]
+    assert 0.0 < team["c_min"] <= team["c_mean"] <= 1.0 and team["steps"] == 199
+    assert team["min_relay_relay_distance_m"] > 0.5
+
+
+def test_a_cut_link_loses_the_update(tmp_path):
+    # relays' vicinity shrunk to 0.3 m: no relay-relay link, every table is lost
+    parts = run(tmp_path, "relays-independent", "channel.vicinity.relays-0=0.3",
+                "channel.vicinity.relays-1=0.3", "channel.vicinity.relays-2=0.3")
+    for name in RELAYS:
+        ex = parts[name]["q_exchange"]
+        assert ex["received"] == 0 and ex["lost"] == ex["expected"] > 0
+        assert parts[name]["w"] == 1.0
