@@ -64,13 +64,25 @@ class BodyView:
 
 
 class BodyTracker:
-    """Newest mocap pose and filtered velocity of each body followed (module docstring)."""
+    """Newest mocap pose and filtered velocity of each body followed (module docstring).
 
-    def __init__(self, names: Iterable[str], fir_taps: int = 6) -> None:
+    Parameters
+    ----------
+    names : iterable of str
+        Bodies to follow.
+    velocities : iterable of str, optional
+        The bodies whose velocity is needed (default: all); the others report zeros.
+    fir_taps : int
+        FIR length of the differentiator (6: fifth order, Sec. 2.6.2).
+    """
+
+    def __init__(self, names: Iterable[str], velocities: Iterable[str] | None = None, fir_taps: int = 6) -> None:
         self.names = tuple(names)
         self.keys = {name: mocap_key(name) for name in self.names}
-        self._motion = {name: MocapDifferentiator(fir_taps) for name in self.names}
+        wanted = self.names if velocities is None else tuple(velocities)
+        self._motion = {name: MocapDifferentiator(fir_taps) for name in self.names if name in wanted}
         self._views: dict[str, BodyView] = {}
+        self._zero = np.zeros(3)
 
     @property
     def subscribes(self) -> dict:
@@ -79,10 +91,11 @@ class BodyTracker:
     def update(self, inbox: Inbox) -> None:
         """Take this step's mocap samples (every one, in order, so the FIR sees each)."""
         for name, key in self.keys.items():
+            motion = self._motion.get(name)
             for sample in inbox.values(key):
-                velocity, _ = self._motion[name].update(sample.t_us, sample.position)
+                velocity = self._zero if motion is None else motion.update(sample.t_us, sample.position)[0].copy()
                 self._views[name] = BodyView(sample.t_us, np.asarray(sample.position, float),
-                                             velocity.copy(), np.asarray(sample.attitude_q, float))
+                                             velocity, np.asarray(sample.attitude_q, float))
 
     def ready(self) -> bool:
         """Whether every body has been seen at least once."""

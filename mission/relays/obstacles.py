@@ -74,23 +74,45 @@ class ConvexObstacle:
     def centre(self) -> NDArray[np.float64]:
         return self.vertices.mean(axis=0)
 
+    def __post_init__(self) -> None:
+        # the edges as Python floats: the controllers query a few points per step, where
+        # numpy's per-call overhead on 4-6 element arrays dominates
+        v = [(float(x), float(y)) for x, y in self.vertices]
+        edges = []
+        for (ax, ay), (bx, by) in zip(v, v[1:] + v[:1]):
+            ex, ey = bx - ax, by - ay
+            edges.append((ax, ay, ex, ey, ex * ex + ey * ey))
+        object.__setattr__(self, "_edges", tuple(edges))
+
     def closest_point(self, point: ArrayLike) -> tuple[NDArray[np.float64], float]:
         """The boundary point nearest ``point`` (x-y, m) and the signed distance, m.
 
         The signed distance is positive outside, negative inside (minus the depth to the
         nearest edge).
         """
-        p = np.asarray(point, dtype=float)[:2]
+        px, py = float(point[0]), float(point[1])
+        best, foot, inside = math.inf, (px, py), True
+        for ax, ay, ex, ey, ee in self._edges:
+            wx, wy = px - ax, py - ay
+            t = min(max((wx * ex + wy * ey) / ee, 0.0), 1.0)
+            fx, fy = ax + t * ex, ay + t * ey
+            d = math.hypot(px - fx, py - fy)
+            if d < best:
+                best, foot = d, (fx, fy)
+            if ex * wy - ey * wx < 0.0:
+                inside = False
+        return np.array(foot), (-best if inside else best)
+
+    def signed_distances(self, points: ArrayLike) -> NDArray[np.float64]:
+        """Signed distance of many points (m, shape (P, 2)) to the polygon, m, shape (P,)."""
+        p = np.asarray(points, dtype=float)[..., :2].reshape(-1, 2)
         a = self.vertices
-        b = np.roll(a, -1, axis=0)
-        ab = b - a
-        t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.einsum("ij,ij->i", ab, ab), 0.0, 1.0)
-        foot = a + t[:, None] * ab
-        d = np.hypot(*(p - foot).T)
-        k = int(np.argmin(d))
-        cross = ab[:, 0] * (p[1] - a[:, 1]) - ab[:, 1] * (p[0] - a[:, 0])
-        inside = bool(np.all(cross >= 0.0))
-        return foot[k], (-float(d[k]) if inside else float(d[k]))
+        ab = np.roll(a, -1, axis=0) - a                         # (K, 2)
+        w = p[:, None, :] - a[None, :, :]                       # (P, K, 2)
+        t = np.clip((w * ab).sum(-1) / (ab * ab).sum(-1), 0.0, 1.0)
+        d = np.linalg.norm(w - t[..., None] * ab, axis=-1).min(axis=1)
+        inside = (ab[None, :, 0] * w[..., 1] - ab[None, :, 1] * w[..., 0] >= 0.0).all(axis=1)
+        return np.where(inside, -d, d)
 
     def distance(self, point: ArrayLike) -> float:
         """rho_o of (3.10): distance from ``point`` (x-y, m) to the polygon, m (0 inside)."""

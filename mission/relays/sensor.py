@@ -48,7 +48,7 @@ class Params:
     k1: float = param(0.75, unit="1/s", gt=0, symbol="k_1 (3.11)", doc="heading gain, Sec. 3.1.3")
     delta_r: float = param(1.0, unit="m", gt=0, symbol="delta_r", doc="relay coverage radius, Sec. 3.1.3")
     d_osens: float = param(0.4, unit="m", gt=0, symbol="d_osens (3.6)", doc="sensing distance to a target's centre (chosen)")
-    d_ocol: float = param(0.3, unit="m", gt=0, symbol="d_ocol (3.8)", doc="inter-sensor clearance distance (chosen)")
+    d_ocol: float = param(0.4, unit="m", gt=0, symbol="d_ocol (3.8)", doc="inter-sensor clearance distance (chosen)")
     d_obj: float = param(0.3, unit="m", gt=0, symbol="d_obj (3.10)", doc="obstacle influence distance (chosen)")
     footprint_radius_m: float = param(0.0716, unit="m", ge=0,
                                       doc="circle around the 0.13 x 0.06 m platform; rho_o is measured from it")
@@ -91,7 +91,7 @@ class SensorController:
         self.assigned = None if p.target is None else {t.name: t for t in self.world.targets}[p.target]
         self.team = tuple(dict.fromkeys((p.sensor, *p.team)))
         self.others = tuple(n for n in self.team if n != p.sensor)
-        self.bodies = BodyTracker((*self.team, p.relay))
+        self.bodies = BodyTracker((*self.team, p.relay), velocities=(p.sensor,))
         self.rover = RoverDriver(p.system_id, p.max_accel, p.max_turn_rate)
         self.schedule = TargetSchedule(self.world.targets, p.d_osens)
         self.tx_key = tx_key(p.sensor)

@@ -36,6 +36,9 @@ class Params:
     delta_r: float = param(1.0, unit="m", gt=0, symbol="delta_r", doc="coverage radius, Sec. 3.1.3")
     takeoff_s: float = param(3.0, unit="s", gt=0, doc="minimum-jerk climb to the height")
     start_tolerance_m: float = param(0.05, unit="m", gt=0, doc="(3.14) starts once this close below the height")
+    drag_compensation_n_s_per_m: float = param(
+        0.0, unit="N s/m", ge=0, doc="horizontal rotor drag the inversion cancels so the relay flies (3.4); "
+        "0: (2.50) as printed")
     max_total_thrust_n: float | None = param(None, unit="N", gt=0, symbol="4 f_max",
                                              doc="thrust of normalized command 1 (default: the vehicle's)")
 
@@ -50,8 +53,8 @@ class RelayController:
         thrust = p.max_total_thrust_n or load_quadrotor_params().max_total_thrust_n
         self.flight = RelayFlight(p.system_id, RelayFlightConfig(
             p.height_m, thrust, takeoff_s=p.takeoff_s, height_tolerance_m=p.start_tolerance_m,
-            step_s=context.step_us * 1e-6))
-        self.bodies = BodyTracker((p.relay, *p.sensors))
+            step_s=context.step_us * 1e-6, drag_n_s_per_m=p.drag_compensation_n_s_per_m))
+        self.bodies = BodyTracker((p.relay, *p.sensors), velocities=(p.relay,))
         self.rss = RssTracker(p.relay)
         self.publishes = (self.flight.in_key,)
         self.subscribes = {**self.bodies.subscribes, **self.rss.subscribes, self.flight.out_key: None}

@@ -93,7 +93,7 @@ def sensor_clearances(record: Record, world: World, footprint_radius_m: float
         pair = d.min(axis=(1, 2)) - 2.0 * footprint_radius_m
     obstacle = np.full(len(p), math.inf)
     for o in world.obstacles:
-        signed = np.array([[o.closest_point(q)[1] for q in step] for step in p])
+        signed = o.signed_distances(p.reshape(-1, 2)).reshape(p.shape[:2])
         obstacle = np.minimum(obstacle, signed.min(axis=1) - footprint_radius_m)
     return pair, obstacle
 

@@ -129,6 +129,10 @@ class RelayFlightConfig:
     gravity : float
     step_s : float
         The bus step, s (the integral's sample time).
+    drag_n_s_per_m : float
+        Horizontal linear (rotor) drag the inversion compensates, N s/m: the commanded
+        force gets + drag v_xy, so the flown vehicle is the double integrator (3.4)
+        (0: (2.50) as printed, no drag model).
     """
 
     height_m: float
@@ -147,6 +151,7 @@ class RelayFlightConfig:
     max_horizontal_accel: float = 3.0
     gravity: float = 9.81
     step_s: float = 0.01
+    drag_n_s_per_m: float = 0.0
     inversion: CascadeGains = field(init=False)
 
     def __post_init__(self) -> None:
@@ -210,6 +215,7 @@ class RelayFlight:
             a_xy = np.asarray(horizontal_accel, float)[:2]
         else:
             a_xy = c.k_hold_p * (self._start[:2] - p[:2]) - c.k_hold_v * v[:2]
+        a_xy = a_xy + (c.drag_n_s_per_m / c.quad_mass) * v[:2]
         norm = math.hypot(*a_xy)
         if norm > c.max_horizontal_accel:
             a_xy = a_xy * (c.max_horizontal_accel / norm)
