@@ -157,11 +157,15 @@ def _add_bench(subparsers) -> None:
     vehicles.add_argument("--counts", default="1,10,50", help="quadrotor counts")
     vehicles.add_argument("--sim-s", type=float, default=10.0, help="simulated seconds per run")
     vehicles.set_defaults(handler=_bench_vehicles)
-    missions = bench.add_parser("missions", help="real-time factor of the lift mission")
+    missions = bench.add_parser("missions", help="real-time factor of the lift and relays missions")
     missions.add_argument("--json", action="store_true", help="print JSON only")
     missions.add_argument("--repeats", type=int, default=3,
                           help="alternating runs of the bus and each baseline; medians reported")
-    missions.add_argument("--sim-s", type=float, default=21.0, help="simulated seconds per run")
+    missions.add_argument("--sim-s", type=float, default=21.0, help="simulated seconds per lift run")
+    missions.add_argument("--relays-sim-s", type=float, default=12.0,
+                          help="simulated seconds per relays-cooperative run")
+    missions.add_argument("--missions", default="lift,relays-cooperative",
+                          help="comma-separated: lift, relays-cooperative")
     missions.set_defaults(handler=_bench_missions)
 
 
@@ -218,15 +222,28 @@ def _bench_vehicles(args) -> int:
 
 
 def _bench_missions(args) -> int:
-    from mission.lift.bench import run_bench
+    from mission.lift import bench as lift_bench
+    from mission.relays import bench as relays_bench
 
+    chosen = [m.strip() for m in args.missions.split(",") if m.strip()]
+    unknown = sorted(set(chosen) - {"lift", "relays-cooperative"})
     if args.repeats < 1:
         print("skyground bench missions: --repeats must be >= 1", file=sys.stderr)
         return EXIT_BAD_INPUT
-    if not args.sim_s > 0:
-        print("skyground bench missions: --sim-s must be > 0", file=sys.stderr)
+    for flag, value in (("--sim-s", args.sim_s), ("--relays-sim-s", args.relays_sim_s)):
+        if not value > 0:
+            print(f"skyground bench missions: {flag} must be > 0", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    if unknown or not chosen:
+        print(f"skyground bench missions: unknown mission(s) {', '.join(unknown) or '(none)'}; "
+              "choose from lift, relays-cooperative", file=sys.stderr)
         return EXIT_BAD_INPUT
-    print(json.dumps({"lift": run_bench(sim_s=args.sim_s, repeats=args.repeats)}, indent=2))
+    report = {}
+    if "lift" in chosen:
+        report["lift"] = lift_bench.run_bench(sim_s=args.sim_s, repeats=args.repeats)
+    if "relays-cooperative" in chosen:
+        report["relays-cooperative"] = relays_bench.run_bench(sim_s=args.relays_sim_s, repeats=args.repeats)
+    print(json.dumps(report, indent=2))
     return EXIT_OK
 
 
