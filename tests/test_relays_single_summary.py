@@ -48,3 +48,11 @@ def test_summary_of_a_hand_made_record():
     assert s["connectivity_index"] == {"mean": pytest.approx(0.875), "min": 0.5, "connected_fraction": 0.75}
     assert s["bytes_delivered_to_base"] == {"a": 100, "b": 0}
     assert s["delivery_latency_mean_s"] == pytest.approx(0.03)
+
+
+def test_fig_3_3_plots_are_written(tmp_path):
+    from mission.relays.plots import write_plots
+
+    paths = write_plots(_record(), WORLD, 1.0, 0.25, tmp_path, "m", {"t1": 1.0})
+    assert [p.name for p in paths] == ["m_paths.png", "m_distances.png"]
+    assert all(p.stat().st_size > 10_000 for p in paths)
