@@ -47,3 +47,12 @@ def test_a_cut_link_loses_the_update(tmp_path):
         ex = parts[name]["q_exchange"]
         assert ex["received"] == 0 and ex["lost"] == ex["expected"] > 0
         assert parts[name]["w"] == 1.0
+
+
+def test_bench_missions_refuses_an_unknown_mission():
+    from conftest import run_cli
+
+    result = run_cli("bench", "missions", "--missions", "lift,relay")
+    assert result.returncode == 2 and "unknown mission(s) relay" in result.stderr
+    result = run_cli("bench", "missions", "--relays-sim-s", "0")
+    assert result.returncode == 2 and "--relays-sim-s must be > 0" in result.stderr

@@ -91,7 +91,8 @@ class LearningRelay:
         self.flight = RelayFlight(p.system_id, RelayFlightConfig(p.height_m, thrust, takeoff_s=p.takeoff_s,
                                                                  step_s=step * 1e-6))
         self.base_position = np.array([*load_world(p.world).base, 0.0])  # fixed: no mocap stream
-        self.bodies = BodyTracker(dict.fromkeys((p.relay, *(n for n in p.springs if n != p.base), *p.sensors)))
+        self.bodies = BodyTracker(dict.fromkeys((p.relay, *(n for n in p.springs if n != p.base), *p.sensors)),
+                                  velocities=(p.relay,))  # only its own velocity enters (3.26)
         self.rss = RssTracker(p.relay)
         self.tx, self.rx = tx_key(p.relay), rx_key(p.relay)
         self.publishes = (self.flight.in_key, self.tx)
