@@ -12,6 +12,7 @@ forces are world-frame (ENU) newtons. Values and sources: docs/vehicles.md,
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -43,9 +44,24 @@ class DragParams:
     area_m2: float = param(0.0, unit="m^2", ge=0, doc="reference area of C_d")
     air_density_kg_m3: float = param(1.204, unit="kg/m^3", gt=0, doc="air density (20 C, sea level)")
 
-    @property
+    @functools.cached_property
     def enabled(self) -> bool:
-        return any(c > 0 for c in self.linear_body_n_s_per_m) or self.drag_coefficient * self.area_m2 > 0
+        return self.has_linear or self.form_factor > 0
+
+    @functools.cached_property
+    def has_linear(self) -> bool:
+        """Whether there is a linear (rotor) drag term."""
+        return any(c > 0 for c in self.linear_body_n_s_per_m)
+
+    @functools.cached_property
+    def linear(self) -> np.ndarray:
+        """C_lin's diagonal as an array, N s/m, shape (3,)."""
+        return np.asarray(self.linear_body_n_s_per_m, dtype=float)
+
+    @functools.cached_property
+    def form_factor(self) -> float:
+        """k = rho C_d A / 2 of the quadratic term, kg/m."""
+        return 0.5 * self.air_density_kg_m3 * self.drag_coefficient * self.area_m2
 
     @classmethod
     def sphere(cls, radius_m: float, drag_coefficient: float = SPHERE_DRAG_COEFFICIENT,
@@ -79,14 +95,12 @@ def drag_force(params: DragParams, velocity: np.ndarray, wind: np.ndarray | None
         return np.zeros_like(velocity)
     relative = velocity if wind is None else velocity - wind
     force = np.zeros_like(relative)
-    linear = np.asarray(params.linear_body_n_s_per_m, dtype=float)
-    if np.any(linear > 0):
+    if params.has_linear:
         if rotation is None:
             raise ValueError("a linear (rotor) drag term needs the body rotation")
-        body = np.einsum("nji,nj->ni", rotation, relative)           # R^T v_a
-        force -= np.einsum("nij,nj->ni", rotation, linear * body)    # R C_lin R^T v_a
-    k = 0.5 * params.air_density_kg_m3 * params.drag_coefficient * params.area_m2
-    if k > 0:
-        speed = np.linalg.norm(relative, axis=-1, keepdims=True)
-        force -= k * speed * relative
+        body = np.einsum("nji,nj->ni", rotation, relative)                 # R^T v_a
+        force -= np.einsum("nij,nj->ni", rotation, params.linear * body)   # R C_lin R^T v_a
+    if params.form_factor > 0:
+        speed = np.sqrt(np.einsum("ij,ij->i", relative, relative))[:, None]
+        force -= params.form_factor * speed * relative
     return force

@@ -17,6 +17,7 @@ so the sample variance of n is N^2 / dt and the bias variance grows as B^2 t. Va
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -57,7 +58,7 @@ class ImuNoiseParams:
     gyro_turn_on_bias_sigma: float = param(0.0, unit="rad/s", ge=0,
                                            doc="gyro bias at switch-on, 1 sigma")
 
-    @property
+    @functools.cached_property
     def enabled(self) -> bool:
         return any(getattr(self, f.name) > 0 for f in dataclasses.fields(self))
 

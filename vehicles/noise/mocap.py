@@ -11,12 +11,13 @@ does not divide the bus rate is refused. Values and sources: docs/vehicles.md,
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
 from bridge.params import param
 from vehicles.noise.delay import DelayLine
-from vehicles.so3 import expm_so3
+from vehicles.so3 import cayley_so3
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,7 +41,7 @@ class MocapParams:
     position_sigma_m: float = param(0.0, unit="m", ge=0, doc="position noise per axis, 1 sigma")
     attitude_sigma_rad: float = param(0.0, unit="rad", ge=0, doc="attitude noise per axis, 1 sigma")
 
-    @property
+    @functools.cached_property
     def enabled(self) -> bool:
         return (self.rate_hz > 0 or self.latency_samples > 0 or self.position_sigma_m > 0
                 or self.attitude_sigma_rad > 0)
@@ -129,6 +130,6 @@ def step(params: MocapParams, state: MocapState, tick: int, step_us: int, positi
     noisy_r = rotation
     if params.attitude_sigma_rad > 0 and rotation is not None:
         eta = params.attitude_sigma_rad * rng.standard_normal(np.shape(position))
-        noisy_r = rotation @ expm_so3(eta)
+        noisy_r = rotation @ cayley_so3(eta)   # exp(hat(eta)) to rounding at these angles
     line, (out_p, out_r) = state.line.push((noisy_p, noisy_r))
     return MocapState(line, out_p, out_r), out_p, out_r, True
