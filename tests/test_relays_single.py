@@ -1,6 +1,6 @@
 """relay-single, Sec. 3.1.3, as a whole run (issue 13 acceptance).
 
-The in-process run (about 30 s on the project's 2-core VM) carries the acceptance; one
+The in-process run (45-60 s on the project's loaded 2-core VM) carries the acceptance; one
 multi-process run (slow) checks that the same participants on the zenoh bus give the
 same figures.
 """
