@@ -56,3 +56,24 @@ def test_bench_missions_refuses_an_unknown_mission():
     assert result.returncode == 2 and "unknown mission(s) relay" in result.stderr
     result = run_cli("bench", "missions", "--relays-sim-s", "0")
     assert result.returncode == 2 and "--relays-sim-s must be > 0" in result.stderr
+
+
+def test_fig_3_8_plots_both_sweeps_and_sums_the_exchange(tmp_path):
+    from mission.relays import fig_3_8
+
+    for mode, c in (("ind", 0.8), ("coop", 0.9)):
+        sweep = tmp_path / mode
+        (sweep / "timeseries").mkdir(parents=True)
+        rows = ["t_s,n,c_mean,c_std"] + [f"{k * 0.1!r},2,{c!r},0.05" for k in range(61)]
+        (sweep / "timeseries" / "team.csv").write_text("\n".join(rows) + "\n")
+        metrics = {"participants.team.c_mean": {"mean": c, "std": 0.01, "min": c, "max": c, "values": [c, c]}}
+        for relay in fig_3_8.RELAYS:
+            metrics[f"participants.{relay}.q_exchange.lost"] = {"values": [1, 2]}
+        (sweep / "aggregate.json").write_text(json.dumps({"seeds": [0, 1], "metrics": metrics}))
+    t, mean, _ = fig_3_8.read_series(tmp_path / "ind")
+    assert list(t) == [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 4.5, 5.0, 5.5, 6.0] and mean[0] == 0.8
+    out = tmp_path / "fig.png"
+    assert fig_3_8.main([str(tmp_path / "ind"), str(tmp_path / "coop"), "--out", str(out)]) == 0
+    assert out.stat().st_size > 10_000
+    summary = fig_3_8.summarize_sweep(tmp_path / "coop")
+    assert summary["c_mean"]["mean"] == 0.9 and summary["q_exchange"]["lost"]["total"] == 9
