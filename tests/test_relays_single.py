@@ -1,6 +1,6 @@
 """relay-single, Sec. 3.1.3, as a whole run (issue 13 acceptance).
 
-The in-process run (45-60 s on the project's loaded 2-core VM) carries the acceptance; one
+The in-process run (60-70 s on the project's loaded 2-core VM) carries the acceptance; one
 multi-process run (slow) checks that the same participants on the zenoh bus give the
 same figures.
 """
@@ -40,6 +40,9 @@ def test_both_targets_sensed_in_order_without_collision(in_process):
     assert m["all_targets_sensed"] is True
     t1, t2 = m["targets"]["tau1"]["first_sensed_s"], m["targets"]["tau2"]["first_sensed_s"]
     assert 0.0 < t1 < t2
+    # the dissertation's ~35 s and ~47 s (Sec. 3.1.3); the sensors' pace is chosen from them,
+    # the paths and the potential fields are not
+    assert 20.0 < t1 < 40.0 and 35.0 < t2 < 55.0
     # the controllers switched targets when the exact states say the target was sensed
     # (they see mocap: one sample late, millimetre noise)
     for name in ("sensor0", "sensor1", "sensor2"):
