@@ -15,7 +15,7 @@ from channel.antenna import RadioBatch, antenna_geometry, directional_gain_db
 from channel.measurement import measure_rf
 from channel.params import load_antenna, load_rf, pattern_directivity_db
 from channel.rf import neighbours, rss_matrix
-from tests.test_channel_service import DT, decoded, state
+from test_channel_service import DT, decoded, state
 
 RF31, ANT = load_rf("rf_table_3_1", shadowing_sigma_db=0.0), load_antenna()
 
