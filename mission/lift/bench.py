@@ -20,12 +20,9 @@ from __future__ import annotations
 import json
 import os
 import statistics
-import subprocess
-import sys
-import tempfile
 import time
-from pathlib import Path
 
+from bridge.bench_run import timed_run
 from mission.lift.harness import HarnessSetup, run_closed_loop
 
 
@@ -34,18 +31,9 @@ PAIR_NAMES = ("alpha", "bravo")
 
 
 def _bus_run(scenario: str, sim_s: float, barrier: str, *overrides: str) -> tuple[dict, float]:
-    """One ``skyground run``; its summary and the command's wall time."""
+    """One ``skyground run`` with the barrier and ``--set`` overrides; summary and wall time."""
     sets = [arg for value in (f"bus.barrier={barrier}", *overrides) for arg in ("--set", value)]
-    with tempfile.TemporaryDirectory(prefix="skyground-bench-") as tmp:
-        out = Path(tmp) / "run"
-        start = time.perf_counter()
-        result = subprocess.run([sys.executable, "-m", "bridge", "run", scenario, "--out", str(out),
-                                 "--duration", str(sim_s), "--no-progress", *sets],
-                                capture_output=True, text=True, timeout=600)
-        wall = time.perf_counter() - start
-        if result.returncode != 0:
-            raise RuntimeError(f"{scenario} run failed: {result.stderr.strip()[-400:]}")
-        return json.loads((out / "summary.json").read_text()), wall
+    return timed_run(scenario, sim_s, *sets, timeout_s=600.0)
 
 
 def run_bench(scenario: str = "lift", experiment: str = "exp1", sim_s: float = 21.0,

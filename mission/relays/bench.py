@@ -15,28 +15,15 @@ from __future__ import annotations
 import json
 import os
 import statistics
-import subprocess
-import sys
-import tempfile
-import time
-from pathlib import Path
+
+from bridge.bench_run import timed_run
 
 SCENARIO = "relays-cooperative"
 
 
 def _run(scenario: str, sim_s: float, in_process: bool) -> tuple[dict, float]:
-    """One ``skyground run``; its summary and the command's wall time."""
-    with tempfile.TemporaryDirectory(prefix="skyground-bench-") as tmp:
-        out = Path(tmp) / "run"
-        extra = ["--in-process"] if in_process else []
-        start = time.perf_counter()
-        result = subprocess.run([sys.executable, "-m", "bridge", "run", scenario, "--out", str(out),
-                                 "--duration", str(sim_s), "--no-progress", *extra],
-                                capture_output=True, text=True, timeout=1200)
-        wall = time.perf_counter() - start
-        if result.returncode != 0:
-            raise RuntimeError(f"{scenario} run failed: {result.stderr.strip()[-400:]}")
-        return json.loads((out / "summary.json").read_text()), wall
+    """One ``skyground run`` on the multi-process or the in-process bus; summary and wall time."""
+    return timed_run(scenario, sim_s, *(["--in-process"] if in_process else []))
 
 
 def run_bench(scenario: str = SCENARIO, sim_s: float = 12.0, repeats: int = 3) -> dict:
