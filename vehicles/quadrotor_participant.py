@@ -165,7 +165,7 @@ class QuadrotorParticipant:
         ]
         self.mav.report(t_next, snapshots)
         self._publish_states(t_next, command, quats)
-        self._publish_mocap(t_next)
+        self._publish_mocap(t_next, quats)
         if s.load is not None:
             self.load_transitions.observe(t_next, s.load.mode)
         self.max_altitude = np.maximum(self.max_altitude, s.position[:, 2])
@@ -188,13 +188,14 @@ class QuadrotorParticipant:
             # the CSV rows wait until the done is sent (states and commands are not mutated)
             self.context.defer(functools.partial(self._write_series, t_us, s, command))
 
-    def _publish_mocap(self, t_us: int) -> None:
+    def _publish_mocap(self, t_us: int, true_quats: np.ndarray) -> None:
         s = self.state
         load = None if s.load is None else s.load.position
         out = self.realism.mocap(t_us, s.position, s.rotation, load)
         if not out.fresh:
             return
-        quats = quadrotor.quaternion_from_rotation(out.rotation)
+        # the exact attitude (no mocap noise) is the state's: its quaternions are at hand
+        quats = true_quats if out.rotation is s.rotation else quadrotor.quaternion_from_rotation(out.rotation)
         for i, name in enumerate(self.names):
             sample = MocapSample(out.t_us, t_us, out.position[i], quats[i],
                                  None if out.load_position is None else out.load_position[i])
