@@ -1,0 +1,317 @@
+"""Optical tracking and pointing participant of Sec. 4.2: Algorithm 4.5 flown through MAVLink.
+
+Each step:
+
+1. sense (4.14)-(4.16): turn rate, horizontal range and bearing of the receiver, from the
+   receiver's and the transmitter's ground truth (``state/<rx>``, ``state/<tx>``) with noise
+   from this participant's generator (:mod:`mission.datamule.measurements`);
+2. estimate: the SIR particle filter (Alg. 4.1-4.2, N = 2000), predicted with the previous
+   sample's z_omega over the step and weighted with the new range and bearing;
+3. control: Algorithm 4.5 on the estimate (:func:`mission.datamule.tracking.tracking_command`)
+   gives the acceleration u (4.22) and the gimbal pan/tilt (4.28); u is flown as roll,
+   pitch and thrust by dynamic inversion (2.50) over SET_ATTITUDE_TARGET
+   (``vehicles.mav.client.VehicleClient``), pan/tilt is reported on ``mission/<tx>/gimbal``;
+4. observe the link: the channel service's ``net/optical/<tx>/<rx>`` (downlink) and
+   ``net/optical/<rx>/<tx>`` (uplink) reports give the bit rate (4.9) achieved with the
+   true geometry and the reported gimbal, and the in-cone flag (Alg. 4.3 on the truth).
+
+The transmitter's own pose and velocity come from ``mocap/<tx>`` (velocity by the 6-tap
+FIR differentiator), as in the lab. Outputs: ``<name>.csv`` (estimate, truth,
+measurements, command per step), ``<name>_optical.csv`` (the channel's reports), the
+summary (t_s, bit rates after t_s, filter errors, pointing error) and Figs. 4.7-4.10.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from bridge.inbox import Inbox
+from bridge.params import ParamError, param
+from bridge.participant import ParticipantContext, StepInfo
+from bridge.schemas import net
+from bridge.schemas.keys import state as state_key
+from bridge.schemas.state import BodyState
+from bridge.timeseries import TimeSeriesWriter
+from channel.cone import connectivity_cone
+from channel.params import OpticalParams, load
+from mission.datamule import metrics
+from mission.datamule.measurements import Sigmas, measure
+from mission.datamule.particle_filter import FilterConfig, ParticleFilter, initial_particles, wrap_angle
+from mission.datamule.tracking import (InversionConfig, TrackingGains, acceleration_to_attitude,
+                                       inner_cone, tracking_command)
+from mission.relays.observe import BodyTracker, heading_of
+from vehicles.frames import quat_to_rotmat
+from vehicles.mav.client import VehicleClient
+from vehicles.mav.px4_modes import FlightMode
+from vehicles.params import load_quadrotor_params
+
+log = logging.getLogger(__name__)
+
+MISSION_SYSID = 190  # PX4's companion-computer system id range
+SQRT_HALF = math.sqrt(0.5)
+COLUMNS = ("t_s", "rx_x_m", "rx_y_m", "rx_theta_rad", "est_x_m", "est_y_m", "est_theta_rad",
+           "z_omega_rad_s", "z_r_m", "z_b_rad", "r_m", "b_rad", "tx_x_m", "tx_y_m", "tx_z_m",
+           "ref_x_m", "ref_y_m", "ref_z_m", "u_x", "u_y", "u_z", "in_cone_est", "pan_rad",
+           "tilt_rad", "offboard", "resampled")
+OPTICAL_COLUMNS = ("t_s", "distance_m", "phi_rad", "psi_rad", "down_bps", "up_bps", "in_cone",
+                   "down_link")
+
+
+@dataclass(frozen=True)
+class Params:
+    """Scenario parameters of the tracking mission (docs/datamule.md has every choice)."""
+
+    tx: str = param(ref="body", doc="the quadrotor carrying the optical transmitter")
+    system_id: int = param(ref="system_id", doc="its MAVLink system id")
+    rx: str = param(ref="body", doc="the ground receiver")
+    speed_m_s: float = param(12.0, unit="m/s", gt=0, symbol="v (4.12)",
+                             doc="the receiver's constant speed the filter and v_ref assume")
+    sigma_r_m: float = param(SQRT_HALF, unit="m", gt=0, symbol="sigma_r, Table 4.2", doc="range noise")
+    sigma_b_rad: float = param(SQRT_HALF, unit="rad", gt=0, symbol="sigma_b, Table 4.2", doc="bearing noise")
+    sigma_omega_rad_s: float = param(SQRT_HALF, unit="rad/s", gt=0, symbol="sigma_omega, Table 4.2",
+                                     doc="turn-rate noise")
+    particles: int = param(2000, ge=10, symbol="N, Table 4.2", doc="number of particles")
+    threshold_fraction: float = param(0.5, gt=0, le=1, symbol="N_th / N, Table 4.2",
+                                      doc="resampling threshold as a fraction of N")
+    prior_heading_deg: float | None = param(45.0, unit="deg", doc="mean of the prior heading "
+                                            "(the receiver's announced start heading); absent: uniform")
+    prior_heading_sigma_deg: float = param(20.0, unit="deg", gt=0, doc="std of the prior heading")
+    k_p: tuple[float, float, float] = param((30.0, 30.0, 35.0), unit="1/s^2", symbol="K_p, Table 4.2",
+                                            doc="position gain (kappa of (4.24))")
+    k_v: tuple[float, float, float] = param((8.5, 8.5, 8.5), unit="1/s", symbol="K_v, Table 4.2",
+                                            doc="velocity gain (-nu of (4.22))")
+    optical_preset: str = param("optical_table_4_1", symbol="Table 4.1",
+                                doc="optical parameters the mission estimates its cone from")
+    min_bit_rate_bps: float = param(10e6, unit="bit/s", gt=0, symbol="B_min, Sec. 4.2.5",
+                                    doc="bit rate the cone guarantees")
+    max_pointing_error_deg: float = param(25.0, unit="deg", ge=0, lt=90, symbol="phi_max",
+                                          doc="pointing error the cone allows")
+    use_true_receiver: bool = param(False, doc="point the gimbal at the true receiver "
+                                    "(Alg. 4.5 line 8 as printed) instead of the estimate")
+    point_outside_cone: bool = param(True, doc="keep pointing outside the cone "
+                                     "(Alg. 4.5 line 12 sets pan = tilt = 0)")
+    approach_margin_m: float = param(0.5, unit="m", ge=0, doc="outside the cone aim this far inside "
+                                     "its surface (0: (4.33) as printed)")
+    max_approach_speed_m_s: float = param(4.0, unit="m/s", gt=0, doc="bound on the approach speed "
+                                          "relative to v_ref the position term asks for (inf: (4.22) unbounded)")
+    max_tilt_deg: float = param(44.0, unit="deg", gt=0, lt=89, doc="tilt limit of the inversion "
+                                "(below the vehicle's max_tilt_rad and MPC_TILTMAX_AIR, 45 deg)")
+    drag_compensation_n_s_per_m: float = param(0.0, unit="N s/m", ge=0,
+                                               doc="rotor drag (body x, y) the inversion cancels")
+    form_drag_compensation_kg_per_m: float = param(0.0, unit="kg/m", ge=0,
+                                                   doc="form drag rho C_d A / 2 the inversion cancels")
+    max_total_thrust_n: float | None = param(None, unit="N", gt=0, symbol="4 f_max",
+                                             doc="thrust of normalized command 1 (default: the vehicle's)")
+    plots: bool = param(True, doc="write the PNG figures")
+
+    def __post_init__(self) -> None:
+        if self.tx == self.rx:
+            raise ParamError("rx", f"must differ from tx ({self.tx!r})")
+        try:
+            optical = load(OpticalParams, self.optical_preset, {})
+        except (OSError, ParamError) as exc:
+            raise ParamError("optical_preset", str(exc)) from None
+        cone = connectivity_cone(optical, self.min_bit_rate_bps, math.radians(self.max_pointing_error_deg))
+        try:
+            inner_cone(cone, self.approach_margin_m)
+        except ValueError as exc:
+            raise ParamError("approach_margin_m", str(exc)) from None
+
+
+class _Handshake:
+    """Arm, then OFFBOARD, each tracked to its ACK by the client (resent in sim time)."""
+
+    def __init__(self, mav: VehicleClient) -> None:
+        self.mav, self._arm, self._offboard = mav, None, None
+
+    def advance(self) -> bool:
+        mav = self.mav
+        if self._arm is None:
+            self._arm = mav.arm()
+        elif self._offboard is None and mav.result(self._arm).accepted:
+            self._offboard = mav.set_mode(FlightMode.OFFBOARD)
+        return self._offboard is not None and mav.result(self._offboard).accepted
+
+    @property
+    def refused(self) -> list[str]:
+        return [f"command {a.command} result {a.result}" for a in self.mav.acks if not a.accepted]
+
+
+class TrackingMission:
+    """The tracking and pointing participant (module docstring)."""
+
+    def __init__(self, context: ParticipantContext) -> None:
+        p = self.p = context.params
+        self.context = context
+        dt = context.step_us * 1e-6
+        self.filter_config = FilterConfig(p.particles, p.threshold_fraction * p.particles, p.sigma_r_m,
+                                          p.sigma_b_rad, p.sigma_omega_rad_s, p.speed_m_s, dt)
+        self.sigmas = Sigmas(p.sigma_r_m, p.sigma_b_rad, p.sigma_omega_rad_s)
+        self.cone = connectivity_cone(load(OpticalParams, p.optical_preset, {}), p.min_bit_rate_bps,
+                                      math.radians(p.max_pointing_error_deg))
+        self.gains = TrackingGains(np.asarray(p.k_p, float), np.asarray(p.k_v, float))
+        quad = load_quadrotor_params()
+        self.inversion = InversionConfig(quad.mass_kg, p.max_total_thrust_n or quad.max_total_thrust_n,
+                                         math.radians(p.max_tilt_deg), p.drag_compensation_n_s_per_m,
+                                         p.form_drag_compensation_kg_per_m, gravity=quad.gravity_m_s2)
+        self.hover = quad.mass_kg * quad.gravity_m_s2 / self.inversion.max_total_thrust_n
+        self.mav = VehicleClient(p.system_id, system_id=MISSION_SYSID)
+        self.handshake = _Handshake(self.mav)
+        self.offboard_since_us: int | None = None
+        self.own = BodyTracker((p.tx,))
+        self.rx_key, self.tx_key = state_key(p.rx), state_key(p.tx)
+        self.down_key, self.up_key = net.optical_key(p.tx, p.rx), net.optical_key(p.rx, p.tx)
+        self.gimbal_key = f"mission/{p.tx}/gimbal"
+        self.publishes = (self.mav.in_key, self.gimbal_key)
+        self.subscribes = {**self.own.subscribes, self.mav.out_key: None,
+                           self.rx_key: BodyState.decode, self.tx_key: BodyState.decode,
+                           self.down_key: net.OpticalReport.decode, self.up_key: net.OpticalReport.decode}
+        self.measure_rng = context.rng("measurements")
+        self.filter_rng = context.rng("filter")
+        self.pf: ParticleFilter | None = None
+        self.last_z_omega = 0.0
+        self.last_meas_us = -1
+        self.errors: list[tuple[float, float, float]] = []
+        self.optical: list[tuple] = []
+        self.pending_down: dict[int, net.OpticalReport] = {}
+        self.phi_est: list[float] = []
+        out = Path(context.out_dir)
+        self.series = TimeSeriesWriter(out / f"{context.name}.csv", COLUMNS)
+        self.optical_series = TimeSeriesWriter(out / f"{context.name}_optical.csv", OPTICAL_COLUMNS)
+        self.first_in_cone_est_us: int | None = None
+
+    # -- estimation ----------------------------------------------------------------------
+
+    def _sense(self, rx: BodyState, tx: BodyState, p_tx_known: np.ndarray):
+        """One measurement and filter update; the measurement and the estimate."""
+        m = measure(rx, tx, self.sigmas, self.measure_rng)
+        z = (m.z_r, m.z_b)
+        if self.pf is None:
+            sigma = (math.inf if self.p.prior_heading_deg is None
+                     else math.radians(self.p.prior_heading_sigma_deg))
+            mean = math.radians(self.p.prior_heading_deg or 0.0)
+            self.pf = ParticleFilter(self.filter_config, initial_particles(
+                self.filter_config, z, p_tx_known, mean, sigma, self.filter_rng))
+            resampled = False
+        else:
+            c = self.filter_config
+            resampled = self.pf.update(self.last_z_omega, z, p_tx_known, self.filter_rng.standard_normal(c.n),
+                                       float(self.filter_rng.random()))
+        self.last_z_omega = m.z_omega
+        return m, self.pf.estimate(), resampled
+
+    # -- step ----------------------------------------------------------------------------
+
+    def step(self, info: StepInfo, inbox: Inbox) -> None:
+        p = self.p
+        self.own.update(inbox)
+        self._take_optical(inbox)
+        self.mav.receive(inbox.payload(self.mav.out_key), info.t_us)
+        me = self.own.get(p.tx)
+        rx, tx = inbox.latest(self.rx_key, None), inbox.latest(self.tx_key, None)
+        offboard = self.offboard_since_us is not None
+        if not offboard:
+            self.mav.attitude_setpoint(info.t_us, 0.0, 0.0, None, 0.0, self.hover)
+            if me is not None and self.handshake.advance():
+                self.offboard_since_us = info.t_us
+        if rx is None or tx is None or me is None or rx.t_us == self.last_meas_us:
+            self._send()
+            return
+        self.last_meas_us = rx.t_us
+        # own position at the measurement time from the (one sample old) mocap and its velocity
+        p_known = me.position + me.velocity * ((rx.t_us - me.t_us) * 1e-6)
+        m, est, resampled = self._sense(rx, tx, p_known)
+        truth = (float(rx.position[0]), float(rx.position[1]), heading_of(rx.attitude_q))
+        self.errors.append((est[0] - truth[0], est[1] - truth[1], float(wrap_angle(est[2] - truth[2]))))
+        point_at = rx.position if p.use_true_receiver else None
+        cmd = tracking_command(me.position, me.velocity, est, p.speed_m_s, self.cone, self.gains,
+                               point_at, p.point_outside_cone, p.approach_margin_m,
+                               p.max_approach_speed_m_s)
+        if cmd.in_cone and self.first_in_cone_est_us is None:
+            self.first_in_cone_est_us = rx.t_us
+        self.context.publish(self.gimbal_key, net.GimbalReport(info.t_us, cmd.pan, cmd.tilt).encode())
+        if offboard:
+            roll, pitch, yaw_rate, thrust = acceleration_to_attitude(cmd.u, me.velocity, quat_to_rotmat(me.attitude_q),
+                                                                     me.heading,
+                                                                     self.inversion)
+            self.mav.attitude_setpoint(info.t_us, roll, pitch, None, yaw_rate, thrust)
+        self.series.write((rx.t_us / 1e6, *truth, *(float(v) for v in est), m.z_omega, m.z_r, m.z_b, m.r, m.b,
+                           *(float(v) for v in tx.position), *(float(v) for v in cmd.p_ref),
+                           *(float(v) for v in cmd.u), cmd.in_cone, cmd.pan, cmd.tilt, offboard, resampled))
+        self._send()
+
+    def _send(self) -> None:
+        frames = self.mav.take_frames()
+        if frames:
+            self.context.publish(self.mav.in_key, frames)
+
+    def _take_optical(self, inbox: Inbox) -> None:
+        """Pair each step's downlink report with its uplink report (same t_us)."""
+        for down in inbox.values(self.down_key):
+            self.pending_down[down.t_us] = down
+        for up in inbox.values(self.up_key):
+            down = self.pending_down.pop(up.t_us, None)
+            if down is None:
+                continue
+            row = (down.t_us / 1e6, down.distance_m, down.phi_rad, down.psi_rad, down.bit_rate_bps,
+                   up.bit_rate_bps, down.in_cone, down.link)
+            self.optical.append(row)
+            self.optical_series.write(row)
+
+    # -- end -----------------------------------------------------------------------------
+
+    def finish(self, info: StepInfo, inbox: Inbox) -> dict:
+        p = self.p
+        o = np.array(self.optical, float).reshape(-1, len(OPTICAL_COLUMNS))
+        t, inside = o[:, 0], o[:, 6].astype(bool)
+        t_s = metrics.time_in_cone_for_good(t, inside)
+        after = t >= t_s if t_s is not None else np.zeros(t.size, bool)
+        e = np.array(self.errors, float).reshape(-1, 3)
+        summary = {
+            "tx": p.tx, "rx": p.rx,
+            "cone": {"slant_height_m": round(self.cone.slant_height_m, 4),
+                     "radius_m": round(self.cone.radius_m, 4), "height_m": round(self.cone.height_m, 4)},
+            "offboard_since_s": None if self.offboard_since_us is None else self.offboard_since_us / 1e6,
+            "t_s": t_s,
+            "stays_in_cone": t_s is not None,
+            "first_in_estimated_cone_s": (None if self.first_in_cone_est_us is None
+                                          else self.first_in_cone_est_us / 1e6),
+            "downlink": metrics.rate_stats(t, o[:, 4], t_s),
+            "uplink": metrics.rate_stats(t, o[:, 5], t_s),
+            "downlink_link_after_t_s": bool(np.all(o[after, 7])) if t_s is not None else False,
+            "filter_error": {"x_m": metrics.error_stats(e[:, 0]), "y_m": metrics.error_stats(e[:, 1]),
+                             "theta_rad": metrics.error_stats(e[:, 2])},
+            "filter_resamplings": 0 if self.pf is None else self.pf.resampled,
+            "filter_updates": 0 if self.pf is None else self.pf.updates,
+            "pointing_error_after_t_s_deg": (
+                {"max": round(math.degrees(float(o[after, 2].max())), 4),
+                 "mean": round(math.degrees(float(o[after, 2].mean())), 4)} if after.any() else None),
+            "incidence_after_t_s_deg": (
+                {"max": round(math.degrees(float(o[after, 3].max())), 4)} if after.any() else None),
+            "use_true_receiver": p.use_true_receiver,
+            "refused_commands": self.handshake.refused,
+        }
+        self.series.close()
+        self.optical_series.close()
+        if p.plots and len(self.optical):
+            try:
+                from mission.datamule.plots import write_tracking_plots  # matplotlib only when plotting
+                paths = write_tracking_plots(Path(self.context.out_dir), self.context.name, self.cone,
+                                             t_s, p.min_bit_rate_bps, p.max_pointing_error_deg)
+                summary["plots"] = [path.name for path in paths]
+            except Exception:  # a figure must not lose the run's summary
+                log.exception("tracking plots failed")
+        return summary
+
+    def close(self) -> None:
+        self.series.close()
+        self.optical_series.close()
+
+
+def create(context: ParticipantContext) -> TrackingMission:
+    return TrackingMission(context)
