@@ -167,6 +167,9 @@ def _add_bench(subparsers) -> None:
     missions.add_argument("--missions", default="lift,relays-cooperative",
                           help="comma-separated: lift, relays-cooperative")
     missions.set_defaults(handler=_bench_missions)
+    from mission.coalition.bench import add_bench_parser
+
+    add_bench_parser(bench)
 
 
 def _bench_bus(args) -> int:
@@ -253,6 +256,12 @@ def _add_trials(subparsers) -> None:
     add_trials_parser(subparsers)
 
 
+def _add_coalition(subparsers) -> None:
+    from mission.coalition.cli import add_coalition_parser
+
+    add_coalition_parser(subparsers)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="skyground",
@@ -265,6 +274,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_link(subparsers)
     _add_plot(subparsers)
     _add_trials(subparsers)
+    _add_coalition(subparsers)
     return parser
 
 

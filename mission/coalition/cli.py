@@ -1,0 +1,109 @@
+"""``skyground coalition``: solve a user's fleet and task; reproduce Figs. 5.4 and 5.5.
+
+    skyground coalition solve FLEET.toml [--json]
+    skyground coalition sweep-epsilon [--out DIR] [--seed S] [--trials T]
+    skyground coalition sweep-diameter [--out DIR] [--seed S] [--trials T]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_OK
+from mission.coalition import fleet, sweep
+from mission.coalition.model import CoalitionInputError, InfeasibleTask
+from mission.coalition.solution import Solution, heuristic, optimum
+
+SWEEPS = {
+    "epsilon": dict(start=0.1, stop=0.9, step=0.05, help="Fig. 5.4: epsilon 0.1-0.9 step 0.05"),
+    "diameter": dict(start=5.0, stop=150.0, step=5.0, help="Fig. 5.5: diameter 5-150 step 5 (epsilon 0.5)"),
+}
+
+
+def add_coalition_parser(subparsers) -> argparse.ArgumentParser:
+    parser = subparsers.add_parser("coalition", help="coalition formation (Chapter 5): solve, sweeps",
+                                   description="Form a coalition of heterogeneous agents for a task (Ch. 5).")
+    what = parser.add_subparsers(dest="what", required=True)
+    solve = what.add_parser("solve", help="the coalition of a fleet and task in a TOML file",
+                            description="Print the coalition of Algorithm 5.2 and the optimum for FILE "
+                            "(see docs/coalition.md for the format).")
+    solve.add_argument("file", type=Path, help="TOML with [task] requires = {...} and [agents]")
+    solve.add_argument("--json", action="store_true", help="print JSON")
+    solve.add_argument("--time-limit", type=float, default=60.0, help="seconds for the MILP (default 60)")
+    solve.set_defaults(handler=_solve)
+    for name, spec in SWEEPS.items():
+        sub = what.add_parser(f"sweep-{name}", help=spec["help"], description=spec["help"]
+                              + "; writes CSV and PNG (Sec. 5.4: M = 5, N = 20, gamma = 5, Gamma = 50).")
+        sub.add_argument("--out", type=Path, default=Path("."), help="output folder (default .)")
+        sub.add_argument("--seed", type=int, default=0, help="seed of every draw (default 0)")
+        sub.add_argument("--trials", type=int, default=10, help="trials per point (default 10)")
+        for bound in ("start", "stop", "step"):
+            sub.add_argument(f"--{bound}", type=float, default=spec[bound], help=f"default {spec[bound]:g}")
+        sub.add_argument("--no-progress", action="store_true", help="no progress bar")
+        sub.set_defaults(handler=_sweep, sweep=name)
+    return parser
+
+
+def _fail(message: str) -> int:
+    print(f"skyground coalition: {message}", file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
+def _table(task: str, method: str, s: Solution) -> str:
+    p = s.problem
+    width = max(len("required w^tau"), *(len(a) for a in s.names))
+    cols = [max(8, len(r)) for r in p.resources]
+    head = f"{'agent':<{width}}  " + "  ".join(f"{r:>{c}}" for r, c in zip(p.resources, cols))
+
+    def line(label, values):
+        return f"{label:<{width}}  " + "  ".join(f"{v:>{c}.4g}" for v, c in zip(values, cols))
+
+    lines = [f"task {task!r}: coalition of {s.cardinality} of {p.n_agents} agents ({method})", head]
+    lines += [line(p.agents[i], p.capabilities[i]) for i in s.members]
+    lines += [line("w^C (5.12)", s.vector), line("required w^tau", p.requirement),
+              f"surplus w = {s.surplus:.6g}   heterogeneity H (5.21, ln) = {s.heterogeneity:.6g}"]
+    return "\n".join(lines)
+
+
+def _solve(args) -> int:
+    try:
+        task, problem = fleet.load(args.file)
+        h = heuristic(problem)
+    except (CoalitionInputError, InfeasibleTask) as exc:
+        return _fail(str(exc))
+    if not args.time_limit > 0:
+        return _fail("--time-limit must be > 0")
+    o, proven = optimum(problem, args.time_limit)
+    gap = h.cardinality - o.cardinality
+    if args.json:
+        print(json.dumps({"task": task, "heuristic": h.as_dict(),
+                          "optimum": {**o.as_dict(), "proven": proven}, "gap_agents": gap}, indent=2))
+        return EXIT_OK
+    print(_table(task, "Algorithm 5.2", h))
+    print()
+    print(_table(task, "optimum: fewest agents, then least surplus (MILP" + ("" if proven else ", time limit") + ")", o))
+    print(f"\noptimality gap of Algorithm 5.2: {gap} agent(s)")
+    return EXIT_OK
+
+
+def _sweep(args) -> int:
+    if args.trials < 1:
+        return _fail("--trials must be >= 1")
+    if not args.step > 0 or args.stop < args.start:
+        return _fail("need --step > 0 and --stop >= --start")
+    if args.sweep == "epsilon" and not 0 <= args.start <= args.stop <= 1:
+        return _fail("epsilon must lie in [0, 1]")
+    if args.sweep == "diameter" and (args.start < 0 or any(v != int(v) for v in (args.start, args.step))):
+        return _fail("the diameter takes whole numbers >= 0 (integer requirements)")
+    experiment = sweep.Experiment(args.sweep, sweep.frange(args.start, args.stop, args.step), trials=args.trials)
+    rows = sweep.run(experiment, args.seed, progress=not args.no_progress and sys.stderr.isatty())
+    paths = sweep.write_outputs(args.out, experiment, rows, args.seed)
+    for r in sweep.means(rows):
+        print(f"{args.sweep} {r['value']:>6g}: c {r['c_mean']:5.2f} (opt {r['c_opt_mean']:5.2f})  "
+              f"w {r['w_mean']:6.3f} (opt {r['w_opt_mean']:6.3f})  H {r['H_mean']:8.4f}  "
+              f"feasible {r['feasible']}/{r['trials']}")
+    print("  ".join(str(p) for p in paths.values()))
+    return EXIT_OK

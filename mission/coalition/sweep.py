@@ -1,0 +1,169 @@
+"""The experiments of Sec. 5.4: Fig. 5.4 (epsilon) and Fig. 5.5 (diameter of [gamma, Gamma]).
+
+Each point runs ``trials`` random instances (:mod:`mission.coalition.generate`), solves each
+with Algorithm 5.2 and with the MILP optimum, and records c, w, H of both. Means are over
+every trial, infeasible ones counting 0 as in the text ("H_mean ... is zero for the cases
+that a coalition cannot be found"). Trial k of point p draws from
+``default_rng(SeedSequence([seed, p, k]))``: the same seed gives the same bytes, and a
+shorter sweep repeats the first points of a longer one.
+"""
+
+from __future__ import annotations
+
+import csv
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mission.coalition.generate import random_instance
+from mission.coalition.model import InfeasibleTask
+from mission.coalition.solution import heuristic, optimum
+
+TRIAL_FIELDS = ("value", "trial", "feasible", "c", "w", "H", "c_opt", "w_opt", "H_opt", "opt_proven", "redrawn")
+MEAN_FIELDS = ("value", "trials", "feasible", "c_mean", "w_mean", "H_mean", "c_opt_mean", "w_opt_mean",
+               "H_opt_mean", "gap_mean", "gap_max")
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One figure's sweep: which parameter moves and the fixed ones (Sec. 5.4)."""
+
+    name: str  # "epsilon" or "diameter"
+    values: tuple[float, ...]
+    trials: int = 10
+    n_agents: int = 20
+    n_resources: int = 5
+    epsilon: float = 0.5
+    gamma: int = 5
+    big_gamma: int = 50
+
+    def instance_args(self, value: float) -> dict:
+        if self.name == "epsilon":
+            return dict(epsilon=float(value), gamma=self.gamma, big_gamma=self.big_gamma)
+        return dict(epsilon=self.epsilon, gamma=self.gamma, big_gamma=self.gamma + int(round(value)))
+
+
+def frange(start: float, stop: float, step: float) -> tuple[float, ...]:
+    """start, start + step, ..., stop (inclusive), rounded to 10 digits."""
+    count = int(round((stop - start) / step)) + 1
+    return tuple(round(start + k * step, 10) for k in range(count))
+
+
+class Bar:
+    """Progress on standard error: trials done / total, elapsed."""
+
+    def __init__(self, total: int, enabled: bool, label: str) -> None:
+        self.total, self.enabled, self.label = total, enabled, label
+        self.done, self.start = 0, time.monotonic()
+
+    def tick(self) -> None:
+        self.done += 1
+        if self.enabled:
+            frac = self.done / self.total
+            bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
+            sys.stderr.write(f"\r{self.label} [{bar}] {self.done}/{self.total} trials "
+                             f"{time.monotonic() - self.start:6.1f} s")
+            sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def run_trial(experiment: Experiment, point: int, trial: int, seed: int) -> dict:
+    value = experiment.values[point]
+    rng = np.random.default_rng(np.random.SeedSequence([seed, point, trial]))
+    inst = random_instance(rng, experiment.n_agents, experiment.n_resources, **experiment.instance_args(value))
+    row = {"value": value, "trial": trial, "redrawn": inst.redrawn}
+    try:
+        h = heuristic(inst.problem)
+    except InfeasibleTask:
+        return {**row, "feasible": 0, "c": 0, "w": 0.0, "H": 0.0, "c_opt": 0, "w_opt": 0.0, "H_opt": 0.0,
+                "opt_proven": 1}
+    o, proven = optimum(inst.problem)
+    return {**row, "feasible": 1, "c": h.cardinality, "w": h.surplus, "H": h.heterogeneity,
+            "c_opt": o.cardinality, "w_opt": o.surplus, "H_opt": o.heterogeneity, "opt_proven": int(proven)}
+
+
+def run(experiment: Experiment, seed: int, progress: bool = False) -> list[dict]:
+    """Every trial of every point, in order."""
+    bar = Bar(len(experiment.values) * experiment.trials, progress, f"sweep-{experiment.name}")
+    rows = []
+    try:
+        for p in range(len(experiment.values)):
+            for k in range(experiment.trials):
+                rows.append(run_trial(experiment, p, k, seed))
+                bar.tick()
+    finally:
+        bar.close()
+    return rows
+
+
+def means(rows: list[dict]) -> list[dict]:
+    out = []
+    for value in dict.fromkeys(r["value"] for r in rows):
+        group = [r for r in rows if r["value"] == value]
+        col = {f: np.array([r[f] for r in group], dtype=float) for f in TRIAL_FIELDS}
+        feasible = col["feasible"] > 0
+        gaps = (col["c"] - col["c_opt"])[feasible]
+        out.append({"value": value, "trials": len(group), "feasible": int(feasible.sum()),
+                    **{f"{f}_mean": float(col[f].mean()) for f in ("c", "w", "H", "c_opt", "w_opt", "H_opt")},
+                    "gap_mean": float(gaps.mean()) if gaps.size else 0.0,
+                    "gap_max": int(gaps.max()) if gaps.size else 0})
+    return out
+
+
+def _fmt(value) -> str:
+    return f"{value:.10g}" if isinstance(value, float) else str(value)
+
+
+def write_csv(path: Path, fields: tuple[str, ...], rows: list[dict]) -> None:
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle, lineterminator="\n")
+        writer.writerow(fields)
+        for row in rows:
+            writer.writerow([_fmt(row[f]) for f in fields])
+
+
+def plot(path: Path, experiment: Experiment, table: list[dict], seed: int) -> None:
+    """Fig. 5.4 / 5.5: c_mean, w_mean, H_mean against the swept value, heuristic and optimum."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    x = [r["value"] for r in table]
+    label = "epsilon (probability of a zero entry)" if experiment.name == "epsilon" else "diameter |Gamma - gamma|"
+    fig, axes = plt.subplots(3, 1, figsize=(6.4, 7.2), sharex=True)
+    for ax, key, name in zip(axes, ("c", "w", "H"), ("c_mean", "w_mean", "H_mean")):
+        ax.plot(x, [r[f"{key}_mean"] for r in table], "o-", color="tab:blue", label="Algorithm 5.2")
+        ax.plot(x, [r[f"{key}_opt_mean"] for r in table], "s--", color="tab:orange", ms=4,
+                label="optimum (min |C|, MILP)")
+        ax.set_ylabel(name)
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel(label)
+    fixed = (f"N = {experiment.n_agents}, M = {experiment.n_resources}, gamma = {experiment.gamma}, "
+             + (f"Gamma = {experiment.big_gamma}" if experiment.name == "epsilon" else f"epsilon = {experiment.epsilon:g}"))
+    fig.suptitle(f"{'Fig. 5.4' if experiment.name == 'epsilon' else 'Fig. 5.5'}: {fixed}, "
+                 f"{experiment.trials} trials/point, seed {seed}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110, metadata={"Software": None})
+    plt.close(fig)
+
+
+def write_outputs(out_dir: Path, experiment: Experiment, rows: list[dict], seed: int) -> dict[str, Path]:
+    """``sweep_<name>_trials.csv``, ``sweep_<name>.csv`` (means) and ``sweep_<name>.png``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    stem = f"sweep_{experiment.name}"
+    table = means(rows)
+    paths = {"trials": out_dir / f"{stem}_trials.csv", "means": out_dir / f"{stem}.csv",
+             "plot": out_dir / f"{stem}.png"}
+    write_csv(paths["trials"], TRIAL_FIELDS, rows)
+    write_csv(paths["means"], MEAN_FIELDS, table)
+    plot(paths["plot"], experiment, table, seed)
+    return paths
