@@ -58,6 +58,7 @@ tx_key = KeyTemplate("net/tx/{node}")  # PayloadTx: mission of node -> channel
 rx_key = KeyTemplate("net/rx/{node}")  # PayloadRx: channel -> mission of node
 gimbal_key = KeyTemplate("mission/{node}/gimbal")  # GimbalReport: node's pan/tilt
 GRAPH_KEY = "net/graph"  # GraphReport (3.22)-(3.24)
+COALITION_KEY = "mission/coalition"  # CoalitionAssignment (bridge.schemas.coalition), Ch. 5
 
 # -- the lockstep protocol's keys (bridge.schemas.clock), reserved ----------------------
 TICK = "clock/tick"  # coordinator -> everyone: compute step k (carries step k-1's messages)

@@ -27,8 +27,13 @@ def _number(where: str, value) -> float:
     return float(value)
 
 
-def problem_from_tables(requires: Mapping, agents: Mapping) -> Problem:
-    """The problem of ``requires`` (resource -> amount) and ``agents`` (name -> resource -> amount)."""
+def problem_from_tables(requires: Mapping, agents: Mapping, other_resources: str = "error") -> Problem:
+    """The problem of ``requires`` (resource -> amount) and ``agents`` (name -> resource -> amount).
+
+    ``other_resources``: ``"error"`` refuses a capability the task does not require (a typo,
+    in a file written for one task); ``"ignore"`` drops it (a fleet declared once for many
+    tasks, as the planner's scenario tables are).
+    """
     if not isinstance(requires, Mapping) or not requires:
         raise CoalitionInputError("task.requires: expected a non-empty table resource = amount")
     if not isinstance(agents, Mapping) or not agents:
@@ -40,7 +45,7 @@ def problem_from_tables(requires: Mapping, agents: Mapping) -> Problem:
         if not isinstance(table, Mapping):
             raise CoalitionInputError(f"agents.{name}: expected a table resource = amount, got {table!r}")
         unknown = [r for r in table if r not in requires]
-        if unknown:
+        if unknown and other_resources == "error":
             raise CoalitionInputError(
                 f"agents.{name}.{unknown[0]}: not a resource of the task (resources: {', '.join(resources)})")
         rows.append([_number(f"agents.{name}.{r}", table.get(r, 0.0)) for r in resources])
