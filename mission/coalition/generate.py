@@ -40,6 +40,8 @@ def random_instance(rng: np.random.Generator, n_agents: int = 20, n_resources: i
     if not 1 <= gamma <= big_gamma:
         raise ValueError(f"need 1 <= gamma <= Gamma, got {gamma}, {big_gamma}")
     w = rng.integers(gamma, big_gamma, size=n_resources, endpoint=True)
+    if epsilon == 0 and np.all(w == 1):
+        raise ValueError("with epsilon = 0 and every requirement 1, every agent covers the task alone (5.10)")
     W = np.zeros((n_agents, n_resources), dtype=np.int64)
     redrawn = 0
     for i in range(n_agents):
