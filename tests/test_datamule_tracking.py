@@ -194,3 +194,4 @@ def test_bad_margin_is_one_line_before_anything_runs(tmp_path):
     assert result.returncode == 2
     assert "approach_margin_m" in result.stderr and len(result.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "r").exists()
+

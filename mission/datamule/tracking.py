@@ -108,8 +108,9 @@ def tracking_command(p_tx: ArrayLike, v_tx: ArrayLike, estimate: ArrayLike, spee
         (Alg. 4.5 line 8 has the true y_Rx, x_Rx: pass the truth to reproduce that).
     point_outside_cone : point the gimbal also outside the cone (line 12 sets 0, 0).
     approach_margin_m : outside the cone, aim at the closest point of the cone shrunk by
-        this margin (:func:`inner_cone`) instead of the cone's own surface (0: (4.33) as
-        printed, whose equilibrium is on the surface; decision C3).
+        this margin (:func:`inner_cone`) instead of the cone's own surface, and inside it
+        keep the axis point at least this far below the top, h_C (0: (4.27), (4.33) as
+        printed, whose equilibria are on the surface; decision C3).
     max_approach_speed_m_s : bound on the speed relative to v_ref that the position term
         asks for. (4.22) is u = K_v (v_ref + K_v^-1 K_p (p_ref - p) - p'); the bound limits
         |K_v^-1 K_p (p_ref - p)|, so u is (4.22) exactly while the term is below it
@@ -121,7 +122,7 @@ def tracking_command(p_tx: ArrayLike, v_tx: ArrayLike, estimate: ArrayLike, spee
     h, r = (float(v) for v in cone_coordinates(p_tx, p_rx))
     inside = bool(in_cone(cone, h, r))
     if inside:
-        p_ref = p_rx + h * E3                                                # (4.27)
+        p_ref = p_rx + min(h, cone.height_m - approach_margin_m) * E3       # (4.27)
     else:
         target_cone, lift = inner_cone(cone, approach_margin_m)
         p_ref = closest_point(target_cone, p_tx, p_rx + lift * E3)           # (4.33)

@@ -96,7 +96,7 @@ class Params:
     point_outside_cone: bool = param(True, doc="keep pointing outside the cone "
                                      "(Alg. 4.5 line 12 sets pan = tilt = 0)")
     approach_margin_m: float = param(0.5, unit="m", ge=0, doc="outside the cone aim this far inside "
-                                     "its surface (0: (4.33) as printed)")
+                                     "its surface, inside stay this far below its top (0: as printed)")
     max_approach_speed_m_s: float = param(4.0, unit="m/s", gt=0, doc="bound on the approach speed "
                                           "relative to v_ref the position term asks for (inf: (4.22) unbounded)")
     max_tilt_deg: float = param(44.0, unit="deg", gt=0, lt=89, doc="tilt limit of the inversion "
@@ -107,6 +107,8 @@ class Params:
                                                    doc="form drag rho C_d A / 2 the inversion cancels")
     max_total_thrust_n: float | None = param(None, unit="N", gt=0, symbol="4 f_max",
                                              doc="thrust of normalized command 1 (default: the vehicle's)")
+    settle_s: float = param(1.0, unit="s", ge=0, doc="the filter errors are also reported from this time on "
+                            "(the prior's spread dominates the first samples)")
     plots: bool = param(True, doc="write the PNG figures")
 
     def __post_init__(self) -> None:
@@ -176,7 +178,7 @@ class TrackingMission:
         self.pf: ParticleFilter | None = None
         self.last_z_omega = 0.0
         self.last_meas_us = -1
-        self.errors: list[tuple[float, float, float]] = []
+        self.errors: list[tuple[float, float, float, float]] = []
         self.optical: list[tuple] = []
         self.pending_down: dict[int, net.OpticalReport] = {}
         self.phi_est: list[float] = []
@@ -227,7 +229,7 @@ class TrackingMission:
         p_known = me.position + me.velocity * ((rx.t_us - me.t_us) * 1e-6)
         m, est, resampled = self._sense(rx, tx, p_known)
         truth = (float(rx.position[0]), float(rx.position[1]), heading_of(rx.attitude_q))
-        self.errors.append((est[0] - truth[0], est[1] - truth[1], float(wrap_angle(est[2] - truth[2]))))
+        self.errors.append((rx.t_us * 1e-6, est[0] - truth[0], est[1] - truth[1], float(wrap_angle(est[2] - truth[2]))))
         point_at = rx.position if p.use_true_receiver else None
         cmd = tracking_command(me.position, me.velocity, est, p.speed_m_s, self.cone, self.gains,
                                point_at, p.point_outside_cone, p.approach_margin_m,
@@ -271,7 +273,8 @@ class TrackingMission:
         t, inside = o[:, 0], o[:, 6].astype(bool)
         t_s = metrics.time_in_cone_for_good(t, inside)
         after = t >= t_s if t_s is not None else np.zeros(t.size, bool)
-        e = np.array(self.errors, float).reshape(-1, 3)
+        e = np.array(self.errors, float).reshape(-1, 4)
+        settled = e[e[:, 0] >= p.settle_s]
         summary = {
             "tx": p.tx, "rx": p.rx,
             "cone": {"slant_height_m": round(self.cone.slant_height_m, 4),
@@ -284,8 +287,11 @@ class TrackingMission:
             "downlink": metrics.rate_stats(t, o[:, 4], t_s),
             "uplink": metrics.rate_stats(t, o[:, 5], t_s),
             "downlink_link_after_t_s": bool(np.all(o[after, 7])) if t_s is not None else False,
-            "filter_error": {"x_m": metrics.error_stats(e[:, 0]), "y_m": metrics.error_stats(e[:, 1]),
-                             "theta_rad": metrics.error_stats(e[:, 2])},
+            "filter_error": {"x_m": metrics.error_stats(e[:, 1]), "y_m": metrics.error_stats(e[:, 2]),
+                             "theta_rad": metrics.error_stats(e[:, 3])},
+            "filter_error_settled": {"from_s": p.settle_s, "x_m": metrics.error_stats(settled[:, 1]),
+                                     "y_m": metrics.error_stats(settled[:, 2]),
+                                     "theta_rad": metrics.error_stats(settled[:, 3])},
             "filter_resamplings": 0 if self.pf is None else self.pf.resampled,
             "filter_updates": 0 if self.pf is None else self.pf.updates,
             "pointing_error_after_t_s_deg": (
