@@ -110,3 +110,12 @@ def test_bench_coalition_reports_heuristic_and_milp():
     report = json.loads(result.stdout)
     assert report["heuristic"]["cardinality"] >= report["milp"]["cardinality"] >= report["milp"]["cardinality_lower_bound"]
     assert report["gap_agents"] == report["heuristic"]["cardinality"] - report["milp"]["cardinality"]
+
+
+def test_feasibility_falls_with_epsilon():
+    result = run_cli("coalition", "feasibility", "--draws", "40", "--seed", "1")
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert len(lines) == 17 and lines[0].startswith("epsilon 0.10: a coalition exists in 100.0% of 40")
+    fractions = [float(line.split(" in ")[1].split("%")[0]) for line in lines]
+    assert fractions[-1] < 20.0 < 99.0 < fractions[0]

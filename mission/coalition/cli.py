@@ -3,6 +3,7 @@
     skyground coalition solve FLEET.toml [--json]
     skyground coalition sweep-epsilon [--out DIR] [--seed S] [--trials T]
     skyground coalition sweep-diameter [--out DIR] [--seed S] [--trials T]
+    skyground coalition feasibility [--draws D] [--seed S]
 """
 
 from __future__ import annotations
@@ -44,7 +45,20 @@ def add_coalition_parser(subparsers) -> argparse.ArgumentParser:
             sub.add_argument(f"--{bound}", type=float, default=spec[bound], help=f"default {spec[bound]:g}")
         sub.add_argument("--no-progress", action="store_true", help="no progress bar")
         sub.set_defaults(handler=_sweep, sweep=name)
+    feas = what.add_parser("feasibility", help="probability that a coalition exists, against epsilon (Fig. 5.4)",
+                           description="Fraction of random instances (5.22) for which (5.14) holds.")
+    feas.add_argument("--draws", type=int, default=2000, help="instances per epsilon (default 2000)")
+    feas.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    feas.set_defaults(handler=_feasibility)
     return parser
+
+
+def _feasibility(args) -> int:
+    if args.draws < 1:
+        return _fail("--draws must be >= 1")
+    for epsilon, fraction in sweep.feasibility(sweep.frange(0.1, 0.9, 0.05), args.draws, args.seed):
+        print(f"epsilon {epsilon:4.2f}: a coalition exists in {fraction:6.1%} of {args.draws} draws")
+    return EXIT_OK
 
 
 def _fail(message: str) -> int:

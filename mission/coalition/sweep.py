@@ -103,6 +103,16 @@ def run(experiment: Experiment, seed: int, progress: bool = False) -> list[dict]
     return rows
 
 
+def feasibility(values, draws: int, seed: int, **instance) -> list[tuple[float, float]]:
+    """(epsilon, fraction of ``draws`` random instances where (5.14) holds) for each epsilon."""
+    out = []
+    for p, epsilon in enumerate(values):
+        rng = np.random.default_rng(np.random.SeedSequence([seed, p]))
+        ok = sum(not random_instance(rng, epsilon=float(epsilon), **instance).problem.uncovered() for _ in range(draws))
+        out.append((float(epsilon), ok / draws))
+    return out
+
+
 def means(rows: list[dict]) -> list[dict]:
     out = []
     for value in dict.fromkeys(r["value"] for r in rows):
