@@ -81,21 +81,23 @@ def write_tracking_plots(out_dir: Path, name: str, cone: ConnectivityCone, t_s: 
     paths.append(_save(fig, out_dir / f"{name}_fig4_9.png"))
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
-    axes[0].semilogy(o["t_s"], np.maximum(o["down_bps"], 1.0) / 1e6, "b-")
+    floor = min_bit_rate_bps / 1e6 / 100.0   # two decades under B_min: below it there is no link
+    axes[0].semilogy(o["t_s"], np.maximum(o["down_bps"] / 1e6, floor), "b-")
     axes[0].set(xlabel="t (s)", ylabel="Mbit/s", title="(a) downlink bit rate (4.9)")
-    axes[1].semilogy(o["t_s"], np.maximum(o["down_bps"], 1.0) / 1e6, "b-", label="downlink")
-    axes[1].semilogy(o["t_s"], np.maximum(o["up_bps"], 1.0) / 1e6, "r-", label="uplink")
+    axes[1].semilogy(o["t_s"], np.maximum(o["down_bps"] / 1e6, floor), "b-", label="downlink")
+    axes[1].semilogy(o["t_s"], np.maximum(o["up_bps"] / 1e6, floor), "r-", label="uplink")
     axes[1].set(xlabel="t (s)", ylabel="Mbit/s", title="(b) downlink and uplink (cf. Fig. 4.10)")
     axes[1].legend(fontsize=8)
     for ax in axes:
         ax.axhline(min_bit_rate_bps / 1e6, color="k", ls="-.")
+        ax.set_ylim(bottom=floor)
         _mark(ax, t_s)
     paths.append(_save(fig, out_dir / f"{name}_fig4_10.png"))
     return paths
 
 
 def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.13, top=0.9, wspace=0.28)
+    fig.savefig(path, dpi=80)
     plt.close(fig)
     return path
