@@ -44,15 +44,24 @@ class ExactResult:
     seconds: float
 
 
-def _solve(c, A, lower, integrality, time_limit):
+def _solve(c, A, lower, integrality, time_limit, node_limit):
     constraints = [LinearConstraint(A_, lo, np.inf) if hi is None else LinearConstraint(A_, lo, hi)
                    for A_, lo, hi in lower]
-    return milp(c, constraints=constraints, integrality=integrality, bounds=Bounds(0, 1),
-                options={"time_limit": time_limit, "disp": False})
+    options = {"disp": False, "mip_rel_gap": 1e-9}
+    if time_limit is not None:
+        options["time_limit"] = time_limit
+    if node_limit is not None:
+        options["node_limit"] = node_limit
+    return milp(c, constraints=constraints, integrality=integrality, bounds=Bounds(0, 1), options=options)
 
 
-def minimum_coalition(problem: Problem, time_limit_s: float = 60.0) -> ExactResult:
+def minimum_coalition(problem: Problem, time_limit_s: float | None = 60.0,
+                      node_limit: int | None = None) -> ExactResult:
     """The minimum-cardinality coalition, ties broken by least surplus.
+
+    ``time_limit_s`` bounds the wall time (CLI, benchmark); inside a simulation and in the
+    sweeps use ``time_limit_s=None`` and a ``node_limit``, which HiGHS applies
+    deterministically, so that the answer never depends on the machine's load.
 
     Raises
     ------
@@ -66,16 +75,17 @@ def minimum_coalition(problem: Problem, time_limit_s: float = 60.0) -> ExactResu
     n = problem.n_agents
     integrality = np.ones(n)
     cover = (W.T, w, None)
-    first = _solve(np.ones(n), W.T, [cover], integrality, time_limit_s)
+    first = _solve(np.ones(n), W.T, [cover], integrality, time_limit_s, node_limit)
     if first.x is None:
         raise RuntimeError(f"MILP found no coalition: {first.message}")
     x1 = np.round(first.x)
     count = int(x1.sum())
     bound = float(getattr(first, "mip_dual_bound", count) or count)
     proven = first.status == 0
-    left = max(time_limit_s - (time.perf_counter() - start), 1.0)
+    left = None if time_limit_s is None else max(time_limit_s - (time.perf_counter() - start), 1.0)
     # stage 2: exactly `count` agents, least relative surplus (its constant part dropped)
-    second = _solve((W / w).sum(axis=1), W.T, [cover, (np.ones((1, n)), count, count)], integrality, left)
+    second = _solve((W / w).sum(axis=1), W.T, [cover, (np.ones((1, n)), count, count)], integrality, left,
+                    node_limit)
     x = np.round(second.x) if second.x is not None else x1
     proven = proven and second.status == 0
     members = tuple(int(i) for i in np.flatnonzero(x > 0.5))

@@ -26,6 +26,7 @@ from mission.coalition.model import CoalitionInputError, InfeasibleTask, Problem
 from mission.coalition.solution import Solution, heuristic, optimum
 
 log = logging.getLogger(__name__)
+NODE_LIMIT = 20_000  # branch-and-bound nodes per MILP stage (a fleet of tens of vehicles needs a few)
 
 
 @dataclass(frozen=True)
@@ -64,8 +65,9 @@ class Planner:
     def __init__(self, context: ParticipantContext) -> None:
         self.context, self.p = context, context.params
         problem = self.p.problem()
-        self.solution: Solution = heuristic(problem) if self.p.method == "heuristic" else optimum(problem)[0]
-        self.best, self.proven = optimum(problem, time_limit_s=10.0)
+        # a node limit, never a time limit: the choice must not depend on the machine's load
+        self.best, self.proven = optimum(problem, time_limit_s=None, node_limit=NODE_LIMIT)
+        self.solution: Solution = heuristic(problem) if self.p.method == "heuristic" else self.best
         self.message = CoalitionAssignment(self.p.task, problem.agents, self.solution.names, True,
                                            self.solution.surplus, self.solution.heterogeneity)
         log.info("coalition for %s: %s", self.p.task, ", ".join(self.solution.names))

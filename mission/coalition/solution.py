@@ -67,7 +67,11 @@ def heuristic(problem: Problem) -> Solution:
     return Solution.of(problem, build_coalition(problem).members)
 
 
-def optimum(problem: Problem, time_limit_s: float = 60.0) -> tuple[Solution, bool]:
-    """The minimum-cardinality, least-surplus coalition; and whether HiGHS proved it."""
-    exact = minimum_coalition(problem, time_limit_s)
+def optimum(problem: Problem, time_limit_s: float | None = 60.0,
+            node_limit: int | None = None) -> tuple[Solution, bool]:
+    """The minimum-cardinality, least-surplus coalition; and whether HiGHS proved it.
+
+    Deterministic runs (sweeps, the planner) pass ``time_limit_s=None`` and a ``node_limit``.
+    """
+    exact = minimum_coalition(problem, time_limit_s, node_limit)
     return Solution.of(problem, exact.members), exact.proven

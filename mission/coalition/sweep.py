@@ -22,6 +22,7 @@ from mission.coalition.generate import random_instance
 from mission.coalition.model import InfeasibleTask
 from mission.coalition.solution import heuristic, optimum
 
+NODE_LIMIT = 100_000  # branch-and-bound nodes per MILP stage; N = 20 needs a few
 TRIAL_FIELDS = ("value", "trial", "feasible", "c", "w", "H", "c_opt", "w_opt", "H_opt", "opt_proven", "redrawn")
 MEAN_FIELDS = ("value", "trials", "feasible", "c_mean", "w_mean", "H_mean", "c_opt_mean", "w_opt_mean",
                "H_opt_mean", "gap_mean", "gap_max")
@@ -84,7 +85,7 @@ def run_trial(experiment: Experiment, point: int, trial: int, seed: int) -> dict
     except InfeasibleTask:
         return {**row, "feasible": 0, "c": 0, "w": 0.0, "H": 0.0, "c_opt": 0, "w_opt": 0.0, "H_opt": 0.0,
                 "opt_proven": 1}
-    o, proven = optimum(inst.problem)
+    o, proven = optimum(inst.problem, time_limit_s=None, node_limit=NODE_LIMIT)  # no wall clock: same bytes
     return {**row, "feasible": 1, "c": h.cardinality, "w": h.surplus, "H": h.heterogeneity,
             "c_opt": o.cardinality, "w_opt": o.surplus, "H_opt": o.heterogeneity, "opt_proven": int(proven)}
 
