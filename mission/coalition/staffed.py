@@ -85,11 +85,10 @@ def staff(raw: dict, left_out: frozenset[str]) -> dict:
 class Staffed:
     """The wrapper participant (see the module docstring)."""
 
-    subscribes = {"**": None}  # the wrapped participant's keys are known once it is built
-    publishes = ("**",)  # the wrapper publishes nothing itself; narrowed when the participant is built
-
     def __init__(self, context: ParticipantContext) -> None:
         self.context, self.p = context, context.params
+        self.subscribes = {"**": None}  # the wrapped participant's keys are known once it is built
+        self.publishes = ("**",)  # the wrapper publishes nothing itself; narrowed when the participant is built
         self.module = _module(self.p.module)
         self.gate = CoalitionGate(self.p.needs)
         self.inner = None
