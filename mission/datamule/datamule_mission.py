@@ -203,7 +203,7 @@ class DataMule:
 
     def _log(self, info: StepInfo, me, rf: np.ndarray, strength: float, searching: bool) -> None:
         s, rec = self.search, self.record
-        q = s.q if (searching and s.q is not None) else np.full(4, np.nan)
+        q = s.q + 30.0 if (searching and s.q is not None) else np.full(4, np.nan)  # dBW -> dBm
         since = self.flight.search_since_us
         row = (info.t_us / 1e6, np.nan if since is None else (info.t_us - since) / 1e6, int(self.flight.phase),
                *me.position.tolist(), *me.velocity.tolist(), *(rf + 30.0).tolist(), *q.tolist(),
