@@ -156,11 +156,13 @@ def timeseries_table(folders: Iterable[Path], name: str) -> tuple[list[str], lis
     for d, idx in zip(data, index):
         np.add.at(count, idx, 1.0)
         np.add.at(total, idx, d)
-    mean = total / count[:, None]
-    dev = np.zeros_like(total)
-    for d, idx in zip(data, index):
-        np.add.at(dev, idx, (d - mean[idx]) ** 2)
+    # columns may hold -inf (no link, dB): inf - inf is NaN there, and the bins where every
+    # seed agrees get their value back below
     with np.errstate(invalid="ignore", divide="ignore"):
+        mean = total / count[:, None]
+        dev = np.zeros_like(total)
+        for d, idx in zip(data, index):
+            np.add.at(dev, idx, (d - mean[idx]) ** 2)
         std = np.sqrt(dev / (count[:, None] - 1.0))
     low, high = np.full_like(total, np.inf), np.full_like(total, -np.inf)
     for d, idx in zip(data, index):
