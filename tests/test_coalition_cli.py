@@ -119,3 +119,15 @@ def test_feasibility_falls_with_epsilon():
     assert len(lines) == 17 and lines[0].startswith("epsilon 0.10: a coalition exists in 100.0% of 40")
     fractions = [float(line.split(" in ")[1].split("%")[0]) for line in lines]
     assert fractions[-1] < 20.0 < 99.0 < fractions[0]
+
+
+def test_the_sweep_progress_bar_counts_trials_on_stderr(capsys):
+    from mission.coalition import sweep
+
+    experiment = sweep.Experiment("epsilon", (0.3, 0.6), trials=2)
+    rows = sweep.run(experiment, seed=0, progress=True)
+    err = capsys.readouterr().err
+    assert len(rows) == 4
+    assert "sweep-epsilon [" in err and "4/4 trials" in err and err.endswith("\n")
+    sweep.run(experiment, seed=0, progress=False)
+    assert capsys.readouterr().err == ""

@@ -114,6 +114,9 @@ def test_the_others_never_arm_and_stay_on_the_ground(staffed_run):
     for sensor in ("sensors-2", "sensors-5"):
         assert rovers[sensor]["distance_m"] == 0
         assert max(_csv_column(out / f"{sensor}.csv", "armed")) == 0
+    # their mission participants were never built: no learner output for the left-out relays
+    assert not (out / "r1_learn.csv").exists() and not (out / "r4_learn.csv").exists()
+    assert (out / "r0_learn.csv").exists()
     # and the channel carries only the team's radios
     ends = {link[k] for link in parts["channel"]["links"] for k in ("src", "dst")}
     assert ends and not ends & LEFT_OUT
