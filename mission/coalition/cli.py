@@ -86,8 +86,10 @@ def _solve(args) -> int:
     try:
         task, problem = fleet.load(args.file)
         h = heuristic(problem)
-    except (CoalitionInputError, InfeasibleTask) as exc:
-        return _fail(str(exc))
+    except CoalitionInputError as exc:
+        return _fail(str(exc))  # already names the file
+    except InfeasibleTask as exc:
+        return _fail(f"{args.file}: {exc}")
     if not args.time_limit > 0:
         return _fail("--time-limit must be > 0")
     o, proven = optimum(problem, args.time_limit)
