@@ -120,3 +120,29 @@ def test_the_others_never_arm_and_stay_on_the_ground(staffed_run):
     # and the channel carries only the team's radios
     ends = {link[k] for link in parts["channel"]["links"] for k in ("src", "dst")}
     assert ends and not ends & LEFT_OUT
+
+
+@pytest.mark.slow
+@pytest.mark.usefixtures("no_leftover_processes")
+def test_the_staffed_mission_gives_the_same_bytes_on_both_buses(tmp_path):
+    import json
+
+    from conftest import run_cli
+
+    outs = {}
+    for bus, extra in (("bus", ()), ("local", ("--in-process",))):
+        outs[bus] = tmp_path / bus
+        result = run_cli("run", "coalition-relays", "--duration", "3", "--out", str(outs[bus]), "--no-progress",
+                         *extra, timeout=240)
+        assert result.returncode == 0, result.stderr
+
+    def files(out):
+        return {str(p.relative_to(out)): p.read_bytes() for p in sorted(out.rglob("*"))
+                if p.is_file() and p.parts[len(out.parts)] != "logs" and p.name != "summary.json"}
+
+    a, b = files(outs["bus"]), files(outs["local"])
+    assert sorted(a) == sorted(b) and "relays-0.csv" in a and "r0_learn.csv" in a
+    assert [f for f in a if a[f] != b[f]] == []
+    parts = [json.loads((outs[k] / "summary.json").read_text())["participants"] for k in ("bus", "local")]
+    assert parts[0] == parts[1]
+    assert parts[0]["r1_learn"]["coalition_membership"] == "out"
