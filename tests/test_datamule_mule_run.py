@@ -3,7 +3,7 @@
 The real participants: the lab quadrotor flown over MAVLink, the channel service's RF and
 optical links, the sensor's store sending over optical, the mule's mission. 32 simulated
 seconds cover the takeoff (3 s), settle (3 s), the search (optical range at ~21 s of it)
-and the upload; the full 60 s scenario and the sweep are in /tmp/datamule_partB.md.
+and the upload; the full 60 s scenario and the sweep are in docs/datamule.md (Part B).
 """
 
 from __future__ import annotations

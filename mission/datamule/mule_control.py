@@ -3,7 +3,7 @@
 (4.39) a = k_a u_v - r_dot; (4.40) roll and pitch references from a at the initial yaw;
 (4.41) M = -K_R e_R - K_Omega Omega; (4.42) F = m_q (g + k_v a_z) (the printed
 F = -m_q (g + k_v a_z) points the thrust down: sign error, decision 1 of
-/tmp/datamule_partB.md). Table 4.4: k_a = 0.85, k_v = 0.01, K_R = 0.25 I, K_Omega = 0.17 I.
+docs/datamule.md, Part B). Table 4.4: k_a = 0.85, k_v = 0.01, K_R = 0.25 I, K_Omega = 0.17 I.
 
 Mapping onto the vehicle (decision 3): the FCU's offboard rate mode applies
 M = Omega x J Omega - K_Omega_fcu (Omega - Omega_cmd) at 1 kHz with its gyro. With the

@@ -15,7 +15,7 @@ Hover (v = 0 while O > tau_OW): (4.39)-(4.41) as printed (a = -r_dot); with
 ``hover_height_hold`` the vertical term of (4.42) is a height hold at the height where
 the hover began, F / m_q = g + k_hover_p (z_h - z) - k_hover_d z_dot, instead of
 g + k_v a_z: with k_v = 0.01 (a 100 s time constant) a mule that passes tau_OW while
-descending keeps descending onto the sensor (decision 7 of /tmp/datamule_partB.md).
+descending keeps descending onto the sensor (decision 7 of docs/datamule.md, Part B).
 
 Ground clearance (not in the text, whose simulations have no ground): while searching,
 the specific thrust is at least that of a height floor at ``min_height_m`` above the pad,

@@ -3,7 +3,7 @@
 "We randomly generate 100 initial positions for the quadrotor and the sensor ... a
 workspace area of 40 x 40 x 20 m with the quadrotor initial height between 5 and 20 m ...
 the initial quadrotor-sensor relative distance to 25 m." The text gives no distribution;
-ours (decision 6 of /tmp/datamule_partB.md): height h ~ U(5, 20) m, quadrotor x-y uniform
+ours (decision 6 of docs/datamule.md, Part B): height h ~ U(5, 20) m, quadrotor x-y uniform
 in the 40 x 40 m square, bearing to the sensor uniform, redrawn until the sensor (on the
 ground, at horizontal distance sqrt(25^2 - h^2)) lies in the square too.
 

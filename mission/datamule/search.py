@@ -11,7 +11,7 @@ factor eta; every T the direction estimate mu (4.44)-(4.46) is formed from Q:
 3. mu = R (Qbar_13 l_13 + Qbar_24 l_24) (4.46), l the antennas' positions in the body.
 
 The l are in the body's x-y plane (arm tips), so mu is horizontal up to the tilt R
-gives it: the mule's altitude changes only through tilt (docs: /tmp/datamule_partB.md,
+gives it: the mule's altitude changes only through tilt (docs/datamule.md, Part B
 decision 2). Pure numpy, no I/O.
 """
 
