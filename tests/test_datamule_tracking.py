@@ -186,6 +186,10 @@ def test_filter_errors_of_the_run(tracking_run):
     e = s["filter_error"]
     assert e["x_m"]["rms"] < 0.6 and e["y_m"]["rms"] < 0.6 and e["theta_rad"]["rms"] < 0.15
     assert s["filter_updates"] >= 990 and s["filter_resamplings"] > 0
+    # in the cone (what the pointing uses) within a metre and 0.3 rad (seed 1: 0.51 m, 0.23 m, 0.14 rad;
+    # the dissertation's Fig. 4.8: 0.66 m, 0.91 m, 0.15 rad over its run)
+    after = s["filter_error_after_t_s"]
+    assert after["x_m"]["max"] < 1.0 and after["y_m"]["max"] < 1.0 and after["theta_rad"]["max"] < 0.3
 
 
 def test_bad_margin_is_one_line_before_anything_runs(tmp_path):

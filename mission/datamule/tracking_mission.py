@@ -292,6 +292,8 @@ class TrackingMission:
             "filter_error_settled": {"from_s": p.settle_s, "x_m": metrics.error_stats(settled[:, 1]),
                                      "y_m": metrics.error_stats(settled[:, 2]),
                                      "theta_rad": metrics.error_stats(settled[:, 3])},
+            "filter_error_after_t_s": None if t_s is None else {
+                k: metrics.error_stats(e[e[:, 0] >= t_s, i]) for i, k in ((1, "x_m"), (2, "y_m"), (3, "theta_rad"))},
             "filter_resamplings": 0 if self.pf is None else self.pf.resampled,
             "filter_updates": 0 if self.pf is None else self.pf.updates,
             "pointing_error_after_t_s_deg": (
