@@ -199,3 +199,16 @@ def test_bad_margin_is_one_line_before_anything_runs(tmp_path):
     assert "approach_margin_m" in result.stderr and len(result.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "r").exists()
 
+
+
+def test_printed_algorithm_on_point_masses_reproduces_the_first_set():
+    """Without the vehicle: (4.12) and (4.13) point masses, Alg. 4.5 as printed (margin 0,
+    (4.22) unbounded), the same filter and the channel's link budget. The dissertation:
+    in the cone at 0.92 s, downlink min 17.38 / mean 78.31 Mbit/s, uplink min 9.04."""
+    from mission.datamule.point_mass import simulate
+
+    s = simulate(seed=1, printed=True)
+    assert s["t_s"] is not None and s["t_s"] < 1.5
+    assert 10.0 < s["downlink"]["min_mbps"] < 30.0 and 50.0 < s["downlink"]["mean_mbps"] < 200.0
+    assert s["uplink"]["min_mbps"] < 10.0 < s["uplink"]["mean_mbps"]   # the uplink dips below B_min at entry
+    assert s["max_acceleration_m_s2"] > 50.0                           # what no quadrotor can fly
