@@ -212,3 +212,33 @@ def test_printed_algorithm_on_point_masses_reproduces_the_first_set():
     assert 10.0 < s["downlink"]["min_mbps"] < 30.0 and 50.0 < s["downlink"]["mean_mbps"] < 200.0
     assert s["uplink"]["min_mbps"] < 10.0 < s["uplink"]["mean_mbps"]   # the uplink dips below B_min at entry
     assert s["max_acceleration_m_s2"] > 50.0                           # what no quadrotor can fly
+
+
+def test_sweep_starts_cover_the_12_distances_outside_the_cone():
+    from mission.datamule.staging import sweep_start
+
+    rng = np.random.default_rng(0)
+    seen = set()
+    for seed in range(1, 25):
+        k, d, start = sweep_start(seed, np.zeros(3), CONE.slant_height_m, rng)
+        assert k == (seed - 1) % 12 + 1 and d == pytest.approx(k * CONE.slant_height_m / 4)
+        assert np.linalg.norm(start) == pytest.approx(d)
+        elevation = math.degrees(math.asin(start[2] / d))
+        assert 10.0 <= elevation <= 40.0
+        assert not in_cone(CONE, start[2], math.hypot(start[0], start[1]))
+        seen.add(k)
+    assert seen == set(range(1, 13))
+
+
+def test_staging_brings_a_double_integrator_to_rest_at_the_start():
+    from mission.datamule.staging import Staging
+
+    target = np.array([3.0, -2.0, 1.5])
+    staging, p, v, dt_us = Staging(target), np.array([-2.0, -2.0, 0.0]), np.zeros(3), 10_000
+    for k in range(1500):
+        u = staging.command(k * dt_us, p, v)
+        p, v = p + 0.01 * v, v + 0.01 * (u + np.array([0.0, 0.0, -0.3]))   # a constant bias: the integral
+        if staging.done_us is not None:
+            break
+    assert staging.done_us is not None and staging.done_us < 6_000_000   # 3.3 s path + 1 s hold
+    assert np.linalg.norm(p - target) < 0.05 and np.linalg.norm(v) < 0.2

@@ -13,6 +13,9 @@ ground robot cannot be (12 m/s; the OctoRoACH does 0.5 m/s, ``vehicles.rover_par
 Like every vehicle it publishes at step k its state at t_{k+1} as a ``ROVER`` body (the
 channel service places its radio and, in ``auto`` mode, points its optical receiver up);
 the angular rate it reports is omega(t_{k+1}), the rate it turns at from that instant.
+With ``start_key`` it stands still at its start pose until a message arrives on that key
+(the tracking mission's ``mission/<name>/start`` after placing the transmitter, Fig. 4.11
+per seed) and its time origin is the step it arrives.
 Writes ``<name>.csv`` (t_s, x_m, y_m, heading_rad, omega_rad_s).
 """
 
@@ -52,6 +55,8 @@ class Params:
     yaw_deg: float = param(45.0, unit="deg", symbol="theta_0", doc="start heading from +x (Sec. 4.2.5: 45)")
     speed_m_s: float = param(12.0, unit="m/s", ge=0, symbol="v (4.12)", doc="constant speed (Sec. 4.2.5)")
     turn: TurnTable = param(default_factory=TurnTable, doc="turn-rate profile")
+    start_key: str | None = param(None, doc="wait at the start pose until a message arrives on this key "
+                                  "(e.g. mission/track/start); absent: move from t = 0")
     timeseries: bool = param(True, doc="write <name>.csv")
 
     def provides(self, name: str) -> dict[str, set]:
@@ -61,13 +66,13 @@ class Params:
 class PointMassReceiver:
     """The receiver on the bus (module docstring)."""
 
-    subscribes: tuple[str, ...] = ()
-
     def __init__(self, context: ParticipantContext) -> None:
         p = context.params
         self.context = context
         self.key = state_key(context.name)
         self.publishes = (self.key,)
+        self.subscribes = (p.start_key,) if p.start_key else ()
+        self.t0_us: int | None = None if p.start_key else 0
         self.profile = model.TurnProfile(p.turn.amplitude_rad_s, p.turn.period_s, p.turn.phase_rad)
         self.speed = p.speed_m_s
         self.z = float(p.position[2])
@@ -79,24 +84,30 @@ class PointMassReceiver:
                        if p.timeseries else None)
 
     def step(self, info: StepInfo, inbox: Sequence[Message]) -> None:
-        self.x = model.step(self.x, self.profile.omega(info.t_us * 1e-6), self.speed, self.dt_s)
-        self.distance += self.speed * self.dt_s
+        if self.t0_us is None and len(inbox):
+            self.t0_us = info.t_us   # the start message of the previous step: move from now on
         t_next = info.t_us + info.dt_us
-        omega = self.profile.omega(t_next * 1e-6)
+        if self.t0_us is None:
+            speed, omega = 0.0, 0.0
+        else:
+            self.x = model.step(self.x, self.profile.omega((info.t_us - self.t0_us) * 1e-6), self.speed, self.dt_s)
+            self.distance += self.speed * self.dt_s
+            speed, omega = self.speed, self.profile.omega((t_next - self.t0_us) * 1e-6)
         theta = float(self.x[2])
         body = BodyState(
             BodyKind.ROVER, t_next, np.array([self.x[0], self.x[1], self.z]),
-            np.array([self.speed * math.cos(theta), self.speed * math.sin(theta), 0.0]),
+            np.array([speed * math.cos(theta), speed * math.sin(theta), 0.0]),
             np.array([math.cos(0.5 * theta), 0.0, 0.0, math.sin(0.5 * theta)]),
-            np.array([0.0, 0.0, omega]), np.array([-self.speed * omega * math.sin(theta),
-                                                   self.speed * omega * math.cos(theta), 0.0]),
+            np.array([0.0, 0.0, omega]), np.array([-speed * omega * math.sin(theta),
+                                                   speed * omega * math.cos(theta), 0.0]),
             armed=True, on_ground=True)
         self.context.publish(self.key, body.encode())
         if self.series:
             self.series.write((t_next / 1e6, float(self.x[0]), float(self.x[1]), theta, omega))
 
     def finish(self, info: StepInfo, inbox: Sequence[Message]) -> dict:
-        return {"final_state": [round(float(v), 6) for v in self.x], "distance_m": round(self.distance, 6)}
+        return {"final_state": [round(float(v), 6) for v in self.x], "distance_m": round(self.distance, 6),
+                "started_s": None if self.t0_us is None else self.t0_us / 1e6}
 
     def close(self) -> None:
         if self.series:

@@ -15,6 +15,10 @@ Each step:
    ``net/optical/<rx>/<tx>`` (uplink) reports give the bit rate (4.9) achieved with the
    true geometry and the reported gimbal, and the in-cone flag (Alg. 4.3 on the truth).
 
+With ``start = "sweep"`` the experiment is preceded by a staging flight from the pad to
+the seed's start of Fig. 4.11 (:mod:`mission.datamule.staging`); the receiver waits for
+``mission/<name>/start`` and every time in the outputs counts from that start.
+
 The transmitter's own pose and velocity come from ``mocap/<tx>`` (velocity by the 6-tap
 FIR differentiator), as in the lab. Outputs: ``<name>.csv`` (estimate, truth,
 measurements, command per step), ``<name>_optical.csv`` (the channel's reports), the
@@ -42,6 +46,7 @@ from channel.params import OpticalParams, load
 from mission.datamule import metrics
 from mission.datamule.measurements import Sigmas, measure
 from mission.datamule.particle_filter import FilterConfig, ParticleFilter, initial_particles, wrap_angle
+from mission.datamule.staging import Staging, sweep_start
 from mission.datamule.tracking import (InversionConfig, TrackingGains, acceleration_to_attitude,
                                        inner_cone, tracking_command)
 from mission.relays.observe import BodyTracker, heading_of
@@ -107,6 +112,11 @@ class Params:
                                                    doc="form drag rho C_d A / 2 the inversion cancels")
     max_total_thrust_n: float | None = param(None, unit="N", gt=0, symbol="4 f_max",
                                              doc="thrust of normalized command 1 (default: the vehicle's)")
+    start: str = param("here", choices=("here", "sweep"), doc="here: the experiment starts at t = 0 where "
+                       "the vehicles stand; sweep: fly from the pad to the seed's start of Fig. 4.11 first, "
+                       "then start the receiver (mission.datamule.staging)")
+    experiment_s: float = param(10.0, unit="s", gt=0, doc="length of the experiment after a sweep start "
+                                "(start = sweep; Sec. 4.2.5: 10 s)")
     settle_s: float = param(1.0, unit="s", ge=0, doc="the filter errors are also reported from this time on "
                             "(the prior's spread dominates the first samples)")
     plots: bool = param(True, doc="write the PNG figures")
@@ -169,7 +179,12 @@ class TrackingMission:
         self.rx_key, self.tx_key = state_key(p.rx), state_key(p.tx)
         self.down_key, self.up_key = net.optical_key(p.tx, p.rx), net.optical_key(p.rx, p.tx)
         self.gimbal_key = f"mission/{p.tx}/gimbal"
-        self.publishes = (self.mav.in_key, self.gimbal_key)
+        self.start_key = f"mission/{context.name}/start"
+        self.publishes = (self.mav.in_key, self.gimbal_key) + ((self.start_key,) if p.start == "sweep" else ())
+        self.t0_us: int | None = 0 if p.start == "here" else None
+        self.staging: Staging | None = None
+        self.start_info: dict | None = None
+        self.start_rng = context.rng("start")
         self.subscribes = {**self.own.subscribes, self.mav.out_key: None,
                            self.rx_key: BodyState.decode, self.tx_key: BodyState.decode,
                            self.down_key: net.OpticalReport.decode, self.up_key: net.OpticalReport.decode}
@@ -221,7 +236,12 @@ class TrackingMission:
             self.mav.attitude_setpoint(info.t_us, 0.0, 0.0, None, 0.0, self.hover)
             if me is not None and self.handshake.advance():
                 self.offboard_since_us = info.t_us
-        if rx is None or tx is None or me is None or rx.t_us == self.last_meas_us:
+        if self.t0_us is None:
+            self._stage(info, me, rx, offboard)
+            self._send()
+            return
+        if (rx is None or tx is None or me is None or rx.t_us == self.last_meas_us or rx.t_us < self.t0_us
+                or (p.start == "sweep" and rx.t_us > self.t0_us + round(p.experiment_s * 1e6))):
             self._send()
             return
         self.last_meas_us = rx.t_us
@@ -229,23 +249,42 @@ class TrackingMission:
         p_known = me.position + me.velocity * ((rx.t_us - me.t_us) * 1e-6)
         m, est, resampled = self._sense(rx, tx, p_known)
         truth = (float(rx.position[0]), float(rx.position[1]), heading_of(rx.attitude_q))
-        self.errors.append((rx.t_us * 1e-6, est[0] - truth[0], est[1] - truth[1], float(wrap_angle(est[2] - truth[2]))))
+        t_rel = (rx.t_us - self.t0_us) / 1e6
+        self.errors.append((t_rel, est[0] - truth[0], est[1] - truth[1], float(wrap_angle(est[2] - truth[2]))))
         point_at = rx.position if p.use_true_receiver else None
         cmd = tracking_command(me.position, me.velocity, est, p.speed_m_s, self.cone, self.gains,
                                point_at, p.point_outside_cone, p.approach_margin_m,
                                p.max_approach_speed_m_s)
         if cmd.in_cone and self.first_in_cone_est_us is None:
-            self.first_in_cone_est_us = rx.t_us
+            self.first_in_cone_est_us = rx.t_us - self.t0_us
         self.context.publish(self.gimbal_key, net.GimbalReport(info.t_us, cmd.pan, cmd.tilt).encode())
         if offboard:
             roll, pitch, yaw_rate, thrust = acceleration_to_attitude(cmd.u, me.velocity, quat_to_rotmat(me.attitude_q),
                                                                      me.heading,
                                                                      self.inversion)
             self.mav.attitude_setpoint(info.t_us, roll, pitch, None, yaw_rate, thrust)
-        self.series.write((rx.t_us / 1e6, *truth, *(float(v) for v in est), m.z_omega, m.z_r, m.z_b, m.r, m.b,
+        self.series.write((t_rel, *truth, *(float(v) for v in est), m.z_omega, m.z_r, m.z_b, m.r, m.b,
                            *(float(v) for v in tx.position), *(float(v) for v in cmd.p_ref),
                            *(float(v) for v in cmd.u), cmd.in_cone, cmd.pan, cmd.tilt, offboard, resampled))
         self._send()
+
+    def _stage(self, info: StepInfo, me, rx: BodyState | None, offboard: bool) -> None:
+        """start = sweep: fly to the seed's start; once still there, start the receiver."""
+        if me is None or rx is None:
+            return
+        if self.staging is None:
+            k, d, target = sweep_start(self.context.seed, rx.position, self.cone.slant_height_m, self.start_rng)
+            self.staging = Staging(target)
+            self.start_info = {"k": k, "d_o_m": round(d, 4), "position_m": [round(float(v), 4) for v in target]}
+        u = self.staging.command(info.t_us, me.position, me.velocity)
+        if offboard:
+            roll, pitch, yaw_rate, thrust = acceleration_to_attitude(u, me.velocity, quat_to_rotmat(me.attitude_q),
+                                                                     me.heading, self.inversion)
+            self.mav.attitude_setpoint(info.t_us, roll, pitch, None, yaw_rate, thrust)
+        if self.staging.done_us is not None:
+            self.t0_us = info.t_us + info.dt_us   # the receiver moves from the next step's time on
+            self.start_info["started_s"] = self.t0_us / 1e6
+            self.context.publish(self.start_key, str(self.t0_us).encode())
 
     def _send(self) -> None:
         frames = self.mav.take_frames()
@@ -258,9 +297,11 @@ class TrackingMission:
             self.pending_down[down.t_us] = down
         for up in inbox.values(self.up_key):
             down = self.pending_down.pop(up.t_us, None)
-            if down is None:
+            if down is None or self.t0_us is None or up.t_us < self.t0_us:
                 continue
-            row = (down.t_us / 1e6, down.distance_m, down.phi_rad, down.psi_rad, down.bit_rate_bps,
+            if self.p.start == "sweep" and up.t_us > self.t0_us + round(self.p.experiment_s * 1e6):
+                continue
+            row = ((down.t_us - self.t0_us) / 1e6, down.distance_m, down.phi_rad, down.psi_rad, down.bit_rate_bps,
                    up.bit_rate_bps, down.in_cone, down.link)
             self.optical.append(row)
             self.optical_series.write(row)
@@ -280,6 +321,7 @@ class TrackingMission:
             "cone": {"slant_height_m": round(self.cone.slant_height_m, 4),
                      "radius_m": round(self.cone.radius_m, 4), "height_m": round(self.cone.height_m, 4)},
             "offboard_since_s": None if self.offboard_since_us is None else self.offboard_since_us / 1e6,
+            "start": self.start_info if p.start == "sweep" else "here",
             "t_s": t_s,
             "stays_in_cone": t_s is not None,
             "first_in_estimated_cone_s": (None if self.first_in_cone_est_us is None
