@@ -69,12 +69,26 @@ def test_inter_sensor_terms_attract_beyond_half_delta_r_and_repel_inside_d_ocol(
     far = sensor_terms([0.0, 0.0], [[0.8, 0.0]], None, [], g)
     assert far.gradient[0] < 0.0  # descending the gradient moves toward the other sensor
     np.testing.assert_allclose(far.gradient, [-far.eta[1] * 0.8, 0.0])
-    band = sensor_terms([0.0, 0.0], [[0.4, 0.0]], None, [], g)  # d_ocol < rho <= delta_r / 2
+    band = sensor_terms([0.0, 0.0], [[0.45, 0.0]], None, [], g)  # d_ocol < gap, rho <= delta_r / 2
     np.testing.assert_allclose(band.gradient, [0.0, 0.0])
-    close = sensor_terms([0.0, 0.0], [[0.2, 0.0]], None, [], g)
-    rho, eta = 0.2, close.eta[1]
-    expected = eta * (1 / rho - 1 / g.d_ocol) / rho**2  # -d/drho of (3.8), along -x
+    close = sensor_terms([0.0, 0.0], [[0.3, 0.0]], None, [], g)
+    gap, eta = 0.3 - 2 * g.footprint_radius_m, close.eta[1]  # (3.8) between the footprints
+    expected = eta * (1 / gap - 1 / g.d_ocol) / gap**2  # -d/drho of (3.8), along -x
     np.testing.assert_allclose(close.gradient, [expected, 0.0])
+
+
+def test_inter_sensor_barrier_is_at_contact_of_the_footprints():
+    g = SensorGains()
+    contact = 2 * g.footprint_radius_m
+    near = sensor_terms([0.0, 0.0], [[contact + 0.005, 0.0]], None, [], g)
+    nearer = sensor_terms([0.0, 0.0], [[contact + 0.002, 0.0]], None, [], g)
+    assert near.gradient[0] > 0.0 and nearer.gradient[0] > 4 * near.gradient[0]  # ~1/gap^3
+    assert sensor_terms([0.0, 0.0], [[contact + 0.005, 0.0]], None, [], g).errors[1] > 0.25
+
+
+def test_d_ocol_must_leave_room_for_the_footprints_below_half_delta_r():
+    with pytest.raises(ValueError, match="footprint"):
+        SensorGains(d_ocol=0.4)  # 0.4 + 2 x 0.0716 > 0.5
 
 
 def test_obstacle_repulsion_uses_the_polygon_distance_from_the_footprint():

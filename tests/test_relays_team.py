@@ -10,24 +10,25 @@ from bridge.scenario import apply_overrides, load
 RELAYS = ("r1_learn", "r2_learn", "r3_learn")
 
 
-def run(tmp_path, name, *sets):
-    scenario = apply_overrides(load(name), ["duration_s=10.0", "monitor.plots=false", *sets])
+def run(tmp_path, name, *sets, duration_s=10.0):
+    scenario = apply_overrides(load(name), [f"duration_s={duration_s}", "monitor.plots=false", *sets])
     LocalBus(scenario, tmp_path).run()
     return json.loads((tmp_path / "summary.json").read_text())["participants"]
 
 
 @pytest.fixture(scope="module")
 def cooperative(tmp_path_factory):
-    return run(tmp_path_factory.mktemp("coop"), "relays-cooperative")
+    # 14 s: past the head-on crossing of sensors-1 and sensors-3 (~4.8 s after deployment)
+    return run(tmp_path_factory.mktemp("coop"), "relays-cooperative", duration_s=14.0)
 
 
 def test_every_relay_learns_every_quarter_second(cooperative):
     for name in RELAYS:
         relay = cooperative[name]
         assert relay["phase"] == "flying" and relay["refused_commands"] == []
-        assert relay["learning_steps"] == 8  # 8.0 s .. 9.75 s, every 0.25 s (Sec. 3.2.5)
+        assert relay["learning_steps"] == 24  # 8.0 s .. 13.75 s, every 0.25 s (Sec. 3.2.5)
         ex = relay["q_exchange"]
-        assert ex["sent"] == 16  # one table to each of its two relay neighbours per step
+        assert ex["sent"] == 48  # one table to each of its two relay neighbours per step
         assert ex["received"] + ex["lost"] <= ex["sent"] and ex["rejected"] == 0
 
 
@@ -35,8 +36,16 @@ def test_relays_in_range_deliver_their_tables(cooperative):
     # relays 1.2-1.5 m apart at 1 m height: their links are RSS-only and strong
     assert sum(cooperative[n]["q_exchange"]["lost"] for n in RELAYS) == 0
     team = cooperative["team"]
-    assert 0.0 < team["c_min"] <= team["c_mean"] <= 1.0 and team["steps"] == 199
+    assert 0.0 < team["c_min"] <= team["c_mean"] <= 1.0 and team["steps"] == 599
     assert team["min_relay_relay_distance_m"] > 0.5
+
+
+def test_sensors_never_touch_each_other_or_an_obstacle(cooperative):
+    # (3.8) and (3.10) measured from the platforms' circles put both barriers at contact
+    monitor = cooperative["monitor"]
+    assert monitor["collisions"] == {"sensor_obstacle": 0, "sensor_sensor": 0}
+    assert monitor["min_sensor_sensor_clearance_m"] > 0.0
+    assert monitor["min_sensor_obstacle_clearance_m"] > 0.0
 
 
 def test_a_cut_link_loses_the_update(tmp_path):

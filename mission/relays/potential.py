@@ -40,11 +40,14 @@ class SensorGains:
     d_osens : float
         Distance to a target's centre at which it is sensed, m ((3.6), Sec. 3.1.1).
     d_ocol : float
-        Inter-sensor clearance distance of (3.8), m (< delta_r / 2).
+        Inter-sensor clearance distance of (3.8), m, measured between the two footprints
+        (gap = centre distance - 2 footprint radii), so that the barrier of (3.8) sits at
+        contact; d_ocol + 2 footprint radii < delta_r / 2.
     d_obj : float
         Influence distance of the obstacles in (3.10), m.
     footprint_radius_m : float
-        Radius of the circle around the sensor platform g_i, m: rho_o is measured from it.
+        Radius of the circle around the sensor platform g_i, m: rho_o and the
+        sensor-sensor gap of (3.8) are measured from it.
     fixed_eta : tuple of float or None
         (eta_t, eta_c, eta_rep) of (3.25) (Sec. 3.2.4): fixed weights and no cohesion term
         (U_c only repels within d_ocol); None: Algorithm 3.1 and (3.7)-(3.8).
@@ -55,7 +58,7 @@ class SensorGains:
     k1: float = 0.75
     delta_r: float = 1.0
     d_osens: float = 0.4
-    d_ocol: float = 0.4
+    d_ocol: float = 0.26
     d_obj: float = 0.3
     footprint_radius_m: float = 0.0716
     fixed_eta: tuple[float, float, float] | None = None
@@ -64,8 +67,9 @@ class SensorGains:
         b1, b2, b3 = self.beta
         if not b1 > b2 > b3 > 0:
             raise ValueError(f"Algorithm 3.1 needs beta_1 > beta_2 > beta_3 > 0, got {self.beta}")
-        if not self.d_ocol < self.delta_r / 2:
-            raise ValueError("(3.8) needs d_ocol < delta_r / 2")
+        if not self.d_ocol + 2.0 * self.footprint_radius_m < self.delta_r / 2:
+            raise ValueError(f"(3.8) needs d_ocol + 2 footprint radii < delta_r / 2 = {self.delta_r / 2:g} m "
+                             f"(d_ocol is measured between footprints), got d_ocol = {self.d_ocol:g} m")
 
 
 @dataclass(frozen=True)
@@ -125,6 +129,8 @@ def sensor_terms(q: ArrayLike, others: Sequence[ArrayLike], target: TargetRegion
     -----
     With several other sensors e_c is the largest of the pairwise errors, and e_o uses the
     nearest obstacle, as Algorithm 3.1 writes rho_o(q) (docs/relays.md, decisions).
+    Cohesion ((3.8), rho > delta_r / 2) is on centre distance, the relay covers centres;
+    repulsion (rho <= d_ocol) is on the gap between the footprints, as for obstacles.
     """
     g = gains
     q = np.asarray(q, dtype=float)[:2]
@@ -139,11 +145,12 @@ def sensor_terms(q: ArrayLike, others: Sequence[ArrayLike], target: TargetRegion
     for other in others:
         delta = q - np.asarray(other, dtype=float)[:2]
         rho = math.hypot(*delta)
-        pairs.append((delta, rho))
+        gap = rho - 2.0 * g.footprint_radius_m
+        pairs.append((delta, rho, gap))
         if rho > half:
             e_c = max(e_c, abs(rho - half))
-        elif rho <= g.d_ocol:
-            e_c = max(e_c, abs(rho - g.d_ocol))
+        elif gap <= g.d_ocol:
+            e_c = max(e_c, abs(gap - g.d_ocol))
     near = []
     for o in obstacles:
         rho_o = o.closest_point(q)[1] - g.footprint_radius_m
@@ -155,12 +162,12 @@ def sensor_terms(q: ArrayLike, others: Sequence[ArrayLike], target: TargetRegion
     grad = np.zeros(2)
     if target is not None and rho_t >= g.d_osens:
         grad += eta_t * (q - target.centre)
-    for delta, rho in pairs:
+    for delta, rho, gap in pairs:
         if rho > half and g.fixed_eta is None:  # (3.25) has no cohesion term
             grad += eta_c * delta
-        elif rho <= g.d_ocol:
+        elif gap <= g.d_ocol:
             unit = delta / rho if rho > 0.0 else np.array([1.0, 0.0])
-            grad += _repulsion(eta_c, rho, g.d_ocol) * unit
+            grad += _repulsion(eta_c, gap, g.d_ocol) * unit
     for o, rho_o in near:
         if rho_o <= g.d_obj:
             grad += _repulsion(eta_o, rho_o, g.d_obj) * o.away(q)

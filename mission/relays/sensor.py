@@ -48,10 +48,11 @@ class Params:
     k1: float = param(0.75, unit="1/s", gt=0, symbol="k_1 (3.11)", doc="heading gain, Sec. 3.1.3")
     delta_r: float = param(1.0, unit="m", gt=0, symbol="delta_r", doc="relay coverage radius, Sec. 3.1.3")
     d_osens: float = param(0.4, unit="m", gt=0, symbol="d_osens (3.6)", doc="sensing distance to a target's centre (chosen)")
-    d_ocol: float = param(0.4, unit="m", gt=0, symbol="d_ocol (3.8)", doc="inter-sensor clearance distance (chosen)")
+    d_ocol: float = param(0.26, unit="m", gt=0, symbol="d_ocol (3.8)",
+                          doc="inter-sensor clearance distance between the footprints (chosen)")
     d_obj: float = param(0.3, unit="m", gt=0, symbol="d_obj (3.10)", doc="obstacle influence distance (chosen)")
     footprint_radius_m: float = param(0.0716, unit="m", ge=0,
-                                      doc="circle around the 0.13 x 0.06 m platform; rho_o is measured from it")
+                                      doc="circle around the 0.13 x 0.06 m platform; rho_o and the (3.8) gap are measured from it")
     max_accel: float = param(1.0, unit="m/s^2", gt=0, doc="|a_i| bound (the rover's GND_MAX_ACC)")
     max_turn_rate: float = param(3.0, unit="rad/s", gt=0, doc="|omega_i| bound (the rover's physics)")
     target: str | None = param(None, doc="the one target region assigned to this sensor (Sec. 3.2.4); "
