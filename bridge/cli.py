@@ -157,15 +157,14 @@ def _add_bench(subparsers) -> None:
     vehicles.add_argument("--counts", default="1,10,50", help="quadrotor counts")
     vehicles.add_argument("--sim-s", type=float, default=10.0, help="simulated seconds per run")
     vehicles.set_defaults(handler=_bench_vehicles)
-    missions = bench.add_parser("missions", help="real-time factor of the lift and relays missions")
+    missions = bench.add_parser("missions", help="real-time factor of the lift, relays and data-mule missions")
     missions.add_argument("--json", action="store_true", help="print JSON only")
     missions.add_argument("--repeats", type=int, default=3,
                           help="alternating runs of the bus and each baseline; medians reported")
-    missions.add_argument("--sim-s", type=float, default=21.0, help="simulated seconds per lift run")
-    missions.add_argument("--relays-sim-s", type=float, default=12.0,
-                          help="simulated seconds per relays-cooperative run")
-    missions.add_argument("--missions", default="lift,relays-cooperative",
-                          help="comma-separated: lift, relays-cooperative")
+    for name, (flag, default, _) in _MISSION_BENCHES.items():
+        missions.add_argument(flag, type=float, default=default, help=f"simulated seconds per {name} run")
+    missions.add_argument("--missions", default=",".join(_MISSION_BENCHES),
+                          help=f"comma-separated: {', '.join(_MISSION_BENCHES)}")
     missions.set_defaults(handler=_bench_missions)
     from mission.coalition.bench import add_bench_parser
 
@@ -224,28 +223,39 @@ def _bench_vehicles(args) -> int:
     return EXIT_OK
 
 
+# mission benchmark: (its sim-seconds flag, default, "module:function" taking sim_s and repeats)
+_MISSION_BENCHES = {
+    "lift": ("--sim-s", 21.0, "mission.lift.bench:run_bench"),
+    "relays-cooperative": ("--relays-sim-s", 12.0, "mission.relays.bench:run_bench"),
+    # rtf on both buses and the particle-filter update (N = 2000, vectorised beside the loop)
+    "optical-tracking": ("--tracking-sim-s", 10.0, "mission.datamule.bench:run_bench"),
+    "datamule": ("--datamule-sim-s", 30.0, "mission.datamule.bench_datamule:run_bench"),
+}
+
+
 def _bench_missions(args) -> int:
-    from mission.lift import bench as lift_bench
-    from mission.relays import bench as relays_bench
+    import importlib
 
     chosen = [m.strip() for m in args.missions.split(",") if m.strip()]
-    unknown = sorted(set(chosen) - {"lift", "relays-cooperative"})
+    unknown = sorted(set(chosen) - set(_MISSION_BENCHES))
     if args.repeats < 1:
         print("skyground bench missions: --repeats must be >= 1", file=sys.stderr)
         return EXIT_BAD_INPUT
-    for flag, value in (("--sim-s", args.sim_s), ("--relays-sim-s", args.relays_sim_s)):
-        if not value > 0:
+    for flag, _, _ in _MISSION_BENCHES.values():
+        if not getattr(args, flag[2:].replace("-", "_")) > 0:
             print(f"skyground bench missions: {flag} must be > 0", file=sys.stderr)
             return EXIT_BAD_INPUT
     if unknown or not chosen:
         print(f"skyground bench missions: unknown mission(s) {', '.join(unknown) or '(none)'}; "
-              "choose from lift, relays-cooperative", file=sys.stderr)
+              f"choose from {', '.join(_MISSION_BENCHES)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     report = {}
-    if "lift" in chosen:
-        report["lift"] = lift_bench.run_bench(sim_s=args.sim_s, repeats=args.repeats)
-    if "relays-cooperative" in chosen:
-        report["relays-cooperative"] = relays_bench.run_bench(sim_s=args.relays_sim_s, repeats=args.repeats)
+    for name in _MISSION_BENCHES:
+        if name in chosen:
+            flag, _, target = _MISSION_BENCHES[name]
+            module, function = target.split(":")
+            run_bench = getattr(importlib.import_module(module), function)
+            report[name] = run_bench(sim_s=getattr(args, flag[2:].replace("-", "_")), repeats=args.repeats)
     print(json.dumps(report, indent=2))
     return EXIT_OK
 
