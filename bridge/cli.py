@@ -272,6 +272,12 @@ def _add_coalition(subparsers) -> None:
     add_coalition_parser(subparsers)
 
 
+def _add_fmu(subparsers) -> None:
+    from bridge.fmu.cli import add_fmu_parser
+
+    add_fmu_parser(subparsers)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="skyground",
@@ -285,6 +291,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_plot(subparsers)
     _add_trials(subparsers)
     _add_coalition(subparsers)
+    _add_fmu(subparsers)
     return parser
 
 

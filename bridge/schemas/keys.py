@@ -57,6 +57,7 @@ optical_key = KeyTemplate("net/optical/{tx}/{rx}")  # OpticalReport of the link 
 tx_key = KeyTemplate("net/tx/{node}")  # PayloadTx: mission of node -> channel
 rx_key = KeyTemplate("net/rx/{node}")  # PayloadRx: channel -> mission of node
 gimbal_key = KeyTemplate("mission/{node}/gimbal")  # GimbalReport: node's pan/tilt
+fmu_key = KeyTemplate("fmu/{participant}")  # FmuOutputs of an FMU participant (bridge.schemas.fmu)
 GRAPH_KEY = "net/graph"  # GraphReport (3.22)-(3.24)
 COALITION_KEY = "mission/coalition"  # CoalitionAssignment (bridge.schemas.coalition), Ch. 5
 
