@@ -28,6 +28,12 @@ realism_overrides : table
     Fields of single models over the profile, e.g. ``{ wind = { mean_m_s = [1, 0, 0] } }``.
 timeseries : bool
     Write ``<name>.csv`` (default true).
+physics_model : str
+    ``native`` (default: :func:`vehicles.quadrotor.step` in this process) or ``fmu``: the
+    same step inside the quadrotor FMU (vehicles.fmu.host, docs/fmi.md), stepped with fmpy.
+fmu : str
+    The quadrotor FMU for ``physics_model = "fmu"`` (``skyground fmu build quadrotor``);
+    empty (default) builds it at start into a temporary folder.
 
 Besides ``state/<name>`` (the exact state) every vehicle publishes ``mocap/<name>``
 (bridge.schemas.mocap), the motion-capture samples a mission observes, at the profile's
@@ -40,10 +46,11 @@ import dataclasses
 import functools
 import typing
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
-from bridge.params import param
+from bridge.params import ParamError, param
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.clock import Message
 from bridge.schemas.keys import mocap as mocap_key
@@ -91,6 +98,9 @@ class Params(VehicleParams):
     """Scenario parameters of a quadrotor participant (see the module docstring)."""
 
     load: LoadTable | None = param(None, doc="a cable-suspended load under every vehicle")
+    physics_model: str = param("native", choices=("native", "fmu"),
+                               doc="native: the physics in this process; fmu: inside the quadrotor FMU (docs/fmi.md)")
+    fmu: str = param("", doc="quadrotor FMU file for physics_model = 'fmu' (empty: build it at start)")
 
     physics_fields: typing.ClassVar[tuple[str, ...]] = tuple(f.name for f in dataclasses.fields(QuadrotorParams))
     vehicle_kind: typing.ClassVar[str] = "quadrotor"
@@ -120,6 +130,11 @@ class QuadrotorParticipant:
             load_state = initial_load_state(self.load_params, positions, load_positions,
                                             params.ground_height_m)
         self.state = quadrotor.initial_state(params, positions, yaw=yaw, load=load_state)
+        self.fmu = None
+        if p.physics_model == "fmu":
+            self.fmu = _fmu_physics(p, self.names, params, self.load_params, positions, yaw,
+                                    None if load_state is None else load_state.position)
+            self.state = self.fmu.state()
         self.realism_name = p.realism
         self.realism = RealismModels(p.realism_params(), count, context.step_us, context.rng)
         self.load_transitions = LoadTransitions(self.names, None if load_state is None else load_state.mode)
@@ -152,8 +167,11 @@ class QuadrotorParticipant:
         self.mav.receive(inbox, info.t_us)
         command = self._command(info.t_us)
         external = self.realism.external_force(self.state)
-        self.state = quadrotor.step(self.params, self.state, command, self.dt_s,
-                                    load_params=self.load_params, external=external)
+        if self.fmu is None:
+            self.state = quadrotor.step(self.params, self.state, command, self.dt_s,
+                                        load_params=self.load_params, external=external)
+        else:
+            self.state = self.fmu.step(info.step, info.t_us, self.dt_s, command, external)
         t_next = info.t_us + info.dt_us
         s = self.state
         quats = quadrotor.quaternion_from_rotation(s.rotation)
@@ -233,9 +251,21 @@ class QuadrotorParticipant:
         return {"vehicles": vehicles}
 
     def close(self) -> None:
+        if self.fmu is not None:
+            self.fmu.close()
         self.mav.close()
         for series in self.series or ():
             series.close()
+
+
+def _fmu_physics(p: Params, names, params, load_params, positions, yaw, load_positions):
+    """The quadrotor FMUs that step this batch's physics (vehicles.fmu.host)."""
+    from vehicles.fmu.host import FmuQuadrotor
+
+    if "configuration" in p.physics:
+        raise ParamError("physics.configuration", "not an FMU parameter: use physics_model = 'native'")
+    return FmuQuadrotor(Path(p.fmu) if p.fmu else None, names, params, load_params, positions, yaw,
+                        load_positions)
 
 
 def _body_rates(commands) -> np.ndarray | None:
