@@ -75,7 +75,10 @@ def find_variable(description: ModelDescription, label: str, name: str, causalit
     by_name = {v.name: v for v in description.modelVariables}
     var = by_name.get(name)
     if var is None:
-        raise FmuMappingError(f"{label} has no variable {name!r}{nearest(name, by_name)}")
+        hint = nearest(name, by_name)
+        if "did you mean" not in hint and len(by_name) > 12:
+            hint = f" (it has {len(by_name)}: `skyground fmu check` lists them)"
+        raise FmuMappingError(f"{label} has no variable {name!r}{hint}")
     if var.causality not in causalities:
         raise FmuMappingError(f"{label}: variable {name!r} has causality {var.causality!r}; "
                               f"{role} must be {' or '.join(causalities)}")
