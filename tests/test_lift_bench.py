@@ -25,7 +25,7 @@ def test_bench_missions_reports_the_bus_beside_both_baselines():
     # lift flies the lab profile; the same run on ideal is measured beside it
     assert lift["realism"] == "lab"
     assert lift["realism_over_ideal"] == pytest.approx(lift["rtf"] / lift["ideal_rtf"], rel=1e-2)
-    for key in ("rtf_runs", "ideal_runs", "baseline_tick_path_runs", "baseline_in_process_runs"):
+    for key in ("rtf_runs", "ideal_runs", "fmu_runs", "baseline_tick_path_runs", "baseline_in_process_runs"):
         assert len(lift[key]) == 2 and all(rtf > 0.5 for rtf in lift[key]), lift
     assert lift["rtf"] == pytest.approx(sum(lift["rtf_runs"]) / 2)  # median of two
     assert lift["bus_over_in_process"] == pytest.approx(lift["rtf"] / lift["baseline_in_process_rtf"], rel=1e-2)

@@ -10,7 +10,8 @@ corresponding ``lift`` participant's step took in the bus run just before (``cpu
 summary.json): the rtf the bus gives any pair of participants of lift's per-step cost.
 The scenario flies its own realism profile (``lab`` for ``lift``); the same bus run with
 the vehicle on ``ideal`` is measured beside it, so the cost of the noise and disturbance
-models shows as ``realism_over_ideal``. Each is measured ``repeats`` times; the medians are reported with every sample, since on
+models shows as ``realism_over_ideal``; and ``lift-fmu`` (the same mission with the vehicle's
+physics inside its FMU, docs/fmi.md) as ``fmu_rtf`` and ``fmu_over_native``. Each is measured ``repeats`` times; the medians are reported with every sample, since on
 a shared two-core VM run-to-run scatter is +-20 %. Figures, not assertions:
 ``python -m mission.lift.bench`` prints them.
 """
@@ -39,7 +40,7 @@ def _bus_run(scenario: str, sim_s: float, barrier: str, *overrides: str) -> tupl
 def run_bench(scenario: str = "lift", experiment: str = "exp1", sim_s: float = 21.0,
               repeats: int = 3, vehicle: str = "quad1") -> dict:
     """Measure ``scenario`` on the bus and the baselines ``repeats`` times; the figures."""
-    bus, ideal, tick, local, pair, startup, command = [], [], [], [], [], [], []
+    bus, ideal, tick, local, pair, startup, command, fmu = [], [], [], [], [], [], [], []
     realism = "ideal"
     step_cpu: dict[str, list[float]] = {}
     deferred_cpu: dict[str, list[float]] = {}
@@ -52,6 +53,8 @@ def run_bench(scenario: str = "lift", experiment: str = "exp1", sim_s: float = 2
         mode = summary.get("barrier", {}).get("mode", "tick")
         realism = summary["participants"][vehicle]["vehicles"][vehicle].get("realism", "ideal")
         ideal.append(float(_bus_run(scenario, sim_s, "auto", f"{vehicle}.realism=ideal")[0]["rtf"]))
+        if scenario == "lift":
+            fmu.append(float(_bus_run("lift-fmu", sim_s, "auto")[0]["rtf"]))
         cpu = summary["cpu"]
         for name, figures in cpu.items():
             step_cpu.setdefault(name, []).append(figures["step_us"])
@@ -74,6 +77,9 @@ def run_bench(scenario: str = "lift", experiment: str = "exp1", sim_s: float = 2
         "ideal_rtf": rtf_ideal,
         "ideal_runs": ideal,
         "realism_over_ideal": round(rtf / rtf_ideal, 3),
+        "fmu_rtf": statistics.median(fmu) if fmu else None,
+        "fmu_runs": fmu,
+        "fmu_over_native": round(statistics.median(fmu) / rtf, 3) if fmu else None,
         "barrier": mode,
         "bus_startup_s": round(statistics.median(startup), 3),
         "command_wall_time_s": round(statistics.median(command), 3),
