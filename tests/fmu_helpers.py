@@ -5,7 +5,8 @@ compiles them with gcc against fmpy's FMI 2.0 headers and zips the FMU into ``tm
 
 MassSpringDamper: m x'' = F - c x' - k x, one classical RK4 step per fmi2DoStep (so the
 sub-step count sets the accuracy); output ``n_steps`` counts the doStep calls; parameter
-``fail_at`` makes fmi2DoStep return fmi2Error from that time on.
+``fail_at`` makes fmi2DoStep return fmi2Error from that time on, ``crash_at`` makes it
+crash the process (SIGSEGV) then.
 FirstOrderMotor: tau w' = K u - w, updated exactly for u held over the step (ZOH).
 """
 
@@ -91,12 +92,13 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
 MSD_MODEL = r"""
 static void msd_defaults(Model *m) {
     m->r[M] = 1.0; m->r[K] = 1.0; m->r[C] = 0.0; m->r[X0] = 0.0; m->r[V0] = 0.0; m->r[F] = 0.0;
-    m->r[FAIL_AT] = 1e300; m->i[0] = 0; }
+    m->r[FAIL_AT] = 1e300; m->r[CRASH_AT] = 1e300; m->i[0] = 0; }
 static void msd_init(Model *m) { m->r[X] = m->r[X0]; m->r[V] = m->r[V0]; m->i[0] = 0; }
 static void msd_rhs(const Model *m, double x, double v, double *dx, double *dv) {
     *dx = v; *dv = (m->r[F] - m->r[C] * v - m->r[K] * x) / m->r[M]; }
 static fmi2Status msd_step(Model *m, double t, double h) {
     if (t + 0.5 * h >= m->r[FAIL_AT]) return fmi2Error;
+    if (t + 0.5 * h >= m->r[CRASH_AT]) { volatile int *null = 0; *null = 1; }
     double x = m->r[X], v = m->r[V], k1x, k1v, k2x, k2v, k3x, k3v, k4x, k4v;
     msd_rhs(m, x, v, &k1x, &k1v);
     msd_rhs(m, x + 0.5 * h * k1x, v + 0.5 * h * k1v, &k2x, &k2v);
@@ -120,8 +122,8 @@ static fmi2Status motor_step(Model *m, double t, double h) {
 
 MODELS = {
     "MassSpringDamper": dict(
-        guid="{8c4e810f-3df3-4a00-8276-176fa3c9f001}", nr=9, ni=1,
-        enum="enum { M, K, C, X0, V0, F, X, V, FAIL_AT };", code=MSD_MODEL,
+        guid="{8c4e810f-3df3-4a00-8276-176fa3c9f001}", nr=10, ni=1,
+        enum="enum { M, K, C, X0, V0, F, X, V, FAIL_AT, CRASH_AT };", code=MSD_MODEL,
         names=("msd_defaults", "msd_init", "msd_step"),
         variables="""
     <ScalarVariable name="m" valueReference="0" causality="parameter" variability="fixed"><Real unit="kg" start="1.0"/></ScalarVariable>
@@ -133,8 +135,9 @@ MODELS = {
     <ScalarVariable name="x" valueReference="6" causality="output" variability="continuous" initial="calculated"><Real unit="m"/></ScalarVariable>
     <ScalarVariable name="v" valueReference="7" causality="output" variability="continuous" initial="calculated"><Real unit="m/s"/></ScalarVariable>
     <ScalarVariable name="fail_at" valueReference="8" causality="parameter" variability="fixed"><Real unit="s" start="1e300"/></ScalarVariable>
-    <ScalarVariable name="n_steps" valueReference="9" causality="output" variability="discrete" initial="calculated"><Integer/></ScalarVariable>""",
-        outputs=(7, 8, 10)),
+    <ScalarVariable name="crash_at" valueReference="9" causality="parameter" variability="fixed"><Real unit="s" start="1e300"/></ScalarVariable>
+    <ScalarVariable name="n_steps" valueReference="10" causality="output" variability="discrete" initial="calculated"><Integer/></ScalarVariable>""",
+        outputs=(7, 8, 11)),
     "FirstOrderMotor": dict(
         guid="{8c4e810f-3df3-4a00-8276-176fa3c9f002}", nr=5, ni=1,
         enum="enum { KM, TAU, W0, U, W };", code=MOTOR_MODEL,

@@ -130,3 +130,16 @@ def test_in_process_the_same_failure_is_reported_at_the_same_step(msd, tmp_path)
     last = [line for line in result.stderr.splitlines() if line.startswith("skyground: run failed")]
     assert len(last) == 1 and "fmi2DoStep" in last[0] and "at step 25" in last[0], result.stderr
     assert len((out / "msd.csv").read_text().splitlines()) == 1 + 25
+
+
+def test_an_fmu_that_crashes_its_process_ends_the_run_at_that_step(msd, tmp_path):
+    """A SIGSEGV inside the FMU's C code: the run ends naming the participant and the step,
+    the rows written before it stay (the FMU participant flushes every row)."""
+    out = tmp_path / "run"
+    toml = scenario(tmp_path, msd, start="x0 = 0.1, crash_at = 0.3")
+    result = run_cli("run", str(toml), "--no-progress", "--out", str(out))
+    assert result.returncode == 1, result.stderr
+    first = result.stderr.strip().splitlines()[0]
+    assert first == "skyground: run failed: participant 'msd' was killed by SIGSEGV at step 30", first
+    rows = (out / "msd.csv").read_text().splitlines()
+    assert len(rows) == 1 + 30 and rows[-1].startswith("0.3,")

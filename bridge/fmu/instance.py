@@ -3,7 +3,9 @@
 :class:`FmuInstance` extracts the FMU into a temporary folder, instantiates it, sets start
 values, runs initialization and steps it; ``close`` terminates and frees it and removes
 the folder on every exit path. A status of Error, Discard or Fatal from any call raises
-:class:`FmuCallError` with one line: the FMU, the call (and variable), the bus step.
+:class:`FmuCallError` with one line: the FMU, the call (and variable), the bus step. An FMU
+that crashes the process (SIGSEGV in its code) ends the run as any crashed participant
+does: the coordinator names the participant, the signal and the step.
 """
 
 from __future__ import annotations

@@ -130,7 +130,9 @@ class FmuParticipant:
         self.other_inputs = [(var, src) for var, src in self.plan.inputs if var.type != "Real"]
         self.series = None
         if p.timeseries:
-            self.series = TimeSeriesWriter(Path(context.out_dir) / f"{context.name}.csv", ("t_s", *self.names))
+            # flushed every row: an FMU that crashes the process loses no row written before
+            self.series = TimeSeriesWriter(Path(context.out_dir) / f"{context.name}.csv", ("t_s", *self.names),
+                                           flush_every=1)
         self.steps = 0
         self.last: tuple[float, ...] = ()
 
