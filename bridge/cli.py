@@ -18,8 +18,9 @@ from bridge import scenario as scenarios
 from bridge.connection import add_connection_arguments
 from bridge.describe import describe_scenario
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
-from bridge.launcher import LaunchOptions, ProgressBar, default_out_dir, launch
-from bridge.local_bus import run_in_process
+from bridge.connection import BusError
+from bridge.launcher import STOP_SIGNALS, LaunchOptions, ProgressBar, default_out_dir, launch
+from bridge.local_bus import StopSignal, run_in_process
 
 
 def _positive_float(text: str) -> float:
@@ -94,29 +95,39 @@ def _run(args) -> int:
         print(f"skyground: run failed: {outcome.error}", file=sys.stderr)
         print(f"skyground: outputs so far in {out_dir}", file=sys.stderr)
     else:
-        s = outcome.summary
-        print(f"{out_dir}  ({s['steps']} steps, {s['sim_time_s']:g} s simulated, rtf {s['rtf']:g}x)")
+        print(_run_line(out_dir, outcome.summary, ""))
     return outcome.exit_code
+
+
+def _run_line(out_dir: Path, s: dict, bus: str) -> str:
+    """The one line a finished run prints: folder, steps, and how it stopped."""
+    stop = f", stopped by {s['stopped_by']}" if s.get("stopped_by") else ""
+    return f"{out_dir}  ({s['steps']} steps, {s['sim_time_s']:g} s simulated, rtf {s['rtf']:g}x{bus}{stop})"
+
+
+def _raise_stop(signum, frame):
+    raise StopSignal(signal.Signals(signum).name)
 
 
 def _run_in_process(scenario, out_dir: Path, progress: bool) -> int:
     bar = ProgressBar(scenario) if progress else None
-    # Ctrl-C stops the run (LocalBus ends it at a step boundary), even when this process
-    # inherited SIGINT ignored, as a background job of a non-interactive shell does
-    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    # Ctrl-C, SIGTERM and SIGHUP stop the run (LocalBus ends it at a step boundary), also
+    # when this process inherited SIGINT ignored, as a background job of a non-interactive
+    # shell does
+    previous = {sig: signal.signal(sig, _raise_stop) for sig in STOP_SIGNALS}
     try:
         outcome = run_in_process(scenario, out_dir, bar)
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         if bar:
             bar.close()
     if outcome.error:
         print(f"skyground: run failed: {outcome.error}", file=sys.stderr)
         print(f"skyground: outputs so far in {out_dir}", file=sys.stderr)
         return EXIT_FAILED
-    s = outcome.summary
-    print(f"{out_dir}  ({s['steps']} steps, {s['sim_time_s']:g} s simulated, rtf {s['rtf']:g}x, in-process)")
-    return EXIT_OK
+    print(_run_line(out_dir, outcome.summary, ", in-process"))
+    return EXIT_OK if outcome.summary["completed"] else EXIT_FAILED
 
 
 def _add_list(subparsers) -> None:
@@ -303,6 +314,9 @@ def main(argv: list[str] | None = None) -> int:
     except scenarios.ScenarioError as exc:
         print(f"skyground: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except BusError as exc:
+        print(f"skyground: {exc}", file=sys.stderr)
+        return EXIT_FAILED
 
 
 if __name__ == "__main__":

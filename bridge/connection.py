@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import re
 import socket
 import threading
 from dataclasses import dataclass
@@ -108,6 +109,10 @@ def _reachable(endpoint: str) -> str:
     return endpoint.replace("/0.0.0.0:", "/127.0.0.1:").replace("/[::]:", "/[::1]:")
 
 
+class BusError(RuntimeError):
+    """The zenoh session could not be opened (a router that is not there, a port in use)."""
+
+
 CLOSE_WAIT_S = 2.0
 FAILED_CLOSE_WAIT_S = 0.5  # a failed run has written its outputs; a dead link must not delay its exit
 
@@ -125,7 +130,13 @@ class BusSession:
         self.session: zenoh.Session | None = None
 
     def __enter__(self) -> zenoh.Session:
-        self.session = zenoh.open(self.options.to_config())
+        try:
+            self.session = zenoh.open(self.options.to_config())
+        except zenoh.ZError as exc:
+            where = ", ".join(self.options.connect or self.options.listen) or "no endpoint"
+            reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            reason = re.sub(r"\s+at \S+\.rs:\d+\.?$", "", reason)  # zenoh's Rust source location
+            raise BusError(f"cannot open the zenoh session ({self.options.mode}, {where}): {reason}") from None
         return self.session
 
     def __exit__(self, *exc_info) -> None:

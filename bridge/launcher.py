@@ -23,6 +23,7 @@ from bridge.barrier import BarrierMode, barrier_mode
 from bridge.connection import FAILED_CLOSE_WAIT_S, hub_and_spokes, open_session
 from bridge.coordinator import Coordinator, CoordinatorError, RunResult
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
+from bridge.provenance import write_scenario
 from bridge.runner import Faults, RunnerConfig
 from bridge.scenario import Scenario
 from bridge.schemas.keys import RunKeys
@@ -31,6 +32,7 @@ from bridge.summary import build_summary, write_summary
 log = logging.getLogger(__name__)
 
 GRACE_S = 5.0
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 @dataclass
@@ -159,7 +161,8 @@ class ProgressBar:
         self.stream.flush()
 
 
-def _summary(scenario: Scenario, result: RunResult | None, error: str | None, mode: BarrierMode) -> dict:
+def _summary(scenario: Scenario, result: RunResult | None, error: str | None, mode: BarrierMode,
+             stopped_by: str | None) -> dict:
     barrier = {
         "mode": mode,
         "ticks_sent": result.ticks_sent if result else 0,
@@ -176,13 +179,13 @@ def _summary(scenario: Scenario, result: RunResult | None, error: str | None, mo
         error=error,
         stopped_by_user=bool(result and result.stopped_by_user),
         barrier=barrier,
+        stopped_by=stopped_by,
     )
 
 
 def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
     """Run ``scenario`` to the end; never leaves a child process behind."""
     out_dir = options.out_dir
-    (out_dir / "logs").mkdir(parents=True, exist_ok=True)
     keys = RunKeys(options.run_id)
     hub, spoke = hub_and_spokes(options.connect, options.listen)
     children = _Children()
@@ -191,7 +194,9 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
     error: str | None = None
     bus = open_session(hub)
     mode = barrier_mode(scenario)
-    with bus as session:
+    with bus as session:  # a bus that cannot be reached raises BusError before any output exists
+        (out_dir / "logs").mkdir(parents=True, exist_ok=True)
+        write_scenario(out_dir, scenario)
         coordinator = Coordinator(
             session,
             keys,
@@ -205,16 +210,17 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
             progress=bar,
             barrier=mode,
         )
-        previous = signal.getsignal(signal.SIGINT)
-        interrupted = []
+        interrupted: list[str] = []  # names of the stop signals received
 
-        def on_sigint(signum, frame):
-            if interrupted:  # second Ctrl-C: give up at once
+        def on_stop_signal(signum, frame):
+            if interrupted:  # a second stop signal: give up at once
                 raise KeyboardInterrupt
-            interrupted.append(True)
+            interrupted.append(signal.Signals(signum).name)
             coordinator.request_stop()
 
-        signal.signal(signal.SIGINT, on_sigint)
+        # SIGTERM (docker, systemd, compose) and SIGHUP (a closed terminal) stop the run as
+        # Ctrl-C does: at a step boundary, summaries collected, children stopped
+        previous = {sig: signal.signal(sig, on_stop_signal) for sig in STOP_SIGNALS}
         try:
             for spec in scenario.participants:
                 config = RunnerConfig(
@@ -250,11 +256,12 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
             result = coordinator.result
             raise
         finally:
-            signal.signal(signal.SIGINT, previous)
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
             if bar:
                 bar.close()
             children.stop_all(GRACE_S if error is None else 0.5)
-            summary = _summary(scenario, result, error, mode)
+            summary = _summary(scenario, result, error, mode, interrupted[0] if interrupted else None)
             write_summary(out_dir, summary)  # before the session closes, which may stall
             if error is not None:
                 bus.close_wait_s = FAILED_CLOSE_WAIT_S
@@ -264,7 +271,7 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
             if tail and repr(name) in error:
                 error = f"{error}: {tail} (log: {out_dir / 'logs' / (name + '.log')})"
     if error is None:
-        code = EXIT_OK
+        code = EXIT_OK if summary["completed"] else EXIT_FAILED  # SIGTERM, SIGHUP: not completed
     elif children.bad_input and not (result and result.steps):
         code = EXIT_BAD_INPUT
     else:

@@ -26,12 +26,21 @@ from pathlib import Path
 from bridge.barrier import BarrierMode
 from bridge.params import ParamError
 from bridge.participant import Mounted, StepInfo, create_context
+from bridge.provenance import write_scenario
 from bridge.scenario import Scenario, ScenarioError
 from bridge.schemas.clock import RUNNER_SUMMARY_KEY, Message
 from bridge.summary import build_summary, cpu_report, write_summary
 
 log = logging.getLogger(__name__)
 IN_PROCESS_MODE = BarrierMode.IN_PROCESS
+
+
+class StopSignal(KeyboardInterrupt):
+    """A stop signal (SIGTERM, SIGHUP) turned into an interrupt of the in-process run."""
+
+    def __init__(self, signal_name: str) -> None:
+        super().__init__(signal_name)
+        self.signal_name = signal_name
 
 
 class ParticipantFailed(RuntimeError):
@@ -145,10 +154,12 @@ class LocalBus:
         """
         scenario = self.scenario
         self.out_dir.mkdir(parents=True, exist_ok=True)
+        write_scenario(self.out_dir, scenario)
         step_us, total = scenario.step_us, scenario.steps
         start = time.perf_counter()
         loop_start = start
         k, inbox, error, stopped, summaries = 0, [], None, False, {}
+        stopped_by = None
         try:
             self._mount()
             loop_start = time.perf_counter()
@@ -161,8 +172,9 @@ class LocalBus:
                     lag = loop_start + k * step_us * 1e-6 / scenario.rtf - time.perf_counter()
                     if lag > 0:
                         time.sleep(lag)
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as exc:  # Ctrl-C, or a StopSignal
             stopped = True
+            stopped_by = exc.signal_name if isinstance(exc, StopSignal) else "SIGINT"
         except ParticipantFailed as exc:
             log.error("%s", exc, exc_info=exc.__cause__)
             error = str(exc)
@@ -181,7 +193,7 @@ class LocalBus:
                     log.exception("closing %s failed", mounted.name)
             summary = build_summary(scenario, steps=k, wall_s=time.perf_counter() - start, loop_s=loop_s,
                                     summaries=summaries, error=error, stopped_by_user=stopped,
-                                    barrier={"mode": IN_PROCESS_MODE})
+                                    barrier={"mode": IN_PROCESS_MODE}, stopped_by=stopped_by)
             write_summary(self.out_dir, summary)
         return LocalOutcome(summary, error, k)
 

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import importlib.metadata
 import json
+import platform
+import subprocess
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -10,7 +13,39 @@ from bridge.scenario import Scenario
 from bridge.schemas.clock import RUNNER_SUMMARY_KEY
 
 # keys of summary.json that depend on the machine, not on the scenario and seed
-NONDETERMINISTIC_KEYS = ("wall_time_s", "startup_s", "rtf", "barrier", "cpu")
+NONDETERMINISTIC_KEYS = ("wall_time_s", "startup_s", "rtf", "barrier", "cpu", "software")
+
+# distributions whose versions summary.json records (``software``)
+_DISTRIBUTIONS = ("skyground", "eclipse-zenoh", "pymavlink", "numpy", "scipy", "fmpy", "mcap")
+# signals that end a run early as a failure to finish (a service manager's stop), unlike Ctrl-C
+_ABORTING_SIGNALS = ("SIGTERM", "SIGHUP")
+
+
+def software_report() -> dict:
+    """Versions of Python, skyground and its key dependencies, and the git commit of the
+    checkout skyground runs from (None when installed from a wheel)."""
+    versions = {}
+    for name in _DISTRIBUTIONS:
+        try:
+            versions[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            versions[name] = None
+    return {"python": platform.python_version(), "versions": versions, "git_commit": _git_commit()}
+
+
+def _git_commit() -> str | None:
+    """``HEAD`` of the checkout this package is imported from, ``+dirty`` with local edits."""
+    root = Path(__file__).resolve().parent.parent
+    if not (root / ".git").exists():
+        return None
+    try:
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
+                              text=True, timeout=5, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=5, check=True).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head + ("+dirty" if dirty else "")
 
 
 def cpu_report(steps: int, step_ns: int, deferred_ns: int) -> dict:
@@ -27,7 +62,7 @@ def cpu_report(steps: int, step_ns: int, deferred_ns: int) -> dict:
 
 def build_summary(scenario: Scenario, *, steps: int, wall_s: float, loop_s: float,
                   summaries: Mapping[str, dict], error: str | None, stopped_by_user: bool,
-                  barrier: dict) -> dict:
+                  barrier: dict, stopped_by: str | None = None) -> dict:
     """The summary of a run of ``scenario`` that completed ``steps`` steps.
 
     Parameters
@@ -39,6 +74,10 @@ def build_summary(scenario: Scenario, *, steps: int, wall_s: float, loop_s: floa
         under ``RUNNER_SUMMARY_KEY``, which move to ``cpu``).
     barrier : dict
         How the run was stepped (``mode`` and its counters).
+    stopped_by : str, optional
+        The signal that stopped the run before its end (``"SIGINT"``, ``"SIGTERM"``,
+        ``"SIGHUP"``). SIGTERM and SIGHUP (docker, systemd, a closed terminal) leave the
+        run ``completed: false``; Ctrl-C is the user's own stop and does not.
     """
     sim = steps * scenario.step_s
     participants, cpu = {}, {}
@@ -60,12 +99,14 @@ def build_summary(scenario: Scenario, *, steps: int, wall_s: float, loop_s: floa
         "wall_time_s": round(wall_s, 3),
         "startup_s": round(wall_s - loop_s, 3),
         "rtf": round(sim / loop_s, 2) if loop_s > 0 else 0.0,
-        "completed": error is None,
+        "completed": error is None and stopped_by not in _ABORTING_SIGNALS,
         "error": error,
         "stopped_by_user": stopped_by_user,
+        "stopped_by": stopped_by,
         "barrier": barrier,
         "participants": participants,
         "cpu": cpu,
+        "software": software_report(),
         "nondeterministic_keys": list(NONDETERMINISTIC_KEYS),
     }
 

@@ -5,6 +5,12 @@
 #   docker compose -f docker/docker-compose.yml cp coordinator:/runs/pingpong ./runs/
 #   docker compose -f docker/docker-compose.yml down -v   # before the next run
 #
+# The summary does not depend on how compose ends the run: --exit-code-from (which
+# implies --abort-on-container-exit), `docker compose stop` and Ctrl-C all send the
+# coordinator SIGTERM, which stops the run at a step boundary and writes summary.json
+# (completed: false, stopped_by: "SIGTERM") within its stop_grace_period. The router has a
+# healthcheck, and nothing that connects to it starts before it accepts connections.
+#
 # The coordinator runs the pingpong scenario with charlie and delta marked external: its
 # launcher spawns alpha and bravo in its own container, writes
 # /runs/pingpong/logs/<name>.config.json for the others and waits for them to join
@@ -30,8 +36,10 @@ x-skyground: &skyground
 x-participant: &participant
   <<: *skyground
   depends_on:
-    - router
-    - coordinator
+    router:
+      condition: service_healthy
+    coordinator:
+      condition: service_started
   # sh -c SCRIPT NAME FILE ARGV...: wait until FILE (the config the launcher writes) is
   # there, then exec ARGV (the participant runner).
   entrypoint:
@@ -49,11 +57,22 @@ services:
       - ./zenohd.json5:/etc/zenoh/zenohd.json5:ro
     ports:
       - "7447:7447"  # participants on other hosts connect to tcp/<docker-host>:7447
+    healthcheck:
+      # the image is Alpine: busybox nc; healthy once zenohd accepts TCP on its listen port
+      test: ["CMD", "nc", "-z", "127.0.0.1", "7447"]
+      interval: 2s
+      timeout: 2s
+      retries: 15
+      start_period: 2s
 
   coordinator:
     <<: *skyground
     depends_on:
-      - router
+      router:
+        condition: service_healthy
+    # SIGTERM stops the run and writes summary.json; the launcher then waits up to
+    # GRACE_S + 3 s + 5 s for its children (bridge/launcher.py): more than compose's 10 s
+    stop_grace_period: 30s
     command:
       - skyground
       - run

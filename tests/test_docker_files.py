@@ -290,3 +290,43 @@ def test_participant_entrypoint_waits_for_the_config_then_execs(compose, tmp_pat
             if proc.poll() is None:
                 proc.kill()
                 proc.wait()
+
+
+def test_router_healthcheck_probes_its_listen_port(compose):
+    """The router is healthy once it accepts TCP on the port zenohd listens on, and every
+    skyground service waits for that, not only for the container to start."""
+    port = _router_port(compose)
+    check = _services(compose)["router"]["healthcheck"]
+    assert check["test"] == ["CMD", "nc", "-z", "127.0.0.1", str(port)]
+    for name, service in _skyground_services(compose).items():
+        depends = service["depends_on"]
+        assert isinstance(depends, dict), f"{name}: depends_on without conditions"
+        assert depends["router"]["condition"] == "service_healthy", name
+
+
+def _seconds(text: str) -> float:
+    match = re.fullmatch(r"(\d+(?:\.\d+)?)(ms|s|m)", str(text))
+    assert match, f"unexpected duration {text!r}"
+    return float(match.group(1)) * {"ms": 1e-3, "s": 1.0, "m": 60.0}[match.group(2)]
+
+
+def test_coordinator_has_time_to_write_its_summary_on_sigterm(compose):
+    """compose stops containers with SIGTERM (also under --abort-on-container-exit); the
+    launcher stops the run and its children and writes summary.json, which may take its
+    whole stop ladder: the grace for clean exits, then SIGTERM's and SIGKILL's waits."""
+    from bridge import launcher
+
+    coordinator = _services(compose)["coordinator"]
+    ladder = launcher.GRACE_S + 3.0 + 5.0  # _Children.stop_all
+    assert _seconds(coordinator["stop_grace_period"]) > ladder + 5.0
+    assert "init" in coordinator or coordinator.get("init") is True
+    assert signal_name_stops_run("SIGTERM")
+
+
+def signal_name_stops_run(name: str) -> bool:
+    """Whether the launcher handles ``name`` as a stop (rather than dying by it)."""
+    import signal
+
+    from bridge.launcher import STOP_SIGNALS
+
+    return getattr(signal, name) in STOP_SIGNALS

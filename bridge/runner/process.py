@@ -14,7 +14,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from bridge.barrier import BarrierMode
-from bridge.connection import ConnectionOptions, open_session
+from bridge.connection import BusError, ConnectionOptions, open_session
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from bridge.params import ParamError
 from bridge.participant import Mounted, create_context
@@ -109,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
         config = replace(config, out_dir=str(Path(args.out_dir).resolve()))
     try:
         return run(config)
-    except RunAborted as exc:
+    except (RunAborted, BusError) as exc:
         print(f"skyground participant {config.name}: {exc}", file=sys.stderr)
         return EXIT_FAILED
     except BadParameters as exc:

@@ -1,0 +1,122 @@
+"""What a run leaves behind however it ends: stop signals, a bus that is not there, and a
+``scenario.toml`` that reruns it byte for byte (issue 17)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from bus_helpers import deterministic
+from conftest import REPO, read_summary, run_cli, skyground_processes
+
+
+def _wait_rows(path: Path, rows: int, timeout_s: float = 60.0) -> None:
+    """Wait until the CSV at ``path`` has ``rows`` lines (the run is stepping)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if path.exists() and path.read_text().count("\n") >= rows:
+            return
+        time.sleep(0.1)
+    raise AssertionError(f"{path} never reached {rows} rows")
+
+
+@pytest.mark.parametrize("sig, extra", [(signal.SIGTERM, ()), (signal.SIGHUP, ()),
+                                         (signal.SIGTERM, ("--in-process",))])
+def test_stop_signal_writes_summary_and_leaves_no_process(tmp_path, monkeypatch, sig, extra):
+    mark = f"stop-{os.getpid()}-{sig.name}-{len(extra)}"
+    monkeypatch.setenv("SKYGROUND_TEST_MARK", mark)
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "bridge", "run", "lift", "--out", str(out), *extra],
+                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_rows(out / "quad1.csv", 200)  # 2 s simulated of the 21 s
+        proc.send_signal(sig)
+        stdout, stderr = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    summary = read_summary(out)
+    assert summary["completed"] is False and summary["stopped_by"] == sig.name, summary
+    assert summary["error"] is None and 200 <= summary["steps"] < 2100
+    assert proc.returncode == 1, stderr
+    lines = stdout.strip().splitlines()
+    assert len(lines) == 1 and f"stopped by {sig.name}" in lines[0], stdout
+    assert "Traceback" not in stderr
+    # the participants' own summaries were collected at the stop step
+    assert "lifted" in summary["participants"]["lift"]
+    assert not skyground_processes(mark)
+
+
+def test_sigint_still_completes(tmp_path):
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "bridge", "run", "lift", "--out", str(out)],
+                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _wait_rows(out / "quad1.csv", 100)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=30)
+    summary = read_summary(out)
+    assert proc.returncode == 0, stderr
+    assert summary["completed"] is True and summary["stopped_by"] == "SIGINT" and summary["stopped_by_user"]
+
+
+def test_connect_to_missing_router_is_one_line_and_no_folder(tmp_path):
+    out = tmp_path / "run"
+    result = run_cli("run", "pingpong", "--connect", "tcp/127.0.0.1:9", "--out", str(out), timeout=60)
+    assert result.returncode == 1
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "tcp/127.0.0.1:9" in lines[0], result.stderr
+    assert "ZError" not in result.stderr and "Traceback" not in result.stderr and ".rs:" not in lines[0]
+    assert not out.exists()
+    # so the same command can be run again once the router is up: no "output folder exists"
+    again = run_cli("run", "pingpong", "--connect", "tcp/127.0.0.1:9", "--out", str(out), timeout=60)
+    assert "exists" not in again.stderr
+
+
+def _outputs(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file() and p.suffix in (".csv", ".tlog", ".toml")}
+
+
+def test_scenario_toml_reruns_byte_for_byte(tmp_path):
+    first, second = tmp_path / "first", tmp_path / "second"
+    result = run_cli("run", "lift", "--out", str(first), "--no-progress", "--seed", "7",
+                     "--duration", "6", "--set", "quad1.yaw_deg=10.0", timeout=180)
+    assert result.returncode == 0, result.stderr
+    written = tomllib.loads((first / "scenario.toml").read_text())
+    assert written["seed"] == 7 and written["duration_s"] == 6.0
+    quad = next(p for p in written["participants"] if p["name"] == "quad1")
+    assert quad["params"]["yaw_deg"] == 10.0
+    result = run_cli("run", str(first / "scenario.toml"), "--out", str(second), "--no-progress", timeout=180)
+    assert result.returncode == 0, result.stderr
+    a, b = _outputs(first), _outputs(second)
+    assert {"quad1.csv", "lift.csv", "quad1.tlog", "scenario.toml"} <= set(a)
+    assert a == b
+    sa, sb = read_summary(first), read_summary(second)
+    assert deterministic(sa) == deterministic(sb)
+    assert sa["seed"] == 7 and sa["steps"] == 600
+
+
+def test_summary_records_software(tmp_path):
+    out = tmp_path / "run"
+    result = run_cli("run", "pingpong", "--out", str(out), "--no-progress", "--duration", "0.5")
+    assert result.returncode == 0, result.stderr
+    software = read_summary(out)["software"]
+    assert software["python"] == ".".join(map(str, sys.version_info[:3]))
+    import numpy
+    from importlib.metadata import version
+    versions = software["versions"]
+    assert versions["numpy"] == numpy.__version__ and versions["eclipse-zenoh"] == version("eclipse-zenoh")
+    assert versions["skyground"] == version("skyground")
+    for name in ("pymavlink", "scipy", "fmpy"):
+        assert versions[name] == version(name)
+    head = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+    assert software["git_commit"].split("+")[0] == head
+    assert "software" in read_summary(out)["nondeterministic_keys"]
