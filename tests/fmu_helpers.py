@@ -208,3 +208,105 @@ def build_c_fmu(out_dir: Path, model: str, description: str | None = None) -> Pa
         fmu.write(library, f"binaries/linux64/{model}.so")
         fmu.write(work / f"{model}.c", f"sources/{model}.c")
     return path
+
+
+# -- an FMI 3.0 co-simulation FMU: the first-order motor again, written against fmi3Functions.h
+
+FMI3_IMPLEMENTED = ("fmi3GetVersion", "fmi3InstantiateCoSimulation", "fmi3FreeInstance", "fmi3SetDebugLogging",
+                    "fmi3EnterInitializationMode", "fmi3ExitInitializationMode", "fmi3Terminate", "fmi3Reset",
+                    "fmi3SetFloat64", "fmi3GetFloat64", "fmi3GetInt32", "fmi3DoStep")
+
+MOTOR3_GUID = "{8c4e810f-3df3-4a00-8276-176fa3c9f003}"
+
+MOTOR3_C = r"""
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include "fmi3Functions.h"
+enum { TIME, KM, TAU, W0, U, W, NR };
+typedef struct { double r[NR]; int n_steps; } Motor;
+const char *fmi3GetVersion(void) { return fmi3Version; }
+fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3String res, fmi3Boolean visible,
+    fmi3Boolean logging, fmi3Boolean eventMode, fmi3Boolean earlyReturn, const fmi3ValueReference req[], size_t nreq,
+    fmi3InstanceEnvironment env, fmi3LogMessageCallback log, fmi3IntermediateUpdateCallback update) {
+    if (strcmp(token, "GUID") != 0 || eventMode) return NULL;
+    Motor *m = (Motor *)calloc(1, sizeof(Motor));
+    m->r[KM] = 1.0; m->r[TAU] = 1.0;
+    return m; }
+void fmi3FreeInstance(fmi3Instance c) { free(c); }
+fmi3Status fmi3SetDebugLogging(fmi3Instance c, fmi3Boolean on, size_t n, const fmi3String cat[]) { return fmi3OK; }
+fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean tolDefined, fmi3Float64 tol, fmi3Float64 start,
+    fmi3Boolean stopDefined, fmi3Float64 stop) { ((Motor *)c)->r[TIME] = start; return fmi3OK; }
+fmi3Status fmi3ExitInitializationMode(fmi3Instance c) { Motor *m = (Motor *)c; m->r[W] = m->r[W0]; return fmi3OK; }
+fmi3Status fmi3Terminate(fmi3Instance c) { return fmi3OK; }
+fmi3Status fmi3Reset(fmi3Instance c) { return fmi3Error; }
+fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Float64 v[], size_t nv) {
+    Motor *m = (Motor *)c;
+    for (size_t k = 0; k < n; k++) { if (vr[k] == TIME || vr[k] >= NR) return fmi3Error; m->r[vr[k]] = v[k]; }
+    return fmi3OK; }
+fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Float64 v[], size_t nv) {
+    Motor *m = (Motor *)c;
+    for (size_t k = 0; k < n; k++) { if (vr[k] >= NR) return fmi3Error; v[k] = m->r[vr[k]]; }
+    return fmi3OK; }
+fmi3Status fmi3GetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Int32 v[], size_t nv) {
+    for (size_t k = 0; k < n; k++) { if (vr[k] != NR) return fmi3Error; v[k] = ((Motor *)c)->n_steps; }
+    return fmi3OK; }
+fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean noSet, fmi3Boolean *event,
+    fmi3Boolean *terminate, fmi3Boolean *early, fmi3Float64 *last) {
+    Motor *m = (Motor *)c;
+    double a = exp(-h / m->r[TAU]);
+    m->r[W] = a * m->r[W] + (1.0 - a) * m->r[KM] * m->r[U];
+    m->r[TIME] = t + h; m->n_steps += 1;
+    *event = fmi3False; *terminate = fmi3False; *early = fmi3False; *last = t + h;
+    return fmi3OK; }
+""".replace('"GUID"', f'"{MOTOR3_GUID}"')
+
+MOTOR3_XML = f"""<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="3.0" modelName="FirstOrderMotor3" instantiationToken="{MOTOR3_GUID}" generationTool="skyground tests">
+  <CoSimulation modelIdentifier="FirstOrderMotor3" canHandleVariableCommunicationStepSize="true"/>
+  <UnitDefinitions>
+    <Unit name="s"/><Unit name="V"/><Unit name="rad/s"/><Unit name="rad/(V.s)"/>
+  </UnitDefinitions>
+  <ModelVariables>
+    <Float64 name="time" valueReference="0" causality="independent" variability="continuous" unit="s"/>
+    <Float64 name="K" valueReference="1" causality="parameter" variability="fixed" start="1.0" unit="rad/(V.s)"/>
+    <Float64 name="tau" valueReference="2" causality="parameter" variability="fixed" start="1.0" unit="s"/>
+    <Float64 name="w0" valueReference="3" causality="parameter" variability="fixed" start="0.0" unit="rad/s"/>
+    <Float64 name="u" valueReference="4" causality="input" variability="continuous" start="0.0" unit="V"/>
+    <Float64 name="w" valueReference="5" causality="output" variability="continuous" unit="rad/s"/>
+    <Int32 name="n_steps" valueReference="6" causality="output" variability="discrete"/>
+  </ModelVariables>
+  <ModelStructure>
+    <Output valueReference="5"/>
+    <Output valueReference="6"/>
+    <InitialUnknown valueReference="5"/>
+    <InitialUnknown valueReference="6"/>
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def build_c_fmu3(out_dir: Path) -> Path:
+    """Compile the FMI 3.0 motor into ``out_dir/FirstOrderMotor3.fmu``.
+
+    fmpy binds every FMI 3.0 function at load; those the motor does not implement are
+    stubs returning fmi3Error (defined apart from the header, whose prototypes they skip).
+    """
+    from fmpy.fmi3 import FMU3Slave
+    import inspect
+
+    model = "FirstOrderMotor3"
+    work = Path(out_dir) / f"{model}-src"
+    work.mkdir(parents=True, exist_ok=True)
+    (work / "model.c").write_text(MOTOR3_C)
+    stubs = [n for n, _ in inspect.getmembers(FMU3Slave) if n.startswith("fmi3") and n not in FMI3_IMPLEMENTED]
+    (work / "stubs.c").write_text("".join(f"int {n}(void) {{ return 3; }}\n" for n in stubs))
+    library = work / f"{model}.so"
+    subprocess.run(["gcc", "-shared", "-fPIC", "-O2", f"-I{HEADERS}", "-o", str(library),
+                    str(work / "model.c"), str(work / "stubs.c"), "-lm"], check=True, capture_output=True)
+    path = Path(out_dir) / f"{model}.fmu"
+    with zipfile.ZipFile(path, "w") as fmu:
+        fmu.writestr("modelDescription.xml", MOTOR3_XML)
+        fmu.write(library, f"binaries/x86_64-linux/{model}.so")
+        fmu.write(work / "model.c", f"sources/{model}.c")
+    return path

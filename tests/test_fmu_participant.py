@@ -18,7 +18,7 @@ import pytest
 from bridge.schemas.clock import SchemaError
 from bridge.schemas.fmu import FmuOutputs
 from conftest import read_summary, run_cli
-from fmu_helpers import build_c_fmu
+from fmu_helpers import build_c_fmu, build_c_fmu3
 
 pytestmark = pytest.mark.usefixtures("no_leftover_processes")
 
@@ -135,6 +135,24 @@ def test_one_sub_step_is_less_accurate_and_the_buses_give_the_same_bytes(fmus, t
     assert result.returncode == 0, result.stderr
     for name in ("msd.csv", "motor.csv"):
         assert (tmp_path / "local" / name).read_bytes() == (tmp_path / "bus" / name).read_bytes()
+
+
+def test_an_fmi3_co_simulation_fmu_takes_the_same_table(fmus, tmp_path):
+    """The motor written against FMI 3.0 (Float64/Int32, fmi3DoStep) in place of the FMI 2.0 one."""
+    fmu3 = build_c_fmu3(tmp_path)
+    scenario = write_scenario(tmp_path, scenario_text(dict(fmus, FirstOrderMotor=fmu3)))
+    result = run_cli("run", str(scenario), "--no-progress", "--in-process", "--out", str(tmp_path / "run"))
+    assert result.returncode == 0, result.stderr
+    msd = read_csv(tmp_path / "run" / "msd.csv")
+    motor = read_csv(tmp_path / "run" / "motor.csv")
+    np.testing.assert_allclose(motor["w"], motor_speed(msd["x"]), rtol=0, atol=1e-14)
+    assert np.array_equal(motor["n_steps"], np.arange(1, len(motor["w"]) + 1))
+    summary = read_summary(tmp_path / "run")["participants"]["motor"]
+    assert summary["fmi_version"] == "3.0" and summary["fmu"] == "FirstOrderMotor3.fmu"
+    # its units are checked as FMI 2.0 ones are
+    scenario = write_scenario(tmp_path, scenario_text(dict(fmus, FirstOrderMotor=fmu3)).replace('unit = "V"', 'unit = "A"'))
+    result = run_cli("run", str(scenario), "--no-progress", "--in-process", "--out", str(tmp_path / "bad"))
+    assert result.returncode == 2 and "'u' is in 'V', the mapping gives 'A'" in result.stderr
 
 
 def test_a_sub_step_count_that_does_not_divide_the_bus_step_is_refused(fmus, tmp_path):

@@ -55,9 +55,9 @@ def read_description(path: str | Path) -> ModelDescription:
     except Exception as exc:  # fmpy raises lxml, schema and plain exceptions for a bad file
         reason = " ".join(str(exc).split()) or type(exc).__name__
         raise FmuFileError(f"{label}: bad modelDescription.xml: {reason[:300]}") from None
-    if description.fmiVersion != "2.0":
+    if description.fmiVersion != "2.0" and not description.fmiVersion.startswith("3."):
         raise FmuFileError(f"{label}: FMI {description.fmiVersion} is not supported "
-                           "(FMI 2.0 co-simulation only, docs/fmi.md)")
+                           "(FMI 2.0 and 3.0 co-simulation, docs/fmi.md)")
     if description.coSimulation is None:
         raise FmuFileError(f"{label}: no co-simulation interface (model exchange is not supported)")
     return description
@@ -79,6 +79,10 @@ def find_variable(description: ModelDescription, label: str, name: str, causalit
         if "did you mean" not in hint and len(by_name) > 12:
             hint = f" (it has {len(by_name)}: `skyground fmu check` lists them)"
         raise FmuMappingError(f"{label} has no variable {name!r}{hint}")
+    if var.dimensions or var.type in ("Clock", "Binary"):
+        kind = "an array" if var.dimensions else f"a {var.type}"
+        raise FmuMappingError(f"{label}: variable {name!r} is {kind}; only scalar numbers and "
+                              "Booleans are supported (docs/fmi.md)")
     if var.causality not in causalities:
         raise FmuMappingError(f"{label}: variable {name!r} has causality {var.causality!r}; "
                               f"{role} must be {' or '.join(causalities)}")
@@ -87,8 +91,9 @@ def find_variable(description: ModelDescription, label: str, name: str, causalit
 
 def check_type(label: str, var: ScalarVariable, python_type: type) -> None:
     """Refuse a variable whose FMI type cannot carry values of ``python_type``."""
-    allowed = {float: ("Real",), int: ("Integer", "Enumeration", "Real"), bool: ("Boolean",),
-               str: ("String",)}[python_type]
+    reals = ("Real", "Float64", "Float32")
+    integers = ("Integer", "Enumeration", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")
+    allowed = {float: reals, int: integers + reals, bool: ("Boolean",), str: ("String",)}[python_type]
     if var.type not in allowed:
         raise FmuMappingError(f"{label}: variable {var.name!r} is {var.type}, "
                               f"cannot take a {python_type.__name__} value")
@@ -105,5 +110,5 @@ def check_unit(label: str, var: ScalarVariable, expected: str | None) -> None:
 
 def settable_before_init(var: ScalarVariable) -> bool:
     """Whether FMI 2.0 allows a start value for ``var`` (parameters, inputs, exact/approx)."""
-    return (var.causality in ("parameter", "input") or var.initial in ("exact", "approx")) \
+    return (var.causality in ("parameter", "structuralParameter", "input") or var.initial in ("exact", "approx")) \
         and var.variability != "constant"

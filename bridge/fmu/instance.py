@@ -1,11 +1,13 @@
-"""One running FMI 2.0 co-simulation instance (fmpy), with errors that name the FMU and call.
+"""One running FMI co-simulation instance (fmpy), with errors that name the FMU and call.
 
 :class:`FmuInstance` extracts the FMU into a temporary folder, instantiates it, sets start
 values, runs initialization and steps it; ``close`` terminates and frees it and removes
-the folder on every exit path. A status of Error, Discard or Fatal from any call raises
-:class:`FmuCallError` with one line: the FMU, the call (and variable), the bus step. An FMU
-that crashes the process (SIGSEGV in its code) ends the run as any crashed participant
-does: the coordinator names the participant, the signal and the step.
+the folder on every exit path. FMI 2.0 (``FMU2Slave``) and FMI 3.0 co-simulation without
+event mode (``FMU3Slave``: scalar variables, no clocks) take the same calls here. A status
+of Error, Discard or Fatal from any call, or an FMI 3.0 doStep asking to terminate, raises
+:class:`FmuCallError` with one line: the FMU, the call (and variable), the bus step. An
+FMU that crashes the process (SIGSEGV in its code) ends the run as any crashed
+participant does: the coordinator names the participant, the signal and the step.
 """
 
 from __future__ import annotations
@@ -18,16 +20,36 @@ from pathlib import Path
 from fmpy import extract
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
 from fmpy.model_description import ModelDescription, ScalarVariable
 
 from bridge.runner.config import RunAborted
 
-
-_STATUS = {1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal", 5: "fmi2Pending"}
+REAL_TYPES = ("Real", "Float64")  # set and got in one call per step
+_INTEGER_TYPES = ("Integer", "Enumeration", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32",
+                  "Int64", "UInt64")
+_STATUS = {1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
 
 
 class FmuCallError(RunAborted):
     """An FMI call returned Error, Discard or Fatal (the run ends with this one line)."""
+
+
+def _accessor(version: str, type_name: str) -> str:
+    """The fmpy method suffix for values of ``type_name`` (``Real``, ``Float64``, ``Int32``...)."""
+    if version == "2":
+        return "Integer" if type_name == "Enumeration" else type_name
+    return "Int64" if type_name == "Enumeration" else type_name
+
+
+def _cast(type_name: str, version: str):
+    if type_name in ("Real", "Float64", "Float32"):
+        return float
+    if type_name in _INTEGER_TYPES:
+        return int
+    if type_name == "Boolean":
+        return bool
+    return (lambda s: str(s).encode()) if version == "2" else str
 
 
 class FmuInstance:
@@ -51,6 +73,7 @@ class FmuInstance:
                  start: Mapping[str, object] = (), start_time: float = 0.0) -> None:
         self.label = f"FMU {Path(path).name!r}"
         self.description = description
+        self.version = description.fmiVersion[0]  # "2" or "3"
         self.variables = {v.name: v for v in description.modelVariables}
         self.step = -1  # the bus step being computed, for messages; -1 before step 0
         self._dir = tempfile.mkdtemp(prefix="skyground-fmu-")
@@ -58,19 +81,27 @@ class FmuInstance:
         self._instantiated = False
         try:
             extract(str(path), unzipdir=self._dir)
-            self._fmu = FMU2Slave(guid=description.guid, unzipDirectory=self._dir,
-                                  modelIdentifier=description.coSimulation.modelIdentifier,
-                                  instanceName=instance_name)
-            self._call("fmi2Instantiate", self._fmu.instantiate)
+            slave = FMU2Slave if self.version == "2" else FMU3Slave
+            self._fmu = slave(guid=description.guid, unzipDirectory=self._dir,
+                              modelIdentifier=description.coSimulation.modelIdentifier,
+                              instanceName=instance_name)
+            self._call(self._name("Instantiate"), self._fmu.instantiate)
             self._instantiated = True
-            self._call("fmi2SetupExperiment", self._fmu.setupExperiment, startTime=start_time)
+            if self.version == "2":
+                self._call("fmi2SetupExperiment", self._fmu.setupExperiment, startTime=start_time)
             for name, value in dict(start).items():
                 self.set(name, value)
-            self._call("fmi2EnterInitializationMode", self._fmu.enterInitializationMode)
-            self._call("fmi2ExitInitializationMode", self._fmu.exitInitializationMode)
+            self._call(self._name("EnterInitializationMode"), self._fmu.enterInitializationMode,
+                       **({} if self.version == "2" else {"startTime": start_time}))
+            self._call(self._name("ExitInitializationMode"), self._fmu.exitInitializationMode)
         except BaseException:
             self.close()
             raise
+
+    def _name(self, call: str) -> str:
+        if call == "Instantiate" and self.version == "3":
+            return "fmi3InstantiateCoSimulation"
+        return f"fmi{self.version}{call}"
 
     def fail(self, reason: str) -> FmuCallError:
         """The one-line error of ``reason`` at the current step."""
@@ -83,51 +114,52 @@ class FmuInstance:
         try:
             return function(*args, **kwargs)
         except FMICallException as exc:
-            status = _STATUS.get(getattr(exc, "status", None), f"status {getattr(exc, 'status', '?')}")
-            raise FmuCallError(f"{self.label}: {what} returned {status} {self._where()}") from None
-        except OSError as exc:  # a shared library that cannot load, a missing symbol
-            raise FmuCallError(f"{self.label}: {what} failed {self._where()}: {exc}") from None
-        except Exception as exc:  # fmpy's own checks (e.g. instantiate returning NULL)
-            raise FmuCallError(f"{self.label}: {what} failed {self._where()}: {exc}") from None
+            status = getattr(exc, "status", None)
+            label = f"fmi{self.version}{_STATUS[status]}" if status in _STATUS else f"status {status}"
+            raise self.fail(f"{what} returned {label}") from None
+        except Exception as exc:  # a library that cannot load, fmpy's own checks (NULL instance)
+            raise self.fail(f"{what} failed: {' '.join(str(exc).split()) or type(exc).__name__}") from None
 
     def set(self, name: str, value) -> None:
         var = self.variables[name]
-        setter = {"Real": self._fmu.setReal, "Integer": self._fmu.setInteger,
-                  "Enumeration": self._fmu.setInteger, "Boolean": self._fmu.setBoolean,
-                  "String": self._fmu.setString}[var.type]
-        cast = {"Real": float, "Integer": int, "Enumeration": int, "Boolean": bool,
-                "String": lambda s: str(s).encode()}[var.type]
-        self._call(f"fmi2Set{var.type} {name!r}", setter, [var.valueReference], [cast(value)])
+        method = _accessor(self.version, var.type)
+        self._call(f"fmi{self.version}Set{method} {name!r}", getattr(self._fmu, f"set{method}"),
+                   [var.valueReference], [_cast(var.type, self.version)(value)])
 
     def set_reals(self, refs: Sequence[int], values: Sequence[float], names: Sequence[str]) -> None:
-        """Set several Real inputs in one call (``names`` only for the message)."""
+        """Set several Real (FMI 3.0: Float64) inputs in one call (``names`` for the message)."""
         if refs:
-            self._call(f"fmi2SetReal {', '.join(map(repr, names))}", self._fmu.setReal, refs, values)
+            method = "Real" if self.version == "2" else "Float64"
+            self._call(f"fmi{self.version}Set{method} {', '.join(map(repr, names))}",
+                       getattr(self._fmu, f"set{method}"), refs, values)
 
     def get(self, variables: Sequence[ScalarVariable]) -> list[float]:
         """The values of ``variables`` (Integer and Boolean as float), in order."""
         out = []
         for var in variables:
-            getter = {"Real": self._fmu.getReal, "Integer": self._fmu.getInteger,
-                      "Enumeration": self._fmu.getInteger, "Boolean": self._fmu.getBoolean}[var.type]
-            out.append(float(self._call(f"fmi2Get{var.type} {var.name!r}", getter, [var.valueReference])[0]))
+            method = _accessor(self.version, var.type)
+            value = self._call(f"fmi{self.version}Get{method} {var.name!r}", getattr(self._fmu, f"get{method}"),
+                               [var.valueReference])
+            out.append(float(value[0]))
         return out
 
     def get_real_refs(self, refs: Sequence[int]) -> list[float]:
-        return self._call("fmi2GetReal", self._fmu.getReal, refs)
+        return self._call(f"fmi{self.version}GetReal", self._fmu.getReal, refs)
 
     def get_boolean_refs(self, refs: Sequence[int]) -> list[bool]:
-        return self._call("fmi2GetBoolean", self._fmu.getBoolean, refs)
+        return self._call(f"fmi{self.version}GetBoolean", self._fmu.getBoolean, refs)
 
     def get_integer_refs(self, refs: Sequence[int]) -> list[int]:
-        return self._call("fmi2GetInteger", self._fmu.getInteger, refs)
+        return self._call(f"fmi{self.version}GetInteger", self._fmu.getInteger, refs)
 
     def set_booleans(self, refs: Sequence[int], values: Sequence[bool]) -> None:
-        self._call("fmi2SetBoolean", self._fmu.setBoolean, refs, values)
+        self._call(f"fmi{self.version}SetBoolean", self._fmu.setBoolean, refs, values)
 
     def do_step(self, t_s: float, h_s: float) -> None:
-        self._call(f"fmi2DoStep(t={t_s!r} s, h={h_s!r} s)", self._fmu.doStep,
-                   currentCommunicationPoint=t_s, communicationStepSize=h_s)
+        what = f"fmi{self.version}DoStep(t={t_s!r} s, h={h_s!r} s)"
+        result = self._call(what, self._fmu.doStep, currentCommunicationPoint=t_s, communicationStepSize=h_s)
+        if self.version == "3" and result[1]:  # terminateSimulation
+            raise self.fail(f"{what} asked to terminate the simulation")
 
     def close(self) -> None:
         """Terminate and free the instance, remove the extracted files (idempotent)."""

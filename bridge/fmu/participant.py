@@ -1,4 +1,4 @@
-"""The FMU participant: any FMI 2.0 co-simulation FMU on the bus, by a mapping table.
+"""The FMU participant: any FMI 2.0 (or 3.0) co-simulation FMU on the bus, by a mapping table.
 
 Each bus step: the inputs of the table are read from the previous step's messages (a
 field of ``state/<body>``, ``mocap/<body>`` or another FMU's ``fmu/<participant>``) and
@@ -15,7 +15,7 @@ from pathlib import Path
 
 from bridge.fmu.description import (FmuFileError, FmuMappingError, check_type, check_unit, find_variable,
                                     read_description, settable_before_init)
-from bridge.fmu.instance import FmuInstance
+from bridge.fmu.instance import REAL_TYPES, FmuInstance
 from bridge.fmu.mapping import source
 from bridge.params import ParamError, param
 from bridge.participant import ParticipantContext, StepInfo
@@ -46,7 +46,7 @@ class OutputRow:
 class Params:
     """Scenario parameters of an FMU participant (docs/fmi.md)."""
 
-    fmu: str = param(doc="the .fmu file (FMI 2.0 co-simulation), relative to the working directory")
+    fmu: str = param(doc="the .fmu file (FMI 2.0 or 3.0 co-simulation), relative to the working directory")
     substeps: int = param(1, ge=1, doc="fmi2DoStep calls per bus step (h = step / substeps)")
     start: dict = param(default_factory=dict, doc="start values and parameters by variable name")
     inputs: tuple[InputRow, ...] = param((), doc="FMU inputs and the bus fields that feed them")
@@ -78,8 +78,9 @@ def plan(p: Params) -> Plan:
         path = "start"
         for name, value in p.start.items():
             path = f"start.{name}"
-            var = find_variable(description, label, name, ("parameter", "input", "local", "output",
-                                                           "calculatedParameter", "independent"), "a start value")
+            var = find_variable(description, label, name, ("parameter", "structuralParameter", "input", "local",
+                                                           "output", "calculatedParameter", "independent"),
+                                "a start value")
             if not settable_before_init(var):
                 raise FmuMappingError(f"{label}: variable {name!r} ({var.causality}, initial "
                                       f"{var.initial or 'calculated'}) takes no start value")
@@ -101,12 +102,13 @@ def plan(p: Params) -> Plan:
         for i, row in enumerate(p.outputs):
             path = f"outputs[{i}].variable"
             var = find_variable(description, label, row.variable, ("output",), "an output row's variable")
-            if var.type == "String":
-                raise FmuMappingError(f"{label}: output {row.variable!r} is a String; outputs are numbers")
+            if var.type in ("String", "Binary", "Clock"):
+                raise FmuMappingError(f"{label}: output {row.variable!r} is a {var.type}; outputs are numbers")
             check_unit(label, var, row.unit)
             outputs.append(var)
         if not p.outputs:
-            outputs = [v for v in description.modelVariables if v.causality == "output" and v.type != "String"]
+            outputs = [v for v in description.modelVariables if v.causality == "output"
+                       and v.type not in ("String", "Binary", "Clock") and not v.dimensions]
     except FmuMappingError as exc:
         raise ParamError(path, str(exc)) from None
     return Plan(Path(p.fmu), description, tuple(inputs), tuple(outputs))
@@ -126,8 +128,8 @@ class FmuParticipant:
         self.subscribes = {src.key: src.decoder for _, src in self.plan.inputs}
         self.names = tuple(v.name for v in self.plan.outputs)
         self.instance = FmuInstance(self.plan.path, self.plan.description, context.name, p.start)
-        self.real_inputs = [(var, src) for var, src in self.plan.inputs if var.type == "Real"]
-        self.other_inputs = [(var, src) for var, src in self.plan.inputs if var.type != "Real"]
+        self.real_inputs = [(var, src) for var, src in self.plan.inputs if var.type in REAL_TYPES]
+        self.other_inputs = [(var, src) for var, src in self.plan.inputs if var.type not in REAL_TYPES]
         self.series = None
         if p.timeseries:
             # flushed every row: an FMU that crashes the process loses no row written before
