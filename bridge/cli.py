@@ -21,6 +21,7 @@ from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from bridge.connection import BusError
 from bridge.launcher import STOP_SIGNALS, LaunchOptions, ProgressBar, default_out_dir, launch
 from bridge.local_bus import StopSignal, run_in_process
+from bridge.recording import RECORD_FORMATS
 
 
 def _positive_float(text: str) -> float:
@@ -52,6 +53,8 @@ def _add_run(subparsers) -> None:
         metavar="NAME",
         help="do not start participant NAME here; wait for it to join (another host)",
     )
+    parser.add_argument("--record", choices=RECORD_FORMATS,
+                        help="also record every bus message and Foxglove views into <out>/run.mcap")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument(
         "--in-process",
@@ -83,12 +86,13 @@ def _run(args) -> int:
         print(f"skyground: {out_dir}: output folder exists and is not empty", file=sys.stderr)
         return EXIT_BAD_INPUT
     if args.in_process:
-        return _run_in_process(scenario, out_dir, not args.no_progress and sys.stderr.isatty())
+        return _run_in_process(scenario, out_dir, not args.no_progress and sys.stderr.isatty(), args.record or "")
     options = LaunchOptions(
         out_dir=out_dir,
         connect=tuple(args.connect),
         listen=tuple(args.listen),
         progress=not args.no_progress and sys.stderr.isatty(),
+        record=args.record or "",
     )
     outcome = launch(scenario, options)
     if outcome.error:
@@ -109,14 +113,14 @@ def _raise_stop(signum, frame):
     raise StopSignal(signal.Signals(signum).name)
 
 
-def _run_in_process(scenario, out_dir: Path, progress: bool) -> int:
+def _run_in_process(scenario, out_dir: Path, progress: bool, record: str = "") -> int:
     bar = ProgressBar(scenario) if progress else None
     # Ctrl-C, SIGTERM and SIGHUP stop the run (LocalBus ends it at a step boundary), also
     # when this process inherited SIGINT ignored, as a background job of a non-interactive
     # shell does
     previous = {sig: signal.signal(sig, _raise_stop) for sig in STOP_SIGNALS}
     try:
-        outcome = run_in_process(scenario, out_dir, bar)
+        outcome = run_in_process(scenario, out_dir, bar, record)
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)

@@ -45,6 +45,7 @@ class LaunchOptions:
     progress: bool = False
     run_id: str = field(default_factory=lambda: secrets.token_hex(6))
     mirror_data: bool = True
+    record: str = ""  # "mcap": <out_dir>/run.mcap (bridge.recording)
     faults: Faults | None = None  # test-only fault injection (bridge.runner.faults); never set in a real run
 
 
@@ -221,6 +222,9 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
         # SIGTERM (docker, systemd, compose) and SIGHUP (a closed terminal) stop the run as
         # Ctrl-C does: at a step boundary, summaries collected, children stopped
         previous = {sig: signal.signal(sig, on_stop_signal) for sig in STOP_SIGNALS}
+        # one participant records: every one is handed every message of the run
+        local = sorted(p.name for p in scenario.participants if not p.external)
+        recorder_name = local[0] if options.record and local else None
         try:
             for spec in scenario.participants:
                 config = RunnerConfig(
@@ -239,6 +243,7 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
                     mirror_data=options.mirror_data,
                     barrier=mode,
                     faults=options.faults,
+                    record=options.record if spec.name == recorder_name else "",
                 )
                 if spec.external:
                     _announce_external(config, out_dir)

@@ -27,6 +27,7 @@ from bridge.barrier import BarrierMode
 from bridge.params import ParamError
 from bridge.participant import Mounted, StepInfo, create_context
 from bridge.provenance import write_scenario
+from bridge.recording import RECORD_FILE, McapRecorder
 from bridge.scenario import Scenario, ScenarioError
 from bridge.schemas.clock import RUNNER_SUMMARY_KEY, Message
 from bridge.summary import build_summary, cpu_report, write_summary
@@ -81,7 +82,7 @@ class LocalBus:
         Output folder (created); participants write their files here.
     """
 
-    def __init__(self, scenario: Scenario, out_dir: Path) -> None:
+    def __init__(self, scenario: Scenario, out_dir: Path, record: str = "") -> None:
         external = [p.name for p in scenario.participants if p.external]
         if external:
             raise ScenarioError(f"{scenario.source}: {', '.join(external)}: external participants "
@@ -89,6 +90,8 @@ class LocalBus:
         self.scenario = scenario
         self.out_dir = Path(out_dir)
         self.mounted: list[Mounted] = []
+        self.record = record  # "mcap": every message into run.mcap (bridge.recording)
+        self.recorder: McapRecorder | None = None
         self.cpu_ns = {spec.name: 0 for spec in scenario.participants}
         self.deferred_ns = dict(self.cpu_ns)
 
@@ -111,6 +114,8 @@ class LocalBus:
         """Step every participant on ``inbox``; return the step's messages in delivery order."""
         published: dict[str, list[Message]] = {}
         cpu = time.thread_time_ns
+        if self.recorder is not None:
+            self.recorder.record(info.t_us, inbox)
         for mounted in self.mounted:
             name = mounted.name
             t0 = cpu()
@@ -132,6 +137,8 @@ class LocalBus:
 
     def _finish_all(self, info: StepInfo, inbox: list[Message]) -> dict[str, dict]:
         summaries = {}
+        if self.recorder is not None:
+            self.recorder.record(info.t_us, inbox)
         for mounted in self.mounted:
             try:
                 summary = mounted.finish(info, inbox)
@@ -155,6 +162,8 @@ class LocalBus:
         scenario = self.scenario
         self.out_dir.mkdir(parents=True, exist_ok=True)
         write_scenario(self.out_dir, scenario)
+        if self.record:
+            self.recorder = McapRecorder(self.out_dir / RECORD_FILE)
         step_us, total = scenario.step_us, scenario.steps
         start = time.perf_counter()
         loop_start = start
@@ -186,6 +195,8 @@ class LocalBus:
             log.error("%s", exc, exc_info=exc.__cause__)
             error = str(exc)
         finally:
+            if self.recorder is not None:
+                self.recorder.close()
             for mounted in self.mounted:
                 try:
                     mounted.close()
@@ -199,6 +210,6 @@ class LocalBus:
 
 
 def run_in_process(scenario: Scenario, out_dir: Path,
-                   progress: Callable[[int, float], None] | None = None) -> LocalOutcome:
-    """Run ``scenario`` on the in-process bus into ``out_dir``."""
-    return LocalBus(scenario, out_dir).run(progress)
+                   progress: Callable[[int, float], None] | None = None, record: str = "") -> LocalOutcome:
+    """Run ``scenario`` on the in-process bus into ``out_dir`` (``record="mcap"``: also run.mcap)."""
+    return LocalBus(scenario, out_dir, record).run(progress)

@@ -28,6 +28,9 @@ class RunnerConfig:
         other participants' dones and start a granted step on them (docs/bus.md).
     faults : Faults or None
         Test-only fault injection (:mod:`bridge.runner.faults`); None in every real run.
+    record : str
+        ``"mcap"``: this participant records every message of the run into
+        ``<out_dir>/run.mcap`` (:mod:`bridge.recording`); ``""`` (every other one): not.
     """
 
     run_id: str
@@ -45,6 +48,7 @@ class RunnerConfig:
     mirror_data: bool = True
     barrier: BarrierMode = BarrierMode.TICK
     faults: Faults | None = None
+    record: str = ""
 
     def to_json(self) -> str:
         raw = asdict(self)

@@ -18,6 +18,7 @@ from bridge.connection import BusError, ConnectionOptions, open_session
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from bridge.params import ParamError
 from bridge.participant import Mounted, create_context
+from bridge.recording import RECORD_FILE, McapRecorder
 from bridge.runner.config import BadParameters, RunAborted, RunnerConfig
 from bridge.runner.link import ClockLink, join
 from bridge.runner.mirror import Mirror
@@ -46,8 +47,9 @@ def run(config: RunnerConfig) -> int:
             raise BadParameters(f"cannot start with these parameters: {exc}") from exc
         try:
             link = ClockLink(session, keys, config)
+            recorder = McapRecorder(Path(config.out_dir) / RECORD_FILE) if config.record else None
             try:
-                tail = StepTail(participant, Mirror(session, keys) if config.mirror_data else None)
+                tail = StepTail(participant, Mirror(session, keys) if config.mirror_data else None, recorder)
                 join(session, keys, config, participant.publishes, participant.subscribes)
                 if config.barrier is BarrierMode.ONE_HOP:
                     OneHopLoop(config, keys, link, tail).run()
@@ -55,6 +57,8 @@ def run(config: RunnerConfig) -> int:
                     follow_ticks(config, link, tail)
             finally:
                 link.close()
+                if recorder is not None:
+                    recorder.close()  # a failed run's recording up to where it stopped
         finally:
             participant.close()
     return EXIT_OK

@@ -12,6 +12,7 @@ import time
 from collections.abc import Callable
 
 from bridge.participant import Mounted, StepInfo, SummaryError
+from bridge.recording import McapRecorder
 from bridge.runner.config import RunAborted
 from bridge.runner.mirror import Mirror
 from bridge.summary import cpu_report
@@ -52,9 +53,13 @@ class StepTail:
         The participant of this process.
     mirror : Mirror or None
         Where to copy its messages for observers; None when the run mirrors nothing.
+    recorder : McapRecorder or None
+        Where to record every message of the run (``--record mcap``, one participant of the
+        run); it records after the done is sent, as deferred work.
     """
 
-    def __init__(self, participant: Mounted, mirror: Mirror | None) -> None:
+    def __init__(self, participant: Mounted, mirror: Mirror | None, recorder: McapRecorder | None = None) -> None:
+        self.recorder = recorder
         self.participant = participant
         self.context = participant.context
         self.mirror = mirror
@@ -78,6 +83,8 @@ class StepTail:
             self.mirror.put(outbox)
         started = time.thread_time_ns()
         self.context.run_deferred()  # the participant's file output, off the critical path
+        if self.recorder is not None:
+            self.recorder.record(info.t_us, messages)
         self.deferred_ns += time.thread_time_ns() - started
         return done, n, block
 
@@ -88,6 +95,9 @@ class StepTail:
         except SummaryError as exc:
             raise RunAborted(str(exc)) from exc
         self.context.run_deferred()
+        if self.recorder is not None:
+            self.recorder.record(info.t_us, messages)
+            self.recorder.close()
         n, block, _ = self.context.take_outbox()
         summary[RUNNER_SUMMARY_KEY] = {"cpu": cpu_report(info.step, self.step_ns, self.deferred_ns)}
         send(encode_done(info.step, n, block, final=True, summary=summary))
