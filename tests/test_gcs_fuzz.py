@@ -150,8 +150,10 @@ def test_fuzz_frames_are_what_they_claim():
 def test_fuzz_at_udp_port_while_hovering(tmp_path):
     ports = free_ports()
     scenario = write_scenario(tmp_path / "fuzz.toml", [
+        # PX4 raises a takeoff below MIS_TAKEOFF_ALT (2.5 m) to it: lower it for a 1.5 m hover
         ("quad1", "vehicles.quadrotor_participant",
-         {"system_id": SYSID, "position": [0.5, -0.25, 0.0], "yaw_deg": 90.0}),
+         {"system_id": SYSID, "position": [0.5, -0.25, 0.0], "yaw_deg": 90.0,
+          "mavlink": {"params": {"MIS_TAKEOFF_ALT": 1.0}}}),
         ("mission", "mission.takeoff_hold", {"system_id": SYSID, "altitude_m": ALTITUDE_M}),
         ("udp", "bridge.mavlink_udp", {"vehicles": [SYSID], **ports.params()}),
     ], duration_s=14.0, rtf=1.0)

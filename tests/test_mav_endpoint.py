@@ -199,9 +199,13 @@ def test_param_set_refuses_nan_and_out_of_range_and_echoes_old_value():
         ep.receive(gcs.frame(mavlink.MAVLink_param_set_message(
             SYSID, 1, b"COM_OF_LOSS_T", value, mavlink.MAV_PARAM_TYPE_REAL32)), 0, "udp")
         msgs = gcs.parse(ep.drain())
-        assert types(msgs) == ["STATUSTEXT", "PARAM_VALUE"]
-        assert msgs[0].severity == mavlink.MAV_SEVERITY_WARNING and "COM_OF_LOSS_T" in msgs[0].text
-        assert msgs[1].param_value == pytest.approx(1.0)
+        texts = msgs[:-1]  # a text over 50 characters comes in chunks (MAVLink 2 id/chunk_seq)
+        assert types(msgs) == ["STATUSTEXT"] * len(texts) + ["PARAM_VALUE"]
+        assert [m.chunk_seq for m in texts] == list(range(len(texts)))
+        assert len({m.id for m in texts}) == 1 and (len(texts) == 1) == (texts[0].id == 0)
+        text = "".join(m.text for m in texts)
+        assert texts[0].severity == mavlink.MAV_SEVERITY_WARNING and "COM_OF_LOSS_T" in text
+        assert msgs[-1].param_value == pytest.approx(1.0)
     assert ep.params.get("COM_OF_LOSS_T") == 1.0 and ep.counters.rejected_params == 3
 
 

@@ -98,8 +98,10 @@ def test_bad_setpoints_refused_with_statustext_and_command_unchanged(field, valu
     before = ep.active_command(10_000)
     ep.receive(attitude_sp(gcs, **{field: value}), 10_000, "bus")
     texts = [m for m in gcs.parse(ep.drain()) if m.get_type() == "STATUSTEXT"]
-    assert len(texts) == 1 and texts[0].severity == mavlink.MAV_SEVERITY_WARNING
-    assert words in texts[0].text
+    # one logical text: one message, or chunks of one id (MAVLink 2 id/chunk_seq) if long
+    assert len({m.id for m in texts}) == 1 and [m.chunk_seq for m in texts] == list(range(len(texts)))
+    assert texts[0].severity == mavlink.MAV_SEVERITY_WARNING
+    assert words in "".join(m.text for m in texts)
     assert ep.active_command(10_000) == before
     assert ep.counters.rejected_setpoints == 1
 

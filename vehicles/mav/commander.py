@@ -12,11 +12,13 @@ import math
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from vehicles.frames import euler_zxy_from_quat
-from vehicles.mav.commands import AttitudeSetpoint, RoverSetpoint
+from vehicles.frames import euler_zxy_from_quat, wrap_pi
+from vehicles.mav.commands import AttitudeSetpoint, PositionTarget, RoverSetpoint
+from vehicles.mav.config import HomeConfig
+from vehicles.mav.navigator import Navigator
 from vehicles.mav.params_protocol import ParamTable
-from vehicles.mav.position_hold import (HoldGains, heading_rate, quadrotor_track, rover_hold,
-                                        rover_heading)
+from vehicles.mav.position_hold import (HoldGains, attitude_from_specific_force, heading_rate,
+                                        quadrotor_track, rover_hold, rover_heading)
 from vehicles.mav.profile import VehicleProfile
 from vehicles.mav.px4_modes import FlightMode, mode_name
 from vehicles.mav.types import VehicleCommand, VehicleSnapshot
@@ -52,9 +54,19 @@ class Commander:
         Live parameter table (COM_OF_LOSS_T, COM_OBL_RC_ACT, MPC_*, ... read on use).
     gravity_mps2 : float
         g, m/s^2.
+    home : HomeConfig, optional
+        Home (the ENU origin), where Return lands; mission items are placed about it.
+
+    Attributes
+    ----------
+    mission : sequence of MissionItem
+        The stored mission plan (the endpoint's MissionProtocol keeps it up to date).
+    navigator : Navigator
+        Mission and Return execution.
     """
 
-    def __init__(self, profile: VehicleProfile, params: ParamTable, gravity_mps2: float = 9.81) -> None:
+    def __init__(self, profile: VehicleProfile, params: ParamTable, gravity_mps2: float = 9.81,
+                 home: HomeConfig | None = None) -> None:
         self.profile = profile
         self.params = params
         self.gravity_mps2 = gravity_mps2
@@ -70,6 +82,11 @@ class Commander:
         self._takeoff_up_m = math.nan
         self._landed_since_us: int | None = None
         self._airborne = False
+        self._position_target: PositionTarget | None = None
+        self._nav_target = None
+        self.mission: list = []
+        self.mission_current = 0
+        self.navigator = Navigator(self._param, home or HomeConfig(0.0, 0.0, 0.0))
 
     def _param(self, name: str, default: float) -> float:
         return self.params.get(name) if name in self.params else default
@@ -89,6 +106,11 @@ class Commander:
         self.mode = mode
         if mode.holds_position:
             self._capture_hold()
+        if self.snapshot is not None and self.armed:
+            if mode is FlightMode.AUTO_MISSION:
+                self.navigator.start_mission(self.mission, self.mission_current, self.snapshot)
+            elif mode is FlightMode.AUTO_RTL:
+                self.navigator.start_return(self.snapshot)
 
     # --- inputs -------------------------------------------------------------------
     def observe(self, t_us: int, snapshot: VehicleSnapshot) -> None:
@@ -105,6 +127,12 @@ class Commander:
             if abs(snapshot.position_m[2] - self._hold[0][2]) < TAKEOFF_ACCEPTANCE_M:
                 self.mode = FlightMode.AUTO_LOITER  # keeps the takeoff point as hold target
                 self.events.append((INFO, "Takeoff complete, holding"))
+        if self.mode in (FlightMode.AUTO_MISSION, FlightMode.AUTO_RTL) and self.armed:
+            self._nav_target = self.navigator.target(t_us, snapshot)
+            self.events.extend(self.navigator.events)
+            self.navigator.events.clear()
+            self.mission_current = self.navigator.current if self.mode is FlightMode.AUTO_MISSION \
+                else self.mission_current
         disarm_after = self._param("COM_DISARM_LAND", -1.0)
         if (self.armed and self._airborne and disarm_after > 0.0
                 and self._landed_since_us is not None
@@ -132,6 +160,7 @@ class Commander:
     def accept_attitude(self, t_us: int, sp: AttitudeSetpoint) -> None:
         """Merge a validated SET_ATTITUDE_TARGET into the offboard setpoint."""
         q = self._quad
+        self._position_target = None
         if sp.body_rates:
             # PX4 offboard rate mode: the rates replace the attitude until the next attitude
             q.body_rate = (sp.roll_rate_radps, sp.pitch_rate_radps, sp.yaw_rate_radps)
@@ -147,12 +176,20 @@ class Commander:
             q.thrust_normalized = sp.thrust_normalized
         self._last_setpoint_us = t_us
 
+    def accept_position(self, t_us: int, target: PositionTarget) -> None:
+        """Take a validated position / velocity / acceleration setpoint (quadrotor offboard)."""
+        self._position_target = target
+        self._last_setpoint_us = t_us
+
     def accept_rover(self, t_us: int, sp: RoverSetpoint) -> None:
         """Merge a validated rover setpoint into the offboard setpoint."""
         old = self._rover
-        self._rover = RoverSetpoint(
-            old.forward_accel_mps2 if sp.forward_accel_mps2 is None else sp.forward_accel_mps2,
-            old.turn_rate_radps if sp.turn_rate_radps is None else sp.turn_rate_radps)
+        if sp.velocity_mps is not None:
+            self._rover = sp
+        else:
+            self._rover = RoverSetpoint(
+                old.forward_accel_mps2 if sp.forward_accel_mps2 is None else sp.forward_accel_mps2,
+                old.turn_rate_radps if sp.turn_rate_radps is None else sp.turn_rate_radps)
         self._last_setpoint_us = t_us
 
     # --- commands (return MAV_RESULT) ------------------------------------------------
@@ -167,6 +204,8 @@ class Commander:
             self.armed, self._airborne = True, False
             if self.mode.holds_position:
                 self._capture_hold()
+            if self.mode in (FlightMode.AUTO_MISSION, FlightMode.AUTO_RTL):
+                self._enter(self.mode)
             self.events.append((INFO, "Armed by external command"))
             return ACCEPTED
         if not self.armed:
@@ -189,6 +228,12 @@ class Commander:
             return REJECTED
         if mode is FlightMode.AUTO_TAKEOFF:
             return self.takeoff(t_us, math.nan)
+        if mode is FlightMode.AUTO_MISSION and not self.mission:
+            self.events.append((CRITICAL, "Mission rejected: no valid mission available"))
+            return REJECTED
+        if mode is FlightMode.AUTO_RTL and not self.armed:
+            self.events.append((CRITICAL, "Return denied: disarmed"))
+            return REJECTED
         if mode is not self.mode:
             self._enter(mode)
         self.failsafe = False
@@ -202,13 +247,32 @@ class Commander:
             self.events.append((CRITICAL, "Takeoff denied: disarm or no state"))
             return REJECTED
         z = float(self.snapshot.position_m[2])
-        target = z + self._param("MIS_TAKEOFF_ALT", 2.5) if math.isnan(up_m) else up_m
+        minimum = self._param("MIS_TAKEOFF_ALT", 2.5)
+        target = z + minimum if math.isnan(up_m) else up_m
+        if target < minimum:  # PX4 navigator: a takeoff below the minimum is raised to it
+            self.events.append((INFO, f"Using minimum takeoff altitude: {minimum:.2f} m"))
+            target = minimum
         if not target > z + TAKEOFF_ACCEPTANCE_M:
             self.events.append((WARNING, "Takeoff denied: altitude below vehicle"))
             return DENIED
         self._enter(FlightMode.AUTO_TAKEOFF)
         position, yaw = self._hold
         position[2] = target
+        self.failsafe = False
+        return ACCEPTED
+
+    def reposition(self, t_us: int, position_m: np.ndarray, yaw_rad: float) -> int:
+        """MAV_CMD_DO_REPOSITION: Hold at ``position_m`` (ENU; NaN entries: keep), ``yaw_rad``."""
+        if not self.profile.multicopter:
+            return UNSUPPORTED
+        if not self.armed or self.snapshot is None:
+            self.events.append((CRITICAL, "Reposition denied: disarmed"))
+            return REJECTED
+        self._enter(FlightMode.AUTO_LOITER)
+        here = np.array(self.snapshot.position_m, dtype=float)
+        target = np.where(np.isfinite(position_m), position_m, here)
+        yaw = yaw_rad if math.isfinite(yaw_rad) else self._hold[1]
+        self._hold = (target, yaw)
         self.failsafe = False
         return ACCEPTED
 
@@ -236,6 +300,8 @@ class Commander:
         snap = self.snapshot
         if not self.profile.multicopter:
             if self.mode is FlightMode.OFFBOARD:
+                if self._rover.velocity_mps is not None and snap is not None:
+                    return VehicleCommand(**base, **self._rover_velocity(snap, self._rover.velocity_mps))
                 return VehicleCommand(**base, forward_accel_mps2=self._rover.forward_accel_mps2,
                                       turn_rate_radps=self._rover.turn_rate_radps)
             if snap is None:
@@ -244,6 +310,10 @@ class Commander:
                                      self._param("GND_MAX_ACC", 1.0))
             return VehicleCommand(**base, forward_accel_mps2=accel, turn_rate_radps=turn,
                                   yaw_rad=rover_heading(snap))
+        if self.mode is FlightMode.OFFBOARD and self._position_target is not None:
+            return self._track_position_target(base, snap)
+        if self.mode in (FlightMode.AUTO_MISSION, FlightMode.AUTO_RTL):
+            return self._track_navigator(base, snap)
         if self.mode is FlightMode.OFFBOARD:
             q = self._quad
             if q.body_rate is not None:
@@ -275,12 +345,73 @@ class Commander:
         return VehicleCommand(**base, roll_rad=roll, pitch_rad=pitch, yaw_rate_radps=rate,
                               thrust_normalized=thrust, yaw_rad=yaw_ref)
 
+    def _rover_velocity(self, snap: VehicleSnapshot, velocity: tuple[float, float]) -> dict:
+        """Unicycle (3.3) inputs tracking a ground velocity: heading along it, speed held."""
+        psi = rover_heading(snap)
+        speed_ref = math.hypot(*velocity)
+        turn_max = math.radians(self._param("GND_MAX_YAWRATE", 180.0))
+        turn = 0.0
+        if speed_ref > 0.05:
+            turn = heading_rate(math.atan2(velocity[1], velocity[0]), psi, self._param("GND_YAW_P", 2.0),
+                                turn_max)
+            speed_ref *= max(0.0, math.cos(wrap_pi(math.atan2(velocity[1], velocity[0]) - psi)))
+        speed = snap.velocity_mps[0] * math.cos(psi) + snap.velocity_mps[1] * math.sin(psi)
+        accel_max = self._param("GND_MAX_ACC", 1.0)
+        accel = float(np.clip(self._param("GND_SPEED_P", 2.0) * (speed_ref - speed), -accel_max, accel_max))
+        return {"forward_accel_mps2": accel, "turn_rate_radps": turn}
+
+    def _track_navigator(self, base: dict, snap: VehicleSnapshot | None) -> VehicleCommand:
+        nav = self._nav_target
+        if snap is None or nav is None:
+            return VehicleCommand(**base)
+        position, velocity = nav.position_m.copy(), np.zeros(3)
+        if nav.landing:
+            position[2] = snap.position_m[2]
+            velocity[2] = -self._param("MPC_LAND_SPEED", 0.7)
+            if snap.landed:
+                return VehicleCommand(**base, yaw_rad=nav.yaw_rad)
+        elif snap.landed and position[2] <= snap.position_m[2] + TAKEOFF_ACCEPTANCE_M:
+            return VehicleCommand(**base, yaw_rad=nav.yaw_rad)
+        gains = dataclasses.replace(self.hold_gains(), xy_vel_max=nav.cruise_mps)
+        roll, pitch, rate, thrust = quadrotor_track(snap, position, velocity, nav.yaw_rad, gains)
+        return VehicleCommand(**base, roll_rad=roll, pitch_rad=pitch, yaw_rate_radps=rate,
+                              thrust_normalized=thrust, yaw_rad=nav.yaw_rad)
+
+    def _track_position_target(self, base: dict, snap: VehicleSnapshot | None) -> VehicleCommand:
+        sp = self._position_target
+        if snap is None:
+            return VehicleCommand(**base)
+        yaw_now = euler_zxy_from_quat(snap.attitude_q)[2]
+        gains = self.hold_gains()
+        if sp.yaw_rad is not None:
+            yaw_ref, rate = sp.yaw_rad, None
+        else:
+            yaw_ref, rate = yaw_now, (sp.yaw_rate_radps or 0.0)
+        if sp.acceleration_only:
+            f = sp.acceleration_mps2 + np.array([0.0, 0.0, self.gravity_mps2])
+            roll, pitch, norm = attitude_from_specific_force(f, yaw_now, gains.tilt_max_rad)
+            thrust = float(np.clip(norm / self.gravity_mps2 * gains.thrust_hover, 0.0, 1.0))
+            rate_cmd = heading_rate(yaw_ref, yaw_now, gains.yaw_p, gains.yaw_rate_max_radps)
+        else:
+            # an axis without a position setpoint is velocity-controlled: no position error
+            position = np.where(np.isnan(sp.position_m), snap.position_m, sp.position_m)
+            velocity = np.nan_to_num(sp.velocity_mps, nan=0.0)
+            accel = np.nan_to_num(sp.acceleration_mps2, nan=0.0)
+            roll, pitch, rate_cmd, thrust = quadrotor_track(snap, position, velocity, yaw_ref, gains,
+                                                            accel_ref_mps2=accel)
+        if rate is not None:
+            rate_cmd = float(np.clip(rate, -gains.yaw_rate_max_radps, gains.yaw_rate_max_radps))
+        return VehicleCommand(**base, roll_rad=roll, pitch_rad=pitch, yaw_rate_radps=rate_cmd,
+                              thrust_normalized=thrust, yaw_rad=yaw_ref)
+
     def hold_gains(self) -> HoldGains:
         """HoldGains from the live MPC_*/MC_* parameters."""
         p = self._param
         return HoldGains(
             xy_p=p("MPC_XY_P", 0.95), z_p=p("MPC_Z_P", 1.0), xy_vel_p=p("MPC_XY_VEL_P_ACC", 1.8),
             z_vel_p=p("MPC_Z_VEL_P_ACC", 4.0), thrust_hover=p("MPC_THR_HOVER", 0.5),
+            xy_vel_max=p("MPC_XY_CRUISE", 12.0), z_vel_max_up=p("MPC_Z_VEL_MAX_UP", 3.0),
+            z_vel_max_down=p("MPC_Z_VEL_MAX_DN", 1.5),
             tilt_max_rad=math.radians(p("MPC_TILTMAX_AIR", 45.0)), yaw_p=p("MC_YAW_P", 2.8),
             yaw_rate_max_radps=math.radians(p("MC_YAWRATE_MAX", 200.0)),
             gravity_mps2=self.gravity_mps2)

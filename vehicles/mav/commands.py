@@ -10,6 +10,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
+
 from pymavlink.dialects.v20 import common as mavlink
 
 from vehicles.frames import euler_zxy_from_quat, quat_ned_frd_to_enu_flu
@@ -59,10 +61,13 @@ class RoverSetpoint:
     """Partial rover setpoint from SET_POSITION_TARGET_LOCAL_NED (None = ignored).
 
     forward_accel_mps2 is ``a_i`` and turn_rate_radps is ``omega_i`` of (3.3), ENU.
+    velocity_mps is a ground-velocity setpoint (east, north), m/s, ENU: the rover steers
+    its heading along it and holds its speed (PX4 rover offboard velocity).
     """
 
     forward_accel_mps2: float | None = None
     turn_rate_radps: float | None = None
+    velocity_mps: tuple[float, float] | None = None
 
 
 def _finite(*values: float) -> bool:
@@ -138,8 +143,8 @@ def decode_rover_position_target(msg: mavlink.MAVLink_set_position_target_local_
                                  ) -> RoverSetpoint | str:
     """SET_POSITION_TARGET_LOCAL_NED -> RoverSetpoint, or the reason it is refused.
 
-    Only acceleration (+ yaw rate) setpoints are accepted (position and velocity bits all
-    set to ignore). In MAV_FRAME_LOCAL_NED / LOCAL_OFFSET_NED the horizontal NED
+    Acceleration (+ yaw rate) setpoints, or horizontal velocity setpoints (position and
+    acceleration ignored; vx, vy NED, or forward vx in body frames), are accepted. In MAV_FRAME_LOCAL_NED / LOCAL_OFFSET_NED the horizontal NED
     acceleration is projected on the rover heading ``heading_rad`` (ENU); in BODY_NED,
     BODY_OFFSET_NED and BODY_FRD ``afx`` is the forward acceleration. The lateral part is
     dropped (a unicycle (3.3) cannot accelerate sideways). yaw_rate (NED, z down) becomes
@@ -151,11 +156,24 @@ def decode_rover_position_target(msg: mavlink.MAVLink_set_position_target_local_
         return f"coordinate frame {frame} unsupported"
     if mask & _POS_FORCE:
         return "force setpoints unsupported"
-    if mask & _POS_VEL_IGNORE != _POS_VEL_IGNORE:
-        return "rover accepts acceleration setpoints only"
+    velocity_only = (mask & _POS_IGNORE == _POS_IGNORE and mask & 0b11000 == 0
+                     and mask & _ACC_IGNORE == _ACC_IGNORE)
+    if mask & _POS_VEL_IGNORE != _POS_VEL_IGNORE and not velocity_only:
+        return "rover accepts acceleration or velocity setpoints"
     if not mask & _POS_YAW and mask & _POS_YAW_RATE:
         return "yaw setpoints unsupported, send yaw_rate"
     fields: dict[str, float] = {}
+    if velocity_only:
+        v_north, v_east = float(msg.vx), float(msg.vy)
+        if not _finite(v_north, v_east):
+            return "velocity not finite"
+        if frame in _BODY_FRAMES:  # forward, right about the heading
+            forward, right = v_north, v_east
+            v_east = forward * math.cos(heading_rad) + right * math.sin(heading_rad)
+            v_north = forward * math.sin(heading_rad) - right * math.cos(heading_rad)
+        if math.hypot(v_north, v_east) > 10.0:
+            return "velocity above 10 m/s"
+        return RoverSetpoint(velocity_mps=(v_east, v_north))
     if not mask & _POS_AX:
         if frame in _LOCAL_FRAMES:
             if mask & _POS_AY:
@@ -181,3 +199,112 @@ def decode_rover_position_target(msg: mavlink.MAVLink_set_position_target_local_
     if not fields:
         return "setpoint ignores every field"
     return RoverSetpoint(**fields)
+
+
+_POS_IGNORE = 0b111  # x, y, z
+_VEL_IGNORE = 0b111000  # vx, vy, vz
+_ACC_IGNORE = 0b111000000  # afx, afy, afz
+_GLOBAL_FRAMES = (mavlink.MAV_FRAME_GLOBAL_INT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                  mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT)
+
+
+@dataclasses.dataclass(frozen=True)
+class PositionTarget:
+    """Quadrotor offboard setpoint from SET_POSITION_TARGET_LOCAL_NED / _GLOBAL_INT (ENU).
+
+    position_m, velocity_mps, acceleration_mps2 : ndarray, world ENU, shape (3,), NaN where
+    the type_mask ignores the axis. yaw_rad (ENU heading) or yaw_rate_radps (about z up),
+    None when ignored (both None: hold the current heading).
+    """
+
+    position_m: np.ndarray
+    velocity_mps: np.ndarray
+    acceleration_mps2: np.ndarray
+    yaw_rad: float | None = None
+    yaw_rate_radps: float | None = None
+
+    @property
+    def acceleration_only(self) -> bool:
+        """Neither position nor velocity given: PX4's acceleration setpoint."""
+        return bool(np.isnan(self.position_m).all() and np.isnan(self.velocity_mps).all())
+
+
+def _axes(mask: int, shift: int, values) -> list[float]:
+    return [math.nan if mask & (1 << (shift + i)) else float(v) for i, v in enumerate(values)]
+
+
+def decode_position_target(msg, heading_rad: float, position_of=None,
+                           velocity_max: float = 12.0, accel_max: float = 20.0,
+                           ) -> PositionTarget | str:
+    """SET_POSITION_TARGET_LOCAL_NED or _GLOBAL_INT -> PositionTarget, or why it is refused.
+
+    PX4's offboard semantics (docs/mavlink.md "Offboard"): each of position, velocity and
+    acceleration is used where its bits are clear; velocity and acceleration given with a
+    position are feed-forward; an axis with velocity but no position is velocity-controlled;
+    acceleration alone is an acceleration setpoint. yaw wins over yaw_rate; with both
+    ignored the heading is held. Frames: LOCAL_NED (about the ENU origin), BODY_NED /
+    BODY_FRD (velocity and acceleration rotated by the current heading, no position),
+    GLOBAL_INT / GLOBAL_RELATIVE_ALT_INT (``position_of(lat_deg, lon_deg, alt_m,
+    relative)`` gives the ENU point).
+
+    Parameters
+    ----------
+    heading_rad : float
+        Current heading, rad, ENU (body frames).
+    velocity_max, accel_max : float
+        Largest accepted |v|, m/s, and |a|, m/s^2.
+    """
+    mask = int(msg.type_mask)
+    frame = int(msg.coordinate_frame)
+    global_msg = msg.get_type() == "SET_POSITION_TARGET_GLOBAL_INT"
+    if global_msg and frame not in _GLOBAL_FRAMES:
+        return f"coordinate frame {frame} unsupported"
+    if not global_msg and frame not in _LOCAL_FRAMES + _BODY_FRAMES:
+        return f"coordinate frame {frame} unsupported"
+    if mask & _POS_FORCE:
+        return "force setpoints unsupported"
+    if global_msg:
+        raw = _axes(mask, 0, (msg.lat_int, msg.lon_int, msg.alt))
+        if not all(math.isnan(v) for v in raw):
+            if any(math.isnan(v) for v in raw):
+                return "global setpoint needs lat, lon and alt together"
+            if not (_finite(*raw) and abs(raw[0]) <= 9e8 and abs(raw[1]) <= 1.8e9):
+                return "lat/lon/alt out of range"
+            relative = frame in (mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT)
+            position = np.asarray(position_of(raw[0] * 1e-7, raw[1] * 1e-7, raw[2], relative), dtype=float)
+        else:
+            position = np.full(3, math.nan)
+    else:
+        north, east, down = _axes(mask, 0, (msg.x, msg.y, msg.z))
+        position = np.array([east, north, -down])
+        if frame in _BODY_FRAMES and not np.isnan(position).all():
+            return "body-frame position setpoints unsupported"
+    vn, ve, vd = _axes(mask, 3, (msg.vx, msg.vy, msg.vz))
+    an, ae, ad = _axes(mask, 6, (msg.afx, msg.afy, msg.afz))
+    velocity, accel = np.array([ve, vn, -vd]), np.array([ae, an, -ad])
+    if frame in _BODY_FRAMES:  # forward/right/down about the heading -> ENU
+        c, s = math.cos(heading_rad), math.sin(heading_rad)
+        rot = np.array([[s, c, 0.0], [-c, s, 0.0], [0.0, 0.0, 1.0]])  # (right, fwd, up) -> ENU
+        velocity, accel = rot @ velocity, rot @ accel
+    for name, values in (("position", position), ("velocity", velocity), ("acceleration", accel)):
+        given = values[~np.isnan(values)]
+        if np.isinf(given).any():
+            return f"{name} not finite"
+    if np.isnan(position).all() and np.isnan(velocity).all() and np.isnan(accel).all():
+        return "setpoint ignores position, velocity and acceleration"
+    if np.nan_to_num(np.abs(velocity)).max() > velocity_max:
+        return f"velocity above {velocity_max:.3g} m/s"
+    if np.nan_to_num(np.abs(accel)).max() > accel_max:
+        return f"acceleration above {accel_max:.3g} m/s^2"
+    if np.isnan(position).all() and np.isnan(velocity).all() and np.isnan(accel).any():
+        return "acceleration setpoint needs afx, afy and afz"
+    yaw = yaw_rate = None
+    if not mask & _POS_YAW:
+        if not _finite(float(msg.yaw)):
+            return "yaw not finite"
+        yaw = math.pi / 2 - float(msg.yaw)  # NED heading (cw from north) -> ENU (ccw from east)
+    elif not mask & _POS_YAW_RATE:
+        if not _finite(float(msg.yaw_rate)):
+            return "yaw_rate not finite"
+        yaw_rate = -float(msg.yaw_rate)
+    return PositionTarget(position, velocity, accel, yaw, yaw_rate)

@@ -16,19 +16,27 @@ from pymavlink.dialects.v20 import common as mavlink
 from vehicles.mav import telemetry
 from vehicles.mav.codec import MavCodec, new_parser, parse_datagram
 from vehicles.mav.commander import Commander
-from vehicles.mav.commands import decode_rover_position_target, decode_set_attitude_target
+from vehicles.mav.commands import (decode_position_target, decode_rover_position_target,
+                                   decode_set_attitude_target)
 from vehicles.mav.config import EndpointConfig
 from vehicles.mav.handlers import CommandHandlers
+from vehicles.mav.mission_protocol import MissionProtocol
 from vehicles.mav.params_protocol import ParamTable
 from vehicles.mav.position_hold import rover_heading
+from vehicles.mav.px4_modes import FlightMode
 from vehicles.mav.signing import advance_timestamp, enable_outgoing, require_signatures
 from vehicles.mav.streams import StreamScheduler
 from vehicles.mav.types import VehicleCommand, VehicleSnapshot
 
 logger = logging.getLogger(__name__)
 SOURCES = ("bus", "udp")
-# offboard setpoint messages, and the short names their refusals use (STATUSTEXT holds 50 chars)
-_SETPOINT_NAMES = {"SET_ATTITUDE_TARGET": "SET_ATT_TARGET", "SET_POSITION_TARGET_LOCAL_NED": "SET_POS_TARGET"}
+# offboard setpoint messages, and the short names their refusals use
+_SETPOINT_NAMES = {"SET_ATTITUDE_TARGET": "SET_ATT_TARGET", "SET_POSITION_TARGET_LOCAL_NED": "SET_POS_TARGET",
+                   "SET_POSITION_TARGET_GLOBAL_INT": "SET_POS_TARGET_GLOBAL"}
+_MISSION_MESSAGES = ("MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_REQUEST_LIST",
+                     "MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK", "MISSION_CLEAR_ALL",
+                     "MISSION_SET_CURRENT")
+STATUSTEXT_CHUNK = 50  # characters of one STATUSTEXT
 
 
 @dataclasses.dataclass
@@ -65,14 +73,18 @@ class VehicleEndpoint:
         self.config = config
         self.counters = EndpointCounters()
         self.params = ParamTable(config.params)
-        self.commander = Commander(config.profile, self.params, config.gravity_mps2)
+        self.commander = Commander(config.profile, self.params, config.gravity_mps2, config.home)
+        self.missions = MissionProtocol(self.send, self.statustext, self._mission_changed)
+        self._statustext_id = 0
+        self._mission_current_due_us = 0
         self.streams = StreamScheduler(config.stream_rates_hz)
         self._codec = MavCodec(config.system_id, config.component_id)
         if config.signing.sign_outgoing:
             enable_outgoing(self._codec.mav, config.signing)
         self._parsers = {source: new_parser() for source in SOURCES}
         self._setpoint_decoders = {"SET_ATTITUDE_TARGET": self._attitude_target,
-                                   "SET_POSITION_TARGET_LOCAL_NED": self._position_target}
+                                   "SET_POSITION_TARGET_LOCAL_NED": self._position_target,
+                                   "SET_POSITION_TARGET_GLOBAL_INT": self._position_target}
         if config.signing.required:
             require_signatures(self._parsers["udp"], config.signing)
         self._handlers = CommandHandlers(self)
@@ -93,9 +105,23 @@ class VehicleEndpoint:
         self.counters.frames_sent += 1
 
     def statustext(self, severity: int, text: str) -> None:
-        """Queue a STATUSTEXT (text cut to the 50 characters MAVLink carries)."""
+        """Queue a STATUSTEXT; a text over 50 characters goes in MAVLink 2 chunks.
+
+        A short text is one message with id 0; a long one is cut into 50-character chunks
+        sharing a nonzero id, chunk_seq counting from 0, the last chunk shorter than 50
+        (an empty one follows when the text fills its chunks exactly), as PX4 sends them.
+        """
         logger.info("sys %d statustext %d: %s", self.system_id, severity, text)
-        self.send(mavlink.MAVLink_statustext_message(severity, text[:50].encode("ascii", "replace")))
+        data = text.encode("ascii", "replace")
+        if len(data) <= STATUSTEXT_CHUNK:
+            self.send(mavlink.MAVLink_statustext_message(severity, data, 0, 0))
+            return
+        self._statustext_id = self._statustext_id % 65535 + 1
+        chunks = [data[i:i + STATUSTEXT_CHUNK] for i in range(0, len(data), STATUSTEXT_CHUNK)]
+        if len(chunks[-1]) == STATUSTEXT_CHUNK:
+            chunks.append(b"")
+        for seq, chunk in enumerate(chunks):
+            self.send(mavlink.MAVLink_statustext_message(severity, chunk, self._statustext_id, seq))
 
     def drain(self) -> list[bytes]:
         """Frames produced since the last call, one complete MAVLink 2 frame each."""
@@ -118,14 +144,42 @@ class VehicleEndpoint:
         for severity, text in cmd.events:
             self.statustext(severity, text)
         cmd.events.clear()
+        nav = cmd.navigator
+        for seq in nav.reached:
+            self.send(mavlink.MAVLink_mission_item_reached_message(seq))
+        nav.reached.clear()
+        if nav.current_changed:
+            nav.current_changed = False
+            self.missions.current = min(nav.current, max(0, len(self.missions.mission) - 1))
+            self.send(self._mission_current())
+
+    def _mission_changed(self) -> None:
+        cmd = self.commander
+        cmd.mission = list(self.missions.mission)
+        cmd.mission_current = self.missions.current
+        if cmd.mode is FlightMode.AUTO_MISSION:
+            cmd.set_mode(self._t_us, FlightMode.AUTO_LOITER)
+
+    def _mission_current(self) -> mavlink.MAVLink_message:
+        cmd = self.commander
+        state = None
+        if self.missions.mission and cmd.mode is FlightMode.AUTO_MISSION and cmd.armed:
+            state = (mavlink.MISSION_STATE_COMPLETE if cmd.navigator.finished
+                     else mavlink.MISSION_STATE_ACTIVE)
+        return self.missions.current_message(state)
 
     def update(self, t_us: int, snapshot: VehicleSnapshot) -> None:
         """Advance to ``t_us`` with the newest ground truth and queue the due telemetry."""
         t_us = self._advance(t_us)
         self.commander.observe(t_us, snapshot)
+        self.missions.tick(t_us)
         self._flush_events()
         for name in self.streams.due(t_us):
             self.send(self.stream_message(name, t_us))
+        # PX4 streams MISSION_CURRENT at 1 Hz; here only while a mission is stored
+        if self.missions.mission and t_us >= self._mission_current_due_us:
+            self._mission_current_due_us = t_us + 1_000_000
+            self.send(self._mission_current())
 
     def active_command(self, t_us: int) -> VehicleCommand:
         """Command for the physics at ``t_us`` (runs the failsafe timer first)."""
@@ -236,17 +290,30 @@ class VehicleEndpoint:
         if kind in _SETPOINT_NAMES:
             if not self._targets_me(msg.target_system, msg.target_component, True):
                 return False
-            taken = self.config.profile.setpoint_message
-            if kind != taken:
-                return self._refuse_setpoint(_SETPOINT_NAMES[kind], f"use {_SETPOINT_NAMES[taken]}")
+            taken = self.config.profile.setpoint_messages
+            if kind not in taken:
+                return self._refuse_setpoint(_SETPOINT_NAMES[kind], f"use {_SETPOINT_NAMES[taken[0]]}")
             return self._setpoint_decoders[kind](msg, t_us)
+        if kind in _MISSION_MESSAGES:
+            if not self._targets_me(msg.target_system, msg.target_component, False):
+                return False
+            self.missions.handle(msg, kind, t_us)
+            if kind == "MISSION_SET_CURRENT":
+                self._mission_set_current()
+            return True
+        if kind == "FILE_TRANSFER_PROTOCOL":
+            if msg.target_system not in (0, self.system_id):
+                self.counters.other_target += 1
+                return False
+            self._ftp_nak(msg)
+            return True
         if kind == "SET_MODE":
             if msg.target_system != self.system_id:
                 self.counters.other_target += 1
                 return False
             self._handlers.set_mode(msg.base_mode, msg.custom_mode, t_us)
             return True
-        if kind in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET", "MISSION_REQUEST_LIST"):
+        if kind in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
             if not self._targets_me(msg.target_system, msg.target_component, False):
                 return False
             self._handlers.param_or_mission(msg, kind)
@@ -277,10 +344,45 @@ class VehicleEndpoint:
         self.commander.accept_attitude(t_us, result)
         return True
 
+    def _mission_set_current(self) -> None:
+        cmd = self.commander
+        cmd.mission_current = self.missions.current
+        if cmd.mode is FlightMode.AUTO_MISSION and cmd.armed and cmd.snapshot is not None:
+            cmd.navigator.start_mission(cmd.mission, cmd.mission_current, cmd.snapshot)
+
+    def _ftp_nak(self, msg: mavlink.MAVLink_message) -> None:
+        """MAVLink FTP is not offered: every request gets a NAK (so a GCS falls back at once).
+
+        The reply mirrors the request header (seq + 1, session, req_opcode) with opcode
+        NAK (129), size 1 and error code 1 (Fail), as PX4's MavlinkFTP answers a request
+        it cannot serve.
+        """
+        request = bytes(msg.payload)
+        seq = int.from_bytes(request[0:2], "little") if len(request) >= 2 else 0
+        session = request[2] if len(request) > 2 else 0
+        opcode = request[3] if len(request) > 3 else 0
+        payload = bytearray(251)
+        payload[0:2] = ((seq + 1) & 0xFFFF).to_bytes(2, "little")
+        payload[2], payload[3], payload[4], payload[5] = session, 129, 1, opcode
+        payload[12] = 1  # ERR_FAIL
+        self.send(mavlink.MAVLink_file_transfer_protocol_message(
+            0, msg.get_srcSystem(), msg.get_srcComponent(), list(payload)))
+
     def _position_target(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
         snap = self.commander.snapshot
         heading = 0.0 if snap is None else rover_heading(snap)
         p = self.params.get
+        if self.config.profile.multicopter:
+            home = self.config.home
+
+            def position_of(lat: float, lon: float, alt: float, relative: bool):
+                return telemetry.enu_from_geodetic(lat, lon, alt + home.alt_m if relative else alt, home)
+
+            result = decode_position_target(msg, heading, position_of)
+            if isinstance(result, str):
+                return self._refuse_setpoint(_SETPOINT_NAMES[msg.get_type()], result)
+            self.commander.accept_position(t_us, result)
+            return True
         result = decode_rover_position_target(msg, heading, p("GND_MAX_ACC"),
                                               math.radians(p("GND_MAX_YAWRATE")))
         if isinstance(result, str):

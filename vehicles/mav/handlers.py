@@ -5,11 +5,12 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
+import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from vehicles.mav import telemetry
 from vehicles.mav.params_protocol import decode_param_value, param_id_text
-from vehicles.mav.px4_modes import decode_custom_mode, mode_from_px4
+from vehicles.mav.px4_modes import FlightMode, decode_custom_mode, mode_from_px4
 from vehicles.mav.streams import STREAM_IDS
 
 if TYPE_CHECKING:
@@ -67,9 +68,30 @@ class CommandHandlers:
             self._ack(msg, cmd.takeoff(t_us, up))
         elif c == mavlink.MAV_CMD_NAV_LAND:
             self._ack(msg, cmd.land(t_us))
+        elif c == mavlink.MAV_CMD_DO_REPOSITION:
+            target = self._global_point(msg, p)
+            if isinstance(target, str):
+                return self._deny(msg, f"DO_REPOSITION: {target}")
+            yaw = math.pi / 2 - p[3] if math.isfinite(p[3]) else math.nan  # rad, NED -> ENU
+            self._ack(msg, cmd.reposition(t_us, target, yaw))
+        elif c == mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            self._ack(msg, cmd.set_mode(t_us, FlightMode.AUTO_RTL) if cmd.profile.multicopter else UNSUPPORTED)
+        elif c == mavlink.MAV_CMD_MISSION_START:
+            first = int(p[0]) if math.isfinite(p[0]) and p[0] >= 0 else ep.missions.current
+            if ep.missions.mission and not ep.missions.set_current(first):
+                return self._deny(msg, f"MISSION_START: item {first} out of range")
+            cmd.mission_current = ep.missions.current
+            result = cmd.set_mode(t_us, FlightMode.AUTO_MISSION) if cmd.profile.multicopter else UNSUPPORTED
+            self._ack(msg, result)
+        elif c == mavlink.MAV_CMD_DO_SET_MISSION_CURRENT:
+            seq = int(p[0]) if math.isfinite(p[0]) and 0 <= p[0] < 65536 else -1
+            if not ep.missions.set_current(seq):
+                return self._deny(msg, f"DO_SET_MISSION_CURRENT: item {seq} out of range")
+            ep._mission_set_current()
+            self._ack(msg, ACCEPTED)
         elif c == mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             self._ack(msg, ACCEPTED)
-            ep.send(telemetry.autopilot_version(ep.system_id))
+            ep.send(telemetry.autopilot_version(ep.system_id, ep.config.profile.setpoint_messages))
         elif c == mavlink.MAV_CMD_REQUEST_MESSAGE:
             reply = self._requested(p[0], t_us)
             self._ack(msg, UNSUPPORTED if reply is None else ACCEPTED)
@@ -89,12 +111,39 @@ class CommandHandlers:
         else:  # incl. REQUEST_PROTOCOL_VERSION: pymavlink 2.4.50 has no PROTOCOL_VERSION
             self._ack(msg, UNSUPPORTED)
 
+    def _global_point(self, msg: mavlink.MAVLink_message, p: list[float]):
+        """ENU point (NaN: keep that coordinate) of a command's lat/lon/alt, or a problem."""
+        home = self._ep.config.home
+        relative = False
+        if msg.get_type() == "COMMAND_INT":
+            if msg.frame not in (mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_INT,
+                                 mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                                 mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT):
+                return f"frame {msg.frame} unsupported"
+            relative = msg.frame in (mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                                     mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
+            lat, lon = p[4] * 1e-7, p[5] * 1e-7
+            keep = (msg.x == 0 and msg.y == 0) or msg.x == 2**31 - 1
+        else:
+            lat, lon = p[4], p[5]
+            keep = not (math.isfinite(lat) and math.isfinite(lon)) or (lat == 0.0 and lon == 0.0)
+        if not keep and not (abs(lat) <= 90.0 and abs(lon) <= 180.0):
+            return "lat/lon out of range"
+        alt = p[6]
+        if math.isinf(alt):
+            return "altitude not finite"
+        up = alt if relative else alt - home.alt_m
+        if keep:
+            return np.array([math.nan, math.nan, up])
+        east, north, _ = telemetry.enu_from_geodetic(lat, lon, home.alt_m, home)
+        return np.array([east, north, up])
+
     def _requested(self, message_id: float, t_us: int) -> mavlink.MAVLink_message | None:
         if not math.isfinite(message_id):
             return None
         mid = int(message_id)
         if mid == mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
-            return telemetry.autopilot_version(self._ep.system_id)
+            return telemetry.autopilot_version(self._ep.system_id, self._ep.config.profile.setpoint_messages)
         for name, stream_id in STREAM_IDS.items():
             if stream_id == mid:
                 return self._ep.stream_message(name, t_us)
@@ -117,7 +166,7 @@ class CommandHandlers:
             self._ep.counters.rejected_commands += 1
 
     def param_or_mission(self, msg: mavlink.MAVLink_message, kind: str) -> None:
-        """PARAM_REQUEST_LIST / PARAM_REQUEST_READ / PARAM_SET / MISSION_REQUEST_LIST."""
+        """PARAM_REQUEST_LIST / PARAM_REQUEST_READ / PARAM_SET."""
         ep, params = self._ep, self._ep.params
         if kind == "PARAM_REQUEST_LIST":
             for name in params.names:
@@ -132,16 +181,13 @@ class CommandHandlers:
                 ep.send(params.value_message(name))
         elif kind == "PARAM_SET":
             self._param_set(msg)
-        else:  # MISSION_REQUEST_LIST: no mission, fence or rally points stored
-            ep.send(mavlink.MAVLink_mission_count_message(
-                msg.get_srcSystem(), msg.get_srcComponent(), 0, msg.mission_type))
 
     def _param_set(self, msg: mavlink.MAVLink_message) -> None:
         ep, params = self._ep, self._ep.params
         name = param_id_text(msg.param_id)
         if name not in params:
             ep.counters.rejected_params += 1
-            ep.statustext(mavlink.MAV_SEVERITY_WARNING, f"PARAM_SET: unknown {name}"[:50])
+            ep.statustext(mavlink.MAV_SEVERITY_WARNING, f"PARAM_SET: unknown {name}")
             return
         spec = params.spec(name)
         try:
@@ -151,5 +197,5 @@ class CommandHandlers:
         problem = params.set(name, value)
         if problem is not None:
             ep.counters.rejected_params += 1
-            ep.statustext(mavlink.MAV_SEVERITY_WARNING, f"PARAM_SET refused: {problem}"[:50])
+            ep.statustext(mavlink.MAV_SEVERITY_WARNING, f"PARAM_SET refused: {problem}")
         ep.send(params.value_message(name))  # echo: the new value, or the unchanged one

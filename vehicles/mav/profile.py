@@ -28,8 +28,8 @@ class VehicleProfile:
         What its ground-truth ``state/<name>`` says it is.
     enterable_modes : tuple of FlightMode
         Modes a DO_SET_MODE / SET_MODE may switch it to.
-    setpoint_message : str
-        The offboard setpoint message it takes (the other one is refused).
+    setpoint_messages : tuple of str
+        The offboard setpoint messages it takes (the others are refused).
     multicopter : bool
         Whether it flies: NAV_TAKEOFF / NAV_LAND, the Land failsafe action and the
         roll/pitch/yaw-rate/thrust command (else forward acceleration and turn rate, (3.3)).
@@ -39,19 +39,20 @@ class VehicleProfile:
     mav_type: int
     body_kind: BodyKind
     enterable_modes: tuple[FlightMode, ...]
-    setpoint_message: str
+    setpoint_messages: tuple[str, ...]
     multicopter: bool
 
 
 QUADROTOR = VehicleProfile(
     "quadrotor", mavlink.MAV_TYPE_QUADROTOR, BodyKind.QUADROTOR,
     (FlightMode.POSCTL, FlightMode.AUTO_LOITER, FlightMode.AUTO_TAKEOFF, FlightMode.AUTO_LAND,
-     FlightMode.OFFBOARD),
-    "SET_ATTITUDE_TARGET", multicopter=True)
+     FlightMode.OFFBOARD, FlightMode.AUTO_MISSION, FlightMode.AUTO_RTL),
+    ("SET_ATTITUDE_TARGET", "SET_POSITION_TARGET_LOCAL_NED", "SET_POSITION_TARGET_GLOBAL_INT"),
+    multicopter=True)
 ROVER = VehicleProfile(
     "rover", mavlink.MAV_TYPE_GROUND_ROVER, BodyKind.ROVER,
     (FlightMode.POSCTL, FlightMode.AUTO_LOITER, FlightMode.OFFBOARD),
-    "SET_POSITION_TARGET_LOCAL_NED", multicopter=False)
+    ("SET_POSITION_TARGET_LOCAL_NED",), multicopter=False)
 PROFILES = {profile.name: profile for profile in (QUADROTOR, ROVER)}
 
 

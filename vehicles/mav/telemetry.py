@@ -29,13 +29,20 @@ _SENSORS = (mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink.MAV_SYS_STATUS_SENSO
             | mavlink.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
             | mavlink.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS | mavlink.MAV_SYS_STATUS_AHRS
             | mavlink.MAV_SYS_STATUS_SENSOR_BATTERY | mavlink.MAV_SYS_STATUS_PREARM_CHECK)
+# what every vehicle answers: parameters, COMMAND_INT, the mission protocol with fence and
+# rally plans (vehicles.mav.mission_protocol); no MAVLink FTP (answered with a NAK)
 _CAPABILITIES = (mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
                  | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+                 | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+                 | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
                  | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
                  | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
-                 | mavlink.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
-                 | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
                  | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2)
+_SETPOINT_CAPABILITIES = {
+    "SET_ATTITUDE_TARGET": mavlink.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET,
+    "SET_POSITION_TARGET_LOCAL_NED": mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED,
+    "SET_POSITION_TARGET_GLOBAL_INT": mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT,
+}
 PX4_VERSION = (1 << 24) | (14 << 16) | (0 << 8) | 255  # v1.14.0, FIRMWARE_VERSION_TYPE_OFFICIAL
 
 
@@ -54,6 +61,20 @@ def geodetic_from_enu(position_m: np.ndarray, home: HomeConfig) -> tuple[float, 
     lat = home.lat_deg + math.degrees(north / meridian)
     lon = home.lon_deg + math.degrees(east / (prime_vertical * math.cos(lat0)))
     return lat, lon, home.alt_m + up
+
+
+def enu_from_geodetic(lat_deg: float, lon_deg: float, alt_m: float, home: HomeConfig) -> np.ndarray:
+    """ENU point (m, shape (3,)) of a latitude, longitude (deg) and altitude AMSL (m).
+
+    The inverse of :func:`geodetic_from_enu` (same flat-earth radii).
+    """
+    lat0 = math.radians(home.lat_deg)
+    w = math.sqrt(1.0 - _WGS84_E2 * math.sin(lat0) ** 2)
+    meridian = _WGS84_A * (1.0 - _WGS84_E2) / w**3
+    prime_vertical = _WGS84_A / w
+    north = math.radians(lat_deg - home.lat_deg) * meridian
+    east = math.radians(lon_deg - home.lon_deg) * prime_vertical * math.cos(lat0)
+    return np.array([east, north, alt_m - home.alt_m])
 
 
 def _ms(t_us: int) -> int:
@@ -197,9 +218,17 @@ def home_position(home: HomeConfig, t_us: int) -> mavlink.MAVLink_home_position_
         int(t_us))
 
 
-def autopilot_version(system_id: int) -> mavlink.MAVLink_autopilot_version_message:
+def capabilities(setpoint_messages: tuple[str, ...]) -> int:
+    """MAV_PROTOCOL_CAPABILITY bits of a vehicle taking ``setpoint_messages`` offboard."""
+    bits = _CAPABILITIES
+    for name in setpoint_messages:
+        bits |= _SETPOINT_CAPABILITIES[name]
+    return bits
+
+
+def autopilot_version(system_id: int, setpoint_messages: tuple[str, ...] = ()) -> mavlink.MAVLink_autopilot_version_message:
     """AUTOPILOT_VERSION of a PX4 v1.14 SITL build (uid from the system id)."""
     return mavlink.MAVLink_autopilot_version_message(
-        _CAPABILITIES, PX4_VERSION, PX4_VERSION, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0,
+        capabilities(setpoint_messages), PX4_VERSION, PX4_VERSION, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0,
         int(system_id))
 

@@ -1,0 +1,206 @@
+"""What a PX4 multicopter flies in Mission and Return mode (pure, sim time).
+
+The navigator turns the stored mission (vehicles.mav.mission_protocol) or the return
+to home into a position reference for the hold/track controller
+(:func:`vehicles.mav.position_hold.quadrotor_track`), one item after another, as PX4's
+navigator does: takeoff (raised to MIS_TAKEOFF_ALT), waypoints (reached inside the
+item's acceptance radius, else NAV_ACC_RAD, and NAV_MC_ALT_RAD; param1 hold time,
+param4 yaw), loiter, change speed, land (fly over the point, then descend at
+MPC_LAND_SPEED) and return (climb to RTL_RETURN_ALT, fly home, land). Each reached
+item is reported (MISSION_ITEM_REACHED) and the new current one (MISSION_CURRENT).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from vehicles.frames import euler_zxy_from_quat, yaw_ned_to_enu
+from vehicles.mav.config import HomeConfig
+from vehicles.mav.mission_protocol import MissionItem
+from vehicles.mav.telemetry import enu_from_geodetic
+from vehicles.mav.types import VehicleSnapshot
+
+_WAYPOINT, _LOITER_UNLIM, _LOITER_TIME = (mavlink.MAV_CMD_NAV_WAYPOINT, mavlink.MAV_CMD_NAV_LOITER_UNLIM,
+                                          mavlink.MAV_CMD_NAV_LOITER_TIME)
+_RTL, _LAND, _TAKEOFF = (mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, mavlink.MAV_CMD_NAV_LAND,
+                         mavlink.MAV_CMD_NAV_TAKEOFF)
+_CHANGE_SPEED = mavlink.MAV_CMD_DO_CHANGE_SPEED
+
+
+@dataclasses.dataclass(frozen=True)
+class NavTarget:
+    """Reference for the position controller (world ENU).
+
+    position_m : ndarray, m, shape (3,); yaw_rad : heading, rad, ENU; cruise_mps : bound on
+    the horizontal speed, m/s; landing : descend at MPC_LAND_SPEED over position_m's x, y.
+    """
+
+    position_m: np.ndarray
+    yaw_rad: float
+    cruise_mps: float
+    landing: bool = False
+
+
+def item_position(item: MissionItem, home: HomeConfig, here_m: np.ndarray) -> np.ndarray:
+    """ENU point of a mission item (lat = lon = 0 or NaN altitude: the current one)."""
+    if item.x == 0 and item.y == 0:
+        east, north = float(here_m[0]), float(here_m[1])
+        up = item.z if item.relative_alt else item.z - home.alt_m
+    else:
+        alt = item.z + home.alt_m if item.relative_alt else item.z
+        east, north, up = enu_from_geodetic(item.x * 1e-7, item.y * 1e-7, alt, home)
+    if not math.isfinite(up):
+        up = float(here_m[2])
+    return np.array([east, north, up])
+
+
+class Navigator:
+    """Mission and Return execution of one multicopter.
+
+    Parameters
+    ----------
+    param : callable
+        ``param(name, default)`` reading the live parameter table.
+    home : HomeConfig
+        Home (= ENU origin), where Return lands.
+
+    Attributes
+    ----------
+    current : int
+        Current mission item.
+    reached : list of int
+        Items reached since the caller last cleared the list (MISSION_ITEM_REACHED).
+    current_changed : bool
+        Set when ``current`` moved (MISSION_CURRENT); the caller clears it.
+    finished : bool
+        The mission's last item is done.
+    events : list of (severity, text)
+    """
+
+    def __init__(self, param: Callable[[str, float], float], home: HomeConfig) -> None:
+        self._param = param
+        self.home = home
+        self.items: Sequence[MissionItem] = ()
+        self.current = 0
+        self.reached: list[int] = []
+        self.current_changed = False
+        self.finished = False
+        self.events: list[tuple[int, str]] = []
+        self._target: np.ndarray | None = None
+        self._yaw = 0.0
+        self._cruise = math.nan
+        self._phase = ""
+        self._arrived_us: int | None = None
+        self._returning = False
+
+    def _cruise_mps(self) -> float:
+        return self._cruise if math.isfinite(self._cruise) else self._param("MPC_XY_CRUISE", 5.0)
+
+    def start_mission(self, items: Sequence[MissionItem], current: int, snapshot: VehicleSnapshot) -> None:
+        """Fly ``items`` from ``current`` on, starting at the snapshot's pose."""
+        self.items, self._returning, self.finished = items, False, False
+        self._yaw = euler_zxy_from_quat(snapshot.attitude_q)[2]
+        self._cruise = math.nan
+        self._activate(min(current, max(0, len(items) - 1)), snapshot)
+
+    def start_return(self, snapshot: VehicleSnapshot) -> None:
+        """Return: climb to RTL_RETURN_ALT (if lower), fly over home, land."""
+        self._returning, self.finished = True, False
+        self._yaw = euler_zxy_from_quat(snapshot.attitude_q)[2]
+        climb = max(float(snapshot.position_m[2]), self._param("RTL_RETURN_ALT", 60.0))
+        self._target = np.array([snapshot.position_m[0], snapshot.position_m[1], climb])
+        self._phase = "climb"
+
+    def _activate(self, index: int, snapshot: VehicleSnapshot) -> None:
+        self.current, self.current_changed, self._arrived_us = index, True, None
+        if index >= len(self.items):
+            self.finished = True
+            landed = self._phase == "landed"
+            self._phase = "landed" if landed else "done"
+            self.events.append((mavlink.MAV_SEVERITY_INFO,
+                                "Mission finished, landed" if landed else "Mission finished, loitering"))
+            return
+        item = self.items[index]
+        here = np.asarray(snapshot.position_m, dtype=float)
+        self._phase = "fly"
+        if item.command == _CHANGE_SPEED:
+            if item.param2 > 0.0:
+                self._cruise = item.param2
+            self._complete(snapshot)
+        elif item.command == _RTL:
+            self.start_return(snapshot)
+            self._returning = False  # keep reporting this item as current
+            self._phase = "rtl-climb"
+        elif item.command == _TAKEOFF:
+            up = item_position(item, self.home, here)[2]
+            minimum = self._param("MIS_TAKEOFF_ALT", 2.5)
+            if up < minimum:
+                self.events.append((mavlink.MAV_SEVERITY_INFO,
+                                    f"Using minimum takeoff altitude: {minimum:.2f} m"))
+                up = minimum
+            self._target = np.array([here[0], here[1], up])
+        else:
+            self._target = item_position(item, self.home, here)
+            if item.command == _LAND:
+                self._target[2] = here[2]
+                self._phase = "land-approach"
+        if item.command in (_WAYPOINT, _LOITER_UNLIM, _LOITER_TIME, _TAKEOFF) and math.isfinite(item.param4):
+            self._yaw = yaw_ned_to_enu(math.radians(item.param4))
+
+    def _complete(self, snapshot: VehicleSnapshot) -> None:
+        self.reached.append(self.current)
+        self._activate(self.current + 1, snapshot)
+
+    def _acceptance(self) -> float:
+        item = self.items[self.current] if self.current < len(self.items) else None
+        if item is not None and item.command == _WAYPOINT and item.param2 > 0.0:
+            return item.param2
+        return self._param("NAV_ACC_RAD", 2.0)
+
+    def target(self, t_us: int, snapshot: VehicleSnapshot) -> NavTarget | None:
+        """Advance the plan with the newest state; the reference to fly now (None: idle)."""
+        if self._target is None:
+            return None
+        here = np.asarray(snapshot.position_m, dtype=float)
+        horizontal = math.hypot(*(self._target[:2] - here[:2]))
+        vertical = abs(float(self._target[2] - here[2]))
+        alt_rad = self._param("NAV_MC_ALT_RAD", 0.8)
+        phase = self._phase
+        if phase in ("climb", "rtl-climb") and vertical < alt_rad:
+            self._target = np.array([0.0, 0.0, self._target[2]])
+            self._phase = "rtl-home" if phase == "rtl-climb" else "home"
+        elif phase in ("home", "rtl-home", "land-approach") and horizontal < min(self._acceptance(), 0.5) \
+                and snapshot.velocity_mps[:2] @ snapshot.velocity_mps[:2] < 0.04:
+            self._phase = "land-descend" if phase == "land-approach" else f"{phase}-descend"
+        elif phase.endswith("descend") and snapshot.landed:
+            self._phase = "landed"
+            if phase == "home-descend":
+                self.finished = True
+            else:
+                self._complete(snapshot)
+        elif phase == "fly":
+            self._fly(t_us, snapshot, horizontal, vertical, alt_rad)
+        landing = self._phase.endswith("descend") or self._phase == "landed"
+        return NavTarget(self._target.copy(), self._yaw, self._cruise_mps(), landing)
+
+    def _fly(self, t_us: int, snapshot: VehicleSnapshot, horizontal: float, vertical: float,
+             alt_rad: float) -> None:
+        item = self.items[self.current]
+        if item.command == _TAKEOFF:
+            if vertical < min(alt_rad, 0.2):
+                self._complete(snapshot)
+            return
+        if horizontal >= self._acceptance() or vertical >= alt_rad:
+            return
+        if item.command == _LOITER_UNLIM:
+            return
+        hold_s = item.param1 if math.isfinite(item.param1) and item.param1 > 0.0 else 0.0
+        if self._arrived_us is None:
+            self._arrived_us = t_us
+        if t_us - self._arrived_us >= hold_s * 1e6:
+            self._complete(snapshot)
