@@ -138,7 +138,7 @@ def test_an_fmu_that_crashes_its_process_ends_the_run_at_that_step(msd, tmp_path
     a step; the rows written before it stay (the FMU participant flushes every row).
 
     The step in the line is the coordinator's: under the one-hop barrier the participants
-    run ahead of it, so it can name a step or two before the crash (28 seen), never after.
+    run ahead of it, so it can name a step before the crash (2 of 9 runs here; 28 seen), never after.
     """
     out = tmp_path / "run"
     toml = scenario(tmp_path, msd, start="x0 = 0.1, crash_at = 0.3")
