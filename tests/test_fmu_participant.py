@@ -17,7 +17,7 @@ import pytest
 
 from bridge.schemas.clock import SchemaError
 from bridge.schemas.fmu import FmuOutputs
-from conftest import read_summary, run_cli
+from conftest import REPO, read_summary, run_cli
 from fmu_helpers import build_c_fmu, build_c_fmu3
 
 pytestmark = pytest.mark.usefixtures("no_leftover_processes")
@@ -198,3 +198,49 @@ def test_fmu_outputs_schema_round_trips_and_refuses_garbage():
     for bad in (b"", message.encode()[:-3], b"\x02" + message.encode()[1:]):
         with pytest.raises(SchemaError):
             FmuOutputs.decode(bad)
+
+
+def rk4_damper(forces: np.ndarray, h: float, substeps: int, m: float, k: float, c: float) -> np.ndarray:
+    """x after each bus step of m x'' + c x' + k x = F, F held per bus step, RK4 per sub-step."""
+    def rhs(x, v, f):
+        return v, (f - c * v - k * x) / m
+    x = v = 0.0
+    out = []
+    for f in forces:
+        for _ in range(substeps):
+            k1x, k1v = rhs(x, v, f)
+            k2x, k2v = rhs(x + 0.5 * h * k1x, v + 0.5 * h * k1v, f)
+            k3x, k3v = rhs(x + 0.5 * h * k2x, v + 0.5 * h * k2v, f)
+            k4x, k4v = rhs(x + h * k3x, v + h * k3v, f)
+            x, v = x + h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x), v + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+        out.append(x)
+    return np.array(out)
+
+
+def test_a_state_field_drives_an_fmu_input_during_lift(fmus, tmp_path):
+    """The damper's force is quad1's cable tension (state/quad1, N) while lift flies."""
+    text = (REPO / "mission" / "scenarios" / "lift.toml").read_text() + f"""
+[[participants]]
+name = "msd"
+module = "bridge.fmu"
+[participants.params]
+fmu = "{fmus['MassSpringDamper']}"
+substeps = 2
+start = {{ m = 1.0, k = 40.0, c = 2.0 }}
+outputs = [{{ variable = "x", unit = "m" }}]
+[[participants.params.inputs]]
+variable = "F"
+key = "state/quad1"
+field = "cable_tension_n"
+"""
+    scenario = write_scenario(tmp_path, text)
+    result = run_cli("run", str(scenario), "--no-progress", "--in-process", "--duration", "8",
+                     "--out", str(tmp_path / "run"))
+    assert result.returncode == 0, result.stderr
+    quad = read_csv(tmp_path / "run" / "quad1.csv")
+    msd = read_csv(tmp_path / "run" / "msd.csv")
+    assert quad["tension_n"].max() > 1.0  # the cable went taut within the run
+    # step k acts on the tension published at step k - 1 (none at step 0)
+    forces = np.concatenate(([0.0], quad["tension_n"][:-1]))
+    expected = rk4_damper(forces, STEP_S / 2, 2, 1.0, 40.0, 2.0)
+    np.testing.assert_allclose(msd["x"], expected, rtol=0, atol=1e-13)
