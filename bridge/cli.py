@@ -19,7 +19,7 @@ from bridge.connection import add_connection_arguments
 from bridge.describe import describe_scenario
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from bridge.connection import BusError
-from bridge.launcher import STOP_SIGNALS, LaunchOptions, ProgressBar, default_out_dir, launch
+from bridge.launcher import STOP_SIGNALS, LaunchOptions, ProgressBar, ProgressLines, default_out_dir, launch
 from bridge.local_bus import StopSignal, run_in_process
 from bridge.recording import RECORD_FORMATS
 
@@ -55,6 +55,10 @@ def _add_run(subparsers) -> None:
     )
     parser.add_argument("--record", choices=RECORD_FORMATS,
                         help="also record every bus message and Foxglove views into <out>/run.mcap")
+    parser.add_argument("--tlog-epoch", choices=("fixed", "wall"), default="fixed",
+                        help="Unix time of sim time 0 in the vehicles' .tlog and MAVLink time stamps: "
+                        "fixed (2024-01-01, default, same bytes every run) or wall (now; needs --rtf 1, "
+                        "so a ground tool's own log lines up)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument(
         "--in-process",
@@ -77,6 +81,8 @@ def _run(args) -> int:
         if flag is not None:
             assignments.append(f"{key}={flag}")
     scenario = scenarios.apply_overrides(scenarios.load(args.scenario), assignments)
+    if args.tlog_epoch == "wall":
+        scenario = _wall_clock_epoch(scenario)
     scenario = scenarios.mark_external(scenario, args.external)
     if args.describe:
         print(describe_scenario(scenario))
@@ -85,13 +91,16 @@ def _run(args) -> int:
     if out_dir.exists() and any(out_dir.iterdir()):
         print(f"skyground: {out_dir}: output folder exists and is not empty", file=sys.stderr)
         return EXIT_BAD_INPUT
+    for line in _udp_endpoints(scenario):
+        print(line, flush=True)
     if args.in_process:
-        return _run_in_process(scenario, out_dir, not args.no_progress and sys.stderr.isatty(), args.record or "")
+        return _run_in_process(scenario, out_dir, _progress(args), args.record or "")
     options = LaunchOptions(
         out_dir=out_dir,
         connect=tuple(args.connect),
         listen=tuple(args.listen),
-        progress=not args.no_progress and sys.stderr.isatty(),
+        progress=_progress(args) == "bar",
+        progress_lines=_progress(args) == "lines",
         record=args.record or "",
     )
     outcome = launch(scenario, options)
@@ -103,18 +112,75 @@ def _run(args) -> int:
     return outcome.exit_code
 
 
+def _udp_endpoints(scenario) -> list[str]:
+    """Where ground tools connect, for every ``bridge.mavlink_udp`` participant (gcs-demo)."""
+    lines = []
+    parsed = scenarios.check_parameters(scenario)
+    for spec in scenario.participants:
+        if spec.module != "bridge.mavlink_udp":
+            continue
+        p = parsed[spec.name]
+        for i, sysid in enumerate(p.vehicles):
+            lines.append(f"{spec.name}: vehicle {sysid}: GCS link udp {p.bind}:{p.gcs_local_port + i} -> "
+                         f"{p.remote_host}:{p.gcs_remote_port} (QGroundControl, MAVProxy), API link udp "
+                         f"{p.bind}:{p.api_local_port + i} -> {p.remote_host}:{p.api_remote_port + i} (MAVSDK)")
+    return lines
+
+
+def _wall_clock_epoch(scenario):
+    """``scenario`` with every MAVLink vehicle's ``mavlink.epoch_us`` set to now.
+
+    It is an override like ``--set``, so ``scenario.toml`` keeps it and a rerun gives the
+    same bytes. Only paced real-time runs have a wall clock for sim time to match.
+    """
+    import dataclasses
+    import importlib
+    import time
+
+    from bridge.params import params_class
+
+    if scenario.rtf != 1:
+        raise scenarios.ScenarioError(f"--tlog-epoch wall: needs --rtf 1 (the run's rtf is {scenario.rtf:g})")
+    now_us = time.time_ns() // 1000
+    names = [spec.name for spec in scenario.participants
+             if "mavlink" in {f.name for f in dataclasses.fields(params_class(importlib.import_module(spec.module)))}]
+    if not names:
+        raise scenarios.ScenarioError("--tlog-epoch wall: the scenario has no MAVLink vehicle")
+    return scenarios.apply_overrides(scenario, [f"{name}.mavlink.epoch_us={now_us}" for name in names])
+
+
 def _run_line(out_dir: Path, s: dict, bus: str) -> str:
     """The one line a finished run prints: folder, steps, and how it stopped."""
     stop = f", stopped by {s['stopped_by']}" if s.get("stopped_by") else ""
-    return f"{out_dir}  ({s['steps']} steps, {s['sim_time_s']:g} s simulated, rtf {s['rtf']:g}x{bus}{stop})"
+    line = f"{out_dir}  ({s['steps']} steps, {s['sim_time_s']:g} s simulated, rtf {s['rtf']:g}x{bus}{stop})"
+    return f"{line}: {_result(s)}"
+
+
+def _result(s: dict) -> str:
+    """The run's outcome in a few words, from what its participants reported."""
+    for entry in s["participants"].values():
+        if "lifted" in entry:  # mission.lift.participant
+            if entry["lifted"] and entry.get("t_lifted_s") is not None:
+                return f"lifted at {entry['t_lifted_s']:g} s"
+            return "not lifted"
+    if s.get("stopped_by") and not s["completed"]:
+        return "did not complete"
+    return "completed" if s["completed"] else "did not complete"
+
+
+def _progress(args) -> str:
+    """``"bar"`` on a terminal, ``"lines"`` (one every 10 s) into a log, ``""`` with --no-progress."""
+    if args.no_progress:
+        return ""
+    return "bar" if sys.stderr.isatty() else "lines"
 
 
 def _raise_stop(signum, frame):
     raise StopSignal(signal.Signals(signum).name)
 
 
-def _run_in_process(scenario, out_dir: Path, progress: bool, record: str = "") -> int:
-    bar = ProgressBar(scenario) if progress else None
+def _run_in_process(scenario, out_dir: Path, progress: str, record: str = "") -> int:
+    bar = ProgressBar(scenario) if progress == "bar" else ProgressLines(scenario) if progress else None
     # Ctrl-C, SIGTERM and SIGHUP stop the run (LocalBus ends it at a step boundary), also
     # when this process inherited SIGINT ignored, as a background job of a non-interactive
     # shell does
@@ -148,6 +214,21 @@ def _list(args) -> int:
         except tomllib.TOMLDecodeError:
             description = "(unreadable)"
         print(f"{name}\t{description}")
+    return EXIT_OK
+
+
+def _add_show(subparsers) -> None:
+    parser = subparsers.add_parser("show", help="print a bundled scenario's TOML (to copy and edit)")
+    parser.add_argument("scenario", help="bundled scenario name (see `skyground list`) or TOML file")
+    parser.set_defaults(handler=_show)
+
+
+def _show(args) -> int:
+    path = scenarios.resolve(args.scenario)
+    try:
+        sys.stdout.write(path.read_text())
+    except (OSError, UnicodeDecodeError) as exc:
+        raise scenarios.ScenarioError(f"{path}: cannot read: {exc}") from None
     return EXIT_OK
 
 
@@ -212,13 +293,15 @@ def _add_plot(subparsers) -> None:
     parser = subparsers.add_parser("plot", help="draw model figures to PNG")
     what = parser.add_subparsers(dest="what", required=True)
     channel = what.add_parser("channel", help="contour maps like Figs. 4.2 and 4.14")
-    channel.add_argument("--out", type=Path, default=Path("."), help="output folder")
+    channel.add_argument("--out", type=Path, default=Path("runs") / "plots",
+                         help="output folder (default runs/plots)")
     channel.set_defaults(handler=_plot_channel)
 
 
 def _plot_channel(args) -> int:
     from channel import plots
 
+    args.out.mkdir(parents=True, exist_ok=True)
     return plots.main(["--out", str(args.out)])
 
 
@@ -301,6 +384,7 @@ def build_parser() -> argparse.ArgumentParser:
     subparsers = parser.add_subparsers(dest="command", required=True)
     _add_run(subparsers)
     _add_list(subparsers)
+    _add_show(subparsers)
     _add_bench(subparsers)
     _add_link(subparsers)
     _add_plot(subparsers)

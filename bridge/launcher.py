@@ -43,6 +43,7 @@ class LaunchOptions:
     connect: tuple[str, ...] = ()
     listen: tuple[str, ...] = ()
     progress: bool = False
+    progress_lines: bool = False  # a line every 10 s (ProgressLines): for logs, when progress is off
     run_id: str = field(default_factory=lambda: secrets.token_hex(6))
     mirror_data: bool = True
     record: str = ""  # "mcap": <out_dir>/run.mcap (bridge.recording)
@@ -162,6 +163,29 @@ class ProgressBar:
         self.stream.flush()
 
 
+class ProgressLines:
+    """Progress for a log, not a terminal: one line every ``every_s`` of wall time."""
+
+    def __init__(self, scenario: Scenario, stream=sys.stderr, every_s: float = 10.0) -> None:
+        self.total_s = scenario.steps * scenario.step_s if scenario.steps else None
+        self.step_s = scenario.step_s
+        self.stream = stream
+        self.every_s = every_s
+        self.next_s = every_s
+
+    def __call__(self, step: int, wall_s: float) -> None:
+        if wall_s < self.next_s:
+            return
+        self.next_s = wall_s + self.every_s
+        sim = step * self.step_s
+        of = f"/{self.total_s:.2f}" if self.total_s else ""
+        self.stream.write(f"skyground: sim {sim:.2f}{of} s, wall {wall_s:.0f} s, rtf {sim / wall_s:.1f}x\n")
+        self.stream.flush()
+
+    def close(self) -> None:
+        pass
+
+
 def _summary(scenario: Scenario, result: RunResult | None, error: str | None, mode: BarrierMode,
              stopped_by: str | None) -> dict:
     barrier = {
@@ -190,7 +214,8 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
     keys = RunKeys(options.run_id)
     hub, spoke = hub_and_spokes(options.connect, options.listen)
     children = _Children()
-    bar = ProgressBar(scenario) if options.progress else None
+    bar = (ProgressBar(scenario) if options.progress
+           else ProgressLines(scenario) if options.progress_lines else None)
     result: RunResult | None = None
     error: str | None = None
     bus = open_session(hub)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import sys
 from typing import Any
 
@@ -87,14 +88,50 @@ def add_link_parser(subparsers: argparse._SubParsersAction) -> argparse.Argument
     return link
 
 
+# physical ranges of the command's own inputs: option -> (lower, upper, open at lower, open at upper)
+_RANGES = {
+    "bitrate": (0.0, math.inf, True, True),
+    "pointing_error_deg": (0.0, 90.0, False, True),
+    "distance": (0.0, math.inf, True, True),
+    "set_ber": (0.0, 0.5, True, True),  # as OpticalParams.ber: above 0.5 a guess does better
+    "g_tx_db": (-math.inf, math.inf, True, True),
+    "g_rx_db": (-math.inf, math.inf, True, True),
+}
+
+
+def check_inputs(args: argparse.Namespace) -> None:
+    """Refuse non-physical inputs (ValueError naming the option): NaN or infinite values,
+    a bit rate or distance <= 0, a pointing error outside [0, 90) deg, a BER outside (0, 0.5).
+    Preset overrides are checked by the preset's own declared ranges."""
+    for name, value in sorted(vars(args).items()):  # every preset override: a finite number
+        if name.startswith("set_") and isinstance(value, float) and not math.isfinite(value):
+            raise ValueError(f"--{name.removeprefix('set_').replace('_', '-')}: must be a finite number, got {value}")
+    for name, (low, high, open_low, open_high) in _RANGES.items():
+        value = getattr(args, name, None)
+        if value is None:
+            continue
+        option = "--" + name.removeprefix("set_").replace("_", "-")
+        if not math.isfinite(value):
+            raise ValueError(f"{option}: must be a finite number, got {value}")
+        if (value <= low if open_low else value < low) or (value >= high if open_high else value > high):
+            left, right = "(" if open_low else "[", ")" if open_high else "]"
+            raise ValueError(f"{option}: must be in {left}{low:g}, {high:g}{right}, got {value:g}")
+
+
 def run(args: argparse.Namespace) -> int:
     """Evaluate the parsed ``link`` command and print its JSON; exit status."""
     try:
-        result = args.func(args)
+        check_inputs(args)
+        with np.errstate(all="ignore"):  # a non-finite result is refused below, in one line
+            result = args.func(args)
+        bad = sorted(k for k, v in result.items() if isinstance(v, float) and not math.isfinite(v))
+        if bad:
+            raise ValueError(f"no finite {', '.join(bad)} for these inputs (e.g. a pointing error "
+                             f"beyond the field of view, or a rate the link cannot carry at any range)")
     except (ValueError, FileNotFoundError) as exc:
         print(f"skyground link: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    print(json.dumps(result, indent=2, sort_keys=True))
+    print(json.dumps(result, indent=2, sort_keys=True, allow_nan=False))
     return EXIT_OK
 
 

@@ -97,3 +97,33 @@ def test_vehicle_poses_and_load_equal_the_csv(runs):
 def test_recording_is_the_same_on_both_buses(runs):
     """Simulated time stamps only: the multi-process and in-process recordings are one file."""
     assert (runs["mcap"] / "run.mcap").read_bytes() == (runs["in-process"] / "run.mcap").read_bytes()
+
+
+def test_tlog_holds_what_the_vehicle_received_too(runs):
+    """Every frame that reached quad1 on mav/1/in is in quad1.tlog, at the step that received
+    it, and so is every frame it sent on mav/1/out, as MAVProxy's tlog holds both."""
+    from pymavlink import mavutil
+    from pymavlink.dialects.v20 import common
+
+    from vehicles.mav.config import DEFAULT_EPOCH_US
+
+    _, messages = _read(runs["mcap"] / "run.mcap")
+    stop_us = read_summary(runs["mcap"])["steps"] * 10_000
+    expected = []
+    for key in ("/bus/mav/1/in", "/bus/mav/1/out"):
+        parser = common.MAVLink(None)
+        for _, channel, message in messages:
+            if channel.topic == key:
+                # out: stamped with the time its state holds for, which is when the bus
+                # delivers it; in: what arrives at the stop step is never handled, not logged
+                t_us = message.log_time // 1000
+                if key.endswith("in") and t_us == stop_us:
+                    continue
+                expected += [(t_us, bytes(m.get_msgbuf())) for m in parser.parse_buffer(message.data) or []]
+    log = mavutil.mavlink_connection(str(runs["mcap"] / "quad1.tlog"))
+    logged = []
+    while (msg := log.recv_match()) is not None:
+        logged.append((round(msg._timestamp * 1e6) - DEFAULT_EPOCH_US, bytes(msg.get_msgbuf())))
+    received = [frame for frame in expected if frame[1][5] != 1]  # source system: the mission's
+    assert len(received) > 500  # SET_ATTITUDE_TARGET every step and the commands
+    assert sorted(logged) == sorted(expected)

@@ -120,3 +120,40 @@ def test_summary_records_software(tmp_path):
     head = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
     assert software["git_commit"].split("+")[0] == head
     assert "software" in read_summary(out)["nondeterministic_keys"]
+
+
+def _tlog_stamps(path: Path) -> list[tuple[int, int, str]]:
+    from pymavlink import mavutil
+
+    log = mavutil.mavlink_connection(str(path))
+    out = []
+    while (msg := log.recv_match()) is not None:
+        out.append((round(msg._timestamp * 1e6), msg.get_srcSystem(), msg.get_type()))
+    return out
+
+
+def test_tlog_epoch_wall_on_a_real_time_run(tmp_path):
+    out = tmp_path / "run"
+    before_us = time.time_ns() // 1000
+    result = run_cli("run", "lift", "--out", str(out), "--no-progress", "--rtf", "1", "--duration", "1.5",
+                     "--tlog-epoch", "wall", timeout=120)
+    after_us = time.time_ns() // 1000
+    assert result.returncode == 0, result.stderr
+    records = _tlog_stamps(out / "quad1.tlog")
+    first, last = records[0][0], records[-1][0]
+    # sim time 0 is when the run was set up; the last record is ~1.5 s of real time later
+    assert before_us <= first <= after_us and last <= after_us + 1_000_000
+    assert 1.3e6 <= last - first <= 1.5e6
+    epoch = tomllib.loads((out / "scenario.toml").read_text())["participants"][0]["params"]["mavlink"]["epoch_us"]
+    assert before_us <= epoch <= first  # kept in scenario.toml: a rerun gives the same bytes
+
+
+def test_tlog_epoch_wall_needs_rtf_1_and_default_is_fixed(tmp_path):
+    result = run_cli("run", "lift", "--out", str(tmp_path / "a"), "--tlog-epoch", "wall", "--duration", "1")
+    assert result.returncode == 2 and "--rtf 1" in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "a").exists()
+    from vehicles.mav.config import DEFAULT_EPOCH_US
+
+    result = run_cli("run", "lift", "--out", str(tmp_path / "b"), "--no-progress", "--duration", "0.5")
+    assert result.returncode == 0, result.stderr
+    assert DEFAULT_EPOCH_US <= _tlog_stamps(tmp_path / "b" / "quad1.tlog")[0][0] <= DEFAULT_EPOCH_US + 20_000

@@ -3,7 +3,9 @@
 Frames arrive on ``mav/<sysid>/in`` (missions on the bus: trusted) and
 ``mav/<sysid>/in/udp`` (ground tools relayed by ``bridge.mavlink_udp``: subject to
 signing when required). Each step's outgoing frames go out concatenated in one
-``mav/<sysid>/out`` message and into ``<run>/<name>.tlog``, stamped with simulated time.
+``mav/<sysid>/out`` message. ``<run>/<name>.tlog`` holds both directions, as MAVProxy's
+does: the frames the vehicle received (stamped with the step that received them) and then
+those it sent, stamped with simulated time plus the epoch.
 """
 
 from __future__ import annotations
@@ -11,6 +13,8 @@ from __future__ import annotations
 import functools
 from collections.abc import Sequence
 from pathlib import Path
+
+from pymavlink.dialects.v20 import common
 
 from bridge.participant import ParticipantContext
 from bridge.schemas.clock import Message
@@ -62,6 +66,8 @@ class MavlinkGroup:
         epoch = self.endpoints[0].config.epoch_us
         out_dir = Path(context.out_dir)
         self.tlogs = [TlogWriter(out_dir / f"{name}.tlog", epoch) for name in self.names]
+        # one parser per vehicle, only to cut what arrived into frames for its tlog
+        self._framers = [_framer() for _ in self.names]
 
     @property
     def publishes(self) -> list[str]:
@@ -78,6 +84,9 @@ class MavlinkGroup:
             if target is not None:
                 index, source = target
                 self.endpoints[index].receive(message.payload, t_us, source)
+                frames = _frames(self._framers[index], message.payload)
+                if frames:
+                    self.context.defer(functools.partial(self.tlogs[index].write_all, t_us, frames))
 
     def commands(self, t_us: int) -> list[VehicleCommand]:
         """What each vehicle's low-level controller tracks from ``t_us`` on."""
@@ -102,3 +111,15 @@ class MavlinkGroup:
     def close(self) -> None:
         for tlog in self.tlogs:
             tlog.close()
+
+
+def _framer() -> common.MAVLink:
+    mav = common.MAVLink(None)
+    mav.robust_parsing = True  # a bad frame is skipped, as the endpoint skips it
+    return mav
+
+
+def _frames(framer: common.MAVLink, data: bytes) -> list[bytes]:
+    """The MAVLink frames in ``data``, each as received (signature included)."""
+    messages = framer.parse_buffer(data) or []
+    return [bytes(m.get_msgbuf()) for m in messages if m.get_type() != "BAD_DATA"]
