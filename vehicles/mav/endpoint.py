@@ -299,7 +299,7 @@ class VehicleEndpoint:
                 return False
             self.missions.handle(msg, kind, t_us)
             if kind == "MISSION_SET_CURRENT":
-                self._mission_set_current()
+                self.mission_set_current()
             return True
         if kind == "FILE_TRANSFER_PROTOCOL":
             if msg.target_system not in (0, self.system_id):
@@ -344,7 +344,8 @@ class VehicleEndpoint:
         self.commander.accept_attitude(t_us, result)
         return True
 
-    def _mission_set_current(self) -> None:
+    def mission_set_current(self) -> None:
+        """After the current mission item changed: tell the commander; in flight, go there."""
         cmd = self.commander
         cmd.mission_current = self.missions.current
         if cmd.mode is FlightMode.AUTO_MISSION and cmd.armed and cmd.snapshot is not None:

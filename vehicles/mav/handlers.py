@@ -87,7 +87,7 @@ class CommandHandlers:
             seq = int(p[0]) if math.isfinite(p[0]) and 0 <= p[0] < 65536 else -1
             if not ep.missions.set_current(seq):
                 return self._deny(msg, f"DO_SET_MISSION_CURRENT: item {seq} out of range")
-            ep._mission_set_current()
+            ep.mission_set_current()
             self._ack(msg, ACCEPTED)
         elif c == mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             self._ack(msg, ACCEPTED)
