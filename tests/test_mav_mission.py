@@ -213,3 +213,48 @@ def test_rover_velocity_setpoint_steers_along_it_and_holds_speed():
     send(ep, gcs, north)
     cmd = ep.active_command(0)
     assert cmd.turn_rate_radps > 0.0 and abs(cmd.forward_accel_mps2) < 1e-9  # turn left first
+
+
+def test_random_mission_setpoint_ftp_and_command_frames_never_break_the_vehicle():
+    rng = np.random.default_rng(17)
+    ep, gcs = make(), GroundStation()
+    specials = [math.nan, math.inf, -math.inf, 0.0, 1.0, -1.0, 1e9, 3.0]
+
+    def f():
+        return float(specials[rng.integers(len(specials))]) if rng.random() < 0.5 else float(rng.normal(0, 5))
+
+    def i(lo, hi):
+        return int(rng.integers(lo, hi))
+
+    makers = [
+        lambda: mavlink.MAVLink_mission_count_message(SYSID, 1, i(0, 700), i(0, 256)),
+        lambda: mavlink.MAVLink_mission_item_int_message(
+            SYSID, 1, i(0, 6), i(0, 20), [16, 20, 21, 22, 17, 19, 178, 5100, 999][i(0, 9)], 0, 1,
+            f(), f(), f(), f(), i(-2**31, 2**31), i(-2**31, 2**31), f(), i(0, 3)),
+        lambda: mavlink.MAVLink_mission_request_int_message(SYSID, 1, i(0, 65536), i(0, 256)),
+        lambda: mavlink.MAVLink_mission_request_list_message(SYSID, 1, i(0, 256)),
+        lambda: mavlink.MAVLink_mission_set_current_message(SYSID, 1, i(0, 65536)),
+        lambda: mavlink.MAVLink_mission_clear_all_message(SYSID, 1, i(0, 256)),
+        lambda: mavlink.MAVLink_set_position_target_local_ned_message(
+            0, SYSID, 1, i(0, 22), i(0, 65536), f(), f(), f(), f(), f(), f(), f(), f(), f(), f(), f()),
+        lambda: mavlink.MAVLink_set_position_target_global_int_message(
+            0, SYSID, 1, i(0, 22), i(0, 65536), i(-2**31, 2**31), i(-2**31, 2**31), f(), f(), f(), f(),
+            f(), f(), f(), f(), f()),
+        lambda: mavlink.MAVLink_command_long_message(
+            SYSID, 1, [192, 20, 300, 224, 22, 21, 176][i(0, 7)], 0, f(), f(), f(), f(), f(), f(), f()),
+        lambda: mavlink.MAVLink_command_int_message(
+            SYSID, 1, i(0, 22), 192, 0, 0, f(), f(), f(), f(), i(-2**31, 2**31), i(-2**31, 2**31), f()),
+        lambda: mavlink.MAVLink_file_transfer_protocol_message(0, SYSID, 1, [i(0, 256) for _ in range(251)]),
+    ]
+    send(ep, gcs, gcs.command_long(SYSID, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1))
+    for step in range(3000):
+        t = step * 10_000
+        ep.update(t, VehicleSnapshot.at_rest(np.array([0.0, 0.0, 1.0])) if step % 2 else VehicleSnapshot.at_rest())
+        ep.receive(gcs.frame(makers[i(0, len(makers))]()), t, "udp")
+        cmd = ep.active_command(t)
+        assert all(math.isfinite(v) for v in (cmd.roll_rad, cmd.pitch_rad, cmd.yaw_rate_radps,
+                                               cmd.thrust_normalized))
+        assert 0.0 <= cmd.thrust_normalized <= 1.0
+        gcs.parse(ep.drain())
+    assert ep.counters.internal_errors == 0
+    assert ep.counters.rejected_setpoints > 100

@@ -282,14 +282,14 @@ def decode_position_target(msg, heading_rad: float, position_of=None,
     vn, ve, vd = _axes(mask, 3, (msg.vx, msg.vy, msg.vz))
     an, ae, ad = _axes(mask, 6, (msg.afx, msg.afy, msg.afz))
     velocity, accel = np.array([ve, vn, -vd]), np.array([ae, an, -ad])
+    for name, values in (("position", position), ("velocity", velocity), ("acceleration", accel)):
+        if np.isinf(values).any():
+            return f"{name} not finite"
     if frame in _BODY_FRAMES:  # forward/right/down about the heading -> ENU
         c, s = math.cos(heading_rad), math.sin(heading_rad)
         rot = np.array([[s, c, 0.0], [-c, s, 0.0], [0.0, 0.0, 1.0]])  # (right, fwd, up) -> ENU
+        # an ignored (NaN) forward or right component leaves both horizontal axes ignored
         velocity, accel = rot @ velocity, rot @ accel
-    for name, values in (("position", position), ("velocity", velocity), ("acceleration", accel)):
-        given = values[~np.isnan(values)]
-        if np.isinf(given).any():
-            return f"{name} not finite"
     if np.isnan(position).all() and np.isnan(velocity).all() and np.isnan(accel).all():
         return "setpoint ignores position, velocity and acceleration"
     if np.nan_to_num(np.abs(velocity)).max() > velocity_max:
