@@ -4,6 +4,7 @@ takeoff minimum altitude, chunked STATUSTEXT, FTP NAK, capability and geofence b
 import math
 
 import numpy as np
+import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
 from vehicles.mav import FlightMode, VehicleEndpoint, VehicleSnapshot, load_endpoint_config
@@ -258,3 +259,29 @@ def test_random_mission_setpoint_ftp_and_command_frames_never_break_the_vehicle(
         gcs.parse(ep.drain())
     assert ep.counters.internal_errors == 0
     assert ep.counters.rejected_setpoints > 100
+
+
+def test_velocity_integral_builds_under_a_steady_error_in_position_offboard_only():
+    gcs = GroundStation()
+    ep = make()
+    below = VehicleSnapshot(np.array([0.0, 0.0, 1.9]), np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]),
+                            np.zeros(3), np.array([0.0, 0.0, 9.81]), landed=False)
+    target = mavlink.MAVLink_set_position_target_local_ned_message(
+        0, SYSID, 1, mavlink.MAV_FRAME_LOCAL_NED, 0b110111111000, 0.0, 0.0, -2.0, 0, 0, 0, 0, 0, 0, 0, 0)
+    ep.update(0, below)
+    send(ep, gcs, target)
+    send(ep, gcs, gcs.command_long(SYSID, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1))
+    send(ep, gcs, gcs.command_long(SYSID, mavlink.MAV_CMD_DO_SET_MODE, 1, 6))
+    thrusts = []
+    for step in range(1, 101):
+        t = step * 10_000
+        ep.receive(gcs.frame(target), t, "udp")
+        ep.update(t, below)
+        thrusts.append(ep.active_command(t).thrust_normalized)
+    # P part constant (same error, zero velocity); the integral adds 2.0 * 0.1 m/s * 1 s = 0.2 m/s^2
+    hover = ep.params.get("MPC_THR_HOVER")
+    assert thrusts[-1] - thrusts[0] == pytest.approx(0.2 * 0.99 / 9.81 * hover, rel=0.02)
+    send(ep, gcs, gcs.command_long(SYSID, mavlink.MAV_CMD_DO_SET_MODE, 1, 4, 3))  # Hold: P only
+    ep.update(101 * 10_000, below)
+    held = [ep.active_command(t).thrust_normalized for t in (1_020_000, 2_000_000)]
+    assert held[0] == held[1]

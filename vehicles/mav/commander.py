@@ -18,7 +18,7 @@ from vehicles.mav.config import HomeConfig
 from vehicles.mav.navigator import Navigator
 from vehicles.mav.params_protocol import ParamTable
 from vehicles.mav.position_hold import (HoldGains, attitude_from_specific_force, heading_rate,
-                                        quadrotor_track, rover_hold, rover_heading)
+                                        quadrotor_track, rover_hold, rover_heading, velocity_setpoint)
 from vehicles.mav.profile import VehicleProfile
 from vehicles.mav.px4_modes import FlightMode, mode_name
 from vehicles.mav.types import VehicleCommand, VehicleSnapshot
@@ -84,6 +84,8 @@ class Commander:
         self._airborne = False
         self._position_target: PositionTarget | None = None
         self._nav_target = None
+        self._vel_integral = np.zeros(3)  # m/s^2, ENU: velocity-loop integral (Mission, Return, position offboard)
+        self._integral_t_us: int | None = None
         self.mission: list = []
         self.mission_current = 0
         self.navigator = Navigator(self._param, home or HomeConfig(0.0, 0.0, 0.0))
@@ -104,6 +106,7 @@ class Commander:
 
     def _enter(self, mode: FlightMode) -> None:
         self.mode = mode
+        self._vel_integral, self._integral_t_us = np.zeros(3), None
         if mode.holds_position:
             self._capture_hold()
         if self.snapshot is not None and self.armed:
@@ -178,6 +181,8 @@ class Commander:
 
     def accept_position(self, t_us: int, target: PositionTarget) -> None:
         """Take a validated position / velocity / acceleration setpoint (quadrotor offboard)."""
+        if self._position_target is None:
+            self._vel_integral, self._integral_t_us = np.zeros(3), None
         self._position_target = target
         self._last_setpoint_us = t_us
 
@@ -311,9 +316,9 @@ class Commander:
             return VehicleCommand(**base, forward_accel_mps2=accel, turn_rate_radps=turn,
                                   yaw_rad=rover_heading(snap))
         if self.mode is FlightMode.OFFBOARD and self._position_target is not None:
-            return self._track_position_target(base, snap)
+            return self._track_position_target(t_us, base, snap)
         if self.mode in (FlightMode.AUTO_MISSION, FlightMode.AUTO_RTL):
-            return self._track_navigator(base, snap)
+            return self._track_navigator(t_us, base, snap)
         if self.mode is FlightMode.OFFBOARD:
             q = self._quad
             if q.body_rate is not None:
@@ -360,7 +365,25 @@ class Commander:
         accel = float(np.clip(self._param("GND_SPEED_P", 2.0) * (speed_ref - speed), -accel_max, accel_max))
         return {"forward_accel_mps2": accel, "turn_rate_radps": turn}
 
-    def _track_navigator(self, base: dict, snap: VehicleSnapshot | None) -> VehicleCommand:
+    def _velocity_integral(self, t_us: int, snap: VehicleSnapshot, position: np.ndarray,
+                           velocity: np.ndarray, gains: HoldGains) -> np.ndarray:
+        """PX4's velocity-loop integral (MPC_XY_VEL_I_ACC, MPC_Z_VEL_I_ACC), once per sim time.
+
+        Integrated on the first call at a new ``t_us`` only (the command is also asked for
+        telemetry), not while landed; bounded to 3 m/s^2 per axis against wind-up.
+        """
+        last, self._integral_t_us = self._integral_t_us, t_us
+        if last is None or t_us <= last or snap.landed:
+            if last is not None and t_us < last:
+                self._integral_t_us = last
+            return self._vel_integral
+        dt = min(t_us - last, 100_000) * 1e-6
+        dv = velocity_setpoint(snap, position, velocity, gains) - snap.velocity_mps
+        k = np.array([self._param("MPC_XY_VEL_I_ACC", 0.4)] * 2 + [self._param("MPC_Z_VEL_I_ACC", 2.0)])
+        self._vel_integral = np.clip(self._vel_integral + k * dv * dt, -3.0, 3.0)
+        return self._vel_integral
+
+    def _track_navigator(self, t_us: int, base: dict, snap: VehicleSnapshot | None) -> VehicleCommand:
         nav = self._nav_target
         if snap is None or nav is None:
             return VehicleCommand(**base)
@@ -373,11 +396,13 @@ class Commander:
         elif snap.landed and position[2] <= snap.position_m[2] + TAKEOFF_ACCEPTANCE_M:
             return VehicleCommand(**base, yaw_rad=nav.yaw_rad)
         gains = dataclasses.replace(self.hold_gains(), xy_vel_max=nav.cruise_mps)
-        roll, pitch, rate, thrust = quadrotor_track(snap, position, velocity, nav.yaw_rad, gains)
+        integral = self._velocity_integral(t_us, snap, position, velocity, gains)
+        roll, pitch, rate, thrust = quadrotor_track(snap, position, velocity, nav.yaw_rad, gains,
+                                                    accel_ref_mps2=integral)
         return VehicleCommand(**base, roll_rad=roll, pitch_rad=pitch, yaw_rate_radps=rate,
                               thrust_normalized=thrust, yaw_rad=nav.yaw_rad)
 
-    def _track_position_target(self, base: dict, snap: VehicleSnapshot | None) -> VehicleCommand:
+    def _track_position_target(self, t_us: int, base: dict, snap: VehicleSnapshot | None) -> VehicleCommand:
         sp = self._position_target
         if snap is None:
             return VehicleCommand(**base)
@@ -397,6 +422,7 @@ class Commander:
             position = np.where(np.isnan(sp.position_m), snap.position_m, sp.position_m)
             velocity = np.nan_to_num(sp.velocity_mps, nan=0.0)
             accel = np.nan_to_num(sp.acceleration_mps2, nan=0.0)
+            accel = accel + self._velocity_integral(t_us, snap, position, velocity, gains)
             roll, pitch, rate_cmd, thrust = quadrotor_track(snap, position, velocity, yaw_ref, gains,
                                                             accel_ref_mps2=accel)
         if rate is not None:

@@ -92,6 +92,19 @@ def attitude_from_specific_force(f_world: np.ndarray, yaw_rad: float, tilt_max_r
     return roll, pitch, norm
 
 
+def velocity_setpoint(snapshot: VehicleSnapshot, position_ref_m: np.ndarray,
+                      velocity_ref_mps: np.ndarray, gains: HoldGains) -> np.ndarray:
+    """The position loop: ``v_sp = v_ref + P_pos (r_ref - r)``, bounded, m/s, ENU, shape (3,)."""
+    e = np.asarray(position_ref_m, dtype=float) - snapshot.position_m
+    v_sp = np.asarray(velocity_ref_mps, dtype=float) + np.array(
+        [gains.xy_p * e[0], gains.xy_p * e[1], gains.z_p * e[2]])
+    horizontal = math.hypot(v_sp[0], v_sp[1])
+    if horizontal > gains.xy_vel_max:
+        v_sp[:2] *= gains.xy_vel_max / horizontal
+    v_sp[2] = float(np.clip(v_sp[2], -gains.z_vel_max_down, gains.z_vel_max_up))
+    return v_sp
+
+
 def quadrotor_track(snapshot: VehicleSnapshot, position_ref_m: np.ndarray,
                     velocity_ref_mps: np.ndarray, yaw_ref_rad: float, gains: HoldGains,
                     accel_ref_mps2: np.ndarray | None = None,
@@ -115,13 +128,7 @@ def quadrotor_track(snapshot: VehicleSnapshot, position_ref_m: np.ndarray,
     tuple of float
         ``(roll_rad, pitch_rad, yaw_rate_radps, thrust_normalized)``.
     """
-    e = np.asarray(position_ref_m, dtype=float) - snapshot.position_m
-    v_sp = np.asarray(velocity_ref_mps, dtype=float) + np.array(
-        [gains.xy_p * e[0], gains.xy_p * e[1], gains.z_p * e[2]])
-    horizontal = math.hypot(v_sp[0], v_sp[1])
-    if horizontal > gains.xy_vel_max:
-        v_sp[:2] *= gains.xy_vel_max / horizontal
-    v_sp[2] = float(np.clip(v_sp[2], -gains.z_vel_max_down, gains.z_vel_max_up))
+    v_sp = velocity_setpoint(snapshot, position_ref_m, velocity_ref_mps, gains)
     dv = v_sp - snapshot.velocity_mps
     a_q = np.array([gains.xy_vel_p * dv[0], gains.xy_vel_p * dv[1], gains.z_vel_p * dv[2]])
     if accel_ref_mps2 is not None:
