@@ -76,6 +76,17 @@ def _add_run(subparsers) -> None:
 
 
 def _run(args) -> int:
+    # a stop signal while the scenario is still being read and checked: nothing has run
+    for sig in STOP_SIGNALS[1:]:
+        signal.signal(sig, _raise_stop)
+    try:
+        return _run_scenario(args)
+    except StopSignal as exc:
+        print(f"skyground: stopped by {exc.signal_name} before the run started", file=sys.stderr)
+        return EXIT_FAILED
+
+
+def _run_scenario(args) -> int:
     assignments = list(args.assignments)
     for flag, key in ((args.seed, "seed"), (args.rtf, "rtf"), (args.duration, "duration_s")):
         if flag is not None:

@@ -75,7 +75,8 @@ def test_same_seed_same_bytes_under_cpu_load(tmp_path):
             assert deterministic(first[name]) == deterministic(second[name])
             # and the deterministic part is byte-for-byte the same text
             varying = ("wall_time_s", "startup_s", "rtf", "barrier", "ticks_sent", "grants_sent", "mode",
-                       "step_us", "deferred_us")  # the last two: "cpu", measured CPU per step
+                       "step_us", "deferred_us",  # these two: "cpu", measured CPU per step
+                       "git_commit")  # "software": another session may commit between the runs
             strip = lambda b: b"\n".join(l for l in b.splitlines() if not any(
                 f'"{k}":' in l.decode() for k in varying))
             assert strip(first[name]) == strip(second[name])

@@ -44,7 +44,11 @@ def _scenario(folder: Path, duration: str = "8.0", barrier: str = "auto", extern
 
 
 def _outputs(folder: Path) -> dict[str, bytes]:
-    return outputs(folder, with_summary=False)  # summaries are compared without their timings
+    """Outputs but the summary (compared without its timings) and scenario.toml: the runs
+    compared differ in bus.barrier by construction (checked in the first test)."""
+    files = outputs(folder, with_summary=False)
+    del files["scenario.toml"]
+    return files
 
 
 def test_one_hop_barrier_delivers_exactly_what_ticks_deliver(tmp_path):
@@ -71,6 +75,9 @@ def test_one_hop_barrier_delivers_exactly_what_ticks_deliver(tmp_path):
     assert tick["barrier"]["ticks_sent"] >= tick["steps"] + 1
     assert deterministic(hop) == deterministic(tick)
     assert hop_files == tick_files
+    # the resolved scenarios differ in the barrier asked for, and only there
+    hop_toml, tick_toml = ((tmp_path / b / "scenario.toml").read_text().splitlines() for b in ("auto", "tick"))
+    assert [(a, b) for a, b in zip(hop_toml, tick_toml) if a != b] == [('barrier = "auto"', 'barrier = "tick"')]
 
 
 def test_hung_participant_under_one_hop_barrier_is_named_at_its_step(tmp_path):
