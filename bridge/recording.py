@@ -38,7 +38,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mcap.writer import CompressionType, Writer
 
 from bridge.schemas.clock import Message
 from bridge.schemas.state import BodyState
@@ -117,6 +116,8 @@ class McapRecorder:
     """Write the messages of a run to ``path`` (see the module docstring)."""
 
     def __init__(self, path: Path) -> None:
+        from mcap.writer import CompressionType, Writer  # here: runs without --record never import it
+
         self._file = open(path, "wb")  # noqa: SIM115 - closed in close()
         self._writer = Writer(self._file, compression=CompressionType.ZSTD)
         self._writer.start(profile="", library="skyground")
