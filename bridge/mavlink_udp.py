@@ -80,8 +80,15 @@ class UdpLink:
         return datagrams
 
 
+# The endpoint drains its sockets once per bus step; a ground tool's burst (a parameter or
+# plan upload, a fuzzer) while this process waits for the CPU must not overflow the kernel's
+# default ~208 KiB (~270 small datagrams). Linux caps the request at net.core.rmem_max.
+RECEIVE_BUFFER_BYTES = 4 * 1024 * 1024
+
+
 def _bind(host: str, port: int) -> socket.socket:
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER_BYTES)
     try:
         sock.bind((host, port))
     except OSError as exc:
