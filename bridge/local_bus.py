@@ -27,6 +27,7 @@ from bridge.barrier import BarrierMode
 from bridge.params import ParamError
 from bridge.participant import Mounted, StepInfo, create_context
 from bridge.provenance import write_scenario
+from bridge.runner.config import RunAborted
 from bridge.recording import RECORD_FILE, McapRecorder
 from bridge.scenario import Scenario, ScenarioError
 from bridge.schemas.clock import RUNNER_SUMMARY_KEY, Message
@@ -48,8 +49,12 @@ class ParticipantFailed(RuntimeError):
     """A participant raised; ``step`` is the step it was computing."""
 
     def __init__(self, name: str, step: int, exc: BaseException) -> None:
-        super().__init__(f"participant {name!r} failed at step {step}: {exc!r}")
+        # a RunAborted is a participant ending the run on purpose with its own one-line
+        # reason (an FMU returning Error): that line, without a traceback, as on the bus
+        reason = str(exc) if isinstance(exc, RunAborted) else repr(exc)
+        super().__init__(f"participant {name!r} failed at step {step}: {reason}")
         self.name, self.step = name, step
+        self.traceback_wanted = not isinstance(exc, RunAborted)
 
 
 @dataclass(frozen=True)
@@ -185,14 +190,14 @@ class LocalBus:
             stopped = True
             stopped_by = exc.signal_name if isinstance(exc, StopSignal) else "SIGINT"
         except ParticipantFailed as exc:
-            log.error("%s", exc, exc_info=exc.__cause__)
+            log.error("%s", exc, exc_info=exc.__cause__ if exc.traceback_wanted else None)
             error = str(exc)
         loop_s = time.perf_counter() - loop_start
         try:
             if error is None:
                 summaries = self._finish_all(StepInfo(k, k * step_us, step_us), inbox)
         except ParticipantFailed as exc:
-            log.error("%s", exc, exc_info=exc.__cause__)
+            log.error("%s", exc, exc_info=exc.__cause__ if exc.traceback_wanted else None)
             error = str(exc)
         finally:
             if self.recorder is not None:

@@ -130,6 +130,7 @@ def test_in_process_the_same_failure_is_reported_at_the_same_step(msd, tmp_path)
     assert result.returncode == 1, result.stderr
     last = [line for line in result.stderr.splitlines() if line.startswith("skyground: run failed")]
     assert len(last) == 1 and "fmi2DoStep" in last[0] and "at step 25" in last[0], result.stderr
+    assert "Traceback" not in result.stderr, result.stderr  # one line, as on the bus
     assert len((out / "msd.csv").read_text().splitlines()) == 1 + 25
 
 
