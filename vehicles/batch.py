@@ -128,8 +128,16 @@ def read_batch(context: ParticipantContext) -> Batch:
 
 
 def with_overrides(params, overrides: dict | None):
-    """Physics parameters with the scenario's ``physics`` table applied."""
-    return dataclasses.replace(params, **overrides) if overrides else params
+    """Physics parameters with the scenario's ``physics`` table applied.
+
+    A TOML list given for an array field (``k_omega = [0.17, 0.17, 0.17]``) becomes an
+    ndarray of that field's dtype, as the field is documented.
+    """
+    if not overrides:
+        return params
+    arrays = {name: np.asarray(value, dtype=getattr(params, name).dtype) for name, value in overrides.items()
+              if isinstance(getattr(params, name, None), np.ndarray)}
+    return dataclasses.replace(params, **{**overrides, **arrays})
 
 
 def open_series(context: ParticipantContext, names: Sequence[str], columns: Sequence[str]):
