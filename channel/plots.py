@@ -68,7 +68,7 @@ def _contour(ax, x, y, z, title, label, levels=12):
 
 def figure_4_2(params: OpticalParams, out: Path, bitrate_bps: float = 10e6) -> Path:
     """Fig. 4.2: log10 bit rate for phi = 0, 25, 50 deg (x-z plane and x-y at h)."""
-    fig = Figure(figsize=(13, 8))
+    fig = Figure(figsize=(13, 8), layout="constrained")  # colorbar labels clear of the next panel
     FigureCanvasAgg(fig)
     x = np.linspace(-5, 5, 201)
     z = np.linspace(0.01, 5, 200)
@@ -79,11 +79,15 @@ def figure_4_2(params: OpticalParams, out: Path, bitrate_bps: float = 10e6) -> P
         grid = np.minimum(optical_bitrate_grid(params, phi, x, z, "xz"), 9.99)
         _contour(ax, x, z, grid, f"phi = {phi_deg:.0f} deg, d = {cone.slant_height_m:.2f} m",
                  "log10 B (7 = 10 Mbit/s)", levels=np.arange(5.0, 10.5, 0.5))
-        ax.set_xlabel("x (m)"), ax.set_ylabel("z (m)")
+        ax.set_xlabel("x (m)")
+        if col == 0:
+            ax.set_ylabel("z (m)")
         ax = fig.add_subplot(2, 3, col + 4)
         _contour(ax, x, x, optical_bitrate_grid(params, phi, x, x, "xy", cone.height_m),
                  f"x-y plane at h = {cone.height_m:.2f} m", "log10 B")
-        ax.set_xlabel("x (m)"), ax.set_ylabel("y (m)")
+        ax.set_xlabel("x (m)")
+        if col == 0:
+            ax.set_ylabel("y (m)")
     path = out / "fig_4_2_optical_bitrate.png"
     fig.savefig(path, dpi=110)
     return path
@@ -92,6 +96,7 @@ def figure_4_2(params: OpticalParams, out: Path, bitrate_bps: float = 10e6) -> P
 def figure_4_14(rf: RfParams, optical: OpticalParams, out: Path) -> Path:
     """Fig. 4.14: RF (a) and optical (b) signal strength, azimuth (z = 5 m) and elevation planes."""
     fig = Figure(figsize=(11, 9))
+    fig.subplots_adjust(wspace=0.45)  # the colorbar labels clear of the next panel's axis label
     FigureCanvasAgg(fig)
     x = np.linspace(-10, 10, 201)
     z = np.linspace(0.05, 10, 200)
