@@ -39,8 +39,7 @@ from mission.datamule.mule_control import HoverThrustEstimator, MuleCommand, Mul
 from mission.lift.cascade import CascadeGains, invert_dynamics
 from mission.relays.observe import BodyView
 from mission.relays.vehicle_control import minimum_jerk
-from vehicles.mav.client import VehicleClient
-from vehicles.mav.px4_modes import FlightMode
+from vehicles.mav.client import OffboardHandshake, VehicleClient
 from vehicles.so3 import rotation_from_quaternion
 
 MISSION_SYSID = 190  # PX4's companion-computer system id range
@@ -121,8 +120,7 @@ class MuleFlight:
         k0 = c.max_total_thrust_n / c.quad_mass  # nominal thrust map: m/s^2 per unit command
         self.hte = HoverThrustEstimator(k0, c.hte_tau_s, c.step_s, c.hte_delay_steps, c.gravity)
         self.phase = Phase.PREFLIGHT
-        self._arm: int | None = None
-        self._offboard: int | None = None
+        self._handshake = OffboardHandshake(self.mav)
         self._t0_us = 0
         self.pad: np.ndarray | None = None
         self.yaw_ref = 0.0
@@ -137,15 +135,7 @@ class MuleFlight:
 
     @property
     def refused(self) -> list[str]:
-        return [f"command {a.command} result {a.result}" for a in self.mav.acks if not a.accepted]
-
-    def _handshake(self) -> bool:
-        mav = self.mav
-        if self._arm is None:
-            self._arm = mav.arm()
-        elif self._offboard is None and mav.result(self._arm).accepted:
-            self._offboard = mav.set_mode(FlightMode.OFFBOARD)
-        return self._offboard is not None and mav.result(self._offboard).accepted
+        return self._handshake.refused
 
     def _estimate(self, view: BodyView) -> None:
         """Feed the hover-thrust estimate one airborne acceleration sample."""
@@ -161,7 +151,7 @@ class MuleFlight:
         self.mav.receive(frames, t_us)
         if view is None or self.phase == Phase.PREFLIGHT:
             self.mav.attitude_setpoint(t_us, 0.0, 0.0, 0.0, 0.0, 0.0)
-            if view is not None and self._handshake():
+            if view is not None and self._handshake.advance():
                 self.phase, self._t0_us = Phase.TAKEOFF, t_us
                 self.pad = view.position.copy()
                 self.yaw_ref = view.heading

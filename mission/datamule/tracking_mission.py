@@ -51,8 +51,7 @@ from mission.datamule.tracking import (InversionConfig, TrackingGains, accelerat
                                        inner_cone, tracking_command)
 from mission.relays.observe import BodyTracker, heading_of
 from vehicles.frames import quat_to_rotmat
-from vehicles.mav.client import VehicleClient
-from vehicles.mav.px4_modes import FlightMode
+from vehicles.mav.client import OffboardHandshake, VehicleClient
 from vehicles.params import load_quadrotor_params
 
 log = logging.getLogger(__name__)
@@ -135,25 +134,6 @@ class Params:
             raise ParamError("approach_margin_m", str(exc)) from None
 
 
-class _Handshake:
-    """Arm, then OFFBOARD, each tracked to its ACK by the client (resent in sim time)."""
-
-    def __init__(self, mav: VehicleClient) -> None:
-        self.mav, self._arm, self._offboard = mav, None, None
-
-    def advance(self) -> bool:
-        mav = self.mav
-        if self._arm is None:
-            self._arm = mav.arm()
-        elif self._offboard is None and mav.result(self._arm).accepted:
-            self._offboard = mav.set_mode(FlightMode.OFFBOARD)
-        return self._offboard is not None and mav.result(self._offboard).accepted
-
-    @property
-    def refused(self) -> list[str]:
-        return [f"command {a.command} result {a.result}" for a in self.mav.acks if not a.accepted]
-
-
 class TrackingMission:
     """The tracking and pointing participant (module docstring)."""
 
@@ -173,7 +153,7 @@ class TrackingMission:
                                          p.form_drag_compensation_kg_per_m, gravity=quad.gravity_m_s2)
         self.hover = quad.mass_kg * quad.gravity_m_s2 / self.inversion.max_total_thrust_n
         self.mav = VehicleClient(p.system_id, system_id=MISSION_SYSID)
-        self.handshake = _Handshake(self.mav)
+        self.handshake = OffboardHandshake(self.mav)
         self.offboard_since_us: int | None = None
         self.own = BodyTracker((p.tx,))
         self.rx_key, self.tx_key = state_key(p.rx), state_key(p.tx)

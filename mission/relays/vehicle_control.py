@@ -27,8 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from mission.lift.cascade import CascadeGains, invert_dynamics
 from mission.relays.observe import BodyView, heading_of
-from vehicles.mav.client import VehicleClient
-from vehicles.mav.px4_modes import FlightMode
+from vehicles.mav.client import OffboardHandshake, VehicleClient
 
 MISSION_SYSID = 190  # PX4's companion-computer system id range, as mission.takeoff_hold
 
@@ -37,26 +36,6 @@ class Phase(enum.IntEnum):
     PREFLIGHT = 0
     TAKEOFF = 1
     FLYING = 2
-
-
-class _Handshake:
-    """Arm, then OFFBOARD, each tracked to its ACK by the client (resent in sim time)."""
-
-    def __init__(self, mav: VehicleClient) -> None:
-        self.mav, self._arm, self._offboard = mav, None, None
-
-    def advance(self) -> bool:
-        """Issue what is due; True once OFFBOARD was accepted."""
-        mav = self.mav
-        if self._arm is None:
-            self._arm = mav.arm()
-        elif self._offboard is None and mav.result(self._arm).accepted:
-            self._offboard = mav.set_mode(FlightMode.OFFBOARD)
-        return self._offboard is not None and mav.result(self._offboard).accepted
-
-    @property
-    def refused(self) -> list[str]:
-        return [f"command {a.command} result {a.result}" for a in self.mav.acks if not a.accepted]
 
 
 class RoverDriver:
@@ -77,7 +56,7 @@ class RoverDriver:
         self.mav = VehicleClient(target_system, system_id=system_id)
         self.in_key, self.out_key = self.mav.in_key, self.mav.out_key
         self.max_accel, self.max_turn_rate = max_accel, max_turn_rate
-        self._handshake = _Handshake(self.mav)
+        self._handshake = OffboardHandshake(self.mav)
         self.ready = False
         self.last_command = (0.0, 0.0)
 
@@ -175,7 +154,7 @@ class RelayFlight:
         self.config = config
         self.mav = VehicleClient(target_system, system_id=system_id)
         self.in_key, self.out_key = self.mav.in_key, self.mav.out_key
-        self._handshake = _Handshake(self.mav)
+        self._handshake = OffboardHandshake(self.mav)
         self.phase = Phase.PREFLIGHT
         self._takeoff_t0_us = 0
         self._start: NDArray[np.float64] | None = None

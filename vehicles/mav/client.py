@@ -326,5 +326,33 @@ class VehicleClient:
             _ROVER_MASK, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, float(forward_accel), 0.0, 0.0, 0.0, rate_frd))
 
 
+class OffboardHandshake:
+    """Arm, then OFFBOARD, each tracked to its ACK by ``client`` (resent in sim time).
+
+    Call :meth:`advance` once per step, before sending the step's setpoint (PX4 needs a
+    setpoint stream before it accepts OFFBOARD); it is True from the step the OFFBOARD
+    mode was accepted.
+    """
+
+    def __init__(self, client: VehicleClient) -> None:
+        self.client = client
+        self._arm: int | None = None
+        self._offboard: int | None = None
+
+    def advance(self) -> bool:
+        """Issue what is due; True once OFFBOARD was accepted."""
+        client = self.client
+        if self._arm is None:
+            self._arm = client.arm()
+        elif self._offboard is None and client.result(self._arm).accepted:
+            self._offboard = client.set_mode(FlightMode.OFFBOARD)
+        return self._offboard is not None and client.result(self._offboard).accepted
+
+    @property
+    def refused(self) -> list[str]:
+        """Every command the vehicle refused, as ``"command C result R"``."""
+        return [f"command {a.command} result {a.result}" for a in self.client.acks if not a.accepted]
+
+
 def _time_boot_ms(t_us: int) -> int:
     return (int(t_us) // 1000) & 0xFFFFFFFF
