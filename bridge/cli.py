@@ -22,6 +22,7 @@ from bridge.connection import BusError
 from bridge.launcher import STOP_SIGNALS, LaunchOptions, ProgressBar, ProgressLines, default_out_dir, launch
 from bridge.local_bus import StopSignal, run_in_process
 from bridge.recording import RECORD_FORMATS
+from bridge.run_result import run_result
 
 
 def _positive_float(text: str) -> float:
@@ -164,19 +165,7 @@ def _run_line(out_dir: Path, s: dict, bus: str) -> str:
     """The one line a finished run prints: folder, steps, and how it stopped."""
     stop = f", stopped by {s['stopped_by']}" if s.get("stopped_by") else ""
     line = f"{out_dir}  ({s['steps']} steps, {s['sim_time_s']:g} s simulated, rtf {s['rtf']:g}x{bus}{stop})"
-    return f"{line}: {_result(s)}"
-
-
-def _result(s: dict) -> str:
-    """The run's outcome in a few words, from what its participants reported."""
-    for entry in s["participants"].values():
-        if "lifted" in entry:  # mission.lift.participant
-            if entry["lifted"] and entry.get("t_lifted_s") is not None:
-                return f"lifted at {entry['t_lifted_s']:g} s"
-            return "not lifted"
-    if s.get("stopped_by") and not s["completed"]:
-        return "did not complete"
-    return "completed" if s["completed"] else "did not complete"
+    return f"{line}: {run_result(s)}"
 
 
 def _progress(args) -> str:

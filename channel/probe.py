@@ -28,6 +28,7 @@ watched neighbour as reported on ``net/rss/<node>``), and a summary.
 from __future__ import annotations
 
 import hashlib
+import logging
 import math
 import struct
 from dataclasses import dataclass
@@ -36,9 +37,17 @@ from bridge.inbox import Inbox
 from bridge.params import ParamError, param
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas import net
+from bridge.timeseries import TimeSeriesWriter
+
+log = logging.getLogger(__name__)
 
 _STAMP = struct.Struct("<QQ")  # message id, publication step time
 _MEDIA = {"rf": net.Medium.RF, "optical": net.Medium.OPTICAL}
+RX_COLUMNS = ("t_s", "message_id", "src", "medium", "hops", "size_bytes", "sent_t_s",
+              "delivered_t_s", "intact")
+"""``<name>_rx.csv``: step time of delivery, the channel's send and delivery stamps (s sim time)."""
+RSS_COLUMNS = ("t_s", "measured_t_s", "neighbour", "pair_rss_dbw", "connected")
+"""``<name>_rss.csv``: step time, the sim time of the poses measured, the RSS in dBW."""
 
 
 def content(message_id: int, t_us: int, size: int) -> bytes:
@@ -86,6 +95,7 @@ class Params:
     flows: tuple[Flow, ...] = param((), doc="periodic payloads")
     bulk: tuple[Bulk, ...] = param((), doc="one-off payloads")
     watch: tuple[str, ...] = param((), ref="body", doc="neighbours whose RSS is logged")
+    plots: bool = param(True, doc="write <name>_link.png (RSS, goodput, delay) at the end")
 
     def __post_init__(self) -> None:
         for key, specs in (("flows", self.flows), ("bulk", self.bulk)):
@@ -107,6 +117,7 @@ class Probe:
         self.bulk = params.bulk
         self.bulk_sent = [False] * len(self.bulk)
         self.watch = params.watch
+        self.plots = params.plots
         self.subscribes = {net.rx_key(self.node): net.PayloadRx.decode}
         if self.watch:  # without neighbours to log, the RSS table is not worth decoding
             self.subscribes[net.rss_key(self.node)] = net.RssReport.decode
@@ -115,11 +126,8 @@ class Probe:
         self.received = 0
         self.intact = 0
         self.hops: dict[str, int] = {}
-        self.rx_csv = (context.out_dir / f"{context.name}_rx.csv").open("w", encoding="utf-8")
-        self.rx_csv.write("step_t_us,message_id,src,medium,hops,size_bytes,sent_t_us,"
-                          "delivered_t_us,intact\n")
-        self.rss_csv = (context.out_dir / f"{context.name}_rss.csv").open("w", encoding="utf-8")
-        self.rss_csv.write("step_t_us,measured_t_us,neighbour,pair_rss_db,connected\n")
+        self.rx_csv = TimeSeriesWriter(context.out_dir / f"{context.name}_rx.csv", RX_COLUMNS)
+        self.rss_csv = TimeSeriesWriter(context.out_dir / f"{context.name}_rss.csv", RSS_COLUMNS)
 
     def _send(self, t_us: int, spec: Flow | Bulk, carried: bool = True) -> None:
         message_id, self.next_id = self.next_id, self.next_id + 1
@@ -138,15 +146,16 @@ class Probe:
             self.received += 1
             self.intact += ok
             self.hops[str(rx.hops)] = self.hops.get(str(rx.hops), 0) + 1
-            self.rx_csv.write(f"{info.t_us},{rx.message_id},{rx.src},{rx.medium.name.lower()},"
-                              f"{rx.hops},{rx.size_bytes},{rx.sent_t_us},{rx.delivered_t_us},"
-                              f"{int(ok)}\n")
+            self.rx_csv.write((info.t_us / 1e6, rx.message_id, rx.src, rx.medium.name.lower(),
+                               rx.hops, rx.size_bytes, rx.sent_t_us / 1e6,
+                               rx.delivered_t_us / 1e6, ok))
         for report in inbox.values(net.rss_key(self.node)):
             for nb in self.watch:
                 if nb in report.neighbours:
                     k = report.neighbours.index(nb)
-                    self.rss_csv.write(f"{info.t_us},{report.t_us},{nb},"
-                                       f"{report.pair_rss[k]:.4f},{int(report.connected[k])}\n")
+                    self.rss_csv.write((info.t_us / 1e6, report.t_us / 1e6, nb,
+                                        round(float(report.pair_rss[k]), 4),
+                                        bool(report.connected[k])))
 
     def step(self, info: StepInfo, inbox: Inbox) -> None:
         self._read(info, inbox)
@@ -161,8 +170,18 @@ class Probe:
 
     def finish(self, info: StepInfo, inbox: Inbox) -> dict:
         self._read(info, inbox)
-        return {"node": self.node, "sent": self.sent, "received": self.received,
-                "intact": self.intact, "hops": dict(sorted(self.hops.items()))}
+        summary = {"node": self.node, "sent": self.sent, "received": self.received,
+                   "intact": self.intact, "hops": dict(sorted(self.hops.items()))}
+        if self.plots:
+            self.close()
+            try:
+                from channel.probe_plots import write_link_plot  # matplotlib only when plotting
+                path = write_link_plot(self.context.out_dir, self.context.name, info.t_s)
+                if path is not None:
+                    summary["plots"] = [path.name]
+            except Exception:  # a plotting failure must not lose the summary
+                log.exception("probe plot failed")
+        return summary
 
     def close(self) -> None:
         self.rx_csv.close()

@@ -37,10 +37,16 @@ def rows(path):
         return list(csv.DictReader(f))
 
 
+def _us(seconds: str) -> int:
+    """A CSV time (s sim time, written from integer µs) back to its integer µs."""
+    return round(float(seconds) * 1e6)
+
+
 def _run(tmp_path, scenario, *extra):
     out = tmp_path / scenario
     result = run_cli("run", scenario, "--out", str(out), "--no-progress", *extra)
     assert result.returncode == 0, result.stderr
+    (out / "stdout.txt").write_text(result.stdout)
     return out
 
 
@@ -48,23 +54,23 @@ def test_payloads_stop_when_rss_falls_below_threshold_and_a_relay_restores_them(
     assert D_V == pytest.approx(4.456, abs=1e-3)
     out = _run(tmp_path, "channel-apart")
     rx = rows(out / "b_probe_rx.csv")
-    rss = {int(r["measured_t_us"]): r for r in rows(out / "b_probe_rss.csv")}
+    rss = {_us(r["measured_t_s"]): r for r in rows(out / "b_probe_rss.csv")}
     assert rx and all(r["intact"] == "1" and r["hops"] == "1" for r in rx)
     # the RSS the mission read is the model's: mean (4.35)-(4.36) plus sigma = 0.25 dB shadowing
     t = np.array(sorted(rss)) * 1e-6
-    resid = np.array([float(rss[k]["pair_rss_db"]) for k in sorted(rss)]) - rss_db(
+    resid = np.array([float(rss[k]["pair_rss_dbw"]) for k in sorted(rss)]) - rss_db(
         np.vectorize(separation)(t), RF)
     assert abs(resid.mean()) < 0.05 and 0.2 < resid.std() < 0.3 and np.abs(resid).max() < 5 * SIGMA
     # every payload crossed the link in a step whose reported RSS was at or above v
     for r in rx:
-        used = int(r["delivered_t_us"]) - round(DT * 1e6)
-        assert float(rss[used]["pair_rss_db"]) >= RF.rss_threshold_db and rss[used]["connected"] == "1"
+        used = _us(r["delivered_t_s"]) - round(DT * 1e6)
+        assert float(rss[used]["pair_rss_dbw"]) >= RF.rss_threshold_db and rss[used]["connected"] == "1"
     delivered = {int(r["message_id"]) for r in rx}
     # a message published in step k is taken at t_{k+1}; b's separation then:
     sent_sep = {k: separation((k + 1) * DT) for k in range(800)}
     assert all(k in delivered for k, d in sent_sep.items() if d < D_SURE)
     assert not any(sent_sep[k] > D_NEVER for k in delivered)
-    last = max(int(r["delivered_t_us"]) for r in rx) * 1e-6
+    last = max(_us(r["delivered_t_s"]) for r in rx) * 1e-6
     assert D_SURE < separation(last) < D_NEVER
     summary = read_summary(out)["participants"]["channel"]
     (link,) = [row for row in summary["links"] if row["src"] == "a"]
@@ -75,12 +81,19 @@ def test_payloads_stop_when_rss_falls_below_threshold_and_a_relay_restores_them(
     sent = read_summary(out)["participants"]["a_probe"]["sent"]
     assert sent == 800 and len(rx) >= sent - 2  # only the last two are still in flight
     assert all(r["intact"] == "1" for r in rx)
-    late = [r for r in rx if separation(int(r["sent_t_us"]) * 1e-6) > D_NEVER]
+    late = [r for r in rx if separation(_us(r["sent_t_s"]) * 1e-6) > D_NEVER]
     assert len(late) > 250 and all(r["hops"] == "2" for r in late)  # through the relay
-    early = [r for r in rx if separation(int(r["sent_t_us"]) * 1e-6) < D_SURE]
+    early = [r for r in rx if separation(_us(r["sent_t_s"]) * 1e-6) < D_SURE]
     assert early and all(r["hops"] == "1" for r in early)  # direct while in range
     links = {(row["src"], row["dst"]): row for row in read_summary(out)["participants"]["channel"]["links"]}
     assert links[("relay", "b")]["bytes_delivered"] == 100 * sum(r["hops"] == "2" for r in rx)
+    # what a user sees: the result line, and the receiving probe's figure (the sender has none)
+    probes = read_summary(out)["participants"]
+    assert probes["b_probe"]["received"] == len(rx)
+    assert (out / "stdout.txt").read_text().rstrip().endswith(f": b received {len(rx)} payloads ({len(rx)} intact)")
+    assert probes["b_probe"]["plots"] == ["b_probe_link.png"]
+    assert (out / "b_probe_link.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "plots" not in probes["a_probe"] and not (out / "a_probe_link.png").exists()
 
 
 def _table_4_1_bit_rate(d):
@@ -96,11 +109,11 @@ def test_10_mb_over_optical_takes_the_time_its_rate_implies(tmp_path):
     assert rx["intact"] == "1" and rx["medium"] == "optical" and int(rx["size_bytes"]) == 10_000_000
     rate = _table_4_1_bit_rate(2.0)  # 336.7 Mbit/s at 2 m
     expected = 8 * 10_000_000 / rate  # 0.238 s
-    took = (int(rx["delivered_t_us"]) - int(rx["sent_t_us"])) * 1e-6
+    took = (_us(rx["delivered_t_s"]) - _us(rx["sent_t_s"])) * 1e-6
     assert abs(took - expected) <= DT
     assert took == pytest.approx(math.ceil(expected / DT) * DT)
     # the mission got it the step after the channel delivered it
-    assert int(rx["step_t_us"]) == int(rx["delivered_t_us"])
+    assert _us(rx["t_s"]) == _us(rx["delivered_t_s"])
 
 
 def test_same_seed_same_outputs_other_seed_other_rss(tmp_path):

@@ -1,0 +1,94 @@
+"""The outcome of a finished run in a few words, for the one line ``skyground run`` prints.
+
+Each reader recognises the summary entry of one kind of participant by its keys (the
+entries are documented in docs/outputs.md) and says what a user would look for first: did
+the load lift, did the relays keep the sensors connected, did the data arrive. A run with
+several such participants prints them all, in the scenario's order, joined by ``"; "``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+
+def _lift(name: str, entry: dict) -> str | None:
+    """``mission.lift.participant``."""
+    if "lifted" not in entry:
+        return None
+    if entry["lifted"] and entry.get("t_lifted_s") is not None:
+        return f"lifted at {entry['t_lifted_s']:g} s"
+    return "not lifted"
+
+
+def _relays(name: str, entry: dict) -> str | None:
+    """``mission.relays.monitor``: targets sensed and the relay-sensor distance bound."""
+    if "all_targets_sensed" not in entry:
+        return None
+    sensed = sum(v["first_sensed_s"] is not None for v in entry["targets"].values())
+    words = f"{sensed} of {len(entry['targets'])} targets sensed"
+    if "max_relay_sensor_distance_m" in entry:
+        words += f", relay-sensor distance <= {entry['max_relay_sensor_distance_m']:g} m"
+    return words
+
+
+def _team(name: str, entry: dict) -> str | None:
+    """``mission.relays.team_monitor``: the connectivity index of (3.24)."""
+    if "c_mean" not in entry:
+        return None
+    return f"connectivity c mean {entry['c_mean']:.3f}, all connected {100 * entry['connected_fraction']:.0f} % of the time"
+
+
+def _tracking(name: str, entry: dict) -> str | None:
+    """``mission.datamule.tracking_mission``: when the receiver stays in the cone."""
+    if "stays_in_cone" not in entry:
+        return None
+    if entry["stays_in_cone"]:
+        return f"receiver in the connectivity cone from {entry['t_s']:g} s"
+    return "receiver never stays in the connectivity cone"
+
+
+def _mule(name: str, entry: dict) -> str | None:
+    """``mission.datamule.datamule_mission``: the upload."""
+    upload = entry.get("upload")
+    if not isinstance(upload, dict) or "complete" not in upload:
+        return None
+    if upload["complete"]:
+        return f"{upload['bytes_delivered'] / 1e6:g} MB uploaded at {upload['completed_s']:g} s"
+    return f"upload not complete ({upload['bytes_delivered'] / 1e6:g} of {upload['bytes_expected'] / 1e6:g} MB)"
+
+
+def _coalition(name: str, entry: dict) -> str | None:
+    """``mission.coalition.planner``."""
+    if "members" not in entry or "optimum_cardinality" not in entry:
+        return None
+    return f"coalition of {len(entry['members'])} ({entry['optimum_cardinality']} at the optimum)"
+
+
+def _probe(name: str, entry: dict) -> str | None:
+    """``channel.probe`` that received anything or was sent to."""
+    if "received" not in entry or "intact" not in entry or "node" not in entry:
+        return None
+    if not entry["received"] and entry.get("sent"):
+        return None  # a sender only: its peer's probe tells the story
+    n = entry["received"]
+    return f"{entry['node']} received {n} payload{'' if n == 1 else 's'} ({entry['intact']} intact)"
+
+
+_READERS: tuple[Callable[[str, dict], str | None], ...] = (
+    _lift, _relays, _team, _tracking, _mule, _coalition, _probe)
+
+
+def run_result(summary: dict) -> str:
+    """The outcome of the run whose ``summary.json`` is ``summary``, in a few words."""
+    words = []
+    for name, entry in summary["participants"].items():
+        if not isinstance(entry, dict):
+            continue
+        for reader in _READERS:
+            said = reader(name, entry)
+            if said is not None:
+                words.append(said)
+                break
+    if not summary["completed"]:
+        words.append("did not complete")
+    return "; ".join(words) if words else "completed"
