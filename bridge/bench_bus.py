@@ -8,6 +8,11 @@ sorting, failure checks). Both use the same zenoh configuration (peer mode, loop
 express, blocking congestion control) and alternate within one invocation, so load on the
 machine affects both alike; the best of ``repeats`` is kept for each (the ``ratio``), and
 the medians are printed beside it.
+
+``--tls`` adds, in the same alternation, the bus of a secure run (TLS with mutual
+authentication, the coordinator's session a zenoh router enforcing the access control,
+the tick barrier; :mod:`bridge.security`) and, to tell the transport's cost from the
+barrier's, the plain bus on the tick barrier.
 """
 
 from __future__ import annotations
@@ -22,9 +27,11 @@ from pathlib import Path
 
 import zenoh
 
+from bridge.barrier import AUTO, BarrierMode
 from bridge.connection import ConnectionOptions, hub_and_spokes, open_session
 from bridge.launcher import LaunchOptions, launch
 from bridge.scenario import ParticipantSpec, Scenario
+from bridge.security.certs import init_certs
 
 RAW_PREFIX = "sgbench"
 
@@ -120,43 +127,69 @@ def _wait_ready(session, prefix, n, tick_pub, acks) -> None:
     raise RuntimeError("raw benchmark peers did not come up")
 
 
-def measure_bus(n: int, steps: int) -> float:
-    """Steps per second of the skyground bus with ``n`` no-op participants."""
+def _names(n: int) -> list[str]:
+    return [f"noop{i}" for i in range(n)]
+
+
+def measure_bus(n: int, steps: int, tls: Path | None = None, barrier: str = AUTO) -> float:
+    """Steps per second of the skyground bus with ``n`` no-op participants (a secure run
+    with the certificates of folder ``tls``)."""
     scenario = Scenario(
         name="bench-bus",
         source="<bench>",
         seed=0,
         step_s=0.01,
         duration_s=steps * 0.01,
-        participants=tuple(ParticipantSpec(f"noop{i}", "bridge.noop") for i in range(n)),
+        barrier=barrier,
+        participants=tuple(ParticipantSpec(name, "bridge.noop") for name in _names(n)),
     )
     with tempfile.TemporaryDirectory() as tmp:
-        outcome = launch(scenario, LaunchOptions(out_dir=Path(tmp)))
+        outcome = launch(scenario, LaunchOptions(out_dir=Path(tmp), tls=tls))
     if outcome.error or outcome.result is None:
         raise RuntimeError(f"bus benchmark run failed: {outcome.error}")
     return outcome.result.steps / outcome.result.loop_wall_s
 
 
-def run_bench(counts: list[int], steps: int, repeats: int) -> dict:
-    """Measure both at every count; return the report printed by the CLI."""
+def run_bench(counts: list[int], steps: int, repeats: int, tls: bool = False) -> dict:
+    """Measure both (with ``tls``, all four) at every count; return the report printed by the CLI."""
     report: dict = {"steps": steps, "repeats": repeats, "counts": {}}
-    for n in counts:
-        bus, raw = [], []
-        for _ in range(repeats):
-            raw.append(measure_raw(n, steps))
-            bus.append(measure_bus(n, steps))
-        best_bus, best_raw = max(bus), max(raw)
-        median_bus, median_raw = statistics.median(bus), statistics.median(raw)
-        report["counts"][str(n)] = {
-            "bus_steps_per_s": round(best_bus, 1),
-            "raw_steps_per_s": round(best_raw, 1),
-            "ratio": round(best_bus / best_raw, 3),
-            # the typical run beside the best one: on a shared VM the raw loop is bimodal
-            "bus_median_steps_per_s": round(median_bus, 1),
-            "raw_median_steps_per_s": round(median_raw, 1),
-            "median_ratio": round(median_bus / median_raw, 3),
-        }
+    with tempfile.TemporaryDirectory(prefix="skyground-bench-certs-") as certs:
+        if tls:
+            init_certs(Path(certs) / "certs", _names(max(counts)))
+        for n in counts:
+            report["counts"][str(n)] = _measure_count(n, steps, repeats, Path(certs) / "certs" if tls else None)
     return report
+
+
+def _measure_count(n: int, steps: int, repeats: int, tls: Path | None) -> dict:
+    bus, raw, secure, tick = [], [], [], []
+    for _ in range(repeats):
+        raw.append(measure_raw(n, steps))
+        bus.append(measure_bus(n, steps))
+        if tls is not None:
+            secure.append(measure_bus(n, steps, tls))
+            tick.append(measure_bus(n, steps, barrier=BarrierMode.TICK.value))
+    best_bus, best_raw = max(bus), max(raw)
+    median_bus, median_raw = statistics.median(bus), statistics.median(raw)
+    row = {
+        "bus_steps_per_s": round(best_bus, 1),
+        "raw_steps_per_s": round(best_raw, 1),
+        "ratio": round(best_bus / best_raw, 3),
+        # the typical run beside the best one: on a shared VM the raw loop is bimodal
+        "bus_median_steps_per_s": round(median_bus, 1),
+        "raw_median_steps_per_s": round(median_raw, 1),
+        "median_ratio": round(median_bus / median_raw, 3),
+    }
+    if secure:
+        row.update({
+            "tls_steps_per_s": round(max(secure), 1),  # TLS + access control, tick barrier
+            "tls_ratio": round(max(secure) / best_bus, 3),  # against the plain bus above
+            "plain_tick_steps_per_s": round(max(tick), 1),  # plain TCP, tick barrier
+            "tls_tick_ratio": round(max(secure) / max(tick), 3),  # the transport's cost alone
+            "tls_median_steps_per_s": round(statistics.median(secure), 1),
+            "tls_median_ratio": round(statistics.median(secure) / median_bus, 3),
+        })
+    return row
 
 
 if __name__ == "__main__":

@@ -22,6 +22,7 @@ from bridge.connection import BusError
 from bridge.launcher import STOP_SIGNALS, LaunchOptions, ProgressBar, ProgressLines, default_out_dir, launch
 from bridge.local_bus import StopSignal, run_in_process
 from bridge.recording import RECORD_FORMATS
+from bridge.security.certs import CertError
 from bridge.run_result import run_result
 
 
@@ -73,6 +74,9 @@ def _add_run(subparsers) -> None:
         help="print every participant's parameters (value, unit, default, range) and exit",
     )
     add_connection_arguments(parser)
+    parser.add_argument("--tls", type=Path, metavar="DIR",
+                        help="secure run: TLS with mutual authentication and access control, with the "
+                        "certificates of DIR (`skyground certs init`); every endpoint tls/...")
     parser.set_defaults(handler=_run)
 
 
@@ -114,6 +118,7 @@ def _run_scenario(args) -> int:
         progress=_progress(args) == "bar",
         progress_lines=_progress(args) == "lines",
         record=args.record or "",
+        tls=args.tls,
     )
     outcome = launch(scenario, options)
     if outcome.error:
@@ -242,6 +247,8 @@ def _add_bench(subparsers) -> None:
                      "the raw loop's short fast episodes on a shared VM)")
     bus.add_argument("--counts", default="1,2,4,8", help="participant counts")
     bus.add_argument("--repeats", type=int, default=5, help="alternating repeats; best kept")
+    bus.add_argument("--tls", action="store_true",
+                     help="also the bus of a secure run (TLS, access control) and the plain tick barrier")
     bus.set_defaults(handler=_bench_bus)
     channel = bench.add_parser("channel", help="channel service cost per step beside a naive loop")
     channel.add_argument("--json", action="store_true", help="print JSON only")
@@ -271,7 +278,7 @@ def _bench_bus(args) -> int:
     from bridge.bench_bus import run_bench
 
     counts = [int(c) for c in args.counts.split(",")]
-    report = run_bench(counts, args.steps, args.repeats)
+    report = run_bench(counts, args.steps, args.repeats, tls=args.tls)
     if args.json:
         print(json.dumps(report, indent=2))
     else:
@@ -279,6 +286,9 @@ def _bench_bus(args) -> int:
         for n, row in report["counts"].items():
             print(f"{n:>3} {row['bus_steps_per_s']:>12.0f} {row['raw_steps_per_s']:>12.0f} {row['ratio']:>6.2f}"
                   f" {row['median_ratio']:>13.2f}")
+            if "tls_steps_per_s" in row:
+                print(f"    tls {row['tls_steps_per_s']:.0f} steps/s: {row['tls_ratio']:.2f} of the bus, "
+                      f"{row['tls_tick_ratio']:.2f} of the plain tick barrier ({row['plain_tick_steps_per_s']:.0f})")
     return EXIT_OK
 
 
@@ -376,6 +386,12 @@ def _add_fmu(subparsers) -> None:
     add_fmu_parser(subparsers)
 
 
+def _add_certs(subparsers) -> None:
+    from bridge.security.cli import add_certs_parser
+
+    add_certs_parser(subparsers)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="skyground",
@@ -391,6 +407,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_trials(subparsers)
     _add_coalition(subparsers)
     _add_fmu(subparsers)
+    _add_certs(subparsers)
     return parser
 
 
@@ -405,6 +422,9 @@ def main(argv: list[str] | None = None) -> int:
     except BusError as exc:
         print(f"skyground: {exc}", file=sys.stderr)
         return EXIT_FAILED
+    except CertError as exc:
+        print(f"skyground: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":

@@ -17,7 +17,7 @@ import logging
 import re
 import socket
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import zenoh
 
@@ -38,12 +38,20 @@ class ConnectionOptions:
         Endpoints to listen on. Loopback only unless told otherwise.
     multicast_scouting : bool
         Multicast discovery; off by default so that runs never find each other by accident.
+    tls : dict or None
+        A secure run (:mod:`bridge.security.tls`): ``{"dir": certificate folder, "name":
+        whose certificate to present}``; None: plain TCP.
+    access_control : dict or None
+        Zenoh's ``access_control`` table this session enforces (:mod:`bridge.security.acl`);
+        only the process everyone connects to has one.
     """
 
     mode: str = "peer"
     connect: tuple[str, ...] = ()
     listen: tuple[str, ...] = ("tcp/127.0.0.1:0",)
     multicast_scouting: bool = False
+    tls: dict | None = None
+    access_control: dict | None = None
 
     def to_config(self) -> zenoh.Config:
         """Return the equivalent :class:`zenoh.Config`."""
@@ -53,7 +61,19 @@ class ConnectionOptions:
         listen = list(self.listen) if self.mode != "client" else []
         config.insert_json5("listen/endpoints", json.dumps(listen))
         config.insert_json5("scouting/multicast/enabled", json.dumps(self.multicast_scouting))
+        if self.tls is not None:
+            from bridge.security.tls import tls_settings
+
+            config.insert_json5("transport/link/tls", json.dumps(tls_settings(self.tls["dir"], self.tls["name"])))
+        if self.access_control is not None:
+            config.insert_json5("access_control", json.dumps(self.access_control))
         return config
+
+    def as_identity(self, name: str) -> ConnectionOptions:
+        """The same options presenting ``name``'s certificate (unchanged without TLS)."""
+        if self.tls is None:
+            return self
+        return replace(self, tls={"dir": self.tls["dir"], "name": name}, access_control=None)
 
     def to_json(self) -> dict:
         """Plain-data form, for handing to a child process."""
@@ -62,6 +82,7 @@ class ConnectionOptions:
             "connect": list(self.connect),
             "listen": list(self.listen),
             "multicast_scouting": self.multicast_scouting,
+            **({"tls": dict(self.tls)} if self.tls is not None else {}),
         }
 
     @classmethod
@@ -72,6 +93,7 @@ class ConnectionOptions:
             connect=tuple(data.get("connect", defaults.connect)),
             listen=tuple(data.get("listen", defaults.listen)),
             multicast_scouting=bool(data.get("multicast_scouting", defaults.multicast_scouting)),
+            tls=dict(data["tls"]) if data.get("tls") else None,
         )
 
 
@@ -84,7 +106,8 @@ def free_loopback_endpoint(host: str = "127.0.0.1") -> str:
 
 
 def hub_and_spokes(
-    connect: tuple[str, ...] = (), listen: tuple[str, ...] = ()
+    connect: tuple[str, ...] = (), listen: tuple[str, ...] = (), tls_dir: str | None = None,
+    access_control: dict | None = None,
 ) -> tuple[ConnectionOptions, ConnectionOptions]:
     """Options for the coordinator (hub) and for the processes that join it (spokes).
 
@@ -92,7 +115,14 @@ def hub_and_spokes(
     it. ``listen`` makes the hub listen there instead (so participants on other hosts can
     join a remote coordinator). ``connect`` (a zenoh router) makes everyone a client of
     that router.
+
+    ``tls_dir`` (a secure run, :mod:`bridge.security`): every endpoint is TLS, and the
+    hub is a zenoh router enforcing ``access_control`` for its clients, the spokes;
+    behind a ``connect`` router, that router enforces it. The spokes present the
+    certificate of the name :meth:`ConnectionOptions.as_identity` gives them.
     """
+    if tls_dir is not None:
+        return _secure_hub_and_spokes(connect, listen, tls_dir, access_control)
     if connect:
         # A zenoh router does not route between peers (it expects them to reach each
         # other directly); clients it does route for. Behind a router everyone is a client.
@@ -101,6 +131,25 @@ def hub_and_spokes(
     endpoints = tuple(listen) or (free_loopback_endpoint(),)
     hub = ConnectionOptions(listen=endpoints)
     spoke = ConnectionOptions(connect=tuple(_reachable(e) for e in endpoints))
+    return hub, spoke
+
+
+def _secure_hub_and_spokes(connect, listen, tls_dir, access_control):
+    from bridge.security.certs import COORDINATOR
+    from bridge.security.tls import check_endpoints
+
+    check_endpoints(connect, "--connect")
+    check_endpoints(listen, "--listen")
+    identity = {"dir": str(tls_dir), "name": COORDINATOR}
+    if connect:
+        router = ConnectionOptions(mode="client", connect=tuple(connect), listen=(), tls=identity)
+        return router, router
+    # Clients of the coordinator, not peers: they accept no connection themselves, and
+    # everything they send passes the hub's access control.
+    endpoints = tuple(listen) or (free_loopback_endpoint().replace("tcp/", "tls/", 1),)
+    hub = ConnectionOptions(mode="router", listen=endpoints, tls=identity, access_control=access_control)
+    spoke = ConnectionOptions(mode="client", connect=tuple(_reachable(e) for e in endpoints), listen=(),
+                              tls=identity)
     return hub, spoke
 
 

@@ -27,6 +27,7 @@ from bridge.provenance import write_scenario
 from bridge.runner import Faults, RunnerConfig
 from bridge.scenario import Scenario
 from bridge.schemas.keys import RunKeys
+from bridge.security.run import secure_run
 from bridge.summary import build_summary, write_summary
 
 log = logging.getLogger(__name__)
@@ -48,6 +49,7 @@ class LaunchOptions:
     mirror_data: bool = True
     record: str = ""  # "mcap": <out_dir>/run.mcap (bridge.recording)
     faults: Faults | None = None  # test-only fault injection (bridge.runner.faults); never set in a real run
+    tls: Path | None = None  # certificate folder of a secure run (bridge.security); None: the scenario's
 
 
 @dataclass
@@ -212,14 +214,15 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
     """Run ``scenario`` to the end; never leaves a child process behind."""
     out_dir = options.out_dir
     keys = RunKeys(options.run_id)
-    hub, spoke = hub_and_spokes(options.connect, options.listen)
+    security = secure_run(scenario, options.tls, options.run_id)  # CertError before any output
+    hub, spoke = hub_and_spokes(options.connect, options.listen, *security.hub_arguments())
     children = _Children()
     bar = (ProgressBar(scenario) if options.progress
            else ProgressLines(scenario) if options.progress_lines else None)
     result: RunResult | None = None
     error: str | None = None
     bus = open_session(hub)
-    mode = barrier_mode(scenario)
+    mode = security.barrier(barrier_mode(scenario))
     with bus as session:  # a bus that cannot be reached raises BusError before any output exists
         (out_dir / "logs").mkdir(parents=True, exist_ok=True)
         write_scenario(out_dir, scenario)
@@ -235,6 +238,7 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
             health_check=children.health,
             progress=bar,
             barrier=mode,
+            done_keys=security.done_keys,
         )
         interrupted: list[str] = []  # names of the stop signals received
 
@@ -262,7 +266,7 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
                     out_dir=str(out_dir.resolve()),
                     scenario=scenario.name,
                     participants=tuple(p.name for p in scenario.participants),
-                    connection=spoke.to_json(),
+                    connection=spoke.as_identity(spec.name).to_json(),
                     timeout_s=scenario.timeout_s,
                     join_timeout_s=scenario.join_timeout_s,
                     mirror_data=options.mirror_data,
@@ -295,6 +299,7 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
             write_summary(out_dir, summary)  # before the session closes, which may stall
             if error is not None:
                 bus.close_wait_s = FAILED_CLOSE_WAIT_S
+    security.report(result)
     if error:
         for name in children.procs:
             tail = children.log_tail(name, out_dir, lines=1)

@@ -15,6 +15,11 @@ A scenario is a TOML file::
     barrier = "auto"           # "tick": every step waits for the coordinator's tick;
                                # "auto": the one-hop barrier where it can work (docs/bus.md)
 
+    [bus.security]
+    tls = "certs"              # TLS with mutual authentication and access control, with
+                               # the certificates of this folder (relative to the file;
+                               # docs/multihost.md); `skyground run --tls DIR` does the same
+
     [[participants]]
     name = "ping1"
     module = "mission.pingpong"   # must define create(context)
@@ -85,6 +90,7 @@ class Scenario:
     timeout_s: float = 10.0
     join_timeout_s: float = 30.0
     barrier: str = AUTO  # bus.barrier, one of bridge.barrier.SCENARIO_CHOICES
+    tls_dir: str = ""  # bus.security.tls, resolved against the scenario's folder; "": plain TCP
     description: str = ""
     participants: tuple[ParticipantSpec, ...] = ()
 
@@ -122,7 +128,8 @@ _TOP = {
     "bus": dict,
     "participants": list,
 }
-_BUS = {"timeout_s": float, "join_timeout_s": float, "barrier": str}
+_BUS = {"timeout_s": float, "join_timeout_s": float, "barrier": str, "security": dict}
+_SECURITY = {"tls": str}
 _PARTICIPANT = {"name": str, "module": str, "params": dict, "external": bool}
 
 
@@ -193,6 +200,8 @@ def parse_scenario(data: dict, source: str, default_name: str) -> Scenario:
     """Validate the parsed TOML ``data`` of a scenario read from ``source``."""
     top = _check_table(source, "", data, _TOP)
     bus = _check_table(source, "bus", top.pop("bus", {}), _BUS)
+    security = _check_table(source, "bus.security", bus.pop("security", {}), _SECURITY)
+    tls_dir = str(Path(source).parent / security["tls"]) if security.get("tls") else ""
     raw_participants = top.pop("participants", [])
     if not raw_participants:
         raise ScenarioError(f"{source}: participants: a scenario needs at least one participant")
@@ -226,6 +235,7 @@ def parse_scenario(data: dict, source: str, default_name: str) -> Scenario:
         timeout_s=bus.get("timeout_s", 10.0),
         join_timeout_s=bus.get("join_timeout_s", 30.0),
         barrier=bus.get("barrier", AUTO),
+        tls_dir=tls_dir,
         description=top.get("description", ""),
         participants=tuple(participants),
     )
@@ -316,7 +326,7 @@ def apply_overrides(scenario: Scenario, assignments: list[str]) -> Scenario:
         where = f"--set {key}"
         if not rest and head in _TOP and head not in ("bus", "participants"):
             scenario = replace(scenario, **{head: _check_type(src, where, value, _TOP[head])})
-        elif head == "bus" and rest in _BUS:
+        elif head == "bus" and rest in _BUS and rest != "security":
             scenario = replace(scenario, **{rest: _check_type(src, where, value, _BUS[rest])})
         elif rest and head in {p.name for p in scenario.participants}:
             specs = []

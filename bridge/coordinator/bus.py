@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import logging
+
 import zenoh
 
 from bridge.coordinator.result import RunResult
 from bridge.poker import Poker
 from bridge.schemas.clock import encode_grant, encode_report_request
 from bridge.schemas.keys import RunKeys
+from bridge.security.declared import DoneKeys
+
+log = logging.getLogger(__name__)
 
 
 class CoordinatorBus:
@@ -25,8 +30,10 @@ class CoordinatorBus:
         order: under the one-hop barrier participants may run ahead up to the horizon.
     """
 
-    def __init__(self, session: zenoh.Session, keys: RunKeys, expected: list[str], result: RunResult) -> None:
+    def __init__(self, session: zenoh.Session, keys: RunKeys, expected: list[str], result: RunResult,
+                 done_keys: DoneKeys | None = None) -> None:
         self.result = result
+        self.done_keys = done_keys
         self.early: dict[int, list[tuple[str, bytes]]] = {}
         self._tick_pub = session.declare_publisher(
             keys.tick, congestion_control=zenoh.CongestionControl.BLOCK, express=True
@@ -47,6 +54,14 @@ class CoordinatorBus:
     def send_report_request(self) -> None:
         self._tick_pub.put(encode_report_request())
         self.result.report_requests += 1
+
+    def refuse(self, name: str, step: int, why: str) -> None:
+        """Count a done whose messages ``name`` may not send; one line for the first."""
+        refused = self.result.refused
+        if name not in refused:
+            log.warning("refused a done of step %d claiming to be from participant %r: it carries %s, "
+                        "a key %r did not declare", step, name, why, name)
+        refused[name] = refused.get(name, 0) + 1
 
     def next_done(self) -> tuple[str | None, bytes]:
         """Block for the next done: ``(sender, done)``, or ``(None, b"")`` for a poke.

@@ -74,6 +74,11 @@ def collect(bus: CoordinatorBus, watchdog: Watchdog, step: int, tick: bytes, sto
             done_step, n_messages, block, final, summary = decode_done(data)
         except SchemaError as exc:
             raise CoordinatorError(f"participant {name!r} sent a bad done: {exc}", step) from exc
+        if n_messages and bus.done_keys is not None:
+            why = bus.done_keys.undeclared(name, n_messages, block)
+            if why is not None:
+                bus.refuse(name, done_step, why)
+                continue
         if done_step > step and not final:
             bus.early.setdefault(done_step, []).append((name, data))
             continue

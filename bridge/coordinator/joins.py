@@ -18,7 +18,9 @@ class Joins:
     """Answers the participants' join queries and notes whose liveliness token vanished.
 
     Runs on zenoh's threads (short callbacks that never block). A name not in the run, or
-    one that already joined from another process, is refused.
+    one that already joined from another process, is refused. ``bound`` (a secure run):
+    participant ``name`` must ask on ``clock/join/<name>``, the one join key zenoh's access
+    control lets the holder of ``name``'s certificate query (:mod:`bridge.security.acl`).
 
     Attributes
     ----------
@@ -26,8 +28,10 @@ class Joins:
         Participants whose token disappeared (the reader is poked when one does).
     """
 
-    def __init__(self, session: zenoh.Session, keys: RunKeys, expected: list[str], poker: Poker) -> None:
+    def __init__(self, session: zenoh.Session, keys: RunKeys, expected: list[str], poker: Poker,
+                 bound: bool = False) -> None:
         self.expected = expected
+        self.bound = bound
         self.left: set[str] = set()
         self._keys = keys
         self._poker = poker
@@ -35,7 +39,8 @@ class Joins:
         self._lock = threading.Lock()
         self._all_joined = threading.Event()
         self._alive_sub = session.liveliness().declare_subscriber(keys.alive.any, direct(self._on_alive))
-        self._queryable = session.declare_queryable(keys.join, direct(self._on_join))
+        # clock/join/** also matches clock/join itself (the key of a plain run's joins)
+        self._queryable = session.declare_queryable(f"{keys.join}/**", direct(self._on_join))
 
     def wait(self, started: float, timeout_s: float, health_check, stop: threading.Event) -> None:
         """Return once everyone joined; raise :class:`CoordinatorError` when a local process
@@ -59,14 +64,19 @@ class Joins:
             self._poker.poke()
 
     def _on_join(self, query: zenoh.Query) -> None:
+        asked_on = str(query.key_expr)
+        if asked_on != self._keys.join and not asked_on.startswith(f"{self._keys.join}/"):
+            return  # a wildcard query: no answer
         try:
             request = JoinRequest.decode(query.payload.to_bytes() if query.payload else b"")
         except SchemaError as exc:
-            query.reply(self._keys.join, JoinReply(False, str(exc)).encode())
+            query.reply(asked_on, JoinReply(False, str(exc)).encode())
             return
         with self._lock:
             known = self._joined.get(request.name)
-            if request.name not in self.expected:
+            if self.bound and asked_on != f"{self._keys.join}/{request.name}":
+                reply = JoinReply(False, f"{request.name!r} must join on its own key, not {asked_on}")
+            elif request.name not in self.expected:
                 reply = JoinReply(False, f"{request.name!r} is not a participant of this run")
             elif known is not None and (known.pid, known.host) != (request.pid, request.host):
                 reply = JoinReply(False, f"{request.name!r} has already joined from another process")
@@ -75,4 +85,4 @@ class Joins:
                 reply = JoinReply(True)
                 if len(self._joined) == len(self.expected):
                     self._all_joined.set()
-        query.reply(self._keys.join, reply.encode())
+        query.reply(asked_on, reply.encode())

@@ -26,6 +26,7 @@ from bridge.coordinator.result import RunResult
 from bridge.coordinator.watchdog import HealthCheck, Watchdog
 from bridge.schemas.clock import TickKind, encode_tick
 from bridge.schemas.keys import RunKeys
+from bridge.security.declared import DoneKeys
 
 
 class Coordinator:
@@ -60,6 +61,9 @@ class Coordinator:
     barrier : BarrierMode
         ``ONE_HOP``: the participants read each other's dones; grant them horizons while
         every done says it started on them. Never with ``rtf`` pacing.
+    done_keys : DoneKeys, optional
+        A secure run's check that the messages of every done are on keys its sender
+        declared (:mod:`bridge.security.declared`); a done that fails it is refused.
     """
 
     def __init__(
@@ -75,6 +79,7 @@ class Coordinator:
         health_check: HealthCheck | None = None,
         progress: Progress | None = None,
         barrier: BarrierMode = BarrierMode.TICK,
+        done_keys: DoneKeys | None = None,
     ) -> None:
         self.expected = sorted(expected)
         self.step_us = step_us
@@ -85,8 +90,8 @@ class Coordinator:
         self.progress = progress or (lambda step, wall: None)
         self.result = RunResult()
         self._stop = threading.Event()
-        self._bus = CoordinatorBus(session, keys, self.expected, self.result)
-        self._joins = Joins(session, keys, self.expected, self._bus.poker)
+        self._bus = CoordinatorBus(session, keys, self.expected, self.result, done_keys)
+        self._joins = Joins(session, keys, self.expected, self._bus.poker, bound=done_keys is not None)
         self._watchdog = Watchdog(self._bus, self._joins, timeout_s, self.health_check)
         one_hop = barrier is BarrierMode.ONE_HOP and rtf == 0
         self._grants = Grants(self._bus, one_hop, steps, self._stop)

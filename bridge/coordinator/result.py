@@ -26,3 +26,4 @@ class RunResult:
     grants_sent: int = 0
     report_requests: int = 0  # REPORT ticks (checkpoints stalled, or a failure to name)
     dones_received: int = 0  # fewer than steps x participants when following checkpoints
+    refused: dict[str, int] = field(default_factory=dict)  # secure run: dones refused, by claimed sender

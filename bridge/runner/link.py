@@ -52,9 +52,11 @@ def join(session: zenoh.Session, keys: RunKeys, config: RunnerConfig, publishes:
     refused or when no coordinator answers within ``config.join_timeout_s``."""
     request = JoinRequest(config.name, publishes, subscribes, os.getpid(), socket.gethostname())
     payload = request.encode()
+    # a secure run: the join key of this name only, which its certificate may query
+    key = f"{keys.join}/{config.name}" if config.connection.get("tls") else keys.join
     deadline = time.monotonic() + config.join_timeout_s
     while time.monotonic() < deadline:
-        for reply in session.get(keys.join, payload=payload, timeout=1.0):
+        for reply in session.get(key, payload=payload, timeout=1.0):
             if reply.ok is None:
                 continue
             answer = JoinReply.decode(reply.ok.payload.to_bytes())
@@ -62,7 +64,7 @@ def join(session: zenoh.Session, keys: RunKeys, config: RunnerConfig, publishes:
                 raise RunAborted(f"coordinator refused {config.name!r}: {answer.reason}")
             return
         time.sleep(0.05)
-    raise RunAborted(f"no coordinator answered within {config.join_timeout_s:.0f} s on {keys.join}")
+    raise RunAborted(f"no coordinator answered within {config.join_timeout_s:.0f} s on {key}")
 
 
 class Silence:

@@ -26,6 +26,8 @@ from bridge.runner.one_hop_loop import OneHopLoop
 from bridge.runner.step import StepTail
 from bridge.runner.tick_loop import follow_ticks
 from bridge.schemas.keys import RunKeys
+from bridge.security.certs import CertError, verify
+from bridge.security.tls import check_endpoints
 
 log = logging.getLogger(__name__)
 
@@ -64,6 +66,22 @@ def run(config: RunnerConfig) -> int:
     return EXIT_OK
 
 
+def _with_certificates(config: RunnerConfig, folder: str | None) -> RunnerConfig:
+    """``config`` presenting this participant's certificate from ``folder`` (``--tls``; by
+    default the folder the launcher named), checked before joining."""
+    tls = config.connection.get("tls") or {}
+    folder = folder or tls.get("dir")
+    if not folder:
+        raise CertError("--tls: the run is not a secure one and no certificate folder was given")
+    verify(Path(folder), config.name)
+    options = ConnectionOptions.from_json(config.connection)
+    if options.tls is None:  # --tls on a plain run's config: the plain bus would refuse it anyway
+        raise CertError("--tls: this run's coordinator does not use TLS")
+    check_endpoints(options.connect, "--connect")
+    options = replace(options, tls={"dir": str(Path(folder).resolve()), "name": config.name})
+    return replace(config, connection=options.to_json())
+
+
 def _die_with_parent() -> None:
     """Ask Linux to SIGTERM us when the launcher dies, so no participant is orphaned."""
     if not sys.platform.startswith("linux"):
@@ -91,6 +109,8 @@ def main(argv: list[str] | None = None) -> int:
         help="join through this endpoint instead of the one in the config (another host)",
     )
     parser.add_argument("--out-dir", help="write outputs here instead of the config's out_dir")
+    parser.add_argument("--tls", metavar="DIR",
+                        help="certificate folder on this host (a secure run: ca.crt, <name>.crt, <name>.key)")
     args = parser.parse_args(argv)
     logging.basicConfig(
         level=os.environ.get("SKYGROUND_LOG", "WARNING"),
@@ -108,6 +128,12 @@ def main(argv: list[str] | None = None) -> int:
             ConnectionOptions.from_json(config.connection), connect=tuple(args.connect), listen=()
         )
         config = replace(config, connection=options.to_json())
+    if args.tls or config.connection.get("tls"):
+        try:
+            config = _with_certificates(config, args.tls)
+        except CertError as exc:
+            print(f"skyground participant {config.name}: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
     if args.out_dir:
         Path(args.out_dir).mkdir(parents=True, exist_ok=True)
         config = replace(config, out_dir=str(Path(args.out_dir).resolve()))
