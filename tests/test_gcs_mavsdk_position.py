@@ -3,7 +3,9 @@ returns home, on a real-time run over UDP (mavsdk_server inside the native bindi
 
 Offboard.set_position_ned and a user velocity loop on Offboard.set_velocity_ned each bring
 the vehicle to a point within 0.2 m (ground-truth CSV); Action.goto_location (DO_REPOSITION)
-holds it within 0.2 m of a global point; Action.return_to_launch (after
+holds it within 0.2 m of a global point, facing the yaw it was given: MAVSDK puts the yaw in
+param4 in radians (the tlog's COMMAND_INT), PX4's navigator takes it as radians, and so does
+the vehicle (heading within 2 deg); Action.return_to_launch (after
 set_return_to_launch_altitude) lands it at home and it disarms.
 """
 
@@ -14,6 +16,8 @@ import time
 
 import numpy as np
 import pytest
+
+from pymavlink import mavutil
 
 from conftest import read_summary
 from test_gcs_common import finish_run, free_ports, read_csv, start_run, write_scenario
@@ -26,6 +30,8 @@ HOME = HomeConfig(35.0844, -106.6504, 1619.0)  # px4_defaults.toml
 POSITION_NED = (2.0, 1.0, -2.0)
 VELOCITY_GOAL_NED = (-1.0, 2.5, -2.5)
 GOTO_ENU = (3.0, -1.0, 3.0)
+GOTO_YAW_DEG = 135.0  # MAVSDK: degrees, clockwise from north
+HEADING_TOL_DEG = 2.0  # the hold controller settles the heading exactly; 2 deg covers attitude noise
 
 
 def _ned(telemetry) -> np.ndarray:
@@ -46,6 +52,15 @@ def _wait_near(telemetry, goal, tol: float, timeout_s: float) -> float:
 def _truth_ned(rows: dict, t_ms: int) -> np.ndarray:
     row = rows[t_ms]
     return np.array([row["y_m"], row["x_m"], -row["z_m"]])
+
+
+def _received_reposition(tlog):
+    """The DO_REPOSITION COMMAND_INT the vehicle received (the tlog holds both directions)."""
+    log = mavutil.mavlink_connection(str(tlog))
+    while (msg := log.recv_match(type="COMMAND_INT")) is not None:
+        if msg.command == mavutil.mavlink.MAV_CMD_DO_REPOSITION:
+            return msg
+    raise AssertionError("no DO_REPOSITION COMMAND_INT in the tlog")
 
 
 def test_mavsdk_position_velocity_goto_and_return(tmp_path):
@@ -97,11 +112,12 @@ def test_mavsdk_position_velocity_goto_and_return(tmp_path):
         offboard.stop()
 
         lat, lon, alt = geodetic_from_enu(np.array(GOTO_ENU), HOME)
-        action.goto_location(lat, lon, alt, 0.0)
+        action.goto_location(lat, lon, alt, GOTO_YAW_DEG)
         goto_ned = (GOTO_ENU[1], GOTO_ENU[0], -GOTO_ENU[2])
         _wait_near(telemetry, goto_ned, 0.05, 30.0)
         time.sleep(1.0)
         marks["goto_err"] = float(np.linalg.norm(_ned(telemetry) - goto_ned))
+        marks["goto_heading_deg"] = float(telemetry.heading().heading_deg)
         assert telemetry.flight_mode() == FlightMode.HOLD
 
         action.set_return_to_launch_altitude(4.0)
@@ -118,6 +134,12 @@ def test_mavsdk_position_velocity_goto_and_return(tmp_path):
     assert rc == 0, (out.parent / "run.log").read_text()[-2000:]
     print({k: round(v, 4) for k, v in marks.items() if isinstance(v, float)})
     assert marks["position_err"] < 0.2 and marks["velocity_err"] < 0.2 and marks["goto_err"] < 0.2
+    heading_err = (marks["goto_heading_deg"] - GOTO_YAW_DEG + 180.0) % 360.0 - 180.0
+    assert abs(heading_err) < HEADING_TOL_DEG, marks["goto_heading_deg"]
+    reposition = _received_reposition(out / "quad1.tlog")
+    print(f"DO_REPOSITION from MAVSDK: frame {reposition.frame} param2 {reposition.param2} "
+          f"param4 {reposition.param4:.6f} (yaw {GOTO_YAW_DEG} deg)")
+    assert reposition.param4 == pytest.approx(math.radians(GOTO_YAW_DEG), abs=1e-6)  # radians on the wire
     rows = read_csv(out / "quad1.csv")
     last = max(rows)
     final = _truth_ned(rows, last)

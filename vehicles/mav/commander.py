@@ -277,6 +277,10 @@ class Commander:
         here = np.array(self.snapshot.position_m, dtype=float)
         target = np.where(np.isfinite(position_m), position_m, here)
         yaw = yaw_rad if math.isfinite(yaw_rad) else self._hold[1]
+        offset = target[:2] - here[:2]
+        if not math.isfinite(yaw_rad) and int(self._param("MPC_YAW_MODE", 0)) in (0, 3, 4) \
+                and math.hypot(*offset) > self._param("NAV_ACC_RAD", 2.0):
+            yaw = math.atan2(offset[1], offset[0])  # PX4 FlightTaskAuto: face where it goes
         self._hold = (target, yaw)
         self.failsafe = False
         return ACCEPTED
