@@ -6,7 +6,9 @@ to home into a position reference for the hold/track controller
 navigator does: takeoff (raised to MIS_TAKEOFF_ALT), waypoints (reached inside the
 item's acceptance radius, else NAV_ACC_RAD, and NAV_MC_ALT_RAD; param1 hold time,
 param4 yaw), loiter, change speed, land (fly over the point, then descend at
-MPC_LAND_SPEED) and return (climb to RTL_RETURN_ALT, fly home, land). Each reached
+MPC_LAND_SPEED) and return (climb to RTL_RETURN_ALT, fly to the closest of home and the
+rally points, land there: RTL_TYPE 0). The heading follows the item's param4 or
+MPC_YAW_MODE, turning at MPC_YAWRAUTO_MAX (:mod:`vehicles.mav.auto_yaw`). Each reached
 item is reported (MISSION_ITEM_REACHED) and the new current one (MISSION_CURRENT).
 """
 
@@ -20,6 +22,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from vehicles.frames import euler_zxy_from_quat, yaw_ned_to_enu
+from vehicles.mav.auto_yaw import YAW_FIRST, AutoYaw, heading_vector
 from vehicles.mav.config import HomeConfig
 from vehicles.mav.mission_protocol import MissionItem
 from vehicles.mav.telemetry import enu_from_geodetic
@@ -30,6 +33,9 @@ _WAYPOINT, _LOITER_UNLIM, _LOITER_TIME = (mavlink.MAV_CMD_NAV_WAYPOINT, mavlink.
 _RTL, _LAND, _TAKEOFF = (mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, mavlink.MAV_CMD_NAV_LAND,
                          mavlink.MAV_CMD_NAV_TAKEOFF)
 _CHANGE_SPEED = mavlink.MAV_CMD_DO_CHANGE_SPEED
+_YAW_ITEMS = (_WAYPOINT, _LOITER_UNLIM, _LOITER_TIME, _TAKEOFF)  # param4: yaw, deg NED
+_MOVING_PHASES = ("fly", "home", "rtl-home", "land-approach")  # horizontal legs (yaw first waits)
+_HOME_M = np.zeros(3)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,6 +65,16 @@ def item_position(item: MissionItem, home: HomeConfig, here_m: np.ndarray) -> np
     return np.array([east, north, up])
 
 
+def return_destination(here_m: np.ndarray, rally_m: Sequence[np.ndarray]) -> np.ndarray:
+    """Where Return lands (PX4 RTL_TYPE 0): the horizontally closest of home and the rally
+    points, m, ENU x and y, shape (2,)."""
+    best = np.zeros(2)
+    for point in rally_m:
+        if math.dist(point[:2], here_m[:2]) < math.dist(best, here_m[:2]):
+            best = np.asarray(point[:2], dtype=float)
+    return best
+
+
 class Navigator:
     """Mission and Return execution of one multicopter.
 
@@ -80,6 +96,9 @@ class Navigator:
     finished : bool
         The mission's last item is done.
     events : list of (severity, text)
+    rally_m : list of ndarray
+        Rally points, m, ENU, shape (3,) each (the endpoint keeps them up to date); Return
+        lands at the closest of them and home.
     """
 
     def __init__(self, param: Callable[[str, float], float], home: HomeConfig) -> None:
@@ -91,8 +110,12 @@ class Navigator:
         self.current_changed = False
         self.finished = False
         self.events: list[tuple[int, str]] = []
+        self.rally_m: list[np.ndarray] = []
         self._target: np.ndarray | None = None
-        self._yaw = 0.0
+        self._auto_yaw = AutoYaw()
+        self._item_yaw = math.nan  # rad ENU, the current item's own heading (NaN: MPC_YAW_MODE)
+        self._leg_start = np.zeros(3)
+        self._return_xy = np.zeros(2)
         self._cruise = math.nan
         self._phase = ""
         self._arrived_us: int | None = None
@@ -104,16 +127,24 @@ class Navigator:
     def start_mission(self, items: Sequence[MissionItem], current: int, snapshot: VehicleSnapshot) -> None:
         """Fly ``items`` from ``current`` on, starting at the snapshot's pose."""
         self.items, self._returning, self.finished = items, False, False
-        self._yaw = euler_zxy_from_quat(snapshot.attitude_q)[2]
+        self._auto_yaw.reset(euler_zxy_from_quat(snapshot.attitude_q)[2])
         self._cruise = math.nan
         self._activate(min(current, max(0, len(items) - 1)), snapshot)
 
     def start_return(self, snapshot: VehicleSnapshot) -> None:
-        """Return: climb to RTL_RETURN_ALT (if lower), fly over home, land."""
-        self._returning, self.finished = True, False
-        self._yaw = euler_zxy_from_quat(snapshot.attitude_q)[2]
-        climb = max(float(snapshot.position_m[2]), self._param("RTL_RETURN_ALT", 60.0))
-        self._target = np.array([snapshot.position_m[0], snapshot.position_m[1], climb])
+        """Return: climb to RTL_RETURN_ALT (if lower), fly over the closest of home and the
+        rally points, land."""
+        self._auto_yaw.reset(euler_zxy_from_quat(snapshot.attitude_q)[2])
+        self._begin_return(snapshot)
+
+    def _begin_return(self, snapshot: VehicleSnapshot) -> None:
+        self._returning, self.finished, self._item_yaw = True, False, math.nan
+        here = np.asarray(snapshot.position_m, dtype=float)
+        self._return_xy = return_destination(here, self.rally_m)
+        climb = max(float(here[2]), self._param("RTL_RETURN_ALT", 60.0))
+        self._target = np.array([here[0], here[1], climb])
+        self._leg_start = here
+        self._auto_yaw.new_target()
         self._phase = "climb"
 
     def _activate(self, index: int, snapshot: VehicleSnapshot) -> None:
@@ -128,12 +159,17 @@ class Navigator:
         item = self.items[index]
         here = np.asarray(snapshot.position_m, dtype=float)
         self._phase = "fly"
+        self._leg_start = here
+        self._auto_yaw.new_target()
+        self._item_yaw = math.nan
+        if item.command in _YAW_ITEMS and math.isfinite(item.param4):
+            self._item_yaw = yaw_ned_to_enu(math.radians(item.param4))
         if item.command == _CHANGE_SPEED:
             if item.param2 > 0.0:
                 self._cruise = item.param2
             self._complete(snapshot)
         elif item.command == _RTL:
-            self.start_return(snapshot)
+            self._begin_return(snapshot)
             self._returning = False  # keep reporting this item as current
             self._phase = "rtl-climb"
         elif item.command == _TAKEOFF:
@@ -149,8 +185,6 @@ class Navigator:
             if item.command == _LAND:
                 self._target[2] = here[2]
                 self._phase = "land-approach"
-        if item.command in (_WAYPOINT, _LOITER_UNLIM, _LOITER_TIME, _TAKEOFF) and math.isfinite(item.param4):
-            self._yaw = yaw_ned_to_enu(math.radians(item.param4))
 
     def _complete(self, snapshot: VehicleSnapshot) -> None:
         self.reached.append(self.current)
@@ -172,7 +206,9 @@ class Navigator:
         alt_rad = self._param("NAV_MC_ALT_RAD", 0.8)
         phase = self._phase
         if phase in ("climb", "rtl-climb") and vertical < alt_rad:
-            self._target = np.array([0.0, 0.0, self._target[2]])
+            self._target = np.array([self._return_xy[0], self._return_xy[1], self._target[2]])
+            self._leg_start = here
+            self._auto_yaw.new_target()
             self._phase = "rtl-home" if phase == "rtl-climb" else "home"
         elif phase in ("home", "rtl-home", "land-approach") and horizontal < min(self._acceptance(), 0.5) \
                 and snapshot.velocity_mps[:2] @ snapshot.velocity_mps[:2] < 0.04:
@@ -186,7 +222,15 @@ class Navigator:
         elif phase == "fly":
             self._fly(t_us, snapshot, horizontal, vertical, alt_rad)
         landing = self._phase.endswith("descend") or self._phase == "landed"
-        return NavTarget(self._target.copy(), self._yaw, self._cruise_mps(), landing)
+        mode = int(self._param("MPC_YAW_MODE", 0))
+        acceptance = self._acceptance() if self._phase == "fly" else self._param("NAV_ACC_RAD", 2.0)
+        yaw = self._auto_yaw.update(
+            t_us, self._item_yaw, heading_vector(mode, here, self._target, snapshot.velocity_mps, _HOME_M),
+            acceptance, math.radians(self._param("MPC_YAWRAUTO_MAX", 45.0)))
+        position = self._target.copy()
+        if mode == YAW_FIRST and self._phase in _MOVING_PHASES and not self._auto_yaw.aligned:
+            position[:2] = self._leg_start[:2]  # turn over the leg's start, then go
+        return NavTarget(position, yaw, self._cruise_mps(), landing)
 
     def _fly(self, t_us: int, snapshot: VehicleSnapshot, horizontal: float, vertical: float,
              alt_rad: float) -> None:
