@@ -330,3 +330,94 @@ def signal_name_stops_run(name: str) -> bool:
     from bridge.launcher import STOP_SIGNALS
 
     return getattr(signal, name) in STOP_SIGNALS
+
+
+# -- the secure variant (docker-compose.secure.yml) ---------------------------------------
+
+SECURE = DOCKER / "docker-compose.secure.yml"
+CERTS_MOUNT = "/certs"
+
+
+@pytest.fixture(scope="module")
+def secure() -> dict:
+    return yaml.safe_load(SECURE.read_text())
+
+
+@pytest.fixture(scope="module")
+def secure_certs(tmp_path_factory, compose, dockerfile) -> Path:
+    """What `skyground certs init docker/certs --scenario ... --host router` writes."""
+    from bridge.security.cli import ROUTER_CONFIG
+
+    folder = tmp_path_factory.mktemp("docker") / "certs"
+    scenario = _image_path_to_repo(dockerfile, _coordinator_args(compose).scenario)
+    made = run_cli("certs", "init", str(folder), "--scenario", str(scenario), "--host", "router")
+    assert made.returncode == 0, made.stderr
+    assert (folder / ROUTER_CONFIG).is_file()
+    return folder
+
+
+def test_secure_compose_is_the_plain_one_over_tls(compose, secure):
+    """Same services, images, scenario and outputs; only the bus and the mounts differ."""
+    plain, tls = _services(compose), _services(secure)
+    assert set(plain) == set(tls)
+    assert tls["router"]["image"] == plain["router"]["image"]
+    for name in _skyground_services(compose):
+        assert _skyground_services(secure)[name]["build"] == plain[name]["build"]
+        argv, argv_tls = _argv(plain[name]), _argv(tls[name])
+        i = argv_tls.index("--tls")
+        assert argv_tls[i + 1] == CERTS_MOUNT
+        stripped = [a.replace("tls/", "tcp/", 1) for a in argv_tls[:i] + argv_tls[i + 2:]]
+        assert stripped == argv, name
+        assert "./certs:/certs:ro" in tls[name]["volumes"], f"{name} does not see the certificates"
+        assert tls[name]["depends_on"] == plain[name]["depends_on"]
+    assert tls["router"]["healthcheck"] == plain["router"]["healthcheck"]
+
+
+def test_secure_router_runs_the_generated_config_from_the_certs_mount(secure, secure_certs):
+    from bridge.security import cli as certs_cli
+
+    router = _services(secure)["router"]
+    config_arg = router["command"][router["command"].index("-c") + 1]
+    host, target, mode = router["volumes"][0].split(":")
+    assert (host, mode) == ("./certs", "ro")
+    # certs init writes the router's config with the paths of that mount (its default)
+    assert config_arg == f"{target}/{certs_cli.ROUTER_CONFIG}"
+    config = zenoh.Config.from_file(str(secure_certs / certs_cli.ROUTER_CONFIG))
+    tls = json.loads(config.get_json("transport/link/tls"))
+    assert tls["listen_certificate"] == f"{target}/router.crt" and tls["enable_mtls"] is True
+    (endpoint,) = json.loads(config.get_json("listen/endpoints"))
+    assert endpoint == "tls/0.0.0.0:7447"
+    assert ["7447", "7447"] in [str(p).split(":") for p in router["ports"]]
+    assert json.loads(config.get_json("access_control/default_permission")) == "deny"
+
+
+def test_secure_compose_commands_parse_with_the_real_parsers(secure, secure_certs, monkeypatch, tmp_path):
+    coordinator = build_parser().parse_args(_services(secure)["coordinator"]["command"][1:])
+    assert coordinator.connect == ["tls/router:7447"] and str(coordinator.tls) == CERTS_MOUNT
+    seen = []
+    monkeypatch.setattr(runner, "run", lambda config: seen.append(config) or 0)
+    monkeypatch.setattr(runner, "_die_with_parent", lambda: None)
+    for name, service in _skyground_services(secure).items():
+        if name == "coordinator":
+            continue
+        config = runner.RunnerConfig(
+            run_id="r1", name=name, module="mission.pingpong", params={}, seed=1, step_us=10000,
+            out_dir="/nowhere", scenario="pingpong", participants=(name,),
+            connection={"mode": "client", "connect": ["tls/router:7447"], "listen": [],
+                        "tls": {"dir": CERTS_MOUNT, "name": name}},
+        )
+        argv = list(_argv(service)[3:])
+        file = tmp_path / f"{name}.json"
+        file.write_text(config.to_json())
+        argv[argv.index("--config") + 1] = str(file)
+        argv[argv.index("--out-dir") + 1] = str(tmp_path / name)
+        argv[argv.index("--tls") + 1] = str(secure_certs)  # the mount's content, here
+        assert runner.main(argv) == 0
+    assert [c.connection["tls"]["name"] for c in seen] == ["charlie", "delta"]
+    assert all(c.connection["connect"] == ["tls/router:7447"] for c in seen)
+
+
+def test_certificates_stay_out_of_the_image_and_the_repository():
+    ignore = (DOCKER / "Dockerfile.dockerignore").read_text().splitlines()
+    assert ignore[1] == "*" and not any("certs" in line for line in ignore if line.startswith("!"))
+    assert "certs/" in (DOCKER / ".gitignore").read_text().splitlines()
