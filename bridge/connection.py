@@ -31,7 +31,7 @@ class ConnectionOptions:
     Attributes
     ----------
     mode : str
-        ``"peer"`` (default) or ``"client"``.
+        ``"peer"`` (default), ``"client"``, or ``"router"`` (the hub of a secure run).
     connect : tuple of str
         Endpoints to connect to, e.g. ``("tcp/127.0.0.1:7447",)``.
     listen : tuple of str

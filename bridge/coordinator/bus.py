@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+from typing import TYPE_CHECKING
 
 import zenoh
 
@@ -10,7 +11,9 @@ from bridge.coordinator.result import RunResult
 from bridge.poker import Poker
 from bridge.schemas.clock import encode_grant, encode_report_request
 from bridge.schemas.keys import RunKeys
-from bridge.security.declared import DoneKeys
+
+if TYPE_CHECKING:  # annotations only: the launcher builds it (bridge.security.run)
+    from bridge.security.declared import DoneKeys
 
 log = logging.getLogger(__name__)
 

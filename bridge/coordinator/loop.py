@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import threading
 import time
+from typing import TYPE_CHECKING
 
 import zenoh
 
@@ -26,7 +27,9 @@ from bridge.coordinator.result import RunResult
 from bridge.coordinator.watchdog import HealthCheck, Watchdog
 from bridge.schemas.clock import TickKind, encode_tick
 from bridge.schemas.keys import RunKeys
-from bridge.security.declared import DoneKeys
+
+if TYPE_CHECKING:  # annotations only: the launcher builds it (bridge.security.run)
+    from bridge.security.declared import DoneKeys
 
 
 class Coordinator:
