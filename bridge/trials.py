@@ -17,11 +17,12 @@ import signal
 import subprocess
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from bridge import scenario as scenarios
 from bridge.aggregate import read_trials, run_error, write_aggregate
+from bridge.progress import CountProgress
 
 SWEEP_FILE = "sweep.json"
 POLL_S = 0.05
@@ -140,30 +141,6 @@ def check_plan(plan: SweepPlan) -> None:
             raise TrialsError(f"{out}: holds another sweep ({json.dumps(same, sort_keys=True)})")
 
 
-@dataclass
-class Progress:
-    """One line on standard error, rewritten in place: done/total, failed, elapsed."""
-
-    total: int
-    enabled: bool
-    start: float = field(default_factory=time.monotonic)
-    done: int = 0
-    failed: int = 0
-    running: int = 0
-
-    def show(self) -> None:
-        if self.enabled:
-            elapsed = time.monotonic() - self.start
-            sys.stderr.write(f"\rtrials {self.done}/{self.total} done, {self.failed} failed, "
-                             f"{self.running} running, {elapsed:7.1f} s")
-            sys.stderr.flush()
-
-    def close(self) -> None:
-        if self.enabled:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
-
-
 def _stop(procs: list[subprocess.Popen]) -> None:
     """Ask trials to stop (each launcher stops its participants), then insist."""
     for sig, wait_s in ((signal.SIGINT, 5.0), (signal.SIGTERM, 3.0), (signal.SIGKILL, 5.0)):
@@ -228,7 +205,8 @@ def run_sweep(plan: SweepPlan, progress: bool) -> dict[int, str]:
         if folder.exists():
             shutil.rmtree(folder)  # an unfinished run of this seed: run it again
         todo.append(seed)
-    bar = Progress(total=len(plan.mine), enabled=progress, done=len(plan.mine) - len(todo))
+    bar = CountProgress(total=len(plan.mine), enabled=progress, label="trials",
+                        done=len(plan.mine) - len(todo), failed=0, running=0)
     failures: dict[int, str] = {}
     running: list[_Running] = []
     env = _child_env()

@@ -184,7 +184,9 @@ def test_multi_process_sweep_and_ctrl_c_leaves_nothing_behind(tmp_path, no_lefto
     proc = subprocess.Popen([*cmd[:-4], "--set", "duration_s=60", "--set", "rtf=1", "--out", str(slow)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
     deadline = time.monotonic() + 30
-    while not list(slow.glob("seed-*/logs")) and time.monotonic() < deadline:
+    # both running seeds past start-up (a seed interrupted while still importing has not
+    # begun its run: no summary to write, and --resume runs it)
+    while len(list(slow.glob("seed-*/logs"))) < 2 and time.monotonic() < deadline:
         time.sleep(0.1)
     time.sleep(1.0)
     proc.send_signal(signal.SIGINT)

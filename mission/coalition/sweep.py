@@ -11,13 +11,12 @@ shorter sweep repeats the first points of a longer one.
 from __future__ import annotations
 
 import csv
-import sys
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from bridge.progress import CountProgress
 from mission.coalition.generate import random_instance
 from mission.coalition.model import InfeasibleTask
 from mission.coalition.solution import heuristic, optimum
@@ -53,28 +52,6 @@ def frange(start: float, stop: float, step: float) -> tuple[float, ...]:
     return tuple(round(start + k * step, 10) for k in range(count))
 
 
-class Bar:
-    """Progress on standard error: trials done / total, elapsed."""
-
-    def __init__(self, total: int, enabled: bool, label: str) -> None:
-        self.total, self.enabled, self.label = total, enabled, label
-        self.done, self.start = 0, time.monotonic()
-
-    def tick(self) -> None:
-        self.done += 1
-        if self.enabled:
-            frac = self.done / self.total
-            bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
-            sys.stderr.write(f"\r{self.label} [{bar}] {self.done}/{self.total} trials "
-                             f"{time.monotonic() - self.start:6.1f} s")
-            sys.stderr.flush()
-
-    def close(self) -> None:
-        if self.enabled:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
-
-
 def run_trial(experiment: Experiment, point: int, trial: int, seed: int) -> dict:
     value = experiment.values[point]
     rng = np.random.default_rng(np.random.SeedSequence([seed, point, trial]))
@@ -92,7 +69,7 @@ def run_trial(experiment: Experiment, point: int, trial: int, seed: int) -> dict
 
 def run(experiment: Experiment, seed: int, progress: bool = False) -> list[dict]:
     """Every trial of every point, in order."""
-    bar = Bar(len(experiment.values) * experiment.trials, progress, f"sweep-{experiment.name}")
+    bar = CountProgress(len(experiment.values) * experiment.trials, progress, f"sweep-{experiment.name}")
     rows = []
     try:
         for p in range(len(experiment.values)):
