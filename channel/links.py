@@ -169,11 +169,18 @@ def optical_axes(poses: Poses, nodes: np.ndarray, modes: list[str],
 
 
 def optical_step(poses: Poses, config: ServiceConfig, nodes: np.ndarray,
-                 axes: np.ndarray) -> OpticalStep:
-    """Optical budget (4.1)-(4.9), (4.37), SNR (4.8) and cone test of all optical pairs."""
+                 axes: np.ndarray, rng: np.random.Generator | None = None) -> OpticalStep:
+    """Optical budget (4.1)-(4.9), (4.37), SNR (4.8) and cone test of all optical pairs.
+
+    With ``strength_noise_sigma_db`` > 0, zeta of (4.37) is drawn from ``rng`` for every
+    ordered pair; with 0 nothing is drawn.
+    """
     oc = config.optical
     p = poses.positions[nodes]
-    links = optical_links(p, axes, oc.params)
+    zeta_db = 0.0
+    if oc.strength_noise_sigma_db > 0.0:
+        zeta_db = rng.normal(0.0, oc.strength_noise_sigma_db, (len(nodes), len(nodes)))
+    links = optical_links(p, axes, oc.params, zeta_db=zeta_db)
     with np.errstate(divide="ignore"):
         snr_db = 10.0 * np.log10(snr(links.power_w, oc.min_bit_rate_bps, oc.params))
     cone = connectivity_cone(oc.params, oc.min_bit_rate_bps, np.deg2rad(oc.max_pointing_error_deg))

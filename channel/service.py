@@ -89,6 +89,7 @@ class ChannelService:
         n = len(self.config.nodes)
         self.shadow_rng = context.rng("shadowing")
         self.traffic_rng = context.rng("traffic")
+        self.optical_rng = context.rng("optical")  # zeta of (4.37); drawn only with a sigma
         self.positions = np.zeros((n, 3))
         self.quats = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
         self.kinds = ["omni"] * n
@@ -181,7 +182,7 @@ class ChannelService:
         if len(self.optical_nodes):
             axes = optical_axes(poses, self.optical_nodes, self.optical_modes, self.gimbal,
                                 self.gimbal_body)
-            optical = optical_step(poses, self.config, self.optical_nodes, axes)
+            optical = optical_step(poses, self.config, self.optical_nodes, axes, self.optical_rng)
             self._publish_optical(info.t_us, optical, poses)
         for src_name, tx in sends:
             self._enqueue(info.t_us, src_name, tx)

@@ -82,6 +82,9 @@ class OpticalTable:
                                           doc="pointing error of the connectivity cone")
     mtu_bytes: int = param(1500, unit="B", ge=1,
                            doc="packet size of the packet error rate of unreliable payloads")
+    strength_noise_sigma_db: float = param(0.0, unit="dB", ge=0, symbol="sigma of zeta (4.37)",
+                                           doc="std of the Gaussian background term added to the "
+                                           "reported signal strength, iid per pair and step")
     nodes: dict = param(default_factory=dict,
                         doc="transceiver mode per optical node: " + " | ".join(OPTICAL_MODES))
 
@@ -158,6 +161,8 @@ class OpticalConfig:
     max_bit_rate_bps : cap of the payload rate, bit/s.
     max_pointing_error_deg : phi_max of the connectivity cone (4.10)-(4.11), deg.
     mtu_bytes : packet size of the packet error rate of unreliable payloads, bytes.
+    strength_noise_sigma_db : sigma of zeta in (4.37), dB: noise on the reported signal
+        strength only (the SNR (4.8) and the bit rate (4.9) have their own noise model).
     """
 
     params: OpticalParams
@@ -166,6 +171,7 @@ class OpticalConfig:
     max_bit_rate_bps: float = math.inf
     max_pointing_error_deg: float = 25.0
     mtu_bytes: int = 1500
+    strength_noise_sigma_db: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -199,6 +205,7 @@ class ServiceConfig:
             max_bit_rate_bps=oc.max_bit_rate_bps,
             max_pointing_error_deg=oc.max_pointing_error_deg,
             mtu_bytes=oc.mtu_bytes,
+            strength_noise_sigma_db=oc.strength_noise_sigma_db,
         )
         rf = load(RfParams, params.rf, params.rf_overrides)
         return cls(

@@ -203,6 +203,23 @@ def test_gimbal_pointing_sets_phi_and_the_bit_rate(make):
     assert after.snr_db == pytest.approx(10 * math.log10(ndtri(1e-4) ** 2 * after.bit_rate_bps / 10e6))
 
 
+def test_zeta_noise_moves_only_the_reported_strength_by_its_sigma(make):
+    """(4.37): P_OW = 10 log10(I_s A_eff) + zeta; the bit rate (4.9) keeps the noise-free power."""
+    bodies = [("q", BodyKind.QUADROTOR, (0, 0, 2)), ("s", BodyKind.SENSOR, (0.5, 0, 0))]
+
+    def reports(sigma):
+        optical = {"nodes": {"q": "down", "s": "up"}, "strength_noise_sigma_db": sigma}
+        ctx, svc = make({"nodes": ["q", "s"], "optical": optical})
+        return [r for out in run(svc, ctx, 400, bodies) for r in decoded(out, "net/optical/s/q", net.OpticalReport)]
+
+    clean, noisy = reports(0.0), reports(1.5)
+    assert len({r.strength_db for r in clean}) == 1  # a still pair, no noise: one value
+    zeta = np.array([n.strength_db - c.strength_db for n, c in zip(noisy, clean)])
+    assert abs(zeta.mean()) < 3 * 1.5 / math.sqrt(zeta.size) and 1.35 < zeta.std() < 1.65
+    assert [n.bit_rate_bps for n in noisy] == [c.bit_rate_bps for c in clean]
+    assert [n.power_w for n in noisy] == [c.power_w for c in clean]
+
+
 def test_scripted_waypoints_interpolate_and_hold():
     from vehicles.scripted_participant import Waypoints
 
