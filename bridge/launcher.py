@@ -320,12 +320,14 @@ def _announce_external(config: RunnerConfig, out_dir: Path) -> None:
     tmp = path.with_suffix(".tmp")
     tmp.write_text(config.to_json())
     tmp.replace(path)  # a watcher never reads it half-written
+    tls = " --tls <its certificate folder>" if config.connection.get("tls") else ""
     log.warning(
         "waiting for external participant %s: start it with "
-        "`python -m bridge.runner --config %s --connect <this coordinator's endpoint> "
+        "`python -m bridge.runner --config %s --connect <this coordinator's endpoint>%s "
         "--out-dir <folder>` on its host",
         config.name,
         path,
+        tls,
     )
 
 

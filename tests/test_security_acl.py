@@ -78,7 +78,7 @@ def test_zenoh_drops_what_the_rules_do_not_allow(certs):
     got: list[tuple[str, bytes]] = []
     with open_session(hub) as router:
         router.declare_subscriber("sg/r1/**", lambda s: got.append((str(s.key_expr), s.payload.to_bytes())))
-        for name in ("lift", "quad1"):
+        for name in ("lift", "quad1", "observer"):
             with open_session(_secure(name, certs, mode="client", connect=(endpoint,), listen=())) as client:
                 time.sleep(0.3)
                 for key in ("mav/1/in", "clock/done/lift", "clock/done/quad1", "clock/tick", "state/quad1"):
