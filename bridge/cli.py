@@ -109,6 +109,9 @@ def _run_scenario(args) -> int:
         return EXIT_BAD_INPUT
     for line in _udp_endpoints(scenario):
         print(line, flush=True)
+    if args.in_process and args.tls:
+        print("skyground: --tls: an in-process run has no bus to secure; drop one of the two", file=sys.stderr)
+        return EXIT_BAD_INPUT
     if args.in_process:
         return _run_in_process(scenario, out_dir, _progress(args), args.record or "")
     options = LaunchOptions(

@@ -75,7 +75,7 @@ def _broken(certs, tmp_path, name: str):
     return folder
 
 
-@pytest.mark.parametrize("case", ["no-folder", "no-cert", "other-ca", "tcp-listen", "certs-exist"])
+@pytest.mark.parametrize("case", ["no-folder", "no-cert", "other-ca", "tcp-listen", "in-process", "certs-exist"])
 def test_bad_certificates_are_one_line_exit_2_and_no_run_folder(certs, tmp_path, case):
     out = tmp_path / "run"
     args = ["run", "pingpong", "--no-progress", "--out", str(out), "--tls"]
@@ -93,6 +93,9 @@ def test_bad_certificates_are_one_line_exit_2_and_no_run_folder(certs, tmp_path,
         shutil.copy(tmp_path / "other" / "bravo.crt", folder / "bravo.crt")
         args += [str(folder)]
         expected = "bravo.crt is not valid for this CA"
+    elif case == "in-process":
+        args += [str(certs), "--in-process"]
+        expected = "an in-process run has no bus to secure"
     elif case == "tcp-listen":
         args += [str(certs), "--listen", "tcp/127.0.0.1:7447"]
         expected = "a secure run accepts only tls/<host>:<port> endpoints"
