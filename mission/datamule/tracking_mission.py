@@ -29,13 +29,11 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from bridge.inbox import Inbox
-from bridge.params import ParamError, param
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas import net
 from bridge.schemas.keys import state as state_key
@@ -43,95 +41,26 @@ from bridge.schemas.state import BodyState
 from bridge.timeseries import TimeSeriesWriter
 from channel.cone import connectivity_cone
 from channel.params import OpticalParams, load
-from mission.datamule import metrics
 from mission.datamule.measurements import Sigmas, measure
 from mission.datamule.particle_filter import FilterConfig, ParticleFilter, initial_particles, wrap_angle
 from mission.datamule.staging import Staging, sweep_start
-from mission.datamule.tracking import (InversionConfig, TrackingGains, acceleration_to_attitude,
-                                       inner_cone, tracking_command)
+from mission.datamule.tracking_params import Params
+from mission.datamule.tracking_summary import OPTICAL_COLUMNS, summarise
+from mission.datamule.tracking import InversionConfig, TrackingGains, acceleration_to_attitude, tracking_command
 from mission.relays.observe import BodyTracker, heading_of
 from vehicles.frames import quat_to_rotmat
 from vehicles.mav.client import OffboardHandshake, VehicleClient
 from vehicles.params import load_quadrotor_params
 
+__all__ = ["TrackingMission", "Params", "create"]  # Params: what the SDK parses the params into
+
 log = logging.getLogger(__name__)
 
 MISSION_SYSID = 190  # PX4's companion-computer system id range
-SQRT_HALF = math.sqrt(0.5)
 COLUMNS = ("t_s", "rx_x_m", "rx_y_m", "rx_theta_rad", "est_x_m", "est_y_m", "est_theta_rad",
            "z_omega_rad_s", "z_r_m", "z_b_rad", "r_m", "b_rad", "tx_x_m", "tx_y_m", "tx_z_m",
            "ref_x_m", "ref_y_m", "ref_z_m", "u_x", "u_y", "u_z", "in_cone_est", "pan_rad",
            "tilt_rad", "offboard", "resampled")
-OPTICAL_COLUMNS = ("t_s", "distance_m", "phi_rad", "psi_rad", "down_bps", "up_bps", "in_cone",
-                   "down_link")
-
-
-@dataclass(frozen=True)
-class Params:
-    """Scenario parameters of the tracking mission (docs/datamule.md has every choice)."""
-
-    tx: str = param(ref="body", doc="the quadrotor carrying the optical transmitter")
-    system_id: int = param(ref="system_id", doc="its MAVLink system id")
-    rx: str = param(ref="body", doc="the ground receiver")
-    speed_m_s: float = param(12.0, unit="m/s", gt=0, symbol="v (4.12)",
-                             doc="the receiver's constant speed the filter and v_ref assume")
-    sigma_r_m: float = param(SQRT_HALF, unit="m", gt=0, symbol="sigma_r, Table 4.2", doc="range noise")
-    sigma_b_rad: float = param(SQRT_HALF, unit="rad", gt=0, symbol="sigma_b, Table 4.2", doc="bearing noise")
-    sigma_omega_rad_s: float = param(SQRT_HALF, unit="rad/s", gt=0, symbol="sigma_omega, Table 4.2",
-                                     doc="turn-rate noise")
-    particles: int = param(2000, ge=10, symbol="N, Table 4.2", doc="number of particles")
-    threshold_fraction: float = param(0.5, gt=0, le=1, symbol="N_th / N, Table 4.2",
-                                      doc="resampling threshold as a fraction of N")
-    prior_heading_deg: float | None = param(45.0, unit="deg", doc="mean of the prior heading "
-                                            "(the receiver's announced start heading); absent: uniform")
-    prior_heading_sigma_deg: float = param(20.0, unit="deg", gt=0, doc="std of the prior heading")
-    k_p: tuple[float, float, float] = param((30.0, 30.0, 35.0), unit="1/s^2", symbol="K_p, Table 4.2",
-                                            doc="position gain (kappa of (4.24))")
-    k_v: tuple[float, float, float] = param((8.5, 8.5, 8.5), unit="1/s", symbol="K_v, Table 4.2",
-                                            doc="velocity gain (-nu of (4.22))")
-    optical_preset: str = param("optical_table_4_1", symbol="Table 4.1",
-                                doc="optical parameters the mission estimates its cone from")
-    min_bit_rate_bps: float = param(10e6, unit="bit/s", gt=0, symbol="B_min, Sec. 4.2.5",
-                                    doc="bit rate the cone guarantees")
-    max_pointing_error_deg: float = param(25.0, unit="deg", ge=0, lt=90, symbol="phi_max",
-                                          doc="pointing error the cone allows")
-    use_true_receiver: bool = param(False, doc="point the gimbal at the true receiver "
-                                    "(Alg. 4.5 line 8 as printed) instead of the estimate")
-    point_outside_cone: bool = param(True, doc="keep pointing outside the cone "
-                                     "(Alg. 4.5 line 12 sets pan = tilt = 0)")
-    approach_margin_m: float = param(0.5, unit="m", ge=0, doc="outside the cone aim this far inside "
-                                     "its surface, inside stay this far below its top (0: as printed)")
-    max_approach_speed_m_s: float = param(4.0, unit="m/s", gt=0, doc="bound on the approach speed "
-                                          "relative to v_ref the position term asks for (inf: (4.22) unbounded)")
-    max_tilt_deg: float = param(44.0, unit="deg", gt=0, lt=89, doc="tilt limit of the inversion "
-                                "(below the vehicle's max_tilt_rad and MPC_TILTMAX_AIR, 45 deg)")
-    drag_compensation_n_s_per_m: float = param(0.0, unit="N s/m", ge=0,
-                                               doc="rotor drag (body x, y) the inversion cancels")
-    form_drag_compensation_kg_per_m: float = param(0.0, unit="kg/m", ge=0,
-                                                   doc="form drag rho C_d A / 2 the inversion cancels")
-    max_total_thrust_n: float | None = param(None, unit="N", gt=0, symbol="4 f_max",
-                                             doc="thrust of normalized command 1 (default: the vehicle's)")
-    start: str = param("here", choices=("here", "sweep"), doc="here: the experiment starts at t = 0 where "
-                       "the vehicles stand; sweep: fly from the pad to the seed's start of Fig. 4.11 first, "
-                       "then start the receiver (mission.datamule.staging)")
-    experiment_s: float = param(10.0, unit="s", gt=0, doc="length of the experiment after a sweep start "
-                                "(start = sweep; Sec. 4.2.5: 10 s)")
-    settle_s: float = param(1.0, unit="s", ge=0, doc="the filter errors are also reported from this time on "
-                            "(the prior's spread dominates the first samples)")
-    plots: bool = param(True, doc="write the PNG figures")
-
-    def __post_init__(self) -> None:
-        if self.tx == self.rx:
-            raise ParamError("rx", f"must differ from tx ({self.tx!r})")
-        try:
-            optical = load(OpticalParams, self.optical_preset, {})
-        except (OSError, ParamError) as exc:
-            raise ParamError("optical_preset", str(exc)) from None
-        cone = connectivity_cone(optical, self.min_bit_rate_bps, math.radians(self.max_pointing_error_deg))
-        try:
-            inner_cone(cone, self.approach_margin_m)
-        except ValueError as exc:
-            raise ParamError("approach_margin_m", str(exc)) from None
 
 
 class TrackingMission:
@@ -290,42 +219,14 @@ class TrackingMission:
 
     def finish(self, info: StepInfo, inbox: Inbox) -> dict:
         p = self.p
-        o = np.array(self.optical, float).reshape(-1, len(OPTICAL_COLUMNS))
-        t, inside = o[:, 0], o[:, 6].astype(bool)
-        t_s = metrics.time_in_cone_for_good(t, inside)
-        after = t >= t_s if t_s is not None else np.zeros(t.size, bool)
-        e = np.array(self.errors, float).reshape(-1, 4)
-        settled = e[e[:, 0] >= p.settle_s]
-        summary = {
-            "tx": p.tx, "rx": p.rx,
-            "cone": {"slant_height_m": round(self.cone.slant_height_m, 4),
-                     "radius_m": round(self.cone.radius_m, 4), "height_m": round(self.cone.height_m, 4)},
+        summary = summarise(p, self.cone, self.optical, self.errors, self.pf, {
             "offboard_since_s": None if self.offboard_since_us is None else self.offboard_since_us / 1e6,
             "start": self.start_info if p.start == "sweep" else "here",
-            "t_s": t_s,
-            "stays_in_cone": t_s is not None,
             "first_in_estimated_cone_s": (None if self.first_in_cone_est_us is None
                                           else self.first_in_cone_est_us / 1e6),
-            "downlink": metrics.rate_stats(t, o[:, 4], t_s),
-            "uplink": metrics.rate_stats(t, o[:, 5], t_s),
-            "downlink_link_after_t_s": bool(np.all(o[after, 7])) if t_s is not None else False,
-            "filter_error": {"x_m": metrics.error_stats(e[:, 1]), "y_m": metrics.error_stats(e[:, 2]),
-                             "theta_rad": metrics.error_stats(e[:, 3])},
-            "filter_error_settled": {"from_s": p.settle_s, "x_m": metrics.error_stats(settled[:, 1]),
-                                     "y_m": metrics.error_stats(settled[:, 2]),
-                                     "theta_rad": metrics.error_stats(settled[:, 3])},
-            "filter_error_after_t_s": None if t_s is None else {
-                k: metrics.error_stats(e[e[:, 0] >= t_s, i]) for i, k in ((1, "x_m"), (2, "y_m"), (3, "theta_rad"))},
-            "filter_resamplings": 0 if self.pf is None else self.pf.resampled,
-            "filter_updates": 0 if self.pf is None else self.pf.updates,
-            "pointing_error_after_t_s_deg": (
-                {"max": round(math.degrees(float(o[after, 2].max())), 4),
-                 "mean": round(math.degrees(float(o[after, 2].mean())), 4)} if after.any() else None),
-            "incidence_after_t_s_deg": (
-                {"max": round(math.degrees(float(o[after, 3].max())), 4)} if after.any() else None),
-            "use_true_receiver": p.use_true_receiver,
             "refused_commands": self.handshake.refused,
-        }
+        })
+        t_s = summary["t_s"]
         self.series.close()
         self.optical_series.close()
         if p.plots and len(self.optical):
