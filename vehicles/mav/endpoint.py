@@ -19,8 +19,10 @@ from vehicles.mav.commander import Commander
 from vehicles.mav.commands import (decode_position_target, decode_rover_position_target,
                                    decode_set_attitude_target)
 from vehicles.mav.config import EndpointConfig
+from vehicles.mav.geofence import points_from_items
+from vehicles.mav.geofence_monitor import GeofenceMonitor
 from vehicles.mav.handlers import CommandHandlers
-from vehicles.mav.mission_protocol import MissionProtocol
+from vehicles.mav.mission_protocol import FENCE, RALLY, MissionProtocol
 from vehicles.mav.params_protocol import ParamTable
 from vehicles.mav.position_hold import rover_heading
 from vehicles.mav.px4_modes import FlightMode
@@ -74,7 +76,8 @@ class VehicleEndpoint:
         self.counters = EndpointCounters()
         self.params = ParamTable(config.params)
         self.commander = Commander(config.profile, self.params, config.gravity_mps2, config.home)
-        self.missions = MissionProtocol(self.send, self.statustext, self._mission_changed)
+        self.geofence = GeofenceMonitor(self.commander, config.home)
+        self.missions = MissionProtocol(self.send, self.statustext, self._mission_changed, self._plan_changed)
         self._statustext_id = 0
         self._mission_current_due_us = 0
         self.streams = StreamScheduler(config.stream_rates_hz)
@@ -160,6 +163,13 @@ class VehicleEndpoint:
         if cmd.mode is FlightMode.AUTO_MISSION:
             cmd.set_mode(self._t_us, FlightMode.AUTO_LOITER)
 
+    def _plan_changed(self, mission_type: int) -> None:
+        plan = self.missions.plans[mission_type]
+        if mission_type == FENCE:
+            self.geofence.set_plan(plan)
+        elif mission_type == RALLY:
+            self.commander.navigator.rally_m = points_from_items(plan, self.config.home)
+
     def _mission_current(self) -> mavlink.MAVLink_message:
         cmd = self.commander
         state = None
@@ -172,6 +182,7 @@ class VehicleEndpoint:
         """Advance to ``t_us`` with the newest ground truth and queue the due telemetry."""
         t_us = self._advance(t_us)
         self.commander.observe(t_us, snapshot)
+        self.geofence.update(t_us, snapshot)
         self.missions.tick(t_us)
         self._flush_events()
         for name in self.streams.due(t_us):
@@ -196,7 +207,7 @@ class VehicleEndpoint:
         if name == "HEARTBEAT":
             return telemetry.heartbeat(self.config.profile.mav_type, cmd.mode, cmd.armed, cmd.failsafe)
         if name == "SYS_STATUS":
-            return telemetry.sys_status(snap)
+            return telemetry.sys_status(snap, not self.geofence.breached)
         if name == "EXTENDED_SYS_STATE":
             return telemetry.extended_sys_state(cmd.landed_state())
         if name == "ATTITUDE":

@@ -121,6 +121,8 @@ class MissionProtocol:
         ``statustext(severity, text)`` of the endpoint.
     on_mission_changed : callable
         Called with no argument when a new mission plan (type MISSION) was stored or cleared.
+    on_plan_changed : callable, optional
+        Called with the mission_type when a fence or rally plan was stored or cleared.
 
     Attributes
     ----------
@@ -130,10 +132,12 @@ class MissionProtocol:
         Current mission item (MISSION_CURRENT.seq).
     """
 
-    def __init__(self, send: Callable, statustext: Callable, on_mission_changed: Callable) -> None:
+    def __init__(self, send: Callable, statustext: Callable, on_mission_changed: Callable,
+                 on_plan_changed: Callable[[int], None] | None = None) -> None:
         self._send = send
         self._statustext = statustext
         self._changed = on_mission_changed
+        self._plan_changed = on_plan_changed or (lambda mission_type: None)
         self.plans: dict[int, list[MissionItem]] = {MISSION: [], FENCE: [], RALLY: []}
         self.current = 0
         self._upload: _Upload | None = None
@@ -199,6 +203,9 @@ class MissionProtocol:
     def _cleared(self, partner: tuple[int, int], mission_type: int) -> None:
         self._upload = None
         self._ack(partner, mavlink.MAV_MISSION_ACCEPTED, mission_type)
+        for other in (FENCE, RALLY):
+            if mission_type in (other, ALL_TYPES):
+                self._plan_changed(other)
         if mission_type in (MISSION, ALL_TYPES):
             self.current = 0
             self._changed()
@@ -247,6 +254,8 @@ class MissionProtocol:
         self.plans[mission_type] = up.items
         self._upload = None
         self._ack(partner, mavlink.MAV_MISSION_ACCEPTED, mission_type)
+        if mission_type != MISSION:
+            self._plan_changed(mission_type)
         if mission_type == MISSION:
             self.current = 0
             self._changed()

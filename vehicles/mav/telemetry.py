@@ -29,7 +29,7 @@ _SENSORS = (mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink.MAV_SYS_STATUS_SENSO
             | mavlink.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
             | mavlink.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS | mavlink.MAV_SYS_STATUS_AHRS
             | mavlink.MAV_SYS_STATUS_SENSOR_BATTERY | mavlink.MAV_SYS_STATUS_PREARM_CHECK
-            | mavlink.MAV_SYS_STATUS_GEOFENCE)  # present, enabled, healthy: no breach simulated
+            | mavlink.MAV_SYS_STATUS_GEOFENCE)  # healthy unless breached (vehicles.mav.geofence_monitor)
 # what every vehicle answers: parameters, COMMAND_INT, the mission protocol with fence and
 # rally plans (vehicles.mav.mission_protocol); no MAVLink FTP (answered with a NAK)
 _CAPABILITIES = (mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
@@ -100,16 +100,18 @@ def heartbeat(mav_type: int, mode: FlightMode, armed: bool, failsafe: bool,
         mode.custom_mode, state, 3)
 
 
-def sys_status(snapshot: VehicleSnapshot) -> mavlink.MAVLink_sys_status_message:
-    """SYS_STATUS: all simulated sensors present, enabled and healthy; battery if modeled."""
+def sys_status(snapshot: VehicleSnapshot, geofence_ok: bool = True) -> mavlink.MAVLink_sys_status_message:
+    """SYS_STATUS: all simulated sensors present, enabled and healthy (GEOFENCE unhealthy
+    while ``geofence_ok`` is False, a breach); battery if modeled."""
     volt = 0xFFFF if math.isnan(snapshot.battery_voltage_v) else int(
         np.clip(snapshot.battery_voltage_v * 1000.0, 0, 0xFFFE))
     amp = -1 if math.isnan(snapshot.battery_current_a) else int(
         np.clip(snapshot.battery_current_a * 100.0, -32768, 32767))
     rem = -1 if math.isnan(snapshot.battery_remaining) else int(
         np.clip(round(snapshot.battery_remaining * 100.0), 0, 100))
+    health = _SENSORS if geofence_ok else _SENSORS & ~mavlink.MAV_SYS_STATUS_GEOFENCE
     return mavlink.MAVLink_sys_status_message(
-        _SENSORS, _SENSORS, _SENSORS, 0, volt, amp, rem, 0, 0, 0, 0, 0, 0)
+        _SENSORS, _SENSORS, health, 0, volt, amp, rem, 0, 0, 0, 0, 0, 0)
 
 
 def attitude(snapshot: VehicleSnapshot, t_us: int) -> mavlink.MAVLink_attitude_message:
