@@ -285,3 +285,41 @@ def test_velocity_integral_builds_under_a_steady_error_in_position_offboard_only
     ep.update(101 * 10_000, below)
     held = [ep.active_command(t).thrust_normalized for t in (1_020_000, 2_000_000)]
     assert held[0] == held[1]
+
+
+def _waypoint_east(east_m, param4=math.nan, param2=0.0):
+    from vehicles.mav.mission_protocol import MissionItem
+    from vehicles.mav.telemetry import geodetic_from_enu
+    home = load_endpoint_config(SYSID, "quadrotor", {}).home
+    lat, lon, _ = geodetic_from_enu(np.array([east_m, 0.0, 0.0]), home)
+    return MissionItem(0, RELATIVE, mavlink.MAV_CMD_NAV_WAYPOINT, 1, 0.0, param2, 0.0, param4,
+                       int(round(lat * 1e7)), int(round(lon * 1e7)), 3.0, 0), home
+
+
+def _fly_heading(mode, param4=math.nan, seconds=3.0):
+    """Navigator yaw setpoints (deg ENU) each 10 ms, heading north at (0, 0, 3), waypoint 10 m east."""
+    from vehicles.mav.navigator import Navigator
+    item, home = _waypoint_east(10.0, param4)
+    nav = Navigator(lambda name, default: {"MPC_YAW_MODE": mode}.get(name, default), home)
+    here = VehicleSnapshot.at_rest(np.array([0.0, 0.0, 3.0]), yaw_rad=math.pi / 2)
+    nav.start_mission([item], 0, here)
+    targets = [nav.target(k * 10_000, here) for k in range(int(seconds * 100) + 1)]
+    return [math.degrees(t.yaw_rad) for t in targets], targets
+
+
+def test_mission_heading_turns_toward_the_waypoint_at_mpc_yawrauto_max():
+    yaw, _ = _fly_heading(0)
+    assert yaw[0] == pytest.approx(90.0, abs=1e-6) and yaw[100] == pytest.approx(45.0, abs=1e-6) and yaw[200] == pytest.approx(0.0, abs=1e-6)
+    assert yaw[-1] == pytest.approx(0.0, abs=1e-6)  # east, toward the waypoint, and stays there
+    fixed, _ = _fly_heading(5)
+    assert max(abs(y - 90.0) for y in fixed) < 1e-9  # MPC_YAW_MODE 5: heading kept
+    south, _ = _fly_heading(0, param4=180.0, seconds=5.0)  # the item's yaw (deg NED) wins, rate-limited too
+    assert south[100] == pytest.approx(135.0, abs=1e-6) and south[-1] == pytest.approx(-90.0, abs=1e-6)
+    home_ward, _ = _fly_heading(1)  # towards home: at home already, so locked
+    assert max(abs(y - 90.0) for y in home_ward) < 1e-9
+
+
+def test_yaw_first_turns_over_the_leg_start_then_goes():
+    yaw, targets = _fly_heading(4)
+    assert all(t.position_m[0] == 0.0 for t in targets[:200])  # turning: hold the leg start
+    assert targets[-1].position_m[0] == pytest.approx(10.0, abs=0.01) and yaw[-1] == pytest.approx(0.0, abs=1e-6)
