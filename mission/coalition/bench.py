@@ -17,14 +17,16 @@ import time
 import numpy as np
 
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_OK
-from mission.coalition.exact import minimum_coalition
 from mission.coalition.generate import random_instance
 from mission.coalition.model import surplus
-from mission.coalition.solution import heuristic
 
 
 def run_bench(n_agents: int = 1000, n_resources: int = 50, epsilon: float = 0.5, seed: int = 0,
               repeats: int = 5, time_limit_s: float = 60.0) -> dict:
+    # the solvers bring scipy.optimize: imported here, not with the ``bench`` parser
+    from mission.coalition.exact import minimum_coalition
+    from mission.coalition.solution import heuristic
+
     rng = np.random.default_rng(np.random.SeedSequence([seed]))
     inst = random_instance(rng, n_agents, n_resources, epsilon=epsilon)
     problem = inst.problem

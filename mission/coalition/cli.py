@@ -4,6 +4,9 @@
     skyground coalition sweep-epsilon [--out DIR] [--seed S] [--trials T]
     skyground coalition sweep-diameter [--out DIR] [--seed S] [--trials T]
     skyground coalition feasibility [--draws D] [--seed S]
+
+The solvers (scipy.optimize, ~0.5 s to import) are imported by the commands that run them,
+not with the parser, so every other ``skyground`` command starts without them.
 """
 
 from __future__ import annotations
@@ -13,10 +16,14 @@ import json
 import sys
 from pathlib import Path
 
+from typing import TYPE_CHECKING
+
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_OK
-from mission.coalition import fleet, sweep
+from mission.coalition import fleet
 from mission.coalition.model import CoalitionInputError, InfeasibleTask
-from mission.coalition.solution import Solution, heuristic, optimum
+
+if TYPE_CHECKING:
+    from mission.coalition.solution import Solution
 
 SWEEPS = {
     "epsilon": dict(start=0.1, stop=0.9, step=0.05, help="Fig. 5.4: epsilon 0.1-0.9 step 0.05"),
@@ -54,6 +61,8 @@ def add_coalition_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def _feasibility(args) -> int:
+    from mission.coalition import sweep
+
     if args.draws < 1:
         return _fail("--draws must be >= 1")
     for epsilon, fraction in sweep.feasibility(sweep.frange(0.1, 0.9, 0.05), args.draws, args.seed):
@@ -83,6 +92,8 @@ def _table(task: str, method: str, s: Solution) -> str:
 
 
 def _solve(args) -> int:
+    from mission.coalition.solution import heuristic, optimum
+
     try:
         task, problem = fleet.load(args.file)
         h = heuristic(problem)
@@ -106,6 +117,8 @@ def _solve(args) -> int:
 
 
 def _sweep(args) -> int:
+    from mission.coalition import sweep
+
     if args.trials < 1:
         return _fail("--trials must be >= 1")
     if not args.step > 0 or args.stop < args.start:
