@@ -20,6 +20,7 @@ key                       payload                                     publisher
 
 from __future__ import annotations
 
+import math
 import struct
 from dataclasses import dataclass
 from enum import IntEnum
@@ -98,7 +99,7 @@ class _Reader:
 
     def array(self, dtype: str, shape: tuple[int, ...]) -> np.ndarray:
         dt = np.dtype(dtype)
-        count = int(np.prod(shape))
+        count = math.prod(shape)
         return np.frombuffer(self.raw(count * dt.itemsize), dtype=dt).reshape(shape).copy()
 
     def end(self) -> None:
