@@ -7,6 +7,7 @@ import json
 import shutil
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -122,3 +123,36 @@ def test_runner_without_its_certificate_is_one_line_exit_2(certs, tmp_path):
                           capture_output=True, text=True, timeout=60, cwd=REPO)
     assert done.returncode == 2
     assert done.stderr.strip() == f"skyground participant delta: {host}: no certificate for 'delta' (delta.crt missing)"
+
+
+def test_participant_declaring_other_keys_than_the_scenario_gives_it_is_refused_at_join(tmp_path):
+    """lift started by hand with another system id would put on mav/2/in: refused when it
+    joins, with the key named, rather than every done of it refused later."""
+    certs = tmp_path / "certs"
+    assert run_cli("certs", "init", str(certs), "--scenario", "lift").returncode == 0
+    out = tmp_path / "run"
+    coordinator = subprocess.Popen(
+        [sys.executable, "-m", "bridge", "run", "lift", "--external", "lift", "--tls", str(certs), "--out", str(out),
+         "--no-progress", "--set", "bus.join_timeout_s=6"],
+        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        path = out / "logs" / "lift.config.json"
+        deadline = time.monotonic() + 30
+        while not path.exists():
+            assert coordinator.poll() is None and time.monotonic() < deadline
+            time.sleep(0.1)
+        config = json.loads(path.read_text())
+        config["params"]["system_id"] = 2
+        path.write_text(json.dumps(config))
+        lift = subprocess.run([sys.executable, "-m", "bridge.runner", "--config", str(path), "--out-dir",
+                               str(tmp_path / "lift")], capture_output=True, text=True, timeout=60, cwd=REPO)
+        _, err = coordinator.communicate(timeout=60)
+    finally:
+        if coordinator.poll() is None:
+            coordinator.kill()
+            coordinator.wait()
+    assert lift.returncode == 1
+    assert lift.stderr.strip() == ("skyground participant lift: coordinator refused 'lift': 'lift' declares "
+                                   "publishing on mav/2/in, which this run's scenario does not give it "
+                                   "(other code or parameters on its host?)")
+    assert coordinator.returncode == 1 and "participant(s) lift did not join within 6 s" in err

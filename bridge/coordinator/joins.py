@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import threading
 import time
+from typing import TYPE_CHECKING
 
 import zenoh
 
@@ -13,14 +14,18 @@ from bridge.poker import POKE_S, Poker
 from bridge.schemas.clock import JoinReply, JoinRequest, SchemaError
 from bridge.schemas.keys import RunKeys
 
+if TYPE_CHECKING:  # annotations only: the launcher builds it (bridge.security.run)
+    from bridge.security.declared import DoneKeys
+
 
 class Joins:
     """Answers the participants' join queries and notes whose liveliness token vanished.
 
     Runs on zenoh's threads (short callbacks that never block). A name not in the run, or
-    one that already joined from another process, is refused. ``bound`` (a secure run):
-    participant ``name`` must ask on ``clock/join/<name>``, the one join key zenoh's access
-    control lets the holder of ``name``'s certificate query (:mod:`bridge.security.acl`).
+    one that already joined from another process, is refused. With ``done_keys`` (a secure
+    run) participant ``name`` must ask on ``clock/join/<name>``, the one join key zenoh's
+    access control lets the holder of ``name``'s certificate query
+    (:mod:`bridge.security.acl`), and declare no key the scenario does not give it.
 
     Attributes
     ----------
@@ -29,9 +34,10 @@ class Joins:
     """
 
     def __init__(self, session: zenoh.Session, keys: RunKeys, expected: list[str], poker: Poker,
-                 bound: bool = False) -> None:
+                 done_keys: DoneKeys | None = None) -> None:
         self.expected = expected
-        self.bound = bound
+        self.bound = done_keys is not None
+        self._done_keys = done_keys
         self.left: set[str] = set()
         self._keys = keys
         self._poker = poker
@@ -78,6 +84,10 @@ class Joins:
                 reply = JoinReply(False, f"{request.name!r} must join on its own key, not {asked_on}")
             elif request.name not in self.expected:
                 reply = JoinReply(False, f"{request.name!r} is not a participant of this run")
+            elif self._done_keys is not None and self._done_keys.unexpected(request.name, request.publishes):
+                extra = ", ".join(self._done_keys.unexpected(request.name, request.publishes))
+                reply = JoinReply(False, f"{request.name!r} declares publishing on {extra}, which this run's "
+                                  "scenario does not give it (other code or parameters on its host?)")
             elif known is not None and (known.pid, known.host) != (request.pid, request.host):
                 reply = JoinReply(False, f"{request.name!r} has already joined from another process")
             else:

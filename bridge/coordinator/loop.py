@@ -94,7 +94,7 @@ class Coordinator:
         self.result = RunResult()
         self._stop = threading.Event()
         self._bus = CoordinatorBus(session, keys, self.expected, self.result, done_keys)
-        self._joins = Joins(session, keys, self.expected, self._bus.poker, bound=done_keys is not None)
+        self._joins = Joins(session, keys, self.expected, self._bus.poker, done_keys)
         self._watchdog = Watchdog(self._bus, self._joins, timeout_s, self.health_check)
         one_hop = barrier is BarrierMode.ONE_HOP and rtf == 0
         self._grants = Grants(self._bus, one_hop, steps, self._stop)

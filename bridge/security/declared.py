@@ -49,8 +49,14 @@ class DoneKeys:
     """
 
     def __init__(self, declared: Declared) -> None:
-        self._declared = {name: tuple(zenoh.KeyExpr(k) for k in pubs) for name, (pubs, _) in declared.items()}
+        self.publishes = {name: pubs for name, (pubs, _) in declared.items()}
+        self._declared = {name: tuple(zenoh.KeyExpr(k) for k in pubs) for name, pubs in self.publishes.items()}
         self._known: dict[tuple[str, str], bool] = {}
+
+    def unexpected(self, name: str, publishes) -> list[str]:
+        """The keys a joining ``name`` declares beyond what the scenario's reading of it
+        gave (other code or parameters on its host: its dones would all be refused)."""
+        return sorted(set(publishes) - set(self.publishes.get(name, ())))
 
     def undeclared(self, name: str, n_messages: int, block: bytes) -> str | None:
         """The first key of the block that ``name`` did not declare (or why the block is
