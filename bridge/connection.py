@@ -180,6 +180,9 @@ class BusSession:
 
     def __enter__(self) -> zenoh.Session:
         try:
+            # RUST_LOG (e.g. zenoh::net::routing::interceptor::access_control=trace, which
+            # names every put the access control refuses) is honoured; without it, silence
+            zenoh.try_init_log_from_env()
             self.session = zenoh.open(self.options.to_config())
         except zenoh.ZError as exc:
             where = ", ".join(self.options.connect or self.options.listen) or "no endpoint"

@@ -109,3 +109,40 @@ def test_done_keys_refuse_a_message_on_an_undeclared_key():
     assert check.undeclared("lift", 1, encode_messages([(0, "mav/1/in", b"y")])) is None
     assert check.undeclared("stranger", 1, encode_messages([(0, "mav/1/in", b"y")])) == "'mav/1/in'"
     assert check.undeclared("lift", 2, encode_done(0, 0, b"")[:3]).startswith("an unreadable")
+
+
+REFUSAL_LOG_SCRIPT = """
+import sys, time
+from bridge.connection import ConnectionOptions, open_session
+from bridge.security.acl import access_control
+certs, endpoint = sys.argv[1], sys.argv[2]
+declared = {"quad1": (("state/quad1",), ("mav/1/in",)), "lift": (("mav/1/in",), ("mav/1/out",))}
+hub = ConnectionOptions(tls={"dir": certs, "name": "coordinator"}, mode="router", listen=(endpoint,),
+                        access_control=access_control(declared, "r1"))
+rogue = ConnectionOptions(tls={"dir": certs, "name": "quad1"}, mode="client", connect=(endpoint,), listen=())
+with open_session(hub), open_session(rogue) as client:
+    time.sleep(0.3)
+    client.put("sg/r1/mav/1/in", b"arm")
+    time.sleep(0.5)
+"""
+
+
+@pytest.mark.parametrize("rust_log", [None, "zenoh::net::routing::interceptor::access_control=trace"])
+def test_a_refused_put_is_named_in_the_routers_log_when_asked_for(certs, rust_log):
+    """zenoh drops a refused put without telling the run; RUST_LOG makes the router name it."""
+    import os
+    import subprocess
+    import sys
+
+    from conftest import REPO
+
+    env = {k: v for k, v in os.environ.items() if k != "RUST_LOG"}
+    if rust_log:
+        env["RUST_LOG"] = rust_log
+    endpoint = free_loopback_endpoint().replace("tcp/", "tls/")
+    result = subprocess.run([sys.executable, "-c", REFUSAL_LOG_SCRIPT, str(certs), endpoint],
+                            capture_output=True, text=True, timeout=60, cwd=REPO, env=env)
+    assert result.returncode == 0, result.stderr
+    named = [line for line in (result.stdout + result.stderr).splitlines()  # zenoh logs to stdout
+             if "CertCommonName(quad1)" in line and "unauthorized to Put (ingress) on sg/r1/mav/1/in" in line]
+    assert bool(named) == bool(rust_log), (result.stdout + result.stderr)[-2000:]
