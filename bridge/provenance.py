@@ -63,6 +63,8 @@ def scenario_toml(scenario: Scenario) -> str:
         f"join_timeout_s = {_value(scenario.join_timeout_s)}",
         f"barrier = {_value(scenario.barrier)}",
     ]
+    if scenario.tls_dir:  # the certificates' folder, absolute: the rerun stays a secure run
+        lines += ["", "[bus.security]", f"tls = {_value(str(Path(scenario.tls_dir).resolve()))}"]
     for spec in scenario.participants:
         lines += ["", "[[participants]]", f"name = {_value(spec.name)}", f"module = {_value(spec.module)}",
                   f"external = {_value(spec.external)}", "[participants.params]"]

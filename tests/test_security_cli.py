@@ -65,6 +65,7 @@ def test_scenario_security_table_switches_the_run_to_tls(certs, tmp_path):
     done = run_cli("run", str(scenario), "--duration", DURATION, "--no-progress", "--out", str(out))
     assert done.returncode == 0, done.stderr
     assert read_summary(out)["barrier"]["mode"] == "tick"
+    assert load(str(out / "scenario.toml")).tls_dir == str(tmp_path / "certs")  # its rerun is secure too
     scenario.write_text(text + '\n[bus.security]\ntsl = "certs"\n')
     with pytest.raises(ScenarioError, match=r"bus\.security\.tsl: unknown key"):
         load(str(scenario))
