@@ -196,6 +196,8 @@ def _summary(scenario: Scenario, result: RunResult | None, error: str | None, mo
         "grants_sent": result.grants_sent if result else 0,
         "report_requests": result.report_requests if result else 0,
         "dones_received": result.dones_received if result else 0,
+        # a secure run's dones with messages on keys their sender did not declare, by sender
+        "dones_refused": dict(sorted(result.refused.items())) if result else {},
     }
     return build_summary(
         scenario,

@@ -67,7 +67,8 @@ def test_one_hop_barrier_delivers_exactly_what_ticks_deliver(tmp_path):
     assert hop["barrier"]["mode"] == "one-hop" and hop["barrier"]["grants_sent"] > 0
     assert hop["barrier"]["ticks_sent"] < hop["steps"] / 4, hop["barrier"]
     assert tick["barrier"] == {"mode": "tick", "ticks_sent": tick["barrier"]["ticks_sent"], "grants_sent": 0,
-                              "report_requests": 0, "dones_received": tick["barrier"]["dones_received"]}
+                              "report_requests": 0, "dones_received": tick["barrier"]["dones_received"],
+                              "dones_refused": {}}
     # the coordinator followed checkpoint dones only (CHECKPOINT_STEPS apart), no stall
     assert hop["barrier"]["report_requests"] == 0
     assert hop["barrier"]["dones_received"] < len(BURSTS) * hop["steps"] / 4, hop["barrier"]

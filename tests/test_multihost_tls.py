@@ -196,3 +196,5 @@ def test_lift_over_tls_with_acl_matches_plain_run_and_refuses_rogues(lan3: Lan, 
     assert any("claiming to be from participant 'quad1': it carries 'mav/1/in', a key 'quad1' did not declare"
                in line for line in refusals), refusals
     assert all("'quad1'" in line for line in refusals), refusals  # only the done zenoh let through
+    refused = read_summary(run_dir)["barrier"]["dones_refused"]
+    assert list(refused) == ["quad1"] and refused["quad1"] > 1000, refused  # counted in the summary too
