@@ -195,5 +195,6 @@ def test_return_lands_at_the_closest_rally_point():
     ep.receive(gcs.command_long(SYSID, mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH), 0, "udp")
     assert ep.commander.mode is FlightMode.AUTO_RTL
     ep.update(10_000, _flying(15.0, 0.0, 70.0))  # above RTL_RETURN_ALT: straight to the point
-    target = ep.commander.navigator.target(20_000, _flying(15.0, 0.0, 70.0))
+    for k in range(2, 1000):  # the leg's reference point runs to the rally point and stops there
+        target = ep.commander.navigator.target(k * 10_000, _flying(15.0, 0.0, 70.0))
     np.testing.assert_allclose(target.position_m[:2], [20.0, 0.0], atol=0.01)

@@ -322,4 +322,16 @@ def test_mission_heading_turns_toward_the_waypoint_at_mpc_yawrauto_max():
 def test_yaw_first_turns_over_the_leg_start_then_goes():
     yaw, targets = _fly_heading(4)
     assert all(t.position_m[0] == 0.0 for t in targets[:200])  # turning: hold the leg start
-    assert targets[-1].position_m[0] == pytest.approx(10.0, abs=0.01) and yaw[-1] == pytest.approx(0.0, abs=1e-6)
+    assert targets[-1].position_m[0] > 0.1 and targets[-1].velocity_mps[0] > 0.1  # then goes east
+    assert yaw[-1] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_leg_reference_speeds_up_at_mpc_acc_hor_and_stops_on_the_waypoint():
+    _, targets = _fly_heading(5, seconds=12.0)
+    east = np.array([t.position_m[0] for t in targets])
+    speed = np.array([t.velocity_mps[0] for t in targets])
+    accel = np.diff(speed) / 0.01
+    assert accel.max() <= 3.0 + 1e-9  # MPC_ACC_HOR
+    assert np.diff(accel[accel > 0]).max() <= 4.0 * 0.01 + 1e-9  # MPC_JERK_AUTO while speeding up
+    assert speed.max() <= 5.0 + 1e-9 and np.all(np.diff(east) >= 0.0)  # MPC_XY_CRUISE, no going back
+    assert east[-1] == pytest.approx(10.0, abs=0.01) and speed[-1] == 0.0  # 1e-7 deg of rounding

@@ -391,7 +391,7 @@ class Commander:
         nav = self._nav_target
         if snap is None or nav is None:
             return VehicleCommand(**base)
-        position, velocity = nav.position_m.copy(), np.zeros(3)
+        position, velocity = nav.position_m.copy(), nav.velocity_mps.copy()  # the leg profile's feed-forward
         if nav.landing:
             position[2] = snap.position_m[2]
             velocity[2] = -self._param("MPC_LAND_SPEED", 0.7)

@@ -24,6 +24,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from vehicles.frames import euler_zxy_from_quat, yaw_ned_to_enu
 from vehicles.mav.auto_yaw import YAW_FIRST, AutoYaw, heading_vector
 from vehicles.mav.config import HomeConfig
+from vehicles.mav.leg_profile import LegProfile
 from vehicles.mav.mission_protocol import MissionItem
 from vehicles.mav.telemetry import enu_from_geodetic
 from vehicles.mav.types import VehicleSnapshot
@@ -43,13 +44,15 @@ class NavTarget:
     """Reference for the position controller (world ENU).
 
     position_m : ndarray, m, shape (3,); yaw_rad : heading, rad, ENU; cruise_mps : bound on
-    the horizontal speed, m/s; landing : descend at MPC_LAND_SPEED over position_m's x, y.
+    the horizontal speed, m/s; landing : descend at MPC_LAND_SPEED over position_m's x, y;
+    velocity_mps : feed-forward velocity, m/s, shape (3,) (the leg profile's).
     """
 
     position_m: np.ndarray
     yaw_rad: float
     cruise_mps: float
     landing: bool = False
+    velocity_mps: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
 
 
 def item_position(item: MissionItem, home: HomeConfig, here_m: np.ndarray) -> np.ndarray:
@@ -114,7 +117,7 @@ class Navigator:
         self._target: np.ndarray | None = None
         self._auto_yaw = AutoYaw()
         self._item_yaw = math.nan  # rad ENU, the current item's own heading (NaN: MPC_YAW_MODE)
-        self._leg_start = np.zeros(3)
+        self._leg = LegProfile()
         self._return_xy = np.zeros(2)
         self._cruise = math.nan
         self._phase = ""
@@ -143,8 +146,7 @@ class Navigator:
         self._return_xy = return_destination(here, self.rally_m)
         climb = max(float(here[2]), self._param("RTL_RETURN_ALT", 60.0))
         self._target = np.array([here[0], here[1], climb])
-        self._leg_start = here
-        self._auto_yaw.new_target()
+        self._new_leg(snapshot)
         self._phase = "climb"
 
     def _activate(self, index: int, snapshot: VehicleSnapshot) -> None:
@@ -159,8 +161,6 @@ class Navigator:
         item = self.items[index]
         here = np.asarray(snapshot.position_m, dtype=float)
         self._phase = "fly"
-        self._leg_start = here
-        self._auto_yaw.new_target()
         self._item_yaw = math.nan
         if item.command in _YAW_ITEMS and math.isfinite(item.param4):
             self._item_yaw = yaw_ned_to_enu(math.radians(item.param4))
@@ -185,6 +185,12 @@ class Navigator:
             if item.command == _LAND:
                 self._target[2] = here[2]
                 self._phase = "land-approach"
+        if self._target is not None:
+            self._new_leg(snapshot)
+
+    def _new_leg(self, snapshot: VehicleSnapshot) -> None:
+        self._leg.start(snapshot.position_m, self._target, snapshot.velocity_mps, self._cruise_mps())
+        self._auto_yaw.new_target()
 
     def _complete(self, snapshot: VehicleSnapshot) -> None:
         self.reached.append(self.current)
@@ -207,8 +213,7 @@ class Navigator:
         phase = self._phase
         if phase in ("climb", "rtl-climb") and vertical < alt_rad:
             self._target = np.array([self._return_xy[0], self._return_xy[1], self._target[2]])
-            self._leg_start = here
-            self._auto_yaw.new_target()
+            self._new_leg(snapshot)
             self._phase = "rtl-home" if phase == "rtl-climb" else "home"
         elif phase in ("home", "rtl-home", "land-approach") and horizontal < min(self._acceptance(), 0.5) \
                 and snapshot.velocity_mps[:2] @ snapshot.velocity_mps[:2] < 0.04:
@@ -227,10 +232,15 @@ class Navigator:
         yaw = self._auto_yaw.update(
             t_us, self._item_yaw, heading_vector(mode, here, self._target, snapshot.velocity_mps, _HOME_M),
             acceptance, math.radians(self._param("MPC_YAWRAUTO_MAX", 45.0)))
-        position = self._target.copy()
-        if mode == YAW_FIRST and self._phase in _MOVING_PHASES and not self._auto_yaw.aligned:
-            position[:2] = self._leg_start[:2]  # turn over the leg's start, then go
-        return NavTarget(position, yaw, self._cruise_mps(), landing)
+        position, velocity = self._target.copy(), np.zeros(3)
+        if self._phase in _MOVING_PHASES:
+            if mode == YAW_FIRST and not self._auto_yaw.aligned:
+                self._leg.hold()  # turn over the leg's start, then go
+            else:
+                self._leg.step(t_us, self._cruise_mps(), self._param("MPC_ACC_HOR", 3.0),
+                               self._param("MPC_JERK_AUTO", 4.0))
+            position[:2], velocity[:2] = self._leg.position_m, self._leg.velocity_mps
+        return NavTarget(position, yaw, self._cruise_mps(), landing, velocity)
 
     def _fly(self, t_us: int, snapshot: VehicleSnapshot, horizontal: float, vertical: float,
              alt_rad: float) -> None:
