@@ -58,7 +58,7 @@ class GeofenceMonitor:
     fence : Fence
         Areas of the stored FENCE plan.
     breached : bool
-        The last checked position was outside the fence.
+        The last checked position, or its braking point (GF_PREDICT), was outside the fence.
     reason : str or None
         Why (``breach_reason``).
     """
@@ -100,17 +100,14 @@ class GeofenceMonitor:
         self._acted = True
         cmd.events.append((mavlink.MAV_SEVERITY_CRITICAL,
                            f"Geofence violation: {self.reason}{_ACTION_WORDS.get(action, '')}"))
-        if action == GF_HOLD:
-            if cmd.profile.multicopter:
-                hold = here
-                if outside_now is None:  # predicted: stop inside, short of the boundary
-                    edge = last_inside(self.fence, here, stop, *limits)
-                    path = np.linalg.norm(edge - here)
-                    hold = here + (edge - here) * max(path - HOLD_MARGIN_M, 0.0) / max(path, 1e-9)
-                yaw = euler_zxy_from_quat(snapshot.attitude_q)[2]  # keep the nose
-                cmd.reposition(t_us, np.array([hold[0], hold[1], math.nan]), yaw)
-            else:
-                cmd.set_mode(t_us, FlightMode.AUTO_LOITER)
+        if action == GF_HOLD:  # only a flying (multicopter) vehicle gets here: a rover is landed
+            hold = here
+            if outside_now is None:  # predicted: stop inside, short of the boundary
+                edge = last_inside(self.fence, here, stop, *limits)
+                path = np.linalg.norm(edge - here)
+                hold = here + (edge - here) * max(path - HOLD_MARGIN_M, 0.0) / max(path, 1e-9)
+            yaw = euler_zxy_from_quat(snapshot.attitude_q)[2]  # keep the nose
+            cmd.reposition(t_us, np.array([hold[0], hold[1], math.nan]), yaw)
         elif action == GF_RETURN:
             cmd.set_mode(t_us, FlightMode.AUTO_RTL)
         elif action == GF_LAND:
