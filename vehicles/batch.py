@@ -104,12 +104,17 @@ class VehicleParams(PlacementParams):
                 raise ParamError(f"physics.{key}", f"unknown physics parameter{nearest(key, self.physics_fields)}")
         if self.vehicle_kind:  # the endpoint's own checks (PX4 parameter names, signing), before step 0
             try:
-                load_endpoint_config(self.system_id, self.vehicle_kind, self.mavlink)
+                load_endpoint_config(self.system_id, self.vehicle_kind, self.mavlink, self.airframe_limits())
             except ParamError as exc:
                 raise ParamError(f"mavlink.{exc.path}", exc.reason) from None
             except (ValueError, TypeError, KeyError) as exc:
                 raise ParamError("mavlink", str(exc)) from None
         self.realism_params()  # an unknown model or field is refused here, before step 0
+
+    def airframe_limits(self) -> dict[str, float]:
+        """PX4 parameter -> the largest value this vehicle's physics can follow
+        (``vehicles.mav.config.load_endpoint_config``); none by default."""
+        return {}
 
     def realism_params(self) -> RealismParams:
         """The realism profile with the overrides applied (vehicles.realism.resolve)."""

@@ -46,6 +46,7 @@ class MavlinkGroup:
         system_ids: Sequence[int],
         profile: VehicleProfile,
         overrides: dict,
+        airframe_limits: dict[str, float] | None = None,
     ) -> None:
         if len(set(system_ids)) != len(system_ids):
             raise ValueError(f"duplicate MAVLink system ids {list(system_ids)}")
@@ -56,7 +57,7 @@ class MavlinkGroup:
         self.names = list(names)
         self.system_ids = list(system_ids)
         self.profile = profile
-        self.endpoints = [load_endpoint_config(s, profile, overrides) for s in system_ids]
+        self.endpoints = [load_endpoint_config(s, profile, overrides, airframe_limits) for s in system_ids]
         self.endpoints = [VehicleEndpoint(config) for config in self.endpoints]
         self._index = {sysid: i for i, sysid in enumerate(system_ids)}
         self._sources = {}

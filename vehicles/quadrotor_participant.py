@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 import typing
 from collections.abc import Sequence
 from pathlib import Path
@@ -105,6 +106,12 @@ class Params(VehicleParams):
     physics_fields: typing.ClassVar[tuple[str, ...]] = tuple(f.name for f in dataclasses.fields(QuadrotorParams))
     vehicle_kind: typing.ClassVar[str] = "quadrotor"
 
+    def airframe_limits(self) -> dict[str, float]:
+        """MPC_TILTMAX_AIR up to the attitude controller's own limit (``max_tilt_rad``, 45 deg
+        for the Hummingbird): a larger tilt limit would be clipped by the physics."""
+        physics = with_overrides(load_quadrotor_params(), self.physics)
+        return {"MPC_TILTMAX_AIR": round(math.degrees(physics.max_tilt_rad), 2)}
+
 
 class QuadrotorParticipant:
     """A batch of quadrotors on the bus (see the module docstring)."""
@@ -143,7 +150,8 @@ class QuadrotorParticipant:
         hover = (params.mass_kg + carried) * params.gravity_m_s2 / params.max_total_thrust_n
         mav_params.setdefault("MPC_THR_HOVER", round(float(hover), 4))
         mavlink["params"] = mav_params
-        self.mav = MavlinkGroup(context, self.names, self.system_ids, QUADROTOR, mavlink)
+        self.mav = MavlinkGroup(context, self.names, self.system_ids, QUADROTOR, mavlink,
+                                p.airframe_limits())
         self.publishes = ([state_key(n) for n in self.names] + [mocap_key(n) for n in self.names]
                           + self.mav.publishes)
         self.subscribes = self.mav.subscribes

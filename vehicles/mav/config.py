@@ -107,7 +107,8 @@ def _defaults() -> dict[str, Any]:
 
 
 def load_endpoint_config(system_id: int, vehicle_kind: str | VehicleProfile = "quadrotor",
-                         overrides: Mapping[str, Any] | None = None) -> EndpointConfig:
+                         overrides: Mapping[str, Any] | None = None,
+                         airframe_limits: Mapping[str, float] | None = None) -> EndpointConfig:
     """EndpointConfig from px4_defaults.toml, updated by a scenario's TOML table.
 
     Parameters
@@ -120,6 +121,11 @@ def load_endpoint_config(system_id: int, vehicle_kind: str | VehicleProfile = "q
         Parsed TOML with optional keys ``streams`` (name -> Hz), ``home`` (lat_deg,
         lon_deg, alt_m), ``params`` (name -> value), ``signing`` (required, secret_key_hex,
         link_id, sign_outgoing), ``epoch_us``, ``component_id``.
+    airframe_limits : mapping, optional
+        Parameter name -> the largest value the simulated airframe can follow (e.g.
+        ``MPC_TILTMAX_AIR``: its attitude controller's tilt limit, deg). The parameter's
+        range and default are capped there, so a larger value is refused (at start-up, or
+        by PARAM_SET with a STATUSTEXT) instead of silently clipped by the physics.
 
     Returns
     -------
@@ -136,6 +142,16 @@ def load_endpoint_config(system_id: int, vehicle_kind: str | VehicleProfile = "q
     known = [spec.name for spec in specs]
     for name in sorted(set(values) - set(known)):
         raise ParamError(f"params.{name}", f"unknown PX4 parameter{nearest(name, known)}")
+    limits = dict(airframe_limits or {})
+    specs = [dataclasses.replace(spec, maximum=min(spec.maximum, limits[spec.name]),
+                                 default=min(spec.default, limits[spec.name]))
+             if spec.name in limits else spec for spec in specs]
+    for spec in specs:
+        value = values.get(spec.name)
+        if value is not None and not spec.minimum <= float(value) <= spec.maximum:
+            why = " (the airframe's limit)" if spec.name in limits and spec.maximum == limits[spec.name] else ""
+            raise ParamError(f"params.{spec.name}", f"{float(value):g} outside [{spec.minimum:g}, "
+                             f"{spec.maximum:g}]{why}")
     specs = [dataclasses.replace(spec, default=float(values.get(spec.name, spec.default)))
              for spec in specs]
     sig = dict(overrides.get("signing", {}))
