@@ -198,3 +198,29 @@ def test_return_lands_at_the_closest_rally_point():
     for k in range(2, 1000):  # the leg's reference point runs to the rally point and stops there
         target = ep.commander.navigator.target(k * 10_000, _flying(15.0, 0.0, 70.0))
     np.testing.assert_allclose(target.position_m[:2], [20.0, 0.0], atol=0.01)
+
+
+def _on_the_ground(east, north):
+    return VehicleSnapshot(np.array([east, north, 0.0]), np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]),
+                           np.zeros(3), np.array([0.0, 0.0, 9.81]), landed=True)
+
+
+@pytest.mark.parametrize("gf_action, east, armed", [(2, 6.0, False), (2, 0.0, True), (0, 6.0, True)])
+def test_arming_outside_the_fence_is_denied_as_px4_does(gf_action, east, armed):
+    ep = VehicleEndpoint(load_endpoint_config(SYSID, "quadrotor", {"params": {"GF_ACTION": gf_action}}))
+    gcs = GroundStation()
+    corners = [(-5.0, -5.0), (5.0, -5.0), (5.0, 5.0), (-5.0, 5.0)]
+    _upload(ep, gcs, [_item(i, POLY_IN, e, n, 4) for i, (e, n) in enumerate(corners)], FENCE)
+    ep.update(0, _on_the_ground(east, 0.0))
+    gcs.parse(ep.drain())
+    ep.receive(gcs.command_long(SYSID, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1), 10_000, "udp")
+    ep.update(10_000, _on_the_ground(east, 0.0))
+    msgs = gcs.parse(ep.drain())
+    (ack,) = [m for m in msgs if m.get_type() == "COMMAND_ACK"]
+    assert ep.commander.armed is armed
+    assert ack.result == (mavlink.MAV_RESULT_ACCEPTED if armed else mavlink.MAV_RESULT_TEMPORARILY_REJECTED)
+    text = "".join(m.text for m in msgs if m.get_type() == "STATUSTEXT")
+    assert ("Arming denied: vehicle outside geofence" in text) is not armed, text
+    if not armed:  # a forced arm (param2 = 21196) skips the checks, as in PX4
+        ep.receive(gcs.command_long(SYSID, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1, 21196), 20_000, "udp")
+        assert ep.commander.armed

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
@@ -89,6 +90,8 @@ class Commander:
         self.mission: list = []
         self.mission_current = 0
         self.navigator = Navigator(self._param, home or HomeConfig(0.0, 0.0, 0.0))
+        # preflight checks beyond the commander's own: each returns why arming is denied, or None
+        self.arming_checks: list[Callable[[], str | None]] = []
 
     def _param(self, name: str, default: float) -> float:
         return self.params.get(name) if name in self.params else default
@@ -205,6 +208,10 @@ class Commander:
                 return ACCEPTED
             if self.mode is FlightMode.OFFBOARD and not self._setpoints_fresh(t_us) and not force:
                 self.events.append((CRITICAL, "Arming denied: offboard signal lost"))
+                return REJECTED
+            denied = None if force else next(filter(None, (check() for check in self.arming_checks)), None)
+            if denied is not None:
+                self.events.append((CRITICAL, f"Arming denied: {denied}"))
                 return REJECTED
             self.armed, self._airborne = True, False
             if self.mode.holds_position:

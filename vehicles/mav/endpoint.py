@@ -77,6 +77,7 @@ class VehicleEndpoint:
         self.params = ParamTable(config.params)
         self.commander = Commander(config.profile, self.params, config.gravity_mps2, config.home)
         self.geofence = GeofenceMonitor(self.commander, config.home)
+        self.commander.arming_checks.append(self.geofence.arming_refusal)
         self.missions = MissionProtocol(self.send, self.statustext, self._mission_changed, self._plan_changed)
         self._statustext_id = 0
         self._mission_current_due_us = 0

@@ -71,6 +71,14 @@ class GeofenceMonitor:
         self.reason: str | None = None
         self._acted = False
 
+    def arming_refusal(self) -> str | None:
+        """PX4's preflight geofence check: no arming outside the fence (unless GF_ACTION is 0)."""
+        cmd = self._commander
+        action = int(cmd.params.get("GF_ACTION")) if "GF_ACTION" in cmd.params else _DEFAULTS["GF_ACTION"]
+        if self.breached and action != GF_NONE:
+            return "vehicle outside geofence"
+        return None
+
     def set_plan(self, items: Sequence[MissionItem]) -> None:
         """Take a newly stored (or cleared) FENCE plan."""
         self.fence = fence_from_items(items, self._home)
