@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import logging
 import os
 import subprocess
 import sys
@@ -23,6 +24,33 @@ def run_cli(*args: str, timeout: float = 120.0, **kwargs) -> subprocess.Complete
         cwd=kwargs.pop("cwd", REPO),
         **kwargs,
     )
+
+
+@pytest.fixture
+def cli_here(capsys, caplog):
+    """``cli_here(*args)``: the skyground command's ``main(args)`` in this process, as a
+    ``CompletedProcess`` (returncode, stdout, stderr).
+
+    For checks repeated over many inputs, where starting the real command (about 1.3 s of
+    imports each, several seconds on a loaded machine) would be most of the test; each such
+    test keeps one case through the real command (``run_cli``). A log record at WARNING or
+    above fails the call: the real command would print it on stderr.
+    """
+    from bridge.cli import main
+
+    def run(*args: str) -> subprocess.CompletedProcess:
+        capsys.readouterr()
+        caplog.clear()
+        try:
+            code = main(list(args))
+        except SystemExit as exc:  # argparse's errors, as the real command exits
+            code = 0 if exc.code is None else exc.code if isinstance(exc.code, int) else 1
+        captured = capsys.readouterr()
+        loud = [r.getMessage() for r in caplog.records if r.levelno >= logging.WARNING]
+        assert not loud, f"logged on stderr by the real command: {loud}"
+        return subprocess.CompletedProcess(["skyground", *args], code, captured.out, captured.err)
+
+    return run
 
 
 def call_in_fresh_interpreter(module: str, function: str, *args: str, timeout: float = 120.0) -> bytes:
@@ -97,3 +125,64 @@ def no_leftover_processes(monkeypatch, request):
     yield
     left = skyground_processes(mark)
     assert not left, f"participant processes left behind: {sorted(left)}"
+
+
+# -- runs shared by several test modules --------------------------------------------------
+# Runs are deterministic (lockstep, fixed seed), so one run can serve every module that
+# asserts on the same scenario with the same options; each costs tens of seconds. Tests
+# read these folders and must not write into them. Each run is marked like
+# no_leftover_processes marks a test's, and fails if it leaves a process behind.
+
+def shared_run(folder: Path, *args: str, timeout: float) -> tuple[Path, subprocess.CompletedProcess]:
+    """``skyground run <args> --no-progress --out <folder>``, checked: (folder, result)."""
+    mark = f"{os.getpid()}-shared-{folder}"
+    result = run_cli("run", *args, "--no-progress", "--out", str(folder), timeout=timeout,
+                     env={**os.environ, "SKYGROUND_TEST_MARK": mark})
+    assert result.returncode == 0, result.stderr
+    left = skyground_processes(mark)
+    assert not left, f"participant processes left behind by run {args}: {sorted(left)}"
+    return folder, result
+
+
+@pytest.fixture(scope="session")
+def lift_in_process_run(tmp_path_factory):
+    """``skyground run lift --in-process`` at full length (21 s, lab realism): (folder, result)."""
+    return shared_run(tmp_path_factory.mktemp("lift-in-process") / "run", "lift", "--in-process", timeout=240.0)
+
+
+@pytest.fixture(scope="session")
+def bundled_bus_run(tmp_path_factory):
+    """``bundled_bus_run(name)``: ``skyground run <name>`` on the multi-process zenoh bus at
+    full length, run once per session: (folder, result)."""
+    runs = {}
+
+    def run(name: str):
+        if name not in runs:
+            runs[name] = shared_run(tmp_path_factory.mktemp(f"{name}-bus") / "run", name, timeout=240.0)
+        return runs[name]
+
+    return run
+
+
+@pytest.fixture(scope="session")
+def lift_bus_run(bundled_bus_run):
+    """``skyground run lift`` on the multi-process zenoh bus at full length: (folder, result)."""
+    return bundled_bus_run("lift")
+
+
+@pytest.fixture(scope="session")
+def optical_tracking_run(tmp_path_factory):
+    """``skyground run optical-tracking --in-process`` at full length: the run's folder."""
+    return shared_run(tmp_path_factory.mktemp("optical-tracking") / "run", "optical-tracking", "--in-process",
+                      timeout=300.0)[0]
+
+
+COALITION_SHORT_S = "3"
+
+
+@pytest.fixture(scope="session")
+def coalition_relays_short_runs(tmp_path_factory):
+    """``skyground run coalition-relays --duration 3`` on each bus: {"bus": folder, "local": folder}."""
+    root = tmp_path_factory.mktemp("coalition-relays-short")
+    return {bus: shared_run(root / bus, "coalition-relays", "--duration", COALITION_SHORT_S, *extra, timeout=240.0)[0]
+            for bus, extra in (("bus", ()), ("local", ("--in-process",)))}

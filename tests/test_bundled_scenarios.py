@@ -2,7 +2,9 @@
 
 Each one is run for half a simulated second (50 steps of 10 ms) as fast as possible,
 whatever its own duration and pacing; the scenario tests of each subsystem judge the
-outcomes of full-length runs. Scenarios with a MAVLink UDP endpoint get free loopback
+outcomes of full-length runs. A scenario another module already runs on the multi-process
+bus (the lift family whole, coalition-relays for 3 s; conftest.py) is checked on that run
+instead of being started again. Scenarios with a MAVLink UDP endpoint get free loopback
 ports, so a run does not collide with another test or a ground tool on 14550.
 """
 
@@ -77,19 +79,40 @@ def test_bundled_scenarios_are_found():
     assert all(path.is_file() for path in bundled_scenarios().values())
 
 
+def _shared_run(request, name):
+    """(folder, simulated seconds) of a multi-process run of ``name`` that other modules
+    judge too (conftest.py), or None: such a scenario is not started a second time here."""
+    if name in BUS_RUNS_AT_FULL_LENGTH:
+        return request.getfixturevalue("bundled_bus_run")(name)[0], load(name).duration_s
+    if name == "coalition-relays":
+        from conftest import COALITION_SHORT_S
+        return request.getfixturevalue("coalition_relays_short_runs")["bus"], float(COALITION_SHORT_S)
+    return None
+
+
+# run whole on the multi-process bus by test_lift_scenarios.py (as fast as possible, no
+# UDP endpoint): their checks below read those runs
+BUS_RUNS_AT_FULL_LENGTH = ("lift", "lift-no-switching", "lift-no-viapoint", "lift-unknown-mass", "lift-no-estimator")
+
+
 @pytest.mark.parametrize("name", sorted(bundled_scenarios()))
-def test_bundled_scenario_runs_briefly(tmp_path, name):
+def test_bundled_scenario_runs_briefly(tmp_path, name, request):
     scenario = load(name)
-    sets = [f"duration_s={DURATION_S}", "rtf=0", *_port_overrides(scenario)]
-    out = tmp_path / "run"
-    command = [_skyground(), "run", name, "--out", str(out), "--no-progress"]
-    for value in sets:
-        command += ["--set", value]
-    result = subprocess.run(command, capture_output=True, text=True, timeout=180, cwd=REPO)
-    assert result.returncode == 0, result.stderr[-3000:]
+    shared = _shared_run(request, name)
+    if shared is not None:
+        out, duration_s = shared
+    else:
+        duration_s = DURATION_S
+        sets = [f"duration_s={DURATION_S}", "rtf=0", *_port_overrides(scenario)]
+        out = tmp_path / "run"
+        command = [_skyground(), "run", name, "--out", str(out), "--no-progress"]
+        for value in sets:
+            command += ["--set", value]
+        result = subprocess.run(command, capture_output=True, text=True, timeout=180, cwd=REPO)
+        assert result.returncode == 0, result.stderr[-3000:]
     summary = read_summary(out)
     assert summary["error"] is None and summary["completed"] is True, summary["error"]
-    assert summary["steps"] == round(DURATION_S / scenario.step_s)
+    assert summary["steps"] == round(duration_s / scenario.step_s)
     assert set(summary["participants"]) == {p.name for p in scenario.participants}
     for log in sorted((out / "logs").glob("*.log")):
         assert "Traceback" not in log.read_text(), f"{log.name}:\n{log.read_text()[-3000:]}"

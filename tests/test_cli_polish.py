@@ -46,11 +46,20 @@ def test_show_unknown_scenario_is_one_line():
     (("rf", "--distance", "3", "--g-tx-db", "nan"), "--g-tx-db"),
     (("rf", "--distance", "3", "--tx-power-dbw", "nan"), "--tx-power-dbw"),
 ])
-def test_link_refuses_non_physical_inputs(args, option):
-    result = run_cli("link", *args)
+def test_link_refuses_non_physical_inputs(args, option, cli_here):
+    # the CLI's main() in this process; the real command is the test below
+    result = cli_here("link", *args)
     assert result.returncode == 2, result.stdout
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and option in lines[0], result.stderr
+    assert not result.stdout
+
+
+def test_link_refusal_through_the_real_command_is_one_line():
+    result = run_cli("link", "optical", "--bitrate", "1e7", "--ber", "1.5")
+    assert result.returncode == 2, result.stdout
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--ber" in lines[0], result.stderr
     assert not result.stdout
 
 
@@ -67,8 +76,10 @@ def _strict_json(text: str) -> dict:
     ("rf", "--distance", "3"),
     ("rf", "--distance", "1e-9"),
 ])
-def test_link_never_prints_nan_or_infinity(args):
-    result = run_cli("link", *args)
+def test_link_never_prints_nan_or_infinity(args, request):
+    # the last case through the real command, the others through main() in this process
+    real = args == ("rf", "--distance", "1e-9")
+    result = run_cli("link", *args) if real else request.getfixturevalue("cli_here")("link", *args)
     if result.returncode == 0:
         values = _strict_json(result.stdout)
         assert all(v == v for v in values.values() if isinstance(v, float))
@@ -77,10 +88,10 @@ def test_link_never_prints_nan_or_infinity(args):
         assert not result.stdout
 
 
-def test_lift_ends_with_its_result(tmp_path):
-    result = run_cli("run", "lift", "--out", str(tmp_path / "run"), "--in-process", "--no-progress", timeout=240)
+def test_lift_ends_with_its_result(lift_in_process_run):
+    folder, result = lift_in_process_run   # run lift --in-process --no-progress, shared (conftest.py)
     assert result.returncode == 0, result.stderr
-    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    summary = json.loads((folder / "summary.json").read_text())
     t_lifted = summary["participants"]["lift"]["t_lifted_s"]
     (line,) = result.stdout.strip().splitlines()
     assert line.endswith(f": lifted at {t_lifted:g} s")

@@ -123,18 +123,12 @@ def test_the_others_never_arm_and_stay_on_the_ground(staffed_run):
 
 
 @pytest.mark.slow
-@pytest.mark.usefixtures("no_leftover_processes")
-def test_the_staffed_mission_gives_the_same_bytes_on_both_buses(tmp_path):
+def test_the_staffed_mission_gives_the_same_bytes_on_both_buses(coalition_relays_short_runs):
     import json
 
-    from conftest import run_cli
-
-    outs = {}
-    for bus, extra in (("bus", ()), ("local", ("--in-process",))):
-        outs[bus] = tmp_path / bus
-        result = run_cli("run", "coalition-relays", "--duration", "3", "--out", str(outs[bus]), "--no-progress",
-                         *extra, timeout=240)
-        assert result.returncode == 0, result.stderr
+    # `skyground run coalition-relays --duration 3` on each bus, each checked to leave no
+    # process behind; the bus run is test_bundled_scenarios.py's smoke run too (conftest.py)
+    outs = coalition_relays_short_runs
 
     def files(out):
         return {str(p.relative_to(out)): p.read_bytes() for p in sorted(out.rglob("*"))

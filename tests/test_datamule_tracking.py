@@ -154,11 +154,9 @@ def test_inner_cone_surface_is_the_margin_inside():
 # -- the scenario ---------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
-def tracking_run(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("optical-tracking") / "run"
-    result = run_cli("run", "optical-tracking", "--in-process", "--no-progress", "--out", str(folder),
-                     timeout=300.0)
-    assert result.returncode == 0, result.stderr
+def tracking_run(optical_tracking_run):
+    # the full in-process run, shared with test_datamule_tracking_variants.py (conftest.py)
+    folder = optical_tracking_run
     summary = read_summary(folder)
     assert summary["completed"] is True
     return folder, summary["participants"]["track"]

@@ -9,15 +9,6 @@ import pytest
 from conftest import read_summary, run_cli
 
 
-@pytest.fixture(scope="module")
-def tracking_run(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("optical-tracking") / "run"
-    result = run_cli("run", "optical-tracking", "--in-process", "--no-progress", "--out", str(folder),
-                     timeout=300.0)
-    assert result.returncode == 0, result.stderr
-    return folder
-
-
 def test_rover_receiver_at_a_realistic_speed(tmp_path):
     """optical-tracking-rover: the OctoRoACH at 0.5 m/s is caught within seconds and kept."""
     folder = tmp_path / "rover"
@@ -31,10 +22,10 @@ def test_rover_receiver_at_a_realistic_speed(tmp_path):
     assert t["downlink"]["min_mbps"] >= 10.0
 
 
-def test_multi_process_run_gives_the_same_bytes(tracking_run, tmp_path):
+def test_multi_process_run_gives_the_same_bytes(optical_tracking_run, tmp_path):
     """The same participants on the zenoh bus for 3 s: their time series and tlog are the
     first bytes of the in-process run's (lockstep, same seed, same bytes)."""
-    folder = tracking_run
+    folder = optical_tracking_run   # the full in-process run (conftest.py)
     bus = tmp_path / "bus"
     result = run_cli("run", "optical-tracking", "--duration", "3", "--no-progress", "--out", str(bus),
                      timeout=300.0)

@@ -106,14 +106,14 @@ def columns(path: Path) -> dict[str, np.ndarray]:
     return {name: np.array([float(r[i]) for r in rows[1:]]) for i, name in enumerate(rows[0])}
 
 
-def test_lift_fmu_reproduces_lift(built, tmp_path):
+def test_lift_fmu_reproduces_lift(built, lift_in_process_run, tmp_path):
     """The whole lift (21 s, lab realism) with the vehicle's physics in the built FMU."""
-    runs = {}
-    for name, scenario, sets in (("lift", "lift", ()), ("fmu", "lift-fmu", ("--set", f"quad1.fmu={built['quadrotor']}"))):
-        out = tmp_path / name
-        result = run_cli("run", scenario, "--in-process", "--no-progress", "--out", str(out), *sets)
-        assert result.returncode == 0, result.stderr
-        runs[name] = out
+    runs = {"lift": lift_in_process_run[0]}   # run lift --in-process, shared (conftest.py)
+    out = tmp_path / "fmu"
+    result = run_cli("run", "lift-fmu", "--in-process", "--no-progress", "--out", str(out),
+                     "--set", f"quad1.fmu={built['quadrotor']}")
+    assert result.returncode == 0, result.stderr
+    runs["fmu"] = out
     a, b = columns(runs["lift"] / "quad1.csv"), columns(runs["fmu"] / "quad1.csv")
     assert len(a["t_s"]) == len(b["t_s"]) == 2100
     gap = max(np.max(np.abs(a[k] - b[k])) for k in ("x_m", "y_m", "z_m", "load_x_m", "load_y_m", "load_z_m"))
@@ -126,15 +126,18 @@ def test_lift_fmu_reproduces_lift(built, tmp_path):
     assert read_summary(runs["fmu"])["participants"]["quad1"]["vehicles"]["quad1"]["realism"] == "lab"
 
 
-def test_lift_fmu_on_the_bus_builds_its_fmu_and_flies_the_same(tmp_path):
-    """The bundled scenario as real processes: the participant builds the FMU at start."""
-    out = {}
-    for scenario in ("lift", "lift-fmu"):
-        out[scenario] = tmp_path / scenario
-        result = run_cli("run", scenario, "--no-progress", "--duration", "4", "--out", str(out[scenario]))
-        assert result.returncode == 0, result.stderr
-    assert (out["lift"] / "quad1.csv").read_bytes() == (out["lift-fmu"] / "quad1.csv").read_bytes()
-    assert not list(out["lift-fmu"].glob("*.fmu"))  # built in a temporary folder, not an output
+def test_lift_fmu_on_the_bus_builds_its_fmu_and_flies_the_same(lift_bus_run, tmp_path):
+    """The bundled scenario as real processes: the participant builds the FMU at start.
+
+    Its first 4 s are the first bytes of lift's whole run on the bus (shared, conftest.py;
+    a shorter run's rows are the first rows of a longer one).
+    """
+    out = tmp_path / "lift-fmu"
+    result = run_cli("run", "lift-fmu", "--no-progress", "--duration", "4", "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    short, full = (out / "quad1.csv").read_bytes(), (lift_bus_run[0] / "quad1.csv").read_bytes()
+    assert len(short.splitlines()) == 1 + 400 and full.startswith(short)
+    assert not list(out.glob("*.fmu"))  # built in a temporary folder, not an output
 
 
 def test_an_fmu_that_is_not_the_quadrotor_is_refused(tmp_path):

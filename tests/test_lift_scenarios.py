@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import read_summary, run_cli
+from conftest import read_summary
 
 # five full-length (21 s) runs in the module fixture: about 50 s on the project's 2-core VM
 pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("no_leftover_processes")]
@@ -17,12 +17,12 @@ SYSTEM_MASS = 0.531 + 0.178  # m_q + m_l, Sec. 2.6.2 / Table 4.4
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
+def runs(bundled_bus_run):
     out = {}
     for name in SCENARIOS:
-        folder = tmp_path_factory.mktemp(name) / "run"
-        result = run_cli("run", name, "--out", str(folder), "--no-progress", timeout=240.0)
-        assert result.returncode == 0, result.stderr
+        # `skyground run <name>` once per session: lift is shared with test_local_bus.py,
+        # lift-unknown-mass and lift-no-estimator with test_lift_sim_scenarios.py
+        folder, _ = bundled_bus_run(name)
         summary = read_summary(folder)
         assert summary["completed"] is True
         out[name] = (folder, summary["participants"]["lift"])

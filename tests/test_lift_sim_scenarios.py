@@ -1,6 +1,7 @@
 """The simulations of Sec. 2.5 (lift-sim2d, lift-sim3d) and the Sec. 2.5.2 comparisons
 (lift-unknown-mass, lift-no-estimator): geometric controller through body-rate setpoints,
-on the in-process bus (same participants and delivery rule as the multi-process bus)."""
+sim2d and sim3d on the in-process bus (same participants and delivery rule as the
+multi-process bus), the two comparisons from their multi-process runs."""
 
 from __future__ import annotations
 
@@ -11,19 +12,31 @@ import pytest
 
 from bridge.local_bus import LocalBus
 from bridge.scenario import load
+from conftest import read_summary
 
 SYSTEM_MASS = 0.531 + 0.178  # m_q + m_l
 SCENARIOS = ("lift-sim2d", "lift-sim3d", "lift-unknown-mass", "lift-no-estimator")
 
 
+# judged here from runs test_lift_scenarios.py judges too: one multi-process run each per
+# session (conftest.py); both buses give the same bytes (test_local_bus.py)
+SHARED = ("lift-unknown-mass", "lift-no-estimator")
+
+
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
+def runs(tmp_path_factory, bundled_bus_run):
     out = {}
     for name in SCENARIOS:
-        folder = tmp_path_factory.mktemp(name)
-        outcome = LocalBus(load(name), folder).run()
-        assert outcome.error is None, outcome.error
-        parts = outcome.summary["participants"]
+        if name in SHARED:
+            folder = bundled_bus_run(name)[0]
+            summary = read_summary(folder)
+            assert summary["error"] is None, summary["error"]
+        else:
+            folder = tmp_path_factory.mktemp(name)
+            outcome = LocalBus(load(name), folder).run()
+            assert outcome.error is None, outcome.error
+            summary = outcome.summary
+        parts = summary["participants"]
         out[name] = (folder, parts["lift"], parts["quad1"]["vehicles"]["quad1"])
     return out
 

@@ -14,7 +14,7 @@ import pytest
 
 from bridge.local_bus import LocalBus
 from bridge.scenario import apply_overrides, load
-from conftest import run_cli
+from conftest import read_summary, run_cli
 
 
 def _files(out: Path) -> dict[str, bytes]:
@@ -28,12 +28,17 @@ def _participants(out: Path) -> dict:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name, duration", [("lift", "21"), ("channel-relay", "8")])
-def test_in_process_and_multi_process_outputs_are_byte_identical(name, duration, tmp_path):
-    bus, local = tmp_path / "bus", tmp_path / "local"
-    for out, extra in ((bus, ()), (local, ("--in-process",))):
-        result = run_cli("run", name, "--duration", duration, "--out", str(out), "--no-progress", *extra,
-                         timeout=240)
-        assert result.returncode == 0, result.stderr
+def test_in_process_and_multi_process_outputs_are_byte_identical(name, duration, tmp_path, request):
+    if name == "lift":
+        # the whole 21 s lift on each bus: the runs other modules judge too (conftest.py)
+        bus, local = request.getfixturevalue("lift_bus_run")[0], request.getfixturevalue("lift_in_process_run")[0]
+        assert read_summary(local)["steps"] == read_summary(bus)["steps"] == round(float(duration) / 0.01)
+    else:
+        bus, local = tmp_path / "bus", tmp_path / "local"
+        for out, extra in ((bus, ()), (local, ("--in-process",))):
+            result = run_cli("run", name, "--duration", duration, "--out", str(out), "--no-progress", *extra,
+                             timeout=240)
+            assert result.returncode == 0, result.stderr
     bus_files, local_files = _files(bus), _files(local)
     assert sorted(bus_files) == sorted(local_files)
     assert any(f.endswith(".csv") for f in bus_files)

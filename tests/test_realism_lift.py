@@ -7,20 +7,20 @@ import pytest
 
 from conftest import read_summary, run_cli
 
-# two full-length (21 s) in-process runs, about 15 s
+# two full-length (21 s) in-process runs, about 15 s; the lab one is the bundled lift
+# (realism = "lab") shared with other modules, the test below checks it is lab
 pytestmark = pytest.mark.usefixtures("no_leftover_processes")
 SYSTEM_MASS = 0.531 + 0.178  # m_q + m_l, Sec. 2.6.2
 
 
 @pytest.fixture(scope="module")
-def lift(tmp_path_factory):
-    out = {}
-    for realism in ("lab", "ideal"):
-        folder = tmp_path_factory.mktemp(realism) / "run"
-        result = run_cli("run", "lift", "--in-process", "--no-progress", "--out", str(folder),
-                         "--set", f"quad1.realism={realism}", timeout=240.0)
-        assert result.returncode == 0, result.stderr
-        out[realism] = read_summary(folder)["participants"]
+def lift(tmp_path_factory, lift_in_process_run):
+    out = {"lab": read_summary(lift_in_process_run[0])["participants"]}
+    folder = tmp_path_factory.mktemp("ideal") / "run"
+    result = run_cli("run", "lift", "--in-process", "--no-progress", "--out", str(folder),
+                     "--set", "quad1.realism=ideal", timeout=240.0)
+    assert result.returncode == 0, result.stderr
+    out["ideal"] = read_summary(folder)["participants"]
     return out
 
 
