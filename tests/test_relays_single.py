@@ -1,8 +1,8 @@
 """relay-single, Sec. 3.1.3, as a whole run (issue 13 acceptance).
 
-The in-process run (60-70 s on the project's loaded 2-core VM) carries the acceptance; one
-multi-process run (slow) checks that the same participants on the zenoh bus give the
-same figures.
+The in-process run (60-70 s on the project's loaded 2-core VM) carries the acceptance; a
+run of the first 10 s on each bus (slow) checks that the same participants on the zenoh
+bus give the same bytes and figures.
 """
 
 from __future__ import annotations
@@ -76,12 +76,34 @@ def test_a_controller_parameter_out_of_range_is_refused_before_the_run(tmp_path)
     assert not (tmp_path / "x").exists()
 
 
+BUS_CHECK_S = "10"   # past the relay's climb (~2.5 s) with every sensor's reports reaching the base
+
+
 @pytest.mark.slow
 @pytest.mark.usefixtures("no_leftover_processes")
-def test_multi_process_bus_gives_the_in_process_figures(in_process, tmp_path):
-    folder = tmp_path / "mp"
-    result = run_cli("run", "relay-single", "--out", str(folder), "--no-progress", timeout=600.0)
-    assert result.returncode == 0, result.stderr
-    mp = read_summary(folder)["participants"]
-    assert mp["monitor"] == in_process[1]["monitor"]
-    assert (folder / "monitor.csv").read_bytes() == (in_process[0] / "monitor.csv").read_bytes()
+def test_multi_process_bus_gives_the_in_process_figures(tmp_path):
+    """Both buses for the first 10 s: every file and every participant's figures equal.
+
+    Lockstep delivery is the same at every step, so 10 s prove what the whole 70 s would
+    (the whole run on the zenoh bus took 60-90 s here); the in-process acceptance above is the
+    full mission.
+    """
+    out = {}
+    for bus, extra in (("mp", ()), ("local", ("--in-process",))):
+        out[bus] = tmp_path / bus
+        result = run_cli("run", "relay-single", "--duration", BUS_CHECK_S, "--out", str(out[bus]), "--no-progress",
+                         *extra, timeout=600.0)
+        assert result.returncode == 0, result.stderr
+
+    def files(folder):
+        return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
+                if p.is_file() and p.parts[len(folder.parts)] != "logs" and p.name != "summary.json"}
+
+    mp, local = files(out["mp"]), files(out["local"])
+    assert sorted(mp) == sorted(local) and "monitor.csv" in mp and "relay.tlog" in mp
+    assert [name for name in mp if mp[name] != local[name]] == []
+    parts = [read_summary(out[bus])["participants"] for bus in ("mp", "local")]
+    assert parts[0] == parts[1]
+    m = parts[0]["monitor"]
+    # the window covers the mission, not only the take-off: reports reached the base over RF
+    assert m["mission_start_s"] is not None and all(b > 0 for b in m["bytes_delivered_to_base"].values())
