@@ -1,4 +1,5 @@
-"""``skyground coalition solve / sweep-*`` and ``skyground bench coalition`` through the real CLI."""
+"""``skyground coalition solve / sweep-*`` and ``skyground bench coalition`` through the real CLI
+(the bad-input cases but one through its main() in this process)."""
 
 from __future__ import annotations
 
@@ -60,8 +61,11 @@ def test_solve_json_gives_both_coalitions(tmp_path):
     (HAND.replace("a1 = { lift = 3 }", 'a1 = { lift = "x" }'), "agents.a1.lift: expected a finite number"),
     (HAND.replace("requires = {", "requires = ["), "not valid TOML"),
 ])
-def test_bad_or_infeasible_input_is_one_line_and_exit_2(tmp_path, text, words):
-    result = run_cli("coalition", "solve", _write(tmp_path, text))
+def test_bad_or_infeasible_input_is_one_line_and_exit_2(tmp_path, text, words, request):
+    # the first case through the real command, the others through main() in this process
+    real = "infeasible task" in words
+    cli = run_cli if real else request.getfixturevalue("cli_here")
+    result = cli("coalition", "solve", _write(tmp_path, text))
     assert result.returncode == 2
     assert result.stdout == ""
     lines = result.stderr.strip().splitlines()

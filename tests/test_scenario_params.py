@@ -1,8 +1,8 @@
 """Declared parameters: a typo in any bundled scenario stops the run before step 0.
 
-For every bundled scenario a copy with one misspelt parameter key is run through the real
-CLI: exit 2, one line naming the file, the TOML path of the key and the valid key it
-resembles, and no output folder.
+For every bundled scenario a copy with one misspelt parameter key is run through the CLI
+(its main() in this process; lift's also as the real command): exit 2, one line naming the
+file, the TOML path of the key and the valid key it resembles, and no output folder.
 """
 
 from __future__ import annotations
@@ -71,13 +71,12 @@ def table_name(data: dict, index: int) -> str:
     return data["participants"][index]["name"]
 
 
-@pytest.mark.parametrize("name", sorted(bundled_scenarios()))
-def test_typo_in_every_bundled_scenario_exits_2_naming_key_and_suggestion(name, tmp_path):
+def _typo_is_refused(name, tmp_path, cli):
     text, toml_path, key, participant = _with_typo(bundled_scenarios()[name])
     scenario_file = tmp_path / f"{name}.toml"
     scenario_file.write_text(text)
     out = tmp_path / "out"
-    result = run_cli("run", str(scenario_file), "--out", str(out), "--no-progress", timeout=60)
+    result = cli("run", str(scenario_file), "--out", str(out), "--no-progress")
     assert result.returncode == 2, result.stderr
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1, result.stderr
@@ -87,6 +86,16 @@ def test_typo_in_every_bundled_scenario_exits_2_naming_key_and_suggestion(name, 
     assert f"did you mean {key!r}" in lines[0]
     assert "Traceback" not in result.stderr and "__init__" not in result.stderr
     assert not out.exists()
+
+
+@pytest.mark.parametrize("name", sorted(bundled_scenarios()))
+def test_typo_in_every_bundled_scenario_exits_2_naming_key_and_suggestion(name, tmp_path, cli_here):
+    # the CLI's main() in this process: one real command per scenario was ~1.5-4 s of imports
+    _typo_is_refused(name, tmp_path, cli_here)
+
+
+def test_typo_through_the_real_command_exits_2_with_one_line(tmp_path):
+    _typo_is_refused("lift", tmp_path, lambda *args: run_cli(*args, timeout=60))
 
 
 def test_reference_to_a_missing_vehicle_is_refused_before_anything_runs(tmp_path):
