@@ -53,7 +53,8 @@ def _mule(name: str, entry: dict) -> str | None:
     if not isinstance(upload, dict) or "complete" not in upload:
         return None
     if upload["complete"]:
-        return f"{upload['bytes_delivered'] / 1e6:g} MB uploaded at {upload['completed_s']:g} s"
+        # the mule's times count from the start of its search (docs/datamule.md)
+        return f"{upload['bytes_delivered'] / 1e6:g} MB uploaded {upload['completed_s']:g} s into the search"
     return f"upload not complete ({upload['bytes_delivered'] / 1e6:g} of {upload['bytes_expected'] / 1e6:g} MB)"
 
 
