@@ -92,13 +92,10 @@ def lan3(tmp_path):
     yield from _lan(tmp_path, 3)
 
 
-@pytest.fixture(scope="module")
-def plain_lift(tmp_path_factory) -> Path:
-    """The bundled lift run, all on one machine over plain TCP: the reference."""
-    out = tmp_path_factory.mktemp("plain") / "run"
-    result = run_cli("run", "lift", "--out", str(out), "--no-progress")
-    assert result.returncode == 0, result.stderr
-    return out
+@pytest.fixture
+def plain_lift(lift_bus_run) -> Path:
+    """The bundled lift run, all on one machine over plain TCP (the session's shared run): the reference."""
+    return lift_bus_run[0]
 
 
 def _digest(path: Path) -> str:
