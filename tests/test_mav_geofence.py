@@ -13,7 +13,7 @@ from vehicles.mav.gcs import GroundStation
 from vehicles.mav.geofence import (Circle, Fence, Polygon, braking_point, breach_reason, clearance,
                                    distance_to_polygon_edge, fence_from_items, inside_areas, inside_polygon,
                                    last_inside)
-from vehicles.mav.mission_protocol import FENCE, RALLY, MissionItem
+from vehicles.mav.mission_protocol import FENCE, MISSION, RALLY, MissionItem
 from vehicles.mav.navigator import return_destination
 from vehicles.mav.telemetry import geodetic_from_enu
 
@@ -224,3 +224,23 @@ def test_arming_outside_the_fence_is_denied_as_px4_does(gf_action, east, armed):
     if not armed:  # a forced arm (param2 = 21196) skips the checks, as in PX4
         ep.receive(gcs.command_long(SYSID, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1, 21196), 20_000, "udp")
         assert ep.commander.armed
+
+
+@pytest.mark.parametrize("second_east, started", [(4.0, True), (8.0, False)])
+def test_a_mission_with_a_waypoint_outside_the_fence_does_not_start(second_east, started):
+    ep = VehicleEndpoint(load_endpoint_config(SYSID, "quadrotor", {}))
+    gcs = GroundStation()
+    corners = [(-5.0, -5.0), (5.0, -5.0), (5.0, 5.0), (-5.0, 5.0)]
+    _upload(ep, gcs, [_item(i, POLY_IN, e, n, 4) for i, (e, n) in enumerate(corners)], FENCE)
+    waypoints = [(0, mavlink.MAV_CMD_NAV_TAKEOFF, 0.0), (1, mavlink.MAV_CMD_NAV_WAYPOINT, 2.0),
+                 (2, mavlink.MAV_CMD_NAV_WAYPOINT, second_east)]
+    _upload(ep, gcs, [_item(seq, cmd, east, 0.0, 0.0, MISSION, z=3.0) for seq, cmd, east in waypoints], MISSION)
+    ep.update(0, _on_the_ground(0.0, 0.0))
+    gcs.parse(ep.drain())
+    ep.receive(gcs.command_long(SYSID, mavlink.MAV_CMD_MISSION_START, 0, 0), 10_000, "udp")
+    msgs = gcs.parse(ep.drain())
+    (ack,) = [m for m in msgs if m.get_type() == "COMMAND_ACK"]
+    texts = [m.text for m in msgs if m.get_type() == "STATUSTEXT"]
+    assert (ep.commander.mode is FlightMode.AUTO_MISSION) is started
+    assert ack.result == (mavlink.MAV_RESULT_ACCEPTED if started else mavlink.MAV_RESULT_TEMPORARILY_REJECTED)
+    assert ("Geofence violation for waypoint 3" in texts) is not started, texts

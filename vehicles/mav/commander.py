@@ -90,8 +90,10 @@ class Commander:
         self.mission: list = []
         self.mission_current = 0
         self.navigator = Navigator(self._param, home or HomeConfig(0.0, 0.0, 0.0))
-        # preflight checks beyond the commander's own: each returns why arming is denied, or None
+        # checks beyond the commander's own, each giving why it refuses or None: before arming,
+        # and before a mission starts (with its items)
         self.arming_checks: list[Callable[[], str | None]] = []
+        self.mission_checks: list[Callable[[list], str | None]] = []
 
     def _param(self, name: str, default: float) -> float:
         return self.params.get(name) if name in self.params else default
@@ -243,6 +245,11 @@ class Commander:
         if mode is FlightMode.AUTO_MISSION and not self.mission:
             self.events.append((CRITICAL, "Mission rejected: no valid mission available"))
             return REJECTED
+        if mode is FlightMode.AUTO_MISSION:
+            denied = next(filter(None, (check(self.mission) for check in self.mission_checks)), None)
+            if denied is not None:
+                self.events.append((CRITICAL, denied))
+                return REJECTED
         if mode is FlightMode.AUTO_RTL and not self.armed:
             self.events.append((CRITICAL, "Return denied: disarmed"))
             return REJECTED

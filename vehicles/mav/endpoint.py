@@ -78,6 +78,7 @@ class VehicleEndpoint:
         self.commander = Commander(config.profile, self.params, config.gravity_mps2, config.home)
         self.geofence = GeofenceMonitor(self.commander, config.home)
         self.commander.arming_checks.append(self.geofence.arming_refusal)
+        self.commander.mission_checks.append(self.geofence.mission_refusal)
         self.missions = MissionProtocol(self.send, self.statustext, self._mission_changed, self._plan_changed)
         self._statustext_id = 0
         self._mission_current_due_us = 0

@@ -28,6 +28,7 @@ from vehicles.mav.config import HomeConfig
 from vehicles.mav.geofence import (Fence, braking_point, breach_reason, clearance, fence_from_items,
                                    last_inside)
 from vehicles.mav.mission_protocol import MissionItem
+from vehicles.mav.navigator import item_position
 from vehicles.mav.px4_modes import FlightMode
 from vehicles.mav.types import VehicleSnapshot
 
@@ -35,6 +36,9 @@ if TYPE_CHECKING:
     from vehicles.mav.commander import Commander
 
 GF_NONE, GF_WARN, GF_HOLD, GF_RETURN, GF_TERMINATE, GF_LAND = range(6)
+POSITION_ITEMS = frozenset((mavlink.MAV_CMD_NAV_WAYPOINT, mavlink.MAV_CMD_NAV_LOITER_UNLIM,
+                            mavlink.MAV_CMD_NAV_LOITER_TIME, mavlink.MAV_CMD_NAV_LAND,
+                            mavlink.MAV_CMD_NAV_TAKEOFF))  # the items the vehicle flies to
 HOLD_MARGIN_M = 1.0  # a predicted breach holds this far short of the boundary (the hold cascade overshoots ~0.5 m from 5 m/s)
 REARM_CLEARANCE_M = 0.25  # the action re-arms once the braking point is this far inside (no chatter)
 _DEFAULTS = {"GF_ACTION": GF_HOLD, "GF_MAX_HOR_DIST": 0.0, "GF_MAX_VER_DIST": 0.0, "GF_PREDICT": 1,
@@ -71,12 +75,28 @@ class GeofenceMonitor:
         self.reason: str | None = None
         self._acted = False
 
+    def _param(self, name: str) -> float:  # a kind without the parameter: PX4's default
+        params = self._commander.params
+        return params.get(name) if name in params else _DEFAULTS[name]
+
     def arming_refusal(self) -> str | None:
         """PX4's preflight geofence check: no arming outside the fence (unless GF_ACTION is 0)."""
-        cmd = self._commander
-        action = int(cmd.params.get("GF_ACTION")) if "GF_ACTION" in cmd.params else _DEFAULTS["GF_ACTION"]
-        if self.breached and action != GF_NONE:
+        if self.breached and int(self._param("GF_ACTION")) != GF_NONE:
             return "vehicle outside geofence"
+        return None
+
+    def mission_refusal(self, items: Sequence[MissionItem]) -> str | None:
+        """PX4's mission feasibility check: a mission with a waypoint outside the fence (or
+        beyond GF_MAX_HOR_DIST / GF_MAX_VER_DIST) does not start; items are numbered from 1."""
+        if int(self._param("GF_ACTION")) == GF_NONE:
+            return None
+        here = (np.zeros(3) if self._commander.snapshot is None
+                else np.asarray(self._commander.snapshot.position_m, dtype=float))
+        limits = (self._param("GF_MAX_HOR_DIST"), self._param("GF_MAX_VER_DIST"))
+        for number, item in enumerate(items, start=1):
+            if item.command in POSITION_ITEMS and breach_reason(
+                    self.fence, item_position(item, self._home, here), *limits) is not None:
+                return f"Geofence violation for waypoint {number}"
         return None
 
     def set_plan(self, items: Sequence[MissionItem]) -> None:
@@ -86,15 +106,11 @@ class GeofenceMonitor:
     def update(self, t_us: int, snapshot: VehicleSnapshot) -> None:
         """Check ``snapshot``'s position; on a new breach in flight, warn and act."""
         cmd = self._commander
-
-        def param(name: str) -> float:  # a kind without the parameter: PX4's default
-            return cmd.params.get(name) if name in cmd.params else _DEFAULTS[name]
-
-        limits = (param("GF_MAX_HOR_DIST"), param("GF_MAX_VER_DIST"))
+        limits = (self._param("GF_MAX_HOR_DIST"), self._param("GF_MAX_VER_DIST"))
         here = np.asarray(snapshot.position_m, dtype=float)
         stop = here
-        if int(param("GF_PREDICT")) and not snapshot.landed:
-            stop = braking_point(here, snapshot.velocity_mps, param("MPC_ACC_HOR"))
+        if int(self._param("GF_PREDICT")) and not snapshot.landed:
+            stop = braking_point(here, snapshot.velocity_mps, self._param("MPC_ACC_HOR"))
         outside_now = breach_reason(self.fence, here, *limits)
         self.reason = outside_now or breach_reason(self.fence, stop, *limits)
         self.breached = self.reason is not None
@@ -102,7 +118,7 @@ class GeofenceMonitor:
             if clearance(self.fence, stop, *limits) > REARM_CLEARANCE_M:
                 self._acted = False
             return
-        action = int(param("GF_ACTION"))
+        action = int(self._param("GF_ACTION"))
         if self._acted or action == GF_NONE or not cmd.armed or snapshot.landed:
             return
         self._acted = True
