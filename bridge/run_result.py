@@ -8,7 +8,10 @@ several such participants prints them all, in the scenario's order, joined by ``
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable
+
+log = logging.getLogger(__name__)
 
 
 def _lift(name: str, entry: dict) -> str | None:
@@ -55,6 +58,8 @@ def _mule(name: str, entry: dict) -> str | None:
     if upload["complete"]:
         # the mule's times count from the start of its search (docs/datamule.md)
         return f"{upload['bytes_delivered'] / 1e6:g} MB uploaded {upload['completed_s']:g} s into the search"
+    if not upload.get("bytes_expected"):  # the sensor never answered the request (or none was made)
+        return f"upload not started ({upload['bytes_delivered'] / 1e6:g} MB received)"
     return f"upload not complete ({upload['bytes_delivered'] / 1e6:g} of {upload['bytes_expected'] / 1e6:g} MB)"
 
 
@@ -86,7 +91,11 @@ def run_result(summary: dict) -> str:
         if not isinstance(entry, dict):
             continue
         for reader in _READERS:
-            said = reader(name, entry)
+            try:
+                said = reader(name, entry)
+            except (KeyError, TypeError, ValueError):  # an entry of another shape: not this reader's
+                log.debug("run result: %s does not read %r", reader.__name__, name, exc_info=True)
+                continue
             if said is not None:
                 words.append(said)
                 break

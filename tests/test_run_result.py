@@ -27,6 +27,8 @@ def test_datamule_tracking_and_relays_say_their_headline():
     assert run_result(_summary(mule=mule)) == "50 MB uploaded 74.2 s into the search"
     mule["upload"].update(complete=False, bytes_delivered=12_500_000)
     assert run_result(_summary(mule=mule)) == "upload not complete (12.5 of 50 MB)"
+    mule["upload"].update(bytes_delivered=0, bytes_expected=None, completed_s=None)  # stopped before the request
+    assert run_result(_summary(False, mule=mule)) == "upload not started (0 MB received); did not complete"
     assert run_result(_summary(track={"stays_in_cone": True, "t_s": 3.5})) == \
         "receiver in the connectivity cone from 3.5 s"
     monitor = {"all_targets_sensed": False, "targets": {"T1": {"first_sensed_s": 20.2},
@@ -42,3 +44,8 @@ def test_a_probe_that_only_sent_stays_quiet_and_its_receiver_speaks():
     said = run_result(_summary(a_probe={"node": "a", "sent": 800, "received": 0, "intact": 0},
                                b_probe={"node": "b", "sent": 0, "received": 1, "intact": 1}))
     assert said == "b received 1 payload (1 intact)"
+
+
+def test_an_entry_a_reader_cannot_read_does_not_lose_the_line():
+    said = run_result(_summary(mule={"upload": {"complete": True}}, lift={"lifted": True, "t_lifted_s": 9.5}))
+    assert said == "lifted at 9.5 s"  # the broken mule entry is skipped, the lift's still said
