@@ -137,6 +137,9 @@ def _yaw_rate_away_from_waypoints(t_s: np.ndarray, track: np.ndarray, yaw: np.nd
     return float(rate[near > BRAKING_M].max())
 
 
+RTF = 4.0  # paced, so the ground station's wall-clock waits stay meaningful; no claim needs real time
+
+
 def _fly(tmp_path, items: list, duration_s: float, check_download: bool):
     """Run a quadrotor, upload ``items`` as QGC does, start the mission; (out, reached, disarmed)."""
     ports = free_ports()
@@ -144,7 +147,7 @@ def _fly(tmp_path, items: list, duration_s: float, check_download: bool):
         ("quad1", "vehicles.quadrotor_participant",
          {"system_id": 1, "position": [0.0, 0.0, 0.0], "yaw_deg": 90.0}),
         ("udp", "bridge.mavlink_udp", {"vehicles": [1], **ports.params()}),
-    ], duration_s=duration_s, rtf=2.0)
+    ], duration_s=duration_s, rtf=RTF)
     out = tmp_path / "run"
     reached: list[int] = []
     with GroundStation(ports.gcs_remote) as gcs:
@@ -161,7 +164,7 @@ def _fly(tmp_path, items: list, duration_s: float, check_download: bool):
                     [(m.seq, m.command, m.x, m.y, m.z) for m in items]
             assert gcs.command(1, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0) == 0
             assert gcs.command(1, mavlink.MAV_CMD_MISSION_START, 0.0, 0.0) == 0
-            end = time.monotonic() + duration_s / 2.0 + 15.0
+            end = time.monotonic() + duration_s / RTF + 15.0
             disarmed_after_landing = False
             last = items[-1].seq
             while time.monotonic() < end and not disarmed_after_landing:
