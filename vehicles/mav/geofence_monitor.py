@@ -28,7 +28,7 @@ from vehicles.mav.config import HomeConfig
 from vehicles.mav.geofence import (Fence, braking_point, breach_reason, clearance, fence_from_items,
                                    last_inside)
 from vehicles.mav.mission_protocol import MissionItem
-from vehicles.mav.navigator import item_position
+from vehicles.mav.navigator import POSITION_ITEMS, item_position
 from vehicles.mav.px4_modes import FlightMode
 from vehicles.mav.types import VehicleSnapshot
 
@@ -36,9 +36,6 @@ if TYPE_CHECKING:
     from vehicles.mav.commander import Commander
 
 GF_NONE, GF_WARN, GF_HOLD, GF_RETURN, GF_TERMINATE, GF_LAND = range(6)
-POSITION_ITEMS = frozenset((mavlink.MAV_CMD_NAV_WAYPOINT, mavlink.MAV_CMD_NAV_LOITER_UNLIM,
-                            mavlink.MAV_CMD_NAV_LOITER_TIME, mavlink.MAV_CMD_NAV_LAND,
-                            mavlink.MAV_CMD_NAV_TAKEOFF))  # the items the vehicle flies to
 HOLD_MARGIN_M = 1.0  # a predicted breach holds this far short of the boundary (the hold cascade overshoots ~0.5 m from 5 m/s)
 REARM_CLEARANCE_M = 0.25  # the action re-arms once the braking point is this far inside (no chatter)
 _DEFAULTS = {"GF_ACTION": GF_HOLD, "GF_MAX_HOR_DIST": 0.0, "GF_MAX_VER_DIST": 0.0, "GF_PREDICT": 1,

@@ -35,6 +35,8 @@ _RTL, _LAND, _TAKEOFF = (mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, mavlink.MAV_CMD_N
                          mavlink.MAV_CMD_NAV_TAKEOFF)
 _CHANGE_SPEED = mavlink.MAV_CMD_DO_CHANGE_SPEED
 _YAW_ITEMS = (_WAYPOINT, _LOITER_UNLIM, _LOITER_TIME, _TAKEOFF)  # param4: yaw, deg NED
+POSITION_ITEMS = frozenset((_WAYPOINT, _LOITER_UNLIM, _LOITER_TIME, _LAND, _TAKEOFF))
+"""The mission items the vehicle flies to (:func:`item_position`)."""
 _MOVING_PHASES = ("fly", "home", "rtl-home", "land-approach")  # horizontal legs (yaw first waits)
 _HOME_M = np.zeros(3)
 
