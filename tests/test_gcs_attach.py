@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from conftest import read_summary
-from test_gcs_common import (GroundStation, custom_main_mode, finish_run, free_ports, is_armed,
+from test_gcs_common import (GroundStation, custom_main_mode, finish_run, free_ports, is_armed, mavsdk_autopilot,
                              read_csv, start_run, write_scenario)
 from vehicles.frames import enu_to_ned
 
@@ -106,10 +106,7 @@ def test_mavsdk_offboard_api_arms_climbs_and_telemetry_is_ground_truth(tmp_path)
 
     proc = start_run(scenario, out)
     try:
-        assert sdk.add_any_connection(f"udpin://127.0.0.1:{ports.api_remote}") == \
-            mavsdk.ConnectionResult.SUCCESS
-        system = sdk.first_autopilot(30.0)
-        assert system is not None, "MAVSDK found no autopilot"
+        system = mavsdk_autopilot(sdk, ports.api_remote)
         action, offboard, telemetry = Action(system), Offboard(system), Telemetry(system)
         direct = MavlinkDirect(system)
         handle = direct.subscribe_message("LOCAL_POSITION_NED", on_local_position)

@@ -214,6 +214,16 @@ class GroundStation:
             self.poll(1.0 / rate_hz)
 
 
+def mavsdk_autopilot(sdk, port: int):
+    """Connect MAVSDK ``sdk`` on UDP ``port`` (as QGC/MAVSDK listen) and return the first autopilot."""
+    import mavsdk
+
+    assert sdk.add_any_connection(f"udpin://127.0.0.1:{port}") == mavsdk.ConnectionResult.SUCCESS
+    system = sdk.first_autopilot(30.0)
+    assert system is not None, "MAVSDK found no autopilot"
+    return system
+
+
 def custom_main_mode(heartbeat: mavlink.MAVLink_message) -> int:
     """PX4 main mode of a HEARTBEAT (custom_mode = main << 16 | sub << 24)."""
     return (heartbeat.custom_mode >> 16) & 0xFF

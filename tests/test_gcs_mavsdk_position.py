@@ -20,7 +20,7 @@ import pytest
 from pymavlink import mavutil
 
 from conftest import read_summary
-from test_gcs_common import finish_run, free_ports, read_csv, start_run, write_scenario
+from test_gcs_common import finish_run, free_ports, mavsdk_autopilot, read_csv, start_run, write_scenario
 from vehicles.mav.config import HomeConfig
 from vehicles.mav.telemetry import geodetic_from_enu
 
@@ -81,10 +81,7 @@ def test_mavsdk_position_velocity_goto_and_return(tmp_path):
     marks: dict[str, float] = {}
     proc = start_run(scenario, out)
     try:
-        assert sdk.add_any_connection(f"udpin://127.0.0.1:{ports.api_remote}") == \
-            mavsdk.ConnectionResult.SUCCESS
-        system = sdk.first_autopilot(30.0)
-        assert system is not None, "MAVSDK found no autopilot"
+        system = mavsdk_autopilot(sdk, ports.api_remote)
         action, offboard, telemetry = Action(system), Offboard(system), Telemetry(system)
         telemetry.set_rate_position_velocity_ned(20.0)
         action.arm()
