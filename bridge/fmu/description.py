@@ -10,6 +10,7 @@ from __future__ import annotations
 import zipfile
 from pathlib import Path
 
+import fmpy
 from fmpy.model_description import ModelDescription, ScalarVariable, read_model_description
 
 from bridge.params import nearest
@@ -40,7 +41,8 @@ def read_description(path: str | Path) -> ModelDescription:
     ------
     FmuFileError
         Missing file, not a zip, a modelDescription fmpy cannot read, no co-simulation
-        interface, an FMI version this participant does not run.
+        interface (model exchange or scheduled execution only), an FMI version this
+        participant does not run, no shared library for this machine's platform.
     """
     path = Path(path)
     label = f"FMU {str(path)!r}"
@@ -59,8 +61,41 @@ def read_description(path: str | Path) -> ModelDescription:
         raise FmuFileError(f"{label}: FMI {description.fmiVersion} is not supported "
                            "(FMI 2.0 and 3.0 co-simulation, docs/fmi.md)")
     if description.coSimulation is None:
-        raise FmuFileError(f"{label}: no co-simulation interface (model exchange is not supported)")
+        raise FmuFileError(f"{label}: {_missing_interface(description)}")
+    check_binary(path, description, label)
     return description
+
+
+def _missing_interface(description: ModelDescription) -> str:
+    """Why an FMU without a co-simulation interface cannot be stepped on the bus."""
+    if description.scheduledExecution is not None:
+        return ("scheduled execution only (FMI 3.0 clocks that a scheduler activates); this bus steps "
+                "co-simulation FMUs with fmi3DoStep and has no scheduler, so it is not supported (docs/fmi.md)")
+    if description.modelExchange is not None:
+        return ("model exchange only, no co-simulation interface (model exchange is not supported: the bus "
+                "has no solver to integrate it; export the model as co-simulation from its tool)")
+    return "no co-simulation interface (docs/fmi.md)"
+
+
+def binary_member(description: ModelDescription) -> str:
+    """The archive member fmpy loads on this machine, e.g. ``binaries/linux64/Model.so``."""
+    folder = fmpy.platform if description.fmiVersion == "2.0" else fmpy.platform_tuple
+    return f"binaries/{folder}/{description.coSimulation.modelIdentifier}{fmpy.sharedLibraryExtension}"
+
+
+def check_binary(path: Path, description: ModelDescription, label: str) -> None:
+    """Refuse an FMU without the shared library this machine needs (FmuFileError)."""
+    member = binary_member(description)
+    with zipfile.ZipFile(path) as archive:
+        names = archive.namelist()
+    if member in names:
+        return
+    folders = sorted({name.split("/")[1] for name in names
+                      if name.startswith("binaries/") and name.count("/") >= 2 and not name.endswith("/")})
+    has = f"it has binaries for {', '.join(folders)}" if folders else "it has no binaries"
+    if any(name.startswith("sources/") for name in names):
+        has += ", and C sources: `python -m fmpy compile` builds the binary from them"
+    raise FmuFileError(f"{label}: no binary for this platform ({member} is not in the archive; {has})")
 
 
 def variable_unit(var: ScalarVariable) -> str | None:
@@ -79,14 +114,25 @@ def find_variable(description: ModelDescription, label: str, name: str, causalit
         if "did you mean" not in hint and len(by_name) > 12:
             hint = f" (it has {len(by_name)}: `skyground fmu check` lists them)"
         raise FmuMappingError(f"{label} has no variable {name!r}{hint}")
-    if var.dimensions or var.type in ("Clock", "Binary"):
-        kind = "an array" if var.dimensions else f"a {var.type}"
-        raise FmuMappingError(f"{label}: variable {name!r} is {kind}; only scalar numbers and "
+    reason = unsupported(var)
+    if reason:
+        raise FmuMappingError(f"{label}: variable {name!r} {reason}; only scalar numbers and "
                               "Booleans are supported (docs/fmi.md)")
     if var.causality not in causalities:
         raise FmuMappingError(f"{label}: variable {name!r} has causality {var.causality!r}; "
                               f"{role} must be {' or '.join(causalities)}")
     return var
+
+
+def unsupported(var: ScalarVariable) -> str:
+    """Why the participant cannot exchange ``var`` with the bus ("" if it can)."""
+    if var.dimensions:
+        return "is an array"
+    if var.type in ("Clock", "Binary"):
+        return f"is a {var.type}"
+    if var.clocks:
+        return "is clocked (it changes only in FMI 3.0 event mode, which this bus does not use)"
+    return ""
 
 
 def check_type(label: str, var: ScalarVariable, python_type: type) -> None:

@@ -14,8 +14,8 @@ import functools
 from pathlib import Path
 
 from bridge.fmu.description import (FmuFileError, FmuMappingError, check_type, check_unit, find_variable,
-                                    read_description, settable_before_init)
-from bridge.fmu.instance import REAL_TYPES, FmuInstance
+                                    read_description, settable_before_init, unsupported)
+from bridge.fmu.instance import REAL_TYPES, FmuCallError, FmuInstance
 from bridge.fmu.mapping import source
 from bridge.params import ParamError, param
 from bridge.participant import ParticipantContext, StepInfo
@@ -102,13 +102,20 @@ def plan(p: Params) -> Plan:
         for i, row in enumerate(p.outputs):
             path = f"outputs[{i}].variable"
             var = find_variable(description, label, row.variable, ("output",), "an output row's variable")
-            if var.type in ("String", "Binary", "Clock"):
+            if var.type == "String":
                 raise FmuMappingError(f"{label}: output {row.variable!r} is a {var.type}; outputs are numbers")
             check_unit(label, var, row.unit)
             outputs.append(var)
         if not p.outputs:
-            outputs = [v for v in description.modelVariables if v.causality == "output"
-                       and v.type not in ("String", "Binary", "Clock") and not v.dimensions]
+            path = "outputs"
+            outputs = [v for v in description.modelVariables if v.causality == "output"]
+            refused = [f"{v.name!r} {unsupported(v) or 'is a String'}" for v in outputs
+                       if unsupported(v) or v.type == "String"]
+            if refused:  # the default is every output: none is dropped without a word
+                scalar = "list the scalar ones to publish in `outputs`" if len(refused) < len(outputs) \
+                    else "it has no scalar output to publish"
+                raise FmuMappingError(f"{label}: no outputs table, and output {', '.join(refused)}; only "
+                                      f"scalar numbers and Booleans are published (docs/fmi.md): {scalar}")
     except FmuMappingError as exc:
         raise ParamError(path, str(exc)) from None
     return Plan(Path(p.fmu), description, tuple(inputs), tuple(outputs))
@@ -127,14 +134,21 @@ class FmuParticipant:
         self.publishes = (self.key,)
         self.subscribes = {src.key: src.decoder for _, src in self.plan.inputs}
         self.names = tuple(v.name for v in self.plan.outputs)
-        self.instance = FmuInstance(self.plan.path, self.plan.description, context.name, p.start)
+        try:
+            self.instance = FmuInstance(self.plan.path, self.plan.description, context.name, p.start)
+        except FmuCallError as exc:  # before step 0: the FMU cannot run, as a bad parameter (exit 2)
+            raise ParamError("fmu", str(exc)) from None
         self.real_inputs = [(var, src) for var, src in self.plan.inputs if var.type in REAL_TYPES]
         self.other_inputs = [(var, src) for var, src in self.plan.inputs if var.type not in REAL_TYPES]
         self.series = None
         if p.timeseries:
-            # flushed every row: an FMU that crashes the process loses no row written before
-            self.series = TimeSeriesWriter(Path(context.out_dir) / f"{context.name}.csv", ("t_s", *self.names),
-                                           flush_every=1)
+            try:
+                # flushed every row: an FMU that crashes the process loses no row written before
+                self.series = TimeSeriesWriter(Path(context.out_dir) / f"{context.name}.csv",
+                                               ("t_s", *self.names), flush_every=1)
+            except BaseException:
+                self.instance.close()
+                raise
         self.steps = 0
         self.last: tuple[float, ...] = ()
 
