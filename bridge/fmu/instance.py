@@ -5,7 +5,9 @@ values, runs initialization and steps it; ``close`` terminates and frees it and 
 the folder on every exit path. FMI 2.0 (``FMU2Slave``) and FMI 3.0 co-simulation without
 event mode (``FMU3Slave``: scalar variables, no clocks) take the same calls here. A status
 of Error, Discard or Fatal from any call, or an FMI 3.0 doStep asking to terminate, raises
-:class:`FmuCallError` with one line: the FMU, the call (and variable), the bus step. An
+:class:`FmuCallError` with one line: the FMU, the call (and variable), the bus step, and
+what the FMU logged with it (:mod:`bridge.fmu.fmu_log`); so does a shared library that
+cannot be loaded, named as the archive member, never as the temporary folder. An
 FMU that crashes the process (SIGSEGV in its code) ends the run as any crashed
 participant does: the coordinator names the participant, the signal and the step.
 """
@@ -14,6 +16,7 @@ from __future__ import annotations
 
 import shutil
 import tempfile
+import zipfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -23,6 +26,8 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 from fmpy.model_description import ModelDescription, ScalarVariable
 
+from bridge.fmu.description import binary_member
+from bridge.fmu.fmu_log import FmuLog
 from bridge.runner.config import RunAborted
 
 REAL_TYPES = ("Real", "Float64")  # set and got in one call per step
@@ -76,16 +81,15 @@ class FmuInstance:
         self.version = description.fmiVersion[0]  # "2" or "3"
         self.variables = {v.name: v for v in description.modelVariables}
         self.step = -1  # the bus step being computed, for messages; -1 before step 0
+        self.log = FmuLog(self.label)
         self._dir = tempfile.mkdtemp(prefix="skyground-fmu-")
         self._fmu = None
         self._instantiated = False
         try:
-            extract(str(path), unzipdir=self._dir)
-            slave = FMU2Slave if self.version == "2" else FMU3Slave
-            self._fmu = slave(guid=description.guid, unzipDirectory=self._dir,
-                              modelIdentifier=description.coSimulation.modelIdentifier,
-                              instanceName=instance_name)
-            self._call(self._name("Instantiate"), self._fmu.instantiate)
+            self._load(path, instance_name)
+            callbacks = ({"callbacks": self.log.fmi2_callbacks()} if self.version == "2"
+                         else {"logMessage": self.log.fmi3_logger()})
+            self._call(self._name("Instantiate"), self._fmu.instantiate, **callbacks)
             self._instantiated = True
             if self.version == "2":
                 self._call("fmi2SetupExperiment", self._fmu.setupExperiment, startTime=start_time)
@@ -98,27 +102,54 @@ class FmuInstance:
             self.close()
             raise
 
+    def _load(self, path: Path, instance_name: str) -> None:
+        """Extract the FMU and load its shared library (a one-line FmuCallError if it cannot)."""
+        try:
+            extract(str(path), unzipdir=self._dir)
+        except (OSError, zipfile.BadZipFile) as exc:
+            raise self.fail(f"cannot be extracted: {exc}") from None
+        slave = FMU2Slave if self.version == "2" else FMU3Slave
+        try:
+            self._fmu = slave(guid=self.description.guid, unzipDirectory=self._dir,
+                              modelIdentifier=self.description.coSimulation.modelIdentifier,
+                              instanceName=instance_name)
+        except Exception as exc:  # fmpy raises plain Exception (no file, dlopen), AttributeError (a missing function)
+            raise self.fail(f"cannot load {binary_member(self.description)}: {self._reason(exc)}") from None
+
+    def _reason(self, exc: BaseException) -> str:
+        """``exc`` as one line, paths inside the extracted folder given as archive members."""
+        text = " ".join(str(exc).split()) or type(exc).__name__
+        if self._dir is not None:
+            text = text.replace(str(Path(self._dir).resolve()) + "/", "").replace(self._dir + "/", "")
+        return text
+
     def _name(self, call: str) -> str:
         if call == "Instantiate" and self.version == "3":
             return "fmi3InstantiateCoSimulation"
         return f"fmi{self.version}{call}"
 
-    def fail(self, reason: str) -> FmuCallError:
-        """The one-line error of ``reason`` at the current step."""
-        return FmuCallError(f"{self.label}: {reason} {self._where()}")
+    def fail(self, reason: str, logged: str = "") -> FmuCallError:
+        """The one-line error of ``reason`` at the current step (``logged``: what the FMU said)."""
+        return FmuCallError(f"{self.label}: {reason} {self._where()}{logged}")
 
     def _where(self) -> str:
         return "before step 0" if self.step < 0 else f"at step {self.step}"
 
     def _call(self, what: str, function, *args, **kwargs):
+        logged = self.log.count
         try:
             return function(*args, **kwargs)
         except FMICallException as exc:
             status = getattr(exc, "status", None)
             label = f"fmi{self.version}{_STATUS[status]}" if status in _STATUS else f"status {status}"
-            raise self.fail(f"{what} returned {label}") from None
-        except Exception as exc:  # a library that cannot load, fmpy's own checks (NULL instance)
-            raise self.fail(f"{what} failed: {' '.join(str(exc).split()) or type(exc).__name__}") from None
+            raise self.fail(f"{what} returned {label}", self.log.since(logged)) from None
+        except Exception as exc:  # fmpy's own checks: a NULL instance, a wrong argument
+            if what == self._name("Instantiate") and str(exc).startswith("Failed to instantiate"):
+                reason = ("returned NULL: the FMU refused to instantiate (a GUID or instantiationToken that "
+                          "does not match its binary, missing resources)")
+            else:
+                reason = f"failed: {self._reason(exc)}"
+            raise self.fail(f"{what} {reason}", self.log.since(logged)) from None
 
     def set(self, name: str, value) -> None:
         var = self.variables[name]
