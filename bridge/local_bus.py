@@ -114,6 +114,8 @@ class LocalBus:
                 # as the runner's exit 2: the participant refused its parameters
                 raise ScenarioError(f"{scenario.source}: participant {spec.name!r} cannot start "
                                     f"with these parameters: {exc}") from None
+            except Exception as exc:  # as the runner's exit 1: a participant that fails to start
+                raise ParticipantFailed(spec.name, 0, exc) from exc
 
     def _step_all(self, info: StepInfo, inbox: list[Message]) -> list[Message]:
         """Step every participant on ``inbox``; return the step's messages in delivery order."""
@@ -173,7 +175,7 @@ class LocalBus:
         start = time.perf_counter()
         loop_start = start
         k, inbox, error, stopped, summaries = 0, [], None, False, {}
-        stopped_by = None
+        stopped_by, refused = None, None
         try:
             self._mount()
             loop_start = time.perf_counter()
@@ -192,6 +194,8 @@ class LocalBus:
         except ParticipantFailed as exc:
             log.error("%s", exc, exc_info=exc.__cause__ if exc.traceback_wanted else None)
             error = str(exc)
+        except ScenarioError as exc:  # a participant refused to start: summary.json says so too
+            error, refused = str(exc), exc
         loop_s = time.perf_counter() - loop_start
         try:
             if error is None:
@@ -211,6 +215,8 @@ class LocalBus:
                                     summaries=summaries, error=error, stopped_by_user=stopped,
                                     barrier={"mode": IN_PROCESS_MODE}, stopped_by=stopped_by)
             write_summary(self.out_dir, summary)
+        if refused is not None:
+            raise refused
         return LocalOutcome(summary, error, k)
 
 
