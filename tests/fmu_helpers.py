@@ -30,7 +30,11 @@ typedef struct { double r[NR]; int i[NI + 1]; double time; const fmi2CallbackFun
 
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String res,
                               const fmi2CallbackFunctions *cb, fmi2Boolean visible, fmi2Boolean logging) {
-    if (type != fmi2CoSimulation || strcmp(guid, GUID) != 0) return NULL;
+    if (type != fmi2CoSimulation) return NULL;
+    if (strcmp(guid, GUID) != 0) {  /* as the Reference-FMUs do: say why, return NULL */
+        cb->logger(cb->componentEnvironment, name, fmi2Error, "logStatusError",
+                   "Wrong GUID %s. Expected %s.", guid, GUID);
+        return NULL; }
     Model *m = (Model *)calloc(1, sizeof(Model));
     m->cb = cb;
     set_defaults(m);
@@ -310,3 +314,24 @@ def build_c_fmu3(out_dir: Path) -> Path:
         fmu.write(library, f"binaries/x86_64-linux/{model}.so")
         fmu.write(work / "model.c", f"sources/{model}.c")
     return path
+
+
+def copy_fmu(source: Path, target: Path, edit) -> Path:
+    """A copy of the FMU ``source`` at ``target``, each member passed through
+    ``edit(name, data)``: the bytes to keep (changed or not), or None to leave it out."""
+    with zipfile.ZipFile(source) as src, zipfile.ZipFile(target, "w") as dst:
+        for name in src.namelist():
+            data = edit(name, src.read(name))
+            if data is not None:
+                dst.writestr(name, data)
+    return target
+
+
+def edit_description(old: str, new: str):
+    """An ``edit`` for :func:`copy_fmu` replacing ``old`` by ``new`` in modelDescription.xml."""
+    def edit(name: str, data: bytes) -> bytes:
+        if name != "modelDescription.xml":
+            return data
+        assert old.encode() in data, old
+        return data.replace(old.encode(), new.encode())
+    return edit

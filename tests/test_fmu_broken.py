@@ -1,9 +1,13 @@
 """Broken FMUs give the project's one-line errors and exit codes, and leave no process.
 
-Before step 0 (exit 2, nothing run, no output folder): a missing file, a file that is not
-an FMU, a bad modelDescription.xml, a variable that does not exist, a wrong causality, a
-wrong type. During the run (exit 1): an FMU whose fmi2DoStep returns fmi2Error from a
-given time; the outputs up to that step stay readable.
+At load (exit 2, nothing run, no output folder): a missing file, a file that is not an
+FMU, a bad modelDescription.xml, no binary for this platform, no co-simulation interface
+(model exchange or scheduled execution only), array outputs with no outputs table, a
+variable that does not exist, a wrong causality, a wrong type. When the participant starts
+(exit 2, summary.json written, on both buses): an FMU whose instantiate fails (a GUID
+that does not match its binary) or whose binary cannot be loaded. During the run (exit 1):
+an FMU whose fmi2DoStep returns fmi2Error from a given time; the outputs up to that step
+stay readable. Every broken FMU is a copy of a working one with one thing broken.
 """
 
 from __future__ import annotations
@@ -15,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from conftest import read_summary, run_cli
-from fmu_helpers import build_c_fmu, model_description
+from fmu_helpers import MOTOR3_GUID, build_c_fmu, build_c_fmu3, copy_fmu, edit_description
 
 pytestmark = pytest.mark.usefixtures("no_leftover_processes")
 
@@ -79,14 +83,127 @@ def test_bad_model_description(msd, tmp_path):
     refused(tmp_path, scenario(tmp_path, bad), "params.fmu", "bad.fmu", "bad modelDescription.xml")
 
 
+CO_SIMULATION = '<CoSimulation modelIdentifier="MassSpringDamper" canHandleVariableCommunicationStepSize="true"/>'
+
+
 def test_model_exchange_only_is_refused(msd, tmp_path):
-    text = model_description("MassSpringDamper").replace(
-        '<CoSimulation modelIdentifier="MassSpringDamper" canHandleVariableCommunicationStepSize="true"/>',
-        '<ModelExchange modelIdentifier="MassSpringDamper"/>')
-    me = tmp_path / "me.fmu"
-    with zipfile.ZipFile(me, "w") as dst:
-        dst.writestr("modelDescription.xml", text)
-    refused(tmp_path, scenario(tmp_path, me), "me.fmu", "model exchange is not supported")
+    me = copy_fmu(msd, tmp_path / "me.fmu",
+                  edit_description(CO_SIMULATION, '<ModelExchange modelIdentifier="MassSpringDamper"/>'))
+    refused(tmp_path, scenario(tmp_path, me), "me.fmu", "model exchange only", "model exchange is not supported")
+
+
+def test_no_interface_at_all_is_refused(msd, tmp_path):
+    none = copy_fmu(msd, tmp_path / "none.fmu", edit_description(CO_SIMULATION, ""))
+    line = refused(tmp_path, scenario(tmp_path, none), "none.fmu")
+    assert "co-simulation" in line and "model exchange only" not in line, line
+
+
+def test_a_missing_platform_binary_is_refused_at_load(msd, tmp_path):
+    """No binaries/linux64/ (the C sources stay): exit 2 before anything runs, naming the
+    member it needs and what the FMU has instead; the same with a Windows binary only."""
+    nobin = copy_fmu(msd, tmp_path / "nobin.fmu", lambda name, data: None if name.startswith("binaries/") else data)
+    line = refused(tmp_path, scenario(tmp_path, nobin), "params.fmu", f"{nobin}", "no binary for this platform",
+                   "binaries/linux64/MassSpringDamper.so", "it has no binaries", "C sources")
+    assert "skyground-fmu-" not in line
+    windows = copy_fmu(msd, tmp_path / "windows.fmu",
+                       lambda name, data: None if name.endswith(".so") or name.startswith("sources/") else data)
+    with zipfile.ZipFile(windows, "a") as fmu:
+        fmu.writestr("binaries/win64/MassSpringDamper.dll", b"MZ")
+    refused(tmp_path, scenario(tmp_path, windows), "no binary for this platform", "it has binaries for win64")
+
+
+def fmi3_scenario(tmp_path: Path, fmu: Path, extra: str = "") -> Path:
+    path = tmp_path / "fmi3.toml"
+    path.write_text(f"""
+seed = 1
+step_s = 0.01
+duration_s = 0.5
+
+[[participants]]
+name = "motor"
+module = "bridge.fmu"
+[participants.params]
+fmu = "{fmu}"
+{extra}
+""")
+    return path
+
+
+def test_scheduled_execution_only_is_refused_for_that_reason(tmp_path):
+    """The FMI 3.0 motor turned into a scheduled-execution-only FMU with an input clock (as
+    the Reference-FMUs' Clocks): refused as such, not as model exchange."""
+    motor = build_c_fmu3(tmp_path)
+    clocked = copy_fmu(motor, tmp_path / "clocked.fmu", edit_description(
+        '<CoSimulation modelIdentifier="FirstOrderMotor3" canHandleVariableCommunicationStepSize="true"/>',
+        '<ScheduledExecution modelIdentifier="FirstOrderMotor3"/>'))
+    line = refused(tmp_path, fmi3_scenario(tmp_path, clocked), "params.fmu", "clocked.fmu",
+                   "scheduled execution only", "no scheduler")
+    assert "model exchange" not in line, line
+
+
+ARRAY_OUTPUT = ('<Float64 name="y" valueReference="7" causality="output" variability="continuous" unit="rad/s">'
+                '<Dimension start="2"/></Float64>\n  </ModelVariables>')
+
+
+def test_array_outputs_are_refused_unless_the_table_lists_the_scalar_ones(tmp_path):
+    """An FMI 3.0 output array (as StateSpace's y) is not dropped in silence: with no outputs
+    table the FMU is refused naming it; listing the scalar outputs runs, and naming the array
+    in the table is refused."""
+    motor = build_c_fmu3(tmp_path)
+    arrays = copy_fmu(motor, tmp_path / "arrays.fmu", edit_description("\n  </ModelVariables>", ARRAY_OUTPUT))
+    refused(tmp_path, fmi3_scenario(tmp_path, arrays), "params.outputs", "'arrays.fmu'",
+            "output 'y' is an array", "list the scalar ones to publish in `outputs`")
+    refused(tmp_path, fmi3_scenario(tmp_path, arrays, 'outputs = [{ variable = "y" }]'), "outputs[0].variable",
+            "'y' is an array")
+    out = tmp_path / "run"
+    toml = fmi3_scenario(tmp_path, arrays, 'outputs = [{ variable = "w" }, { variable = "n_steps" }]')
+    result = run_cli("run", str(toml), "--no-progress", "--in-process", "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    assert (out / "motor.csv").read_text().splitlines()[0] == "t_s,w,n_steps"
+    assert read_summary(out)["participants"]["motor"]["steps"] == 50
+
+
+def wrong_guid(msd: Path, tmp_path: Path) -> Path:
+    return copy_fmu(msd, tmp_path / "guid.fmu", edit_description("f001}", "f0ff}"))
+
+
+@pytest.mark.parametrize("bus", ["multi-process", "in-process"])
+def test_an_fmu_whose_instantiate_fails_is_one_line_exit_2_and_a_summary(msd, tmp_path, bus):
+    """modelDescription.xml with a GUID its binary does not have: fmi2Instantiate returns
+    NULL (the FMU logs why, as the Reference-FMUs do). On both buses: exit 2, one line
+    naming the FMU file and quoting the FMU, no traceback, summary.json with the error."""
+    out = tmp_path / "run"
+    args = ("--in-process",) if bus == "in-process" else ()
+    result = run_cli("run", str(scenario(tmp_path, wrong_guid(msd, tmp_path))), "--no-progress", *args,
+                     "--out", str(out))
+    assert result.returncode == 2, result.stderr
+    assert "Traceback" not in result.stderr and "skyground-fmu-" not in result.stderr, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == (2 if bus == "multi-process" else 1), result.stderr  # the bus adds "outputs so far in"
+    for words in ("participant 'msd'", "FMU 'guid.fmu': fmi2Instantiate returned NULL", "before step 0",
+                  "the FMU logged: Wrong GUID {8c4e810f-3df3-4a00-8276-176fa3c9f0ff}"):
+        assert words in lines[0], lines[0]
+    summary = read_summary(out)
+    assert summary["completed"] is False and summary["steps"] == 0
+    assert "participant 'msd'" in summary["error"], summary["error"]
+    if bus == "in-process":  # the bus's summary says the participant exited with code 2, its log why
+        assert "fmi2Instantiate returned NULL" in summary["error"], summary["error"]
+    assert not (out / "msd.csv").exists()
+
+
+def test_a_binary_that_cannot_be_loaded_is_named_as_the_archive_member(msd, tmp_path):
+    """A corrupt shared library: the line names binaries/linux64/MassSpringDamper.so and
+    the loader's reason, not the temporary folder it was extracted to (gone by then)."""
+    corrupt = copy_fmu(msd, tmp_path / "corrupt.fmu",
+                       lambda name, data: b"not an ELF file" if name.endswith(".so") else data)
+    out = tmp_path / "run"
+    result = run_cli("run", str(scenario(tmp_path, corrupt)), "--no-progress", "--out", str(out))
+    assert result.returncode == 2, result.stderr
+    first = result.stderr.strip().splitlines()[0]
+    assert "FMU 'corrupt.fmu': cannot load binaries/linux64/MassSpringDamper.so:" in first, first
+    assert "skyground-fmu-" not in result.stderr and "/tmp/" not in first.split("(log:")[0], first
+    assert "Traceback" not in result.stderr
+    assert read_summary(out)["error"] == "participant 'msd' exited with code 2 before the run started"
 
 
 def test_unknown_variable(msd, tmp_path):
