@@ -12,6 +12,7 @@ stay readable. Every broken FMU is a copy of a working one with one thing broken
 
 from __future__ import annotations
 
+import os
 import re
 import zipfile
 from pathlib import Path
@@ -105,6 +106,9 @@ def test_a_missing_platform_binary_is_refused_at_load(msd, tmp_path):
     line = refused(tmp_path, scenario(tmp_path, nobin), "params.fmu", f"{nobin}", "no binary for this platform",
                    "binaries/linux64/MassSpringDamper.so", "it has no binaries", "C sources")
     assert "skyground-fmu-" not in line
+    check = run_cli("fmu", "check", str(nobin))  # still lists the variables, and says what is missing
+    assert check.returncode == 2 and "no binary for this platform" in check.stderr, check.stderr
+    assert "x\toutput\tReal\tm" in check.stdout.splitlines()
     windows = copy_fmu(msd, tmp_path / "windows.fmu",
                        lambda name, data: None if name.endswith(".so") or name.startswith("sources/") else data)
     with zipfile.ZipFile(windows, "a") as fmu:
@@ -171,11 +175,23 @@ def wrong_guid(msd: Path, tmp_path: Path) -> Path:
 def test_an_fmu_whose_instantiate_fails_is_one_line_exit_2_and_a_summary(msd, tmp_path, bus):
     """modelDescription.xml with a GUID its binary does not have: fmi2Instantiate returns
     NULL (the FMU logs why, as the Reference-FMUs do). On both buses: exit 2, one line
-    naming the FMU file and quoting the FMU, no traceback, summary.json with the error."""
+    naming the FMU file and quoting the FMU, no traceback, summary.json with the error;
+    the working FMU started before it ('good') is closed too: no extracted folder is left."""
     out = tmp_path / "run"
     args = ("--in-process",) if bus == "in-process" else ()
-    result = run_cli("run", str(scenario(tmp_path, wrong_guid(msd, tmp_path))), "--no-progress", *args,
-                     "--out", str(out))
+    good = f"""
+[[participants]]
+name = "good"
+module = "bridge.fmu"
+[participants.params]
+fmu = "{msd}"
+"""
+    toml = scenario(tmp_path, wrong_guid(msd, tmp_path))
+    toml.write_text(toml.read_text().replace("[[participants]]", good + "\n[[participants]]", 1))
+    temp = tmp_path / "tmp"
+    temp.mkdir()
+    result = run_cli("run", str(toml), "--no-progress", *args, "--out", str(out),
+                     env={**os.environ, "TMPDIR": str(temp)})
     assert result.returncode == 2, result.stderr
     assert "Traceback" not in result.stderr and "skyground-fmu-" not in result.stderr, result.stderr
     lines = result.stderr.strip().splitlines()
@@ -189,6 +205,7 @@ def test_an_fmu_whose_instantiate_fails_is_one_line_exit_2_and_a_summary(msd, tm
     if bus == "in-process":  # the bus's summary says the participant exited with code 2, its log why
         assert "fmi2Instantiate returned NULL" in summary["error"], summary["error"]
     assert not (out / "msd.csv").exists()
+    assert not [p.name for p in temp.iterdir() if p.name.startswith("skyground-fmu-")]
 
 
 def test_a_binary_that_cannot_be_loaded_is_named_as_the_archive_member(msd, tmp_path):

@@ -40,14 +40,18 @@ def _build(args: argparse.Namespace) -> int:
 def _check(args: argparse.Namespace) -> int:
     from fmpy.validation import validate_fmu
 
-    from bridge.fmu.description import FmuFileError, read_description
+    from bridge.fmu.description import FmuFileError, check_binary, read_description
 
     try:
-        description = read_description(args.fmu)
+        description = read_description(args.fmu, binary=False)
     except FmuFileError as exc:
         print(f"skyground: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     problems = validate_fmu(str(args.fmu))
+    try:  # an FMU for another platform still lists its variables
+        check_binary(args.fmu, description, f"FMU {str(args.fmu)!r}")
+    except FmuFileError as exc:
+        problems.append(str(exc).removeprefix(f"FMU {str(args.fmu)!r}: "))
     for problem in problems:
         print(f"skyground: {args.fmu}: {problem}", file=sys.stderr)
     for var in description.modelVariables:

@@ -34,8 +34,10 @@ def normalize_unit(unit: str | None) -> str | None:
     return _UNIT_ALIASES.get(unit, unit)
 
 
-def read_description(path: str | Path) -> ModelDescription:
+def read_description(path: str | Path, binary: bool = True) -> ModelDescription:
     """The modelDescription of the FMI 2.0 co-simulation FMU at ``path``.
+
+    ``binary=False`` skips :func:`check_binary` (``skyground fmu check`` reports it apart).
 
     Raises
     ------
@@ -62,7 +64,8 @@ def read_description(path: str | Path) -> ModelDescription:
                            "(FMI 2.0 and 3.0 co-simulation, docs/fmi.md)")
     if description.coSimulation is None:
         raise FmuFileError(f"{label}: {_missing_interface(description)}")
-    check_binary(path, description, label)
+    if binary:
+        check_binary(path, description, label)
     return description
 
 
