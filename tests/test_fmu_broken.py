@@ -30,7 +30,7 @@ def msd(tmp_path_factory) -> Path:
     return build_c_fmu(tmp_path_factory.mktemp("fmus"), "MassSpringDamper")
 
 
-def scenario(tmp_path: Path, fmu: Path | str, start: str = "x0 = 0.1", extra: str = "") -> Path:
+def scenario(tmp_path: Path, fmu: Path | str, start: str = "x0 = 0.1", extra: str = "", name: str = "msd") -> Path:
     path = tmp_path / "broken.toml"
     path.write_text(f"""
 seed = 1
@@ -38,7 +38,7 @@ step_s = 0.01
 duration_s = 1.0
 
 [[participants]]
-name = "msd"
+name = "{name}"
 module = "bridge.fmu"
 [participants.params]
 fmu = "{fmu}"
@@ -116,23 +116,6 @@ def test_a_missing_platform_binary_is_refused_at_load(msd, tmp_path):
     refused(tmp_path, scenario(tmp_path, windows), "no binary for this platform", "it has binaries for win64")
 
 
-def fmi3_scenario(tmp_path: Path, fmu: Path, extra: str = "") -> Path:
-    path = tmp_path / "fmi3.toml"
-    path.write_text(f"""
-seed = 1
-step_s = 0.01
-duration_s = 0.5
-
-[[participants]]
-name = "motor"
-module = "bridge.fmu"
-[participants.params]
-fmu = "{fmu}"
-{extra}
-""")
-    return path
-
-
 def test_scheduled_execution_only_is_refused_for_that_reason(tmp_path):
     """The FMI 3.0 motor turned into a scheduled-execution-only FMU with an input clock (as
     the Reference-FMUs' Clocks): refused as such, not as model exchange."""
@@ -140,7 +123,7 @@ def test_scheduled_execution_only_is_refused_for_that_reason(tmp_path):
     clocked = copy_fmu(motor, tmp_path / "clocked.fmu", edit_description(
         '<CoSimulation modelIdentifier="FirstOrderMotor3" canHandleVariableCommunicationStepSize="true"/>',
         '<ScheduledExecution modelIdentifier="FirstOrderMotor3"/>'))
-    line = refused(tmp_path, fmi3_scenario(tmp_path, clocked), "params.fmu", "clocked.fmu",
+    line = refused(tmp_path, scenario(tmp_path, clocked, start="", name="motor"), "params.fmu", "clocked.fmu",
                    "scheduled execution only", "no scheduler")
     assert "model exchange" not in line, line
 
@@ -155,16 +138,16 @@ def test_array_outputs_are_refused_unless_the_table_lists_the_scalar_ones(tmp_pa
     in the table is refused."""
     motor = build_c_fmu3(tmp_path)
     arrays = copy_fmu(motor, tmp_path / "arrays.fmu", edit_description("\n  </ModelVariables>", ARRAY_OUTPUT))
-    refused(tmp_path, fmi3_scenario(tmp_path, arrays), "params.outputs", "'arrays.fmu'",
+    refused(tmp_path, scenario(tmp_path, arrays, start="", name="motor"), "params.outputs", "'arrays.fmu'",
             "output 'y' is an array", "list the scalar ones to publish in `outputs`")
-    refused(tmp_path, fmi3_scenario(tmp_path, arrays, 'outputs = [{ variable = "y" }]'), "outputs[0].variable",
+    refused(tmp_path, scenario(tmp_path, arrays, "", 'outputs = [{ variable = "y" }]', "motor"), "outputs[0].variable",
             "'y' is an array")
     out = tmp_path / "run"
-    toml = fmi3_scenario(tmp_path, arrays, 'outputs = [{ variable = "w" }, { variable = "n_steps" }]')
+    toml = scenario(tmp_path, arrays, "", 'outputs = [{ variable = "w" }, { variable = "n_steps" }]', "motor")
     result = run_cli("run", str(toml), "--no-progress", "--in-process", "--out", str(out))
     assert result.returncode == 0, result.stderr
     assert (out / "motor.csv").read_text().splitlines()[0] == "t_s,w,n_steps"
-    assert read_summary(out)["participants"]["motor"]["steps"] == 50
+    assert read_summary(out)["participants"]["motor"]["steps"] == 100
 
 
 def wrong_guid(msd: Path, tmp_path: Path) -> Path:
