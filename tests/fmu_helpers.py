@@ -233,7 +233,10 @@ const char *fmi3GetVersion(void) { return fmi3Version; }
 fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3String res, fmi3Boolean visible,
     fmi3Boolean logging, fmi3Boolean eventMode, fmi3Boolean earlyReturn, const fmi3ValueReference req[], size_t nreq,
     fmi3InstanceEnvironment env, fmi3LogMessageCallback log, fmi3IntermediateUpdateCallback update) {
-    if (strcmp(token, "GUID") != 0 || eventMode) return NULL;
+    if (strcmp(token, "GUID") != 0) {
+        if (log) log(env, fmi3Error, "logStatusError", "Wrong instantiationToken.");
+        return NULL; }
+    if (eventMode) return NULL;
     Motor *m = (Motor *)calloc(1, sizeof(Motor));
     m->r[KM] = 1.0; m->r[TAU] = 1.0;
     return m; }

@@ -191,6 +191,22 @@ fmu = "{msd}"
     assert not [p.name for p in temp.iterdir() if p.name.startswith("skyground-fmu-")]
 
 
+def test_an_fmi3_fmu_with_a_wrong_instantiation_token_says_so(tmp_path):
+    """FMI 3.0: fmi3InstantiateCoSimulation returns NULL and logs through logMessage."""
+    motor = build_c_fmu3(tmp_path)
+    token = copy_fmu(motor, tmp_path / "token.fmu", edit_description(MOTOR3_GUID, MOTOR3_GUID.replace("f003", "f0ff")))
+    out = tmp_path / "run"
+    result = run_cli("run", str(scenario(tmp_path, token, start="", name="motor")), "--no-progress",
+                     "--in-process", "--out", str(out))
+    assert result.returncode == 2, result.stderr
+    assert result.stderr.strip().splitlines() == [
+        f"skyground: {tmp_path / 'broken.toml'}: participant 'motor' cannot start with these parameters: fmu: "
+        "FMU 'token.fmu': fmi3InstantiateCoSimulation returned NULL: the FMU refused to instantiate (a GUID or "
+        "instantiationToken that does not match its binary, missing resources) before step 0; "
+        "the FMU logged: Wrong instantiationToken."], result.stderr
+    assert "fmi3InstantiateCoSimulation" in read_summary(out)["error"]
+
+
 def test_a_binary_that_cannot_be_loaded_is_named_as_the_archive_member(msd, tmp_path):
     """A corrupt shared library: the line names binaries/linux64/MassSpringDamper.so and
     the loader's reason, not the temporary folder it was extracted to (gone by then)."""
