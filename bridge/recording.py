@@ -103,6 +103,8 @@ def _plain(value: Any) -> Any:
 def _family(key: str) -> tuple[str, str]:
     chunks = tuple(key.split("/"))
     if chunks[0] == "mav":
+        if chunks[2:] in (("in", "udp"), ("udp", "peers")):  # a datagram with its sender, a verdict
+            return "bridge.schemas.udp", ""
         return "mavlink.v2", ""
     if chunks[0] == "mission" and chunks[-1] == "gimbal":
         return "bridge.schemas.net", "bridge.schemas.net:GimbalReport"

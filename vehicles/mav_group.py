@@ -3,7 +3,8 @@
 Frames arrive on ``mav/<sysid>/in`` (missions on the bus: trusted) and
 ``mav/<sysid>/in/udp`` (ground tools relayed by ``bridge.mavlink_udp``: subject to
 signing when required). Each step's outgoing frames go out concatenated in one
-``mav/<sysid>/out`` message. ``<run>/<name>.tlog`` holds both directions, as MAVProxy's
+``mav/<sysid>/out`` message; the senders of the step's authentic UDP frames go back to the
+link on ``mav/<sysid>/udp/peers``, the only way a ground tool becomes a peer it answers. ``<run>/<name>.tlog`` holds both directions, as MAVProxy's
 does: the frames the vehicle received (stamped with the step that received them) and then
 those it sent, stamped with simulated time plus the epoch.
 """
@@ -16,9 +17,10 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import common
 
+from bridge.inbox import Received
 from bridge.participant import ParticipantContext
-from bridge.schemas.clock import Message
-from bridge.schemas.keys import mav_in, mav_in_udp, mav_out
+from bridge.schemas.keys import mav_in, mav_in_udp, mav_out, mav_udp_peers
+from bridge.schemas.udp import UdpDatagram, UdpPeers
 from vehicles.mav import TlogWriter, VehicleCommand, VehicleEndpoint, VehicleSnapshot, load_endpoint_config
 from vehicles.mav.profile import VehicleProfile
 
@@ -72,22 +74,28 @@ class MavlinkGroup:
 
     @property
     def publishes(self) -> list[str]:
-        return [mav_out(s) for s in self.system_ids]
+        return [key for s in self.system_ids for key in (mav_out(s), mav_udp_peers(s))]
 
     @property
-    def subscribes(self) -> list[str]:
-        return [key for s in self.system_ids for key in (mav_in(s), mav_in_udp(s))]
+    def subscribes(self) -> dict:
+        return {key: decoder for s in self.system_ids
+                for key, decoder in ((mav_in(s), None), (mav_in_udp(s), UdpDatagram.decode))}
 
-    def receive(self, inbox: Sequence[Message], t_us: int) -> None:
-        """Hand every frame addressed to our vehicles to its endpoint."""
+    def receive(self, inbox: Sequence[Received], t_us: int) -> None:
+        """Hand every frame addressed to our vehicles to its endpoint; tell the links who is authentic."""
+        heard: dict[int, dict] = {}
         for message in inbox:
             target = self._sources.get(message.key)
             if target is not None:
                 index, source = target
-                self.endpoints[index].receive(message.payload, t_us, source)
-                frames = _frames(self._framers[index], message.payload)
+                data = message.value.data if source == "udp" else message.payload
+                if self.endpoints[index].receive(data, t_us, source) and source == "udp":
+                    heard.setdefault(index, {})[message.value.peer] = None
+                frames = _frames(self._framers[index], data)
                 if frames:
                     self.context.defer(functools.partial(self.tlogs[index].write_all, t_us, frames))
+        for index, peers in heard.items():
+            self.context.publish(mav_udp_peers(self.system_ids[index]), UdpPeers(tuple(peers)).encode())
 
     def commands(self, t_us: int) -> list[VehicleCommand]:
         """What each vehicle's low-level controller tracks from ``t_us`` on."""

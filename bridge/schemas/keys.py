@@ -45,10 +45,14 @@ class KeyTemplate:
 # -- data keys, relative to the run prefix --------------------------------------------
 mav_out = KeyTemplate("mav/{sysid}/out")  # raw MAVLink 2 frames from vehicle sysid
 mav_in = KeyTemplate("mav/{sysid}/in")  # raw MAVLink 2 frames to vehicle sysid
-# Raw MAVLink 2 frames to vehicle sysid from UDP ground tools (bridge.mavlink_udp). Beside
-# mav/<sysid>/in because the vehicle treats them differently: they are checked for a
-# signature when signing is required, bus frames are trusted.
+# Datagrams to vehicle sysid from UDP ground tools, with their sender (bridge.mavlink_udp;
+# bridge.schemas.udp.UdpDatagram). Beside mav/<sysid>/in because the vehicle treats them
+# differently: they are checked for a signature when signing is required, bus frames are
+# trusted.
 mav_in_udp = KeyTemplate("mav/{sysid}/in/udp")
+# Vehicle sysid -> its UDP links: the senders it heard an authentic frame from this step
+# (bridge.schemas.udp.UdpPeers); only these become peers the links answer.
+mav_udp_peers = KeyTemplate("mav/{sysid}/udp/peers")
 state = KeyTemplate("state/{name}")  # ground-truth state of body name (bridge.schemas.state)
 mocap = KeyTemplate("mocap/{name}")  # motion-capture sample of body name (bridge.schemas.mocap)
 # the channel service's topics (payloads in bridge.schemas.net)

@@ -233,7 +233,7 @@ class VehicleEndpoint:
         raise KeyError(name)
 
     # --- frames in ------------------------------------------------------------------
-    def receive(self, data: bytes, t_us: int, source: str) -> None:
+    def receive(self, data: bytes, t_us: int, source: str) -> bool:
         """Consume one datagram / bus sample of MAVLink bytes; never raises on bad data.
 
         Parameters
@@ -245,6 +245,13 @@ class VehicleEndpoint:
             Sim time of arrival, us.
         source : str
             "bus" (trusted) or "udp" (ground tools; signature checked when required).
+
+        Returns
+        -------
+        bool
+            Whether ``data`` held an authentic frame: a known message with a good CRC,
+            and where this source requires signatures, validly signed (a HEARTBEAT let
+            through unsigned does not count). The UDP link admits a sender only on this.
         """
         if source not in SOURCES:
             raise ValueError(f"source must be one of {SOURCES}, not {source!r}")
@@ -252,9 +259,15 @@ class VehicleEndpoint:
         messages, truncated, failed = parse_datagram(self._parsers[source], data)
         self.counters.internal_errors += failed
         self.counters.truncated += truncated
+        signed_only = source == "udp" and self.config.signing.required
+        authentic = False
         for msg in messages:
+            kind = msg.get_type()
+            if kind != "BAD_DATA" and not kind.startswith("UNKNOWN"):
+                authentic = authentic or msg.get_signed() or not signed_only
             self._dispatch(msg, t_us)
         self._flush_events()
+        return authentic
 
     def _dispatch(self, msg: mavlink.MAVLink_message, t_us: int) -> None:
         kind = msg.get_type()
