@@ -5,7 +5,10 @@ import hashlib
 from pymavlink.dialects.v20 import common as mavlink
 
 from vehicles.mav import VehicleEndpoint, VehicleSnapshot, load_endpoint_config
+from vehicles.mav.codec import new_parser, parse_datagram
+from vehicles.mav.config import SigningConfig
 from vehicles.mav.gcs import GroundStation
+from vehicles.mav.signing import require_signatures
 
 SYSID = 9
 KEY = hashlib.sha256(b"skyground test passphrase").digest()
@@ -61,3 +64,57 @@ def test_outgoing_frames_are_signed_with_sim_time_stamps():
     stamp = int.from_bytes(frames[0][-12:-6], "little")
     expected = (1_704_067_200_000_000 + 1_000_000 - 1_420_070_400_000_000) // 10
     assert stamp == expected
+
+
+FAR_FUTURE = 2**48 - 2  # the largest 48-bit signing timestamp but one
+
+
+def forged_frame(ids_of: GroundStation, target: int) -> bytes:
+    """An ARM with ``ids_of``'s system, component and link id, a far-future timestamp and a
+    signature made with the wrong key (as anyone who has seen the station's frames can)."""
+    sign = ids_of.mav.signing
+    forger = GroundStation(ids_of.mav.srcSystem, ids_of.mav.srcComponent, secret_key=bytes(32),
+                           signing_timestamp=FAR_FUTURE, link_id=sign.link_id)
+    return forger.command_long(target, ARM, 1)
+
+
+def test_forged_far_future_frame_does_not_block_the_signed_stream():
+    ep, gcs = make(), GroundStation(secret_key=KEY, signing_timestamp=10**12)
+    old = gcs.command_long(SYSID, ARM, 1)
+    assert ep.receive(old, 0, "udp") and ep.active_command(0).armed
+    assert not ep.receive(forged_frame(gcs, SYSID), 10, "udp")
+    assert ep.counters.bad_signature_refused == 1
+    # the station's next signed frames still count: DISARM is obeyed, then ARM again
+    assert ep.receive(gcs.command_long(SYSID, ARM, 0), 20, "udp")
+    assert not ep.active_command(20).armed
+    assert ep.receive(gcs.command_long(SYSID, ARM, 1), 30, "udp")
+    assert ep.active_command(30).armed
+    assert ep.counters.bad_signature_refused == 1
+    # replay protection holds: the first ARM again is refused
+    assert not ep.receive(old, 40, "udp")
+    assert ep.counters.bad_signature_refused == 2
+
+
+def test_forged_frame_before_a_new_station_does_not_keep_it_out():
+    """The forged frame comes first: the station's stream is new to the vehicle."""
+    ep, gcs = make(), GroundStation(secret_key=KEY, signing_timestamp=10**12)
+    assert not ep.receive(forged_frame(gcs, SYSID), 0, "udp")
+    assert not ep.active_command(0).armed
+    # receive() is the verdict bridge/udp_peers.py admits a peer on
+    assert ep.receive(gcs.command_long(SYSID, ARM, 1), 10, "udp")
+    assert ep.active_command(10).armed
+    assert ep.counters.bad_signature_refused == 1
+
+
+def test_bare_parser_keeps_the_stream_timestamp_of_verified_frames_only():
+    gcs = GroundStation(secret_key=KEY, signing_timestamp=10**12)
+    parser = new_parser()
+    require_signatures(parser, SigningConfig(required=True, secret_key=KEY))
+    first = gcs.command_long(SYSID, ARM, 1)
+    assert parse_datagram(parser, first).messages[0].get_type() == "COMMAND_LONG"
+    stamps = dict(parser.signing.stream_timestamps)
+    refused = parse_datagram(parser, forged_frame(gcs, SYSID)).messages
+    assert [m.get_type() for m in refused] == ["BAD_DATA"]
+    assert parser.signing.stream_timestamps == stamps
+    assert parse_datagram(parser, gcs.command_long(SYSID, ARM, 0)).messages[0].get_type() == "COMMAND_LONG"
+    assert parse_datagram(parser, first).messages[0].get_type() == "BAD_DATA"  # replay
