@@ -73,7 +73,8 @@ class _Children:
     def start(self, config: RunnerConfig, log_path: Path) -> None:
         log_file = open(log_path, "wb")  # noqa: SIM115 - closed in stop_all
         self._logs.append(log_file)
-        env = dict(os.environ, SKYGROUND_RUN_ID=config.run_id, SKYGROUND_PARTICIPANT=config.name)
+        env = dict(os.environ, SKYGROUND_RUN_ID=config.run_id, SKYGROUND_PARTICIPANT=config.name,
+                   SKYGROUND_LAUNCHER_PID=str(os.getpid()))  # bridge.parent_death: no orphan
         # Every participant is one process among many on few cores: BLAS thread pools only
         # contend (200-radio channel step: 9-21 ms threaded vs 0.3-0.6 ms single-threaded).
         for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):

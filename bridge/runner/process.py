@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import ctypes
 import importlib
 import logging
 import os
@@ -17,6 +16,7 @@ from bridge.barrier import BarrierMode
 from bridge.connection import BusError, ConnectionOptions, open_session
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from bridge.params import ParamError
+from bridge.parent_death import LAUNCHER_PID_VAR, die_with_parent
 from bridge.participant import Mounted, create_context
 from bridge.recording import RECORD_FILE, McapRecorder
 from bridge.runner.config import BadParameters, RunAborted, RunnerConfig
@@ -84,14 +84,8 @@ def _with_certificates(config: RunnerConfig, folder: str | None) -> RunnerConfig
 
 def _die_with_parent() -> None:
     """Ask Linux to SIGTERM us when the launcher dies, so no participant is orphaned."""
-    if not sys.platform.startswith("linux"):
-        return
-    try:
-        libc = ctypes.CDLL("libc.so.6", use_errno=True)
-        pr_set_pdeathsig = 1
-        libc.prctl(pr_set_pdeathsig, signal.SIGTERM)
-    except OSError:
-        log.debug("prctl unavailable; relying on the tick timeout")
+    launcher = os.environ.get(LAUNCHER_PID_VAR, "")
+    die_with_parent(signal.SIGTERM, int(launcher) if launcher.isdigit() else None)
 
 
 def main(argv: list[str] | None = None) -> int:
