@@ -5,7 +5,10 @@ Each trial is a real ``skyground run SCENARIO --seed S --out DIR/seed-S`` subpro
 the sorted list, starting at the K-th, so the tasks of a cluster's job array share a sweep;
 ``skyground trials merge DIR...`` aggregates their folders as if one sweep had run. A seed
 whose folder holds a completed ``summary.json`` is skipped with ``--resume``; any other
-folder of a seed is removed and run again. See docs/trials.md.
+folder of a seed is removed and run again. Every trial dies with the sweep, also when the
+sweep is killed (:mod:`bridge.parent_death`), and holds the sweep's lock
+(:mod:`bridge.sweep_lock`): no second sweep of the shard runs in the folder beside it.
+See docs/trials.md.
 """
 
 from __future__ import annotations
@@ -20,9 +23,11 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from bridge import parent_death
 from bridge import scenario as scenarios
 from bridge.aggregate import read_trials, run_error, write_aggregate
 from bridge.progress import CountProgress
+from bridge.sweep_lock import SweepLock
 
 SWEEP_FILE = "sweep.json"
 POLL_S = 0.05
@@ -104,6 +109,7 @@ class SweepPlan:
     jobs: int
     timeout_s: float
     resume: bool
+    shard: tuple[int, int] = (1, 1)
 
     @property
     def sweep(self) -> dict:
@@ -130,6 +136,8 @@ def check_plan(plan: SweepPlan) -> None:
     out = plan.out_dir
     if out.exists() and not out.is_dir():
         raise TrialsError(f"{out}: not a folder")
+    if out.is_dir():
+        _refuse_if_running(plan, SweepLock(out, plan.shard).holders())
     if out.exists() and any(out.iterdir()):
         if not plan.resume:
             raise TrialsError(f"{out}: output folder exists and is not empty (--resume continues a sweep)")
@@ -139,6 +147,16 @@ def check_plan(plan: SweepPlan) -> None:
         same = {k: before.get(k) for k in ("scenario", "sets", "in_process")}
         if same != {k: plan.sweep[k] for k in same}:
             raise TrialsError(f"{out}: holds another sweep ({json.dumps(same, sort_keys=True)})")
+
+
+def _refuse_if_running(plan: SweepPlan, holders: list[int] | None) -> None:
+    """A sweep of this shard, or a trial of one, still runs in the folder: touch nothing."""
+    if holders is None:
+        return
+    who = (f"process{'es' if len(holders) > 1 else ''} {', '.join(map(str, holders))}" if holders
+           else "its processes are not visible here")
+    raise TrialsError(f"{plan.out_dir}: an earlier sweep still runs in this folder ({who}); "
+                      "let it end or kill it, then --resume")
 
 
 def _stop(procs: list[subprocess.Popen]) -> None:
@@ -193,9 +211,35 @@ def _child_env() -> dict[str, str]:
 def run_sweep(plan: SweepPlan, progress: bool) -> dict[int, str]:
     """Run this shard's seeds that are not done yet; return seed -> error of the failures.
 
-    Raises KeyboardInterrupt after stopping every running trial.
+    Raises TrialsError, having changed nothing, if a process of another sweep of this shard
+    still holds the folder's lock; KeyboardInterrupt after stopping every running trial.
     """
     plan.out_dir.mkdir(parents=True, exist_ok=True)
+    lock = SweepLock(plan.out_dir, plan.shard)
+    _refuse_if_running(plan, lock.acquire())
+    try:
+        return _run_locked(plan, progress, lock)
+    finally:
+        lock.release()
+
+
+def _start(plan: SweepPlan, seed: int, log_path: Path, env: dict[str, str], lock: SweepLock) -> subprocess.Popen:
+    """Start the trial of ``seed``: its own process group, the sweep's lock, dying with this process.
+
+    The parent-death request is made by the child (``bridge.parent_death``'s command, which
+    then execs the trial), not in a ``preexec_fn``: this process has threads (OpenBLAS's
+    pool, started when numpy is imported), and code between fork and exec is not safe then.
+    SIGKILL, not SIGTERM: nobody is left to insist if the trial hangs in its stop, and
+    ``--resume`` runs an unfinished trial again anyway. A trial on the multi-process bus
+    is a launcher: its participants get SIGTERM when it dies (bridge.runner.process).
+    """
+    command = parent_death.command(os.getpid(), signal.SIGKILL, plan.command(seed))
+    with open(log_path, "wb") as log:
+        return subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT, env=env,
+                                process_group=0, pass_fds=(lock.fd,))
+
+
+def _run_locked(plan: SweepPlan, progress: bool, lock: SweepLock) -> dict[int, str]:
     write_sweep(plan.out_dir, plan.sweep)
     todo = []
     for seed in plan.mine:
@@ -215,9 +259,7 @@ def run_sweep(plan: SweepPlan, progress: bool) -> dict[int, str]:
             while todo and len(running) < plan.jobs:
                 seed = todo.pop(0)
                 log_path = plan.out_dir / f".seed-{seed}.log"
-                with open(log_path, "wb") as log:
-                    proc = subprocess.Popen(plan.command(seed), stdin=subprocess.DEVNULL, stdout=log,
-                                            stderr=subprocess.STDOUT, env=env, process_group=0)
+                proc = _start(plan, seed, log_path, env, lock)
                 running.append(_Running(seed, proc, log_path, time.monotonic()))
             bar.running = len(running)
             bar.show()

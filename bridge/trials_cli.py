@@ -68,11 +68,12 @@ def _run_sweep(args) -> int:
     if not args.seeds:
         raise TrialsError("--seeds is required, e.g. --seeds 0-19")
     seeds = parse_seeds(args.seeds)
+    shard = parse_shard(args.shard)
     name = Path(args.scenario).stem
     out = args.out or Path("runs") / f"{name}-trials-{time.strftime('%Y%m%d-%H%M%S')}"
     plan = SweepPlan(scenario=args.scenario, assignments=tuple(args.assignments), in_process=args.in_process,
-                     seeds=tuple(seeds), mine=tuple(shard_seeds(seeds, parse_shard(args.shard))),
-                     out_dir=out, jobs=args.jobs, timeout_s=args.timeout, resume=args.resume)
+                     seeds=tuple(seeds), mine=tuple(shard_seeds(seeds, shard)), out_dir=out, jobs=args.jobs,
+                     timeout_s=args.timeout, resume=args.resume, shard=shard)
     check_plan(plan)
     # Installed explicitly: a process started in the background of a non-interactive shell
     # inherits SIGINT ignored, and Python then never turns Ctrl-C into KeyboardInterrupt.
