@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
+from bridge import parent_death
 from bridge.barrier import BarrierMode, barrier_mode
 from bridge.connection import FAILED_CLOSE_WAIT_S, hub_and_spokes, open_session
 from bridge.coordinator import Coordinator, CoordinatorError, RunResult
@@ -73,14 +74,13 @@ class _Children:
     def start(self, config: RunnerConfig, log_path: Path) -> None:
         log_file = open(log_path, "wb")  # noqa: SIM115 - closed in stop_all
         self._logs.append(log_file)
-        env = dict(os.environ, SKYGROUND_RUN_ID=config.run_id, SKYGROUND_PARTICIPANT=config.name,
-                   SKYGROUND_LAUNCHER_PID=str(os.getpid()))  # bridge.parent_death: no orphan
+        env = dict(os.environ, SKYGROUND_RUN_ID=config.run_id, SKYGROUND_PARTICIPANT=config.name)
         # Every participant is one process among many on few cores: BLAS thread pools only
         # contend (200-radio channel step: 9-21 ms threaded vs 0.3-0.6 ms single-threaded).
         for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
             env.setdefault(var, "1")
         proc = subprocess.Popen(
-            [sys.executable, "-m", "bridge.runner"],
+            parent_death.command(os.getpid(), signal.SIGTERM, [sys.executable, "-m", "bridge.runner"]),
             env=env,
             stdin=subprocess.PIPE,
             stdout=log_file,

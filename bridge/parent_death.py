@@ -3,16 +3,17 @@
 A process killed with SIGKILL (the OOM killer, a batch system's time limit, ``kill -9``)
 cannot stop its children. So every child that must not outlive its parent asks the kernel
 for a signal when the parent dies (``prctl(PR_SET_PDEATHSIG)``): a participant runner of
-its launcher (:mod:`bridge.runner.process`), a trial of ``skyground trials``
-(:mod:`bridge.trials`). A trial gets it through this module's command, which makes the
-request and then becomes the trial (``exec``, same process id, process group and open
-files)::
+its launcher (:mod:`bridge.launcher`, SIGTERM), a trial of ``skyground trials``
+(:mod:`bridge.trials`, SIGKILL). Both start their child through this module's command,
+which makes the request before the child imports anything and then becomes the child
+(``exec``: same process id, process group and open files)::
 
     python -m bridge.parent_death PARENT_PID SIGNAL COMMAND...
 
 The request is made in the child, after ``exec``, not in ``Popen(preexec_fn=...)``: code
-between ``fork`` and ``exec`` is unsafe in a parent with threads (numpy's OpenBLAS starts
-its thread pool at import), and skipping it keeps ``Popen`` on its fast ``vfork`` path.
+between ``fork`` and ``exec`` is unsafe in a parent with threads (both parents have them:
+numpy's OpenBLAS pool, zenoh's runtime), and skipping it keeps ``Popen`` on its fast
+``vfork`` path. The command costs about 25 ms of interpreter start-up per child.
 
 The request cannot race with the parent's death: if the parent died before it took
 effect, this process has been handed to another parent (init, or a subreaper), which
@@ -34,8 +35,6 @@ import sys
 log = logging.getLogger(__name__)
 
 PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
-# the launcher's process id, in its participants' environment (bridge/launcher.py)
-LAUNCHER_PID_VAR = "SKYGROUND_LAUNCHER_PID"
 
 
 def die_with_parent(sig: int, parent_pid: int | None = None) -> bool:

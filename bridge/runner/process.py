@@ -16,7 +16,7 @@ from bridge.barrier import BarrierMode
 from bridge.connection import BusError, ConnectionOptions, open_session
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from bridge.params import ParamError
-from bridge.parent_death import LAUNCHER_PID_VAR, die_with_parent
+from bridge.parent_death import die_with_parent
 from bridge.participant import Mounted, create_context
 from bridge.recording import RECORD_FILE, McapRecorder
 from bridge.runner.config import BadParameters, RunAborted, RunnerConfig
@@ -83,9 +83,12 @@ def _with_certificates(config: RunnerConfig, folder: str | None) -> RunnerConfig
 
 
 def _die_with_parent() -> None:
-    """Ask Linux to SIGTERM us when the launcher dies, so no participant is orphaned."""
-    launcher = os.environ.get(LAUNCHER_PID_VAR, "")
-    die_with_parent(signal.SIGTERM, int(launcher) if launcher.isdigit() else None)
+    """Ask Linux to SIGTERM us when the launcher dies, so no participant is orphaned.
+
+    The launcher already asked, race-free, before this process imported anything
+    (bridge.parent_death's command); this covers a runner started another way.
+    """
+    die_with_parent(signal.SIGTERM)
 
 
 def main(argv: list[str] | None = None) -> int:
