@@ -96,8 +96,6 @@ def _kill(pids) -> None:
 
 
 def _kill_9_leaves_nothing(proc: subprocess.Popen, mark: str) -> None:
-    trials = [pid for pid in skyground_processes(mark) if pid != proc.pid]
-    assert len(trials) >= RUNNING  # the trials (and, on the bus, their participants) run
     proc.kill()
     proc.wait(10)
     left = _gone_within(mark, GONE_WITHIN_S)
@@ -108,7 +106,7 @@ def _kill_9_leaves_nothing(proc: subprocess.Popen, mark: str) -> None:
 def test_kill_9_of_a_multi_process_sweep_leaves_no_launcher_or_participant(napper, tmp_path):
     scenario, env, mark = napper
     proc = _start_sweep(scenario, tmp_path / "sweep", env)
-    assert len(skyground_processes(mark)) >= 1 + RUNNING * 3  # trials, launchers, two runners each
+    assert len(skyground_processes(mark)) == 1 + RUNNING * 3  # trials, launchers, two runners each
     _kill_9_leaves_nothing(proc, mark)
 
 
@@ -116,6 +114,7 @@ def test_kill_9_of_an_in_process_sweep_refuses_a_resume_beside_it_then_resumes(n
     scenario, env, mark = napper
     out = tmp_path / "sweep"
     proc = _start_sweep(scenario, out, env, "--in-process")
+    assert len(skyground_processes(mark)) == 1 + RUNNING
     sweep_json = (out / "sweep.json").read_bytes()
     before = sorted(p.relative_to(out) for p in out.rglob("*"))
     args = ["trials", str(scenario), "--seeds", "0-3", "--in-process", "--out", str(out)]
@@ -168,11 +167,18 @@ def test_a_child_whose_parent_died_before_it_asked_for_the_signal_gets_it_at_onc
     child = subprocess.run([sys.executable, "-m", "bridge.parent_death", str(not_my_parent), "SIGKILL",
                             sys.executable, "-c", "import time; time.sleep(30)"], cwd=REPO, timeout=20)
     assert child.returncode == -signal.SIGKILL
-    # a participant whose launcher died while it was starting: SIGTERM, before reading its config
-    runner = subprocess.Popen([sys.executable, "-m", "bridge.runner"], stdin=subprocess.PIPE, cwd=REPO,
-                              env={**os.environ, "SKYGROUND_LAUNCHER_PID": str(not_my_parent)})
-    try:
-        assert runner.wait(30) == -signal.SIGTERM
-    finally:
-        runner.kill()
-        runner.stdin.close()
+
+
+def test_kill_9_while_the_participants_start_leaves_none(napper, tmp_path):
+    """Killed before the runners got past their imports (about 1 s), the chain still holds."""
+    scenario, env, mark = napper
+    proc = subprocess.Popen([sys.executable, "-m", "bridge", "trials", str(scenario), "--seeds", "0-1",
+                             "--jobs", str(RUNNING), "--out", str(tmp_path / "sweep"), "--no-progress"],
+                            env=env, cwd=REPO)
+    deadline = time.monotonic() + 60
+    while len(skyground_processes(mark)) < 1 + RUNNING * 3:  # trials, launchers, two runners each
+        assert proc.poll() is None and time.monotonic() < deadline, "the participants did not start"
+        time.sleep(0.01)
+    time.sleep(0.1)  # each runner has its config (a runner without one exits anyway)
+    assert not list(tmp_path.glob("sweep/seed-*/started-*"))  # ... and is still importing
+    _kill_9_leaves_nothing(proc, mark)
