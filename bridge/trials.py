@@ -211,8 +211,8 @@ def _child_env() -> dict[str, str]:
 def run_sweep(plan: SweepPlan, progress: bool) -> dict[int, str]:
     """Run this shard's seeds that are not done yet; return seed -> error of the failures.
 
-    Raises TrialsError, having changed nothing, if a process of another sweep of this shard
-    still holds the folder's lock; KeyboardInterrupt after stopping every running trial.
+    Raises TrialsError, having changed nothing, if a process of an earlier sweep of this
+    shard still holds the folder's lock; KeyboardInterrupt after stopping every running trial.
     """
     plan.out_dir.mkdir(parents=True, exist_ok=True)
     lock = SweepLock(plan.out_dir, plan.shard)
@@ -231,7 +231,7 @@ def _start(plan: SweepPlan, seed: int, log_path: Path, env: dict[str, str], lock
     pool, started when numpy is imported), and code between fork and exec is not safe then.
     SIGKILL, not SIGTERM: nobody is left to insist if the trial hangs in its stop, and
     ``--resume`` runs an unfinished trial again anyway. A trial on the multi-process bus
-    is a launcher: its participants get SIGTERM when it dies (bridge.runner.process).
+    is a launcher, which starts its participants the same way (SIGTERM: bridge.launcher).
     """
     command = parent_death.command(os.getpid(), signal.SIGKILL, plan.command(seed))
     with open(log_path, "wb") as log:
