@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
+from bridge import parent_death
 from bridge.barrier import BarrierMode, barrier_mode
 from bridge.connection import FAILED_CLOSE_WAIT_S, hub_and_spokes, open_session
 from bridge.coordinator import Coordinator, CoordinatorError, RunResult
@@ -79,7 +80,7 @@ class _Children:
         for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
             env.setdefault(var, "1")
         proc = subprocess.Popen(
-            [sys.executable, "-m", "bridge.runner"],
+            parent_death.command(os.getpid(), signal.SIGTERM, [sys.executable, "-m", "bridge.runner"]),
             env=env,
             stdin=subprocess.PIPE,
             stdout=log_file,
