@@ -13,6 +13,9 @@ Supported annotations: ``bool``, ``int``, ``float``, ``str``; ``tuple[float, flo
 frozen dataclass (a sub-table, parsed recursively); ``X | None`` (absent means None);
 ``dict`` (a free table, optionally restricted to ``keys``).
 
+Every number must be finite unless its field says ``allow_inf=True`` (``inf`` meaning
+"unbounded" there); ``nan`` never passes; an integer must fit in 64 bits (TOML's range).
+
 A ``__post_init__`` checks what depends on several fields or on files; it raises
 ``ParamError(field, reason)`` to name the field, or ``ValueError`` for the table.
 
@@ -44,6 +47,7 @@ from typing import Any
 
 PARAM_KEY = "skyground.param"
 REFERENCE_KINDS = ("participant", "body", "system_id")
+INT_MIN, INT_MAX = -(2**63), 2**63 - 1  # TOML's integer range: a run's scenario.toml must read back
 
 
 class ParamError(ValueError):
@@ -77,12 +81,14 @@ class Spec:
     choices: tuple | None = None
     ref: str | None = None
     keys: tuple[str, ...] | None = None
+    allow_inf: bool = False
 
 
 def param(default: Any = dataclasses.MISSING, *, unit: str = "", doc: str = "", symbol: str = "",
           ge: float | None = None, gt: float | None = None, le: float | None = None,
           lt: float | None = None, choices: Iterable | None = None, ref: str | None = None,
-          keys: Iterable[str] | None = None, default_factory: Any = dataclasses.MISSING) -> Any:
+          keys: Iterable[str] | None = None, allow_inf: bool = False,
+          default_factory: Any = dataclasses.MISSING) -> Any:
     """A declared parameter: a dataclass field with its unit, range and meaning.
 
     Parameters
@@ -104,11 +110,14 @@ def param(default: Any = dataclasses.MISSING, *, unit: str = "", doc: str = "", 
         ``"system_id"`` of the scenario.
     keys : iterable of str, optional
         For a ``dict`` field: the keys it may hold.
+    allow_inf : bool
+        Accept ``inf`` (and ``-inf`` where the bounds allow it) for a number that means
+        "unbounded" there. Without it every number must be finite; ``nan`` never passes.
     """
     if ref is not None and ref not in REFERENCE_KINDS:
         raise ValueError(f"ref must be one of {REFERENCE_KINDS}, not {ref!r}")
     spec = Spec(unit, doc, symbol, ge, gt, le, lt, tuple(choices) if choices is not None else None,
-                ref, tuple(keys) if keys is not None else None)
+                ref, tuple(keys) if keys is not None else None, allow_inf)
     return dataclasses.field(default=default, default_factory=default_factory,
                              metadata={PARAM_KEY: spec})
 
@@ -168,6 +177,10 @@ def _plural(tp: Any) -> str:
 def _check_bounds(path: str, value: float, spec: Spec) -> None:
     if isinstance(value, float) and math.isnan(value):
         raise ParamError(path, "must be a number, got nan")
+    if isinstance(value, float) and math.isinf(value) and not spec.allow_inf:
+        raise ParamError(path, f"must be a finite number, got {value!r}")
+    if isinstance(value, int) and not INT_MIN <= value <= INT_MAX:
+        raise ParamError(path, f"must fit in 64 bits (TOML's integers), got {value}")
     for bound, ok, words in ((spec.ge, lambda v, b: v >= b, ">="), (spec.gt, lambda v, b: v > b, ">"),
                              (spec.le, lambda v, b: v <= b, "<="), (spec.lt, lambda v, b: v < b, "<")):
         if bound is not None and not ok(value, bound):
@@ -209,10 +222,13 @@ def _convert(path: str, value: Any, tp: Any, spec: Spec) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ParamError(path, f"expected a number, got {value!r}")
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:  # an integer beyond any float
+            raise ParamError(path, f"must be a finite number, got {value}") from None
     elif tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            if isinstance(value, float) and value.is_integer():
+            if isinstance(value, float) and value.is_integer() and abs(value) <= INT_MAX:
                 value = int(value)
             else:
                 raise ParamError(path, f"expected an integer, got {value!r}")
@@ -347,6 +363,8 @@ def _allowed(spec: Spec) -> str:
     for bound, words in ((spec.ge, ">="), (spec.gt, ">"), (spec.le, "<="), (spec.lt, "<")):
         if bound is not None:
             parts.append(f"{words}{bound:g}")
+    if spec.allow_inf:
+        parts.append("inf allowed")
     if spec.ref:
         parts.append(f"a {spec.ref}")
     return " ".join(parts)

@@ -49,6 +49,11 @@ from bridge.params import ParamError, check_references, nearest, params_class, p
 
 NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-")
 BUNDLED_PACKAGE = "mission.scenarios"
+# Bounds on the run's numbers; the reasons are in docs/outputs.md ("Bounds").
+MAX_SEED = 2**63 - 1  # TOML's integers are 64-bit signed: the run folder's scenario.toml reads back
+MAX_STEP_S = 60.0  # a bus step is one exchange of messages; vehicles integrate inside it
+MAX_DURATION_S = 1e9  # ~32 years: far inside 2**53 us, where float seconds stop counting whole us
+MAX_TIMEOUT_S = 86400.0  # one day: a longer wait is no hang detection at all
 
 
 class ScenarioError(ValueError):
@@ -135,7 +140,10 @@ _PARTICIPANT = {"name": str, "module": str, "params": dict, "external": bool}
 
 def _check_type(source: str, where: str, value: Any, expected: type) -> Any:
     if expected is float and isinstance(value, int) and not isinstance(value, bool):
-        return float(value)
+        try:
+            return float(value)
+        except OverflowError:  # an integer beyond any float
+            raise ScenarioError(f"{source}: {where}: must be a finite number, got {value}") from None
     if expected is int and isinstance(value, bool):
         raise ScenarioError(f"{source}: {where}: expected an integer, got {value!r}")
     if not isinstance(value, expected):
@@ -243,25 +251,44 @@ def parse_scenario(data: dict, source: str, default_name: str) -> Scenario:
 
 
 def check_values(scenario: Scenario) -> Scenario:
-    """Range checks that apply after overrides too."""
+    """Range checks that apply after overrides too (the bounds and their reasons: docs/outputs.md)."""
     src = scenario.source
-    if not scenario.step_s > 0 or scenario.step_us <= 0:
-        raise ScenarioError(f"{src}: step_s: must be positive, got {scenario.step_s}")
-    if abs(scenario.step_us - scenario.step_s * 1e6) > 1e-6:
-        raise ScenarioError(f"{src}: step_s: must be a whole number of microseconds")
-    if not scenario.duration_s > 0:
-        raise ScenarioError(f"{src}: duration_s: must be positive, got {scenario.duration_s}")
-    if scenario.rtf < 0 or math.isnan(scenario.rtf):
-        raise ScenarioError(f"{src}: rtf: must be >= 0 (0 = as fast as possible)")
+    _check_step(src, scenario.step_s)
+    if scenario.duration_s != math.inf and not 0 < scenario.duration_s <= MAX_DURATION_S:
+        raise ScenarioError(f"{src}: duration_s: must be positive and at most {MAX_DURATION_S:g} s "
+                            f"(or inf: run until stopped), got {scenario.duration_s!r}")
+    if scenario.steps == 0:
+        raise ScenarioError(f"{src}: duration_s: {scenario.duration_s!r} s is shorter than one bus step "
+                            f"(step_s = {scenario.step_s:g} s)")
+    if not (math.isfinite(scenario.rtf) and scenario.rtf >= 0):
+        raise ScenarioError(f"{src}: rtf: must be a finite number >= 0 (0 = as fast as possible), "
+                            f"got {scenario.rtf!r}")
     for field_name in ("timeout_s", "join_timeout_s"):
-        if not getattr(scenario, field_name) > 0:
-            raise ScenarioError(f"{src}: bus.{field_name}: must be positive")
-    if scenario.seed < 0:
-        raise ScenarioError(f"{src}: seed: must be >= 0")
+        value = getattr(scenario, field_name)
+        if not 0 < value <= MAX_TIMEOUT_S:
+            raise ScenarioError(f"{src}: bus.{field_name}: must be positive and at most {MAX_TIMEOUT_S:g} s "
+                                f"(one day), got {value!r}")
+    if not 0 <= scenario.seed <= MAX_SEED:
+        raise ScenarioError(f"{src}: seed: must be an integer from 0 to 2**63 - 1 (TOML's integers), "
+                            f"got {scenario.seed}")
     if scenario.barrier not in SCENARIO_CHOICES:
         raise ScenarioError(f"{src}: bus.barrier: must be one of {', '.join(SCENARIO_CHOICES)}, got {scenario.barrier!r}")
     check_parameters(scenario)
     return scenario
+
+
+def _check_step(src: str, step_s: float) -> None:
+    """The bus step: a whole, positive number of microseconds, at most MAX_STEP_S."""
+    if not (math.isfinite(step_s) and step_s > 0):
+        raise ScenarioError(f"{src}: step_s: must be a positive finite number, got {step_s!r}")
+    if step_s > MAX_STEP_S:
+        raise ScenarioError(f"{src}: step_s: must be at most {MAX_STEP_S:g} s, got {step_s!r}")
+    step_us = round(step_s * 1e6)
+    if step_us == 0:
+        raise ScenarioError(f"{src}: step_s: {step_s!r} rounds to 0 us (the bus clock counts whole "
+                            f"microseconds: the smallest step is 1e-06 s)")
+    if abs(step_us - step_s * 1e6) > 1e-6:
+        raise ScenarioError(f"{src}: step_s: must be a whole number of microseconds, got {step_s!r}")
 
 
 def bundled_scenarios() -> dict[str, Path]:

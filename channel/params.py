@@ -55,7 +55,7 @@ class RfParams:
     reference_distance_m: float = param(unit="m", gt=0, symbol="d_o (3.16)")
     shadowing_sigma_db: float = param(unit="dB", ge=0, symbol="sigma of chi (3.18)")
     rss_threshold_db: float = param(unit="dBW", symbol="v (3.22)")
-    vicinity_m: float = param(math.inf, unit="m", gt=0, symbol="delta (3.15)")
+    vicinity_m: float = param(math.inf, unit="m", gt=0, allow_inf=True, symbol="delta (3.15)")
     vicinity_horizontal: bool = param(False, doc="vicinity distance in the x-y plane, not 3-D")
     vicinity_gates_links: bool = param(False, symbol="(3.15) in (3.22)",
                                        doc="an edge also needs both ends in each other's vicinity")

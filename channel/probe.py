@@ -67,7 +67,7 @@ class Flow:
     size_bytes: int = param(100, unit="B", ge=_STAMP.size, doc="payload size (its 16-byte stamp included)")
     every_steps: int = param(1, ge=1, doc="send at every n-th bus step")
     start_s: float = param(0.0, unit="s", ge=0, doc="first send at or after")
-    stop_s: float = param(math.inf, unit="s", ge=0, doc="no send at or after")
+    stop_s: float = param(math.inf, unit="s", ge=0, allow_inf=True, doc="no send at or after")
     reliable: bool = param(True, doc="false: lost with the link's packet error rate")
 
     def __post_init__(self) -> None:

@@ -75,7 +75,7 @@ class OpticalTable:
                             doc="values replacing the preset's (OpticalParams fields)")
     min_bit_rate_bps: float = param(10e6, unit="bit/s", gt=0, symbol="B_min, Section 4.2.5",
                                     doc="a link carries payloads when (4.9) reaches it")
-    max_bit_rate_bps: float = param(math.inf, unit="bit/s", gt=0,
+    max_bit_rate_bps: float = param(math.inf, unit="bit/s", gt=0, allow_inf=True,
                                     doc="transceiver cap on the (4.9) rate")
     max_pointing_error_deg: float = param(25.0, unit="deg", ge=0, lt=90,
                                           symbol="phi_max (4.10)-(4.11)",

@@ -11,9 +11,10 @@ from pathlib import Path
 
 import numpy as np
 
-from bridge.params import ParamError, nearest, param
+from bridge.params import ParamError, param, parse_params
 from bridge.participant import ParticipantContext
 from vehicles.mav.config import load_endpoint_config
+from vehicles.params import check_position
 from vehicles.realism import MODEL_NAMES, PROFILES, RealismParams, resolve
 from bridge.timeseries import TimeSeriesWriter
 
@@ -45,6 +46,29 @@ class Batch:
 
 
 MAVLINK_KEYS = ("streams", "home", "params", "signing", "epoch_us", "component_id")
+MAX_BODIES = 1000  # bodies of one participant: each is a process's worth of state and a CSV
+
+
+@dataclasses.dataclass(frozen=True)
+class HomeTable:
+    """``mavlink.home``: the WGS-84 position of the ENU origin (None: px4_defaults.toml's)."""
+
+    lat_deg: float | None = param(None, unit="deg", ge=-90, le=90)
+    lon_deg: float | None = param(None, unit="deg", ge=-180, le=180)
+    alt_m: float | None = param(None, unit="m", ge=-500, le=10_000, doc="AMSL")
+
+
+@dataclasses.dataclass(frozen=True)
+class MavlinkTable:
+    """The numbers of a vehicle's ``mavlink`` table, checked before the endpoint reads them
+    (streams, params and signing are the endpoint's own checks)."""
+
+    streams: dict = param(default_factory=dict)
+    home: HomeTable = param(default_factory=HomeTable)
+    params: dict = param(default_factory=dict)
+    signing: dict = param(default_factory=dict)
+    epoch_us: int | None = param(None, unit="us", ge=0, le=2**63 - 1, doc="Unix time of sim time 0")
+    component_id: int | None = param(None, ge=1, le=255)
 
 
 def body_names(name: str, count: int) -> list[str]:
@@ -56,7 +80,7 @@ def body_names(name: str, count: int) -> list[str]:
 class PlacementParams:
     """Where the bodies of one participant start (shared by every vehicle participant)."""
 
-    count: int = param(1, ge=1, doc="number of bodies; named <name> for one, <name>-<i> for several")
+    count: int = param(1, ge=1, le=MAX_BODIES, doc="number of bodies; named <name> for one, <name>-<i> for several")
     position: tuple[float, float, float] = param(
         (0.0, 0.0, 0.0), unit="m", doc="start of the first body, ENU (z = 0: on the ground); "
         "the others 1 m apart along x")
@@ -66,9 +90,17 @@ class PlacementParams:
     def __post_init__(self) -> None:
         if self.positions is not None and len(self.positions) != self.count:
             raise ValueError(f"positions has {len(self.positions)} entries for count = {self.count}")
-        values = np.asarray(self.positions if self.positions is not None else self.position, float)
-        if not np.all(np.isfinite(values)):
-            raise ValueError("positions must be finite")
+        ground = self.ground_m()
+        if self.positions is not None:
+            for i, xyz in enumerate(self.positions):
+                check_position(f"positions[{i}]", xyz, ground)
+        else:  # the others 1 m apart along x
+            check_position("position", self.position, ground)
+            check_position("position", np.add(self.position, (self.count - 1, 0.0, 0.0)), ground)
+
+    def ground_m(self) -> float:
+        """Height of the ground the bodies start on or above, m (0 unless the physics moves it)."""
+        return 0.0
 
     def start_positions(self) -> np.ndarray:
         """Start positions, m, ENU, shape (count, 3)."""
@@ -82,7 +114,7 @@ class VehicleParams(PlacementParams):
     """What every MAVLink vehicle participant takes (quadrotor, rover)."""
 
     system_id: int = param(1, ge=1, le=255, doc="MAVLink system id of the first vehicle; the others count up")
-    yaw_deg: float = param(0.0, unit="deg", doc="start heading, ENU (0 = east)")
+    yaw_deg: float = param(0.0, unit="deg", ge=-360, le=360, doc="start heading, ENU (0 = east)")
     physics: dict = param(default_factory=dict, doc="overrides of the vehicle's physics parameters")
     mavlink: dict = param(default_factory=dict, keys=MAVLINK_KEYS,
                           doc="endpoint overrides: streams, home, params, signing, epoch_us, component_id")
@@ -92,16 +124,16 @@ class VehicleParams(PlacementParams):
     realism_overrides: dict = param(default_factory=dict, keys=MODEL_NAMES,
                                     doc="single model fields over the profile, e.g. wind.mean_m_s")
 
-    physics_fields: typing.ClassVar[tuple[str, ...]] = ()
+    physics_table: typing.ClassVar[type | None] = None  # what `physics` may set (vehicles.params)
     vehicle_kind: typing.ClassVar[str] = ""  # its vehicles.mav.profile name
 
     def __post_init__(self) -> None:
+        if self.physics_table is not None:  # types and bounds first: the ground height is one
+            parse_params(self.physics_table, self.physics, "physics")
         super().__post_init__()
         if self.system_id + self.count - 1 > 255:
             raise ValueError(f"system ids {self.system_id}..{self.system_id + self.count - 1} exceed 255")
-        for key in self.physics:
-            if key not in self.physics_fields:
-                raise ParamError(f"physics.{key}", f"unknown physics parameter{nearest(key, self.physics_fields)}")
+        parse_params(MavlinkTable, self.mavlink, "mavlink")
         if self.vehicle_kind:  # the endpoint's own checks (PX4 parameter names, signing), before step 0
             try:
                 load_endpoint_config(self.system_id, self.vehicle_kind, self.mavlink, self.airframe_limits())

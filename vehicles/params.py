@@ -1,19 +1,29 @@
 """Vehicle parameters as data: frozen dataclasses loaded from TOML.
 
 The TOML files in ``vehicles/params/`` name the dissertation table or section beside every
-value (Table 4.4, Sec. 2.6.2, Sec. 2.6.3).  Overrides use :func:`dataclasses.replace`.
+value (Table 4.4, Sec. 2.6.2, Sec. 2.6.3).  Overrides use :func:`dataclasses.replace`; a
+scenario's ``physics`` table is checked against :class:`QuadrotorOverrides` or
+:class:`RoverOverrides` first (types, finite numbers, physical bounds), and every start
+position against the workspace (:func:`check_position`; bounds and reasons in
+docs/vehicles.md, "Bounds").
 """
 
 from __future__ import annotations
 
 import dataclasses
 import importlib.resources
+import math
 import tomllib
 from pathlib import Path
 
 import numpy as np
 
+from bridge.params import ParamError, param
+
 _PACKAGE = "vehicles"
+WORKSPACE_HALF_WIDTH_M = 10_000.0  # |x|, |y| of a start position, m (docs/vehicles.md, "Bounds")
+WORKSPACE_CEILING_M = 10_000.0  # z of a start position, m
+MAX_MASS_KG = 1000.0  # a vehicle's or a load's mass: a tonne, above any multirotor and its payload
 
 
 def _read_toml(path: str | Path | None, default_name: str) -> dict:
@@ -201,3 +211,74 @@ def substeps(dt_s: float, rate_hz: int) -> int:
     if n < 1 or abs(n - dt_s * rate_hz) > 1e-6:
         raise ValueError(f"bus step {dt_s} s is not a multiple of 1/{rate_hz} s")
     return n
+
+
+def check_position(where: str, position, ground_m: float = 0.0) -> None:
+    """Refuse a start position (m, ENU) below the ground or outside the workspace.
+
+    Raises
+    ------
+    ParamError
+        Naming ``where``: |x| or |y| above :data:`WORKSPACE_HALF_WIDTH_M`, z below
+        ``ground_m`` or above :data:`WORKSPACE_CEILING_M`.
+    """
+    x, y, z = (float(v) for v in position)
+    if max(abs(x), abs(y)) > WORKSPACE_HALF_WIDTH_M:
+        raise ParamError(where, f"x and y must lie within {WORKSPACE_HALF_WIDTH_M:g} m of the origin "
+                                f"(the workspace), got [{x:g}, {y:g}, {z:g}]")
+    if z < ground_m:
+        raise ParamError(where, f"z = {z:g} m is below the ground (z = {ground_m:g} m)")
+    if z > WORKSPACE_CEILING_M:
+        raise ParamError(where, f"z must be at most {WORKSPACE_CEILING_M:g} m (the workspace), got {z:g}")
+
+
+_VECTOR = tuple[float, float, float]
+
+
+@dataclasses.dataclass(frozen=True)
+class QuadrotorOverrides:
+    """What a scenario's ``physics`` table may change in :class:`QuadrotorParams`, and within
+    which bounds (None: the packaged value). Masses up to a tonne, rates up to 1 MHz: wide
+    enough for any multirotor, narrow enough to refuse a typo or a unit mix-up."""
+
+    mass_kg: float | None = param(None, unit="kg", gt=0, le=MAX_MASS_KG, symbol="m_q")
+    inertia_kg_m2: tuple[_VECTOR, _VECTOR, _VECTOR] | None = param(
+        None, unit="kg m^2", ge=-1000, le=1000, symbol="J", doc="3 x 3, symmetric positive definite")
+    arm_length_m: float | None = param(None, unit="m", gt=0, le=10)
+    max_payload_kg: float | None = param(None, unit="kg", ge=0, le=MAX_MASS_KG)
+    gravity_m_s2: float | None = param(None, unit="m/s^2", gt=0, le=100, symbol="g")
+    configuration: str | None = param(None, choices=("plus", "x"))
+    max_thrust_n: float | None = param(None, unit="N", gt=0, le=1e5, symbol="f_max")
+    rotor_time_constant_s: float | None = param(None, unit="s", ge=0, le=10)
+    thrust_coefficient_n_per_rpm2: float | None = param(None, unit="N/rpm^2", gt=0, le=1, symbol="k_F")
+    drag_to_thrust_m: float | None = param(None, unit="m", ge=0, le=10)
+    k_r: _VECTOR | None = param(None, unit="N m/rad", ge=0, le=1e4, symbol="k_R (2.40)")
+    k_omega: _VECTOR | None = param(None, unit="N m s/rad", ge=0, le=1e4, symbol="k_Omega (2.40)")
+    max_tilt_rad: float | None = param(None, unit="rad", gt=0, lt=math.pi / 2)
+    max_yaw_rate_rad_s: float | None = param(None, unit="rad/s", gt=0, le=100)
+    attitude_rate_hz: int | None = param(None, unit="Hz", ge=1, le=1_000_000)
+    physics_rate_hz: int | None = param(None, unit="Hz", ge=1, le=1_000_000)
+    ground_height_m: float | None = param(None, unit="m", ge=0, le=WORKSPACE_CEILING_M)
+
+    def __post_init__(self) -> None:
+        if self.inertia_kg_m2 is not None:
+            j = np.asarray(self.inertia_kg_m2)
+            if not np.allclose(j, j.T) or np.linalg.eigvalsh(j).min() <= 0:
+                raise ParamError("inertia_kg_m2", "must be symmetric positive definite")
+
+
+@dataclasses.dataclass(frozen=True)
+class RoverOverrides:
+    """What a scenario's ``physics`` table may change in :class:`RoverParams`, and within
+    which bounds (None: the packaged value)."""
+
+    length_m: float | None = param(None, unit="m", gt=0, le=100)
+    width_m: float | None = param(None, unit="m", gt=0, le=100)
+    height_m: float | None = param(None, unit="m", gt=0, le=100)
+    max_speed_m_s: float | None = param(None, unit="m/s", ge=0, le=1000)
+    min_speed_m_s: float | None = param(None, unit="m/s", ge=0, le=1000)
+    max_acceleration_m_s2: float | None = param(None, unit="m/s^2", gt=0, le=1000)
+    max_turn_rate_rad_s: float | None = param(None, unit="rad/s", gt=0, le=1000)
+    fov_half_angle_rad: float | None = param(None, unit="rad", gt=0, le=math.pi)
+    fov_range_m: float | None = param(None, unit="m", ge=0, le=WORKSPACE_HALF_WIDTH_M)
+    physics_rate_hz: int | None = param(None, unit="Hz", ge=1, le=1_000_000)

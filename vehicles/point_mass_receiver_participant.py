@@ -35,6 +35,7 @@ from bridge.schemas.keys import state as state_key
 from bridge.schemas.state import BodyKind, BodyState
 from bridge.timeseries import TimeSeriesWriter
 from vehicles import point_mass_receiver as model
+from vehicles.params import check_position
 
 
 @dataclass(frozen=True)
@@ -52,12 +53,16 @@ class Params:
     """Scenario parameters of the point-mass receiver (module docstring)."""
 
     position: tuple[float, float, float] = param((0.0, 0.0, 0.0), unit="m", doc="start, ENU")
-    yaw_deg: float = param(45.0, unit="deg", symbol="theta_0", doc="start heading from +x (Sec. 4.2.5: 45)")
-    speed_m_s: float = param(12.0, unit="m/s", ge=0, symbol="v (4.12)", doc="constant speed (Sec. 4.2.5)")
+    yaw_deg: float = param(45.0, unit="deg", ge=-360, le=360, symbol="theta_0",
+                           doc="start heading from +x (Sec. 4.2.5: 45)")
+    speed_m_s: float = param(12.0, unit="m/s", ge=0, le=1000, symbol="v (4.12)", doc="constant speed (Sec. 4.2.5)")
     turn: TurnTable = param(default_factory=TurnTable, doc="turn-rate profile")
     start_key: str | None = param(None, doc="wait at the start pose until a message arrives on this key "
                                   "(e.g. mission/track/start); absent: move from t = 0")
     timeseries: bool = param(True, doc="write <name>.csv")
+
+    def __post_init__(self) -> None:
+        check_position("position", self.position)
 
     def provides(self, name: str) -> dict[str, set]:
         return {"body": {name}}

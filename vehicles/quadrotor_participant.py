@@ -63,9 +63,11 @@ from vehicles.attitude_control import AttitudeCommand
 from vehicles.load import LoadMode, initial_load_state
 from vehicles.mav import VehicleSnapshot
 from vehicles.batch import VehicleParams, open_series, read_batch, with_overrides
+from vehicles.mav.config import load_endpoint_config
 from vehicles.mav.profile import QUADROTOR
 from vehicles.mav_group import MavlinkGroup
-from vehicles.params import LoadParams, QuadrotorParams, load_load_params, load_quadrotor_params, substeps
+from vehicles.load_table import LoadTable, check_hover
+from vehicles.params import QuadrotorOverrides, load_quadrotor_params, substeps
 from vehicles.realism_models import RealismModels
 from vehicles.so3 import euler_from_rotation
 
@@ -77,24 +79,6 @@ COLUMNS = (
 
 
 @dataclasses.dataclass(frozen=True)
-class LoadTable:
-    """The cable-suspended load of Sec. 2.1-2.3 (Experiment 1 values: Sec. 2.6.2-2.6.3)."""
-
-    position: tuple[float, float, float] = param(unit="m", doc="start of the load centre, ENU", symbol="r_l0")
-    mass_kg: float | None = param(None, unit="kg", gt=0, symbol="m_l", doc="load mass (default: params/load_experiment1.toml)")
-    cable_length_m: float | None = param(None, unit="m", gt=0, symbol="l", doc="cable length")
-    radius_m: float | None = param(None, unit="m", ge=0, doc="ball radius: the centre rests this high")
-    elasticity: float | None = param(None, ge=0, le=1, symbol="k_e (2.13)", doc="cable-collision restitution")
-    tension_epsilon_n: float | None = param(None, unit="N", gt=0, symbol="epsilon (2.17)", doc="Pull -> Raise guard")
-
-    def load_params(self) -> LoadParams:
-        """The experiment's load parameters with the values given here."""
-        given = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
-                 if f.name != "position" and getattr(self, f.name) is not None}
-        return dataclasses.replace(load_load_params(), **given)
-
-
-@dataclasses.dataclass(frozen=True)
 class Params(VehicleParams):
     """Scenario parameters of a quadrotor participant (see the module docstring)."""
 
@@ -103,8 +87,20 @@ class Params(VehicleParams):
                                doc="native: the physics in this process; fmu: inside the quadrotor FMU (docs/fmi.md)")
     fmu: str = param("", doc="quadrotor FMU file for physics_model = 'fmu' (empty: build it at start)")
 
-    physics_fields: typing.ClassVar[tuple[str, ...]] = tuple(f.name for f in dataclasses.fields(QuadrotorParams))
+    physics_table: typing.ClassVar[type] = QuadrotorOverrides
     vehicle_kind: typing.ClassVar[str] = "quadrotor"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.load is not None:
+            self.load.check(with_overrides(load_quadrotor_params(), self.physics), self.start_positions()[0])
+        if "MPC_THR_HOVER" not in self.mavlink.get("params", {}):  # else the scenario set it
+            hover = next(spec for spec in load_endpoint_config(self.system_id, self.vehicle_kind).params
+                         if spec.name == "MPC_THR_HOVER")
+            check_hover(load_quadrotor_params(), self.physics, self.load, (hover.minimum, hover.maximum))
+
+    def ground_m(self) -> float:
+        return float(self.physics.get("ground_height_m", load_quadrotor_params().ground_height_m))
 
     def airframe_limits(self) -> dict[str, float]:
         """MPC_TILTMAX_AIR up to the attitude controller's own limit (``max_tilt_rad``, 45 deg

@@ -26,7 +26,7 @@ from vehicles import rover
 from vehicles.mav import VehicleSnapshot
 from vehicles.mav.profile import ROVER
 from vehicles.mav_group import MavlinkGroup
-from vehicles.params import RoverParams, load_rover_params, substeps
+from vehicles.params import RoverOverrides, load_rover_params, substeps
 from vehicles.batch import VehicleParams, open_series, read_batch, with_overrides
 from vehicles.realism_models import RealismModels
 from vehicles.so3 import quaternion_from_rotation, rotation_from_euler
@@ -39,7 +39,7 @@ COLUMNS = ("t_s", "x_m", "y_m", "heading_rad", "speed_mps", "accel_cmd_mps2", "t
 class Params(VehicleParams):
     """Scenario parameters of a rover participant (see vehicles.batch.VehicleParams)."""
 
-    physics_fields: typing.ClassVar[tuple[str, ...]] = tuple(f.name for f in dataclasses.fields(RoverParams))
+    physics_table: typing.ClassVar[type] = RoverOverrides
     vehicle_kind: typing.ClassVar[str] = "rover"
 
 

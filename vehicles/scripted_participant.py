@@ -30,6 +30,7 @@ from bridge.schemas.clock import Message
 from bridge.schemas.keys import state as state_key
 from bridge.schemas.state import BodyKind, BodyState
 from vehicles.frames import quat_from_euler
+from vehicles.params import check_position
 
 _KINDS = {kind.name.lower(): kind for kind in BodyKind}  # quadrotor, rover, base_station, sensor
 
@@ -77,11 +78,13 @@ class Params:
     kind: str = param("rover", choices=tuple(_KINDS), doc="what the body is (its BodyKind)")
     waypoints: tuple[tuple[float, float, float, float], ...] = param(
         ((0.0, 0.0, 0.0, 0.0),), unit="s, m", doc="[t_s, x, y, z] rows, ENU, times strictly increasing")
-    yaw_deg: float = param(0.0, unit="deg", doc="constant heading from +x (ENU)")
+    yaw_deg: float = param(0.0, unit="deg", ge=-360, le=360, doc="constant heading from +x (ENU)")
     system_id: int = param(0, ge=0, le=255, doc="MAVLink id reported in the state (0: none)")
 
     def __post_init__(self) -> None:
         Waypoints.from_rows(self.waypoints)  # refuses empty, non-finite or unordered rows
+        for i, row in enumerate(self.waypoints):
+            check_position(f"waypoints[{i}]", row[1:])
 
     def provides(self, name: str) -> dict[str, set]:
         return {"body": {name}}

@@ -52,7 +52,7 @@ class Params:
                                      "(Alg. 4.5 line 12 sets pan = tilt = 0)")
     approach_margin_m: float = param(0.5, unit="m", ge=0, doc="outside the cone aim this far inside "
                                      "its surface, inside stay this far below its top (0: as printed)")
-    max_approach_speed_m_s: float = param(4.0, unit="m/s", gt=0, doc="bound on the approach speed "
+    max_approach_speed_m_s: float = param(4.0, unit="m/s", gt=0, allow_inf=True, doc="bound on the approach speed "
                                           "relative to v_ref the position term asks for (inf: (4.22) unbounded)")
     max_tilt_deg: float = param(44.0, unit="deg", gt=0, lt=89, doc="tilt limit of the inversion "
                                 "(below the vehicle's max_tilt_rad and MPC_TILTMAX_AIR, 45 deg)")

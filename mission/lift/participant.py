@@ -27,7 +27,7 @@ from mission.lift.client import ClientConfig, LiftClient, LogRow
 from mission.lift.geometric_client import GeometricLiftClient
 from mission.lift.metrics import lift_series, summarize
 from mission.lift.params import load_params
-from vehicles.params import load_quadrotor_params
+from vehicles.params import MAX_MASS_KG, load_quadrotor_params
 
 log = logging.getLogger(__name__)
 COLUMNS = (
@@ -52,7 +52,7 @@ class Params:
                             "no_estimator, ...): Sec. 2.5.2 and 2.6.3")
     quad: str = param("quad1", ref="body", doc="the quadrotor to fly (its mocap/<quad> stream)")
     system_id: int = param(1, ref="system_id", doc="its MAVLink system id")
-    true_mass_kg: float | None = param(None, unit="kg", gt=0, symbol="m_q + m_l",
+    true_mass_kg: float | None = param(None, unit="kg", gt=0, le=MAX_MASS_KG, symbol="m_q + m_l",
                                        doc="true total mass, for the mass plot only (never used by the controller)")
     takeoff_s: float = param(3.0, unit="s", gt=0, doc="minimum-jerk climb to r_q0")
     settle_s: float = param(1.0, unit="s", ge=0, doc="hold at r_q0 before the maneuver")
