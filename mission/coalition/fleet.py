@@ -22,9 +22,13 @@ from mission.coalition.model import CoalitionInputError, Problem
 
 
 def _number(where: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    try:
+        number = float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else math.nan
+    except OverflowError:  # an integer beyond any float
+        number = math.inf
+    if not math.isfinite(number):
         raise CoalitionInputError(f"{where}: expected a finite number, got {value!r}")
-    return float(value)
+    return number
 
 
 def problem_from_tables(requires: Mapping, agents: Mapping, other_resources: str = "error") -> Problem:
@@ -71,8 +75,11 @@ def load(path: Path) -> tuple[str, Problem]:
     extra = sorted(set(task) - {"name", "requires"})
     if extra:
         raise CoalitionInputError(f"{path}: task.{extra[0]}: unknown key (expected name, requires)")
+    name = task.get("name", Path(path).stem)
+    if not isinstance(name, str) or not name.strip():
+        raise CoalitionInputError(f"{path}: task.name: expected a non-empty string, got {name!r}")
     try:
         problem = problem_from_tables(task.get("requires"), data.get("agents"))
     except CoalitionInputError as exc:
         raise CoalitionInputError(f"{path}: {exc}") from None
-    return str(task.get("name", Path(path).stem)), problem
+    return name, problem
