@@ -197,6 +197,14 @@ def check_parameters(scenario: Scenario) -> dict[str, Any]:
             raise ScenarioError(
                 f"{scenario.source}: participants[{index}].{exc.path} (participant {spec.name!r}): {exc.reason}"
             ) from None
+    for spec in scenario.participants:  # rates that must divide the bus step
+        check_step = getattr(parsed[spec.name], "check_step", None)
+        if callable(check_step):
+            try:
+                check_step(scenario.step_us)
+            except ValueError as exc:
+                raise ScenarioError(f"{scenario.source}: step_s: {scenario.step_s:g} s does not suit "
+                                    f"participant {spec.name!r}: {exc}") from None
     index_of = {spec.name: i for i, spec in enumerate(scenario.participants)}
     for name, path, reason in check_references(parsed):
         raise ScenarioError(

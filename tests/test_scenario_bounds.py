@@ -43,6 +43,8 @@ CASES = [
     ("lift", "duration_s=1e300", "duration_s", "at most 1e+09 s"),
     ("lift", "duration_s=0.001", "duration_s", "shorter than one bus step"),
     ("lift", "rtf=inf", "rtf", "finite"),
+    ("lift", "step_s=0.0015", "step_s", "does not suit participant 'quad1': bus step 0.0015 s is not a multiple"),
+    ("lift", "quad1.physics.physics_rate_hz=300", f"{QUAD}.physics.physics_rate_hz", "must divide the physics rate"),
     ("relay-single", "sensors.positions=[[0, 0, -1], [1, 0, 0], [2, 0, 0]]", "participants[0].params.positions[0]",
      "below the ground"),
     ("relay-single", "sensors.physics.max_speed_m_s=inf", "participants[0].params.physics.max_speed_m_s", "finite"),

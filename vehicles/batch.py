@@ -14,7 +14,7 @@ import numpy as np
 from bridge.params import ParamError, param, parse_params
 from bridge.participant import ParticipantContext
 from vehicles.mav.config import load_endpoint_config
-from vehicles.params import check_position
+from vehicles.params import check_position, substeps
 from vehicles.realism import MODEL_NAMES, PROFILES, RealismParams, resolve
 from bridge.timeseries import TimeSeriesWriter
 
@@ -142,6 +142,18 @@ class VehicleParams(PlacementParams):
             except (ValueError, TypeError, KeyError) as exc:
                 raise ParamError("mavlink", str(exc)) from None
         self.realism_params()  # an unknown model or field is refused here, before step 0
+
+    def physics_params(self):
+        """The vehicle's physics parameters with the scenario's ``physics`` table applied."""
+        raise NotImplementedError
+
+    def check_step(self, step_us: int) -> None:
+        """Refuse a bus step the physics, the mocap rate or the command latency cannot divide
+        (bridge.scenario.check_parameters calls it before step 0)."""
+        substeps(step_us * 1e-6, self.physics_params().physics_rate_hz)
+        realism = self.realism_params()
+        realism.mocap.steps_per_sample(step_us)
+        realism.command_latency.line(step_us)
 
     def airframe_limits(self) -> dict[str, float]:
         """PX4 parameter -> the largest value this vehicle's physics can follow

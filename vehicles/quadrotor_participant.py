@@ -67,7 +67,7 @@ from vehicles.mav.config import load_endpoint_config
 from vehicles.mav.profile import QUADROTOR
 from vehicles.mav_group import MavlinkGroup
 from vehicles.load_table import LoadTable, check_hover
-from vehicles.params import QuadrotorOverrides, load_quadrotor_params, substeps
+from vehicles.params import QuadrotorOverrides, QuadrotorParams, load_quadrotor_params, substeps
 from vehicles.realism_models import RealismModels
 from vehicles.so3 import euler_from_rotation
 
@@ -92,12 +92,20 @@ class Params(VehicleParams):
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        rates = self.physics_params()
+        if rates.physics_rate_hz % rates.attitude_rate_hz:
+            name = "attitude_rate_hz" if "attitude_rate_hz" in self.physics else "physics_rate_hz"
+            raise ParamError(f"physics.{name}", f"the attitude rate ({rates.attitude_rate_hz} Hz) must divide "
+                             f"the physics rate ({rates.physics_rate_hz} Hz)")
         if self.load is not None:
-            self.load.check(with_overrides(load_quadrotor_params(), self.physics), self.start_positions()[0])
+            self.load.check(self.physics_params(), self.start_positions()[0])
         if "MPC_THR_HOVER" not in self.mavlink.get("params", {}):  # else the scenario set it
             hover = next(spec for spec in load_endpoint_config(self.system_id, self.vehicle_kind).params
                          if spec.name == "MPC_THR_HOVER")
             check_hover(load_quadrotor_params(), self.physics, self.load, (hover.minimum, hover.maximum))
+
+    def physics_params(self) -> QuadrotorParams:
+        return with_overrides(load_quadrotor_params(), self.physics)
 
     def ground_m(self) -> float:
         return float(self.physics.get("ground_height_m", load_quadrotor_params().ground_height_m))
@@ -105,7 +113,7 @@ class Params(VehicleParams):
     def airframe_limits(self) -> dict[str, float]:
         """MPC_TILTMAX_AIR up to the attitude controller's own limit (``max_tilt_rad``, 45 deg
         for the Hummingbird): a larger tilt limit would be clipped by the physics."""
-        physics = with_overrides(load_quadrotor_params(), self.physics)
+        physics = self.physics_params()
         return {"MPC_TILTMAX_AIR": round(math.degrees(physics.max_tilt_rad), 2)}
 
 
@@ -117,7 +125,7 @@ class QuadrotorParticipant:
         self.context = context
         batch = read_batch(context)
         self.names, self.system_ids, count = batch.names, batch.system_ids, batch.count
-        params = with_overrides(load_quadrotor_params(), p.physics)
+        params = p.physics_params()
         self.params = params
         self.dt_s = context.step_us * 1e-6
         substeps(self.dt_s, params.physics_rate_hz)  # refuses a bus step the physics can't divide

@@ -26,7 +26,7 @@ from vehicles import rover
 from vehicles.mav import VehicleSnapshot
 from vehicles.mav.profile import ROVER
 from vehicles.mav_group import MavlinkGroup
-from vehicles.params import RoverOverrides, load_rover_params, substeps
+from vehicles.params import RoverOverrides, RoverParams, load_rover_params, substeps
 from vehicles.batch import VehicleParams, open_series, read_batch, with_overrides
 from vehicles.realism_models import RealismModels
 from vehicles.so3 import quaternion_from_rotation, rotation_from_euler
@@ -41,6 +41,9 @@ class Params(VehicleParams):
 
     physics_table: typing.ClassVar[type] = RoverOverrides
     vehicle_kind: typing.ClassVar[str] = "rover"
+
+    def physics_params(self) -> RoverParams:
+        return with_overrides(load_rover_params(), self.physics)
 
 
 class RoverParticipant:
