@@ -19,6 +19,9 @@ Every number must be finite unless its field says ``allow_inf=True`` (``inf`` me
 A ``__post_init__`` checks what depends on several fields or on files; it raises
 ``ParamError(field, reason)`` to name the field, or ``ValueError`` for the table.
 
+A ``Params`` whose rates must divide the bus step defines ``check_step(step_us)``, raising
+``ValueError``; the scenario check calls it (bridge.scenario.check_parameters).
+
 References between participants: a field with ``ref="body"`` (or ``"system_id"``,
 ``"participant"``) must name something another participant of the scenario provides;
 a ``Params`` says what it provides with a ``provides(name)`` method (see

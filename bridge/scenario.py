@@ -28,9 +28,11 @@ A scenario is a TOML file::
     rate = 3
 
 Every mistake (unknown key, wrong type, unknown module, a parameter the participant does
-not declare or an out-of-range value, a reference to a vehicle that is not there) is
-reported as one :class:`ScenarioError` naming the file, the TOML path and the nearest valid
-key, before anything runs.
+not declare or an out-of-range value, a reference to a vehicle that is not there, a bus
+step a participant's rates cannot divide) is reported as one :class:`ScenarioError` naming
+the file, the TOML path and the nearest valid key, before anything runs. Every number is
+bounded: non-finite values are refused (``duration_s = inf`` runs until stopped), and the
+bounds and their reasons are in docs/sdk.md (Parameters).
 """
 
 from __future__ import annotations
@@ -49,7 +51,7 @@ from bridge.params import ParamError, check_references, nearest, params_class, p
 
 NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-")
 BUNDLED_PACKAGE = "mission.scenarios"
-# Bounds on the run's numbers; the reasons are in docs/outputs.md ("Bounds").
+# Bounds on the run's numbers; the reasons are in docs/sdk.md (Parameters).
 MAX_SEED = 2**63 - 1  # TOML's integers are 64-bit signed: the run folder's scenario.toml reads back
 MAX_STEP_S = 60.0  # a bus step is one exchange of messages; vehicles integrate inside it
 MAX_DURATION_S = 1e9  # ~32 years: far inside 2**53 us, where float seconds stop counting whole us
@@ -259,7 +261,7 @@ def parse_scenario(data: dict, source: str, default_name: str) -> Scenario:
 
 
 def check_values(scenario: Scenario) -> Scenario:
-    """Range checks that apply after overrides too (the bounds and their reasons: docs/outputs.md)."""
+    """Range checks that apply after overrides too (the bounds and their reasons: docs/sdk.md)."""
     src = scenario.source
     _check_step(src, scenario.step_s)
     if scenario.duration_s != math.inf and not 0 < scenario.duration_s <= MAX_DURATION_S:
