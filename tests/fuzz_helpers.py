@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import random
 import re
+import subprocess
 from dataclasses import dataclass
 
 NUMBER = re.compile(r"(?<![\w.\"-])-?\d+(?:\.\d+)?(?:[eE][-+]?\d+)?(?![\w.\"])")
@@ -151,3 +152,13 @@ def corruptions(text: str, count: int, seed: int) -> list[Corruption]:
             found[made[0]] = Corruption(*made)
     assert len(found) == count, f"only {len(found)} distinct corruptions of this text"
     return list(found.values())
+
+
+def assert_refused_in_one_line(case: Corruption, result: subprocess.CompletedProcess, prefix: str) -> None:
+    """Exit 2, nothing on stdout, and one line on stderr starting with ``prefix`` (the
+    command's name and the file), no traceback."""
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 2, f"{case.label}: exit {result.returncode}, stderr {result.stderr!r}"
+    assert len(lines) == 1, f"{case.label}: {result.stderr}"
+    assert lines[0].startswith(prefix), f"{case.label}: {lines[0]}"
+    assert "Traceback" not in result.stderr and not result.stdout

@@ -13,7 +13,7 @@ import json
 import pytest
 
 from conftest import REPO, run_cli
-from fuzz_helpers import corruptions
+from fuzz_helpers import assert_refused_in_one_line, corruptions
 
 SEED, COUNT = 5, 60
 FLEET = REPO / "mission" / "coalition" / "examples" / "relays_fleet.toml"
@@ -44,11 +44,7 @@ def test_corrupted_fleet_is_refused_in_one_line_or_legitimate(case, tmp_path, cl
         assert result.returncode == 0, f"{case.label}: named legitimate but refused: {result.stderr}"
         assert json.loads(result.stdout)["optimum"]["proven"]
         return
-    lines = result.stderr.strip().splitlines()
-    assert result.returncode == 2, f"{case.label}: exit {result.returncode}, stderr {result.stderr!r}"
-    assert len(lines) == 1, f"{case.label}: {result.stderr}"
-    assert lines[0].startswith(f"skyground coalition: {path}: "), f"{case.label}: {lines[0]}"
-    assert "Traceback" not in result.stderr and not result.stdout
+    assert_refused_in_one_line(case, result, f"skyground coalition: {path}: ")
 
 
 def test_a_corrupted_fleet_through_the_real_command(tmp_path):

@@ -14,7 +14,7 @@ import pytest
 
 from bridge import scenario as scenarios
 from conftest import run_cli
-from fuzz_helpers import corruptions
+from fuzz_helpers import assert_refused_in_one_line, corruptions
 
 SEED, COUNT = 24, 240
 TEXT = scenarios.resolve("lift").read_text()
@@ -73,11 +73,7 @@ def test_corrupted_scenario_is_refused_in_one_line_or_legitimate(case, tmp_path,
     if case.label in LEGITIMATE:
         assert result.returncode == 0, f"{case.label}: named legitimate but refused: {result.stderr}"
         return
-    lines = result.stderr.strip().splitlines()
-    assert result.returncode == 2, f"{case.label}: exit {result.returncode}, stderr {result.stderr!r}"
-    assert len(lines) == 1, f"{case.label}: {result.stderr}"
-    assert lines[0].startswith(f"skyground: {path}: "), f"{case.label}: {lines[0]}"
-    assert "Traceback" not in result.stderr and not result.stdout
+    assert_refused_in_one_line(case, result, f"skyground: {path}: ")
 
 
 def test_a_corrupted_scenario_through_the_real_command(tmp_path):
