@@ -4,8 +4,9 @@ Every corruption (deleted, duplicated or moved lines, truncations, swapped types
 non-finite, huge or negative numbers, unknown keys, bad UTF-8, wrong table nesting) must
 be refused with one line on stderr and exit 2 by `skyground run FILE --describe` (the
 checks a run makes before step 0, without running), unless :data:`LEGITIMATE` names it:
-a corruption that happens to leave a valid scenario, with why it is one. A name in the
-table that the generator no longer draws, or a named case that is refused, fails too.
+a corruption that happens to leave a valid scenario, with why it is one (each of those
+must then run its first steps). A name in the table that the generator no longer draws,
+or a named case that is refused, fails too.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from __future__ import annotations
 import pytest
 
 from bridge import scenario as scenarios
-from conftest import run_cli
+from conftest import read_summary, run_cli
 from fuzz_helpers import assert_refused_in_one_line, corruptions
 
 SEED, COUNT = 24, 240
@@ -85,3 +86,15 @@ def test_a_corrupted_scenario_through_the_real_command(tmp_path):
     assert result.stderr.splitlines() == [
         f"skyground: {path}: participants[0].params.yaw_deg (participant 'quad1'): must be a finite number, got inf"]
     assert not (tmp_path / "out").exists()
+
+
+def test_the_legitimate_corruptions_run(tmp_path, cli_here):
+    """What the table calls valid is: each runs its first 5 steps in process."""
+    for i, case in enumerate(c for c in CASES if c.label in LEGITIMATE):
+        path = tmp_path / f"legitimate{i}.toml"
+        path.write_bytes(case.data)
+        result = cli_here("run", str(path), "--in-process", "--no-progress", "--duration", "0.05",
+                          "--out", str(tmp_path / f"run{i}"))
+        assert result.returncode == 0, f"{case.label}: {result.stderr}"
+        summary = read_summary(tmp_path / f"run{i}")
+        assert summary["completed"] and summary["steps"] == 5, case.label
