@@ -20,7 +20,7 @@ from bridge.describe import describe_scenario
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from bridge.connection import BusError
 from bridge.launcher import STOP_SIGNALS, LaunchOptions, ProgressBar, ProgressLines, default_out_dir, launch
-from bridge.local_bus import StopSignal, run_in_process
+from bridge.local_bus import LocalBus, StopSignal
 from bridge.recording import RECORD_FORMATS
 from bridge.security.certs import CertError
 from bridge.run_result import run_result
@@ -81,17 +81,34 @@ def _add_run(subparsers) -> None:
 
 
 def _run(args) -> int:
-    # a stop signal while the scenario is still being read and checked: nothing has run
-    for sig in STOP_SIGNALS[1:]:
-        signal.signal(sig, _raise_stop)
+    # a stop signal while the scenario is still being read and checked: nothing has run.
+    # Each bus puts its own handler in place before it writes anything (and the launcher
+    # puts this one back, turned off, when its run is over); every one is undone on return.
+    before_run = _BeforeRun()
+    previous = {sig: signal.signal(sig, before_run) for sig in STOP_SIGNALS}
     try:
-        return _run_scenario(args)
+        return _run_scenario(args, before_run)
     except StopSignal as exc:
         print(f"skyground: stopped by {exc.signal_name} before the run started", file=sys.stderr)
         return EXIT_FAILED
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
-def _run_scenario(args) -> int:
+class _BeforeRun:
+    """The stop signals' handler until a bus takes over: raise :class:`StopSignal` (one
+    line, exit 1), or, once ``armed`` is off, nothing (the run that took over is over)."""
+
+    def __init__(self) -> None:
+        self.armed = True
+
+    def __call__(self, signum, frame) -> None:
+        if self.armed:
+            raise StopSignal(signal.Signals(signum).name)
+
+
+def _run_scenario(args, before_run: _BeforeRun) -> int:
     assignments = list(args.assignments)
     for flag, key in ((args.seed, "seed"), (args.rtf, "rtf"), (args.duration, "duration_s")):
         if flag is not None:
@@ -123,6 +140,7 @@ def _run_scenario(args) -> int:
         record=args.record or "",
         tls=args.tls,
     )
+    before_run.armed = False  # the launcher handles every stop signal from here on
     outcome = launch(scenario, options)
     if outcome.error:
         print(f"skyground: run failed: {outcome.error}", file=sys.stderr)
@@ -183,21 +201,17 @@ def _progress(args) -> str:
     return "bar" if sys.stderr.isatty() else "lines"
 
 
-def _raise_stop(signum, frame):
-    raise StopSignal(signal.Signals(signum).name)
-
-
 def _run_in_process(scenario, out_dir: Path, progress: str, record: str = "") -> int:
     bar = ProgressBar(scenario) if progress == "bar" else ProgressLines(scenario) if progress else None
-    # Ctrl-C, SIGTERM and SIGHUP stop the run (LocalBus ends it at a step boundary), also
-    # when this process inherited SIGINT ignored, as a background job of a non-interactive
-    # shell does
-    previous = {sig: signal.signal(sig, _raise_stop) for sig in STOP_SIGNALS}
+    bus = LocalBus(scenario, out_dir, record)
+    # Ctrl-C, SIGTERM and SIGHUP stop the run at a step boundary (LocalBus.stop_signal),
+    # also when this process inherited SIGINT ignored, as a background job of a
+    # non-interactive shell does; it stays in place until the command returns (_run)
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, bus.stop_signal)
     try:
-        outcome = run_in_process(scenario, out_dir, bar, record)
+        outcome = bus.run(bar)
     finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
         if bar:
             bar.close()
     if outcome.error:

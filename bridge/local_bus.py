@@ -12,12 +12,21 @@ What it is for: fast sweeps (no process start-up, no zenoh), a debugger with bre
 in any participant, and unit tests of several participants together. What it is not: a
 way to attach observers or ground tools from other processes (there is no zenoh session),
 or to run participants on other hosts.
+
+Stops: :meth:`LocalBus.stop_signal` is the handler of SIGINT, SIGTERM and SIGHUP (the
+``skyground`` command installs it). The first signal ends the run at the next step
+boundary: the step in progress completes with its deferred work (CSV rows, tlogs), then
+every participant finishes there, as at the end of the duration. A later signal while
+the participants compute a step gives that step up as a whole: what it queued is
+dropped and they finish at the last whole step. Either way every file holds exactly the
+steps ``summary.json`` reports.
 """
 
 from __future__ import annotations
 
 import importlib
 import logging
+import signal
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -38,7 +47,8 @@ IN_PROCESS_MODE = BarrierMode.IN_PROCESS
 
 
 class StopSignal(KeyboardInterrupt):
-    """A stop signal (SIGTERM, SIGHUP) turned into an interrupt of the in-process run."""
+    """A stop signal turned into an interrupt: of a step in progress (a second signal,
+    :meth:`LocalBus.stop_signal`), or of the command before its run started."""
 
     def __init__(self, signal_name: str) -> None:
         super().__init__(signal_name)
@@ -99,6 +109,26 @@ class LocalBus:
         self.recorder: McapRecorder | None = None
         self.cpu_ns = {spec.name: 0 for spec in scenario.participants}
         self.deferred_ns = dict(self.cpu_ns)
+        self.stop_requested: str | None = None  # the first stop signal's name
+        self._computing = False  # participants are in step(): a later signal may give it up
+        self._gave_up = False  # a step was given up (at most one interrupt is raised)
+
+    def stop_signal(self, signum: int, frame: object = None) -> None:
+        """Signal handler: stop at the next step boundary; a later signal gives up the step
+        in progress (see the module docstring).
+
+        Raises
+        ------
+        StopSignal
+            Only on a later signal, only while the participants compute a step, and once:
+            so the interrupt lands inside :meth:`_step_all`, never in deferred work,
+            ``finish``, ``close`` or the writing of ``summary.json``.
+        """
+        if self.stop_requested is None:
+            self.stop_requested = signal.Signals(signum).name
+        elif self._computing and not self._gave_up:
+            self._gave_up = True
+            raise StopSignal(signal.Signals(signum).name)
 
     def _mount(self) -> None:
         scenario = self.scenario
@@ -119,18 +149,23 @@ class LocalBus:
         """Step every participant on ``inbox``; return the step's messages in delivery order."""
         published: dict[str, list[Message]] = {}
         cpu = time.thread_time_ns
+        self._computing = True
+        try:
+            for mounted in self.mounted:
+                name = mounted.name
+                t0 = cpu()
+                try:
+                    mounted.step(info, inbox)
+                except Exception as exc:
+                    raise ParticipantFailed(name, info.step, exc) from exc
+                self.cpu_ns[name] += cpu() - t0
+                _, _, outbox = mounted.context.take_outbox()
+                published[name] = [Message(name, seq, key, payload) for seq, key, payload in outbox]
+        finally:
+            self._computing = False
+        # the step is whole from here on: its file output runs even when a stop is requested
         if self.recorder is not None:
             self.recorder.record(info.t_us, inbox)
-        for mounted in self.mounted:
-            name = mounted.name
-            t0 = cpu()
-            try:
-                mounted.step(info, inbox)
-            except Exception as exc:
-                raise ParticipantFailed(name, info.step, exc) from exc
-            self.cpu_ns[name] += cpu() - t0
-            _, _, outbox = mounted.context.take_outbox()
-            published[name] = [Message(name, seq, key, payload) for seq, key, payload in outbox]
         for mounted in self.mounted:  # file output, after every step of this tick, as on the bus
             t0 = cpu()
             try:
@@ -157,7 +192,8 @@ class LocalBus:
         return summaries
 
     def run(self, progress: Callable[[int, float], None] | None = None) -> LocalOutcome:
-        """Run to the scenario's duration (or Ctrl-C); write ``summary.json``; close everyone.
+        """Run to the scenario's duration (or a stop, :meth:`stop_signal`); write
+        ``summary.json``; close everyone.
 
         Parameters
         ----------
@@ -172,13 +208,18 @@ class LocalBus:
         step_us, total = scenario.step_us, scenario.steps
         start = time.perf_counter()
         loop_start = start
-        k, inbox, error, stopped, summaries = 0, [], None, False, {}
-        stopped_by = None
+        k, inbox, error, summaries = 0, [], None, {}
         try:
             self._mount()
             loop_start = time.perf_counter()
-            while total is None or k < total:
-                inbox = self._step_all(StepInfo(k, k * step_us, step_us), inbox)
+            while (total is None or k < total) and self.stop_requested is None:
+                try:
+                    inbox = self._step_all(StepInfo(k, k * step_us, step_us), inbox)
+                except KeyboardInterrupt:  # a later stop signal, or Ctrl-C without stop_signal
+                    for mounted in self.mounted:  # give the partial step up as a whole
+                        mounted.context.drop_step()
+                    self.stop_requested = self.stop_requested or "SIGINT"
+                    break
                 k += 1
                 if progress is not None:
                     progress(k, time.perf_counter() - loop_start)
@@ -186,13 +227,14 @@ class LocalBus:
                     lag = loop_start + k * step_us * 1e-6 / scenario.rtf - time.perf_counter()
                     if lag > 0:
                         time.sleep(lag)
-        except KeyboardInterrupt as exc:  # Ctrl-C, or a StopSignal
-            stopped = True
-            stopped_by = exc.signal_name if isinstance(exc, StopSignal) else "SIGINT"
+        except KeyboardInterrupt:  # Ctrl-C without stop_signal, while mounting or pacing
+            self.stop_requested = self.stop_requested or "SIGINT"
         except ParticipantFailed as exc:
             log.error("%s", exc, exc_info=exc.__cause__ if exc.traceback_wanted else None)
             error = str(exc)
         loop_s = time.perf_counter() - loop_start
+        # a signal after the last step stops nothing
+        stopped_by = self.stop_requested if total is None or k < total else None
         try:
             if error is None:
                 summaries = self._finish_all(StepInfo(k, k * step_us, step_us), inbox)
@@ -208,7 +250,7 @@ class LocalBus:
                 except Exception:  # one participant's close must not keep the others open
                     log.exception("closing %s failed", mounted.name)
             summary = build_summary(scenario, steps=k, wall_s=time.perf_counter() - start, loop_s=loop_s,
-                                    summaries=summaries, error=error, stopped_by_user=stopped,
+                                    summaries=summaries, error=error, stopped_by_user=stopped_by is not None,
                                     barrier={"mode": IN_PROCESS_MODE}, stopped_by=stopped_by)
             write_summary(self.out_dir, summary)
         return LocalOutcome(summary, error, k)

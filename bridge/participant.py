@@ -192,6 +192,12 @@ class ParticipantContext:
             for item in batch:
                 item()
 
+    def drop_step(self) -> None:
+        """Forget what a step given up half-way queued: its deferred work and its messages
+        (the in-process bus, when a second stop signal interrupts a step)."""
+        self._deferred.clear()
+        self._outbox.clear()
+
     def take_outbox(self) -> tuple[int, bytes, list[tuple[int, str, bytes]]]:
         """Remove and return what was published since the last call (count, block, raw)."""
         if not self._outbox:

@@ -1,0 +1,150 @@
+"""Stops that lose nothing (issue 24): SIGINT, SIGTERM and SIGHUP, repeated, end an
+in-process run at a step boundary with every CSV row of the steps ``summary.json``
+reports, and none after.
+
+The fast tests deliver real signals (``os.kill`` of this process) from inside a
+participant's step or its deferred row write, the places where a stop used to land
+between a step and its file output; the slow one stops real ``skyground run lift
+--in-process`` commands with ``timeout``.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+from conftest import REPO, read_summary
+from mission.lift.participant import LiftParticipant
+
+STEP_S = 0.01  # the lift scenario's bus step
+
+
+def rows_of(out: Path) -> tuple[list[int], list[int]]:
+    """The bus steps of the rows of quad1.csv and lift.csv.
+
+    quad1 writes the state after step k (t = (k + 1) dt); lift writes step k at mission
+    time k dt - maneuver_start_s.
+    """
+    summary = read_summary(out)
+    with open(out / "quad1.csv", newline="") as f:
+        quad = [round(float(row["t_s"]) / STEP_S) - 1 for row in csv.DictReader(f)]
+    start = summary["participants"]["lift"].get("maneuver_start_s")
+    with open(out / "lift.csv", newline="") as f:
+        lift = [round((float(row["t_s"]) + start) / STEP_S) for row in csv.DictReader(f)]
+    return quad, lift
+
+
+def assert_rows_up_to(out: Path, steps: int) -> None:
+    """Every row of steps 0 .. steps - 1, once each, in order, and nothing after."""
+    quad, lift = rows_of(out)
+    assert quad == list(range(steps)), (quad[:3], quad[-3:], steps)
+    assert lift and lift == list(range(lift[0], steps)), (lift[:3], lift[-3:], steps)
+
+
+def signal_on_call(monkeypatch, cls, method: str, call: int, signals: tuple[signal.Signals, ...]) -> None:
+    """Make the ``call``-th call of ``cls.method`` send ``signals`` to this process, after
+    the real method ran (its row queued, or written)."""
+    original = getattr(cls, method)
+    calls = []
+
+    def wrapped(self, *args):
+        result = original(self, *args)
+        calls.append(None)
+        if len(calls) == call:
+            for sig in signals:
+                os.kill(os.getpid(), sig)
+        return result
+
+    monkeypatch.setattr(cls, method, wrapped)
+
+
+@pytest.mark.parametrize("signals, steps, stopped_by, plots", [
+    # lift (the last participant) queued step 450's row: the step completes, with its row
+    ((signal.SIGTERM,), 451, "SIGTERM", True),
+    # a second signal inside the step gives it up as a whole: rows and steps end at 449
+    ((signal.SIGTERM, signal.SIGTERM), 450, "SIGTERM", True),
+    ((signal.SIGINT, signal.SIGTERM, signal.SIGHUP), 450, "SIGINT", False),
+])
+def test_signal_inside_a_step_loses_no_row(cli_here, tmp_path, monkeypatch, signals, steps, stopped_by, plots):
+    # the lift participant steps after quad1; past the maneuver's start (4.05 s) its plots
+    # close lift.csv in finish, where a row still queued used to meet a closed file
+    signal_on_call(monkeypatch, LiftParticipant, "step", 451, signals)
+    out = tmp_path / "run"
+    result = cli_here("run", "lift", "--in-process", "--no-progress", "--duration", "5",
+                      "--set", f"lift.plots={str(plots).lower()}", "--out", str(out))
+    summary = read_summary(out)
+    assert summary["error"] is None and summary["steps"] == steps, summary["error"]
+    assert summary["stopped_by"] == stopped_by and summary["stopped_by_user"] is True
+    assert summary["completed"] is (stopped_by == "SIGINT")
+    assert result.returncode == (0 if stopped_by == "SIGINT" else 1), result.stderr
+    assert result.stderr == "" and f"({steps} steps" in result.stdout and f"stopped by {stopped_by}" in result.stdout
+    assert "lifted" in summary["participants"]["lift"]
+    assert bool(summary["participants"]["lift"].get("plots")) is plots
+    assert_rows_up_to(out, steps)
+
+
+def test_signals_during_file_output_and_finish_change_nothing(cli_here, tmp_path, monkeypatch):
+    # two SIGHUPs while lift writes step 30's row, a SIGTERM while it finishes: the
+    # step's file output completes, the run stops after it, the finish is not cut short
+    signal_on_call(monkeypatch, LiftParticipant, "_write_row", 25, (signal.SIGHUP, signal.SIGHUP))
+    signal_on_call(monkeypatch, LiftParticipant, "finish", 1, (signal.SIGTERM,))
+    out = tmp_path / "run"
+    result = cli_here("run", "lift", "--in-process", "--no-progress", "--duration", "1",
+                      "--set", "lift.plots=false", "--out", str(out))
+    summary = read_summary(out)
+    _, lift = rows_of(out)
+    assert lift[24] == 30  # the 25th row is step 30's (lift's rows start at step 6)
+    assert summary["steps"] == 31 and summary["stopped_by"] == "SIGHUP" and summary["completed"] is False
+    assert result.returncode == 1 and result.stderr == "", result.stderr
+    assert_rows_up_to(out, 31)
+
+
+def test_signal_after_the_last_step_stops_nothing(cli_here, tmp_path, monkeypatch):
+    signal_on_call(monkeypatch, LiftParticipant, "finish", 1, (signal.SIGTERM, signal.SIGTERM))
+    out = tmp_path / "run"
+    result = cli_here("run", "lift", "--in-process", "--no-progress", "--duration", "0.5",
+                      "--set", "lift.plots=false", "--out", str(out))
+    summary = read_summary(out)
+    assert result.returncode == 0, result.stderr
+    assert summary["completed"] is True and summary["stopped_by"] is None and summary["steps"] == 50
+    assert_rows_up_to(out, 50)
+
+
+def _timed_out_run(out: Path, limit_s: float) -> tuple[subprocess.CompletedProcess, Path]:
+    command = ["timeout", "--preserve-status", "-k", "3", f"{limit_s:g}",
+               sys.executable, "-m", "bridge", "run", "lift", "--in-process", "--no-progress", "--out", str(out)]
+    return subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=60), out
+
+
+@pytest.mark.slow
+def test_timeout_stops_in_process_runs_cleanly(tmp_path):
+    """20 runs of ``timeout -k 3 T skyground run lift --in-process``, T from 2 to 4 s, two
+    at a time (the command's own exit code kept: ``--preserve-status``)."""
+    limits = [2 + 2 * i / 19 for i in range(20)]
+    with ThreadPoolExecutor(2) as pool:
+        runs = list(pool.map(lambda a: _timed_out_run(*a), [(tmp_path / f"run{i}", t) for i, t in enumerate(limits)]))
+    stopped = 0
+    for (result, out), limit_s in zip(runs, limits, strict=True):
+        what = f"T={limit_s:.2f}: exit {result.returncode}, stderr {result.stderr[-500:]!r}"
+        assert "Traceback" not in result.stderr, what
+        if not out.exists():
+            # the signal came while the command was still starting: one line, or (during
+            # Python's own start-up and imports) SIGTERM's default action (docs/bus.md)
+            assert (result.returncode == 1 and result.stderr.strip() == "skyground: stopped by SIGTERM "
+                    "before the run started") or result.returncode == 128 + signal.SIGTERM, what
+            continue
+        summary = read_summary(out)
+        assert summary["error"] is None and summary["completed"] is False, what
+        assert summary["stopped_by"] == "SIGTERM" and result.returncode == 1, what
+        assert result.stderr == "" and "stopped by SIGTERM" in result.stdout, what
+        if summary["steps"] > 10:  # lift writes its first row at step 6
+            assert_rows_up_to(out, summary["steps"])
+        stopped += 1
+    assert stopped >= 15, f"only {stopped} of 20 runs were stepping when stopped"
