@@ -248,9 +248,10 @@ def _add_show(subparsers) -> None:
 def _show(args) -> int:
     path = scenarios.resolve(args.scenario)
     try:
-        sys.stdout.write(path.read_text())
+        text = path.read_text()
     except (OSError, UnicodeDecodeError) as exc:
         raise scenarios.ScenarioError(f"{path}: cannot read: {exc}") from None
+    sys.stdout.write(text)
     return EXIT_OK
 
 
@@ -432,7 +433,15 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=os.environ.get("SKYGROUND_LOG", "WARNING"))
     args = build_parser().parse_args(argv)
     try:
-        return args.handler(args)
+        code = args.handler(args)
+        sys.stdout.flush()  # a reader gone away shows here, not at the interpreter's exit
+        return code
+    except BrokenPipeError:
+        # standard output's reader went away (`skyground list | head -1`): end quietly, as
+        # docs.python.org's "Note on SIGPIPE" does: what is still buffered goes to devnull
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_FAILED
     except scenarios.ScenarioError as exc:
         print(f"skyground: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -5,7 +5,8 @@ reports, and none after.
 The fast tests deliver real signals (``os.kill`` of this process) from inside a
 participant's step or its deferred row write, the places where a stop used to land
 between a step and its file output; the slow one stops real ``skyground run lift
---in-process`` commands with ``timeout``.
+--in-process`` commands with ``timeout``. A reader of standard output that goes away
+(``skyground list | head -1``) ends the command quietly.
 """
 
 from __future__ import annotations
@@ -148,3 +149,29 @@ def test_timeout_stops_in_process_runs_cleanly(tmp_path):
             assert_rows_up_to(out, summary["steps"])
         stopped += 1
     assert stopped >= 15, f"only {stopped} of 20 runs were stepping when stopped"
+
+
+@pytest.mark.parametrize("args", [
+    ("list",),
+    ("show", "lift"),
+    ("coalition", "solve", "mission/coalition/examples/relays_fleet.toml"),
+    ("coalition", "solve", "mission/coalition/examples/relays_fleet.toml", "--json"),
+])
+def test_a_reader_gone_away_ends_quietly(args):
+    # `skyground list | head -1` with head gone before the first line is written
+    reader, writer = os.pipe()
+    os.close(reader)
+    try:
+        result = subprocess.run([sys.executable, "-m", "bridge", *args], cwd=REPO, stdout=writer,
+                                stderr=subprocess.PIPE, text=True, timeout=60)
+    finally:
+        os.close(writer)
+    assert result.stderr == "" and result.returncode == 1
+
+
+def test_head_of_a_listing():
+    # through a shell pipe as a user types it: the first line, nothing on stderr
+    script = f"cd {REPO} && {sys.executable} -m bridge list | head -1"
+    result = subprocess.run(["bash", "-c", script], capture_output=True, text=True, timeout=60)
+    assert result.stdout.count("\n") == 1 and "\t" in result.stdout
+    assert result.stderr == ""
