@@ -34,6 +34,8 @@ log = logging.getLogger(__name__)
 
 GRACE_S = 5.0
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+# /proc/<pid>/stat states of a process that is alive but does not run
+_STOPPED_STATES = {"T": "stopped by SIGSTOP or Ctrl-Z", "t": "stopped by a debugger"}
 
 
 @dataclass
@@ -108,8 +110,23 @@ class _Children:
             return f"participant {name!r} {how}"
         return None
 
+    def frozen(self, name: str) -> str | None:
+        """How participant ``name``'s live process is stopped (``/proc/<pid>/stat``), or None
+        when it runs, has exited or is not a child of this launcher."""
+        proc = self.procs.get(name)
+        if proc is None or proc.poll() is not None:
+            return None
+        try:
+            state = Path(f"/proc/{proc.pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except (OSError, IndexError):
+            return None
+        return _STOPPED_STATES.get(state)
+
     def stop_all(self, grace_s: float = GRACE_S) -> None:
-        """Wait a moment for clean exits, then terminate, then kill."""
+        """Wait a moment for clean exits, then terminate, then kill.
+
+        SIGTERM is followed by SIGCONT, so that a child frozen by SIGSTOP handles it and
+        exits closing its files instead of waiting for SIGKILL."""
         deadline = time.monotonic() + grace_s
         for proc in self.procs.values():
             try:
@@ -121,6 +138,8 @@ class _Children:
             for proc in alive:
                 try:
                     os.killpg(proc.pid, sig)
+                    if sig == signal.SIGTERM:
+                        os.killpg(proc.pid, signal.SIGCONT)
                 except ProcessLookupError:
                     pass
             for proc in alive:
@@ -238,6 +257,7 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
             timeout_s=scenario.timeout_s,
             join_timeout_s=scenario.join_timeout_s,
             health_check=children.health,
+            frozen=children.frozen,
             progress=bar,
             barrier=mode,
             done_keys=security.done_keys,

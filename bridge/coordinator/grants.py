@@ -103,8 +103,7 @@ def follow_checkpoints(bus: CoordinatorBus, watchdog: Watchdog, grants: Grants, 
             if silent:
                 at = ledger.newest
                 bus.result.steps = at
-                raise CoordinatorError(
-                    f"participant(s) {', '.join(silent)} did not finish step {at} within {timeout_s:g} s", at)
+                raise CoordinatorError(watchdog.silent(silent, at), at)
             progress = ledger.progress
             break
         ledger.record(name, data)

@@ -24,7 +24,7 @@ from bridge.coordinator.grants import Grants, follow_checkpoints
 from bridge.coordinator.joins import Joins
 from bridge.coordinator.pacing import Pacer, Progress, ProgressShown
 from bridge.coordinator.result import RunResult
-from bridge.coordinator.watchdog import HealthCheck, Watchdog
+from bridge.coordinator.watchdog import Frozen, HealthCheck, Watchdog
 from bridge.schemas.clock import TickKind, encode_tick
 from bridge.schemas.keys import RunKeys
 
@@ -59,6 +59,10 @@ class Coordinator:
     health_check : callable, optional
         Called while waiting with ``stopping``; returns an error message when a local
         process died (the launcher's view of its children).
+    frozen : callable, optional
+        Called with a participant's name: how its local process is stopped while alive
+        (``"stopped by SIGSTOP or Ctrl-Z"``), else None; tells a participant that stopped
+        answering from one that left.
     progress : callable, optional
         Called now and then with the completed step count and the wall time.
     barrier : BarrierMode
@@ -80,6 +84,7 @@ class Coordinator:
         timeout_s: float = 10.0,
         join_timeout_s: float = 30.0,
         health_check: HealthCheck | None = None,
+        frozen: Frozen | None = None,
         progress: Progress | None = None,
         barrier: BarrierMode = BarrierMode.TICK,
         done_keys: DoneKeys | None = None,
@@ -95,7 +100,7 @@ class Coordinator:
         self._stop = threading.Event()
         self._bus = CoordinatorBus(session, keys, self.expected, self.result, done_keys)
         self._joins = Joins(session, keys, self.expected, self._bus.poker, done_keys)
-        self._watchdog = Watchdog(self._bus, self._joins, timeout_s, self.health_check)
+        self._watchdog = Watchdog(self._bus, self._joins, timeout_s, self.health_check, frozen)
         one_hop = barrier is BarrierMode.ONE_HOP and rtf == 0
         self._grants = Grants(self._bus, one_hop, steps, self._stop)
         # alone, a participant reports every done: there are no checkpoints to follow

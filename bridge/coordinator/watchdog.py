@@ -3,7 +3,9 @@
 Three independent signals (docs/bus.md, "Failure detection"): the launcher's view of its
 children (``health_check``), a vanished liveliness token (:attr:`Joins.left`), and no done
 within ``timeout_s``. All are looked at on the poker's visits only, so no step pays for a
-clock read; the poker also visits at a step's timeout deadline.
+clock read; the poker also visits at a step's timeout deadline. A token that vanished
+while the launcher sees its process stopped (``frozen``: by SIGSTOP, its zenoh session's
+lease ran out) is a participant not answering, not one that left.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from bridge.coordinator.reports import Ledger, report_round
 from bridge.coordinator.result import CoordinatorError
 
 HealthCheck = Callable[[bool], str | None]  # (stopping) -> why a local process died, or None
+Frozen = Callable[[str], str | None]  # name -> how its live local process is stopped, or None
 RESEND_S = 1.0  # re-send a tick that got no answer this long (lost-on-connect safety net)
 LEFT_GRACE_S = 0.3  # how long a done may trail its sender's vanished liveliness token
 REPORT_WAIT_S = 0.5  # how long a failing run waits for the others' answers to name the step
@@ -25,12 +28,21 @@ REPORT_WAIT_S = 0.5  # how long a failing run waits for the others' answers to n
 class Watchdog:
     """Raises :class:`CoordinatorError` naming the participant and the step."""
 
-    def __init__(self, bus: CoordinatorBus, joins: Joins, timeout_s: float, health_check: HealthCheck) -> None:
+    def __init__(self, bus: CoordinatorBus, joins: Joins, timeout_s: float, health_check: HealthCheck,
+                 frozen: Frozen | None = None) -> None:
         self.bus = bus
         self.joins = joins
         self.expected = joins.expected
         self.timeout_s = timeout_s
         self.health_check = health_check
+        self.frozen = frozen or (lambda name: None)
+
+    def silent(self, names: list[str], step: int) -> str:
+        """Why ``names`` did not finish ``step`` within the timeout, with the state of those
+        whose process the launcher sees stopped."""
+        states = [f"{name}'s process is {state}" for name in names if (state := self.frozen(name))]
+        why = f": {'; '.join(states)}" if states else ""
+        return f"participant(s) {', '.join(names)} did not finish step {step} within {self.timeout_s:g} s{why}"
 
     def watch_step(self, step: int, tick: bytes, stopping: bool) -> StepWatch:
         """Start watching the gathering of ``step``'s dones (at its first poke)."""
@@ -51,12 +63,15 @@ class Watchdog:
         raise CoordinatorError(f"{problem} at step {at}", at)
 
     def why_left(self, name: str, stopping: bool) -> str:
-        """Prefer the launcher's account (exit code, signal) of a vanished participant."""
+        """Prefer the launcher's account (exit code, signal, frozen) of a vanished participant."""
         deadline = time.monotonic() + 1.0
         while time.monotonic() < deadline:
             problem = self.health_check(stopping)
             if problem and repr(name) in problem:
                 return problem
+            state = self.frozen(name)
+            if state is not None:  # its process is there: its session's lease ran out
+                return f"participant {name!r} is not answering (its process is {state}, its bus session timed out)"
             time.sleep(0.05)
         return f"participant {name!r} left the bus"
 
@@ -93,10 +108,7 @@ class StepWatch:
                 raise CoordinatorError(f"{dog.why_left(left[0], self.stopping)} at step {step}", step)
         if now - self.started >= dog.timeout_s:
             waiting = [name for name in dog.expected if name not in finished]
-            raise CoordinatorError(
-                f"participant(s) {', '.join(waiting)} did not finish step {step} within {dog.timeout_s:g} s",
-                step,
-            )
+            raise CoordinatorError(dog.silent(waiting, step), step)
         if now - self.last_sent > RESEND_S:
             dog.bus.send_tick(self.tick)
             self.last_sent = now
