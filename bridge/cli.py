@@ -19,10 +19,11 @@ from bridge.connection import add_connection_arguments
 from bridge.describe import describe_scenario
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from bridge.connection import BusError
-from bridge.launcher import STOP_SIGNALS, LaunchOptions, ProgressBar, ProgressLines, default_out_dir, launch
+from bridge.launcher import LaunchOptions, ProgressBar, ProgressLines, default_out_dir, launch
 from bridge.local_bus import LocalBus, StopSignal
 from bridge.recording import RECORD_FORMATS
 from bridge.security.certs import CertError
+from bridge.stop_signals import STOP_SIGNALS, handling
 from bridge.run_result import run_result
 
 
@@ -83,17 +84,16 @@ def _add_run(subparsers) -> None:
 def _run(args) -> int:
     # a stop signal while the scenario is still being read and checked: nothing has run.
     # Each bus puts its own handler in place before it writes anything (and the launcher
-    # puts this one back, turned off, when its run is over); every one is undone on return.
+    # puts this one back, turned off, when its run is over). They are undone on return,
+    # except in the skyground command itself, which ignores stop signals from there on
+    # (main): a late one (a second SIGTERM) must not kill it on its way out.
     before_run = _BeforeRun()
-    previous = {sig: signal.signal(sig, before_run) for sig in STOP_SIGNALS}
     try:
-        return _run_scenario(args, before_run)
+        with handling(before_run, restore=not args.exits_after):
+            return _run_scenario(args, before_run)
     except StopSignal as exc:
         print(f"skyground: stopped by {exc.signal_name} before the run started", file=sys.stderr)
         return EXIT_FAILED
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
 
 
 class _BeforeRun:
@@ -432,6 +432,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=os.environ.get("SKYGROUND_LOG", "WARNING"))
     args = build_parser().parse_args(argv)
+    args.exits_after = argv is None  # the command (sys.argv), not a call from Python
     try:
         code = args.handler(args)
         sys.stdout.flush()  # a reader gone away shows here, not at the interpreter's exit
@@ -451,6 +452,12 @@ def main(argv: list[str] | None = None) -> int:
     except CertError as exc:
         print(f"skyground: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    finally:
+        if args.exits_after:
+            # ignored, not left to a Python handler, which the interpreter's finalization
+            # resets to the default action (SIGTERM would then kill the exiting command)
+            for sig in STOP_SIGNALS:
+                signal.signal(sig, signal.SIG_IGN)
 
 
 if __name__ == "__main__":

@@ -28,12 +28,12 @@ from bridge.runner import Faults, RunnerConfig
 from bridge.scenario import Scenario
 from bridge.schemas.keys import RunKeys
 from bridge.security.run import secure_run
+from bridge.stop_signals import LaunchStops, handling
 from bridge.summary import build_summary, write_summary
 
 log = logging.getLogger(__name__)
 
 GRACE_S = 5.0
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 # /proc/<pid>/stat states of a process that is alive but does not run
 _STOPPED_STATES = {"T": "stopped by SIGSTOP or Ctrl-Z", "t": "stopped by a debugger"}
 
@@ -232,7 +232,16 @@ def _summary(scenario: Scenario, result: RunResult | None, error: str | None, mo
 
 
 def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
-    """Run ``scenario`` to the end; never leaves a child process behind."""
+    """Run ``scenario`` to the end; never leaves a child process behind.
+
+    SIGINT, SIGTERM and SIGHUP stop the run at a step boundary (:mod:`bridge.stop_signals`).
+    """
+    stops = LaunchStops()
+    with handling(stops):
+        return _launch(scenario, options, stops)
+
+
+def _launch(scenario: Scenario, options: LaunchOptions, stops: LaunchStops) -> LaunchOutcome:
     out_dir = options.out_dir
     keys = RunKeys(options.run_id)
     security = secure_run(scenario, options.tls, options.run_id)  # CertError before any output
@@ -262,22 +271,14 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
             barrier=mode,
             done_keys=security.done_keys,
         )
-        interrupted: list[str] = []  # names of the stop signals received
-
-        def on_stop_signal(signum, frame):
-            if interrupted:  # a second stop signal: give up at once
-                raise KeyboardInterrupt
-            interrupted.append(signal.Signals(signum).name)
-            coordinator.request_stop()
-
-        # SIGTERM (docker, systemd, compose) and SIGHUP (a closed terminal) stop the run as
-        # Ctrl-C does: at a step boundary, summaries collected, children stopped
-        previous = {sig: signal.signal(sig, on_stop_signal) for sig in STOP_SIGNALS}
+        stops.attach(coordinator)
         # one participant records: every one is handed every message of the run
         local = sorted(p.name for p in scenario.participants if not p.external)
         recorder_name = local[0] if options.record and local else None
         try:
             for spec in scenario.participants:
+                if stops.stopped_by is not None:  # stopped already: the coordinator says so
+                    break
                 config = RunnerConfig(
                     run_id=options.run_id,
                     name=spec.name,
@@ -304,7 +305,7 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
         except CoordinatorError as exc:
             error = str(exc)
             result = coordinator.result
-        except KeyboardInterrupt:
+        except KeyboardInterrupt:  # Ctrl-C where launch could not set handlers (not the main thread)
             error = "interrupted"
             result = coordinator.result
         except BaseException as exc:  # recorded in summary.json, then re-raised
@@ -312,12 +313,11 @@ def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
             result = coordinator.result
             raise
         finally:
-            for sig, handler in previous.items():
-                signal.signal(sig, handler)
+            stops.run_over()
             if bar:
                 bar.close()
             children.stop_all(GRACE_S if error is None else 0.5)
-            summary = _summary(scenario, result, error, mode, interrupted[0] if interrupted else None)
+            summary = _summary(scenario, result, error, mode, stops.stopped_by)
             write_summary(out_dir, summary)  # before the session closes, which may stall
             if error is not None:
                 bus.close_wait_s = FAILED_CLOSE_WAIT_S

@@ -327,7 +327,7 @@ def signal_name_stops_run(name: str) -> bool:
     """Whether the launcher handles ``name`` as a stop (rather than dying by it)."""
     import signal
 
-    from bridge.launcher import STOP_SIGNALS
+    from bridge.stop_signals import STOP_SIGNALS
 
     return getattr(signal, name) in STOP_SIGNALS
 

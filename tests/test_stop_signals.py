@@ -5,7 +5,8 @@ reports, and none after.
 The fast tests deliver real signals (``os.kill`` of this process) from inside a
 participant's step or its deferred row write, the places where a stop used to land
 between a step and its file output; the slow one stops real ``skyground run lift
---in-process`` commands with ``timeout``. A reader of standard output that goes away
+--in-process`` commands with ``timeout``. Repeated signals to a multi-process run end it
+the same way. A reader of standard output that goes away
 (``skyground list | head -1``) ends the command quietly.
 """
 
@@ -16,12 +17,13 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
 
-from conftest import REPO, read_summary
+from conftest import REPO, read_summary, skyground_processes
 from mission.lift.participant import LiftParticipant
 
 STEP_S = 0.01  # the lift scenario's bus step
@@ -116,6 +118,44 @@ def test_signal_after_the_last_step_stops_nothing(cli_here, tmp_path, monkeypatc
     assert result.returncode == 0, result.stderr
     assert summary["completed"] is True and summary["stopped_by"] is None and summary["steps"] == 50
     assert_rows_up_to(out, 50)
+
+
+@pytest.mark.parametrize("signals, gap_s", [
+    ((signal.SIGTERM, signal.SIGTERM), 0.01),  # the second while the coordinator stops
+    ((signal.SIGINT, signal.SIGTERM, signal.SIGHUP), 0.2),  # ... while the children exit
+])
+def test_repeated_signals_stop_the_bus_cleanly(tmp_path, monkeypatch, signals, gap_s):
+    mark = f"repeated-{os.getpid()}-{len(signals)}"
+    monkeypatch.setenv("SKYGROUND_TEST_MARK", mark)
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "bridge", "run", "lift", "--no-progress", "--out", str(out)],
+                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_rows(out / "quad1.csv", 200)
+        for i, sig in enumerate(signals):
+            time.sleep(gap_s if i else 0)
+            proc.send_signal(sig)
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    summary = read_summary(out)
+    first = signals[0].name
+    assert summary["error"] is None and summary["stopped_by"] == first, summary["error"]
+    assert summary["completed"] is (first == "SIGINT")
+    assert proc.returncode == (0 if first == "SIGINT" else 1) and stderr == "", (proc.returncode, stderr)
+    assert f"stopped by {first}" in stdout and "lifted" in summary["participants"]["lift"]
+    assert_rows_up_to(out, summary["steps"])
+    assert not skyground_processes(mark)
+
+
+def wait_rows(path: Path, rows: int, timeout_s: float = 60.0) -> None:
+    """Wait until the CSV at ``path`` has ``rows`` lines (the run is stepping)."""
+    deadline = time.monotonic() + timeout_s
+    while not (path.exists() and path.read_text().count("\n") >= rows):
+        assert time.monotonic() < deadline, f"{path} never reached {rows} rows"
+        time.sleep(0.05)
 
 
 def _timed_out_run(out: Path, limit_s: float) -> tuple[subprocess.CompletedProcess, Path]:
