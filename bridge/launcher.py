@@ -317,7 +317,9 @@ def _launch(scenario: Scenario, options: LaunchOptions, stops: LaunchStops) -> L
             if bar:
                 bar.close()
             children.stop_all(GRACE_S if error is None else 0.5)
-            summary = _summary(scenario, result, error, mode, stops.stopped_by)
+            # a signal after the last step stops nothing
+            ran_out = result is not None and scenario.steps is not None and result.steps >= scenario.steps
+            summary = _summary(scenario, result, error, mode, None if ran_out else stops.stopped_by)
             write_summary(out_dir, summary)  # before the session closes, which may stall
             if error is not None:
                 bus.close_wait_s = FAILED_CLOSE_WAIT_S

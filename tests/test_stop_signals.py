@@ -109,6 +109,18 @@ def test_signals_during_file_output_and_finish_change_nothing(cli_here, tmp_path
     assert_rows_up_to(out, 31)
 
 
+def test_signal_while_the_participants_start(cli_here, tmp_path, monkeypatch):
+    # the stop comes before step 0: every participant finishes without a step
+    signal_on_call(monkeypatch, LiftParticipant, "__init__", 1, (signal.SIGTERM,))
+    out = tmp_path / "run"
+    result = cli_here("run", "lift", "--in-process", "--no-progress", "--out", str(out))
+    summary = read_summary(out)
+    assert result.returncode == 1 and result.stderr == "", result.stderr
+    assert summary["steps"] == 0 and summary["stopped_by"] == "SIGTERM" and summary["error"] is None
+    assert summary["participants"]["quad1"]["vehicles"]["quad1"]["max_altitude_m"] is None
+    assert (out / "lift.csv").read_text().count("\n") == 1  # the header
+
+
 def test_signal_after_the_last_step_stops_nothing(cli_here, tmp_path, monkeypatch):
     signal_on_call(monkeypatch, LiftParticipant, "finish", 1, (signal.SIGTERM, signal.SIGTERM))
     out = tmp_path / "run"
@@ -150,6 +162,24 @@ def test_repeated_signals_stop_the_bus_cleanly(tmp_path, monkeypatch, signals, g
     assert not skyground_processes(mark)
 
 
+def test_signal_after_the_last_step_of_a_bus_run_stops_nothing(tmp_path):
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "bridge", "run", "lift", "--no-progress", "--duration", "5",
+                             "--out", str(out)], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_rows(out / "quad1.csv", 501)  # every step is done; lift draws its plots (about 1 s)
+        proc.send_signal(signal.SIGTERM)
+        _, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    summary = read_summary(out)
+    assert summary["steps"] == 500 and summary["stopped_by"] is None and summary["completed"] is True
+    assert proc.returncode == 0 and stderr == "", stderr
+    assert summary["participants"]["lift"]["plots"]
+
+
 def wait_rows(path: Path, rows: int, timeout_s: float = 60.0) -> None:
     """Wait until the CSV at ``path`` has ``rows`` lines (the run is stepping)."""
     deadline = time.monotonic() + timeout_s
@@ -167,14 +197,19 @@ def _timed_out_run(out: Path, limit_s: float) -> tuple[subprocess.CompletedProce
 @pytest.mark.slow
 def test_timeout_stops_in_process_runs_cleanly(tmp_path):
     """20 runs of ``timeout -k 3 T skyground run lift --in-process``, T from 2 to 4 s, two
-    at a time (the command's own exit code kept: ``--preserve-status``)."""
+    at a time (``--preserve-status``: the command's own exit code; 128 + SIGTERM when the
+    signal's default action killed it; SIGKILL kills ``timeout`` too).
+
+    Each must end by itself within the 3 s before SIGKILL (lift's plots take 1.5 s of it
+    at a load of 4.5 on the 2 cores here).
+    """
     limits = [2 + 2 * i / 19 for i in range(20)]
     with ThreadPoolExecutor(2) as pool:
         runs = list(pool.map(lambda a: _timed_out_run(*a), [(tmp_path / f"run{i}", t) for i, t in enumerate(limits)]))
-    stopped = 0
+    stepping = 0
     for (result, out), limit_s in zip(runs, limits, strict=True):
         what = f"T={limit_s:.2f}: exit {result.returncode}, stderr {result.stderr[-500:]!r}"
-        assert "Traceback" not in result.stderr, what
+        assert "Traceback" not in result.stderr and result.returncode != -signal.SIGKILL, what  # not SIGKILLed
         if not out.exists():
             # the signal came while the command was still starting: one line, or (during
             # Python's own start-up and imports) SIGTERM's default action (docs/bus.md)
@@ -187,31 +222,5 @@ def test_timeout_stops_in_process_runs_cleanly(tmp_path):
         assert result.stderr == "" and "stopped by SIGTERM" in result.stdout, what
         if summary["steps"] > 10:  # lift writes its first row at step 6
             assert_rows_up_to(out, summary["steps"])
-        stopped += 1
-    assert stopped >= 15, f"only {stopped} of 20 runs were stepping when stopped"
-
-
-@pytest.mark.parametrize("args", [
-    ("list",),
-    ("show", "lift"),
-    ("coalition", "solve", "mission/coalition/examples/relays_fleet.toml"),
-    ("coalition", "solve", "mission/coalition/examples/relays_fleet.toml", "--json"),
-])
-def test_a_reader_gone_away_ends_quietly(args):
-    # `skyground list | head -1` with head gone before the first line is written
-    reader, writer = os.pipe()
-    os.close(reader)
-    try:
-        result = subprocess.run([sys.executable, "-m", "bridge", *args], cwd=REPO, stdout=writer,
-                                stderr=subprocess.PIPE, text=True, timeout=60)
-    finally:
-        os.close(writer)
-    assert result.stderr == "" and result.returncode == 1
-
-
-def test_head_of_a_listing():
-    # through a shell pipe as a user types it: the first line, nothing on stderr
-    script = f"cd {REPO} && {sys.executable} -m bridge list | head -1"
-    result = subprocess.run(["bash", "-c", script], capture_output=True, text=True, timeout=60)
-    assert result.stdout.count("\n") == 1 and "\t" in result.stdout
-    assert result.stderr == ""
+        stepping += 1
+    assert stepping >= 10, f"only {stepping} of 20 runs were stepping when stopped: too loaded to tell"

@@ -248,7 +248,8 @@ class QuadrotorParticipant:
         for i, name in enumerate(self.names):
             vehicles[name].update(
                 final_position_m=[round(float(v), 6) for v in self.state.position[i]],
-                max_altitude_m=round(float(self.max_altitude[i]), 6),
+                # None when no step ran (a stop while the participants started)
+                max_altitude_m=round(float(self.max_altitude[i]), 6) if info.step else None,
                 armed_time_s=round(float(self.armed_steps[i] * self.dt_s), 6),
                 realism=self.realism_name,
             )
