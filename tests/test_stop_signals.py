@@ -200,10 +200,12 @@ def test_timeout_stops_in_process_runs_cleanly(tmp_path):
     at a time (``--preserve-status``: the command's own exit code; 128 + SIGTERM when the
     signal's default action killed it; SIGKILL kills ``timeout`` too).
 
-    Each must end by itself within the 3 s before SIGKILL (lift's plots take 1.5 s of it
-    at a load of 4.5 on the 2 cores here).
+    Each must end by itself within the 3 s before SIGKILL: lift's plots and the exit take
+    1.4-1.7 s of it alone at a load of 2.5 on the 2 cores here, so each pair is a short and
+    a long T, whose stops do not overlap.
     """
-    limits = [2 + 2 * i / 19 for i in range(20)]
+    short, long = [2 + 2 * i / 19 for i in range(10)], [2 + 2 * i / 19 for i in range(10, 20)]
+    limits = [t for pair in zip(short, long, strict=True) for t in pair]
     with ThreadPoolExecutor(2) as pool:
         runs = list(pool.map(lambda a: _timed_out_run(*a), [(tmp_path / f"run{i}", t) for i, t in enumerate(limits)]))
     stepping = 0
