@@ -23,7 +23,7 @@ from bridge.launcher import LaunchOptions, ProgressBar, ProgressLines, default_o
 from bridge.local_bus import LocalBus, StopSignal
 from bridge.recording import RECORD_FORMATS
 from bridge.security.certs import CertError
-from bridge.stop_signals import STOP_SIGNALS, handling
+from bridge.stop_signals import STOP_SIGNALS, handling, stopped_while_starting
 from bridge.run_result import run_result
 
 
@@ -430,8 +430,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    logging.basicConfig(level=os.environ.get("SKYGROUND_LOG", "WARNING"))
-    args = build_parser().parse_args(argv)
+    with handling(stopped_while_starting):  # the subcommands' imports: seconds when loaded
+        logging.basicConfig(level=os.environ.get("SKYGROUND_LOG", "WARNING"))
+        args = build_parser().parse_args(argv)
     args.exits_after = argv is None  # the command (sys.argv), not a call from Python
     try:
         code = args.handler(args)

@@ -15,11 +15,19 @@ from __future__ import annotations
 
 import contextlib
 import signal
+import sys
 import threading
 from collections.abc import Callable, Iterator
 from typing import Protocol
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+def stopped_while_starting(signum: int, frame: object = None) -> None:
+    """Handler while the command imports its modules and reads its arguments (nothing has
+    run): one line, exit 1."""
+    print(f"skyground: stopped by {signal.Signals(signum).name} while starting", file=sys.stderr)
+    raise SystemExit(1)
 
 
 class Stoppable(Protocol):

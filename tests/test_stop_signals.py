@@ -27,6 +27,9 @@ from conftest import REPO, read_summary, skyground_processes
 from mission.lift.participant import LiftParticipant
 
 STEP_S = 0.01  # the lift scenario's bus step
+# the one line of a stop while the command imports its modules, or reads the scenario
+STARTING_LINES = ("skyground: stopped by SIGTERM while starting",
+                  "skyground: stopped by SIGTERM before the run started")
 
 
 def rows_of(out: Path) -> tuple[list[int], list[int]]:
@@ -180,6 +183,19 @@ def test_signal_after_the_last_step_of_a_bus_run_stops_nothing(tmp_path):
     assert summary["participants"]["lift"]["plots"]
 
 
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=lambda sig: sig.name)
+def test_signal_while_the_command_imports(tmp_path, sig):
+    # 0.3 s in, the command is importing its modules (about 1 s here, more when loaded)
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "bridge", "run", "lift", "--in-process", "--out", str(out)],
+                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(0.3)
+    proc.send_signal(sig)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 1 and stderr == f"skyground: stopped by {sig.name} while starting\n", stderr
+    assert not out.exists()
+
+
 def wait_rows(path: Path, rows: int, timeout_s: float = 60.0) -> None:
     """Wait until the CSV at ``path`` has ``rows`` lines (the run is stepping)."""
     deadline = time.monotonic() + timeout_s
@@ -214,9 +230,9 @@ def test_timeout_stops_in_process_runs_cleanly(tmp_path):
         assert "Traceback" not in result.stderr and result.returncode != -signal.SIGKILL, what  # not SIGKILLed
         if not out.exists():
             # the signal came while the command was still starting: one line, or (during
-            # Python's own start-up and imports) SIGTERM's default action (docs/bus.md)
-            assert (result.returncode == 1 and result.stderr.strip() == "skyground: stopped by SIGTERM "
-                    "before the run started") or result.returncode == 128 + signal.SIGTERM, what
+            # Python's own start-up, before bridge/__main__.py) SIGTERM's default action
+            assert (result.returncode == 1 and result.stderr.strip() in STARTING_LINES) or \
+                result.returncode == 128 + signal.SIGTERM, what
             continue
         summary = read_summary(out)
         assert summary["error"] is None and summary["completed"] is False, what
