@@ -7,6 +7,7 @@ import logging
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -186,3 +187,30 @@ def coalition_relays_short_runs(tmp_path_factory):
     root = tmp_path_factory.mktemp("coalition-relays-short")
     return {bus: shared_run(root / bus, "coalition-relays", "--duration", COALITION_SHORT_S, *extra, timeout=240.0)[0]
             for bus, extra in (("bus", ()), ("local", ("--in-process",)))}
+
+
+def wait_rows(path: Path, rows: int, timeout_s: float = 60.0) -> None:
+    """Wait until the CSV at ``path`` has ``rows`` lines (the run is stepping)."""
+    deadline = time.monotonic() + timeout_s
+    while not (path.exists() and path.read_text().count("\n") >= rows):
+        assert time.monotonic() < deadline, f"{path} never reached {rows} rows"
+        time.sleep(0.05)
+
+
+def signalled_lift_run(out: Path, rows: int, signals: tuple[int, ...], gap_s: float = 0.0,
+                       *extra: str) -> subprocess.CompletedProcess:
+    """``skyground run lift --out out *extra``; once quad1.csv has ``rows`` lines (the run
+    is stepping), ``signals`` sent ``gap_s`` apart; its exit code and output."""
+    command = [sys.executable, "-m", "bridge", "run", "lift", "--no-progress", "--out", str(out), *extra]
+    proc = subprocess.Popen(command, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_rows(out / "quad1.csv", rows)
+        for i, sig in enumerate(signals):
+            time.sleep(gap_s if i else 0)
+            proc.send_signal(sig)
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    return subprocess.CompletedProcess(command, proc.returncode, stdout, stderr)

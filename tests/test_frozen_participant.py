@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO, read_summary, skyground_processes
+from conftest import REPO, read_summary, skyground_processes, wait_rows
 
 
 def participant_pids(mark: str, name: str) -> list[int]:
@@ -44,11 +44,7 @@ def freeze_during_run(tmp_path: Path, monkeypatch, name: str, *sets: str) -> tup
         command += ["--set", assignment]
     proc = subprocess.Popen(command, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        deadline = time.monotonic() + 60
-        quad = out / "quad1.csv"
-        while not (quad.exists() and quad.read_text().count("\n") >= 200):
-            assert time.monotonic() < deadline and proc.poll() is None, "the run never stepped"
-            time.sleep(0.05)
+        wait_rows(out / "quad1.csv", 200)
         frozen = participant_pids(mark, name)
         assert len(frozen) == 1
         os.kill(frozen[0], signal.SIGSTOP)

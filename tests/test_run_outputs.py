@@ -14,17 +14,7 @@ from pathlib import Path
 import pytest
 
 from bus_helpers import deterministic
-from conftest import REPO, read_summary, run_cli, skyground_processes
-
-
-def _wait_rows(path: Path, rows: int, timeout_s: float = 60.0) -> None:
-    """Wait until the CSV at ``path`` has ``rows`` lines (the run is stepping)."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if path.exists() and path.read_text().count("\n") >= rows:
-            return
-        time.sleep(0.1)
-    raise AssertionError(f"{path} never reached {rows} rows")
+from conftest import REPO, read_summary, run_cli, signalled_lift_run, skyground_processes
 
 
 @pytest.mark.parametrize("sig, extra", [(signal.SIGTERM, ()), (signal.SIGHUP, ()),
@@ -33,23 +23,14 @@ def test_stop_signal_writes_summary_and_leaves_no_process(tmp_path, monkeypatch,
     mark = f"stop-{os.getpid()}-{sig.name}-{len(extra)}"
     monkeypatch.setenv("SKYGROUND_TEST_MARK", mark)
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "bridge", "run", "lift", "--out", str(out), *extra],
-                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        _wait_rows(out / "quad1.csv", 200)  # 2 s simulated of the 21 s
-        proc.send_signal(sig)
-        stdout, stderr = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+    result = signalled_lift_run(out, 200, (sig,), 0.0, *extra)  # 2 s simulated of the 21 s
     summary = read_summary(out)
     assert summary["completed"] is False and summary["stopped_by"] == sig.name, summary
     assert summary["error"] is None and 200 <= summary["steps"] < 2100
-    assert proc.returncode == 1, stderr
-    lines = stdout.strip().splitlines()
-    assert len(lines) == 1 and f"stopped by {sig.name}" in lines[0], stdout
-    assert "Traceback" not in stderr
+    assert result.returncode == 1, result.stderr
+    lines = result.stdout.strip().splitlines()
+    assert len(lines) == 1 and f"stopped by {sig.name}" in lines[0], result.stdout
+    assert "Traceback" not in result.stderr
     # the participants' own summaries were collected at the stop step
     assert "lifted" in summary["participants"]["lift"]
     assert not skyground_processes(mark)
@@ -57,13 +38,9 @@ def test_stop_signal_writes_summary_and_leaves_no_process(tmp_path, monkeypatch,
 
 def test_sigint_still_completes(tmp_path):
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "bridge", "run", "lift", "--out", str(out)],
-                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    _wait_rows(out / "quad1.csv", 100)
-    proc.send_signal(signal.SIGINT)
-    _, stderr = proc.communicate(timeout=30)
+    result = signalled_lift_run(out, 100, (signal.SIGINT,))
     summary = read_summary(out)
-    assert proc.returncode == 0, stderr
+    assert result.returncode == 0, result.stderr
     assert summary["completed"] is True and summary["stopped_by"] == "SIGINT" and summary["stopped_by_user"]
 
 

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO, read_summary, skyground_processes
+from conftest import REPO, read_summary, signalled_lift_run, skyground_processes
 from mission.lift.participant import LiftParticipant
 
 STEP_S = 0.01  # the lift scenario's bus step
@@ -143,43 +143,24 @@ def test_repeated_signals_stop_the_bus_cleanly(tmp_path, monkeypatch, signals, g
     mark = f"repeated-{os.getpid()}-{len(signals)}"
     monkeypatch.setenv("SKYGROUND_TEST_MARK", mark)
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "bridge", "run", "lift", "--no-progress", "--out", str(out)],
-                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        wait_rows(out / "quad1.csv", 200)
-        for i, sig in enumerate(signals):
-            time.sleep(gap_s if i else 0)
-            proc.send_signal(sig)
-        stdout, stderr = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+    result = signalled_lift_run(out, 200, signals, gap_s)
     summary = read_summary(out)
     first = signals[0].name
     assert summary["error"] is None and summary["stopped_by"] == first, summary["error"]
     assert summary["completed"] is (first == "SIGINT")
-    assert proc.returncode == (0 if first == "SIGINT" else 1) and stderr == "", (proc.returncode, stderr)
-    assert f"stopped by {first}" in stdout and "lifted" in summary["participants"]["lift"]
+    assert result.returncode == (0 if first == "SIGINT" else 1) and result.stderr == "", result
+    assert f"stopped by {first}" in result.stdout and "lifted" in summary["participants"]["lift"]
     assert_rows_up_to(out, summary["steps"])
     assert not skyground_processes(mark)
 
 
 def test_signal_after_the_last_step_of_a_bus_run_stops_nothing(tmp_path):
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "bridge", "run", "lift", "--no-progress", "--duration", "5",
-                             "--out", str(out)], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        wait_rows(out / "quad1.csv", 501)  # every step is done; lift draws its plots (about 1 s)
-        proc.send_signal(signal.SIGTERM)
-        _, stderr = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+    # every step is done at 501 lines; lift draws its plots (about 1 s)
+    result = signalled_lift_run(out, 501, (signal.SIGTERM,), 0.0, "--duration", "5")
     summary = read_summary(out)
     assert summary["steps"] == 500 and summary["stopped_by"] is None and summary["completed"] is True
-    assert proc.returncode == 0 and stderr == "", stderr
+    assert result.returncode == 0 and result.stderr == "", result.stderr
     assert summary["participants"]["lift"]["plots"]
 
 
@@ -194,14 +175,6 @@ def test_signal_while_the_command_imports(tmp_path, sig):
     _, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 1 and stderr == f"skyground: stopped by {sig.name} while starting\n", stderr
     assert not out.exists()
-
-
-def wait_rows(path: Path, rows: int, timeout_s: float = 60.0) -> None:
-    """Wait until the CSV at ``path`` has ``rows`` lines (the run is stepping)."""
-    deadline = time.monotonic() + timeout_s
-    while not (path.exists() and path.read_text().count("\n") >= rows):
-        assert time.monotonic() < deadline, f"{path} never reached {rows} rows"
-        time.sleep(0.05)
 
 
 def _timed_out_run(out: Path, limit_s: float) -> tuple[subprocess.CompletedProcess, Path]:
