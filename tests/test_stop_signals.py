@@ -18,7 +18,6 @@ import signal
 import subprocess
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -185,18 +184,16 @@ def _timed_out_run(out: Path, limit_s: float) -> tuple[subprocess.CompletedProce
 
 @pytest.mark.slow
 def test_timeout_stops_in_process_runs_cleanly(tmp_path):
-    """20 runs of ``timeout -k 3 T skyground run lift --in-process``, T from 2 to 4 s, two
+    """20 runs of ``timeout -k 3 T skyground run lift --in-process``, T from 2 to 4 s, one
     at a time (``--preserve-status``: the command's own exit code; 128 + SIGTERM when the
     signal's default action killed it; SIGKILL kills ``timeout`` too).
 
-    Each must end by itself within the 3 s before SIGKILL: lift's plots and the exit take
-    1.4-1.7 s of it alone at a load of 2.5 on the 2 cores here, so each pair is a short and
-    a long T, whose stops do not overlap.
+    Each must end by itself within the 3 s before SIGKILL. Lift's finish (importing
+    matplotlib, drawing its figures) and the exit take 1.4-2.3 s of them alone at a load
+    of 2.5-3 on the 2 cores here; two runs at a time went past 3 s in 2 of 20 runs.
     """
-    short, long = [2 + 2 * i / 19 for i in range(10)], [2 + 2 * i / 19 for i in range(10, 20)]
-    limits = [t for pair in zip(short, long, strict=True) for t in pair]
-    with ThreadPoolExecutor(2) as pool:
-        runs = list(pool.map(lambda a: _timed_out_run(*a), [(tmp_path / f"run{i}", t) for i, t in enumerate(limits)]))
+    limits = [2 + 2 * i / 19 for i in range(20)]
+    runs = [_timed_out_run(tmp_path / f"run{i}", t) for i, t in enumerate(limits)]
     stepping = 0
     for (result, out), limit_s in zip(runs, limits, strict=True):
         what = f"T={limit_s:.2f}: exit {result.returncode}, stderr {result.stderr[-500:]!r}"
