@@ -22,7 +22,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO, read_summary, signalled_lift_run, skyground_processes
+from conftest import REPO, read_summary, signalled_lift_run, skyground_processes, wait_rows
 from mission.lift.participant import LiftParticipant
 
 STEP_S = 0.01  # the lift scenario's bus step
@@ -149,6 +149,34 @@ def test_repeated_signals_stop_the_bus_cleanly(tmp_path, monkeypatch, signals, g
     assert summary["completed"] is (first == "SIGINT")
     assert result.returncode == (0 if first == "SIGINT" else 1) and result.stderr == "", result
     assert f"stopped by {first}" in result.stdout and "lifted" in summary["participants"]["lift"]
+    assert_rows_up_to(out, summary["steps"])
+    assert not skyground_processes(mark)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP], ids=lambda sig: sig.name)
+def test_a_signal_to_every_process_of_the_run_stops_it_cleanly(tmp_path, monkeypatch, sig):
+    # systemd (KillMode=control-group) and Slurm (scancel, a time limit) signal every
+    # process, not the launcher alone: the participants take part in its stop
+    mark = f"everyone-{os.getpid()}-{sig.name}"
+    monkeypatch.setenv("SKYGROUND_TEST_MARK", mark)
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "bridge", "run", "lift", "--no-progress", "--out", str(out)],
+                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_rows(out / "quad1.csv", 200)
+        everyone = skyground_processes(mark)
+        assert len(everyone) == 3  # the launcher, quad1, lift
+        for pid in everyone:
+            os.kill(pid, sig)
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    summary = read_summary(out)
+    assert summary["error"] is None and summary["stopped_by"] == sig.name, summary["error"]
+    assert proc.returncode == 1 and stderr == "" and f"stopped by {sig.name}" in stdout, stderr
+    assert "lifted" in summary["participants"]["lift"]
     assert_rows_up_to(out, summary["steps"])
     assert not skyground_processes(mark)
 

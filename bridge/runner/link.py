@@ -1,19 +1,49 @@
 """A participant's end of the clock: its zenoh entities, joining the run, and giving up when
-the clock goes quiet (the coordinator is gone)."""
+the clock goes quiet (the coordinator is gone) or after a stop signal."""
 
 from __future__ import annotations
 
 import os
+import signal
 import socket
+import sys
 import time
 
 import zenoh
 
 from bridge.barrier import BarrierMode
+from bridge.exit_codes import EXIT_FAILED
 from bridge.poker import Poker
 from bridge.runner.config import RunAborted, RunnerConfig
 from bridge.schemas.clock import JoinReply, JoinRequest
 from bridge.schemas.keys import RunKeys
+
+
+TERM_GRACE_S = 1.0  # how long a participant told to stop keeps answering the clock
+
+
+class TermRequest:
+    """SIGTERM or SIGHUP to a participant process (its handler).
+
+    With its launcher alive the signal is most often one sent to every process of the run
+    (systemd's control-group stop, Slurm's scancel): the launcher got it too and stops the
+    run at a step boundary, so the participant goes on answering the clock to take part in
+    that stop. It leaves (:meth:`Silence.check`) when the clock goes quiet after the signal
+    (the launcher's own SIGTERM, once a run failed) or :data:`TERM_GRACE_S` after it (this
+    process alone was told to stop). With the launcher gone (``PR_SET_PDEATHSIG``) it
+    leaves at once.
+    """
+
+    def __init__(self) -> None:
+        self.parent = os.getppid()
+        self.at: float | None = None
+        self.signal_name = ""
+
+    def __call__(self, signum: int, frame: object = None) -> None:
+        if os.getppid() != self.parent:  # the launcher is gone: nobody will stop this run
+            sys.exit(EXIT_FAILED)
+        if self.at is None:
+            self.at, self.signal_name = time.monotonic(), signal.Signals(signum).name
 
 
 class ClockLink:
@@ -30,7 +60,9 @@ class ClockLink:
         Where its dones go to the other participants (one-hop barrier only).
     """
 
-    def __init__(self, session: zenoh.Session, keys: RunKeys, config: RunnerConfig) -> None:
+    def __init__(self, session: zenoh.Session, keys: RunKeys, config: RunnerConfig,
+                 term: TermRequest | None = None) -> None:
+        self.term = term or TermRequest()
         one_hop = config.barrier is BarrierMode.ONE_HOP
         self._token = session.liveliness().declare_token(keys.alive(config.name))
         self.clock = session.declare_subscriber(keys.tick_and_peers if one_hop else keys.tick)
@@ -78,18 +110,29 @@ class Silence:
     ----------
     what : str
         What the loop waits for, for the message ("tick", "tick or done").
+    term : TermRequest
+        This process's stop signal, if any: leave as :class:`TermRequest` says.
     """
 
-    def __init__(self, config: RunnerConfig, what: str) -> None:
+    def __init__(self, config: RunnerConfig, what: str, term: TermRequest) -> None:
         self.wait_s = config.join_timeout_s
         self.timeout_s = config.timeout_s
         self.what = what
+        self.term = term
+        self.seen_at_term: int | None = None  # clock messages at the first poke after it
         self.seen = 0
         self.since = time.monotonic()
 
     def check(self, n_seen: int, expected: int) -> None:
         """On a poke: ``n_seen`` clock messages so far, waiting for step ``expected``."""
         now = time.monotonic()
+        term = self.term
+        if term.at is not None:
+            quiet = self.seen_at_term == n_seen
+            if self.seen_at_term is None:
+                self.seen_at_term = n_seen
+            if quiet or now - term.at >= TERM_GRACE_S:
+                raise RunAborted(f"stopped by {term.signal_name} at step {expected}")
         if n_seen != self.seen:
             self.seen, self.since = n_seen, now
             self.wait_s = self.timeout_s

@@ -39,7 +39,7 @@ class OneHopLoop:
         self.to_coordinator = link.to_coordinator.put
         self.to_peers = link.to_peers.put if self.peers else None
         self.tail = tail
-        self.silence = Silence(config, "tick or done")
+        self.silence = Silence(config, "tick or done", link.term)
         self.n_seen = 0  # clock messages received, for the silence check
         self.expected = 0  # the next step to compute
         self.horizon = 0  # steps below it may start on the others' dones

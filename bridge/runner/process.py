@@ -20,7 +20,7 @@ from bridge.params import ParamError
 from bridge.participant import Mounted, create_context
 from bridge.recording import RECORD_FILE, McapRecorder
 from bridge.runner.config import BadParameters, RunAborted, RunnerConfig
-from bridge.runner.link import ClockLink, join
+from bridge.runner.link import ClockLink, TermRequest, join
 from bridge.runner.mirror import Mirror
 from bridge.runner.one_hop_loop import OneHopLoop
 from bridge.runner.step import StepTail
@@ -32,8 +32,9 @@ from bridge.security.tls import check_endpoints
 log = logging.getLogger(__name__)
 
 
-def run(config: RunnerConfig) -> int:
-    """Take part in a run until the stop tick; return the exit code."""
+def run(config: RunnerConfig, term: TermRequest | None = None) -> int:
+    """Take part in a run until the stop tick; return the exit code (``term``: the handler
+    of this process's stop signals, :class:`~bridge.runner.link.TermRequest`)."""
     keys = RunKeys(config.run_id)
     module = importlib.import_module(config.module)
     try:
@@ -48,7 +49,7 @@ def run(config: RunnerConfig) -> int:
         except (ValueError, TypeError, KeyError, OSError) as exc:
             raise BadParameters(f"cannot start with these parameters: {exc}") from exc
         try:
-            link = ClockLink(session, keys, config)
+            link = ClockLink(session, keys, config, term)
             recorder = McapRecorder(Path(config.out_dir) / RECORD_FILE) if config.record else None
             try:
                 tail = StepTail(participant, Mirror(session, keys) if config.mirror_data else None, recorder)
@@ -117,9 +118,12 @@ def main(argv: list[str] | None = None) -> int:
         format="%(asctime)s %(name)s %(levelname)s %(message)s",
     )
     _die_with_parent()
-    # The launcher, not the terminal, decides when to stop; SIGTERM unwinds cleanly.
+    # The launcher, not the terminal, decides when to stop; SIGTERM and SIGHUP let this
+    # participant take part in the launcher's stop, then leave (TermRequest)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(EXIT_FAILED))
+    term = TermRequest()
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, term)
     text = Path(args.config).read_text() if args.config else sys.stdin.read()
     config = RunnerConfig.from_json(text)
     if args.connect:
@@ -138,7 +142,7 @@ def main(argv: list[str] | None = None) -> int:
         Path(args.out_dir).mkdir(parents=True, exist_ok=True)
         config = replace(config, out_dir=str(Path(args.out_dir).resolve()))
     try:
-        return run(config)
+        return run(config, term)
     except (RunAborted, BusError) as exc:
         print(f"skyground participant {config.name}: {exc}", file=sys.stderr)
         return EXIT_FAILED

@@ -19,7 +19,7 @@ def follow_ticks(config: RunnerConfig, link: ClockLink, tail: StepTail) -> None:
     """
     step_us = config.step_us
     send = link.to_coordinator.put
-    silence = Silence(config, "tick")
+    silence = Silence(config, "tick", link.term)
     expected = 0  # the next step to compute
     last_done: bytes | None = None  # of step expected - 1
     n_ticks = 0  # clock messages received, for the silence check
