@@ -218,7 +218,8 @@ def test_timeout_stops_in_process_runs_cleanly(tmp_path):
 
     Each must end by itself within the 3 s before SIGKILL. Lift's finish (importing
     matplotlib, drawing its figures) and the exit take 1.4-2.3 s of them alone at a load
-    of 2.5-3 on the 2 cores here; two runs at a time went past 3 s in 2 of 20 runs.
+    of 2.5-3 on the 2 cores here; two runs at a time went past 3 s in 2 of 20 runs, and
+    so does one at a time at a load of 5 (docs/bus.md, Stops).
     """
     limits = [2 + 2 * i / 19 for i in range(20)]
     runs = [_timed_out_run(tmp_path / f"run{i}", t) for i, t in enumerate(limits)]
