@@ -19,10 +19,11 @@ from bridge.connection import add_connection_arguments
 from bridge.describe import describe_scenario
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from bridge.connection import BusError
-from bridge.launcher import STOP_SIGNALS, LaunchOptions, ProgressBar, ProgressLines, default_out_dir, launch
-from bridge.local_bus import StopSignal, run_in_process
+from bridge.launcher import LaunchOptions, ProgressBar, ProgressLines, default_out_dir, launch
+from bridge.local_bus import LocalBus, StopSignal
 from bridge.recording import RECORD_FORMATS
 from bridge.security.certs import CertError
+from bridge.stop_signals import STOP_SIGNALS, handling, stopped_while_starting
 from bridge.run_result import run_result
 
 
@@ -81,17 +82,33 @@ def _add_run(subparsers) -> None:
 
 
 def _run(args) -> int:
-    # a stop signal while the scenario is still being read and checked: nothing has run
-    for sig in STOP_SIGNALS[1:]:
-        signal.signal(sig, _raise_stop)
+    # a stop signal while the scenario is still being read and checked: nothing has run.
+    # Each bus puts its own handler in place before it writes anything (and the launcher
+    # puts this one back, turned off, when its run is over). They are undone on return,
+    # except in the skyground command itself, which ignores stop signals from there on
+    # (main): a late one (a second SIGTERM) must not kill it on its way out.
+    before_run = _BeforeRun()
     try:
-        return _run_scenario(args)
+        with handling(before_run, restore=not args.exits_after):
+            return _run_scenario(args, before_run)
     except StopSignal as exc:
         print(f"skyground: stopped by {exc.signal_name} before the run started", file=sys.stderr)
         return EXIT_FAILED
 
 
-def _run_scenario(args) -> int:
+class _BeforeRun:
+    """The stop signals' handler until a bus takes over: raise :class:`StopSignal` (one
+    line, exit 1), or, once ``armed`` is off, nothing (the run that took over is over)."""
+
+    def __init__(self) -> None:
+        self.armed = True
+
+    def __call__(self, signum, frame) -> None:
+        if self.armed:
+            raise StopSignal(signal.Signals(signum).name)
+
+
+def _run_scenario(args, before_run: _BeforeRun) -> int:
     assignments = list(args.assignments)
     for flag, key in ((args.seed, "seed"), (args.rtf, "rtf"), (args.duration, "duration_s")):
         if flag is not None:
@@ -123,6 +140,7 @@ def _run_scenario(args) -> int:
         record=args.record or "",
         tls=args.tls,
     )
+    before_run.armed = False  # the launcher handles every stop signal from here on
     outcome = launch(scenario, options)
     if outcome.error:
         print(f"skyground: run failed: {outcome.error}", file=sys.stderr)
@@ -183,21 +201,17 @@ def _progress(args) -> str:
     return "bar" if sys.stderr.isatty() else "lines"
 
 
-def _raise_stop(signum, frame):
-    raise StopSignal(signal.Signals(signum).name)
-
-
 def _run_in_process(scenario, out_dir: Path, progress: str, record: str = "") -> int:
     bar = ProgressBar(scenario) if progress == "bar" else ProgressLines(scenario) if progress else None
-    # Ctrl-C, SIGTERM and SIGHUP stop the run (LocalBus ends it at a step boundary), also
-    # when this process inherited SIGINT ignored, as a background job of a non-interactive
-    # shell does
-    previous = {sig: signal.signal(sig, _raise_stop) for sig in STOP_SIGNALS}
+    bus = LocalBus(scenario, out_dir, record)
+    # Ctrl-C, SIGTERM and SIGHUP stop the run at a step boundary (LocalBus.stop_signal),
+    # also when this process inherited SIGINT ignored, as a background job of a
+    # non-interactive shell does; it stays in place until the command returns (_run)
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, bus.stop_signal)
     try:
-        outcome = run_in_process(scenario, out_dir, bar, record)
+        outcome = bus.run(bar)
     finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
         if bar:
             bar.close()
     if outcome.error:
@@ -234,9 +248,10 @@ def _add_show(subparsers) -> None:
 def _show(args) -> int:
     path = scenarios.resolve(args.scenario)
     try:
-        sys.stdout.write(path.read_text())
+        text = path.read_text()
     except (OSError, UnicodeDecodeError) as exc:
         raise scenarios.ScenarioError(f"{path}: cannot read: {exc}") from None
+    sys.stdout.write(text)
     return EXIT_OK
 
 
@@ -415,10 +430,20 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    logging.basicConfig(level=os.environ.get("SKYGROUND_LOG", "WARNING"))
-    args = build_parser().parse_args(argv)
+    with handling(stopped_while_starting):  # the subcommands' imports: seconds when loaded
+        logging.basicConfig(level=os.environ.get("SKYGROUND_LOG", "WARNING"))
+        args = build_parser().parse_args(argv)
+    args.exits_after = argv is None  # the command (sys.argv), not a call from Python
     try:
-        return args.handler(args)
+        code = args.handler(args)
+        sys.stdout.flush()  # a reader gone away shows here, not at the interpreter's exit
+        return code
+    except BrokenPipeError:
+        # standard output's reader went away (`skyground list | head -1`): end quietly, as
+        # docs.python.org's "Note on SIGPIPE" does: what is still buffered goes to devnull
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_FAILED
     except scenarios.ScenarioError as exc:
         print(f"skyground: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -428,6 +453,12 @@ def main(argv: list[str] | None = None) -> int:
     except CertError as exc:
         print(f"skyground: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    finally:
+        if args.exits_after:
+            # ignored, not left to a Python handler, which the interpreter's finalization
+            # resets to the default action (SIGTERM would then kill the exiting command)
+            for sig in STOP_SIGNALS:
+                signal.signal(sig, signal.SIG_IGN)
 
 
 if __name__ == "__main__":
