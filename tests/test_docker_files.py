@@ -250,7 +250,7 @@ def test_runner_accepts_the_participant_service_arguments(compose, monkeypatch, 
     """Parse each service's runner arguments with the runner's own parser."""
     seen = []
 
-    def fake_run(config):
+    def fake_run(config, term=None):
         seen.append(config)
         return 0
 
@@ -395,7 +395,7 @@ def test_secure_compose_commands_parse_with_the_real_parsers(secure, secure_cert
     coordinator = build_parser().parse_args(_services(secure)["coordinator"]["command"][1:])
     assert coordinator.connect == ["tls/router:7447"] and str(coordinator.tls) == CERTS_MOUNT
     seen = []
-    monkeypatch.setattr(runner, "run", lambda config: seen.append(config) or 0)
+    monkeypatch.setattr(runner, "run", lambda config, term=None: seen.append(config) or 0)
     monkeypatch.setattr(runner, "_die_with_parent", lambda: None)
     for name, service in _skyground_services(secure).items():
         if name == "coordinator":

@@ -18,6 +18,9 @@ NAPPER = '''
 import os
 import time
 
+if os.environ.get("SKYGROUND_PARTICIPANT"):  # a participant process slow to import (not the checks)
+    time.sleep(float(os.environ.get("NAPPER_IMPORT_S", "0")))
+
 
 class Napper:
     publishes = ()
@@ -172,6 +175,7 @@ def test_a_child_whose_parent_died_before_it_asked_for_the_signal_gets_it_at_onc
 def test_kill_9_while_the_participants_start_leaves_none(napper, tmp_path):
     """Killed before the runners got past their imports (about 1 s), the chain still holds."""
     scenario, env, mark = napper
+    env = {**env, "NAPPER_IMPORT_S": "30"}  # the runners are still importing when the sweep is killed
     proc = subprocess.Popen([sys.executable, "-m", "bridge", "trials", str(scenario), "--seeds", "0-1",
                              "--jobs", str(RUNNING), "--out", str(tmp_path / "sweep"), "--no-progress"],
                             env=env, cwd=REPO)
