@@ -14,10 +14,9 @@ from dataclasses import dataclass
 
 from bridge.params import param
 from bridge.participant import ParticipantContext, StepInfo
+from mission.kit.link import MISSION_SYSID
 from vehicles.mav.client import VehicleClient
 from vehicles.mav.px4_modes import FlightMode
-
-MISSION_SYSID = 190  # PX4's default companion-computer system id range
 
 
 @dataclass(frozen=True)

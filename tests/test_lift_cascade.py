@@ -14,10 +14,10 @@ from mission.lift.cascade import (
     cable_force,
     cascade_command,
     integrate_error,
-    invert_dynamics,
     rotation_zxy,
     yaw_zxy,
 )
+from mission.kit.inversion import invert_dynamics
 from mission.lift.modes import LiftMode
 
 G = 9.81
@@ -106,8 +106,8 @@ def test_tilt_and_vertical_force_limits():
     ref = (np.array([50.0, 0.0, -50.0]), np.zeros(3), np.zeros(3))
     cmd = cascade_command(obs(LiftMode.SETUP), *ref, GAINS)
     tilt = np.arccos(cmd.rotation[2, 2])
-    assert tilt == pytest.approx(GAINS.max_tilt)
-    assert cmd.thrust * np.cos(tilt) == pytest.approx(GAINS.min_vertical_force * MQ * G)
+    assert tilt == pytest.approx(GAINS.limits.max_tilt)
+    assert cmd.thrust * np.cos(tilt) == pytest.approx(GAINS.limits.min_vertical_force * MQ * G)
 
 
 def test_closed_loop_point_mass_tracks_reference():

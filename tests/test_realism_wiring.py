@@ -13,7 +13,7 @@ from bridge.params import ParamError, parse_params
 from bridge.participant import StepInfo, in_process
 from bridge.schemas.mocap import MocapSample
 from bridge.schemas.state import BodyState
-from mission.mocap_filter import MocapDifferentiator
+from mission.kit.differentiator import MocapDifferentiator
 from vehicles import quadrotor, quadrotor_participant
 from vehicles.attitude_control import AttitudeCommand
 from vehicles.load import RAISE, initial_load_state

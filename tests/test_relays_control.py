@@ -15,7 +15,7 @@ from mission.relays.potential import (
     RelayGains, SensorGains, TargetSchedule, relay_command, relay_gradient, scaling_factors,
     sensor_command, sensor_terms, wrap_angle,
 )
-from mission.relays.vehicle_control import minimum_jerk
+from mission.kit.minimum_jerk import minimum_jerk
 
 SQUARE = ConvexObstacle.make("sq", [[1, 1], [-1, 1], [-1, -1], [1, -1]])
 BETA = (0.295, 0.125, 0.105)

@@ -40,7 +40,7 @@ from mission.datamule.mule_flight import FlightConfig, MuleFlight, Phase
 from mission.datamule.mule_summary import MuleRecord, summarise
 from mission.datamule.placement import draw_placement
 from mission.datamule.search import DirectionSearch, SearchConfig, antenna_layout, dbw_to_dbm
-from mission.relays.observe import BodyTracker, RssTracker
+from mission.kit.bodies import BodyTracker, RssTracker
 from vehicles.params import load_quadrotor_params
 from vehicles.so3 import rotation_from_quaternion
 

@@ -1,10 +1,11 @@
-"""Flying the data mule through MAVLink (vehicles.mav.client.VehicleClient).
+"""Flying the data mule through MAVLink: :class:`mission.kit.flight.OffboardFlight` with a search.
 
 Phases (bus time):
 
 ``PREFLIGHT``  idle setpoints, arm, OFFBOARD (each to its COMMAND_ACK).
 ``TAKEOFF``    minimum-jerk climb from the pad to the start height, x-y held at the pad;
-               altitude PID + dynamic inversion (2.49)-(2.50) sent as attitude/thrust.
+               altitude PID + dynamic inversion (2.49)-(2.50) sent as attitude/thrust
+               (the kit's climb and hold, heading held at the pad's).
 ``SETTLE``     hold the start position, so the search starts from rest and the
                hover-thrust estimate has converged.
 ``SEARCH``     the dissertation's controller (4.39)-(4.42) for the desired direction the
@@ -24,25 +25,28 @@ alone acts (decision 8).
 
 The takeoff and settle are not in the text (its simulations start in the air at rest);
 they stand for getting there. t = 0 of Sec. 4.3.4 is the start of ``SEARCH``.
+
+:class:`MuleFlight` is a subclass, not a configuration, of the kit's flight: after the climb
+it flies its own controller, (4.39)-(4.42) through body-rate setpoints with the thrust
+normalised by a hover-thrust estimate, where the kit's flight takes a horizontal acceleration.
 """
 
 from __future__ import annotations
 
 import enum
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from mission.datamule.mule_control import HoverThrustEstimator, MuleCommand, MuleGains, mule_command, zxy_euler
-from mission.lift.cascade import CascadeGains, invert_dynamics
-from mission.relays.observe import BodyView
-from mission.relays.vehicle_control import minimum_jerk
-from vehicles.mav.client import OffboardHandshake, VehicleClient
+from mission.kit.bodies import BodyView
+from mission.kit.flight import FlightConfig as KitFlightConfig
+from mission.kit.flight import OffboardFlight
+from mission.kit.holds import AltitudeGains
+from mission.kit.inversion import InversionLimits
+from mission.kit.link import MISSION_SYSID
 from vehicles.so3 import rotation_from_quaternion
-
-MISSION_SYSID = 190  # PX4's companion-computer system id range
 
 
 class Phase(enum.IntEnum):
@@ -108,57 +112,50 @@ class FlightConfig:
     step_s: float = 0.01
     gravity: float = 9.81
 
+    def climb(self) -> KitFlightConfig:
+        """The kit's flight of the takeoff and settle (integral clamped at 1 m s, tilt at 0.5 rad)."""
+        return KitFlightConfig(
+            self.height_m, self.max_total_thrust_n, self.quad_mass, self.takeoff_s,
+            altitude=AltitudeGains(self.k_p, self.k_d, self.k_i, integral_bound=1.0),
+            k_hold_p=self.k_hold_p, k_hold_v=self.k_hold_d, k_yaw=self.k_yaw, hold_pad_heading=True,
+            limits=InversionLimits(max_tilt=0.5), max_horizontal_accel=None, drag_n_s_per_m=None,
+            gravity=self.gravity, step_s=self.step_s)
 
-class MuleFlight:
+
+class MuleFlight(OffboardFlight):
     """The mule's MAVLink side (module docstring). No zenoh, no clock: frames in, frames out."""
 
+    phases = Phase
+
     def __init__(self, target_system: int, config: FlightConfig, system_id: int = MISSION_SYSID) -> None:
-        self.config = config
-        self.mav = VehicleClient(target_system, system_id=system_id)
-        self.in_key, self.out_key = self.mav.in_key, self.mav.out_key
-        c = config
+        super().__init__(target_system, config.climb(), system_id)
+        self.mule_config = c = config
         k0 = c.max_total_thrust_n / c.quad_mass  # nominal thrust map: m/s^2 per unit command
         self.hte = HoverThrustEstimator(k0, c.hte_tau_s, c.step_s, c.hte_delay_steps, c.gravity)
-        self.phase = Phase.PREFLIGHT
-        self._handshake = OffboardHandshake(self.mav)
-        self._t0_us = 0
-        self.pad: np.ndarray | None = None
-        self.yaw_ref = 0.0
         self.search_since_us: int | None = None
         self.search_start: np.ndarray | None = None
-        self._integral = 0.0
         self._last_vz: float | None = None
         self.last_command: MuleCommand | None = None
-        self.last_thrust = 0.0
         self.hover_height: float | None = None
         self.floor_active = False
 
-    @property
-    def refused(self) -> list[str]:
-        return self._handshake.refused
+    def normalised_thrust(self, thrust_n: float) -> float:
+        """The command of ``thrust_n`` through the hover-thrust estimate."""
+        return self.hte.normalised(thrust_n / self.mule_config.quad_mass)
 
     def _estimate(self, view: BodyView) -> None:
         """Feed the hover-thrust estimate one airborne acceleration sample."""
         vz = float(view.velocity[2])
         if self._last_vz is not None and self.pad is not None and view.position[2] > self.pad[2] + 0.1:
-            self.hte.update((vz - self._last_vz) / self.config.step_s, self.config.gravity)
+            self.hte.update((vz - self._last_vz) / self.mule_config.step_s, self.mule_config.gravity)
         self._last_vz = vz
 
-    def step(self, t_us: int, frames: bytes, view: BodyView | None, direction: ArrayLike | None = None,
-             hover: bool = False) -> bytes:
-        """Frames to send this step; ``direction`` is v of Sec. 4.3.3 once searching, ``hover`` O > tau_OW."""
-        c = self.config
-        self.mav.receive(frames, t_us)
-        if view is None or self.phase == Phase.PREFLIGHT:
-            self.mav.attitude_setpoint(t_us, 0.0, 0.0, 0.0, 0.0, 0.0)
-            if view is not None and self._handshake.advance():
-                self.phase, self._t0_us = Phase.TAKEOFF, t_us
-                self.pad = view.position.copy()
-                self.yaw_ref = view.heading
-            return self.mav.take_frames()
+    def fly(self, t_us: int, view: BodyView, direction: ArrayLike | None = None, hover: bool = False) -> None:
+        """``direction`` is v of Sec. 4.3.3 once searching, ``hover`` O > tau_OW."""
+        c = self.mule_config
         self._estimate(view)
         rotation = rotation_from_quaternion(view.attitude_q)
-        t = (t_us - self._t0_us) * 1e-6
+        t = (t_us - self.takeoff_t0_us) * 1e-6
         if self.phase == Phase.TAKEOFF and t >= c.takeoff_s:
             self.phase = Phase.SETTLE
         if self.phase == Phase.SETTLE and t >= c.takeoff_s + c.settle_s:
@@ -168,12 +165,11 @@ class MuleFlight:
         if self.phase == Phase.SEARCH:
             self._search(t_us, view, rotation, np.zeros(3) if direction is None else direction, hover)
         else:
-            self._hold(t_us, view, t)
+            self.hold(t_us, view)
         self.hte.command(self.last_thrust, float(rotation[2, 2]))
-        return self.mav.take_frames()
 
     def _search(self, t_us: int, view: BodyView, rotation: np.ndarray, direction: ArrayLike, hover: bool) -> None:
-        c = self.config
+        c = self.mule_config
         cmd = mule_command(direction, view.velocity, rotation, self.yaw_ref, c.gains, c.gravity)
         self.last_command = cmd
         specific = cmd.specific_thrust
@@ -190,20 +186,3 @@ class MuleFlight:
                 specific = max(specific, floor)
         self.last_thrust = self.hte.normalised(specific)
         self.mav.rate_setpoint(t_us, *(float(w) for w in cmd.body_rate), self.last_thrust)
-
-    def _hold(self, t_us: int, view: BodyView, t: float) -> None:
-        """Takeoff climb and settle: PID on height, PD on x-y at the pad."""
-        c = self.config
-        p, v = view.position, view.velocity
-        z_ref, vz_ref, az_ref = minimum_jerk(float(self.pad[2]), c.height_m, c.takeoff_s, t)
-        error = z_ref - float(p[2])
-        if p[2] > float(self.pad[2]) + 0.02:
-            self._integral = min(max(self._integral + error * c.step_s, -1.0), 1.0)
-        a_z = az_ref + c.k_d * (vz_ref - float(v[2])) + c.k_p * error + c.k_i * self._integral
-        a_xy = c.k_hold_p * (self.pad[:2] - p[:2]) - c.k_hold_d * v[:2]
-        inversion = CascadeGains(np.zeros(3), np.zeros(3), k_yaw=c.k_yaw, max_tilt=0.5)
-        roll, pitch, thrust = invert_dynamics(np.array([a_xy[0], a_xy[1], a_z]), np.zeros(3), c.quad_mass,
-                                              view.heading, c.gravity, inversion)
-        self.last_thrust = self.hte.normalised(thrust / c.quad_mass)
-        yaw_rate = -c.k_yaw * math.remainder(view.heading - self.yaw_ref, 2.0 * math.pi)
-        self.mav.attitude_setpoint(t_us, roll, pitch, None, yaw_rate, self.last_thrust)

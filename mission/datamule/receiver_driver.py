@@ -2,7 +2,7 @@
 
 The real-robot variant of the point-mass receiver (4.12): ``vehicles.rover_participant``
 (the unicycle (3.3), OctoRoACH limits) commanded over MAVLink by
-:class:`mission.relays.vehicle_control.RoverDriver` (arm, OFFBOARD, then forward
+:class:`mission.kit.rover.RoverDriver` (arm, OFFBOARD, then forward
 acceleration and turn rate every step). The forward acceleration holds the speed,
 a = k_v (v - speed) from the rover's own speed (its ``state/<rover>``, as its wheel
 odometry would give it); the turn rate is the same profile as the point-mass receiver's
@@ -20,7 +20,7 @@ from bridge.params import param
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.keys import state as state_key
 from bridge.schemas.state import BodyState
-from mission.relays.vehicle_control import RoverDriver
+from mission.kit.rover import RoverDriver
 from vehicles.point_mass_receiver import TurnProfile
 from vehicles.point_mass_receiver_participant import TurnTable
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from mission.relays.vehicle_control import minimum_jerk
+from mission.kit.minimum_jerk import minimum_jerk
 
 DISTANCES = 12
 

@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from channel.cone import ConnectivityCone, closest_point, cone_coordinates, in_cone
 from channel.pointing import pan_tilt_towards
-from mission.lift.cascade import CascadeGains, invert_dynamics
+from mission.kit.inversion import InversionLimits, invert_dynamics
 
 E3 = np.array([0.0, 0.0, 1.0])
 
@@ -187,6 +187,6 @@ def acceleration_to_attitude(u: ArrayLike, v_tx: ArrayLike, rotation: ArrayLike,
     (:func:`drag_estimate`, ``rotation`` body -> world from the pose) is cancelled.
     """
     a = np.asarray(u, float) - drag_estimate(v_tx, rotation, config) / config.quad_mass
-    gains = CascadeGains(np.zeros(3), np.zeros(3), k_yaw=config.k_yaw, max_tilt=config.max_tilt_rad)
-    roll, pitch, thrust = invert_dynamics(a, np.zeros(3), config.quad_mass, yaw, config.gravity, gains)
+    limits = InversionLimits(max_tilt=config.max_tilt_rad)
+    roll, pitch, thrust = invert_dynamics(a, np.zeros(3), config.quad_mass, yaw, config.gravity, limits)
     return roll, pitch, -config.k_yaw * yaw, min(max(thrust / config.max_total_thrust_n, 0.0), 1.0)

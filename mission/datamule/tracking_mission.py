@@ -10,7 +10,7 @@ Each step:
 3. control: Algorithm 4.5 on the estimate (:func:`mission.datamule.tracking.tracking_command`)
    gives the acceleration u (4.22) and the gimbal pan/tilt (4.28); u is flown as roll,
    pitch and thrust by dynamic inversion (2.50) over SET_ATTITUDE_TARGET
-   (``vehicles.mav.client.VehicleClient``), pan/tilt is reported on ``mission/<tx>/gimbal``;
+   (the kit's :class:`mission.kit.link.OffboardLink`), pan/tilt is reported on ``mission/<tx>/gimbal``;
 4. observe the link: the channel service's ``net/optical/<tx>/<rx>`` (downlink) and
    ``net/optical/<rx>/<tx>`` (uplink) reports give the bit rate (4.9) achieved with the
    true geometry and the reported gimbal, and the in-cone flag (Alg. 4.3 on the truth).
@@ -47,16 +47,15 @@ from mission.datamule.staging import Staging, sweep_start
 from mission.datamule.tracking_params import Params
 from mission.datamule.tracking_summary import OPTICAL_COLUMNS, summarise
 from mission.datamule.tracking import InversionConfig, TrackingGains, acceleration_to_attitude, tracking_command
-from mission.relays.observe import BodyTracker, heading_of
+from mission.kit.bodies import BodyTracker, heading_of
+from mission.kit.link import OffboardLink
 from vehicles.frames import quat_to_rotmat
-from vehicles.mav.client import OffboardHandshake, VehicleClient
 from vehicles.params import load_quadrotor_params
 
 __all__ = ["TrackingMission", "Params", "create"]  # Params: what the SDK parses the params into
 
 log = logging.getLogger(__name__)
 
-MISSION_SYSID = 190  # PX4's companion-computer system id range
 COLUMNS = ("t_s", "rx_x_m", "rx_y_m", "rx_theta_rad", "est_x_m", "est_y_m", "est_theta_rad",
            "z_omega_rad_s", "z_r_m", "z_b_rad", "r_m", "b_rad", "tx_x_m", "tx_y_m", "tx_z_m",
            "ref_x_m", "ref_y_m", "ref_z_m", "u_x", "u_y", "u_z", "in_cone_est", "pan_rad",
@@ -81,20 +80,20 @@ class TrackingMission:
                                          math.radians(p.max_tilt_deg), p.drag_compensation_n_s_per_m,
                                          p.form_drag_compensation_kg_per_m, gravity=quad.gravity_m_s2)
         self.hover = quad.mass_kg * quad.gravity_m_s2 / self.inversion.max_total_thrust_n
-        self.mav = VehicleClient(p.system_id, system_id=MISSION_SYSID)
-        self.handshake = OffboardHandshake(self.mav)
+        self.link = OffboardLink(p.system_id, context)
+        self.mav = self.link.mav
         self.offboard_since_us: int | None = None
         self.own = BodyTracker((p.tx,))
         self.rx_key, self.tx_key = state_key(p.rx), state_key(p.tx)
         self.down_key, self.up_key = net.optical_key(p.tx, p.rx), net.optical_key(p.rx, p.tx)
         self.gimbal_key = f"mission/{p.tx}/gimbal"
         self.start_key = f"mission/{context.name}/start"
-        self.publishes = (self.mav.in_key, self.gimbal_key) + ((self.start_key,) if p.start == "sweep" else ())
+        self.publishes = (*self.link.publishes, self.gimbal_key) + ((self.start_key,) if p.start == "sweep" else ())
         self.t0_us: int | None = 0 if p.start == "here" else None
         self.staging: Staging | None = None
         self.start_info: dict | None = None
         self.start_rng = context.rng("start")
-        self.subscribes = {**self.own.subscribes, self.mav.out_key: None,
+        self.subscribes = {**self.own.subscribes, **self.link.subscribes,
                            self.rx_key: BodyState.decode, self.tx_key: BodyState.decode,
                            self.down_key: net.OpticalReport.decode, self.up_key: net.OpticalReport.decode}
         self.measure_rng = context.rng("measurements")
@@ -137,13 +136,13 @@ class TrackingMission:
         p = self.p
         self.own.update(inbox)
         self._take_optical(inbox)
-        self.mav.receive(inbox.payload(self.mav.out_key), info.t_us)
+        self.link.receive_from(inbox, info.t_us)
         me = self.own.get(p.tx)
         rx, tx = inbox.latest(self.rx_key, None), inbox.latest(self.tx_key, None)
         offboard = self.offboard_since_us is not None
         if not offboard:
             self.mav.attitude_setpoint(info.t_us, 0.0, 0.0, None, 0.0, self.hover)
-            if me is not None and self.handshake.advance():
+            if me is not None and self.link.advance():
                 self.offboard_since_us = info.t_us
         if self.t0_us is None:
             self._stage(info, me, rx, offboard)
@@ -196,9 +195,7 @@ class TrackingMission:
             self.context.publish(self.start_key, str(self.t0_us).encode())
 
     def _send(self) -> None:
-        frames = self.mav.take_frames()
-        if frames:
-            self.context.publish(self.mav.in_key, frames)
+        self.link.send()
 
     def _take_optical(self, inbox: Inbox) -> None:
         """Pair each step's downlink report with its uplink report (same t_us)."""
@@ -224,7 +221,7 @@ class TrackingMission:
             "start": self.start_info if p.start == "sweep" else "here",
             "first_in_estimated_cone_s": (None if self.first_in_cone_est_us is None
                                           else self.first_in_cone_est_us / 1e6),
-            "refused_commands": self.handshake.refused,
+            "refused_commands": self.link.refused,
         })
         t_s = summary["t_s"]
         self.series.close()

@@ -2,7 +2,8 @@
 
 Outer loop of Fig. 2.12(b): the PD law (2.51) gives a pseudo-control
 acceleration a_q, which (2.49)-(2.50) invert into roll, pitch and collective
-thrust for the AscTec FCU attitude loop, with the cable tension T mu of (2.46)
+thrust for the AscTec FCU attitude loop (:func:`mission.kit.inversion.invert_dynamics`
+with the limits of :class:`CascadeGains`), with the cable tension T mu of (2.46)
 chosen by mode as in (2.47). Roll and pitch follow the z-x-y convention of
 (2.48); the caller turns the desired rotation into whatever its link needs.
 """
@@ -16,6 +17,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mission.kit.inversion import InversionLimits, invert_dynamics
 from mission.lift.modes import LiftMode, cable_direction, pull_tension, raise_tension
 
 _E3 = np.array([0.0, 0.0, 1.0])
@@ -23,7 +25,7 @@ _E3 = np.array([0.0, 0.0, 1.0])
 
 @dataclass(frozen=True)
 class CascadeGains:
-    """Gains of (2.51) plus the safety limits of the inversion.
+    """Gains of (2.51) and the limits of the inversion they feed.
 
     Attributes
     ----------
@@ -33,10 +35,8 @@ class CascadeGains:
         Diagonal of K_v, 1/s, shape (3,).
     k_yaw : float
         Yaw-hold gain, 1/s: yaw-rate command -k_yaw * psi (the text commands 0).
-    max_tilt : float
-        Largest commanded tilt of z_B from z_W, rad.
-    min_vertical_force : float
-        Floor on f_z as a fraction of m_q g, keeps the thrust axis up.
+    limits : InversionLimits
+        Tilt and vertical-force limits of the inversion (2.50).
     switching : bool
         True: T from (2.47) by mode (Experiment 1). False: T mu = m_l g e3 in
         every mode (the no-switching controller of Experiment 2).
@@ -51,8 +51,7 @@ class CascadeGains:
     k_p: NDArray[np.float64]
     k_v: NDArray[np.float64]
     k_yaw: float = 1.0
-    max_tilt: float = 0.5
-    min_vertical_force: float = 0.2
+    limits: InversionLimits = field(default_factory=InversionLimits)
     switching: bool = True
     k_i: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
     integral_limit: float = 4.0
@@ -209,38 +208,6 @@ def bumpless_integral(
     return np.clip(np.asarray(error_integral, dtype=float) - shift, -bound, bound)
 
 
-def invert_dynamics(
-    a_q: ArrayLike, tension_force: ArrayLike, quad_mass: float, yaw: float = 0.0, gravity: float = 9.81,
-    gains: CascadeGains | None = None,
-) -> tuple[float, float, float]:
-    """Roll, pitch and thrust that realise a_q under (2.46), (2.49)-(2.50).
-
-    The force f = m_q a_q + m_q g e3 + T mu is expressed in the heading frame
-    R_z(psi)^T, so (2.50) holds for any measured yaw (the text has psi = 0).
-    With ``gains`` the force is limited to keep f_z >= min_vertical_force m_q g
-    and the tilt below max_tilt.
-
-    Returns
-    -------
-    tuple of float
-        (phi, theta, F) in rad, rad, N.
-    """
-    f = quad_mass * (np.asarray(a_q, dtype=float) + gravity * _E3) + np.asarray(tension_force, dtype=float)
-    c, s = math.cos(yaw), math.sin(yaw)
-    f0, f1, f2 = f
-    fx, fy, fz = c * f0 + s * f1, -s * f0 + c * f1, f2
-    if gains is not None:
-        fz = max(fz, gains.min_vertical_force * quad_mass * gravity)
-        horizontal = math.hypot(fx, fy)
-        limit = fz * math.tan(gains.max_tilt)
-        if horizontal > limit:
-            fx, fy = fx * limit / horizontal, fy * limit / horizontal
-    thrust = math.sqrt(fx**2 + fy**2 + fz**2)
-    pitch = math.asin(fx / thrust)
-    roll = -math.atan2(fy, fz)
-    return roll, pitch, thrust
-
-
 def cascade_command(
     obs: CascadeInput, r_ref: ArrayLike, v_ref: ArrayLike, a_ref: ArrayLike, gains: CascadeGains,
     error_integral: ArrayLike | None = None,
@@ -263,5 +230,5 @@ def cascade_command(
     a_q = pseudo_acceleration(r_ref, v_ref, a_ref, obs.r_q, obs.v_q, gains, error_integral)
     tf = cable_force(obs, gains.switching)
     yaw = yaw_zxy(obs.rotation)
-    roll, pitch, thrust = invert_dynamics(a_q, tf, obs.quad_mass, yaw, obs.gravity, gains)
+    roll, pitch, thrust = invert_dynamics(a_q, tf, obs.quad_mass, yaw, obs.gravity, gains.limits)
     return AttitudeCommand(roll, pitch, -gains.k_yaw * yaw, thrust, rotation_zxy(roll, pitch, yaw))

@@ -4,7 +4,7 @@
 samples ``mocap/<quad>`` and the vehicle's MAVLink frames) into the MAVLink frames it sends
 (``mav/<sysid>/in``). As in the dissertation's experiments (Sec. 2.6.2) it sees poses only:
 velocities and the load acceleration come from numeric differentiation and a fifth-order
-FIR (mission.mocap_filter), and "in the air" means 2 cm above where the quadrotor stood. It commands the vehicle only with SET_ATTITUDE_TARGET (roll, pitch,
+FIR (mission.kit.differentiator), and "in the air" means 2 cm above where the quadrotor stood. It commands the vehicle only with SET_ATTITUDE_TARGET (roll, pitch,
 yaw rate, normalized thrust: the AscTec FCU input Upsilon of Sec. 2.6.1), after arming it
 and switching it to OFFBOARD, and takes the acceleration of (2.41) from HIGHRES_IMU,
 which it requests at the mocap rate with MAV_CMD_SET_MESSAGE_INTERVAL.
@@ -12,7 +12,8 @@ which it requests at the mocap rate with MAV_CMD_SET_MESSAGE_INTERVAL.
 Phases: ``PREFLIGHT`` (stream idle setpoints, arm, OFFBOARD), ``TAKEOFF`` (minimum-jerk
 climb from the ground to r_q0 with the Setup controller, then a hold), ``LIFT`` (the
 maneuver, :func:`mission.lift.step.lift_step`, with mission time 0 at its start).
-All MAVLink goes through :class:`vehicles.mav.client.VehicleClient`. No zenoh and no
+All MAVLink goes through the kit's :class:`mission.kit.link.OffboardLink` (its client and
+its arm/OFFBOARD handshake). No zenoh and no
 clock here: the participant and the in-process harness both call it.
 """
 
@@ -35,10 +36,10 @@ from mission.lift.modes import LiftMode
 from mission.lift.params import Experiment, LiftParams
 from mission.lift.step import LiftMemory, LiftObservation, initial_memory, lift_step
 from mission.lift.trajectory import LiftTrajectory, Segment, evaluate
-from mission.mocap_filter import MocapDifferentiator
+from mission.kit.differentiator import MocapDifferentiator
+from mission.kit.link import OffboardLink
 from vehicles.frames import quat_to_rotmat
-from vehicles.mav.client import Imu, VehicleClient
-from vehicles.mav.px4_modes import FlightMode
+from vehicles.mav.client import Imu
 
 log = logging.getLogger(__name__)
 _E3 = np.array([0.0, 0.0, 1.0])
@@ -113,11 +114,10 @@ class LiftClient:
 
     def __init__(self, params: LiftParams, experiment: Experiment, config: ClientConfig) -> None:
         self.params, self.experiment, self.config = params, experiment, config
-        self.mav = VehicleClient(config.target_system, system_id=config.system_id,
+        self.link = OffboardLink(config.target_system, system_id=config.system_id,
                                  component_id=config.component_id)
+        self.mav = self.link.mav
         self.phase = Phase.PREFLIGHT
-        self._arm: int | None = None
-        self._offboard: int | None = None
         self._takeoff: LiftTrajectory | None = None
         self.t_lift0_us: int | None = None
         self.memory: LiftMemory | None = None
@@ -133,17 +133,17 @@ class LiftClient:
     @property
     def armed_ack(self) -> bool:
         """Whether the vehicle accepted the arm command."""
-        return self._arm is not None and self.mav.result(self._arm).accepted
+        return self.link.armed_ack
 
     @property
     def offboard_ack(self) -> bool:
         """Whether the vehicle accepted the switch to OFFBOARD."""
-        return self._offboard is not None and self.mav.result(self._offboard).accepted
+        return self.link.offboard_ack
 
     @property
     def refused(self) -> list[str]:
         """Every COMMAND_ACK that did not accept, as "command <MAV_CMD> result <MAV_RESULT>"."""
-        return [f"command {ack.command} result {ack.result}" for ack in self.mav.acks if not ack.accepted]
+        return self.link.refused
 
     def _setpoint(self, t_us: int, roll: float, pitch: float, yaw: float, yaw_rate: float,
                   thrust_n: float) -> None:
@@ -181,11 +181,7 @@ class LiftClient:
         self._setpoint(t_us, 0.0, 0.0, 0.0, 0.0, 0.0)
         # the client resends each command until its ACK; one that ends refused or timed out
         # keeps the mission here (summary: refused_commands)
-        if self._arm is None:
-            self._arm = self.mav.arm()
-        elif self.armed_ack and self._offboard is None:
-            self._offboard = self.mav.set_mode(FlightMode.OFFBOARD)
-        elif self.offboard_ack:
+        if self.link.advance():
             t0 = t_us * 1e-6
             seg = Segment(t0, self.config.takeoff_s, np.asarray(state.position, float), self.experiment.r_q0)
             self._takeoff = LiftTrajectory((seg,))

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mission.kit.inversion import InversionLimits
 from mission.lift.cascade import CascadeGains
 from mission.lift.estimator import BgfParams
 from mission.lift.geometric import GeometricGains
@@ -156,7 +157,7 @@ def parse_params(data: dict[str, Any]) -> LiftParams:
         cable_length=float(ld["cable_length"]),
         cascade=CascadeGains(
             k_p=_vec(c["k_p"]), k_v=_vec(c["k_v"]), k_yaw=float(c["k_yaw"]),
-            max_tilt=float(c["max_tilt"]), min_vertical_force=float(c["min_vertical_force"]),
+            limits=InversionLimits(max_tilt=float(c["max_tilt"]), min_vertical_force=float(c["min_vertical_force"])),
             k_i=_vec(c.get("k_i", [0.0, 0.0, 0.0])), integral_limit=float(c.get("integral_limit", CascadeGains.integral_limit)),
         ),
         geometric=GeometricGains(k_p=_vec(g["k_p"]), k_v=_vec(g["k_v"]), k_r=_vec(g["k_r"]), k_omega=_vec(g["k_omega"])),

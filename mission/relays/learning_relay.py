@@ -3,7 +3,7 @@
 Observes its own and its spring neighbours' poses on ``mocap/<name>``, the sensors' poses
 (which sensors are in its vicinity, (3.15)), and its radio's RSS table ``net/rss/<relay>``
 (the per-antenna RSS of every sensor, from which (3.27)-(3.28) give the state and (3.29)
-the reward). Flies through MAVLink (:class:`mission.relays.vehicle_control.RelayFlight`:
+the reward). Flies through MAVLink (:class:`mission.kit.flight.OffboardFlight`:
 takeoff to its height, then the horizontal acceleration of (3.26) by dynamic inversion).
 
 Schedule (bus time): takeoff; from ``deploy_at_s`` the initial deployment (Sec. 3.2.5:
@@ -31,10 +31,10 @@ from bridge.timeseries import TimeSeriesWriter
 from mission.relays.antenna_state import antenna_state, reward, sensor_aggregate
 from mission.relays.exchange import ExchangeLedger, encode_table
 from mission.relays.obstacles import load_world
-from mission.relays.observe import BodyTracker, RssTracker
+from mission.kit.bodies import BodyTracker, RssTracker
 from mission.relays.qlearning import ACTIONS, RelayLearner, reference_position
 from mission.relays.springs import SpringGains, spring_acceleration
-from mission.relays.vehicle_control import RelayFlight, RelayFlightConfig
+from mission.kit.flight import FlightConfig, OffboardFlight
 from vehicles.params import load_quadrotor_params
 
 
@@ -88,8 +88,8 @@ class LearningRelay:
         step = context.step_us
         self.gains = SpringGains(p.k2, p.k3, p.k4, p.mu_r)
         thrust = p.max_total_thrust_n or load_quadrotor_params().max_total_thrust_n
-        self.flight = RelayFlight(p.system_id, RelayFlightConfig(p.height_m, thrust, takeoff_s=p.takeoff_s,
-                                                                 step_s=step * 1e-6))
+        self.flight = OffboardFlight(p.system_id, FlightConfig(p.height_m, thrust, takeoff_s=p.takeoff_s,
+                                                             step_s=step * 1e-6))
         self.base_position = np.array([*load_world(p.world).base, 0.0])  # fixed: no mocap stream
         self.bodies = BodyTracker(dict.fromkeys((p.relay, *(n for n in p.springs if n != p.base), *p.sensors)),
                                   velocities=(p.relay,))  # only its own velocity enters (3.26)

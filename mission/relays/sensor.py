@@ -3,11 +3,11 @@
 Each sensor s_i runs its own potential-field controller, (3.5)-(3.11) with the weights of
 Algorithm 3.1, as each OctoRoACH would: it observes its own and its team-mates' poses on
 ``mocap/<name>`` (velocity from differentiated mocap), the relay's pose for the start rule,
-and commands its rover through MAVLink (:class:`mission.relays.vehicle_control.RoverDriver`:
+and commands its rover through MAVLink (:class:`mission.kit.rover.RoverDriver`:
 arm, OFFBOARD, acceleration + turn-rate setpoints). The team visits the world's targets
 in order (:class:`mission.relays.potential.TargetSchedule`: every sensor's controller
 switches on the same poses, no messages needed). The sensors start when the relay is at
-its height (:func:`mission.relays.vehicle_control.relay_at_height`), mission time 0.
+its height (:func:`mission.kit.flight.at_height`), mission time 0.
 
 Every ``report_every_s`` it hands its radio a ``report_bytes`` payload for the base
 station (``net/tx/<sensor>``): the sensor data the network exists to carry; the monitor
@@ -26,9 +26,10 @@ from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.keys import tx_key
 from bridge.schemas.net import Medium, PayloadTx
 from mission.relays.obstacles import load_world
-from mission.relays.observe import BodyTracker
+from mission.kit.bodies import BodyTracker
 from mission.relays.potential import SensorGains, TargetSchedule, sensor_command, sensor_terms
-from mission.relays.vehicle_control import RoverDriver, relay_at_height
+from mission.kit.flight import at_height
+from mission.kit.rover import RoverDriver
 
 
 @dataclass(frozen=True)
@@ -109,7 +110,7 @@ class SensorController:
         self.bodies.update(inbox)
         accel = turn = 0.0
         if self.start_us is None and (info.t_us >= round(p.start_at_s * 1e6) if p.start_at_s is not None
-                                      else relay_at_height(self.bodies.get(p.relay), p.relay_height_m,
+                                      else at_height(self.bodies.get(p.relay), p.relay_height_m,
                                                            p.start_tolerance_m)):
             self.start_us = info.t_us
         me = self.bodies.get(p.sensor)

@@ -3,7 +3,7 @@
 Observes the relay's and every sensor's pose on ``mocap/<name>`` (velocities from
 differentiated mocap) and its radio's RSS table ``net/rss/<relay>`` (logged, not used: the
 controller of Sec. 3.1 works on the disc model of Definition 3.3). Takes off to its fixed
-height (:class:`mission.relays.vehicle_control.RelayFlight`), then flies
+height (:class:`mission.kit.flight.OffboardFlight`), then flies
 u_r = -k3 grad U_r - k4 q_r' (3.14, damping sign corrected, docs/relays.md) turned into
 roll, pitch and thrust by dynamic inversion (2.50).
 """
@@ -16,9 +16,9 @@ from dataclasses import dataclass
 from bridge.inbox import Inbox
 from bridge.params import param
 from bridge.participant import ParticipantContext, StepInfo
-from mission.relays.observe import BodyTracker, RssTracker
+from mission.kit.bodies import BodyTracker, RssTracker
 from mission.relays.potential import RelayGains, relay_command
-from mission.relays.vehicle_control import RelayFlight, RelayFlightConfig
+from mission.kit.flight import FlightConfig, OffboardFlight
 from vehicles.params import load_quadrotor_params
 
 
@@ -51,7 +51,7 @@ class RelayController:
         self.context = context
         self.gains = RelayGains(p.eta_r, p.k3, p.k4, p.delta_r)
         thrust = p.max_total_thrust_n or load_quadrotor_params().max_total_thrust_n
-        self.flight = RelayFlight(p.system_id, RelayFlightConfig(
+        self.flight = OffboardFlight(p.system_id, FlightConfig(
             p.height_m, thrust, takeoff_s=p.takeoff_s, height_tolerance_m=p.start_tolerance_m,
             step_s=context.step_us * 1e-6, drag_n_s_per_m=p.drag_compensation_n_s_per_m))
         self.bodies = BodyTracker((p.relay, *p.sensors), velocities=(p.relay,))

@@ -7,7 +7,7 @@ The acceleration input of relay r_j is
 with l_ij = ||q_i - q_rj|| and e_ij the unit vector from r_j to its neighbour i. The
 relays fly at a fixed height (Sec. 3.2.4: "a safe height above the obstacles"), so (3.26)
 acts in the horizontal plane: lengths and directions are taken in x-y, and the height is
-held by the flight controller (:class:`mission.relays.vehicle_control.RelayFlight`). In
+held by the flight controller (:class:`mission.kit.flight.OffboardFlight`). In
 3-D the spring to the base station (on the ground) would pull r1 down towards it.
 """
 

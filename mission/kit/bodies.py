@@ -1,9 +1,9 @@
-"""What a relays mission observes: bodies from ``mocap/<name>``, radios from ``net/rss/<node>``.
+"""What a mission observes: bodies from ``mocap/<name>``, radios from ``net/rss/<node>``.
 
 As in the dissertation's lab (Sec. 2.6.2) a mission sees poses only: :class:`BodyTracker`
 keeps the newest :class:`~bridge.schemas.mocap.MocapSample` of each body it follows and
 differentiates its positions into a velocity with
-:class:`mission.mocap_filter.MocapDifferentiator` (6-tap FIR). :class:`RssTracker` keeps
+:class:`mission.kit.differentiator.MocapDifferentiator` (6-tap FIR). :class:`RssTracker` keeps
 the newest :class:`~bridge.schemas.net.RssReport` of its own radio (the channel service
 publishes one per node and step).
 
@@ -30,7 +30,7 @@ from bridge.schemas.keys import mocap as mocap_key
 from bridge.schemas.keys import rss_key
 from bridge.schemas.mocap import MocapSample
 from bridge.schemas.net import RssReport
-from mission.mocap_filter import MocapDifferentiator
+from mission.kit.differentiator import MocapDifferentiator
 
 
 def heading_of(q: NDArray[np.float64]) -> float:
