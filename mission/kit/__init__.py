@@ -9,7 +9,7 @@ another mission's package. One concern a module:
   fly a quadrotor by desired acceleration;
 * :mod:`~mission.kit.rover`: :class:`~mission.kit.rover.RoverDriver`, a ground rover by
   acceleration and turn rate;
-* :mod:`~mission.kit.minimum_jerk`: minimum-jerk moves (2.24)-(2.30);
+* :mod:`~mission.kit.minimum_jerk`: minimum-jerk moves (2.24)-(2.31);
 * :mod:`~mission.kit.inversion`: dynamic inversion (2.46)-(2.50) and its limits;
 * :mod:`~mission.kit.holds`: altitude and position holds, (2.51);
 * :mod:`~mission.kit.bodies`: mocap and RSS trackers; :mod:`~mission.kit.differentiator`:

@@ -7,14 +7,17 @@
 ``TAKEOFF``    minimum-jerk climb (2.30) from where the vehicle stood (the pad) to
                ``height_m``, x-y held at the pad (:mod:`mission.kit.holds`);
 ``FLYING``     from the first pose within ``height_tolerance_m`` below the height: the
-               caller's horizontal acceleration, the height held.
+               caller's horizontal acceleration, the height held;
+``LANDING``    after :meth:`OffboardFlight.land`: the vehicle's own AUTO_LAND (NAV_LAND),
+               no setpoints; :attr:`OffboardFlight.landed` once it disarmed on the ground.
 
 The acceleration, vertical hold included, becomes roll, pitch and thrust by dynamic
 inversion (2.46)-(2.50) (:mod:`mission.kit.inversion`), sent as SET_ATTITUDE_TARGET with a
 yaw-rate hold on the reference heading (0, east, or the pad's heading). A mission with its
 own controller after the climb subclasses it and overrides :meth:`OffboardFlight.fly`
 (the data mule does). No zenoh and no clock: the caller hands in each step's frames,
-time and mocap view, and publishes what :meth:`OffboardFlight.step` returns on ``in_key``.
+time and mocap view, and publishes what :meth:`OffboardFlight.step` returns on ``in_key``;
+bound to a participant context, :meth:`OffboardFlight.pump` does both.
 """
 
 from __future__ import annotations
@@ -26,17 +29,21 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bridge.inbox import Inbox
+from bridge.participant import ParticipantContext
 from mission.kit.bodies import BodyView
 from mission.kit.holds import AltitudeGains, AltitudeHold, position_hold
 from mission.kit.inversion import InversionLimits, invert_dynamics
 from mission.kit.link import MISSION_SYSID, OffboardLink
 from mission.kit.minimum_jerk import minimum_jerk
+from vehicles.params import load_quadrotor_params
 
 
 class Phase(enum.IntEnum):
     PREFLIGHT = 0
     TAKEOFF = 1
     FLYING = 2
+    LANDING = 3
 
 
 @dataclass(frozen=True)
@@ -92,6 +99,14 @@ class FlightConfig:
     gravity: float = 9.81
     step_s: float = 0.01
 
+    @classmethod
+    def of_quadrotor(cls, height_m: float, step_s: float, **options) -> FlightConfig:
+        """The configuration for the bundled quadrotor (``vehicles.params``): its thrust of
+        command 1, mass and gravity; ``options`` are any other field."""
+        quad = load_quadrotor_params()
+        return cls(height_m, quad.max_total_thrust_n, quad.mass_kg, gravity=quad.gravity_m_s2, step_s=step_s,
+                   **options)
+
 
 class OffboardFlight:
     """A quadrotor flown by desired acceleration (module docstring).
@@ -103,13 +118,16 @@ class OffboardFlight:
     config : FlightConfig
     system_id : int
         The mission's own MAVLink system id.
+    context : ParticipantContext, optional
+        The participant publishing the frames (for :meth:`pump`).
     """
 
     phases: type[enum.IntEnum] = Phase  # a subclass's own phases begin PREFLIGHT, TAKEOFF
 
-    def __init__(self, target_system: int, config: FlightConfig, system_id: int = MISSION_SYSID) -> None:
+    def __init__(self, target_system: int, config: FlightConfig, system_id: int = MISSION_SYSID,
+                 context: ParticipantContext | None = None) -> None:
         self.config = config
-        self.link = OffboardLink(target_system, system_id=system_id)
+        self.link = OffboardLink(target_system, context, system_id=system_id)
         self.mav = self.link.mav
         self.in_key, self.out_key = self.link.in_key, self.link.out_key
         self.phase = self.phases.PREFLIGHT
@@ -126,12 +144,37 @@ class OffboardFlight:
         return self.phase is Phase.FLYING
 
     @property
+    def landed(self) -> bool:
+        """Whether the vehicle landed (and disarmed) after :meth:`land`."""
+        return self.phase is Phase.LANDING and self.mav.heartbeat is not None and not self.mav.armed
+
+    @property
     def refused(self) -> list[str]:
         return self.link.refused
+
+    @property
+    def publishes(self) -> tuple[str, ...]:
+        return self.link.publishes
+
+    @property
+    def subscribes(self) -> dict:
+        return self.link.subscribes
+
+    def land(self) -> None:
+        """Hand the vehicle to its AUTO_LAND where it is (once; later calls do nothing)."""
+        if self.phase is not Phase.LANDING:
+            self.phase = Phase.LANDING
+            self.mav.land()
+
+    def pump(self, t_us: int, inbox: Inbox, view: BodyView | None, *command) -> None:
+        """:meth:`step` on the bus: the frames from ``inbox``, the answer published (needs a context)."""
+        self.link.send(self.step(t_us, inbox.payload(self.out_key), view, *command))
 
     def step(self, t_us: int, frames: bytes, view: BodyView | None, *command) -> bytes:
         """Frames to send this step; ``command`` goes to :meth:`fly` once the climb began."""
         self.link.receive(frames, t_us)
+        if self.phase is Phase.LANDING:
+            return self.link.take_frames()
         if view is None or self.phase == self.phases.PREFLIGHT:
             self.mav.attitude_setpoint(t_us, 0.0, 0.0, 0.0, 0.0, 0.0)
             if view is not None and self.link.advance():

@@ -103,8 +103,8 @@ class OffboardLink:
         """The frames queued since the last call (to publish on ``in_key``)."""
         return self.mav.take_frames()
 
-    def send(self) -> None:
-        """Publish the queued frames through the context (nothing when none are queued)."""
-        frames = self.mav.take_frames()
+    def send(self, frames: bytes | None = None) -> None:
+        """Publish ``frames`` (default: the queued ones) through the context; nothing if empty."""
+        frames = self.mav.take_frames() if frames is None else frames
         if frames:
             self.context.publish(self.in_key, frames)

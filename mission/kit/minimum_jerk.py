@@ -1,4 +1,4 @@
-"""Minimum-jerk moves, (2.24)-(2.30).
+"""Minimum-jerk moves, (2.24)-(2.31).
 
 The move of one coordinate from rest at ``z0`` to rest at ``z1`` in ``duration_s`` that
 minimises the integral of the squared jerk (2.25) under the triple integrator (2.24) is
