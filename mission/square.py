@@ -17,6 +17,8 @@ CORNERS = np.array([(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0), (0.0, 0.0)])
 
 @dataclass(frozen=True)
 class Params:
+    """What the scenario may set (``[participants.params]``)."""
+
     body: str = param("quad1", ref="body", doc="the quadrotor (its mocap/<body> stream)")
     system_id: int = param(1, ref="system_id", doc="its MAVLink system id")
     height_m: float = param(1.5, unit="m", gt=0, doc="flight height")
@@ -25,6 +27,8 @@ class Params:
 
 
 class Square:
+    """Take off, fly the square's four legs from the pad, land (module docstring)."""
+
     def __init__(self, context: ParticipantContext) -> None:
         self.p = p = context.params
         config = FlightConfig.of_quadrotor(p.height_m, context.step_us * 1e-6)
@@ -32,15 +36,12 @@ class Square:
         self.bodies = BodyTracker((p.body,))
         self.publishes = self.flight.publishes
         self.subscribes = {**self.bodies.subscribes, **self.flight.subscribes}
-        self.start_us: int | None = None
 
     def step(self, info: StepInfo, inbox: Inbox) -> None:
         self.bodies.update(inbox)
         view, accel = self.bodies.get(self.p.body), None
-        if self.flight.flying:
-            if self.start_us is None:
-                self.start_us = info.t_us
-            t = (info.t_us - self.start_us) * 1e-6
+        if self.flight.flying:   # since the first pose at the height: the square's time
+            t = (info.t_us - self.flight.flying_since_us) * 1e-6
             leg = int(t // self.p.leg_s)
             if leg < 4:   # reference: a minimum-jerk move per leg, tracked by a PD on the error
                 a, b = (self.flight.pad[:2] + self.p.side_m * CORNERS[k] for k in (leg, leg + 1))
@@ -51,9 +52,7 @@ class Square:
         self.flight.pump(info.t_us, inbox, view, accel)
 
     def finish(self, info: StepInfo, inbox: Inbox) -> dict:
-        return {"phase": self.flight.phase.name.lower(), "landed": self.flight.landed,
-                "refused_commands": self.flight.refused}
+        return {"landed": self.flight.landed, "refused_commands": self.flight.refused}
 
 
-def create(context: ParticipantContext) -> Square:
-    return Square(context)
+create = Square  # the SDK calls create(context)
