@@ -21,9 +21,9 @@ class Params:
 
     body: str = param("quad1", ref="body", doc="the quadrotor (its mocap/<body> stream)")
     system_id: int = param(1, ref="system_id", doc="its MAVLink system id")
-    height_m: float = param(1.5, unit="m", gt=0, doc="flight height")
-    side_m: float = param(2.0, unit="m", gt=0, doc="side of the square, first leg east")
-    leg_s: float = param(4.0, unit="s", gt=0, doc="minimum-jerk time from one corner to the next")
+    height_m: float = param(1.5, unit="m", gt=0, le=50, doc="flight height")
+    side_m: float = param(2.0, unit="m", gt=0, le=50, doc="side of the square, first leg east")
+    leg_s: float = param(4.0, unit="s", ge=1, le=600, doc="minimum-jerk time from one corner to the next")
 
 
 class Square:

@@ -198,7 +198,7 @@ class OffboardFlight:
         self.hold(t_us, view, horizontal_accel if self.phase == Phase.FLYING else None)
 
     def hold(self, t_us: int, view: BodyView, horizontal_accel: ArrayLike | None = None) -> None:
-        """Send the setpoint of the climb to (and hold at) the height, x-y at the pad or ``horizontal_accel``."""
+        """Send the setpoint of the climb to the height and its hold (x-y: pad or ``horizontal_accel``)."""
         c = self.config
         p, v = view.position, view.velocity
         t = (t_us - self.takeoff_t0_us) * 1e-6
