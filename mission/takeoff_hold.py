@@ -5,7 +5,8 @@ NAV_TAKEOFF to ``altitude_m`` above home (AUTO_TAKEOFF, then Hold), while ``"off
 switches to OFFBOARD, having streamed level setpoints of normalized ``thrust`` every step
 from t = 0; the stream stops at ``stream_until_s`` and the vehicle's setpoint-loss
 failsafe (COM_OF_LOSS_T of simulated time) takes over. Trusted bus traffic (no signing),
-like a companion computer.
+like a companion computer; the client and its frame pump are the flight kit's
+:class:`mission.kit.link.OffboardLink` (its arm and takeoff are this module's own sequence).
 """
 
 from __future__ import annotations
@@ -14,8 +15,7 @@ from dataclasses import dataclass
 
 from bridge.params import param
 from bridge.participant import ParticipantContext, StepInfo
-from mission.kit.link import MISSION_SYSID
-from vehicles.mav.client import VehicleClient
+from mission.kit.link import OffboardLink
 from vehicles.mav.px4_modes import FlightMode
 
 
@@ -36,15 +36,15 @@ class TakeoffHold:
 
     def __init__(self, context: ParticipantContext) -> None:
         self.context, self.p = context, context.params
-        self.mav = VehicleClient(self.p.system_id, system_id=MISSION_SYSID)
-        self.publishes = (self.mav.in_key,)
-        self.subscribes = {self.mav.out_key: None}
+        self.link = OffboardLink(self.p.system_id, context)
+        self.mav = self.link.mav
+        self.publishes, self.subscribes = self.link.publishes, self.link.subscribes
         self.sent_setpoints, self.last_setpoint_us = 0, -1
         self._arm = self._airborne = None
 
     def step(self, info: StepInfo, inbox) -> None:
         t, p, mav = info.t_us, self.p, self.mav
-        mav.receive(inbox.payload(mav.out_key), t)
+        self.link.receive_from(inbox, t)
         if p.method == "offboard" and t < round(p.stream_until_s * 1e6):
             mav.attitude_setpoint(t, 0.0, 0.0, yaw_rate=0.0, thrust=p.thrust)
             self.sent_setpoints, self.last_setpoint_us = self.sent_setpoints + 1, t
@@ -53,9 +53,7 @@ class TakeoffHold:
         elif self._airborne is None and self._arm is not None and mav.result(self._arm).accepted:
             takeoff = p.method == "takeoff"
             self._airborne = mav.takeoff(p.altitude_m) if takeoff else mav.set_mode(FlightMode.OFFBOARD)
-        frames = mav.take_frames()
-        if frames:
-            self.context.publish(mav.in_key, frames)
+        self.link.send()
 
     def finish(self, info: StepInfo, inbox) -> dict:
         return {
