@@ -6,23 +6,21 @@ microseconds passed in by the caller; nothing here reads a clock.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Callable
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from vehicles.frames import euler_zxy_from_quat, wrap_pi
-from vehicles.mav.commands import AttitudeSetpoint, PositionTarget, RoverSetpoint
+from vehicles.frames import euler_zxy_from_quat
 from vehicles.mav.config import HomeConfig
+from vehicles.mav.control_mode import NAVIGATED_MODES, TAKEOFF_ACCEPTANCE_M, ControlMode, HoldTarget
 from vehicles.mav.navigator import Navigator
+from vehicles.mav.offboard import OffboardSetpoints
 from vehicles.mav.params_protocol import ParamTable
-from vehicles.mav.position_hold import (HoldGains, attitude_from_specific_force, heading_rate,
-                                        quadrotor_track, rover_hold, rover_heading, velocity_setpoint)
 from vehicles.mav.profile import VehicleProfile
 from vehicles.mav.px4_modes import FlightMode, mode_name
-from vehicles.mav.types import VehicleCommand, VehicleSnapshot
+from vehicles.mav.types import VehicleSnapshot
 
 ACCEPTED = mavlink.MAV_RESULT_ACCEPTED
 REJECTED = mavlink.MAV_RESULT_TEMPORARILY_REJECTED
@@ -31,17 +29,6 @@ UNSUPPORTED = mavlink.MAV_RESULT_UNSUPPORTED
 WARNING = mavlink.MAV_SEVERITY_WARNING
 CRITICAL = mavlink.MAV_SEVERITY_CRITICAL
 INFO = mavlink.MAV_SEVERITY_INFO
-TAKEOFF_ACCEPTANCE_M = 0.2
-
-
-@dataclasses.dataclass
-class _QuadSetpoint:
-    roll_rad: float = 0.0
-    pitch_rad: float = 0.0
-    yaw_rad: float = math.nan  # tracked heading when yaw_rate_radps is None
-    yaw_rate_radps: float | None = 0.0
-    thrust_normalized: float = 0.0
-    body_rate: tuple[float, float, float] | None = None  # (p, q, r) FLU: rate mode
 
 
 class Commander:
@@ -66,27 +53,22 @@ class Commander:
         Mission and Return execution.
     """
 
-    def __init__(self, profile: VehicleProfile, params: ParamTable, gravity_mps2: float = 9.81,
+    def __init__(self, profile: VehicleProfile, params: ParamTable, offboard: OffboardSetpoints,
                  home: HomeConfig | None = None) -> None:
         self.profile = profile
         self.params = params
-        self.gravity_mps2 = gravity_mps2
+        self.offboard = offboard
         self.armed = False
         self.mode = FlightMode.AUTO_LOITER
         self.failsafe = False
         self.events: list[tuple[int, str]] = []  # (MAV_SEVERITY, text) for STATUSTEXT
         self.snapshot: VehicleSnapshot | None = None
-        self._quad = _QuadSetpoint()
-        self._rover = RoverSetpoint(0.0, 0.0)
-        self._last_setpoint_us: int | None = None
         self._hold: tuple[np.ndarray, float] | None = None
         self._takeoff_up_m = math.nan
         self._landed_since_us: int | None = None
         self._airborne = False
-        self._position_target: PositionTarget | None = None
-        self._nav_target = None
-        self._vel_integral = np.zeros(3)  # m/s^2, ENU: velocity-loop integral (Mission, Return, position offboard)
-        self._integral_t_us: int | None = None
+        self.nav_target = None
+        self._entry = 0  # mode entries so far (ControlMode.entry)
         self.mission: list = []
         self.mission_current = 0
         self.navigator = Navigator(self._param, home or HomeConfig(0.0, 0.0, 0.0))
@@ -96,11 +78,10 @@ class Commander:
         self.mission_checks: list[Callable[[list], str | None]] = []
 
     def _param(self, name: str, default: float) -> float:
-        return self.params.get(name) if name in self.params else default
+        return self.params.value_or(name, default)
 
     def _setpoints_fresh(self, t_us: int) -> bool:
-        loss_us = self._param("COM_OF_LOSS_T", 1.0) * 1e6
-        return self._last_setpoint_us is not None and t_us - self._last_setpoint_us <= loss_us
+        return self.offboard.fresh(t_us, self._param("COM_OF_LOSS_T", 1.0))
 
     def _capture_hold(self) -> None:
         if self.snapshot is None:
@@ -111,7 +92,7 @@ class Commander:
 
     def _enter(self, mode: FlightMode) -> None:
         self.mode = mode
-        self._vel_integral, self._integral_t_us = np.zeros(3), None
+        self._entry += 1
         if mode.holds_position:
             self._capture_hold()
         if self.snapshot is not None and self.armed:
@@ -135,8 +116,8 @@ class Commander:
             if abs(snapshot.position_m[2] - self._hold[0][2]) < TAKEOFF_ACCEPTANCE_M:
                 self.mode = FlightMode.AUTO_LOITER  # keeps the takeoff point as hold target
                 self.events.append((INFO, "Takeoff complete, holding"))
-        if self.mode in (FlightMode.AUTO_MISSION, FlightMode.AUTO_RTL) and self.armed:
-            self._nav_target = self.navigator.target(t_us, snapshot)
+        if self.mode in NAVIGATED_MODES and self.armed:
+            self.nav_target = self.navigator.target(t_us, snapshot)
             self.events.extend(self.navigator.events)
             self.navigator.events.clear()
             self.mission_current = self.navigator.current if self.mode is FlightMode.AUTO_MISSION \
@@ -164,43 +145,6 @@ class Commander:
             self._enter(FlightMode.AUTO_LOITER)
         self.events.append((CRITICAL, f"Failsafe: offboard control lost, {mode_name(self.mode)}"
                             + (" and disarmed" if action in (6, 7) else "")))
-
-    def accept_attitude(self, t_us: int, sp: AttitudeSetpoint) -> None:
-        """Merge a validated SET_ATTITUDE_TARGET into the offboard setpoint."""
-        q = self._quad
-        self._position_target = None
-        if sp.body_rates:
-            # PX4 offboard rate mode: the rates replace the attitude until the next attitude
-            q.body_rate = (sp.roll_rate_radps, sp.pitch_rate_radps, sp.yaw_rate_radps)
-        elif sp.roll_rad is not None:
-            q.body_rate = None
-        if sp.roll_rad is not None:
-            q.roll_rad, q.pitch_rad, q.yaw_rad = sp.roll_rad, sp.pitch_rad, sp.yaw_rad
-        if sp.yaw_rate_radps is not None:
-            q.yaw_rate_radps = sp.yaw_rate_radps
-        elif sp.yaw_rad is not None:
-            q.yaw_rate_radps = None  # track the quaternion's heading
-        if sp.thrust_normalized is not None:
-            q.thrust_normalized = sp.thrust_normalized
-        self._last_setpoint_us = t_us
-
-    def accept_position(self, t_us: int, target: PositionTarget) -> None:
-        """Take a validated position / velocity / acceleration setpoint (quadrotor offboard)."""
-        if self._position_target is None:
-            self._vel_integral, self._integral_t_us = np.zeros(3), None
-        self._position_target = target
-        self._last_setpoint_us = t_us
-
-    def accept_rover(self, t_us: int, sp: RoverSetpoint) -> None:
-        """Merge a validated rover setpoint into the offboard setpoint."""
-        old = self._rover
-        if sp.velocity_mps is not None:
-            self._rover = sp
-        else:
-            self._rover = RoverSetpoint(
-                old.forward_accel_mps2 if sp.forward_accel_mps2 is None else sp.forward_accel_mps2,
-                old.turn_rate_radps if sp.turn_rate_radps is None else sp.turn_rate_radps)
-        self._last_setpoint_us = t_us
 
     # --- commands (return MAV_RESULT) ------------------------------------------------
     def arm(self, t_us: int, arm: bool, force: bool) -> int:
@@ -314,148 +258,11 @@ class Commander:
             return mavlink.MAV_LANDED_STATE_LANDING
         return mavlink.MAV_LANDED_STATE_IN_AIR
 
-    def command(self, t_us: int) -> VehicleCommand:
-        """The command the physics should track at ``t_us`` (see docs/mavlink.md)."""
+    def control_mode(self, t_us: int) -> ControlMode:
+        """The decision at ``t_us`` (runs the setpoint-loss failsafe first)."""
         self.tick(t_us)
-        base = dict(armed=self.armed, mode=self.mode, failsafe=self.failsafe)
-        if not self.armed:
-            return VehicleCommand(**base)
-        snap = self.snapshot
-        if not self.profile.multicopter:
-            if self.mode is FlightMode.OFFBOARD:
-                if self._rover.velocity_mps is not None and snap is not None:
-                    return VehicleCommand(**base, **self._rover_velocity(snap, self._rover.velocity_mps))
-                return VehicleCommand(**base, forward_accel_mps2=self._rover.forward_accel_mps2,
-                                      turn_rate_radps=self._rover.turn_rate_radps)
-            if snap is None:
-                return VehicleCommand(**base)
-            accel, turn = rover_hold(snap, self._param("GND_SPEED_P", 2.0),
-                                     self._param("GND_MAX_ACC", 1.0))
-            return VehicleCommand(**base, forward_accel_mps2=accel, turn_rate_radps=turn,
-                                  yaw_rad=rover_heading(snap))
-        if self.mode is FlightMode.OFFBOARD and self._position_target is not None:
-            return self._track_position_target(t_us, base, snap)
-        if self.mode in (FlightMode.AUTO_MISSION, FlightMode.AUTO_RTL):
-            return self._track_navigator(t_us, base, snap)
-        if self.mode is FlightMode.OFFBOARD:
-            q = self._quad
-            if q.body_rate is not None:
-                # roll and pitch echo the current attitude (ATTITUDE_TARGET), the FCU ignores them
-                roll, pitch, yaw = (0.0, 0.0, math.nan) if snap is None else euler_zxy_from_quat(snap.attitude_q)
-                return VehicleCommand(**base, roll_rad=roll, pitch_rad=pitch, yaw_rate_radps=q.body_rate[2],
-                                      thrust_normalized=q.thrust_normalized, yaw_rad=yaw,
-                                      body_rate_radps=q.body_rate)
-            rate = q.yaw_rate_radps
-            if rate is None:
-                yaw = 0.0 if snap is None else euler_zxy_from_quat(snap.attitude_q)[2]
-                rate = heading_rate(q.yaw_rad, yaw, self._param("MC_YAW_P", 2.8),
-                                    math.radians(self._param("MC_YAWRATE_MAX", 200.0)))
-            return VehicleCommand(**base, roll_rad=q.roll_rad, pitch_rad=q.pitch_rad,
-                                  yaw_rate_radps=rate, thrust_normalized=q.thrust_normalized,
-                                  yaw_rad=q.yaw_rad)
-        if snap is None or self._hold is None:
-            return VehicleCommand(**base)
-        position, yaw_ref = self._hold
-        velocity = np.zeros(3)
-        if self.mode is FlightMode.AUTO_LAND:
-            position = np.array([position[0], position[1], snap.position_m[2]])
-            velocity[2] = -self._param("MPC_LAND_SPEED", 0.7)
-        if snap.landed and (self.mode is FlightMode.AUTO_LAND
-                            or position[2] <= snap.position_m[2] + TAKEOFF_ACCEPTANCE_M):
-            return VehicleCommand(**base, yaw_rad=yaw_ref)  # on the ground: idle
-        roll, pitch, rate, thrust = quadrotor_track(snap, position, velocity, yaw_ref,
-                                                    self.hold_gains())
-        return VehicleCommand(**base, roll_rad=roll, pitch_rad=pitch, yaw_rate_radps=rate,
-                              thrust_normalized=thrust, yaw_rad=yaw_ref)
+        return ControlMode(self.armed, self.mode, self.failsafe, self._entry)
 
-    def _rover_velocity(self, snap: VehicleSnapshot, velocity: tuple[float, float]) -> dict:
-        """Unicycle (3.3) inputs tracking a ground velocity: heading along it, speed held."""
-        psi = rover_heading(snap)
-        speed_ref = math.hypot(*velocity)
-        turn_max = math.radians(self._param("GND_MAX_YAWRATE", 180.0))
-        turn = 0.0
-        if speed_ref > 0.05:
-            turn = heading_rate(math.atan2(velocity[1], velocity[0]), psi, self._param("GND_YAW_P", 2.0),
-                                turn_max)
-            speed_ref *= max(0.0, math.cos(wrap_pi(math.atan2(velocity[1], velocity[0]) - psi)))
-        speed = snap.velocity_mps[0] * math.cos(psi) + snap.velocity_mps[1] * math.sin(psi)
-        accel_max = self._param("GND_MAX_ACC", 1.0)
-        accel = float(np.clip(self._param("GND_SPEED_P", 2.0) * (speed_ref - speed), -accel_max, accel_max))
-        return {"forward_accel_mps2": accel, "turn_rate_radps": turn}
-
-    def _velocity_integral(self, t_us: int, snap: VehicleSnapshot, position: np.ndarray,
-                           velocity: np.ndarray, gains: HoldGains) -> np.ndarray:
-        """PX4's velocity-loop integral (MPC_XY_VEL_I_ACC, MPC_Z_VEL_I_ACC), once per sim time.
-
-        Integrated on the first call at a new ``t_us`` only (the command is also asked for
-        telemetry), not while landed; bounded to 3 m/s^2 per axis against wind-up.
-        """
-        last, self._integral_t_us = self._integral_t_us, t_us
-        if last is None or t_us <= last or snap.landed:
-            if last is not None and t_us < last:
-                self._integral_t_us = last
-            return self._vel_integral
-        dt = min(t_us - last, 100_000) * 1e-6
-        dv = velocity_setpoint(snap, position, velocity, gains) - snap.velocity_mps
-        k = np.array([self._param("MPC_XY_VEL_I_ACC", 0.4)] * 2 + [self._param("MPC_Z_VEL_I_ACC", 2.0)])
-        self._vel_integral = np.clip(self._vel_integral + k * dv * dt, -3.0, 3.0)
-        return self._vel_integral
-
-    def _track_navigator(self, t_us: int, base: dict, snap: VehicleSnapshot | None) -> VehicleCommand:
-        nav = self._nav_target
-        if snap is None or nav is None:
-            return VehicleCommand(**base)
-        position, velocity = nav.position_m.copy(), nav.velocity_mps.copy()  # the leg profile's feed-forward
-        if nav.landing:
-            position[2] = snap.position_m[2]
-            velocity[2] = -self._param("MPC_LAND_SPEED", 0.7)
-            if snap.landed:
-                return VehicleCommand(**base, yaw_rad=nav.yaw_rad)
-        elif snap.landed and position[2] <= snap.position_m[2] + TAKEOFF_ACCEPTANCE_M:
-            return VehicleCommand(**base, yaw_rad=nav.yaw_rad)
-        gains = dataclasses.replace(self.hold_gains(), xy_vel_max=nav.cruise_mps)
-        integral = self._velocity_integral(t_us, snap, position, velocity, gains)
-        roll, pitch, rate, thrust = quadrotor_track(snap, position, velocity, nav.yaw_rad, gains,
-                                                    accel_ref_mps2=integral)
-        return VehicleCommand(**base, roll_rad=roll, pitch_rad=pitch, yaw_rate_radps=rate,
-                              thrust_normalized=thrust, yaw_rad=nav.yaw_rad)
-
-    def _track_position_target(self, t_us: int, base: dict, snap: VehicleSnapshot | None) -> VehicleCommand:
-        sp = self._position_target
-        if snap is None:
-            return VehicleCommand(**base)
-        yaw_now = euler_zxy_from_quat(snap.attitude_q)[2]
-        gains = self.hold_gains()
-        if sp.yaw_rad is not None:
-            yaw_ref, rate = sp.yaw_rad, None
-        else:
-            yaw_ref, rate = yaw_now, (sp.yaw_rate_radps or 0.0)
-        if sp.acceleration_only:
-            f = sp.acceleration_mps2 + np.array([0.0, 0.0, self.gravity_mps2])
-            roll, pitch, norm = attitude_from_specific_force(f, yaw_now, gains.tilt_max_rad)
-            thrust = float(np.clip(norm / self.gravity_mps2 * gains.thrust_hover, 0.0, 1.0))
-            rate_cmd = heading_rate(yaw_ref, yaw_now, gains.yaw_p, gains.yaw_rate_max_radps)
-        else:
-            # an axis without a position setpoint is velocity-controlled: no position error
-            position = np.where(np.isnan(sp.position_m), snap.position_m, sp.position_m)
-            velocity = np.nan_to_num(sp.velocity_mps, nan=0.0)
-            accel = np.nan_to_num(sp.acceleration_mps2, nan=0.0)
-            accel = accel + self._velocity_integral(t_us, snap, position, velocity, gains)
-            roll, pitch, rate_cmd, thrust = quadrotor_track(snap, position, velocity, yaw_ref, gains,
-                                                            accel_ref_mps2=accel)
-        if rate is not None:
-            rate_cmd = float(np.clip(rate, -gains.yaw_rate_max_radps, gains.yaw_rate_max_radps))
-        return VehicleCommand(**base, roll_rad=roll, pitch_rad=pitch, yaw_rate_radps=rate_cmd,
-                              thrust_normalized=thrust, yaw_rad=yaw_ref)
-
-    def hold_gains(self) -> HoldGains:
-        """HoldGains from the live MPC_*/MC_* parameters."""
-        p = self._param
-        return HoldGains(
-            xy_p=p("MPC_XY_P", 0.95), z_p=p("MPC_Z_P", 1.0), xy_vel_p=p("MPC_XY_VEL_P_ACC", 1.8),
-            z_vel_p=p("MPC_Z_VEL_P_ACC", 4.0), thrust_hover=p("MPC_THR_HOVER", 0.5),
-            xy_vel_max=p("MPC_XY_CRUISE", 12.0), z_vel_max_up=p("MPC_Z_VEL_MAX_UP", 3.0),
-            z_vel_max_down=p("MPC_Z_VEL_MAX_DN", 1.5),
-            tilt_max_rad=math.radians(p("MPC_TILTMAX_AIR", 45.0)), yaw_p=p("MC_YAW_P", 2.8),
-            yaw_rate_max_radps=math.radians(p("MC_YAWRATE_MAX", 200.0)),
-            gravity_mps2=self.gravity_mps2)
+    def hold_target(self) -> HoldTarget | None:
+        """Where Hold, Position, Takeoff and Land keep the vehicle (None before any state)."""
+        return None if self._hold is None else HoldTarget(*self._hold)

@@ -19,10 +19,12 @@ from vehicles.mav.commander import Commander
 from vehicles.mav.commands import (decode_position_target, decode_rover_position_target,
                                    decode_set_attitude_target)
 from vehicles.mav.config import EndpointConfig
+from vehicles.mav.control_mode import Setpoints
 from vehicles.mav.geofence import points_from_items
 from vehicles.mav.geofence_monitor import GeofenceMonitor
 from vehicles.mav.handlers import CommandHandlers
 from vehicles.mav.mission_protocol import FENCE, RALLY, MissionProtocol
+from vehicles.mav.offboard import OffboardSetpoints
 from vehicles.mav.params_protocol import ParamTable
 from vehicles.mav.position_hold import rover_heading
 from vehicles.mav.px4_modes import FlightMode
@@ -75,7 +77,9 @@ class VehicleEndpoint:
         self.config = config
         self.counters = EndpointCounters()
         self.params = ParamTable(config.params)
-        self.commander = Commander(config.profile, self.params, config.gravity_mps2, config.home)
+        self.offboard = OffboardSetpoints()
+        self.commander = Commander(config.profile, self.params, self.offboard, config.home)
+        self.controller = config.profile.controller(self.params.value_or, config.gravity_mps2)
         self.geofence = GeofenceMonitor(self.commander, config.home)
         self.commander.arming_checks.append(self.geofence.arming_refusal)
         self.commander.mission_checks.append(self.geofence.mission_refusal)
@@ -197,9 +201,16 @@ class VehicleEndpoint:
     def active_command(self, t_us: int) -> VehicleCommand:
         """Command for the physics at ``t_us`` (runs the failsafe timer first)."""
         t_us = self._advance(t_us)
-        command = self.commander.command(t_us)
+        command = self._vehicle_command(t_us)
         self._flush_events()
         return command
+
+    def _vehicle_command(self, t_us: int) -> VehicleCommand:
+        """Commander decides, the profile's controller tracks what that decision selects."""
+        cmd = self.commander
+        control = cmd.control_mode(t_us)
+        setpoints = Setpoints(self.offboard, cmd.hold_target(), cmd.nav_target)
+        return self.controller.command(t_us, control, setpoints, cmd.snapshot)
 
     def stream_message(self, name: str, t_us: int) -> mavlink.MAVLink_message:
         """The telemetry message ``name`` (a STREAM_NAMES entry) at ``t_us``."""
@@ -223,11 +234,11 @@ class VehicleEndpoint:
         if name == "HIGHRES_IMU":
             return telemetry.highres_imu(snap, home, self.config.magnetic_field_gauss, t_us)
         if name == "ATTITUDE_TARGET":
-            return telemetry.attitude_target(cmd.command(t_us), cmd.snapshot, t_us)
+            return telemetry.attitude_target(self._vehicle_command(t_us), cmd.snapshot, t_us)
         if name == "GPS_RAW_INT":
             return telemetry.gps_raw_int(snap, home, t_us)
         if name == "VFR_HUD":
-            return telemetry.vfr_hud(snap, cmd.command(t_us), home)
+            return telemetry.vfr_hud(snap, self._vehicle_command(t_us), home)
         if name == "HOME_POSITION":
             return telemetry.home_position(home, t_us)
         raise KeyError(name)
@@ -367,7 +378,7 @@ class VehicleEndpoint:
                                             math.radians(p("MC_YAWRATE_MAX")), math.radians(rp_max))
         if isinstance(result, str):
             return self._refuse_setpoint("SET_ATT_TARGET", result)
-        self.commander.accept_attitude(t_us, result)
+        self.offboard.accept_attitude(t_us, result)
         return True
 
     def mission_set_current(self) -> None:
@@ -408,13 +419,13 @@ class VehicleEndpoint:
             result = decode_position_target(msg, heading, position_of)
             if isinstance(result, str):
                 return self._refuse_setpoint(_SETPOINT_NAMES[msg.get_type()], result)
-            self.commander.accept_position(t_us, result)
+            self.offboard.accept_position(t_us, result)
             return True
         result = decode_rover_position_target(msg, heading, p("GND_MAX_ACC"),
                                               math.radians(p("GND_MAX_YAWRATE")))
         if isinstance(result, str):
             return self._refuse_setpoint("SET_POS_TARGET", result)
-        self.commander.accept_rover(t_us, result)
+        self.offboard.accept_rover(t_us, result)
         return True
 
     def counters_dict(self) -> dict[str, int]:

@@ -14,7 +14,6 @@ item is reported (MISSION_ITEM_REACHED) and the new current one (MISSION_CURRENT
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Callable, Sequence
 
@@ -24,6 +23,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from vehicles.frames import euler_zxy_from_quat, yaw_ned_to_enu
 from vehicles.mav.auto_yaw import YAW_FIRST, AutoYaw, heading_vector
 from vehicles.mav.config import HomeConfig
+from vehicles.mav.control_mode import NavTarget
 from vehicles.mav.leg_profile import LegProfile
 from vehicles.mav.mission_protocol import MissionItem
 from vehicles.mav.telemetry import enu_from_geodetic
@@ -39,22 +39,6 @@ POSITION_ITEMS = frozenset((_WAYPOINT, _LOITER_UNLIM, _LOITER_TIME, _LAND, _TAKE
 """The mission items the vehicle flies to (:func:`item_position`)."""
 _MOVING_PHASES = ("fly", "home", "rtl-home", "land-approach")  # horizontal legs (yaw first waits)
 _HOME_M = np.zeros(3)
-
-
-@dataclasses.dataclass(frozen=True)
-class NavTarget:
-    """Reference for the position controller (world ENU).
-
-    position_m : ndarray, m, shape (3,); yaw_rad : heading, rad, ENU; cruise_mps : bound on
-    the horizontal speed, m/s; landing : descend at MPC_LAND_SPEED over position_m's x, y;
-    velocity_mps : feed-forward velocity, m/s, shape (3,) (the leg profile's).
-    """
-
-    position_m: np.ndarray
-    yaw_rad: float
-    cruise_mps: float
-    landing: bool = False
-    velocity_mps: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
 
 
 def item_position(item: MissionItem, home: HomeConfig, here_m: np.ndarray) -> np.ndarray:

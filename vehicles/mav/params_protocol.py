@@ -98,6 +98,10 @@ class ParamTable:
         """Current value of ``name`` (KeyError if unknown)."""
         return self._values[name]
 
+    def value_or(self, name: str, default: float) -> float:
+        """Current value of ``name``, or ``default`` for a kind without the parameter."""
+        return self._values[name] if name in self._values else default
+
     def set(self, name: str, value: float) -> str | None:
         """Set ``name`` to ``value``; returns None, or why the value was refused."""
         spec = self._specs.get(name)

@@ -6,12 +6,16 @@ of comparing kind names; a new kind is one more entry in :data:`PROFILES`.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink
 
 from bridge.schemas.state import BodyKind
+from vehicles.mav.control_mode import VehicleController
+from vehicles.mav.multicopter_control import MulticopterController
 from vehicles.mav.px4_modes import FlightMode
+from vehicles.mav.rover_control import RoverController
 
 
 @dataclass(frozen=True)
@@ -33,6 +37,9 @@ class VehicleProfile:
     multicopter : bool
         Whether it flies: NAV_TAKEOFF / NAV_LAND, the Land failsafe action and the
         roll/pitch/yaw-rate/thrust command (else forward acceleration and turn rate, (3.3)).
+    controller : callable
+        Builds its controller from ``param(name, default)`` and g (m/s^2): what turns the
+        control mode and setpoints into the vehicle command.
     """
 
     name: str
@@ -41,6 +48,7 @@ class VehicleProfile:
     enterable_modes: tuple[FlightMode, ...]
     setpoint_messages: tuple[str, ...]
     multicopter: bool
+    controller: Callable[[Callable[[str, float], float], float], VehicleController]
 
 
 QUADROTOR = VehicleProfile(
@@ -48,11 +56,11 @@ QUADROTOR = VehicleProfile(
     (FlightMode.POSCTL, FlightMode.AUTO_LOITER, FlightMode.AUTO_TAKEOFF, FlightMode.AUTO_LAND,
      FlightMode.OFFBOARD, FlightMode.AUTO_MISSION, FlightMode.AUTO_RTL),
     ("SET_ATTITUDE_TARGET", "SET_POSITION_TARGET_LOCAL_NED", "SET_POSITION_TARGET_GLOBAL_INT"),
-    multicopter=True)
+    multicopter=True, controller=MulticopterController)
 ROVER = VehicleProfile(
     "rover", mavlink.MAV_TYPE_GROUND_ROVER, BodyKind.ROVER,
     (FlightMode.POSCTL, FlightMode.AUTO_LOITER, FlightMode.OFFBOARD),
-    ("SET_POSITION_TARGET_LOCAL_NED",), multicopter=False)
+    ("SET_POSITION_TARGET_LOCAL_NED",), multicopter=False, controller=RoverController)
 PROFILES = {profile.name: profile for profile in (QUADROTOR, ROVER)}
 
 
