@@ -14,7 +14,7 @@ from vehicles.mav.geofence import (Circle, Fence, Polygon, braking_point, breach
                                    distance_to_polygon_edge, fence_from_items, inside_areas, inside_polygon,
                                    last_inside)
 from vehicles.mav.mission_protocol import FENCE, MISSION, RALLY, MissionItem
-from vehicles.mav.navigator import return_destination
+from vehicles.mav.rtl import return_destination
 from vehicles.mav.telemetry import geodetic_from_enu
 
 SYSID = 7
@@ -156,7 +156,7 @@ def test_crossing_the_fence_warns_clears_the_health_bit_and_takes_gf_action(gf_a
     assert not status.onboard_control_sensors_health & mavlink.MAV_SYS_STATUS_GEOFENCE
     assert (ep.commander.mode, ep.commander.armed) == (mode, armed)
     if gf_action == 2:  # Hold where it broke the fence
-        np.testing.assert_allclose(ep.commander._hold[0], [5.1, 0.0, 3.0])
+        np.testing.assert_allclose(ep.navigator.hold_target().position_m, [5.1, 0.0, 3.0])
     again = _step(ep, gcs, setpoint, 2_010_000, _flying(5.2, 0.0))
     assert not [m for m in again if m.get_type() == "STATUSTEXT"]  # once per breach
     back = _step(ep, gcs, setpoint, 3_000_000, _flying(4.0, 0.0))
@@ -174,7 +174,7 @@ def test_a_predicted_breach_holds_short_of_the_boundary():
              if m.get_type() == "STATUSTEXT"]
     assert any(t.startswith("Geofence violation: fence area, Hold") for t in texts), texts
     assert ep.commander.mode is FlightMode.AUTO_LOITER
-    np.testing.assert_allclose(ep.commander._hold[0], [4.0, 0.0, 3.0], atol=0.01)  # 5 m edge - HOLD_MARGIN_M
+    np.testing.assert_allclose(ep.navigator.hold_target().position_m, [4.0, 0.0, 3.0], atol=0.01)  # 5 m edge - HOLD_MARGIN_M
 
 
 def test_max_distance_and_altitude_parameters_breach_without_a_fence_plan():
@@ -196,7 +196,7 @@ def test_return_lands_at_the_closest_rally_point():
     assert ep.commander.mode is FlightMode.AUTO_RTL
     ep.update(10_000, _flying(15.0, 0.0, 70.0))  # above RTL_RETURN_ALT: straight to the point
     for k in range(2, 1000):  # the leg's reference point runs to the rally point and stops there
-        target = ep.commander.navigator.target(k * 10_000, _flying(15.0, 0.0, 70.0))
+        target = ep.navigator.target(k * 10_000, _flying(15.0, 0.0, 70.0))
     np.testing.assert_allclose(target.position_m[:2], [20.0, 0.0], atol=0.01)
 
 

@@ -124,7 +124,7 @@ def test_takeoff_below_minimum_is_raised_to_mis_takeoff_alt():
                                           home_alt + 1.0))
     assert of(msgs, "COMMAND_ACK")[0].result == mavlink.MAV_RESULT_ACCEPTED
     assert any("minimum takeoff altitude: 2.50" in m.text for m in of(msgs, "STATUSTEXT"))
-    assert ep.commander._hold[0][2] == 2.5
+    assert ep.navigator.hold_target().position_m[2] == 2.5
 
 
 def test_long_statustext_is_chunked_with_one_id():

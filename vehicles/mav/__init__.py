@@ -6,7 +6,8 @@ returns to ``mav/<sysid>/out`` and UDP, and hands received bytes to
 """
 
 from vehicles.mav.config import EndpointConfig, HomeConfig, SigningConfig, load_endpoint_config
-from vehicles.mav.endpoint import EndpointCounters, VehicleEndpoint
+from vehicles.mav.endpoint import VehicleEndpoint
+from vehicles.mav.outbox import EndpointCounters
 from vehicles.mav.px4_modes import FlightMode, decode_custom_mode, encode_custom_mode
 from vehicles.mav.tlog import TlogWriter, tlog_record
 from vehicles.mav.types import VehicleCommand, VehicleSnapshot

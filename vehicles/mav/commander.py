@@ -1,21 +1,23 @@
-"""Arming, flight modes, offboard semantics and the setpoint-loss failsafe (pure state).
+"""The commander: arming, flight mode and failsafe decisions of one vehicle (pure state).
 
-Mirrors what PX4's commander does for the subset skyground simulates. All times are sim
-microseconds passed in by the caller; nothing here reads a clock.
+Mirrors what PX4's commander does for the subset skyground simulates: it decides, and
+only decides. Each decision is a :class:`~vehicles.mav.control_mode.ControlMode` record
+(armed, mode, failsafe) and STATUSTEXT events; entering a mode tells the navigator
+(:class:`NavigatorPort`, PX4's ``on_activation``), which owns every target. All times are
+sim microseconds passed in by the caller; nothing here reads a clock.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from typing import Protocol
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from vehicles.frames import euler_zxy_from_quat
-from vehicles.mav.config import HomeConfig
-from vehicles.mav.control_mode import NAVIGATED_MODES, TAKEOFF_ACCEPTANCE_M, ControlMode, HoldTarget
-from vehicles.mav.navigator import Navigator
+from vehicles.mav.control_mode import TAKEOFF_ACCEPTANCE_M, ControlMode
 from vehicles.mav.offboard import OffboardSetpoints
 from vehicles.mav.params_protocol import ParamTable
 from vehicles.mav.profile import VehicleProfile
@@ -31,51 +33,68 @@ CRITICAL = mavlink.MAV_SEVERITY_CRITICAL
 INFO = mavlink.MAV_SEVERITY_INFO
 
 
+class NavigatorPort(Protocol):
+    """What the commander needs of the navigator: the plan to check, and being told."""
+
+    @property
+    def mission(self) -> Sequence:
+        """The stored mission plan."""
+
+    def activate(self, mode: FlightMode, armed: bool) -> None:
+        """``mode`` was entered."""
+
+    def capture_hold(self) -> None:
+        """Hold where the vehicle is now."""
+
+    def hold_at(self, position_m: np.ndarray, yaw_rad: float) -> None:
+        """Hold at a point (DO_REPOSITION)."""
+
+    def set_hold_altitude(self, up_m: float) -> None:
+        """Take off to ``up_m``."""
+
+
 class Commander:
-    """Vehicle state machine behind one MAVLink endpoint.
+    """Arming, mode and failsafe state behind one MAVLink endpoint.
 
     Parameters
     ----------
     profile : VehicleProfile
         What kind of vehicle it commands (modes it may enter, whether it flies).
     params : ParamTable
-        Live parameter table (COM_OF_LOSS_T, COM_OBL_RC_ACT, MPC_*, ... read on use).
-    gravity_mps2 : float
-        g, m/s^2.
-    home : HomeConfig, optional
-        Home (the ENU origin), where Return lands; mission items are placed about it.
+        Live parameter table (COM_OF_LOSS_T, COM_OBL_RC_ACT, COM_DISARM_LAND, ... read on use).
+    offboard : OffboardSetpoints
+        The offboard setpoints (only their age is read: COM_OF_LOSS_T).
+    navigator : NavigatorPort
+        Told of every mode entry; asked for the mission plan before Mission starts.
+    events : list, optional
+        Where (MAV_SEVERITY, text) STATUSTEXT events go.
 
     Attributes
     ----------
-    mission : sequence of MissionItem
-        The stored mission plan (the endpoint's MissionProtocol keeps it up to date).
-    navigator : Navigator
-        Mission and Return execution.
+    armed, mode, failsafe
+        The decision (:meth:`control_mode`).
+    arming_checks : list of callable
+        Each gives why arming is refused, or None (PX4's preflight checks).
+    mission_checks : list of callable
+        Each gives, for the mission items, why Mission may not start, or None.
     """
 
     def __init__(self, profile: VehicleProfile, params: ParamTable, offboard: OffboardSetpoints,
-                 home: HomeConfig | None = None) -> None:
+                 navigator: NavigatorPort, events: list[tuple[int, str]] | None = None) -> None:
         self.profile = profile
         self.params = params
         self.offboard = offboard
+        self._navigator = navigator
         self.armed = False
         self.mode = FlightMode.AUTO_LOITER
         self.failsafe = False
-        self.events: list[tuple[int, str]] = []  # (MAV_SEVERITY, text) for STATUSTEXT
+        self.events = [] if events is None else events
         self.snapshot: VehicleSnapshot | None = None
-        self._hold: tuple[np.ndarray, float] | None = None
-        self._takeoff_up_m = math.nan
         self._landed_since_us: int | None = None
         self._airborne = False
-        self.nav_target = None
         self._entry = 0  # mode entries so far (ControlMode.entry)
-        self.mission: list = []
-        self.mission_current = 0
-        self.navigator = Navigator(self._param, home or HomeConfig(0.0, 0.0, 0.0))
-        # checks beyond the commander's own, each giving why it refuses or None: before arming,
-        # and before a mission starts (with its items)
         self.arming_checks: list[Callable[[], str | None]] = []
-        self.mission_checks: list[Callable[[list], str | None]] = []
+        self.mission_checks: list[Callable[[Sequence], str | None]] = []
 
     def _param(self, name: str, default: float) -> float:
         return self.params.value_or(name, default)
@@ -83,45 +102,24 @@ class Commander:
     def _setpoints_fresh(self, t_us: int) -> bool:
         return self.offboard.fresh(t_us, self._param("COM_OF_LOSS_T", 1.0))
 
-    def _capture_hold(self) -> None:
-        if self.snapshot is None:
-            self._hold = None
-            return
-        yaw = euler_zxy_from_quat(self.snapshot.attitude_q)[2]
-        self._hold = (np.array(self.snapshot.position_m, dtype=float), yaw)
-
     def _enter(self, mode: FlightMode) -> None:
         self.mode = mode
         self._entry += 1
-        if mode.holds_position:
-            self._capture_hold()
-        if self.snapshot is not None and self.armed:
-            if mode is FlightMode.AUTO_MISSION:
-                self.navigator.start_mission(self.mission, self.mission_current, self.snapshot)
-            elif mode is FlightMode.AUTO_RTL:
-                self.navigator.start_return(self.snapshot)
+        self._navigator.activate(mode, self.armed)
 
     # --- inputs -------------------------------------------------------------------
-    def observe(self, t_us: int, snapshot: VehicleSnapshot) -> None:
-        """Take the newest ground truth; runs takeoff completion and landing auto-disarm."""
+    def observe(self, t_us: int, snapshot: VehicleSnapshot, takeoff_reached: bool = False) -> None:
+        """Take the newest ground truth and the navigator's news; runs takeoff completion,
+        landing auto-disarm and the setpoint-loss failsafe."""
         self.snapshot = snapshot
-        if self._hold is None and self.mode.holds_position:
-            self._capture_hold()
         if snapshot.landed:
             self._landed_since_us = t_us if self._landed_since_us is None else self._landed_since_us
         else:
             self._landed_since_us = None
             self._airborne = self._airborne or self.armed
-        if self.mode is FlightMode.AUTO_TAKEOFF and self._hold is not None:
-            if abs(snapshot.position_m[2] - self._hold[0][2]) < TAKEOFF_ACCEPTANCE_M:
-                self.mode = FlightMode.AUTO_LOITER  # keeps the takeoff point as hold target
-                self.events.append((INFO, "Takeoff complete, holding"))
-        if self.mode in NAVIGATED_MODES and self.armed:
-            self.nav_target = self.navigator.target(t_us, snapshot)
-            self.events.extend(self.navigator.events)
-            self.navigator.events.clear()
-            self.mission_current = self.navigator.current if self.mode is FlightMode.AUTO_MISSION \
-                else self.mission_current
+        if self.mode is FlightMode.AUTO_TAKEOFF and takeoff_reached:
+            self.mode = FlightMode.AUTO_LOITER  # keeps the takeoff point as hold target
+            self.events.append((INFO, "Takeoff complete, holding"))
         disarm_after = self._param("COM_DISARM_LAND", -1.0)
         if (self.armed and self._airborne and disarm_after > 0.0
                 and self._landed_since_us is not None
@@ -161,7 +159,7 @@ class Commander:
                 return REJECTED
             self.armed, self._airborne = True, False
             if self.mode.holds_position:
-                self._capture_hold()
+                self._navigator.capture_hold()
             if self.mode in (FlightMode.AUTO_MISSION, FlightMode.AUTO_RTL):
                 self._enter(self.mode)
             self.events.append((INFO, "Armed by external command"))
@@ -186,11 +184,12 @@ class Commander:
             return REJECTED
         if mode is FlightMode.AUTO_TAKEOFF:
             return self.takeoff(t_us, math.nan)
-        if mode is FlightMode.AUTO_MISSION and not self.mission:
+        mission = self._navigator.mission
+        if mode is FlightMode.AUTO_MISSION and not mission:
             self.events.append((CRITICAL, "Mission rejected: no valid mission available"))
             return REJECTED
         if mode is FlightMode.AUTO_MISSION:
-            denied = next(filter(None, (check(self.mission) for check in self.mission_checks)), None)
+            denied = next(filter(None, (check(mission) for check in self.mission_checks)), None)
             if denied is not None:
                 self.events.append((CRITICAL, denied))
                 return REJECTED
@@ -219,8 +218,7 @@ class Commander:
             self.events.append((WARNING, "Takeoff denied: altitude below vehicle"))
             return DENIED
         self._enter(FlightMode.AUTO_TAKEOFF)
-        position, yaw = self._hold
-        position[2] = target
+        self._navigator.set_hold_altitude(target)
         self.failsafe = False
         return ACCEPTED
 
@@ -234,12 +232,12 @@ class Commander:
         self._enter(FlightMode.AUTO_LOITER)
         here = np.array(self.snapshot.position_m, dtype=float)
         target = np.where(np.isfinite(position_m), position_m, here)
-        yaw = yaw_rad if math.isfinite(yaw_rad) else self._hold[1]
+        yaw = yaw_rad if math.isfinite(yaw_rad) else euler_zxy_from_quat(self.snapshot.attitude_q)[2]
         offset = target[:2] - here[:2]
         if not math.isfinite(yaw_rad) and int(self._param("MPC_YAW_MODE", 0)) in (0, 3, 4) \
                 and math.hypot(*offset) > self._param("NAV_ACC_RAD", 2.0):
             yaw = math.atan2(offset[1], offset[0])  # PX4 FlightTaskAuto: face where it goes
-        self._hold = (target, yaw)
+        self._navigator.hold_at(target, yaw)
         self.failsafe = False
         return ACCEPTED
 
@@ -262,7 +260,3 @@ class Commander:
         """The decision at ``t_us`` (runs the setpoint-loss failsafe first)."""
         self.tick(t_us)
         return ControlMode(self.armed, self.mode, self.failsafe, self._entry)
-
-    def hold_target(self) -> HoldTarget | None:
-        """Where Hold, Position, Takeoff and Land keep the vehicle (None before any state)."""
-        return None if self._hold is None else HoldTarget(*self._hold)

@@ -3,65 +3,54 @@
 Pure: bytes in (:meth:`VehicleEndpoint.receive`), frames out (:meth:`drain`), ground truth
 in (:meth:`update`), actuator command out (:meth:`active_command`). No sockets, no zenoh,
 no clock: every time is the simulated ``t_us`` the caller passes.
+
+The parts, as PX4 splits its autopilot, and the one way data flows through them:
+frames are dispatched by message type (:attr:`VehicleEndpoint.handlers`) to handlers that
+see only narrow ports: setpoints to :mod:`~vehicles.mav.setpoint_input` (into
+:mod:`~vehicles.mav.offboard`), commands to :mod:`~vehicles.mav.handlers` (decided by the
+:mod:`~vehicles.mav.commander`), plans to :mod:`~vehicles.mav.mission_protocol` (stored in
+the :mod:`~vehicles.mav.navigator`), parameters to the
+:class:`~vehicles.mav.params_protocol.ParamService`. The commander's
+:class:`~vehicles.mav.control_mode.ControlMode` then selects which setpoint the
+controller the vehicle profile chose tracks, giving the :class:`VehicleCommand`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import logging
-import math
+from collections.abc import Callable
 
 from pymavlink.dialects.v20 import common as mavlink
 
 from vehicles.mav import telemetry
 from vehicles.mav.codec import MavCodec, new_parser, parse_datagram
 from vehicles.mav.commander import Commander
-from vehicles.mav.commands import (decode_position_target, decode_rover_position_target,
-                                   decode_set_attitude_target)
 from vehicles.mav.config import EndpointConfig
 from vehicles.mav.control_mode import Setpoints
-from vehicles.mav.geofence import points_from_items
 from vehicles.mav.geofence_monitor import GeofenceMonitor
-from vehicles.mav.handlers import CommandHandlers
-from vehicles.mav.mission_protocol import FENCE, RALLY, MissionProtocol
+from vehicles.mav.handlers import CommandHandlers, CommandPorts
+from vehicles.mav.link_replies import ftp_nak, ping_reply, timesync_reply
+from vehicles.mav.mission_protocol import FENCE, MissionProtocol
+from vehicles.mav.navigator import Navigator
 from vehicles.mav.offboard import OffboardSetpoints
-from vehicles.mav.params_protocol import ParamTable
-from vehicles.mav.position_hold import rover_heading
+from vehicles.mav.outbox import STATUSTEXT_CHUNK, EndpointCounters, statustext_messages
+from vehicles.mav.params_protocol import ParamService, ParamTable
 from vehicles.mav.px4_modes import FlightMode
+from vehicles.mav.setpoint_input import SETPOINT_NAMES, SetpointInput
 from vehicles.mav.signing import advance_timestamp, enable_outgoing, require_signatures
 from vehicles.mav.streams import StreamScheduler
 from vehicles.mav.types import VehicleCommand, VehicleSnapshot
 
 logger = logging.getLogger(__name__)
 SOURCES = ("bus", "udp")
-# offboard setpoint messages, and the short names their refusals use
-_SETPOINT_NAMES = {"SET_ATTITUDE_TARGET": "SET_ATT_TARGET", "SET_POSITION_TARGET_LOCAL_NED": "SET_POS_TARGET",
-                   "SET_POSITION_TARGET_GLOBAL_INT": "SET_POS_TARGET_GLOBAL"}
-_MISSION_MESSAGES = ("MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_REQUEST_LIST",
-                     "MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK", "MISSION_CLEAR_ALL",
-                     "MISSION_SET_CURRENT")
-STATUSTEXT_CHUNK = 50  # characters of one STATUSTEXT
-
-
-@dataclasses.dataclass
-class EndpointCounters:
-    """Frame accounting for summary.json (all counts since construction)."""
-
-    frames_received: int = 0
-    frames_handled: int = 0
-    bad_crc: int = 0
-    bad_frames: int = 0
-    truncated: int = 0
-    unknown_messages: int = 0
-    other_target: int = 0
-    rejected_setpoints: int = 0
-    rejected_commands: int = 0
-    rejected_params: int = 0
-    unsigned_refused: int = 0
-    bad_signature_refused: int = 0
-    failsafes: int = 0
-    frames_sent: int = 0
-    internal_errors: int = 0
+MISSION_MESSAGES = ("MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_REQUEST_LIST",
+                    "MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK", "MISSION_CLEAR_ALL",
+                    "MISSION_SET_CURRENT")
+PARAM_MESSAGES = ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET")
+BROADCAST_COMMANDS = (mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, mavlink.MAV_CMD_REQUEST_PROTOCOL_VERSION)
+MISSION_CURRENT_INTERVAL_US = 1_000_000  # PX4 streams MISSION_CURRENT at 1 Hz
+Handler = Callable[[mavlink.MAVLink_message, int], bool]
 
 
 class VehicleEndpoint:
@@ -71,19 +60,33 @@ class VehicleEndpoint:
     ----------
     config : EndpointConfig
         Ids, vehicle profile, home, stream rates, parameter table, signing.
+
+    Attributes
+    ----------
+    commander : Commander
+        Armed, mode and failsafe decisions.
+    navigator : Navigator
+        The plans, the current item, the hold, Mission and Return references.
+    controller : VehicleController
+        The profile's controller.
+    handlers : dict
+        MAVLink message type -> handler ``(msg, t_us) -> bool`` (handled).
     """
 
     def __init__(self, config: EndpointConfig) -> None:
         self.config = config
         self.counters = EndpointCounters()
         self.params = ParamTable(config.params)
+        self._events: list[tuple[int, str]] = []  # (MAV_SEVERITY, text), in the order decided
         self.offboard = OffboardSetpoints()
-        self.commander = Commander(config.profile, self.params, self.offboard, config.home)
+        self.navigator = Navigator(self.params.value_or, config.home, self._events)
+        self.commander = Commander(config.profile, self.params, self.offboard, self.navigator, self._events)
         self.controller = config.profile.controller(self.params.value_or, config.gravity_mps2)
         self.geofence = GeofenceMonitor(self.commander, config.home)
         self.commander.arming_checks.append(self.geofence.arming_refusal)
         self.commander.mission_checks.append(self.geofence.mission_refusal)
-        self.missions = MissionProtocol(self.send, self.statustext, self._mission_changed, self._plan_changed)
+        self.missions = MissionProtocol(self.navigator, self.send, self.statustext, self._mission_changed,
+                                        self._plan_changed)
         self._statustext_id = 0
         self._mission_current_due_us = 0
         self.streams = StreamScheduler(config.stream_rates_hz)
@@ -91,12 +94,19 @@ class VehicleEndpoint:
         if config.signing.sign_outgoing:
             enable_outgoing(self._codec.mav, config.signing)
         self._parsers = {source: new_parser() for source in SOURCES}
-        self._setpoint_decoders = {"SET_ATTITUDE_TARGET": self._attitude_target,
-                                   "SET_POSITION_TARGET_LOCAL_NED": self._position_target,
-                                   "SET_POSITION_TARGET_GLOBAL_INT": self._position_target}
         if config.signing.required:
             require_signatures(self._parsers["udp"], config.signing)
-        self._handlers = CommandHandlers(self)
+        self._setpoints = SetpointInput(config.profile, self.params, config.home, self.offboard,
+                                        lambda: self.commander.snapshot, self)
+        self._commands = CommandHandlers(CommandPorts(
+            self, self.commander, self.missions, self.jump_to_current, self.streams, self.stream_message,
+            config.profile, config.home, config.system_id))
+        self._param_service = ParamService(self.params, self)
+        self.handlers: dict[str, Handler] = {
+            "COMMAND_LONG": self._command, "COMMAND_INT": self._command, "SET_MODE": self._set_mode,
+            **dict.fromkeys(SETPOINT_NAMES, self._setpoint), **dict.fromkeys(MISSION_MESSAGES, self._mission),
+            **dict.fromkeys(PARAM_MESSAGES, self._param), "FILE_TRANSFER_PROTOCOL": self._ftp,
+            "PING": self._ping, "TIMESYNC": self._timesync, "HEARTBEAT": lambda msg, t_us: True}
         self._t_us = 0
         self._failsafe_seen = False
 
@@ -114,23 +124,12 @@ class VehicleEndpoint:
         self.counters.frames_sent += 1
 
     def statustext(self, severity: int, text: str) -> None:
-        """Queue a STATUSTEXT; a text over 50 characters goes in MAVLink 2 chunks.
-
-        A short text is one message with id 0; a long one is cut into 50-character chunks
-        sharing a nonzero id, chunk_seq counting from 0, the last chunk shorter than 50
-        (an empty one follows when the text fills its chunks exactly), as PX4 sends them.
-        """
+        """Queue a STATUSTEXT (:func:`~vehicles.mav.outbox.statustext_messages`)."""
         logger.info("sys %d statustext %d: %s", self.system_id, severity, text)
-        data = text.encode("ascii", "replace")
-        if len(data) <= STATUSTEXT_CHUNK:
-            self.send(mavlink.MAVLink_statustext_message(severity, data, 0, 0))
-            return
-        self._statustext_id = self._statustext_id % 65535 + 1
-        chunks = [data[i:i + STATUSTEXT_CHUNK] for i in range(0, len(data), STATUSTEXT_CHUNK)]
-        if len(chunks[-1]) == STATUSTEXT_CHUNK:
-            chunks.append(b"")
-        for seq, chunk in enumerate(chunks):
-            self.send(mavlink.MAVLink_statustext_message(severity, chunk, self._statustext_id, seq))
+        if len(text.encode("ascii", "replace")) > STATUSTEXT_CHUNK:
+            self._statustext_id = self._statustext_id % 65535 + 1
+        for msg in statustext_messages(severity, text, self._statustext_id):
+            self.send(msg)
 
     def drain(self) -> list[bytes]:
         """Frames produced since the last call, one complete MAVLink 2 frame each."""
@@ -146,56 +145,57 @@ class VehicleEndpoint:
         return t_us
 
     def _flush_events(self) -> None:
-        cmd = self.commander
+        cmd, nav = self.commander, self.navigator
         if cmd.failsafe and not self._failsafe_seen:
             self.counters.failsafes += 1
         self._failsafe_seen = cmd.failsafe
-        for severity, text in cmd.events:
+        events = list(self._events)
+        self._events.clear()
+        for severity, text in events:
             self.statustext(severity, text)
-        cmd.events.clear()
-        nav = cmd.navigator
         for seq in nav.reached:
             self.send(mavlink.MAVLink_mission_item_reached_message(seq))
         nav.reached.clear()
         if nav.current_changed:
             nav.current_changed = False
-            self.missions.current = min(nav.current, max(0, len(self.missions.mission) - 1))
             self.send(self._mission_current())
 
     def _mission_changed(self) -> None:
-        cmd = self.commander
-        cmd.mission = list(self.missions.mission)
-        cmd.mission_current = self.missions.current
-        if cmd.mode is FlightMode.AUTO_MISSION:
-            cmd.set_mode(self._t_us, FlightMode.AUTO_LOITER)
+        if self.commander.mode is FlightMode.AUTO_MISSION:
+            self.commander.set_mode(self._t_us, FlightMode.AUTO_LOITER)
 
     def _plan_changed(self, mission_type: int) -> None:
-        plan = self.missions.plans[mission_type]
         if mission_type == FENCE:
-            self.geofence.set_plan(plan)
-        elif mission_type == RALLY:
-            self.commander.navigator.rally_m = points_from_items(plan, self.config.home)
+            self.geofence.set_plan(self.navigator.plans[FENCE])
 
     def _mission_current(self) -> mavlink.MAVLink_message:
         cmd = self.commander
         state = None
-        if self.missions.mission and cmd.mode is FlightMode.AUTO_MISSION and cmd.armed:
-            state = (mavlink.MISSION_STATE_COMPLETE if cmd.navigator.finished
+        if self.navigator.mission and cmd.mode is FlightMode.AUTO_MISSION and cmd.armed:
+            state = (mavlink.MISSION_STATE_COMPLETE if self.navigator.finished
                      else mavlink.MISSION_STATE_ACTIVE)
         return self.missions.current_message(state)
+
+    def jump_to_current(self) -> None:
+        """After the current mission item changed: in a mission in flight, go there."""
+        cmd, nav = self.commander, self.navigator
+        if cmd.mode is FlightMode.AUTO_MISSION and cmd.armed and nav.snapshot is not None:
+            nav.start_mission(nav.mission, nav.current, nav.snapshot)
 
     def update(self, t_us: int, snapshot: VehicleSnapshot) -> None:
         """Advance to ``t_us`` with the newest ground truth and queue the due telemetry."""
         t_us = self._advance(t_us)
-        self.commander.observe(t_us, snapshot)
+        cmd = self.commander
+        takeoff_reached = self.navigator.update(t_us, snapshot, cmd.mode, cmd.armed)
+        cmd.observe(t_us, snapshot, takeoff_reached)
         self.geofence.update(t_us, snapshot)
         self.missions.tick(t_us)
         self._flush_events()
         for name in self.streams.due(t_us):
             self.send(self.stream_message(name, t_us))
         # PX4 streams MISSION_CURRENT at 1 Hz; here only while a mission is stored
-        if self.missions.mission and t_us >= self._mission_current_due_us:
-            self._mission_current_due_us = t_us + 1_000_000
+        if self.navigator.mission and t_us >= self._mission_current_due_us:
+            self._mission_current_due_us = t_us + MISSION_CURRENT_INTERVAL_US
             self.send(self._mission_current())
 
     def active_command(self, t_us: int) -> VehicleCommand:
@@ -206,12 +206,11 @@ class VehicleEndpoint:
         return command
 
     def _vehicle_command(self, t_us: int) -> VehicleCommand:
-        """Commander decides, the profile's controller tracks what that decision selects."""
-        cmd = self.commander
-        control = cmd.control_mode(t_us)
-        setpoints = Setpoints(self.offboard, cmd.hold_target(), cmd.nav_target)
-        return self.controller.command(t_us, control, setpoints, cmd.snapshot)
-
+        """The commander decides; the profile's controller tracks what the decision selects."""
+        nav = self.navigator
+        control = self.commander.control_mode(t_us)
+        setpoints = Setpoints(self.offboard, nav.hold_target(), nav.nav_target)
+        return self.controller.command(t_us, control, setpoints, self.commander.snapshot)
     def stream_message(self, name: str, t_us: int) -> mavlink.MAVLink_message:
         """The telemetry message ``name`` (a STREAM_NAMES entry) at ``t_us``."""
         cmd = self.commander
@@ -242,7 +241,6 @@ class VehicleEndpoint:
         if name == "HOME_POSITION":
             return telemetry.home_position(home, t_us)
         raise KeyError(name)
-
     # --- frames in ------------------------------------------------------------------
     def receive(self, data: bytes, t_us: int, source: str) -> bool:
         """Consume one datagram / bus sample of MAVLink bytes; never raises on bad data.
@@ -283,25 +281,17 @@ class VehicleEndpoint:
     def _dispatch(self, msg: mavlink.MAVLink_message, t_us: int) -> None:
         kind = msg.get_type()
         if kind == "BAD_DATA":
-            reason = str(getattr(msg, "reason", ""))
-            if "CRC" in reason:
-                self.counters.bad_crc += 1
-            elif "signature" in reason:
-                data = bytes(msg.data)
-                signed = len(data) > 2 and data[0] == 0xFD and data[2] & 0x01
-                if signed:
-                    self.counters.bad_signature_refused += 1
-                else:
-                    self.counters.unsigned_refused += 1
-            else:
-                self.counters.bad_frames += 1
+            self._count_bad(msg)
             return
         self.counters.frames_received += 1
         if kind.startswith("UNKNOWN"):
             self.counters.unknown_messages += 1
             return
+        handler = self.handlers.get(kind)
+        if handler is None:
+            return
         try:
-            handled = self._handle(msg, kind, t_us)
+            handled = handler(msg, t_us)
         except Exception:  # a handler bug must not take the vehicle down
             logger.exception("handler failure on %s", kind)
             self.counters.internal_errors += 1
@@ -309,123 +299,80 @@ class VehicleEndpoint:
         if handled:
             self.counters.frames_handled += 1
 
-    def _targets_me(self, target_system: int, target_component: int, broadcast_ok: bool) -> bool:
-        system_ok = target_system == self.system_id or (broadcast_ok and target_system == 0)
-        ok = system_ok and target_component in (0, self.config.component_id)
+    def _count_bad(self, msg: mavlink.MAVLink_message) -> None:
+        reason = str(getattr(msg, "reason", ""))
+        if "CRC" in reason:
+            self.counters.bad_crc += 1
+        elif "signature" in reason:
+            data = bytes(msg.data)
+            signed = len(data) > 2 and data[0] == 0xFD and data[2] & 0x01
+            if signed:
+                self.counters.bad_signature_refused += 1
+            else:
+                self.counters.unsigned_refused += 1
+        else:
+            self.counters.bad_frames += 1
+
+    def _targets_me(self, msg: mavlink.MAVLink_message, broadcast_ok: bool) -> bool:
+        system_ok = msg.target_system == self.system_id or (broadcast_ok and msg.target_system == 0)
+        ok = system_ok and msg.target_component in (0, self.config.component_id)
         if not ok:
             self.counters.other_target += 1
         return ok
 
-    def _handle(self, msg: mavlink.MAVLink_message, kind: str, t_us: int) -> bool:
-        if kind in ("COMMAND_LONG", "COMMAND_INT"):
-            broadcast = msg.command in (mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
-                                        mavlink.MAV_CMD_REQUEST_PROTOCOL_VERSION)
-            if self._targets_me(msg.target_system, msg.target_component, broadcast):
-                self._handlers.command(msg, t_us)
-                return True
+    def _system_targeted(self, msg: mavlink.MAVLink_message, broadcast_ok: bool) -> bool:
+        ok = msg.target_system == self.system_id or (broadcast_ok and msg.target_system == 0)
+        if not ok:
+            self.counters.other_target += 1
+        return ok
+
+    # --- the message-type table's handlers ------------------------------------------
+    def _command(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
+        if not self._targets_me(msg, msg.command in BROADCAST_COMMANDS):
             return False
-        if kind in _SETPOINT_NAMES:
-            if not self._targets_me(msg.target_system, msg.target_component, True):
-                return False
-            taken = self.config.profile.setpoint_messages
-            if kind not in taken:
-                return self._refuse_setpoint(_SETPOINT_NAMES[kind], f"use {_SETPOINT_NAMES[taken[0]]}")
-            return self._setpoint_decoders[kind](msg, t_us)
-        if kind in _MISSION_MESSAGES:
-            if not self._targets_me(msg.target_system, msg.target_component, False):
-                return False
-            self.missions.handle(msg, kind, t_us)
-            if kind == "MISSION_SET_CURRENT":
-                self.mission_set_current()
-            return True
-        if kind == "FILE_TRANSFER_PROTOCOL":
-            if msg.target_system not in (0, self.system_id):
-                self.counters.other_target += 1
-                return False
-            self._ftp_nak(msg)
-            return True
-        if kind == "SET_MODE":
-            if msg.target_system != self.system_id:
-                self.counters.other_target += 1
-                return False
-            self._handlers.set_mode(msg.base_mode, msg.custom_mode, t_us)
-            return True
-        if kind in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
-            if not self._targets_me(msg.target_system, msg.target_component, False):
-                return False
-            self._handlers.param_or_mission(msg, kind)
-            return True
-        if kind == "PING":
-            if msg.target_system == 0:
-                self.send(mavlink.MAVLink_ping_message(msg.time_usec, msg.seq,
-                                                       msg.get_srcSystem(), msg.get_srcComponent()))
-            return True
-        if kind == "TIMESYNC":
-            if msg.tc1 == 0:
-                self.send(mavlink.MAVLink_timesync_message(int(t_us) * 1000, msg.ts1))
-            return True
-        return kind == "HEARTBEAT"
-
-    def _refuse_setpoint(self, name: str, reason: str) -> bool:
-        self.counters.rejected_setpoints += 1
-        self.statustext(mavlink.MAV_SEVERITY_WARNING, f"{name} refused: {reason}")
-        return False
-
-    def _attitude_target(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
-        p = self.params.get
-        rp_max = min(p("MC_ROLLRATE_MAX"), p("MC_PITCHRATE_MAX"))
-        result = decode_set_attitude_target(msg, math.radians(p("MPC_TILTMAX_AIR")),
-                                            math.radians(p("MC_YAWRATE_MAX")), math.radians(rp_max))
-        if isinstance(result, str):
-            return self._refuse_setpoint("SET_ATT_TARGET", result)
-        self.offboard.accept_attitude(t_us, result)
+        self._commands.command(msg, t_us)
         return True
 
-    def mission_set_current(self) -> None:
-        """After the current mission item changed: tell the commander; in flight, go there."""
-        cmd = self.commander
-        cmd.mission_current = self.missions.current
-        if cmd.mode is FlightMode.AUTO_MISSION and cmd.armed and cmd.snapshot is not None:
-            cmd.navigator.start_mission(cmd.mission, cmd.mission_current, cmd.snapshot)
+    def _set_mode(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
+        if not self._system_targeted(msg, False):
+            return False
+        self._commands.set_mode(msg.base_mode, msg.custom_mode, t_us)
+        return True
 
-    def _ftp_nak(self, msg: mavlink.MAVLink_message) -> None:
-        """MAVLink FTP is not offered: every request gets a NAK (so a GCS falls back at once).
+    def _setpoint(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
+        return self._targets_me(msg, True) and self._setpoints.handle(msg, t_us)
 
-        The reply mirrors the request header (seq + 1, session, req_opcode) with opcode
-        NAK (129), size 1 and error code 1 (Fail), as PX4's MavlinkFTP answers a request
-        it cannot serve.
-        """
-        request = bytes(msg.payload)
-        seq = int.from_bytes(request[0:2], "little") if len(request) >= 2 else 0
-        session = request[2] if len(request) > 2 else 0
-        opcode = request[3] if len(request) > 3 else 0
-        payload = bytearray(251)
-        payload[0:2] = ((seq + 1) & 0xFFFF).to_bytes(2, "little")
-        payload[2], payload[3], payload[4], payload[5] = session, 129, 1, opcode
-        payload[12] = 1  # ERR_FAIL
-        self.send(mavlink.MAVLink_file_transfer_protocol_message(
-            0, msg.get_srcSystem(), msg.get_srcComponent(), list(payload)))
+    def _mission(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
+        if not self._targets_me(msg, False):
+            return False
+        kind = msg.get_type()
+        self.missions.handle(msg, kind, t_us)
+        if kind == "MISSION_SET_CURRENT":
+            self.jump_to_current()
+        return True
 
-    def _position_target(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
-        snap = self.commander.snapshot
-        heading = 0.0 if snap is None else rover_heading(snap)
-        p = self.params.get
-        if self.config.profile.multicopter:
-            home = self.config.home
+    def _param(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
+        if not self._targets_me(msg, False):
+            return False
+        self._param_service.handle(msg)
+        return True
 
-            def position_of(lat: float, lon: float, alt: float, relative: bool):
-                return telemetry.enu_from_geodetic(lat, lon, alt + home.alt_m if relative else alt, home)
+    def _ftp(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
+        if not self._system_targeted(msg, True):
+            return False
+        self.send(ftp_nak(msg))
+        return True
 
-            result = decode_position_target(msg, heading, position_of)
-            if isinstance(result, str):
-                return self._refuse_setpoint(_SETPOINT_NAMES[msg.get_type()], result)
-            self.offboard.accept_position(t_us, result)
-            return True
-        result = decode_rover_position_target(msg, heading, p("GND_MAX_ACC"),
-                                              math.radians(p("GND_MAX_YAWRATE")))
-        if isinstance(result, str):
-            return self._refuse_setpoint("SET_POS_TARGET", result)
-        self.offboard.accept_rover(t_us, result)
+    def _ping(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
+        reply = ping_reply(msg)
+        if reply is not None:
+            self.send(reply)
+        return True
+
+    def _timesync(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
+        reply = timesync_reply(msg, t_us)
+        if reply is not None:
+            self.send(reply)
         return True
 
     def counters_dict(self) -> dict[str, int]:

@@ -3,8 +3,10 @@
 Upload (MISSION_COUNT -> MISSION_REQUEST_INT per item -> MISSION_ACK), download
 (MISSION_REQUEST_LIST -> MISSION_COUNT, MISSION_REQUEST_INT -> MISSION_ITEM_INT), clear
 (MISSION_CLEAR_ALL -> MISSION_ACK) and set-current (MISSION_SET_CURRENT -> MISSION_CURRENT)
-for the three plan types PX4 stores: mission, geofence and rally points. See
-https://mavlink.io/en/services/mission.html and docs/mavlink.md "Missions".
+for the three plan types PX4 stores: mission, geofence and rally points. It is only the
+codec: the plans and the current item live in a :class:`PlanStore` (the navigator), read
+and written in place. See https://mavlink.io/en/services/mission.html and docs/mavlink.md
+"Missions".
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable
+from typing import Protocol
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -100,6 +103,16 @@ def _from_message(msg: mavlink.MAVLink_message, mission_type: int) -> MissionIte
                        x, y, float(msg.z), mission_type)
 
 
+class PlanStore(Protocol):
+    """Where the plans live (the navigator): ``plans`` maps mission_type to its items."""
+
+    plans: dict[int, list[MissionItem]]
+    current: int
+
+    def set_current(self, seq: int) -> bool:
+        """Make ``seq`` the current mission item; False when out of the plan."""
+
+
 @dataclasses.dataclass
 class _Upload:
     partner: tuple[int, int]
@@ -115,6 +128,8 @@ class MissionProtocol:
 
     Parameters
     ----------
+    store : PlanStore
+        Holds the plans and the current item (the navigator).
     send : callable
         Queues one outgoing pymavlink message (the endpoint's ``send``).
     statustext : callable
@@ -124,28 +139,31 @@ class MissionProtocol:
     on_plan_changed : callable, optional
         Called with the mission_type when a fence or rally plan was stored or cleared.
 
-    Attributes
-    ----------
-    plans : dict
-        mission_type -> list of MissionItem (the stored plans).
-    current : int
-        Current mission item (MISSION_CURRENT.seq).
     """
 
-    def __init__(self, send: Callable, statustext: Callable, on_mission_changed: Callable,
+    def __init__(self, store: PlanStore, send: Callable, statustext: Callable, on_mission_changed: Callable,
                  on_plan_changed: Callable[[int], None] | None = None) -> None:
+        self._store = store
         self._send = send
         self._statustext = statustext
         self._changed = on_mission_changed
         self._plan_changed = on_plan_changed or (lambda mission_type: None)
-        self.plans: dict[int, list[MissionItem]] = {MISSION: [], FENCE: [], RALLY: []}
-        self.current = 0
         self._upload: _Upload | None = None
+
+    @property
+    def plans(self) -> dict[int, list[MissionItem]]:
+        """mission_type -> list of MissionItem: the store's plans."""
+        return self._store.plans
 
     @property
     def mission(self) -> list[MissionItem]:
         """The stored mission plan."""
-        return self.plans[MISSION]
+        return self._store.plans[MISSION]
+
+    @property
+    def current(self) -> int:
+        """Current mission item (MISSION_CURRENT.seq), the store's."""
+        return self._store.current
 
     # --- outgoing ----------------------------------------------------------------------
     def _ack(self, partner: tuple[int, int], result: int, mission_type: int) -> None:
@@ -161,9 +179,8 @@ class MissionProtocol:
 
     def set_current(self, seq: int) -> bool:
         """Make ``seq`` the current item (MISSION_CURRENT sent); False when out of range."""
-        if not 0 <= seq < max(1, len(self.mission)):
+        if not self._store.set_current(seq):
             return False
-        self.current = seq
         self._send(self.current_message())
         return True
 
@@ -207,7 +224,7 @@ class MissionProtocol:
             if mission_type in (other, ALL_TYPES):
                 self._plan_changed(other)
         if mission_type in (MISSION, ALL_TYPES):
-            self.current = 0
+            self._store.current = 0
             self._changed()
             self._send(self.current_message())
 
@@ -257,7 +274,7 @@ class MissionProtocol:
         if mission_type != MISSION:
             self._plan_changed(mission_type)
         if mission_type == MISSION:
-            self.current = 0
+            self._store.current = 0
             self._changed()
             self._send(self.current_message())
 

@@ -1,15 +1,22 @@
-"""What a PX4 multicopter flies in Mission and Return mode (pure, sim time).
+"""The navigator: owner of the plans and the current item, and what the auto modes fly (pure, sim time).
 
-The navigator turns the stored mission (vehicles.mav.mission_protocol) or the return
-to home into a position reference for the hold/track controller
-(:func:`vehicles.mav.position_hold.quadrotor_track`), one item after another, as PX4's
-navigator does: takeoff (raised to MIS_TAKEOFF_ALT), waypoints (reached inside the
-item's acceptance radius, else NAV_ACC_RAD, and NAV_MC_ALT_RAD; param1 hold time,
-param4 yaw), loiter, change speed, land (fly over the point, then descend at
-MPC_LAND_SPEED) and return (climb to RTL_RETURN_ALT, fly to the closest of home and the
-rally points, land there: RTL_TYPE 0). The heading follows the item's param4 or
-MPC_YAW_MODE, turning at MPC_YAWRAUTO_MAX (:mod:`vehicles.mav.auto_yaw`). Each reached
-item is reported (MISSION_ITEM_REACHED) and the new current one (MISSION_CURRENT).
+As PX4's navigator, it keeps the stored plans (mission, geofence, rally points; the
+mission protocol, :mod:`vehicles.mav.mission_protocol`, is only their codec) and the
+current mission item, and runs the mode the commander chose:
+
+- Hold, Position, Takeoff and Land: a hold target (:class:`HoldTarget`), captured where
+  the vehicle is when the mode is entered, raised by a takeoff, moved by DO_REPOSITION;
+- Mission: the items one after another: takeoff (raised to MIS_TAKEOFF_ALT), waypoints
+  (reached inside the item's acceptance radius, else NAV_ACC_RAD, and NAV_MC_ALT_RAD;
+  param1 hold time, param4 yaw), loiter, change speed, land (fly over the point, then
+  descend at MPC_LAND_SPEED) and return;
+- Return: :mod:`vehicles.mav.rtl` (PX4's cone, RTL_DESCEND_ALT, RTL_LAND_DELAY, rally
+  points with their altitude).
+
+The heading follows the item's param4 or MPC_YAW_MODE, turning at MPC_YAWRAUTO_MAX
+(:mod:`vehicles.mav.auto_yaw`); horizontal legs follow :mod:`vehicles.mav.leg_profile`.
+Each reached item is reported (MISSION_ITEM_REACHED) and the new current one
+(MISSION_CURRENT).
 """
 
 from __future__ import annotations
@@ -23,9 +30,12 @@ from pymavlink.dialects.v20 import common as mavlink
 from vehicles.frames import euler_zxy_from_quat, yaw_ned_to_enu
 from vehicles.mav.auto_yaw import YAW_FIRST, AutoYaw, heading_vector
 from vehicles.mav.config import HomeConfig
-from vehicles.mav.control_mode import NavTarget
+from vehicles.mav.control_mode import NAVIGATED_MODES, TAKEOFF_ACCEPTANCE_M, HoldTarget, NavTarget
+from vehicles.mav.geofence import points_from_items
 from vehicles.mav.leg_profile import LegProfile
-from vehicles.mav.mission_protocol import MissionItem
+from vehicles.mav.mission_protocol import FENCE, MISSION, RALLY, MissionItem
+from vehicles.mav.px4_modes import FlightMode
+from vehicles.mav.rtl import ARRIVED_M, ARRIVED_SPEED2_M2PS2, LANDING_PHASES, MOVING_PHASES, ReturnFlight
 from vehicles.mav.telemetry import enu_from_geodetic
 from vehicles.mav.types import VehicleSnapshot
 
@@ -37,7 +47,6 @@ _CHANGE_SPEED = mavlink.MAV_CMD_DO_CHANGE_SPEED
 _YAW_ITEMS = (_WAYPOINT, _LOITER_UNLIM, _LOITER_TIME, _TAKEOFF)  # param4: yaw, deg NED
 POSITION_ITEMS = frozenset((_WAYPOINT, _LOITER_UNLIM, _LOITER_TIME, _LAND, _TAKEOFF))
 """The mission items the vehicle flies to (:func:`item_position`)."""
-_MOVING_PHASES = ("fly", "home", "rtl-home", "land-approach")  # horizontal legs (yaw first waits)
 _HOME_M = np.zeros(3)
 
 
@@ -54,18 +63,8 @@ def item_position(item: MissionItem, home: HomeConfig, here_m: np.ndarray) -> np
     return np.array([east, north, up])
 
 
-def return_destination(here_m: np.ndarray, rally_m: Sequence[np.ndarray]) -> np.ndarray:
-    """Where Return lands (PX4 RTL_TYPE 0): the horizontally closest of home and the rally
-    points, m, ENU x and y, shape (2,)."""
-    best = np.zeros(2)
-    for point in rally_m:
-        if math.dist(point[:2], here_m[:2]) < math.dist(best, here_m[:2]):
-            best = np.asarray(point[:2], dtype=float)
-    return best
-
-
 class Navigator:
-    """Mission and Return execution of one multicopter.
+    """Plans, current item and auto-mode references of one vehicle.
 
     Parameters
     ----------
@@ -73,78 +72,145 @@ class Navigator:
         ``param(name, default)`` reading the live parameter table.
     home : HomeConfig
         Home (= ENU origin), where Return lands.
+    events : list, optional
+        Where (MAV_SEVERITY, text) STATUSTEXT events go (the endpoint's, shared with the
+        commander, so they keep their order).
 
     Attributes
     ----------
+    plans : dict
+        mission_type -> list of MissionItem: the stored mission, fence and rally plans.
     current : int
-        Current mission item.
+        Current mission item (MISSION_CURRENT.seq), within the plan.
     reached : list of int
         Items reached since the caller last cleared the list (MISSION_ITEM_REACHED).
     current_changed : bool
         Set when ``current`` moved (MISSION_CURRENT); the caller clears it.
     finished : bool
-        The mission's last item is done.
-    events : list of (severity, text)
-    rally_m : list of ndarray
-        Rally points, m, ENU, shape (3,) each (the endpoint keeps them up to date); Return
-        lands at the closest of them and home.
+        The mission's last item (or a Return) is done.
+    snapshot : VehicleSnapshot or None
+        The newest ground truth.
+    nav_target : NavTarget or None
+        The Mission / Return reference of the newest update.
     """
 
-    def __init__(self, param: Callable[[str, float], float], home: HomeConfig) -> None:
+    def __init__(self, param: Callable[[str, float], float], home: HomeConfig,
+                 events: list[tuple[int, str]] | None = None) -> None:
         self._param = param
         self.home = home
-        self.items: Sequence[MissionItem] = ()
+        self.plans: dict[int, list[MissionItem]] = {MISSION: [], FENCE: [], RALLY: []}
         self.current = 0
         self.reached: list[int] = []
         self.current_changed = False
         self.finished = False
-        self.events: list[tuple[int, str]] = []
-        self.rally_m: list[np.ndarray] = []
+        self.events = [] if events is None else events
+        self.snapshot: VehicleSnapshot | None = None
+        self.nav_target: NavTarget | None = None
+        self._hold: tuple[np.ndarray, float] | None = None
         self._target: np.ndarray | None = None
         self._auto_yaw = AutoYaw()
         self._item_yaw = math.nan  # rad ENU, the current item's own heading (NaN: MPC_YAW_MODE)
         self._leg = LegProfile()
-        self._return_xy = np.zeros(2)
+        self._return = ReturnFlight(param)
+        self._return_item = False  # the Return is a mission item (not Return mode)
         self._cruise = math.nan
         self._phase = ""
         self._arrived_us: int | None = None
-        self._returning = False
 
+    @property
+    def mission(self) -> list[MissionItem]:
+        """The stored mission plan."""
+        return self.plans[MISSION]
+
+    @property
+    def rally_m(self) -> list[np.ndarray]:
+        """Rally points, m, ENU, shape (3,) each; Return lands at the closest of them and home."""
+        return points_from_items(self.plans[RALLY], self.home)
+
+    def set_current(self, seq: int) -> bool:
+        """Make ``seq`` the current item; False (unchanged) when out of the plan."""
+        if not 0 <= seq < max(1, len(self.mission)):
+            return False
+        self.current = seq
+        return True
+
+    # --- hold modes ----------------------------------------------------------------
+    def capture_hold(self) -> None:
+        """Hold where the vehicle is now, heading kept (none before any state)."""
+        if self.snapshot is None:
+            self._hold = None
+            return
+        yaw = euler_zxy_from_quat(self.snapshot.attitude_q)[2]
+        self._hold = (np.array(self.snapshot.position_m, dtype=float), yaw)
+
+    def hold_at(self, position_m: np.ndarray, yaw_rad: float) -> None:
+        """Hold at ``position_m`` (m, ENU), heading ``yaw_rad`` (rad, ENU): DO_REPOSITION."""
+        self._hold = (position_m, yaw_rad)
+
+    def set_hold_altitude(self, up_m: float) -> None:
+        """Raise (or lower) the hold target to ``up_m``, m, ENU z: a takeoff."""
+        self._hold[0][2] = up_m
+
+    def hold_target(self) -> HoldTarget | None:
+        """Where Hold, Position, Takeoff and Land keep the vehicle (None before any state)."""
+        return None if self._hold is None else HoldTarget(*self._hold)
+
+    # --- the commander's decisions -------------------------------------------------
+    def activate(self, mode: FlightMode, armed: bool) -> None:
+        """The commander entered ``mode`` (PX4 ``on_activation``): start what it flies."""
+        if mode.holds_position:
+            self.capture_hold()
+        if self.snapshot is not None and armed:
+            if mode is FlightMode.AUTO_MISSION:
+                self.start_mission(self.mission, self.current, self.snapshot)
+            elif mode is FlightMode.AUTO_RTL:
+                self.start_return(self.snapshot)
+
+    def update(self, t_us: int, snapshot: VehicleSnapshot, mode: FlightMode, armed: bool) -> bool:
+        """Take the newest ground truth and advance ``mode``; whether a takeoff reached its altitude."""
+        self.snapshot = snapshot
+        if self._hold is None and mode.holds_position:
+            self.capture_hold()
+        if mode is FlightMode.AUTO_TAKEOFF and self._hold is not None:
+            return abs(snapshot.position_m[2] - self._hold[0][2]) < TAKEOFF_ACCEPTANCE_M
+        if mode in NAVIGATED_MODES and armed:
+            self.nav_target = self.target(t_us, snapshot)
+        return False
+
+    # --- Mission and Return --------------------------------------------------------
     def _cruise_mps(self) -> float:
         return self._cruise if math.isfinite(self._cruise) else self._param("MPC_XY_CRUISE", 5.0)
 
     def start_mission(self, items: Sequence[MissionItem], current: int, snapshot: VehicleSnapshot) -> None:
-        """Fly ``items`` from ``current`` on, starting at the snapshot's pose."""
-        self.items, self._returning, self.finished = items, False, False
+        """Store ``items`` as the mission plan and fly it from ``current`` on, from the snapshot's pose."""
+        self.plans[MISSION], self.finished = list(items), False
         self._auto_yaw.reset(euler_zxy_from_quat(snapshot.attitude_q)[2])
         self._cruise = math.nan
         self._activate(min(current, max(0, len(items) - 1)), snapshot)
 
     def start_return(self, snapshot: VehicleSnapshot) -> None:
-        """Return: climb to RTL_RETURN_ALT (if lower), fly over the closest of home and the
-        rally points, land."""
+        """Return mode (:mod:`vehicles.mav.rtl`)."""
         self._auto_yaw.reset(euler_zxy_from_quat(snapshot.attitude_q)[2])
-        self._begin_return(snapshot)
+        self._begin_return(snapshot, as_item=False)
 
-    def _begin_return(self, snapshot: VehicleSnapshot) -> None:
-        self._returning, self.finished, self._item_yaw = True, False, math.nan
-        here = np.asarray(snapshot.position_m, dtype=float)
-        self._return_xy = return_destination(here, self.rally_m)
-        climb = max(float(here[2]), self._param("RTL_RETURN_ALT", 60.0))
-        self._target = np.array([here[0], here[1], climb])
+    def _begin_return(self, snapshot: VehicleSnapshot, as_item: bool) -> None:
+        self._return_item, self.finished, self._item_yaw = as_item, False, math.nan
+        self._return.start(np.asarray(snapshot.position_m, dtype=float), self.rally_m)
+        self._target = self._return.target_m.copy()
         self._new_leg(snapshot)
-        self._phase = "climb"
+        self._phase = "return"
 
     def _activate(self, index: int, snapshot: VehicleSnapshot) -> None:
-        self.current, self.current_changed, self._arrived_us = index, True, None
-        if index >= len(self.items):
+        items = self.mission
+        self.current, self.current_changed, self._arrived_us = min(index, max(0, len(items) - 1)), True, None
+        if index >= len(items):
             self.finished = True
             landed = self._phase == "landed"
             self._phase = "landed" if landed else "done"
             self.events.append((mavlink.MAV_SEVERITY_INFO,
                                 "Mission finished, landed" if landed else "Mission finished, loitering"))
             return
-        item = self.items[index]
+        item = items[index]
         here = np.asarray(snapshot.position_m, dtype=float)
         self._phase = "fly"
         self._item_yaw = math.nan
@@ -155,9 +221,7 @@ class Navigator:
                 self._cruise = item.param2
             self._complete(snapshot)
         elif item.command == _RTL:
-            self._begin_return(snapshot)
-            self._returning = False  # keep reporting this item as current
-            self._phase = "rtl-climb"
+            self._begin_return(snapshot, as_item=True)
         elif item.command == _TAKEOFF:
             up = item_position(item, self.home, here)[2]
             minimum = self._param("MIS_TAKEOFF_ALT", 2.5)
@@ -171,7 +235,7 @@ class Navigator:
             if item.command == _LAND:
                 self._target[2] = here[2]
                 self._phase = "land-approach"
-        if self._target is not None:
+        if self._target is not None and item.command not in (_CHANGE_SPEED, _RTL):
             self._new_leg(snapshot)
 
     def _new_leg(self, snapshot: VehicleSnapshot) -> None:
@@ -183,10 +247,23 @@ class Navigator:
         self._activate(self.current + 1, snapshot)
 
     def _acceptance(self) -> float:
-        item = self.items[self.current] if self.current < len(self.items) else None
+        items = self.mission
+        item = items[self.current] if self.current < len(items) else None
         if item is not None and item.command == _WAYPOINT and item.param2 > 0.0:
             return item.param2
         return self._param("NAV_ACC_RAD", 2.0)
+
+    def _advance_return(self, t_us: int, snapshot: VehicleSnapshot) -> None:
+        if self._return.advance(t_us, snapshot):
+            self._target = self._return.target_m.copy()
+            self._new_leg(snapshot)
+        self._target = self._return.target_m.copy()
+        if self._return.phase == "landed":
+            self._phase = "landed"
+            if self._return_item:
+                self._complete(snapshot)
+            else:
+                self.finished = True
 
     def target(self, t_us: int, snapshot: VehicleSnapshot) -> NavTarget | None:
         """Advance the plan with the newest state; the reference to fly now (None: idle)."""
@@ -197,29 +274,25 @@ class Navigator:
         vertical = abs(float(self._target[2] - here[2]))
         alt_rad = self._param("NAV_MC_ALT_RAD", 0.8)
         phase = self._phase
-        if phase in ("climb", "rtl-climb") and vertical < alt_rad:
-            self._target = np.array([self._return_xy[0], self._return_xy[1], self._target[2]])
-            self._new_leg(snapshot)
-            self._phase = "rtl-home" if phase == "rtl-climb" else "home"
-        elif phase in ("home", "rtl-home", "land-approach") and horizontal < min(self._acceptance(), 0.5) \
-                and snapshot.velocity_mps[:2] @ snapshot.velocity_mps[:2] < 0.04:
-            self._phase = "land-descend" if phase == "land-approach" else f"{phase}-descend"
-        elif phase.endswith("descend") and snapshot.landed:
+        if phase == "return":
+            self._advance_return(t_us, snapshot)
+        elif phase == "land-approach" and horizontal < min(self._acceptance(), ARRIVED_M) \
+                and snapshot.velocity_mps[:2] @ snapshot.velocity_mps[:2] < ARRIVED_SPEED2_M2PS2:
+            self._phase = "land-descend"
+        elif phase == "land-descend" and snapshot.landed:
             self._phase = "landed"
-            if phase == "home-descend":
-                self.finished = True
-            else:
-                self._complete(snapshot)
+            self._complete(snapshot)
         elif phase == "fly":
             self._fly(t_us, snapshot, horizontal, vertical, alt_rad)
-        landing = self._phase.endswith("descend") or self._phase == "landed"
+        returning = self._phase == "return"
+        landing = self._phase in ("land-descend", "landed") or (returning and self._return.phase in LANDING_PHASES)
         mode = int(self._param("MPC_YAW_MODE", 0))
         acceptance = self._acceptance() if self._phase == "fly" else self._param("NAV_ACC_RAD", 2.0)
         yaw = self._auto_yaw.update(
             t_us, self._item_yaw, heading_vector(mode, here, self._target, snapshot.velocity_mps, _HOME_M),
             acceptance, math.radians(self._param("MPC_YAWRAUTO_MAX", 45.0)))
         position, velocity = self._target.copy(), np.zeros(3)
-        if self._phase in _MOVING_PHASES:
+        if self._phase in ("fly", "land-approach") or (returning and self._return.phase in MOVING_PHASES):
             if mode == YAW_FIRST and not self._auto_yaw.aligned:
                 self._leg.hold()  # turn over the leg's start, then go
             else:
@@ -230,9 +303,9 @@ class Navigator:
 
     def _fly(self, t_us: int, snapshot: VehicleSnapshot, horizontal: float, vertical: float,
              alt_rad: float) -> None:
-        item = self.items[self.current]
+        item = self.mission[self.current]
         if item.command == _TAKEOFF:
-            if vertical < min(alt_rad, 0.2):
+            if vertical < min(alt_rad, TAKEOFF_ACCEPTANCE_M):
                 self._complete(snapshot)
             return
         if horizontal >= self._acceptance() or vertical >= alt_rad:

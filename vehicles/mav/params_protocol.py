@@ -1,4 +1,4 @@
-"""A small PX4 parameter table and the MAVLink parameter protocol encoding.
+"""A small PX4 parameter table and the MAVLink parameter protocol (encoding and service).
 
 PX4 sends INT32 parameters *bytewise* in the float ``param_value`` field (the four bytes
 of the int32 reinterpreted as a float32, MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE);
@@ -12,6 +12,8 @@ import math
 import struct
 
 from pymavlink.dialects.v20 import common as mavlink
+
+from vehicles.mav.outbox import Outbox
 
 PARAM_TYPES = {"INT32": mavlink.MAV_PARAM_TYPE_INT32, "REAL32": mavlink.MAV_PARAM_TYPE_REAL32}
 
@@ -128,3 +130,53 @@ def specs_from_toml(table: dict[str, list]) -> list[ParamSpec]:
     """ParamSpecs from a TOML table ``NAME = [type, default, min, max]``."""
     return [ParamSpec(name, str(t), float(d), float(lo), float(hi))
             for name, (t, d, lo, hi) in table.items()]
+
+
+class ParamService:
+    """The parameter micro-service of one vehicle: PARAM_REQUEST_LIST / _READ and PARAM_SET.
+
+    Parameters
+    ----------
+    params : ParamTable
+        The live table.
+    outbox : Outbox
+        Where PARAM_VALUE and refusals go (:mod:`vehicles.mav.outbox`).
+    """
+
+    def __init__(self, params: ParamTable, outbox: Outbox) -> None:
+        self._params = params
+        self._out = outbox
+
+    def handle(self, msg: mavlink.MAVLink_message) -> None:
+        """Answer one PARAM_REQUEST_LIST, PARAM_REQUEST_READ or PARAM_SET."""
+        params, out, kind = self._params, self._out, msg.get_type()
+        if kind == "PARAM_REQUEST_LIST":
+            for name in params.names:
+                out.send(params.value_message(name))
+        elif kind == "PARAM_REQUEST_READ":
+            if msg.param_index >= 0:
+                if msg.param_index < len(params):
+                    out.send(params.value_message(params.names[msg.param_index]))
+                return
+            name = param_id_text(msg.param_id)
+            if name in params:
+                out.send(params.value_message(name))
+        elif kind == "PARAM_SET":
+            self._set(msg)
+
+    def _set(self, msg: mavlink.MAVLink_message) -> None:
+        params, out = self._params, self._out
+        name = param_id_text(msg.param_id)
+        if name not in params:
+            out.counters.rejected_params += 1
+            out.statustext(mavlink.MAV_SEVERITY_WARNING, f"PARAM_SET: unknown {name}")
+            return
+        try:
+            value = decode_param_value(msg.param_value, params.spec(name).type)
+        except (OverflowError, ValueError, TypeError):
+            value = math.nan
+        problem = params.set(name, value)
+        if problem is not None:
+            out.counters.rejected_params += 1
+            out.statustext(mavlink.MAV_SEVERITY_WARNING, f"PARAM_SET refused: {problem}")
+        out.send(params.value_message(name))  # echo: the new value, or the unchanged one
