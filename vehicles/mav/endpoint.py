@@ -19,38 +19,31 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-from collections.abc import Callable
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from vehicles.mav import telemetry
 from vehicles.mav.codec import MavCodec, new_parser, parse_datagram
 from vehicles.mav.commander import Commander
 from vehicles.mav.config import EndpointConfig
 from vehicles.mav.control_mode import Setpoints
+from vehicles.mav.dispatch import MessageRouter, RouterPorts
 from vehicles.mav.geofence_monitor import GeofenceMonitor
 from vehicles.mav.handlers import CommandHandlers, CommandPorts
-from vehicles.mav.link_replies import ftp_nak, ping_reply, timesync_reply
 from vehicles.mav.mission_protocol import FENCE, MissionProtocol
 from vehicles.mav.navigator import Navigator
 from vehicles.mav.offboard import OffboardSetpoints
 from vehicles.mav.outbox import STATUSTEXT_CHUNK, EndpointCounters, statustext_messages
 from vehicles.mav.params_protocol import ParamService, ParamTable
 from vehicles.mav.px4_modes import FlightMode
-from vehicles.mav.setpoint_input import SETPOINT_NAMES, SetpointInput
+from vehicles.mav.setpoint_input import SetpointInput
 from vehicles.mav.signing import advance_timestamp, enable_outgoing, require_signatures
 from vehicles.mav.streams import StreamScheduler
+from vehicles.mav.telemetry_streams import TelemetryStreams
 from vehicles.mav.types import VehicleCommand, VehicleSnapshot
 
 logger = logging.getLogger(__name__)
 SOURCES = ("bus", "udp")
-MISSION_MESSAGES = ("MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_REQUEST_LIST",
-                    "MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK", "MISSION_CLEAR_ALL",
-                    "MISSION_SET_CURRENT")
-PARAM_MESSAGES = ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET")
-BROADCAST_COMMANDS = (mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, mavlink.MAV_CMD_REQUEST_PROTOCOL_VERSION)
 MISSION_CURRENT_INTERVAL_US = 1_000_000  # PX4 streams MISSION_CURRENT at 1 Hz
-Handler = Callable[[mavlink.MAVLink_message, int], bool]
 
 
 class VehicleEndpoint:
@@ -96,17 +89,16 @@ class VehicleEndpoint:
         self._parsers = {source: new_parser() for source in SOURCES}
         if config.signing.required:
             require_signatures(self._parsers["udp"], config.signing)
-        self._setpoints = SetpointInput(config.profile, self.params, config.home, self.offboard,
-                                        lambda: self.commander.snapshot, self)
-        self._commands = CommandHandlers(CommandPorts(
+        setpoints = SetpointInput(config.profile, self.params, config.home, self.offboard,
+                                  lambda: self.commander.snapshot, self)
+        commands = CommandHandlers(CommandPorts(
             self, self.commander, self.missions, self.jump_to_current, self.streams, self.stream_message,
             config.profile, config.home, config.system_id))
-        self._param_service = ParamService(self.params, self)
-        self.handlers: dict[str, Handler] = {
-            "COMMAND_LONG": self._command, "COMMAND_INT": self._command, "SET_MODE": self._set_mode,
-            **dict.fromkeys(SETPOINT_NAMES, self._setpoint), **dict.fromkeys(MISSION_MESSAGES, self._mission),
-            **dict.fromkeys(PARAM_MESSAGES, self._param), "FILE_TRANSFER_PROTOCOL": self._ftp,
-            "PING": self._ping, "TIMESYNC": self._timesync, "HEARTBEAT": lambda msg, t_us: True}
+        self._telemetry = TelemetryStreams(config, self.commander, self.geofence, self._vehicle_command)
+        self._router = MessageRouter(RouterPorts(
+            self, config.system_id, config.component_id, commands, setpoints, self.missions,
+            ParamService(self.params, self), self.jump_to_current))
+        self.handlers = self._router.handlers
         self._t_us = 0
         self._failsafe_seen = False
 
@@ -213,34 +205,7 @@ class VehicleEndpoint:
         return self.controller.command(t_us, control, setpoints, self.commander.snapshot)
     def stream_message(self, name: str, t_us: int) -> mavlink.MAVLink_message:
         """The telemetry message ``name`` (a STREAM_NAMES entry) at ``t_us``."""
-        cmd = self.commander
-        snap = cmd.snapshot or VehicleSnapshot.at_rest(gravity_mps2=self.config.gravity_mps2)
-        home = self.config.home
-        if name == "HEARTBEAT":
-            return telemetry.heartbeat(self.config.profile.mav_type, cmd.mode, cmd.armed, cmd.failsafe)
-        if name == "SYS_STATUS":
-            return telemetry.sys_status(snap, not self.geofence.breached)
-        if name == "EXTENDED_SYS_STATE":
-            return telemetry.extended_sys_state(cmd.landed_state())
-        if name == "ATTITUDE":
-            return telemetry.attitude(snap, t_us)
-        if name == "ATTITUDE_QUATERNION":
-            return telemetry.attitude_quaternion(snap, t_us)
-        if name == "LOCAL_POSITION_NED":
-            return telemetry.local_position_ned(snap, t_us)
-        if name == "GLOBAL_POSITION_INT":
-            return telemetry.global_position_int(snap, home, t_us)
-        if name == "HIGHRES_IMU":
-            return telemetry.highres_imu(snap, home, self.config.magnetic_field_gauss, t_us)
-        if name == "ATTITUDE_TARGET":
-            return telemetry.attitude_target(self._vehicle_command(t_us), cmd.snapshot, t_us)
-        if name == "GPS_RAW_INT":
-            return telemetry.gps_raw_int(snap, home, t_us)
-        if name == "VFR_HUD":
-            return telemetry.vfr_hud(snap, self._vehicle_command(t_us), home)
-        if name == "HOME_POSITION":
-            return telemetry.home_position(home, t_us)
-        raise KeyError(name)
+        return self._telemetry.message(name, t_us)
     # --- frames in ------------------------------------------------------------------
     def receive(self, data: bytes, t_us: int, source: str) -> bool:
         """Consume one datagram / bus sample of MAVLink bytes; never raises on bad data.
@@ -274,106 +239,9 @@ class VehicleEndpoint:
             kind = msg.get_type()
             if kind != "BAD_DATA" and not kind.startswith("UNKNOWN"):
                 authentic = authentic or msg.get_signed() or not signed_only
-            self._dispatch(msg, t_us)
+            self._router.dispatch(msg, t_us)
         self._flush_events()
         return authentic
-
-    def _dispatch(self, msg: mavlink.MAVLink_message, t_us: int) -> None:
-        kind = msg.get_type()
-        if kind == "BAD_DATA":
-            self._count_bad(msg)
-            return
-        self.counters.frames_received += 1
-        if kind.startswith("UNKNOWN"):
-            self.counters.unknown_messages += 1
-            return
-        handler = self.handlers.get(kind)
-        if handler is None:
-            return
-        try:
-            handled = handler(msg, t_us)
-        except Exception:  # a handler bug must not take the vehicle down
-            logger.exception("handler failure on %s", kind)
-            self.counters.internal_errors += 1
-            return
-        if handled:
-            self.counters.frames_handled += 1
-
-    def _count_bad(self, msg: mavlink.MAVLink_message) -> None:
-        reason = str(getattr(msg, "reason", ""))
-        if "CRC" in reason:
-            self.counters.bad_crc += 1
-        elif "signature" in reason:
-            data = bytes(msg.data)
-            signed = len(data) > 2 and data[0] == 0xFD and data[2] & 0x01
-            if signed:
-                self.counters.bad_signature_refused += 1
-            else:
-                self.counters.unsigned_refused += 1
-        else:
-            self.counters.bad_frames += 1
-
-    def _targets_me(self, msg: mavlink.MAVLink_message, broadcast_ok: bool) -> bool:
-        system_ok = msg.target_system == self.system_id or (broadcast_ok and msg.target_system == 0)
-        ok = system_ok and msg.target_component in (0, self.config.component_id)
-        if not ok:
-            self.counters.other_target += 1
-        return ok
-
-    def _system_targeted(self, msg: mavlink.MAVLink_message, broadcast_ok: bool) -> bool:
-        ok = msg.target_system == self.system_id or (broadcast_ok and msg.target_system == 0)
-        if not ok:
-            self.counters.other_target += 1
-        return ok
-
-    # --- the message-type table's handlers ------------------------------------------
-    def _command(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
-        if not self._targets_me(msg, msg.command in BROADCAST_COMMANDS):
-            return False
-        self._commands.command(msg, t_us)
-        return True
-
-    def _set_mode(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
-        if not self._system_targeted(msg, False):
-            return False
-        self._commands.set_mode(msg.base_mode, msg.custom_mode, t_us)
-        return True
-
-    def _setpoint(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
-        return self._targets_me(msg, True) and self._setpoints.handle(msg, t_us)
-
-    def _mission(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
-        if not self._targets_me(msg, False):
-            return False
-        kind = msg.get_type()
-        self.missions.handle(msg, kind, t_us)
-        if kind == "MISSION_SET_CURRENT":
-            self.jump_to_current()
-        return True
-
-    def _param(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
-        if not self._targets_me(msg, False):
-            return False
-        self._param_service.handle(msg)
-        return True
-
-    def _ftp(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
-        if not self._system_targeted(msg, True):
-            return False
-        self.send(ftp_nak(msg))
-        return True
-
-    def _ping(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
-        reply = ping_reply(msg)
-        if reply is not None:
-            self.send(reply)
-        return True
-
-    def _timesync(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
-        reply = timesync_reply(msg, t_us)
-        if reply is not None:
-            self.send(reply)
-        return True
 
     def counters_dict(self) -> dict[str, int]:
         """Counters as a plain dict (summary.json)."""
