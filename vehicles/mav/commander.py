@@ -16,8 +16,7 @@ from typing import Protocol
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from vehicles.frames import euler_zxy_from_quat
-from vehicles.mav.control_mode import TAKEOFF_ACCEPTANCE_M, ControlMode
+from vehicles.mav.control_mode import ControlMode
 from vehicles.mav.offboard import OffboardSetpoints
 from vehicles.mav.params_protocol import ParamTable
 from vehicles.mav.profile import VehicleProfile
@@ -46,8 +45,11 @@ class NavigatorPort(Protocol):
     def capture_hold(self) -> None:
         """Hold where the vehicle is now."""
 
-    def hold_at(self, position_m: np.ndarray, yaw_rad: float) -> None:
-        """Hold at a point (DO_REPOSITION)."""
+    def reposition(self, position_m: np.ndarray, yaw_rad: float) -> None:
+        """Hold at a point (DO_REPOSITION; NaN entries keep the current one)."""
+
+    def takeoff_altitude(self, up_m: float) -> float | None:
+        """The altitude a takeoff to ``up_m`` climbs to; None when not above the vehicle."""
 
     def set_hold_altitude(self, up_m: float) -> None:
         """Take off to ``up_m``."""
@@ -208,13 +210,8 @@ class Commander:
         if not self.armed or self.snapshot is None:
             self.events.append((CRITICAL, "Takeoff denied: disarm or no state"))
             return REJECTED
-        z = float(self.snapshot.position_m[2])
-        minimum = self._param("MIS_TAKEOFF_ALT", 2.5)
-        target = z + minimum if math.isnan(up_m) else up_m
-        if target < minimum:  # PX4 navigator: a takeoff below the minimum is raised to it
-            self.events.append((INFO, f"Using minimum takeoff altitude: {minimum:.2f} m"))
-            target = minimum
-        if not target > z + TAKEOFF_ACCEPTANCE_M:
+        target = self._navigator.takeoff_altitude(up_m)
+        if target is None:
             self.events.append((WARNING, "Takeoff denied: altitude below vehicle"))
             return DENIED
         self._enter(FlightMode.AUTO_TAKEOFF)
@@ -230,14 +227,7 @@ class Commander:
             self.events.append((CRITICAL, "Reposition denied: disarmed"))
             return REJECTED
         self._enter(FlightMode.AUTO_LOITER)
-        here = np.array(self.snapshot.position_m, dtype=float)
-        target = np.where(np.isfinite(position_m), position_m, here)
-        yaw = yaw_rad if math.isfinite(yaw_rad) else euler_zxy_from_quat(self.snapshot.attitude_q)[2]
-        offset = target[:2] - here[:2]
-        if not math.isfinite(yaw_rad) and int(self._param("MPC_YAW_MODE", 0)) in (0, 3, 4) \
-                and math.hypot(*offset) > self._param("NAV_ACC_RAD", 2.0):
-            yaw = math.atan2(offset[1], offset[0])  # PX4 FlightTaskAuto: face where it goes
-        self._navigator.hold_at(target, yaw)
+        self._navigator.reposition(position_m, yaw_rad)
         self.failsafe = False
         return ACCEPTED
 

@@ -28,7 +28,7 @@ from vehicles.mav.config import HomeConfig
 from vehicles.mav.geofence import (Fence, braking_point, breach_reason, clearance, fence_from_items,
                                    last_inside)
 from vehicles.mav.mission_protocol import MissionItem
-from vehicles.mav.navigator import POSITION_ITEMS, item_position
+from vehicles.mav.mission_items import POSITION_ITEMS, item_position
 from vehicles.mav.px4_modes import FlightMode
 from vehicles.mav.types import VehicleSnapshot
 

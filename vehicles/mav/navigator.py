@@ -33,34 +33,14 @@ from vehicles.mav.config import HomeConfig
 from vehicles.mav.control_mode import NAVIGATED_MODES, TAKEOFF_ACCEPTANCE_M, HoldTarget, NavTarget
 from vehicles.mav.geofence import points_from_items
 from vehicles.mav.leg_profile import LegProfile
+from vehicles.mav.mission_items import (CHANGE_SPEED, LAND, LOITER_UNLIM, RTL, TAKEOFF, WAYPOINT, YAW_ITEMS,
+                                        item_position)
 from vehicles.mav.mission_protocol import FENCE, MISSION, RALLY, MissionItem
 from vehicles.mav.px4_modes import FlightMode
 from vehicles.mav.rtl import ARRIVED_M, ARRIVED_SPEED2_M2PS2, LANDING_PHASES, MOVING_PHASES, ReturnFlight
-from vehicles.mav.telemetry import enu_from_geodetic
 from vehicles.mav.types import VehicleSnapshot
 
-_WAYPOINT, _LOITER_UNLIM, _LOITER_TIME = (mavlink.MAV_CMD_NAV_WAYPOINT, mavlink.MAV_CMD_NAV_LOITER_UNLIM,
-                                          mavlink.MAV_CMD_NAV_LOITER_TIME)
-_RTL, _LAND, _TAKEOFF = (mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, mavlink.MAV_CMD_NAV_LAND,
-                         mavlink.MAV_CMD_NAV_TAKEOFF)
-_CHANGE_SPEED = mavlink.MAV_CMD_DO_CHANGE_SPEED
-_YAW_ITEMS = (_WAYPOINT, _LOITER_UNLIM, _LOITER_TIME, _TAKEOFF)  # param4: yaw, deg NED
-POSITION_ITEMS = frozenset((_WAYPOINT, _LOITER_UNLIM, _LOITER_TIME, _LAND, _TAKEOFF))
-"""The mission items the vehicle flies to (:func:`item_position`)."""
 _HOME_M = np.zeros(3)
-
-
-def item_position(item: MissionItem, home: HomeConfig, here_m: np.ndarray) -> np.ndarray:
-    """ENU point of a mission item (lat = lon = 0 or NaN altitude: the current one)."""
-    if item.x == 0 and item.y == 0:
-        east, north = float(here_m[0]), float(here_m[1])
-        up = item.z if item.relative_alt else item.z - home.alt_m
-    else:
-        alt = item.z + home.alt_m if item.relative_alt else item.z
-        east, north, up = enu_from_geodetic(item.x * 1e-7, item.y * 1e-7, alt, home)
-    if not math.isfinite(up):
-        up = float(here_m[2])
-    return np.array([east, north, up])
 
 
 class Navigator:
@@ -147,6 +127,30 @@ class Navigator:
         """Hold at ``position_m`` (m, ENU), heading ``yaw_rad`` (rad, ENU): DO_REPOSITION."""
         self._hold = (position_m, yaw_rad)
 
+    def reposition(self, position_m: np.ndarray, yaw_rad: float) -> None:
+        """DO_REPOSITION: hold at ``position_m`` (m, ENU; NaN entries: keep), heading ``yaw_rad``
+        (rad, ENU; NaN: keep, or with MPC_YAW_MODE 0, 3 or 4 face the point when farther than
+        NAV_ACC_RAD, as PX4's FlightTaskAuto)."""
+        here = np.array(self.snapshot.position_m, dtype=float)
+        target = np.where(np.isfinite(position_m), position_m, here)
+        yaw = yaw_rad if math.isfinite(yaw_rad) else euler_zxy_from_quat(self.snapshot.attitude_q)[2]
+        offset = target[:2] - here[:2]
+        if not math.isfinite(yaw_rad) and int(self._param("MPC_YAW_MODE", 0)) in (0, 3, 4) \
+                and math.hypot(*offset) > self._param("NAV_ACC_RAD", 2.0):
+            yaw = math.atan2(offset[1], offset[0])
+        self.hold_at(target, yaw)
+
+    def takeoff_altitude(self, up_m: float) -> float | None:
+        """Where a takeoff to ``up_m`` (m, ENU z; NaN: MIS_TAKEOFF_ALT above here) climbs: raised
+        to MIS_TAKEOFF_ALT as PX4's navigator does (INFO event); None unless above the vehicle."""
+        z = float(self.snapshot.position_m[2])
+        minimum = self._param("MIS_TAKEOFF_ALT", 2.5)
+        target = z + minimum if math.isnan(up_m) else up_m
+        if target < minimum:
+            self.events.append((mavlink.MAV_SEVERITY_INFO, f"Using minimum takeoff altitude: {minimum:.2f} m"))
+            target = minimum
+        return target if target > z + TAKEOFF_ACCEPTANCE_M else None
+
     def set_hold_altitude(self, up_m: float) -> None:
         """Raise (or lower) the hold target to ``up_m``, m, ENU z: a takeoff."""
         self._hold[0][2] = up_m
@@ -214,15 +218,15 @@ class Navigator:
         here = np.asarray(snapshot.position_m, dtype=float)
         self._phase = "fly"
         self._item_yaw = math.nan
-        if item.command in _YAW_ITEMS and math.isfinite(item.param4):
+        if item.command in YAW_ITEMS and math.isfinite(item.param4):
             self._item_yaw = yaw_ned_to_enu(math.radians(item.param4))
-        if item.command == _CHANGE_SPEED:
+        if item.command == CHANGE_SPEED:
             if item.param2 > 0.0:
                 self._cruise = item.param2
             self._complete(snapshot)
-        elif item.command == _RTL:
+        elif item.command == RTL:
             self._begin_return(snapshot, as_item=True)
-        elif item.command == _TAKEOFF:
+        elif item.command == TAKEOFF:
             up = item_position(item, self.home, here)[2]
             minimum = self._param("MIS_TAKEOFF_ALT", 2.5)
             if up < minimum:
@@ -232,10 +236,10 @@ class Navigator:
             self._target = np.array([here[0], here[1], up])
         else:
             self._target = item_position(item, self.home, here)
-            if item.command == _LAND:
+            if item.command == LAND:
                 self._target[2] = here[2]
                 self._phase = "land-approach"
-        if self._target is not None and item.command not in (_CHANGE_SPEED, _RTL):
+        if self._target is not None and item.command not in (CHANGE_SPEED, RTL):
             self._new_leg(snapshot)
 
     def _new_leg(self, snapshot: VehicleSnapshot) -> None:
@@ -249,7 +253,7 @@ class Navigator:
     def _acceptance(self) -> float:
         items = self.mission
         item = items[self.current] if self.current < len(items) else None
-        if item is not None and item.command == _WAYPOINT and item.param2 > 0.0:
+        if item is not None and item.command == WAYPOINT and item.param2 > 0.0:
             return item.param2
         return self._param("NAV_ACC_RAD", 2.0)
 
@@ -304,13 +308,13 @@ class Navigator:
     def _fly(self, t_us: int, snapshot: VehicleSnapshot, horizontal: float, vertical: float,
              alt_rad: float) -> None:
         item = self.mission[self.current]
-        if item.command == _TAKEOFF:
+        if item.command == TAKEOFF:
             if vertical < min(alt_rad, TAKEOFF_ACCEPTANCE_M):
                 self._complete(snapshot)
             return
         if horizontal >= self._acceptance() or vertical >= alt_rad:
             return
-        if item.command == _LOITER_UNLIM:
+        if item.command == LOITER_UNLIM:
             return
         hold_s = item.param1 if math.isfinite(item.param1) and item.param1 > 0.0 else 0.0
         if self._arrived_us is None:
