@@ -53,24 +53,24 @@ class TelemetryStreams:
     def __init__(self, config: EndpointConfig, status: VehicleStatus, fence: FenceStatus,
                  vehicle_command: Callable[[int], VehicleCommand]) -> None:
         self._config, self._status, self._fence, self._command = config, status, fence, vehicle_command
+        home, cmd = config.home, status
+        self._builders: dict[str, Callable[[VehicleSnapshot, int], mavlink.MAVLink_message]] = {
+            "HEARTBEAT": lambda snap, t: telemetry.heartbeat(config.profile.mav_type, cmd.mode, cmd.armed,
+                                                             cmd.failsafe),
+            "SYS_STATUS": lambda snap, t: telemetry.sys_status(snap, not fence.breached),
+            "EXTENDED_SYS_STATE": lambda snap, t: telemetry.extended_sys_state(cmd.landed_state()),
+            "ATTITUDE": telemetry.attitude,
+            "ATTITUDE_QUATERNION": telemetry.attitude_quaternion,
+            "LOCAL_POSITION_NED": telemetry.local_position_ned,
+            "GLOBAL_POSITION_INT": lambda snap, t: telemetry.global_position_int(snap, home, t),
+            "HIGHRES_IMU": lambda snap, t: telemetry.highres_imu(snap, home, config.magnetic_field_gauss, t),
+            "ATTITUDE_TARGET": lambda snap, t: telemetry.attitude_target(vehicle_command(t), cmd.snapshot, t),
+            "GPS_RAW_INT": lambda snap, t: telemetry.gps_raw_int(snap, home, t),
+            "VFR_HUD": lambda snap, t: telemetry.vfr_hud(snap, vehicle_command(t), home),
+            "HOME_POSITION": lambda snap, t: telemetry.home_position(home, t),
+        }
 
     def message(self, name: str, t_us: int) -> mavlink.MAVLink_message:
         """The telemetry message ``name`` (a STREAM_NAMES entry) at ``t_us``; KeyError if unknown."""
-        cfg, cmd = self._config, self._status
-        snap = cmd.snapshot or VehicleSnapshot.at_rest(gravity_mps2=cfg.gravity_mps2)
-        home = cfg.home
-        builders = {
-            "HEARTBEAT": lambda: telemetry.heartbeat(cfg.profile.mav_type, cmd.mode, cmd.armed, cmd.failsafe),
-            "SYS_STATUS": lambda: telemetry.sys_status(snap, not self._fence.breached),
-            "EXTENDED_SYS_STATE": lambda: telemetry.extended_sys_state(cmd.landed_state()),
-            "ATTITUDE": lambda: telemetry.attitude(snap, t_us),
-            "ATTITUDE_QUATERNION": lambda: telemetry.attitude_quaternion(snap, t_us),
-            "LOCAL_POSITION_NED": lambda: telemetry.local_position_ned(snap, t_us),
-            "GLOBAL_POSITION_INT": lambda: telemetry.global_position_int(snap, home, t_us),
-            "HIGHRES_IMU": lambda: telemetry.highres_imu(snap, home, cfg.magnetic_field_gauss, t_us),
-            "ATTITUDE_TARGET": lambda: telemetry.attitude_target(self._command(t_us), cmd.snapshot, t_us),
-            "GPS_RAW_INT": lambda: telemetry.gps_raw_int(snap, home, t_us),
-            "VFR_HUD": lambda: telemetry.vfr_hud(snap, self._command(t_us), home),
-            "HOME_POSITION": lambda: telemetry.home_position(home, t_us),
-        }
-        return builders[name]()
+        snap = self._status.snapshot or VehicleSnapshot.at_rest(gravity_mps2=self._config.gravity_mps2)
+        return self._builders[name](snap, t_us)
