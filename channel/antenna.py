@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bridge.geometry import rotation_from_yaw
 from channel.params import AntennaParams
 
 N_ANTENNAS = 4
@@ -55,11 +56,7 @@ class RadioBatch:
         """Batch of level bodies (roll = pitch = 0) with optional yaw, rad, shape (N,)."""
         positions = np.asarray(positions, dtype=float).reshape(-1, 3)
         yaw = np.zeros(len(positions)) if yaw_rad is None else np.asarray(yaw_rad, float)
-        c, s = np.cos(yaw), np.sin(yaw)
-        rot = np.zeros((len(positions), 3, 3))
-        rot[:, 0, 0], rot[:, 0, 1], rot[:, 1, 0], rot[:, 1, 1] = c, -s, s, c
-        rot[:, 2, 2] = 1.0
-        return cls(positions, rot, tuple(kinds))
+        return cls(positions, rotation_from_yaw(yaw), tuple(kinds))
 
 
 @dataclass(frozen=True)

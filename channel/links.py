@@ -54,21 +54,6 @@ class RfStep:
     graph: Connectivity
 
 
-def quat_batch_to_rotmat(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices of unit quaternions (w, x, y, z), shape (N, 4) -> (N, 3, 3).
-
-    Batched form of :func:`vehicles.frames.quat_to_rotmat` (same convention).
-    """
-    q = np.asarray(q, float)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
-
-
 def shadowing_rho(config: ServiceConfig, dt_s: float, moved_m: np.ndarray) -> float | np.ndarray:
     """Step-to-step shadowing correlation for the configured mode (3.18)."""
     if config.shadowing == "frozen":

@@ -35,11 +35,11 @@ import numpy as np
 from bridge.inbox import Inbox, Received
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas import net
+from bridge.geometry import rotation_from_quaternion
 from bridge.schemas.clock import SchemaError
 from bridge.schemas.state import BodyKind, BodyState
 from bridge.timeseries import TimeSeriesWriter
-from channel.links import (Poses, link_rates, optical_axes, optical_step, quat_batch_to_rotmat,
-                           rf_step, shadowing_rho)
+from channel.links import Poses, link_rates, optical_axes, optical_step, rf_step, shadowing_rho
 from channel.service_config import Params, ServiceConfig
 from channel.traffic import BROADCAST, TrafficEngine
 
@@ -164,7 +164,7 @@ class ChannelService:
     # -- step -----------------------------------------------------------------------
 
     def _poses(self) -> Poses:
-        return Poses(self.positions.copy(), quat_batch_to_rotmat(self.quats), tuple(self.kinds),
+        return Poses(self.positions.copy(), rotation_from_quaternion(self.quats), tuple(self.kinds),
                      self.aerial.copy(), self.active.copy())
 
     def step(self, info: StepInfo, inbox: Inbox) -> None:

@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from channel.antenna import RadioBatch, antenna_geometry
-from channel.links import quat_batch_to_rotmat
+from bridge.geometry import rotation_from_quaternion
 from channel.measurement import measure_rf
 from channel.params import load_antenna, load_rf
 from channel.rf import aggregate_rss, antenna_pair_rss, diversity, neighbours, rss_matrix
@@ -23,7 +23,7 @@ def _bits(a: np.ndarray) -> np.ndarray:
 
 def _radios(rng: np.random.Generator, n: int, spread: float = 30.0) -> RadioBatch:
     kinds = tuple(rng.choice(["quad4", "omni"], n))
-    return RadioBatch(rng.uniform(-spread, spread, (n, 3)), quat_batch_to_rotmat(rng.normal(size=(n, 4))),
+    return RadioBatch(rng.uniform(-spread, spread, (n, 3)), rotation_from_quaternion(rng.normal(size=(n, 4))),
                       kinds)
 
 

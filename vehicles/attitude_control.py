@@ -22,8 +22,9 @@ import dataclasses
 
 import numpy as np
 
+from bridge.geometry import rotation_from_euler_zxy
 from vehicles.params import QuadrotorParams
-from vehicles.so3 import rotation_from_euler, vee
+from vehicles.so3 import vee
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -76,7 +77,7 @@ def desired_tilt(roll: np.ndarray, pitch: np.ndarray) -> np.ndarray:
     R_des = Rz(psi_ref) Rx(phi) Ry(theta) with psi_ref the integrated heading setpoint.
     """
     zeros = np.zeros_like(roll)
-    return rotation_from_euler(roll, pitch, zeros)
+    return rotation_from_euler_zxy(roll, pitch, zeros)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

@@ -16,16 +16,16 @@ from typing import Protocol
 
 import numpy as np
 
+from bridge.geometry import euler_zxy_from_rotation, level_rotation, rotation_from_yaw
 from vehicles import load as load_model
 from vehicles import quadrotor_scalar
 from vehicles.attitude_control import AttitudeCommand, attitude_moment, prepare_setpoint
 from vehicles.params import LoadParams, QuadrotorParams, substeps
 from vehicles.rotor import allocation_matrix, lag_factor, mixer_matrix, rotor_lag
-from vehicles.so3 import (cayley_so3, euler_from_rotation, level_rotation, quaternion_from_rotation,
-                          reorthonormalize, rotation_from_euler)
+from vehicles.so3 import cayley_so3, reorthonormalize
 
 __all__ = ["AttitudeCommand", "ExternalForce", "QuadrotorModel", "QuadrotorState", "VehicleModel",
-           "euler_from_rotation", "initial_state", "quaternion_from_rotation",
+           "initial_state",
            "specific_force_body", "step", "step_batched", "step_scalar"]
 
 # Batches up to this size step vehicle by vehicle on Python floats (vehicles.quadrotor_scalar):
@@ -105,8 +105,7 @@ def initial_state(params: QuadrotorParams, positions: np.ndarray, yaw: float | n
     p = np.array(positions, dtype=float).reshape(-1, 3)
     n = p.shape[0]
     yaw_arr = np.broadcast_to(np.asarray(yaw, dtype=float), (n,))
-    zeros = np.zeros(n)
-    r = rotation_from_euler(zeros, zeros, yaw_arr)
+    r = rotation_from_yaw(yaw_arr)
     rotors = np.broadcast_to(np.asarray(rotor_thrust_n, dtype=float), (n, 4)).copy()
     on_ground = p[:, 2] <= params.ground_height_m
     p[:, 2] = np.maximum(p[:, 2], params.ground_height_m)
@@ -261,7 +260,7 @@ def step_batched(params: QuadrotorParams, state: QuadrotorState, command: Attitu
     psi_ref = state.yaw_setpoint_rad
     hold = on_ground if armed is None else on_ground | ~armed[:, 0]
     if hold.any():
-        psi_ref = np.where(hold, euler_from_rotation(r)[2], psi_ref)
+        psi_ref = np.where(hold, euler_zxy_from_rotation(r)[2], psi_ref)
     f_cmd = None
     for k in range(n_sub):
         prod = _gyro_products(w)

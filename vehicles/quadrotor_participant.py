@@ -51,6 +51,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bridge.geometry import euler_zxy_from_rotation, quaternion_from_rotation
 from bridge.params import ParamError, param
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.clock import Message
@@ -69,7 +70,6 @@ from vehicles.mav_group import MavlinkGroup
 from vehicles.load_table import LoadTable, check_hover
 from vehicles.params import QuadrotorOverrides, QuadrotorParams, load_quadrotor_params, substeps
 from vehicles.realism_models import RealismModels
-from vehicles.so3 import euler_from_rotation
 
 COLUMNS = (
     "t_s", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "roll_rad", "pitch_rad",
@@ -186,7 +186,7 @@ class QuadrotorParticipant:
             self.state = self.fmu.step(info.step, info.t_us, self.dt_s, command, external)
         t_next = info.t_us + info.dt_us
         s = self.state
-        quats = quadrotor.quaternion_from_rotation(s.rotation)
+        quats = quaternion_from_rotation(s.rotation)
         accel, gyro = self.realism.imu(quadrotor.specific_force_body(self.params, s), s.angular_rate)
         snapshots = [
             VehicleSnapshot(s.position[i], s.velocity[i], quats[i], gyro[i], accel[i],
@@ -225,7 +225,7 @@ class QuadrotorParticipant:
         if not out.fresh:
             return
         # the exact attitude (no mocap noise) is the state's: its quaternions are at hand
-        quats = true_quats if out.rotation is s.rotation else quadrotor.quaternion_from_rotation(out.rotation)
+        quats = true_quats if out.rotation is s.rotation else quaternion_from_rotation(out.rotation)
         for i, name in enumerate(self.names):
             sample = MocapSample(out.t_us, t_us, out.position[i], quats[i],
                                  None if out.load_position is None else out.load_position[i])
@@ -234,7 +234,7 @@ class QuadrotorParticipant:
     def _write_series(self, t_us: int, s: quadrotor.QuadrotorState, command: AttitudeCommand) -> None:
         load = s.load
         # the arrays as Python lists (CSV cells), one row per vehicle
-        roll, pitch, yaw = (angle.tolist() for angle in euler_from_rotation(s.rotation))
+        roll, pitch, yaw = (angle.tolist() for angle in euler_zxy_from_rotation(s.rotation))
         position, velocity = s.position.tolist(), s.velocity.tolist()
         thrust, armed, on_ground = command.thrust_n.tolist(), command.armed.tolist(), s.on_ground.tolist()
         if load is not None:

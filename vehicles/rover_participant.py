@@ -16,6 +16,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from bridge.geometry import quaternion_from_rotation, rotation_from_yaw
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.clock import Message
 from bridge.schemas.keys import mocap as mocap_key
@@ -29,7 +30,6 @@ from vehicles.mav_group import MavlinkGroup
 from vehicles.params import RoverOverrides, RoverParams, load_rover_params, substeps
 from vehicles.batch import VehicleParams, open_series, read_batch, with_overrides
 from vehicles.realism_models import RealismModels
-from vehicles.so3 import quaternion_from_rotation, rotation_from_euler
 
 GRAVITY = 9.81
 COLUMNS = ("t_s", "x_m", "y_m", "heading_rad", "speed_mps", "accel_cmd_mps2", "turn_cmd_radps", "armed")
@@ -111,8 +111,7 @@ class RoverParticipant:
 
     def _publish_mocap(self, t_us: int) -> None:
         s = self.state
-        zeros = np.zeros_like(s.heading_rad)
-        out = self.realism.mocap(t_us, s.position, rotation_from_euler(zeros, zeros, s.heading_rad), None)
+        out = self.realism.mocap(t_us, s.position, rotation_from_yaw(s.heading_rad), None)
         if not out.fresh:
             return
         quats = quaternion_from_rotation(out.rotation)

@@ -24,12 +24,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bridge.geometry import quaternion_from_euler_zyx
 from bridge.params import param
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.clock import Message
 from bridge.schemas.keys import state as state_key
 from bridge.schemas.state import BodyKind, BodyState
-from vehicles.frames import quat_from_euler
 from vehicles.params import check_position
 
 _KINDS = {kind.name.lower(): kind for kind in BodyKind}  # quadrotor, rover, base_station, sensor
@@ -101,7 +101,7 @@ class ScriptedBody:
         self.context = context
         self.kind = _KINDS[params.kind]
         self.path = Waypoints.from_rows(params.waypoints)
-        self.attitude = quat_from_euler(0.0, 0.0, np.deg2rad(params.yaw_deg))
+        self.attitude = quaternion_from_euler_zyx(0.0, 0.0, np.deg2rad(params.yaw_deg))
         self.system_id = params.system_id
         self.published = 0
 

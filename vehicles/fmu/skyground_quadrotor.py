@@ -15,12 +15,12 @@ from __future__ import annotations
 import numpy as np
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 
+from bridge.geometry import euler_zxy_from_rotation
 from vehicles import quadrotor
 from vehicles.attitude_control import AttitudeCommand
 from vehicles.fmu.flat import flat_params, with_flat
 from vehicles.load import initial_load_state
 from vehicles.params import load_load_params, load_quadrotor_params
-from vehicles.so3 import euler_from_rotation
 
 INPUTS_REAL = ("roll_rad", "pitch_rad", "yaw_rate_rad_s", "thrust_n",
                "body_rate_x_rad_s", "body_rate_y_rad_s", "body_rate_z_rad_s",
@@ -85,7 +85,7 @@ class SkygroundQuadrotor(Fmi2Slave):
             return lambda: float(self.state.rotation[0, i, j]) if self.state is not None else float(i == j)
 
         def euler(k):
-            return lambda: float(euler_from_rotation(self.state.rotation)[k][0]) if self.state is not None else 0.0
+            return lambda: float(euler_zxy_from_rotation(self.state.rotation)[k][0]) if self.state is not None else 0.0
 
         out = {}
         for field, names in (("position", ("x_m", "y_m", "z_m")), ("velocity", ("vx_m_s", "vy_m_s", "vz_m_s")),
