@@ -102,20 +102,26 @@ def antenna_geometry(radios: RadioBatch, params: AntennaParams) -> AntennaGeomet
     return AntennaGeometry(radios.positions[:, None, :] + offsets, bores, directional)
 
 
-def directional_gain_db(cos_off_boresight: np.ndarray, params: AntennaParams) -> np.ndarray:
+def directional_gain_db(cos_off_boresight: np.ndarray, params: AntennaParams,
+                        out: np.ndarray | None = None) -> np.ndarray:
     """Gain of one arm antenna, dBi, peak ``params.peak_gain_dbi`` (0 dB: G <= 1, Section 3.2.1).
 
     A circularly symmetric parabolic-in-dB main lobe with a floor (the 3GPP
     TR 38.901 element shape): ``-min(12 (theta / theta_3dB)^2, A_m)``, where theta is the
     angle off boresight and theta_3dB the 45 deg main lobe of Fig. 3.4(b), identical in
-    the x-y and x-z planes.
+    the x-y and x-z planes. The one implementation of the pattern: the reference
+    (:func:`channel.rf.antenna_pair_rss`) and the per-step kernel
+    (:mod:`channel.rf_kernel`, which passes ``out=cos_off_boresight`` to reuse its
+    temporary) both call it.
 
     Parameters
     ----------
-    cos_off_boresight : cosine of the angle off boresight, any shape.
+    cos_off_boresight : cosine of the angle off boresight, any shape and float dtype.
     params : antenna parameters (main lobe width, floor).
+    out : array of the same shape and dtype to write the gain into (may be
+        ``cos_off_boresight`` itself); a new array when None.
     """
-    theta = np.clip(cos_off_boresight, -1.0, 1.0)
+    theta = np.clip(cos_off_boresight, -1.0, 1.0, out=out)
     np.arccos(theta, out=theta)
     theta *= np.sqrt(12.0) / np.deg2rad(params.main_lobe_deg)
     theta *= theta

@@ -45,38 +45,16 @@ def rss_db(distance_m: np.ndarray, params: RfParams, g_tx_db: np.ndarray | float
             - path_loss_db(distance_m, params) + np.asarray(chi_db))
 
 
-def pair_terms(pos: np.ndarray, bore: np.ndarray, rf: RfParams):
-    """Shared geometry of every antenna pair (a, b), positions centred, shape (M, 3).
-
-    Returns ``(dist2, inv, bp, self_term)``: squared distance floored at the near-field
-    limit and 1/distance, float32 (M, M); ``bore_a . pos_b`` and ``bore_a . pos_a``, from
-    which the cosine off boresight on either side follows.
-    """
-    # Gram form of |p_a - p_b|^2 (positions centred, so cancellation stays ~1e-14 m^2)
-    sq = np.einsum("ac,ac->a", pos, pos)
-    dist2 = pos @ pos.T
-    dist2 *= -2.0
-    dist2 += sq[:, None]
-    dist2 += sq[None, :]
-    d_floor = rf.wavelength_m / (4.0 * np.pi)
-    np.maximum(dist2, d_floor * d_floor, out=dist2)
-    # float32 from here on: 1e-6 dB resolution, half the memory traffic
-    dist2 = dist2.astype(np.float32)
-    inv = np.sqrt(dist2)
-    np.reciprocal(inv, out=inv)
-    bp = (bore @ pos.T).astype(np.float32)
-    self_term = np.einsum("ac,ac->a", bore, pos).astype(np.float32)
-    return dist2, inv, bp, self_term
-
-
 def antenna_pair_rss(geometry: AntennaGeometry, rf: RfParams, antenna: AntennaParams,
                      chi_db: np.ndarray | None = None) -> np.ndarray:
     """RSS of every receive antenna from every transmit antenna, dBW, shape (N, 4, N, 4).
 
-    Distances are taken antenna to antenna and each antenna's gain toward the other end
-    follows from its boresight (Section 3.2.2); this is (4.35)-(4.36) per antenna pair
-    with the pattern of :func:`channel.antenna.directional_gain_db`. Self pairs (i == j)
-    are ``-inf``.
+    The reference form of the model, in float64: distances antenna to antenna, each
+    antenna's gain toward the other end from its boresight (Section 3.2.2) by
+    :func:`channel.antenna.directional_gain_db`, and (4.35)-(4.36) by :func:`rss_db`.
+    The per-step path of :func:`channel.measurement.measure_rf` (:mod:`channel.rf_kernel`,
+    float32 on distinct antennas) is tested against it to 1e-3 dB. Self pairs (i == j) are
+    ``-inf``.
 
     Parameters
     ----------
@@ -87,36 +65,20 @@ def antenna_pair_rss(geometry: AntennaGeometry, rf: RfParams, antenna: AntennaPa
     """
     n, k = geometry.positions.shape[:2]
     m = n * k
-    centre = geometry.positions.reshape(m, 3).mean(axis=0) if m else np.zeros(3)
-    pos = geometry.positions.reshape(m, 3) - centre
+    pos = geometry.positions.reshape(m, 3)
     bore = geometry.boresights.reshape(m, 3)
-    dist2, inv, bp, self_term = pair_terms(pos, bore, rf)
-    cos_rx = bp - self_term[:, None]
-    cos_rx *= inv
-    cos_tx = bp.T - self_term[None, :]
-    cos_tx *= inv
-    weight = np.repeat(geometry.directional, k).astype(np.float32)
-    gain = directional_gain_db(cos_rx, antenna)
-    gain *= weight[:, None]
-    g_tx = directional_gain_db(cos_tx, antenna)
-    g_tx *= weight[None, :]
-    gain += g_tx
-    omni = np.float32(rf.omni_gain_db) * (np.float32(1.0) - weight)
-    gain += omni[:, None]
-    gain += omni[None, :]
-    # log-distance path loss with free space below d_o, (3.16)-(3.17) / (4.35)-(4.36)
-    log_ratio = np.log10(dist2)
-    log_ratio *= 0.5
-    log_ratio -= np.log10(rf.reference_distance_m)
-    near = np.minimum(log_ratio, 0.0)
-    near *= 20.0 - 10.0 * rf.path_loss_exponent
-    log_ratio *= 10.0 * rf.path_loss_exponent
-    log_ratio += near
-    gain -= log_ratio
-    gain += rf.tx_power_dbw - float(reference_path_loss_db(rf))
-    rss = gain.reshape(n, k, n, k)
-    if chi_db is not None:
-        rss += chi_db
+    offset = pos[None, :, :] - pos[:, None, :]  # [a, b]: from antenna a to antenna b, m
+    distance = np.sqrt(np.einsum("abc,abc->ab", offset, offset))
+    toward = offset / np.maximum(distance, np.finfo(float).tiny)[..., None]
+    directional = np.repeat(geometry.directional, k)
+    g_rx = np.where(directional[:, None],
+                    directional_gain_db(np.einsum("ac,abc->ab", bore, toward), antenna),
+                    rf.omni_gain_db)
+    g_tx = np.where(directional[None, :],
+                    directional_gain_db(-np.einsum("bc,abc->ab", bore, toward), antenna),
+                    rf.omni_gain_db)
+    chi = 0.0 if chi_db is None else np.asarray(chi_db, dtype=float).reshape(m, m)
+    rss = rss_db(distance, rf, g_tx, g_rx, chi).reshape(n, k, n, k)
     rss[np.arange(n), :, np.arange(n), :] = -np.inf
     return rss
 

@@ -1,14 +1,15 @@
-"""The per-step RF kernel on distinct antennas: the fast path of :func:`measure_rf`.
+"""The per-step RF kernel on distinct antennas: the fast path behind :func:`measure_rf`.
 
-:func:`channel.rf.antenna_pair_rss` works on the padded (N, 4, N, 4) tensor, where an
-omnidirectional node repeats one antenna four times (same phase centre, no boresight,
-one shared shadowing draw, :mod:`channel.shadowing`). Here every distinct antenna is
-evaluated once, (M, M) with M = 4 N_directional + N_omni, and the padded per-antenna
-RSS of (3.16)-(3.21) is rebuilt by indexing. Every element goes through the same
-floating-point operations in the same order as in ``antenna_pair_rss`` (same centring,
-same Gram form, same float32 stages), so the result is bit-identical to the padded path
-(checked in ``tests/test_channel_rf_kernel.py``); for a team of half rovers it is ~2.5x
-less arithmetic.
+The model is :func:`channel.rf.antenna_pair_rss` on the padded (N, 4, N, 4) tensor, where
+an omnidirectional node repeats one antenna four times (same phase centre, no boresight,
+one shared shadowing draw, :mod:`channel.shadowing`), with the pattern of
+:func:`channel.antenna.directional_gain_db`. Here every distinct antenna is evaluated
+once, (M, M) with M = 4 N_directional + N_omni (~2.5x less arithmetic for a team of half
+rovers), distances by the Gram form of centred positions, the pair terms in float32
+(1e-6 dB resolution, half the memory traffic), buffers reused in place; the padded
+per-antenna RSS of (3.16)-(3.21) is rebuilt by indexing. It agrees with the reference to
+1e-3 dB (``tests/test_channel_rf_kernel.py``); it is what every run computes, so outputs
+are deterministic.
 """
 
 from __future__ import annotations
@@ -17,9 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from channel.antenna import N_ANTENNAS, AntennaGeometry
+from channel.antenna import N_ANTENNAS, AntennaGeometry, directional_gain_db
 from channel.params import AntennaParams, RfParams
-from channel.rf import pair_terms, reference_path_loss_db
+from channel.rf import reference_path_loss_db
 
 
 @dataclass(frozen=True)
@@ -66,26 +67,36 @@ class AntennaIndex:
         return values.reshape(n, n)[np.ix_(self.node, self.node)]
 
 
-def _gain_db(cos: np.ndarray, params: AntennaParams) -> np.ndarray:
-    """:func:`channel.antenna.directional_gain_db` in place on a temporary ``cos``."""
-    np.maximum(cos, -1.0, out=cos)
-    np.minimum(cos, 1.0, out=cos)
-    np.arccos(cos, out=cos)
-    cos *= np.sqrt(12.0) / np.deg2rad(params.main_lobe_deg)
-    cos *= cos
-    np.minimum(cos, params.max_attenuation_db, out=cos)
-    cos *= -1.0
-    if params.normalisation != "peak":
-        cos += params.peak_gain_dbi
-    return cos
+def _pair_terms(pos: np.ndarray, bore: np.ndarray, rf: RfParams):
+    """Shared geometry of every antenna pair (a, b), positions centred, shape (M, 3).
+
+    Returns ``(dist2, inv, bp, self_term)``: squared distance floored at the near-field
+    limit and 1/distance, float32 (M, M); ``bore_a . pos_b`` and ``bore_a . pos_a``, from
+    which the cosine off boresight on either side follows.
+    """
+    # Gram form of |p_a - p_b|^2 (positions centred, so cancellation stays ~1e-14 m^2)
+    sq = np.einsum("ac,ac->a", pos, pos)
+    dist2 = pos @ pos.T
+    dist2 *= -2.0
+    dist2 += sq[:, None]
+    dist2 += sq[None, :]
+    d_floor = rf.wavelength_m / (4.0 * np.pi)
+    np.maximum(dist2, d_floor * d_floor, out=dist2)
+    # float32 from here on: 1e-6 dB resolution, half the memory traffic
+    dist2 = dist2.astype(np.float32)
+    inv = np.sqrt(dist2)
+    np.reciprocal(inv, out=inv)
+    bp = (bore @ pos.T).astype(np.float32)
+    self_term = np.einsum("ac,ac->a", bore, pos).astype(np.float32)
+    return dist2, inv, bp, self_term
 
 
 def distinct_pair_rss(geometry: AntennaGeometry, index: AntennaIndex, rf: RfParams,
                       antenna: AntennaParams, chi_db: np.ndarray | None = None) -> np.ndarray:
     """RSS of every distinct receive antenna from every distinct transmit antenna, dBW.
 
-    Equals ``antenna_pair_rss(geometry, rf, antenna, chi)`` at the slots ``index.rep``
-    bit for bit, (4.35)-(4.36) with the pattern of Fig. 3.4; same-node pairs ``-inf``.
+    ``antenna_pair_rss(geometry, rf, antenna, chi)`` at the slots ``index.rep`` to
+    1e-3 dB, (4.35)-(4.36) with the pattern of Fig. 3.4; same-node pairs ``-inf``.
 
     Parameters
     ----------
@@ -103,15 +114,15 @@ def distinct_pair_rss(geometry: AntennaGeometry, index: AntennaIndex, rf: RfPara
     centre = padded.mean(axis=0) if n * k else np.zeros(3)
     pos = padded[index.rep] - centre
     bore = geometry.boresights.reshape(n * k, 3)[index.rep]
-    dist2, inv, bp, self_term = pair_terms(pos, bore, rf)
+    dist2, inv, bp, self_term = _pair_terms(pos, bore, rf)
     weight = geometry.directional[index.node].astype(np.float32)
     gain = np.subtract(bp, self_term[:, None])
     gain *= inv
-    _gain_db(gain, antenna)
+    directional_gain_db(gain, antenna, out=gain)
     gain *= weight[:, None]
     g_tx = np.subtract(bp.T, self_term[None, :], order="C")  # C order: inv is C
     g_tx *= inv
-    _gain_db(g_tx, antenna)
+    directional_gain_db(g_tx, antenna, out=g_tx)
     g_tx *= weight[None, :]
     gain += g_tx
     omni = np.float32(rf.omni_gain_db) * (np.float32(1.0) - weight)

@@ -1,4 +1,4 @@
-"""The distinct-antenna fast path equals the padded (N, 4, N, 4) reference bit for bit."""
+"""The distinct-antenna fast path agrees with the padded (N, 4, N, 4) reference model to 1e-3 dB."""
 
 import numpy as np
 import pytest
@@ -17,8 +17,21 @@ from channel.shadowing import (draw_distinct_shadowing, draw_shadowing, evolve_d
 RF31, ANT = load_rf("rf_table_3_1"), load_antenna()
 
 
-def _bits(a: np.ndarray) -> np.ndarray:
-    return np.ascontiguousarray(a, np.float32).view(np.uint32)
+TOLERANCE_DB = 1e-3  # float32 pair terms against the float64 reference: ~1e-5 dB apart
+
+
+def _assert_rss_close(fast: np.ndarray, reference: np.ndarray) -> None:
+    """Same -inf entries (self pairs, nodes off the air); finite entries within TOLERANCE_DB."""
+    assert fast.shape == reference.shape
+    assert np.array_equal(np.isneginf(fast), np.isneginf(reference))
+    finite = np.isfinite(reference)
+    np.testing.assert_allclose(fast[finite], reference[finite], rtol=0, atol=TOLERANCE_DB)
+
+
+def _margin(per_antenna: np.ndarray) -> np.ndarray:
+    """Gap between the best and the second-best receive antenna, dB, shape (N, N)."""
+    ordered = np.sort(np.where(np.isfinite(per_antenna), per_antenna, -1e9), axis=-1)
+    return ordered[..., -1] - ordered[..., -2]
 
 
 def _radios(rng: np.random.Generator, n: int, spread: float = 30.0) -> RadioBatch:
@@ -39,7 +52,7 @@ def test_index_counts_four_antennas_per_directional_node_and_one_per_omni():
 
 @settings(max_examples=40, deadline=None)
 @given(st.integers(1, 40), st.integers(0, 2**32 - 1), st.booleans())
-def test_distinct_kernel_is_bit_identical_to_the_padded_reference(n, seed, shadowed):
+def test_distinct_kernel_agrees_with_the_padded_reference(n, seed, shadowed):
     rng = np.random.default_rng(seed)
     radios = _radios(rng, n)
     geometry = antenna_geometry(radios, ANT)
@@ -50,9 +63,8 @@ def test_distinct_kernel_is_bit_identical_to_the_padded_reference(n, seed, shado
         assert np.array_equal(chi_c[np.ix_(index.slot, index.slot)].reshape(n, 4, n, 4), chi)
     reference = antenna_pair_rss(geometry, RF31, ANT, chi).reshape(4 * n, 4 * n)
     fast = distinct_pair_rss(geometry, index, RF31, ANT, chi_c)
-    assert np.array_equal(_bits(fast[np.ix_(index.slot, index.slot)]), _bits(reference))
-    assert np.array_equal(_bits(rss_per_antenna(fast, index)),
-                          _bits(rss_matrix(geometry, RF31, ANT, chi)))
+    _assert_rss_close(fast[np.ix_(index.slot, index.slot)], reference)
+    _assert_rss_close(rss_per_antenna(fast, index), rss_matrix(geometry, RF31, ANT, chi))
 
 
 @pytest.mark.parametrize("rho_kind", ["scalar", "spatial"])
@@ -83,7 +95,7 @@ def _reference_measure(radios, rng, previous, rho):
     return per_antenna, best, best_k, agg_k, chi
 
 
-def test_measure_rf_over_correlated_steps_equals_the_padded_pipeline():
+def test_measure_rf_over_correlated_steps_agrees_with_the_padded_pipeline():
     rng = np.random.default_rng(11)
     radios = _radios(rng, 23, spread=15.0)
     fast_rng, ref_rng = np.random.default_rng(5), np.random.default_rng(5)
@@ -93,10 +105,11 @@ def test_measure_rf_over_correlated_steps_equals_the_padded_pipeline():
         meas = measure_rf(radios, RF31, ANT, fast_rng, chi_fast, 0.8)
         per_antenna, best, best_k, agg_k, chi_ref = _reference_measure(radios, ref_rng, chi_ref, 0.8)
         chi_fast = meas.shadowing_db
-        assert np.array_equal(_bits(meas.rss_per_antenna), _bits(per_antenna))
-        assert np.array_equal(_bits(meas.pair_rss), _bits(best))
-        assert np.array_equal(meas.best_antenna, best_k)
-        assert np.array_equal(meas.aggregate_per_antenna, agg_k)
+        _assert_rss_close(meas.rss_per_antenna, per_antenna)
+        _assert_rss_close(meas.pair_rss, best)
+        clear = _margin(per_antenna) > 2 * TOLERANCE_DB  # the choice is not a near tie
+        assert np.array_equal(meas.best_antenna[clear], best_k[clear])
+        _assert_rss_close(meas.aggregate_per_antenna, agg_k)
         assert np.array_equal(chi_fast[np.ix_(index.slot, index.slot)].reshape(chi_ref.shape), chi_ref)
     assert 0 < meas.graph.matrix.sum() < 23 * 22  # a non-trivial graph was compared
 
