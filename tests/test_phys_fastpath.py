@@ -10,7 +10,6 @@ import pytest
 
 from vehicles import load as load_model
 from vehicles import quadrotor as q
-from vehicles import so3
 from vehicles.attitude_control import AttitudeCommand
 from vehicles.params import load_load_params, load_quadrotor_params
 
@@ -167,21 +166,3 @@ def test_float_path_outputs_are_fresh_contiguous_arrays():
         assert not any(np.shares_memory(arr, other) for other in arrays[i + 1:])
     assert out.rotation.shape == (2, 3, 3) and out.load.mode.dtype == np.int8
     assert out.on_ground.dtype == bool
-
-
-@pytest.mark.parametrize("seed", range(5))
-def test_quaternion_from_rotation_inverts_rotation_from_quaternion(seed):
-    rng = np.random.default_rng(seed)
-    quats = rng.standard_normal((40, 4))
-    quats[::4, rng.integers(4)] *= 1e-9          # near the branch changes of Shepperd's method
-    quats /= np.linalg.norm(quats, axis=1, keepdims=True)
-    r = so3.rotation_from_quaternion(quats)
-    got = so3.quaternion_from_rotation(r)
-    # q and -q are one rotation; the result is the one with w >= 0
-    np.testing.assert_allclose(got, np.where(quats[:, :1] < 0.0, -quats, quats), rtol=0, atol=1e-14)
-    headings = so3.rotation_from_euler(np.zeros(8), np.zeros(8), rng.uniform(-4, 4, 8))
-    got = so3.quaternion_from_rotation(headings)
-    np.testing.assert_allclose(so3.rotation_from_quaternion(got), headings, rtol=0, atol=1e-14)
-    assert np.all(got[:, 0] >= 0.0)
-    # one matrix without the batch axis gives one quaternion
-    np.testing.assert_array_equal(so3.quaternion_from_rotation(headings[0]), got[0])

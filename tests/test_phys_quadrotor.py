@@ -8,11 +8,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
 
+from bridge.geometry import (euler_zxy_from_rotation, quaternion_from_rotation, rotation_from_euler_zxy,
+                             rotation_from_quaternion)
 from vehicles import quadrotor as q
 from vehicles.params import load_quadrotor_params, substeps
 from vehicles.rotor import allocation_matrix, lag_factor, mixer_matrix
-from vehicles.so3 import (cayley_so3, euler_from_rotation, expm_so3, quaternion_from_rotation,
-                          rotation_from_euler, rotation_from_quaternion)
+from vehicles.so3 import cayley_so3, expm_so3
 
 P = load_quadrotor_params()
 G = P.gravity_m_s2
@@ -66,7 +67,7 @@ def test_held_attitude_gives_g_tan_lateral_acceleration(roll, pitch):
     # (2.49) with psi = 0: m a = [F s_th, -F c_th s_phi, F c_th c_phi - m g]
     thrust = P.weight_n / (np.cos(roll) * np.cos(pitch))
     s = run(hovering(), command(roll=roll, pitch=pitch, thrust=thrust), 1.5)
-    phi, theta, psi = euler_from_rotation(s.rotation)
+    phi, theta, psi = euler_zxy_from_rotation(s.rotation)
     assert phi[0] == pytest.approx(roll, abs=1e-6) and theta[0] == pytest.approx(pitch, abs=1e-6)
     assert abs(psi[0]) < 1e-7          # heading hold at zero yaw-rate command
     expected = G * np.array([np.tan(pitch) / np.cos(roll), -np.tan(roll), 0.0])
@@ -119,11 +120,11 @@ def test_takeoff_matches_rotor_lag_closed_form():
 
 def test_landing_comes_to_rest_flat_without_bounce():
     s = q.initial_state(P, [[0.0, 0.0, 0.5]])
-    s = dataclasses.replace(s, rotation=rotation_from_euler(np.array([0.2]), np.array([0.1]),
+    s = dataclasses.replace(s, rotation=rotation_from_euler_zxy(np.array([0.2]), np.array([0.1]),
                                                             np.array([0.7])))
     s = run(s, command(thrust=0.0, armed=False), 1.0)
     assert s.position[0, 2] == 0.0 and np.all(s.velocity == 0.0) and s.on_ground[0]
-    roll, pitch, yaw = euler_from_rotation(s.rotation)
+    roll, pitch, yaw = euler_zxy_from_rotation(s.rotation)
     assert abs(roll[0]) < 1e-12 and abs(pitch[0]) < 1e-12 and yaw[0] == pytest.approx(0.7)
 
 
@@ -161,9 +162,9 @@ def test_quaternion_and_euler_helpers_round_trip():
     assert np.all(quat[:, 0] >= 0.0)
     np.testing.assert_allclose(rotation_from_quaternion(quat), r, atol=1e-12)
     angles = rng.uniform(-1.2, 1.2, size=(3, 20))
-    np.testing.assert_allclose(euler_from_rotation(rotation_from_euler(*angles)), angles, atol=1e-12)
+    np.testing.assert_allclose(euler_zxy_from_rotation(rotation_from_euler_zxy(*angles)), angles, atol=1e-12)
     # quarter turn about z: w = cos(pi/4), z = sin(pi/4)
-    np.testing.assert_allclose(quaternion_from_rotation(rotation_from_euler(
+    np.testing.assert_allclose(quaternion_from_rotation(rotation_from_euler_zxy(
         np.zeros(1), np.zeros(1), np.full(1, np.pi / 2))), [[np.sqrt(0.5), 0, 0, np.sqrt(0.5)]])
 
 
