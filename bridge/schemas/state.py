@@ -2,9 +2,9 @@
 
 Published by every vehicle and fixed node after each bus step, stamped with the simulated
 time it holds for. World frame ENU (z up), body frame FLU; MAVLink's NED lives only in
-``vehicles.frames``. The channel service reads it to place radios; missions read it as
-the dissertation's motion-capture system (100 Hz at the default 10 ms bus step). For the
-rotation matrix use ``vehicles.frames.quat_to_rotmat(state.attitude_q)``.
+:mod:`bridge.geometry.frames`. The channel service reads it to place radios; missions read
+it as the dissertation's motion-capture system (100 Hz at the default 10 ms bus step). For
+the rotation matrix use ``bridge.geometry.rotation_from_quaternion(state.attitude_q)``.
 
 Fixed binary layout (little endian), 197 bytes::
 
