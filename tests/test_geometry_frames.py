@@ -107,11 +107,11 @@ def test_batches_convert_row_by_row_and_each_permutation_is_an_involution(seed, 
     np.testing.assert_array_equal(ned[-1, 1], g.enu_to_ned(v[-1, 1]))
     q = g.quaternion_normalize(rng.normal(size=(n, 4)))
     q_ned = g.quaternion_enu_flu_to_ned_frd(q)
-    np.testing.assert_allclose(g.quaternion_ned_frd_to_enu_flu(q_ned), q, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(g.quaternion_ned_frd_to_enu_flu(q_ned), q, rtol=0, atol=1e-14)
     np.testing.assert_array_equal(q_ned[0], g.quaternion_enu_flu_to_ned_frd(q[0]))
     r = g.rotation_from_quaternion(q)
     np.testing.assert_allclose(g.rotation_enu_flu_to_ned_frd(r), g.rotation_from_quaternion(q_ned),
-                               rtol=0, atol=1e-15)
+                               rtol=0, atol=1e-14)  # a few rounding steps of sqrt(1/2) apart
 
 
 def test_frame_permutations_are_proper_rotations():

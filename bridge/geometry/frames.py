@@ -39,17 +39,24 @@ _Q_ENU_NED = (0.0, math.sqrt(0.5), math.sqrt(0.5), 0.0)
 _Q_FLU_FRD = (0.0, 1.0, 0.0, 0.0)
 
 
+_ENU_NED = ((1, 0, 2), _constant([1.0, 1.0, -1.0]))
+_FLU_FRD = ((0, 1, 2), _constant([1.0, -1.0, -1.0]))
+
+
+def _signed_permutation(v: np.ndarray, permutation: tuple, what: str) -> np.ndarray:
+    v = np.asarray(v, dtype=float)
+    if v.shape[-1:] != (3,):
+        raise ValueError(f"a {what} vector has 3 components, got shape {v.shape}")
+    order, signs = permutation
+    return v[..., order] * signs
+
+
 def enu_to_ned(v: np.ndarray) -> np.ndarray:
     """World vectors (position m, velocity m/s, acceleration m/s^2), ENU -> NED, (..., 3).
 
-    The permutation is an involution: the same function converts NED -> ENU.
+    ``(x, y, z) -> (y, x, -z)``, an involution: the same function converts NED -> ENU.
     """
-    v = np.asarray(v, dtype=float)
-    if v.shape[-1:] != (3,):
-        raise ValueError(f"a world vector has 3 components, got shape {v.shape}")
-    if v.ndim == 1:
-        return np.array([v[1], v[0], -v[2]])
-    return np.stack([v[..., 1], v[..., 0], -v[..., 2]], axis=-1)
+    return _signed_permutation(v, _ENU_NED, "world")
 
 
 ned_to_enu = enu_to_ned
@@ -58,14 +65,9 @@ ned_to_enu = enu_to_ned
 def flu_to_frd(v: np.ndarray) -> np.ndarray:
     """Body vectors (angular rate rad/s, specific force m/s^2, ...), FLU -> FRD, (..., 3).
 
-    The permutation is an involution: the same function converts FRD -> FLU.
+    ``(x, y, z) -> (x, -y, -z)``, an involution: the same function converts FRD -> FLU.
     """
-    v = np.asarray(v, dtype=float)
-    if v.shape[-1:] != (3,):
-        raise ValueError(f"a body vector has 3 components, got shape {v.shape}")
-    if v.ndim == 1:
-        return np.array([v[0], -v[1], -v[2]])
-    return np.stack([v[..., 0], -v[..., 1], -v[..., 2]], axis=-1)
+    return _signed_permutation(v, _FLU_FRD, "body")
 
 
 frd_to_flu = flu_to_frd
