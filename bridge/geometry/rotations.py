@@ -188,7 +188,10 @@ def _euler_zxy(_r00, r01, _r02, _r10, r11, _r12, r20, r21, r22) -> tuple:
 
 
 def quaternion_from_euler_zxy(roll, pitch, yaw) -> np.ndarray:
-    """Quaternions of the z-x-y sequence (2.48), ``qz(yaw) qx(roll) qy(pitch)``, (...) -> (..., 4)."""
+    """Quaternions of the z-x-y sequence (2.48), ``qz(yaw) qx(roll) qy(pitch)``, rad.
+
+    Angles of shape (...) (broadcast) -> (..., 4).
+    """
     half = [a * 0.5 for a in _scalars((roll, pitch, yaw))]
     ops = _ops(half[0])
     (cf, sf), (ct, st), (cp, sp) = ((ops.cos(h), ops.sin(h)) for h in half)
@@ -202,7 +205,10 @@ def euler_zxy_from_quaternion(q: np.ndarray) -> tuple:
 
 
 def quaternion_from_euler_zyx(roll, pitch, yaw) -> np.ndarray:
-    """Quaternions of aerospace z-y-x angles, ``R = Rz(yaw) Ry(pitch) Rx(roll)``, (...) -> (..., 4)."""
+    """Quaternions of aerospace z-y-x angles, ``R = Rz(yaw) Ry(pitch) Rx(roll)``, rad.
+
+    Angles of shape (...) (broadcast) -> (..., 4).
+    """
     half = [a * 0.5 for a in _scalars((roll, pitch, yaw))]
     ops = _ops(half[0])
     (cr, sr), (cp, sp), (cy, sy) = ((ops.cos(h), ops.sin(h)) for h in half)
@@ -230,9 +236,7 @@ def rotation_from_yaw(yaw) -> np.ndarray:
 
 def level_rotation(r: np.ndarray) -> np.ndarray:
     """Keep only the (2.48) heading of R: a vehicle resting flat, (..., 3, 3) -> (..., 3, 3)."""
-    r = np.asarray(r, dtype=float)
-    yaw = np.arctan2(-r[..., 0, 1], r[..., 1, 1])
-    return rotation_from_yaw(yaw)
+    return rotation_from_yaw(euler_zxy_from_rotation(r)[2])
 
 
 def wrap_pi(angle: float) -> float:
