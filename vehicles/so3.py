@@ -9,7 +9,6 @@ representations (quaternions, z-x-y Euler angles (2.48), yaw) live in
 
 from __future__ import annotations
 
-
 import numpy as np
 
 from bridge.geometry import (euler_zxy_from_rotation, level_rotation, quaternion_from_rotation,

@@ -40,7 +40,7 @@ class _Ops(NamedTuple):
 _FLOAT_OPS = _Ops(math.sin, math.cos, math.asin, math.atan2, math.sqrt,
                   lambda v: max(-1.0, min(1.0, v)))
 _ARRAY_OPS = _Ops(np.sin, np.cos, np.arcsin, np.arctan2, np.sqrt,
-                  lambda v: np.clip(v, -1.0, 1.0))
+                  lambda v: np.minimum(np.maximum(v, -1.0), 1.0))
 
 
 def _ops(value) -> _Ops:
@@ -51,7 +51,7 @@ def _scalars(values) -> list:
     """Angles as floats when all are scalars (one body), else as float arrays (a batch)."""
     if all(isinstance(v, (float, int)) for v in values):
         return [float(v) for v in values]
-    arrays = [np.asarray(v, dtype=float) for v in values]
+    arrays = [v if isinstance(v, np.ndarray) else np.asarray(v, dtype=float) for v in values]
     if all(a.ndim == 0 for a in arrays):
         return [float(a) for a in arrays]
     return arrays
@@ -69,9 +69,14 @@ def _components(q: np.ndarray) -> tuple:
 def _pack(parts: tuple, tail: tuple[int, ...]) -> np.ndarray:
     """Stack per-element results (floats or equal-shape arrays) to shape ``batch + tail``."""
     if all(isinstance(p, float) for p in parts):
-        return np.array(parts, dtype=float).reshape(tail)
-    shapes = {np.shape(p) for p in parts}
-    shape = shapes.pop() if len(shapes) == 1 else np.broadcast_shapes(*shapes)
+        out = np.array(parts, dtype=float)
+        return out if len(tail) == 1 else out.reshape(tail)
+    shapes = {getattr(p, "shape", ()) for p in parts}
+    if len(shapes) == 1:
+        stacked = np.array(parts, dtype=float)  # (len(parts), *batch)
+        last = stacked.transpose(tuple(range(1, stacked.ndim)) + (0,))
+        return np.ascontiguousarray(last.reshape(stacked.shape[1:] + tail))
+    shape = np.broadcast_shapes(*shapes)
     out = np.empty(shape + (len(parts),))
     for i, part in enumerate(parts):
         out[..., i] = part
@@ -179,10 +184,12 @@ def euler_zxy_from_rotation(r: np.ndarray) -> tuple:
         raise ValueError(f"a rotation matrix has shape (3, 3), got {r.shape}")
     if r.ndim == 2:
         return _euler_zxy(*r.ravel().tolist())
-    return _euler_zxy(*(r[..., i, j] for i in range(3) for j in range(3)))
+    return _euler_zxy(None, r[..., 0, 1], None, None, r[..., 1, 1], None,
+                      r[..., 2, 0], r[..., 2, 1], r[..., 2, 2])
 
 
 def _euler_zxy(_r00, r01, _r02, _r10, r11, _r12, r20, r21, r22) -> tuple:
+    """(2.48)'s angles from the entries of R, row-major (floats or arrays)."""
     ops = _ops(r01)
     return ops.asin(ops.clip_unit(r21)), ops.atan2(-r20, r22), ops.atan2(-r01, r11)
 
