@@ -1,4 +1,4 @@
-"""Wire format of the lockstep protocol: join, tick and done (DESIGN.md, "Lockstep contract").
+"""Wire format of the lockstep protocol: join, tick and done (docs/architecture.md, "The lockstep contract").
 
 Step ``k`` of a run goes like this::
 

@@ -1,6 +1,6 @@
 """``mission/coalition``: the coalition a planner chose for a task (Chapter 5).
 
-One definition per topic, like the other schemas (DESIGN.md, "Keys"). JSON bytes (the
+One definition per topic, like the other schemas (docs/architecture.md, "Keys"). JSON bytes (the
 message is sent once, at t = 0, so size and speed do not matter and it stays readable
 to a zenoh observer), with the schema ``version`` and a ``schema`` tag so a message
 decoded with the wrong schema fails loudly.

@@ -1,4 +1,4 @@
-"""Key expressions of the skyground bus, every one built here (DESIGN.md, "Keys").
+"""Key expressions of the skyground bus, every one built here (docs/architecture.md, "Keys").
 
 Every key lives under ``sg/<run-id>/`` so that runs sharing a router never mix. Inside a
 run, participants name keys relative to that prefix (``state/quad1``); only the bus

@@ -1,6 +1,6 @@
 """``net/...`` and ``mission/<node>/gimbal``: what the channel service publishes and carries.
 
-One definition per topic, like PX4's ``msg/`` (DESIGN.md, "Keys"). Every payload starts
+One definition per topic, like PX4's ``msg/`` (docs/architecture.md, "Keys"). Every payload starts
 with the schema ``VERSION`` byte and a topic tag, so a message decoded with the wrong
 schema fails loudly. Little-endian ``struct`` layouts; node names are UTF-8 with a u8
 length (at most 255 bytes). Powers in dBW (the dissertation's "dB"), angles in rad,

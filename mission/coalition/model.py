@@ -1,6 +1,7 @@
 """The coalition formation problem of Sec. 5.2: task vector, capability matrix, coalition.
 
-Equation numbers refer to the dissertation (``seed/000_7873b13f452bfc3c.txt``), Chapter 5.
+Equation numbers refer to the dissertation (P. J. Cruz, "Exploiting Heterogeneity in
+Networks of Aerial and Ground Robotic Agents", University of New Mexico), Chapter 5.
 A :class:`Problem` holds the task's requirement vector w^tau (5.6) and the capability
 matrix W^A (5.8), one row per agent (5.7), checked against (5.6), (5.9) and (5.10) when
 it is made, so every algorithm downstream can rely on them.
