@@ -11,10 +11,11 @@ import json
 import os
 import statistics
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
+
+from bridge import application
 
 
 def timed_run(scenario: str, sim_s: float, *options: str, timeout_s: float = 1200.0) -> tuple[dict, float]:
@@ -31,7 +32,7 @@ def timed_run(scenario: str, sim_s: float, *options: str, timeout_s: float = 120
     with tempfile.TemporaryDirectory(prefix="skyground-bench-") as tmp:
         out = Path(tmp) / "run"
         start = time.perf_counter()
-        result = subprocess.run([sys.executable, "-m", "bridge", "run", scenario, "--out", str(out),
+        result = subprocess.run([*application.command(), "run", scenario, "--out", str(out),
                                  "--duration", str(sim_s), "--no-progress", *options],
                                 capture_output=True, text=True, timeout=timeout_s)
         wall = time.perf_counter() - start

@@ -46,11 +46,11 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from bridge import application
 from bridge.barrier import AUTO, SCENARIO_CHOICES
 from bridge.params import ParamError, check_references, nearest, params_class, parse_params
 
 NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-")
-BUNDLED_PACKAGE = "mission.scenarios"
 # Bounds on the run's numbers; the reasons are in docs/sdk.md (Parameters).
 MAX_SEED = 2**63 - 1  # TOML's integers are 64-bit signed: the run folder's scenario.toml reads back
 MAX_STEP_S = 60.0  # a bus step is one exchange of messages; vehicles integrate inside it
@@ -302,13 +302,16 @@ def _check_step(src: str, step_s: float) -> None:
 
 
 def bundled_scenarios() -> dict[str, Path]:
-    """Bundled scenario names mapped to their files."""
-    folder = importlib.resources.files(BUNDLED_PACKAGE)
-    return {
-        Path(entry.name).stem: Path(str(entry))
-        for entry in sorted(folder.iterdir(), key=lambda e: e.name)
-        if entry.name.endswith(".toml")
-    }
+    """Bundled scenario names mapped to their files: the ``*.toml`` of the application's
+    scenario packages (:func:`bridge.application.scenario_packages`), the first package's
+    file where two share a name."""
+    found: dict[str, Path] = {}
+    for package in application.scenario_packages():
+        folder = importlib.resources.files(package)
+        for entry in sorted(folder.iterdir(), key=lambda e: e.name):
+            if entry.name.endswith(".toml"):
+                found.setdefault(Path(entry.name).stem, Path(str(entry)))
+    return found
 
 
 def resolve(name_or_path: str) -> Path:

@@ -18,12 +18,11 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from bridge import parent_death
+from bridge import application, parent_death
 from bridge import scenario as scenarios
 from bridge.aggregate import read_trials, run_error, write_aggregate
 from bridge.progress import CountProgress
@@ -117,7 +116,7 @@ class SweepPlan:
                 "seeds": list(self.seeds)}
 
     def command(self, seed: int) -> list[str]:
-        cmd = [sys.executable, "-m", "bridge", "run", self.scenario, "--seed", str(seed),
+        cmd = [*application.command(), "run", self.scenario, "--seed", str(seed),
                "--out", str(seed_folder(self.out_dir, seed)), "--no-progress"]
         for assignment in self.assignments:
             cmd += ["--set", assignment]

@@ -10,14 +10,15 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
 
 WORKDIR /opt/skyground
 
-# Project metadata first, then the four top-level packages (pyproject.toml lists them).
+# Project metadata first, then the five top-level packages (pyproject.toml lists them).
 COPY pyproject.toml README.md ./
 COPY bridge ./bridge
 COPY vehicles ./vehicles
 COPY channel ./channel
 COPY mission ./mission
+COPY skyground ./skyground
 RUN pip install . \
-    && python -c "import bridge.runner, mission.pingpong, zenoh"
+    && python -c "import bridge.runner, mission.pingpong, skyground.cli, zenoh"
 
 # Scenarios of the multi-host deployment (the bundled ones are installed with mission/).
 COPY docker/scenarios ./scenarios

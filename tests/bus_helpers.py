@@ -52,7 +52,7 @@ def failing_run(scenario: str, out: Path, *sets: str) -> tuple[subprocess.Comple
 def interrupted_run(scenario: str, out: Path, after_s: float, *options: str) -> dict:
     """``skyground run`` stopped by a Ctrl-C (SIGINT) after ``after_s``: its summary."""
     proc = subprocess.Popen(
-        [sys.executable, "-m", "bridge", "run", scenario, "--out", str(out), *options],
+        [sys.executable, "-m", "skyground", "run", scenario, "--out", str(out), *options],
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
     time.sleep(after_s)

@@ -12,17 +12,25 @@ from pathlib import Path
 
 import pytest
 
+import skyground  # noqa: F401  the application: its bundled scenarios and command (bridge.application)
+
 REPO = Path(__file__).resolve().parent.parent
 
 
 def run_cli(*args: str, timeout: float = 120.0, **kwargs) -> subprocess.CompletedProcess:
-    """Run ``python -m bridge`` (the skyground command) and capture its output."""
+    """Run ``python -m skyground`` (the skyground command) and capture its output.
+
+    This checkout's code is imported also where ``cwd`` is another folder.
+    """
+    env = dict(kwargs.pop("env", os.environ))
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, (str(REPO), env.get("PYTHONPATH"))))
     return subprocess.run(
-        [sys.executable, "-m", "bridge", *args],
+        [sys.executable, "-m", "skyground", *args],
         capture_output=True,
         text=True,
         timeout=timeout,
         cwd=kwargs.pop("cwd", REPO),
+        env=env,
         **kwargs,
     )
 
@@ -37,7 +45,7 @@ def cli_here(capsys, caplog):
     test keeps one case through the real command (``run_cli``). A log record at WARNING or
     above fails the call: the real command would print it on stderr.
     """
-    from bridge.cli import main
+    from skyground.cli import main
 
     def run(*args: str) -> subprocess.CompletedProcess:
         capsys.readouterr()
@@ -201,7 +209,7 @@ def signalled_lift_run(out: Path, rows: int, signals: tuple[int, ...], gap_s: fl
                        *extra: str) -> subprocess.CompletedProcess:
     """``skyground run lift --out out *extra``; once quad1.csv has ``rows`` lines (the run
     is stepping), ``signals`` sent ``gap_s`` apart; its exit code and output."""
-    command = [sys.executable, "-m", "bridge", "run", "lift", "--no-progress", "--out", str(out), *extra]
+    command = [sys.executable, "-m", "skyground", "run", "lift", "--no-progress", "--out", str(out), *extra]
     proc = subprocess.Popen(command, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         wait_rows(out / "quad1.csv", rows)

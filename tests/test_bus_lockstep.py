@@ -107,7 +107,7 @@ def test_hung_participant_ends_run_within_timeout(tmp_path):
 def test_externally_killed_participant_leaves_no_process(tmp_path):
     out = tmp_path / "run"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "bridge", "run", "pingpong", "--out", str(out),
+        [sys.executable, "-m", "skyground", "run", "pingpong", "--out", str(out),
          "--duration", "120", "--rtf", "1", "--no-progress"],
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )

@@ -157,7 +157,7 @@ def test_observer_sees_data_keys_without_slowing_or_changing_the_run(tmp_path, b
     endpoint = free_loopback_endpoint()
     out = tmp_path / "run"
     run = subprocess.Popen(
-        [sys.executable, "-m", "bridge", "run", str(_scenario(tmp_path, duration="40", barrier=barrier)),
+        [sys.executable, "-m", "skyground", "run", str(_scenario(tmp_path, duration="40", barrier=barrier)),
          "--out", str(out), "--no-progress", "--listen", endpoint],
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )

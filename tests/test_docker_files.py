@@ -24,7 +24,7 @@ import zenoh
 
 from bridge.runner import process as runner  # main, run and RunnerConfig of python -m bridge.runner
 from bridge import scenario as scenarios
-from bridge.cli import build_parser
+from skyground.cli import build_parser
 from conftest import REPO, run_cli
 
 yaml = pytest.importorskip("yaml")

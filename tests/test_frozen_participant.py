@@ -39,7 +39,7 @@ def freeze_during_run(tmp_path: Path, monkeypatch, name: str, *sets: str) -> tup
     mark = f"frozen-{os.getpid()}-{name}-{len(sets)}"
     monkeypatch.setenv("SKYGROUND_TEST_MARK", mark)
     out = tmp_path / "run"
-    command = [sys.executable, "-m", "bridge", "run", "lift", "--no-progress", "--out", str(out)]
+    command = [sys.executable, "-m", "skyground", "run", "lift", "--no-progress", "--out", str(out)]
     for assignment in sets:
         command += ["--set", assignment]
     proc = subprocess.Popen(command, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -83,7 +83,7 @@ def start_run(scenario: Path, out: Path, *extra: str) -> subprocess.Popen:
     """``skyground run`` in the background (stdout/stderr to files beside the run folder)."""
     log = out.parent / f"{out.name}.log"
     return subprocess.Popen(
-        [sys.executable, "-m", "bridge", "run", str(scenario), "--out", str(out), "--no-progress",
+        [sys.executable, "-m", "skyground", "run", str(scenario), "--out", str(out), "--no-progress",
          *extra], cwd=REPO, stdout=log.open("w"), stderr=subprocess.STDOUT)
 
 

@@ -7,7 +7,7 @@ are created directly inside them, never in the host's namespace); nothing routes
 them, and everything is deleted in the fixture's teardown, also when a test fails.
 
 Processes run in those namespaces through ``ip netns exec``: the coordinator
-(``python -m bridge run ... --listen tcp/10.99.0.1:7447``) on one host, external
+(``python -m skyground run ... --listen tcp/10.99.0.1:7447``) on one host, external
 pingpong participants (``python -m bridge.runner --config ... --connect ...``) on the
 others, exactly as a user would start them on separate machines. A zenoh router, when a
 test needs one, is a zenoh session in router mode opened from docker/zenohd.json5, the
@@ -222,7 +222,7 @@ def _start_external(lan: Lan, host: int, run_dir: Path, name: str, coordinator, 
 def _start_coordinator(lan: Lan, host: int, scenario: Path, run_dir: Path, *options: str, duration=DURATION_S):
     return lan.start(
         host,
-        [sys.executable, "-m", "bridge", "run", str(scenario), "--out", str(run_dir),
+        [sys.executable, "-m", "skyground", "run", str(scenario), "--out", str(run_dir),
          "--duration", str(duration), "--no-progress", *options],
         "coordinator",
     )

@@ -143,7 +143,7 @@ def test_lift_over_tls_with_acl_matches_plain_run_and_refuses_rogues(lan3: Lan, 
     stranger = tmp_path / "stranger"  # a CA of its own, certificates for the same names
     assert run_cli("certs", "init", str(stranger), "--scenario", "lift").returncode == 0
     run_dir = tmp_path / "run"
-    coordinator = lan3.start(0, [sys.executable, "-m", "bridge", "run", str(_split_lift(tmp_path)), "--out",
+    coordinator = lan3.start(0, [sys.executable, "-m", "skyground", "run", str(_split_lift(tmp_path)), "--out",
                                  str(run_dir), "--no-progress", "--listen", endpoint, "--tls", str(certs)],
                              "coordinator")
     config = _wait_for_config(run_dir, "lift", coordinator)

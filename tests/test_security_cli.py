@@ -133,7 +133,7 @@ def test_participant_declaring_other_keys_than_the_scenario_gives_it_is_refused_
     assert run_cli("certs", "init", str(certs), "--scenario", "lift").returncode == 0
     out = tmp_path / "run"
     coordinator = subprocess.Popen(
-        [sys.executable, "-m", "bridge", "run", "lift", "--external", "lift", "--tls", str(certs), "--out", str(out),
+        [sys.executable, "-m", "skyground", "run", "lift", "--external", "lift", "--tls", str(certs), "--out", str(out),
          "--no-progress", "--set", "bus.join_timeout_s=6"],
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:

@@ -160,7 +160,7 @@ def test_a_signal_to_every_process_of_the_run_stops_it_cleanly(tmp_path, monkeyp
     mark = f"everyone-{os.getpid()}-{sig.name}"
     monkeypatch.setenv("SKYGROUND_TEST_MARK", mark)
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "bridge", "run", "lift", "--no-progress", "--out", str(out)],
+    proc = subprocess.Popen([sys.executable, "-m", "skyground", "run", "lift", "--no-progress", "--out", str(out)],
                             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         wait_rows(out / "quad1.csv", 200)
@@ -195,7 +195,7 @@ def test_signal_after_the_last_step_of_a_bus_run_stops_nothing(tmp_path):
 def test_signal_while_the_command_imports(tmp_path, sig):
     # 0.3 s in, the command is importing its modules (about 1 s here, more when loaded)
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "bridge", "run", "lift", "--in-process", "--out", str(out)],
+    proc = subprocess.Popen([sys.executable, "-m", "skyground", "run", "lift", "--in-process", "--out", str(out)],
                             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(0.3)
     proc.send_signal(sig)
@@ -206,7 +206,7 @@ def test_signal_while_the_command_imports(tmp_path, sig):
 
 def _timed_out_run(out: Path, limit_s: float) -> tuple[subprocess.CompletedProcess, Path]:
     command = ["timeout", "--preserve-status", "-k", "3", f"{limit_s:g}",
-               sys.executable, "-m", "bridge", "run", "lift", "--in-process", "--no-progress", "--out", str(out)]
+               sys.executable, "-m", "skyground", "run", "lift", "--in-process", "--no-progress", "--out", str(out)]
     return subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=60), out
 
 

@@ -174,7 +174,7 @@ def test_resume_runs_only_the_unfinished_seeds(sweep, tmp_path):
 
 def test_multi_process_sweep_and_ctrl_c_leaves_nothing_behind(tmp_path, no_leftover_processes):
     out = tmp_path / "sweep"
-    cmd = [sys.executable, "-m", "bridge", "trials", "pingpong", "--seeds", "0-2", "--jobs", "2",
+    cmd = [sys.executable, "-m", "skyground", "trials", "pingpong", "--seeds", "0-2", "--jobs", "2",
            "--set", "duration_s=0.3", "--out", str(out)]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=REPO)
     assert done.returncode == 0, done.stderr

@@ -72,7 +72,7 @@ def napper(tmp_path, no_leftover_processes):
 
 def _start_sweep(scenario, out, env, *bus) -> subprocess.Popen:
     """A sweep of seeds 0-3, returned once its first trials have all their participants up."""
-    proc = subprocess.Popen([sys.executable, "-m", "bridge", "trials", str(scenario), "--seeds", "0-3",
+    proc = subprocess.Popen([sys.executable, "-m", "skyground", "trials", str(scenario), "--seeds", "0-3",
                              "--jobs", str(RUNNING), *bus, "--out", str(out), "--no-progress"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=REPO)
     deadline = time.monotonic() + 60
@@ -176,7 +176,7 @@ def test_kill_9_while_the_participants_start_leaves_none(napper, tmp_path):
     """Killed before the runners got past their imports (about 1 s), the chain still holds."""
     scenario, env, mark = napper
     env = {**env, "NAPPER_IMPORT_S": "30"}  # the runners are still importing when the sweep is killed
-    proc = subprocess.Popen([sys.executable, "-m", "bridge", "trials", str(scenario), "--seeds", "0-1",
+    proc = subprocess.Popen([sys.executable, "-m", "skyground", "trials", str(scenario), "--seeds", "0-1",
                              "--jobs", str(RUNNING), "--out", str(tmp_path / "sweep"), "--no-progress"],
                             env=env, cwd=REPO)
     deadline = time.monotonic() + 60

@@ -1,4 +1,4 @@
-"""``skyground fmu``: build the vehicles as FMUs, check an FMU."""
+"""``skyground fmu check``: validate an FMU (fmpy) and list its variables."""
 
 from __future__ import annotations
 
@@ -6,35 +6,14 @@ import argparse
 import sys
 from pathlib import Path
 
-from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
+from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_OK
 
 
-def add_fmu_parser(subparsers) -> None:
-    parser = subparsers.add_parser("fmu", help="FMI: build the vehicles as FMUs, inspect an FMU",
-                                   description="FMI 2.0 co-simulation FMUs (docs/fmi.md).")
-    commands = parser.add_subparsers(dest="fmu_command", required=True)
-    build = commands.add_parser("build", help="build a vehicle as an FMI 2.0 co-simulation FMU (pythonfmu)")
-    build.add_argument("vehicle", choices=("quadrotor", "rover"))
-    build.add_argument("-o", "--out", type=Path, default=Path("."), help="output folder (default .)")
-    build.set_defaults(handler=_build)
-    check = commands.add_parser("check", help="validate an FMU's modelDescription (fmpy) and list its variables")
+def add_check_parser(fmu_commands) -> None:
+    """Add ``check`` to the sub-parser action of ``skyground fmu``."""
+    check = fmu_commands.add_parser("check", help="validate an FMU's modelDescription (fmpy) and list its variables")
     check.add_argument("fmu", type=Path)
     check.set_defaults(handler=_check)
-
-
-def _build(args: argparse.Namespace) -> int:
-    from bridge.fmu.build import BuildError, build_vehicle
-
-    try:
-        path = build_vehicle(args.vehicle, args.out)
-    except BuildError as exc:
-        print(f"skyground: fmu build {args.vehicle}: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except Exception as exc:  # pythonfmu's own failures: one line, not a traceback
-        print(f"skyground: fmu build {args.vehicle}: {exc}", file=sys.stderr)
-        return EXIT_FAILED
-    print(path)
-    return EXIT_OK
 
 
 def _check(args: argparse.Namespace) -> int:

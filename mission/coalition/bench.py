@@ -54,7 +54,7 @@ def run_bench(n_agents: int = 1000, n_resources: int = 50, epsilon: float = 0.5,
 
 
 def add_bench_parser(bench_subparsers) -> None:
-    """``skyground bench coalition`` under the ``bench`` parser of :mod:`bridge.cli`."""
+    """``skyground bench coalition`` under ``skyground bench`` (:mod:`mission.cli`)."""
     parser = bench_subparsers.add_parser("coalition", help="Algorithm 5.2 and the MILP on N = 1000, M = 50")
     parser.add_argument("--json", action="store_true", help="print JSON only (the default output too)")
     parser.add_argument("--agents", type=int, default=1000, help="N (default 1000)")

@@ -13,11 +13,12 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+import mission.scenarios
 from bridge.local_bus import LocalBus
 from bridge.scenario import apply_overrides, load
 from mission.lift.client import LiftClient, LogRow
 
-SCENARIO = "lift"
+SCENARIO = str(Path(mission.scenarios.__file__).with_name("lift.toml"))  # the bundled file: no application needed
 VEHICLE, MISSION = "quad1", "lift"
 
 

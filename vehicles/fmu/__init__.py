@@ -3,5 +3,5 @@
 ``skyground_quadrotor.py`` and ``skyground_rover.py`` are pythonfmu slave scripts: each
 wraps the project's own step function (:func:`vehicles.quadrotor.step`,
 :func:`vehicles.rover.step`) behind FMI variables. ``skyground fmu build quadrotor -o DIR``
-packs them (bridge.fmu.build); docs/fmi.md lists their variables.
+packs them (:mod:`vehicles.fmu.build`); docs/fmi.md lists their variables.
 """

@@ -62,7 +62,7 @@ class FmuQuadrotor:
         self._build_dir = None
         self.instances: list[FmuInstance] = []
         if path is None:
-            from bridge.fmu.build import build_vehicle
+            from vehicles.fmu.build import build_vehicle
 
             self._build_dir = tempfile.TemporaryDirectory(prefix="skyground-quadrotor-fmu-")
             path = build_vehicle("quadrotor", Path(self._build_dir.name))

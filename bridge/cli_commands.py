@@ -1,5 +1,6 @@
-"""The ``skyground`` command: run, list, bench, trials.
+"""The bus floor's subcommands of ``skyground``: run, list, show, trials, certs, bench bus.
 
+:func:`register` adds them (``skyground.cli`` collects it with the other packages').
 Exit codes: 0 success, 1 the run failed (a participant crashed or hung), 2 bad input
 (scenario file, option).
 """
@@ -8,8 +9,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import logging
-import os
 import signal
 import sys
 from pathlib import Path
@@ -18,12 +17,10 @@ from bridge import scenario as scenarios
 from bridge.connection import add_connection_arguments
 from bridge.describe import describe_scenario
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
-from bridge.connection import BusError
 from bridge.launcher import LaunchOptions, ProgressBar, ProgressLines, default_out_dir, launch
 from bridge.local_bus import LocalBus, StopSignal
 from bridge.recording import RECORD_FORMATS
-from bridge.security.certs import CertError
-from bridge.stop_signals import STOP_SIGNALS, handling, stopped_while_starting
+from bridge.stop_signals import STOP_SIGNALS, handling
 from bridge.run_result import run_result
 
 
@@ -255,10 +252,8 @@ def _show(args) -> int:
     return EXIT_OK
 
 
-def _add_bench(subparsers) -> None:
-    parser = subparsers.add_parser("bench", help="benchmarks with a same-run baseline")
-    bench = parser.add_subparsers(dest="what", required=True)
-    bus = bench.add_parser("bus", help="bus step rate beside a raw zenoh tick/ack loop")
+def _add_bench_bus(benches) -> None:
+    bus = benches.add_parser("bus", help="bus step rate beside a raw zenoh tick/ack loop")
     bus.add_argument("--json", action="store_true", help="print JSON only")
     bus.add_argument("--steps", type=int, default=10000,
                      help="steps per measurement (a sustained rate: 2000-step samples catch "
@@ -268,28 +263,6 @@ def _add_bench(subparsers) -> None:
     bus.add_argument("--tls", action="store_true",
                      help="also the bus of a secure run (TLS, access control) and the plain tick barrier")
     bus.set_defaults(handler=_bench_bus)
-    channel = bench.add_parser("channel", help="channel service cost per step beside a naive loop")
-    channel.add_argument("--json", action="store_true", help="print JSON only")
-    channel.add_argument("--counts", default="10,50,200", help="radio counts")
-    channel.add_argument("--steps", type=int, default=30, help="steps per measurement")
-    channel.set_defaults(handler=_bench_channel)
-    vehicles = bench.add_parser("vehicles", help="sim-s per wall-s for 1, 10, 50 quadrotors")
-    vehicles.add_argument("--json", action="store_true", help="print JSON only")
-    vehicles.add_argument("--counts", default="1,10,50", help="quadrotor counts")
-    vehicles.add_argument("--sim-s", type=float, default=10.0, help="simulated seconds per run")
-    vehicles.set_defaults(handler=_bench_vehicles)
-    missions = bench.add_parser("missions", help="real-time factor of the lift, relays and data-mule missions")
-    missions.add_argument("--json", action="store_true", help="print JSON only")
-    missions.add_argument("--repeats", type=int, default=3,
-                          help="alternating runs of the bus and each baseline; medians reported")
-    for name, (flag, default, _) in _MISSION_BENCHES.items():
-        missions.add_argument(flag, type=float, default=default, help=f"simulated seconds per {name} run")
-    missions.add_argument("--missions", default=",".join(_MISSION_BENCHES),
-                          help=f"comma-separated: {', '.join(_MISSION_BENCHES)}")
-    missions.set_defaults(handler=_bench_missions)
-    from mission.coalition.bench import add_bench_parser
-
-    add_bench_parser(bench)
 
 
 def _bench_bus(args) -> int:
@@ -310,98 +283,10 @@ def _bench_bus(args) -> int:
     return EXIT_OK
 
 
-def _add_link(subparsers) -> None:
-    from channel import link_budget
-
-    link = link_budget.add_link_parser(subparsers)
-    link.set_defaults(handler=link_budget.run)
-
-
-def _add_plot(subparsers) -> None:
-    parser = subparsers.add_parser("plot", help="draw model figures to PNG")
-    what = parser.add_subparsers(dest="what", required=True)
-    channel = what.add_parser("channel", help="contour maps like Figs. 4.2 and 4.14")
-    channel.add_argument("--out", type=Path, default=Path("runs") / "plots",
-                         help="output folder (default runs/plots)")
-    channel.set_defaults(handler=_plot_channel)
-
-
-def _plot_channel(args) -> int:
-    from channel import plots
-
-    args.out.mkdir(parents=True, exist_ok=True)
-    return plots.main(["--out", str(args.out)])
-
-
-def _bench_channel(args) -> int:
-    from channel.bench import run_bench
-
-    report = run_bench([int(c) for c in args.counts.split(",")], steps=args.steps)
-    print(json.dumps(report, indent=2))
-    return EXIT_OK
-
-
-def _bench_vehicles(args) -> int:
-    from vehicles.bench import run_bench
-
-    counts = tuple(int(c) for c in args.counts.split(","))
-    print(json.dumps(run_bench(counts, sim_s=args.sim_s), indent=2))
-    return EXIT_OK
-
-
-# mission benchmark: (its sim-seconds flag, default, "module:function" taking sim_s and repeats)
-_MISSION_BENCHES = {
-    "lift": ("--sim-s", 21.0, "mission.lift.bench:run_bench"),
-    "relays-cooperative": ("--relays-sim-s", 12.0, "mission.relays.bench:run_bench"),
-    # rtf on both buses and the particle-filter update (N = 2000, vectorised beside the loop)
-    "optical-tracking": ("--tracking-sim-s", 10.0, "mission.datamule.bench:run_bench"),
-    "datamule": ("--datamule-sim-s", 30.0, "mission.datamule.bench_datamule:run_bench"),
-}
-
-
-def _bench_missions(args) -> int:
-    import importlib
-
-    chosen = [m.strip() for m in args.missions.split(",") if m.strip()]
-    unknown = sorted(set(chosen) - set(_MISSION_BENCHES))
-    if args.repeats < 1:
-        print("skyground bench missions: --repeats must be >= 1", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    for flag, _, _ in _MISSION_BENCHES.values():
-        if not getattr(args, flag[2:].replace("-", "_")) > 0:
-            print(f"skyground bench missions: {flag} must be > 0", file=sys.stderr)
-            return EXIT_BAD_INPUT
-    if unknown or not chosen:
-        print(f"skyground bench missions: unknown mission(s) {', '.join(unknown) or '(none)'}; "
-              f"choose from {', '.join(_MISSION_BENCHES)}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    report = {}
-    for name in _MISSION_BENCHES:
-        if name in chosen:
-            flag, _, target = _MISSION_BENCHES[name]
-            module, function = target.split(":")
-            run_bench = getattr(importlib.import_module(module), function)
-            report[name] = run_bench(sim_s=getattr(args, flag[2:].replace("-", "_")), repeats=args.repeats)
-    print(json.dumps(report, indent=2))
-    return EXIT_OK
-
-
 def _add_trials(subparsers) -> None:
     from bridge.trials_cli import add_trials_parser
 
     add_trials_parser(subparsers)
-
-
-def _add_coalition(subparsers) -> None:
-    from mission.coalition.cli import add_coalition_parser
-
-    add_coalition_parser(subparsers)
-
-
-def _add_fmu(subparsers) -> None:
-    from bridge.fmu.cli import add_fmu_parser
-
-    add_fmu_parser(subparsers)
 
 
 def _add_certs(subparsers) -> None:
@@ -410,56 +295,12 @@ def _add_certs(subparsers) -> None:
     add_certs_parser(subparsers)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="skyground",
-        description="Lockstep co-simulation of aerial-ground robot teams over zenoh and MAVLink.",
-    )
-    subparsers = parser.add_subparsers(dest="command", required=True)
-    _add_run(subparsers)
-    _add_list(subparsers)
-    _add_show(subparsers)
-    _add_bench(subparsers)
-    _add_link(subparsers)
-    _add_plot(subparsers)
-    _add_trials(subparsers)
-    _add_coalition(subparsers)
-    _add_fmu(subparsers)
-    _add_certs(subparsers)
-    return parser
-
-
-def main(argv: list[str] | None = None) -> int:
-    with handling(stopped_while_starting):  # the subcommands' imports: seconds when loaded
-        logging.basicConfig(level=os.environ.get("SKYGROUND_LOG", "WARNING"))
-        args = build_parser().parse_args(argv)
-    args.exits_after = argv is None  # the command (sys.argv), not a call from Python
-    try:
-        code = args.handler(args)
-        sys.stdout.flush()  # a reader gone away shows here, not at the interpreter's exit
-        return code
-    except BrokenPipeError:
-        # standard output's reader went away (`skyground list | head -1`): end quietly, as
-        # docs.python.org's "Note on SIGPIPE" does: what is still buffered goes to devnull
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-        return EXIT_FAILED
-    except scenarios.ScenarioError as exc:
-        print(f"skyground: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except BusError as exc:
-        print(f"skyground: {exc}", file=sys.stderr)
-        return EXIT_FAILED
-    except CertError as exc:
-        print(f"skyground: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    finally:
-        if args.exits_after:
-            # ignored, not left to a Python handler, which the interpreter's finalization
-            # resets to the default action (SIGTERM would then kill the exiting command)
-            for sig in STOP_SIGNALS:
-                signal.signal(sig, signal.SIG_IGN)
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+def register(commands, benches) -> None:
+    """Add run, list, show, trials and certs to ``commands`` and ``bus`` to ``benches``
+    (argparse sub-parser actions of ``skyground`` and ``skyground bench``)."""
+    _add_run(commands)
+    _add_list(commands)
+    _add_show(commands)
+    _add_bench_bus(benches)
+    _add_trials(commands)
+    _add_certs(commands)

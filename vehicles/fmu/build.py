@@ -30,9 +30,7 @@ class BuildError(RuntimeError):
 
 def script_path(vehicle: str) -> Path:
     """The pythonfmu slave script of ``vehicle``."""
-    import vehicles.fmu
-
-    return Path(vehicles.fmu.__file__).parent / VEHICLES[vehicle]
+    return Path(__file__).parent / VEHICLES[vehicle]
 
 
 # variable name suffix -> FMI unit, longest suffix first

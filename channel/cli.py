@@ -1,0 +1,46 @@
+"""The channel's subcommands of ``skyground``: link, plot channel, bench channel.
+
+:func:`register` adds them (``skyground.cli`` collects it with the other packages').
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from bridge.exit_codes import EXIT_OK
+
+
+def register(commands, benches) -> None:
+    """Add ``link`` and ``plot`` to ``commands`` and ``channel`` to ``benches`` (argparse
+    sub-parser actions of ``skyground`` and ``skyground bench``)."""
+    from channel import link_budget
+
+    link = link_budget.add_link_parser(commands)
+    link.set_defaults(handler=link_budget.run)
+    parser = commands.add_parser("plot", help="draw model figures to PNG")
+    what = parser.add_subparsers(dest="what", required=True)
+    plot = what.add_parser("channel", help="contour maps like Figs. 4.2 and 4.14")
+    plot.add_argument("--out", type=Path, default=Path("runs") / "plots",
+                      help="output folder (default runs/plots)")
+    plot.set_defaults(handler=_plot_channel)
+    bench = benches.add_parser("channel", help="channel service cost per step beside a naive loop")
+    bench.add_argument("--json", action="store_true", help="print JSON only")
+    bench.add_argument("--counts", default="10,50,200", help="radio counts")
+    bench.add_argument("--steps", type=int, default=30, help="steps per measurement")
+    bench.set_defaults(handler=_bench_channel)
+
+
+def _plot_channel(args) -> int:
+    from channel import plots
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    return plots.main(["--out", str(args.out)])
+
+
+def _bench_channel(args) -> int:
+    from channel.bench import run_bench
+
+    report = run_bench([int(c) for c in args.counts.split(",")], steps=args.steps)
+    print(json.dumps(report, indent=2))
+    return EXIT_OK

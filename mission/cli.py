@@ -1,0 +1,88 @@
+"""The missions' subcommands of ``skyground``: coalition, bench missions, bench coalition.
+
+:func:`register` adds them (``skyground.cli`` collects it with the other packages').
+``skyground bench missions`` times each mission's own benchmark (its ``bench`` module's
+``run_bench(sim_s=..., repeats=...)``), imported only when it runs.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_OK
+
+
+def _lift(sim_s: float, repeats: int) -> dict:
+    from mission.lift.bench import run_bench
+
+    return run_bench(sim_s=sim_s, repeats=repeats)
+
+
+def _relays(sim_s: float, repeats: int) -> dict:
+    from mission.relays.bench import run_bench
+
+    return run_bench(sim_s=sim_s, repeats=repeats)
+
+
+def _tracking(sim_s: float, repeats: int) -> dict:
+    # rtf on both buses and the particle-filter update (N = 2000, vectorised beside the loop)
+    from mission.datamule.bench import run_bench
+
+    return run_bench(sim_s=sim_s, repeats=repeats)
+
+
+def _datamule(sim_s: float, repeats: int) -> dict:
+    from mission.datamule.bench_datamule import run_bench
+
+    return run_bench(sim_s=sim_s, repeats=repeats)
+
+
+# mission benchmark: (its sim-seconds flag, default, the function taking sim_s and repeats)
+MISSION_BENCHES = {
+    "lift": ("--sim-s", 21.0, _lift),
+    "relays-cooperative": ("--relays-sim-s", 12.0, _relays),
+    "optical-tracking": ("--tracking-sim-s", 10.0, _tracking),
+    "datamule": ("--datamule-sim-s", 30.0, _datamule),
+}
+
+
+def register(commands, benches) -> None:
+    """Add ``coalition`` to ``commands`` and ``missions`` and ``coalition`` to ``benches``
+    (argparse sub-parser actions of ``skyground`` and ``skyground bench``)."""
+    from mission.coalition.bench import add_bench_parser
+    from mission.coalition.cli import add_coalition_parser
+
+    missions = benches.add_parser("missions", help="real-time factor of the lift, relays and data-mule missions")
+    missions.add_argument("--json", action="store_true", help="print JSON only")
+    missions.add_argument("--repeats", type=int, default=3,
+                          help="alternating runs of the bus and each baseline; medians reported")
+    for name, (flag, default, _) in MISSION_BENCHES.items():
+        missions.add_argument(flag, type=float, default=default, help=f"simulated seconds per {name} run")
+    missions.add_argument("--missions", default=",".join(MISSION_BENCHES),
+                          help=f"comma-separated: {', '.join(MISSION_BENCHES)}")
+    missions.set_defaults(handler=_bench_missions)
+    add_bench_parser(benches)
+    add_coalition_parser(commands)
+
+
+def _bench_missions(args) -> int:
+    chosen = [m.strip() for m in args.missions.split(",") if m.strip()]
+    unknown = sorted(set(chosen) - set(MISSION_BENCHES))
+    if args.repeats < 1:
+        print("skyground bench missions: --repeats must be >= 1", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    for flag, _, _ in MISSION_BENCHES.values():
+        if not getattr(args, flag[2:].replace("-", "_")) > 0:
+            print(f"skyground bench missions: {flag} must be > 0", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    if unknown or not chosen:
+        print(f"skyground bench missions: unknown mission(s) {', '.join(unknown) or '(none)'}; "
+              f"choose from {', '.join(MISSION_BENCHES)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    report = {}
+    for name, (flag, _, run_bench) in MISSION_BENCHES.items():
+        if name in chosen:
+            report[name] = run_bench(sim_s=getattr(args, flag[2:].replace("-", "_")), repeats=args.repeats)
+    print(json.dumps(report, indent=2))
+    return EXIT_OK
