@@ -70,15 +70,9 @@ def main(argv: list[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return EXIT_FAILED
-    except scenarios.ScenarioError as exc:
+    except (scenarios.ScenarioError, CertError, BusError) as exc:  # bad input; a bus that failed
         print(f"skyground: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except BusError as exc:
-        print(f"skyground: {exc}", file=sys.stderr)
-        return EXIT_FAILED
-    except CertError as exc:
-        print(f"skyground: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return EXIT_FAILED if isinstance(exc, BusError) else EXIT_BAD_INPUT
     finally:
         if args.exits_after:
             # ignored, not left to a Python handler, which the interpreter's finalization
