@@ -229,7 +229,7 @@ def test_timeout_stops_in_process_runs_cleanly(tmp_path):
         assert "Traceback" not in result.stderr and result.returncode != -signal.SIGKILL, what  # not SIGKILLed
         if not out.exists():
             # the signal came while the command was still starting: one line, or (during
-            # Python's own start-up, before bridge/__main__.py) SIGTERM's default action
+            # Python's own start-up, before skyground/__main__.py) SIGTERM's default action
             assert (result.returncode == 1 and result.stderr.strip() in STARTING_LINES) or \
                 result.returncode == 128 + signal.SIGTERM, what
             continue
