@@ -44,6 +44,7 @@ class _Benches:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``skyground`` parser with every package's subcommands (:data:`REGISTRATIONS`)."""
     parser = argparse.ArgumentParser(
         prog="skyground",
         description="Lockstep co-simulation of aerial-ground robot teams over zenoh and MAVLink.",
