@@ -129,3 +129,37 @@ def test_no_import_circle():
         tuple(graphlib.TopologicalSorter(GRAPH).static_order())
     except graphlib.CycleError as exc:
         pytest.fail(f"import circle: {' -> '.join(exc.args[1])}")
+
+
+BUS_FLOOR_ALONE = """
+import importlib, json, sys
+from bridge import application, scenario
+for name in sys.argv[1:]:
+    importlib.import_module(name)
+try:
+    application.command()
+    command = "set"
+except application.NoApplication:
+    command = None
+above = sorted({m.split(".")[0] for m in sys.modules} & {"vehicles", "channel", "mission", "skyground"})
+print(json.dumps({"above": above, "bundled": sorted(scenario.bundled_scenarios()), "command": command}))
+"""
+
+
+def test_the_bus_floor_runs_without_the_floors_above():
+    """Every bridge module imported in a fresh interpreter loads nothing above the bus, has
+    no bundled scenarios and no command of its own; importing skyground gives it both."""
+    import json
+    import subprocess
+    import sys
+
+    names = sorted(n for n in GRAPH if n.split(".")[0] == "bridge" and not n.endswith("__main__"))
+    alone = subprocess.run([sys.executable, "-c", BUS_FLOOR_ALONE, *names], capture_output=True, text=True,
+                           cwd=REPO, timeout=120)
+    assert alone.returncode == 0, alone.stderr
+    assert json.loads(alone.stdout) == {"above": [], "bundled": [], "command": None}
+    app = subprocess.run([sys.executable, "-c", BUS_FLOOR_ALONE, "skyground"], capture_output=True, text=True,
+                         cwd=REPO, timeout=120)
+    assert app.returncode == 0, app.stderr
+    report = json.loads(app.stdout)
+    assert {"lift", "pingpong"} <= set(report["bundled"]) and report["command"] == "set"
