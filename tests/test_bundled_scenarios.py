@@ -96,6 +96,7 @@ BUS_RUNS_AT_FULL_LENGTH = ("lift", "lift-no-switching", "lift-no-viapoint", "lif
 
 
 @pytest.mark.parametrize("name", sorted(bundled_scenarios()))
+@pytest.mark.slow
 def test_bundled_scenario_runs_briefly(tmp_path, name, request):
     scenario = load(name)
     shared = _shared_run(request, name)

@@ -1,4 +1,5 @@
-"""`skyground bench bus`: both loops really run, and the report has the issue's shape."""
+"""`skyground bench bus`: both loops really run, and the report gives the bus and raw rates
+and their ratio per count."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import pytest
 from conftest import run_cli
 from bridge.bench_bus import run_bench
 
-pytestmark = [pytest.mark.bench, pytest.mark.usefixtures("no_leftover_processes")]
+pytestmark = [pytest.mark.slow, pytest.mark.bench, pytest.mark.usefixtures("no_leftover_processes")]
 
 
 def test_bench_reports_bus_and_raw_rates_per_count():

@@ -43,6 +43,7 @@ def test_vehicle_csv_and_tlog_rows_wait_for_run_deferred(tmp_path):
 
 
 @pytest.mark.usefixtures("no_leftover_processes")
+@pytest.mark.slow
 def test_bus_run_writes_every_deferred_row(tmp_path):
     out = tmp_path / "run"
     result = run_cli("run", "lift", "--duration", "1", "--out", str(out), "--no-progress", timeout=120.0)

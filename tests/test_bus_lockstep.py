@@ -18,7 +18,7 @@ import pytest
 from bus_helpers import assert_lockstep, deterministic, failing_run, interrupted_run, outputs
 from conftest import REPO, processes_of_run, read_summary, run_cli
 
-pytestmark = pytest.mark.usefixtures("no_leftover_processes")
+pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("no_leftover_processes")]
 
 
 def test_every_message_arrives_once_in_order_next_step(tmp_path):

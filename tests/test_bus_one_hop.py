@@ -51,6 +51,7 @@ def _outputs(folder: Path) -> dict[str, bytes]:
     return files
 
 
+@pytest.mark.slow
 def test_one_hop_barrier_delivers_exactly_what_ticks_deliver(tmp_path):
     runs = {}
     for barrier in ("auto", "tick"):
@@ -81,6 +82,7 @@ def test_one_hop_barrier_delivers_exactly_what_ticks_deliver(tmp_path):
     assert [(a, b) for a, b in zip(hop_toml, tick_toml) if a != b] == [('barrier = "auto"', 'barrier = "tick"')]
 
 
+@pytest.mark.slow
 def test_hung_participant_under_one_hop_barrier_is_named_at_its_step(tmp_path):
     result, summary = failing_run(str(_scenario(tmp_path, duration="60")), tmp_path / "run",
                                   "bravo.hang_at_step=300", "bus.timeout_s=2")
@@ -90,6 +92,7 @@ def test_hung_participant_under_one_hop_barrier_is_named_at_its_step(tmp_path):
     assert summary["barrier"]["report_requests"] >= 1  # found among checkpoint dones
 
 
+@pytest.mark.slow
 def test_killed_participant_under_one_hop_barrier_is_named_at_its_step(tmp_path):
     result, summary = failing_run(str(_scenario(tmp_path, duration="60")), tmp_path / "run",
                                   "charlie.kill_self_at_step=250", "bus.timeout_s=5")
@@ -103,6 +106,7 @@ def test_killed_participant_under_one_hop_barrier_is_named_at_its_step(tmp_path)
     assert summary["steps"] == step and summary["completed"] is False
 
 
+@pytest.mark.slow
 def test_ctrl_c_under_one_hop_barrier_stops_everyone_at_one_step(tmp_path):
     summary = interrupted_run(str(_scenario(tmp_path, duration="inf")), tmp_path / "out", 5.0, "--no-progress")
     assert summary["barrier"]["mode"] == "one-hop" and summary["steps"] > 100
@@ -151,6 +155,7 @@ print(json.dumps(seen))
 
 
 @pytest.mark.parametrize("barrier", ["auto", "tick"])
+@pytest.mark.slow
 def test_observer_sees_data_keys_without_slowing_or_changing_the_run(tmp_path, barrier):
     from bridge.connection import free_loopback_endpoint
 
@@ -182,6 +187,7 @@ def test_observer_sees_data_keys_without_slowing_or_changing_the_run(tmp_path, b
 
 
 @pytest.mark.parametrize("from_step", [0, 300])
+@pytest.mark.slow
 def test_participant_that_cannot_hear_a_peer_falls_back_to_ticks(tmp_path, from_step):
     """alpha stops hearing bravo's dones (a failed link between the two, the coordinator's
     links fine): it waits; the coordinator's 1 s re-send (from step 0) or, under a grant,
@@ -206,6 +212,7 @@ def test_participant_that_cannot_hear_a_peer_falls_back_to_ticks(tmp_path, from_
         assert hop["barrier"]["report_requests"] >= 1
 
 
+@pytest.mark.slow
 def test_slow_participant_under_checkpoint_dones_is_waited_for_not_failed(tmp_path):
     """bravo takes 0.12 s a step, longer than the checkpoint stall (half of the 0.3 s
     timeout): the coordinator keeps asking everyone where they stand (REPORT rounds),

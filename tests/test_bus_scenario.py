@@ -136,6 +136,7 @@ def _run_finishing(tmp_path, result_expr):
     return run_cli("run", str(path), "--out", str(out), "--no-progress", timeout=60, env=env), out
 
 
+@pytest.mark.slow
 def test_a_participant_without_a_summary_still_gets_its_cpu_figures(tmp_path):
     result, out = _run_finishing(tmp_path, "None")
     assert result.returncode == 0, result.stderr
@@ -144,6 +145,7 @@ def test_a_participant_without_a_summary_still_gets_its_cpu_figures(tmp_path):
     assert summary["cpu"]["a"]["steps"] == summary["steps"] == 100
 
 
+@pytest.mark.slow
 def test_a_summary_that_is_not_a_dict_fails_the_run_naming_the_participant(tmp_path):
     result, out = _run_finishing(tmp_path, "[1, 2]")
     assert result.returncode != 0

@@ -17,7 +17,7 @@ from channel.params import load_rf
 from channel.rf import rss_db
 from conftest import read_summary, run_cli
 
-pytestmark = pytest.mark.usefixtures("no_leftover_processes")
+pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("no_leftover_processes")]
 
 DT = 0.01
 SIGMA = 0.25  # Table 3.1 shadowing, dB

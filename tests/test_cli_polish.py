@@ -1,4 +1,4 @@
-"""CLI polish of issue 17: show, link input checks, the result line, progress lines, plot's
+"""The command's finish: show, link input checks, the result line, progress lines, plot's
 default folder, gcs-demo's endpoints."""
 
 from __future__ import annotations
@@ -88,6 +88,7 @@ def test_link_never_prints_nan_or_infinity(args, request):
         assert not result.stdout
 
 
+@pytest.mark.slow
 def test_lift_ends_with_its_result(lift_in_process_run):
     folder, result = lift_in_process_run   # run lift --in-process --no-progress, shared (conftest.py)
     assert result.returncode == 0, result.stderr
@@ -111,6 +112,7 @@ def test_progress_lines_for_logs():
     ]
 
 
+@pytest.mark.slow
 def test_plot_writes_under_runs_by_default(tmp_path):
     result = run_cli("plot", "channel", cwd=tmp_path, timeout=180)
     assert result.returncode == 0, result.stderr
@@ -118,6 +120,7 @@ def test_plot_writes_under_runs_by_default(tmp_path):
     assert written and all(p.startswith("runs/plots/") for p in written)
 
 
+@pytest.mark.slow
 def test_gcs_demo_prints_its_endpoints_first(tmp_path):
     result = run_cli("run", "gcs-demo", "--out", str(tmp_path / "run"), "--duration", "0.2", "--no-progress",
                      "--set", "udp.gcs_local_port=28570", "--set", "udp.api_local_port=28580", timeout=60)

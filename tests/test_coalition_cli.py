@@ -77,6 +77,7 @@ def test_missing_file_is_exit_2(tmp_path):
     assert result.returncode == 2 and "no such file" in result.stderr and "Traceback" not in result.stderr
 
 
+@pytest.mark.slow
 def test_a_small_sweep_writes_csv_and_png_and_repeats_its_bytes(tmp_path):
     outs = []
     for k in range(2):
@@ -96,6 +97,7 @@ def test_a_small_sweep_writes_csv_and_png_and_repeats_its_bytes(tmp_path):
     assert len(trials) == 6
 
 
+@pytest.mark.slow
 def test_sweep_diameter_runs_and_refuses_bad_options(tmp_path):
     result = run_cli("coalition", "sweep-diameter", "--start", "5", "--stop", "150", "--step", "145",
                      "--trials", "2", "--out", str(tmp_path))

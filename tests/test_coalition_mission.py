@@ -80,6 +80,7 @@ def staffed_run(tmp_path_factory):
     return out, outcome.summary["participants"]
 
 
+@pytest.mark.slow
 def test_the_planner_chooses_three_relays_and_four_sensors(staffed_run):
     _, parts = staffed_run
     planner = parts["planner"]
@@ -92,6 +93,7 @@ def test_the_planner_chooses_three_relays_and_four_sensors(staffed_run):
         assert parts[name]["coalition_membership"] == "in"
 
 
+@pytest.mark.slow
 def test_the_chosen_team_flies_the_relays_mission(staffed_run):
     out, parts = staffed_run
     quads, rovers = parts["relays"]["vehicles"], parts["sensors"]["vehicles"]
@@ -105,6 +107,7 @@ def test_the_chosen_team_flies_the_relays_mission(staffed_run):
     assert parts["r0_learn"]["q_exchange"]["received"] > 0
 
 
+@pytest.mark.slow
 def test_the_others_never_arm_and_stay_on_the_ground(staffed_run):
     out, parts = staffed_run
     quads, rovers = parts["relays"]["vehicles"], parts["sensors"]["vehicles"]

@@ -1,4 +1,4 @@
-"""The data mule's controller (4.39)-(4.42) and its thrust map (issue 14 Part B).
+"""The data mule's controller (4.39)-(4.42) and its thrust map (docs/datamule.md, Part B).
 
 Closed forms of (4.39)-(4.42) with the sign of (4.42) fixed; the vehicle's rate loop fed
 Omega_cmd = -K_Omega^-1 K_R e_R gives the moment (4.41); the hover-thrust estimate keeps

@@ -1,4 +1,5 @@
-"""``datamule`` (Sec. 4.3.4, first set) as a whole in-process run (issue 14 Part B).
+"""``datamule`` (Sec. 4.3.4, first set) as a whole in-process run: the mule
+reaches optical range, hovers over the sensor and receives its 50 MB.
 
 The real participants: the lab quadrotor flown over MAVLink, the channel service's RF and
 optical links, the sensor's store sending over optical, the mule's mission. 32 simulated
@@ -13,6 +14,8 @@ import csv
 import pytest
 
 from conftest import read_summary, run_cli
+
+pytestmark = pytest.mark.slow
 
 TAU_OW_DBM = -25.0
 DATA_BYTES = 50_000_000

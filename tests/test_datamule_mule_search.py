@@ -1,4 +1,4 @@
-"""Direction estimate of the data mule, (4.43)-(4.47) (issue 14 Part B).
+"""Direction estimate of the data mule, (4.43)-(4.47) (docs/datamule.md, Part B).
 
 Closed forms of the averages and of mu, and mu against the channel's own RSS of the four
 arm antennas (channel.measurement.measure_rf, Fig. 3.4 pattern, Table 4.3 RF link).

@@ -1,5 +1,6 @@
-"""Data mule Part A (issue 14): particle filter (Alg. 4.1-4.2), controller (Alg. 4.5), and the
-``optical-tracking`` scenario as a whole run on the in-process bus (the acceptance)."""
+"""Data mule Part A (docs/datamule.md): particle filter (Alg. 4.1-4.2), controller (Alg. 4.5), and the
+``optical-tracking`` scenario as a whole run on the in-process bus: the transmitter
+enters the cone for good and keeps 10 Mbps."""
 
 from __future__ import annotations
 
@@ -162,6 +163,7 @@ def tracking_run(optical_tracking_run):
     return folder, summary["participants"]["track"]
 
 
+@pytest.mark.slow
 def test_transmitter_enters_the_cone_for_good_and_keeps_10_mbps(tracking_run):
     folder, s = tracking_run
     assert s["refused_commands"] == [] and s["offboard_since_s"] < 0.2
@@ -179,6 +181,7 @@ def test_transmitter_enters_the_cone_for_good_and_keeps_10_mbps(tracking_run):
         assert (folder / name).stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_filter_errors_of_the_run(tracking_run):
     _, s = tracking_run
     e = s["filter_error"]

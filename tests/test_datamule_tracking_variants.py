@@ -1,12 +1,14 @@
-"""Data mule Part A (issue 14), variants: the rover receiver at a realistic speed, and the
+"""Data mule Part A (docs/datamule.md), variants: the rover receiver at a realistic speed, and the
 multi-process bus giving the in-process run's bytes (test_datamule_tracking.py has the
-filter, the controller and the optical-tracking acceptance)."""
+filter, the controller and the optical-tracking run's checks)."""
 
 from __future__ import annotations
 
 import pytest
 
 from conftest import read_summary, run_cli
+
+pytestmark = pytest.mark.slow
 
 
 def test_rover_receiver_at_a_realistic_speed(tmp_path):

@@ -200,6 +200,7 @@ def _coordinator_scenario(compose, dockerfile) -> scenarios.Scenario:
     return scenarios.load(str(_image_path_to_repo(dockerfile, name)))
 
 
+@pytest.mark.slow
 def test_coordinator_command_is_a_real_run_of_a_real_scenario(compose, dockerfile):
     args = _coordinator_args(compose)
     scenario = _coordinator_scenario(compose, dockerfile)
@@ -272,6 +273,7 @@ def test_runner_accepts_the_participant_service_arguments(compose, monkeypatch, 
     assert all(c.connection["connect"] == ["tcp/router:7447"] for c in seen)
 
 
+@pytest.mark.slow
 def test_participant_entrypoint_waits_for_the_config_then_execs(compose, tmp_path):
     """Run each service's entrypoint with sh: nothing happens until the file appears."""
     services = {n: s for n, s in _skyground_services(compose).items() if n != "coordinator"}

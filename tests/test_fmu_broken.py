@@ -99,6 +99,7 @@ def test_no_interface_at_all_is_refused(msd, tmp_path):
     assert "co-simulation" in line and "model exchange only" not in line, line
 
 
+@pytest.mark.slow
 def test_a_missing_platform_binary_is_refused_at_load(msd, tmp_path):
     """No binaries/linux64/ (the C sources stay): exit 2 before anything runs, naming the
     member it needs and what the FMU has instead; the same with a Windows binary only."""
@@ -132,6 +133,7 @@ ARRAY_OUTPUT = ('<Float64 name="y" valueReference="7" causality="output" variabi
                 '<Dimension start="2"/></Float64>\n  </ModelVariables>')
 
 
+@pytest.mark.slow
 def test_array_outputs_are_refused_unless_the_table_lists_the_scalar_ones(tmp_path):
     """An FMI 3.0 output array (as StateSpace's y) is not dropped in silence: with no outputs
     table the FMU is refused naming it; listing the scalar outputs runs, and naming the array
@@ -154,7 +156,7 @@ def wrong_guid(msd: Path, tmp_path: Path) -> Path:
     return copy_fmu(msd, tmp_path / "guid.fmu", edit_description("f001}", "f0ff}"))
 
 
-@pytest.mark.parametrize("bus", ["multi-process", "in-process"])
+@pytest.mark.parametrize("bus", [pytest.param("multi-process", marks=pytest.mark.slow), "in-process"])
 def test_an_fmu_whose_instantiate_fails_is_one_line_exit_2_and_a_summary(msd, tmp_path, bus):
     """modelDescription.xml with a GUID its binary does not have: fmi2Instantiate returns
     NULL (the FMU logs why, as the Reference-FMUs do). On both buses: exit 2, one line
@@ -231,6 +233,7 @@ def test_unknown_variable(msd, tmp_path):
     assert "did you mean 'x'" in line
 
 
+@pytest.mark.slow
 def test_wrong_causality_and_type(msd, tmp_path):
     extra = '[[participants.params.inputs]]\nvariable = "x"\nkey = "state/quad1"\nfield = "position[0]"'
     refused(tmp_path, scenario(tmp_path, msd, extra=extra), "inputs[0].variable", "'x'",
@@ -240,6 +243,7 @@ def test_wrong_causality_and_type(msd, tmp_path):
     refused(tmp_path, scenario(tmp_path, msd, start="x = 1.0"), "start.x", "takes no start value")
 
 
+@pytest.mark.slow
 def test_an_fmu_returning_error_ends_the_run_with_one_line_and_keeps_the_outputs(msd, tmp_path):
     out = tmp_path / "run"
     toml = scenario(tmp_path, msd, start="x0 = 0.1, fail_at = 0.5")
@@ -267,6 +271,7 @@ def test_in_process_the_same_failure_is_reported_at_the_same_step(msd, tmp_path)
     assert len((out / "msd.csv").read_text().splitlines()) == 1 + 25
 
 
+@pytest.mark.slow
 def test_an_fmu_that_crashes_its_process_ends_the_run_at_that_step(msd, tmp_path):
     """A SIGSEGV inside the FMU's C code at step 30: the run ends naming the participant and
     a step; the rows written before it stay (the FMU participant flushes every row).

@@ -99,6 +99,7 @@ def motor_speed(x: np.ndarray) -> np.ndarray:
     return np.array(out)
 
 
+@pytest.mark.slow
 def test_two_c_fmus_on_the_bus_match_their_closed_forms(fmus, tmp_path):
     scenario = write_scenario(tmp_path, scenario_text(fmus))
     result = run_cli("run", str(scenario), "--no-progress", "--out", str(tmp_path / "bus"))
@@ -121,6 +122,7 @@ def test_two_c_fmus_on_the_bus_match_their_closed_forms(fmus, tmp_path):
     assert summary["participants"]["msd"]["steps"] == steps
 
 
+@pytest.mark.slow
 def test_one_sub_step_is_less_accurate_and_the_buses_give_the_same_bytes(fmus, tmp_path):
     """The sub-step count really reaches fmi2DoStep: with 1 the RK4 error grows (h^4)."""
     text = scenario_text(fmus).replace(f"substeps = {SUBSTEPS}", "substeps = 1")
@@ -176,6 +178,7 @@ def test_a_unit_that_differs_from_the_modeldescription_is_refused(fmus, tmp_path
     assert not (tmp_path / "run").exists()
 
 
+@pytest.mark.slow
 def test_a_schema_field_feeds_an_input_with_its_unit_checked(fmus, tmp_path):
     """A state/ field (velocity, m/s) cannot feed an input in V; position[3] does not exist."""
     rows = '\n[[participants.params.inputs]]\nvariable = "u"\nkey = "state/quad1"\nfield = "{}"\n'
@@ -217,6 +220,7 @@ def rk4_damper(forces: np.ndarray, h: float, substeps: int, m: float, k: float, 
     return np.array(out)
 
 
+@pytest.mark.slow
 def test_a_state_field_drives_an_fmu_input_during_lift(fmus, tmp_path):
     """The damper's force is quad1's cable tension (state/quad1, N) while lift flies."""
     text = (REPO / "mission" / "scenarios" / "lift.toml").read_text() + f"""

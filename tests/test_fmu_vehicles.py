@@ -41,6 +41,7 @@ def built(tmp_path_factory) -> dict[str, Path]:
     return paths
 
 
+@pytest.mark.slow
 def test_built_fmus_pass_fmpy_validation(built):
     for vehicle, path in built.items():
         assert validate_fmu(str(path)) == [], vehicle
@@ -106,6 +107,7 @@ def columns(path: Path) -> dict[str, np.ndarray]:
     return {name: np.array([float(r[i]) for r in rows[1:]]) for i, name in enumerate(rows[0])}
 
 
+@pytest.mark.slow
 def test_lift_fmu_reproduces_lift(built, lift_in_process_run, tmp_path):
     """The whole lift (21 s, lab realism) with the vehicle's physics in the built FMU."""
     runs = {"lift": lift_in_process_run[0]}   # run lift --in-process, shared (conftest.py)
@@ -126,6 +128,7 @@ def test_lift_fmu_reproduces_lift(built, lift_in_process_run, tmp_path):
     assert read_summary(runs["fmu"])["participants"]["quad1"]["vehicles"]["quad1"]["realism"] == "lab"
 
 
+@pytest.mark.slow
 def test_lift_fmu_on_the_bus_builds_its_fmu_and_flies_the_same(lift_bus_run, tmp_path):
     """The bundled scenario as real processes: the participant builds the FMU at start.
 

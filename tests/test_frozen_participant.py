@@ -1,5 +1,5 @@
 """A participant frozen with SIGSTOP is named as not answering, with its step, not as
-having left the bus; the run ends within its timeout and leaves no process (issue 24).
+having left the bus; the run ends within its timeout and leaves no process.
 
 Real multi-process ``skyground run lift`` commands; the test freezes one runner and, at
 the end, continues and kills whatever of the run would still be there.
@@ -17,6 +17,8 @@ from pathlib import Path
 import pytest
 
 from conftest import REPO, read_summary, skyground_processes, wait_rows
+
+pytestmark = pytest.mark.slow
 
 
 def participant_pids(mark: str, name: str) -> list[int]:
@@ -78,7 +80,6 @@ def test_frozen_participant_is_not_answering(tmp_path, monkeypatch, name, barrie
     assert elapsed < 3 + 4, elapsed  # the timeout, the stall, the stop of the children
 
 
-@pytest.mark.slow
 def test_frozen_participant_whose_session_lease_expires(tmp_path, monkeypatch):
     # bus.timeout_s 10 s: zenoh's 10 s lease runs out first and the token vanishes, which
     # used to read "left the bus"

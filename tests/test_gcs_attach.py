@@ -23,7 +23,7 @@ from test_gcs_common import (GroundStation, custom_main_mode, finish_run, free_p
                              read_csv, start_run, write_scenario)
 from vehicles.frames import enu_to_ned
 
-pytestmark = pytest.mark.usefixtures("no_leftover_processes")
+pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("no_leftover_processes")]
 
 START_ENU = [0.5, -0.25, 0.0]
 HOVER = 0.3617  # MPC_THR_HOVER the participant derives from Table 4.4 (mass / max thrust)

@@ -19,7 +19,7 @@ from conftest import read_summary, run_cli
 from test_gcs_common import write_scenario
 from vehicles.mav.tlog import DEFAULT_EPOCH_US
 
-pytestmark = pytest.mark.usefixtures("no_leftover_processes")
+pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("no_leftover_processes")]
 
 STREAM_UNTIL_S = 2.0
 COM_OF_LOSS_T_S = 1.0  # px4_defaults.toml

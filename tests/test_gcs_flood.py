@@ -35,7 +35,7 @@ from conftest import read_summary
 from test_gcs_common import GroundStation, finish_run, free_ports, start_run, write_scenario
 from vehicles.mav.gcs import GroundStation as CodecStation
 
-pytestmark = pytest.mark.usefixtures("no_leftover_processes")
+pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("no_leftover_processes")]
 
 SYSID = 1
 KEY = hashlib.sha256(b"skyground flood test").digest()

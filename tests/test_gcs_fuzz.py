@@ -147,6 +147,7 @@ def test_fuzz_frames_are_what_they_claim():
         parser.expected_length = mavlink.HEADER_LEN_V1 + 2
 
 
+@pytest.mark.slow
 def test_fuzz_at_udp_port_while_hovering(tmp_path):
     ports = free_ports()
     scenario = write_scenario(tmp_path / "fuzz.toml", [

@@ -24,7 +24,7 @@ from test_gcs_common import finish_run, free_ports, mavsdk_autopilot, read_csv, 
 from vehicles.mav.config import HomeConfig
 from vehicles.mav.telemetry import geodetic_from_enu
 
-pytestmark = pytest.mark.usefixtures("no_leftover_processes")
+pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("no_leftover_processes")]
 
 HOME = HomeConfig(35.0844, -106.6504, 1619.0)  # px4_defaults.toml
 POSITION_NED = (2.0, 1.0, -2.0)

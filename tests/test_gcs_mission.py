@@ -32,7 +32,7 @@ from test_gcs_common import (GroundStation, finish_run, free_ports, is_armed, re
 from vehicles.mav.config import HomeConfig
 from vehicles.mav.telemetry import geodetic_from_enu
 
-pytestmark = pytest.mark.usefixtures("no_leftover_processes")
+pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("no_leftover_processes")]
 
 HOME = HomeConfig(35.0844, -106.6504, 1619.0)  # px4_defaults.toml
 ALT_M = 3.0

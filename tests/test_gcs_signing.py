@@ -20,7 +20,7 @@ from test_gcs_common import (GroundStation, finish_run, free_ports, is_armed, st
                              write_scenario)
 from vehicles.mav.gcs import GroundStation as CodecStation
 
-pytestmark = pytest.mark.usefixtures("no_leftover_processes")
+pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("no_leftover_processes")]
 
 KEY = hashlib.sha256(b"skyground signing test").digest()
 ARM = 400

@@ -8,6 +8,7 @@ import re
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from bridge.local_bus import LocalBus
 from bridge.scenario import load
@@ -42,6 +43,7 @@ def test_the_example_imports_only_the_sdk_the_kit_and_numpy():
     assert any(m.startswith("mission.kit.") for m in modules)
 
 
+@pytest.mark.slow
 def test_the_square_is_flown_through_its_corners_and_the_vehicle_lands(tmp_path):
     scenario = load("square")
     outcome = LocalBus(scenario, tmp_path).run()

@@ -17,6 +17,7 @@ pytestmark = [pytest.mark.bench, pytest.mark.usefixtures("no_leftover_processes"
 SIM_S = 1.0
 
 
+@pytest.mark.slow
 def test_bench_missions_reports_the_bus_beside_both_baselines():
     lift = run_bench(sim_s=SIM_S, repeats=2)
     json.dumps(lift)  # what the command prints

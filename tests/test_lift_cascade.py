@@ -158,6 +158,7 @@ def test_error_integral_is_clamped_in_acceleration():
     assert i[1] == 0.0  # no gain, no integral
 
 
+@pytest.mark.slow
 def test_integral_action_removes_a_constant_force_offset():
     # PD alone leaves m_l g / (m_q k_p) of offset under an unmodelled weight; PID removes it.
     def final_error(k_i):

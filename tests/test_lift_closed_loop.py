@@ -9,6 +9,8 @@ from mission.lift.harness import HarnessSetup, run_closed_loop
 from mission.lift.metrics import lift_series, summarize
 from mission.lift.params import load_params
 
+pytestmark = pytest.mark.slow
+
 P = load_params()
 
 

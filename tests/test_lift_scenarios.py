@@ -1,4 +1,6 @@
-"""The five bundled lift scenarios as real multi-process runs (issue 4 acceptance).
+"""The five bundled lift scenarios as real multi-process runs: experiment 1 within
+its bounds, and what each variant changes (a later raise without switching, more swing
+without the via-point, a lift on the estimated mass, none without the estimator).
 
 lift-unknown-mass and lift-no-estimator follow Sec. 2.5.2 (geometric controller), the
 others Sec. 2.6.3; tests/test_lift_sim_scenarios.py judges the Sec. 2.5 runs in detail.

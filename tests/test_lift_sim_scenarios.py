@@ -14,6 +14,8 @@ from bridge.local_bus import LocalBus
 from bridge.scenario import load
 from conftest import read_summary
 
+pytestmark = pytest.mark.slow
+
 SYSTEM_MASS = 0.531 + 0.178  # m_q + m_l
 SCENARIOS = ("lift-sim2d", "lift-sim3d", "lift-unknown-mass", "lift-no-estimator")
 

@@ -76,6 +76,7 @@ def test_experiment_1_mode_sequence_and_final_error():
     assert np.linalg.norm(log[-1][3] - r_lf) < 0.05  # Fig. 2.15(c): e_zl < 0.05 m at the end
 
 
+@pytest.mark.slow
 def test_no_switching_and_direct_trajectory_still_lift():
     for name in ("exp2", "exp3"):
         log = simulate(name)

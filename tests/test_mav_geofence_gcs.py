@@ -24,7 +24,7 @@ from test_gcs_common import (GroundStation, custom_main_mode, finish_run, free_p
 from vehicles.mav.config import HomeConfig
 from vehicles.mav.telemetry import geodetic_from_enu
 
-pytestmark = pytest.mark.usefixtures("no_leftover_processes")
+pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("no_leftover_processes")]
 
 HOME = HomeConfig(35.0844, -106.6504, 1619.0)  # px4_defaults.toml
 EDGE_M = 6.0  # half side of the square inclusion fence about home

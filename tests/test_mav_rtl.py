@@ -126,7 +126,7 @@ def test_return_flies_to_a_rally_point_at_its_own_altitude():
 
 
 # --- a real flight over UDP --------------------------------------------------------------
-START_EAST_M, TAKEOFF_M = 3.0, 2.5  # the case: PX4 would not climb to RTL_RETURN_ALT's 60 m
+START_EAST_M, TAKEOFF_M = 3.0, 2.5  # near home and low: PX4 would not climb to RTL_RETURN_ALT's 60 m
 CONE_ALTITUDE_M = 4.0  # return_altitude for it (the cone's 3 m, raised to 2 * NAV_ACC_RAD)
 OVERSHOOT_M = 0.3
 PX4_RTL = (4, 5)  # AUTO / RTL

@@ -34,7 +34,7 @@ import pytest
 
 from conftest import REPO, read_summary, run_cli
 
-pytestmark = pytest.mark.usefixtures("no_leftover_processes")
+pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("no_leftover_processes")]
 
 PORT = 7447  # free in every namespace: each has its own port space
 DURATION_S = 10.0  # 1000 bus steps

@@ -29,7 +29,7 @@ import pytest
 from conftest import REPO, read_summary, run_cli
 from test_multihost_netns import PORT, Lan, _lan, _wait_for_config
 
-pytestmark = pytest.mark.usefixtures("no_leftover_processes")
+pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("no_leftover_processes")]
 
 RUN_WAIT_S = 90.0
 OUTPUTS = ("quad1.csv", "quad1.tlog")  # written on host 1 (the coordinator's run folder)

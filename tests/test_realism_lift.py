@@ -1,5 +1,6 @@
 """Experiment 1 with the lab profile looks like the experiment of Sec. 2.6.3, not like an
-ideal simulation (issue 12 acceptance; the 20-seed distributions are in docs/lift.md)."""
+ideal simulation: tracking errors like the dissertation's and well above the ideal run's, the
+load lifted within bounds (the 20-seed distributions are in docs/lift.md)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from conftest import read_summary, run_cli
 
 # two full-length (21 s) in-process runs, about 15 s; the lab one is the bundled lift
 # (realism = "lab") shared with other modules, the test below checks it is lab
-pytestmark = pytest.mark.usefixtures("no_leftover_processes")
+pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("no_leftover_processes")]
 SYSTEM_MASS = 0.531 + 0.178  # m_q + m_l, Sec. 2.6.2
 
 

@@ -1,4 +1,4 @@
-"""``skyground run ... --record mcap``: run.mcap read back with the mcap reader (issue 17)."""
+"""``skyground run ... --record mcap``: run.mcap read back with the mcap reader."""
 
 from __future__ import annotations
 
@@ -10,6 +10,8 @@ import pytest
 
 from bus_helpers import deterministic
 from conftest import read_summary, run_cli
+
+pytestmark = pytest.mark.slow
 
 mcap_reader = pytest.importorskip("mcap.reader")
 

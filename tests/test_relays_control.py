@@ -1,5 +1,5 @@
 """Pure functions of the relays mission: obstacle distance, Algorithm 3.1, (3.5)-(3.14),
-the next-target rule, the relay's dynamic inversion (issue 13)."""
+the next-target rule, the relay's dynamic inversion."""
 
 from __future__ import annotations
 

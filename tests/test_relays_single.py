@@ -1,6 +1,7 @@
-"""relay-single, Sec. 3.1.3, as a whole run (issue 13 acceptance).
+"""relay-single, Sec. 3.1.3, as a whole run: every sensor kept within delta_r, both
+targets sensed in order without collision, the channel's figures and outputs.
 
-The in-process run (60-70 s on the project's loaded 2-core VM) carries the acceptance; a
+The in-process run (60-70 s on the project's loaded 2-core VM) carries these checks; a
 run of the first 10 s on each bus (slow) checks that the same participants on the zenoh
 bus give the same bytes and figures.
 """
@@ -24,6 +25,7 @@ def in_process(tmp_path_factory):
     return folder, summary["participants"]
 
 
+@pytest.mark.slow
 def test_relay_keeps_every_sensor_within_delta_r(in_process):
     _, s = in_process
     m = s["monitor"]
@@ -34,6 +36,7 @@ def test_relay_keeps_every_sensor_within_delta_r(in_process):
     assert 0.9 < m["relay_height_m"]["min"] and m["relay_height_m"]["max"] < 1.1
 
 
+@pytest.mark.slow
 def test_both_targets_sensed_in_order_without_collision(in_process):
     _, s = in_process
     m = s["monitor"]
@@ -55,6 +58,7 @@ def test_both_targets_sensed_in_order_without_collision(in_process):
     assert m["sensors_stayed_in_workspace"] is True
 
 
+@pytest.mark.slow
 def test_channel_figures_and_outputs(in_process):
     folder, s = in_process
     m = s["monitor"]

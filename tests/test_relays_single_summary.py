@@ -1,5 +1,5 @@
 """The relays summary from a hand-made record: targets, clearances, collisions, distances,
-connectivity, deliveries (issue 13)."""
+connectivity, deliveries."""
 
 from __future__ import annotations
 

@@ -22,6 +22,7 @@ def cooperative(tmp_path_factory):
     return run(tmp_path_factory.mktemp("coop"), "relays-cooperative", duration_s=14.0)
 
 
+@pytest.mark.slow
 def test_every_relay_learns_every_quarter_second(cooperative):
     for name in RELAYS:
         relay = cooperative[name]
@@ -32,6 +33,7 @@ def test_every_relay_learns_every_quarter_second(cooperative):
         assert ex["received"] + ex["lost"] <= ex["sent"] and ex["rejected"] == 0
 
 
+@pytest.mark.slow
 def test_relays_in_range_deliver_their_tables(cooperative):
     # relays 1.2-1.5 m apart at 1 m height: their links are RSS-only and strong
     assert sum(cooperative[n]["q_exchange"]["lost"] for n in RELAYS) == 0
@@ -40,6 +42,7 @@ def test_relays_in_range_deliver_their_tables(cooperative):
     assert team["min_relay_relay_distance_m"] > 0.5
 
 
+@pytest.mark.slow
 def test_sensors_never_touch_each_other_or_an_obstacle(cooperative):
     # (3.8) and (3.10) measured from the platforms' circles put both barriers at contact
     monitor = cooperative["monitor"]
@@ -48,6 +51,7 @@ def test_sensors_never_touch_each_other_or_an_obstacle(cooperative):
     assert monitor["min_sensor_obstacle_clearance_m"] > 0.0
 
 
+@pytest.mark.slow
 def test_a_cut_link_loses_the_update(tmp_path):
     # relays' vicinity shrunk to 0.3 m: no relay-relay link, every table is lost
     parts = run(tmp_path, "relays-independent", "channel.vicinity.relays-0=0.3",

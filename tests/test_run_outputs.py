@@ -1,5 +1,5 @@
 """What a run leaves behind however it ends: stop signals, a bus that is not there, and a
-``scenario.toml`` that reruns it byte for byte (issue 17)."""
+``scenario.toml`` that reruns it byte for byte."""
 
 from __future__ import annotations
 
@@ -19,6 +19,7 @@ from conftest import REPO, read_summary, run_cli, signalled_lift_run, skyground_
 
 @pytest.mark.parametrize("sig, extra", [(signal.SIGTERM, ()), (signal.SIGHUP, ()),
                                          (signal.SIGTERM, ("--in-process",))])
+@pytest.mark.slow
 def test_stop_signal_writes_summary_and_leaves_no_process(tmp_path, monkeypatch, sig, extra):
     mark = f"stop-{os.getpid()}-{sig.name}-{len(extra)}"
     monkeypatch.setenv("SKYGROUND_TEST_MARK", mark)
@@ -36,6 +37,7 @@ def test_stop_signal_writes_summary_and_leaves_no_process(tmp_path, monkeypatch,
     assert not skyground_processes(mark)
 
 
+@pytest.mark.slow
 def test_sigint_still_completes(tmp_path):
     out = tmp_path / "run"
     result = signalled_lift_run(out, 100, (signal.SIGINT,))
@@ -62,6 +64,7 @@ def _outputs(folder: Path) -> dict[str, bytes]:
             if p.is_file() and p.suffix in (".csv", ".tlog", ".toml")}
 
 
+@pytest.mark.slow
 def test_scenario_toml_reruns_byte_for_byte(tmp_path):
     first, second = tmp_path / "first", tmp_path / "second"
     result = run_cli("run", "lift", "--out", str(first), "--no-progress", "--seed", "7",
@@ -81,6 +84,7 @@ def test_scenario_toml_reruns_byte_for_byte(tmp_path):
     assert sa["seed"] == 7 and sa["steps"] == 600
 
 
+@pytest.mark.slow
 def test_summary_records_software(tmp_path):
     out = tmp_path / "run"
     result = run_cli("run", "pingpong", "--out", str(out), "--no-progress", "--duration", "0.5")
@@ -109,6 +113,7 @@ def _tlog_stamps(path: Path) -> list[tuple[int, int, str]]:
     return out
 
 
+@pytest.mark.slow
 def test_tlog_epoch_wall_on_a_real_time_run(tmp_path):
     out = tmp_path / "run"
     before_us = time.time_ns() // 1000
@@ -125,6 +130,7 @@ def test_tlog_epoch_wall_on_a_real_time_run(tmp_path):
     assert before_us <= epoch <= first  # kept in scenario.toml: a rerun gives the same bytes
 
 
+@pytest.mark.slow
 def test_tlog_epoch_wall_needs_rtf_1_and_default_is_fixed(tmp_path):
     result = run_cli("run", "lift", "--out", str(tmp_path / "a"), "--tlog-epoch", "wall", "--duration", "1")
     assert result.returncode == 2 and "--rtf 1" in result.stderr and len(result.stderr.strip().splitlines()) == 1

@@ -71,6 +71,7 @@ def _secure(name: str, certs, **options) -> ConnectionOptions:
     return ConnectionOptions(tls={"dir": str(certs), "name": name}, **options)
 
 
+@pytest.mark.slow
 def test_zenoh_drops_what_the_rules_do_not_allow(certs):
     endpoint = free_loopback_endpoint().replace("tcp/", "tls/")
     hub = _secure("coordinator", certs, mode="router", listen=(endpoint,),
@@ -128,6 +129,7 @@ with open_session(hub), open_session(rogue) as client:
 
 
 @pytest.mark.parametrize("rust_log", [None, "zenoh::net::routing::interceptor::access_control=trace"])
+@pytest.mark.slow
 def test_a_refused_put_is_named_in_the_routers_log_when_asked_for(certs, rust_log):
     """zenoh drops a refused put without telling the run; RUST_LOG makes the router name it."""
     import os

@@ -8,7 +8,7 @@ import pytest
 
 from conftest import run_cli
 
-pytestmark = [pytest.mark.bench, pytest.mark.usefixtures("no_leftover_processes")]
+pytestmark = [pytest.mark.slow, pytest.mark.bench, pytest.mark.usefixtures("no_leftover_processes")]
 
 
 def test_bench_bus_tls_reports_the_secure_rate_beside_the_plain_ones():

@@ -46,6 +46,7 @@ def test_certs_init_writes_a_ca_a_certificate_per_process_and_a_router_config(ce
     assert json.loads(config.get_json("listen/endpoints")) == ["tls/0.0.0.0:7447"]
 
 
+@pytest.mark.slow
 def test_secure_run_has_the_plain_runs_bytes(certs, tmp_path):
     plain, secure = tmp_path / "plain", tmp_path / "secure"
     for out, extra in ((plain, ()), (secure, ("--tls", str(certs)))):
@@ -55,6 +56,7 @@ def test_secure_run_has_the_plain_runs_bytes(certs, tmp_path):
     assert read_summary(secure)["barrier"]["mode"] == "tick"  # every message passes the coordinator
 
 
+@pytest.mark.slow
 def test_scenario_security_table_switches_the_run_to_tls(certs, tmp_path):
     shutil.copytree(certs, tmp_path / "certs")
     text = (REPO / "mission" / "scenarios" / "pingpong.toml").read_text()
@@ -77,7 +79,8 @@ def _broken(certs, tmp_path, name: str):
     return folder
 
 
-@pytest.mark.parametrize("case", ["no-folder", "no-cert", "other-ca", "tcp-listen", "in-process", "certs-exist"])
+@pytest.mark.parametrize("case", ["no-folder", "no-cert", pytest.param("other-ca", marks=pytest.mark.slow),
+                                  "tcp-listen", "in-process", "certs-exist"])
 def test_bad_certificates_are_one_line_exit_2_and_no_run_folder(certs, tmp_path, case):
     out = tmp_path / "run"
     args = ["run", "pingpong", "--no-progress", "--out", str(out), "--tls"]
@@ -126,6 +129,7 @@ def test_runner_without_its_certificate_is_one_line_exit_2(certs, tmp_path):
     assert done.stderr.strip() == f"skyground participant delta: {host}: no certificate for 'delta' (delta.crt missing)"
 
 
+@pytest.mark.slow
 def test_participant_declaring_other_keys_than_the_scenario_gives_it_is_refused_at_join(tmp_path):
     """lift started by hand with another system id would put on mav/2/in: refused when it
     joins, with the key named, rather than every done of it refused later."""

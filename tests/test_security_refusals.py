@@ -23,6 +23,8 @@ from bridge.security.refusals import Refusal, main, refusals
 
 from conftest import REPO
 
+pytestmark = pytest.mark.slow
+
 TRACE = "zenoh::net::routing::interceptor::access_control=trace"
 
 SCRIPT = """

@@ -13,7 +13,7 @@ import pytest
 from conftest import read_summary, run_cli
 from bridge.connection import free_loopback_endpoint
 
-pytestmark = pytest.mark.usefixtures("no_leftover_processes")
+pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("no_leftover_processes")]
 
 ROUTER_SCRIPT = """
 import json, sys, zenoh

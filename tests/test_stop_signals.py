@@ -1,4 +1,4 @@
-"""Stops that lose nothing (issue 24): SIGINT, SIGTERM and SIGHUP, repeated, end an
+"""Stops that lose nothing: SIGINT, SIGTERM and SIGHUP, repeated, end an
 in-process run at a step boundary with every CSV row of the steps ``summary.json``
 reports, and none after.
 
@@ -138,6 +138,7 @@ def test_signal_after_the_last_step_stops_nothing(cli_here, tmp_path, monkeypatc
     ((signal.SIGTERM, signal.SIGTERM), 0.01),  # the second while the coordinator stops
     ((signal.SIGINT, signal.SIGTERM, signal.SIGHUP), 0.2),  # ... while the children exit
 ])
+@pytest.mark.slow
 def test_repeated_signals_stop_the_bus_cleanly(tmp_path, monkeypatch, signals, gap_s):
     mark = f"repeated-{os.getpid()}-{len(signals)}"
     monkeypatch.setenv("SKYGROUND_TEST_MARK", mark)
@@ -154,6 +155,7 @@ def test_repeated_signals_stop_the_bus_cleanly(tmp_path, monkeypatch, signals, g
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP], ids=lambda sig: sig.name)
+@pytest.mark.slow
 def test_a_signal_to_every_process_of_the_run_stops_it_cleanly(tmp_path, monkeypatch, sig):
     # systemd (KillMode=control-group) and Slurm (scancel, a time limit) signal every
     # process, not the launcher alone: the participants take part in its stop
@@ -181,6 +183,7 @@ def test_a_signal_to_every_process_of_the_run_stops_it_cleanly(tmp_path, monkeyp
     assert not skyground_processes(mark)
 
 
+@pytest.mark.slow
 def test_signal_after_the_last_step_of_a_bus_run_stops_nothing(tmp_path):
     out = tmp_path / "run"
     # every step is done at 501 lines; lift draws its plots (about 1 s)

@@ -102,6 +102,7 @@ def test_bad_input_is_one_line_and_exit_2_before_anything_runs(tmp_path, option)
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_a_failing_seed_is_reported_and_the_others_finish(sweep):
     root, _env, results = sweep
     result = results["all"]
@@ -116,6 +117,7 @@ def test_a_failing_seed_is_reported_and_the_others_finish(sweep):
         assert read_summary(root / "all" / f"seed-{seed}")["completed"]
 
 
+@pytest.mark.slow
 def test_aggregate_statistics_match_the_seeds(sweep):
     root, _env, _results = sweep
     aggregate = json.loads((root / "all" / "aggregate.json").read_text())
@@ -143,6 +145,7 @@ def test_aggregate_statistics_match_the_seeds(sweep):
     assert (root / "all" / "distributions.png").stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_shards_merged_give_the_same_aggregate_bytes(sweep):
     root, _env, results = sweep
     assert results[1].returncode == 1 and results[2].returncode == 0  # seed 2 is in shard 1/2
@@ -153,6 +156,7 @@ def test_shards_merged_give_the_same_aggregate_bytes(sweep):
     assert (root / "s1" / "aggregate.json").read_bytes() != (root / "all" / "aggregate.json").read_bytes()
 
 
+@pytest.mark.slow
 def test_resume_runs_only_the_unfinished_seeds(sweep, tmp_path):
     root, env, _results = sweep
     out = tmp_path / "sweep"
@@ -172,6 +176,7 @@ def test_resume_runs_only_the_unfinished_seeds(sweep, tmp_path):
     assert other.returncode == 2 and "another sweep" in other.stderr  # not --in-process: another sweep
 
 
+@pytest.mark.slow
 def test_multi_process_sweep_and_ctrl_c_leaves_nothing_behind(tmp_path, no_leftover_processes):
     out = tmp_path / "sweep"
     cmd = [sys.executable, "-m", "skyground", "trials", "pingpong", "--seeds", "0-2", "--jobs", "2",
@@ -196,6 +201,7 @@ def test_multi_process_sweep_and_ctrl_c_leaves_nothing_behind(tmp_path, no_lefto
         assert not read_summary(folder)["completed"] or read_summary(folder)["stopped_by_user"]
 
 
+@pytest.mark.slow
 def test_a_hung_trial_times_out_by_seed(tmp_path, no_leftover_processes):
     out = tmp_path / "sweep"
     result = run_cli("trials", "pingpong", "--seeds", "0-1", "--in-process", "--set", "duration_s=0.2",

@@ -106,6 +106,7 @@ def _kill_9_leaves_nothing(proc: subprocess.Popen, mark: str) -> None:
     assert not left, f"processes of the killed sweep alive {GONE_WITHIN_S} s later: {left}"
 
 
+@pytest.mark.slow
 def test_kill_9_of_a_multi_process_sweep_leaves_no_launcher_or_participant(napper, tmp_path):
     scenario, env, mark = napper
     proc = _start_sweep(scenario, tmp_path / "sweep", env)
@@ -113,6 +114,7 @@ def test_kill_9_of_a_multi_process_sweep_leaves_no_launcher_or_participant(nappe
     _kill_9_leaves_nothing(proc, mark)
 
 
+@pytest.mark.slow
 def test_kill_9_of_an_in_process_sweep_refuses_a_resume_beside_it_then_resumes(napper, tmp_path):
     scenario, env, mark = napper
     out = tmp_path / "sweep"
@@ -150,6 +152,7 @@ def test_kill_9_of_an_in_process_sweep_refuses_a_resume_beside_it_then_resumes(n
     assert aggregate["seeds"] == [0, 1, 2, 3] and aggregate["failed"] == []
 
 
+@pytest.mark.slow
 def test_shards_sharing_a_folder_do_not_lock_each_other_out(napper, tmp_path):
     scenario, env, _mark = napper
     out = tmp_path / "sweep"
@@ -172,6 +175,7 @@ def test_a_child_whose_parent_died_before_it_asked_for_the_signal_gets_it_at_onc
     assert child.returncode == -signal.SIGKILL
 
 
+@pytest.mark.slow
 def test_kill_9_while_the_participants_start_leaves_none(napper, tmp_path):
     """Killed before the runners got past their imports (about 1 s), the chain still holds."""
     scenario, env, mark = napper

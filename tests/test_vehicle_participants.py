@@ -7,7 +7,7 @@ import pytest
 
 from vehicles.bench import run_bench
 
-pytestmark = [pytest.mark.bench, pytest.mark.usefixtures("no_leftover_processes")]
+pytestmark = [pytest.mark.slow, pytest.mark.bench, pytest.mark.usefixtures("no_leftover_processes")]
 
 
 def test_bench_flies_every_vehicle_on_the_bus_and_reports_both_rates():
