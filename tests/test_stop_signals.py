@@ -208,8 +208,11 @@ def test_signal_while_the_command_imports(tmp_path, sig):
 
 
 def _timed_out_run(out: Path, limit_s: float) -> tuple[subprocess.CompletedProcess, Path]:
+    # 60 s simulated: on a quiet host the whole 21 s lift takes 5 s in process, so a stop at
+    # T = 4 s could land after its last step (a completed run), not mid-run as this test needs
     command = ["timeout", "--preserve-status", "-k", "3", f"{limit_s:g}",
-               sys.executable, "-m", "skyground", "run", "lift", "--in-process", "--no-progress", "--out", str(out)]
+               sys.executable, "-m", "skyground", "run", "lift", "--in-process", "--no-progress",
+               "--duration", "60", "--out", str(out)]
     return subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=60), out
 
 
