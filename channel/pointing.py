@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bridge.geometry import heading_of_vector
 from channel.optical import bit_rate, received_power, signal_strength_db
 from channel.params import OpticalParams
 
@@ -36,7 +37,7 @@ def gimbal_axis(pan_rad: np.ndarray, tilt_rad: np.ndarray,
 def pan_tilt_towards(p_tx: np.ndarray, p_rx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """World-frame pan and tilt that point the beam at the receiver, rad, (4.28)."""
     delta = np.asarray(p_rx, float) - np.asarray(p_tx, float)
-    pan = np.arctan2(delta[..., 1], delta[..., 0])
+    pan = heading_of_vector(delta)
     tilt = np.arcsin(np.clip(-delta[..., 2] / np.linalg.norm(delta, axis=-1), -1.0, 1.0))
     return pan, tilt
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy.special import ndtri
 
+from bridge.geometry import quaternion_from_euler_zyx
 from bridge.participant import StepInfo
 from bridge.schemas import net
 from bridge.schemas.clock import Message
@@ -16,14 +17,13 @@ from channel.bench import naive_rf
 from channel.params import load_antenna, load_rf
 from channel.pointing import pan_tilt_towards
 from channel.rf import rss_db
-from vehicles.frames import quat_from_euler
 
 DT = 10_000
 NOISE_FREE = {"shadowing_sigma_db": 0.0, "vicinity_m": math.inf}  # aggregate over every node
 
 
 def state(name, kind, position, yaw=0.0, t_us=0):
-    body = BodyState(kind, t_us, np.asarray(position, float), attitude_q=quat_from_euler(0, 0, yaw))
+    body = BodyState(kind, t_us, np.asarray(position, float), attitude_q=quaternion_from_euler_zyx(0, 0, yaw))
     return Message(name, 0, f"state/{name}", body.encode())
 
 

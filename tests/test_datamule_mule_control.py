@@ -12,29 +12,24 @@ import math
 import numpy as np
 import pytest
 
+from bridge.geometry import rotation_from_euler_zxy
 from mission.datamule.mule_control import (
-    HoverThrustEstimator, MuleGains, mule_command, reference_attitude, wrap_angle, zxy_euler,
+    HoverThrustEstimator, MuleGains, mule_command, reference_attitude, wrap_angle,
 )
 from vehicles.attitude_control import AttitudeCommand, attitude_moment, prepare_setpoint
 from vehicles.batch import with_overrides
 from vehicles.params import load_quadrotor_params
-from vehicles.so3 import rotation_from_euler
 
 G = 9.81
 GAINS = MuleGains()   # Table 4.4
 
 
 def _rotation(roll=0.0, pitch=0.0, yaw=0.0) -> np.ndarray:
-    return rotation_from_euler(np.array(roll), np.array(pitch), np.array(yaw))
+    return rotation_from_euler_zxy(np.array(roll), np.array(pitch), np.array(yaw))
 
 
 def test_table_4_4_gains():
     assert (GAINS.k_a, GAINS.k_v, GAINS.k_r, GAINS.k_omega) == (0.85, 0.01, 0.25, 0.17)
-
-
-def test_zxy_euler_inverts_the_rotation_of_sec_4_3_2():
-    for angles in [(0.1, -0.2, 0.3), (-0.05, 0.4, -2.5), (0.0, 0.0, math.pi - 0.01)]:
-        np.testing.assert_allclose(zxy_euler(_rotation(*angles)), angles, atol=1e-12)
 
 
 def test_reference_attitude_4_40_tilts_the_thrust_along_a():

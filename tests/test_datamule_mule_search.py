@@ -11,6 +11,7 @@ import math
 import numpy as np
 import pytest
 
+from bridge.geometry import rotation_from_euler_zxy
 from channel.antenna import RadioBatch
 from channel.measurement import measure_rf
 from channel.params import load_antenna, load_rf
@@ -18,13 +19,12 @@ from mission.datamule.placement import draw_placement
 from mission.datamule.search import (
     DirectionSearch, SearchConfig, antenna_layout, direction_estimate, min_max_normalise,
 )
-from vehicles.so3 import rotation_from_euler
 
 LAYOUT = antenna_layout()
 
 
 def _rotation(roll=0.0, pitch=0.0, yaw=0.0) -> np.ndarray:
-    return rotation_from_euler(np.array(roll), np.array(pitch), np.array(yaw))
+    return rotation_from_euler_zxy(np.array(roll), np.array(pitch), np.array(yaw))
 
 
 def test_layout_is_the_plus_frame_of_fig_3_4():

@@ -6,7 +6,7 @@ MAVSDK-Python (native binding, mavsdk >= 4) on the offboard-API link. Each arms 
 quadrotor, streams SET_ATTITUDE_TARGET, enters OFFBOARD (DO_SET_MODE base 1, main 6),
 and the vehicle climbs. Every LOCAL_POSITION_NED received must equal the vehicle's
 ground-truth CSV row of the same sim time (time_boot_ms) to 1 mm after the one ENU->NED
-conversion of vehicles/frames.py (LOCAL_POSITION_NED is about the ENU origin = home).
+conversion of bridge/geometry/frames.py (LOCAL_POSITION_NED is about the ENU origin = home).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import pytest
 from conftest import read_summary
 from test_gcs_common import (GroundStation, custom_main_mode, finish_run, free_ports, is_armed, mavsdk_autopilot,
                              read_csv, start_run, write_scenario)
-from vehicles.frames import enu_to_ned
+from bridge.geometry import enu_to_ned
 
 pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("no_leftover_processes")]
 

@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from bridge.geometry import rotation_from_euler_zxy
 from mission.lift.cascade import (
     CascadeGains,
     CascadeInput,
@@ -14,8 +15,6 @@ from mission.lift.cascade import (
     cable_force,
     cascade_command,
     integrate_error,
-    rotation_zxy,
-    yaw_zxy,
 )
 from mission.kit.inversion import invert_dynamics
 from mission.lift.modes import LiftMode
@@ -28,7 +27,7 @@ GAINS = CascadeGains(k_p=np.array([4.0, 4.0, 9.0]), k_v=np.array([4.0, 4.0, 6.0]
 
 def obs(mode, r_q=(0.0, 0.0, 1.038), r_l=(0.0, 0.0, 0.038), last_thrust=MQ * G, a_l=(0.0, 0.0, 0.0), yaw=0.0):
     return CascadeInput(
-        np.array(r_q), np.zeros(3), rotation_zxy(0.0, 0.0, yaw), np.array(r_l), np.array(a_l), mode,
+        np.array(r_q), np.zeros(3), rotation_from_euler_zxy(0.0, 0.0, yaw), np.array(r_l), np.array(a_l), mode,
         last_thrust, MQ, ML, G,
     )
 
@@ -41,25 +40,8 @@ vec = st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3).map(np.array)
 def test_inversion_reproduces_commanded_acceleration(a_q, t_mu, yaw):
     # Applying (phi, theta, F) through (2.48) in (2.46) must give back a_q exactly.
     roll, pitch, thrust = invert_dynamics(a_q, t_mu, MQ, yaw, G)
-    r = rotation_zxy(roll, pitch, yaw)
+    r = rotation_from_euler_zxy(roll, pitch, yaw)
     np.testing.assert_allclose((thrust * r[:, 2] - t_mu) / MQ - G * E3, a_q, atol=1e-9)
-
-
-@settings(max_examples=30, deadline=None)
-@given(st.floats(-1.5, 1.5), st.floats(-1.5, 1.5), st.floats(-3.0, 3.0))
-def test_rotation_zxy_is_a_rotation_with_recoverable_yaw(roll, pitch, yaw):
-    r = rotation_zxy(roll, pitch, yaw)
-    np.testing.assert_allclose(r.T @ r, np.eye(3), atol=1e-12)
-    assert np.linalg.det(r) == pytest.approx(1.0)
-    assert yaw_zxy(r) == pytest.approx(yaw, abs=1e-9)
-
-
-def test_rotation_zxy_matches_text_for_yaw_zero():
-    # Third column of (2.48) with psi = 0 is [s_theta, -c_theta s_phi, c_phi c_theta], (2.49).
-    phi, th = 0.2, -0.3
-    np.testing.assert_allclose(
-        rotation_zxy(phi, th, 0.0)[:, 2], [np.sin(th), -np.cos(th) * np.sin(phi), np.cos(phi) * np.cos(th)]
-    )
 
 
 def test_hover_thrust_by_mode():

@@ -59,7 +59,7 @@ def test_forgetting_rate_is_the_closed_form_of_2_45_with_the_spectral_norm():
 
 def test_regressor_is_f_z_b_and_identity_of_2_42():
     from mission.lift.estimator import regressor
-    from vehicles.so3 import rotation_from_euler
-    r = rotation_from_euler(np.array([0.2]), np.array([-0.1]), np.array([1.0]))[0]
+    from bridge.geometry import rotation_from_euler_zxy
+    r = rotation_from_euler_zxy(np.array([0.2]), np.array([-0.1]), np.array([1.0]))[0]
     w = regressor(6.5, r)
     np.testing.assert_array_equal(w, np.column_stack([6.5 * r[:, 2], np.eye(3)]))

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from mission.lift.cascade import rotation_zxy
+from bridge.geometry import rotation_from_euler_zxy
 from mission.lift.modes import (
     GuardParams,
     LiftMode,
@@ -60,7 +60,7 @@ def test_raise_to_pull_when_back_on_ground():
 
 def test_pull_tension_closed_forms():
     # (2.15): tilted thrust F R e3 minus the weight.
-    rot = rotation_zxy(0.0, 0.3, 0.0)
+    rot = rotation_from_euler_zxy(0.0, 0.3, 0.0)
     f = 8.0
     expected = np.hypot(f * np.sin(0.3), f * np.cos(0.3) - MQ * G)
     assert pull_tension(f, rot, MQ, G) == pytest.approx(expected)

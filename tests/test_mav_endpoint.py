@@ -9,7 +9,7 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
 from conftest import call_in_fresh_interpreter
-from vehicles.frames import quat_from_euler
+from bridge.geometry import quaternion_from_euler_zyx
 from vehicles.mav import FlightMode, VehicleEndpoint, VehicleSnapshot, load_endpoint_config
 from vehicles.mav.gcs import GroundStation
 from vehicles.mav.telemetry import geodetic_from_enu
@@ -58,7 +58,7 @@ def test_heartbeat_is_px4_quadrotor_and_rover():
 
 
 def moving_snapshot():
-    q = quat_from_euler(0.1, -0.2, math.radians(30.0))  # ENU/FLU
+    q = quaternion_from_euler_zyx(0.1, -0.2, math.radians(30.0))  # ENU/FLU
     return VehicleSnapshot(np.array([3.0, 4.0, 5.0]), np.array([1.0, 2.0, -0.5]), q,
                            np.array([0.01, 0.02, 0.03]), np.array([0.0, 0.0, 9.81]),
                            landed=False, battery_voltage_v=11.1, battery_current_a=4.2,

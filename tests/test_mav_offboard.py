@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
-from vehicles.frames import quat_enu_flu_to_ned_frd, quat_from_euler_zxy, quat_to_rotmat
+from bridge.geometry import quaternion_enu_flu_to_ned_frd, quaternion_from_euler_zxy, rotation_from_quaternion
 from vehicles.mav import FlightMode, VehicleEndpoint, VehicleSnapshot, load_endpoint_config
 from vehicles.mav.gcs import GroundStation
 from vehicles.mav.position_hold import HoldGains, quadrotor_track
@@ -24,7 +24,7 @@ def make(kind="quadrotor", **params):
 def attitude_sp(gcs, roll=0.0, pitch=0.0, yaw=0.0, yaw_rate_ned=0.0, thrust=0.5,
                 mask=IGNORE_RATES, q=None):
     if q is None:
-        q = quat_enu_flu_to_ned_frd(quat_from_euler_zxy(roll, pitch, yaw))
+        q = quaternion_enu_flu_to_ned_frd(quaternion_from_euler_zxy(roll, pitch, yaw))
     return gcs.frame(mavlink.MAVLink_set_attitude_target_message(
         0, SYSID, 1, mask, list(q), 0.0, 0.0, yaw_rate_ned, thrust))
 
@@ -69,7 +69,7 @@ def test_setpoint_maps_ned_quaternion_to_enu_roll_pitch_and_yaw_rate():
     ep.update(0, VehicleSnapshot.at_rest())
     echo = [m for m in gcs.parse(ep.drain()) if m.get_type() == "ATTITUDE_TARGET"][0]
     assert echo.thrust == pytest.approx(0.6) and echo.body_yaw_rate == pytest.approx(0.3)
-    expected = quat_enu_flu_to_ned_frd(quat_from_euler_zxy(0.1, -0.2, 1.0))
+    expected = quaternion_enu_flu_to_ned_frd(quaternion_from_euler_zxy(0.1, -0.2, 1.0))
     assert abs(np.dot(echo.q, expected)) == pytest.approx(1.0, abs=1e-6)
 
 
@@ -280,11 +280,11 @@ def test_hold_closed_loop_on_ideal_point_mass_converges():
     dt_us, g = 10_000, 9.81
 
     def snap():
-        return VehicleSnapshot(p.copy(), v.copy(), quat_from_euler_zxy(0.0, 0.0, yaw),
+        return VehicleSnapshot(p.copy(), v.copy(), quaternion_from_euler_zxy(0.0, 0.0, yaw),
                                np.zeros(3), np.array([0.0, 0.0, g]), landed=False)
 
     ep.update(0, VehicleSnapshot(np.array([0.0, 0.0, 2.0]), np.zeros(3),
-                                 quat_from_euler_zxy(0.0, 0.0, 0.0), np.zeros(3),
+                                 quaternion_from_euler_zxy(0.0, 0.0, 0.0), np.zeros(3),
                                  np.array([0.0, 0.0, g]), landed=False))
     ep.receive(gcs.command_long(SYSID, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1), 0, "bus")
     ep.receive(gcs.command_long(SYSID, mavlink.MAV_CMD_DO_SET_MODE,
@@ -293,7 +293,7 @@ def test_hold_closed_loop_on_ideal_point_mass_converges():
         t = k * dt_us
         ep.update(t, snap())
         c = ep.active_command(t)
-        body_z = quat_to_rotmat(quat_from_euler_zxy(c.roll_rad, c.pitch_rad, yaw))[:, 2]
+        body_z = rotation_from_quaternion(quaternion_from_euler_zxy(c.roll_rad, c.pitch_rad, yaw))[:, 2]
         a = c.thrust_normalized / 0.5 * g * body_z - np.array([0.0, 0.0, g])
         v = v + a * dt_us * 1e-6
         p = p + v * dt_us * 1e-6

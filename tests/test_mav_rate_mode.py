@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
+from bridge.geometry import rotation_from_euler_zxy
 from vehicles.attitude_control import AttitudeCommand, attitude_moment, prepare_setpoint
 from vehicles.mav import FlightMode, VehicleEndpoint, VehicleSnapshot, load_endpoint_config
 from vehicles.mav.client import VehicleClient
 from vehicles.mav.commands import decode_set_attitude_target
 from vehicles.params import load_quadrotor_params
-from vehicles.so3 import rotation_from_euler
 
 P = load_quadrotor_params()
 ATT_IGNORE = mavlink.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE
@@ -66,7 +66,7 @@ def _rate_command(n, rates, thrust=6.0):
 def test_fcu_rate_loop_is_gyro_minus_k_omega_rate_error_and_mixes_with_attitude_rows():
     rng = np.random.default_rng(3)
     n = 4
-    r = rotation_from_euler(rng.uniform(-0.3, 0.3, n), rng.uniform(-0.3, 0.3, n), rng.uniform(-3, 3, n))
+    r = rotation_from_euler_zxy(rng.uniform(-0.3, 0.3, n), rng.uniform(-0.3, 0.3, n), rng.uniform(-3, 3, n))
     omega = rng.uniform(-1, 1, (n, 3))
     gyro = np.cross(omega, omega @ P.inertia_kg_m2.T)
     rates = rng.uniform(-1, 1, (n, 3))

@@ -12,11 +12,12 @@ import math
 import numpy as np
 import pytest
 
+from bridge.geometry import rotation_from_euler_zxy
 from bridge.params import ParamError, parse_params
 from vehicles.noise import delay, drag, imu, mocap, thrust, wind
 from vehicles.noise.gauss_markov import GaussMarkov
 from vehicles.realism import PROFILES, RealismParams, profile
-from vehicles.so3 import expm_so3, rotation_from_euler, vee
+from vehicles.so3 import expm_so3, vee
 
 
 def rng(seed=0):
@@ -147,7 +148,7 @@ def test_mocap_refuses_a_rate_that_is_not_whole_bus_steps(rate_hz):
 def test_mocap_position_and_attitude_noise():
     p = PROFILES["lab"].mocap
     count, g = 20000, rng(5)
-    truth_r = rotation_from_euler(np.full(count, 0.3), np.full(count, -0.2), np.full(count, 1.0))
+    truth_r = rotation_from_euler_zxy(np.full(count, 0.3), np.full(count, -0.2), np.full(count, 1.0))
     truth_p = np.tile([1.0, -2.0, 0.5], (count, 1))
     state = mocap.initial_state(p)
     samples_p, samples_eta = [], []
@@ -192,7 +193,7 @@ def test_sphere_drag_is_half_rho_cd_area_v_squared_against_the_air_velocity():
 
 def test_rotor_drag_acts_along_body_axes():
     p = drag.DragParams(linear_body_n_s_per_m=(0.3, 0.1, 0.0))
-    yawed = rotation_from_euler(np.zeros(1), np.zeros(1), np.full(1, math.pi / 2))  # x_B = y_W
+    yawed = rotation_from_euler_zxy(np.zeros(1), np.zeros(1), np.full(1, math.pi / 2))  # x_B = y_W
     f = drag.drag_force(p, np.array([[1.0, 2.0, 5.0]]), rotation=yawed)
     np.testing.assert_allclose(f, [[-0.1, -0.6, 0.0]], atol=1e-15)
     with pytest.raises(ValueError):

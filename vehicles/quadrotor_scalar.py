@@ -19,6 +19,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from bridge.geometry import euler_zxy_from_rotation, level_rotation
 from vehicles.load import APPROACH_TOLERANCE_M_S, PULL, RAISE, SETUP, SLACK, contact_height
 from vehicles.params import LoadParams, QuadrotorParams
 from vehicles.rotor import allocation_matrix, lag_factor, mixer_matrix
@@ -165,7 +166,8 @@ def step_vehicle(params: QuadrotorParams, load_params: LoadParams | None, n_sub:
         z_lc = contact_height(load_params, zg)
         impulse = 0.0
     if on_ground or disarmed:
-        psi_ref = math.atan2(-r01, r11)              # the heading of R, as euler_from_rotation
+        psi_ref = euler_zxy_from_rotation(np.reshape((r00, r01, r02, r10, r11, r12, r20, r21, r22),
+                                                     (3, 3)))[2]   # the heading of R
     hh, h2, h6 = 0.5 * h, 0.5 * h * h, h / 6.0
     ext_q = ext_l = None
     if external is not None:
@@ -244,9 +246,8 @@ def step_vehicle(params: QuadrotorParams, load_params: LoadParams | None, n_sub:
             # touchdown: perfectly inelastic, the vehicle comes to rest flat on the ground
             p2 = zg
             v0 = v1 = v2 = w0 = w1 = w2 = a0 = a1 = a2 = 0.0
-            yaw = math.atan2(-r01, r11)
-            cy, sy = math.cos(yaw), math.sin(yaw)
-            r00, r01, r02, r10, r11, r12, r20, r21, r22 = cy, -sy, 0.0, sy, cy, 0.0, 0.0, 0.0, 1.0
+            r00, r01, r02, r10, r11, r12, r20, r21, r22 = level_rotation(np.reshape(
+                (r00, r01, r02, r10, r11, r12, r20, r21, r22), (3, 3))).ravel().tolist()
             on_ground = True
         if has_load:
             l0, l1, l2 = l0 + h * u0 + h2 * la0, l1 + h * u1 + h2 * la1, l2 + h * u2 + h2 * la2

@@ -3,16 +3,12 @@
 Rotation matrices map body (x forward, y left, z up) to world (ENU), as R in (2.2)-(2.3).
 All functions are pure and accept a leading batch axis N. Conversions between attitude
 representations (quaternions, z-x-y Euler angles (2.48), yaw) live in
-:mod:`bridge.geometry`; the names below the maps are those functions under the names
-``mission/`` still imports from here.
+:mod:`bridge.geometry`.
 """
 
 from __future__ import annotations
 
 import numpy as np
-
-from bridge.geometry import (euler_zxy_from_rotation, level_rotation, quaternion_from_rotation,
-                             rotation_from_euler_zxy, rotation_from_quaternion)
 
 
 def hat(w: np.ndarray) -> np.ndarray:
@@ -103,9 +99,4 @@ def reorthonormalize(r: np.ndarray) -> np.ndarray:
     return np.matmul(r, 1.5 * np.eye(3) - 0.5 * rtr)
 
 
-rotation_from_euler = rotation_from_euler_zxy
-euler_from_rotation = euler_zxy_from_rotation
-
-__all__ = ["hat", "vee", "expm_so3", "cayley_so3", "reorthonormalize", "rotation_from_euler",
-           "euler_from_rotation", "quaternion_from_rotation", "rotation_from_quaternion",
-           "level_rotation"]
+__all__ = ["hat", "vee", "expm_so3", "cayley_so3", "reorthonormalize"]

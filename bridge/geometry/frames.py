@@ -22,7 +22,8 @@ import math
 
 import numpy as np
 
-from bridge.geometry.rotations import _components, _pack, _product, _unit, wrap_pi
+from bridge.geometry.angles import wrap_pi
+from bridge.geometry.rotations import _components, _pack, _product, _unit
 
 
 def _constant(values) -> np.ndarray:

@@ -235,6 +235,17 @@ def euler_zyx_from_quaternion(q: np.ndarray) -> tuple:
             ops.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
 
 
+def heading_from_quaternion(q):
+    """Heading of the body x axis projected on the ground, rad, in (-pi, pi], (..., 4) -> (...).
+
+    The z-y-x yaw of :func:`euler_zyx_from_quaternion`, which is the heading (ENU: 0 east,
+    counter-clockwise) of R's first column, ``atan2(R[1, 0], R[0, 0])``, for every attitude
+    that is not pointing the nose straight up or down. For a level body (a rover, a
+    vehicle at rest) it is also the yaw psi of (2.48).
+    """
+    return euler_zyx_from_quaternion(q)[2]
+
+
 def rotation_from_yaw(yaw) -> np.ndarray:
     """A level body's attitude (roll = pitch = 0), Rz(yaw), yaw rad, (...) -> (..., 3, 3)."""
     zeros = np.zeros_like(yaw, dtype=float)
@@ -244,9 +255,3 @@ def rotation_from_yaw(yaw) -> np.ndarray:
 def level_rotation(r: np.ndarray) -> np.ndarray:
     """Keep only the (2.48) heading of R: a vehicle resting flat, (..., 3, 3) -> (..., 3, 3)."""
     return rotation_from_yaw(euler_zxy_from_rotation(r)[2])
-
-
-def wrap_pi(angle: float) -> float:
-    """Angle, rad, wrapped to (-pi, pi]."""
-    wrapped = math.remainder(angle, 2 * math.pi)
-    return math.pi if wrapped == -math.pi else wrapped

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bridge.geometry import rotation_from_quaternion
 from bridge.inbox import Inbox
 from bridge.params import ParamError, param
 from bridge.participant import ParticipantContext, StepInfo
@@ -42,7 +43,6 @@ from mission.datamule.placement import draw_placement
 from mission.datamule.search import DirectionSearch, SearchConfig, antenna_layout, dbw_to_dbm
 from mission.kit.bodies import BodyTracker, RssTracker
 from vehicles.params import load_quadrotor_params
-from vehicles.so3 import rotation_from_quaternion
 
 COLUMNS = ("t_s", "t_search_s", "phase", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps",
            "rss1_dbm", "rss2_dbm", "rss3_dbm", "rss4_dbm", "q1_dbm", "q2_dbm", "q3_dbm", "q4_dbm",

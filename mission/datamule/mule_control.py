@@ -31,6 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bridge.geometry import euler_zxy_from_rotation
+
 
 @dataclass(frozen=True)
 class MuleGains:
@@ -54,15 +56,6 @@ class MuleGains:
     k_r: float = 0.25
     k_omega: float = 0.17
     max_tilt_rad: float = 0.5
-
-
-def zxy_euler(rotation: ArrayLike) -> tuple[float, float, float]:
-    """Roll alpha, pitch beta, yaw gamma of R in the z-x-y sequence of Sec. 4.3.2, rad."""
-    r = np.asarray(rotation, dtype=float)
-    alpha = math.asin(max(-1.0, min(1.0, float(r[2, 1]))))
-    beta = math.atan2(-float(r[2, 0]), float(r[2, 2]))
-    gamma = math.atan2(-float(r[0, 1]), float(r[1, 1]))
-    return alpha, beta, gamma
 
 
 def wrap_angle(x: float) -> float:
@@ -125,7 +118,7 @@ def mule_command(v: ArrayLike, velocity: ArrayLike, rotation: ArrayLike, yaw_ref
     roll_ref, pitch_ref = reference_attitude(a, yaw_ref, gravity)             # (4.40)
     tilt = gains.max_tilt_rad
     roll_ref, pitch_ref = min(max(roll_ref, -tilt), tilt), min(max(pitch_ref, -tilt), tilt)
-    alpha, beta, gamma = zxy_euler(rotation)
+    alpha, beta, gamma = euler_zxy_from_rotation(rotation)   # roll, pitch, yaw of Sec. 4.3.2
     e_r = np.array([alpha - roll_ref, beta - pitch_ref, wrap_angle(gamma - yaw_ref)])
     body_rate = -(gains.k_r / gains.k_omega) * e_r                            # (4.41) via the rate loop
     specific = gravity + gains.k_v * float(a[2])                              # (4.42), sign fixed

@@ -39,14 +39,14 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mission.datamule.mule_control import HoverThrustEstimator, MuleCommand, MuleGains, mule_command, zxy_euler
+from bridge.geometry import euler_zxy_from_rotation, rotation_from_quaternion
+from mission.datamule.mule_control import HoverThrustEstimator, MuleCommand, MuleGains, mule_command
 from mission.kit.bodies import BodyView
 from mission.kit.flight import FlightConfig as KitFlightConfig
 from mission.kit.flight import OffboardFlight
 from mission.kit.holds import AltitudeGains
 from mission.kit.inversion import InversionLimits
 from mission.kit.link import MISSION_SYSID
-from vehicles.so3 import rotation_from_quaternion
 
 
 class Phase(enum.IntEnum):
@@ -161,7 +161,7 @@ class MuleFlight(OffboardFlight):
         if self.phase == Phase.SETTLE and t >= c.takeoff_s + c.settle_s:
             self.phase, self.search_since_us = Phase.SEARCH, t_us
             self.search_start = view.position.copy()
-            self.yaw_ref = zxy_euler(rotation)[2]   # gamma* = gamma_o
+            self.yaw_ref = euler_zxy_from_rotation(rotation)[2]   # gamma* = gamma_o
         if self.phase == Phase.SEARCH:
             self._search(t_us, view, rotation, np.zeros(3) if direction is None else direction, hover)
         else:

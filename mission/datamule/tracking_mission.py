@@ -33,6 +33,9 @@ from pathlib import Path
 
 import numpy as np
 
+from bridge.geometry import heading_from_quaternion as heading_of
+from bridge.geometry import rotation_from_quaternion as quat_to_rotmat
+from bridge.geometry import wrap_pi as wrap_angle
 from bridge.inbox import Inbox
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas import net
@@ -42,14 +45,13 @@ from bridge.timeseries import TimeSeriesWriter
 from channel.cone import connectivity_cone
 from channel.params import OpticalParams, load
 from mission.datamule.measurements import Sigmas, measure
-from mission.datamule.particle_filter import FilterConfig, ParticleFilter, initial_particles, wrap_angle
+from mission.datamule.particle_filter import FilterConfig, ParticleFilter, initial_particles
 from mission.datamule.staging import Staging, sweep_start
 from mission.datamule.tracking_params import Params
 from mission.datamule.tracking_summary import OPTICAL_COLUMNS, summarise
 from mission.datamule.tracking import InversionConfig, TrackingGains, acceleration_to_attitude, tracking_command
-from mission.kit.bodies import BodyTracker, heading_of
+from mission.kit.bodies import BodyTracker
 from mission.kit.link import OffboardLink
-from vehicles.frames import quat_to_rotmat
 from vehicles.params import load_quadrotor_params
 
 __all__ = ["TrackingMission", "Params", "create"]  # Params: what the SDK parses the params into

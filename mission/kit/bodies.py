@@ -18,25 +18,19 @@ Usage in a participant::
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
+from bridge.geometry import heading_from_quaternion
 from bridge.inbox import Inbox
 from bridge.schemas.keys import mocap as mocap_key
 from bridge.schemas.keys import rss_key
 from bridge.schemas.mocap import MocapSample
 from bridge.schemas.net import RssReport
 from mission.kit.differentiator import MocapDifferentiator
-
-
-def heading_of(q: NDArray[np.float64]) -> float:
-    """Yaw (rad, ENU, 0 = east) of a body FLU -> world ENU quaternion (w, x, y, z)."""
-    w, x, y, z = (float(v) for v in q)
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 @dataclass(frozen=True)
@@ -60,7 +54,8 @@ class BodyView:
 
     @property
     def heading(self) -> float:
-        return heading_of(self.attitude_q)
+        """Heading of the body x axis, rad, ENU (0 = east, counter-clockwise)."""
+        return heading_from_quaternion(self.attitude_q)
 
 
 class BodyTracker:

@@ -5,7 +5,7 @@ cascade controller (2.46)-(2.51), geometric controller (2.32)-(2.40), BGF mass
 estimator (2.41)-(2.45), and the per-step composition :func:`lift_step`.
 """
 
-from mission.lift.cascade import AttitudeCommand, CascadeGains, CascadeInput, cascade_command, rotation_zxy
+from mission.lift.cascade import AttitudeCommand, CascadeGains, CascadeInput, cascade_command
 from mission.lift.estimator import BgfParams, BgfState, bgf_step, initial_state, mass_estimate, regressor
 from mission.lift.geometric import GeometricGains, RigidBodyState, ThrustMoment, geometric_control, system_mass
 from mission.lift.modes import GuardParams, LiftMode, ModeObservation, next_mode, pull_tension, raise_tension
@@ -19,5 +19,5 @@ __all__ = [
     "LiftTrajectory", "ModeObservation", "RigidBodyState", "Segment", "ThrustMoment", "bgf_step",
     "cascade_command", "evaluate", "geometric_control", "initial_memory", "initial_state", "lift_step",
     "lift_trajectory", "load_params", "mass_estimate", "next_mode", "pull_tension", "raise_tension",
-    "regressor", "rotation_zxy", "system_mass",
+    "regressor", "system_mass",
 ]

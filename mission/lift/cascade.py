@@ -10,13 +10,12 @@ chosen by mode as in (2.47). Roll and pitch follow the z-x-y convention of
 
 from __future__ import annotations
 
-import math
-
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bridge.geometry import euler_zxy_from_rotation, rotation_from_euler_zxy
 from mission.kit.inversion import InversionLimits, invert_dynamics
 from mission.lift.modes import LiftMode, cable_direction, pull_tension, raise_tension
 
@@ -120,26 +119,6 @@ class AttitudeCommand:
     rotation: NDArray[np.float64]
 
 
-def rotation_zxy(roll: float, pitch: float, yaw: float) -> NDArray[np.float64]:
-    """Rotation matrix R = R_z(psi) R_x(phi) R_y(theta), (2.48)."""
-    cf, sf = math.cos(roll), math.sin(roll)
-    ct, st = math.cos(pitch), math.sin(pitch)
-    cp, sp = math.cos(yaw), math.sin(yaw)
-    return np.array(
-        [
-            [cp * ct - sf * sp * st, -cf * sp, cp * st + ct * sf * sp],
-            [ct * sp + cp * sf * st, cf * cp, sp * st - cp * ct * sf],
-            [-cf * st, sf, cf * ct],
-        ]
-    )
-
-
-def yaw_zxy(rotation: ArrayLike) -> float:
-    """Yaw psi of a rotation in the z-x-y sequence of (2.48)."""
-    r = np.asarray(rotation, dtype=float)
-    return math.atan2(-r[0, 1], r[1, 1])
-
-
 def pseudo_acceleration(
     r_ref: ArrayLike, v_ref: ArrayLike, a_ref: ArrayLike, r_q: ArrayLike, v_q: ArrayLike, gains: CascadeGains,
     error_integral: ArrayLike | None = None,
@@ -229,6 +208,6 @@ def cascade_command(
     """
     a_q = pseudo_acceleration(r_ref, v_ref, a_ref, obs.r_q, obs.v_q, gains, error_integral)
     tf = cable_force(obs, gains.switching)
-    yaw = yaw_zxy(obs.rotation)
+    yaw = euler_zxy_from_rotation(obs.rotation)[2]
     roll, pitch, thrust = invert_dynamics(a_q, tf, obs.quad_mass, yaw, obs.gravity, gains.limits)
-    return AttitudeCommand(roll, pitch, -gains.k_yaw * yaw, thrust, rotation_zxy(roll, pitch, yaw))
+    return AttitudeCommand(roll, pitch, -gains.k_yaw * yaw, thrust, rotation_from_euler_zxy(roll, pitch, yaw))

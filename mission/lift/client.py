@@ -21,13 +21,13 @@ from __future__ import annotations
 
 import enum
 import logging
-import math
 from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
 from pymavlink.dialects.v20 import common as mavlink
 
+from bridge.geometry import euler_zxy_from_rotation, rotation_from_quaternion
 from bridge.schemas.mocap import MocapSample
 from mission.lift.cascade import (
     AttitudeCommand, CascadeInput, bumpless_integral, cable_force, cascade_command, integrate_error,
@@ -38,7 +38,6 @@ from mission.lift.step import LiftMemory, LiftObservation, initial_memory, lift_
 from mission.lift.trajectory import LiftTrajectory, Segment, evaluate
 from mission.kit.differentiator import MocapDifferentiator
 from mission.kit.link import OffboardLink
-from vehicles.frames import quat_to_rotmat
 from vehicles.mav.client import Imu
 
 log = logging.getLogger(__name__)
@@ -190,7 +189,7 @@ class LiftClient:
 
     def _observation(self, t_us: int, state: MocapSample, force: NDArray[np.float64] | None) -> LiftObservation:
         dt = self.config.step_s
-        r = quat_to_rotmat(state.attitude_q)
+        r = rotation_from_quaternion(state.attitude_q)
         r_q = np.asarray(state.position, float)
         r_l = np.asarray(state.load_position if state.load_position is not None else self.experiment.r_l0, float)
         # Sec. 2.6.2: velocities by numeric differentiation, low-passed by a fifth-order FIR;
@@ -246,7 +245,7 @@ class LiftClient:
             ref, cmd, mode = out.reference, out.command, self.memory.mode
             m_hat, m_l, active = out.mass_estimate, out.load_mass_used, out.estimator_active
         self._last_thrust = cmd.thrust
-        yaw = math.atan2(-float(cmd.rotation[0, 1]), float(cmd.rotation[1, 1]))
+        yaw = euler_zxy_from_rotation(cmd.rotation)[2]
         self._setpoint(t_us, cmd.roll, cmd.pitch, yaw, cmd.yaw_rate, cmd.thrust)
         return LogRow(obs.t, self.phase, mode, obs.r_q, obs.v_q, obs.r_l, ref.position, ref.velocity,
                       m_hat, m_l, active, cmd, obs.a_q)

@@ -13,10 +13,11 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from bridge.geometry import euler_zxy_from_rotation
 from bridge.schemas.mocap import MocapSample
 from mission.lift.cascade import AttitudeCommand
 from mission.lift.client import LiftClient, LogRow, Phase
-from mission.lift.geometric_flight import GeometricMemory, geometric_memory, geometric_step, zxy_angles
+from mission.lift.geometric_flight import GeometricMemory, geometric_memory, geometric_step
 
 
 class GeometricLiftClient(LiftClient):
@@ -36,7 +37,7 @@ class GeometricLiftClient(LiftClient):
         self._last_thrust = cmd.thrust
         thrust = min(max(cmd.thrust / self.config.max_total_thrust_n, 0.0), 1.0)
         self.mav.rate_setpoint(t_us, *(float(w) for w in cmd.body_rate), thrust)
-        roll, pitch, _ = zxy_angles(cmd.rotation_des)
+        roll, pitch, _ = euler_zxy_from_rotation(cmd.rotation_des)
         logged = AttitudeCommand(roll, pitch, float(cmd.body_rate[2]), cmd.thrust, cmd.rotation_des)
         return LogRow(obs.t, self.phase, self.geometric.mode, obs.r_q, obs.v_q, obs.r_l,
                       out.reference.position, out.reference.velocity, out.mass_estimate,

@@ -31,7 +31,6 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
-from numpy.typing import NDArray
 
 from mission.lift.estimator import BgfState, bgf_step, initial_state, mass_estimate, regression, restart_at
 from mission.lift.geometric import RigidBodyState, ThrustRates, geometric_rates, system_mass
@@ -168,9 +167,3 @@ def geometric_step(
     new = GeometricMemory(mode, traj, cmd.thrust, est, memory.z_l0, t_pull, t_raise, mass, pull_base)
     return new, GeometricOutput(cmd, ref, mass, m_hat if experiment.use_estimator else math.nan, active)
 
-
-def zxy_angles(rotation: NDArray[np.float64]) -> tuple[float, float, float]:
-    """Roll, pitch, yaw of a rotation in the z-x-y sequence of (2.48), rad (for the log)."""
-    r = np.asarray(rotation, dtype=float)
-    roll = math.asin(max(-1.0, min(1.0, float(r[2, 1]))))
-    return roll, math.atan2(-float(r[2, 0]), float(r[2, 2])), math.atan2(-float(r[0, 1]), float(r[1, 1]))

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bridge.geometry import heading_of_vector
 from mission.relays.obstacles import ConvexObstacle, TargetRegion
 
 MIN_DISTANCE_M = 1e-3  # the repulsive potentials are evaluated no closer than this
@@ -185,7 +186,7 @@ def sensor_command(gradient: ArrayLike, speed: float, heading: float, gains: Sen
     accel = -(math.cos(heading) * gx + math.sin(heading) * gy) - gains.k0 * speed
     if gx == 0.0 and gy == 0.0:
         return accel, 0.0
-    desired = math.atan2(-gy, -gx)
+    desired = heading_of_vector((-gx, -gy))
     return accel, gains.k1 * wrap_angle(desired - heading)
 
 

@@ -12,16 +12,11 @@ import math
 
 import numpy as np
 
-from vehicles.frames import wrap_pi
+from bridge.geometry import heading_of_vector, wrap_pi
 
 TOWARDS_WAYPOINT, TOWARDS_HOME, AWAY_FROM_HOME, ALONG_TRAJECTORY, YAW_FIRST, YAW_FIXED = range(6)
 ALONG_TRAJECTORY_MIN_SPEED_MPS = 0.5  # MPC_YAW_MODE 3: slower than this, the heading is kept
 MAX_STEP_S = 0.1  # a longer gap between updates (mode re-entered) turns at most this far
-
-
-def bearing(vector_xy: np.ndarray) -> float:
-    """ENU heading (rad) of a horizontal vector."""
-    return math.atan2(float(vector_xy[1]), float(vector_xy[0]))
 
 
 def heading_vector(mode: int, here_m: np.ndarray, target_m: np.ndarray, velocity_mps: np.ndarray,
@@ -106,7 +101,7 @@ class AutoYaw:
             if math.hypot(*vector_xy) < acceptance_m:
                 self._locked = True
             else:
-                desired_rad = bearing(vector_xy)
+                desired_rad = heading_of_vector(vector_xy)
         if not math.isfinite(desired_rad):
             self.aligned = True
             return self.setpoint

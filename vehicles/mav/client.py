@@ -23,8 +23,8 @@ import math
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from bridge.geometry import flu_to_frd, quaternion_enu_flu_to_ned_frd, quaternion_from_euler_zxy
 from bridge.schemas.keys import mav_in, mav_out
-from vehicles.frames import flu_to_frd, quat_enu_flu_to_ned_frd, quat_from_euler_zxy
 from vehicles.mav.client_telemetry import (
     DECODERS, Attitude, CommandAck, CommandResult, CommandStatus, Heartbeat, Imu, LocalPosition,
     StatusText, Telemetry,
@@ -290,7 +290,7 @@ class VehicleClient:
             mask |= mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE
         angles = (roll, pitch, 0.0 if yaw is None else yaw, 0.0 if yaw_rate is None else yaw_rate)
         if angles != self._last_attitude[0]:  # a held setpoint is converted once
-            q = quat_enu_flu_to_ned_frd(quat_from_euler_zxy(*angles[:3]))
+            q = quaternion_enu_flu_to_ned_frd(quaternion_from_euler_zxy(*angles[:3]))
             self._last_attitude = angles, [float(v) for v in q], float(flu_to_frd((0.0, 0.0, angles[3]))[2])
         _, q_ned_frd, rate_frd = self._last_attitude
         self._codec.send(mavlink.MAVLink_set_attitude_target_message(

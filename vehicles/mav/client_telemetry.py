@@ -2,7 +2,7 @@
 
 Each value carries ``t_us``, the sim time the client received it; vehicle-side stamps
 (``time_usec``, ``time_boot_ms``) are kept as the vehicle sent them. NED/FRD become
-ENU/FLU in :mod:`vehicles.frames` only.
+ENU/FLU in :mod:`bridge.geometry` only.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from vehicles.frames import frd_to_flu, ned_to_enu, quat_from_euler, quat_ned_frd_to_enu_flu
+from bridge.geometry import frd_to_flu, ned_to_enu, quaternion_from_euler_zyx, quaternion_ned_frd_to_enu_flu
 from vehicles.mav.px4_modes import FlightMode, decode_custom_mode, mode_from_px4
 
 
@@ -161,8 +161,8 @@ def _local_position(msg: mavlink.MAVLink_local_position_ned_message, t_us: int) 
 
 
 def _attitude(msg: mavlink.MAVLink_attitude_message, t_us: int) -> Attitude:
-    q_ned_frd = quat_from_euler(msg.roll, msg.pitch, msg.yaw)
-    return Attitude(t_us, int(msg.time_boot_ms), quat_ned_frd_to_enu_flu(q_ned_frd),
+    q_ned_frd = quaternion_from_euler_zyx(msg.roll, msg.pitch, msg.yaw)
+    return Attitude(t_us, int(msg.time_boot_ms), quaternion_ned_frd_to_enu_flu(q_ned_frd),
                     frd_to_flu(np.array([msg.rollspeed, msg.pitchspeed, msg.yawspeed])))
 
 

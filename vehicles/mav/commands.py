@@ -14,7 +14,7 @@ import numpy as np
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from vehicles.frames import euler_zxy_from_quat, quat_ned_frd_to_enu_flu
+from bridge.geometry import euler_zxy_from_quaternion, quaternion_ned_frd_to_enu_flu
 
 _ATT_ROLL_RATE = mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE
 _ATT_PITCH_RATE = mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE
@@ -83,7 +83,7 @@ def decode_set_attitude_target(msg: mavlink.MAVLink_set_attitude_target_message,
     Two setpoints are accepted, as PX4's offboard attitude and rate modes (MAVSDK
     ``set_attitude`` and ``set_attitude_rate``):
 
-    * attitude: the NED/FRD quaternion becomes an ENU/FLU one (vehicles.frames) and is
+    * attitude: the NED/FRD quaternion becomes an ENU/FLU one (bridge.geometry) and is
       split into the z-x-y angles of (2.48); body_yaw_rate (FRD, z down) becomes an ENU yaw
       rate by a sign flip; body roll/pitch rates are ignored (the FCU's attitude law makes
       its own);
@@ -116,7 +116,8 @@ def decode_set_attitude_target(msg: mavlink.MAVLink_set_attitude_target_message,
         norm = math.sqrt(w * w + x * x + y * y + z * z)
         if abs(norm - 1.0) > 0.1:
             return f"attitude quaternion norm {norm:.3g} not 1"
-        roll, pitch, yaw = euler_zxy_from_quat(quat_ned_frd_to_enu_flu((w / norm, x / norm, y / norm, z / norm)))
+        q_enu_flu = quaternion_ned_frd_to_enu_flu((w / norm, x / norm, y / norm, z / norm))
+        roll, pitch, yaw = euler_zxy_from_quaternion(q_enu_flu)
         tilt = math.acos(max(-1.0, min(1.0, math.cos(roll) * math.cos(pitch))))
         if tilt > tilt_max_rad:
             return f"tilt {math.degrees(tilt):.0f} deg above {math.degrees(tilt_max_rad):.0f}"

@@ -23,7 +23,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 import numpy as np
 
-from vehicles.frames import euler_zxy_from_quat
+from bridge.geometry import euler_zxy_from_quaternion
 from vehicles.mav.config import HomeConfig
 from vehicles.mav.geofence import (Fence, braking_point, breach_reason, clearance, fence_from_items,
                                    last_inside)
@@ -127,7 +127,7 @@ class GeofenceMonitor:
                 edge = last_inside(self.fence, here, stop, *limits)
                 path = np.linalg.norm(edge - here)
                 hold = here + (edge - here) * max(path - HOLD_MARGIN_M, 0.0) / max(path, 1e-9)
-            yaw = euler_zxy_from_quat(snapshot.attitude_q)[2]  # keep the nose
+            yaw = euler_zxy_from_quaternion(snapshot.attitude_q)[2]  # keep the nose
             cmd.reposition(t_us, np.array([hold[0], hold[1], math.nan]), yaw)
         elif action == GF_RETURN:
             cmd.set_mode(t_us, FlightMode.AUTO_RTL)

@@ -18,7 +18,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from vehicles.frames import euler_zxy_from_quat
+from bridge.geometry import euler_zxy_from_quaternion
 from vehicles.mav.commands import PositionTarget
 from vehicles.mav.control_mode import TAKEOFF_ACCEPTANCE_M, ControlMode, HoldTarget, NavTarget, Setpoints
 from vehicles.mav.offboard import AttitudeTarget
@@ -70,13 +70,13 @@ class MulticopterController:
     def _attitude(self, base: dict, q: AttitudeTarget, snap: VehicleSnapshot | None) -> VehicleCommand:
         if q.body_rate is not None:
             # roll and pitch echo the current attitude (ATTITUDE_TARGET), the FCU ignores them
-            roll, pitch, yaw = (0.0, 0.0, math.nan) if snap is None else euler_zxy_from_quat(snap.attitude_q)
+            roll, pitch, yaw = (0.0, 0.0, math.nan) if snap is None else euler_zxy_from_quaternion(snap.attitude_q)
             return VehicleCommand(**base, roll_rad=roll, pitch_rad=pitch, yaw_rate_radps=q.body_rate[2],
                                   thrust_normalized=q.thrust_normalized, yaw_rad=yaw,
                                   body_rate_radps=q.body_rate)
         rate = q.yaw_rate_radps
         if rate is None:
-            yaw = 0.0 if snap is None else euler_zxy_from_quat(snap.attitude_q)[2]
+            yaw = 0.0 if snap is None else euler_zxy_from_quaternion(snap.attitude_q)[2]
             rate = heading_rate(q.yaw_rad, yaw, self._param("MC_YAW_P", 2.8),
                                 math.radians(self._param("MC_YAWRATE_MAX", 200.0)))
         return VehicleCommand(**base, roll_rad=q.roll_rad, pitch_rad=q.pitch_rad,
@@ -140,7 +140,7 @@ class MulticopterController:
                                snap: VehicleSnapshot | None) -> VehicleCommand:
         if snap is None:
             return VehicleCommand(**base)
-        yaw_now = euler_zxy_from_quat(snap.attitude_q)[2]
+        yaw_now = euler_zxy_from_quaternion(snap.attitude_q)[2]
         gains = self.hold_gains()
         if sp.yaw_rad is not None:
             yaw_ref, rate = sp.yaw_rad, None

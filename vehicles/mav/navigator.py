@@ -27,7 +27,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from vehicles.frames import euler_zxy_from_quat, yaw_ned_to_enu
+from bridge.geometry import euler_zxy_from_quaternion, heading_of_vector, yaw_ned_to_enu
 from vehicles.mav.auto_yaw import YAW_FIRST, AutoYaw, heading_vector
 from vehicles.mav.config import HomeConfig
 from vehicles.mav.control_mode import NAVIGATED_MODES, TAKEOFF_ACCEPTANCE_M, HoldTarget, NavTarget
@@ -120,7 +120,7 @@ class Navigator:
         if self.snapshot is None:
             self._hold = None
             return
-        yaw = euler_zxy_from_quat(self.snapshot.attitude_q)[2]
+        yaw = euler_zxy_from_quaternion(self.snapshot.attitude_q)[2]
         self._hold = (np.array(self.snapshot.position_m, dtype=float), yaw)
 
     def hold_at(self, position_m: np.ndarray, yaw_rad: float) -> None:
@@ -133,11 +133,11 @@ class Navigator:
         NAV_ACC_RAD, as PX4's FlightTaskAuto)."""
         here = np.array(self.snapshot.position_m, dtype=float)
         target = np.where(np.isfinite(position_m), position_m, here)
-        yaw = yaw_rad if math.isfinite(yaw_rad) else euler_zxy_from_quat(self.snapshot.attitude_q)[2]
+        yaw = yaw_rad if math.isfinite(yaw_rad) else euler_zxy_from_quaternion(self.snapshot.attitude_q)[2]
         offset = target[:2] - here[:2]
         if not math.isfinite(yaw_rad) and int(self._param("MPC_YAW_MODE", 0)) in (0, 3, 4) \
                 and math.hypot(*offset) > self._param("NAV_ACC_RAD", 2.0):
-            yaw = math.atan2(offset[1], offset[0])
+            yaw = heading_of_vector(offset)
         self.hold_at(target, yaw)
 
     def takeoff_altitude(self, up_m: float) -> float | None:
@@ -188,13 +188,13 @@ class Navigator:
     def start_mission(self, items: Sequence[MissionItem], current: int, snapshot: VehicleSnapshot) -> None:
         """Store ``items`` as the mission plan and fly it from ``current`` on, from the snapshot's pose."""
         self.plans[MISSION], self.finished = list(items), False
-        self._auto_yaw.reset(euler_zxy_from_quat(snapshot.attitude_q)[2])
+        self._auto_yaw.reset(euler_zxy_from_quaternion(snapshot.attitude_q)[2])
         self._cruise = math.nan
         self._activate(min(current, max(0, len(items) - 1)), snapshot)
 
     def start_return(self, snapshot: VehicleSnapshot) -> None:
         """Return mode (:mod:`vehicles.mav.rtl`)."""
-        self._auto_yaw.reset(euler_zxy_from_quat(snapshot.attitude_q)[2])
+        self._auto_yaw.reset(euler_zxy_from_quaternion(snapshot.attitude_q)[2])
         self._begin_return(snapshot, as_item=False)
 
     def _begin_return(self, snapshot: VehicleSnapshot, as_item: bool) -> None:

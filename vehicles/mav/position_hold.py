@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from vehicles.frames import euler_zxy_from_quat, quat_to_rotmat, wrap_pi
+from bridge.geometry import euler_zxy_from_quaternion, heading_from_quaternion, wrap_pi
 from vehicles.mav.types import VehicleSnapshot
 
 
@@ -133,7 +133,7 @@ def quadrotor_track(snapshot: VehicleSnapshot, position_ref_m: np.ndarray,
     a_q = np.array([gains.xy_vel_p * dv[0], gains.xy_vel_p * dv[1], gains.z_vel_p * dv[2]])
     if accel_ref_mps2 is not None:
         a_q = a_q + np.asarray(accel_ref_mps2, dtype=float)
-    _, _, yaw = euler_zxy_from_quat(snapshot.attitude_q)
+    _, _, yaw = euler_zxy_from_quaternion(snapshot.attitude_q)
     f = a_q + np.array([0.0, 0.0, gains.gravity_mps2])
     roll, pitch, norm = attitude_from_specific_force(f, yaw, gains.tilt_max_rad)
     thrust = float(np.clip(norm / gains.gravity_mps2 * gains.thrust_hover, 0.0, 1.0))
@@ -141,15 +141,9 @@ def quadrotor_track(snapshot: VehicleSnapshot, position_ref_m: np.ndarray,
     return roll, pitch, rate, thrust
 
 
-def rover_heading(snapshot: VehicleSnapshot) -> float:
-    """Heading of the body x axis projected on the ground, rad, ENU."""
-    x_axis = quat_to_rotmat(snapshot.attitude_q)[:, 0]
-    return math.atan2(x_axis[1], x_axis[0])
-
-
 def rover_hold(snapshot: VehicleSnapshot, speed_p: float, accel_max: float,
                ) -> tuple[float, float]:
     """Unicycle (3.3) inputs ``(a_i, omega_i)`` that bring the rover to rest, heading kept."""
-    psi = rover_heading(snapshot)
+    psi = heading_from_quaternion(snapshot.attitude_q)
     speed = snapshot.velocity_mps[0] * math.cos(psi) + snapshot.velocity_mps[1] * math.sin(psi)
     return float(np.clip(-speed_p * speed, -accel_max, accel_max)), 0.0

@@ -12,9 +12,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from vehicles.frames import wrap_pi
+from bridge.geometry import heading_from_quaternion, heading_of_vector, wrap_pi
 from vehicles.mav.control_mode import ControlMode, Setpoints
-from vehicles.mav.position_hold import heading_rate, rover_heading, rover_hold
+from vehicles.mav.position_hold import heading_rate, rover_hold
 from vehicles.mav.types import VehicleCommand, VehicleSnapshot
 
 STEER_MIN_SPEED_MPS = 0.05  # a slower velocity setpoint gives no heading to steer along
@@ -50,18 +50,18 @@ class RoverController:
             return VehicleCommand(**base)
         accel, turn = rover_hold(snapshot, self._param("GND_SPEED_P", 2.0), self._param("GND_MAX_ACC", 1.0))
         return VehicleCommand(**base, forward_accel_mps2=accel, turn_rate_radps=turn,
-                              yaw_rad=rover_heading(snapshot))
+                              yaw_rad=heading_from_quaternion(snapshot.attitude_q))
 
     def _velocity(self, snap: VehicleSnapshot, velocity: tuple[float, float]) -> dict:
         """Unicycle (3.3) inputs tracking a ground velocity: heading along it, speed held."""
-        psi = rover_heading(snap)
+        psi = heading_from_quaternion(snap.attitude_q)
         speed_ref = math.hypot(*velocity)
         turn_max = math.radians(self._param("GND_MAX_YAWRATE", 180.0))
         turn = 0.0
         if speed_ref > STEER_MIN_SPEED_MPS:
-            turn = heading_rate(math.atan2(velocity[1], velocity[0]), psi, self._param("GND_YAW_P", 2.0),
-                                turn_max)
-            speed_ref *= max(0.0, math.cos(wrap_pi(math.atan2(velocity[1], velocity[0]) - psi)))
+            course = heading_of_vector(velocity)
+            turn = heading_rate(course, psi, self._param("GND_YAW_P", 2.0), turn_max)
+            speed_ref *= max(0.0, math.cos(wrap_pi(course - psi)))
         speed = snap.velocity_mps[0] * math.cos(psi) + snap.velocity_mps[1] * math.sin(psi)
         accel_max = self._param("GND_MAX_ACC", 1.0)
         accel = float(np.clip(self._param("GND_SPEED_P", 2.0) * (speed_ref - speed), -accel_max, accel_max))

@@ -14,13 +14,13 @@ from collections.abc import Callable
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from bridge.geometry import heading_from_quaternion
 from vehicles.mav.commands import (decode_position_target, decode_rover_position_target,
                                    decode_set_attitude_target)
 from vehicles.mav.config import HomeConfig
 from vehicles.mav.offboard import OffboardSetpoints
 from vehicles.mav.outbox import Outbox
 from vehicles.mav.params_protocol import ParamTable
-from vehicles.mav.position_hold import rover_heading
 from vehicles.mav.profile import VehicleProfile
 from vehicles.mav.telemetry import enu_from_geodetic
 from vehicles.mav.types import VehicleSnapshot
@@ -82,7 +82,7 @@ class SetpointInput:
 
     def _position(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
         snap = self._snapshot()
-        heading = 0.0 if snap is None else rover_heading(snap)
+        heading = 0.0 if snap is None else heading_from_quaternion(snap.attitude_q)
         p = self._params.get
         if self._profile.multicopter:
             home = self._home

@@ -2,7 +2,7 @@
 
 Every function returns a pymavlink message object; the endpoint packs it. Time fields
 come from the simulated time ``t_us`` (time since boot = sim time). World quantities are
-converted ENU -> NED and body quantities FLU -> FRD in :mod:`vehicles.frames` only.
+converted ENU -> NED and body quantities FLU -> FRD in :mod:`bridge.geometry` only.
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ import math
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from vehicles.frames import (enu_to_ned, euler_from_quat, euler_zxy_from_quat, flu_to_frd,
-                             quat_enu_flu_to_ned_frd, quat_from_euler_zxy, quat_to_rotmat)
+from bridge.geometry import (enu_to_ned, euler_zxy_from_quaternion, euler_zyx_from_quaternion, flu_to_frd,
+                             quaternion_enu_flu_to_ned_frd, quaternion_from_euler_zxy, rotation_from_quaternion)
 from vehicles.mav.config import HomeConfig
 from vehicles.mav.px4_modes import FlightMode, base_mode_flags
 from vehicles.mav.types import VehicleCommand, VehicleSnapshot
@@ -116,7 +116,7 @@ def sys_status(snapshot: VehicleSnapshot, geofence_ok: bool = True) -> mavlink.M
 
 def attitude(snapshot: VehicleSnapshot, t_us: int) -> mavlink.MAVLink_attitude_message:
     """ATTITUDE: z-y-x Euler angles of body FRD in NED and FRD body rates."""
-    roll, pitch, yaw = euler_from_quat(quat_enu_flu_to_ned_frd(snapshot.attitude_q))
+    roll, pitch, yaw = euler_zyx_from_quaternion(quaternion_enu_flu_to_ned_frd(snapshot.attitude_q))
     p, q, r = flu_to_frd(snapshot.angular_rate_radps)
     return mavlink.MAVLink_attitude_message(_ms(t_us), roll, pitch, yaw, p, q, r)
 
@@ -124,7 +124,7 @@ def attitude(snapshot: VehicleSnapshot, t_us: int) -> mavlink.MAVLink_attitude_m
 def attitude_quaternion(snapshot: VehicleSnapshot, t_us: int,
                         ) -> mavlink.MAVLink_attitude_quaternion_message:
     """ATTITUDE_QUATERNION: q (w, x, y, z) of body FRD -> NED and FRD body rates."""
-    w, x, y, z = quat_enu_flu_to_ned_frd(snapshot.attitude_q)
+    w, x, y, z = quaternion_enu_flu_to_ned_frd(snapshot.attitude_q)
     p, q, r = flu_to_frd(snapshot.angular_rate_radps)
     return mavlink.MAVLink_attitude_quaternion_message(_ms(t_us), w, x, y, z, p, q, r,
                                                         [0.0, 0.0, 0.0, 0.0])
@@ -143,7 +143,7 @@ def global_position_int(snapshot: VehicleSnapshot, home: HomeConfig, t_us: int,
     """GLOBAL_POSITION_INT from :func:`geodetic_from_enu`; velocities cm/s NED."""
     lat, lon, alt = geodetic_from_enu(snapshot.position_m, home)
     vn, ve, vd = enu_to_ned(snapshot.velocity_mps)
-    _, _, yaw = euler_from_quat(quat_enu_flu_to_ned_frd(snapshot.attitude_q))
+    _, _, yaw = euler_zyx_from_quaternion(quaternion_enu_flu_to_ned_frd(snapshot.attitude_q))
     return mavlink.MAVLink_global_position_int_message(
         _ms(t_us), int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000.0)),
         int(round(float(snapshot.position_m[2]) * 1000.0)), _i16(vn * 100.0),
@@ -168,7 +168,7 @@ def highres_imu(snapshot: VehicleSnapshot, home: HomeConfig, field_gauss: np.nda
     ax, ay, az = flu_to_frd(snapshot.specific_force_mps2).tolist()
     gx, gy, gz = flu_to_frd(snapshot.angular_rate_radps).tolist()
     # the earth field in the body frame: R^T b
-    body_field = quat_to_rotmat(snapshot.attitude_q).T @ np.asarray(field_gauss, dtype=float)
+    body_field = rotation_from_quaternion(snapshot.attitude_q).T @ np.asarray(field_gauss, dtype=float)
     mx, my, mz = flu_to_frd(body_field).tolist()
     alt = home.alt_m + float(snapshot.position_m[2])
     pressure_hpa = 1013.25 * (1.0 - 2.25577e-5 * alt) ** 5.25588
@@ -182,7 +182,7 @@ def vfr_hud(snapshot: VehicleSnapshot, command: VehicleCommand, home: HomeConfig
             ) -> mavlink.MAVLink_vfr_hud_message:
     """VFR_HUD: ground speed as airspeed (no wind), heading deg, throttle %."""
     vn, ve, vd = enu_to_ned(snapshot.velocity_mps)
-    _, _, yaw = euler_from_quat(quat_enu_flu_to_ned_frd(snapshot.attitude_q))
+    _, _, yaw = euler_zyx_from_quaternion(quaternion_enu_flu_to_ned_frd(snapshot.attitude_q))
     speed = math.hypot(vn, ve)
     throttle = int(round(100.0 * command.thrust_normalized)) if command.armed else 0
     return mavlink.MAVLink_vfr_hud_message(speed, speed, _cdeg_heading(yaw) // 100, throttle,
@@ -204,12 +204,12 @@ def attitude_target(command: VehicleCommand, snapshot: VehicleSnapshot | None, t
     """
     yaw = command.yaw_rad
     if math.isnan(yaw):
-        yaw = 0.0 if snapshot is None else euler_zxy_from_quat(snapshot.attitude_q)[2]
-    q_enu = quat_from_euler_zxy(command.roll_rad, command.pitch_rad, yaw)
+        yaw = 0.0 if snapshot is None else euler_zxy_from_quaternion(snapshot.attitude_q)[2]
+    q_enu = quaternion_from_euler_zxy(command.roll_rad, command.pitch_rad, yaw)
     mask = (mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE
             | mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE)
     return mavlink.MAVLink_attitude_target_message(
-        _ms(t_us), mask, list(quat_enu_flu_to_ned_frd(q_enu)), 0.0, 0.0,
+        _ms(t_us), mask, list(quaternion_enu_flu_to_ned_frd(q_enu)), 0.0, 0.0,
         -command.yaw_rate_radps, command.thrust_normalized)
 
 
