@@ -7,14 +7,12 @@ the k_v = 0.01 vertical channel from running away on a vehicle whose thrust map 
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
 from bridge.geometry import rotation_from_euler_zxy
 from mission.datamule.mule_control import (
-    HoverThrustEstimator, MuleGains, mule_command, reference_attitude, wrap_angle,
+    HoverThrustEstimator, MuleGains, mule_command, reference_attitude,
 )
 from vehicles.attitude_control import AttitudeCommand, attitude_moment, prepare_setpoint
 from vehicles.batch import with_overrides
@@ -60,7 +58,6 @@ def test_hover_is_v_zero_and_yaw_is_held():
     np.testing.assert_allclose(cmd.a, [-0.4, 0.0, 0.0])                       # brake only
     assert cmd.e_r[2] == pytest.approx(0.2)
     assert cmd.body_rate[2] == pytest.approx(-0.25 / 0.17 * 0.2)             # yaw back to gamma_o
-    assert wrap_angle(3 * math.pi) == pytest.approx(-math.pi)
 
 
 def test_rate_loop_with_table_4_4_k_omega_is_4_41():

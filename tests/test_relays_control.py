@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from mission.relays.obstacles import ConvexObstacle, TargetRegion, load_world, world_names
 from mission.relays.potential import (
     RelayGains, SensorGains, TargetSchedule, relay_command, relay_gradient, scaling_factors,
-    sensor_command, sensor_terms, wrap_angle,
+    sensor_command, sensor_terms,
 )
 from mission.kit.minimum_jerk import minimum_jerk
 
@@ -113,7 +113,6 @@ def test_3_11_turns_toward_the_force_and_damps_speed():
     # force behind-right (south-west of a robot facing north-east) turns the short way
     _, w = sensor_command([1.0, 0.9], 0.0, 3.0, g)
     assert abs(w) <= g.k1 * math.pi
-    assert wrap_angle(3 * math.pi / 2) == pytest.approx(-math.pi / 2)
 
 
 def test_relay_3_12_to_3_14_attracts_to_far_sensors_and_damps():

@@ -16,7 +16,7 @@ from typing import Protocol
 
 import numpy as np
 
-from bridge.geometry import euler_zxy_from_rotation, level_rotation, rotation_from_yaw
+from bridge.geometry import euler_zxy_from_rotation, level_rotation, rotation_from_yaw, wrap_pi
 from vehicles import load as load_model
 from vehicles import quadrotor_scalar
 from vehicles.attitude_control import AttitudeCommand, attitude_moment, prepare_setpoint
@@ -323,7 +323,7 @@ def step_batched(params: QuadrotorParams, state: QuadrotorState, command: Attitu
                 load_params, m, g * h, z_lc, p, v, p_l, v_l, mode)
             impulse = impulse + dimp
     r = reorthonormalize(r)
-    psi_ref = np.mod(psi_ref + np.pi, 2.0 * np.pi) - np.pi
+    psi_ref = wrap_pi(psi_ref)
     new_load = None
     if ld is not None:
         new_load = load_model.LoadState(p_l, v_l, mode, tension, impulse)

@@ -19,7 +19,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from bridge.geometry import euler_zxy_from_rotation, level_rotation
+from bridge.geometry import euler_zxy_from_rotation, level_rotation, wrap_pi
 from vehicles.load import APPROACH_TOLERANCE_M_S, PULL, RAISE, SETUP, SLACK, contact_height
 from vehicles.params import LoadParams, QuadrotorParams
 from vehicles.rotor import allocation_matrix, lag_factor, mixer_matrix
@@ -257,7 +257,7 @@ def step_vehicle(params: QuadrotorParams, load_params: LoadParams | None, n_sub:
             impulse = impulse + dimp
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = _reorthonormalize(
         r00, r01, r02, r10, r11, r12, r20, r21, r22)
-    psi_ref = (psi_ref + math.pi) % (2.0 * math.pi) - math.pi
+    psi_ref = wrap_pi(psi_ref)
     row = [p0, p1, p2, v0, v1, v2, r00, r01, r02, r10, r11, r12, r20, r21, r22, w0, w1, w2,
            f0, f1, f2, f3, a0, a1, a2, on_ground, psi_ref]
     if has_load:

@@ -13,6 +13,7 @@ import dataclasses
 
 import numpy as np
 
+from bridge.geometry import heading_of_vector, wrap_pi
 from vehicles.params import RoverParams, substeps
 
 
@@ -82,7 +83,7 @@ def step(params: RoverParams, state: RoverState, command: RoverCommand, dt_s: fl
         x = x + (h / 6.0) * (v * np.cos(th) + 4.0 * v_mid * np.cos(th_mid) + v_end * np.cos(th_end))
         y = y + (h / 6.0) * (v * np.sin(th) + 4.0 * v_mid * np.sin(th_mid) + v_end * np.sin(th_end))
         th, v = th_end, v_end
-    th = np.mod(th + np.pi, 2.0 * np.pi) - np.pi
+    th = wrap_pi(th)
     position = np.stack((x, y, state.position[:, 2]), axis=1)
     return RoverState(position, th, v)
 
@@ -96,8 +97,7 @@ def in_field_of_view(params: RoverParams, state: RoverState, points: np.ndarray)
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     d = pts[None, :, :2] - state.position[:, None, :2]
     dist = np.linalg.norm(d, axis=2)
-    bearing = np.arctan2(d[..., 1], d[..., 0]) - state.heading_rad[:, None]
-    bearing = np.mod(bearing + np.pi, 2.0 * np.pi) - np.pi
+    bearing = wrap_pi(heading_of_vector(d) - state.heading_rad[:, None])
     return (dist <= params.fov_range_m) & ((np.abs(bearing) <= params.fov_half_angle_rad) | (dist == 0.0))
 
 

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bridge.geometry import wrap_pi
 from bridge.schemas.state import BodyState
-from mission.datamule.particle_filter import wrap_angle
 
 
 @dataclass(frozen=True)
@@ -69,4 +69,4 @@ def measure(rx: BodyState, tx: BodyState, sigmas: Sigmas, rng: np.random.Generat
     r, b = math.hypot(dx, dy), math.atan2(dy, dx)
     n = rng.standard_normal(3)
     return Measurement(int(rx.t_us), omega + sigmas.omega * float(n[0]), r + sigmas.r * float(n[1]),
-                       float(wrap_angle(b + sigmas.b * float(n[2]))), omega, r, b)
+                       wrap_pi(b + sigmas.b * float(n[2])), omega, r, b)

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bridge.geometry import euler_zxy_from_rotation
+from bridge.geometry import euler_zxy_from_rotation, wrap_pi
 
 
 @dataclass(frozen=True)
@@ -56,11 +56,6 @@ class MuleGains:
     k_r: float = 0.25
     k_omega: float = 0.17
     max_tilt_rad: float = 0.5
-
-
-def wrap_angle(x: float) -> float:
-    """x in [-pi, pi), rad."""
-    return (x + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def reference_attitude(a: ArrayLike, yaw_ref: float, gravity: float) -> tuple[float, float]:
@@ -119,7 +114,7 @@ def mule_command(v: ArrayLike, velocity: ArrayLike, rotation: ArrayLike, yaw_ref
     tilt = gains.max_tilt_rad
     roll_ref, pitch_ref = min(max(roll_ref, -tilt), tilt), min(max(pitch_ref, -tilt), tilt)
     alpha, beta, gamma = euler_zxy_from_rotation(rotation)   # roll, pitch, yaw of Sec. 4.3.2
-    e_r = np.array([alpha - roll_ref, beta - pitch_ref, wrap_angle(gamma - yaw_ref)])
+    e_r = np.array([alpha - roll_ref, beta - pitch_ref, wrap_pi(gamma - yaw_ref)])
     body_rate = -(gains.k_r / gains.k_omega) * e_r                            # (4.41) via the rate loop
     specific = gravity + gains.k_v * float(a[2])                              # (4.42), sign fixed
     return MuleCommand(a, roll_ref, pitch_ref, e_r, body_rate, specific)

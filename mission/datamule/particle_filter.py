@@ -28,6 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from bridge.geometry import wrap_pi
+
 
 @dataclass(frozen=True)
 class FilterConfig:
@@ -58,11 +60,6 @@ class FilterConfig:
     sigma_omega: float = math.sqrt(0.5)
     speed: float = 12.0
     dt: float = 0.01
-
-
-def wrap_angle(a):
-    """Angle(s) wrapped to [-pi, pi), rad."""
-    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
 
 
 def measurement_model(particles: NDArray[np.float64], p_tx: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
@@ -125,7 +122,7 @@ class ParticleFilter:
         x[:, 2] += c.dt * (z_omega + c.sigma_omega * omega_noise)
         r, b = measurement_model(x, p_tx)
         e_r = z[0] - r
-        e_b = wrap_angle(z[1] - b)
+        e_b = wrap_pi(z[1] - b)
         with np.errstate(divide="ignore"):  # a weight that underflowed stays 0
             log_w = np.log(self.weights)
         log_w = log_w - 0.5 * (e_r * e_r * self._inv_var[0] + e_b * e_b * self._inv_var[1])
@@ -194,7 +191,7 @@ def particle_filter_loop(particles: list[list[float]], weights: list[float], con
         ti += c.dt * (z_omega + c.sigma_omega * float(omega_noise[i]))
         dx, dy = xi - p_tx[0], yi - p_tx[1]
         e_r = z[0] - math.hypot(dx, dy)
-        e_b = (z[1] - math.atan2(dy, dx) + math.pi) % (2.0 * math.pi) - math.pi
+        e_b = wrap_pi(z[1] - math.atan2(dy, dx))
         likelihood = norm * math.exp(-0.5 * (e_r * e_r / c.sigma_r**2 + e_b * e_b / c.sigma_b**2))
         new.append([xi, yi, ti])
         w.append(weights[i] * likelihood)

@@ -20,11 +20,12 @@ import math
 
 import numpy as np
 
+from bridge.geometry import wrap_pi
 from channel.cone import connectivity_cone, in_cone
 from channel.params import OpticalParams, load
 from channel.pointing import gimbal_axis, optical_links
 from mission.datamule import metrics
-from mission.datamule.particle_filter import FilterConfig, ParticleFilter, initial_particles, wrap_angle
+from mission.datamule.particle_filter import FilterConfig, ParticleFilter, initial_particles
 from mission.datamule.tracking import TrackingGains, tracking_command
 from vehicles.point_mass_receiver import TurnProfile, step as receiver_step
 
@@ -60,7 +61,7 @@ def simulate(seed: int = 1, duration_s: float = 10.0, printed: bool = False, mar
             pf.update(last_w, z, p, rng_pf.standard_normal(config.n), float(rng_pf.random()))
         last_w = z_w
         est = pf.estimate()
-        errors.append((t, est[0] - x[0], est[1] - x[1], float(wrap_angle(est[2] - x[2]))))
+        errors.append((t, est[0] - x[0], est[1] - x[1], float(wrap_pi(est[2] - x[2]))))
         cmd = tracking_command(p, v, est, speed, cone, gains, None, True, margin_m, max_approach_speed_m_s)
         rx = np.array([x[0], x[1], 0.0])
         axes = np.stack([gimbal_axis(cmd.pan, cmd.tilt), np.array([0.0, 0.0, 1.0])])

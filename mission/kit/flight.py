@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bridge.geometry import wrap_pi
 from bridge.inbox import Inbox
 from bridge.participant import ParticipantContext
 from mission.kit.bodies import BodyView
@@ -219,7 +220,7 @@ class OffboardFlight:
         roll, pitch, thrust = invert_dynamics(accel, np.zeros(3), c.quad_mass, yaw, c.gravity, c.limits)
         self.last_accel = accel
         self.last_thrust = self.normalised_thrust(thrust)
-        yaw_rate = -c.k_yaw * math.remainder(yaw - self.yaw_ref, 2.0 * math.pi)
+        yaw_rate = -c.k_yaw * wrap_pi(yaw - self.yaw_ref)
         self.mav.attitude_setpoint(t_us, roll, pitch, None, yaw_rate, self.last_thrust)
 
     def normalised_thrust(self, thrust_n: float) -> float:

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bridge.geometry import heading_of_vector
+from bridge.geometry import heading_of_vector, wrap_pi
 from mission.relays.obstacles import ConvexObstacle, TargetRegion
 
 MIN_DISTANCE_M = 1e-3  # the repulsive potentials are evaluated no closer than this
@@ -175,11 +175,6 @@ def sensor_terms(q: ArrayLike, others: Sequence[ArrayLike], target: TargetRegion
     return SensorTerms(grad, (eta_t, eta_c, eta_o), (e_t, e_c, e_o))
 
 
-def wrap_angle(angle: float) -> float:
-    """``angle`` in (-pi, pi]."""
-    return math.pi - (math.pi - angle) % (2.0 * math.pi)
-
-
 def sensor_command(gradient: ArrayLike, speed: float, heading: float, gains: SensorGains) -> tuple[float, float]:
     """(3.11), with the heading law's sign corrected (module docstring): (a_i, omega_i)."""
     gx, gy = (float(v) for v in gradient)
@@ -187,7 +182,7 @@ def sensor_command(gradient: ArrayLike, speed: float, heading: float, gains: Sen
     if gx == 0.0 and gy == 0.0:
         return accel, 0.0
     desired = heading_of_vector((-gx, -gy))
-    return accel, gains.k1 * wrap_angle(desired - heading)
+    return accel, gains.k1 * wrap_pi(desired - heading)
 
 
 @dataclass(frozen=True)
