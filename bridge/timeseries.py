@@ -2,7 +2,9 @@
 
 Floats are written with ``repr`` (shortest round-trip form), so the same run gives the
 same bytes; the file is flushed every ``flush_every`` rows so a crashed run leaves at
-worst a partial last line.
+worst a partial last line. The header comes from a record class (bridge.records: the one
+declaration of the columns, their units and meanings) or, for files whose columns depend
+on the scenario (one per body, per FMU output), from a list of names.
 """
 
 from __future__ import annotations
@@ -10,6 +12,8 @@ from __future__ import annotations
 import csv
 from collections.abc import Sequence
 from pathlib import Path
+
+from bridge.records import column_names, is_record, row_getter
 
 
 def _cell(value) -> str:
@@ -27,12 +31,20 @@ class TimeSeriesWriter:
     ----------
     path : Path
         File to (over)write.
-    columns : sequence of str
-        Header, with units in the names (``t_s``, ``x_m``...).
+    columns : record class or sequence of str
+        A :func:`bridge.records.record` class (its fields are the header) or the header
+        itself, with units in the names (``t_s``, ``x_m``...).
+    flush_every : int
+        Rows between flushes.
+
+    Rows are written with :meth:`write_record` (a record instance) or :meth:`write` (the
+    values in column order, for loops that run every step).
     """
 
-    def __init__(self, path: Path, columns: Sequence[str], flush_every: int = 100) -> None:
-        self.columns = list(columns)
+    def __init__(self, path: Path, columns: type | Sequence[str], flush_every: int = 100) -> None:
+        self.record = columns if is_record(columns) else None
+        self._values = row_getter(columns) if self.record else None
+        self.columns = list(column_names(columns) if self.record else columns)
         self._file = open(path, "w", newline="")  # noqa: SIM115 - closed in close()
         self._writer = csv.writer(self._file, lineterminator="\n")
         self._writer.writerow(self.columns)
@@ -46,6 +58,12 @@ class TimeSeriesWriter:
         self._rows += 1
         if self._rows % self._flush_every == 0:
             self._file.flush()
+
+    def write_record(self, row) -> None:
+        """Write one instance of the writer's record class."""
+        if type(row) is not self.record:
+            raise TypeError(f"{type(row).__name__} written to a {getattr(self.record, '__name__', 'plain')} series")
+        self.write(self._values(row))
 
     def close(self) -> None:
         if not self._file.closed:
