@@ -38,16 +38,12 @@ from bridge.params import ParamError, param
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas import net
 from bridge.timeseries import TimeSeriesWriter
+from channel.records import RssRecord, RxRecord
 
 log = logging.getLogger(__name__)
 
 _STAMP = struct.Struct("<QQ")  # message id, publication step time
 _MEDIA = {"rf": net.Medium.RF, "optical": net.Medium.OPTICAL}
-RX_COLUMNS = ("t_s", "message_id", "src", "medium", "hops", "size_bytes", "sent_t_s",
-              "delivered_t_s", "intact")
-"""``<name>_rx.csv``: step time of delivery, the channel's send and delivery stamps (s sim time)."""
-RSS_COLUMNS = ("t_s", "measured_t_s", "neighbour", "pair_rss_dbw", "connected")
-"""``<name>_rss.csv``: step time, the sim time of the poses measured, the RSS in dBW."""
 
 
 def content(message_id: int, t_us: int, size: int) -> bytes:
@@ -126,8 +122,8 @@ class Probe:
         self.received = 0
         self.intact = 0
         self.hops: dict[str, int] = {}
-        self.rx_csv = TimeSeriesWriter(context.out_dir / f"{context.name}_rx.csv", RX_COLUMNS)
-        self.rss_csv = TimeSeriesWriter(context.out_dir / f"{context.name}_rss.csv", RSS_COLUMNS)
+        self.rx_csv = TimeSeriesWriter(context.out_dir / f"{context.name}_rx.csv", RxRecord)
+        self.rss_csv = TimeSeriesWriter(context.out_dir / f"{context.name}_rss.csv", RssRecord)
 
     def _send(self, t_us: int, spec: Flow | Bulk, carried: bool = True) -> None:
         message_id, self.next_id = self.next_id, self.next_id + 1
@@ -146,16 +142,16 @@ class Probe:
             self.received += 1
             self.intact += ok
             self.hops[str(rx.hops)] = self.hops.get(str(rx.hops), 0) + 1
-            self.rx_csv.write((info.t_us / 1e6, rx.message_id, rx.src, rx.medium.name.lower(),
-                               rx.hops, rx.size_bytes, rx.sent_t_us / 1e6,
-                               rx.delivered_t_us / 1e6, ok))
+            self.rx_csv.write_record(RxRecord(info.t_us / 1e6, rx.message_id, rx.src, rx.medium.name.lower(),
+                                              rx.hops, rx.size_bytes, rx.sent_t_us / 1e6,
+                                              rx.delivered_t_us / 1e6, ok))
         for report in inbox.values(net.rss_key(self.node)):
             for nb in self.watch:
                 if nb in report.neighbours:
                     k = report.neighbours.index(nb)
-                    self.rss_csv.write((info.t_us / 1e6, report.t_us / 1e6, nb,
-                                        round(float(report.pair_rss[k]), 4),
-                                        bool(report.connected[k])))
+                    self.rss_csv.write_record(RssRecord(info.t_us / 1e6, report.t_us / 1e6, nb,
+                                                        round(float(report.pair_rss[k]), 4),
+                                                        bool(report.connected[k])))
 
     def step(self, info: StepInfo, inbox: Inbox) -> None:
         self._read(info, inbox)

@@ -39,6 +39,7 @@ from bridge.geometry import rotation_from_quaternion
 from bridge.schemas.clock import SchemaError
 from bridge.schemas.state import BodyKind, BodyState
 from bridge.timeseries import TimeSeriesWriter
+from channel.records import GraphRecord
 from channel.links import Poses, link_rates, optical_axes, optical_step, rf_step, shadowing_rho
 from channel.service_config import Params, ServiceConfig
 from channel.traffic import BROADCAST, TrafficEngine
@@ -49,9 +50,6 @@ log = logging.getLogger(__name__)
 
 _MEDIUM_NAME = {net.Medium.RF: "rf", net.Medium.OPTICAL: "optical"}
 _MEDIUM = {"rf": net.Medium.RF, "optical": net.Medium.OPTICAL}
-GRAPH_COLUMNS = ("t_s", "connectivity_index", "rank", "n_components", "edges")
-"""``<name>_graph.csv``: sim time of the poses, the relative connectivity index (3.24), the
-Laplacian's rank, its connected components and the number of links."""
 
 
 def _tolerant(decode: Callable[[bytes], Any]) -> Callable[[bytes], Any]:
@@ -108,7 +106,7 @@ class ChannelService:
         self.counts = {"accepted": 0, "rejected": 0, "queue_full": 0, "delivered": 0,
                        "delivered_bytes": 0}
         self.index_sum, self.index_min, self.steps = 0.0, 1.0, 0
-        self.csv = TimeSeriesWriter(context.out_dir / f"{context.name}_graph.csv", GRAPH_COLUMNS)
+        self.csv = TimeSeriesWriter(context.out_dir / f"{context.name}_graph.csv", GraphRecord)
 
     # -- inputs ---------------------------------------------------------------------
 
@@ -212,8 +210,8 @@ class ChannelService:
         self.steps += 1
         self.index_sum += g.index
         self.index_min = min(self.index_min, g.index)
-        self.csv.write((t_us / 1e6, round(float(g.index), 6), g.rank, g.n_components,
-                        int(g.matrix.sum()) // 2))
+        self.csv.write_record(GraphRecord(t_us / 1e6, round(float(g.index), 6), g.rank, g.n_components,
+                                          int(g.matrix.sum()) // 2))
 
     def _publish_optical(self, t_us: int, o, poses: Poses) -> None:
         nodes = self.config.nodes

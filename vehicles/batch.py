@@ -189,9 +189,9 @@ def with_overrides(params, overrides: dict | None):
     return dataclasses.replace(params, **{**overrides, **arrays})
 
 
-def open_series(context: ParticipantContext, names: Sequence[str], columns: Sequence[str]):
-    """One CSV time series per vehicle, or None when ``timeseries = false``."""
+def open_series(context: ParticipantContext, names: Sequence[str], record: type):
+    """One CSV time series of ``record`` (vehicles.records) per vehicle, or None when ``timeseries = false``."""
     if not context.params.timeseries:
         return None
     out = Path(context.out_dir)
-    return [TimeSeriesWriter(out / f"{name}.csv", columns) for name in names]
+    return [TimeSeriesWriter(out / f"{name}.csv", record) for name in names]

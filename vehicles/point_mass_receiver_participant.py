@@ -16,7 +16,7 @@ the angular rate it reports is omega(t_{k+1}), the rate it turns at from that in
 With ``start_key`` it stands still at its start pose until a message arrives on that key
 (the tracking mission's ``mission/<name>/start`` after placing the transmitter, Fig. 4.11
 per seed) and its time origin is the step it arrives.
-Writes ``<name>.csv`` (t_s, x_m, y_m, heading_rad, omega_rad_s).
+Writes ``<name>.csv`` (:class:`vehicles.records.PointMassReceiverRecord`).
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ from bridge.schemas.clock import Message
 from bridge.schemas.keys import state as state_key
 from bridge.schemas.state import BodyKind, BodyState
 from bridge.timeseries import TimeSeriesWriter
+from vehicles.records import PointMassReceiverRecord
 from vehicles import point_mass_receiver as model
 from vehicles.params import check_position
 
@@ -84,8 +85,7 @@ class PointMassReceiver:
         self.x = np.array([p.position[0], p.position[1], math.radians(p.yaw_deg)], dtype=float)
         self.dt_s = context.step_us * 1e-6
         self.distance = 0.0
-        self.series = (TimeSeriesWriter(Path(context.out_dir) / f"{context.name}.csv",
-                                        ("t_s", "x_m", "y_m", "heading_rad", "omega_rad_s"))
+        self.series = (TimeSeriesWriter(Path(context.out_dir) / f"{context.name}.csv", PointMassReceiverRecord)
                        if p.timeseries else None)
 
     def step(self, info: StepInfo, inbox: Sequence[Message]) -> None:
@@ -108,7 +108,8 @@ class PointMassReceiver:
             armed=True, on_ground=True)
         self.context.publish(self.key, body.encode())
         if self.series:
-            self.series.write((t_next / 1e6, float(self.x[0]), float(self.x[1]), theta, omega))
+            self.series.write_record(PointMassReceiverRecord(t_next / 1e6, float(self.x[0]), float(self.x[1]),
+                                                             theta, omega))
 
     def finish(self, info: StepInfo, inbox: Sequence[Message]) -> dict:
         return {"final_state": [round(float(v), 6) for v in self.x], "distance_m": round(self.distance, 6),

@@ -70,12 +70,7 @@ from vehicles.mav_group import MavlinkGroup
 from vehicles.load_table import LoadTable, check_hover
 from vehicles.params import QuadrotorOverrides, QuadrotorParams, load_quadrotor_params, substeps
 from vehicles.realism_models import RealismModels
-
-COLUMNS = (
-    "t_s", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "roll_rad", "pitch_rad",
-    "yaw_rad", "thrust_cmd_n", "armed", "on_ground", "load_x_m", "load_y_m", "load_z_m",
-    "load_mode", "tension_n",
-)
+from vehicles.records import QuadrotorRecord
 
 
 @dataclasses.dataclass(frozen=True)
@@ -159,7 +154,7 @@ class QuadrotorParticipant:
         self.publishes = ([state_key(n) for n in self.names] + [mocap_key(n) for n in self.names]
                           + self.mav.publishes)
         self.subscribes = self.mav.subscribes
-        self.series = open_series(context, self.names, COLUMNS)
+        self.series = open_series(context, self.names, QuadrotorRecord)
         self.max_altitude = np.full(count, -np.inf)
         self.armed_steps = np.zeros(count, dtype=int)
 
@@ -233,7 +228,7 @@ class QuadrotorParticipant:
 
     def _write_series(self, t_us: int, s: quadrotor.QuadrotorState, command: AttitudeCommand) -> None:
         load = s.load
-        # the arrays as Python lists (CSV cells), one row per vehicle
+        # the arrays as Python lists (CSV cells), one QuadrotorRecord row per vehicle
         roll, pitch, yaw = (angle.tolist() for angle in euler_zxy_from_rotation(s.rotation))
         position, velocity = s.position.tolist(), s.velocity.tolist()
         thrust, armed, on_ground = command.thrust_n.tolist(), command.armed.tolist(), s.on_ground.tolist()

@@ -30,9 +30,9 @@ from vehicles.mav_group import MavlinkGroup
 from vehicles.params import RoverOverrides, RoverParams, load_rover_params, substeps
 from vehicles.batch import VehicleParams, open_series, read_batch, with_overrides
 from vehicles.realism_models import RealismModels
+from vehicles.records import RoverRecord
 
 GRAVITY = 9.81
-COLUMNS = ("t_s", "x_m", "y_m", "heading_rad", "speed_mps", "accel_cmd_mps2", "turn_cmd_radps", "armed")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -63,7 +63,7 @@ class RoverParticipant:
         self.publishes = ([state_key(n) for n in self.names] + [mocap_key(n) for n in self.names]
                           + self.mav.publishes)
         self.subscribes = self.mav.subscribes
-        self.series = open_series(context, self.names, COLUMNS)
+        self.series = open_series(context, self.names, RoverRecord)
         self.distance = np.zeros(batch.count)
 
     def step(self, info: StepInfo, inbox: Sequence[Message]) -> None:
@@ -101,7 +101,7 @@ class RoverParticipant:
             )
             self.context.publish(state_key(name), body.encode())
             if self.series:
-                self.series[i].write((
+                self.series[i].write((  # RoverRecord fields
                     t_next / 1e6, float(s.position[i, 0]), float(s.position[i, 1]),
                     float(s.heading_rad[i]), float(s.speed_m_s[i]),
                     float(command.acceleration_m_s2[i]), float(yaw_rate), bool(armed[i]),

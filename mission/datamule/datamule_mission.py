@@ -38,16 +38,13 @@ from mission.datamule.datamule_sensor import CHUNK, encode_request
 from mission.datamule.mule_control import MuleGains
 from mission.datamule.mule_flight import FlightConfig, MuleFlight, Phase
 from mission.datamule.mule_summary import MuleRecord, summarise
+from mission.datamule.records import MuleStepRecord
 from mission.datamule.placement import draw_placement
 from mission.datamule.search import DirectionSearch, SearchConfig, antenna_layout, dbw_to_dbm
 from mission.kit.bodies import BodyTracker, RssTracker
 from vehicles.params import load_quadrotor_params
 from vehicles.so3 import rotation_from_quaternion
 
-COLUMNS = ("t_s", "t_search_s", "phase", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps",
-           "rss1_dbm", "rss2_dbm", "rss3_dbm", "rss4_dbm", "q1_dbm", "q2_dbm", "q3_dbm", "q4_dbm",
-           "p_ow_dbm", "o_dbm", "mu_x_m", "mu_y_m", "mu_z_m", "hover", "eps_xy", "eps_z",
-           "k_hat_m_s2", "bytes_delivered")
 
 
 @dataclass(frozen=True)
@@ -126,7 +123,7 @@ class DataMule:
         self.last_request_us: int | None = None
         self.last_progress_us = 0
         self.message_id = 0
-        self.series = TimeSeriesWriter(Path(context.out_dir) / f"{context.name}.csv", COLUMNS)
+        self.series = TimeSeriesWriter(Path(context.out_dir) / f"{context.name}.csv", MuleStepRecord)
 
     # -- observations -------------------------------------------------------------------
 
@@ -205,6 +202,7 @@ class DataMule:
         s, rec = self.search, self.record
         q = s.q + 30.0 if (searching and s.q is not None) else np.full(4, np.nan)  # dBW -> dBm
         since = self.flight.search_since_us
+        # MuleStepRecord fields
         row = (info.t_us / 1e6, np.nan if since is None else (info.t_us - since) / 1e6, int(self.flight.phase),
                *me.position.tolist(), *me.velocity.tolist(), *(rf + 30.0).tolist(), *q.tolist(),
                strength, np.nan if not searching or s.o is None else s.o, *s.mu.tolist(),

@@ -45,7 +45,8 @@ from mission.datamule.measurements import Sigmas, measure
 from mission.datamule.particle_filter import FilterConfig, ParticleFilter, initial_particles, wrap_angle
 from mission.datamule.staging import Staging, sweep_start
 from mission.datamule.tracking_params import Params
-from mission.datamule.tracking_summary import OPTICAL_COLUMNS, summarise
+from mission.datamule.records import OpticalStepRecord, TrackingStepRecord
+from mission.datamule.tracking_summary import summarise
 from mission.datamule.tracking import InversionConfig, TrackingGains, acceleration_to_attitude, tracking_command
 from mission.kit.bodies import BodyTracker, heading_of
 from mission.kit.link import OffboardLink
@@ -56,10 +57,6 @@ __all__ = ["TrackingMission", "Params", "create"]  # Params: what the SDK parses
 
 log = logging.getLogger(__name__)
 
-COLUMNS = ("t_s", "rx_x_m", "rx_y_m", "rx_theta_rad", "est_x_m", "est_y_m", "est_theta_rad",
-           "z_omega_rad_s", "z_r_m", "z_b_rad", "r_m", "b_rad", "tx_x_m", "tx_y_m", "tx_z_m",
-           "ref_x_m", "ref_y_m", "ref_z_m", "u_x", "u_y", "u_z", "in_cone_est", "pan_rad",
-           "tilt_rad", "offboard", "resampled")
 
 
 class TrackingMission:
@@ -106,8 +103,8 @@ class TrackingMission:
         self.pending_down: dict[int, net.OpticalReport] = {}
         self.phi_est: list[float] = []
         out = Path(context.out_dir)
-        self.series = TimeSeriesWriter(out / f"{context.name}.csv", COLUMNS)
-        self.optical_series = TimeSeriesWriter(out / f"{context.name}_optical.csv", OPTICAL_COLUMNS)
+        self.series = TimeSeriesWriter(out / f"{context.name}.csv", TrackingStepRecord)
+        self.optical_series = TimeSeriesWriter(out / f"{context.name}_optical.csv", OpticalStepRecord)
         self.first_in_cone_est_us: int | None = None
 
     # -- estimation ----------------------------------------------------------------------
@@ -171,6 +168,7 @@ class TrackingMission:
                                                                      me.heading,
                                                                      self.inversion)
             self.mav.attitude_setpoint(info.t_us, roll, pitch, None, yaw_rate, thrust)
+        # TrackingStepRecord fields
         self.series.write((t_rel, *truth, *(float(v) for v in est), m.z_omega, m.z_r, m.z_b, m.r, m.b,
                            *(float(v) for v in tx.position), *(float(v) for v in cmd.p_ref),
                            *(float(v) for v in cmd.u), cmd.in_cone, cmd.pan, cmd.tilt, offboard, resampled))
@@ -207,6 +205,7 @@ class TrackingMission:
                 continue
             if self.p.start == "sweep" and up.t_us > self.t0_us + round(self.p.experiment_s * 1e6):
                 continue
+            # OpticalStepRecord fields
             row = ((down.t_us - self.t0_us) / 1e6, down.distance_m, down.phi_rad, down.psi_rad, down.bit_rate_bps,
                    up.bit_rate_bps, down.in_cone, down.link)
             self.optical.append(row)

@@ -1,8 +1,8 @@
 """The summary of an optical tracking run (Sec. 4.2.5): t_s, the bit rates after it, the
 filter errors and the pointing error, from the rows the mission recorded.
 
-``optical`` rows are :data:`OPTICAL_COLUMNS` (time from the experiment's
-start, distance, phi, psi, down/up bit rate, in-cone, link); ``errors`` rows are (time,
+``optical`` rows are :class:`mission.datamule.records.OpticalStepRecord` rows (time from
+the experiment's start, distance, phi, psi, down/up bit rate, in-cone, link); ``errors`` rows are (time,
 x error, y error, heading error) of the particle filter's estimate.
 """
 
@@ -12,14 +12,14 @@ import math
 
 import numpy as np
 
+from bridge.records import column_names
 from channel.cone import ConnectivityCone
 from mission.datamule import metrics
 from mission.datamule.particle_filter import ParticleFilter
+from mission.datamule.records import OpticalStepRecord
 from mission.datamule.tracking_params import Params
 
-OPTICAL_COLUMNS = ("t_s", "distance_m", "phi_rad", "psi_rad", "down_bps", "up_bps", "in_cone",
-                   "down_link")
-"""``<name>_optical.csv``: the channel's downlink and uplink reports of each step."""
+OPTICAL_COLUMNS = column_names(OpticalStepRecord)
 
 
 def summarise(p: Params, cone: ConnectivityCone, optical: list[tuple], errors: list[tuple],
@@ -27,7 +27,7 @@ def summarise(p: Params, cone: ConnectivityCone, optical: list[tuple], errors: l
     """The summary entry; ``extra`` (times of offboard and of the start, refused commands)
     is merged in where the keys belong."""
     o = np.array(optical, float).reshape(-1, len(OPTICAL_COLUMNS))
-    t, inside = o[:, 0], o[:, 6].astype(bool)
+    t, inside = o[:, OPTICAL_COLUMNS.index("t_s")], o[:, OPTICAL_COLUMNS.index("in_cone")].astype(bool)
     t_s = metrics.time_in_cone_for_good(t, inside)
     after = t >= t_s if t_s is not None else np.zeros(t.size, bool)
     e = np.array(errors, float).reshape(-1, 4)

@@ -34,6 +34,7 @@ from mission.lift.cascade import (
 )
 from mission.lift.modes import LiftMode
 from mission.lift.params import Experiment, LiftParams
+from mission.lift.record import LiftRecord, lift_record
 from mission.lift.step import LiftMemory, LiftObservation, initial_memory, lift_step
 from mission.lift.trajectory import LiftTrajectory, Segment, evaluate
 from mission.kit.differentiator import MocapDifferentiator
@@ -90,25 +91,6 @@ class ClientConfig:
     fir_taps: int = 6
 
 
-@dataclass(frozen=True)
-class LogRow:
-    """What the mission logs at one step (ENU, SI units; t is mission time of the maneuver)."""
-
-    t_s: float
-    phase: Phase
-    mode: LiftMode
-    r_q: NDArray[np.float64]
-    v_q: NDArray[np.float64]
-    r_l: NDArray[np.float64]
-    r_ref: NDArray[np.float64]
-    v_ref: NDArray[np.float64]
-    mass_estimate: float
-    load_mass_used: float
-    estimator_active: bool
-    command: AttitudeCommand
-    a_q: NDArray[np.float64]
-
-
 class LiftClient:
     """Lift mission client (see the module docstring)."""
 
@@ -151,7 +133,7 @@ class LiftClient:
         self.mav.attitude_setpoint(t_us, roll, pitch, yaw, yaw_rate, thrust)
 
     # --- one step ------------------------------------------------------------------------
-    def step(self, t_us: int, state: MocapSample | None, frames: bytes = b"") -> tuple[list[bytes], LogRow | None]:
+    def step(self, t_us: int, state: MocapSample | None, frames: bytes = b"") -> tuple[list[bytes], LiftRecord | None]:
         """Consume one step's observations and return the frames to send and a log row.
 
         Parameters
@@ -211,7 +193,7 @@ class LiftClient:
                                airborne=bool(r_q[2] > self._ground_z + AIRBORNE_HEIGHT_M))
 
 
-    def _fly(self, t_us: int, state: MocapSample, force: NDArray[np.float64] | None) -> LogRow:
+    def _fly(self, t_us: int, state: MocapSample, force: NDArray[np.float64] | None) -> LiftRecord:
         obs = self._observation(t_us, state, force)
         integral_action = self.experiment.integral_action
         if self.phase == Phase.TAKEOFF and t_us >= self.t_lift0_us:
@@ -248,5 +230,5 @@ class LiftClient:
         self._last_thrust = cmd.thrust
         yaw = math.atan2(-float(cmd.rotation[0, 1]), float(cmd.rotation[1, 1]))
         self._setpoint(t_us, cmd.roll, cmd.pitch, yaw, cmd.yaw_rate, cmd.thrust)
-        return LogRow(obs.t, self.phase, mode, obs.r_q, obs.v_q, obs.r_l, ref.position, ref.velocity,
-                      m_hat, m_l, active, cmd, obs.a_q)
+        return lift_record(obs.t, self.phase, mode, obs.r_q, obs.v_q, obs.r_l, ref.position, ref.velocity,
+                           m_hat, m_l, active, cmd, obs.a_q)

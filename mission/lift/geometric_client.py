@@ -15,7 +15,8 @@ from numpy.typing import NDArray
 
 from bridge.schemas.mocap import MocapSample
 from mission.lift.cascade import AttitudeCommand
-from mission.lift.client import LiftClient, LogRow, Phase
+from mission.lift.client import LiftClient, Phase
+from mission.lift.record import LiftRecord, lift_record
 from mission.lift.geometric_flight import GeometricMemory, geometric_memory, geometric_step, zxy_angles
 
 
@@ -24,7 +25,7 @@ class GeometricLiftClient(LiftClient):
 
     geometric: GeometricMemory | None = None
 
-    def _fly(self, t_us: int, state: MocapSample, force: NDArray[np.float64] | None) -> LogRow:
+    def _fly(self, t_us: int, state: MocapSample, force: NDArray[np.float64] | None) -> LiftRecord:
         if self.phase == Phase.TAKEOFF and t_us < self.t_lift0_us:
             return super()._fly(t_us, state, force)
         obs = self._observation(t_us, state, force)
@@ -38,6 +39,6 @@ class GeometricLiftClient(LiftClient):
         self.mav.rate_setpoint(t_us, *(float(w) for w in cmd.body_rate), thrust)
         roll, pitch, _ = zxy_angles(cmd.rotation_des)
         logged = AttitudeCommand(roll, pitch, float(cmd.body_rate[2]), cmd.thrust, cmd.rotation_des)
-        return LogRow(obs.t, self.phase, self.geometric.mode, obs.r_q, obs.v_q, obs.r_l,
-                      out.reference.position, out.reference.velocity, out.mass_estimate,
-                      out.mass_used - self.params.quad_mass, out.estimator_active, logged, obs.a_q)
+        return lift_record(obs.t, self.phase, self.geometric.mode, obs.r_q, obs.v_q, obs.r_l,
+                           out.reference.position, out.reference.velocity, out.mass_estimate,
+                           out.mass_used - self.params.quad_mass, out.estimator_active, logged, obs.a_q)

@@ -16,7 +16,8 @@ from pathlib import Path
 import mission.scenarios
 from bridge.local_bus import LocalBus
 from bridge.scenario import apply_overrides, load
-from mission.lift.client import LiftClient, LogRow
+from mission.lift.client import LiftClient
+from mission.lift.record import LiftRecord
 
 SCENARIO = str(Path(mission.scenarios.__file__).with_name("lift.toml"))  # the bundled file: no application needed
 VEHICLE, MISSION = "quad1", "lift"
@@ -60,7 +61,7 @@ class HarnessSetup:
         ]
 
 
-def run_closed_loop(experiment: str, setup: HarnessSetup = HarnessSetup()) -> tuple[list[LogRow], LiftClient]:
+def run_closed_loop(experiment: str, setup: HarnessSetup = HarnessSetup()) -> tuple[list[LiftRecord], LiftClient]:
     """Fly ``experiment`` (a name in lift.toml) in process; the mission's log rows and client."""
     scenario = apply_overrides(load(SCENARIO), setup.overrides(experiment))
     with tempfile.TemporaryDirectory() as tmp:

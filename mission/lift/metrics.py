@@ -12,8 +12,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from mission.lift.client import LogRow, Phase
+from bridge.records import column_names, row_getter
+from mission.lift.client import Phase
 from mission.lift.modes import LiftMode
+from mission.lift.record import LiftRecord
 
 LIFT_BAND_M = 0.05   # "lifted": load within 5 cm of h ...
 LIFT_HOLD_S = 2.0    # ... and staying there 2 s (issue 4)
@@ -48,18 +50,23 @@ class LiftSeries:
     thrust: NDArray[np.float64]
 
 
-def lift_series(rows: Sequence[LogRow]) -> LiftSeries:
-    """Stack the LIFT-phase rows into arrays."""
-    rows = [r for r in rows if r.phase == Phase.LIFT]
-    if not rows:
-        z = np.zeros((0, 3))
-        return LiftSeries(np.zeros(0), np.zeros(0, int), z, z, z, z, z, np.zeros(0), np.zeros(0))
+_COLUMNS = column_names(LiftRecord)
+_VALUES = row_getter(LiftRecord)
+
+
+def lift_series(rows: Sequence[LiftRecord]) -> LiftSeries:
+    """The LIFT-phase rows' columns (by their names in :class:`LiftRecord`) as arrays."""
+    table = np.array([_VALUES(r) for r in rows if r.phase == Phase.LIFT], dtype=float).reshape(-1, len(_COLUMNS))
+
+    def columns(*names: str) -> NDArray[np.float64]:
+        return table[:, [_COLUMNS.index(n) for n in names]]
+
     return LiftSeries(
-        np.array([r.t_s for r in rows]), np.array([int(r.mode) for r in rows]),
-        np.array([r.r_q for r in rows]), np.array([r.v_q for r in rows]),
-        np.array([r.r_ref for r in rows]), np.array([r.v_ref for r in rows]),
-        np.array([r.r_l for r in rows]), np.array([r.mass_estimate for r in rows]),
-        np.array([r.command.thrust for r in rows]),
+        columns("t_s")[:, 0], columns("mode")[:, 0].astype(np.int64),
+        columns("x_m", "y_m", "z_m"), columns("vx_mps", "vy_mps", "vz_mps"),
+        columns("x_ref_m", "y_ref_m", "z_ref_m"), columns("vx_ref_mps", "vy_ref_mps", "vz_ref_mps"),
+        columns("load_x_m", "load_y_m", "load_z_m"), columns("mass_estimate_kg")[:, 0],
+        columns("thrust_cmd_n")[:, 0],
     )
 
 

@@ -23,25 +23,14 @@ from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.keys import mav_in, mav_out, mocap as mocap_key
 from bridge.schemas.mocap import MocapSample
 from bridge.timeseries import TimeSeriesWriter
-from mission.lift.client import ClientConfig, LiftClient, LogRow
+from mission.lift.client import ClientConfig, LiftClient
 from mission.lift.geometric_client import GeometricLiftClient
 from mission.lift.metrics import lift_series, summarize
 from mission.lift.params import load_params
+from mission.lift.record import LiftRecord
 from vehicles.params import MAX_MASS_KG, load_quadrotor_params
 
 log = logging.getLogger(__name__)
-COLUMNS = (
-    "t_s", "phase", "mode", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps",
-    "x_ref_m", "y_ref_m", "z_ref_m", "vx_ref_mps", "vy_ref_mps", "vz_ref_mps",
-    "load_x_m", "load_y_m", "load_z_m", "mass_estimate_kg", "load_mass_used_kg",
-    "estimator_active", "roll_cmd_rad", "pitch_cmd_rad", "yaw_rate_cmd_radps", "thrust_cmd_n",
-    "ax_mps2", "ay_mps2", "az_mps2",
-)
-
-
-def _floats(vector) -> list[float]:
-    """The elements of a vector as Python floats (CSV cells)."""
-    return [float(v) for v in vector]
 
 
 @dataclass(frozen=True)
@@ -89,8 +78,8 @@ class LiftParticipant:
         self.publishes = (mav_in(self.system_id),)
         self.subscribes = {self._mocap_key: MocapSample.decode, self._mav_key: None}
         self.state: MocapSample | None = None
-        self.rows: list[LogRow] = []
-        self.series = TimeSeriesWriter(Path(context.out_dir) / f"{context.name}.csv", COLUMNS)
+        self.rows: list[LiftRecord] = []
+        self.series = TimeSeriesWriter(Path(context.out_dir) / f"{context.name}.csv", LiftRecord)
 
     def step(self, info: StepInfo, inbox: Inbox) -> None:
         self.state = inbox.latest(self._mocap_key, self.state)
@@ -99,17 +88,8 @@ class LiftParticipant:
             self.context.publish(mav_in(self.system_id), b"".join(out))
         if row is not None:
             self.rows.append(row)
-            self.context.defer(functools.partial(self._write_row, row))
-
-    def _write_row(self, row: LogRow) -> None:
-        """One CSV row, written after the step's done is sent (ParticipantContext.defer)."""
-        c = row.command
-        self.series.write((
-            row.t_s, int(row.phase), int(row.mode), *_floats(row.r_q), *_floats(row.v_q),
-            *_floats(row.r_ref), *_floats(row.v_ref), *_floats(row.r_l),
-            float(row.mass_estimate), float(row.load_mass_used), bool(row.estimator_active),
-            float(c.roll), float(c.pitch), float(c.yaw_rate), float(c.thrust), *_floats(row.a_q),
-        ))
+            # the CSV row is written after the step's done is sent
+            self.context.defer(functools.partial(self.series.write_record, row))
 
     def finish(self, info: StepInfo, inbox: Inbox) -> dict:
         s = lift_series(self.rows)

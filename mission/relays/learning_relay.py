@@ -28,6 +28,7 @@ from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.keys import rx_key, tx_key
 from bridge.schemas.net import Medium, PayloadRx, PayloadTx
 from bridge.timeseries import TimeSeriesWriter
+from mission.relays.records import LearningRecord
 from mission.relays.antenna_state import antenna_state, reward, sensor_aggregate
 from mission.relays.exchange import ExchangeLedger, encode_table
 from mission.relays.obstacles import load_world
@@ -110,9 +111,7 @@ class LearningRelay:
         self.states = np.zeros(4, int)
         self.actions = np.zeros(len(ACTIONS), int)
         self.message_id = 0
-        self.series = TimeSeriesWriter(Path(context.out_dir) / f"{context.name}.csv",
-                                       ["t_s", "t", "state", "rss_dbw", "reward", "action",  # 1-based
-                                        "q_ref_x_m", "q_ref_y_m", "tables_combined"])
+        self.series = TimeSeriesWriter(Path(context.out_dir) / f"{context.name}.csv", LearningRecord)
 
     def _acceleration(self, info: StepInfo) -> np.ndarray | None:
         p, t = self.p, info.t_us
@@ -151,9 +150,9 @@ class LearningRelay:
                                                     reliable=False).encode())
             self.message_id += 1
         self.ledger.record_sent(info.step, len(self.ledger.neighbours))
-        row = (info.t_us / 1e6, self.learner.t - 1, x + 1, rss_rj, rho, u + 1,
-               float(self.q_ref[0]), float(self.q_ref[1]), len(tables))
-        self.context.defer(functools.partial(self.series.write, row))
+        row = LearningRecord(info.t_us / 1e6, self.learner.t - 1, x + 1, rss_rj, rho, u + 1,
+                             float(self.q_ref[0]), float(self.q_ref[1]), len(tables))
+        self.context.defer(functools.partial(self.series.write_record, row))
 
     def step(self, info: StepInfo, inbox: Inbox) -> None:
         self.bodies.update(inbox)

@@ -4,7 +4,7 @@ Observes the channel's ``net/graph`` (3.22)-(3.24) and the bodies' ``state/<name
 from ``start_s`` (the end of the relays' deployment, when the sensors set off and the
 learning starts) to the end, records at every step the relative connectivity index c
 (3.24), how many sensors are in the base station's component, and the closest approach of
-any two relays. Writes ``<name>.csv`` (``t_s``, ``c``, ``sensors_connected``) every
+any two relays. Writes ``<name>.csv`` (:class:`mission.relays.records.TeamRecord`) every
 ``every_s`` for the Fig. 3.8 plot (:mod:`mission.relays.fig_3_8`) and the summary entry.
 """
 
@@ -25,6 +25,7 @@ from bridge.schemas.keys import state as state_key
 from bridge.schemas.net import GraphReport
 from bridge.schemas.state import BodyState
 from bridge.timeseries import TimeSeriesWriter
+from mission.relays.records import TeamRecord
 
 
 @dataclass(frozen=True)
@@ -60,8 +61,7 @@ class TeamMonitor:
         self.connected: list[int] = []
         self.relay_gap = np.inf
         self.relays: dict[str, BodyState] = {}
-        self.series = TimeSeriesWriter(Path(context.out_dir) / f"{context.name}.csv",
-                                       ["t_s", "c", "sensors_connected"])
+        self.series = TimeSeriesWriter(Path(context.out_dir) / f"{context.name}.csv", TeamRecord)
 
     def step(self, info: StepInfo, inbox: Inbox) -> None:
         graph = inbox.latest(GRAPH_KEY)
@@ -76,8 +76,8 @@ class TeamMonitor:
             for a, b in itertools.combinations(self.relays.values(), 2):
                 self.relay_gap = min(self.relay_gap, float(np.linalg.norm(a.position - b.position)))
         if (len(self.c) - 1) % self.every == 0:
-            row = ((graph.t_us - self.start_us) / 1e6, float(graph.index), n)
-            self.context.defer(functools.partial(self.series.write, row))
+            row = TeamRecord((graph.t_us - self.start_us) / 1e6, float(graph.index), n)
+            self.context.defer(functools.partial(self.series.write_record, row))
 
     def finish(self, info: StepInfo, inbox: Inbox) -> dict:
         if not self.c:
