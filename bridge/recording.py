@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from bridge.schemas.clock import Message
+from bridge.schemas.keys import GRAPH_KEY
 from bridge.schemas.state import BodyState
 
 RECORD_FILE = "run.mcap"
@@ -222,7 +223,7 @@ class McapRecorder:
                     points += [a, b]
         line = {**_line(points, {"r": 0.1, "g": 0.7, "b": 0.2, "a": 1.0}), "type": 2}  # LINE_LIST
         self._json("/scene", "foxglove.SceneUpdate", graph.t_us, {
-            "deletions": [], "entities": [_entity(_time(graph.t_us), "net/graph", lines=[line] if points else [])]})
+            "deletions": [], "entities": [_entity(_time(graph.t_us), GRAPH_KEY, lines=[line] if points else [])]})
 
     def close(self) -> None:
         if not self._file.closed:

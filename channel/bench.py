@@ -24,6 +24,7 @@ import numpy as np
 
 from bridge.participant import StepInfo, in_process
 from bridge.schemas.clock import Message
+from bridge.schemas.keys import state as state_key
 from bridge.schemas.state import BodyKind, BodyState
 from channel.antenna import RadioBatch, antenna_geometry
 from channel.measurement import measure_rf
@@ -102,7 +103,7 @@ def _states(rng: np.random.Generator, positions: np.ndarray, t_us: int) -> list[
         kind = BodyKind.QUADROTOR if i % 2 == 0 else BodyKind.ROVER
         yaw = rng.uniform(-np.pi, np.pi)
         q = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
-        out.append(Message(f"n{i}", 0, f"state/n{i}", BodyState(kind, t_us, p, attitude_q=q).encode()))
+        out.append(Message(f"n{i}", 0, state_key(f"n{i}"), BodyState(kind, t_us, p, attitude_q=q).encode()))
     return out
 
 

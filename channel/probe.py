@@ -103,7 +103,7 @@ class Params:
 class Probe:
     """Traffic probe participant (see the module docstring)."""
 
-    publishes = ("net/tx/*",)
+    publishes = (net.tx_key.any,)
 
     def __init__(self, context: ParticipantContext) -> None:
         params: Params = context.params

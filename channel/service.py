@@ -37,6 +37,7 @@ from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas import net
 from bridge.geometry import rotation_from_quaternion
 from bridge.schemas.clock import SchemaError
+from bridge.schemas.keys import state as state_key
 from bridge.schemas.state import BodyKind, BodyState
 from bridge.timeseries import TimeSeriesWriter
 from channel.records import GraphRecord
@@ -74,11 +75,11 @@ def _node(key: str, chunk: int) -> str:
 class ChannelService:
     """Lockstep participant of the channel (see the module docstring)."""
 
-    publishes = ("net/rss/*", "net/optical/*/*", "net/graph", "net/rx/*")
+    publishes = (net.rss_key.any, net.optical_key.any, net.GRAPH_KEY, net.rx_key.any)
     subscribes = {
-        "state/*": _tolerant(BodyState.decode),
-        "net/tx/*": _tolerant(net.PayloadTx.decode),
-        "mission/*/gimbal": _tolerant(net.GimbalReport.decode),
+        state_key.any: _tolerant(BodyState.decode),
+        net.tx_key.any: _tolerant(net.PayloadTx.decode),
+        net.gimbal_key.any: _tolerant(net.GimbalReport.decode),
     }
 
     def __init__(self, context: ParticipantContext) -> None:
@@ -111,18 +112,18 @@ class ChannelService:
     # -- inputs ---------------------------------------------------------------------
 
     def _take(self, inbox: Inbox) -> list[tuple[str, net.PayloadTx]]:
-        for item in self._decoded(inbox, "state/*"):
+        for item in self._decoded(inbox, state_key.any):
             self._place(_node(item.key, 1), item.value)
-        for item in self._decoded(inbox, "mission/*/gimbal"):
+        for item in self._decoded(inbox, net.gimbal_key.any):
             self._point(_node(item.key, 1), item.value)
-        return [(_node(item.key, 2), item.value) for item in self._decoded(inbox, "net/tx/*")]
+        return [(_node(item.key, 2), item.value) for item in self._decoded(inbox, net.tx_key.any)]
 
     def _decoded(self, inbox: Inbox, pattern: str) -> list[Received]:
         """The messages of ``pattern`` that decoded; the others logged (and counted if payloads)."""
         good = []
         for item in inbox.get(pattern):
             if isinstance(item.value, SchemaError):
-                self.counts["rejected"] += pattern == "net/tx/*"
+                self.counts["rejected"] += pattern == net.tx_key.any
                 log.warning("ignoring %s from %s: %s", item.key, item.sender, item.value)
             else:
                 good.append(item)

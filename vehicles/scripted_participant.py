@@ -93,7 +93,7 @@ class Params:
 class ScriptedBody:
     """Participant publishing the scripted pose of one body (see the module docstring)."""
 
-    publishes = ("state/{name}",)
+    publishes = (state_key.template,)  # state/{name}: the SDK fills in the participant name
     subscribes: tuple[str, ...] = ()
 
     def __init__(self, context: ParticipantContext) -> None:

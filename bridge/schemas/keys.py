@@ -61,9 +61,14 @@ optical_key = KeyTemplate("net/optical/{tx}/{rx}")  # OpticalReport of the link 
 tx_key = KeyTemplate("net/tx/{node}")  # PayloadTx: mission of node -> channel
 rx_key = KeyTemplate("net/rx/{node}")  # PayloadRx: channel -> mission of node
 gimbal_key = KeyTemplate("mission/{node}/gimbal")  # GimbalReport: node's pan/tilt
+# a mission's go signal to others (the optical-tracking sweep's receiver waits for it): the
+# start's bus time, µs, as decimal text
+start_key = KeyTemplate("mission/{participant}/start")
 fmu_key = KeyTemplate("fmu/{participant}")  # FmuOutputs of an FMU participant (bridge.schemas.fmu)
 GRAPH_KEY = "net/graph"  # GraphReport (3.22)-(3.24)
 COALITION_KEY = "mission/coalition"  # CoalitionAssignment (bridge.schemas.coalition), Ch. 5
+# the first chunks of every data key above: what an observer may read (bridge.security.acl)
+DATA_ROOTS = ("mav", "state", "mocap", "net", "mission", "fmu")
 
 # -- the lockstep protocol's keys (bridge.schemas.clock), reserved ----------------------
 TICK = "clock/tick"  # coordinator -> everyone: compute step k (carries step k-1's messages)

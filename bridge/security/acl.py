@@ -18,11 +18,11 @@ coordinator against the same declarations (:mod:`bridge.security.declared`).
 
 from __future__ import annotations
 
-from bridge.schemas.keys import ALIVE, DONE, JOIN, ROOT, TICK
+from bridge.schemas.keys import ALIVE, DATA_ROOTS, DONE, JOIN, ROOT, TICK
 from bridge.security.certs import COORDINATOR, OBSERVER
 
 # the data key families an observer may read (bridge.schemas.keys); never the clock
-OBSERVER_KEYS = ("mav/**", "state/**", "mocap/**", "net/**", "mission/**", "fmu/**")
+OBSERVER_KEYS = tuple(f"{root}/**" for root in DATA_ROOTS)
 _EVERY_MESSAGE = ["put", "delete", "declare_subscriber", "declare_queryable", "query", "reply",
                   "liveliness_token", "liveliness_query", "declare_liveliness_subscriber"]
 

@@ -36,6 +36,7 @@ import numpy as np
 from bridge.inbox import Inbox
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas import net
+from bridge.schemas.keys import gimbal_key, start_key
 from bridge.schemas.keys import state as state_key
 from bridge.schemas.state import BodyState
 from bridge.timeseries import TimeSeriesWriter
@@ -83,8 +84,8 @@ class TrackingMission:
         self.own = BodyTracker((p.tx,))
         self.rx_key, self.tx_key = state_key(p.rx), state_key(p.tx)
         self.down_key, self.up_key = net.optical_key(p.tx, p.rx), net.optical_key(p.rx, p.tx)
-        self.gimbal_key = f"mission/{p.tx}/gimbal"
-        self.start_key = f"mission/{context.name}/start"
+        self.gimbal_key = gimbal_key(p.tx)
+        self.start_key = start_key(context.name)
         self.publishes = (*self.link.publishes, self.gimbal_key) + ((self.start_key,) if p.start == "sweep" else ())
         self.t0_us: int | None = 0 if p.start == "here" else None
         self.staging: Staging | None = None
