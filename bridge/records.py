@@ -62,16 +62,18 @@ def _suffix(name: str) -> str:
 
 
 def _check_unit(cls_name: str, name: str, unit: str) -> None:
+    """Refuse a field whose name's unit suffix names another unit than the one it declares."""
     suffix = _suffix(name)
     if suffix and UNIT_SUFFIXES[suffix] != unit:
         raise TypeError(f"{cls_name}.{name}: the suffix _{suffix} names {UNIT_SUFFIXES[suffix]!r}, "
                         f"the field declares {unit!r}")
 
 
-
 def record(cls: type) -> type:
     """Make ``cls`` a frozen record dataclass and check its fields (see the module docstring)."""
     cls = dataclasses.dataclass(frozen=True)(cls)
+    if not dataclasses.fields(cls):
+        raise TypeError(f"{cls.__name__}: a record needs at least one column")
     declared = []
     for f in dataclasses.fields(cls):
         if _META not in f.metadata:
@@ -103,7 +105,7 @@ def column_names(cls: type) -> tuple[str, ...]:
 
 def row_getter(cls: type) -> Callable[[Any], tuple]:
     """A function from a record instance to its values in column order (a CSV row)."""
-    getter = cls.__record_values__ if columns(cls) else None
-    if len(cls.__record_columns__) == 1:  # attrgetter of one name returns the bare value
+    getter = cls.__record_values__
+    if len(columns(cls)) == 1:  # attrgetter of one name returns the bare value
         return lambda instance: (getter(instance),)
     return getter
