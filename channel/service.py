@@ -37,8 +37,10 @@ from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas import net
 from bridge.geometry import rotation_from_quaternion
 from bridge.schemas.clock import SchemaError
+from bridge.schemas.keys import state as state_key
 from bridge.schemas.state import BodyKind, BodyState
 from bridge.timeseries import TimeSeriesWriter
+from channel.records import GraphRecord
 from channel.links import Poses, link_rates, optical_axes, optical_step, rf_step, shadowing_rho
 from channel.service_config import Params, ServiceConfig
 from channel.traffic import BROADCAST, TrafficEngine
@@ -49,9 +51,6 @@ log = logging.getLogger(__name__)
 
 _MEDIUM_NAME = {net.Medium.RF: "rf", net.Medium.OPTICAL: "optical"}
 _MEDIUM = {"rf": net.Medium.RF, "optical": net.Medium.OPTICAL}
-GRAPH_COLUMNS = ("t_s", "connectivity_index", "rank", "n_components", "edges")
-"""``<name>_graph.csv``: sim time of the poses, the relative connectivity index (3.24), the
-Laplacian's rank, its connected components and the number of links."""
 
 
 def _tolerant(decode: Callable[[bytes], Any]) -> Callable[[bytes], Any]:
@@ -76,11 +75,11 @@ def _node(key: str, chunk: int) -> str:
 class ChannelService:
     """Lockstep participant of the channel (see the module docstring)."""
 
-    publishes = ("net/rss/*", "net/optical/*/*", "net/graph", "net/rx/*")
+    publishes = (net.rss_key.any, net.optical_key.any, net.GRAPH_KEY, net.rx_key.any)
     subscribes = {
-        "state/*": _tolerant(BodyState.decode),
-        "net/tx/*": _tolerant(net.PayloadTx.decode),
-        "mission/*/gimbal": _tolerant(net.GimbalReport.decode),
+        state_key.any: _tolerant(BodyState.decode),
+        net.tx_key.any: _tolerant(net.PayloadTx.decode),
+        net.gimbal_key.any: _tolerant(net.GimbalReport.decode),
     }
 
     def __init__(self, context: ParticipantContext) -> None:
@@ -108,23 +107,23 @@ class ChannelService:
         self.counts = {"accepted": 0, "rejected": 0, "queue_full": 0, "delivered": 0,
                        "delivered_bytes": 0}
         self.index_sum, self.index_min, self.steps = 0.0, 1.0, 0
-        self.csv = TimeSeriesWriter(context.out_dir / f"{context.name}_graph.csv", GRAPH_COLUMNS)
+        self.csv = TimeSeriesWriter(context.out_dir / f"{context.name}_graph.csv", GraphRecord)
 
     # -- inputs ---------------------------------------------------------------------
 
     def _take(self, inbox: Inbox) -> list[tuple[str, net.PayloadTx]]:
-        for item in self._decoded(inbox, "state/*"):
+        for item in self._decoded(inbox, state_key.any):
             self._place(_node(item.key, 1), item.value)
-        for item in self._decoded(inbox, "mission/*/gimbal"):
+        for item in self._decoded(inbox, net.gimbal_key.any):
             self._point(_node(item.key, 1), item.value)
-        return [(_node(item.key, 2), item.value) for item in self._decoded(inbox, "net/tx/*")]
+        return [(_node(item.key, 2), item.value) for item in self._decoded(inbox, net.tx_key.any)]
 
     def _decoded(self, inbox: Inbox, pattern: str) -> list[Received]:
         """The messages of ``pattern`` that decoded; the others logged (and counted if payloads)."""
         good = []
         for item in inbox.get(pattern):
             if isinstance(item.value, SchemaError):
-                self.counts["rejected"] += pattern == "net/tx/*"
+                self.counts["rejected"] += pattern == net.tx_key.any
                 log.warning("ignoring %s from %s: %s", item.key, item.sender, item.value)
             else:
                 good.append(item)
@@ -212,8 +211,8 @@ class ChannelService:
         self.steps += 1
         self.index_sum += g.index
         self.index_min = min(self.index_min, g.index)
-        self.csv.write((t_us / 1e6, round(float(g.index), 6), g.rank, g.n_components,
-                        int(g.matrix.sum()) // 2))
+        self.csv.write_record(GraphRecord(t_us / 1e6, round(float(g.index), 6), g.rank, g.n_components,
+                                          int(g.matrix.sum()) // 2))
 
     def _publish_optical(self, t_us: int, o, poses: Poses) -> None:
         nodes = self.config.nodes

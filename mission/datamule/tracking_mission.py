@@ -33,12 +33,11 @@ from pathlib import Path
 
 import numpy as np
 
-from bridge.geometry import heading_from_quaternion as heading_of
-from bridge.geometry import rotation_from_quaternion as quat_to_rotmat
-from bridge.geometry import wrap_pi as wrap_angle
+from bridge.geometry import heading_from_quaternion, rotation_from_quaternion, wrap_pi
 from bridge.inbox import Inbox
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas import net
+from bridge.schemas.keys import gimbal_key, start_key
 from bridge.schemas.keys import state as state_key
 from bridge.schemas.state import BodyState
 from bridge.timeseries import TimeSeriesWriter
@@ -48,7 +47,8 @@ from mission.datamule.measurements import Sigmas, measure
 from mission.datamule.particle_filter import FilterConfig, ParticleFilter, initial_particles
 from mission.datamule.staging import Staging, sweep_start
 from mission.datamule.tracking_params import Params
-from mission.datamule.tracking_summary import OPTICAL_COLUMNS, summarise
+from mission.datamule.records import OpticalStepRecord, TrackingStepRecord
+from mission.datamule.tracking_summary import summarise
 from mission.datamule.tracking import InversionConfig, TrackingGains, acceleration_to_attitude, tracking_command
 from mission.kit.bodies import BodyTracker
 from mission.kit.link import OffboardLink
@@ -58,10 +58,6 @@ __all__ = ["TrackingMission", "Params", "create"]  # Params: what the SDK parses
 
 log = logging.getLogger(__name__)
 
-COLUMNS = ("t_s", "rx_x_m", "rx_y_m", "rx_theta_rad", "est_x_m", "est_y_m", "est_theta_rad",
-           "z_omega_rad_s", "z_r_m", "z_b_rad", "r_m", "b_rad", "tx_x_m", "tx_y_m", "tx_z_m",
-           "ref_x_m", "ref_y_m", "ref_z_m", "u_x", "u_y", "u_z", "in_cone_est", "pan_rad",
-           "tilt_rad", "offboard", "resampled")
 
 
 class TrackingMission:
@@ -88,8 +84,8 @@ class TrackingMission:
         self.own = BodyTracker((p.tx,))
         self.rx_key, self.tx_key = state_key(p.rx), state_key(p.tx)
         self.down_key, self.up_key = net.optical_key(p.tx, p.rx), net.optical_key(p.rx, p.tx)
-        self.gimbal_key = f"mission/{p.tx}/gimbal"
-        self.start_key = f"mission/{context.name}/start"
+        self.gimbal_key = gimbal_key(p.tx)
+        self.start_key = start_key(context.name)
         self.publishes = (*self.link.publishes, self.gimbal_key) + ((self.start_key,) if p.start == "sweep" else ())
         self.t0_us: int | None = 0 if p.start == "here" else None
         self.staging: Staging | None = None
@@ -108,8 +104,8 @@ class TrackingMission:
         self.pending_down: dict[int, net.OpticalReport] = {}
         self.phi_est: list[float] = []
         out = Path(context.out_dir)
-        self.series = TimeSeriesWriter(out / f"{context.name}.csv", COLUMNS)
-        self.optical_series = TimeSeriesWriter(out / f"{context.name}_optical.csv", OPTICAL_COLUMNS)
+        self.series = TimeSeriesWriter(out / f"{context.name}.csv", TrackingStepRecord)
+        self.optical_series = TimeSeriesWriter(out / f"{context.name}_optical.csv", OpticalStepRecord)
         self.first_in_cone_est_us: int | None = None
 
     # -- estimation ----------------------------------------------------------------------
@@ -158,9 +154,9 @@ class TrackingMission:
         # own position at the measurement time from the (one sample old) mocap and its velocity
         p_known = me.position + me.velocity * ((rx.t_us - me.t_us) * 1e-6)
         m, est, resampled = self._sense(rx, tx, p_known)
-        truth = (float(rx.position[0]), float(rx.position[1]), heading_of(rx.attitude_q))
+        truth = (float(rx.position[0]), float(rx.position[1]), heading_from_quaternion(rx.attitude_q))
         t_rel = (rx.t_us - self.t0_us) / 1e6
-        self.errors.append((t_rel, est[0] - truth[0], est[1] - truth[1], float(wrap_angle(est[2] - truth[2]))))
+        self.errors.append((t_rel, est[0] - truth[0], est[1] - truth[1], float(wrap_pi(est[2] - truth[2]))))
         point_at = rx.position if p.use_true_receiver else None
         cmd = tracking_command(me.position, me.velocity, est, p.speed_m_s, self.cone, self.gains,
                                point_at, p.point_outside_cone, p.approach_margin_m,
@@ -169,10 +165,11 @@ class TrackingMission:
             self.first_in_cone_est_us = rx.t_us - self.t0_us
         self.context.publish(self.gimbal_key, net.GimbalReport(info.t_us, cmd.pan, cmd.tilt).encode())
         if offboard:
-            roll, pitch, yaw_rate, thrust = acceleration_to_attitude(cmd.u, me.velocity, quat_to_rotmat(me.attitude_q),
-                                                                     me.heading,
+            rotation = rotation_from_quaternion(me.attitude_q)
+            roll, pitch, yaw_rate, thrust = acceleration_to_attitude(cmd.u, me.velocity, rotation, me.heading,
                                                                      self.inversion)
             self.mav.attitude_setpoint(info.t_us, roll, pitch, None, yaw_rate, thrust)
+        # TrackingStepRecord fields
         self.series.write((t_rel, *truth, *(float(v) for v in est), m.z_omega, m.z_r, m.z_b, m.r, m.b,
                            *(float(v) for v in tx.position), *(float(v) for v in cmd.p_ref),
                            *(float(v) for v in cmd.u), cmd.in_cone, cmd.pan, cmd.tilt, offboard, resampled))
@@ -188,8 +185,9 @@ class TrackingMission:
             self.start_info = {"k": k, "d_o_m": round(d, 4), "position_m": [round(float(v), 4) for v in target]}
         u = self.staging.command(info.t_us, me.position, me.velocity)
         if offboard:
-            roll, pitch, yaw_rate, thrust = acceleration_to_attitude(u, me.velocity, quat_to_rotmat(me.attitude_q),
-                                                                     me.heading, self.inversion)
+            rotation = rotation_from_quaternion(me.attitude_q)
+            roll, pitch, yaw_rate, thrust = acceleration_to_attitude(u, me.velocity, rotation, me.heading,
+                                                                     self.inversion)
             self.mav.attitude_setpoint(info.t_us, roll, pitch, None, yaw_rate, thrust)
         if self.staging.done_us is not None:
             self.t0_us = info.t_us + info.dt_us   # the receiver moves from the next step's time on
@@ -209,6 +207,7 @@ class TrackingMission:
                 continue
             if self.p.start == "sweep" and up.t_us > self.t0_us + round(self.p.experiment_s * 1e6):
                 continue
+            # OpticalStepRecord fields
             row = ((down.t_us - self.t0_us) / 1e6, down.distance_m, down.phi_rad, down.psi_rad, down.bit_rate_bps,
                    up.bit_rate_bps, down.in_cone, down.link)
             self.optical.append(row)
