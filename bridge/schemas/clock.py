@@ -34,16 +34,14 @@ import struct
 from dataclasses import dataclass, field
 from enum import IntEnum
 
+from bridge.schemas.wire_types import SchemaError  # noqa: F401  (every schema's error, imported from here too)
+
 VERSION = 1
 
 _TICK_HEADER = struct.Struct("<BBQQH")  # version, kind, step, t_us, n_senders
 _SENDER_HEADER = struct.Struct("<HII")  # name length, message count, block length
 _DONE_HEADER = struct.Struct("<BBQIII")  # version, kind, step, n_messages, block len, summary len
 _MESSAGE_HEADER = struct.Struct("<HII")  # key length, sequence number, payload length
-
-
-class SchemaError(ValueError):
-    """A payload that is not a valid message of this schema version."""
 
 
 class TickKind(IntEnum):

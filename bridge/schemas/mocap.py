@@ -16,18 +16,17 @@ Fixed binary layout (little endian), 91 bytes::
 
 from __future__ import annotations
 
-import struct
 from dataclasses import dataclass
 
 import numpy as np
 
-from bridge.schemas.clock import SchemaError
+from bridge.schemas.codec import U64, Array, Flags, payload, wire
 
 VERSION = 1
-_LAYOUT = struct.Struct("<BQQB3d4d3d")
-_HAS_LOAD = 1
 
 
+@payload(VERSION, what="mocap",
+         order=("t_us", "delivered_us", "flags", "position", "attitude_q", "load_position"))
 @dataclass(frozen=True, eq=False)
 class MocapSample:
     """One motion-capture sample.
@@ -46,29 +45,17 @@ class MocapSample:
         The load's marker, m, world ENU, shape (3,); None without a load.
     """
 
-    t_us: int
-    delivered_us: int
-    position: np.ndarray
-    attitude_q: np.ndarray
-    load_position: np.ndarray | None = None
+    t_us: int = wire(U64)
+    delivered_us: int = wire(U64)
+    position: np.ndarray = wire(Array("<f8", (3,)))
+    attitude_q: np.ndarray = wire(Array("<f8", (4,)))
+    load_position: np.ndarray | None = wire(Array("<f8", (3,), present="has_load"), default=None)
+    flags = Flags(has_load=1)
+
+    @property
+    def has_load(self) -> bool:
+        return self.load_position is not None
 
     @property
     def latency_us(self) -> int:
         return self.delivered_us - self.t_us
-
-    def encode(self) -> bytes:
-        has_load = self.load_position is not None
-        load = self.load_position if has_load else np.zeros(3)
-        values = np.concatenate((self.position, self.attitude_q, load), dtype=float)
-        return _LAYOUT.pack(VERSION, self.t_us, self.delivered_us, _HAS_LOAD * has_load, *values)
-
-    @classmethod
-    def decode(cls, data: bytes) -> MocapSample:
-        if len(data) != _LAYOUT.size:
-            raise SchemaError(f"mocap message of {len(data)} bytes, expected {_LAYOUT.size}")
-        fields = _LAYOUT.unpack(data)
-        if fields[0] != VERSION:
-            raise SchemaError(f"mocap has schema version {fields[0]}, expected {VERSION}")
-        values = np.array(fields[4:], dtype=float)
-        return cls(fields[1], fields[2], values[0:3], values[3:7],
-                   values[7:10] if fields[3] & _HAS_LOAD else None)

@@ -1,10 +1,11 @@
 """``net/...`` and ``mission/<node>/gimbal``: what the channel service publishes and carries.
 
-One definition per topic, like PX4's ``msg/`` (docs/architecture.md, "Keys"). Every payload starts
-with the schema ``VERSION`` byte and a topic tag, so a message decoded with the wrong
-schema fails loudly. Little-endian ``struct`` layouts; node names are UTF-8 with a u8
-length (at most 255 bytes). Powers in dBW (the dissertation's "dB"), angles in rad,
-times in µs of simulated time.
+One definition per topic, like PX4's ``msg/`` (docs/architecture.md, "Keys"), each declared
+once through :mod:`bridge.schemas.codec`: every payload starts with the schema ``VERSION``
+byte and a topic tag, so a message decoded with the wrong schema fails loudly, then its
+fields in the declared wire order, little-endian; node names are UTF-8 with a u8 length
+(at most 255 bytes). Powers in dBW (the dissertation's "dB"), angles in rad, times in µs of
+simulated time.
 
 ========================  ==========================================  ===============
 key                       payload                                     publisher
@@ -20,14 +21,16 @@ key                       payload                                     publisher
 
 from __future__ import annotations
 
-import math
 import struct
 from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
 
-from bridge.schemas.clock import SchemaError
+from bridge.schemas.codec import (
+    BIT, BOOL, F32, F64, U8, U16, U32, U64, Array, Enum, Flags, Length, Rest, Text, TextList, encode_text, payload,
+    wire,
+)
 # the keys of these topics are built in bridge.schemas.keys with every other key
 from bridge.schemas.keys import GRAPH_KEY, gimbal_key, optical_key, rss_key, rx_key, tx_key  # noqa: F401
 
@@ -53,81 +56,16 @@ class Medium(IntEnum):
     OPTICAL = 1
 
 
-_HEAD = struct.Struct("<BB")
+class GimbalFrame(IntEnum):
+    """Frame of the pan/tilt angles: world (stabilised gimbal, as (4.28)) or body."""
+
+    WORLD = 0
+    BODY = 1
 
 
-def _head(tag: Tag) -> bytes:
-    return _HEAD.pack(VERSION, int(tag))
-
-
-class _Reader:
-    """Sequential reader that turns every short or malformed buffer into SchemaError."""
-
-    def __init__(self, data: bytes, tag: Tag) -> None:
-        self.view, self.offset = memoryview(data), 0
-        version, got = self.unpack(_HEAD)
-        if version != VERSION:
-            raise SchemaError(f"{tag.name} message has schema version {version}, expected {VERSION}")
-        if got != tag:
-            raise SchemaError(f"expected a {tag.name} message, got tag {got}")
-
-    def unpack(self, layout: struct.Struct) -> tuple:
-        try:
-            values = layout.unpack_from(self.view, self.offset)
-        except struct.error as exc:
-            raise SchemaError(f"truncated net message: {exc}") from exc
-        self.offset += layout.size
-        return values
-
-    def raw(self, n: int) -> bytes:
-        if self.offset + n > len(self.view):
-            raise SchemaError("truncated net message")
-        out = bytes(self.view[self.offset:self.offset + n])
-        self.offset += n
-        return out
-
-    def name(self) -> str:
-        (n,) = self.unpack(_U8)
-        try:
-            return self.raw(n).decode()
-        except UnicodeDecodeError as exc:
-            raise SchemaError(f"node name is not UTF-8: {exc}") from exc
-
-    def names(self) -> tuple[str, ...]:
-        (n,) = self.unpack(_U16)
-        return tuple(self.name() for _ in range(n))
-
-    def array(self, dtype: str, shape: tuple[int, ...]) -> np.ndarray:
-        dt = np.dtype(dtype)
-        count = math.prod(shape)
-        return np.frombuffer(self.raw(count * dt.itemsize), dtype=dt).reshape(shape).copy()
-
-    def end(self) -> None:
-        if self.offset != len(self.view):
-            raise SchemaError(f"{len(self.view) - self.offset} stray bytes after net message")
-
-
-_U8, _U16 = struct.Struct("<B"), struct.Struct("<H")
-
-
-def _name(name: str) -> bytes:
-    raw = name.encode()
-    if len(raw) > 255:
-        raise ValueError(f"node name {name!r} longer than 255 bytes")
-    return _U8.pack(len(raw)) + raw
-
-
-def _names(names: tuple[str, ...]) -> bytes:
-    return _U16.pack(len(names)) + b"".join(_name(n) for n in names)
-
-
-def _arrays_equal(a: np.ndarray, b: np.ndarray) -> bool:
-    return a.shape == b.shape and bool(np.array_equal(a, b, equal_nan=True))
-
-
-_RSS = struct.Struct("<QBfB")  # t_us, antennas, aggregate, aggregate antenna
-
-
+@payload(VERSION, Tag.RSS, "RSS", order=(
+    "t_us", "n_antennas", "aggregate", "aggregate_antenna", "node", "neighbours", "aggregate_per_antenna",
+    "rss_per_antenna", "pair_rss", "best_antenna", "connected"))
 @dataclass(frozen=True, eq=False)
 class RssReport:
     """``net/rss/<node>``: what the radio of ``node`` measured during a step.
@@ -155,22 +93,21 @@ class RssReport:
         Aggregate RSS after diversity, dBW, (3.28).
     aggregate_antenna : int
         0-based antenna giving ``aggregate``.
+    n_antennas : int
+        A, carried in the header.
     """
 
-    t_us: int
-    node: str
-    neighbours: tuple[str, ...]
-    rss_per_antenna: np.ndarray
-    pair_rss: np.ndarray
-    best_antenna: np.ndarray
-    connected: np.ndarray
-    aggregate_per_antenna: np.ndarray
-    aggregate: float
-    aggregate_antenna: int
-
-    @property
-    def n_antennas(self) -> int:
-        return int(self.aggregate_per_antenna.shape[0])
+    t_us: int = wire(U64)
+    node: str = wire(Text())
+    neighbours: tuple[str, ...] = wire(TextList())
+    rss_per_antenna: np.ndarray = wire(Array("<f4", ("neighbours", "n_antennas")))
+    pair_rss: np.ndarray = wire(Array("<f4", ("neighbours",)))
+    best_antenna: np.ndarray = wire(Array("u1", ("neighbours",)))
+    connected: np.ndarray = wire(Array("u1", ("neighbours",), as_type=bool))
+    aggregate_per_antenna: np.ndarray = wire(Array("<f4", ("n_antennas",)))
+    aggregate: float = wire(F32)
+    aggregate_antenna: int = wire(U8)
+    n_antennas = Length(U8, of="aggregate_per_antenna")
 
     def rss_from(self, neighbour: str) -> float:
         """RSS_{node, neighbour} after diversity, dBW (``-inf`` if not heard)."""
@@ -178,42 +115,15 @@ class RssReport:
             return float("-inf")
         return float(self.pair_rss[self.neighbours.index(neighbour)])
 
-    def encode(self) -> bytes:
-        m, a = len(self.neighbours), int(np.shape(self.aggregate_per_antenna)[0])
-        return b"".join((
-            _head(Tag.RSS), _RSS.pack(self.t_us, a, float(self.aggregate), self.aggregate_antenna),
-            _name(self.node), _names(tuple(self.neighbours)),
-            np.asarray(self.aggregate_per_antenna, "<f4").reshape(a).tobytes(),
-            np.asarray(self.rss_per_antenna, "<f4").reshape(m, a).tobytes(),
-            np.asarray(self.pair_rss, "<f4").reshape(m).tobytes(),
-            np.asarray(self.best_antenna, "u1").reshape(m).tobytes(),
-            np.asarray(self.connected, "u1").reshape(m).tobytes(),
-        ))
-
-    @classmethod
-    def decode(cls, data: bytes) -> RssReport:
-        r = _Reader(data, Tag.RSS)
-        t_us, a, aggregate, aggregate_antenna = r.unpack(_RSS)
-        node, neighbours = r.name(), r.names()
-        m = len(neighbours)
-        agg_k = r.array("<f4", (a,))
-        per_antenna = r.array("<f4", (m, a))
-        pair = r.array("<f4", (m,))
-        best = r.array("u1", (m,))
-        connected = r.array("u1", (m,)).astype(bool)
-        r.end()
-        return cls(t_us, node, neighbours, per_antenna, pair, best, connected, agg_k,
-                   float(np.float32(aggregate)), aggregate_antenna)
-
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, RssReport):
             return NotImplemented
-        return (self.encode() == other.encode())
+        return self.encode() == other.encode()
 
 
-_OPTICAL = struct.Struct("<Q7dB")
-
-
+@payload(VERSION, Tag.OPTICAL, "OPTICAL", order=(
+    "t_us", "distance_m", "phi_rad", "psi_rad", "power_w", "strength_db", "snr_db", "bit_rate_bps", "flags",
+    "tx", "rx"))
 @dataclass(frozen=True)
 class OpticalReport:
     """``net/optical/<tx>/<rx>``: the optical link from ``tx`` to ``rx`` during a step.
@@ -242,38 +152,23 @@ class OpticalReport:
         The link carries payloads this step (bit rate >= B_min).
     """
 
-    t_us: int
-    tx: str
-    rx: str
-    distance_m: float
-    phi_rad: float
-    psi_rad: float
-    power_w: float
-    strength_db: float
-    snr_db: float
-    bit_rate_bps: float
-    in_cone: bool
-    link: bool
-
-    def encode(self) -> bytes:
-        flags = int(self.in_cone) | (2 * int(self.link))
-        return b"".join((_head(Tag.OPTICAL), _OPTICAL.pack(
-            self.t_us, self.distance_m, self.phi_rad, self.psi_rad, self.power_w,
-            self.strength_db, self.snr_db, self.bit_rate_bps, flags), _name(self.tx), _name(self.rx)))
-
-    @classmethod
-    def decode(cls, data: bytes) -> OpticalReport:
-        r = _Reader(data, Tag.OPTICAL)
-        t_us, d, phi, psi, power, strength, snr, rate, flags = r.unpack(_OPTICAL)
-        tx, rx = r.name(), r.name()
-        r.end()
-        return cls(t_us, tx, rx, d, phi, psi, power, strength, snr, rate,
-                   bool(flags & 1), bool(flags & 2))
+    t_us: int = wire(U64)
+    tx: str = wire(Text())
+    rx: str = wire(Text())
+    distance_m: float = wire(F64)
+    phi_rad: float = wire(F64)
+    psi_rad: float = wire(F64)
+    power_w: float = wire(F64)
+    strength_db: float = wire(F64)
+    snr_db: float = wire(F64)
+    bit_rate_bps: float = wire(F64)
+    in_cone: bool = wire(BIT)
+    link: bool = wire(BIT)
+    flags = Flags(in_cone=1, link=2)
 
 
-_GRAPH = struct.Struct("<QIdH")  # t_us, rank, index, components
-
-
+@payload(VERSION, Tag.GRAPH, "GRAPH",
+         order=("t_us", "rank", "index", "n_components", "nodes", "matrix", "labels"))
 @dataclass(frozen=True, eq=False)
 class GraphReport:
     """``net/graph``: the RF connectivity graph of a step, (3.22)-(3.24).
@@ -295,13 +190,13 @@ class GraphReport:
     n_components : int
     """
 
-    t_us: int
-    nodes: tuple[str, ...]
-    matrix: np.ndarray
-    rank: int
-    index: float
-    labels: np.ndarray
-    n_components: int
+    t_us: int = wire(U64)
+    nodes: tuple[str, ...] = wire(TextList())
+    matrix: np.ndarray = wire(Array("u1", ("nodes", "nodes")))
+    rank: int = wire(U32)
+    index: float = wire(F64)
+    labels: np.ndarray = wire(Array("<u2", ("nodes",)))
+    n_components: int = wire(U16)
 
     @property
     def laplacian(self) -> np.ndarray:
@@ -309,33 +204,19 @@ class GraphReport:
         c = self.matrix.astype(np.int64)
         return np.diag(c.sum(axis=1)) - c
 
-    def encode(self) -> bytes:
-        n = len(self.nodes)
-        return b"".join((
-            _head(Tag.GRAPH), _GRAPH.pack(self.t_us, self.rank, self.index, self.n_components),
-            _names(tuple(self.nodes)), np.asarray(self.matrix, "u1").reshape(n, n).tobytes(),
-            np.asarray(self.labels, "<u2").reshape(n).tobytes(),
-        ))
-
-    @classmethod
-    def decode(cls, data: bytes) -> GraphReport:
-        r = _Reader(data, Tag.GRAPH)
-        t_us, rank, index, n_components = r.unpack(_GRAPH)
-        nodes = r.names()
-        n = len(nodes)
-        matrix, labels = r.array("u1", (n, n)), r.array("<u2", (n,))
-        r.end()
-        return cls(t_us, nodes, matrix, rank, index, labels, n_components)
-
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, GraphReport):
             return NotImplemented
         return self.encode() == other.encode()
 
 
-_TX = struct.Struct("<QBBQ")  # message id, medium, reliable, size
+def _check_size(tx: PayloadTx) -> None:
+    if tx.size_bytes and tx.size_bytes < len(tx.payload):
+        raise ValueError("size_bytes smaller than the payload")
 
 
+@payload(VERSION, Tag.TX, "TX", order=("message_id", "medium", "reliable", "size_bytes", "dst", "payload"),
+         validate=_check_size)
 @dataclass(frozen=True)
 class PayloadTx:
     """``net/tx/<node>``: a mission hands its radio a payload to send.
@@ -355,41 +236,20 @@ class PayloadTx:
         False: lost with the link's packet error rate (optical) instead of retransmitted.
     """
 
-    message_id: int
-    dst: str
-    medium: Medium
-    payload: bytes
-    size_bytes: int = 0
-    reliable: bool = True
+    message_id: int = wire(U64)
+    dst: str = wire(Text())
+    medium: Medium = wire(Enum(Medium, "medium"))
+    payload: bytes = wire(Rest())
+    size_bytes: int = wire(U64, default=0)
+    reliable: bool = wire(BOOL, default=True)
 
     @property
     def link_bytes(self) -> int:
         return self.size_bytes or len(self.payload)
 
-    def encode(self) -> bytes:
-        if self.size_bytes and self.size_bytes < len(self.payload):
-            raise ValueError("size_bytes smaller than the payload")
-        return b"".join((_head(Tag.TX), _TX.pack(self.message_id, int(self.medium),
-                         int(self.reliable), self.size_bytes), _name(self.dst), self.payload))
 
-    @classmethod
-    def decode(cls, data: bytes) -> PayloadTx:
-        r = _Reader(data, Tag.TX)
-        message_id, medium, reliable, size = r.unpack(_TX)
-        dst = r.name()
-        payload = r.raw(len(r.view) - r.offset)
-        try:
-            medium = Medium(medium)
-        except ValueError as exc:
-            raise SchemaError(f"unknown medium {medium}") from exc
-        if size and size < len(payload):
-            raise SchemaError("size_bytes smaller than the payload")
-        return cls(message_id, dst, medium, payload, size, bool(reliable))
-
-
-_RX = struct.Struct("<QBBQQQ")  # id, medium, hops, size, sent, delivered
-
-
+@payload(VERSION, Tag.RX, "RX", order=(
+    "message_id", "medium", "hops", "size_bytes", "sent_t_us", "delivered_t_us", "src", "dst", "payload"))
 @dataclass(frozen=True)
 class PayloadRx:
     """``net/rx/<node>``: a payload the channel delivered to ``dst``.
@@ -412,44 +272,18 @@ class PayloadRx:
     payload : bytes
     """
 
-    message_id: int
-    src: str
-    dst: str
-    medium: Medium
-    hops: int
-    size_bytes: int
-    sent_t_us: int
-    delivered_t_us: int
-    payload: bytes
-
-    def encode(self) -> bytes:
-        return b"".join((_head(Tag.RX), _RX.pack(self.message_id, int(self.medium), self.hops,
-                         self.size_bytes, self.sent_t_us, self.delivered_t_us),
-                         _name(self.src), _name(self.dst), self.payload))
-
-    @classmethod
-    def decode(cls, data: bytes) -> PayloadRx:
-        r = _Reader(data, Tag.RX)
-        message_id, medium, hops, size, sent, delivered = r.unpack(_RX)
-        src, dst = r.name(), r.name()
-        payload = r.raw(len(r.view) - r.offset)
-        try:
-            medium = Medium(medium)
-        except ValueError as exc:
-            raise SchemaError(f"unknown medium {medium}") from exc
-        return cls(message_id, src, dst, medium, hops, size, sent, delivered, payload)
+    message_id: int = wire(U64)
+    src: str = wire(Text())
+    dst: str = wire(Text())
+    medium: Medium = wire(Enum(Medium, "medium"))
+    hops: int = wire(U8)
+    size_bytes: int = wire(U64)
+    sent_t_us: int = wire(U64)
+    delivered_t_us: int = wire(U64)
+    payload: bytes = wire(Rest())
 
 
-_GIMBAL = struct.Struct("<QddB")
-
-
-class GimbalFrame(IntEnum):
-    """Frame of the pan/tilt angles: world (stabilised gimbal, as (4.28)) or body."""
-
-    WORLD = 0
-    BODY = 1
-
-
+@payload(VERSION, Tag.GIMBAL, "GIMBAL")
 @dataclass(frozen=True)
 class GimbalReport:
     """``mission/<node>/gimbal``: where the node's optical transmitter points.
@@ -465,24 +299,13 @@ class GimbalReport:
     frame : GimbalFrame
     """
 
-    t_us: int
-    pan_rad: float
-    tilt_rad: float
-    frame: GimbalFrame = GimbalFrame.WORLD
+    t_us: int = wire(U64)
+    pan_rad: float = wire(F64)
+    tilt_rad: float = wire(F64)
+    frame: GimbalFrame = wire(Enum(GimbalFrame, "gimbal frame"), default=GimbalFrame.WORLD)
 
-    def encode(self) -> bytes:
-        return _head(Tag.GIMBAL) + _GIMBAL.pack(self.t_us, self.pan_rad, self.tilt_rad, int(self.frame))
 
-    @classmethod
-    def decode(cls, data: bytes) -> GimbalReport:
-        r = _Reader(data, Tag.GIMBAL)
-        t_us, pan, tilt, frame = r.unpack(_GIMBAL)
-        r.end()
-        try:
-            return cls(t_us, pan, tilt, GimbalFrame(frame))
-        except ValueError as exc:
-            raise SchemaError(f"unknown gimbal frame {frame}") from exc
-
+_COUNT = struct.Struct("<H")
 
 def encode_rss_batch(t_us: int, names: tuple[str, ...], active: np.ndarray, antennas: np.ndarray,
                      rss_per_antenna: np.ndarray, pair_rss: np.ndarray, best_antenna: np.ndarray,
@@ -501,11 +324,11 @@ def encode_rss_batch(t_us: int, names: tuple[str, ...], active: np.ndarray, ante
     """
     act = np.asarray(active, dtype=np.intp)
     m = act.size
-    encoded = [_name(names[i]) for i in act]
+    encoded = [encode_text(names[i], "node") for i in act]
     offsets = np.concatenate([[0], np.cumsum([len(e) for e in encoded], dtype=np.int64)]).tolist()
     all_names = memoryview(b"".join(encoded))
-    head = _head(Tag.RSS)
-    count = _U16.pack(max(m - 1, 0))
+    head = RssReport.wire_layout.head  # version, tag and the fixed items up to the node name
+    count = _COUNT.pack(max(m - 1, 0))
     grid = np.ix_(act, act)
     per_antenna = np.asarray(rss_per_antenna)[grid]
     a_of = np.asarray(antennas)[act].astype(np.intp)
@@ -525,7 +348,7 @@ def encode_rss_batch(t_us: int, names: tuple[str, ...], active: np.ndarray, ante
         row, cell = p * m, 4 * a
         blob = blobs[a]
         out.append(b"".join((
-            head, _RSS.pack(t_us, a, aggregate_row[p], arg[p]),
+            head.pack(VERSION, Tag.RSS, t_us, a, aggregate_row[p], arg[p]),
             encoded[p], count, all_names[:offsets[p]], all_names[offsets[p + 1]:],
             agg_blob[agg_stride * p:agg_stride * p + cell],
             blob[row * cell:(row + p) * cell], blob[(row + p + 1) * cell:(row + m) * cell],

@@ -20,18 +20,14 @@ Fixed binary layout (little endian), 197 bytes::
 
 from __future__ import annotations
 
-import struct
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
 
-from bridge.schemas.clock import SchemaError
+from bridge.schemas.codec import BIT, F64, I8, U8, U64, Array, Enum, Flags, payload, wire
 
 VERSION = 1
-_LAYOUT = struct.Struct("<BBQBB3d3d4d3d3d3d3dbd")
-
-_ARMED, _ON_GROUND, _HAS_LOAD = 1, 2, 4
 
 
 class BodyKind(IntEnum):
@@ -43,10 +39,17 @@ class BodyKind(IntEnum):
     SENSOR = 4
 
 
-def _vec(n: int) -> np.ndarray:
-    return np.zeros(n)
+def _vector(*default: float):
+    return wire(Array("<f8", (len(default),)), default_factory=lambda: np.array(default))
 
 
+def _load_vector():
+    return wire(Array("<f8", (3,), present="has_load"), default=None)
+
+
+@payload(VERSION, what="state", order=(
+    "kind", "t_us", "flags", "system_id", "position", "velocity", "attitude_q", "angular_rate", "acceleration",
+    "load_position", "load_velocity", "load_mode", "cable_tension_n"))
 @dataclass(frozen=True, eq=False)
 class BodyState:
     """Ground truth of one body at ``t_us``.
@@ -75,62 +78,22 @@ class BodyState:
         Cable tension, N.
     """
 
-    kind: BodyKind
-    t_us: int
-    position: np.ndarray = field(default_factory=lambda: _vec(3))
-    velocity: np.ndarray = field(default_factory=lambda: _vec(3))
-    attitude_q: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
-    angular_rate: np.ndarray = field(default_factory=lambda: _vec(3))
-    acceleration: np.ndarray = field(default_factory=lambda: _vec(3))
-    armed: bool = False
-    on_ground: bool = True
-    system_id: int = 0
-    load_position: np.ndarray | None = None
-    load_velocity: np.ndarray | None = None
-    load_mode: int = -1
-    cable_tension_n: float = 0.0
+    kind: BodyKind = wire(Enum(BodyKind, "body kind"))
+    t_us: int = wire(U64)
+    position: np.ndarray = _vector(0.0, 0.0, 0.0)
+    velocity: np.ndarray = _vector(0.0, 0.0, 0.0)
+    attitude_q: np.ndarray = _vector(1.0, 0.0, 0.0, 0.0)
+    angular_rate: np.ndarray = _vector(0.0, 0.0, 0.0)
+    acceleration: np.ndarray = _vector(0.0, 0.0, 0.0)
+    armed: bool = wire(BIT, default=False)
+    on_ground: bool = wire(BIT, default=True)
+    system_id: int = wire(U8, default=0)
+    load_position: np.ndarray | None = _load_vector()
+    load_velocity: np.ndarray | None = _load_vector()
+    load_mode: int = wire(I8, default=-1)
+    cable_tension_n: float = wire(F64, default=0.0)
+    flags = Flags(armed=1, on_ground=2, has_load=4)
 
     @property
     def has_load(self) -> bool:
         return self.load_position is not None
-
-    def encode(self) -> bytes:
-        flags = (_ARMED * self.armed) | (_ON_GROUND * self.on_ground) | (_HAS_LOAD * self.has_load)
-        load_p = self.load_position if self.has_load else _vec(3)
-        load_v = self.load_velocity if self.load_velocity is not None else _vec(3)
-        vectors = (self.position, self.velocity, self.attitude_q, self.angular_rate, self.acceleration,
-                   load_p, load_v)
-        values = np.concatenate(vectors, dtype=float)
-        return _LAYOUT.pack(VERSION, int(self.kind), self.t_us, flags, self.system_id, *values,
-                            self.load_mode, float(self.cable_tension_n))
-
-    @classmethod
-    def decode(cls, data: bytes) -> BodyState:
-        if len(data) != _LAYOUT.size:
-            raise SchemaError(f"state message of {len(data)} bytes, expected {_LAYOUT.size}")
-        fields = _LAYOUT.unpack(data)
-        if fields[0] != VERSION:
-            raise SchemaError(f"state has schema version {fields[0]}, expected {VERSION}")
-        try:
-            kind = BodyKind(fields[1])
-        except ValueError as exc:
-            raise SchemaError(f"state has unknown body kind {fields[1]}") from exc
-        values = np.array(fields[5:-2], dtype=float)
-        flags = fields[3]
-        has_load = bool(flags & _HAS_LOAD)
-        return cls(
-            kind=kind,
-            t_us=fields[2],
-            position=values[0:3],
-            velocity=values[3:6],
-            attitude_q=values[6:10],
-            angular_rate=values[10:13],
-            acceleration=values[13:16],
-            armed=bool(flags & _ARMED),
-            on_ground=bool(flags & _ON_GROUND),
-            system_id=fields[4],
-            load_position=values[16:19] if has_load else None,
-            load_velocity=values[19:22] if has_load else None,
-            load_mode=fields[-2],
-            cable_tension_n=fields[-1],
-        )

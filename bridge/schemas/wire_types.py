@@ -1,0 +1,358 @@
+"""Wire types of payload items (bridge.schemas.codec): how one value sits in the bytes.
+
+A fixed-size item has a ``struct`` ``code`` and ``width`` (how many ``struct`` values it
+takes); :meth:`Item.get` gives them from the object, :meth:`Item.put` stores the decoded
+value by name. A variable-size item (``code`` None) writes its own bytes with
+:meth:`Item.encode` and reads them from a :class:`Cursor` with :meth:`Item.read`. Sizes
+that other items depend on (list counts, array shapes) are read before those items, so
+decoding needs no look-ahead. Byte order is little-endian throughout.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import operator
+import socket
+import struct
+from collections.abc import Callable
+
+import numpy as np
+
+
+class SchemaError(ValueError):
+    """A payload that is not a valid message of this schema version."""
+
+
+class Cursor:
+    """Sequential reader of one message that turns every short buffer into SchemaError."""
+
+    def __init__(self, data: bytes, what: str) -> None:
+        self.view, self.offset, self.what = memoryview(data), 0, what
+
+    def unpack(self, layout: struct.Struct) -> tuple:
+        try:
+            values = layout.unpack_from(self.view, self.offset)
+        except struct.error as exc:
+            raise SchemaError(f"truncated {self.what} message: {exc}") from None
+        self.offset += layout.size
+        return values
+
+    def raw(self, n: int) -> bytes:
+        if self.offset + n > len(self.view):
+            raise SchemaError(f"truncated {self.what} message: {n} bytes missing at byte {self.offset}")
+        out = bytes(self.view[self.offset:self.offset + n])
+        self.offset += n
+        return out
+
+    def rest(self) -> bytes:
+        return self.raw(len(self.view) - self.offset)
+
+    def end(self) -> None:
+        if self.offset != len(self.view):
+            raise SchemaError(f"{len(self.view) - self.offset} stray bytes after {self.what} message")
+
+
+class Item:
+    """One wire item; :meth:`bind` gives the copy that belongs to one named field."""
+
+    code: str | None = None
+    width = 1
+    name = ""
+
+    def bind(self, name: str) -> Item:
+        bound = copy.copy(self)
+        bound.name = name
+        return bound
+
+    def get(self, obj: object):
+        return getattr(obj, self.name)
+
+    def put(self, values: dict, raw) -> None:
+        values[self.name] = raw
+
+    def encode(self, obj: object) -> bytes:
+        raise NotImplementedError
+
+    def read(self, cursor: Cursor, values: dict) -> None:
+        raise NotImplementedError
+
+
+class Scalar(Item):
+    """A fixed-size value, ``struct`` code ``code``; ``to_wire``/``from_wire`` convert it."""
+
+    def __init__(self, code: str, to_wire: Callable | None = None, from_wire: Callable | None = None) -> None:
+        self.code, self.to_wire, self.from_wire = code, to_wire, from_wire
+
+    def get(self, obj: object):
+        value = getattr(obj, self.name)
+        return value if self.to_wire is None else self.to_wire(value)
+
+    def bind(self, name: str) -> Item:
+        bound = super().bind(name)
+        if self.to_wire is None:
+            bound.get = operator.attrgetter(name)
+        return bound
+
+    def put(self, values: dict, raw) -> None:
+        values[self.name] = raw if self.from_wire is None else self.from_wire(raw)
+
+
+U8, U16, U32, U64 = Scalar("B"), Scalar("H"), Scalar("I"), Scalar("Q")
+I8, F32, F64 = Scalar("b"), Scalar("f"), Scalar("d")
+BOOL = Scalar("?")  # one byte, 0 or 1
+
+
+def Enum(enum: type, label: str, code: str = "B") -> Scalar:  # noqa: N802 (reads as a type)
+    """An IntEnum member as its integer; an unknown value is a SchemaError naming ``label``."""
+    def from_wire(raw: int):
+        try:
+            return enum(raw)
+        except ValueError:
+            raise SchemaError(f"unknown {label} {raw}") from None
+    return Scalar(code, int, from_wire)
+
+
+def _ipv4_to_wire(host: str) -> bytes:
+    try:
+        return socket.inet_aton(host)
+    except OSError as exc:
+        raise SchemaError(f"cannot encode {host!r} as an IPv4 address: {exc}") from None
+
+
+IPv4 = Scalar("4s", _ipv4_to_wire, socket.inet_ntoa)
+
+
+class Flags(Item):
+    """A u8 packing bools by bit: ``Flags(armed=1, on_ground=2)`` (a class attribute, not a field).
+
+    Encoding reads each name from the object (a :data:`BIT` field or a property); decoding
+    stores each bit under its name, so another item may depend on it (``Array(present=...)``).
+    """
+
+    code = "B"
+
+    def __init__(self, **bits: int) -> None:
+        self.bits = tuple(bits.items())
+
+    def get(self, obj: object) -> int:
+        return sum(bit for name, bit in self.bits if getattr(obj, name))
+
+    def put(self, values: dict, raw: int) -> None:
+        for name, bit in self.bits:
+            values[name] = bool(raw & bit)
+
+
+class Bit(Item):
+    """A bool field carried as one bit of a :class:`Flags` item of its class."""
+
+
+BIT = Bit()
+
+
+class Length(Item):
+    """The length of item ``of``, carried apart from it (a class attribute that reads as an int)."""
+
+    def __init__(self, kind: Scalar, of: str) -> None:
+        self.code, self.of = kind.code, of
+
+    def get(self, obj: object) -> int:
+        return len(getattr(obj, self.of))
+
+    def __get__(self, obj: object, owner: type | None = None):
+        return self if obj is None else len(getattr(obj, self.of))
+
+
+class Text(Item):
+    """UTF-8 text after its u8 length (at most 255 bytes); ``label`` names it in errors."""
+
+    def __init__(self, label: str = "") -> None:
+        self.label = label
+
+    def encode_value(self, text: str) -> bytes:
+        raw = text.encode()
+        if len(raw) > 255:
+            raise SchemaError(f"{self.label or self.name} {text[:20]!r}... longer than 255 bytes")
+        return bytes((len(raw),)) + raw
+
+    def encode(self, obj: object) -> bytes:
+        return self.encode_value(getattr(obj, self.name))
+
+    def decode_value(self, cursor: Cursor) -> str:
+        return self.decode_many(cursor, 1)[0]
+
+    def decode_many(self, cursor: Cursor, count: int) -> list[str]:
+        """``count`` texts from the cursor (one loop: names are most of a message's items)."""
+        view, at, out = cursor.view, cursor.offset, []
+        try:
+            for _ in range(count):
+                size = view[at]
+                out.append(str(view[at + 1:at + 1 + size], "utf-8"))
+                at += 1 + size
+        except IndexError:
+            raise SchemaError(f"truncated {cursor.what} message: {self.label or self.name} missing") from None
+        except UnicodeDecodeError as exc:
+            raise SchemaError(f"{self.label or self.name} in {cursor.what} message is not UTF-8: {exc}") from None
+        if at > len(view):
+            raise SchemaError(f"truncated {cursor.what} message: {self.label or self.name} cut short")
+        cursor.offset = at
+        return out
+
+    def read(self, cursor: Cursor, values: dict) -> None:
+        values[self.name] = self.decode_many(cursor, 1)[0]
+
+
+class TextList(Text):
+    """A tuple of :class:`Text` after its u16 count (``label`` names one of them)."""
+
+    _count = struct.Struct("<H")
+
+    def encode(self, obj: object) -> bytes:
+        texts = getattr(obj, self.name)
+        raws = [text.encode() for text in texts]
+        if any(len(raw) > 255 for raw in raws):
+            self.encode_value(next(t for t, raw in zip(texts, raws) if len(raw) > 255))  # raises
+        return self._count.pack(len(raws)) + b"".join([bytes((len(raw),)) + raw for raw in raws])
+
+    def read(self, cursor: Cursor, values: dict) -> None:
+        (n,) = cursor.unpack(self._count)
+        values[self.name] = tuple(self.decode_many(cursor, n))
+
+
+class Rest(Item):
+    """Bytes running to the end of the message (the last item)."""
+
+    def encode(self, obj: object) -> bytes:
+        return bytes(getattr(obj, self.name))
+
+    def read(self, cursor: Cursor, values: dict) -> None:
+        values[self.name] = cursor.rest()
+
+
+class Array(Item):
+    """A numpy array of ``dtype``; ``shape`` holds ints or names of items whose length it takes.
+
+    Parameters
+    ----------
+    dtype : str
+        Wire dtype, e.g. ``"<f4"``; the decoded array has it (``as_type`` converts it).
+    shape : tuple of int or str
+        A name stands for that item's value (an int) or its length (a tuple, an array).
+    as_type : type, optional
+        Decode to this type: ``bool`` (an array), ``tuple`` (a tuple of Python scalars).
+    present : str, optional
+        Name of a flag: without it the array decodes as None; None encodes as zeros.
+    """
+
+    def __init__(self, dtype: str, shape: tuple, as_type: type | None = None, present: str | None = None) -> None:
+        self.dtype, self.shape, self.as_type, self.present = np.dtype(dtype), tuple(shape), as_type, present
+        if all(isinstance(n, int) for n in self.shape):  # fixed size: packed with its neighbours
+            self.width = math.prod(self.shape)
+            self.code = f"{self.width}{self.dtype.char}"
+
+    def get(self, obj: object) -> list:
+        value = getattr(obj, self.name)
+        if value is None and self.present:
+            return [0] * self.width
+        return self._flat(value, self.shape).tolist()
+
+    def put(self, values: dict, raw: tuple) -> None:
+        if self.present and not values[self.present]:
+            values[self.name] = None
+        else:
+            array = np.array(raw, self.dtype)
+            values[self.name] = self._convert(array if len(self.shape) == 1 else array.reshape(self.shape))
+
+    def encode(self, obj: object) -> bytes:
+        dims = []
+        for n in self.shape:
+            if n.__class__ is str:
+                n = getattr(obj, n)
+                n = n if n.__class__ is int else len(n)
+            dims.append(n)
+        return self._flat(getattr(obj, self.name), dims).tobytes()
+
+    def read(self, cursor: Cursor, values: dict) -> None:
+        dims, count = [], 1
+        for n in self.shape:
+            if n.__class__ is str:
+                n = values[n]
+                n = n if n.__class__ is int else len(n)
+            dims.append(n)
+            count *= n
+        at, stop = cursor.offset, cursor.offset + count * self.dtype.itemsize
+        if stop > len(cursor.view):
+            raise SchemaError(f"truncated {cursor.what} message: {self.name} cut short")
+        array = np.frombuffer(cursor.view, self.dtype, count, at).copy()
+        cursor.offset = stop
+        values[self.name] = self._convert(array.reshape(dims) if len(dims) > 1 else array)
+
+    def _flat(self, value, shape: list) -> np.ndarray:
+        try:
+            return np.asarray(value, self.dtype).reshape(shape)
+        except ValueError:
+            raise SchemaError(f"{self.name} has shape {np.shape(value)}, expected {tuple(shape)}") from None
+
+    def _convert(self, array: np.ndarray):
+        if self.as_type is None:
+            return array
+        return tuple(array.tolist()) if self.as_type is tuple else array.astype(self.as_type)
+
+
+class Nested(Item):
+    """A dataclass of fixed-size :func:`~bridge.schemas.codec.wire` fields, packed in place."""
+
+    def __init__(self, cls: type) -> None:
+        self.cls = cls
+        self.items = [f.metadata["wire"].bind(f.name) for f in dataclasses.fields(cls)]
+        if any(item.code is None for item in self.items):
+            raise TypeError(f"{cls.__name__} has a variable-size field; it cannot be nested")
+        self.code = "".join(item.code for item in self.items)
+        self.width = sum(item.width for item in self.items)
+        self.layout = struct.Struct("<" + self.code)
+
+    def pack(self, value: object) -> bytes:
+        """The bytes of one record ``value``."""
+        try:
+            return self.layout.pack(*self.values(value))
+        except struct.error as exc:
+            raise SchemaError(f"cannot encode {value}: {exc}") from None
+
+    def values(self, value: object) -> list:
+        out = []
+        for item in self.items:
+            out.extend((item.get(value),) if item.width == 1 else item.get(value))
+        return out
+
+    def get(self, obj: object) -> list:
+        return self.values(getattr(obj, self.name))
+
+    def build(self, raw: tuple) -> object:
+        values: dict = {}
+        at = 0
+        for item in self.items:
+            item.put(values, raw[at] if item.width == 1 else raw[at:at + item.width])
+            at += item.width
+        return self.cls(**values)
+
+    def put(self, values: dict, raw: tuple) -> None:
+        values[self.name] = self.build(raw)
+
+
+class Records(Nested):
+    """A tuple of :class:`Nested` records after its u16 count."""
+
+    _count = struct.Struct("<H")
+
+    def __init__(self, cls: type) -> None:
+        super().__init__(cls)
+        self.code, self.width = None, 1
+
+    def encode(self, obj: object) -> bytes:
+        records = getattr(obj, self.name)
+        return self._count.pack(len(records)) + b"".join(self.pack(r) for r in records)
+
+    def read(self, cursor: Cursor, values: dict) -> None:
+        (n,) = cursor.unpack(self._count)
+        values[self.name] = tuple(self.build(cursor.unpack(self.layout)) for _ in range(n))
