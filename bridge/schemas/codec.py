@@ -111,7 +111,7 @@ class _Run:
                     values.append(get(obj))
         try:
             return self.layout.pack(*values)
-        except struct.error as exc:
+        except (struct.error, OverflowError) as exc:
             raise SchemaError(f"cannot encode {self.what} message: {exc}") from None
 
     def read(self, cursor: Cursor, values: dict) -> None:

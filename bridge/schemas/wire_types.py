@@ -316,7 +316,7 @@ class Nested(Item):
         """The bytes of one record ``value``."""
         try:
             return self.layout.pack(*self.values(value))
-        except struct.error as exc:
+        except (struct.error, OverflowError) as exc:
             raise SchemaError(f"cannot encode {value}: {exc}") from None
 
     def values(self, value: object) -> list:
