@@ -143,7 +143,7 @@ def test_bad_values_are_schema_errors_naming_them():
         Sample.decode(data[:colour_at + 1] + b"\x7f" + data[colour_at + 2:])
     with pytest.raises(ValueError, match="count above 100"):
         _sample(count=101).encode()
-    with pytest.raises(SchemaError, match="grid has shape"):
+    with pytest.raises(SchemaError, match="cannot encode SAMPLE message: cannot reshape"):
         Sample.encode(_replace(_sample(), grid=np.zeros((2, 2), np.float32)))
     with pytest.raises(SchemaError, match="IPv4"):
         Sample.encode(_replace(_sample(), peer=Peer("::1", 1)))

@@ -29,7 +29,9 @@ class Cursor:
     """Sequential reader of one message that turns every short buffer into SchemaError."""
 
     def __init__(self, data: bytes, what: str) -> None:
-        self.view, self.offset, self.what = memoryview(data), 0, what
+        # bytes (or a memoryview) as given: struct, numpy and slicing read either without a copy
+        self.data = self.view = data
+        self.offset, self.what = 0, what
 
     def unpack(self, layout: struct.Struct) -> tuple:
         try:
@@ -172,9 +174,10 @@ class Text(Item):
 
     def encode_value(self, text: str) -> bytes:
         raw = text.encode()
-        if len(raw) > 255:
-            raise SchemaError(f"{self.label or self.name} {text[:20]!r}... longer than 255 bytes")
-        return bytes((len(raw),)) + raw
+        try:
+            return bytes((len(raw),)) + raw
+        except ValueError:  # the length does not fit its byte
+            raise SchemaError(f"{self.label or self.name} {text[:20]!r}... longer than 255 bytes") from None
 
     def encode(self, obj: object) -> bytes:
         return self.encode_value(getattr(obj, self.name))
@@ -184,17 +187,17 @@ class Text(Item):
 
     def decode_many(self, cursor: Cursor, count: int) -> list[str]:
         """``count`` texts from the cursor (one loop: names are most of a message's items)."""
-        view, at, out = cursor.view, cursor.offset, []
+        data, at, out = cursor.data, cursor.offset, []  # slices of bytes decode faster than of views
         try:
             for _ in range(count):
-                size = view[at]
-                out.append(str(view[at + 1:at + 1 + size], "utf-8"))
+                size = data[at]
+                out.append(str(data[at + 1:at + 1 + size], "utf-8"))
                 at += 1 + size
         except IndexError:
             raise SchemaError(f"truncated {cursor.what} message: {self.label or self.name} missing") from None
         except UnicodeDecodeError as exc:
             raise SchemaError(f"{self.label or self.name} in {cursor.what} message is not UTF-8: {exc}") from None
-        if at > len(view):
+        if at > len(data):
             raise SchemaError(f"truncated {cursor.what} message: {self.label or self.name} cut short")
         cursor.offset = at
         return out
@@ -210,10 +213,10 @@ class TextList(Text):
 
     def encode(self, obj: object) -> bytes:
         texts = getattr(obj, self.name)
-        raws = [text.encode() for text in texts]
-        if any(len(raw) > 255 for raw in raws):
-            self.encode_value(next(t for t, raw in zip(texts, raws) if len(raw) > 255))  # raises
-        return self._count.pack(len(raws)) + b"".join([bytes((len(raw),)) + raw for raw in raws])
+        parts = [self._count.pack(len(texts))]
+        for text in texts:  # a plain loop: quicker than comprehensions for a few names
+            parts.append(self.encode_value(text))
+        return b"".join(parts)
 
     def read(self, cursor: Cursor, values: dict) -> None:
         (n,) = cursor.unpack(self._count)
@@ -264,29 +267,18 @@ class Array(Item):
             array = np.array(raw, self.dtype)
             values[self.name] = self._convert(array if len(self.shape) == 1 else array.reshape(self.shape))
 
-    def encode(self, obj: object) -> bytes:
-        dims = []
-        for n in self.shape:
-            if n.__class__ is str:
-                n = getattr(obj, n)
-                n = n if n.__class__ is int else len(n)
-            dims.append(n)
-        return self._flat(getattr(obj, self.name), dims).tobytes()
-
-    def read(self, cursor: Cursor, values: dict) -> None:
-        dims, count = [], 1
-        for n in self.shape:
-            if n.__class__ is str:
-                n = values[n]
-                n = n if n.__class__ is int else len(n)
-            dims.append(n)
-            count *= n
-        at, stop = cursor.offset, cursor.offset + count * self.dtype.itemsize
+    def read_shaped(self, cursor: Cursor, values: dict, shape: tuple) -> None:
+        """Read the array of ``shape`` (its names resolved by the layout) into ``values``."""
+        count = math.prod(shape)
+        stop = cursor.offset + count * self.dtype.itemsize
         if stop > len(cursor.view):
             raise SchemaError(f"truncated {cursor.what} message: {self.name} cut short")
-        array = np.frombuffer(cursor.view, self.dtype, count, at).copy()
+        if self.as_type is tuple:
+            values[self.name] = struct.unpack_from(f"<{count}{self.dtype.char}", cursor.view, cursor.offset)
+        else:
+            array = np.frombuffer(cursor.view, self.dtype, count, cursor.offset).copy()
+            values[self.name] = self._convert(array.reshape(shape) if len(shape) > 1 else array)
         cursor.offset = stop
-        values[self.name] = self._convert(array.reshape(dims) if len(dims) > 1 else array)
 
     def _flat(self, value, shape: list) -> np.ndarray:
         try:
