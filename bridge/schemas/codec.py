@@ -27,9 +27,10 @@ import dataclasses
 from collections.abc import Callable
 
 from bridge.schemas.layout import Layout
-from bridge.schemas.wire_types import (  # noqa: F401  (payload modules take the wire types from here)
-    BIT, BOOL, F32, F64, I8, U8, U16, U32, U64, Array, Bit, Cursor, Enum, Flags, IPv4, Item, Length, Nested, Records,
-    Rest, Scalar, SchemaError, Text, TextList,
+from bridge.schemas.wire_arrays import Array, Nested, Records  # noqa: F401  (payload modules import them here)
+from bridge.schemas.wire_types import (  # noqa: F401
+    BIT, BOOL, F32, F64, I8, U8, U16, U32, U64, Bit, Enum, Flags, IPv4, Item, Length, Rest, Scalar, SchemaError,
+    Text, TextList,
 )
 
 

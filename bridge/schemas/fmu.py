@@ -4,7 +4,7 @@ Published by :mod:`bridge.fmu` every step with the values its mapping table list
 table's order, at the end of the step. Names are carried in the message so a subscriber
 (another FMU participant, a mission, an observer) needs no copy of the table.
 
-Binary layout (little endian)::
+Binary layout (little endian), declared by the fields of :class:`FmuOutputs` (bridge.schemas.codec)::
 
     u8  version   u64 t_us (the time the values hold)   u16 n
     n x (u8 name length, name UTF-8)

@@ -16,7 +16,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from bridge.schemas.wire_types import Array, Cursor, Flags, Item, Length, Scalar, SchemaError
+from bridge.schemas.wire_arrays import Array
+from bridge.schemas.wire_types import Cursor, Flags, Item, Length, Scalar, SchemaError
 
 
 class _Block:

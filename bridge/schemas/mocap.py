@@ -6,7 +6,8 @@ with ``ideal``), after the profile's latency, with the profile's noise
 experiments saw only the Vicon stream (Sec. 2.6.2): a pose, no velocity. The exact state
 stays on ``state/<name>`` (bridge.schemas.state) for logging and the channel service.
 
-Fixed binary layout (little endian), 91 bytes::
+Fixed binary layout (little endian), 91 bytes, declared by the fields of :class:`MocapSample`
+(bridge.schemas.codec)::
 
     u8  version   u64 t_us (when the pose was true)   u64 delivered_us (when it was sent)
     u8  flags (has_load=1)

@@ -6,7 +6,8 @@ time it holds for. World frame ENU (z up), body frame FLU; MAVLink's NED lives o
 it as the dissertation's motion-capture system (100 Hz at the default 10 ms bus step). For
 the rotation matrix use ``bridge.geometry.rotation_from_quaternion(state.attitude_q)``.
 
-Fixed binary layout (little endian), 197 bytes::
+Fixed binary layout (little endian), 197 bytes, declared by the fields of :class:`BodyState`
+(bridge.schemas.codec)::
 
     u8  version            u8  kind (BodyKind)       u64 t_us
     u8  flags (armed=1, on_ground=2, has_load=4)      u8  system id (0: none)
