@@ -27,8 +27,8 @@ class Cursor:
     """Sequential reader of one message that turns every short buffer into SchemaError."""
 
     def __init__(self, data: bytes, what: str) -> None:
-        # bytes (or a memoryview) as given: struct, numpy and slicing read either without a copy
-        self.data = self.view = data
+        # bytes as given (struct, numpy and slices read them without a copy); a view copied once
+        self.data = self.view = data if isinstance(data, bytes) else bytes(data)
         self.offset, self.what = 0, what
 
     def unpack(self, layout: struct.Struct) -> tuple:
@@ -185,12 +185,13 @@ class Text(Item):
 
     def decode_many(self, cursor: Cursor, count: int) -> list[str]:
         """``count`` texts from the cursor (one loop: names are most of a message's items)."""
-        data, at, out = cursor.data, cursor.offset, []  # slices of bytes decode faster than of views
+        data, at, out = cursor.data, cursor.offset, []
         try:
             for _ in range(count):
                 size = data[at]
-                out.append(str(data[at + 1:at + 1 + size], "utf-8"))
-                at += 1 + size
+                at += 1
+                out.append(data[at:at + size].decode())
+                at += size
         except IndexError:
             raise SchemaError(f"truncated {cursor.what} message: {self.label or self.name} missing") from None
         except UnicodeDecodeError as exc:
@@ -201,7 +202,15 @@ class Text(Item):
         return out
 
     def read(self, cursor: Cursor, values: dict) -> None:
-        values[self.name] = self.decode_many(cursor, 1)[0]
+        data, at = cursor.data, cursor.offset
+        stop = at + 1 + data[at] if at < len(data) else at + 1  # one text: no loop, no list
+        if stop > len(data):
+            raise SchemaError(f"truncated {cursor.what} message: {self.label or self.name} cut short")
+        try:
+            values[self.name] = data[at + 1:stop].decode()
+        except UnicodeDecodeError as exc:
+            raise SchemaError(f"{self.label or self.name} in {cursor.what} message is not UTF-8: {exc}") from None
+        cursor.offset = stop
 
 
 class TextList(Text):
