@@ -85,8 +85,8 @@ def test_encoding_is_the_pinned_bytes_and_decodes_back(name, golden):
     assert data == golden[name]
     again = type(value).decode(golden[name])
     assert _encode(again) == golden[name]
-    if not isinstance(value, (net.RssReport, net.GraphReport, state.BodyState, mocap.MocapSample)):
-        assert again == value  # the array-carrying payloads compare by their bytes above
+    if not isinstance(value, (state.BodyState, mocap.MocapSample)):  # these compare by identity
+        assert again == value
 
 
 def _framing() -> dict:

@@ -17,7 +17,9 @@ another order than the constructor's arguments. Items that are not fields (a len
 apart from what it measures, a flags byte packing several bools) are class attributes of
 :class:`Length` and :class:`Flags`; they read as properties too. Consecutive fixed-size items
 are packed by one little-endian ``struct``; strings, lists, arrays and trailing bytes follow
-their own rule (:mod:`bridge.schemas.wire_types`). Any short, long, wrongly versioned or
+their own rule (:mod:`bridge.schemas.wire_types`, :mod:`bridge.schemas.wire_arrays`); the
+encode and decode functions are compiled from the layout (:mod:`bridge.schemas.layout`). Any
+short, long, wrongly versioned or
 wrongly tagged buffer raises :class:`SchemaError` naming the payload (``what``).
 """
 
