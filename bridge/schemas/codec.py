@@ -19,8 +19,8 @@ apart from what it measures, a flags byte packing several bools) are class attri
 are packed by one little-endian ``struct``; strings, lists, arrays and trailing bytes follow
 their own rule (:mod:`bridge.schemas.wire_types`, :mod:`bridge.schemas.wire_arrays`); the
 encode and decode functions are compiled from the layout (:mod:`bridge.schemas.layout`). Any
-short, long, wrongly versioned or
-wrongly tagged buffer raises :class:`SchemaError` naming the payload (``what``).
+short, long, wrongly versioned or wrongly tagged buffer raises :class:`SchemaError` naming the
+payload (``what``).
 """
 
 from __future__ import annotations
