@@ -1,4 +1,4 @@
-"""Issue 3: ground tools attach over UDP to a real-time run, fly the vehicle offboard, and
+"""Ground tools attach over UDP to a real-time run, fly the vehicle offboard, and
 see telemetry equal to ground truth.
 
 Two tools: a pymavlink ground station on the GCS link (what MAVProxy does) and

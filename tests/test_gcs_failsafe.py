@@ -1,4 +1,4 @@
-"""Issue 3: the offboard setpoint-loss failsafe counts simulated time, at any pacing.
+"""The offboard setpoint-loss failsafe counts simulated time, at any pacing.
 
 mission.takeoff_hold (method "offboard") arms the quadrotor over the bus, streams
 SET_ATTITUDE_TARGET every 10 ms step from t = 0, switches to OFFBOARD and stops streaming

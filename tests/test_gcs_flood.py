@@ -1,4 +1,4 @@
-"""Issue 24: a flood of datagrams from many source ports cannot take a ground station's place.
+"""A flood of datagrams from many source ports cannot take a ground station's place.
 
 A quadrotor runs at ``--rtf 1`` with its UDP links (bridge.mavlink_udp). Besides the
 configured ground station (the GCS link's default peer, 14550 in PX4 SITL), a second

@@ -1,4 +1,4 @@
-"""Issue 3: >= 10,000 random and mutated frames at the UDP port of a hovering quadrotor.
+"""At least 10,000 random and mutated frames at the UDP port of a hovering quadrotor.
 
 The quadrotor takes off over the bus (mission.takeoff_hold: ARM, NAV_TAKEOFF to 1.5 m,
 then Hold). Once its telemetry shows it settled, a ground station throws garbage,

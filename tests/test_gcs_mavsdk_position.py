@@ -1,4 +1,4 @@
-"""Issue 17: MAVSDK 4.x flies the quadrotor by position and velocity, goes to a location and
+"""MAVSDK 4.x flies the quadrotor by position and velocity, goes to a location and
 returns home, on a real-time run over UDP (mavsdk_server inside the native binding).
 
 Offboard.set_position_ned and a user velocity loop on Offboard.set_velocity_ned each bring

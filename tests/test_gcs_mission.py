@@ -1,4 +1,4 @@
-"""Issue 17: a QGroundControl plan flown in Mission mode, over real UDP, by pymavlink.
+"""A QGroundControl plan flown in Mission mode, over real UDP, by pymavlink.
 
 The ground station replays what QGroundControl does with a PX4 vehicle: on connect it
 downloads the mission, fence and rally plans (MISSION_REQUEST_LIST, MISSION_COUNT 0,

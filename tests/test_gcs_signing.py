@@ -1,4 +1,4 @@
-"""Issue 3: MAVLink 2 signing end to end over UDP.
+"""MAVLink 2 signing end to end over UDP.
 
 The vehicle requires signatures on its UDP links (scenario ``mavlink.signing``). A ground
 station's unsigned ARM and an ARM signed with the wrong key are dropped and counted in

@@ -1,4 +1,4 @@
-"""Issue 17: geofence geometry against closed forms, and the vehicle's reaction (GF_ACTION,
+"""Geofence geometry against closed forms, and the vehicle's reaction (GF_ACTION,
 SYS_STATUS health, STATUSTEXT) and rally-point Return on the pure endpoint (no processes)."""
 
 import math

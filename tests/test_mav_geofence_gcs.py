@@ -1,4 +1,4 @@
-"""Issue 17: a QGroundControl geofence enforced in flight, over real UDP, by pymavlink.
+"""A QGroundControl geofence enforced in flight, over real UDP, by pymavlink.
 
 The ground station uploads a fence as QGroundControl does (MISSION_COUNT with
 mission_type FENCE, each MISSION_REQUEST_INT answered with a

@@ -1,4 +1,4 @@
-"""Issue 17 (pure endpoint, no processes): mission protocol, offboard position targets,
+"""Pure endpoint, no processes: the mission protocol, offboard position targets,
 takeoff minimum altitude, chunked STATUSTEXT, FTP NAK, capability and geofence bits."""
 
 import math

@@ -1,4 +1,4 @@
-"""Issue 24 (pure parts): the UDP peer table, the datagram/verdict schemas, the vehicle's verdict.
+"""The UDP peer table, the datagram/verdict schemas and the vehicle's verdict, without processes.
 
 The end-to-end flood runs in tests/test_gcs_flood.py.
 """
