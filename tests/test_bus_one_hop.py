@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import re
+import socket
 import subprocess
 import sys
 import time
@@ -136,9 +137,10 @@ def test_bad_barrier_value_is_a_one_line_error(tmp_path):
 
 OBSERVER_SCRIPT = """
 import json, sys, time, zenoh
+endpoint, discovery_s, window_s, expected = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), set(sys.argv[4:])
 config = zenoh.Config()
 config.insert_json5("mode", '"peer"')
-config.insert_json5("connect/endpoints", json.dumps([sys.argv[1]]))
+config.insert_json5("connect/endpoints", json.dumps([endpoint]))
 config.insert_json5("listen/endpoints", "[]")
 config.insert_json5("scouting/multicast/enabled", "false")
 seen = {}
@@ -147,11 +149,30 @@ def on_sample(sample):
     seen[key] = seen.get(key, 0) + 1
 with zenoh.open(config) as session:
     session.declare_subscriber("sg/*/ping/**", on_sample)
-    deadline = time.monotonic() + float(sys.argv[2])
-    while time.monotonic() < deadline:
-        time.sleep(0.1)
-print(json.dumps(seen))
+    # discovery: the participants learn of this subscriber through the coordinator's
+    # gossip (seconds on a loaded host); the counting window starts once each has put
+    deadline = time.monotonic() + discovery_s
+    while not expected <= set(seen) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    start = dict(seen)
+    time.sleep(window_s)
+    end = dict(seen)
+print(json.dumps({key: count - start.get(key, 0) for key, count in end.items()}))
 """
+
+
+def _wait_listening(endpoint: str, run: subprocess.Popen, timeout_s: float = 60.0) -> None:
+    """Wait until the run accepts TCP connections on ``endpoint`` (``tcp/<host>:<port>``)."""
+    host, port = endpoint.removeprefix("tcp/").rsplit(":", 1)
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            socket.create_connection((host, int(port)), timeout=1.0).close()
+            return
+        except OSError:
+            assert run.poll() is None, "the run ended before it listened"
+            assert time.monotonic() < deadline, f"the run never listened on {endpoint}"
+            time.sleep(0.05)
 
 
 @pytest.mark.parametrize("barrier", ["auto", "tick"])
@@ -167,9 +188,10 @@ def test_observer_sees_data_keys_without_slowing_or_changing_the_run(tmp_path, b
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
     try:
-        time.sleep(1.0)
-        observer = subprocess.run([sys.executable, "-c", OBSERVER_SCRIPT, endpoint, "2.0"],
-                                  capture_output=True, text=True, timeout=30)
+        _wait_listening(endpoint, run)
+        keys = [f"ping/{name}" for name in BURSTS]
+        observer = subprocess.run([sys.executable, "-c", OBSERVER_SCRIPT, endpoint, "20.0", "2.0", *keys],
+                                  capture_output=True, text=True, timeout=60)
         _, stderr = run.communicate(timeout=60)
     finally:
         if run.poll() is None:
@@ -178,7 +200,7 @@ def test_observer_sees_data_keys_without_slowing_or_changing_the_run(tmp_path, b
     assert run.returncode == 0, stderr
     assert observer.returncode == 0, observer.stderr
     seen = json.loads(observer.stdout)
-    # every participant's data key reached the observer, many steps' worth each
+    # every participant's data key reached the observer, many steps' worth each in 2 s
     assert set(seen) == {f"ping/{name}" for name in BURSTS}, seen
     assert all(count >= 50 for count in seen.values()), seen
     summary = read_summary(out)
