@@ -27,6 +27,7 @@ pytestmark = pytest.mark.usefixtures("no_leftover_processes")
 SYSID = 1
 ALTITUDE_M = 1.5
 N_FRAMES = 12_000
+FRAMES_PER_STEP = 25  # the fuzz lasts 4.8 s of simulated time, however fast the host runs
 AUTO, LOITER = 4, 3
 NAN, INF = float("nan"), float("inf")
 
@@ -166,9 +167,14 @@ def test_fuzz_at_udp_port_while_hovering(tmp_path):
             settled = gcs.wait_for("LOCAL_POSITION_NED", 40.0, lambda m: (
                 abs(m.z + ALTITUDE_M) < 0.02 and abs(m.vz) < 0.02))
             t_start_ms = settled.time_boot_ms
-            for i in range(0, len(frames), 25):  # ~25 datagrams per 10 ms bus step
-                for frame in frames[i:i + 25]:
+            sent = 0
+            while sent < len(frames):  # paced by the vehicle's clock (its telemetry), not the host's
+                assert proc.poll() is None, "the run ended before every frame was sent"
+                elapsed_ms = gcs.local_positions[-1].time_boot_ms - t_start_ms
+                due = min(len(frames), FRAMES_PER_STEP * (elapsed_ms // 10 + 1))
+                for frame in frames[sent:due]:
                     gcs.send_raw(frame)
+                sent = max(sent, due)
                 gcs.poll(0.008)
             hb = gcs.wait_for("HEARTBEAT", 3.0, lambda m: m.get_srcSystem() == SYSID)
             t_end_ms = gcs.local_positions[-1].time_boot_ms
