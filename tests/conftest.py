@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
 import logging
 import os
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -134,6 +137,64 @@ def no_leftover_processes(monkeypatch, request):
     yield
     left = skyground_processes(mark)
     assert not left, f"participant processes left behind: {sorted(left)}"
+
+
+# -- two workers (pytest-xdist; pyproject's addopts: -n 2 --dist loadgroup) ---------------
+# A session fixture is made once per worker, so the tests that read one shared run (below)
+# are sent to one worker as an xdist group. A test marked ``alone`` asserts wall-clock
+# bounds that a neighbour's full cores would move (timeouts, pacing, stop latencies): while
+# it runs, the other worker waits between two tests. Only the other worker waits: other
+# jobs on the machine are not this suite's to stop.
+
+SHARED_RUN_GROUPS = {
+    "lift_in_process_run": "lift-runs",
+    "bundled_bus_run": "lift-runs",
+    "lift_bus_run": "lift-runs",
+    "optical_tracking_run": "optical-tracking-run",
+    "coalition_relays_short_runs": "coalition-relays-runs",
+}
+
+
+def pytest_collection_modifyitems(config, items):
+    """The xdist group of each test that reads a shared run, by the fixtures it asks for.
+
+    A test that asks for one with ``request.getfixturevalue`` marks its group itself.
+    """
+    for item in items:
+        groups = sorted({SHARED_RUN_GROUPS[name] for name in item.fixturenames if name in SHARED_RUN_GROUPS})
+        if groups and item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group(groups[0]))
+
+
+@contextlib.contextmanager
+def _turn(config, alone: bool):
+    """Hold this worker's turn: shared with the other worker, or the whole turn if ``alone``.
+
+    Two ``flock`` files per test run: a gate taken briefly to enter, so that a test waiting
+    to run alone keeps newcomers out while the running ones finish, and the turn itself.
+    """
+    folder = Path(tempfile.gettempdir()) / f"skyground-tests-{config.workerinput['testrunuid']}"
+    folder.mkdir(exist_ok=True)
+    with open(folder / "gate", "a") as gate, open(folder / "turn", "a") as turn:
+        fcntl.flock(gate, fcntl.LOCK_EX)
+        try:
+            fcntl.flock(turn, fcntl.LOCK_EX if alone else fcntl.LOCK_SH)
+        finally:
+            fcntl.flock(gate, fcntl.LOCK_UN)
+        try:
+            yield
+        finally:
+            fcntl.flock(turn, fcntl.LOCK_UN)
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    """Under pytest-xdist, a test marked ``alone`` runs (setup, call, teardown) alone."""
+    if not hasattr(item.config, "workerinput"):
+        yield
+        return
+    with _turn(item.config, item.get_closest_marker("alone") is not None):
+        yield
 
 
 # -- runs shared by several test modules --------------------------------------------------

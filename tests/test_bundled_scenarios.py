@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from bridge.scenario import bundled_scenarios, load
-from conftest import REPO, read_summary
+from conftest import REPO, SHARED_RUN_GROUPS, read_summary
 
 pytestmark = pytest.mark.usefixtures("no_leftover_processes")
 
@@ -95,7 +95,15 @@ def _shared_run(request, name):
 BUS_RUNS_AT_FULL_LENGTH = ("lift", "lift-no-switching", "lift-no-viapoint", "lift-unknown-mass", "lift-no-estimator")
 
 
-@pytest.mark.parametrize("name", sorted(bundled_scenarios()))
+def _cases() -> list:
+    """Every bundled scenario; one judged from a shared run goes with that run's group."""
+    groups = (dict.fromkeys(BUS_RUNS_AT_FULL_LENGTH, SHARED_RUN_GROUPS["bundled_bus_run"])
+              | {"coalition-relays": SHARED_RUN_GROUPS["coalition_relays_short_runs"]})
+    return [pytest.param(name, marks=pytest.mark.xdist_group(groups[name])) if name in groups else name
+            for name in sorted(bundled_scenarios())]
+
+
+@pytest.mark.parametrize("name", _cases())
 @pytest.mark.slow
 def test_bundled_scenario_runs_briefly(tmp_path, name, request):
     scenario = load(name)

@@ -178,6 +178,7 @@ def test_ctrl_c_stops_an_unbounded_run_cleanly(tmp_path):
         assert p["late"] == 0 and p["received_total"] > 0
 
 
+@pytest.mark.alone
 def test_real_time_pacing(tmp_path):
     out = tmp_path / "run"
     started = time.monotonic()

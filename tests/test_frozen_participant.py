@@ -18,7 +18,7 @@ import pytest
 
 from conftest import REPO, read_summary, skyground_processes, wait_rows
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.alone]  # each bounds how long the run takes to stop
 
 
 def participant_pids(mark: str, name: str) -> list[int]:

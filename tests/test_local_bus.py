@@ -14,7 +14,7 @@ import pytest
 
 from bridge.local_bus import LocalBus
 from bridge.scenario import apply_overrides, load
-from conftest import read_summary, run_cli
+from conftest import SHARED_RUN_GROUPS, read_summary, run_cli
 
 
 def _files(out: Path) -> dict[str, bytes]:
@@ -27,7 +27,8 @@ def _participants(out: Path) -> dict:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name, duration", [("lift", "21"), ("channel-relay", "8")])
+@pytest.mark.parametrize("name, duration", [pytest.param("lift", "21", marks=pytest.mark.xdist_group(SHARED_RUN_GROUPS["lift_bus_run"])),
+                                            ("channel-relay", "8")])
 def test_in_process_and_multi_process_outputs_are_byte_identical(name, duration, tmp_path, request):
     if name == "lift":
         # the whole 21 s lift on each bus: the runs other modules judge too (conftest.py)

@@ -319,6 +319,7 @@ def _start_long_run(lan: Lan, tmp_path: Path, timeout_s: float):
     return run_dir, coordinator, bravo, charlie
 
 
+@pytest.mark.alone
 def test_sigkilled_remote_participant_ends_run_with_named_error(lan3, tmp_path):
     timeout_s = 5.0
     run_dir, coordinator, bravo, charlie = _start_long_run(lan3, tmp_path, timeout_s)
@@ -340,6 +341,7 @@ def test_sigkilled_remote_participant_ends_run_with_named_error(lan3, tmp_path):
     assert "coordinator gone" in charlie.log_path.read_text()
 
 
+@pytest.mark.alone
 def test_cut_link_to_remote_participant_ends_run_within_timeout(lan3, tmp_path):
     """A pulled cable sends no FIN: only the bus timeout can notice it."""
     timeout_s = 3.0

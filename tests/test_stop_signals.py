@@ -217,6 +217,7 @@ def _timed_out_run(out: Path, limit_s: float) -> tuple[subprocess.CompletedProce
 
 
 @pytest.mark.slow
+@pytest.mark.alone
 def test_timeout_stops_in_process_runs_cleanly(tmp_path):
     """20 runs of ``timeout -k 3 T skyground run lift --in-process``, T from 2 to 4 s, one
     at a time (``--preserve-status``: the command's own exit code; 128 + SIGTERM when the
