@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import json
+import os
+import pty
+import re
+import select
 import signal
 import subprocess
 import sys
@@ -49,16 +53,40 @@ def failing_run(scenario: str, out: Path, *sets: str) -> tuple[subprocess.Comple
     return result, read_summary(out)
 
 
-def interrupted_run(scenario: str, out: Path, after_s: float, *options: str) -> dict:
-    """``skyground run`` stopped by a Ctrl-C (SIGINT) after ``after_s``: its summary."""
+def interrupted_run(scenario: str, out: Path, after_sim_s: float, *options: str, timeout_s: float = 90.0) -> dict:
+    """``skyground run`` stopped by a Ctrl-C (SIGINT) once it has simulated ``after_sim_s``: its summary.
+
+    The run's standard error is a pseudo-terminal, so it draws its progress bar; the signal
+    goes when the bar shows ``after_sim_s`` of sim time (however long start-up took on a
+    loaded host), and the test fails by name if the run never gets there in ``timeout_s``.
+    """
+    controller, terminal = pty.openpty()
     proc = subprocess.Popen(
         [sys.executable, "-m", "skyground", "run", scenario, "--out", str(out), *options],
-        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        cwd=REPO, stdout=subprocess.PIPE, stderr=terminal, text=True,
     )
-    time.sleep(after_s)
-    proc.send_signal(signal.SIGINT)
-    _, stderr = proc.communicate(timeout=30)
-    assert proc.returncode == 0, stderr
+    os.close(terminal)
+    shown, deadline = "", time.monotonic() + timeout_s
+    try:
+        while _bar_sim_s(shown) < after_sim_s:
+            assert proc.poll() is None, f"the run ended before {after_sim_s} s of sim time: {shown[-300:]}"
+            assert time.monotonic() < deadline, f"no {after_sim_s} s of sim time in {timeout_s} s: {shown[-300:]}"
+            if select.select([controller], [], [], 0.5)[0]:
+                shown += os.read(controller, 4096).decode(errors="replace")
+        proc.send_signal(signal.SIGINT)
+        proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        os.close(controller)
+    assert proc.returncode == 0, shown[-2000:]
     summary = read_summary(out)
     assert summary["completed"] and summary["stopped_by_user"]
     return summary
+
+
+def _bar_sim_s(shown: str) -> float:
+    """The latest sim time the progress bar drew (``sim 1.23 ...``), -1 before the first."""
+    found = re.findall(r"sim\s+([0-9.]+)", shown)
+    return float(found[-1]) if found else -1.0

@@ -172,7 +172,7 @@ def test_ctrl_c_stops_an_unbounded_run_cleanly(tmp_path):
         "duration_s = inf\n"
         + "".join(f'[[participants]]\nname = "p{i}"\nmodule = "mission.pingpong"\n' for i in range(2))
     )
-    summary = interrupted_run(str(scenario), tmp_path / "out", 4.0, "--rtf", "1")
+    summary = interrupted_run(str(scenario), tmp_path / "out", 1.0, "--rtf", "1")
     assert summary["steps"] > 50
     for p in summary["participants"].values():
         assert p["late"] == 0 and p["received_total"] > 0

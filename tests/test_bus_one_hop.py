@@ -109,7 +109,7 @@ def test_killed_participant_under_one_hop_barrier_is_named_at_its_step(tmp_path)
 
 @pytest.mark.slow
 def test_ctrl_c_under_one_hop_barrier_stops_everyone_at_one_step(tmp_path):
-    summary = interrupted_run(str(_scenario(tmp_path, duration="inf")), tmp_path / "out", 5.0, "--no-progress")
+    summary = interrupted_run(str(_scenario(tmp_path, duration="inf")), tmp_path / "out", 2.0)
     assert summary["barrier"]["mode"] == "one-hop" and summary["steps"] > 100
     # every participant received every message sent before the stop step: one stop step
     assert_lockstep(summary)
