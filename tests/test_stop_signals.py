@@ -22,6 +22,7 @@ from pathlib import Path
 
 import pytest
 
+from bridge.timeseries import TimeSeriesWriter
 from conftest import REPO, read_summary, signalled_lift_run, skyground_processes, wait_rows
 from mission.lift.participant import LiftParticipant
 
@@ -96,9 +97,10 @@ def test_signal_inside_a_step_loses_no_row(cli_here, tmp_path, monkeypatch, sign
 
 
 def test_signals_during_file_output_and_finish_change_nothing(cli_here, tmp_path, monkeypatch):
-    # two SIGHUPs while lift writes step 30's row, a SIGTERM while it finishes: the
-    # step's file output completes, the run stops after it, the finish is not cut short
-    signal_on_call(monkeypatch, LiftParticipant, "_write_row", 25, (signal.SIGHUP, signal.SIGHUP))
+    # two SIGHUPs while lift writes step 30's row (its deferred record write; quad1 writes
+    # its rows with `write`), a SIGTERM while it finishes: the step's file output
+    # completes, the run stops after it, the finish is not cut short
+    signal_on_call(monkeypatch, TimeSeriesWriter, "write_record", 25, (signal.SIGHUP, signal.SIGHUP))
     signal_on_call(monkeypatch, LiftParticipant, "finish", 1, (signal.SIGTERM,))
     out = tmp_path / "run"
     result = cli_here("run", "lift", "--in-process", "--no-progress", "--duration", "1",
