@@ -5,12 +5,12 @@ from __future__ import annotations
 import importlib.metadata
 import json
 import platform
-import subprocess
 from collections.abc import Mapping
 from pathlib import Path
 
 from bridge.scenario import Scenario
 from bridge.schemas.clock import RUNNER_SUMMARY_KEY
+from bridge.source_commit import source_commit
 
 # keys of summary.json that depend on the machine, not on the scenario and seed
 NONDETERMINISTIC_KEYS = ("wall_time_s", "startup_s", "rtf", "barrier", "cpu", "software")
@@ -22,30 +22,15 @@ _ABORTING_SIGNALS = ("SIGTERM", "SIGHUP")
 
 
 def software_report() -> dict:
-    """Versions of Python, skyground and its key dependencies, and the git commit of the
-    checkout skyground runs from (None when installed from a wheel)."""
+    """Versions of Python, skyground and its key dependencies, and the git commit skyground's
+    code comes from (:func:`bridge.source_commit.source_commit`)."""
     versions = {}
     for name in _DISTRIBUTIONS:
         try:
             versions[name] = importlib.metadata.version(name)
         except importlib.metadata.PackageNotFoundError:
             versions[name] = None
-    return {"python": platform.python_version(), "versions": versions, "git_commit": _git_commit()}
-
-
-def _git_commit() -> str | None:
-    """``HEAD`` of the checkout this package is imported from, ``+dirty`` with local edits."""
-    root = Path(__file__).resolve().parent.parent
-    if not (root / ".git").exists():
-        return None
-    try:
-        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
-                              text=True, timeout=5, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=5, check=True).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return head + ("+dirty" if dirty else "")
+    return {"python": platform.python_version(), "versions": versions, "git_commit": source_commit()}
 
 
 def cpu_report(steps: int, step_ns: int, deferred_ns: int) -> dict:
