@@ -37,11 +37,13 @@ bounds and their reasons are in docs/sdk.md (Parameters).
 
 from __future__ import annotations
 
+import difflib
 import importlib
 import importlib.resources
 import importlib.util
 import math
 import tomllib
+from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -214,12 +216,14 @@ def check_parameters(scenario: Scenario) -> dict[str, Any]:
     return parsed
 
 
-def parse_scenario(data: dict, source: str, default_name: str) -> Scenario:
-    """Validate the parsed TOML ``data`` of a scenario read from ``source``."""
+def parse_scenario(data: dict, source: str, default_name: str, folder: Path | None = None) -> Scenario:
+    """Validate the parsed TOML ``data`` of a scenario read from ``source`` (how errors name
+    it); relative paths in it are resolved against ``folder`` (default: ``source``'s)."""
     top = _check_table(source, "", data, _TOP)
     bus = _check_table(source, "bus", top.pop("bus", {}), _BUS)
     security = _check_table(source, "bus.security", bus.pop("security", {}), _SECURITY)
-    tls_dir = str(Path(source).parent / security["tls"]) if security.get("tls") else ""
+    folder = Path(source).parent if folder is None else folder
+    tls_dir = str(folder / security["tls"]) if security.get("tls") else ""
     raw_participants = top.pop("participants", [])
     if not raw_participants:
         raise ScenarioError(f"{source}: participants: a scenario needs at least one participant")
@@ -324,21 +328,31 @@ def resolve(name_or_path: str) -> Path:
         if not path.is_file():
             raise ScenarioError(f"{name_or_path}: no such scenario file")
         return path
-    raise ScenarioError(
-        f"{name_or_path}: not a bundled scenario ({', '.join(bundled)}) nor a TOML file"
-    )
+    raise ScenarioError(f"{name_or_path}: not a bundled scenario ({', '.join(bundled)}) nor a TOML file"
+                        f"{_did_you_mean(name_or_path, bundled)}")
+
+
+def _label(path: Path) -> str:
+    """How errors name a scenario file: a bundled scenario by its name (not by where it is
+    installed), any other file by its path as given."""
+    resolved = path.resolve()
+    for name, bundled in bundled_scenarios().items():
+        if bundled.resolve() == resolved:
+            return name
+    return str(path)
 
 
 def load(name_or_path: str) -> Scenario:
     """Read and validate a bundled scenario or a scenario file."""
     path = resolve(name_or_path)
+    label = _label(path)
     try:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from exc
+        raise ScenarioError(f"{label}: not valid TOML: {exc}") from exc
     except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{path}: cannot read: {exc}") from exc
-    return parse_scenario(data, str(path), path.stem)
+        raise ScenarioError(f"{label}: cannot read: {exc}") from exc
+    return parse_scenario(data, label, path.stem, folder=path.parent)
 
 
 def _parse_value(text: str) -> Any:
@@ -377,12 +391,31 @@ def apply_overrides(scenario: Scenario, assignments: list[str]) -> Scenario:
                 specs.append(spec)
             scenario = replace(scenario, participants=tuple(specs))
         else:
-            names = ", ".join(p.name for p in scenario.participants)
-            raise ScenarioError(
-                f"{src}: {where}: unknown key (a top-level field, bus.<field>, or one of "
-                f"{names} followed by .<param>)"
-            )
+            raise ScenarioError(f"{src}: {where}: unknown key{_nearest_override(scenario, key)}")
     return check_values(scenario)
+
+
+def _nearest_override(scenario: Scenario, key: str) -> str:
+    """"; did you mean 'x'?" for the valid ``--set`` key nearest to ``key`` (a top-level
+    field, ``bus.<field>``, or a participant's name before ``.<param>``), else what keys
+    look like."""
+    head, _, rest = key.partition(".")
+    names = [p.name for p in scenario.participants]
+    if not rest:
+        hint = _did_you_mean(key, [k for k in _TOP if k not in ("bus", "participants")])
+    elif head == "bus":
+        hint = _did_you_mean(key, [f"bus.{k}" for k in _BUS if k != "security"])
+    else:  # the parameter itself is checked against the participant's declaration later
+        close = difflib.get_close_matches(head, names, n=1, cutoff=0.6)
+        hint = f"; did you mean {close[0] + '.' + rest!r}?" if close else ""
+    return hint or (f" (a top-level field, bus.<field>, or one of {', '.join(names)} "
+                    f"followed by .<param>)")
+
+
+def _did_you_mean(text: str, valid: Iterable[str]) -> str:
+    """"; did you mean 'x'?" for the entry of ``valid`` closest to ``text``, or ""."""
+    close = difflib.get_close_matches(text, list(valid), n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else ""
 
 
 def mark_external(scenario: Scenario, names: list[str]) -> Scenario:

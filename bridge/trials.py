@@ -45,8 +45,10 @@ def parse_seeds(text: str) -> list[int]:
             first, last = int(lo), int(hi) if sep else int(lo)
         except ValueError:
             raise TrialsError(f"--seeds {text!r}: expected seeds such as 0-19 or 1,4,7") from None
-        if first < 0 or last < first:
-            raise TrialsError(f"--seeds {text!r}: {part!r} is not a range of seeds >= 0")
+        if min(first, last) < 0:
+            raise TrialsError(f"--seeds {text!r}: {part!r}: seeds are integers >= 0")
+        if last < first:
+            raise TrialsError(f"--seeds {text!r}: {part!r} is reversed (did you mean {last}-{first}?)")
         seeds.update(range(first, last + 1))
     return sorted(seeds)
 
