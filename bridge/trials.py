@@ -3,9 +3,10 @@
 Each trial is a real ``skyground run SCENARIO --seed S --out DIR/seed-S`` subprocess (or
 ``--in-process``); up to ``jobs`` run at a time. ``--shard K/N`` keeps every N-th seed of
 the sorted list, starting at the K-th, so the tasks of a cluster's job array share a sweep;
-``skyground trials merge DIR...`` aggregates their folders as if one sweep had run. A seed
-whose folder holds a completed ``summary.json`` is skipped with ``--resume``; any other
-folder of a seed is removed and run again. Every trial dies with the sweep, also when the
+``skyground trials merge DIR...`` (:mod:`bridge.trials_merge`) makes their folders one
+sweep folder, as if one sweep had run. A seed whose folder holds a completed
+``summary.json`` is skipped with ``--resume``; any other folder of a seed is removed and
+run again. Every trial dies with the sweep, also when the
 sweep is killed (:mod:`bridge.parent_death`), and holds the sweep's lock
 (:mod:`bridge.sweep_lock`): no second sweep of the shard runs in the folder beside it.
 See docs/trials.md.
@@ -291,28 +292,4 @@ def _run_locked(plan: SweepPlan, progress: bool, lock: SweepLock) -> dict[int, s
 def aggregate_folder(out_dir: Path, seeds, sweep: dict, metrics=()) -> dict:
     """Aggregate the run folders of ``seeds`` in ``out_dir`` into ``out_dir``."""
     folders = {seed: seed_folder(out_dir, seed) for seed in seeds}
-    return write_aggregate(read_trials(folders, sweep), out_dir, metrics)
-
-
-def merge(dirs: list[Path], out_dir: Path, metrics=()) -> dict:
-    """Aggregate the run folders of several shard folders of one sweep into ``out_dir``."""
-    folders: dict[int, Path] = {}
-    sweeps = []
-    for d in dirs:
-        sweep = read_sweep(d)
-        if sweep is None:
-            raise TrialsError(f"{d}: not a trials folder (no {SWEEP_FILE})")
-        sweeps.append(sweep)
-        for seed, folder in seed_folders(d).items():
-            if seed in folders and run_error(folders[seed]) is None:
-                continue  # the first completed run of a seed counts
-            folders[seed] = folder
-    identity = {json.dumps({k: s.get(k) for k in ("scenario", "sets", "in_process")}, sort_keys=True)
-                for s in sweeps}
-    if len(identity) != 1:
-        raise TrialsError(f"the folders hold different sweeps: {' / '.join(sorted(identity))}")
-    seeds = sorted(set().union(*(s.get("seeds", []) for s in sweeps)) | set(folders))
-    for seed in seeds:
-        folders.setdefault(seed, dirs[0] / f"seed-{seed}")
-    sweep = dict(sweeps[0], seeds=seeds)
     return write_aggregate(read_trials(folders, sweep), out_dir, metrics)

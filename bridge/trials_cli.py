@@ -15,12 +15,12 @@ from bridge.trials import (
     TrialsError,
     aggregate_folder,
     check_plan,
-    merge,
     parse_seeds,
     parse_shard,
     run_sweep,
     shard_seeds,
 )
+from bridge.trials_merge import merge
 
 USAGE = """skyground trials SCENARIO --seeds SEEDS [--jobs J] [--shard K/N] [--resume] [--set KEY=VALUE ...]
        skyground trials merge DIR... [--out OUT]"""

@@ -157,6 +157,33 @@ def test_shards_merged_give_the_same_aggregate_bytes(sweep):
 
 
 @pytest.mark.slow
+def test_a_merged_folder_is_a_complete_sweep_folder(sweep, tmp_path):
+    root, env, _results = sweep
+    merged = tmp_path / "merged"
+    shutil.copytree(root / "merged", merged)  # the module's merged folder stays as it is
+    assert (merged / "sweep.json").read_bytes() == (root / "all" / "sweep.json").read_bytes()
+    assert sorted(p.name for p in merged.glob("seed-*")) == ["seed-0", "seed-1", "seed-2", "seed-3"]
+    for seed in (0, 1, 3):
+        assert read_summary(merged / f"seed-{seed}")["completed"]
+        run = f"seed-{seed}/flaky.csv"
+        assert (merged / run).read_bytes() == (root / "all" / run).read_bytes()
+    assert (root / "s1" / "seed-0" / "flaky.csv").exists()  # the shards keep their runs
+    again = run_cli("trials", "merge", str(merged), env=env, timeout=60)  # a sweep folder merges alone
+    assert again.returncode == 1, again.stderr  # seed 2 still failed
+    assert (merged / "aggregate.json").read_bytes() == (root / "all" / "aggregate.json").read_bytes()
+    counter = tmp_path / "count"
+    resumed = run_cli("trials", str(root / "flaky.toml"), "--seeds", "0-3", "--in-process", "--out", str(merged),
+                      "--resume", env={**env, "FLAKY_FAIL_SEEDS": "", "FLAKY_COUNTER": str(counter)}, timeout=120)
+    assert resumed.returncode == 0, resumed.stderr
+    assert counter.read_text().split() == ["2"]  # only the failed seed ran again
+    assert "fails on purpose" in (root / "s1" / "seed-2" / "trial.log").read_text()  # not the shard's run
+    other = tmp_path / "other"
+    (other / "x").mkdir(parents=True)
+    refused = run_cli("trials", "merge", str(root / "s1"), str(root / "s2"), "--out", str(other), env=env)
+    assert refused.returncode == 2 and "not a trials folder" in refused.stderr, refused.stderr
+
+
+@pytest.mark.slow
 def test_resume_runs_only_the_unfinished_seeds(sweep, tmp_path):
     root, env, _results = sweep
     out = tmp_path / "sweep"
