@@ -208,9 +208,10 @@ class ChannelService:
         report = net.GraphReport(t_us, nodes, g.matrix, g.rank, g.index,
                                  g.labels.astype(np.uint16), g.n_components)
         self.context.publish(net.GRAPH_KEY, report.encode())
-        self.steps += 1
-        self.index_sum += g.index
-        self.index_min = min(self.index_min, g.index)
+        if poses.active.all():  # a measured graph: every node's pose known, every pair measured
+            self.steps += 1
+            self.index_sum += g.index
+            self.index_min = min(self.index_min, g.index)
         self.csv.write_record(GraphRecord(t_us / 1e6, round(float(g.index), 6), g.rank, g.n_components,
                                           int(g.matrix.sum()) // 2))
 
@@ -241,8 +242,9 @@ class ChannelService:
             "payloads": dict(self.counts),
             "links": traffic["links"],
             "node_drops": traffic["node_drops"],
-            "connectivity": {"steps": self.steps, "min_index": self.index_min,
-                             "mean_index": self.index_sum / max(self.steps, 1)},
+            "connectivity": {"steps": self.steps,  # of a measured graph; None without one
+                             "min_index": self.index_min if self.steps else None,
+                             "mean_index": self.index_sum / self.steps if self.steps else None},
         }
 
     def close(self) -> None:

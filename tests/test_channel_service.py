@@ -86,6 +86,27 @@ def test_a_node_without_state_is_off_the_air(make):
     assert g.matrix[2].sum() == 0 and g.n_components == 2
 
 
+def test_connectivity_summary_counts_only_steps_with_a_measured_graph(make):
+    """As on the bus: no pose at step 0, then one node's, then both, 1 m apart (linked)."""
+    ctx, svc = make({"nodes": ["a", "b"], "rf_overrides": NOISE_FREE})
+    a, b = ("a", BodyKind.SENSOR, (0, 0, 0)), ("b", BodyKind.SENSOR, (1, 0, 0))
+    indices = []
+    for k, bodies in enumerate([[], [a], [a, b], [a, b]]):
+        svc.step(StepInfo(k, k * DT, DT), [state(*body, t_us=k * DT) for body in bodies])
+        indices += [g.index for g in decoded(ctx.take_outbox()[2], net.GRAPH_KEY, net.GraphReport)]
+        ctx.run_deferred()
+    assert indices == [0.0, 0.0, 1.0, 1.0]  # every step has its graph report and CSV row
+    summary = svc.finish(StepInfo(4, 4 * DT, DT), [])
+    assert summary["connectivity"] == {"steps": 2, "min_index": 1.0, "mean_index": 1.0}
+
+
+def test_connectivity_summary_without_a_measured_graph_is_null(make):
+    ctx, svc = make({"nodes": ["a", "never"], "rf_overrides": NOISE_FREE})
+    run(svc, ctx, 3, [("a", BodyKind.SENSOR, (0, 0, 0))])
+    summary = svc.finish(StepInfo(3, 3 * DT, DT), [])
+    assert summary["connectivity"] == {"steps": 0, "min_index": None, "mean_index": None}
+
+
 @pytest.mark.parametrize("where, antenna", [((5, 0, 0), 0), ((0, 5, 0), 1), ((-5, 0, 0), 2),
                                             ((0, -5, 0), 3)])
 def test_quadrotor_reports_four_antennas_and_the_one_facing_the_source(make, where, antenna):
