@@ -3,9 +3,9 @@
 A record is a frozen dataclass decorated with :func:`record` whose fields are declared with
 :func:`column`. The rule for names: **the column name is the field name**, and a name that ends
 in a unit suffix of :data:`UNIT_SUFFIXES` (``x_m``, ``t_s``, ``pair_rss_dbw``) must declare
-that unit: :func:`record` refuses a class that breaks it, so a header never disagrees with
-its units. Columns without a suffix (counts, flags, ``u_x``) carry their unit in the
-declaration only. The writer (:class:`bridge.timeseries.TimeSeriesWriter`)
+that unit, and a column of one of those units must end in its suffix: :func:`record`
+refuses a class that breaks either, so a header never disagrees with its units. Other
+columns (counts, flags, ``eps_xy``) carry their unit in the declaration only. The writer (:class:`bridge.timeseries.TimeSeriesWriter`)
 takes the record class for its header; ``python -m bridge.records_doc`` writes the column
 tables of docs/outputs.md from the same declarations.
 
@@ -28,10 +28,10 @@ from typing import Any
 
 UNIT_SUFFIXES = {
     "s": "s", "us": "µs", "m": "m", "mps": "m/s", "mps2": "m/s²", "rad": "rad", "radps": "rad/s",
-    "n": "N", "kg": "kg", "db": "dB", "dbw": "dBW", "dbm": "dBm", "bps": "bit/s",
-    "rad_s": "rad/s", "m_s2": "m/s²",  # omega_rad_s, z_omega_rad_s, k_hat_m_s2: names kept as written
+    "n": "N", "kg": "kg", "db": "dB", "dbw": "dBW", "dbm": "dBm", "bps": "bit/s", "bytes": "B",
 }
 """Column name suffix -> the unit it names (docs/outputs.md, "Files")."""
+_SUFFIX_OF_UNIT = {unit: suffix for suffix, unit in UNIT_SUFFIXES.items()}
 
 _META = "skyground.record"
 
@@ -52,21 +52,21 @@ def column(meaning: str, unit: str = "", frame: str = "") -> Any:
 
 
 def _suffix(name: str) -> str:
-    """The unit suffix ``name`` ends with (the longest of :data:`UNIT_SUFFIXES`), or ``""``."""
-    parts = name.split("_")
-    for n in (2, 1):  # rad_s before s
-        suffix = "_".join(parts[-n:])
-        if len(parts) > n and suffix in UNIT_SUFFIXES:
-            return suffix
-    return ""
+    """The unit suffix ``name`` ends with (its last ``_`` part, if one of :data:`UNIT_SUFFIXES`),
+    or ``""``."""
+    stem, sep, suffix = name.rpartition("_")
+    return suffix if sep and stem and suffix in UNIT_SUFFIXES else ""
 
 
 def _check_unit(cls_name: str, name: str, unit: str) -> None:
-    """Refuse a field whose name's unit suffix names another unit than the one it declares."""
+    """Refuse a field whose name's unit suffix names another unit than the one it declares,
+    or that declares a unit with a suffix and does not end in it."""
     suffix = _suffix(name)
     if suffix and UNIT_SUFFIXES[suffix] != unit:
         raise TypeError(f"{cls_name}.{name}: the suffix _{suffix} names {UNIT_SUFFIXES[suffix]!r}, "
                         f"the field declares {unit!r}")
+    if not suffix and unit in _SUFFIX_OF_UNIT:
+        raise TypeError(f"{cls_name}.{name}: declares {unit!r}, so its name must end in _{_SUFFIX_OF_UNIT[unit]}")
 
 
 def record(cls: type) -> type:

@@ -62,6 +62,18 @@ def test_a_suffix_that_disagrees_with_the_unit_is_refused():
         @record
         class Wrong:
             x_m: float = column("position", unit="s")
+    with pytest.raises(TypeError, match=r"omega_rad_s: the suffix _s names 's'"):
+        @record
+        class OldName:  # the names these columns once had: one suffix per name, the last _ part
+            omega_rad_s: float = column("turn rate", unit="rad/s")
+    with pytest.raises(TypeError, match=r"u_x: declares 'm/s²', so its name must end in _mps2"):
+        @record
+        class NoSuffix:
+            u_x: float = column("commanded acceleration", unit="m/s²")
+    with pytest.raises(TypeError, match=r"bytes_delivered: declares 'B', so its name must end in _bytes"):
+        @record
+        class BytesFirst:
+            bytes_delivered: int = column("bytes", unit="B")
     with pytest.raises(TypeError, match="column"):
         @record
         class Undeclared:
@@ -73,13 +85,13 @@ def test_writer_takes_header_and_rows_from_the_record(tmp_path):
     class Sample:
         t_s: float = column("time", unit="s")
         armed: bool = column("armed", unit="1/0")
-        omega_rad_s: float = column("turn rate", unit="rad/s")
+        omega_radps: float = column("turn rate", unit="rad/s")
 
-    assert column_names(Sample) == ("t_s", "armed", "omega_rad_s")
+    assert column_names(Sample) == ("t_s", "armed", "omega_radps")
     path = tmp_path / "s.csv"
     with TimeSeriesWriter(path, Sample) as series:
         series.write_record(Sample(0.1, True, -0.0))
         series.write((0.2, False, 1e-300))
         with pytest.raises(TypeError, match="tuple"):
             series.write_record((0.3, True, 0.0))
-    assert path.read_text() == "t_s,armed,omega_rad_s\n0.1,1,-0.0\n0.2,0,1e-300\n"
+    assert path.read_text() == "t_s,armed,omega_radps\n0.1,1,-0.0\n0.2,0,1e-300\n"

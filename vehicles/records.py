@@ -58,4 +58,4 @@ class PointMassReceiverRecord:
     x_m: float = column("position x", unit="m", frame="ENU")
     y_m: float = column("position y", unit="m", frame="ENU")
     heading_rad: float = column("heading theta, from x east towards y north", unit="rad", frame="ENU")
-    omega_rad_s: float = column("turn rate of the profile", unit="rad/s")
+    omega_radps: float = column("turn rate of the profile", unit="rad/s")

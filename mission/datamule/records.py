@@ -39,9 +39,9 @@ class MuleStepRecord:
     hover: int = column("searching with o above tau_OW (hovering)", unit=_BOOL)
     eps_xy: float = column("proximity index Delta_xy / Delta_xy0 of (4.48) (nan before the search)")
     eps_z: float = column("proximity index Delta_z / Delta_z0 of (4.48)")
-    k_hat_m_s2: float = column("hover-thrust estimate k (thrust per unit mass of normalised command 1)",
+    k_hat_mps2: float = column("hover-thrust estimate k (thrust per unit mass of normalised command 1)",
                                unit="m/s²")
-    bytes_delivered: int = column("payload bytes the sensor's upload delivered so far", unit="B")
+    delivered_bytes: int = column("payload bytes the sensor's upload delivered so far", unit="B")
 
 
 @record
@@ -56,7 +56,7 @@ class TrackingStepRecord:
     est_x_m: float = column("particle filter estimate x", unit="m", frame="ENU")
     est_y_m: float = column("particle filter estimate y", unit="m", frame="ENU")
     est_theta_rad: float = column("particle filter estimate of the heading", unit="rad", frame="ENU")
-    z_omega_rad_s: float = column("measured turn rate z_omega, (4.14)", unit="rad/s")
+    z_omega_radps: float = column("measured turn rate z_omega, (4.14)", unit="rad/s")
     z_r_m: float = column("measured range z_r, (4.15)", unit="m")
     z_b_rad: float = column("measured bearing z_b, (4.16)", unit="rad")
     r_m: float = column("true range", unit="m")
@@ -67,9 +67,9 @@ class TrackingStepRecord:
     ref_x_m: float = column("tracking reference position x (Alg. 4.5)", unit="m", frame="ENU")
     ref_y_m: float = column("tracking reference position y", unit="m", frame="ENU")
     ref_z_m: float = column("tracking reference position z", unit="m", frame="ENU")
-    u_x: float = column("commanded acceleration x", unit="m/s²", frame="ENU")
-    u_y: float = column("commanded acceleration y", unit="m/s²", frame="ENU")
-    u_z: float = column("commanded acceleration z", unit="m/s²", frame="ENU")
+    u_x_mps2: float = column("commanded acceleration x", unit="m/s²", frame="ENU")
+    u_y_mps2: float = column("commanded acceleration y", unit="m/s²", frame="ENU")
+    u_z_mps2: float = column("commanded acceleration z", unit="m/s²", frame="ENU")
     in_cone_est: bool = column("the estimate is inside the connectivity cone", unit=_BOOL)
     pan_rad: float = column("gimbal pan command, (4.28)", unit="rad")
     tilt_rad: float = column("gimbal tilt command, (4.28)", unit="rad")
