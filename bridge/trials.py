@@ -6,9 +6,9 @@ the sorted list, starting at the K-th, so the tasks of a cluster's job array sha
 ``skyground trials merge DIR...`` (:mod:`bridge.trials_merge`) makes their folders one
 sweep folder, as if one sweep had run. A seed whose folder holds a completed
 ``summary.json`` is skipped with ``--resume``; any other folder of a seed is removed and
-run again. Every trial dies with the sweep, also when the
-sweep is killed (:mod:`bridge.parent_death`), and holds the sweep's lock
-(:mod:`bridge.sweep_lock`): no second sweep of the shard runs in the folder beside it.
+run again. Every trial dies with the sweep, also when the sweep is killed
+(:mod:`bridge.parent_death`), and holds the sweep's lock (:mod:`bridge.sweep_lock`): no
+second sweep of the shard runs in the folder beside it.
 See docs/trials.md.
 """
 

@@ -48,7 +48,7 @@ def test_bundled_scenario_errors_name_it_by_name_not_by_its_installed_path():
 
 def test_a_scenario_file_of_the_user_is_named_by_its_path(tmp_path):
     path = tmp_path / "mine.toml"
-    path.write_text(scenarios.bundled_scenarios()["pingpong"].read_text() + "colour = 'red'\n")
+    path.write_text("colour = 'red'\n" + scenarios.bundled_scenarios()["pingpong"].read_text())
     assert _error(lambda: scenarios.load(str(path))).startswith(f"{path}: colour: unknown key")
 
 

@@ -1,6 +1,7 @@
 """Packaging and trust: licence, changelog, version, and the git commit an install reports."""
 
 import json
+import os
 import re
 import shutil
 import subprocess
@@ -84,6 +85,7 @@ def test_pip_install_from_a_checkout_records_its_head_in_summary_json(tmp_path):
     the dependencies come from this interpreter's site-packages through a .pth file."""
     clone = _fresh_clone(tmp_path)
     head = _git(clone, "rev-parse", "HEAD")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}  # only the install is imported
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, timeout=120)
     python = venv / "bin" / "python"
@@ -91,7 +93,7 @@ def test_pip_install_from_a_checkout_records_its_head_in_summary_json(tmp_path):
                                capture_output=True, text=True, check=True).stdout.strip())
     (site / "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")  # pip, numpy, zenoh, ...
     install = subprocess.run([str(python), "-m", "pip", "install", "--quiet", "--no-deps", "."], cwd=clone,
-                             capture_output=True, text=True, timeout=600)
+                             capture_output=True, text=True, timeout=600, env=env)
     assert install.returncode == 0, install.stderr
     assert json.loads((site / "bridge" / source_commit.BUILD_FILE).read_text()) == {"git_commit": head}
     assert _git(clone, "status", "--porcelain", "--untracked-files=no") == ""  # the build left the checkout clean
@@ -101,7 +103,7 @@ def test_pip_install_from_a_checkout_records_its_head_in_summary_json(tmp_path):
     out = tmp_path / "run"
     run = subprocess.run([str(venv / "bin" / "skyground"), "run", "pingpong", "--in-process", "--duration", "0.2",
                           "--out", str(out), "--no-progress"], cwd=clone, capture_output=True, text=True,
-                         timeout=120)
+                         timeout=120, env=env)
     assert run.returncode == 0, run.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["software"]["git_commit"] == head
