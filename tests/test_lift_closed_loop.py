@@ -33,7 +33,7 @@ def exp1():
 def test_experiment_1_in_process(exp1):
     s, client = exp1
     assert client.armed_ack and client.offboard_ack and client.imu_missing == 0
-    assert 3.0 < s["t_setup_to_pull_s"] < s["t_pull_to_raise_s"] < 7.0
+    assert 3.0 < s["pull_after_start_s"] < s["raise_after_start_s"] < 7.0
     assert max(s["max_quad_pos_error_m"][:2]) < 0.05 and s["max_quad_pos_error_m"][2] < 0.03  # Fig. 2.15(a)
     assert np.all(np.abs(s["final_load_error_m"]) < [0.1, 0.1, 0.05])
     assert s["lifted"]

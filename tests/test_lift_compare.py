@@ -20,7 +20,7 @@ def _exp1(root, name="lift", **changes):
         "max_quad_pos_error_m[2]": [0.02, 0.02], "final_load_error_m[0]": [0.0, 0.0],
         "final_load_error_m[1]": [0.0, 0.0], "final_load_error_m[2]": [0.0, 0.0],
         "lifted": [True, True], "mode_switches": [12, 3], "estimated_mass_kg": [0.71, 0.80],
-        "t_pull_to_raise_s": [4.0, 5.0], "max_load_swing_m[0]": [0.05, 0.05], "max_load_swing_m[1]": [0.04, 0.04],
+        "raise_after_start_s": [4.0, 5.0], "max_load_swing_m[0]": [0.05, 0.05], "max_load_swing_m[1]": [0.04, 0.04],
     }
     metrics.update(changes)
     _sweep(root, name, [0, 1], **metrics)
@@ -28,7 +28,7 @@ def _exp1(root, name="lift", **changes):
 
 def test_claims_are_counted_by_seed_with_the_failing_seeds_named(tmp_path, capsys):
     _exp1(tmp_path)
-    _sweep(tmp_path, "lift-no-switching", [0, 1], t_pull_to_raise_s=[7.0, 4.0])
+    _sweep(tmp_path, "lift-no-switching", [0, 1], raise_after_start_s=[7.0, 4.0])
     _sweep(tmp_path, "lift-ideal", [0], **{"max_quad_pos_error_m[0]": [0.008], "max_quad_pos_error_m[1]": [0.008],
                                             "mode_switches": [4]})
     assert main([str(tmp_path), "--json"]) == 0

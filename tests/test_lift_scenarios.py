@@ -33,8 +33,8 @@ def runs(bundled_bus_run):
 
 def test_lift_experiment_1_acceptance(runs):
     folder, s = runs["lift"]
-    assert s["t_setup_to_pull_s"] is not None and s["t_pull_to_raise_s"] is not None
-    assert 0.0 < s["t_setup_to_pull_s"] < s["t_pull_to_raise_s"]
+    assert s["pull_after_start_s"] is not None and s["raise_after_start_s"] is not None
+    assert 0.0 < s["pull_after_start_s"] < s["raise_after_start_s"]
     ex, ey, ez = s["final_load_error_m"]
     assert abs(ez) < 0.05 and abs(ex) < 0.1 and abs(ey) < 0.1   # Fig. 2.15(c)
     assert max(s["max_quad_pos_error_m"][:2]) < 0.05           # Fig. 2.15(a)
@@ -45,7 +45,7 @@ def test_lift_experiment_1_acceptance(runs):
 
 
 def test_no_switching_raises_later(runs):
-    assert runs["lift-no-switching"][1]["t_pull_to_raise_s"] > runs["lift"][1]["t_pull_to_raise_s"] + 1.0
+    assert runs["lift-no-switching"][1]["raise_after_start_s"] > runs["lift"][1]["raise_after_start_s"] + 1.0
 
 
 def test_no_switching_pulls_taut_when_lift_does_and_lags_in_z(runs):
@@ -53,7 +53,7 @@ def test_no_switching_pulls_taut_when_lift_does_and_lags_in_z(runs):
     # approximately at 4.8 s": the blind m_l g feed-forward does not move the free quadrotor;
     # without the tension of (2.47) in Pull, the climb lags the reference (Fig. 2.16(a)).
     lift, nosw = runs["lift"][1], runs["lift-no-switching"][1]
-    assert nosw["t_setup_to_pull_s"] == pytest.approx(lift["t_setup_to_pull_s"], abs=0.1)
+    assert nosw["pull_after_start_s"] == pytest.approx(lift["pull_after_start_s"], abs=0.1)
     assert nosw["max_quad_pos_error_m"][2] > 5 * lift["max_quad_pos_error_m"][2]
     assert nosw["lifted"] is True
 
@@ -67,12 +67,12 @@ def test_unknown_mass_estimated_and_lifted(runs):
     s = runs["lift-unknown-mass"][1]
     assert s["estimated_mass_kg"] == pytest.approx(SYSTEM_MASS, rel=0.05)
     assert s["lifted"] is True
-    assert s["t_pull_to_raise_s"] == pytest.approx(8.62, abs=0.4)
+    assert s["raise_after_start_s"] == pytest.approx(8.62, abs=0.4)
 
 
 def test_no_estimator_does_not_lift(runs):
     s, unknown = runs["lift-no-estimator"][1], runs["lift-unknown-mass"][1]
-    assert unknown["duration_s"] <= s["duration_s"]
+    assert unknown["maneuver_duration_s"] <= s["maneuver_duration_s"]
     assert s["lifted"] is False
     # (2.33) with m~ = m_q in Raise: the pair sags m_l g / K_p,z = 1.746 / 4.779 = 0.37 m
     assert abs(s["final_load_error_m"][2]) > 0.2

@@ -54,11 +54,11 @@ def _physics_times(lift, vehicle):
 def test_sim2d_transitions_near_sec_2_5_1_and_load_lifted(runs):
     folder, s, vehicle = runs["lift-sim2d"]
     # Sec. 2.5.1: Setup -> Pull ~4 s, Pull -> Raise ~6.8 s, about 11 s in all
-    assert s["t_setup_to_pull_s"] == pytest.approx(4.0, abs=0.2)
-    assert s["t_pull_to_raise_s"] == pytest.approx(6.8, abs=0.2)
+    assert s["pull_after_start_s"] == pytest.approx(4.0, abs=0.2)
+    assert s["raise_after_start_s"] == pytest.approx(6.8, abs=0.2)
     taut, pull, lift_off = _physics_times(s, vehicle)
-    assert s["t_setup_to_pull_s"] < taut < pull < lift_off == pytest.approx(6.8, abs=0.2)
-    assert s["lifted"] and s["t_lifted_s"] < 11.0
+    assert s["pull_after_start_s"] < taut < pull < lift_off == pytest.approx(6.8, abs=0.2)
+    assert s["lifted"] and s["lifted_after_start_s"] < 11.0
     assert max(abs(e) for e in s["final_load_error_m"]) < 0.01
     # planar: the vehicle never leaves the x-z plane
     with open(folder / "lift.csv") as f:
@@ -73,11 +73,11 @@ def test_sim2d_transitions_near_sec_2_5_1_and_load_lifted(runs):
 def test_sim3d_transitions_near_sec_2_5_2_with_the_estimate(runs):
     _, s, vehicle = runs["lift-sim3d"]
     # Sec. 2.5.2: Setup -> Pull 7.83 s, Pull -> Raise 8.62 s, about 14 s in all
-    assert s["t_setup_to_pull_s"] == pytest.approx(7.83, abs=0.2)
-    assert s["t_pull_to_raise_s"] == pytest.approx(8.62, abs=0.2)
+    assert s["pull_after_start_s"] == pytest.approx(7.83, abs=0.2)
+    assert s["raise_after_start_s"] == pytest.approx(8.62, abs=0.2)
     taut, _, lift_off = _physics_times(s, vehicle)
-    assert s["t_setup_to_pull_s"] < taut < lift_off < s["t_pull_to_raise_s"] + 0.2
-    assert s["lifted"] and s["t_lifted_s"] < 14.0
+    assert s["pull_after_start_s"] < taut < lift_off < s["raise_after_start_s"] + 0.2
+    assert s["lifted"] and s["lifted_after_start_s"] < 14.0
     assert s["estimated_mass_kg"] == pytest.approx(SYSTEM_MASS, rel=0.01)
     assert max(abs(e) for e in s["final_load_error_m"]) < 0.01
     assert s["refused_commands"] == [] and s["imu_missing"] == 0
@@ -90,13 +90,13 @@ def test_unknown_mass_lifts_on_the_estimate_later_than_the_mass_guard(runs):
     assert s["estimated_mass_kg"] == pytest.approx(SYSTEM_MASS, rel=0.05)
     assert s["lifted"] is True
     # without m_l the lift-off is seen by the load leaving the ground (eps = 1 cm), not (2.16)
-    assert s["t_pull_to_raise_s"] > sim3d["t_pull_to_raise_s"]
+    assert s["raise_after_start_s"] > sim3d["raise_after_start_s"]
 
 
 def test_no_estimator_does_not_lift_in_the_time(runs):
     folder, s, _ = runs["lift-no-estimator"]
     unknown = runs["lift-unknown-mass"][1]
-    assert unknown["duration_s"] == s["duration_s"]
+    assert unknown["maneuver_duration_s"] == s["maneuver_duration_s"]
     assert s["lifted"] is False and unknown["lifted"] is True
     # (2.33) with m~ = m_q in Raise: the pair sags m_l g / K_p,z = 1.746 / 4.779 = 0.37 m below
     assert s["final_load_error_m"][2] == pytest.approx(0.365, abs=0.03)

@@ -52,7 +52,6 @@ def test_the_physics_reports_its_own_load_transitions_beside_the_guards(lift):
         assert parts["quad1"]["vehicles"]["quad1"]["realism"] == realism
         # the mission's Setup -> Pull guard fires before the cable is taut (it is 1 cm
         # early, by design); the load leaves the ground after it
-        pull_bus = guards["maneuver_start_s"] + guards["t_setup_to_pull_s"]
-        assert physics["first_s"]["raise"] > pull_bus
+        assert physics["first_s"]["raise"] > guards["t_pull_s"]  # both sim time
         assert physics["count"] == len(physics["changes"]) >= 1
         assert physics["changes"][0]["from"] == "SETUP"

@@ -35,15 +35,12 @@ STARTING_LINES = ("skyground: stopped by SIGTERM while starting",
 def rows_of(out: Path) -> tuple[list[int], list[int]]:
     """The bus steps of the rows of quad1.csv and lift.csv.
 
-    quad1 writes the state after step k (t = (k + 1) dt); lift writes step k at mission
-    time k dt - maneuver_start_s.
+    quad1 writes the state after step k (t = (k + 1) dt); lift writes step k at t = k dt.
     """
-    summary = read_summary(out)
     with open(out / "quad1.csv", newline="") as f:
         quad = [round(float(row["t_s"]) / STEP_S) - 1 for row in csv.DictReader(f)]
-    start = summary["participants"]["lift"].get("maneuver_start_s")
     with open(out / "lift.csv", newline="") as f:
-        lift = [round((float(row["t_s"]) + start) / STEP_S) for row in csv.DictReader(f)]
+        lift = [round(float(row["t_s"]) / STEP_S) for row in csv.DictReader(f)]
     return quad, lift
 
 

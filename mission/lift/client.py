@@ -229,5 +229,5 @@ class LiftClient:
         self._last_thrust = cmd.thrust
         yaw = euler_zxy_from_rotation(cmd.rotation)[2]
         self._setpoint(t_us, cmd.roll, cmd.pitch, yaw, cmd.yaw_rate, cmd.thrust)
-        return lift_record(obs.t, self.phase, mode, obs.r_q, obs.v_q, obs.r_l, ref.position, ref.velocity,
-                           m_hat, m_l, active, cmd, obs.a_q)
+        return lift_record(t_us / 1e6, obs.t, self.phase, mode, obs.r_q, obs.v_q, obs.r_l, ref.position,
+                           ref.velocity, m_hat, m_l, active, cmd, obs.a_q)

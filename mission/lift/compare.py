@@ -85,12 +85,12 @@ def compare(sweeps: dict[str, dict[str, dict[int, float]]]) -> list[dict]:
             lambda s: abs(mass[s] / SYSTEM_MASS_KG - 1) < 0.05, {"estimate_kg": _stats(mass.values())}))
     two = sweeps.get("lift-no-switching")
     if one is not None and two is not None:
-        seeds = sorted(set(one["t_pull_to_raise_s"]) & set(two["t_pull_to_raise_s"]))
-        t1, t2 = one["t_pull_to_raise_s"], two["t_pull_to_raise_s"]
+        seeds = sorted(set(one["raise_after_start_s"]) & set(two["raise_after_start_s"]))
+        t1, t2 = one["raise_after_start_s"], two["raise_after_start_s"]
         claims.append(_claim(
             "Exp. 2 (no switching) raises later than Exp. 1", seeds, lambda s: t2[s] > t1[s],
-            {"exp1_pull_to_raise_s": _stats([t1[s] for s in seeds]),
-             "exp2_pull_to_raise_s": _stats([t2[s] for s in seeds])}))
+            {"exp1_raise_after_start_s": _stats([t1[s] for s in seeds]),
+             "exp2_raise_after_start_s": _stats([t2[s] for s in seeds])}))
     three = sweeps.get("lift-no-viapoint")
     if one is not None and three is not None:
         swing = {name: {s: max(sweep["max_load_swing_m[0]"][s], sweep["max_load_swing_m[1]"][s])

@@ -40,6 +40,6 @@ class GeometricLiftClient(LiftClient):
         self.mav.rate_setpoint(t_us, *(float(w) for w in cmd.body_rate), thrust)
         roll, pitch, _ = euler_zxy_from_rotation(cmd.rotation_des)
         logged = AttitudeCommand(roll, pitch, float(cmd.body_rate[2]), cmd.thrust, cmd.rotation_des)
-        return lift_record(obs.t, self.phase, self.geometric.mode, obs.r_q, obs.v_q, obs.r_l,
+        return lift_record(t_us / 1e6, obs.t, self.phase, self.geometric.mode, obs.r_q, obs.v_q, obs.r_l,
                            out.reference.position, out.reference.velocity, out.mass_estimate,
                            out.mass_used - self.params.quad_mass, out.estimator_active, logged, obs.a_q)

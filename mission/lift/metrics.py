@@ -28,7 +28,7 @@ class LiftSeries:
     Attributes
     ----------
     t : ndarray
-        Mission time, s, shape (N,).
+        Sim time, s, shape (N,).
     mode : ndarray
         LiftMode values, shape (N,).
     r_q, v_q, r_ref, v_ref, r_l : ndarray
@@ -71,13 +71,14 @@ def lift_series(rows: Sequence[LiftRecord]) -> LiftSeries:
 
 
 def first_time(s: LiftSeries, mode: LiftMode) -> float | None:
-    """Mission time of the first step in ``mode``, s (first firing of its guard)."""
+    """Sim time of the first step in ``mode``, s (first firing of its guard)."""
     hit = np.flatnonzero(s.mode == int(mode))
     return float(s.t[hit[0]]) if hit.size else None
 
 
 def lifted_since(s: LiftSeries, z_goal: float, hold_s: float = LIFT_HOLD_S, band: float = LIFT_BAND_M) -> float | None:
-    """Start of the final stretch with |z_l - z_goal| < band, if it lasts >= hold_s; else None."""
+    """Sim time of the start of the final stretch with |z_l - z_goal| < band, s, if it lasts
+    >= hold_s; else None."""
     inside = np.abs(s.r_l[:, 2] - z_goal) < band
     if not inside.size or not inside[-1]:
         return None
@@ -103,11 +104,13 @@ def collision_impulse(s: LiftSeries, cable_length: float, quad_mass: float, load
 
 
 def summarize(s: LiftSeries, r_l0: NDArray[np.float64], height: float, cable_length: float | None = None,
-              masses: tuple[float, float] | None = None) -> dict:
+              masses: tuple[float, float] | None = None, start_s: float | None = None) -> dict:
     """The mission's section of summary.json (issue 4), rounded to 1e-6.
 
-    With ``cable_length`` and the nominal ``masses`` (m_q, m_l) it also gives the cable
-    collision impulse (2.14), ``cable_impulse_n_s``.
+    Every ``t_*_s`` is a sim time; ``*_after_start_s`` and ``maneuver_duration_s`` are sim
+    time minus ``start_s``, the manoeuvre's start (default: the first row's sim time). With
+    ``cable_length`` and the nominal ``masses`` (m_q, m_l) it also gives the cable collision
+    impulse (2.14), ``cable_impulse_n_s``.
     """
     r_lf = np.asarray(r_l0, float) + np.array([0.0, 0.0, height])
     t_pull, t_raise = first_time(s, LiftMode.PULL), first_time(s, LiftMode.RAISE)
@@ -115,13 +118,22 @@ def summarize(s: LiftSeries, r_l0: NDArray[np.float64], height: float, cable_len
     e_l = r_lf - s.r_l
     swing = e_l[s.t >= t_raise][:, :2] if t_raise is not None else np.zeros((0, 2))
     since = lifted_since(s, r_lf[2])
+    start = start_s if start_s is not None else float(s.t[0]) if s.t.size else 0.0
 
     def r(x):
         return None if x is None else [round(float(v), 6) for v in np.atleast_1d(x)]
 
+    def at(t):
+        return None if t is None else round(t, 6)
+
+    def after_start(t):
+        return None if t is None else round(t - start, 6)
+
     out = {
-        "t_setup_to_pull_s": None if t_pull is None else round(t_pull, 6),
-        "t_pull_to_raise_s": None if t_raise is None else round(t_raise, 6),
+        "t_pull_s": at(t_pull),
+        "t_raise_s": at(t_raise),
+        "pull_after_start_s": after_start(t_pull),
+        "raise_after_start_s": after_start(t_raise),
         "mode_switches": int(np.count_nonzero(np.diff(s.mode))) if s.mode.size else 0,
         "max_quad_pos_error_m": r(np.abs(e_r).max(axis=0)) if s.t.size else None,
         "max_quad_vel_error_mps": r(np.abs(e_v).max(axis=0)) if s.t.size else None,
@@ -129,8 +141,9 @@ def summarize(s: LiftSeries, r_l0: NDArray[np.float64], height: float, cable_len
         "max_load_swing_m": r(np.abs(swing).max(axis=0)) if swing.size else [0.0, 0.0],
         "estimated_mass_kg": round(float(s.mass[-1]), 6) if s.t.size else None,
         "lifted": since is not None,
-        "t_lifted_s": None if since is None else round(since, 6),
-        "duration_s": round(float(s.t[-1]), 6) if s.t.size else 0.0,
+        "t_lifted_s": at(since),
+        "lifted_after_start_s": after_start(since),
+        "maneuver_duration_s": after_start(float(s.t[-1])) if s.t.size else 0.0,
     }
     if cable_length is not None and masses is not None and s.t.size:
         delta = collision_impulse(s, cable_length, *masses)

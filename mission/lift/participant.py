@@ -93,15 +93,16 @@ class LiftParticipant:
 
     def finish(self, info: StepInfo, inbox: Inbox) -> dict:
         s = lift_series(self.rows)
+        start_us = self.client.t_lift0_us
+        start_s = None if start_us is None else start_us / 1e6  # sim time, as every *_s
         summary = {"experiment": self.experiment.name, **summarize(
             s, self.experiment.r_l0, self.experiment.height, self.params.cable_length,
-            (self.params.quad_mass, self.params.load_mass))}
+            (self.params.quad_mass, self.params.load_mass), start_s)}
         summary.update(imu_samples=self.client.imu_used, imu_missing=self.client.imu_missing,
                        refused_commands=list(self.client.refused),
                        reached_lift_phase=bool(s.t.size))
-        if self.client.t_lift0_us is not None:
-            # bus time of mission time 0: the physics' load_transitions are in bus time
-            summary["maneuver_start_s"] = self.client.t_lift0_us / 1e6
+        if start_s is not None:
+            summary["maneuver_start_s"] = start_s
         if self.plots and s.t.size:
             try:
                 self.series.close()

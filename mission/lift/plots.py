@@ -15,6 +15,9 @@ from mission.lift.metrics import LiftSeries, first_time  # noqa: E402
 from mission.lift.modes import LiftMode  # noqa: E402
 
 
+TIME_LABEL = "sim time t (s)"  # every time axis: sim time, as lift.csv's t_s
+
+
 def _mode_lines(ax, s: LiftSeries) -> None:
     for mode in (LiftMode.PULL, LiftMode.RAISE):
         t = first_time(s, mode)
@@ -47,7 +50,7 @@ def write_plots(s: LiftSeries, out_dir: Path, stem: str, r_l0: np.ndarray, heigh
     axes[1].plot(s.t, s.v_ref[:, 2], "r")
     axes[1].plot(s.t, s.v_q[:, 2], "b")
     axes[1].set_ylabel("dz_q/dt (m/s)")
-    axes[1].set_xlabel("t (s)")
+    axes[1].set_xlabel(TIME_LABEL)
     for ax in axes:
         _mode_lines(ax, s)
         ax.grid(True, alpha=0.3)
@@ -66,7 +69,7 @@ def write_plots(s: LiftSeries, out_dir: Path, stem: str, r_l0: np.ndarray, heigh
         _mode_lines(ax, s)
         ax.grid(True, alpha=0.3)
     axes[0].legend(loc="upper right")
-    axes[-1].set_xlabel("t (s)")
+    axes[-1].set_xlabel(TIME_LABEL)
     fig.suptitle(f"{stem}: tracking and load errors (cf. Fig. {fig_err})")
     paths.append(out_dir / f"{stem}_errors.png")
     fig.savefig(paths[-1], dpi=100)
@@ -82,7 +85,7 @@ def write_plots(s: LiftSeries, out_dir: Path, stem: str, r_l0: np.ndarray, heigh
         truth = np.where(s.t >= (t_raise if t_raise is not None else np.inf), true_mass_kg, quad)
         ax.plot(s.t, truth, "r--", label="true")
     _mode_lines(ax, s)
-    ax.set_xlabel("t (s)")
+    ax.set_xlabel(TIME_LABEL)
     ax.set_ylabel("system mass (kg)")
     ax.legend(loc="lower right")
     ax.grid(True, alpha=0.3)

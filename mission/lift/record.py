@@ -16,10 +16,11 @@ _ENU = "ENU"
 
 @record
 class LiftRecord:
-    """One step of the lift mission (ENU, SI units; ``t_s`` is mission time)."""
+    """One step of the lift mission (ENU, SI units; ``t_s`` is sim time)."""
 
-    t_s: float = column("mission time: 0 at the manoeuvre's start (summary.json maneuver_start_s later in sim "
-                        "time), negative before it", unit="s")
+    t_s: float = column("sim time of the step (bus time)", unit="s")
+    t_after_start_s: float = column("sim time since the manoeuvre's start (summary.json maneuver_start_s), "
+                                    "negative before it", unit="s")
     phase: int = column("mission.lift.client.Phase: 0 PREFLIGHT, 1 TAKEOFF, 2 LIFT")
     mode: int = column("mission.lift.modes.LiftMode (q of Sec. 2.3): 0 SETUP, 1 PULL, 2 RAISE")
     x_m: float = column("quadrotor position x as the mission sees it (mocap)", unit="m", frame=_ENU)
@@ -54,12 +55,14 @@ def _xyz(vector: Sequence[float]) -> tuple[float, float, float]:
     return x, y, z
 
 
-def lift_record(t_s: float, phase: int, mode: int, r_q, v_q, r_l, r_ref, v_ref, mass_estimate: float,
-                load_mass_used: float, estimator_active: bool, command, a_q) -> LiftRecord:
-    """The record of a step from the mission's vectors (shape (3,), ENU) and its attitude
-    ``command`` (``roll``, ``pitch``, ``yaw_rate``, ``thrust``)."""
+def lift_record(t_s: float, t_after_start_s: float, phase: int, mode: int, r_q, v_q, r_l, r_ref, v_ref,
+                mass_estimate: float, load_mass_used: float, estimator_active: bool, command, a_q) -> LiftRecord:
+    """The record of a step at sim time ``t_s`` (``t_after_start_s`` after the manoeuvre's
+    start) from the mission's vectors (shape (3,), ENU) and its attitude ``command``
+    (``roll``, ``pitch``, ``yaw_rate``, ``thrust``)."""
     return LiftRecord(
-        float(t_s), int(phase), int(mode), *_xyz(r_q), *_xyz(v_q), *_xyz(r_ref), *_xyz(v_ref), *_xyz(r_l),
+        float(t_s), float(t_after_start_s), int(phase), int(mode),
+        *_xyz(r_q), *_xyz(v_q), *_xyz(r_ref), *_xyz(v_ref), *_xyz(r_l),
         float(mass_estimate), float(load_mass_used), bool(estimator_active),
         float(command.roll), float(command.pitch), float(command.yaw_rate), float(command.thrust), *_xyz(a_q),
     )
