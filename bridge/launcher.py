@@ -30,7 +30,7 @@ from bridge.scenario import Scenario
 from bridge.schemas.keys import RunKeys
 from bridge.security.run import secure_run
 from bridge.stop_signals import LaunchStops, handling
-from bridge.summary import build_summary, write_summary
+from bridge.summary import build_summary, format_rtf, real_time_factor, write_summary
 
 log = logging.getLogger(__name__)
 
@@ -161,26 +161,33 @@ class _Children:
 
 
 class ProgressBar:
-    """One line on standard error: sim time, real-time factor."""
+    """One line on standard error: sim time, real-time factor (:func:`real_time_factor`)."""
 
     def __init__(self, scenario: Scenario, stream=sys.stderr) -> None:
         self.total = scenario.steps
         self.step_s = scenario.step_s
         self.stream = stream
 
-    def __call__(self, step: int, wall_s: float) -> None:
+    def __call__(self, step: int, loop_s: float) -> None:
+        """Show ``step`` steps done in ``loop_s`` s of wall time of the step loop."""
+        self._draw(step, real_time_factor(step * self.step_s, loop_s))
+
+    def _draw(self, step: int, rtf: float) -> None:
         sim = step * self.step_s
-        rtf = sim / wall_s if wall_s > 0 else 0.0
         if self.total:
             frac = step / self.total
             bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
-            text = f"\r[{bar}] sim {sim:8.2f}/{self.total * self.step_s:.2f} s  rtf {rtf:7.1f}x"
+            text = f"\r[{bar}] sim {sim:8.2f}/{self.total * self.step_s:.2f} s  rtf {format_rtf(rtf):>8}"
         else:
-            text = f"\rsim {sim:10.2f} s  rtf {rtf:7.2f}x  (Ctrl-C stops)"
+            text = f"\rsim {sim:10.2f} s  rtf {format_rtf(rtf):>8}  (Ctrl-C stops)"
         self.stream.write(text)
         self.stream.flush()
 
-    def close(self) -> None:
+    def close(self, summary: dict | None = None) -> None:
+        """End the line; with the run's ``summary`` it shows last its steps and ``rtf``, the
+        figure the result line prints."""
+        if summary is not None:
+            self._draw(summary["steps"], summary["rtf"])
         self.stream.write("\n")
         self.stream.flush()
 
@@ -195,17 +202,23 @@ class ProgressLines:
         self.every_s = every_s
         self.next_s = every_s
 
-    def __call__(self, step: int, wall_s: float) -> None:
-        if wall_s < self.next_s:
+    def __call__(self, step: int, loop_s: float) -> None:
+        """Log ``step`` steps done in ``loop_s`` s of wall time of the step loop, every ``every_s``."""
+        if loop_s < self.next_s:
             return
-        self.next_s = wall_s + self.every_s
-        sim = step * self.step_s
+        self.next_s = loop_s + self.every_s
+        self._write(step, loop_s, real_time_factor(step * self.step_s, loop_s))
+
+    def _write(self, step: int, loop_s: float, rtf: float) -> None:
         of = f"/{self.total_s:.2f}" if self.total_s else ""
-        self.stream.write(f"skyground: sim {sim:.2f}{of} s, wall {wall_s:.0f} s, rtf {sim / wall_s:.1f}x\n")
+        self.stream.write(f"skyground: sim {step * self.step_s:.2f}{of} s, wall {loop_s:.0f} s, "
+                          f"rtf {format_rtf(rtf)}\n")
         self.stream.flush()
 
-    def close(self) -> None:
-        pass
+    def close(self, summary: dict | None = None) -> None:
+        """With the run's ``summary``, after lines were logged: a last line with its ``rtf``."""
+        if summary is not None and self.next_s > self.every_s:
+            self._write(summary["steps"], summary["wall_time_s"] - summary["startup_s"], summary["rtf"])
 
 
 def _summary(scenario: Scenario, result: RunResult | None, error: str | None, mode: BarrierMode,
@@ -315,13 +328,13 @@ def _launch(scenario: Scenario, options: LaunchOptions, stops: LaunchStops) -> L
             raise
         finally:
             stops.run_over()
-            if bar:
-                bar.close()
             children.stop_all(GRACE_S if error is None else 0.5)
             # a signal after the last step stops nothing
             ran_out = result is not None and scenario.steps is not None and result.steps >= scenario.steps
             summary = _summary(scenario, result, error, mode, None if ran_out else stops.stopped_by)
             write_summary(out_dir, summary)  # before the session closes, which may stall
+            if bar:
+                bar.close(summary)
             if error is not None:
                 bus.close_wait_s = FAILED_CLOSE_WAIT_S
     security.report(result)

@@ -20,6 +20,7 @@ from bridge.local_bus import LocalBus, StopSignal
 from bridge.recording import RECORD_FORMATS
 from bridge.stop_signals import STOP_SIGNALS, handling
 from bridge.run_result import run_result
+from bridge.summary import format_rtf
 
 
 def _positive_float(text: str) -> float:
@@ -186,7 +187,7 @@ def _wall_clock_epoch(scenario):
 def _run_line(out_dir: Path, s: dict, bus: str) -> str:
     """The one line a finished run prints: folder, steps, and how it stopped."""
     stop = f", stopped by {s['stopped_by']}" if s.get("stopped_by") else ""
-    line = f"{out_dir}  ({s['steps']} steps, {s['sim_time_s']:g} s simulated, rtf {s['rtf']:g}x{bus}{stop})"
+    line = f"{out_dir}  ({s['steps']} steps, {s['sim_time_s']:g} s simulated, rtf {format_rtf(s['rtf'])}{bus}{stop})"
     return f"{line}: {run_result(s)}"
 
 
@@ -205,11 +206,12 @@ def _run_in_process(scenario, out_dir: Path, progress: str, record: str = "") ->
     # non-interactive shell does; it stays in place until the command returns (_run)
     for sig in STOP_SIGNALS:
         signal.signal(sig, bus.stop_signal)
+    outcome = None
     try:
         outcome = bus.run(bar)
     finally:
         if bar:
-            bar.close()
+            bar.close(outcome.summary if outcome else None)
     if outcome.error:
         print(f"skyground: run failed: {outcome.error}", file=sys.stderr)
         print(f"skyground: outputs so far in {out_dir}", file=sys.stderr)

@@ -60,6 +60,20 @@ def cpu_report(steps: int, step_ns: int, deferred_ns: int) -> dict:
             "deferred_us": round(deferred_ns * per_step, 1)}
 
 
+def real_time_factor(sim_s: float, loop_s: float) -> float:
+    """The run's ``rtf``: sim s per wall s of the step loop (start-up left out), to 0.01.
+
+    The one definition: summary.json's ``rtf``, the progress bar or lines (over the loop so
+    far) and the result line all show this figure, as :func:`format_rtf` writes it.
+    """
+    return round(sim_s / loop_s, 2) if loop_s > 0 else 0.0
+
+
+def format_rtf(rtf: float) -> str:
+    """``rtf`` as every line of a run shows it: ``"2.44x"``."""
+    return f"{rtf:.2f}x"
+
+
 def build_summary(scenario: Scenario, *, steps: int, wall_s: float, loop_s: float,
                   summaries: Mapping[str, dict], error: str | None, stopped_by_user: bool,
                   barrier: dict, stopped_by: str | None = None) -> dict:
@@ -98,7 +112,7 @@ def build_summary(scenario: Scenario, *, steps: int, wall_s: float, loop_s: floa
         "sim_time_s": round(sim, 9),
         "wall_time_s": round(wall_s, 3),
         "startup_s": round(wall_s - loop_s, 3),
-        "rtf": round(sim / loop_s, 2) if loop_s > 0 else 0.0,
+        "rtf": real_time_factor(sim, loop_s),
         "completed": error is None and stopped_by not in _ABORTING_SIGNALS,
         "error": error,
         "stopped_by_user": stopped_by_user,

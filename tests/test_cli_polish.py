@@ -107,8 +107,8 @@ def test_progress_lines_for_logs():
     text = stream.getvalue()
     assert "\r" not in text
     assert text.splitlines() == [
-        f"skyground: sim 2.00/{scenario.duration_s:.2f} s, wall 10 s, rtf 0.2x",
-        f"skyground: sim 4.00/{scenario.duration_s:.2f} s, wall 20 s, rtf 0.2x",
+        f"skyground: sim 2.00/{scenario.duration_s:.2f} s, wall 10 s, rtf 0.20x",
+        f"skyground: sim 4.00/{scenario.duration_s:.2f} s, wall 20 s, rtf 0.20x",
     ]
 
 

@@ -64,7 +64,8 @@ class Coordinator:
         (``"stopped by SIGSTOP or Ctrl-Z"``), else None; tells a participant that stopped
         answering from one that left.
     progress : callable, optional
-        Called now and then with the completed step count and the wall time.
+        Called now and then with the completed step count and the wall time of the step
+        loop so far (joins left out, as in the summary's ``rtf``), and once at the end.
     barrier : BarrierMode
         ``ONE_HOP``: the participants read each other's dones; grant them horizons while
         every done says it started on them. Never with ``rtf`` pacing.
@@ -116,14 +117,14 @@ class Coordinator:
         try:
             self._joins.wait(start, self.join_timeout_s, self.health_check, self._stop)
             loop_start = time.monotonic()
-            self._loop(ProgressShown(self.progress, start), loop_start)
+            self._loop(ProgressShown(self.progress, loop_start), loop_start)
         finally:
             self._bus.poker.stop()
             now = time.monotonic()
             self.result.wall_time_s = now - start
             if not self.result.loop_wall_s:
                 self.result.loop_wall_s = now - loop_start
-        self.progress(self.result.steps, self.result.wall_time_s)
+        self.progress(self.result.steps, self.result.loop_wall_s)  # the summary's rtf
         return self.result
 
     def _stopping(self, step: int) -> bool:

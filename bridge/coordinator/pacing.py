@@ -6,7 +6,7 @@ import threading
 import time
 from collections.abc import Callable
 
-Progress = Callable[[int, float], None]  # (completed steps, wall time since the run's start)
+Progress = Callable[[int, float], None]  # (completed steps, wall time of the step loop so far)
 PROGRESS_EVERY_S = 0.1
 
 
