@@ -56,8 +56,8 @@ def _mule(name: str, entry: dict) -> str | None:
     if not isinstance(upload, dict) or "complete" not in upload:
         return None
     if upload["complete"]:
-        # the mule's times count from the start of its search (docs/datamule.md)
-        return f"{upload['bytes_delivered'] / 1e6:g} MB uploaded {upload['completed_s']:g} s into the search"
+        seconds = upload["completed_after_search_start_s"]  # after the start of its search (docs/datamule.md)
+        return f"{upload['bytes_delivered'] / 1e6:g} MB uploaded {seconds:g} s into the search"
     if not upload.get("bytes_expected"):  # the sensor never answered the request (or none was made)
         return f"upload not started ({upload['bytes_delivered'] / 1e6:g} MB received)"
     return f"upload not complete ({upload['bytes_delivered'] / 1e6:g} of {upload['bytes_expected'] / 1e6:g} MB)"

@@ -39,7 +39,8 @@ def test_mule_reaches_optical_range_and_holds_hover_over_the_sensor(run):
     assert m["refused_commands"] == []
     assert m["start_m"] == pytest.approx([-5.0, 5.0, 5.0], abs=0.1)     # the start of Sec. 4.3.4
     assert m["t_optical_detected_s"] is not None and m["t_threshold_s"] is not None
-    assert 5.0 < m["t_optical_detected_s"] <= m["t_threshold_s"] < 26.0
+    assert 5.0 < m["optical_detected_after_search_start_s"] <= m["threshold_after_search_start_s"] < 26.0
+    assert m["t_threshold_s"] == pytest.approx(m["search_start_s"] + m["threshold_after_search_start_s"], abs=1e-6)
     # after O passed tau_OW the mule hovers: the light never lost, the mule within the
     # detector's 30 deg field of view above the sensor, clear of the ground. (4.47) has no
     # hysteresis: braking, O touches tau_OW once and the search runs for ~0.8 s, then the

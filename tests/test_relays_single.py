@@ -41,7 +41,7 @@ def test_both_targets_sensed_in_order_without_collision(in_process):
     _, s = in_process
     m = s["monitor"]
     assert m["all_targets_sensed"] is True
-    t1, t2 = m["targets"]["tau1"]["first_sensed_s"], m["targets"]["tau2"]["first_sensed_s"]
+    t1, t2 = (m["targets"][t]["first_sensed_after_start_s"] for t in ("tau1", "tau2"))
     assert 0.0 < t1 < t2
     # the dissertation's ~35 s and ~47 s (Sec. 3.1.3); the sensors' pace is chosen from them,
     # the paths and the potential fields are not
@@ -49,8 +49,11 @@ def test_both_targets_sensed_in_order_without_collision(in_process):
     # the controllers switched targets when the exact states say the target was sensed
     # (they see mocap: one sample late, millimetre noise)
     for name in ("sensor0", "sensor1", "sensor2"):
-        switched = s[name]["targets_switched_s"]
+        switched = s[name]["targets_switched_after_start_s"]
         assert switched == pytest.approx([t1, t2], abs=0.1)
+        # the same instants in sim time, as the monitor's first_sensed_s
+        assert s[name]["targets_switched_s"] == pytest.approx(
+            [m["targets"][t]["first_sensed_s"] for t in ("tau1", "tau2")], abs=0.1)
         assert s[name]["offboard"] is True and s[name]["refused_commands"] == []
     assert m["collisions"] == {"sensor_sensor": 0, "sensor_obstacle": 0}
     assert m["min_sensor_sensor_clearance_m"] > 0.0

@@ -33,7 +33,8 @@ def _record() -> Record:
 def test_summary_of_a_hand_made_record():
     s = summarize(_record(), WORLD, delta_r=1.0, d_osens=0.25, footprint_radius_m=R)
     assert s["mission_start_s"] == 2.0
-    assert s["targets"]["t1"]["first_sensed_s"] == pytest.approx(1.0)   # step at t = 3 s, start 2 s
+    assert s["targets"]["t1"]["first_sensed_s"] == pytest.approx(3.0)   # step at t = 3 s, start 2 s
+    assert s["targets"]["t1"]["first_sensed_after_start_s"] == pytest.approx(1.0)
     assert s["targets"]["t1"]["by"] == "a"
     assert s["targets"]["t2"]["first_sensed_s"] is None and s["all_targets_sensed"] is False
     # a at 0.45 from the square's west face (x = 0.5): clearance 0.05 - R = 0.0 -> contact

@@ -23,11 +23,12 @@ def test_an_unfinished_run_says_so_after_what_it_reached():
 
 def test_datamule_tracking_and_relays_say_their_headline():
     mule = {"upload": {"complete": True, "bytes_delivered": 50_000_000, "bytes_expected": 50_000_000,
-                       "completed_s": 74.2}}
+                       "completed_s": 80.0, "completed_after_search_start_s": 74.2}}
     assert run_result(_summary(mule=mule)) == "50 MB uploaded 74.2 s into the search"
     mule["upload"].update(complete=False, bytes_delivered=12_500_000)
     assert run_result(_summary(mule=mule)) == "upload not complete (12.5 of 50 MB)"
-    mule["upload"].update(bytes_delivered=0, bytes_expected=None, completed_s=None)  # stopped before the request
+    mule["upload"].update(bytes_delivered=0, bytes_expected=None, completed_s=None,
+                          completed_after_search_start_s=None)  # stopped before the request
     assert run_result(_summary(False, mule=mule)) == "upload not started (0 MB received); did not complete"
     assert run_result(_summary(track={"stays_in_cone": True, "t_s": 3.5})) == \
         "receiver in the connectivity cone from 3.5 s"

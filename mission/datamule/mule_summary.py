@@ -1,7 +1,7 @@
 """What the data mule measures of its run, and its ``summary.json`` entry (Sec. 4.3.4, (4.48)).
 
-Times ``t_*_s`` are from the start of the search (t = 0 of Sec. 4.3.4); ``search_start_s``
-is that start in bus time. Proximity indices (4.48): eps_xy = Delta_xy / Delta_xy0 and
+Every ``*_s`` instant is sim time; ``*_after_search_start_s`` is the same minus
+``search_start_s``, the start of the search (t = 0 of Sec. 4.3.4). Proximity indices (4.48): eps_xy = Delta_xy / Delta_xy0 and
 eps_z = Delta_z / Delta_z0, Delta_0 at the start of the search, from the mule's mocap and
 the sensor's true position. "After convergence" is from the first time the average O
 passed tau_OW to the end of the run.
@@ -81,7 +81,12 @@ class MuleRecord:
             self.complete_us = delivered_t_us
 
     def rel_s(self, t_us: int | None) -> float | None:
+        """Sim time ``t_us`` after the start of the search, s."""
         return None if t_us is None or self.t0_us is None else round((t_us - self.t0_us) / 1e6, 6)
+
+
+def _sim_s(t_us: int | None) -> float | None:
+    return None if t_us is None else round(t_us / 1e6, 6)
 
 
 def _failure(rec: MuleRecord, expected: int | None) -> str | None:
@@ -117,8 +122,10 @@ def summarise(rec: MuleRecord, p, flight, expected_bytes: int | None, chunk_coun
         "delta_z_m": _r(rec.last_delta[1]),
         "eps_xy": _r(rec.last_eps[0]),
         "eps_z": _r(rec.last_eps[1]),
-        "t_optical_detected_s": rec.rel_s(rec.t_detected_us),
-        "t_threshold_s": rec.rel_s(rec.t_threshold_us),
+        "t_optical_detected_s": _sim_s(rec.t_detected_us),
+        "optical_detected_after_search_start_s": rec.rel_s(rec.t_detected_us),
+        "t_threshold_s": _sim_s(rec.t_threshold_us),
+        "threshold_after_search_start_s": rec.rel_s(rec.t_threshold_us),
         "max_average_o_dbm": _r(rec.o_max),
         "optical_after_convergence_dbm": {
             "mean": _r(float(lit.mean())) if lit.size else None,
@@ -135,12 +142,13 @@ def summarise(rec: MuleRecord, p, flight, expected_bytes: int | None, chunk_coun
                                          if rec.z_after else None),
         },
         "min_height_m": _r(rec.min_height),
-        "touched_ground_s": rec.rel_s(rec.on_ground_us),
+        "touched_ground_s": _sim_s(rec.on_ground_us),
         "upload": {
             "requests": len(rec.requests),
-            "requested_s": rec.rel_s(rec.requests[0][0]) if rec.requests else None,
-            "first_chunk_s": rec.rel_s(rec.first_chunk_us),
-            "completed_s": rec.rel_s(rec.complete_us),
+            "requested_s": _sim_s(rec.requests[0][0]) if rec.requests else None,
+            "first_chunk_s": _sim_s(rec.first_chunk_us),
+            "completed_s": _sim_s(rec.complete_us),
+            "completed_after_search_start_s": rec.rel_s(rec.complete_us),
             "duration_s": (None if rec.complete_us is None or not rec.requests
                            else round((rec.complete_us - rec.requests[0][0]) / 1e6, 6)),
             "bytes_delivered": rec.bytes_delivered,

@@ -49,7 +49,9 @@ class TrackingStepRecord:
     """``<name>.csv`` of the optical tracking (mission.datamule.tracking_mission, Sec. 4.2.5):
     one row per fresh receiver measurement."""
 
-    t_s: float = column("time since the receiver started (the measurement's)", unit="s")
+    t_s: float = column("sim time of the measurement", unit="s")
+    t_after_start_s: float = column("sim time since the receiver started (summary.json start.started_s; "
+                                    "0 with start = \"here\")", unit="s")
     rx_x_m: float = column("receiver position x (truth)", unit="m", frame="ENU")
     rx_y_m: float = column("receiver position y (truth)", unit="m", frame="ENU")
     rx_theta_rad: float = column("receiver heading (truth)", unit="rad", frame="ENU")
@@ -81,7 +83,8 @@ class TrackingStepRecord:
 class OpticalStepRecord:
     """``<name>_optical.csv`` of the optical tracking: the channel's downlink and uplink reports of each step."""
 
-    t_s: float = column("time since the receiver started", unit="s")
+    t_s: float = column("sim time of the reports", unit="s")
+    t_after_start_s: float = column("sim time since the receiver started", unit="s")
     distance_m: float = column("transmitter-receiver distance", unit="m")
     phi_rad: float = column("pointing error of the source, phi", unit="rad")
     psi_rad: float = column("incidence angle at the detector, psi", unit="rad")

@@ -8,7 +8,8 @@ Run the 12 distances with the trials tooling, then build the figure and its tabl
 Seed s flies the transmitter to d_o = k d_C / 4, k = (s - 1) mod 12 + 1, in a random
 direction before the receiver starts (:mod:`mission.datamule.staging`); seeds 13-24 are
 a second draw of the 12 distances, and so on. This reads every ``seed-*/summary.json`` of
-the folder and writes ``fig4_11.json`` (per trial: k, d_o, start, t_s, downlink and
+the folder and writes ``fig4_11.json`` (per trial: k, d_o, start, t_s after the receiver's
+start, downlink and
 uplink min / mean / std after t_s, pointing error) and ``fig4_11.png`` (Fig. 4.11 (a)-(c)).
 """
 
@@ -32,7 +33,8 @@ def collect(folder: Path, participant: str = "track") -> list[dict]:
             continue
         start = s["start"]
         rows.append({"seed": int(summary_path.parent.name.removeprefix("seed-")), "k": start["k"],
-                     "d_o_m": start["d_o_m"], "start_m": start["position_m"], "t_s": s["t_s"],
+                     "d_o_m": start["d_o_m"], "start_m": start["position_m"],
+                     "t_s_after_start_s": s["t_s_after_start_s"],
                      "downlink": s["downlink"], "uplink": s["uplink"],
                      "pointing_error_after_t_s_deg": s["pointing_error_after_t_s_deg"]})
     return sorted(rows, key=lambda r: (r["d_o_m"], r["seed"]))
@@ -44,11 +46,11 @@ def write_fig_4_11(rows: list[dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    ok = [r for r in rows if r["t_s"] is not None]
+    ok = [r for r in rows if r["t_s_after_start_s"] is not None]
     d = np.array([r["d_o_m"] for r in ok])
     fig, axes = plt.subplots(1, 3, figsize=(14, 4))
-    axes[0].plot(d, [r["t_s"] for r in ok], "bo")
-    axes[0].set(xlabel="d_o (m)", ylabel="t_s (s)", title="(a) time to stay in the cone")
+    axes[0].plot(d, [r["t_s_after_start_s"] for r in ok], "bo")
+    axes[0].set(xlabel="d_o (m)", ylabel="t_s after the receiver's start (s)", title="(a) time to stay in the cone")
     axes[1].errorbar(d, [r["downlink"]["mean_mbps"] for r in ok], yerr=[r["downlink"]["std_mbps"] for r in ok],
                      fmt="bx", capsize=3)
     axes[1].set(xlabel="d_o (m)", ylabel="Mbit/s", title="(b) downlink mean and std after t_s")
@@ -73,9 +75,10 @@ def main(argv: list[str] | None = None) -> int:
     write_fig_4_11(rows, args.folder / "fig4_11.png")
     for r in rows:
         down = r["downlink"]
-        print(f"seed {r['seed']:3d}  d_o {r['d_o_m']:6.3f} m  t_s {r['t_s']}  downlink min {down['min_mbps']} "
+        print(f"seed {r['seed']:3d}  d_o {r['d_o_m']:6.3f} m  t_s {r['t_s_after_start_s']}  "
+              f"downlink min {down['min_mbps']} "
               f"mean {down['mean_mbps']} std {down['std_mbps']} Mbit/s")
-    return 0 if all(r["t_s"] is not None for r in rows) else 1
+    return 0 if all(r["t_s_after_start_s"] is not None for r in rows) else 1
 
 
 if __name__ == "__main__":

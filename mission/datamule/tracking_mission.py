@@ -162,7 +162,7 @@ class TrackingMission:
                                point_at, p.point_outside_cone, p.approach_margin_m,
                                p.max_approach_speed_m_s)
         if cmd.in_cone and self.first_in_cone_est_us is None:
-            self.first_in_cone_est_us = rx.t_us - self.t0_us
+            self.first_in_cone_est_us = rx.t_us
         self.context.publish(self.gimbal_key, net.GimbalReport(info.t_us, cmd.pan, cmd.tilt).encode())
         if offboard:
             rotation = rotation_from_quaternion(me.attitude_q)
@@ -170,8 +170,8 @@ class TrackingMission:
                                                                      self.inversion)
             self.mav.attitude_setpoint(info.t_us, roll, pitch, None, yaw_rate, thrust)
         # TrackingStepRecord fields
-        self.series.write((t_rel, *truth, *(float(v) for v in est), m.z_omega, m.z_r, m.z_b, m.r, m.b,
-                           *(float(v) for v in tx.position), *(float(v) for v in cmd.p_ref),
+        self.series.write((rx.t_us / 1e6, t_rel, *truth, *(float(v) for v in est),
+                           m.z_omega, m.z_r, m.z_b, m.r, m.b, *(float(v) for v in tx.position), *(float(v) for v in cmd.p_ref),
                            *(float(v) for v in cmd.u), cmd.in_cone, cmd.pan, cmd.tilt, offboard, resampled))
         self._send()
 
@@ -208,8 +208,8 @@ class TrackingMission:
             if self.p.start == "sweep" and up.t_us > self.t0_us + round(self.p.experiment_s * 1e6):
                 continue
             # OpticalStepRecord fields
-            row = ((down.t_us - self.t0_us) / 1e6, down.distance_m, down.phi_rad, down.psi_rad, down.bit_rate_bps,
-                   up.bit_rate_bps, down.in_cone, down.link)
+            row = (down.t_us / 1e6, (down.t_us - self.t0_us) / 1e6, down.distance_m, down.phi_rad, down.psi_rad,
+                   down.bit_rate_bps, up.bit_rate_bps, down.in_cone, down.link)
             self.optical.append(row)
             self.optical_series.write(row)
 
@@ -222,6 +222,7 @@ class TrackingMission:
             "start": self.start_info if p.start == "sweep" else "here",
             "first_in_estimated_cone_s": (None if self.first_in_cone_est_us is None
                                           else self.first_in_cone_est_us / 1e6),
+            "start_s": self.t0_us / 1e6 if self.t0_us is not None else None,
             "refused_commands": self.link.refused,
         })
         t_s = summary["t_s"]

@@ -78,7 +78,7 @@ def plot(series: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]], out: Path
         ax.set_ylabel("c")
         ax.set_title(label)
         ax.grid(alpha=0.3)
-    axes[-1].set_xlabel("time after the deployment, s")
+    axes[-1].set_xlabel("sim time t (s)")
     fig.tight_layout()
     fig.savefig(out, dpi=120)
     plt.close(fig)

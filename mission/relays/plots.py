@@ -20,11 +20,11 @@ def write_plots(record: Record, world: World, delta_r: float, d_osens: float, ou
                 name: str, marks: dict[str, float] | None = None) -> list[Path]:
     """``<name>_paths.png`` (Fig. 3.3(b)) and ``<name>_distances.png`` (Fig. 3.3(c)/(d)).
 
-    ``marks`` (label -> mission time, s) are drawn as vertical lines on the distances, as
-    Fig. 3.3 marks the instants the targets are reached.
+    ``marks`` (label -> sim time, s) are drawn as vertical lines on the distances, as
+    Fig. 3.3 marks the instants the targets are reached; a dotted line marks the mission's start.
     """
     out_dir = Path(out_dir)
-    t = record.t_s - (record.start_us or 0) / 1e6
+    t = record.t_s
     sensors, relays = record.sensor_positions, record.relay_positions
     paths = []
 
@@ -58,11 +58,12 @@ def write_plots(record: Record, world: World, delta_r: float, d_osens: float, ou
         for i, s in enumerate(record.sensors):
             ax.plot(t, d[:, j, i], lw=1.0, label=f"{r}-{s}")
     ax.axhline(delta_r, color="r", ls="--", label="delta_r")
-    ax.axvline(0.0, color="0.6", ls=":")
+    if record.start_us is not None:
+        ax.axvline(record.start_us / 1e6, color="0.6", ls=":", label="mission start")
     for label, t_mark in (marks or {}).items():
         ax.axvline(t_mark, color="tab:green", ls="-.", lw=0.8)
         ax.annotate(label, (t_mark, 0.05), rotation=90, fontsize=7, color="tab:green")
-    ax.set(xlabel="mission time (s)", ylabel="x-y distance (m)", ylim=(0, max(1.2 * delta_r, float(np.nanmax(d)))),
+    ax.set(xlabel="sim time t (s)", ylabel="x-y distance (m)", ylim=(0, max(1.2 * delta_r, float(np.nanmax(d)))),
            title="Relay-sensor distance (cf. Fig. 3.3(c))")
     ax.legend(fontsize=7, ncol=2)
     path = out_dir / f"{name}_distances.png"

@@ -28,6 +28,7 @@ class LearningRecord:
 class TeamRecord:
     """``<name>.csv`` of the team monitor (mission.relays.team_monitor, Fig. 3.8): one row every ``every_s``."""
 
-    t_s: float = column("time since start_s (the end of the deployment)", unit="s")
+    t_s: float = column("sim time of the channel's graph", unit="s")
+    t_after_start_s: float = column("sim time since start_s (the end of the deployment)", unit="s")
     c: float = column("relative connectivity index of (3.24), 0-1")
     sensors_connected: int = column("sensors in the base station's component")

@@ -138,7 +138,9 @@ class SensorController:
         return {
             "sensor": self.p.sensor,
             "start_s": None if start is None else start / 1e6,
-            "targets_switched_s": [round((t - start) / 1e6, 3) for t in self.schedule.sensed_us] if start else [],
+            "targets_switched_s": [round(t / 1e6, 3) for t in self.schedule.sensed_us] if start else [],
+            "targets_switched_after_start_s": [round((t - start) / 1e6, 3) for t in self.schedule.sensed_us]
+            if start else [],
             "offboard": self.rover.ready,
             "refused_commands": self.rover.refused,
             "weight_switches": self.weight_switches,

@@ -5,7 +5,7 @@ connectivity index c (3.24), and the sensor reports delivered to the base statio
 :func:`summarize` turns it into the ``summary.json`` entry:
 
 * ``targets``: first time each target region is sensed (any sensor within d_osens of its
-  centre), mission time and bus time;
+  centre), sim time and after the mission's start;
 * clearances between sensor platforms (circle of ``footprint_radius_m``) and from a
   platform to an obstacle polygon; a collision is a step with a clearance <= 0;
 * relay-sensor distances in x-y (Definition 3.3) and in 3-D; Def. 3.3 connectivity
@@ -121,8 +121,8 @@ def summarize(record: Record, world: World, delta_r: float, d_osens: float, foot
         hit = np.flatnonzero((d < d_osens).any(axis=1) & mission)
         first = None if hit.size == 0 else int(hit[0])
         targets[target.name] = {
-            "first_sensed_s": None if first is None else _r(t[first] - start, 3),
-            "first_sensed_bus_s": None if first is None else _r(t[first], 3),
+            "first_sensed_s": None if first is None else _r(t[first], 3),
+            "first_sensed_after_start_s": None if first is None else _r(t[first] - start, 3),
             "by": None if first is None else record.sensors[int(np.argmin(d[first]))],
             "closest_m": _r(float(d[mission].min()) if mission.any() else math.nan),
         }

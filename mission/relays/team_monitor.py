@@ -76,7 +76,7 @@ class TeamMonitor:
             for a, b in itertools.combinations(self.relays.values(), 2):
                 self.relay_gap = min(self.relay_gap, float(np.linalg.norm(a.position - b.position)))
         if (len(self.c) - 1) % self.every == 0:
-            row = TeamRecord((graph.t_us - self.start_us) / 1e6, float(graph.index), n)
+            row = TeamRecord(graph.t_us / 1e6, (graph.t_us - self.start_us) / 1e6, float(graph.index), n)
             self.context.defer(functools.partial(self.series.write_record, row))
 
     def finish(self, info: StepInfo, inbox: Inbox) -> dict:
