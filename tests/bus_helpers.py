@@ -1,4 +1,4 @@
-"""Helpers of the lockstep bus tests (test_bus_lockstep.py, test_bus_one_hop.py)."""
+"""Helpers of the lockstep bus tests (test_bus_lockstep.py, test_bus_one_hop.py, test_time_base.py)."""
 
 from __future__ import annotations
 
@@ -53,34 +53,54 @@ def failing_run(scenario: str, out: Path, *sets: str) -> tuple[subprocess.Comple
     return result, read_summary(out)
 
 
-def interrupted_run(scenario: str, out: Path, after_sim_s: float, *options: str, timeout_s: float = 90.0) -> dict:
-    """``skyground run`` stopped by a Ctrl-C (SIGINT) once it has simulated ``after_sim_s``: its summary.
+def run_on_a_terminal(scenario: str, out: Path, *options: str, stop_at_sim_s: float | None = None,
+                      timeout_s: float = 90.0, env: dict | None = None) -> tuple[int, str, str]:
+    """``skyground run`` with standard error on a pseudo-terminal, so it draws its progress
+    bar: (exit code, what the terminal showed, standard output).
 
-    The run's standard error is a pseudo-terminal, so it draws its progress bar; the signal
-    goes when the bar shows ``after_sim_s`` of sim time (however long start-up took on a
-    loaded host), and the test fails by name if the run never gets there in ``timeout_s``.
+    With ``stop_at_sim_s`` a Ctrl-C (SIGINT) goes when the bar shows that much sim time
+    (however long start-up took on a loaded host), and the test fails by name if the run
+    ends or ``timeout_s`` passes before; without it the run goes to its end in ``timeout_s``.
     """
     controller, terminal = pty.openpty()
     proc = subprocess.Popen(
         [sys.executable, "-m", "skyground", "run", scenario, "--out", str(out), *options],
-        cwd=REPO, stdout=subprocess.PIPE, stderr=terminal, text=True,
+        cwd=REPO, stdout=subprocess.PIPE, stderr=terminal, text=True, env=env,
     )
     os.close(terminal)
     shown, deadline = "", time.monotonic() + timeout_s
     try:
-        while _bar_sim_s(shown) < after_sim_s:
-            assert proc.poll() is None, f"the run ended before {after_sim_s} s of sim time: {shown[-300:]}"
-            assert time.monotonic() < deadline, f"no {after_sim_s} s of sim time in {timeout_s} s: {shown[-300:]}"
-            if select.select([controller], [], [], 0.5)[0]:
-                shown += os.read(controller, 4096).decode(errors="replace")
-        proc.send_signal(signal.SIGINT)
-        proc.communicate(timeout=30)
+        while stop_at_sim_s is None or _bar_sim_s(shown) < stop_at_sim_s:
+            ended = proc.poll() is not None
+            assert stop_at_sim_s is None or not ended, \
+                f"the run ended before {stop_at_sim_s} s of sim time: {shown[-300:]}"
+            assert time.monotonic() < deadline, f"the run did not get there in {timeout_s} s: {shown[-300:]}"
+            if select.select([controller], [], [], 0.5 if stop_at_sim_s else 0.2)[0]:
+                try:
+                    chunk = os.read(controller, 4096).decode(errors="replace")
+                except OSError:  # the run closed the terminal: all it showed is read
+                    chunk = ""
+                shown += chunk
+                if not chunk and ended:
+                    break
+            elif ended:
+                break
+        if stop_at_sim_s is not None:
+            proc.send_signal(signal.SIGINT)
+        stdout = proc.communicate(timeout=30)[0]
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
         os.close(controller)
-    assert proc.returncode == 0, shown[-2000:]
+    return proc.returncode, shown, stdout
+
+
+def interrupted_run(scenario: str, out: Path, after_sim_s: float, *options: str, timeout_s: float = 90.0) -> dict:
+    """``skyground run`` stopped by a Ctrl-C (SIGINT) once its progress bar shows
+    ``after_sim_s`` of sim time (:func:`run_on_a_terminal`): its summary."""
+    code, shown, _ = run_on_a_terminal(scenario, out, *options, stop_at_sim_s=after_sim_s, timeout_s=timeout_s)
+    assert code == 0, shown[-2000:]
     summary = read_summary(out)
     assert summary["completed"] and summary["stopped_by_user"]
     return summary

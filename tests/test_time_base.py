@@ -11,19 +11,15 @@ from __future__ import annotations
 import csv
 import io
 import os
-import pty
 import re
-import select
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
 
 from bridge import scenario as scenarios
 from bridge.launcher import ProgressBar, ProgressLines
-from conftest import REPO, read_summary, skyground_processes
+from bus_helpers import run_on_a_terminal
+from conftest import read_summary, skyground_processes
 from mission.lift.client import Phase
 from mission.lift.metrics import LIFT_BAND_M, LIFT_HOLD_S
 from mission.lift.modes import LiftMode
@@ -126,46 +122,15 @@ def test_every_time_in_the_lift_summary_is_sim_time_as_the_csvs_say(lift_in_proc
     assert set(_time_keys(summary)) == checked, "a *_s key of summary.json without a check here"
 
 
-def _run_on_a_terminal(out: Path, *options: str, timeout_s: float = 120.0) -> tuple[str, str]:
-    """``skyground run pingpong --duration 1`` with standard error on a pseudo-terminal (so it
-    draws its progress bar): (what the terminal showed, standard output)."""
-    controller, terminal = pty.openpty()
-    mark = f"{os.getpid()}-time-base-{out}"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "skyground", "run", "pingpong", "--duration", "1", "--out", str(out), *options],
-        cwd=REPO, stdout=subprocess.PIPE, stderr=terminal, text=True,
-        env={**os.environ, "SKYGROUND_TEST_MARK": mark})
-    os.close(terminal)
-    shown, deadline = b"", time.monotonic() + timeout_s
-    try:
-        while True:
-            assert time.monotonic() < deadline, f"the run did not end in {timeout_s} s: {shown[-300:]!r}"
-            if select.select([controller], [], [], 0.2)[0]:
-                try:
-                    chunk = os.read(controller, 4096)
-                except OSError:  # the run closed the terminal
-                    chunk = b""
-                shown += chunk
-                if not chunk and proc.poll() is not None:
-                    break
-            elif proc.poll() is not None:
-                break
-        stdout = proc.communicate(timeout=30)[0]
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-        os.close(controller)
-    assert proc.returncode == 0, shown[-2000:]
-    assert not skyground_processes(mark)
-    return shown.decode(errors="replace"), stdout
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("bus", ["multi-process", "in-process"])
 def test_the_progress_bar_and_the_result_line_show_the_summarys_rtf(tmp_path, bus):
-    out = tmp_path / "run"
-    shown, stdout = _run_on_a_terminal(out, *(("--in-process",) if bus == "in-process" else ()))
+    out, mark = tmp_path / "run", f"{os.getpid()}-time-base-{bus}"
+    code, shown, stdout = run_on_a_terminal("pingpong", out, "--duration", "1",
+                                            *(("--in-process",) if bus == "in-process" else ()),
+                                            timeout_s=120.0, env={**os.environ, "SKYGROUND_TEST_MARK": mark})
+    assert code == 0, shown[-2000:]
+    assert not skyground_processes(mark)
     rtf = read_summary(out)["rtf"]
     bar = re.findall(r"rtf\s+([0-9.]+)x", shown)
     assert bar, shown[-500:]
