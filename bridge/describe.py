@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
-import importlib
 
+from bridge.modules import load_participant_module
 from bridge.params import describe, params_class
 from bridge.scenario import Scenario, check_parameters
 
@@ -29,7 +29,7 @@ def describe_scenario(scenario: Scenario) -> str:
     lines = [f"scenario {scenario.name} ({scenario.source}): seed {scenario.seed}, step {scenario.step_s:g} s, "
              f"duration {scenario.duration_s:g} s"]
     for spec in scenario.participants:
-        module = importlib.import_module(spec.module)
+        module = load_participant_module(spec.module, spec.module_dir)
         rows = describe(params_class(module))
         lines.append("")
         lines.append(f"[{spec.name}] {spec.module}" + ("" if rows else ": no parameters"))

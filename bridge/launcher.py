@@ -284,6 +284,7 @@ def _launch(scenario: Scenario, options: LaunchOptions, stops: LaunchStops) -> L
                     run_id=options.run_id,
                     name=spec.name,
                     module=spec.module,
+                    module_dir=spec.module_dir,
                     params=spec.params,
                     seed=scenario.seed,
                     step_us=scenario.step_us,

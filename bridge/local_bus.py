@@ -24,7 +24,6 @@ steps ``summary.json`` reports.
 
 from __future__ import annotations
 
-import importlib
 import logging
 import signal
 import time
@@ -33,6 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from bridge.barrier import BarrierMode
+from bridge.modules import load_participant_module
 from bridge.params import ParamError
 from bridge.participant import Mounted, StepInfo, create_context
 from bridge.provenance import write_scenario
@@ -134,7 +134,7 @@ class LocalBus:
         scenario = self.scenario
         names = tuple(p.name for p in scenario.participants)
         for spec in scenario.participants:
-            module = importlib.import_module(spec.module)
+            module = load_participant_module(spec.module, spec.module_dir)
             try:
                 context = create_context(module, spec.name, spec.params, seed=scenario.seed,
                                          step_us=scenario.step_us, out_dir=self.out_dir,

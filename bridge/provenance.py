@@ -66,8 +66,10 @@ def scenario_toml(scenario: Scenario) -> str:
     if scenario.tls_dir:  # the certificates' folder, absolute: the rerun stays a secure run
         lines += ["", "[bus.security]", f"tls = {_value(str(Path(scenario.tls_dir).resolve()))}"]
     for spec in scenario.participants:
-        lines += ["", "[[participants]]", f"name = {_value(spec.name)}", f"module = {_value(spec.module)}",
-                  f"external = {_value(spec.external)}", "[participants.params]"]
+        lines += ["", "[[participants]]", f"name = {_value(spec.name)}", f"module = {_value(spec.module)}"]
+        if spec.module_dir:  # where the check found it, absolute: the rerun imports the same file
+            lines.append(f"module_dir = {_value(spec.module_dir)}")
+        lines += [f"external = {_value(spec.external)}", "[participants.params]"]
         lines += [f"{_key(k)} = {_value(v)}" for k, v in spec.params.items()]
     return "\n".join(lines) + "\n"
 

@@ -168,16 +168,16 @@ def _wall_clock_epoch(scenario):
     same bytes. Only paced real-time runs have a wall clock for sim time to match.
     """
     import dataclasses
-    import importlib
     import time
 
+    from bridge.modules import load_participant_module
     from bridge.params import params_class
 
     if scenario.rtf != 1:
         raise scenarios.ScenarioError(f"--tlog-epoch wall: needs --rtf 1 (the run's rtf is {scenario.rtf:g})")
     now_us = time.time_ns() // 1000
-    names = [spec.name for spec in scenario.participants
-             if "mavlink" in {f.name for f in dataclasses.fields(params_class(importlib.import_module(spec.module)))}]
+    names = [spec.name for spec in scenario.participants if "mavlink" in {
+        f.name for f in dataclasses.fields(params_class(load_participant_module(spec.module, spec.module_dir)))}]
     if not names:
         raise scenarios.ScenarioError("--tlog-epoch wall: the scenario has no MAVLink vehicle")
     return scenarios.apply_overrides(scenario, [f"{name}.mavlink.epoch_us={now_us}" for name in names])

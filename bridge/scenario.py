@@ -22,7 +22,9 @@ A scenario is a TOML file::
 
     [[participants]]
     name = "ping1"
-    module = "mission.pingpong"   # must define create(context)
+    module = "mission.pingpong"   # must define create(context): a dotted name or a .py file
+                                  # (where each is looked for: bridge.modules)
+    module_dir = ""               # optional: the folder to import it from
     external = false              # true: started by hand, e.g. on another host
     [participants.params]
     rate = 3
@@ -37,16 +39,14 @@ bounds and their reasons are in docs/sdk.md (Parameters).
 
 from __future__ import annotations
 
-import importlib
 import importlib.resources
-import importlib.util
 import math
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from bridge import application
+from bridge import application, modules
 from bridge.barrier import AUTO, SCENARIO_CHOICES
 from bridge.params import ParamError, check_references, nearest, params_class, parse_params
 
@@ -71,17 +71,22 @@ class ParticipantSpec:
     name : str
         Unique name; also its key chunk and the stem of its output files.
     module : str
-        Importable module defining ``create(context)``.
+        The module defining ``create(context)``: a dotted name or a ``.py`` file
+        (:mod:`bridge.modules`).
     params : dict
         Its parameters as written; checked against the module's declared ``Params``.
     external : bool
         Started outside the launcher (another host); the launcher only waits for it.
+    module_dir : str
+        The absolute folder ``module`` was found in (:func:`bridge.modules.locate`);
+        ``""`` when it is importable as is.
     """
 
     name: str
     module: str
     params: dict = field(default_factory=dict)
     external: bool = False
+    module_dir: str = ""
 
 
 @dataclass(frozen=True)
@@ -137,7 +142,7 @@ _TOP = {
 }
 _BUS = {"timeout_s": float, "join_timeout_s": float, "barrier": str, "security": dict}
 _SECURITY = {"tls": str}
-_PARTICIPANT = {"name": str, "module": str, "params": dict, "external": bool}
+_PARTICIPANT = {"name": str, "module": str, "module_dir": str, "params": dict, "external": bool}
 
 
 def _check_type(source: str, where: str, value: Any, expected: type) -> Any:
@@ -165,20 +170,18 @@ def _check_table(source: str, where: str, table: dict, schema: dict) -> dict:
     return out
 
 
-def _check_module(source: str, where: str, module: str) -> Any:
+def _check_module(source: str, where: str, module: str, module_dir: str = "") -> tuple[Any, str]:
+    """Find and import a participant's module; return it and the folder it came from."""
     try:
-        spec = importlib.util.find_spec(module)
-    except (ImportError, ValueError) as exc:
-        raise ScenarioError(f"{source}: {where}: cannot import module {module!r}: {exc}") from exc
-    if spec is None:
-        raise ScenarioError(f"{source}: {where}: no module named {module!r}")
-    try:
-        loaded = importlib.import_module(module)
+        folder = modules.locate(module, Path(source).parent, module_dir)
+        loaded = modules.load_participant_module(module, folder)
+    except modules.ModuleNotFound as exc:
+        raise ScenarioError(f"{source}: {where}: {exc}") from None
     except Exception as exc:  # a broken participant module is a scenario error here
         raise ScenarioError(f"{source}: {where}: importing {module!r} failed: {exc}") from exc
     if not callable(getattr(loaded, "create", None)):
         raise ScenarioError(f"{source}: {where}: module {module!r} defines no create(context)")
-    return loaded
+    return loaded, folder
 
 
 def check_parameters(scenario: Scenario) -> dict[str, Any]:
@@ -192,7 +195,7 @@ def check_parameters(scenario: Scenario) -> dict[str, Any]:
     """
     parsed = {}
     for index, spec in enumerate(scenario.participants):
-        module = _check_module(scenario.source, f"participants[{index}].module", spec.module)
+        module, _ = _check_module(scenario.source, f"participants[{index}].module", spec.module, spec.module_dir)
         try:
             parsed[spec.name] = parse_params(params_class(module), spec.params)
         except ParamError as exc:
@@ -239,10 +242,9 @@ def parse_scenario(data: dict, source: str, default_name: str) -> Scenario:
         if name in seen:
             raise ScenarioError(f"{source}: {where}.name: duplicate participant {name!r}")
         seen.add(name)
-        _check_module(source, f"{where}.module", table["module"])
-        participants.append(
-            ParticipantSpec(name, table["module"], table.get("params", {}), table.get("external", False))
-        )
+        _, module_dir = _check_module(source, f"{where}.module", table["module"], table.get("module_dir", ""))
+        participants.append(ParticipantSpec(name, table["module"], table.get("params", {}),
+                                            table.get("external", False), module_dir))
     scenario = Scenario(
         name=top.get("name", default_name),
         source=source,

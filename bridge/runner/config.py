@@ -31,6 +31,10 @@ class RunnerConfig:
     record : str
         ``"mcap"``: this participant records every message of the run into
         ``<out_dir>/run.mcap`` (:mod:`bridge.recording`); ``""`` (every other one): not.
+    module_dir : str
+        The absolute folder ``module`` was found in when the launcher checked the
+        scenario (:mod:`bridge.modules`), so this process imports the same file; ``""``:
+        importable as is.
     """
 
     run_id: str
@@ -49,10 +53,13 @@ class RunnerConfig:
     barrier: BarrierMode = BarrierMode.TICK
     faults: Faults | None = None
     record: str = ""
+    module_dir: str = ""
 
     def to_json(self) -> str:
         raw = asdict(self)
         raw["faults"] = self.faults.to_json() if self.faults else None
+        if not self.module_dir:  # an installed module: the config reads as before
+            del raw["module_dir"]
         return json.dumps(raw, sort_keys=True)
 
     @classmethod

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import importlib
 import logging
 import os
 import signal
@@ -15,6 +14,7 @@ from pathlib import Path
 from bridge.barrier import BarrierMode
 from bridge.connection import BusError, ConnectionOptions, open_session
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
+from bridge.modules import ModuleNotFound, load_participant_module
 from bridge.params import ParamError
 from bridge.parent_death import die_with_parent
 from bridge.participant import Mounted, create_context
@@ -36,7 +36,10 @@ def run(config: RunnerConfig, term: TermRequest | None = None) -> int:
     """Take part in a run until the stop tick; return the exit code (``term``: the handler
     of this process's stop signals, :class:`~bridge.runner.link.TermRequest`)."""
     keys = RunKeys(config.run_id)
-    module = importlib.import_module(config.module)
+    try:
+        module = load_participant_module(config.module, config.module_dir)
+    except ModuleNotFound as exc:  # its folder is not on this host, or changed since the check
+        raise BadParameters(str(exc)) from None
     try:
         context = create_context(module, config.name, config.params, seed=config.seed,
                                  step_us=config.step_us, out_dir=Path(config.out_dir),

@@ -9,12 +9,12 @@ done (:class:`DoneKeys`) both come from this one reading.
 
 from __future__ import annotations
 
-import importlib
 import tempfile
 from pathlib import Path
 
 import zenoh
 
+from bridge.modules import load_participant_module
 from bridge.participant import Mounted, create_context
 from bridge.scenario import Scenario
 from bridge.schemas.clock import SchemaError, decode_messages
@@ -27,7 +27,7 @@ def declared_keys(scenario: Scenario) -> Declared:
     declared: Declared = {}
     with tempfile.TemporaryDirectory(prefix="skyground-keys-") as tmp:
         for spec in scenario.participants:
-            module = importlib.import_module(spec.module)
+            module = load_participant_module(spec.module, spec.module_dir)
             context = create_context(module, spec.name, spec.params, seed=scenario.seed,
                                      step_us=scenario.step_us, out_dir=Path(tmp) / spec.name,
                                      scenario=scenario.name,
