@@ -231,7 +231,7 @@ def _alarm(out: Path) -> dict:
 
 def _assert_climbed(alarm: dict) -> None:
     """The participant saw quad1 take off to its 1.5 m and its alarm go off on the way."""
-    assert 1.3 < alarm["max_altitude_m"] < 1.7
+    assert 1.45 < alarm["max_altitude_m"] < 1.55
     assert 0 < alarm["t_alarm_s"] < alarm["t_max_s"]
 
 
