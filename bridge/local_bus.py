@@ -8,6 +8,11 @@ messages every participant publishes during step ``k`` reach every subscriber at
 stop step hands the last step's messages to ``finish``. Outputs are byte-identical to a
 multi-process run of the same scenario and seed (tests/test_local_bus.py checks it).
 
+The run comes in pieces, which :meth:`LocalBus.run` is built from and the Python API
+(``skyground.open``) drives one by one: :meth:`LocalBus.start` mounts everyone,
+:meth:`LocalBus.step` computes one step (:meth:`LocalBus.pace` keeps ``rtf``),
+:meth:`LocalBus.finish` finishes, closes and writes ``summary.json``.
+
 What it is for: fast sweeps (no process start-up, no zenoh), a debugger with breakpoints
 in any participant, and unit tests of several participants together. What it is not: a
 way to attach observers or ground tools from other processes (there is no zenoh session),
@@ -112,6 +117,10 @@ class LocalBus:
         self.stop_requested: str | None = None  # the first stop signal's name
         self._computing = False  # participants are in step(): a later signal may give it up
         self._gave_up = False  # a step was given up (at most one interrupt is raised)
+        self.steps = 0  # steps computed
+        self.inbox: list[Message] = []  # the last step's messages: every participant's next input
+        self.error: str | None = None  # why the run ended early (a participant failed or refused)
+        self._started = self._loop_start = time.perf_counter()
 
     def stop_signal(self, signum: int, frame: object = None) -> None:
         """Signal handler: stop at the next step boundary; a later signal gives up the step
@@ -193,6 +202,114 @@ class LocalBus:
             summaries[mounted.name] = summary
         return summaries
 
+    # -- the run in pieces: start(), step() and pace() as often as wanted, finish() ------------
+    def start(self) -> None:
+        """Create the output folder (``scenario.toml``, the recorder) and mount every participant.
+
+        Raises
+        ------
+        ScenarioError
+            A participant refused its parameters.
+        ParticipantFailed
+            A participant failed to start.
+
+        After a raise, :meth:`finish` still writes ``summary.json`` (with the error) and
+        closes what was mounted.
+        """
+        self._started = self._loop_start = time.perf_counter()
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        write_scenario(self.out_dir, self.scenario)
+        if self.record:
+            self.recorder = McapRecorder(self.out_dir / RECORD_FILE)
+        try:
+            self._mount()
+        except (ParticipantFailed, ScenarioError) as exc:
+            self.error = str(exc)
+            raise
+        self._loop_start = time.perf_counter()
+
+    @property
+    def ended(self) -> bool:
+        """Whether no further step is due: the duration is run, a stop was asked, or a
+        participant failed."""
+        total = self.scenario.steps
+        run_out = total is not None and self.steps >= total
+        return run_out or self.stop_requested is not None or self.error is not None
+
+    def step(self) -> StepInfo:
+        """Compute the next step; :attr:`inbox` then holds its messages (the next step's input).
+
+        Returns
+        -------
+        StepInfo
+            The step computed.
+
+        Raises
+        ------
+        ParticipantFailed
+            A participant raised (the run is over: :meth:`finish` next).
+        KeyboardInterrupt
+            A later stop signal or Ctrl-C during the step: the step is given up as a whole
+            (what it queued is dropped) and the run stops at the last whole step.
+        """
+        info = StepInfo(self.steps, self.steps * self.scenario.step_us, self.scenario.step_us)
+        try:
+            self.inbox = self._step_all(info, self.inbox)
+        except KeyboardInterrupt:  # a later stop signal, or Ctrl-C without stop_signal
+            for mounted in self.mounted:  # give the partial step up as a whole
+                mounted.context.drop_step()
+            self.stop_requested = self.stop_requested or "SIGINT"
+            raise
+        except ParticipantFailed as exc:
+            self.error = str(exc)
+            raise
+        self.steps += 1
+        return info
+
+    def pace(self) -> None:
+        """With ``rtf > 0``, sleep until step ``k`` ends no earlier than ``k dt / rtf`` after the start."""
+        rtf = self.scenario.rtf
+        if rtf > 0:
+            lag = self._loop_start + self.steps * self.scenario.step_us * 1e-6 / rtf - time.perf_counter()
+            if lag > 0:
+                time.sleep(lag)
+
+    def finish(self, stopped_by_user: bool = False) -> LocalOutcome:
+        """Finish every participant at the last whole step, close everyone, write ``summary.json``.
+
+        Parameters
+        ----------
+        stopped_by_user : bool
+            The caller ends the run before its duration on purpose (the Python API's
+            ``close``): the summary says ``stopped_by_user`` as after Ctrl-C.
+        """
+        scenario, k = self.scenario, self.steps
+        loop_s = time.perf_counter() - self._loop_start
+        total = scenario.steps
+        early = total is None or k < total
+        stopped_by = self.stop_requested if early else None  # a signal after the last step stops nothing
+        summaries: dict[str, dict] = {}
+        try:
+            if self.error is None:
+                summaries = self._finish_all(StepInfo(k, k * scenario.step_us, scenario.step_us), self.inbox)
+        except ParticipantFailed as exc:
+            log.error("%s", exc, exc_info=exc.__cause__ if exc.traceback_wanted else None)
+            self.error = str(exc)
+        finally:
+            if self.recorder is not None:
+                self.recorder.close()
+            for mounted in self.mounted:
+                try:
+                    mounted.close()
+                except Exception:  # one participant's close must not keep the others open
+                    log.exception("closing %s failed", mounted.name)
+            user = stopped_by is not None or (stopped_by_user and early and self.error is None)
+            summary = build_summary(scenario, steps=k, wall_s=time.perf_counter() - self._started, loop_s=loop_s,
+                                    summaries=summaries, error=self.error, stopped_by_user=user,
+                                    barrier={"mode": IN_PROCESS_MODE}, stopped_by=stopped_by)
+            write_summary(self.out_dir, summary)
+        return LocalOutcome(summary, self.error, k)
+
     def run(self, progress: Callable[[int, float], None] | None = None) -> LocalOutcome:
         """Run to the scenario's duration (or a stop, :meth:`stop_signal`); write
         ``summary.json``; close everyone.
@@ -202,64 +319,24 @@ class LocalBus:
         progress : callable, optional
             Called as ``progress(step, wall_s)`` after every step.
         """
-        scenario = self.scenario
-        self.out_dir.mkdir(parents=True, exist_ok=True)
-        write_scenario(self.out_dir, scenario)
-        if self.record:
-            self.recorder = McapRecorder(self.out_dir / RECORD_FILE)
-        step_us, total = scenario.step_us, scenario.steps
-        start = time.perf_counter()
-        loop_start = start
-        k, inbox, error, summaries, refused = 0, [], None, {}, None
+        refused = None
         try:
-            self._mount()
-            loop_start = time.perf_counter()
-            while (total is None or k < total) and self.stop_requested is None:
-                try:
-                    inbox = self._step_all(StepInfo(k, k * step_us, step_us), inbox)
-                except KeyboardInterrupt:  # a later stop signal, or Ctrl-C without stop_signal
-                    for mounted in self.mounted:  # give the partial step up as a whole
-                        mounted.context.drop_step()
-                    self.stop_requested = self.stop_requested or "SIGINT"
-                    break
-                k += 1
+            self.start()
+            while not self.ended:
+                self.step()
                 if progress is not None:
-                    progress(k, time.perf_counter() - loop_start)
-                if scenario.rtf > 0:  # pace: step k ends no earlier than k dt / rtf
-                    lag = loop_start + k * step_us * 1e-6 / scenario.rtf - time.perf_counter()
-                    if lag > 0:
-                        time.sleep(lag)
-        except KeyboardInterrupt:  # Ctrl-C without stop_signal, while mounting or pacing
+                    progress(self.steps, time.perf_counter() - self._loop_start)
+                self.pace()
+        except KeyboardInterrupt:  # a given-up step, or Ctrl-C while mounting or pacing
             self.stop_requested = self.stop_requested or "SIGINT"
         except ParticipantFailed as exc:
             log.error("%s", exc, exc_info=exc.__cause__ if exc.traceback_wanted else None)
-            error = str(exc)
         except ScenarioError as exc:  # a participant refused to start: summary.json says so too
-            error, refused = str(exc), exc
-        loop_s = time.perf_counter() - loop_start
-        # a signal after the last step stops nothing
-        stopped_by = self.stop_requested if total is None or k < total else None
-        try:
-            if error is None:
-                summaries = self._finish_all(StepInfo(k, k * step_us, step_us), inbox)
-        except ParticipantFailed as exc:
-            log.error("%s", exc, exc_info=exc.__cause__ if exc.traceback_wanted else None)
-            error = str(exc)
-        finally:
-            if self.recorder is not None:
-                self.recorder.close()
-            for mounted in self.mounted:
-                try:
-                    mounted.close()
-                except Exception:  # one participant's close must not keep the others open
-                    log.exception("closing %s failed", mounted.name)
-            summary = build_summary(scenario, steps=k, wall_s=time.perf_counter() - start, loop_s=loop_s,
-                                    summaries=summaries, error=error, stopped_by_user=stopped_by is not None,
-                                    barrier={"mode": IN_PROCESS_MODE}, stopped_by=stopped_by)
-            write_summary(self.out_dir, summary)
+            refused = exc
+        outcome = self.finish()
         if refused is not None:
             raise refused
-        return LocalOutcome(summary, error, k)
+        return outcome
 
 
 def run_in_process(scenario: Scenario, out_dir: Path,
