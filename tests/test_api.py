@@ -198,5 +198,6 @@ def test_the_docs_example_runs(tmp_path):
                           timeout=120, env=dict(os.environ, PYTHONPATH=str(REPO)))
     assert done.returncode == 0, done.stderr
     assert "t = 5 s: quad1 at z = " in done.stdout and "armed True, mode OFFBOARD" in done.stdout
+    assert "'LOCAL_POSITION_NED'" in done.stdout  # latest("mav/1/out"): the frames decoded
     assert "500 steps; outputs in runs/lift-api" in done.stdout
     assert (tmp_path / "runs" / "lift-api" / "quad1.csv").is_file()
