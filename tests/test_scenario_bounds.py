@@ -66,8 +66,8 @@ def test_absurd_number_is_refused_before_step_0(scenario, assignment, field, rea
     lines = result.stderr.strip().splitlines()
     assert result.returncode == 2, result.stderr
     assert len(lines) == 1, result.stderr
-    source = scenarios.resolve(scenario)
-    assert lines[0].startswith(f"skyground: {source}: {field}"), lines[0]
+    # a bundled scenario is named by its name, not by its path in site-packages
+    assert lines[0].startswith(f"skyground: {scenario}: {field}"), lines[0]
     assert reason in lines[0], lines[0]
     assert not out.exists()
 
