@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from bridge import source_commit
+import skyground
 from skyground import version
 
 REPO = Path(__file__).resolve().parent.parent
@@ -37,7 +38,8 @@ def test_changelog_has_an_entry_for_the_version_in_pyproject():
 def test_version_comes_from_the_metadata_else_from_the_checkout(monkeypatch, tmp_path):
     import importlib.metadata
 
-    assert version.__version__ == importlib.metadata.version("skyground") == PYPROJECT["project"]["version"]
+    assert skyground.__version__ == version.__version__ == importlib.metadata.version("skyground")
+    assert version.__version__ == PYPROJECT["project"]["version"]
 
     def missing(name):
         raise importlib.metadata.PackageNotFoundError(name)
