@@ -1,7 +1,10 @@
 """``skyground trials``: one scenario over many seeds, in parallel, sharded, resumable.
 
 Each trial is a real ``skyground run SCENARIO --seed S --out DIR/seed-S`` subprocess (or
-``--in-process``); up to ``jobs`` run at a time. ``--shard K/N`` keeps every N-th seed of
+``--in-process``), started by an executor: up to ``--jobs`` at a time on this machine
+(:class:`LocalJobs`), or as tasks on the workers of a Dask cluster
+(:mod:`bridge.trials_dask`); which seeds run, resume, failures and the aggregate are the
+same code for both (:func:`run_sweep`). ``--shard K/N`` keeps every N-th seed of
 the sorted list, starting at the K-th, so the tasks of a cluster's job array share a sweep;
 ``skyground trials merge DIR...`` (:mod:`bridge.trials_merge`) makes their folders one
 sweep folder, as if one sweep had run. A seed whose folder holds a completed
@@ -22,6 +25,7 @@ import subprocess
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 from bridge import application, parent_death
 from bridge import scenario as scenarios
@@ -108,7 +112,6 @@ class SweepPlan:
     seeds: tuple[int, ...]  # of the whole sweep
     mine: tuple[int, ...]  # this shard's
     out_dir: Path
-    jobs: int
     timeout_s: float
     resume: bool
     shard: tuple[int, int] = (1, 1)
@@ -133,8 +136,6 @@ def check_plan(plan: SweepPlan) -> None:
     scenario = scenarios.apply_overrides(scenarios.load(plan.scenario), list(plan.assignments))
     if scenario.steps is None:
         raise TrialsError(f"{plan.scenario}: duration_s is inf; a trial must end (--set duration_s=...)")
-    if plan.jobs < 1:
-        raise TrialsError("--jobs must be >= 1")
     out = plan.out_dir
     if out.exists() and not out.is_dir():
         raise TrialsError(f"{out}: not a folder")
@@ -161,7 +162,7 @@ def _refuse_if_running(plan: SweepPlan, holders: list[int] | None) -> None:
                       "let it end or kill it, then --resume")
 
 
-def _stop(procs: list[subprocess.Popen]) -> None:
+def stop_trials(procs: list[subprocess.Popen]) -> None:
     """Ask trials to stop (each launcher stops its participants), then insist."""
     for sig, wait_s in ((signal.SIGINT, 5.0), (signal.SIGTERM, 3.0), (signal.SIGKILL, 5.0)):
         alive = [p for p in procs if p.poll() is None]
@@ -178,31 +179,8 @@ def _stop(procs: list[subprocess.Popen]) -> None:
                 pass
 
 
-@dataclass
-class _Running:
-    seed: int
-    proc: subprocess.Popen
-    log_path: Path
-    started: float
-
-
-def _finish(plan: SweepPlan, job: _Running, note: str | None = None) -> str | None:
-    """Move the trial's output into its folder; its error line, or None if it completed."""
-    folder = seed_folder(plan.out_dir, job.seed)
-    folder.mkdir(parents=True, exist_ok=True)
-    if note:
-        with open(job.log_path, "a") as log:
-            log.write(f"\n{note}\n")
-    job.log_path.replace(folder / "trial.log")
-    error = run_error(folder)
-    if note:
-        return note
-    if error is None and job.proc.returncode != 0:
-        error = f"exit code {job.proc.returncode}"
-    return error
-
-
-def _child_env() -> dict[str, str]:
+def trial_env() -> dict[str, str]:
+    """This process's environment for a trial it starts."""
     env = dict(os.environ)
     # trials already fill the cores: BLAS thread pools would only contend
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
@@ -210,8 +188,121 @@ def _child_env() -> dict[str, str]:
     return env
 
 
-def run_sweep(plan: SweepPlan, progress: bool) -> dict[int, str]:
-    """Run this shard's seeds that are not done yet; return seed -> error of the failures.
+def start_trial(command: list[str], log_path: Path, pass_fds: tuple[int, ...] = ()) -> subprocess.Popen:
+    """Start a trial's ``command``: its own process group, dying with this process, output in ``log_path``.
+
+    The parent-death request is made by the child (``bridge.parent_death``'s command, which
+    then execs the trial), not in a ``preexec_fn``: this process has threads (OpenBLAS's
+    pool, started when numpy is imported; a Dask worker's), and code between fork and exec
+    is not safe then. SIGKILL, not SIGTERM: nobody is left to insist if the trial hangs in
+    its stop, and ``--resume`` runs an unfinished trial again anyway. A trial on the
+    multi-process bus is a launcher, which starts its participants the same way (SIGTERM:
+    bridge.launcher). ``pass_fds``: the sweep's lock, inherited by the trial.
+    """
+    with open(log_path, "wb") as log:
+        return subprocess.Popen(parent_death.command(os.getpid(), signal.SIGKILL, command),
+                                stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT, env=trial_env(),
+                                process_group=0, pass_fds=pass_fds)
+
+
+@dataclass(frozen=True)
+class TrialEnd:
+    """How one trial ended: its exit code, or why it was stopped (``note``, then the error)."""
+
+    seed: int
+    returncode: int | None
+    note: str | None = None
+
+
+class Executor(Protocol):
+    """Where the trials of a sweep run: local jobs (:class:`LocalJobs`) or a cluster's
+    workers (:class:`bridge.trials_dask.DaskJobs`). The sweep (:func:`run_sweep`) decides
+    what runs, resumes, reports and aggregates; an executor only starts trials and says
+    when they ended. A trial writes its output to ``log_path`` and its run folder to
+    ``seed_folder(plan.out_dir, seed)``.
+    """
+
+    def room(self) -> int:
+        """How many more trials may start now."""
+
+    def start(self, plan: SweepPlan, seed: int, log_path: Path, lock: SweepLock) -> None:
+        """Start the trial of ``seed`` (``plan.command(seed)``), timed out after ``plan.timeout_s``."""
+
+    def ended(self) -> list[TrialEnd]:
+        """The trials that ended since the last call; waits up to about ``POLL_S`` for one."""
+
+    def running(self) -> int:
+        """How many trials were started and have not ended."""
+
+    def stop(self) -> list[TrialEnd]:
+        """Stop every trial still running (interrupted sweep); how each ended."""
+
+
+class LocalJobs:
+    """Up to ``jobs`` trials at a time as subprocesses of this process, each holding the sweep's lock."""
+
+    def __init__(self, jobs: int) -> None:
+        if jobs < 1:
+            raise TrialsError("--jobs must be >= 1")
+        self.jobs = jobs
+        self._procs: dict[int, tuple[subprocess.Popen, float, float]] = {}  # seed -> (trial, start, timeout)
+
+    def room(self) -> int:
+        return self.jobs - len(self._procs)
+
+    def start(self, plan: SweepPlan, seed: int, log_path: Path, lock: SweepLock) -> None:
+        proc = start_trial(plan.command(seed), log_path, pass_fds=(lock.fd,))
+        self._procs[seed] = (proc, time.monotonic(), plan.timeout_s)
+
+    def ended(self) -> list[TrialEnd]:
+        time.sleep(POLL_S)
+        ends = []
+        for seed, (proc, started, timeout_s) in list(self._procs.items()):
+            note = None
+            if proc.poll() is None:
+                if time.monotonic() - started < timeout_s:
+                    continue
+                stop_trials([proc])
+                note = f"timed out after {timeout_s:g} s"
+            del self._procs[seed]
+            ends.append(TrialEnd(seed, proc.returncode, note))
+        return ends
+
+    def running(self) -> int:
+        return len(self._procs)
+
+    def stop(self) -> list[TrialEnd]:
+        stop_trials([proc for proc, _, _ in self._procs.values()])
+        ends = [TrialEnd(seed, proc.returncode, "interrupted") for seed, (proc, _, _) in self._procs.items()]
+        self._procs.clear()
+        return ends
+
+
+def trial_log(out_dir: Path, seed: int) -> Path:
+    """A running trial's output, moved to ``seed-<S>/trial.log`` when it ends."""
+    return out_dir / f".seed-{seed}.log"
+
+
+def _finish(plan: SweepPlan, end: TrialEnd) -> str | None:
+    """Move the trial's output into its folder; its error line, or None if it completed."""
+    folder = seed_folder(plan.out_dir, end.seed)
+    folder.mkdir(parents=True, exist_ok=True)
+    log_path = trial_log(plan.out_dir, end.seed)
+    if end.note:
+        with open(log_path, "a") as log:
+            log.write(f"\n{end.note}\n")
+    if log_path.exists():
+        log_path.replace(folder / "trial.log")
+    error = run_error(folder)
+    if end.note:
+        return end.note
+    if error is None and end.returncode != 0:
+        error = f"exit code {end.returncode}"
+    return error
+
+
+def run_sweep(plan: SweepPlan, progress: bool, executor: Executor) -> dict[int, str]:
+    """Run this shard's seeds that are not done yet on ``executor``; return seed -> error of the failures.
 
     Raises TrialsError, having changed nothing, if a process of an earlier sweep of this
     shard still holds the folder's lock; KeyboardInterrupt after stopping every running trial.
@@ -220,28 +311,12 @@ def run_sweep(plan: SweepPlan, progress: bool) -> dict[int, str]:
     lock = SweepLock(plan.out_dir, plan.shard)
     _refuse_if_running(plan, lock.acquire())
     try:
-        return _run_locked(plan, progress, lock)
+        return _run_locked(plan, progress, lock, executor)
     finally:
         lock.release()
 
 
-def _start(plan: SweepPlan, seed: int, log_path: Path, env: dict[str, str], lock: SweepLock) -> subprocess.Popen:
-    """Start the trial of ``seed``: its own process group, the sweep's lock, dying with this process.
-
-    The parent-death request is made by the child (``bridge.parent_death``'s command, which
-    then execs the trial), not in a ``preexec_fn``: this process has threads (OpenBLAS's
-    pool, started when numpy is imported), and code between fork and exec is not safe then.
-    SIGKILL, not SIGTERM: nobody is left to insist if the trial hangs in its stop, and
-    ``--resume`` runs an unfinished trial again anyway. A trial on the multi-process bus
-    is a launcher, which starts its participants the same way (SIGTERM: bridge.launcher).
-    """
-    command = parent_death.command(os.getpid(), signal.SIGKILL, plan.command(seed))
-    with open(log_path, "wb") as log:
-        return subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT, env=env,
-                                process_group=0, pass_fds=(lock.fd,))
-
-
-def _run_locked(plan: SweepPlan, progress: bool, lock: SweepLock) -> dict[int, str]:
+def _run_locked(plan: SweepPlan, progress: bool, lock: SweepLock, executor: Executor) -> dict[int, str]:
     write_sweep(plan.out_dir, plan.sweep)
     todo = []
     for seed in plan.mine:
@@ -254,37 +329,24 @@ def _run_locked(plan: SweepPlan, progress: bool, lock: SweepLock) -> dict[int, s
     bar = CountProgress(total=len(plan.mine), enabled=progress, label="trials",
                         done=len(plan.mine) - len(todo), failed=0, running=0)
     failures: dict[int, str] = {}
-    running: list[_Running] = []
-    env = _child_env()
     try:
-        while todo or running:
-            while todo and len(running) < plan.jobs:
+        while todo or executor.running():
+            for _ in range(min(len(todo), executor.room())):
                 seed = todo.pop(0)
-                log_path = plan.out_dir / f".seed-{seed}.log"
-                proc = _start(plan, seed, log_path, env, lock)
-                running.append(_Running(seed, proc, log_path, time.monotonic()))
-            bar.running = len(running)
+                executor.start(plan, seed, trial_log(plan.out_dir, seed), lock)
+            bar.running = executor.running()
             bar.show()
-            time.sleep(POLL_S)
-            for job in list(running):
-                note = None
-                if job.proc.poll() is None:
-                    if time.monotonic() - job.started < plan.timeout_s:
-                        continue
-                    _stop([job.proc])
-                    note = f"timed out after {plan.timeout_s:g} s"
-                running.remove(job)
-                error = _finish(plan, job, note)
+            for end in executor.ended():
+                error = _finish(plan, end)
                 bar.done += 1
                 if error is not None:
-                    failures[job.seed] = error
+                    failures[end.seed] = error
                     bar.failed += 1
         bar.running = 0
         bar.show()
     finally:
-        _stop([job.proc for job in running])  # interrupted: leave no trial behind
-        for job in running:
-            _finish(plan, job, "interrupted")
+        for end in executor.stop():  # interrupted: leave no trial behind
+            _finish(plan, end)
         bar.close()
     return failures
 

@@ -11,6 +11,8 @@ from pathlib import Path
 
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from bridge.trials import (
+    Executor,
+    LocalJobs,
     SweepPlan,
     TrialsError,
     aggregate_folder,
@@ -22,7 +24,7 @@ from bridge.trials import (
 )
 from bridge.trials_merge import merge
 
-USAGE = """skyground trials SCENARIO --seeds SEEDS [--jobs J] [--shard K/N] [--resume] [--set KEY=VALUE ...]
+USAGE = """skyground trials SCENARIO --seeds SEEDS [--jobs J] [--dask SCHEDULER] [--shard K/N] [--resume] [--set KEY=VALUE ...]
        skyground trials merge DIR... [--out OUT]"""
 
 
@@ -41,7 +43,10 @@ def add_trials_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument("scenario", help="bundled scenario name or TOML file; or `merge`")
     parser.add_argument("dirs", nargs="*", type=Path, help="with `merge`: the shards' folders")
     parser.add_argument("--seeds", help="seeds to run: 0-19, 1,4,7 or 0-4,10")
-    parser.add_argument("--jobs", type=int, default=_cores(), help="trials at a time (default: the core count)")
+    parser.add_argument("--jobs", type=int, help="trials at a time (default: the core count; with --dask, "
+                        "the cluster's worker threads)")
+    parser.add_argument("--dask", metavar="SCHEDULER", help="run the trials as tasks on the Dask cluster of this "
+                        "scheduler (tcp://HOST:8786); the workers must see --out at the same path")
     parser.add_argument("--shard", default="1/1", help="K/N: run every N-th seed from the K-th (job arrays)")
     parser.add_argument("--out", type=Path, help="sweep folder (default runs/<scenario>-trials-<stamp>); "
                         "with merge: where the aggregate goes (default: the one DIR)")
@@ -72,21 +77,37 @@ def _run_sweep(args) -> int:
     name = Path(args.scenario).stem
     out = args.out or Path("runs") / f"{name}-trials-{time.strftime('%Y%m%d-%H%M%S')}"
     plan = SweepPlan(scenario=args.scenario, assignments=tuple(args.assignments), in_process=args.in_process,
-                     seeds=tuple(seeds), mine=tuple(shard_seeds(seeds, shard)), out_dir=out, jobs=args.jobs,
+                     seeds=tuple(seeds), mine=tuple(shard_seeds(seeds, shard)), out_dir=out,
                      timeout_s=args.timeout, resume=args.resume, shard=shard)
     check_plan(plan)
+    progress = not args.no_progress and sys.stderr.isatty()
+    if args.dask is None:
+        code = _run_interruptible(plan, LocalJobs(_cores() if args.jobs is None else args.jobs), progress)
+    else:
+        from bridge.trials_dask import DaskJobs, connect
+
+        with connect(args.dask) as client:
+            code = _run_interruptible(plan, DaskJobs(client, args.jobs), progress)
+    if code != EXIT_OK:
+        return code
+    return _report(aggregate_folder(out, plan.mine, plan.sweep, args.metrics), out)
+
+
+def _run_interruptible(plan: SweepPlan, executor: Executor, progress: bool) -> int:
+    """Run the sweep; EXIT_FAILED if it was interrupted (Ctrl-C, SIGTERM), else EXIT_OK."""
     # Installed explicitly: a process started in the background of a non-interactive shell
     # inherits SIGINT ignored, and Python then never turns Ctrl-C into KeyboardInterrupt.
     previous = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        run_sweep(plan, progress=not args.no_progress and sys.stderr.isatty())
+        run_sweep(plan, progress, executor)
     except KeyboardInterrupt:
-        print(f"skyground trials: interrupted; `--resume --out {out}` runs what is unfinished", file=sys.stderr)
+        print(f"skyground trials: interrupted; `--resume --out {plan.out_dir}` runs what is unfinished",
+              file=sys.stderr)
         return EXIT_FAILED
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    return _report(aggregate_folder(out, plan.mine, plan.sweep, args.metrics), out)
+    return EXIT_OK
 
 
 def _report(aggregate: dict, out: Path) -> int:
