@@ -152,6 +152,7 @@ SHARED_RUN_GROUPS = {
     "lift_bus_run": "lift-runs",
     "optical_tracking_run": "optical-tracking-run",
     "coalition_relays_short_runs": "coalition-relays-runs",
+    "dask_cluster": "dask-cluster",
 }
 
 
