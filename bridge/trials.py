@@ -9,9 +9,10 @@ the sorted list, starting at the K-th, so the tasks of a cluster's job array sha
 ``skyground trials merge DIR...`` (:mod:`bridge.trials_merge`) makes their folders one
 sweep folder, as if one sweep had run. A seed whose folder holds a completed
 ``summary.json`` is skipped with ``--resume``; any other folder of a seed is removed and
-run again. Every trial dies with the sweep, also when the sweep is killed
+run again. A local trial dies with the sweep, also when the sweep is killed
 (:mod:`bridge.parent_death`), and holds the sweep's lock (:mod:`bridge.sweep_lock`): no
-second sweep of the shard runs in the folder beside it.
+second sweep of the shard runs in the folder beside it (a trial on a Dask worker dies with
+its worker instead: :mod:`bridge.trials_dask`).
 See docs/trials.md.
 """
 
