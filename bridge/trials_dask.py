@@ -18,17 +18,18 @@ trial gets the worker's environment, not this process's.
 Timeouts are kept by the task, from the trial's start on the worker (a trial waiting for a
 free worker thread is not timed). Ctrl-C or SIGTERM here sets a Dask ``Event`` of the
 sweep that every task polls: running trials are stopped as local jobs are (SIGINT, SIGTERM,
-SIGKILL to the process group), queued ones do not start. A task whose worker died is run
-again by Dask on another worker (its seed folder is started afresh); after the scheduler's
+SIGKILL to the process group), queued ones do not start. If this process is killed with
+SIGKILL, its client leaves the scheduler, which each task asks every ``CLIENT_CHECK_S``:
+its trial is stopped the same way. A task whose worker died is run again by Dask on
+another worker (its seed folder is started afresh); after the scheduler's
 ``allowed-failures`` the seed fails with Dask's error. The sweep's lock is held here; the
-trials on the workers do not hold it (a lock on another host's file system proves nothing),
-so if this process is killed with SIGKILL its running trials go on until they end or time
-out: wait for them before ``--resume``.
+trials on the workers do not hold it (a lock on another host's file system proves nothing).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import logging
 import shutil
 import subprocess
 import time
@@ -38,8 +39,11 @@ from pathlib import Path
 from bridge.sweep_lock import SweepLock
 from bridge.trials import POLL_S, SweepPlan, TrialEnd, TrialsError, seed_folder, start_trial, stop_trials
 
+log = logging.getLogger(__name__)
+
 CONNECT_TIMEOUT_S = 10.0
 TASK_POLL_S = 0.2  # how often a task looks at its trial, its timeout and the sweep's stop event
+CLIENT_CHECK_S = 2.0  # how often a task asks the scheduler whether the sweep's client is still there
 STOP_WAIT_S = 20.0  # longer than stop_trials' SIGINT, SIGTERM, SIGKILL ladder (13 s)
 
 
@@ -62,13 +66,51 @@ def connect(address: str, timeout_s: float = CONNECT_TIMEOUT_S):
         raise TrialsError(f"--dask {address}: no scheduler reached within {timeout_s:g} s ({reason})") from None
 
 
-def run_trial_task(command: list[str], folder: str, log_path: str, timeout_s: float, stop_event: str) -> TrialEnd:
+def _client_connected(client_id: str):
+    """A function for ``Client.run_on_scheduler``: is the client ``client_id`` connected?
+
+    Made here, not at module level, so that it is sent by value: the scheduler need not
+    import skyground.
+    """
+
+    def connected(dask_scheduler=None) -> bool:
+        return client_id in dask_scheduler.clients
+
+    return connected
+
+
+class _SweepGone:
+    """Whether the sweep that submitted a task wants its trial stopped: its stop event is set
+    (Ctrl-C, SIGTERM), or its client left the scheduler (the command was killed)."""
+
+    def __init__(self, stop_event: str, client_id: str) -> None:
+        from distributed import Event, get_client
+
+        self._client = get_client()
+        self._stop = Event(stop_event, client=self._client)
+        self._connected = _client_connected(client_id)
+        self._checked = time.monotonic()
+
+    def __call__(self) -> bool:
+        if self._stop.is_set():
+            return True
+        if time.monotonic() - self._checked < CLIENT_CHECK_S:
+            return False
+        self._checked = time.monotonic()
+        try:
+            return not self._client.run_on_scheduler(self._connected)
+        except Exception as exc:  # a scheduler that refuses pickled functions: cannot tell
+            log.warning("cannot ask the scheduler for the sweep's client (%s): the trial runs on if it is gone", exc)
+            self._checked = float("inf")
+            return False
+
+
+def run_trial_task(command: list[str], folder: str, log_path: str, timeout_s: float, stop_event: str,
+                   client_id: str) -> TrialEnd:
     """A Dask task: run one trial's ``command`` on this worker; how it ended (``seed`` is -1:
     the sweep knows which seed it submitted)."""
-    from distributed import Event
-
-    stop = Event(stop_event)
-    if stop.is_set():
+    gone = _SweepGone(stop_event, client_id)
+    if gone():
         return TrialEnd(-1, None, "interrupted")
     shutil.rmtree(folder, ignore_errors=True)  # a run again after a lost worker starts afresh
     proc = start_trial(command, Path(log_path))
@@ -82,7 +124,7 @@ def run_trial_task(command: list[str], folder: str, log_path: str, timeout_s: fl
             if time.monotonic() - started >= timeout_s:
                 stop_trials([proc])
                 return TrialEnd(-1, proc.returncode, f"timed out after {timeout_s:g} s")
-            if stop.is_set():
+            if gone():
                 stop_trials([proc])
                 return TrialEnd(-1, proc.returncode, "interrupted")
     finally:
@@ -134,7 +176,7 @@ class DaskJobs:
         on_cluster = dataclasses.replace(plan, scenario=scenario, out_dir=plan.out_dir.resolve())
         future = self.client.submit(run_trial_task, on_cluster.command(seed),
                                     str(seed_folder(on_cluster.out_dir, seed)), str(log_path.resolve()),
-                                    plan.timeout_s, self.stop_event, key=f"skyground-trial-{seed}-{uuid.uuid4().hex}",
+                                    plan.timeout_s, self.stop_event, self.client.id, key=f"skyground-trial-{seed}-{uuid.uuid4().hex}",
                                     pure=False)
         self._futures[future] = seed
 

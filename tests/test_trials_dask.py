@@ -136,6 +136,28 @@ def test_a_hung_trial_on_dask_times_out_by_seed_and_is_stopped(dask_cluster, tmp
     assert processes_naming(str(out)) == []  # the workers stopped their trials
 
 
+@pytest.mark.slow
+def test_trials_on_dask_stop_when_the_sweep_command_is_killed(dask_cluster, tmp_path):
+    _root, address = dask_cluster
+    out = tmp_path / "killed"
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    proc = subprocess.Popen([sys.executable, "-m", "skyground", "trials", "pingpong", "--seeds", "0-1", "--in-process",
+                             "--set", "duration_s=60", "--set", "rtf=1", "--dask", address, "--out", str(out)],
+                            cwd=REPO, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 30
+        while len(processes_naming(f"{out}/seed-")) < 2 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert len(processes_naming(f"{out}/seed-")) == 2  # both trials run on the workers
+    finally:
+        proc.kill()  # SIGKILL: the command cannot stop its trials itself
+        proc.wait(10)
+    deadline = time.monotonic() + 10  # CLIENT_CHECK_S, then the SIGINT stop of an in-process run
+    while processes_naming(f"{out}/seed-") and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert processes_naming(f"{out}/seed-") == []
+
+
 def test_a_scheduler_that_does_not_answer_is_one_line_within_the_connect_timeout():
     from bridge.trials_dask import connect
 
