@@ -42,6 +42,11 @@ class TrialsError(ValueError):
     """Bad input to ``skyground trials``: nothing was run."""
 
 
+class TrialsLost(RuntimeError):
+    """The executor lost the trials it was running (a Dask cluster's scheduler went away):
+    the sweep stops as if interrupted, and ``--resume`` runs what is unfinished."""
+
+
 def parse_seeds(text: str) -> list[int]:
     """``0-19``, ``1,4,7`` or ``0-4,10``: the sorted distinct seeds."""
     seeds: set[int] = set()
@@ -230,7 +235,10 @@ class Executor(Protocol):
         """Start the trial of ``seed`` (``plan.command(seed)``), timed out after ``plan.timeout_s``."""
 
     def ended(self) -> list[TrialEnd]:
-        """The trials that ended since the last call; waits up to about ``POLL_S`` for one."""
+        """The trials that ended since the last call; waits up to about ``POLL_S`` for one.
+
+        Raises TrialsLost if the trials cannot be followed any more.
+        """
 
     def running(self) -> int:
         """How many trials were started and have not ended."""
@@ -306,7 +314,8 @@ def run_sweep(plan: SweepPlan, progress: bool, executor: Executor) -> dict[int, 
     """Run this shard's seeds that are not done yet on ``executor``; return seed -> error of the failures.
 
     Raises TrialsError, having changed nothing, if a process of an earlier sweep of this
-    shard still holds the folder's lock; KeyboardInterrupt after stopping every running trial.
+    shard still holds the folder's lock; KeyboardInterrupt or TrialsLost after stopping every
+    running trial.
     """
     plan.out_dir.mkdir(parents=True, exist_ok=True)
     lock = SweepLock(plan.out_dir, plan.shard)
@@ -332,7 +341,7 @@ def _run_locked(plan: SweepPlan, progress: bool, lock: SweepLock, executor: Exec
     failures: dict[int, str] = {}
     try:
         while todo or executor.running():
-            for _ in range(min(len(todo), executor.room())):
+            for _ in range(min(len(todo), executor.room()) if todo else 0):
                 seed = todo.pop(0)
                 executor.start(plan, seed, trial_log(plan.out_dir, seed), lock)
             bar.running = executor.running()

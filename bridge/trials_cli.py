@@ -15,6 +15,7 @@ from bridge.trials import (
     LocalJobs,
     SweepPlan,
     TrialsError,
+    TrialsLost,
     aggregate_folder,
     check_plan,
     parse_seeds,
@@ -94,15 +95,15 @@ def _run_sweep(args) -> int:
 
 
 def _run_interruptible(plan: SweepPlan, executor: Executor, progress: bool) -> int:
-    """Run the sweep; EXIT_FAILED if it was interrupted (Ctrl-C, SIGTERM), else EXIT_OK."""
+    """Run the sweep; EXIT_FAILED if it was interrupted (Ctrl-C, SIGTERM) or lost its trials, else EXIT_OK."""
     # Installed explicitly: a process started in the background of a non-interactive shell
     # inherits SIGINT ignored, and Python then never turns Ctrl-C into KeyboardInterrupt.
     previous = {sig: signal.signal(sig, _raise_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         run_sweep(plan, progress, executor)
-    except KeyboardInterrupt:
-        print(f"skyground trials: interrupted; `--resume --out {plan.out_dir}` runs what is unfinished",
-              file=sys.stderr)
+    except (KeyboardInterrupt, TrialsLost) as exc:
+        why = exc if isinstance(exc, TrialsLost) else "interrupted"
+        print(f"skyground trials: {why}; `--resume --out {plan.out_dir}` runs what is unfinished", file=sys.stderr)
         return EXIT_FAILED
     finally:
         for sig, handler in previous.items():

@@ -37,7 +37,7 @@ import uuid
 from pathlib import Path
 
 from bridge.sweep_lock import SweepLock
-from bridge.trials import POLL_S, SweepPlan, TrialEnd, TrialsError, seed_folder, start_trial, stop_trials
+from bridge.trials import POLL_S, SweepPlan, TrialEnd, TrialsError, TrialsLost, seed_folder, start_trial, stop_trials
 
 log = logging.getLogger(__name__)
 
@@ -132,10 +132,8 @@ def run_trial_task(command: list[str], folder: str, log_path: str, timeout_s: fl
 
 
 def _task_error(future) -> str:
-    """One line for a task that did not return: Dask's error (e.g. KilledWorker, or a worker
-    that cannot import this module) or its cancellation."""
-    if future.status == "cancelled":
-        return "cancelled on the Dask cluster"
+    """One line for a task that raised: Dask's error (e.g. KilledWorker, or a worker that
+    cannot import this module)."""
     exc = future.exception()
     line = f"Dask task failed: {type(exc).__name__}: {' '.join(str(exc).split())}"
     if exc.__cause__ is not None:
@@ -161,14 +159,25 @@ class DaskJobs:
         if jobs is not None and jobs < 1:
             raise TrialsError("--jobs must be >= 1")
         self.client = client
+        self.address = client.scheduler.address
         self.jobs = jobs
         self.stop_event = f"skyground-trials-stop-{uuid.uuid4().hex}"
         self._stop = Event(self.stop_event, client=client)
         self._futures: dict = {}  # future -> seed
 
     def room(self) -> int:
-        limit = self.jobs if self.jobs is not None else sum(self.client.nthreads().values())
-        return max(0, limit - len(self._futures))
+        if self.jobs is not None:
+            return max(0, self.jobs - len(self._futures))
+        try:
+            threads = sum(self.client.nthreads().values())
+        except OSError:
+            raise self._lost() from None
+        return max(0, threads - len(self._futures))
+
+    def _lost(self) -> TrialsLost:
+        # the client's reconnect and close then log tracebacks that say no more than this error
+        logging.getLogger("distributed.client").setLevel(logging.CRITICAL)
+        return TrialsLost(f"lost the Dask scheduler {self.address}")
 
     def start(self, plan: SweepPlan, seed: int, log_path: Path, lock: SweepLock) -> None:
         # the workers' working folder is not this one: absolute paths for the scenario file and outputs
@@ -185,6 +194,8 @@ class DaskJobs:
         return [self._end(future) for future in list(self._futures) if future.done()]
 
     def _end(self, future) -> TrialEnd:
+        if future.status == "cancelled":  # not by this sweep: the client lost the scheduler
+            raise self._lost()
         seed = self._futures.pop(future)
         if future.status == "finished":
             return dataclasses.replace(future.result(), seed=seed)
@@ -196,11 +207,12 @@ class DaskJobs:
     def stop(self) -> list[TrialEnd]:
         if not self._futures:
             return []
-        self._stop.set()
-        deadline = time.monotonic() + STOP_WAIT_S
-        while not all(future.done() for future in self._futures) and time.monotonic() < deadline:
-            time.sleep(POLL_S)
+        if self.client.status == "running":  # else the tasks stop when they see the client gone
+            self._stop.set()
+            deadline = time.monotonic() + STOP_WAIT_S
+            while not all(future.done() for future in self._futures) and time.monotonic() < deadline:
+                time.sleep(POLL_S)
+            self.client.cancel(list(self._futures))
         ends = [TrialEnd(seed, None, "interrupted") for seed in self._futures.values()]
-        self.client.cancel(list(self._futures))
         self._futures.clear()
         return ends
