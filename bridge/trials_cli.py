@@ -25,7 +25,8 @@ from bridge.trials import (
 )
 from bridge.trials_merge import merge
 
-USAGE = """skyground trials SCENARIO --seeds SEEDS [--jobs J] [--dask SCHEDULER] [--shard K/N] [--resume] [--set KEY=VALUE ...]
+USAGE = """skyground trials SCENARIO --seeds SEEDS [--jobs J] [--dask SCHEDULER] [--shard K/N] [--resume]
+                         [--set KEY=VALUE ...]
        skyground trials merge DIR... [--out OUT]"""
 
 

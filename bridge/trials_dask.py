@@ -183,19 +183,20 @@ class DaskJobs:
         # the workers' working folder is not this one: absolute paths for the scenario file and outputs
         scenario = str(Path(plan.scenario).resolve()) if Path(plan.scenario).is_file() else plan.scenario
         on_cluster = dataclasses.replace(plan, scenario=scenario, out_dir=plan.out_dir.resolve())
-        future = self.client.submit(run_trial_task, on_cluster.command(seed),
-                                    str(seed_folder(on_cluster.out_dir, seed)), str(log_path.resolve()),
-                                    plan.timeout_s, self.stop_event, self.client.id, key=f"skyground-trial-{seed}-{uuid.uuid4().hex}",
-                                    pure=False)
+        folder = seed_folder(on_cluster.out_dir, seed)
+        future = self.client.submit(run_trial_task, on_cluster.command(seed), str(folder), str(log_path.resolve()),
+                                    plan.timeout_s, self.stop_event, self.client.id,
+                                    key=f"skyground-trial-{seed}-{uuid.uuid4().hex}", pure=False)
         self._futures[future] = seed
 
     def ended(self) -> list[TrialEnd]:
         time.sleep(POLL_S)  # Future.done() is local state: polling costs no round trip
-        return [self._end(future) for future in list(self._futures) if future.done()]
+        done = [future for future in self._futures if future.done()]
+        if any(future.status == "cancelled" for future in done):  # not by this sweep: the scheduler was lost
+            raise self._lost()
+        return [self._end(future) for future in done]
 
     def _end(self, future) -> TrialEnd:
-        if future.status == "cancelled":  # not by this sweep: the client lost the scheduler
-            raise self._lost()
         seed = self._futures.pop(future)
         if future.status == "finished":
             return dataclasses.replace(future.result(), seed=seed)

@@ -128,7 +128,8 @@ def test_a_hung_trial_on_dask_times_out_by_seed_and_is_stopped(dask_cluster, tmp
     _root, address = dask_cluster
     out = tmp_path / "hung"
     result = run_cli("trials", "pingpong", "--seeds", "0-1", "--in-process", "--set", "duration_s=0.2",
-                     "--set", "alpha.hang_at_step=2", "--timeout", "2", "--dask", address, "--out", str(out), timeout=60)
+                     "--set", "alpha.hang_at_step=2", "--timeout", "2", "--dask", address, "--out", str(out),
+                     timeout=60)
     assert result.returncode == 1, result.stderr
     failed = json.loads((out / "aggregate.json").read_text())["failed"]
     assert [f["seed"] for f in failed] == [0, 1]
@@ -158,6 +159,7 @@ def test_trials_on_dask_stop_when_the_sweep_command_is_killed(dask_cluster, tmp_
     assert processes_naming(f"{out}/seed-") == []
 
 
+@pytest.mark.slow  # the connect timeout's 1 s and the import of distributed
 def test_a_scheduler_that_does_not_answer_is_one_line_within_the_connect_timeout():
     from bridge.trials_dask import connect
 
