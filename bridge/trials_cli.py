@@ -88,7 +88,12 @@ def _run_sweep(args) -> int:
     else:
         from bridge.trials_dask import DaskJobs, connect
 
-        with connect(args.dask) as client:
+        try:
+            client = connect(args.dask)
+        except KeyboardInterrupt:
+            print(f"skyground trials: interrupted while connecting to {args.dask}; nothing ran", file=sys.stderr)
+            return EXIT_FAILED
+        with client:
             code = _run_interruptible(plan, DaskJobs(client, args.jobs), progress)
     if code != EXIT_OK:
         return code
