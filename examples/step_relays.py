@@ -1,0 +1,66 @@
+"""Step ``relays-cooperative`` from Python, collect what you need per step, plot it.
+
+A notebook-style script (each block is a cell): open the scenario, step it one bus step at
+a time, read every vehicle's ground-truth position and the RF graph's connectivity index
+c of (3.24) after each step, and draw the x-y paths and c over sim time into a PNG.
+Run ``python step_relays.py`` (the whole 38 s mission, about a minute) or
+``python step_relays.py --until 12`` for the takeoff, the deployment and the first 4 s of
+learning.
+"""
+
+import argparse
+
+import matplotlib
+
+matplotlib.use("Agg")  # no display needed
+import matplotlib.pyplot as plt
+import numpy as np
+
+import skyground
+
+RELAYS = ("relays-0", "relays-1", "relays-2")
+SENSORS = ("sensors-0", "sensors-1", "sensors-2", "sensors-3")
+LEARNING_S = 8.0  # takeoff 0-4 s, deployment 4-8 s, then the relays learn (docs/relays.md)
+
+parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+parser.add_argument("--until", type=float, default=None, help="sim time to stop at, s (default: the end)")
+parser.add_argument("--seed", type=int, default=0)
+parser.add_argument("--out", default="runs/step-relays", help="run folder (new or empty)")
+parser.add_argument("--figure", default="relays.png", help="the PNG to write")
+args = parser.parse_args()
+
+# %% step the run, one bus step at a time, and keep what we want to plot
+times_s, positions, connectivity = [], [], []
+with skyground.open("relays-cooperative", seed=args.seed, out=args.out) as sim:
+    end_s = sim.scenario.duration_s if args.until is None else args.until
+    sim.step()  # step 0's graph is computed before any pose is known (every radio alone): skip it
+    while sim.t_s < end_s and sim.step():
+        times_s.append(sim.t_s)
+        positions.append([sim.state(body).position[:2] for body in RELAYS + SENSORS])
+        connectivity.append(sim.latest("net/graph").index)  # c = rank(L) / (N - 1)
+positions = np.array(positions)  # (steps, bodies, 2)
+connectivity = np.array(connectivity)
+
+# %% plot: x-y paths (start o, end x) and c over sim time
+fig, (paths, links) = plt.subplots(1, 2, figsize=(11, 4.6), layout="constrained")
+for k, body in enumerate(RELAYS + SENSORS):
+    line, = paths.plot(positions[:, k, 0], positions[:, k, 1], "-" if body in RELAYS else "--", label=body)
+    paths.plot(*positions[0, k], "o", color=line.get_color())
+    paths.plot(*positions[-1, k], "x", color=line.get_color())
+paths.set(xlabel="x (m)", ylabel="y (m)", aspect="equal", title="(a) paths, start o, end x")
+paths.legend(fontsize="small", loc="best")
+links.plot(times_s, connectivity, color="black", label="c (3.24), RF graph")
+links.axvline(LEARNING_S, color="tab:red", linestyle=":", label="learning starts (Algorithm 3.2)")
+links.set(xlabel="sim time (s)", ylabel="c", ylim=(-0.05, 1.05), title="(b) relative connectivity index")
+links.legend(loc="lower left")
+fig.savefig(args.figure, dpi=120)
+
+# %% what the run says
+learning = np.array(times_s) >= LEARNING_S
+print(f"{len(times_s)} steps to {times_s[-1]:g} s; c mean {connectivity.mean():.4f}, min {connectivity.min():.4f}")
+if learning.any():
+    print(f"while learning: c mean {connectivity[learning].mean():.4f}, min {connectivity[learning].min():.4f}")
+for k, body in enumerate(RELAYS):
+    print(f"{body}: from ({positions[0, k, 0]:.3f}, {positions[0, k, 1]:.3f}) "
+          f"to ({positions[-1, k, 0]:.3f}, {positions[-1, k, 1]:.3f}) m")
+print(f"figure {args.figure}; run folder {sim.out_dir}")
