@@ -43,7 +43,7 @@ from gymnasium import spaces
 
 from bridge.provenance import scenario_toml
 from bridge.scenario import ParticipantSpec, ScenarioError, apply_overrides, check_parameters, load
-from mission.relays import agent_relay
+from bridge.schemas.keys import decision_key, move_key
 from mission.relays.agent_relay import N_STATES, Decision
 from mission.relays.qlearning import N_ACTIONS
 from skyground.api import Simulation, _assignments
@@ -137,8 +137,8 @@ class RelayMoveEnv(gymnasium.Env):
         self.calls_in_run = (last_step_us - first_call_us) // (self.period_steps * step_us) + 1
         self.observation_space = spaces.Discrete(N_STATES)
         self.action_space = spaces.Discrete(N_ACTIONS)
-        self.decision_key = agent_relay.decision_key(learner)
-        self.move_key = agent_relay.move_key(learner)
+        self.decision_key = decision_key(learner)
+        self.move_key = move_key(learner)
         self.sim: Simulation | None = None
         self.episodes = 0
         self.last_summary: dict | None = None

@@ -64,6 +64,10 @@ gimbal_key = KeyTemplate("mission/{node}/gimbal")  # GimbalReport: node's pan/ti
 # a mission's go signal to others (the optical-tracking sweep's receiver waits for it): the
 # start's bus time, µs, as decimal text
 start_key = KeyTemplate("mission/{participant}/start")
+# a relay moved by an agent (mission.relays.agent_relay): its observation at each call of
+# Algorithm 3.2 (a JSON Decision), and the agent's move back (the action's number, decimal text)
+decision_key = KeyTemplate("mission/{participant}/decision")
+move_key = KeyTemplate("mission/{participant}/move")
 fmu_key = KeyTemplate("fmu/{participant}")  # FmuOutputs of an FMU participant (bridge.schemas.fmu)
 GRAPH_KEY = "net/graph"  # GraphReport (3.22)-(3.24)
 COALITION_KEY = "mission/coalition"  # CoalitionAssignment (bridge.schemas.coalition), Ch. 5

@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 from bridge.inbox import Inbox
 from bridge.params import ParamError, param
 from bridge.participant import ParticipantContext, StepInfo
+from bridge.schemas.keys import decision_key, move_key
 from bridge.schemas.net import RssReport
 from mission.kit.bodies import BodyTracker, RssTracker
 from mission.kit.flight import FlightConfig, OffboardFlight
@@ -115,16 +116,6 @@ class Decision:
     @classmethod
     def decode(cls, payload: bytes) -> Decision:
         return cls(**json.loads(payload))
-
-
-def decision_key(name: str) -> str:
-    """The key participant ``name`` publishes its decisions on."""
-    return f"mission/{name}/decision"
-
-
-def move_key(name: str) -> str:
-    """The key participant ``name`` takes its moves from."""
-    return f"mission/{name}/move"
 
 
 def observe(report: RssReport | None, sensors: Sequence[str], in_vicinity: Sequence[bool],
