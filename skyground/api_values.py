@@ -16,6 +16,7 @@ from bridge.schemas.coalition import CoalitionAssignment
 from bridge.schemas.fmu import FmuOutputs
 from bridge.schemas.mocap import MocapSample
 from bridge.schemas.net import GimbalReport, GraphReport, OpticalReport, PayloadRx, PayloadTx, RssReport
+from bridge.schemas.relay_agent import RelayDecision, decode_move
 from bridge.schemas.state import BodyState
 from bridge.schemas.udp import UdpDatagram, UdpPeers
 from vehicles.mav.codec import new_parser, parse_datagram
@@ -43,6 +44,8 @@ _DECODERS: dict[str, Callable[[bytes], Any]] = {
     keys.start_key.any: lambda payload: int(payload.decode()),
     keys.COALITION_KEY: CoalitionAssignment.decode,
     keys.fmu_key.any: FmuOutputs.decode,
+    keys.decision_key.any: RelayDecision.decode,
+    keys.move_key.any: decode_move,
 }
 
 

@@ -43,8 +43,8 @@ from gymnasium import spaces
 
 from bridge.provenance import scenario_toml
 from bridge.scenario import ParticipantSpec, ScenarioError, apply_overrides, check_parameters, load
-from bridge.schemas.keys import decision_key, move_key
-from mission.relays.agent_relay import N_STATES, Decision
+from bridge.schemas.relay_agent import RelayDecision, decision_key, encode_move, move_key
+from mission.relays.agent_relay import N_STATES
 from mission.relays.qlearning import N_ACTIONS
 from skyground.api import Simulation, _assignments
 from skyground.api import open as open_simulation
@@ -142,7 +142,7 @@ class RelayMoveEnv(gymnasium.Env):
         self.sim: Simulation | None = None
         self.episodes = 0
         self.last_summary: dict | None = None
-        self._decision: Decision | None = None
+        self._decision: RelayDecision | None = None
         self._moves = 0
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.int64, dict]:
@@ -167,7 +167,7 @@ class RelayMoveEnv(gymnasium.Env):
             raise RuntimeError("step: call reset() first (the episode is over)")
         if not self.action_space.contains(action):
             raise ValueError(f"step: action must be one of 0-{N_ACTIONS - 1}, got {action!r}")
-        self.sim.publish(self.move_key, str(int(action)).encode())
+        self.sim.publish(self.move_key, encode_move(int(action)))
         self._moves += 1
         self._decision = self._next_decision(limit_steps=self.period_steps)
         truncated = self._decision.call + 1 >= self.calls_in_run or self._moves == self.max_decisions
@@ -183,22 +183,20 @@ class RelayMoveEnv(gymnasium.Env):
             shutil.rmtree(self.out_dir, ignore_errors=True)
         super().close()
 
-    def _next_decision(self, limit_steps: int) -> Decision:
+    def _next_decision(self, limit_steps: int) -> RelayDecision:
         """Step until the relay's next call has published its decision (at most ``limit_steps``)."""
         seen = -1 if self._decision is None else self._decision.call
         for _ in range(limit_steps):
             self.sim.step()
-            payload = self.sim.latest(self.decision_key, None)
-            if payload is not None:
-                decision = Decision.decode(payload)
-                if decision.call > seen:
-                    return decision
+            decision = self.sim.latest(self.decision_key, None)  # decoded by skyground.api_values
+            if decision is not None and decision.call > seen:
+                return decision
         raise RuntimeError(f"{self.learner}: no decision after {limit_steps} steps (at {self.sim.t_s:g} s): "
                            "is the relay flying? (summary.json of the run says more)")
 
     def _info(self, run_seed: int | None) -> dict:
         d = self._decision
-        info = {"t_s": d.t_us / 1e6, "call": d.call, "rss_dbw": -np.inf if d.rss_dbw is None else d.rss_dbw,
+        info = {"t_s": d.t_us / 1e6, "call": d.call, "rss_dbw": d.rss_dbw,
                 "sensors_in_vicinity": d.sensors_in_vicinity}
         if run_seed is not None:
             info["seed"] = run_seed

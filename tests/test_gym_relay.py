@@ -16,7 +16,10 @@ gymnasium = pytest.importorskip("gymnasium")
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 from bridge.scenario import ScenarioError  # noqa: E402
-from mission.relays.agent_relay import NO_SENSOR_STATE  # noqa: E402
+from bridge.schemas.clock import SchemaError  # noqa: E402
+from bridge.schemas.net import RssReport  # noqa: E402
+from bridge.schemas.relay_agent import RelayDecision, decode_move, encode_move  # noqa: E402
+from mission.relays.agent_relay import NO_SENSOR_STATE, observe  # noqa: E402
 from mission.relays.qlearning import ACTIONS  # noqa: E402
 from skyground.gym_relay import ENV_ID, RelayMoveEnv  # noqa: E402
 
@@ -82,3 +85,37 @@ def test_learner_must_be_a_learning_relay():
         RelayMoveEnv(learner="sensor0")
     with pytest.raises(ScenarioError, match="holds no move"):
         RelayMoveEnv(overrides={"duration_s": 8.2})  # the first call at 8 s, the next due at 8.25
+
+
+def _report(rss_per_antenna: dict[str, list[float]]) -> RssReport:
+    """net/rss/relays-0 with these neighbours' RSS at the four antennas, dBW."""
+    n = len(rss_per_antenna)
+    table = np.array(list(rss_per_antenna.values()), dtype=np.float32)
+    return RssReport(0, "relays-0", tuple(rss_per_antenna), table, table.max(axis=1), table.argmax(axis=1).astype(np.uint8),
+                     np.ones(n, bool), table.max(axis=0), float(table.max()), int(table.max(axis=0).argmax()))
+
+
+def test_observation_is_the_best_antenna_over_the_sensors_in_the_vicinity():
+    report = _report({"base": [-40.0, -40.0, -40.0, -40.0],          # not a sensor: never counted (3.27)
+                      "sensors-0": [-73.0, -80.0, -76.0, -90.0],
+                      "sensors-1": [-73.0, -90.0, -71.0, -90.0],
+                      "sensors-2": [-20.0, -20.0, -20.0, -20.0]})   # out of the vicinity
+    sensors = ("sensors-0", "sensors-1", "sensors-2")
+    state, rss, rho = observe(report, sensors, [True, True, False], -70.0)
+    # (3.27): antenna 1 sums two -73 dBW signals, -69.99 dBW; antenna 3 -76 and -71: -69.81 dBW
+    assert state == 2 and rss == pytest.approx(10 * np.log10(10 ** -7.6 + 10 ** -7.1)) and rho == 100.0
+    state, rss, rho = observe(report, sensors, [True, False, False], -70.0)
+    assert (state, rss, rho) == (0, pytest.approx(-73.0), 0.0)  # (3.29): not above v
+    state, rss, rho = observe(report, sensors, [False, False, False], -70.0)
+    assert (state, rss, rho) == (NO_SENSOR_STATE, -np.inf, 0.0)  # (3.28) names no antenna
+
+
+def test_decision_and_move_payloads_round_trip_and_refuse_the_wrong_schema():
+    for decision in (RelayDecision(8_000_000, 0, 3, -61.25, 100.0, 2), RelayDecision(8_250_000, 1, 4, -np.inf, 0.0, 0)):
+        assert RelayDecision.decode(decision.encode()) == decision
+    assert [decode_move(encode_move(u)) for u in range(5)] == list(range(5))
+    for bad in (b"5", b"-1", b"12", b"north", b""):
+        with pytest.raises(SchemaError):
+            decode_move(bad)
+    with pytest.raises(SchemaError, match="expected a relay decision"):
+        RelayDecision.decode(b'{"schema": "coalition"}')

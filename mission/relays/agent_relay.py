@@ -5,9 +5,9 @@ of Sec. 3.2.5, then the virtual springs (3.26) with q_ref every bus step), but t
 Algorithm 3.2, line 2, is not its own. At each call of the algorithm (every
 ``learn_period_s`` from ``deploy_at_s + deploy_s``, the grid every learning relay uses) it
 publishes what the relay observes on ``mission/<name>/decision``: the state of (3.28) and
-the reward of (3.29), as one JSON object (:class:`Decision`). The move comes back on
-``mission/<name>/move`` as the action's number in ASCII (0-4: North, South, East, West,
-Stay of :data:`mission.relays.qlearning.ACTIONS`); from the step it arrives q_ref is
+the reward of (3.29) (:class:`bridge.schemas.relay_agent.RelayDecision`). The move comes
+back on ``mission/<name>/move`` (0-4: North, South, East, West, Stay of
+:data:`mission.relays.qlearning.ACTIONS`, :func:`bridge.schemas.relay_agent.encode_move`); from the step it arrives q_ref is
 q_rj + Delta_l e_u (Sec. 3.2.4), with q_rj the relay's position then. Through the API the
 move published right after a decision's step arrives two bus steps after it (the lockstep
 delivery of docs/bus.md), 20 ms of the 0.25 s period at the 10 ms step.
@@ -24,10 +24,9 @@ gymnasium environment of it.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -35,8 +34,9 @@ from numpy.typing import NDArray
 from bridge.inbox import Inbox
 from bridge.params import ParamError, param
 from bridge.participant import ParticipantContext, StepInfo
-from bridge.schemas.keys import decision_key, move_key
+from bridge.schemas.clock import SchemaError
 from bridge.schemas.net import RssReport
+from bridge.schemas.relay_agent import RelayDecision, decision_key, decode_move, move_key
 from mission.kit.bodies import BodyTracker, RssTracker
 from mission.kit.flight import FlightConfig, OffboardFlight
 from mission.relays.antenna_state import N_ANTENNAS, antenna_state, reward, sensor_aggregate
@@ -83,41 +83,6 @@ class Params:
             raise ParamError("springs", f"{self.relay!r} cannot be its own neighbour")
 
 
-@dataclass(frozen=True)
-class Decision:
-    """``mission/<name>/decision``: what the relay observes at one call of Algorithm 3.2.
-
-    Attributes
-    ----------
-    t_us : int
-        Sim time of the call, us.
-    call : int
-        The call's number t on the grid of Algorithm 3.2 (0 at ``deploy_at_s + deploy_s``).
-    state : int
-        x_j: the antenna A_rj of (3.28), 0-based (0-3), or :data:`NO_SENSOR_STATE` (4).
-    rss_dbw : float or None
-        RSS_rj of (3.28), dBW; None (JSON has no -inf) when no sensor is in the vicinity.
-    reward : float
-        rho_j of (3.29): 100 if RSS_rj > v, else 0.
-    sensors_in_vicinity : int
-        |N_rj ∩ S| of (3.27).
-    """
-
-    t_us: int
-    call: int
-    state: int
-    rss_dbw: float | None
-    reward: float
-    sensors_in_vicinity: int
-
-    def encode(self) -> bytes:
-        return json.dumps(asdict(self), separators=(",", ":")).encode()
-
-    @classmethod
-    def decode(cls, payload: bytes) -> Decision:
-        return cls(**json.loads(payload))
-
-
 def observe(report: RssReport | None, sensors: Sequence[str], in_vicinity: Sequence[bool],
             threshold_db: float) -> tuple[int, float, float]:
     """(state, RSS_rj in dBW, reward) of the relay: (3.27), (3.28) with the no-sensor state, (3.29).
@@ -156,7 +121,7 @@ class AgentRelay:
         self.decision_key, self.move_key = decision_key(context.name), move_key(context.name)
         self.publishes = (self.flight.in_key, self.decision_key)
         self.subscribes = {**self.bodies.subscribes, **self.rss.subscribes, self.flight.out_key: None,
-                           self.move_key: None}
+                           self.move_key: None}  # raw: a malformed move is counted, not fatal
         self.deploy_us = round(p.deploy_at_s * 1e6)
         self.learn_us = self.deploy_us + round(p.deploy_s * 1e6)
         self.period_us = round(p.learn_period_s * 1e6)
@@ -172,11 +137,11 @@ class AgentRelay:
     def _take_moves(self, inbox: Inbox, position: np.ndarray) -> None:
         """q_ref from the newest valid move that arrived (a malformed one is counted, not applied)."""
         for item in inbox.get(self.move_key):
-            text = item.payload.decode(errors="replace").strip()
-            if not (text.isdigit() and int(text) < N_ACTIONS):
+            try:
+                u = decode_move(item.payload)
+            except SchemaError:
                 self.refused_moves += 1
                 continue
-            u = int(text)
             self.q_ref = reference_position(position, u, self.p.delta_l)
             self.moves[u] += 1
 
@@ -186,7 +151,7 @@ class AgentRelay:
         near = [math.dist(self.bodies.position(s)[:2], position[:2]) <= p.vicinity_m for s in p.sensors]
         state, rss_rj, rho = observe(self.rss.report, p.sensors, near, p.threshold_db)
         call = (info.t_us - self.learn_us) // self.period_us
-        decision = Decision(info.t_us, call, state, rss_rj if math.isfinite(rss_rj) else None, rho, sum(near))
+        decision = RelayDecision(info.t_us, call, state, rss_rj, rho, sum(near))
         self.context.publish(self.decision_key, decision.encode())
         self.calls += 1
         self.rewards.append(rho)
