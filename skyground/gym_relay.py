@@ -42,7 +42,7 @@ import numpy as np
 from gymnasium import spaces
 
 from bridge.provenance import scenario_toml
-from bridge.scenario import ParticipantSpec, ScenarioError, apply_overrides, check_parameters, load
+from bridge.scenario import ParticipantSpec, Scenario, ScenarioError, apply_overrides, check_parameters, load
 from bridge.schemas.relay_agent import RelayDecision, decision_key, encode_move, move_key
 from mission.relays.agent_relay import N_STATES
 from mission.relays.qlearning import N_ACTIONS
@@ -57,8 +57,8 @@ LEARNING_ONLY = ("w", "eta", "gamma", "learn_with", "reduce", "settle_s")
 
 
 def agent_scenario(scenario: str | Path, learner: str,
-                   overrides: Mapping[str, Any] | Sequence[str] | None = None) -> str:
-    """The TOML of ``scenario`` with learning relay ``learner`` moved by an agent.
+                   overrides: Mapping[str, Any] | Sequence[str] | None = None) -> Scenario:
+    """``scenario`` with learning relay ``learner`` moved by an agent, checked.
 
     ``overrides`` (as :func:`skyground.open` takes them) apply first, to the scenario as
     written. ``learner`` becomes a :mod:`mission.relays.agent_relay` participant of the
@@ -87,7 +87,7 @@ def agent_scenario(scenario: str | Path, learner: str,
             spec = replace(spec, params={**spec.params,
                                          "learn_with": [r for r in spec.params["learn_with"] if r != relay]})
         specs.append(spec)
-    return scenario_toml(apply_overrides(replace(base, participants=tuple(specs)), []))
+    return apply_overrides(replace(base, participants=tuple(specs)), [])  # every check again
 
 
 class RelayMoveEnv(gymnasium.Env):
@@ -120,21 +120,24 @@ class RelayMoveEnv(gymnasium.Env):
         if max_decisions is not None and max_decisions < 1:
             raise ValueError(f"max_decisions must be >= 1, got {max_decisions}")
         self.learner, self.max_decisions = learner, max_decisions
-        self.keep_runs = out_dir is not None
-        self.out_dir = Path(out_dir) if self.keep_runs else Path(tempfile.mkdtemp(prefix="skyground-relaymove-"))
-        self.out_dir.mkdir(parents=True, exist_ok=True)
-        self.scenario_path = self.out_dir / f"{Path(str(scenario)).stem}-{learner}-agent.toml"
-        self.scenario_path.write_text(agent_scenario(scenario, learner, overrides))
-        self.scenario = load(str(self.scenario_path))
+        self.scenario = agent_scenario(scenario, learner, overrides)
         relay = check_parameters(self.scenario)[learner]
         step_us = self.scenario.step_us
         first_call_us = round((relay.deploy_at_s + relay.deploy_s) * 1e6)
         self.period_steps = round(relay.learn_period_s * 1e6) // step_us
-        last_step_us = (self.scenario.steps - 1) * step_us if self.scenario.steps is not None else None
-        if last_step_us is None or first_call_us > last_step_us - self.period_steps * step_us:
-            raise ScenarioError(f"{self.scenario_path}: the run's duration ({self.scenario.duration_s:g} s) "
+        if self.scenario.steps is None:
+            raise ScenarioError(f"{self.scenario.source}: the run has no end (duration_s = inf); "
+                                "an episode needs a duration")
+        last_step_us = (self.scenario.steps - 1) * step_us
+        if first_call_us > last_step_us - self.period_steps * step_us:
+            raise ScenarioError(f"{self.scenario.source}: the run's duration ({self.scenario.duration_s:g} s) "
                                 f"holds no move after the first call at {first_call_us / 1e6:g} s")
         self.calls_in_run = (last_step_us - first_call_us) // (self.period_steps * step_us) + 1
+        self.keep_runs = out_dir is not None
+        self.out_dir = Path(out_dir) if self.keep_runs else Path(tempfile.mkdtemp(prefix="skyground-relaymove-"))
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self.scenario_path = self.out_dir / f"{Path(str(scenario)).stem}-{learner}-agent.toml"
+        self.scenario_path.write_text(scenario_toml(self.scenario))
         self.observation_space = spaces.Discrete(N_STATES)
         self.action_space = spaces.Discrete(N_ACTIONS)
         self.decision_key = decision_key(learner)

@@ -80,6 +80,14 @@ def test_random_and_do_nothing_policies_run_an_episode(tmp_path, capsys):
               f"do-nothing (Stay) {still_return:g}")
 
 
+def test_episodes_go_to_a_temporary_folder_that_close_removes():
+    env = RelayMoveEnv(overrides=FAST)
+    folder = env.out_dir
+    assert folder.is_dir() and env.scenario_path.parent == folder
+    env.close()
+    assert not folder.exists()
+
+
 def test_learner_must_be_a_learning_relay():
     with pytest.raises(ScenarioError, match=r"learner='sensor0' is not a learning relay .*r1_learn, r2_learn"):
         RelayMoveEnv(learner="sensor0")
