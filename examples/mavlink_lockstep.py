@@ -15,7 +15,6 @@ from pathlib import Path
 from pymavlink.dialects.v20 import common as mavlink
 
 import skyground
-from vehicles.mav.px4_modes import FlightMode
 
 HERE = Path(__file__).resolve().parent
 TAKEOFF_M = 1.5
@@ -78,7 +77,7 @@ def main() -> None:
         step_until(sim, watch, lambda: quad.local_position.position_m[2] > TAKEOFF_M - 0.05, 15.0, "climb")
         report(sim, quad, watch, f"within 5 cm of {TAKEOFF_M} m")
 
-        step_until(sim, watch, lambda: quad.mode == FlightMode.AUTO_LOITER, 5.0, "hold")
+        step_until(sim, watch, lambda: getattr(quad.mode, "name", None) == "AUTO_LOITER", 5.0, "hold")
         sim.run_until(sim.t_s + 2.0)
         report(sim, quad, watch, "held 2 s")
         land = quad.land()

@@ -9,8 +9,6 @@ seed and calls give the same values, so an assertion that passes once passes alw
 
 import math
 
-from vehicles.mav.px4_modes import FlightMode
-
 DELTA_R_M = 1.0  # relay-single: every sensor within delta_r of the relay (Definition 3.3)
 
 
@@ -22,7 +20,7 @@ def test_lift_climbs_armed_in_offboard(skyground_sim):
     sim.run_until(5.0)
     altitude_m = sim.state("quad1").position[2]  # ground truth, ENU
     assert 0.4 < altitude_m < 1.5
-    assert quad.armed and quad.mode == FlightMode.OFFBOARD
+    assert quad.armed and quad.mode.name == "OFFBOARD"  # from its HEARTBEAT
     telemetry_z_m = quad.local_position.position_m[2]  # LOCAL_POSITION_NED, turned to ENU
     assert math.isclose(telemetry_z_m, altitude_m, abs_tol=0.05)
     print(f"lift at {sim.t_s:g} s: z = {altitude_m:.4f} m, telemetry z = {telemetry_z_m:.4f} m")

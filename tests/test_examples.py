@@ -8,7 +8,6 @@ run folders hold the same bytes.
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import shutil
@@ -78,18 +77,20 @@ def test_pytest_example_passes_and_is_deterministic(tmp_path):
 
 
 @pytest.mark.slow
-def test_mavlink_script_flies_and_lands(tmp_path):
+def test_mavlink_script_flies_and_lands_the_same_way_twice(tmp_path):
     folder = _as_user(tmp_path, "mavlink_lockstep.py", "mavlink_lockstep.toml")
-    result = _run(folder, "mavlink_lockstep.py", "--out", "run")
-    lines = result.stdout.splitlines()
+    first = _run(folder, "mavlink_lockstep.py", "--out", "run").stdout.splitlines()
+    lines = first[:-1]  # the last line names the run folder
     assert "arm: ACCEPTED after 1 send(s)" in lines
     climbed = next(line for line in lines if "within 5 cm of 1.5 m" in line)
     assert "armed True" in climbed
-    assert re.search(r"landed, disarmed +z = +0\.0\d\d m +armed False", result.stdout), result.stdout
+    assert re.search(r"landed, disarmed +z = +0\.0\d\d m +armed False", "\n".join(lines)), first
     summary = read_summary(folder / "run")
     assert summary["completed"] and summary["stopped_by_user"]  # closed by the script, before 30 s
     assert summary["participants"]["api"]["messages_published"] > 0  # the script's frames went out
-    assert json.loads((folder / "run" / "summary.json").read_text())["steps"] < 3000
+    assert summary["steps"] < 3000
+    second = _run(folder, "mavlink_lockstep.py", "--out", "again").stdout.splitlines()
+    assert second[:-1] == lines  # lockstep: the same times, altitudes and message counts
 
 
 @pytest.mark.slow
