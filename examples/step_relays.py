@@ -3,7 +3,7 @@
 A notebook-style script (each block is a cell): open the scenario, step it one bus step at
 a time, read every vehicle's ground-truth position and the RF graph's connectivity index
 c of (3.24) after each step, and draw the x-y paths and c over sim time into a PNG.
-Run ``python step_relays.py`` (the whole 38 s mission, about a minute) or
+Run ``python step_relays.py`` (the whole 38 s mission, 30 s to a minute of wall time) or
 ``python step_relays.py --until 12`` for the takeoff, the deployment and the first 4 s of
 learning.
 """
