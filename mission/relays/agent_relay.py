@@ -6,14 +6,14 @@ Algorithm 3.2, line 2, is not its own. At each call of the algorithm (every
 ``learn_period_s`` from ``deploy_at_s + deploy_s``, the grid every learning relay uses) it
 publishes what the relay observes on ``mission/<name>/decision``: the state of (3.28) and
 the reward of (3.29) (:class:`bridge.schemas.relay_agent.RelayDecision`). The move comes
-back on ``mission/<name>/move`` (0-4: North, South, East, West, Stay of
-:data:`mission.relays.qlearning.ACTIONS`, :func:`bridge.schemas.relay_agent.encode_move`); from the step it arrives q_ref is
-q_rj + Delta_l e_u (Sec. 3.2.4), with q_rj the relay's position then. Through the API the
+back on ``mission/<name>/move`` (:func:`bridge.schemas.relay_agent.encode_move`: 0-4,
+North, South, East, West, Stay of :data:`mission.relays.qlearning.ACTIONS`); from the step
+it arrives q_ref is q_rj + Delta_l e_u (Sec. 3.2.4), with q_rj the relay's position then. Through the API the
 move published right after a decision's step arrives two bus steps after it (the lockstep
 delivery of docs/bus.md), 20 ms of the 0.25 s period at the 10 ms step.
 
 The state (:func:`observe`) has a fifth value beside the four antennas of (3.28): no sensor
-in the vicinity. Then the sum of (3.27) is empty, every antenna's RSS is -inf and (3.28)
+in the vicinity (none heard there). Then the sum of (3.27) is empty, every antenna's RSS is -inf and (3.28)
 names no antenna; :mod:`~mission.relays.learning_relay` reads it as antenna 1, as MATLAB's
 max does (docs/relays.md), which makes a relay far from every sensor look like one whose
 first antenna hears them best. The reward is (3.29) as printed: 0 then.
