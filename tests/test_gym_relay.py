@@ -99,8 +99,9 @@ def _report(rss_per_antenna: dict[str, list[float]]) -> RssReport:
     """net/rss/relays-0 with these neighbours' RSS at the four antennas, dBW."""
     n = len(rss_per_antenna)
     table = np.array(list(rss_per_antenna.values()), dtype=np.float32)
-    return RssReport(0, "relays-0", tuple(rss_per_antenna), table, table.max(axis=1), table.argmax(axis=1).astype(np.uint8),
-                     np.ones(n, bool), table.max(axis=0), float(table.max()), int(table.max(axis=0).argmax()))
+    best = table.argmax(axis=1).astype(np.uint8)
+    return RssReport(0, "relays-0", tuple(rss_per_antenna), table, table.max(axis=1), best, np.ones(n, bool),
+                     table.max(axis=0), float(table.max()), int(table.max(axis=0).argmax()))
 
 
 def test_observation_is_the_best_antenna_over_the_sensors_in_the_vicinity():
