@@ -1,4 +1,4 @@
-"""A MAVLink script of your own, driven in lockstep: arm, take off, hold, land.
+"""A MAVLink script of your own, driven in lockstep: arm, take off, switch to Hold, land.
 
 Run ``python mavlink_lockstep.py`` beside ``mavlink_lockstep.toml`` (one quadrotor, no
 mission). The script is the vehicle's only commander: it talks to it through the API's
@@ -15,6 +15,7 @@ from pathlib import Path
 from pymavlink.dialects.v20 import common as mavlink
 
 import skyground
+from vehicles.mav.px4_modes import FlightMode  # PX4's modes, as the client takes them
 
 HERE = Path(__file__).resolve().parent
 TAKEOFF_M = 1.5
@@ -77,7 +78,9 @@ def main() -> None:
         step_until(sim, watch, lambda: quad.local_position.position_m[2] > TAKEOFF_M - 0.05, 15.0, "climb")
         report(sim, quad, watch, f"within 5 cm of {TAKEOFF_M} m")
 
-        step_until(sim, watch, lambda: getattr(quad.mode, "name", None) == "AUTO_LOITER", 5.0, "hold")
+        hold = quad.set_mode(FlightMode.AUTO_LOITER)  # PX4's Hold
+        step_until(sim, watch, lambda: quad.result(hold).done, 3.0, "hold")
+        print(f"set_mode AUTO_LOITER: {quad.result(hold).status.name}")
         sim.run_until(sim.t_s + 2.0)
         report(sim, quad, watch, "held 2 s")
         land = quad.land()

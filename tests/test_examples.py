@@ -81,7 +81,7 @@ def test_mavlink_script_flies_and_lands_the_same_way_twice(tmp_path):
     folder = _as_user(tmp_path, "mavlink_lockstep.py", "mavlink_lockstep.toml")
     first = _run(folder, "mavlink_lockstep.py", "--out", "run").stdout.splitlines()
     lines = first[:-1]  # the last line names the run folder
-    assert "arm: ACCEPTED after 1 send(s)" in lines
+    assert "arm: ACCEPTED after 1 send(s)" in lines and "set_mode AUTO_LOITER: ACCEPTED" in lines
     climbed = next(line for line in lines if "within 5 cm of 1.5 m" in line)
     assert "armed True" in climbed
     assert re.search(r"landed, disarmed +z = +0\.0\d\d m +armed False", "\n".join(lines)), first
