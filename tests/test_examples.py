@@ -70,7 +70,7 @@ def test_pytest_example_passes_and_is_deterministic(tmp_path):
         runs.append((printed, sorted((tmp_path / attempt).glob("*0/*/summary.json"))))  # not pytest's *current links
     (first_lines, first_runs), (second_lines, second_runs) = runs
     assert len(first_lines) == 2 and first_lines == second_lines
-    assert [p.parent.name for p in first_runs] == ["lift-0", "relay-single-0"]
+    assert sorted(read_summary(p.parent)["scenario"] for p in first_runs) == ["lift", "relay-single"]
     for first, second in zip(first_runs, second_runs, strict=True):
         assert outputs(first.parent, with_summary=False) == outputs(second.parent, with_summary=False)
         assert deterministic(read_summary(first.parent)) == deterministic(read_summary(second.parent))
