@@ -71,7 +71,8 @@ learning = np.array(times_s) >= LEARNING_S
 print(f"{len(times_s)} steps to {times_s[-1]:g} s; c mean {connectivity.mean():.4f}, min {connectivity.min():.4f}")
 if learning.any():
     print(f"while learning: c mean {connectivity[learning].mean():.4f}, min {connectivity[learning].min():.4f}; "
-          f"sensors connected to the base mean {reaching_base[learning].mean():.2f}, worst {reaching_base[learning].min()}")
+          f"sensors connected to the base mean {reaching_base[learning].mean():.2f}, "
+          f"worst {reaching_base[learning].min()}")
 for k, body in enumerate(RELAYS):
     print(f"{body}: from ({positions[0, k, 0]:.3f}, {positions[0, k, 1]:.3f}) "
           f"to ({positions[-1, k, 0]:.3f}, {positions[-1, k, 1]:.3f}) m")
