@@ -53,6 +53,7 @@ class LaunchOptions:
     record: str = ""  # "mcap": <out_dir>/run.mcap (bridge.recording)
     faults: Faults | None = None  # test-only fault injection (bridge.runner.faults); never set in a real run
     tls: Path | None = None  # certificate folder of a secure run (bridge.security); None: the scenario's
+    caller: str = ""  # the external participant a Python caller steps (skyground.api): its done has no timeout
 
 
 @dataclass
@@ -245,12 +246,14 @@ def _summary(scenario: Scenario, result: RunResult | None, error: str | None, mo
     )
 
 
-def launch(scenario: Scenario, options: LaunchOptions) -> LaunchOutcome:
+def launch(scenario: Scenario, options: LaunchOptions, stops: LaunchStops | None = None) -> LaunchOutcome:
     """Run ``scenario`` to the end; never leaves a child process behind.
 
-    SIGINT, SIGTERM and SIGHUP stop the run at a step boundary (:mod:`bridge.stop_signals`).
+    SIGINT, SIGTERM and SIGHUP stop the run at a step boundary (:mod:`bridge.stop_signals`),
+    and so does ``stops``'s :meth:`~bridge.stop_signals.LaunchStops.caller_stop` (the
+    Python API closing the run, :mod:`skyground.api_launcher`).
     """
-    stops = LaunchStops()
+    stops = stops or LaunchStops()
     with handling(stops):
         return _launch(scenario, options, stops)
 
@@ -284,6 +287,7 @@ def _launch(scenario: Scenario, options: LaunchOptions, stops: LaunchStops) -> L
             progress=bar,
             barrier=mode,
             done_keys=security.done_keys,
+            untimed=(options.caller,) if options.caller else (),
         )
         stops.attach(coordinator)
         # one participant records: every one is handed every message of the run

@@ -64,6 +64,7 @@ class LaunchStops:
         self.stopped_by: str | None = None
         self._target: Stoppable | None = None
         self._over = False
+        self._caller_stopped = False
 
     def __call__(self, signum: int, frame: object = None) -> None:
         if self._over or self.stopped_by is not None:
@@ -75,7 +76,17 @@ class LaunchStops:
     def attach(self, target: Stoppable) -> None:
         """Stop ``target`` (the coordinator) on a signal; at once if one came already."""
         self._target = target
-        if self.stopped_by is not None:
+        if self.stopped_by is not None or self._caller_stopped:
+            target.request_stop()
+
+    def caller_stop(self) -> None:
+        """The Python caller that steps the run closes it (:mod:`skyground.api_launcher`,
+        from its own thread): stop at the next step boundary like a signal, but as the
+        caller's own stop, so :attr:`stopped_by` stays None. Thread-safe with :meth:`attach`
+        (the flag is set before the target is read, the target before the flag)."""
+        self._caller_stopped = True
+        target = self._target
+        if target is not None and not self._over:
             target.request_stop()
 
     def run_over(self) -> None:

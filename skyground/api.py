@@ -15,27 +15,38 @@ what every participant gets at the next step, the messages of the step just comp
 and what it publishes or sends over MAVLink then goes out with that next step. The same
 scenario, seed and calls give the same values and the same files, run after run.
 
-The run is the in-process bus's (:class:`bridge.local_bus.LocalBus`): no process is
-started and no zenoh session opened; :meth:`Simulation.close` finishes every participant,
-writes ``summary.json`` and closes every file.
+Two buses, one :class:`Simulation` (their transports: :mod:`skyground.api_transport`):
+
+* ``in_process=True`` (default): every participant in this process
+  (:class:`bridge.local_bus.LocalBus`); no process started, no zenoh session opened.
+* ``in_process=False``: the real multi-process bus of ``skyground run``: a launcher process
+  runs the coordinator and starts every participant as a process; this process joins the
+  run as participant ``api`` over a zenoh session and is stepped like any other. The
+  coordinator waits for its step as long as the caller takes (only its leaving the bus
+  fails the run); the others' silence is detected as in every run.
+
+Lockstep is deterministic, so both buses give the same values step for step.
+:meth:`Simulation.close` (also leaving the ``with`` block, an exception in it, Ctrl-C
+during a step, the simulation being garbage-collected or the interpreter exiting)
+finishes every participant and writes ``summary.json``; no process is left running.
 """
 
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from bridge.launcher import default_out_dir
-from bridge.local_bus import LocalBus, LocalOutcome, ParticipantFailed
-from bridge.participant import Mounted, StepInfo
 from bridge.provenance import _value as toml_value
 from bridge.scenario import ParticipantSpec, Scenario, ScenarioError, apply_overrides, check_parameters, load
 from bridge.schemas import keys
 from bridge.schemas.state import BodyState
 from skyground.api_participant import ApiParticipant
+from skyground.api_transport import InProcessTransport, ProcessTransport, RunFailed, Transport
 from skyground.api_values import KeyDecoders
 from vehicles.batch import VehicleParams, body_names
 from vehicles.mav.client import VehicleClient
@@ -43,9 +54,7 @@ from vehicles.mav.client import VehicleClient
 API_MODULE = "skyground.api_participant"
 _ABSENT = object()
 
-
-class RunFailed(RuntimeError):
-    """A participant failed: the run is over (``summary.json`` says why, outputs so far stay)."""
+__all__ = ["RunFailed", "Simulation", "open"]
 
 
 def open(scenario: str | Path, *, seed: int | None = None,  # skyground.open, as io.open is open
@@ -65,7 +74,9 @@ def open(scenario: str | Path, *, seed: int | None = None,  # skyground.open, as
     out : str or Path, optional
         Output folder, new or empty (default ``runs/<scenario>-<stamp>``).
     in_process : bool
-        Only True: the multi-process bus cannot be driven from Python yet.
+        True: every participant in this process (the in-process bus). False: the real
+        multi-process bus, every participant a process and this one joined over zenoh
+        (the module docstring).
     name : str
         The API participant's name in the run.
     publishes : sequence of str
@@ -79,9 +90,6 @@ def open(scenario: str | Path, *, seed: int | None = None,  # skyground.open, as
     RunFailed
         A participant failed to start.
     """
-    if not in_process:
-        raise NotImplementedError("skyground.open: only the in-process bus can be driven from Python "
-                                  "(in_process=True); the multi-process bus is not supported yet")
     base = load(str(scenario))
     assignments = _assignments(overrides) + ([] if seed is None else [f"seed={int(seed)}"])
     base = apply_overrides(base, assignments) if assignments else base
@@ -89,12 +97,13 @@ def open(scenario: str | Path, *, seed: int | None = None,  # skyground.open, as
         raise ScenarioError(f"{base.source}: skyground.open: name={name!r} is a participant of the scenario "
                             "already; pass another name")
     params = {"publishes": list(publishes)} if publishes else {}
-    with_api = replace(base, participants=(*base.participants, ParticipantSpec(name, API_MODULE, params)))
+    api = ParticipantSpec(name, API_MODULE, params, external=not in_process)  # the caller's process joins
+    with_api = replace(base, participants=(*base.participants, api))
     with_api = apply_overrides(with_api, [])  # every check again, the API's parameters too
     out_dir = Path(out) if out is not None else default_out_dir(base)
     if out_dir.exists() and any(out_dir.iterdir()):
         raise ScenarioError(f"{out_dir}: output folder exists and is not empty")
-    return Simulation(with_api, out_dir, name)
+    return Simulation(with_api, out_dir, name, in_process=in_process)
 
 
 def _assignments(overrides: Mapping[str, Any] | Sequence[str] | None) -> list[str]:
@@ -115,47 +124,45 @@ class Simulation:
     Parameters
     ----------
     scenario : Scenario
-        The validated scenario with the API participant ``name`` in it.
+        The validated scenario with the API participant ``name`` in it (external on the
+        multi-process bus).
     out_dir : Path
         Output folder.
     name : str
         The API participant's name.
+    in_process : bool
+        Which bus (:func:`open`).
     """
 
-    def __init__(self, scenario: Scenario, out_dir: Path, name: str) -> None:
+    def __init__(self, scenario: Scenario, out_dir: Path, name: str, in_process: bool = True) -> None:
         self.scenario = scenario
         self.out_dir = Path(out_dir)
         self.name = name
-        self._bus = LocalBus(scenario, self.out_dir)
-        self._outcome: LocalOutcome | None = None
+        self.in_process = in_process
         self._decoders = KeyDecoders()
         self._vehicles = _vehicle_ids(scenario)
-        try:
-            self._bus.start()
-        except ScenarioError:
-            self._finish()
-            raise
-        except ParticipantFailed as exc:
-            self._finish()
-            raise RunFailed(str(exc)) from exc
-        self._mounted: Mounted = next(m for m in self._bus.mounted if m.name == name)
-        self._api: ApiParticipant = self._mounted.participant
+        bus = InProcessTransport if in_process else ProcessTransport
+        self._transport: Transport = bus(scenario, self.out_dir, name)
+        self._api: ApiParticipant = self._transport.api
+        # a simulation dropped without close, or open at the interpreter's exit, is closed
+        # all the same; the finalizer holds the transport, not the simulation
+        self._closing = weakref.finalize(self, self._transport.finish)
 
     # -- time ------------------------------------------------------------------------------
     @property
     def steps(self) -> int:
         """Steps computed."""
-        return self._bus.steps
+        return self._transport.steps
 
     @property
     def t_s(self) -> float:
         """Sim time, s: the end of the last step computed (``steps * step_s``)."""
-        return self._bus.steps * self.scenario.step_us * 1e-6
+        return self.steps * self.scenario.step_us * 1e-6
 
     @property
     def ended(self) -> bool:
         """Whether no further step is due (the duration is run, or the run was closed or failed)."""
-        return self._outcome is not None or self._bus.ended
+        return not self._closing.alive or self._transport.ended
 
     def step(self, n: int = 1) -> int:
         """Compute ``n`` steps (fewer at the end of the scenario's duration); the number computed.
@@ -165,23 +172,16 @@ class Simulation:
         RunFailed
             A participant failed; the run is closed (:meth:`summary` says why).
         KeyboardInterrupt
-            Ctrl-C: the step in progress is given up and the run closed at the last whole step.
+            Ctrl-C: the run is closed at a step boundary, then the interrupt goes on.
         """
         done = 0
-        bus = self._bus
         while done < n and not self.ended:
             try:
-                bus.step()
-            except ParticipantFailed as exc:
-                self._finish()
-                raise RunFailed(str(exc)) from exc
+                self._transport.step()
             except KeyboardInterrupt:
-                self._finish()
+                self.close()
                 raise
             done += 1
-            step_us = self.scenario.step_us
-            self._api.observe(StepInfo(bus.steps, bus.steps * step_us, step_us), self._mounted.router.inbox(bus.inbox))
-            bus.pace()
         return done
 
     def run_until(self, t_s: float) -> int:
@@ -251,18 +251,15 @@ class Simulation:
 
     # -- the end ---------------------------------------------------------------------------
     def close(self) -> dict:
-        """Finish the run at the last step computed: every participant's summary and files,
-        ``summary.json``; nothing stays open. Its summary (again on later calls)."""
-        if self._outcome is None:
-            self._finish()
-        return self._outcome.summary
+        """Finish the run at the last step computed (one later on the multi-process bus,
+        :mod:`skyground.api_transport`): every participant's summary and files,
+        ``summary.json``; no process left, nothing open. Its summary (again on later calls)."""
+        self._closing.detach()
+        return self._transport.finish()
 
     def summary(self) -> dict:
         """The run's ``summary.json`` content; closes the run first if it is open."""
         return self.close()
-
-    def _finish(self) -> None:
-        self._outcome = self._bus.finish(stopped_by_user=True)
 
     def __enter__(self) -> Simulation:
         return self
@@ -271,7 +268,7 @@ class Simulation:
         self.close()
 
     def __repr__(self) -> str:
-        state = "closed" if self._outcome is not None else "open"
+        state = "open" if self._closing.alive else "closed"
         return f"<Simulation {self.scenario.name} step {self.steps} ({self.t_s:g} s), {state}, {self.out_dir}>"
 
 

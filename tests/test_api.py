@@ -141,8 +141,6 @@ def test_bad_input_is_one_clear_error(skyground_sim, tmp_path):
         skyground.open("pingpong", name="alpha", out=tmp_path / "a")
     with pytest.raises(ScenarioError, match="bogus"):
         skyground.open("pingpong", overrides={"bogus": 1}, out=tmp_path / "b")
-    with pytest.raises(NotImplementedError, match="in_process=True"):
-        skyground.open("pingpong", in_process=False)
     (tmp_path / "full").mkdir()
     (tmp_path / "full" / "x").write_text("")
     with pytest.raises(ScenarioError, match="not empty"):

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Collection
 from typing import TYPE_CHECKING
 
 import zenoh
@@ -72,6 +73,10 @@ class Coordinator:
     done_keys : DoneKeys, optional
         A secure run's check that the messages of every done are on keys its sender
         declared (:mod:`bridge.security.declared`); a done that fails it is refused.
+    untimed : collection of str
+        Participants whose done is awaited without ``timeout_s``: the Python API's on the
+        multi-process bus, whose caller decides when a step ends (:mod:`skyground.api`).
+        Leaving the bus still fails the run.
     """
 
     def __init__(
@@ -89,6 +94,7 @@ class Coordinator:
         progress: Progress | None = None,
         barrier: BarrierMode = BarrierMode.TICK,
         done_keys: DoneKeys | None = None,
+        untimed: Collection[str] = (),
     ) -> None:
         self.expected = sorted(expected)
         self.step_us = step_us
@@ -101,7 +107,8 @@ class Coordinator:
         self._stop = threading.Event()
         self._bus = CoordinatorBus(session, keys, self.expected, self.result, done_keys)
         self._joins = Joins(session, keys, self.expected, self._bus.poker, done_keys)
-        self._watchdog = Watchdog(self._bus, self._joins, timeout_s, self.health_check, frozen)
+        self._watchdog = Watchdog(self._bus, self._joins, timeout_s, self.health_check, frozen,
+                                  frozenset(untimed))
         one_hop = barrier is BarrierMode.ONE_HOP and rtf == 0
         self._grants = Grants(self._bus, one_hop, steps, self._stop)
         # alone, a participant reports every done: there are no checkpoints to follow

@@ -26,11 +26,16 @@ REPORT_WAIT_S = 0.5  # how long a failing run waits for the others' answers to n
 
 
 class Watchdog:
-    """Raises :class:`CoordinatorError` naming the participant and the step."""
+    """Raises :class:`CoordinatorError` naming the participant and the step.
+
+    ``untimed``: participants whose done may take any time (the Python API's, stepped
+    when its caller says); they still fail the run when they leave or die.
+    """
 
     def __init__(self, bus: CoordinatorBus, joins: Joins, timeout_s: float, health_check: HealthCheck,
-                 frozen: Frozen | None = None) -> None:
+                 frozen: Frozen | None = None, untimed: Container[str] = ()) -> None:
         self.bus = bus
+        self.untimed = untimed
         self.joins = joins
         self.expected = joins.expected
         self.timeout_s = timeout_s
@@ -108,7 +113,8 @@ class StepWatch:
                 raise CoordinatorError(f"{dog.why_left(left[0], self.stopping)} at step {step}", step)
         if now - self.started >= dog.timeout_s:
             waiting = [name for name in dog.expected if name not in finished]
-            raise CoordinatorError(dog.silent(waiting, step), step)
+            if any(name not in dog.untimed for name in waiting):
+                raise CoordinatorError(dog.silent(waiting, step), step)
         if now - self.last_sent > RESEND_S:
             dog.bus.send_tick(self.tick)
             self.last_sent = now

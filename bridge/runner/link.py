@@ -58,14 +58,26 @@ class ClockLink:
         Where this participant's dones go to the coordinator.
     to_peers : zenoh.Publisher or None
         Where its dones go to the other participants (one-hop barrier only).
+
+    Parameters
+    ----------
+    clock_handler : zenoh handler, optional
+        The handler of :attr:`clock` (default zenoh's FIFO, which holds back zenoh's
+        receiving thread when full). A participant whose ticks may wait unread for long,
+        the Python API's while its caller does not step, takes a ring: the coordinator's
+        re-sends of a held tick overwrite each other instead of stalling the session.
     """
 
     def __init__(self, session: zenoh.Session, keys: RunKeys, config: RunnerConfig,
-                 term: TermRequest | None = None) -> None:
+                 term: TermRequest | None = None, clock_handler: object | None = None) -> None:
         self.term = term or TermRequest()
         one_hop = config.barrier is BarrierMode.ONE_HOP
         self._token = session.liveliness().declare_token(keys.alive(config.name))
-        self.clock = session.declare_subscriber(keys.tick_and_peers if one_hop else keys.tick)
+        clock_key = keys.tick_and_peers if one_hop else keys.tick
+        if clock_handler is None:
+            self.clock = session.declare_subscriber(clock_key)
+        else:
+            self.clock = session.declare_subscriber(clock_key, clock_handler)
         self.poker = Poker(session, keys.tick, "tick-poker")
         self.to_coordinator = _done_publisher(session, keys.done(config.name))
         self.to_peers = _done_publisher(session, keys.peer_done(config.name)) if one_hop else None

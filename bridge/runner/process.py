@@ -1,14 +1,18 @@
-"""The participant process: :func:`run` one participant, :func:`main` behind ``python -m bridge.runner``."""
+"""The participant process: :func:`run` one participant, :func:`main` behind ``python -m bridge.runner``;
+:func:`joined`, a participant set up and joined for a step loop of its own.
+"""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import os
 import signal
 import sys
 import traceback
-from dataclasses import replace
+from collections.abc import Iterator
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from bridge.barrier import BarrierMode
@@ -32,9 +36,30 @@ from bridge.security.tls import check_endpoints
 log = logging.getLogger(__name__)
 
 
-def run(config: RunnerConfig, term: TermRequest | None = None) -> int:
-    """Take part in a run until the stop tick; return the exit code (``term``: the handler
-    of this process's stop signals, :class:`~bridge.runner.link.TermRequest`)."""
+@dataclass(frozen=True)
+class Joined:
+    """A participant of a run, joined: what its step loop drives (:func:`joined`)."""
+
+    participant: Mounted
+    link: ClockLink
+    tail: StepTail
+
+
+@contextlib.contextmanager
+def joined(config: RunnerConfig, term: TermRequest | None = None,
+           clock_handler: object | None = None) -> Iterator[Joined]:
+    """Load, create and join the participant of ``config``; leave and close it on exit.
+
+    ``clock_handler``: the zenoh handler of its clock subscriber (default: zenoh's FIFO),
+    :class:`~bridge.runner.link.ClockLink`.
+
+    Raises
+    ------
+    BadParameters
+        The module is not found or refused its parameters.
+    RunAborted
+        The coordinator refused it or did not answer.
+    """
     keys = RunKeys(config.run_id)
     try:
         module = load_participant_module(config.module, config.module_dir)
@@ -52,21 +77,28 @@ def run(config: RunnerConfig, term: TermRequest | None = None) -> int:
         except (ValueError, TypeError, KeyError, OSError) as exc:
             raise BadParameters(f"cannot start with these parameters: {exc}") from exc
         try:
-            link = ClockLink(session, keys, config, term)
+            link = ClockLink(session, keys, config, term, clock_handler)
             recorder = McapRecorder(Path(config.out_dir) / RECORD_FILE) if config.record else None
             try:
                 tail = StepTail(participant, Mirror(session, keys) if config.mirror_data else None, recorder)
                 join(session, keys, config, participant.publishes, participant.subscribes)
-                if config.barrier is BarrierMode.ONE_HOP:
-                    OneHopLoop(config, keys, link, tail).run()
-                else:
-                    follow_ticks(config, link, tail)
+                yield Joined(participant, link, tail)
             finally:
                 link.close()
                 if recorder is not None:
                     recorder.close()  # a failed run's recording up to where it stopped
         finally:
             participant.close()
+
+
+def run(config: RunnerConfig, term: TermRequest | None = None) -> int:
+    """Take part in a run until the stop tick; return the exit code (``term``: the handler
+    of this process's stop signals, :class:`~bridge.runner.link.TermRequest`)."""
+    with joined(config, term) as part:
+        if config.barrier is BarrierMode.ONE_HOP:
+            OneHopLoop(config, RunKeys(config.run_id), part.link, part.tail).run()
+        else:
+            follow_ticks(config, part.link, part.tail)
     return EXIT_OK
 
 
