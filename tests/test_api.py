@@ -5,7 +5,8 @@
 LOCAL_POSITION_NED against the true state), the same values on a second run, and leaves no
 process or socket behind. A lone quadrotor armed and taken off by the test's own MAVLink
 calls climbs to the altitude asked. The fixture works in a user's own test file loaded as
-the plugin is (``-p skyground.pytest_plugin``), and bad input gets one clear error.
+the plugin is (its ``pytest11`` entry point, ``-p skyground``), on both buses, leaving no
+process behind, and bad input gets one clear error.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import csv
 import os
 import subprocess
 import sys
+import time
 import tomllib
 from pathlib import Path
 
@@ -23,8 +25,9 @@ import pytest
 import skyground
 from bridge.participant import PublishError
 from bridge.scenario import ScenarioError
+from bridge.scenario import load as scenario_load
 from bridge.schemas.state import BodyState
-from conftest import REPO, read_summary
+from conftest import REPO, read_summary, skyground_processes
 from skyground.pytest_plugin import skyground_sim  # noqa: F401 (the fixture, also without the entry point)
 from vehicles.mav.px4_modes import FlightMode
 
@@ -159,28 +162,40 @@ def test_the_plugin_is_declared_and_typed():
 
 
 USER_TEST = '''
-def test_lift(skyground_sim):
-    sim = skyground_sim("lift", seed=0)
+import pytest
+
+@pytest.mark.parametrize("in_process", [True, False], ids=["in-process", "multi-process"])
+def test_lift(skyground_sim, in_process):
+    sim = skyground_sim("lift", seed=0, in_process=in_process)
     quad = sim.mavlink("quad1")
     sim.run_until(5.0)
     assert sim.state("quad1").position[2] > 0.3
-    assert quad.armed
+    assert quad.armed and quad.local_position.position_m[2] > 0.3
 '''
 
 
 @pytest.mark.slow
-def test_a_users_own_test_file_gets_the_fixture(tmp_path):
+def test_a_users_own_test_file_gets_the_fixture_on_both_buses(tmp_path, no_leftover_processes):
+    mark = os.environ["SKYGROUND_TEST_MARK"]
     (tmp_path / "test_user.py").write_text(USER_TEST)
     (tmp_path / "pytest.ini").write_text("[pytest]\n")
-    # the plugin as its entry point loads it, and nothing else installed (this checkout's code)
+    # the plugin by its pytest11 entry point, nothing else installed (this checkout's code)
     env = dict(os.environ, PYTHONPATH=str(REPO), PYTEST_DISABLE_PLUGIN_AUTOLOAD="1")
-    done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "skyground.pytest_plugin",
-                           "--basetemp", str(tmp_path / "base"), "test_user.py"], cwd=tmp_path, env=env,
-                          capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, done.stdout + done.stderr
-    assert "1 passed" in done.stdout
-    summary = read_summary(tmp_path / "base" / "test_lift0" / "lift-0")  # the test's tmp_path, closed
-    assert (summary["steps"], summary["error"]) == (500, None)
+    user = subprocess.Popen([sys.executable, "-m", "pytest", "-q", "-p", "skyground", "--basetemp",
+                             str(tmp_path / "base"), "test_user.py"], cwd=tmp_path, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    most = 0  # the most processes of the user's pytest seen at once: itself, a launcher, participants
+    while user.poll() is None:
+        most = max(most, len(skyground_processes(mark)))
+        time.sleep(0.05)
+    output = user.stdout.read()
+    assert user.returncode == 0, output
+    assert "2 passed" in output
+    assert most == 2 + len(scenario_load("lift").participants)  # the multi-process run was real
+    assert skyground_processes(mark) == []  # and nothing of it outlived pytest
+    for bus, steps in (("in_process", 500), ("multi_process", 501)):  # closed at teardown
+        summary = read_summary(tmp_path / "base" / f"test_lift_{bus}_0" / "lift-0")
+        assert (summary["steps"], summary["error"]) == (steps, None)
     assert not (tmp_path / "runs").exists()
 
 

@@ -1,0 +1,106 @@
+"""The Python API on the real multi-process bus: the same values as in-process, no process left.
+
+``lift`` stepped to 5 s from Python gives quad1's state and its MAVLink telemetry bit for
+bit equal on the in-process bus and on the multi-process bus (lockstep is deterministic;
+only the transport differs), while the multi-process run has its launcher and every
+participant as processes of their own. Whichever way the caller lets go of the run (an
+exception in the ``with`` block, dropping the simulation, Ctrl-C in a script's step loop)
+the run is finished with its ``summary.json`` and no process of it is left.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import skyground
+from bridge.scenario import load
+from conftest import REPO, read_summary, skyground_processes
+from skyground.pytest_plugin import skyground_sim  # noqa: F401 (the fixture, also without the entry point)
+from vehicles.mav.px4_modes import FlightMode
+
+LIFT_PROCESSES = 1 + len(load("lift").participants)  # the launcher, one per participant
+
+
+class _Stop(Exception):
+    """The test's own exception inside a ``with`` block."""
+
+
+def _lift_at_5s(sim: skyground.Simulation) -> tuple:
+    quad = sim.mavlink("quad1")  # before step 0: it hears every frame from the start
+    assert sim.run_until(5.0) == 500 and sim.t_s == 5.0
+    return sim.state("quad1"), quad
+
+
+@pytest.mark.slow
+def test_lift_at_5s_is_the_same_on_both_buses_and_leaves_no_process(skyground_sim, tmp_path,
+                                                                      no_leftover_processes):
+    mark = os.environ["SKYGROUND_TEST_MARK"]
+    state, quad = _lift_at_5s(skyground_sim("lift", seed=0))
+    assert skyground_processes(mark) == []  # in-process: nothing started
+    out = tmp_path / "multi"
+    with pytest.raises(_Stop), skyground.open("lift", seed=0, out=out, in_process=False) as sim:
+        assert len(skyground_processes(mark)) == LIFT_PROCESSES  # the run is there while open
+        bus_state, bus_quad = _lift_at_5s(sim)
+        raise _Stop
+    assert skyground_processes(mark) == []  # the exception closed the run: all reaped
+    assert bus_state.t_us == state.t_us == 5_000_000
+    assert np.array_equal(bus_state.position, state.position) and np.array_equal(bus_state.velocity, state.velocity)
+    assert state.position[2] > 0.3  # quad1 in the air
+    assert bus_quad.armed and quad.armed and bus_quad.mode is quad.mode is FlightMode.OFFBOARD
+    assert bus_quad.local_position.t_us == quad.local_position.t_us
+    assert np.array_equal(bus_quad.local_position.position_m, quad.local_position.position_m)
+    summary = read_summary(out)
+    # closed early: the others computed step 500 when tick 500 reached the caller
+    assert (summary["steps"], summary["error"], summary["stopped_by_user"]) == (501, None, True)
+    assert summary["barrier"]["mode"] == "tick" and "api" in summary["participants"]
+    assert (out / "logs" / "quad1.log").is_file() and (out / "logs" / "launcher.log").is_file()
+
+
+SCRIPT = """
+import sys, time
+import skyground
+
+dropped = skyground.open("lift", seed=0, out=sys.argv[1], in_process=False)
+dropped.step(10)
+dropped = None  # garbage: the finalizer closes the run
+print("dropped", flush=True)
+sim = skyground.open("lift", seed=0, out=sys.argv[2], in_process=False, overrides={"duration_s": float("inf")})
+sim.step(10)
+print("stepping", flush=True)
+while True:
+    sim.step()
+"""
+
+
+@pytest.mark.slow
+def test_a_dropped_simulation_and_ctrl_c_in_a_script_leave_no_process(tmp_path, no_leftover_processes):
+    mark = os.environ["SKYGROUND_TEST_MARK"]
+    dropped, interrupted = tmp_path / "dropped", tmp_path / "interrupted"
+    # its own process group, as a shell runs a foreground job: Ctrl-C is SIGINT to that group
+    script = subprocess.Popen([sys.executable, "-c", SCRIPT, str(dropped), str(interrupted)], cwd=tmp_path,
+                              env=dict(os.environ, PYTHONPATH=str(REPO)), stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True, process_group=0)
+    try:
+        assert script.stdout.readline() == "dropped\n"
+        assert read_summary(dropped)["steps"] == 11 and read_summary(dropped)["error"] is None
+        assert script.stdout.readline() == "stepping\n"
+        assert len(skyground_processes(mark)) == 1 + LIFT_PROCESSES  # the script and its run
+        os.killpg(script.pid, signal.SIGINT)
+        _, err = script.communicate(timeout=60)
+    finally:
+        if script.poll() is None:
+            script.kill()
+    assert script.returncode == -signal.SIGINT and err.rstrip().endswith("KeyboardInterrupt"), err
+    summary = read_summary(interrupted)
+    assert summary["steps"] > 10 and summary["error"] is None and summary["stopped_by_user"] is True
+    deadline = time.monotonic() + 1.0  # the script's exit is the last of its run's
+    while skyground_processes(mark) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert skyground_processes(mark) == []
