@@ -30,6 +30,8 @@ from bridge.stop_signals import LaunchStops
 
 STOPPING = "stopping"
 """The line that says the caller's stop is asked."""
+RUN_FAILED = "skyground: run failed: "
+"""How the line of a failed run's error begins on standard error (as ``skyground run`` says it)."""
 
 
 def _stop_when_caller_leaves(stops: LaunchStops, caller: BinaryIO, answer: TextIO) -> None:
@@ -57,7 +59,7 @@ def main() -> int:
                      name="caller-stop", daemon=True).start()
     outcome = launch(scenario, options, stops)
     if outcome.error:
-        print(f"skyground: run failed: {outcome.error}", file=sys.stderr)
+        print(f"{RUN_FAILED}{outcome.error}", file=sys.stderr)
     return outcome.exit_code
 
 

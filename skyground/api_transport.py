@@ -44,7 +44,7 @@ from bridge.runner.config import BadParameters, RunAborted, RunnerConfig
 from bridge.runner.process import joined
 from bridge.runner.tick_loop import Tick, TickStepper
 from bridge.scenario import Scenario, ScenarioError
-from skyground.api_launcher import STOPPING
+from skyground.api_launcher import RUN_FAILED, STOPPING
 from skyground.api_participant import ApiParticipant
 
 log = logging.getLogger(__name__)
@@ -158,6 +158,7 @@ class ProcessTransport:
         self._summary: dict | None = None
         self._tick: Tick | None = None  # the tick held: the next step's input
         self._stepper: TickStepper | None = None
+        self._steps = 0  # steps computed, once the stepper is gone
         self._joined = contextlib.ExitStack()
         (self.out_dir / "logs").mkdir(parents=True, exist_ok=True)
         self._log: IO[bytes] = open(self.out_dir / "logs" / LAUNCHER_LOG, "wb")  # noqa: SIM115 - closed in finish
@@ -190,7 +191,7 @@ class ProcessTransport:
     # -- the run ------------------------------------------------------------------------------
     @property
     def steps(self) -> int:
-        return self._stepper.expected if self._stepper is not None else 0
+        return self._stepper.expected if self._stepper is not None else self._steps
 
     @property
     def ended(self) -> bool:
@@ -228,16 +229,21 @@ class ProcessTransport:
             raise RunAborted(f"the run's launcher exited with code {code}")
 
     def _failure(self, exc: BaseException) -> str:
-        """Tear the run down after ``exc``; why it failed (``summary.json``'s error when the
-        launcher wrote one, else ``exc`` and the end of ``logs/launcher.log``)."""
+        """Tear the run down after ``exc``; why it failed: the launcher's own account (its
+        ``run failed`` line, which adds the end of the failed participant's log), else
+        ``summary.json``'s error, else ``exc`` and the end of ``logs/launcher.log``."""
         try:
             summary = self.finish()
         except RunFailed as no_summary:
-            return f"{exc}; {no_summary}"
+            summary = {"error": f"{exc}; {no_summary}"}
+        log_path = self.out_dir / "logs" / LAUNCHER_LOG
+        lines = log_path.read_text(errors="replace").strip().splitlines()
+        failed = [line.split(RUN_FAILED, 1)[1] for line in lines if line.startswith(RUN_FAILED)]
+        if failed:
+            return failed[-1]
         if summary.get("error"):
             return str(summary["error"])
-        tail = (self.out_dir / "logs" / LAUNCHER_LOG).read_text(errors="replace").strip().splitlines()[-1:]
-        return f"{exc}{': ' + tail[0] if tail else ''} (log: {self.out_dir / 'logs' / LAUNCHER_LOG})"
+        return f"{exc}{': ' + lines[-1] if lines else ''} (log: {log_path})"
 
     # -- the end ------------------------------------------------------------------------------
     def finish(self) -> dict:
@@ -249,12 +255,14 @@ class ProcessTransport:
         except (RunAborted, BusError) as exc:  # the run failed meanwhile: torn down below
             log.warning("%s: the run ended without its stop: %s", self.out_dir, exc)
         finally:
-            self._stepper = None
+            if self._stepper is not None:
+                self._steps, self._stepper = self._stepper.expected, None
             try:
                 self._joined.close()  # leave the bus: the session closes
             finally:
                 self._reap()
         self._summary = self._read_summary()
+        self._steps = self._summary.get("steps", self._steps)
         return self._summary
 
     def _stop_at_step_boundary(self) -> None:

@@ -166,7 +166,7 @@ import pytest
 
 @pytest.mark.parametrize("in_process", [True, False], ids=["in-process", "multi-process"])
 def test_lift(skyground_sim, in_process):
-    sim = skyground_sim("lift", seed=0, in_process=in_process)
+    sim = skyground_sim("lift", seed=0, in_process=in_process, overrides={"lift.plots": False})
     quad = sim.mavlink("quad1")
     sim.run_until(5.0)
     assert sim.state("quad1").position[2] > 0.3

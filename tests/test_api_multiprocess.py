@@ -5,7 +5,9 @@ bit equal on the in-process bus and on the multi-process bus (lockstep is determ
 only the transport differs), while the multi-process run has its launcher and every
 participant as processes of their own. Whichever way the caller lets go of the run (an
 exception in the ``with`` block, dropping the simulation, Ctrl-C in a script's step loop)
-the run is finished with its ``summary.json`` and no process of it is left.
+the run is finished with its ``summary.json`` and no process of it is left. The run waits
+for a caller that pauses longer than the bus timeout. A participant
+that fails ends the run with :class:`skyground.RunFailed` naming it, the step and its error.
 """
 
 from __future__ import annotations
@@ -25,7 +27,12 @@ from conftest import REPO, read_summary, skyground_processes
 from skyground.pytest_plugin import skyground_sim  # noqa: F401 (the fixture, also without the entry point)
 from vehicles.mav.px4_modes import FlightMode
 
-LIFT_PROCESSES = 1 + len(load("lift").participants)  # the launcher, one per participant
+NO_PLOTS = {"lift.plots": False}  # the figures at close take a second and show nothing here
+
+
+def _processes(scenario: str) -> int:
+    """Processes of a multi-process run of ``scenario``: the launcher, one per participant."""
+    return 1 + len(load(scenario).participants)
 
 
 class _Stop(Exception):
@@ -42,11 +49,11 @@ def _lift_at_5s(sim: skyground.Simulation) -> tuple:
 def test_lift_at_5s_is_the_same_on_both_buses_and_leaves_no_process(skyground_sim, tmp_path,
                                                                       no_leftover_processes):
     mark = os.environ["SKYGROUND_TEST_MARK"]
-    state, quad = _lift_at_5s(skyground_sim("lift", seed=0))
+    state, quad = _lift_at_5s(skyground_sim("lift", seed=0, overrides=NO_PLOTS))
     assert skyground_processes(mark) == []  # in-process: nothing started
     out = tmp_path / "multi"
-    with pytest.raises(_Stop), skyground.open("lift", seed=0, out=out, in_process=False) as sim:
-        assert len(skyground_processes(mark)) == LIFT_PROCESSES  # the run is there while open
+    with pytest.raises(_Stop), skyground.open("lift", seed=0, out=out, in_process=False, overrides=NO_PLOTS) as sim:
+        assert len(skyground_processes(mark)) == _processes("lift")  # the run is there while open
         bus_state, bus_quad = _lift_at_5s(sim)
         raise _Stop
     assert skyground_processes(mark) == []  # the exception closed the run: all reaped
@@ -67,11 +74,18 @@ SCRIPT = """
 import sys, time
 import skyground
 
-dropped = skyground.open("lift", seed=0, out=sys.argv[1], in_process=False)
+TIMEOUT_S, PAUSE_S = 1.0, 2.5
+
+dropped = skyground.open("pingpong", out=sys.argv[1], in_process=False)
 dropped.step(10)
 dropped = None  # garbage: the finalizer closes the run
 print("dropped", flush=True)
-sim = skyground.open("lift", seed=0, out=sys.argv[2], in_process=False, overrides={"duration_s": float("inf")})
+sim = skyground.open("pingpong", out=sys.argv[2], in_process=False,
+                     overrides={"duration_s": float("inf"), "bus.timeout_s": TIMEOUT_S})
+sim.step(10)
+# the caller thinks for longer than the bus timeout: neither the coordinator's wait for its
+# done nor the other participants' wait for the next tick may call that a hang
+time.sleep(PAUSE_S)
 sim.step(10)
 print("stepping", flush=True)
 while True:
@@ -80,7 +94,7 @@ while True:
 
 
 @pytest.mark.slow
-def test_a_dropped_simulation_and_ctrl_c_in_a_script_leave_no_process(tmp_path, no_leftover_processes):
+def test_a_dropped_simulation_a_pause_and_ctrl_c_in_a_script_leave_no_process(tmp_path, no_leftover_processes):
     mark = os.environ["SKYGROUND_TEST_MARK"]
     dropped, interrupted = tmp_path / "dropped", tmp_path / "interrupted"
     # its own process group, as a shell runs a foreground job: Ctrl-C is SIGINT to that group
@@ -91,7 +105,7 @@ def test_a_dropped_simulation_and_ctrl_c_in_a_script_leave_no_process(tmp_path, 
         assert script.stdout.readline() == "dropped\n"
         assert read_summary(dropped)["steps"] == 11 and read_summary(dropped)["error"] is None
         assert script.stdout.readline() == "stepping\n"
-        assert len(skyground_processes(mark)) == 1 + LIFT_PROCESSES  # the script and its run
+        assert len(skyground_processes(mark)) == 1 + _processes("pingpong")  # the script and its run
         os.killpg(script.pid, signal.SIGINT)
         _, err = script.communicate(timeout=60)
     finally:
@@ -99,8 +113,42 @@ def test_a_dropped_simulation_and_ctrl_c_in_a_script_leave_no_process(tmp_path, 
             script.kill()
     assert script.returncode == -signal.SIGINT and err.rstrip().endswith("KeyboardInterrupt"), err
     summary = read_summary(interrupted)
-    assert summary["steps"] > 10 and summary["error"] is None and summary["stopped_by_user"] is True
+    assert summary["steps"] > 20 and summary["error"] is None and summary["stopped_by_user"] is True
     deadline = time.monotonic() + 1.0  # the script's exit is the last of its run's
     while skyground_processes(mark) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert skyground_processes(mark) == []
+
+
+BOOM = """
+class Boom:
+    publishes = ()
+    subscribes = ()
+
+    def __init__(self, context):
+        self.context = context
+
+    def step(self, info, inbox):
+        if info.step == 5:
+            raise RuntimeError("boom at step 5")
+
+
+def create(context):
+    return Boom(context)
+"""
+
+
+@pytest.mark.parametrize("in_process", [True, pytest.param(False, marks=pytest.mark.slow)],
+                         ids=["in-process", "multi-process"])
+def test_a_participant_failing_is_run_failed_naming_it(tmp_path, in_process, no_leftover_processes):
+    (tmp_path / "boom.py").write_text(BOOM)
+    (tmp_path / "boom.toml").write_text('name = "boom"\nduration_s = 1.0\n'
+                                        '[[participants]]\nname = "boom"\nmodule = "boom.py"\n')
+    sim = skyground.open(tmp_path / "boom.toml", out=tmp_path / "out", in_process=in_process)
+    with pytest.raises(skyground.RunFailed, match=r"'boom'.* at step 5.*RuntimeError\('boom at step 5'\)"):
+        sim.step(20)
+    assert sim.ended and sim.steps == 5 and sim.step() == 0
+    summary = read_summary(tmp_path / "out")
+    assert summary["steps"] == 5 and "'boom'" in summary["error"] and summary["completed"] is False
+    assert sim.summary() == summary
+    assert skyground_processes(os.environ["SKYGROUND_TEST_MARK"]) == []

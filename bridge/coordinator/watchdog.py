@@ -29,13 +29,17 @@ class Watchdog:
     """Raises :class:`CoordinatorError` naming the participant and the step.
 
     ``untimed``: participants whose done may take any time (the Python API's, stepped
-    when its caller says); they still fail the run when they leave or die.
+    when its caller says); they still fail the run when they leave or die. While one holds
+    a step, the re-sent tick is the others' only clock message, so it is re-sent often
+    enough for their own silence check (``timeout_s``, :class:`bridge.runner.link.Silence`):
+    every ``min(RESEND_S, timeout_s / 4)``.
     """
 
     def __init__(self, bus: CoordinatorBus, joins: Joins, timeout_s: float, health_check: HealthCheck,
                  frozen: Frozen | None = None, untimed: Container[str] = ()) -> None:
         self.bus = bus
         self.untimed = untimed
+        self.resend_s = min(RESEND_S, timeout_s / 4) if untimed else RESEND_S
         self.joins = joins
         self.expected = joins.expected
         self.timeout_s = timeout_s
@@ -115,6 +119,6 @@ class StepWatch:
             waiting = [name for name in dog.expected if name not in finished]
             if any(name not in dog.untimed for name in waiting):
                 raise CoordinatorError(dog.silent(waiting, step), step)
-        if now - self.last_sent > RESEND_S:
+        if now - self.last_sent > dog.resend_s:
             dog.bus.send_tick(self.tick)
             self.last_sent = now
