@@ -53,7 +53,9 @@ class LaunchOptions:
     record: str = ""  # "mcap": <out_dir>/run.mcap (bridge.recording)
     faults: Faults | None = None  # test-only fault injection (bridge.runner.faults); never set in a real run
     tls: Path | None = None  # certificate folder of a secure run (bridge.security); None: the scenario's
-    caller: str = ""  # the external participant a Python caller steps (skyground.api): its done has no timeout
+    # the participant a Python caller's own process is (skyground.api): started by nobody,
+    # joined like an external one, its done awaited without timeout, the run on ticks
+    caller: str = ""
 
 
 @dataclass
@@ -269,7 +271,8 @@ def _launch(scenario: Scenario, options: LaunchOptions, stops: LaunchStops) -> L
     result: RunResult | None = None
     error: str | None = None
     bus = open_session(hub)
-    mode = security.barrier(barrier_mode(scenario))
+    # the caller's process follows ticks one at a time (bridge.runner.tick_loop.TickStepper)
+    mode = security.barrier(BarrierMode.TICK if options.caller else barrier_mode(scenario))
     with bus as session:  # a bus that cannot be reached raises BusError before any output exists
         (out_dir / "logs").mkdir(parents=True, exist_ok=True)
         write_scenario(out_dir, scenario)
@@ -291,7 +294,7 @@ def _launch(scenario: Scenario, options: LaunchOptions, stops: LaunchStops) -> L
         )
         stops.attach(coordinator)
         # one participant records: every one is handed every message of the run
-        local = sorted(p.name for p in scenario.participants if not p.external)
+        local = sorted(p.name for p in scenario.participants if not p.external and p.name != options.caller)
         recorder_name = local[0] if options.record and local else None
         try:
             for spec in scenario.participants:
@@ -316,8 +319,8 @@ def _launch(scenario: Scenario, options: LaunchOptions, stops: LaunchStops) -> L
                     faults=options.faults,
                     record=options.record if spec.name == recorder_name else "",
                 )
-                if spec.external:
-                    _announce_external(config, out_dir)
+                if spec.external or spec.name == options.caller:
+                    _announce_external(config, out_dir, how=spec.name != options.caller)
                     continue
                 children.start(config, out_dir / "logs" / f"{spec.name}.log")
             result = coordinator.run()
@@ -357,12 +360,15 @@ def _launch(scenario: Scenario, options: LaunchOptions, stops: LaunchStops) -> L
     return LaunchOutcome(code, summary, error, result)
 
 
-def _announce_external(config: RunnerConfig, out_dir: Path) -> None:
-    """Write the config an external participant needs and say how to start it."""
+def _announce_external(config: RunnerConfig, out_dir: Path, how: bool = True) -> None:
+    """Write the config an external participant needs and (``how``; not to a Python caller,
+    which reads the config itself) say how to start it."""
     path = out_dir / "logs" / f"{config.name}.config.json"
     tmp = path.with_suffix(".tmp")
     tmp.write_text(config.to_json())
     tmp.replace(path)  # a watcher never reads it half-written
+    if not how:
+        return
     tls = " --tls <its certificate folder>" if config.connection.get("tls") else ""
     log.warning(
         "waiting for external participant %s: start it with "

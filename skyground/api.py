@@ -97,8 +97,7 @@ def open(scenario: str | Path, *, seed: int | None = None,  # skyground.open, as
         raise ScenarioError(f"{base.source}: skyground.open: name={name!r} is a participant of the scenario "
                             "already; pass another name")
     params = {"publishes": list(publishes)} if publishes else {}
-    api = ParticipantSpec(name, API_MODULE, params, external=not in_process)  # the caller's process joins
-    with_api = replace(base, participants=(*base.participants, api))
+    with_api = replace(base, participants=(*base.participants, ParticipantSpec(name, API_MODULE, params)))
     with_api = apply_overrides(with_api, [])  # every check again, the API's parameters too
     out_dir = Path(out) if out is not None else default_out_dir(base)
     if out_dir.exists() and any(out_dir.iterdir()):
@@ -124,8 +123,8 @@ class Simulation:
     Parameters
     ----------
     scenario : Scenario
-        The validated scenario with the API participant ``name`` in it (external on the
-        multi-process bus).
+        The validated scenario with the API participant ``name`` in it (the same on both
+        buses, as its ``scenario.toml``).
     out_dir : Path
         Output folder.
     name : str

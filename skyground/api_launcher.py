@@ -4,9 +4,10 @@
 (through :mod:`bridge.parent_death`, so it gets SIGTERM if the caller's process dies) and
 writes it the pickled ``(Scenario, LaunchOptions)`` of the run on standard input. This
 process then does what ``skyground run`` does, :func:`bridge.launcher.launch`: the
-coordinator here, every participant as a process of its own, except the API participant,
-which is external (the caller's process joins it over zenoh) and whose dones have no
-timeout (``LaunchOptions.caller``): the caller decides when a step ends.
+coordinator here, every participant as a process of its own, except the API participant
+(``LaunchOptions.caller``): it is joined like an external one, by the caller's process over
+zenoh, its dones have no timeout (the caller decides when a step ends), and the run uses
+the tick barrier.
 
 Standard input stays open while the caller holds the run. Its end, when the caller closes
 the run early or its process dies, stops the run at the next step boundary

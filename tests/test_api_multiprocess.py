@@ -67,7 +67,9 @@ def test_lift_at_5s_is_the_same_on_both_buses_and_leaves_no_process(skyground_si
     # closed early: the others computed step 500 when tick 500 reached the caller
     assert (summary["steps"], summary["error"], summary["stopped_by_user"]) == (501, None, True)
     assert summary["barrier"]["mode"] == "tick" and "api" in summary["participants"]
-    assert (out / "logs" / "quad1.log").is_file() and (out / "logs" / "launcher.log").is_file()
+    assert (out / "logs" / "quad1.log").is_file() and (out / "logs" / "launcher.log").read_text() == ""
+    in_process_out = tmp_path / "lift-0"  # the fixture's run
+    assert (out / "scenario.toml").read_bytes() == (in_process_out / "scenario.toml").read_bytes()
 
 
 SCRIPT = """
