@@ -43,8 +43,8 @@ def _stop_when_caller_leaves(stops: LaunchStops, caller: BinaryIO, answer: TextI
     try:
         answer.write(STOPPING + "\n")
         answer.flush()
-    except (BrokenPipeError, ValueError):  # the caller is gone: nobody to tell
-        pass
+    except BrokenPipeError:  # the caller is gone: nobody to tell, nor at the exit's flush
+        os.dup2(os.open(os.devnull, os.O_WRONLY), answer.fileno())
 
 
 def main() -> int:
