@@ -86,13 +86,18 @@ def open(scenario: str | Path, *, seed: int | None = None,  # skyground.open, as
     Raises
     ------
     bridge.scenario.ScenarioError
-        The scenario, an override or the output folder is wrong (one line naming it).
+        The scenario, an override or the output folder is wrong (one line naming it), or a
+        secure scenario (``bus.security``) is asked for on the multi-process bus.
     RunFailed
         A participant failed to start.
     """
     base = load(str(scenario))
     assignments = _assignments(overrides) + ([] if seed is None else [f"seed={int(seed)}"])
     base = apply_overrides(base, assignments) if assignments else base
+    if base.tls_dir and not in_process:
+        raise ScenarioError(f"{base.source}: skyground.open: a secure run (bus.security) cannot be driven from "
+                            "Python on the multi-process bus: its certificates and access control name the "
+                            "scenario's participants only, not the API's; use in_process=True")
     if name in {p.name for p in base.participants}:
         raise ScenarioError(f"{base.source}: skyground.open: name={name!r} is a participant of the scenario "
                             "already; pass another name")

@@ -144,6 +144,11 @@ def test_bad_input_is_one_clear_error(skyground_sim, tmp_path):
         skyground.open("pingpong", name="alpha", out=tmp_path / "a")
     with pytest.raises(ScenarioError, match="bogus"):
         skyground.open("pingpong", overrides={"bogus": 1}, out=tmp_path / "b")
+    secure = tmp_path / "secure.toml"
+    secure.write_text(LONE_QUAD + '\n[bus.security]\ntls = "certs"\n')
+    with pytest.raises(ScenarioError, match="secure run.*in_process=True"):
+        skyground.open(secure, in_process=False, out=tmp_path / "c")
+    assert not (tmp_path / "c").exists()
     (tmp_path / "full").mkdir()
     (tmp_path / "full" / "x").write_text("")
     with pytest.raises(ScenarioError, match="not empty"):
