@@ -23,7 +23,7 @@ import os
 import pickle
 import sys
 import threading
-from typing import BinaryIO, TextIO
+from typing import TextIO
 
 from bridge.launcher import LaunchOptions, launch
 from bridge.scenario import Scenario
@@ -35,9 +35,13 @@ RUN_FAILED = "skyground: run failed: "
 """How the line of a failed run's error begins on standard error (as ``skyground run`` says it)."""
 
 
-def _stop_when_caller_leaves(stops: LaunchStops, caller: BinaryIO, answer: TextIO) -> None:
-    """Read ``caller`` to its end, then stop the run and say so on ``answer``."""
-    while caller.read(4096):
+def _stop_when_caller_leaves(stops: LaunchStops, caller_fd: int, answer: TextIO) -> None:
+    """Read file descriptor ``caller_fd`` to its end, then stop the run and say so on ``answer``.
+
+    The descriptor, not ``sys.stdin``'s buffered reader: this daemon thread is still
+    blocked in the read when a failed run makes the process exit, and a buffered reader's
+    lock held at interpreter shutdown aborts the process."""
+    while os.read(caller_fd, 4096):
         pass
     stops.caller_stop()
     try:
@@ -56,7 +60,7 @@ def main() -> int:
         print("skyground.api_launcher: standard input is not a (Scenario, LaunchOptions) pickle", file=sys.stderr)
         return 2
     stops = LaunchStops()
-    threading.Thread(target=_stop_when_caller_leaves, args=(stops, sys.stdin.buffer, sys.stdout),
+    threading.Thread(target=_stop_when_caller_leaves, args=(stops, sys.stdin.fileno(), sys.stdout),
                      name="caller-stop", daemon=True).start()
     outcome = launch(scenario, options, stops)
     if outcome.error:

@@ -37,6 +37,7 @@ import zenoh
 
 from bridge import parent_death
 from bridge.connection import BusError
+from bridge.exit_codes import EXIT_BAD_INPUT
 from bridge.launcher import LaunchOptions
 from bridge.local_bus import LocalBus, ParticipantFailed
 from bridge.participant import Mounted, StepInfo
@@ -147,6 +148,9 @@ class ProcessTransport:
 
     Raises
     ------
+    ScenarioError
+        A participant refused its parameters (its process exited with code 2 before the
+        first step), as on the in-process bus.
     RunFailed
         The run could not start (the launcher's or a participant's reason); it is torn down.
     """
@@ -182,7 +186,10 @@ class ProcessTransport:
             self._stepper = TickStepper(config, part.link, part.tail, on_poke=self._launcher_alive)
             self._tick = self._stepper.next_tick()
         except (BadParameters, RunAborted, BusError, OSError) as exc:
-            raise RunFailed(self._failure(exc)) from exc
+            why = self._failure(exc)
+            if self._launcher.returncode == EXIT_BAD_INPUT:
+                raise ScenarioError(f"{scenario.source}: {why}") from None
+            raise RunFailed(why) from exc
         except BaseException:
             self.finish()
             raise

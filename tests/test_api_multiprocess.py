@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 import skyground
-from bridge.scenario import load
+from bridge.scenario import ScenarioError, load
 from conftest import REPO, read_summary, skyground_processes
 from skyground.pytest_plugin import skyground_sim  # noqa: F401 (the fixture, also without the entry point)
 from vehicles.mav.px4_modes import FlightMode
@@ -128,6 +128,8 @@ class Boom:
     subscribes = ()
 
     def __init__(self, context):
+        if context.seed == 13:
+            raise ValueError("seed 13 is unlucky")
         self.context = context
 
     def step(self, info, inbox):
@@ -153,4 +155,7 @@ def test_a_participant_failing_is_run_failed_naming_it(tmp_path, in_process, no_
     summary = read_summary(tmp_path / "out")
     assert summary["steps"] == 5 and "'boom'" in summary["error"] and summary["completed"] is False
     assert sim.summary() == summary
+    # refusing to start: a scenario error, as `skyground run` says it with exit code 2
+    with pytest.raises(ScenarioError, match=r"boom.*'boom'.*seed 13 is unlucky"):
+        skyground.open(tmp_path / "boom.toml", seed=13, out=tmp_path / "refused", in_process=in_process)
     assert skyground_processes(os.environ["SKYGROUND_TEST_MARK"]) == []
