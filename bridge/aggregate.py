@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bridge.figure_files import DEFAULT_PLOT_FORMAT, save_figure
 from bridge.timeseries import TimeSeriesWriter
 
 PLOTTED_BY_DEFAULT = 6
@@ -196,8 +197,10 @@ def chosen_metrics(table: dict[str, dict], patterns: Sequence[str]) -> list[str]
     return (varying or list(table))[:PLOTTED_BY_DEFAULT]
 
 
-def plot_distributions(table: dict[str, dict], keys: Sequence[str], path: Path) -> None:
-    """One strip-and-box panel per metric: every seed's value, the box over them."""
+def plot_distributions(table: dict[str, dict], keys: Sequence[str], stem: Path,
+                       plot_format: str = DEFAULT_PLOT_FORMAT) -> None:
+    """One strip-and-box panel per metric: every seed's value, the box over them, saved
+    as ``stem.<plot_format>``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -221,8 +224,7 @@ def plot_distributions(table: dict[str, dict], keys: Sequence[str], path: Path) 
     for ax in list(axes.flat)[len(keys):]:
         ax.set_visible(False)
     fig.tight_layout()
-    fig.savefig(path, dpi=90, metadata={"Software": None})
-    plt.close(fig)
+    save_figure(fig, stem, plot_format, dpi=90)
 
 
 def _cell(value) -> str:
@@ -231,8 +233,10 @@ def _cell(value) -> str:
     return repr(float(value)) if isinstance(value, float) else str(value)
 
 
-def write_aggregate(trials: Trials, out_dir: Path, plot_patterns: Sequence[str] = ()) -> dict:
-    """Write the aggregate files of ``trials`` into ``out_dir``; return aggregate.json's content."""
+def write_aggregate(trials: Trials, out_dir: Path, plot_patterns: Sequence[str] = (),
+                    plot_format: str = DEFAULT_PLOT_FORMAT) -> dict:
+    """Write the aggregate files of ``trials`` into ``out_dir`` (the distributions figure
+    as ``plot_format``); return aggregate.json's content."""
     out_dir.mkdir(parents=True, exist_ok=True)
     seeds = sorted(trials.summaries)
     table = metric_table(trials)
@@ -264,5 +268,5 @@ def write_aggregate(trials: Trials, out_dir: Path, plot_patterns: Sequence[str] 
         for key, row in table.items():
             writer.writerow([key] + [_cell(row[k]) for k in ("n", "mean", "std", "min", "max")]
                             + [_cell(v) for v in row["values"]])
-    plot_distributions(table, chosen_metrics(table, plot_patterns), out_dir / "distributions.png")
+    plot_distributions(table, chosen_metrics(table, plot_patterns), out_dir / "distributions", plot_format)
     return aggregate

@@ -24,6 +24,7 @@ from bridge.barrier import BarrierMode, barrier_mode
 from bridge.connection import FAILED_CLOSE_WAIT_S, hub_and_spokes, open_session
 from bridge.coordinator import Coordinator, CoordinatorError, RunResult
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
+from bridge.figure_files import DEFAULT_PLOT_FORMAT
 from bridge.provenance import write_scenario
 from bridge.runner import Faults, RunnerConfig
 from bridge.scenario import Scenario
@@ -53,6 +54,7 @@ class LaunchOptions:
     record: str = ""  # "mcap": <out_dir>/run.mcap (bridge.recording)
     faults: Faults | None = None  # test-only fault injection (bridge.runner.faults); never set in a real run
     tls: Path | None = None  # certificate folder of a secure run (bridge.security); None: the scenario's
+    plot_format: str = DEFAULT_PLOT_FORMAT  # file type of the participants' figures (bridge.figure_files)
 
 
 @dataclass
@@ -311,6 +313,7 @@ def _launch(scenario: Scenario, options: LaunchOptions, stops: LaunchStops) -> L
                     barrier=mode,
                     faults=options.faults,
                     record=options.record if spec.name == recorder_name else "",
+                    plot_format=options.plot_format,
                 )
                 if spec.external:
                     _announce_external(config, out_dir)

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from bridge.barrier import BarrierMode
+from bridge.figure_files import DEFAULT_PLOT_FORMAT
 from bridge.modules import load_participant_module
 from bridge.params import ParamError
 from bridge.participant import Mounted, StepInfo, create_context
@@ -100,9 +101,14 @@ class LocalBus:
         A validated scenario; external participants cannot join an in-process run.
     out_dir : Path
         Output folder (created); participants write their files here.
+    record : str
+        ``"mcap"``: also every message into run.mcap (:mod:`bridge.recording`).
+    plot_format : str
+        File type of the participants' figures (:mod:`bridge.figure_files`).
     """
 
-    def __init__(self, scenario: Scenario, out_dir: Path, record: str = "") -> None:
+    def __init__(self, scenario: Scenario, out_dir: Path, record: str = "",
+                 plot_format: str = DEFAULT_PLOT_FORMAT) -> None:
         external = [p.name for p in scenario.participants if p.external]
         if external:
             raise ScenarioError(f"{scenario.source}: {', '.join(external)}: external participants "
@@ -111,6 +117,7 @@ class LocalBus:
         self.out_dir = Path(out_dir)
         self.mounted: list[Mounted] = []
         self.record = record  # "mcap": every message into run.mcap (bridge.recording)
+        self.plot_format = plot_format
         self.recorder: McapRecorder | None = None
         self.cpu_ns = {spec.name: 0 for spec in scenario.participants}
         self.deferred_ns = dict(self.cpu_ns)
@@ -147,7 +154,8 @@ class LocalBus:
             try:
                 context = create_context(module, spec.name, spec.params, seed=scenario.seed,
                                          step_us=scenario.step_us, out_dir=self.out_dir,
-                                         scenario=scenario.name, participants=names)
+                                         scenario=scenario.name, participants=names,
+                                         plot_format=self.plot_format)
                 self.mounted.append(Mounted(module, context))
             except (ParamError, ValueError, TypeError, KeyError, OSError) as exc:
                 # as the runner's exit 2: the participant refused its parameters
@@ -340,6 +348,8 @@ class LocalBus:
 
 
 def run_in_process(scenario: Scenario, out_dir: Path,
-                   progress: Callable[[int, float], None] | None = None, record: str = "") -> LocalOutcome:
-    """Run ``scenario`` on the in-process bus into ``out_dir`` (``record="mcap"``: also run.mcap)."""
-    return LocalBus(scenario, out_dir, record).run(progress)
+                   progress: Callable[[int, float], None] | None = None, record: str = "",
+                   plot_format: str = DEFAULT_PLOT_FORMAT) -> LocalOutcome:
+    """Run ``scenario`` on the in-process bus into ``out_dir`` (``record="mcap"``: also run.mcap;
+    ``plot_format``: the figures' file type)."""
+    return LocalBus(scenario, out_dir, record, plot_format).run(progress)

@@ -37,6 +37,7 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 import zenoh
 
+from bridge.figure_files import DEFAULT_PLOT_FORMAT
 from bridge.inbox import Decoder, Inbox, Router, subscriptions_of
 from bridge.params import params_class, parse_params
 from bridge.schemas.clock import Message, encode_messages
@@ -136,6 +137,9 @@ class ParticipantContext:
         Scenario name.
     scenario_participants : tuple of str
         Names of every participant of the run (e.g. to know the other radios).
+    plot_format : str
+        File type of the figures it writes (``png``, ``pdf`` or ``svg``: ``--plot-format``);
+        save them with :func:`bridge.figure_files.save_figure`.
     """
 
     name: str
@@ -145,6 +149,7 @@ class ParticipantContext:
     out_dir: Path
     scenario: str = ""
     scenario_participants: tuple[str, ...] = ()
+    plot_format: str = DEFAULT_PLOT_FORMAT
     _publishes: tuple[zenoh.KeyExpr, ...] = ()
     _outbox: list[tuple[int, str, bytes]] = field(default_factory=list)
     _seq: int = 0
@@ -231,8 +236,8 @@ def jsonable(value: Any) -> Any:
 
 
 def create_context(module: Any, name: str, raw_params: Mapping[str, Any], *, seed: int, step_us: int,
-                   out_dir: Path, scenario: str = "", participants: tuple[str, ...] = ()
-                   ) -> ParticipantContext:
+                   out_dir: Path, scenario: str = "", participants: tuple[str, ...] = (),
+                   plot_format: str = DEFAULT_PLOT_FORMAT) -> ParticipantContext:
     """The context of participant ``name`` of ``module``, its parameters parsed as declared.
 
     Raises
@@ -243,7 +248,7 @@ def create_context(module: Any, name: str, raw_params: Mapping[str, Any], *, see
     params = parse_params(params_class(module), raw_params)
     return ParticipantContext(name=name, params=params, seed=seed, step_us=step_us,
                               out_dir=Path(out_dir), scenario=scenario,
-                              scenario_participants=tuple(participants))
+                              scenario_participants=tuple(participants), plot_format=plot_format)
 
 
 class Mounted:

@@ -15,6 +15,7 @@ from bridge import scenario as scenarios
 from bridge.connection import add_connection_arguments
 from bridge.describe import describe_scenario
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
+from bridge.figure_files import DEFAULT_PLOT_FORMAT, add_plot_format_argument
 from bridge.launcher import LaunchOptions, ProgressBar, ProgressLines, default_out_dir, launch
 from bridge.local_bus import LocalBus, StopSignal
 from bridge.recording import RECORD_FORMATS
@@ -71,6 +72,7 @@ def add_run_parser(subparsers) -> None:
         action="store_true",
         help="print every participant's parameters (value, unit, default, range) and exit",
     )
+    add_plot_format_argument(parser)
     add_connection_arguments(parser)
     parser.add_argument("--tls", type=Path, metavar="DIR",
                         help="secure run: TLS with mutual authentication and access control, with the "
@@ -127,7 +129,7 @@ def _run_scenario(args, before_run: _BeforeRun) -> int:
         print("skyground: --tls: an in-process run has no bus to secure; drop one of the two", file=sys.stderr)
         return EXIT_BAD_INPUT
     if args.in_process:
-        return _run_in_process(scenario, out_dir, _progress(args), args.record or "")
+        return _run_in_process(scenario, out_dir, _progress(args), args.record or "", args.plot_format)
     options = LaunchOptions(
         out_dir=out_dir,
         connect=tuple(args.connect),
@@ -136,6 +138,7 @@ def _run_scenario(args, before_run: _BeforeRun) -> int:
         progress_lines=_progress(args) == "lines",
         record=args.record or "",
         tls=args.tls,
+        plot_format=args.plot_format,
     )
     before_run.armed = False  # the launcher handles every stop signal from here on
     outcome = launch(scenario, options)
@@ -198,9 +201,10 @@ def _progress(args) -> str:
     return "bar" if sys.stderr.isatty() else "lines"
 
 
-def _run_in_process(scenario, out_dir: Path, progress: str, record: str = "") -> int:
+def _run_in_process(scenario, out_dir: Path, progress: str, record: str = "",
+                    plot_format: str = DEFAULT_PLOT_FORMAT) -> int:
     bar = ProgressBar(scenario) if progress == "bar" else ProgressLines(scenario) if progress else None
-    bus = LocalBus(scenario, out_dir, record)
+    bus = LocalBus(scenario, out_dir, record, plot_format)
     # Ctrl-C, SIGTERM and SIGHUP stop the run at a step boundary (LocalBus.stop_signal),
     # also when this process inherited SIGINT ignored, as a background job of a
     # non-interactive shell does; it stays in place until the command returns (_run)

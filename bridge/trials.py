@@ -26,6 +26,7 @@ from pathlib import Path
 from bridge import application, parent_death
 from bridge import scenario as scenarios
 from bridge.aggregate import read_trials, run_error, write_aggregate
+from bridge.figure_files import DEFAULT_PLOT_FORMAT
 from bridge.progress import CountProgress
 from bridge.sweep_lock import SweepLock
 
@@ -112,6 +113,7 @@ class SweepPlan:
     timeout_s: float
     resume: bool
     shard: tuple[int, int] = (1, 1)
+    plot_format: str = DEFAULT_PLOT_FORMAT  # the trials' figures; not part of the sweep's identity
 
     @property
     def sweep(self) -> dict:
@@ -123,6 +125,8 @@ class SweepPlan:
                "--out", str(seed_folder(self.out_dir, seed)), "--no-progress"]
         for assignment in self.assignments:
             cmd += ["--set", assignment]
+        if self.plot_format != DEFAULT_PLOT_FORMAT:
+            cmd += ["--plot-format", self.plot_format]
         return cmd + (["--in-process"] if self.in_process else [])
 
 
@@ -289,7 +293,7 @@ def _run_locked(plan: SweepPlan, progress: bool, lock: SweepLock) -> dict[int, s
     return failures
 
 
-def aggregate_folder(out_dir: Path, seeds, sweep: dict, metrics=()) -> dict:
+def aggregate_folder(out_dir: Path, seeds, sweep: dict, metrics=(), plot_format: str = DEFAULT_PLOT_FORMAT) -> dict:
     """Aggregate the run folders of ``seeds`` in ``out_dir`` into ``out_dir``."""
     folders = {seed: seed_folder(out_dir, seed) for seed in seeds}
-    return write_aggregate(read_trials(folders, sweep), out_dir, metrics)
+    return write_aggregate(read_trials(folders, sweep), out_dir, metrics, plot_format)

@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
+from bridge.figure_files import add_plot_format_argument
 from bridge.trials import (
     SweepPlan,
     TrialsError,
@@ -53,6 +54,7 @@ def add_trials_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument("--timeout", type=float, default=3600.0, help="seconds a trial may take (default 3600)")
     parser.add_argument("--metrics", action="append", default=[], metavar="PATTERN",
                         help="metrics to plot (fnmatch pattern, repeatable; default: the first six that vary)")
+    add_plot_format_argument(parser)
     parser.add_argument("--no-progress", action="store_true", help="no progress line")
     parser.set_defaults(handler=run)
     return parser
@@ -73,7 +75,7 @@ def _run_sweep(args) -> int:
     out = args.out or Path("runs") / f"{name}-trials-{time.strftime('%Y%m%d-%H%M%S')}"
     plan = SweepPlan(scenario=args.scenario, assignments=tuple(args.assignments), in_process=args.in_process,
                      seeds=tuple(seeds), mine=tuple(shard_seeds(seeds, shard)), out_dir=out, jobs=args.jobs,
-                     timeout_s=args.timeout, resume=args.resume, shard=shard)
+                     timeout_s=args.timeout, resume=args.resume, shard=shard, plot_format=args.plot_format)
     check_plan(plan)
     # Installed explicitly: a process started in the background of a non-interactive shell
     # inherits SIGINT ignored, and Python then never turns Ctrl-C into KeyboardInterrupt.
@@ -86,7 +88,7 @@ def _run_sweep(args) -> int:
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    return _report(aggregate_folder(out, plan.mine, plan.sweep, args.metrics), out)
+    return _report(aggregate_folder(out, plan.mine, plan.sweep, args.metrics, args.plot_format), out)
 
 
 def _report(aggregate: dict, out: Path) -> int:
@@ -107,7 +109,7 @@ def _merge(args) -> int:
     if args.out is None and len(args.dirs) > 1:
         raise TrialsError("merge: several folders need --out for the merged aggregate")
     out = args.out or args.dirs[0]
-    return _report(merge(list(args.dirs), out, args.metrics), out)
+    return _report(merge(list(args.dirs), out, args.metrics, args.plot_format), out)
 
 
 def run(args) -> int:

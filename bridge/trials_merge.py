@@ -17,6 +17,7 @@ import shutil
 from pathlib import Path
 
 from bridge.aggregate import run_error
+from bridge.figure_files import DEFAULT_PLOT_FORMAT
 from bridge.trials import SWEEP_FILE, TrialsError, aggregate_folder, read_sweep, seed_folder, seed_folders, write_sweep
 
 _IDENTITY = ("scenario", "sets", "in_process")  # what makes two shards parts of one sweep
@@ -50,7 +51,7 @@ def _gather(folders: dict[int, Path], out_dir: Path) -> None:
         shutil.copytree(folder, target, copy_function=_link_or_copy)
 
 
-def merge(dirs: list[Path], out_dir: Path, metrics=()) -> dict:
+def merge(dirs: list[Path], out_dir: Path, metrics=(), plot_format: str = DEFAULT_PLOT_FORMAT) -> dict:
     """Merge the shard folders ``dirs`` of one sweep into the sweep folder ``out_dir`` and
     aggregate it; return the aggregate."""
     folders: dict[int, Path] = {}
@@ -73,7 +74,7 @@ def merge(dirs: list[Path], out_dir: Path, metrics=()) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
     _gather(folders, out_dir)
     write_sweep(out_dir, sweep)
-    return aggregate_folder(out_dir, seeds, sweep, metrics)
+    return aggregate_folder(out_dir, seeds, sweep, metrics, plot_format)
 
 
 def _check_out(out_dir: Path, identity: str) -> None:

@@ -6,6 +6,7 @@ import json
 from dataclasses import asdict, dataclass
 
 from bridge.barrier import BarrierMode
+from bridge.figure_files import DEFAULT_PLOT_FORMAT
 from bridge.runner.faults import Faults
 
 
@@ -35,6 +36,8 @@ class RunnerConfig:
         The absolute folder ``module`` was found in when the launcher checked the
         scenario (:mod:`bridge.modules`), so this process imports the same file; ``""``:
         importable as is.
+    plot_format : str
+        File type of the participant's figures (``--plot-format``, :mod:`bridge.figure_files`).
     """
 
     run_id: str
@@ -54,12 +57,15 @@ class RunnerConfig:
     faults: Faults | None = None
     record: str = ""
     module_dir: str = ""
+    plot_format: str = DEFAULT_PLOT_FORMAT
 
     def to_json(self) -> str:
         raw = asdict(self)
         raw["faults"] = self.faults.to_json() if self.faults else None
         if not self.module_dir:  # an installed module: the config reads as before
             del raw["module_dir"]
+        if self.plot_format == DEFAULT_PLOT_FORMAT:  # PNG figures: the config reads as before
+            del raw["plot_format"]
         return json.dumps(raw, sort_keys=True)
 
     @classmethod

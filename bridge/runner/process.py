@@ -43,7 +43,8 @@ def run(config: RunnerConfig, term: TermRequest | None = None) -> int:
     try:
         context = create_context(module, config.name, config.params, seed=config.seed,
                                  step_us=config.step_us, out_dir=Path(config.out_dir),
-                                 scenario=config.scenario, participants=config.participants)
+                                 scenario=config.scenario, participants=config.participants,
+                                 plot_format=config.plot_format)
     except ParamError as exc:
         raise BadParameters(f"parameter {exc}") from exc
     with open_session(ConnectionOptions.from_json(config.connection)) as session:

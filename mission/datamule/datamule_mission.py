@@ -215,7 +215,8 @@ class DataMule:
         summary = summarise(self.record, self.p, self.flight, self.expected_bytes, self.chunk_count)
         if self.p.plots:
             from mission.datamule.mule_plots import write_figures  # matplotlib only when plotting
-            write_figures(Path(self.context.out_dir), self.context.name, self.sensor_position)
+            write_figures(Path(self.context.out_dir), self.context.name, self.sensor_position,
+                          self.context.plot_format)
         return summary
 
     def close(self) -> None:

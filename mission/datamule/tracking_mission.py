@@ -232,7 +232,8 @@ class TrackingMission:
             try:
                 from mission.datamule.plots import write_tracking_plots  # matplotlib only when plotting
                 paths = write_tracking_plots(Path(self.context.out_dir), self.context.name, self.cone,
-                                             t_s, p.min_bit_rate_bps, p.max_pointing_error_deg)
+                                             t_s, p.min_bit_rate_bps, p.max_pointing_error_deg,
+                                             self.context.plot_format)
                 summary["plots"] = [path.name for path in paths]
             except Exception:  # a figure must not lose the run's summary
                 log.exception("tracking plots failed")

@@ -108,7 +108,7 @@ class LiftParticipant:
                 self.series.close()
                 from mission.lift.plots import write_plots  # matplotlib only when plotting
                 paths = write_plots(s, Path(self.context.out_dir), self.context.name, self.experiment.r_l0,
-                                    self.experiment.height, self.true_mass, self.experiment.name)
+                                    self.experiment.height, self.true_mass, self.context.plot_format)
                 summary["plots"] = [p.name for p in paths]
             except Exception:  # a plotting failure must not lose the summary
                 log.exception("lift plots failed")
