@@ -53,3 +53,19 @@ def save_figure(fig, stem: Path, plot_format: str = DEFAULT_PLOT_FORMAT, dpi: in
         fig.savefig(path, format=plot_format, dpi=dpi, metadata=_UNDATED[plot_format], **savefig_kwargs)
     plt.close(fig)
     return path
+
+
+def save_figure_to(fig, path: Path, dpi: int = 110) -> Path:
+    """Save ``fig`` to the file ``path`` (``--out FILE``), its suffix naming the format
+    (.png, .pdf or .svg); close it and return the path.
+
+    Raises
+    ------
+    ValueError
+        When the suffix is none of those.
+    """
+    path = Path(path)
+    plot_format = path.suffix.lstrip(".").lower()
+    if plot_format not in PLOT_FORMATS:
+        raise ValueError(f"{path}: the file name must end in {', '.join('.' + f for f in PLOT_FORMATS)}")
+    return save_figure(fig, path.with_suffix(""), plot_format, dpi=dpi)

@@ -9,6 +9,7 @@ import json
 from pathlib import Path
 
 from bridge.exit_codes import EXIT_OK
+from bridge.figure_files import add_plot_format_argument
 
 
 def register(commands, benches) -> None:
@@ -18,11 +19,12 @@ def register(commands, benches) -> None:
 
     link = link_budget.add_link_parser(commands)
     link.set_defaults(handler=link_budget.run)
-    parser = commands.add_parser("plot", help="draw model figures to PNG")
+    parser = commands.add_parser("plot", help="draw model figures, or series of runs side by side")
     what = parser.add_subparsers(dest="what", required=True)
     plot = what.add_parser("channel", help="contour maps like Figs. 4.2 and 4.14")
     plot.add_argument("--out", type=Path, default=Path("runs") / "plots",
                       help="output folder (default runs/plots)")
+    add_plot_format_argument(plot)
     plot.set_defaults(handler=_plot_channel)
     bench = benches.add_parser("channel", help="channel service cost per step beside a naive loop")
     bench.add_argument("--json", action="store_true", help="print JSON only")
@@ -35,7 +37,7 @@ def _plot_channel(args) -> int:
     from channel import plots
 
     args.out.mkdir(parents=True, exist_ok=True)
-    return plots.main(["--out", str(args.out)])
+    return plots.main(["--out", str(args.out), "--plot-format", args.plot_format])
 
 
 def _bench_channel(args) -> int:

@@ -15,6 +15,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from bridge.figure_files import DEFAULT_PLOT_FORMAT, add_plot_format_argument, save_figure
 from channel.cone import connectivity_cone
 from channel.optical import bit_rate, received_power, signal_strength_db
 from channel.params import OpticalParams, RfParams, load_optical, load_rf
@@ -66,7 +67,8 @@ def _contour(ax, x, y, z, title, label, levels=12):
     ax.figure.colorbar(cs, ax=ax, label=label, shrink=0.8)
 
 
-def figure_4_2(params: OpticalParams, out: Path, bitrate_bps: float = 10e6) -> Path:
+def figure_4_2(params: OpticalParams, out: Path, bitrate_bps: float = 10e6,
+               plot_format: str = DEFAULT_PLOT_FORMAT) -> Path:
     """Fig. 4.2: log10 bit rate for phi = 0, 25, 50 deg (x-z plane and x-y at h)."""
     fig = Figure(figsize=(13, 8), layout="constrained")  # colorbar labels clear of the next panel
     FigureCanvasAgg(fig)
@@ -88,12 +90,10 @@ def figure_4_2(params: OpticalParams, out: Path, bitrate_bps: float = 10e6) -> P
         ax.set_xlabel("x (m)")
         if col == 0:
             ax.set_ylabel("y (m)")
-    path = out / "fig_4_2_optical_bitrate.png"
-    fig.savefig(path, dpi=110)
-    return path
+    return save_figure(fig, out / "fig_4_2_optical_bitrate", plot_format)
 
 
-def figure_4_14(rf: RfParams, optical: OpticalParams, out: Path) -> Path:
+def figure_4_14(rf: RfParams, optical: OpticalParams, out: Path, plot_format: str = DEFAULT_PLOT_FORMAT) -> Path:
     """Fig. 4.14: RF (a) and optical (b) signal strength, azimuth (z = 5 m) and elevation planes."""
     fig = Figure(figsize=(11, 9))
     fig.subplots_adjust(wspace=0.45)  # the colorbar labels clear of the next panel's axis label
@@ -108,19 +108,19 @@ def figure_4_14(rf: RfParams, optical: OpticalParams, out: Path) -> Path:
         ax = fig.add_subplot(2, 2, k + 1)
         _contour(ax, x, second, grid, title, "signal strength (dBW)")
         ax.set_xlabel("x (m)"), ax.set_ylabel("y (m)" if "x-y" in title else "z (m)")
-    path = out / "fig_4_14_signal_strength.png"
-    fig.savefig(path, dpi=110)
-    return path
+    return save_figure(fig, out / "fig_4_14_signal_strength", plot_format)
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m channel.plots --out DIR``: write the contour-map PNGs."""
+    """``python -m channel.plots --out DIR [--plot-format F]``: write the contour maps."""
     parser = argparse.ArgumentParser(prog="python -m channel.plots")
     parser.add_argument("--out", type=Path, default=Path("."), help="output directory")
+    add_plot_format_argument(parser)
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    for path in (figure_4_2(load_optical("optical_table_4_1"), args.out),
-                 figure_4_14(load_rf("rf_table_4_3"), load_optical("optical_table_4_3"), args.out)):
+    for path in (figure_4_2(load_optical("optical_table_4_1"), args.out, plot_format=args.plot_format),
+                 figure_4_14(load_rf("rf_table_4_3"), load_optical("optical_table_4_3"), args.out,
+                             args.plot_format)):
         print(path)
     return 0
 

@@ -172,7 +172,7 @@ class Probe:
             self.close()
             try:
                 from channel.probe_plots import write_link_plot  # matplotlib only when plotting
-                path = write_link_plot(self.context.out_dir, self.context.name, info.t_s)
+                path = write_link_plot(self.context.out_dir, self.context.name, info.t_s, self.context.plot_format)
                 if path is not None:
                     summary["plots"] = [path.name]
             except Exception:  # a plotting failure must not lose the summary

@@ -20,6 +20,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from bridge.figure_files import DEFAULT_PLOT_FORMAT, save_figure  # noqa: E402
+
+
 def _rows(path: Path) -> list[dict[str, str]]:
     with path.open(encoding="utf-8") as f:
         return list(csv.DictReader(f))
@@ -73,8 +76,9 @@ def _delay_panel(ax, rx: list[dict[str, str]]) -> None:
     ax.legend(loc="upper right", fontsize=8)
 
 
-def write_link_plot(out_dir: Path, name: str, t_end_s: float) -> Path | None:
-    """``<name>_link.png`` from ``<name>_rx.csv`` and ``<name>_rss.csv``; ``None`` if both are empty."""
+def write_link_plot(out_dir: Path, name: str, t_end_s: float, plot_format: str = DEFAULT_PLOT_FORMAT) -> Path | None:
+    """``<name>_link`` (a ``plot_format`` file) from ``<name>_rx.csv`` and ``<name>_rss.csv``;
+    ``None`` if both are empty."""
     out_dir = Path(out_dir)
     rss = _rows(out_dir / f"{name}_rss.csv")
     rx = _rows(out_dir / f"{name}_rx.csv")
@@ -90,7 +94,4 @@ def write_link_plot(out_dir: Path, name: str, t_end_s: float) -> Path | None:
     axes[-1, 0].set_xlabel("t (s, sim time)")
     axes[-1, 0].set_xlim(0.0, t_end_s)
     fig.suptitle(f"{name}: what its radio received")
-    path = out_dir / f"{name}_link.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, out_dir / f"{name}_link", plot_format)

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_OK
+from bridge.figure_files import add_plot_format_argument
 from mission.coalition import fleet
 from mission.coalition.model import CoalitionInputError, InfeasibleTask
 
@@ -51,6 +52,7 @@ def add_coalition_parser(subparsers) -> argparse.ArgumentParser:
         for bound in ("start", "stop", "step"):
             sub.add_argument(f"--{bound}", type=float, default=spec[bound], help=f"default {spec[bound]:g}")
         sub.add_argument("--no-progress", action="store_true", help="no progress bar")
+        add_plot_format_argument(sub)
         sub.set_defaults(handler=_sweep, sweep=name)
     feas = what.add_parser("feasibility", help="probability that a coalition exists, against epsilon (Fig. 5.4)",
                            description="Fraction of random instances (5.22) for which (5.14) holds.")
@@ -129,7 +131,7 @@ def _sweep(args) -> int:
         return _fail("the diameter takes whole numbers >= 0 (integer requirements)")
     experiment = sweep.Experiment(args.sweep, sweep.frange(args.start, args.stop, args.step), trials=args.trials)
     rows = sweep.run(experiment, args.seed, progress=not args.no_progress and sys.stderr.isatty())
-    paths = sweep.write_outputs(args.out, experiment, rows, args.seed)
+    paths = sweep.write_outputs(args.out, experiment, rows, args.seed, args.plot_format)
     for r in sweep.means(rows):
         print(f"{args.sweep} {r['value']:>6g}: c {r['c_mean']:5.2f} (opt {r['c_opt_mean']:5.2f})  "
               f"w {r['w_mean']:6.3f} (opt {r['w_opt_mean']:6.3f})  H {r['H_mean']:8.4f}  "

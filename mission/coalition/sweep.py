@@ -6,6 +6,10 @@ every trial, infeasible ones counting 0 as in the text ("H_mean ... is zero for 
 that a coalition cannot be found"). Trial k of point p draws from
 ``default_rng(SeedSequence([seed, p, k]))``: the same seed gives the same bytes, and a
 shorter sweep repeats the first points of a longer one.
+
+The figure draws the means over the feasible trials (an infeasible trial's 0 would read as
+an empty coalition) and marks the points where no trial had a coalition (5.14) as
+infeasible, a gap in the curves; the CSVs keep the text's means over every trial.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bridge.figure_files import DEFAULT_PLOT_FORMAT, save_figure
 from bridge.progress import CountProgress
 from mission.coalition.generate import random_instance
 from mission.coalition.model import InfeasibleTask
@@ -117,41 +122,57 @@ def write_csv(path: Path, fields: tuple[str, ...], rows: list[dict]) -> None:
             writer.writerow([_fmt(row[f]) for f in fields])
 
 
-def plot(path: Path, experiment: Experiment, table: list[dict], seed: int) -> None:
-    """Fig. 5.4 / 5.5: c_mean, w_mean, H_mean against the swept value, heuristic and optimum."""
+# the figure's y axes: metric -> label ((5.21) for H; w as defined in Sec. 5.4)
+METRIC_LABELS = {"c": "coalition size c = |C|", "w": "coalition weight w", "H": "heterogeneity H (5.21)"}
+
+
+def feasible_means(table: list[dict], key: str) -> np.ndarray:
+    """The mean of ``key`` (e.g. ``c``, ``w_opt``) over the feasible trials of each point;
+    NaN where none was feasible. The table's means count infeasible trials as 0."""
+    return np.array([r[f"{key}_mean"] * r["trials"] / r["feasible"] if r["feasible"] else np.nan for r in table])
+
+
+def plot(stem: Path, experiment: Experiment, table: list[dict], seed: int,
+         plot_format: str = DEFAULT_PLOT_FORMAT) -> Path:
+    """Fig. 5.4 / 5.5: mean c, w, H over the feasible trials against the swept value,
+    heuristic and optimum; points without a feasible trial marked infeasible."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    x = [r["value"] for r in table]
+    x = np.array([r["value"] for r in table])
+    infeasible = x[[r["feasible"] == 0 for r in table]]
     label = "epsilon (probability of a zero entry)" if experiment.name == "epsilon" else "diameter |Gamma - gamma|"
-    fig, axes = plt.subplots(3, 1, figsize=(6.4, 7.2), sharex=True)
-    for ax, key, name in zip(axes, ("c", "w", "H"), ("c_mean", "w_mean", "H_mean")):
-        ax.plot(x, [r[f"{key}_mean"] for r in table], "o-", color="tab:blue", label="Algorithm 5.2")
-        ax.plot(x, [r[f"{key}_opt_mean"] for r in table], "s--", color="tab:orange", ms=4,
+    fig, axes = plt.subplots(3, 1, figsize=(6.4, 7.6), sharex=True, layout="constrained")
+    for ax, key in zip(axes, ("c", "w", "H")):
+        ax.plot(x, feasible_means(table, key), "o-", color="tab:blue", label="Algorithm 5.2")
+        ax.plot(x, feasible_means(table, f"{key}_opt"), "s--", color="tab:orange", ms=4,
                 label="optimum (min |C|, MILP)")
-        ax.set_ylabel(name)
+        if infeasible.size:
+            ax.plot(infeasible, np.zeros(infeasible.size), "x", color="tab:red", ms=9, mew=2,
+                    transform=ax.get_xaxis_transform(), clip_on=False,
+                    label="infeasible: no trial had a coalition (5.14)")
+        ax.set_ylabel(f"mean {METRIC_LABELS[key]}")
         ax.grid(True, alpha=0.3)
     axes[0].legend(loc="best", fontsize=8)
     axes[-1].set_xlabel(label)
     fixed = (f"N = {experiment.n_agents}, M = {experiment.n_resources}, gamma = {experiment.gamma}, "
              + (f"Gamma = {experiment.big_gamma}" if experiment.name == "epsilon" else f"epsilon = {experiment.epsilon:g}"))
-    fig.suptitle(f"{'Fig. 5.4' if experiment.name == 'epsilon' else 'Fig. 5.5'}: {fixed}, "
-                 f"{experiment.trials} trials/point, seed {seed}", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110, metadata={"Software": None})
-    plt.close(fig)
+    fig.suptitle(f"Coalitions over {experiment.name}: {fixed}\n{experiment.trials} trials per point "
+                 f"(means over the feasible ones), seed {seed}", fontsize=9)
+    return save_figure(fig, stem, plot_format)
 
 
-def write_outputs(out_dir: Path, experiment: Experiment, rows: list[dict], seed: int) -> dict[str, Path]:
-    """``sweep_<name>_trials.csv``, ``sweep_<name>.csv`` (means) and ``sweep_<name>.png``."""
+def write_outputs(out_dir: Path, experiment: Experiment, rows: list[dict], seed: int,
+                  plot_format: str = DEFAULT_PLOT_FORMAT) -> dict[str, Path]:
+    """``sweep_<name>_trials.csv``, ``sweep_<name>.csv`` (means) and the figure
+    ``sweep_<name>.<plot_format>``."""
     out_dir.mkdir(parents=True, exist_ok=True)
     stem = f"sweep_{experiment.name}"
     table = means(rows)
-    paths = {"trials": out_dir / f"{stem}_trials.csv", "means": out_dir / f"{stem}.csv",
-             "plot": out_dir / f"{stem}.png"}
+    paths = {"trials": out_dir / f"{stem}_trials.csv", "means": out_dir / f"{stem}.csv"}
     write_csv(paths["trials"], TRIAL_FIELDS, rows)
     write_csv(paths["means"], MEAN_FIELDS, table)
-    plot(paths["plot"], experiment, table, seed)
+    paths["plot"] = plot(out_dir / stem, experiment, table, seed, plot_format)
     return paths

@@ -89,12 +89,16 @@ def write_tracking_plots(out_dir: Path, name: str, cone: ConnectivityCone, t_s: 
     axes[1].axhline(half, color="b", ls="-.", label=f"cone half angle {half:.1f} deg")
     axes[1].axhline(phi_max_deg, color="r", ls="-.", label=f"phi_max = {phi_max_deg:g} deg")
     axes[1].set(xlabel=TIME_LABEL, ylabel="angle (deg)", title="(b) angle psi and pointing error phi")
+    top = max(float(np.nanmax(np.degrees(o["psi_rad"]))), half, phi_max_deg)
+    axes[1].set_ylim(top=1.55 * top)  # headroom: the five legend entries above the curves
     axes[2].plot(d["t_s"], np.degrees(d["pan_rad"]), label="pan alpha")
     axes[2].plot(d["t_s"], np.degrees(d["tilt_rad"]), label="tilt beta")
     axes[2].set(xlabel=TIME_LABEL, ylabel="angle (deg)", title="(c) gimbal angles (4.28)")
     for ax in axes:
         _mark(ax, t_s)
-        ax.legend(fontsize=LEGEND)
+    axes[0].legend(fontsize=LEGEND)
+    axes[1].legend(fontsize=LEGEND, loc="upper right", ncol=2)
+    axes[2].legend(fontsize=LEGEND)
     fig.suptitle(f"{name}: distance, angles and gimbal")
     paths.append(save_figure(fig, out_dir / f"{name}_fig4_9", plot_format))
 
@@ -109,7 +113,7 @@ def write_tracking_plots(out_dir: Path, name: str, cone: ConnectivityCone, t_s: 
         ax.axhline(min_bit_rate_bps / 1e6, color="k", ls="-.", label=f"B_min = {min_bit_rate_bps / 1e6:g} Mbit/s")
         ax.set_ylim(bottom=floor)
         _mark(ax, t_s)
-        ax.legend(fontsize=LEGEND, loc="lower right")
+        ax.legend(fontsize=LEGEND, loc="center left")
     fig.suptitle(f"{name}: optical bit rates (no link: drawn at B_min / 100)")
     paths.append(save_figure(fig, out_dir / f"{name}_fig4_10", plot_format))
     return paths

@@ -10,7 +10,8 @@ direction before the receiver starts (:mod:`mission.datamule.staging`); seeds 13
 a second draw of the 12 distances, and so on. This reads every ``seed-*/summary.json`` of
 the folder and writes ``fig4_11.json`` (per trial: k, d_o, start, t_s after the receiver's
 start, downlink and
-uplink min / mean / std after t_s, pointing error) and ``fig4_11.png`` (Fig. 4.11 (a)-(c)).
+uplink min / mean / std after t_s, pointing error) and ``fig4_11.png`` (Fig. 4.11 (a)-(c);
+``--plot-format pdf|svg`` for another file type).
 """
 
 from __future__ import annotations
@@ -21,6 +22,8 @@ import sys
 from pathlib import Path
 
 import numpy as np
+
+from bridge.figure_files import DEFAULT_PLOT_FORMAT, add_plot_format_argument, save_figure
 
 
 def collect(folder: Path, participant: str = "track") -> list[dict]:
@@ -40,7 +43,7 @@ def collect(folder: Path, participant: str = "track") -> list[dict]:
     return sorted(rows, key=lambda r: (r["d_o_m"], r["seed"]))
 
 
-def write_fig_4_11(rows: list[dict], path: Path) -> None:
+def write_fig_4_11(rows: list[dict], stem: Path, plot_format: str = DEFAULT_PLOT_FORMAT) -> Path:
     """t_s, mean +- std and min of the downlink bit rate per initial distance (Fig. 4.11)."""
     import matplotlib
     matplotlib.use("Agg")
@@ -55,16 +58,17 @@ def write_fig_4_11(rows: list[dict], path: Path) -> None:
                      fmt="bx", capsize=3)
     axes[1].set(xlabel="d_o (m)", ylabel="Mbit/s", title="(b) downlink mean and std after t_s")
     axes[2].plot(d, [r["downlink"]["min_mbps"] for r in ok], "bo")
-    axes[2].axhline(10.0, color="k", ls="-.")
-    axes[2].set(xlabel="d_o (m)", ylabel="Mbit/s", title="(c) downlink minimum after t_s (cf. Fig. 4.11)")
+    axes[2].axhline(10.0, color="k", ls="-.", label="B_min = 10 Mbit/s")
+    axes[2].set(xlabel="d_o (m)", ylabel="Mbit/s", title="(c) downlink minimum after t_s")
+    axes[2].legend(fontsize=9)
     fig.subplots_adjust(left=0.06, right=0.98, bottom=0.14, top=0.9, wspace=0.28)
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
+    return save_figure(fig, stem, plot_format, dpi=80)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m mission.datamule.sweep", description=__doc__.splitlines()[0])
     parser.add_argument("folder", type=Path, help="the skyground trials folder of optical-tracking-sweep")
+    add_plot_format_argument(parser)
     args = parser.parse_args(argv)
     rows = collect(args.folder)
     if not rows:
@@ -72,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     (args.folder / "fig4_11.json").write_text(json.dumps(rows, indent=2) + "\n")
-    write_fig_4_11(rows, args.folder / "fig4_11.png")
+    write_fig_4_11(rows, args.folder / "fig4_11", args.plot_format)
     for r in rows:
         down = r["downlink"]
         print(f"seed {r['seed']:3d}  d_o {r['d_o_m']:6.3f} m  t_s {r['t_s_after_start_s']}  "

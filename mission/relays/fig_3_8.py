@@ -3,6 +3,8 @@
     python -m mission.relays.fig_3_8 sweeps/relays-independent sweeps/relays-cooperative \
         --out fig_3_8.png [--json comparison.json]
 
+(``--out`` ending in .pdf or .svg writes that format.)
+
 Reads each sweep's ``timeseries/team.csv`` (mean and std over the seeds of the relative
 connectivity index c at every row of the team monitor) and ``aggregate.json`` (each seed's
 time-average c, fraction of time with 3 or 4 sensors connected, Q-table messages), plots
@@ -67,22 +69,25 @@ def summarize_sweep(sweep: Path) -> dict:
 
 
 def plot(series: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]], out: Path) -> Path:
+    """Mean +- std of c per learning mode, one panel each, into ``out`` (.png, .pdf or .svg)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from bridge.figure_files import save_figure_to
+
     fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     for ax, (label, (t, mean, std)) in zip(axes, series.items()):
-        ax.errorbar(t, mean, yerr=std, fmt="x", capsize=2, lw=0.8)
+        ax.errorbar(t, mean, yerr=std, fmt="x", capsize=2, lw=0.8, label="mean and std over the seeds")
+        ax.axhline(1.0, color="k", ls=":", lw=0.8, label="c = 1: every sensor connected")
+        ax.legend(loc="lower right", fontsize=8)
         ax.set_ylim(0.0, 1.1)
         ax.set_ylabel("c")
         ax.set_title(label)
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("sim time t (s)")
     fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return save_figure_to(fig, out, dpi=120)
 
 
 def main(argv: list[str] | None = None) -> int:

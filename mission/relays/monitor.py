@@ -100,7 +100,8 @@ class Monitor:
                 marks = {k: v["first_sensed_s"] for k, v in summary.get("targets", {}).items()
                          if v["first_sensed_s"] is not None}
                 paths = write_plots(self.record, self.world, p.delta_r, p.d_osens,
-                                    Path(self.context.out_dir), self.context.name, marks)
+                                    Path(self.context.out_dir), self.context.name, marks,
+                                    self.context.plot_format)
                 summary["plots"] = [path.name for path in paths]
             except Exception:  # a plotting failure must not lose the summary
                 log.exception("relays plots failed")

@@ -1,5 +1,6 @@
 """Figures like Fig. 3.3: the x-y paths among obstacles and target regions, and the
-relay-sensor distances over time with delta_r (matplotlib, Agg)."""
+relay-sensor distances over time with delta_r (matplotlib, Agg). The target lines, delta_r
+and the mission's start each have a legend entry."""
 
 from __future__ import annotations
 
@@ -12,13 +13,15 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Polygon  # noqa: E402
 
+from bridge.figure_files import DEFAULT_PLOT_FORMAT, save_figure  # noqa: E402
 from mission.relays.obstacles import World  # noqa: E402
 from mission.relays.summary import Record, relay_sensor_distances  # noqa: E402
 
 
 def write_plots(record: Record, world: World, delta_r: float, d_osens: float, out_dir: Path,
-                name: str, marks: dict[str, float] | None = None) -> list[Path]:
-    """``<name>_paths.png`` (Fig. 3.3(b)) and ``<name>_distances.png`` (Fig. 3.3(c)/(d)).
+                name: str, marks: dict[str, float] | None = None,
+                plot_format: str = DEFAULT_PLOT_FORMAT) -> list[Path]:
+    """``<name>_paths`` (Fig. 3.3(b)) and ``<name>_distances`` (Fig. 3.3(c)/(d)), ``plot_format`` files.
 
     ``marks`` (label -> sim time, s) are drawn as vertical lines on the distances, as
     Fig. 3.3 marks the instants the targets are reached; a dotted line marks the mission's start.
@@ -45,29 +48,23 @@ def write_plots(record: Record, world: World, delta_r: float, d_osens: float, ou
         ax.plot(relays[:, j, 0], relays[:, j, 1], "k--", lw=1.0, label=f"{r} (aerial)")
         ax.add_patch(Circle(relays[-1, j, :2], delta_r, fill=False, ls="--", color="k", alpha=0.5))
     ax.set(xlim=(x0, x1), ylim=(y0, y1), xlabel="x (m)", ylabel="y (m)", aspect="equal",
-           title="Paths, obstacles and target regions (cf. Fig. 3.3(b))")
-    ax.legend(loc="lower left", fontsize=7)
-    path = out_dir / f"{name}_paths.png"
-    fig.savefig(path, dpi=120, bbox_inches="tight")
-    plt.close(fig)
-    paths.append(path)
+           title="Paths, obstacles and target regions")
+    ax.legend(loc="lower left", fontsize=8)
+    paths.append(save_figure(fig, out_dir / f"{name}_paths", plot_format, dpi=120, bbox_inches="tight"))
 
     fig, ax = plt.subplots(figsize=(7, 3.5))
     d = relay_sensor_distances(record, planar=True)
     for j, r in enumerate(record.relays):
         for i, s in enumerate(record.sensors):
             ax.plot(t, d[:, j, i], lw=1.0, label=f"{r}-{s}")
-    ax.axhline(delta_r, color="r", ls="--", label="delta_r")
+    ax.axhline(delta_r, color="r", ls="--", label=f"delta_r = {delta_r:g} m")
     if record.start_us is not None:
         ax.axvline(record.start_us / 1e6, color="0.6", ls=":", label="mission start")
-    for label, t_mark in (marks or {}).items():
-        ax.axvline(t_mark, color="tab:green", ls="-.", lw=0.8)
-        ax.annotate(label, (t_mark, 0.05), rotation=90, fontsize=7, color="tab:green")
+    for k, (label, t_mark) in enumerate((marks or {}).items()):
+        ax.axvline(t_mark, color="tab:green", ls="-.", lw=0.8, label="target first sensed" if k == 0 else None)
+        ax.annotate(label, (t_mark, 0.05), rotation=90, fontsize=8, color="tab:green")
     ax.set(xlabel="sim time t (s)", ylabel="x-y distance (m)", ylim=(0, max(1.2 * delta_r, float(np.nanmax(d)))),
-           title="Relay-sensor distance (cf. Fig. 3.3(c))")
-    ax.legend(fontsize=7, ncol=2)
-    path = out_dir / f"{name}_distances.png"
-    fig.savefig(path, dpi=120, bbox_inches="tight")
-    plt.close(fig)
-    paths.append(path)
+           title="Relay-sensor distance")
+    ax.legend(fontsize=8, ncol=2, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    paths.append(save_figure(fig, out_dir / f"{name}_distances", plot_format, dpi=120, bbox_inches="tight"))
     return paths
