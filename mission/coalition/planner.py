@@ -10,6 +10,8 @@ The mission participants learn from it whether they are staffed
 The problem is checked when the scenario loads: a fleet breaking (5.9)/(5.10), an agent
 that is not a body of the scenario, or a task no coalition can execute (Proposition 5.2)
 stops the run before step 0 with one line (exit 2): there is no team to fly.
+
+At the end it draws the coalition, ``<name>_coalition`` (:mod:`mission.coalition.figures`).
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ class Params:
     task: str = param("task", doc="name of the task")
     method: str = param("heuristic", choices=("heuristic", "optimal"),
                         doc="Algorithm 5.2, or the minimum-cardinality coalition (MILP)")
+    plots: bool = param(True, doc="write the figure <name>_coalition (the chosen team, Fig. 5.3(d))")
     # derived from `agents`, so that the scenario loader checks every name is a body
     vehicles: tuple = dataclasses.field(init=False, default=(), metadata={
         PARAM_KEY: Spec(ref="body", doc="the candidate vehicles (keys of agents)")})
@@ -78,6 +81,13 @@ class Planner:
 
     def finish(self, info: StepInfo, inbox) -> dict:
         s, p = self.solution, self.solution.problem
+        if self.p.plots:
+            try:
+                from mission.coalition.figures import write_coalition_figure  # matplotlib only when plotting
+                write_coalition_figure(s, self.p.task, self.context.out_dir, self.context.name,
+                                       self.context.plot_format)
+            except Exception:  # a figure must not lose the run's summary
+                log.exception("coalition figure failed")
         return {
             "task": self.p.task,
             "method": self.p.method,
