@@ -1,4 +1,5 @@
-"""The channel's subcommands of ``skyground``: link, plot channel, bench channel.
+"""The channel's subcommands of ``skyground``: link, plot channel, bench channel; and the
+``plot`` group's ``compare`` (:mod:`bridge.plot_compare`), which is not the channel's.
 
 :func:`register` adds them (``skyground.cli`` collects it with the other packages').
 """
@@ -10,10 +11,11 @@ from pathlib import Path
 
 from bridge.exit_codes import EXIT_OK
 from bridge.figure_files import add_plot_format_argument
+from bridge.plot_compare import add_compare_parser
 
 
 def register(commands, benches) -> None:
-    """Add ``link`` and ``plot`` to ``commands`` and ``channel`` to ``benches`` (argparse
+    """Add ``link`` and ``plot`` (channel, compare) to ``commands`` and ``channel`` to ``benches`` (argparse
     sub-parser actions of ``skyground`` and ``skyground bench``)."""
     from channel import link_budget
 
@@ -26,6 +28,7 @@ def register(commands, benches) -> None:
                       help="output folder (default runs/plots)")
     add_plot_format_argument(plot)
     plot.set_defaults(handler=_plot_channel)
+    add_compare_parser(what)
     bench = benches.add_parser("channel", help="channel service cost per step beside a naive loop")
     bench.add_argument("--json", action="store_true", help="print JSON only")
     bench.add_argument("--counts", default="10,50,200", help="radio counts")
