@@ -126,6 +126,14 @@ def test_the_others_never_arm_and_stay_on_the_ground(staffed_run):
 
 
 @pytest.mark.slow
+def test_the_run_draws_the_coalition_and_the_team(staffed_run):
+    out, _ = staffed_run
+    for name in ("planner_coalition.png", "team_connectivity.png"):  # the planner's; the team monitor's
+        data = (out / name).read_bytes()
+        assert data.startswith(b"\x89PNG\r\n\x1a\n") and len(data) > 20_000, name
+
+
+@pytest.mark.slow
 def test_the_staffed_mission_gives_the_same_bytes_on_both_buses(coalition_relays_short_runs):
     import json
 
