@@ -28,6 +28,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from bridge.figure_files import DEFAULT_PLOT_FORMAT, PLOT_FORMATS
 from bridge.launcher import default_out_dir
 from bridge.local_bus import LocalBus, LocalOutcome, ParticipantFailed
 from bridge.participant import Mounted, StepInfo
@@ -50,7 +51,8 @@ class RunFailed(RuntimeError):
 
 def open(scenario: str | Path, *, seed: int | None = None,  # skyground.open, as io.open is open
          overrides: Mapping[str, Any] | Sequence[str] | None = None, out: str | Path | None = None,
-         in_process: bool = True, name: str = "api", publishes: Sequence[str] = ()) -> Simulation:
+         in_process: bool = True, name: str = "api", publishes: Sequence[str] = (),
+         plot_format: str = DEFAULT_PLOT_FORMAT) -> Simulation:
     """Open ``scenario`` as a :class:`Simulation` at step 0, its participants started.
 
     Parameters
@@ -71,6 +73,9 @@ def open(scenario: str | Path, *, seed: int | None = None,  # skyground.open, as
     publishes : sequence of str
         Keys (or key patterns) :meth:`Simulation.publish` may publish on, besides
         ``mav/<sysid>/in``.
+    plot_format : str
+        File type of the figures the participants write at the end: ``png`` (default),
+        ``pdf`` or ``svg``, as ``skyground run --plot-format``.
 
     Raises
     ------
@@ -82,6 +87,8 @@ def open(scenario: str | Path, *, seed: int | None = None,  # skyground.open, as
     if not in_process:
         raise NotImplementedError("skyground.open: only the in-process bus can be driven from Python "
                                   "(in_process=True); the multi-process bus is not supported yet")
+    if plot_format not in PLOT_FORMATS:
+        raise ScenarioError(f"skyground.open: plot_format={plot_format!r}: choose one of {', '.join(PLOT_FORMATS)}")
     base = load(str(scenario))
     assignments = _assignments(overrides) + ([] if seed is None else [f"seed={int(seed)}"])
     base = apply_overrides(base, assignments) if assignments else base
@@ -94,7 +101,7 @@ def open(scenario: str | Path, *, seed: int | None = None,  # skyground.open, as
     out_dir = Path(out) if out is not None else default_out_dir(base)
     if out_dir.exists() and any(out_dir.iterdir()):
         raise ScenarioError(f"{out_dir}: output folder exists and is not empty")
-    return Simulation(with_api, out_dir, name)
+    return Simulation(with_api, out_dir, name, plot_format)
 
 
 def _assignments(overrides: Mapping[str, Any] | Sequence[str] | None) -> list[str]:
@@ -120,13 +127,16 @@ class Simulation:
         Output folder.
     name : str
         The API participant's name.
+    plot_format : str
+        File type of the participants' figures (:mod:`bridge.figure_files`).
     """
 
-    def __init__(self, scenario: Scenario, out_dir: Path, name: str) -> None:
+    def __init__(self, scenario: Scenario, out_dir: Path, name: str,
+                 plot_format: str = DEFAULT_PLOT_FORMAT) -> None:
         self.scenario = scenario
         self.out_dir = Path(out_dir)
         self.name = name
-        self._bus = LocalBus(scenario, self.out_dir)
+        self._bus = LocalBus(scenario, self.out_dir, plot_format=plot_format)
         self._outcome: LocalOutcome | None = None
         self._decoders = KeyDecoders()
         self._vehicles = _vehicle_ids(scenario)

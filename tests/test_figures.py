@@ -141,3 +141,12 @@ def test_the_sweep_figure_averages_feasible_trials_and_leaves_infeasible_points_
              {"value": 0.9, "trials": 4, "feasible": 0, "c_mean": 0.0}]
     means = feasible_means(table, "c")
     assert means[:2].tolist() == [3.0, 5.0] and np.isnan(means[2])
+
+
+def test_the_api_refuses_an_unknown_plot_format_before_anything_runs(tmp_path):
+    import skyground
+    from bridge.scenario import ScenarioError
+
+    with pytest.raises(ScenarioError, match="plot_format='eps': choose one of png, pdf, svg"):
+        skyground.open("lift", out=tmp_path / "run", plot_format="eps")
+    assert not (tmp_path / "run").exists()
