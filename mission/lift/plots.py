@@ -64,9 +64,9 @@ def write_plots(s: LiftSeries, out_dir: Path, stem: str, r_l0: np.ndarray, heigh
         for i, (name, color) in enumerate(zip("xyz", "rgb")):
             ax.plot(s.t, e[:, i], color, label=name)
         ax.set_ylabel(label)
-        _mode_lines(ax, s, labelled=k == 0)
+        _mode_lines(ax, s, labelled=k == len(errors) - 1)
         ax.grid(True, alpha=0.3)
-    axes[0].legend(loc="upper right", ncol=5)
+    axes[-1].legend(loc="center right")  # e_rl: 1 m before the raise, 0 after; the right half is clear
     axes[-1].set_xlabel(TIME_LABEL)
     fig.suptitle(f"{stem}: quadrotor tracking errors and load position error")
     paths.append(save_figure(fig, out_dir / f"{stem}_errors", plot_format, dpi=100))
