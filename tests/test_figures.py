@@ -150,3 +150,19 @@ def test_the_api_refuses_an_unknown_plot_format_before_anything_runs(tmp_path):
     with pytest.raises(ScenarioError, match="plot_format='eps': choose one of png, pdf, svg"):
         skyground.open("lift", out=tmp_path / "run", plot_format="eps")
     assert not (tmp_path / "run").exists()
+
+
+def test_the_coalition_figure_does_not_depend_on_the_order_of_the_resources(tmp_path):
+    # the multi-process bus hands the planner its tables with sorted keys, the in-process
+    # bus in the scenario's order: the same coalition must give the same figure
+    from mission.coalition.figures import write_coalition_figure
+    from mission.coalition.model import Problem
+    from mission.coalition.solution import heuristic
+
+    W = np.array([[2.0, 0.25], [0.0, 2.0], [1.0, 1.0]])
+    figures = []
+    for k, (columns, resources) in enumerate((([0, 1], ("sensing", "radio")), ([1, 0], ("radio", "sensing")))):
+        problem = Problem(np.array([3.0, 2.0])[columns], W[:, columns], ("a", "b", "c"), resources)
+        (tmp_path / str(k)).mkdir()
+        figures.append(write_coalition_figure(heuristic(problem), "task", tmp_path / str(k), "planner").read_bytes())
+    assert figures[0] == figures[1]

@@ -27,7 +27,11 @@ def write_coalition_figure(solution: Solution, task: str, out_dir: Path, name: s
                            plot_format: str = DEFAULT_PLOT_FORMAT) -> Path:
     """Write ``<name>_coalition`` (module docstring) and return its path."""
     problem = solution.problem
-    W, w_tau = problem.capabilities, problem.requirement
+    # resources by name: the multi-process bus hands the planner its tables with sorted
+    # keys, the in-process bus in the scenario's order; the figure is the same on both
+    order = sorted(range(len(problem.resources)), key=lambda j: problem.resources[j])
+    W, w_tau = problem.capabilities[:, order], problem.requirement[order]
+    resources = [problem.resources[j] for j in order]
     members = list(solution.members)
     n_agents, n_resources = W.shape
     fig, axes = plt.subplots(1, 2, figsize=(12, max(4.8, 0.42 * n_agents + 1.2)), layout="constrained",
@@ -42,7 +46,7 @@ def write_coalition_figure(solution: Solution, task: str, out_dir: Path, name: s
                 chosen = i in members
                 ax.plot([0.0, 1.0], [y_resource[j], y_agent[i]], color=CHOSEN if chosen else LEFT_OUT,
                         lw=0.6 + 5.0 * W[i, j] / w_tau[j], alpha=0.9 if chosen else 0.6, zorder=1)
-    for j, resource in enumerate(problem.resources):
+    for j, resource in enumerate(resources):
         ax.plot(0.0, y_resource[j], "s", ms=14, color="tab:green", zorder=2)
         ax.annotate(f"{resource}\nw^tau = {w_tau[j]:g}", (0.0, y_resource[j]), xytext=(-14, 0),
                     textcoords="offset points", ha="right", va="center", fontsize=9)
@@ -68,7 +72,7 @@ def write_coalition_figure(solution: Solution, task: str, out_dir: Path, name: s
                label=f"{k + 1}. {problem.agents[i]}")
         bottom += W[i]
     ax.hlines(w_tau, x - 0.38, x + 0.38, color="r", lw=2.5, label="requirement w^tau (5.6)")
-    ax.set_xticks(x, problem.resources)
+    ax.set_xticks(x, resources)
     ax.set(ylabel="amount", title=f"(b) the coalition's resources: |C| = {len(members)}, "
            f"w = {solution.surplus:.3g}, H = {solution.heterogeneity:.3g}")
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
