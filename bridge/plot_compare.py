@@ -156,12 +156,13 @@ def _styles():
 def add_compare_parser(plots) -> None:
     """Add ``compare`` to the sub-parser action of ``skyground plot``."""
     parser = plots.add_parser("compare", help="series of two or more runs on one sim-time axis",
-                              description=__doc__.splitlines()[0].strip("`"))
+                              description="Draw chosen CSV series of two or more run folders on one "
+                              "sim-time axis, one panel per series, one line per run (docs/figures.md).")
     parser.add_argument("runs", nargs="+", type=Path, metavar="RUN", help="run folders (two or more)")
     parser.add_argument("--series", action="append", default=[], metavar="CSV:COLUMN",
                         help="a CSV column to draw, e.g. quad1.csv:z_m (repeatable; default: the "
                         "mission's headline series)")
-    parser.add_argument("--out", type=Path, help="figure file; .png, .pdf or .svg "
+    parser.add_argument("--out", type=Path, metavar="FILE", help="figure file; .png, .pdf or .svg "
                         f"(default {DEFAULT_OUT}/compare.<--plot-format>)")
     add_plot_format_argument(parser)
     parser.set_defaults(handler=_compare)
