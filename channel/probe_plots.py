@@ -73,7 +73,7 @@ def _delay_panel(ax, rx: list[dict[str, str]]) -> None:
     for h in sorted(set(hops)):
         ax.plot(t[hops == h], delay_ms[hops == h], ".", ms=3, label=f"{h} hop{'' if h == 1 else 's'}")
     ax.set_ylabel("delay (ms)")
-    ax.legend(loc="upper right", fontsize=8)
+    ax.legend(loc="center right", fontsize=8)  # between the hop counts' delay bands
 
 
 def write_link_plot(out_dir: Path, name: str, t_end_s: float, plot_format: str = DEFAULT_PLOT_FORMAT) -> Path | None:

@@ -97,7 +97,7 @@ def write_tracking_plots(out_dir: Path, name: str, cone: ConnectivityCone, t_s: 
     for ax in axes:
         _mark(ax, t_s)
     axes[0].legend(fontsize=LEGEND)
-    axes[1].legend(fontsize=LEGEND, loc="upper right", ncol=2)
+    axes[1].legend(fontsize=LEGEND - 1, loc="upper right", ncol=2)
     axes[2].legend(fontsize=LEGEND)
     fig.suptitle(f"{name}: distance, angles and gimbal")
     paths.append(save_figure(fig, out_dir / f"{name}_fig4_9", plot_format))
@@ -113,7 +113,7 @@ def write_tracking_plots(out_dir: Path, name: str, cone: ConnectivityCone, t_s: 
         ax.axhline(min_bit_rate_bps / 1e6, color="k", ls="-.", label=f"B_min = {min_bit_rate_bps / 1e6:g} Mbit/s")
         ax.set_ylim(bottom=floor)
         _mark(ax, t_s)
-        ax.legend(fontsize=LEGEND, loc="center left")
+        ax.legend(fontsize=LEGEND, loc="upper left")  # no link before t_s: that corner is empty
     fig.suptitle(f"{name}: optical bit rates (no link: drawn at B_min / 100)")
     paths.append(save_figure(fig, out_dir / f"{name}_fig4_10", plot_format))
     return paths

@@ -47,6 +47,8 @@ def write_plots(record: Record, world: World, delta_r: float, d_osens: float, ou
     for j, r in enumerate(record.relays):
         ax.plot(relays[:, j, 0], relays[:, j, 1], "k--", lw=1.0, label=f"{r} (aerial)")
         ax.add_patch(Circle(relays[-1, j, :2], delta_r, fill=False, ls="--", color="k", alpha=0.5))
+    ax.plot([], [], "--", color="k", alpha=0.5, lw=1.0, label=f"relay's final reach delta_r = {delta_r:g} m")
+    ax.plot([], [], ":", color="tab:green", label=f"sensed within d_osens = {d_osens:g} m")
     ax.set(xlim=(x0, x1), ylim=(y0, y1), xlabel="x (m)", ylabel="y (m)", aspect="equal",
            title="Paths, obstacles and target regions")
     ax.legend(loc="lower left", fontsize=8)
