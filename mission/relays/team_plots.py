@@ -17,7 +17,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.patches import Circle, Polygon  # noqa: E402
+from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
 
 from bridge.figure_files import DEFAULT_PLOT_FORMAT, save_figure  # noqa: E402
 from mission.relays.obstacles import World  # noqa: E402
@@ -40,6 +40,7 @@ def write_team_figure(out_dir: Path, name: str, world: World, paths: dict[str, n
     fig, axes = plt.subplots(1, 2, figsize=(13, 6.6), layout="constrained", width_ratios=(1, 1.25))
     ax = axes[0]
     x0, x1, y0, y1, _ = world.workspace
+    ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, ls="--", color="0.5", label="workspace"))
     for o in world.obstacles:
         ax.add_patch(Polygon(o.vertices, closed=True, color="0.45", alpha=0.8))
         ax.annotate(o.name, o.centre, ha="center", va="center", color="w", fontsize=8)
@@ -54,9 +55,12 @@ def write_team_figure(out_dir: Path, name: str, world: World, paths: dict[str, n
         ax.plot(xyz[-1, 0], xyz[-1, 1], "^" if aerial else "o", ms=9 if aerial else 6, color=line.get_color(),
                 mec="k" if aerial else None)
     ax.plot([], [], "^", color="0.5", mec="k", ms=9, label="relay's final position")
-    ax.set(xlim=(x0, x1), ylim=(y0, y1), xlabel="x (m)", ylabel="y (m)", aspect="equal",
+    # the workspace and every path: a vehicle that left the workspace stays in the picture
+    points = np.concatenate([xyz[:, :2] for xyz in paths.values()] + [np.array([[x0, y0], [x1, y1]])])
+    low, high = points.min(axis=0) - 0.15, points.max(axis=0) + 0.15
+    ax.set(xlim=(low[0], high[0]), ylim=(low[1], high[1]), xlabel="x (m)", ylabel="y (m)", aspect="equal",
            title="(a) x-y paths among the obstacles and target regions")
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), fontsize=8, ncol=3)  # clear of the world
+    fig.legend(*ax.get_legend_handles_labels(), loc="outside lower left", fontsize=8, ncol=3)  # clear of the world
 
     ax = axes[1]
     ax.plot(t_s, c, "b-", lw=1.2, label="c (3.24)")
@@ -66,7 +70,7 @@ def write_team_figure(out_dir: Path, name: str, world: World, paths: dict[str, n
     ax.axvline(start_s, color="0.5", ls="--", lw=0.8, label=f"learning starts ({start_s:g} s)")
     ax.set(xlabel="sim time t (s)", ylabel="c, fraction", ylim=(0.0, 1.15),
            title="(b) relative connectivity index")
-    ax.legend(loc="lower left", fontsize=8)
+    ax.legend(loc="center right", fontsize=8)  # c and the fraction run along 1 and 0
     ax.grid(alpha=0.3)
     fig.suptitle(f"{name}: the team's paths and its connectivity")
     return save_figure(fig, Path(out_dir) / f"{name}_connectivity", plot_format)
