@@ -55,14 +55,14 @@ def write_tracking_plots(out_dir: Path, name: str, cone: ConnectivityCone, t_s: 
     ax.set_aspect("equal", adjustable="datalim")  # equal scales, the panel's full size
     ax.set(xlabel="x (m)", ylabel="y (m)", title="(a) x-y paths")
     ax.legend(fontsize=LEGEND, loc="best")
-    axes[1].plot(d["t_s"], d["z_r_m"], "g:", lw=0.8, label="measured z_r")
+    axes[1].plot(d["t_s"], d["z_r_m"], "g:", lw=0.8, label="measured (z_r, z_b)")
     axes[1].plot(d["t_s"], d["r_m"], "k--", label="actual")
-    axes[1].set(xlabel=TIME_LABEL, ylabel="range (m)", title="(b) range (4.15)")
-    axes[2].plot(d["t_s"], d["z_b_rad"], "g:", lw=0.8, label="measured z_b")
-    axes[2].plot(d["t_s"], d["b_rad"], "k--", label="actual")
-    axes[2].set(xlabel=TIME_LABEL, ylabel="bearing (rad)", title="(c) bearing (4.16)")
-    for ax in axes[1:]:
-        ax.legend(fontsize=LEGEND)
+    axes[1].set(xlabel=TIME_LABEL, ylabel="range z_r (m)", title="(b) range (4.15)")
+    axes[2].plot(d["t_s"], d["z_b_rad"], "g:", lw=0.8)
+    axes[2].plot(d["t_s"], d["b_rad"], "k--")
+    axes[2].set(xlabel=TIME_LABEL, ylabel="bearing z_b (rad)", title="(c) bearing (4.16)")
+    # one legend for (b) and (c), under them: the measurements' noise fills both panels
+    fig.legend(*axes[1].get_legend_handles_labels(), loc="outside lower right", ncol=2, fontsize=LEGEND)
     fig.suptitle(f"{name}: paths and the receiver's range and bearing measurements")
     paths.append(save_figure(fig, out_dir / f"{name}_fig4_7", plot_format))
 
@@ -113,7 +113,8 @@ def write_tracking_plots(out_dir: Path, name: str, cone: ConnectivityCone, t_s: 
         ax.axhline(min_bit_rate_bps / 1e6, color="k", ls="-.", label=f"B_min = {min_bit_rate_bps / 1e6:g} Mbit/s")
         ax.set_ylim(bottom=floor)
         _mark(ax, t_s)
-        ax.legend(fontsize=LEGEND, loc="upper left")  # no link before t_s: that corner is empty
+    # one legend for both panels, under them: where the rates run depends on the run
+    fig.legend(*axes[1].get_legend_handles_labels(), loc="outside lower center", ncol=4, fontsize=LEGEND)
     fig.suptitle(f"{name}: optical bit rates (no link: drawn at B_min / 100)")
     paths.append(save_figure(fig, out_dir / f"{name}_fig4_10", plot_format))
     return paths
