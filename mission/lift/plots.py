@@ -35,6 +35,12 @@ def _mode_lines(ax, s: LiftSeries, labelled: bool) -> None:
                        label=f"{text} ({t:.2f} s)" if labelled else None)
 
 
+def _legend_below(fig, ax) -> None:
+    """``ax``'s legend under the panels, in one row: no run's curves can sit under it."""
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=len(labels), fontsize=9)
+
+
 def write_plots(s: LiftSeries, out_dir: Path, stem: str, r_l0: np.ndarray, height: float,
                 true_mass_kg: float | None = None, plot_format: str = DEFAULT_PLOT_FORMAT) -> list[Path]:
     """Write ``<stem>_z`` (Fig. 2.14/2.16), ``<stem>_errors`` (Fig. 2.15/2.17) and, when the
@@ -53,7 +59,7 @@ def write_plots(s: LiftSeries, out_dir: Path, stem: str, r_l0: np.ndarray, heigh
     for k, ax in enumerate(axes):
         _mode_lines(ax, s, labelled=k == 0)
         ax.grid(True, alpha=0.3)
-    axes[0].legend(loc="lower right")
+    _legend_below(fig, axes[0])
     fig.suptitle(f"{stem}: quadrotor height and vertical speed")
     paths.append(save_figure(fig, out_dir / f"{stem}_z", plot_format, dpi=100))
 
@@ -64,9 +70,9 @@ def write_plots(s: LiftSeries, out_dir: Path, stem: str, r_l0: np.ndarray, heigh
         for i, (name, color) in enumerate(zip("xyz", "rgb")):
             ax.plot(s.t, e[:, i], color, label=name)
         ax.set_ylabel(label)
-        _mode_lines(ax, s, labelled=k == len(errors) - 1)
+        _mode_lines(ax, s, labelled=k == 0)
         ax.grid(True, alpha=0.3)
-    axes[-1].legend(loc="center right")  # e_rl: 1 m before the raise, 0 after; the right half is clear
+    _legend_below(fig, axes[0])
     axes[-1].set_xlabel(TIME_LABEL)
     fig.suptitle(f"{stem}: quadrotor tracking errors and load position error")
     paths.append(save_figure(fig, out_dir / f"{stem}_errors", plot_format, dpi=100))
@@ -83,7 +89,7 @@ def write_plots(s: LiftSeries, out_dir: Path, stem: str, r_l0: np.ndarray, heigh
     _mode_lines(ax, s, labelled=True)
     ax.set_xlabel(TIME_LABEL)
     ax.set_ylabel("system mass (kg)")
-    ax.legend(loc="lower right")
+    _legend_below(fig, ax)
     ax.grid(True, alpha=0.3)
     fig.suptitle(f"{stem}: BGF estimate of the system mass")
     paths.append(save_figure(fig, out_dir / f"{stem}_mass", plot_format, dpi=100))
