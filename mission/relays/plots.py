@@ -51,7 +51,7 @@ def write_plots(record: Record, world: World, delta_r: float, d_osens: float, ou
     ax.plot([], [], ":", color="tab:green", label=f"sensed within d_osens = {d_osens:g} m")
     ax.set(xlim=(x0, x1), ylim=(y0, y1), xlabel="x (m)", ylabel="y (m)", aspect="equal",
            title="Paths, obstacles and target regions")
-    ax.legend(loc="lower left", fontsize=8)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)  # beside the world, not on it
     paths.append(save_figure(fig, out_dir / f"{name}_paths", plot_format, dpi=120, bbox_inches="tight"))
 
     fig, ax = plt.subplots(figsize=(7, 3.5))
