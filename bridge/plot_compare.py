@@ -10,7 +10,6 @@ closest names (difflib). See docs/figures.md.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import difflib
 import sys
