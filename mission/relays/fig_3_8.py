@@ -82,7 +82,7 @@ def plot(series: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]], out: Path
         ax.axhline(1.0, color="k", ls=":", lw=0.8, label="c = 1: every sensor connected")
         ax.legend(loc="lower right", fontsize=8)
         ax.set_ylim(0.0, 1.1)
-        ax.set_ylabel("c")
+        ax.set_ylabel("connectivity index c (3.24)")
         ax.set_title(label)
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("sim time t (s)")
