@@ -74,6 +74,7 @@ class TeamMonitor:
         self.sensors: dict[str, BodyState] = {}
         self.c_t_s: list[float] = []  # sim time of each entry of c
         self.paths: dict[str, list[np.ndarray]] = {n: [] for n in (*p.sensors, *p.relays)}  # the figure's
+        self.world = load_world(p.world) if p.plots else None  # an unknown world: refused at the start
         self.series = TimeSeriesWriter(Path(context.out_dir) / f"{context.name}.csv", TeamRecord)
 
     def step(self, info: StepInfo, inbox: Inbox) -> None:
@@ -104,10 +105,10 @@ class TeamMonitor:
                 points.append(np.array(states[n].position, dtype=float))
 
     def _write_figure(self) -> None:
-        from mission.relays.team_plots import write_team_figure  # matplotlib only when plotting
-
         try:
-            write_team_figure(Path(self.context.out_dir), self.context.name, load_world(self.p.world),
+            from mission.relays.team_plots import write_team_figure  # matplotlib only when plotting
+
+            write_team_figure(Path(self.context.out_dir), self.context.name, self.world,
                               {n: np.array(v) for n, v in self.paths.items()}, tuple(self.p.relays),
                               np.array(self.c_t_s), np.array(self.c), np.array(self.connected),
                               len(self.p.sensors), self.p.start_s, self.context.plot_format)
