@@ -22,6 +22,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from bridge.figure_files import DEFAULT_PLOT_FORMAT, add_plot_format_argument, save_figure  # noqa: E402
 from channel.params import load_optical, load_rf  # noqa: E402
@@ -149,6 +150,7 @@ def figure_4_17(sweep_dir: Path, name: str = "datamule", bin_s: float = 1.0, sho
         axes[1].plot([j, j], [low, high], color="0.5", lw=1.0)
         axes[1].plot(j, mean, "kx")
     axes[1].axhline(TAU_OW_DBM, color="r", ls="--", label=f"tau_OW = {TAU_OW_DBM:g} dBm")
+    axes[1].xaxis.set_major_locator(MaxNLocator(integer=True))  # trials are counted
     axes[1].set(xlabel="trial (in seed order, those that reached tau_OW)", ylabel="optical strength (dBm)",
                 title=f"(b) optical strength after convergence, {len(shown_rows)} trials (mean, min-max)")
     axes[1].legend()
