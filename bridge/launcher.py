@@ -24,6 +24,7 @@ from bridge.barrier import BarrierMode, barrier_mode
 from bridge.connection import FAILED_CLOSE_WAIT_S, hub_and_spokes, open_session
 from bridge.coordinator import Coordinator, CoordinatorError, RunResult
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
+from bridge.figure_files import DEFAULT_PLOT_FORMAT
 from bridge.provenance import write_scenario
 from bridge.runner import Faults, RunnerConfig
 from bridge.scenario import Scenario
@@ -56,6 +57,7 @@ class LaunchOptions:
     # the participant a Python caller's own process is (skyground.api): started by nobody,
     # joined like an external one, its done awaited without timeout, the run on ticks
     caller: str = ""
+    plot_format: str = DEFAULT_PLOT_FORMAT  # file type of the participants' figures (bridge.figure_files)
 
 
 @dataclass
@@ -318,6 +320,7 @@ def _launch(scenario: Scenario, options: LaunchOptions, stops: LaunchStops) -> L
                     barrier=mode,
                     faults=options.faults,
                     record=options.record if spec.name == recorder_name else "",
+                    plot_format=options.plot_format,
                 )
                 if spec.external or spec.name == options.caller:
                     _announce_external(config, out_dir, how=spec.name != options.caller)

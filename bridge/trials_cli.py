@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
+from bridge.figure_files import add_plot_format_argument
 from bridge.trials import (
     Executor,
     LocalJobs,
@@ -60,6 +61,7 @@ def add_trials_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument("--timeout", type=float, default=3600.0, help="seconds a trial may take (default 3600)")
     parser.add_argument("--metrics", action="append", default=[], metavar="PATTERN",
                         help="metrics to plot (fnmatch pattern, repeatable; default: the first six that vary)")
+    add_plot_format_argument(parser)
     parser.add_argument("--no-progress", action="store_true", help="no progress line")
     parser.set_defaults(handler=run)
     return parser
@@ -80,7 +82,7 @@ def _run_sweep(args) -> int:
     out = args.out or Path("runs") / f"{name}-trials-{time.strftime('%Y%m%d-%H%M%S')}"
     plan = SweepPlan(scenario=args.scenario, assignments=tuple(args.assignments), in_process=args.in_process,
                      seeds=tuple(seeds), mine=tuple(shard_seeds(seeds, shard)), out_dir=out,
-                     timeout_s=args.timeout, resume=args.resume, shard=shard)
+                     timeout_s=args.timeout, resume=args.resume, shard=shard, plot_format=args.plot_format)
     check_plan(plan)
     progress = not args.no_progress and sys.stderr.isatty()
     if args.dask is None:
@@ -97,7 +99,7 @@ def _run_sweep(args) -> int:
             code = _run_interruptible(plan, DaskJobs(client, args.jobs), progress)
     if code != EXIT_OK:
         return code
-    return _report(aggregate_folder(out, plan.mine, plan.sweep, args.metrics), out)
+    return _report(aggregate_folder(out, plan.mine, plan.sweep, args.metrics, args.plot_format), out)
 
 
 def _run_interruptible(plan: SweepPlan, executor: Executor, progress: bool) -> int:
@@ -135,7 +137,7 @@ def _merge(args) -> int:
     if args.out is None and len(args.dirs) > 1:
         raise TrialsError("merge: several folders need --out for the merged aggregate")
     out = args.out or args.dirs[0]
-    return _report(merge(list(args.dirs), out, args.metrics), out)
+    return _report(merge(list(args.dirs), out, args.metrics, args.plot_format), out)
 
 
 def run(args) -> int:

@@ -1,4 +1,5 @@
-"""The channel's subcommands of ``skyground``: link, plot channel, bench channel.
+"""The channel's subcommands of ``skyground``: link, plot channel, bench channel; and the
+``plot`` group's ``compare`` (:mod:`bridge.plot_compare`), which is not the channel's.
 
 :func:`register` adds them (``skyground.cli`` collects it with the other packages').
 """
@@ -9,21 +10,25 @@ import json
 from pathlib import Path
 
 from bridge.exit_codes import EXIT_OK
+from bridge.figure_files import add_plot_format_argument
+from bridge.plot_compare import add_compare_parser
 
 
 def register(commands, benches) -> None:
-    """Add ``link`` and ``plot`` to ``commands`` and ``channel`` to ``benches`` (argparse
+    """Add ``link`` and ``plot`` (channel, compare) to ``commands`` and ``channel`` to ``benches`` (argparse
     sub-parser actions of ``skyground`` and ``skyground bench``)."""
     from channel import link_budget
 
     link = link_budget.add_link_parser(commands)
     link.set_defaults(handler=link_budget.run)
-    parser = commands.add_parser("plot", help="draw model figures to PNG")
+    parser = commands.add_parser("plot", help="draw model figures, or series of runs side by side")
     what = parser.add_subparsers(dest="what", required=True)
     plot = what.add_parser("channel", help="contour maps like Figs. 4.2 and 4.14")
     plot.add_argument("--out", type=Path, default=Path("runs") / "plots",
                       help="output folder (default runs/plots)")
+    add_plot_format_argument(plot)
     plot.set_defaults(handler=_plot_channel)
+    add_compare_parser(what)
     bench = benches.add_parser("channel", help="channel service cost per step beside a naive loop")
     bench.add_argument("--json", action="store_true", help="print JSON only")
     bench.add_argument("--counts", default="10,50,200", help="radio counts")
@@ -35,7 +40,7 @@ def _plot_channel(args) -> int:
     from channel import plots
 
     args.out.mkdir(parents=True, exist_ok=True)
-    return plots.main(["--out", str(args.out)])
+    return plots.main(["--out", str(args.out), "--plot-format", args.plot_format])
 
 
 def _bench_channel(args) -> int:

@@ -40,6 +40,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from bridge.figure_files import DEFAULT_PLOT_FORMAT, PLOT_FORMATS
 from bridge.launcher import default_out_dir
 from bridge.provenance import _value as toml_value
 from bridge.scenario import ParticipantSpec, Scenario, ScenarioError, apply_overrides, check_parameters, load
@@ -59,7 +60,8 @@ __all__ = ["RunFailed", "Simulation", "open"]
 
 def open(scenario: str | Path, *, seed: int | None = None,  # skyground.open, as io.open is open
          overrides: Mapping[str, Any] | Sequence[str] | None = None, out: str | Path | None = None,
-         in_process: bool = True, name: str = "api", publishes: Sequence[str] = ()) -> Simulation:
+         in_process: bool = True, name: str = "api", publishes: Sequence[str] = (),
+         plot_format: str = DEFAULT_PLOT_FORMAT) -> Simulation:
     """Open ``scenario`` as a :class:`Simulation` at step 0, its participants started.
 
     Parameters
@@ -82,6 +84,9 @@ def open(scenario: str | Path, *, seed: int | None = None,  # skyground.open, as
     publishes : sequence of str
         Keys (or key patterns) :meth:`Simulation.publish` may publish on, besides
         ``mav/<sysid>/in``.
+    plot_format : str
+        File type of the figures the participants write at the end: ``png`` (default),
+        ``pdf`` or ``svg``, as ``skyground run --plot-format``.
 
     Raises
     ------
@@ -91,6 +96,8 @@ def open(scenario: str | Path, *, seed: int | None = None,  # skyground.open, as
     RunFailed
         A participant failed to start.
     """
+    if plot_format not in PLOT_FORMATS:
+        raise ScenarioError(f"skyground.open: plot_format={plot_format!r}: choose one of {', '.join(PLOT_FORMATS)}")
     base = load(str(scenario))
     assignments = _assignments(overrides) + ([] if seed is None else [f"seed={int(seed)}"])
     base = apply_overrides(base, assignments) if assignments else base
@@ -107,7 +114,7 @@ def open(scenario: str | Path, *, seed: int | None = None,  # skyground.open, as
     out_dir = Path(out) if out is not None else default_out_dir(base)
     if out_dir.exists() and any(out_dir.iterdir()):
         raise ScenarioError(f"{out_dir}: output folder exists and is not empty")
-    return Simulation(with_api, out_dir, name, in_process=in_process)
+    return Simulation(with_api, out_dir, name, in_process=in_process, plot_format=plot_format)
 
 
 def _assignments(overrides: Mapping[str, Any] | Sequence[str] | None) -> list[str]:
@@ -136,9 +143,12 @@ class Simulation:
         The API participant's name.
     in_process : bool
         Which bus (:func:`open`).
+    plot_format : str
+        File type of the participants' figures (:mod:`bridge.figure_files`).
     """
 
-    def __init__(self, scenario: Scenario, out_dir: Path, name: str, in_process: bool = True) -> None:
+    def __init__(self, scenario: Scenario, out_dir: Path, name: str, in_process: bool = True,
+                 plot_format: str = DEFAULT_PLOT_FORMAT) -> None:
         self.scenario = scenario
         self.out_dir = Path(out_dir)
         self.name = name
@@ -146,7 +156,7 @@ class Simulation:
         self._decoders = KeyDecoders()
         self._vehicles = _vehicle_ids(scenario)
         bus = InProcessTransport if in_process else ProcessTransport
-        self._transport: Transport = bus(scenario, self.out_dir, name)
+        self._transport: Transport = bus(scenario, self.out_dir, name, plot_format)
         self._api: ApiParticipant = self._transport.api
         # a simulation dropped without close, or open at the interpreter's exit, is closed
         # all the same; the finalizer holds the transport, not the simulation

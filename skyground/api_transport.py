@@ -38,6 +38,7 @@ import zenoh
 from bridge import parent_death
 from bridge.connection import BusError
 from bridge.exit_codes import EXIT_BAD_INPUT
+from bridge.figure_files import DEFAULT_PLOT_FORMAT
 from bridge.launcher import LaunchOptions
 from bridge.local_bus import LocalBus, ParticipantFailed
 from bridge.participant import Mounted, StepInfo
@@ -103,8 +104,9 @@ class InProcessTransport:
         A participant failed to start.
     """
 
-    def __init__(self, scenario: Scenario, out_dir: Path, name: str) -> None:
-        self._bus = LocalBus(scenario, out_dir)
+    def __init__(self, scenario: Scenario, out_dir: Path, name: str,
+                 plot_format: str = DEFAULT_PLOT_FORMAT) -> None:
+        self._bus = LocalBus(scenario, out_dir, plot_format=plot_format)
         self._step_us = scenario.step_us
         self._summary: dict | None = None
         try:
@@ -155,7 +157,8 @@ class ProcessTransport:
         The run could not start (the launcher's or a participant's reason); it is torn down.
     """
 
-    def __init__(self, scenario: Scenario, out_dir: Path, name: str) -> None:
+    def __init__(self, scenario: Scenario, out_dir: Path, name: str,
+                 plot_format: str = DEFAULT_PLOT_FORMAT) -> None:
         self.scenario = scenario
         self.out_dir = Path(out_dir)
         self.name = name
@@ -177,7 +180,8 @@ class ProcessTransport:
         )
         try:
             assert self._launcher.stdin is not None
-            self._launcher.stdin.write(pickle.dumps((scenario, LaunchOptions(out_dir=self.out_dir, caller=name))))
+            self._launcher.stdin.write(pickle.dumps((scenario, LaunchOptions(out_dir=self.out_dir, caller=name,
+                                                                           plot_format=plot_format))))
             self._launcher.stdin.flush()
             config = self._config()
             part = self._joined.enter_context(joined(config, clock_handler=zenoh.handlers.RingChannel(CLOCK_RING)))
