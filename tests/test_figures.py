@@ -128,7 +128,7 @@ def test_runs_are_named_by_folder_or_by_path_when_two_folders_share_a_name(tmp_p
 
 def test_a_sweep_passes_its_plot_format_to_every_trial(tmp_path):
     plan = SweepPlan(scenario="lift", assignments=(), in_process=True, seeds=(0,), mine=(0,), out_dir=tmp_path,
-                     jobs=1, timeout_s=60.0, resume=False, plot_format="svg")
+                     timeout_s=60.0, resume=False, plot_format="svg")
     command = plan.command(0)
     assert command[command.index("--plot-format") + 1] == "svg"
     assert "--plot-format" not in SweepPlan(**{**plan.__dict__, "plot_format": "png"}).command(0)
