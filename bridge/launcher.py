@@ -25,6 +25,7 @@ from bridge.connection import FAILED_CLOSE_WAIT_S, hub_and_spokes, open_session
 from bridge.coordinator import Coordinator, CoordinatorError, RunResult
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from bridge.provenance import write_scenario
+from bridge.recording import run_epoch_us
 from bridge.runner import Faults, RunnerConfig
 from bridge.scenario import Scenario
 from bridge.schemas.keys import RunKeys
@@ -51,6 +52,7 @@ class LaunchOptions:
     run_id: str = field(default_factory=lambda: secrets.token_hex(6))
     mirror_data: bool = True
     record: str = ""  # "mcap": <out_dir>/run.mcap (bridge.recording)
+    view_port: int = 0  # serve the run to Foxglove on this port (bridge.live_view); 0: no
     faults: Faults | None = None  # test-only fault injection (bridge.runner.faults); never set in a real run
     tls: Path | None = None  # certificate folder of a secure run (bridge.security); None: the scenario's
 
@@ -286,9 +288,11 @@ def _launch(scenario: Scenario, options: LaunchOptions, stops: LaunchStops) -> L
             done_keys=security.done_keys,
         )
         stops.attach(coordinator)
-        # one participant records: every one is handed every message of the run
+        # one participant records and serves the live view: every one is handed every
+        # message of the run
         local = sorted(p.name for p in scenario.participants if not p.external)
-        recorder_name = local[0] if options.record and local else None
+        recorder_name = local[0] if (options.record or options.view_port) and local else None
+        epoch_us = run_epoch_us([p.params for p in scenario.participants])
         try:
             for spec in scenario.participants:
                 if stops.stopped_by is not None:  # stopped already: the coordinator says so
@@ -311,6 +315,8 @@ def _launch(scenario: Scenario, options: LaunchOptions, stops: LaunchStops) -> L
                     barrier=mode,
                     faults=options.faults,
                     record=options.record if spec.name == recorder_name else "",
+                    view_port=options.view_port if spec.name == recorder_name else 0,
+                    epoch_us=epoch_us,
                 )
                 if spec.external:
                     _announce_external(config, out_dir)

@@ -42,7 +42,7 @@ from bridge.params import ParamError
 from bridge.participant import Mounted, StepInfo, create_context
 from bridge.provenance import write_scenario
 from bridge.runner.config import RunAborted
-from bridge.recording import RECORD_FILE, McapRecorder
+from bridge.recording import RunTap, run_epoch_us
 from bridge.scenario import Scenario, ScenarioError
 from bridge.schemas.clock import RUNNER_SUMMARY_KEY, Message
 from bridge.summary import build_summary, cpu_report, write_summary
@@ -100,9 +100,13 @@ class LocalBus:
         A validated scenario; external participants cannot join an in-process run.
     out_dir : Path
         Output folder (created); participants write their files here.
+    record : str
+        ``"mcap"``: every message into ``run.mcap`` too (:mod:`bridge.recording`).
+    view_port : int
+        Serve the run to Foxglove on this port (``--view``, :mod:`bridge.live_view`); 0: no.
     """
 
-    def __init__(self, scenario: Scenario, out_dir: Path, record: str = "") -> None:
+    def __init__(self, scenario: Scenario, out_dir: Path, record: str = "", view_port: int = 0) -> None:
         external = [p.name for p in scenario.participants if p.external]
         if external:
             raise ScenarioError(f"{scenario.source}: {', '.join(external)}: external participants "
@@ -111,7 +115,8 @@ class LocalBus:
         self.out_dir = Path(out_dir)
         self.mounted: list[Mounted] = []
         self.record = record  # "mcap": every message into run.mcap (bridge.recording)
-        self.recorder: McapRecorder | None = None
+        self.view_port = view_port  # serve the run to Foxglove on this port (bridge.live_view); 0: no
+        self.recorder: RunTap | None = None
         self.cpu_ns = {spec.name: 0 for spec in scenario.participants}
         self.deferred_ns = dict(self.cpu_ns)
         self.stop_requested: str | None = None  # the first stop signal's name
@@ -219,8 +224,9 @@ class LocalBus:
         self._started = self._loop_start = time.perf_counter()
         self.out_dir.mkdir(parents=True, exist_ok=True)
         write_scenario(self.out_dir, self.scenario)
-        if self.record:
-            self.recorder = McapRecorder(self.out_dir / RECORD_FILE)
+        if self.record or self.view_port:
+            self.recorder = RunTap(self.out_dir, self.record, self.view_port,
+                                   run_epoch_us([p.params for p in self.scenario.participants]))
         try:
             self._mount()
         except (ParticipantFailed, ScenarioError) as exc:

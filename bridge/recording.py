@@ -1,229 +1,75 @@
-"""``--record mcap``: every bus message of a run in ``<run>/run.mcap``, plus Foxglove views.
+"""``--record mcap`` and ``--view``: every message of a run into ``<run>/run.mcap`` and to Foxglove.
 
-One participant process records (the first non-external one by name, chosen by the
+One participant process taps the run (the first non-external one by name, chosen by the
 launcher; every participant is handed every message of the step before, so any one sees
-them all) after its done is sent, as its deferred file output: the recording never
-changes what is computed or sent, and the run's other files keep their bytes.
+them all) after its done is sent, as its deferred file output: the tap never changes what
+is computed or sent, and the run's other files keep their bytes. :class:`RunTap` converts
+each step's messages once (:class:`bridge.foxglove_channels.FoxgloveView`: the channels,
+their schemas, their stamps) and hands them to the recorder (:class:`McapRecorder`), the
+live view (:class:`bridge.live_view.LiveView`) or both.
 
-Channels
---------
-``/bus/<key>``
-    Every message as it rode the bus, bytes unchanged, on one channel per key. The schema
-    is the module that defines the payload (``bridge.schemas.state``, ``mavlink.v2``, ...),
-    its version, and its docstring (the layout) as schema data; the message encoding is
-    ``skyground-binary`` (or ``json`` for the JSON schemas). ``log_time`` is the simulated
-    time of the step that received it: the step after the one that published it.
-``/tf`` (``foxglove.FrameTransform``), ``/pose/<body>`` (``foxglove.PoseInFrame``)
-    Each body's pose from ``state/<body>``: frame ``world`` is ENU, the body frame FLU,
-    stamped with the state's own time (``t_us``), so ``/pose/quad1`` equals ``quad1.csv``.
-``/scene`` (``foxglove.SceneUpdate``)
-    Per state: the body (a cube, 0.3 m), its load (a 0.1 m sphere) and the cable (a line);
-    per ``net/graph``: one line per connected pair of the connectivity matrix (3.22).
-``/plot/<key>`` (JSON)
-    The decoded fields of ``state``, ``net/*`` and gimbal messages, numbers and arrays as
-    JSON (link rates ``bit_rate_bps``, ``pair_rss``, the graph's ``index``), for Plot panels.
-
-Time stamps are simulated time (ns from sim time 0), never wall time, so the same seed
-gives the same file.
+``log_time`` and ``publish_time`` of every MCAP message are sim time on the epoch of the
+vehicles' ``.tlog`` (:func:`run_epoch_us`: 2024-01-01T00:00:00Z + sim time by default),
+never wall time, so the same seed gives the same file and its messages line up with the
+``.tlog`` in a tool that shows both.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import enum
-import importlib
-import json
-import math
 from pathlib import Path
-from typing import Any
 
-import numpy as np
-
+from bridge.foxglove_channels import FoxgloveView, ViewMessage, epoch_ns
 from bridge.schemas.clock import Message
-from bridge.schemas.keys import GRAPH_KEY
-from bridge.schemas.state import BodyState
+from vehicles.mav.config import DEFAULT_EPOCH_US
 
 RECORD_FILE = "run.mcap"
 RECORD_FORMATS = ("mcap",)
 
-# key family (first chunks) -> (schema module, decoder "module:Class" for /plot, or "")
-_FAMILIES = (
-    (("state",), "bridge.schemas.state", "bridge.schemas.state:BodyState"),
-    (("mocap",), "bridge.schemas.mocap", "bridge.schemas.mocap:MocapSample"),
-    (("net", "rss"), "bridge.schemas.net", "bridge.schemas.net:RssReport"),
-    (("net", "optical"), "bridge.schemas.net", "bridge.schemas.net:OpticalReport"),
-    (("net", "graph"), "bridge.schemas.net", "bridge.schemas.net:GraphReport"),
-    (("net", "tx"), "bridge.schemas.net", ""),
-    (("net", "rx"), "bridge.schemas.net", ""),
-    (("mission", "coalition"), "bridge.schemas.coalition", ""),
-    (("fmu",), "bridge.schemas.fmu", ""),
-)
-_FOXGLOVE = {  # minimal JSON Schemas; Foxglove recognises the types by these names
-    "foxglove.FrameTransform": ["timestamp", "parent_frame_id", "child_frame_id", "translation", "rotation"],
-    "foxglove.PoseInFrame": ["timestamp", "frame_id", "pose"],
-    "foxglove.SceneUpdate": ["deletions", "entities"],
-}
-_BODY_SIZE_M = 0.3
-_LOAD_SIZE_M = 0.1
 
-
-def _time(t_us: int) -> dict:
-    return {"sec": t_us // 1_000_000, "nsec": (t_us % 1_000_000) * 1000}
-
-
-def _xyz(v) -> dict:
-    return {"x": float(v[0]), "y": float(v[1]), "z": float(v[2])}
-
-
-def _quat(q_wxyz) -> dict:
-    return {"x": float(q_wxyz[1]), "y": float(q_wxyz[2]), "z": float(q_wxyz[3]), "w": float(q_wxyz[0])}
-
-
-_IDENTITY = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
-
-
-def _plain(value: Any) -> Any:
-    """JSON-ready form of a decoded schema value; non-finite floats become None."""
-    if dataclasses.is_dataclass(value):
-        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
-    if isinstance(value, enum.Enum):
-        return value.value
-    if isinstance(value, np.ndarray):
-        return _plain(value.tolist())
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, bytes):
-        return len(value)  # payload bytes: their size only
-    if isinstance(value, (np.floating, float)):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    return value
-
-
-def _family(key: str) -> tuple[str, str]:
-    chunks = tuple(key.split("/"))
-    if chunks[0] == "mav":
-        if chunks[2:] in (("in", "udp"), ("udp", "peers")):  # a datagram with its sender, a verdict
-            return "bridge.schemas.udp", ""
-        return "mavlink.v2", ""
-    if chunks[0] == "mission" and chunks[-1] == "gimbal":
-        return "bridge.schemas.net", "bridge.schemas.net:GimbalReport"
-    for prefix, module, decoder in _FAMILIES:
-        if chunks[: len(prefix)] == prefix:
-            return module, decoder
-    return "skyground.raw", ""
+def run_epoch_us(participants_params: list[dict]) -> int:
+    """Unix time of sim time 0 in the vehicles' ``.tlog``, µs: the first ``mavlink.epoch_us``
+    a participant's parameters set (``--tlog-epoch wall`` sets it on every vehicle), or the
+    default epoch."""
+    for params in participants_params:
+        mavlink = params.get("mavlink")
+        if isinstance(mavlink, dict) and mavlink.get("epoch_us") is not None:
+            return int(mavlink["epoch_us"])
+    return DEFAULT_EPOCH_US
 
 
 class McapRecorder:
-    """Write the messages of a run to ``path`` (see the module docstring)."""
+    """Write channel messages into the MCAP file ``path``, stamped on ``epoch_us``."""
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, epoch_us: int) -> None:
         from mcap.writer import CompressionType, Writer  # here: runs without --record never import it
 
+        self.epoch_us = epoch_us
         self._file = open(path, "wb")  # noqa: SIM115 - closed in close()
         self._writer = Writer(self._file, compression=CompressionType.ZSTD)
         self._writer.start(profile="", library="skyground")
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self._sequence = 0
-        self._decoders: dict[str, Any] = {}
-        self.positions: dict[str, np.ndarray] = {}  # last known body positions (graph lines)
 
-    def _schema(self, name: str, encoding: str, data: bytes) -> int:
-        if name not in self._schemas:
-            self._schemas[name] = self._writer.register_schema(name=name, encoding=encoding, data=data)
-        return self._schemas[name]
+    def _channel_id(self, message: ViewMessage) -> int:
+        channel = message.channel
+        channel_id = self._channels.get(channel.topic)
+        if channel_id is None:
+            schema_id = self._schemas.get(channel.schema_name)
+            if schema_id is None:
+                schema_id = self._schemas[channel.schema_name] = self._writer.register_schema(
+                    name=channel.schema_name, encoding=channel.schema_encoding, data=channel.schema_data)
+            channel_id = self._channels[channel.topic] = self._writer.register_channel(
+                topic=channel.topic, message_encoding=channel.message_encoding, schema_id=schema_id)
+        return channel_id
 
-    def _bus_schema(self, module: str) -> tuple[int, str]:
-        if module == "mavlink.v2":
-            text = "MAVLink 2 frames (common dialect, pymavlink), as the vehicle sent or received them"
-            return self._schema(module, "", text.encode()), "mavlink"
-        if module == "skyground.raw":
-            return self._schema(module, "", b"payload bytes of a key without a schema module"), "skyground-binary"
-        loaded = importlib.import_module(module)
-        version = getattr(loaded, "VERSION", 0)
-        encoding = "json" if module == "bridge.schemas.coalition" else "skyground-binary"
-        return self._schema(f"{module}.v{version}", "", (loaded.__doc__ or "").encode()), encoding
-
-    def _channel(self, topic: str, schema_id: int, encoding: str) -> int:
-        if topic not in self._channels:
-            self._channels[topic] = self._writer.register_channel(
-                topic=topic, message_encoding=encoding, schema_id=schema_id)
-        return self._channels[topic]
-
-    def _put(self, topic: str, schema_id: int, encoding: str, t_us: int, data: bytes) -> None:
-        channel = self._channel(topic, schema_id, encoding)
-        t_ns = t_us * 1000
-        self._writer.add_message(channel, log_time=t_ns, publish_time=t_ns, data=data, sequence=self._sequence)
-        self._sequence += 1
-
-    def _json(self, topic: str, schema_name: str, t_us: int, value: dict) -> None:
-        if schema_name in _FOXGLOVE:
-            schema = {"title": schema_name, "type": "object",
-                      "properties": {k: {} for k in _FOXGLOVE[schema_name]}}
-        else:
-            schema = {"title": schema_name, "type": "object"}
-        schema_id = self._schema(schema_name, "jsonschema", json.dumps(schema, sort_keys=True).encode())
-        data = json.dumps(value, separators=(",", ":"), allow_nan=False).encode()
-        self._put(topic, schema_id, "json", t_us, data)
-
-    def _decoder(self, spec: str):
-        if spec not in self._decoders:
-            module, _, name = spec.partition(":")
-            self._decoders[spec] = getattr(importlib.import_module(module), name).decode
-        return self._decoders[spec]
-
-    def record(self, t_us: int, messages: list[Message]) -> None:
-        """Record ``messages``, received by the step at simulated time ``t_us``."""
+    def write(self, messages: list[ViewMessage]) -> None:
+        """Add ``messages`` to the file."""
         for message in messages:
-            module, decoder = _family(message.key)
-            schema_id, encoding = self._bus_schema(module)
-            self._put(f"/bus/{message.key}", schema_id, encoding, t_us, message.payload)
-            if not decoder:
-                continue
-            try:
-                value = self._decoder(decoder)(message.payload)
-            except ValueError:  # a payload its schema refuses is on /bus/ as it came
-                continue
-            stamp = getattr(value, "t_us", t_us)
-            self._json(f"/plot/{message.key}", decoder.split(":")[1], stamp, _plain(value))
-            if isinstance(value, BodyState):
-                self._body(message.key.split("/", 1)[1], value)
-            elif decoder.endswith(":GraphReport"):
-                self._graph(value)
-
-    def _body(self, name: str, state: BodyState) -> None:
-        t = _time(state.t_us)
-        self.positions[name] = state.position
-        self._json("/tf", "foxglove.FrameTransform", state.t_us, {
-            "timestamp": t, "parent_frame_id": "world", "child_frame_id": name,
-            "translation": _xyz(state.position), "rotation": _quat(state.attitude_q)})
-        pose = {"position": _xyz(state.position), "orientation": _quat(state.attitude_q)}
-        self._json(f"/pose/{name}", "foxglove.PoseInFrame", state.t_us,
-                   {"timestamp": t, "frame_id": "world", "pose": pose})
-        entity = _entity(t, name, cubes=[{"pose": pose, "size": _xyz([_BODY_SIZE_M, _BODY_SIZE_M, 0.1]),
-                                          "color": {"r": 0.2, "g": 0.4, "b": 0.9, "a": 1.0}}])
-        entities = [entity]
-        if state.load_position is not None:
-            load_pose = {"position": _xyz(state.load_position), "orientation": _IDENTITY}
-            entities.append(_entity(t, f"{name}/load", spheres=[{
-                "pose": load_pose, "size": _xyz([_LOAD_SIZE_M] * 3),
-                "color": {"r": 0.9, "g": 0.5, "b": 0.1, "a": 1.0}}], lines=[_line(
-                    [state.position, state.load_position], {"r": 0.1, "g": 0.1, "b": 0.1, "a": 1.0})]))
-        self._json("/scene", "foxglove.SceneUpdate", state.t_us, {"deletions": [], "entities": entities})
-
-    def _graph(self, graph) -> None:
-        points = []
-        n = len(graph.nodes)
-        for i in range(n):
-            for j in range(i + 1, n):
-                a, b = self.positions.get(graph.nodes[i]), self.positions.get(graph.nodes[j])
-                if graph.matrix[i, j] and a is not None and b is not None:
-                    points += [a, b]
-        line = {**_line(points, {"r": 0.1, "g": 0.7, "b": 0.2, "a": 1.0}), "type": 2}  # LINE_LIST
-        self._json("/scene", "foxglove.SceneUpdate", graph.t_us, {
-            "deletions": [], "entities": [_entity(_time(graph.t_us), GRAPH_KEY, lines=[line] if points else [])]})
+            t_ns = epoch_ns(self.epoch_us, message.t_us)
+            self._writer.add_message(self._channel_id(message), log_time=t_ns, publish_time=t_ns,
+                                     data=message.data, sequence=self._sequence)
+            self._sequence += 1
 
     def close(self) -> None:
         if not self._file.closed:
@@ -231,15 +77,44 @@ class McapRecorder:
             self._file.close()
 
 
-def _line(points, color: dict) -> dict:
-    return {"type": 0, "pose": {"position": _xyz([0, 0, 0]), "orientation": _IDENTITY}, "thickness": 0.01,
-            "scale_invariant": False, "points": [_xyz(p) for p in points], "color": color,
-            "colors": [], "indices": []}
+class RunTap:
+    """Every message of a run into ``run.mcap`` and/or a live Foxglove view (module docstring).
 
+    Parameters
+    ----------
+    out_dir : Path
+        The run folder (``record``: ``run.mcap`` is written there).
+    record : str
+        ``"mcap"`` or ``""``.
+    view_port : int
+        TCP port of the Foxglove WebSocket server (``--view``), 0: no live view.
+    epoch_us : int
+        Unix time of sim time 0, µs (:func:`run_epoch_us`).
+    """
 
-def _entity(t: dict, entity_id: str, **shapes) -> dict:
-    entity = {"timestamp": t, "frame_id": "world", "id": entity_id, "lifetime": {"sec": 0, "nsec": 0},
-              "frame_locked": False, "metadata": []}
-    for kind in ("arrows", "cubes", "spheres", "cylinders", "lines", "triangles", "texts", "models"):
-        entity[kind] = shapes.get(kind, [])
-    return entity
+    def __init__(self, out_dir: Path, record: str, view_port: int, epoch_us: int) -> None:
+        self.view = FoxgloveView(epoch_us)
+        self.recorder = McapRecorder(Path(out_dir) / RECORD_FILE, epoch_us) if record else None
+        self.live = None
+        if view_port:
+            from bridge.live_view import LiveView  # here: runs without --view never start a server
+
+            try:
+                self.live = LiveView(view_port, epoch_us)
+            except BaseException:
+                self.close()
+                raise
+
+    def record(self, t_us: int, messages: list[Message]) -> None:
+        """Tap ``messages``, received by the step at simulated time ``t_us``."""
+        converted = self.view.messages(t_us, messages)
+        if self.recorder is not None:
+            self.recorder.write(converted)
+        if self.live is not None:
+            self.live.show(t_us, converted)
+
+    def close(self) -> None:
+        if self.recorder is not None:
+            self.recorder.close()
+        if self.live is not None:
+            self.live.close()

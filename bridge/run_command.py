@@ -17,6 +17,7 @@ from bridge.describe import describe_scenario
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from bridge.launcher import LaunchOptions, ProgressBar, ProgressLines, default_out_dir, launch
 from bridge.local_bus import LocalBus, StopSignal
+from bridge.live_view import DEFAULT_VIEW_PORT, VIEW_HOST
 from bridge.recording import RECORD_FORMATS
 from bridge.stop_signals import STOP_SIGNALS, handling
 from bridge.run_result import run_result
@@ -27,6 +28,13 @@ def _positive_float(text: str) -> float:
     value = float(text)
     if not value >= 0:
         raise argparse.ArgumentTypeError(f"{text}: must be >= 0")
+    return value
+
+
+def _port(text: str) -> int:
+    value = int(text)
+    if not 1 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"{text}: a TCP port is 1-65535")
     return value
 
 
@@ -55,6 +63,9 @@ def add_run_parser(subparsers) -> None:
     )
     parser.add_argument("--record", choices=RECORD_FORMATS,
                         help="also record every bus message and Foxglove views into <out>/run.mcap")
+    parser.add_argument("--view", type=_port, nargs="?", const=DEFAULT_VIEW_PORT, metavar="PORT",
+                        help="serve the run live to Foxglove over its WebSocket protocol on "
+                        f"ws://localhost:PORT (default {DEFAULT_VIEW_PORT}); paced to real time unless --rtf is given")
     parser.add_argument("--tlog-epoch", choices=("fixed", "wall"), default="fixed",
                         help="Unix time of sim time 0 in the vehicles' .tlog and MAVLink time stamps: "
                         "fixed (2024-01-01, default, same bytes every run) or wall (now; needs --rtf 1, "
@@ -107,7 +118,8 @@ class _BeforeRun:
 
 def _run_scenario(args, before_run: _BeforeRun) -> int:
     assignments = list(args.assignments)
-    for flag, key in ((args.seed, "seed"), (args.rtf, "rtf"), (args.duration, "duration_s")):
+    rtf = 1.0 if args.view and args.rtf is None else args.rtf  # a live view plays in real time
+    for flag, key in ((args.seed, "seed"), (rtf, "rtf"), (args.duration, "duration_s")):
         if flag is not None:
             assignments.append(f"{key}={flag}")
     scenario = scenarios.apply_overrides(scenarios.load(args.scenario), assignments)
@@ -126,8 +138,14 @@ def _run_scenario(args, before_run: _BeforeRun) -> int:
     if args.in_process and args.tls:
         print("skyground: --tls: an in-process run has no bus to secure; drop one of the two", file=sys.stderr)
         return EXIT_BAD_INPUT
+    if args.view:
+        problem = _port_taken(args.view)
+        if problem:
+            print(f"skyground: --view {args.view}: {problem}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        print(f"live view: ws://localhost:{args.view} (Foxglove: Open connection, Foxglove WebSocket)", flush=True)
     if args.in_process:
-        return _run_in_process(scenario, out_dir, _progress(args), args.record or "")
+        return _run_in_process(scenario, out_dir, _progress(args), args.record or "", args.view or 0)
     options = LaunchOptions(
         out_dir=out_dir,
         connect=tuple(args.connect),
@@ -135,6 +153,7 @@ def _run_scenario(args, before_run: _BeforeRun) -> int:
         progress=_progress(args) == "bar",
         progress_lines=_progress(args) == "lines",
         record=args.record or "",
+        view_port=args.view or 0,
         tls=args.tls,
     )
     before_run.armed = False  # the launcher handles every stop signal from here on
@@ -145,6 +164,18 @@ def _run_scenario(args, before_run: _BeforeRun) -> int:
     else:
         print(_run_line(out_dir, outcome.summary, ""))
     return outcome.exit_code
+
+
+def _port_taken(port: int) -> str:
+    """Why the live view cannot listen on ``port`` of the loopback interface, or ``""``."""
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        try:
+            probe.bind((VIEW_HOST, port))
+        except OSError as exc:
+            return f"cannot listen on {VIEW_HOST}:{port}: {exc.strerror}"
+    return ""
 
 
 def _udp_endpoints(scenario) -> list[str]:
@@ -198,9 +229,9 @@ def _progress(args) -> str:
     return "bar" if sys.stderr.isatty() else "lines"
 
 
-def _run_in_process(scenario, out_dir: Path, progress: str, record: str = "") -> int:
+def _run_in_process(scenario, out_dir: Path, progress: str, record: str = "", view_port: int = 0) -> int:
     bar = ProgressBar(scenario) if progress == "bar" else ProgressLines(scenario) if progress else None
-    bus = LocalBus(scenario, out_dir, record)
+    bus = LocalBus(scenario, out_dir, record, view_port)
     # Ctrl-C, SIGTERM and SIGHUP stop the run at a step boundary (LocalBus.stop_signal),
     # also when this process inherited SIGINT ignored, as a background job of a
     # non-interactive shell does; it stays in place until the command returns (_run)

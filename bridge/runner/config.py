@@ -7,6 +7,7 @@ from dataclasses import asdict, dataclass
 
 from bridge.barrier import BarrierMode
 from bridge.runner.faults import Faults
+from vehicles.mav.config import DEFAULT_EPOCH_US
 
 
 class RunAborted(RuntimeError):
@@ -31,6 +32,12 @@ class RunnerConfig:
     record : str
         ``"mcap"``: this participant records every message of the run into
         ``<out_dir>/run.mcap`` (:mod:`bridge.recording`); ``""`` (every other one): not.
+    view_port : int
+        This participant serves the run to Foxglove on this port (``--view``,
+        :mod:`bridge.live_view`); 0 (every other one): not.
+    epoch_us : int
+        Unix time of sim time 0 of the recording and the live view, µs (the ``.tlog`` epoch,
+        :func:`bridge.recording.run_epoch_us`).
     module_dir : str
         The absolute folder ``module`` was found in when the launcher checked the
         scenario (:mod:`bridge.modules`), so this process imports the same file; ``""``:
@@ -54,6 +61,8 @@ class RunnerConfig:
     faults: Faults | None = None
     record: str = ""
     module_dir: str = ""
+    view_port: int = 0
+    epoch_us: int = DEFAULT_EPOCH_US
 
     def to_json(self) -> str:
         raw = asdict(self)

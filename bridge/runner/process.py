@@ -18,7 +18,6 @@ from bridge.modules import ModuleNotFound, load_participant_module
 from bridge.params import ParamError
 from bridge.parent_death import die_with_parent
 from bridge.participant import Mounted, create_context
-from bridge.recording import RECORD_FILE, McapRecorder
 from bridge.runner.config import BadParameters, RunAborted, RunnerConfig
 from bridge.runner.link import ClockLink, TermRequest, join
 from bridge.runner.mirror import Mirror
@@ -53,7 +52,10 @@ def run(config: RunnerConfig, term: TermRequest | None = None) -> int:
             raise BadParameters(f"cannot start with these parameters: {exc}") from exc
         try:
             link = ClockLink(session, keys, config, term)
-            recorder = McapRecorder(Path(config.out_dir) / RECORD_FILE) if config.record else None
+            from bridge.recording import RunTap  # only the participant that taps the run loads it
+
+            recorder = (RunTap(Path(config.out_dir), config.record, config.view_port, config.epoch_us)
+                        if config.record or config.view_port else None)
             try:
                 tail = StepTail(participant, Mirror(session, keys) if config.mirror_data else None, recorder)
                 join(session, keys, config, participant.publishes, participant.subscribes)

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 from bridge.participant import Mounted, StepInfo, SummaryError
-from bridge.recording import McapRecorder
 from bridge.runner.config import RunAborted
 from bridge.runner.mirror import Mirror
 from bridge.summary import cpu_report
@@ -24,6 +24,9 @@ from bridge.schemas.clock import (
     decode_tick,
     encode_done,
 )
+
+if TYPE_CHECKING:  # a participant process imports the recording only when it taps the run
+    from bridge.recording import RunTap
 
 Blocks = list[tuple[str, int, bytes]]  # (sender, n_messages, block), senders sorted by name
 
@@ -53,12 +56,12 @@ class StepTail:
         The participant of this process.
     mirror : Mirror or None
         Where to copy its messages for observers; None when the run mirrors nothing.
-    recorder : McapRecorder or None
-        Where to record every message of the run (``--record mcap``, one participant of the
-        run); it records after the done is sent, as deferred work.
+    recorder : RunTap or None
+        Where every message of the run goes (``--record mcap`` and ``--view``, one
+        participant of the run); it takes them after the done is sent, as deferred work.
     """
 
-    def __init__(self, participant: Mounted, mirror: Mirror | None, recorder: McapRecorder | None = None) -> None:
+    def __init__(self, participant: Mounted, mirror: Mirror | None, recorder: RunTap | None = None) -> None:
         self.recorder = recorder
         self.participant = participant
         self.context = participant.context

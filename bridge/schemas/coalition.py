@@ -20,9 +20,21 @@ from dataclasses import dataclass
 from bridge.schemas.clock import SchemaError
 from bridge.schemas.keys import COALITION_KEY  # built with every other key
 
-__all__ = ["COALITION_KEY", "VERSION", "CoalitionAssignment"]
+__all__ = ["COALITION_KEY", "JSON_SCHEMA", "VERSION", "CoalitionAssignment"]
 VERSION = 1
 _TAG = "coalition"
+
+_NAMES = {"type": "array", "items": {"type": "string"}}
+JSON_SCHEMA: dict = {  # of the decoded assignment's fields (what the recording and live view show)
+    "$schema": "https://json-schema.org/draft/2020-12/schema",
+    "title": "skyground.CoalitionAssignment",
+    "description": "mission/coalition: the team chosen for a task (Chapter 5)",
+    "type": "object",
+    "properties": {"task": {"type": "string"}, "fleet": _NAMES, "members": _NAMES, "feasible": {"type": "boolean"},
+                   "surplus": {"type": ["number", "null"]}, "heterogeneity": {"type": ["number", "null"]}},
+    "required": ["task", "fleet", "members", "feasible", "surplus", "heterogeneity"],
+    "additionalProperties": False,
+}
 
 
 @dataclass(frozen=True)

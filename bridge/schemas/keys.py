@@ -64,6 +64,9 @@ gimbal_key = KeyTemplate("mission/{node}/gimbal")  # GimbalReport: node's pan/ti
 # a mission's go signal to others (the optical-tracking sweep's receiver waits for it): the
 # start's bus time, µs, as decimal text
 start_key = KeyTemplate("mission/{participant}/start")
+# a mission's mode, numbers and target points for the recording and the live view
+# (bridge.schemas.mission_state.MissionState, JSON); no participant subscribes to it
+mission_state_key = KeyTemplate("mission/{participant}/state")
 fmu_key = KeyTemplate("fmu/{participant}")  # FmuOutputs of an FMU participant (bridge.schemas.fmu)
 GRAPH_KEY = "net/graph"  # GraphReport (3.22)-(3.24)
 COALITION_KEY = "mission/coalition"  # CoalitionAssignment (bridge.schemas.coalition), Ch. 5

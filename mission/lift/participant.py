@@ -2,7 +2,9 @@
 
 Subscribes to the quadrotor's motion-capture samples ``mocap/<quad>`` and its MAVLink frames
 ``mav/<sysid>/out``; publishes SET_ATTITUDE_TARGET and commands on ``mav/<sysid>/in``
-(see :mod:`mission.lift.client`). At finish it writes ``<name>.csv`` (what it logged),
+(see :mod:`mission.lift.client`), and at every step it logs, its state on
+``mission/<name>/state`` (:func:`mission_state`: phase and mode, the CSV row, the
+reference position) for the recording and the live view. At finish it writes ``<name>.csv`` (what it logged),
 ``<name>_z.png``, ``<name>_errors.png``, ``<name>_mass.png`` and returns the metrics of
 :func:`mission.lift.metrics.summarize`.
 
@@ -11,6 +13,7 @@ Scenario parameters: :class:`Params`.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import logging
 from dataclasses import dataclass
@@ -20,12 +23,14 @@ from pathlib import Path
 from bridge.inbox import Inbox
 from bridge.params import ParamError, nearest, param
 from bridge.participant import ParticipantContext, StepInfo
-from bridge.schemas.keys import mav_in, mav_out, mocap as mocap_key
+from bridge.schemas.keys import mav_in, mav_out, mission_state_key, mocap as mocap_key
+from bridge.schemas.mission_state import MissionState
 from bridge.schemas.mocap import MocapSample
 from bridge.timeseries import TimeSeriesWriter
-from mission.lift.client import ClientConfig, LiftClient
+from mission.lift.client import ClientConfig, LiftClient, Phase
 from mission.lift.geometric_client import GeometricLiftClient
 from mission.lift.metrics import lift_series, summarize
+from mission.lift.modes import LiftMode
 from mission.lift.params import load_params
 from mission.lift.record import LiftRecord
 from vehicles.params import MAX_MASS_KG, load_quadrotor_params
@@ -57,6 +62,13 @@ class Params:
                              f"{nearest(self.experiment, sorted(experiments))}")
 
 
+def mission_state(t_us: int, row: LiftRecord) -> MissionState:
+    """The lift mission's state at a step: ``PHASE/MODE`` (mode q of Sec. 2.3), every
+    column of its CSV row, and the reference position r_q,des (2.23)-(2.31) as a point."""
+    return MissionState(t_us, "lift", f"{Phase(row.phase).name}/{LiftMode(row.mode).name}",
+                        dataclasses.asdict(row), {"reference": (row.x_ref_m, row.y_ref_m, row.z_ref_m)})
+
+
 class LiftParticipant:
     """The lift mission on the bus (see the module docstring)."""
 
@@ -75,7 +87,8 @@ class LiftParticipant:
         client = GeometricLiftClient if self.experiment.controller == "geometric" else LiftClient
         self.client = client(self.params, self.experiment, config)
         self._mocap_key, self._mav_key = mocap_key(self.quad), mav_out(self.system_id)
-        self.publishes = (mav_in(self.system_id),)
+        self._state_key = mission_state_key(context.name)
+        self.publishes = (mav_in(self.system_id), self._state_key)
         self.subscribes = {self._mocap_key: MocapSample.decode, self._mav_key: None}
         self.state: MocapSample | None = None
         self.rows: list[LiftRecord] = []
@@ -88,6 +101,7 @@ class LiftParticipant:
             self.context.publish(mav_in(self.system_id), b"".join(out))
         if row is not None:
             self.rows.append(row)
+            self.context.publish(self._state_key, mission_state(info.t_us, row).encode())
             # the CSV row is written after the step's done is sent
             self.context.defer(functools.partial(self.series.write_record, row))
 

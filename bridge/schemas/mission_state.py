@@ -1,0 +1,114 @@
+"""``mission/<participant>/state``: what a mission is doing, for the recording and the live view.
+
+One definition per topic, like the other schemas (docs/architecture.md, "Keys"). A mission
+publishes one per step it has something to show: its mode by name, its numbers (the
+columns of its own CSV: references, estimates, commands, with their unit in the name) and
+the points it steers to (ENU, m), which the Foxglove scene draws (:mod:`bridge.foxglove_channels`).
+No participant subscribes to it: it is read by the participant that records or serves the
+run, so publishing it changes nothing any other participant computes.
+
+JSON bytes (readable to a zenoh observer, validated by :data:`JSON_SCHEMA`), with the schema
+``version`` and a ``schema`` tag so a message decoded with the wrong schema fails loudly.
+
+==============================  ======================  ========================
+key                             payload                 publisher
+==============================  ======================  ========================
+``mission/<participant>/state`` :class:`MissionState`   mission.lift.participant
+==============================  ======================  ========================
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+from bridge.schemas.clock import SchemaError
+from bridge.schemas.keys import mission_state_key  # built with every other key
+
+__all__ = ["JSON_SCHEMA", "VERSION", "MissionState", "mission_state_key"]
+
+VERSION = 1
+_TAG = "mission_state"
+_NUMBER = {"type": ["number", "integer", "boolean", "null"]}
+
+JSON_SCHEMA: dict = {
+    "$schema": "https://json-schema.org/draft/2020-12/schema",
+    "title": "skyground.MissionState",
+    "description": "mission/<participant>/state: a mission's mode, numbers and target points at t_us",
+    "type": "object",
+    "properties": {
+        "version": {"const": VERSION},
+        "schema": {"const": _TAG},
+        "t_us": {"type": "integer", "minimum": 0, "description": "sim time of the step, µs"},
+        "mission": {"type": "string", "description": "mission kind (lift, relays, ...)"},
+        "mode": {"type": "string", "description": "the mission's mode by name"},
+        "values": {"type": "object", "additionalProperties": _NUMBER,
+                   "description": "numbers by name, the unit in the name (x_ref_m, mass_estimate_kg); "
+                   "null for a non-finite number"},
+        "points": {"type": "object", "description": "points the mission steers to, ENU, m",
+                   "additionalProperties": {"type": "array", "items": {"type": "number"},
+                                            "minItems": 3, "maxItems": 3}},
+    },
+    "required": ["version", "schema", "t_us", "mission", "mode", "values", "points"],
+    "additionalProperties": False,
+}
+
+
+def _finite(value: float | int | bool | None) -> float | int | bool | None:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+@dataclass(frozen=True)
+class MissionState:
+    """A mission's state at a step.
+
+    Attributes
+    ----------
+    t_us : int
+        Sim time of the step, µs.
+    mission : str
+        Mission kind (``lift``).
+    mode : str
+        The mission's mode by name (``LIFT/PULL``).
+    values : mapping of str to number, bool or None
+        Numbers by name, unit in the name; non-finite floats are sent as None.
+    points : mapping of str to (x, y, z)
+        Points the mission steers to (a reference, a target), ENU, m.
+    """
+
+    t_us: int
+    mission: str
+    mode: str
+    values: Mapping[str, float | int | bool | None] = field(default_factory=dict)
+    points: Mapping[str, tuple[float, float, float]] = field(default_factory=dict)
+
+    def as_json(self) -> dict:
+        """The message as a JSON object (what :data:`JSON_SCHEMA` validates)."""
+        return {"version": VERSION, "schema": _TAG, "t_us": int(self.t_us), "mission": self.mission,
+                "mode": self.mode, "values": {k: _finite(v) for k, v in self.values.items()},
+                "points": {k: [float(c) for c in p] for k, p in self.points.items()}}
+
+    def encode(self) -> bytes:
+        return json.dumps(self.as_json(), sort_keys=True, separators=(",", ":"), allow_nan=False).encode()
+
+    @classmethod
+    def decode(cls, data: bytes) -> MissionState:
+        try:
+            raw = json.loads(bytes(data))
+        except (ValueError, UnicodeDecodeError) as exc:
+            raise SchemaError(f"mission state message is not JSON: {exc}") from None
+        if not isinstance(raw, dict) or raw.get("schema") != _TAG:
+            raise SchemaError("expected a mission state message")
+        if raw.get("version") != VERSION:
+            raise SchemaError(f"mission state message has schema version {raw.get('version')}, expected {VERSION}")
+        try:
+            points = {str(k): tuple(float(c) for c in p) for k, p in raw["points"].items()}
+            if any(len(p) != 3 for p in points.values()):
+                raise ValueError("a point is not (x, y, z)")
+            return cls(int(raw["t_us"]), str(raw["mission"]), str(raw["mode"]), dict(raw["values"]), points)
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise SchemaError(f"malformed mission state message: {exc!r}") from None
