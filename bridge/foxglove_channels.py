@@ -196,19 +196,33 @@ MISSION_START_SCHEMA = {
 
 
 # -- JSON forms ---------------------------------------------------------------------------
+_AS_IS = (int, str, bool, type(None))  # exact types: an IntEnum is an int but goes by its value
+_FIELD_NAMES: dict[type, tuple[str, ...]] = {}
+
+
 def plain(value: Any) -> Any:
     """JSON form of a decoded payload: see the module docstring (``/bus/<key>``)."""
-    if dataclasses.is_dataclass(value):
-        return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    kind = type(value)
+    if kind in _AS_IS:
+        return value
+    if kind is float:
+        return value if math.isfinite(value) else None
+    if kind is np.ndarray:
+        if value.dtype.kind != "f" or np.isfinite(value).all():  # the common case, in one call
+            return value.tolist()
+        return plain(value.tolist())
+    if kind in (list, tuple):
+        return [plain(v) for v in value]
+    names = _FIELD_NAMES.get(kind)
+    if names is None and dataclasses.is_dataclass(value):
+        names = _FIELD_NAMES[kind] = tuple(f.name for f in dataclasses.fields(value))
+    if names is not None:
+        return {name: plain(getattr(value, name)) for name in names}
     if isinstance(value, enum.Enum):
         return value.value
-    if isinstance(value, np.ndarray):
-        return plain(value.tolist())
-    if isinstance(value, (list, tuple)):
-        return [plain(v) for v in value]
     if isinstance(value, (bytes, bytearray, memoryview)):
         return base64.b64encode(bytes(value)).decode()
-    if isinstance(value, (bool, np.bool_)):
+    if isinstance(value, np.bool_):
         return bool(value)
     if isinstance(value, (np.floating, float)):
         return float(value) if math.isfinite(value) else None

@@ -171,6 +171,7 @@ def _port_taken(port: int) -> str:
     import socket
 
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the server binds it
         try:
             probe.bind((VIEW_HOST, port))
         except OSError as exc:
