@@ -1,0 +1,155 @@
+"""``skyground run lift --view PORT``: a WebSocket client sees the run live, as Foxglove would.
+
+The client speaks the Foxglove WebSocket protocol with the ``websockets`` package: it reads
+the server's info and advertised channels, subscribes to ``/scene`` and ``/pose/quad1``,
+and decodes their messages with the schemas the server advertised, while the run goes.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import base64
+import json
+import os
+import socket
+import struct
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from conftest import REPO
+from foxglove_helpers import decode, stamp_ns
+
+pytestmark = pytest.mark.slow
+
+websockets = pytest.importorskip("websockets")
+
+DURATION_S = 3.0  # sim seconds, paced to real time by --view
+# foxglove-sdk serves foxglove.sdk.v1, the successor of foxglove.websocket.v1 (same
+# operations); a client offers both, as the Foxglove app does
+SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
+WANTED = ("/scene", "/pose/quad1", "/bus/mission/lift/state")
+MESSAGE_DATA, TIME = 0x01, 0x02
+
+
+def _free_tcp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _start(out: Path, port: int, *extra: str) -> subprocess.Popen:
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    return subprocess.Popen([sys.executable, "-m", "skyground", "run", "lift", "--view", str(port), "--duration",
+                             f"{DURATION_S:g}", "--no-progress", "--out", str(out), *extra],
+                            cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+async def _watch(port: int, run: subprocess.Popen, timeout_s: float = 60.0) -> dict:
+    """Connect, subscribe to WANTED, and return what arrived before the run ended."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            ws = await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=SUBPROTOCOLS, open_timeout=5)
+            break
+        except (OSError, websockets.exceptions.InvalidHandshake):
+            assert run.poll() is None, run.communicate()
+            assert time.monotonic() < deadline, "the live view never accepted a connection"
+            await asyncio.sleep(0.1)
+    seen = {"protocol": ws.subprotocol, "channels": {}, "messages": {}, "times": [], "server": None}
+    subscriptions: dict[int, dict] = {}
+    async with ws:
+        while len(seen["messages"]) < len(WANTED) or not seen["times"]:
+            try:
+                raw = await asyncio.wait_for(ws.recv(), timeout=max(0.1, deadline - time.monotonic()))
+            except websockets.exceptions.ConnectionClosed:  # the run ended: what arrived is checked
+                break
+            if isinstance(raw, str):
+                message = json.loads(raw)
+                if message["op"] == "serverInfo":
+                    seen["server"] = message
+                elif message["op"] == "advertise":
+                    for channel in message["channels"]:
+                        seen["channels"][channel["topic"]] = channel
+                        if channel["topic"] in WANTED:
+                            sid = len(subscriptions) + 1
+                            subscriptions[sid] = channel
+                            await ws.send(json.dumps({"op": "subscribe",
+                                                      "subscriptions": [{"id": sid, "channelId": channel["id"]}]}))
+            elif raw[0] == MESSAGE_DATA:
+                sid, log_time = struct.unpack_from("<IQ", raw, 1)
+                channel = subscriptions[sid]
+                if channel["topic"] not in seen["messages"]:
+                    seen["messages"][channel["topic"]] = (log_time, _decode(channel, raw[13:]), run.poll())
+            elif raw[0] == TIME:
+                seen["times"].append((struct.unpack_from("<Q", raw, 1)[0], run.poll()))
+    return seen
+
+
+def _decode(channel: dict, data: bytes) -> dict:
+    encoding = channel.get("schemaEncoding", "")
+    schema = base64.b64decode(channel["schema"]) if encoding == "protobuf" else channel["schema"].encode()
+    return decode(channel["schemaName"], encoding, schema, channel["encoding"], data)
+
+
+def _outputs(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.suffix in (".csv", ".tlog")}
+
+
+@pytest.mark.parametrize("bus", ["multi-process", "in-process"])
+def test_a_websocket_client_sees_lift_while_it_runs(tmp_path, bus):
+    from vehicles.mav.config import DEFAULT_EPOCH_US
+
+    port = _free_tcp_port()
+    extra = ("--in-process",) if bus == "in-process" else ()
+    run = _start(tmp_path / "view", port, *extra)
+    try:
+        seen = asyncio.run(_watch(port, run))
+    finally:
+        out, err = run.communicate(timeout=120)
+    assert run.returncode == 0, err
+    assert f"ws://localhost:{port}" in out
+    assert seen["protocol"] in SUBPROTOCOLS and "time" in seen["server"]["capabilities"]
+    channels = seen["channels"]
+    assert set(seen["messages"]) == set(WANTED), (sorted(seen["messages"]), sorted(channels), len(seen["times"]))
+    assert {"/scene", "/tf", "/pose/quad1", "/bus/state/quad1", "/bus/mission/lift/state",
+            "/mavlink/1/out/HEARTBEAT", "/mavlink/1/in/SET_ATTITUDE_TARGET"} <= set(channels)
+    assert channels["/scene"]["schemaName"] == "foxglove.SceneUpdate"
+    assert channels["/pose/quad1"]["schemaName"] == "foxglove.PoseInFrame"
+    epoch_ns, end_ns = DEFAULT_EPOCH_US * 1000, DEFAULT_EPOCH_US * 1000 + round(DURATION_S * 1e9)
+    for topic in WANTED:
+        log_time, value, exit_code = seen["messages"][topic]
+        assert exit_code is None, f"{topic}: arrived after the run ended"
+        assert epoch_ns <= log_time <= end_ns, topic  # sim time on the tlog's epoch
+    _, pose, _ = seen["messages"]["/pose/quad1"]
+    assert pose["frame_id"] == "world" and stamp_ns(pose["timestamp"]) == seen["messages"]["/pose/quad1"][0]
+    _, scene, _ = seen["messages"]["/scene"]
+    assert scene["entities"][0]["id"] == "quad1" and scene["entities"][0]["cubes"]
+    _, state, _ = seen["messages"]["/bus/mission/lift/state"]
+    assert state["mission"] == "lift" and "reference" in state["points"]
+    assert all(epoch_ns <= t <= end_ns and code is None for t, code in seen["times"])
+    if bus == "in-process":  # the view changes nothing computed: the same files as a run without it
+        plain = tmp_path / "plain"
+        result = subprocess.run([sys.executable, "-m", "skyground", "run", "lift", "--in-process", "--duration",
+                                 f"{DURATION_S:g}", "--no-progress", "--out", str(plain)], cwd=REPO,
+                                env={**os.environ, "PYTHONPATH": str(REPO)}, capture_output=True, text=True,
+                                timeout=120)
+        assert result.returncode == 0, result.stderr
+        assert _outputs(tmp_path / "view") == _outputs(plain) and len(_outputs(plain)) == 3
+    assert not (tmp_path / "view" / "run.mcap").exists()
+
+def test_view_refuses_a_port_in_use(tmp_path):
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        result = subprocess.run([sys.executable, "-m", "skyground", "run", "lift", "--view", str(port), "--in-process",
+                                 "--duration", "0.1", "--out", str(tmp_path / "run")], cwd=REPO,
+                                env={**os.environ, "PYTHONPATH": str(REPO)}, capture_output=True, text=True,
+                                timeout=60)
+    assert result.returncode == 2
+    assert f"--view {port}: cannot listen on 127.0.0.1:{port}" in result.stderr
+    assert not (tmp_path / "run").exists()
