@@ -190,7 +190,7 @@ RAW_PAYLOAD_SCHEMA = {
     "properties": {"size_bytes": _INTEGER, "base64": _BYTES}}
 MISSION_START_SCHEMA = {
     "$schema": "https://json-schema.org/draft/2020-12/schema", "title": "skyground.MissionStart",
-    "description": "mission/<participant>/start: the bus time a mission gives others the go, µs",
+    "description": "the bus time, µs, a mission gives others the go at (key mission/<participant>/start)",
     "type": "object", "additionalProperties": False, "required": ["start_us"],
     "properties": {"start_us": _INTEGER}}
 
@@ -465,7 +465,7 @@ class FoxgloveView:
         return self._entity(report.t_us, keys.optical_key(report.tx, report.rx), lines=lines)
 
     def _targets(self, participant: str, state: mission_state.MissionState) -> list[fox.SceneEntity]:
-        return [self._entity(state.t_us, f"mission/{participant}/{name}",
+        return [self._entity(state.t_us, f"{keys.mission_state_key(participant)}/{name}",
                              spheres=[fox.SpherePrimitive(pose=_pose(point), size=_vector([POINT_SIZE_M] * 3),
                                                           color=_TARGET)],
                              texts=[self._label(point, f"{participant} {name}")])

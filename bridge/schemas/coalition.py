@@ -28,7 +28,7 @@ _NAMES = {"type": "array", "items": {"type": "string"}}
 JSON_SCHEMA: dict = {  # of the decoded assignment's fields (what the recording and live view show)
     "$schema": "https://json-schema.org/draft/2020-12/schema",
     "title": "skyground.CoalitionAssignment",
-    "description": "mission/coalition: the team chosen for a task (Chapter 5)",
+    "description": "the team chosen for a task, Chapter 5 (key mission/coalition)",
     "type": "object",
     "properties": {"task": {"type": "string"}, "fleet": _NAMES, "members": _NAMES, "feasible": {"type": "boolean"},
                    "surplus": {"type": ["number", "null"]}, "heterogeneity": {"type": ["number", "null"]}},

@@ -36,7 +36,7 @@ _NUMBER = {"type": ["number", "integer", "boolean", "null"]}
 JSON_SCHEMA: dict = {
     "$schema": "https://json-schema.org/draft/2020-12/schema",
     "title": "skyground.MissionState",
-    "description": "mission/<participant>/state: a mission's mode, numbers and target points at t_us",
+    "description": "a mission's mode, numbers and target points at t_us (key mission/<participant>/state)",
     "type": "object",
     "properties": {
         "version": {"const": VERSION},
