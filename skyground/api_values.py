@@ -14,6 +14,7 @@ from bridge.inbox import Router
 from bridge.schemas import keys
 from bridge.schemas.coalition import CoalitionAssignment
 from bridge.schemas.fmu import FmuOutputs
+from bridge.schemas.mission_state import MissionState
 from bridge.schemas.mocap import MocapSample
 from bridge.schemas.net import GimbalReport, GraphReport, OpticalReport, PayloadRx, PayloadTx, RssReport
 from bridge.schemas.state import BodyState
@@ -42,6 +43,7 @@ _DECODERS: dict[str, Callable[[bytes], Any]] = {
     keys.gimbal_key.any: GimbalReport.decode,
     keys.start_key.any: lambda payload: int(payload.decode()),
     keys.COALITION_KEY: CoalitionAssignment.decode,
+    keys.mission_state_key.any: MissionState.decode,
     keys.fmu_key.any: FmuOutputs.decode,
 }
 

@@ -9,6 +9,7 @@ from a fresh working directory.
 
 from __future__ import annotations
 
+import base64
 import json
 import re
 import shutil
@@ -266,7 +267,8 @@ def test_py_path_on_the_multi_process_bus_with_a_recording(tmp_path):
     with open(out / "run.mcap", "rb") as stream:
         alarms = [message for _, channel, message in mcap_reader.make_reader(stream).iter_messages()
                   if channel.topic == "/bus/mission/alarm/alarm"]
-    assert len(alarms) == 1 and float(alarms[0].data) > 1.0  # the one alarm the participant published
+    # the one alarm the participant published, on a key of no schema: its bytes as base64 (skyground.RawPayload)
+    assert len(alarms) == 1 and float(base64.b64decode(json.loads(alarms[0].data)["base64"])) > 1.0
 
 
 @pytest.mark.slow
