@@ -10,11 +10,12 @@ run, so publishing it changes nothing any other participant computes.
 JSON bytes (readable to a zenoh observer, validated by :data:`JSON_SCHEMA`), with the schema
 ``version`` and a ``schema`` tag so a message decoded with the wrong schema fails loudly.
 
-==============================  ======================  ========================
+==============================  ======================  ================================
 key                             payload                 publisher
-==============================  ======================  ========================
-``mission/<participant>/state`` :class:`MissionState`   mission.lift.participant
-==============================  ======================  ========================
+==============================  ======================  ================================
+``mission/<participant>/state`` :class:`MissionState`   mission.lift.participant,
+                                                        mission.relays.learning_relay
+==============================  ======================  ================================
 """
 
 from __future__ import annotations

@@ -11,10 +11,13 @@ Schedule (bus time): takeoff; from ``deploy_at_s`` the initial deployment (Sec. 
 then Algorithm 3.2 every ``learn_period_s`` on a grid shared by every relay, each call
 choosing q_ref = q_rj + Delta_l e_u and sending Q-bar_j to each relay in ``learn_with``
 as a payload through the channel (``net/tx/<relay>``); tables arrive on ``net/rx/<relay>``.
+Each call's row of ``<name>.csv`` and the chosen q_ref go out on ``mission/<name>/state``
+too (:class:`bridge.schemas.mission_state.MissionState`), for the recording and the live view.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass
@@ -25,7 +28,8 @@ import numpy as np
 from bridge.inbox import Inbox
 from bridge.params import ParamError, param
 from bridge.participant import ParticipantContext, StepInfo
-from bridge.schemas.keys import rx_key, tx_key
+from bridge.schemas.keys import mission_state_key, rx_key, tx_key
+from bridge.schemas.mission_state import MissionState
 from bridge.schemas.net import Medium, PayloadRx, PayloadTx
 from bridge.timeseries import TimeSeriesWriter
 from mission.relays.records import LearningRecord
@@ -96,7 +100,8 @@ class LearningRelay:
                                   velocities=(p.relay,))  # only its own velocity enters (3.26)
         self.rss = RssTracker(p.relay)
         self.tx, self.rx = tx_key(p.relay), rx_key(p.relay)
-        self.publishes = (self.flight.in_key, self.tx)
+        self.state_key = mission_state_key(context.name)
+        self.publishes = (self.flight.in_key, self.tx, self.state_key)
         self.subscribes = {**self.bodies.subscribes, **self.rss.subscribes, self.flight.out_key: None,
                            self.rx: PayloadRx.decode}
         self.deploy_us = round(p.deploy_at_s * 1e6)
@@ -153,6 +158,9 @@ class LearningRelay:
         row = LearningRecord(info.t_us / 1e6, self.learner.t - 1, x + 1, rss_rj, rho, u + 1,
                              float(self.q_ref[0]), float(self.q_ref[1]), len(tables))
         self.context.defer(functools.partial(self.series.write_record, row))
+        self.context.publish(self.state_key, MissionState(
+            info.t_us, "relays", f"{self.flight.phase.name}/{ACTIONS[u]}", dataclasses.asdict(row),
+            {"q_ref": (row.q_ref_x_m, row.q_ref_y_m, p.height_m)}).encode())
 
     def step(self, info: StepInfo, inbox: Inbox) -> None:
         self.bodies.update(inbox)
