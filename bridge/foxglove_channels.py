@@ -27,7 +27,8 @@ Channels
     The bodies (a 0.3 m box; a quadrotor's load a 0.1 m sphere, its cable a line), the
     links of the connectivity graph (3.22) coloured by their RSS (red at the threshold v
     of Table 3.1, -70 dBW, green from -40 dBW), the optical links coloured by SNR, and
-    the points missions publish in their state (lift: the reference position).
+    the points missions publish in their state (lift: the reference position; relays:
+    each relay's q_ref, the targets) and the obstacles (their edges and top face).
 
 Foxglove's own types are protobuf, built and described by ``foxglove-sdk``
 (``foxglove.messages``); everything else is JSON with a JSON Schema.
@@ -44,6 +45,7 @@ import base64
 import dataclasses
 import enum
 import json
+import logging
 import math
 from collections.abc import Iterable, Mapping
 from typing import Any, NamedTuple
@@ -63,7 +65,8 @@ from bridge.schemas.state import BodyKind, BodyState
 from bridge.schemas.udp import UdpDatagram, UdpPeers
 from bridge.schemas.wire_arrays import Array, Nested, Records
 from bridge.schemas.wire_types import Bit, Rest, Scalar, Text, TextList
-from vehicles.mav.codec import new_parser, parse_datagram
+
+log = logging.getLogger(__name__)
 
 SCENE_TOPIC = "/scene"
 TF_TOPIC = "/tf"
@@ -314,6 +317,8 @@ _LOAD = fox.Color(r=0.9, g=0.5, b=0.1, a=1.0)
 _CABLE = fox.Color(r=0.1, g=0.1, b=0.1, a=1.0)
 _TARGET = fox.Color(r=0.1, g=0.8, b=0.3, a=0.6)
 _LABEL = fox.Color(r=1.0, g=1.0, b=1.0, a=1.0)
+_OBSTACLE = fox.Color(r=0.55, g=0.45, b=0.35, a=0.6)
+_OBSTACLE_EDGE = fox.Color(r=0.3, g=0.25, b=0.2, a=1.0)
 
 
 class FoxgloveView:
@@ -372,9 +377,20 @@ class FoxgloveView:
     def _mavlink(self, prefix: str, key: str, t_us: int, frames: bytes) -> list[ViewMessage]:
         parser = self._mavlink_parsers.get(key)
         if parser is None:
-            parser = self._mavlink_parsers[key] = new_parser()
+            parser = self._mavlink_parsers[key] = mavlink.MAVLink(None, 0, 0)
+            parser.robust_parsing = True  # a bad frame comes back as BAD_DATA, not an exception
+        try:
+            messages = parser.parse_buffer(bytes(frames)) or []
+        except Exception:  # pymavlink raises odd errors on pathological input: keep the bytes
+            log.exception("MAVLink parser failure on %s", key)
+            messages = None
+        finally:  # bus samples carry whole frames: nothing is kept for the next one (as vehicles.mav.codec)
+            parser.buf, parser.buf_index = bytearray(), 0
+            parser.expected_length = mavlink.HEADER_LEN_V1 + 2
+        if messages is None:
+            return [self._raw(f"/unreadable/{key}", t_us, frames)]
         out = []
-        for m in parse_datagram(parser, frames).messages:
+        for m in messages:
             if m.get_type() == "BAD_DATA":
                 out.append(self._raw(f"/unreadable/{key}", t_us, bytes(m.get_msgbuf())))
                 continue
@@ -465,8 +481,27 @@ class FoxgloveView:
         return self._entity(report.t_us, keys.optical_key(report.tx, report.rx), lines=lines)
 
     def _targets(self, participant: str, state: mission_state.MissionState) -> list[fox.SceneEntity]:
-        return [self._entity(state.t_us, f"{keys.mission_state_key(participant)}/{name}",
-                             spheres=[fox.SpherePrimitive(pose=_pose(point), size=_vector([POINT_SIZE_M] * 3),
-                                                          color=_TARGET)],
-                             texts=[self._label(point, f"{participant} {name}")])
-                for name, point in state.points.items()]
+        prefix = keys.mission_state_key(participant)
+        points = [self._entity(state.t_us, f"{prefix}/{name}",
+                               spheres=[fox.SpherePrimitive(pose=_pose(point), size=_vector([POINT_SIZE_M] * 3),
+                                                            color=_TARGET)],
+                               texts=[self._label(point, f"{participant} {name}")])
+                  for name, point in state.points.items()]
+        return points + [self._prism(state.t_us, f"{prefix}/{name}", name, prism)
+                         for name, prism in state.prisms.items()]
+
+    def _prism(self, t_us: int, entity_id: str, name: str, prism: mission_state.Prism) -> fox.SceneEntity:
+        """An obstacle: its edges (a LINE_LIST) and its top face (a triangle fan, convex)."""
+        h = prism.height_m
+        ring = [(x, y) for x, y in prism.vertices]
+        edges = []
+        for (x0, y0), (x1, y1) in zip(ring, ring[1:] + ring[:1]):
+            edges += [(x0, y0, 0.0), (x1, y1, 0.0), (x0, y0, h), (x1, y1, h), (x0, y0, 0.0), (x0, y0, h)]
+        top = [p for i in range(1, len(ring) - 1) for p in ((*ring[0], h), (*ring[i], h), (*ring[i + 1], h))]
+        centre = (sum(x for x, _ in ring) / len(ring), sum(y for _, y in ring) / len(ring), h)
+        return self._entity(
+            t_us, entity_id,
+            lines=[fox.LinePrimitive(type=fox.LinePrimitiveLineType.LineList, thickness=0.01,
+                                     points=[_point(p) for p in edges], color=_OBSTACLE_EDGE)],
+            triangles=[fox.TriangleListPrimitive(points=[_point(p) for p in top], color=_OBSTACLE)],
+            texts=[self._label(centre, name)])

@@ -19,8 +19,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from bridge.foxglove_channels import FoxgloveView, ViewMessage, epoch_ns
-from bridge.schemas.clock import Message
-from vehicles.mav.config import DEFAULT_EPOCH_US
+from bridge.schemas.clock import DEFAULT_EPOCH_US, Message
 
 RECORD_FILE = "run.mcap"
 RECORD_FORMATS = ("mcap",)

@@ -14,7 +14,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from bridge.foxglove_channels import FoxgloveView, epoch_ns
 from bridge.schemas import keys, mocap, net, state, udp, fmu
 from bridge.schemas.clock import Message, SchemaError
-from bridge.schemas.mission_state import MissionState
+from bridge.schemas.mission_state import MissionState, Prism
 from foxglove_helpers import decode, stamp_ns
 from test_payload_golden import _instances
 
@@ -74,6 +74,23 @@ def test_mission_state_round_trip_schema_and_refusals():
                 sent.encode().replace(b"[0.0,1.0,0.5]", b"[0.0,1.0]")):
         with pytest.raises(SchemaError):
             MissionState.decode(bad)
+
+
+def test_an_obstacle_is_drawn_as_its_edges_and_top_face():
+    square = Prism(((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)), 0.5)
+    sent = MissionState(0, "relays", "WAITING", {"c": None}, {"t1": (2.0, 2.0, 0.0)}, {"o1": square})
+    assert MissionState.decode(sent.encode()) == sent
+    key = keys.mission_state_key("monitor")
+    messages = FoxgloveView(EPOCH_US).messages(10_000, [Message("monitor", 0, key, sent.encode())])
+    _values(messages, f"/bus/{key}")
+    (scene,) = _values(messages, "/scene")
+    target, obstacle = scene["entities"]
+    assert target["id"] == "mission/monitor/state/t1" and obstacle["id"] == "mission/monitor/state/o1"
+    edges = obstacle["lines"][0]["points"]
+    assert len(edges) == 4 * 6  # per side: bottom, top, vertical
+    assert {p.get("z", 0.0) for p in edges} == {0.0, 0.5}
+    top = obstacle["triangles"][0]["points"]
+    assert len(top) == 2 * 3 and all(p["z"] == 0.5 for p in top)
 
 
 def test_a_key_of_no_schema_and_a_refused_payload_keep_their_bytes():
@@ -139,3 +156,17 @@ def test_a_body_with_a_load_is_a_box_a_sphere_and_a_cable():
     assert quad["id"] == "quad1" and quad["cubes"] and quad["texts"][0]["text"] == "quad1"
     assert load["id"] == "quad1/load" and load["spheres"][0]["pose"]["position"] == {"z": 0.5}
     assert load["lines"][0]["points"] == [{"z": 1.5}, {"z": 0.5}]
+
+
+def test_the_recording_epoch_is_the_tlog_epoch():
+    """The default epoch, or the one --tlog-epoch wall (or --set) gives every vehicle."""
+    from bridge import scenario as scenarios
+    from bridge.recording import run_epoch_us
+    from vehicles.mav.config import DEFAULT_EPOCH_US, load_endpoint_config
+
+    lift = scenarios.load("lift")
+    assert run_epoch_us([p.params for p in lift.participants]) == DEFAULT_EPOCH_US == EPOCH_US
+    assert load_endpoint_config(1).epoch_us == DEFAULT_EPOCH_US  # the vehicles' own default
+    assert load_endpoint_config(1, overrides={"epoch_us": 5}).epoch_us == 5
+    moved = scenarios.apply_overrides(lift, ["quad1.mavlink.epoch_us=1800000000000000"])
+    assert run_epoch_us([p.params for p in moved.participants]) == 1_800_000_000_000_000

@@ -107,6 +107,10 @@ def test_every_message_conforms_to_its_channels_schema(runs, run):
         assert drawn, "no connectivity link drawn"
         line = drawn[-1]["lines"][0]
         assert line["type"] == "LINE_LIST" and len(line["points"]) == len(line["colors"]) >= 2
+        # the monitor's world: fig_3_5's obstacles and targets, from step 0 on
+        world = [e["id"] for _, update in topics["/scene"][:50] for e in update.get("entities", [])
+                 if e["id"].startswith("mission/monitor/state/")]
+        assert {"mission/monitor/state/o1", "mission/monitor/state/o4", "mission/monitor/state/tau1"} <= set(world)
 
 
 def test_log_time_is_sim_time_on_the_tlog_epoch(runs):

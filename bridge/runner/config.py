@@ -7,7 +7,7 @@ from dataclasses import asdict, dataclass
 
 from bridge.barrier import BarrierMode
 from bridge.runner.faults import Faults
-from vehicles.mav.config import DEFAULT_EPOCH_US
+from bridge.schemas.clock import DEFAULT_EPOCH_US
 
 
 class RunAborted(RuntimeError):

@@ -37,6 +37,9 @@ from enum import IntEnum
 from bridge.schemas.wire_types import SchemaError  # noqa: F401  (every schema's error, imported from here too)
 
 VERSION = 1
+# 2024-01-01T00:00:00Z in Unix microseconds: the Unix time of sim time 0 unless a scenario
+# sets one (the vehicles' .tlog and MAVLink stamps, mavlink.epoch_us; run.mcap's log times)
+DEFAULT_EPOCH_US = 1_704_067_200_000_000
 
 _TICK_HEADER = struct.Struct("<BBQQH")  # version, kind, step, t_us, n_senders
 _SENDER_HEADER = struct.Struct("<HII")  # name length, message count, block length

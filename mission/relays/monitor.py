@@ -6,6 +6,11 @@ delivered to the base station (``net/rx/<base>``), and writes ``<name>.csv`` and
 finish, the summary (:func:`mission.relays.summary.summarize`) and the Fig. 3.3 plots
 (:mod:`mission.relays.plots`). Mission time 0 is the first step at which the relay is at
 its height, the rule the controllers start on.
+
+Every ``WORLD_PERIOD_S`` of sim time it publishes the world on ``mission/<name>/state``
+(:class:`bridge.schemas.mission_state.MissionState`: the obstacles as prisms, the target
+centres as points, whether the mission runs and the connectivity index), for the recording
+and the live view; a viewer that connects late gets it within that period.
 """
 
 from __future__ import annotations
@@ -20,8 +25,9 @@ import numpy as np
 from bridge.inbox import Inbox
 from bridge.params import param
 from bridge.participant import ParticipantContext, StepInfo
-from bridge.schemas.keys import GRAPH_KEY, rx_key
+from bridge.schemas.keys import GRAPH_KEY, mission_state_key, rx_key
 from bridge.schemas.keys import state as state_key
+from bridge.schemas.mission_state import MissionState, Prism
 from bridge.schemas.net import GraphReport, PayloadRx
 from bridge.schemas.state import BodyState
 from bridge.timeseries import TimeSeriesWriter
@@ -29,6 +35,7 @@ from mission.relays.obstacles import load_world
 from mission.relays.summary import Record, summarize
 
 log = logging.getLogger(__name__)
+WORLD_PERIOD_S = 0.5  # how often the world goes out on mission/<name>/state
 
 
 @dataclass(frozen=True)
@@ -57,7 +64,11 @@ class Monitor:
         self.names = (*p.sensors, *p.relays)
         self.keys = {n: state_key(n) for n in self.names}
         self.rx = rx_key(p.base)
-        self.publishes = ()
+        self.state_key = mission_state_key(context.name)
+        self.publishes = (self.state_key,)
+        self.world_period = max(1, round(WORLD_PERIOD_S * 1e6 / context.step_us))
+        self.prisms = {o.name: Prism(tuple(map(tuple, o.vertices.tolist())), o.height_m) for o in self.world.obstacles}
+        self.targets = {t.name: (float(t.centre[0]), float(t.centre[1]), 0.0) for t in self.world.targets}
         self.subscribes = {**{k: BodyState.decode for k in self.keys.values()},
                            GRAPH_KEY: GraphReport.decode, self.rx: PayloadRx.decode}
         self.states: dict[str, BodyState] = {}
@@ -74,6 +85,8 @@ class Monitor:
         self.graph = inbox.latest(GRAPH_KEY, self.graph)
         for rx in inbox.values(self.rx):
             self.record.delivered(rx)
+        if info.step % self.world_period == 0:
+            self._publish_world(info)
         if len(self.states) < len(self.names) or any(s is None for s in self.states.values()):
             return
         t_us = self.states[p.sensors[0]].t_us
@@ -89,6 +102,13 @@ class Monitor:
                *distances)
         self.context.defer(functools.partial(self.series.write, [float(v) if isinstance(v, np.floating) else v
                                                                  for v in row]))
+
+    def _publish_world(self, info: StepInfo) -> None:
+        running = self.record.start_us is not None
+        c = None if self.graph is None else float(self.graph.index)
+        self.context.publish(self.state_key, MissionState(
+            info.t_us, "relays", "MISSION" if running else "WAITING", {"mission": running, "c": c},
+            self.targets, self.prisms).encode())
 
     def finish(self, info: StepInfo, inbox: Inbox) -> dict:
         p = self.p

@@ -10,11 +10,10 @@ from collections.abc import Mapping
 from typing import Any
 
 from bridge.params import ParamError, nearest
+from bridge.schemas.clock import DEFAULT_EPOCH_US  # sim time 0 of every run unless configured
 from vehicles.mav.params_protocol import ParamSpec, specs_from_toml
 from vehicles.mav.profile import QUADROTOR, VehicleProfile, vehicle_profile
 
-# 2024-01-01T00:00:00Z in Unix microseconds: sim time 0 of every run unless configured.
-DEFAULT_EPOCH_US = 1_704_067_200_000_000
 
 
 @dataclasses.dataclass(frozen=True)
