@@ -47,7 +47,7 @@ import enum
 import json
 import logging
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any, NamedTuple
 
 import foxglove.messages as fox
@@ -260,7 +260,14 @@ def _foxglove_channel(topic: str, message_type: type) -> Channel:
     return Channel(topic, schema.name, schema.encoding, bytes(schema.data), "protobuf")
 
 
-# key family -> (decoder, JSON Schema); the first match decides (UDP families first)
+class _Family(NamedTuple):
+    """How the messages of a key family become JSON: ``decode`` (None: MAVLink frames) and the schema."""
+
+    decode: Callable[[bytes], Any] | None
+    schema: Mapping
+
+
+# the payload class of each key family declared through bridge.schemas.codec
 _PAYLOADS = {
     keys.mav_in_udp.any: UdpDatagram,
     keys.mav_udp_peers.any: UdpPeers,
@@ -274,13 +281,14 @@ _PAYLOADS = {
     keys.gimbal_key.any: GimbalReport,
     keys.fmu_key.any: FmuOutputs,
 }
-_FAMILIES: dict[str, tuple[Any, dict]] = {
-    **{pattern: (cls.decode, wire_json_schema(cls)) for pattern, cls in _PAYLOADS.items()},
-    keys.mav_out.any: ("mavlink", {}),
-    keys.mav_in.any: ("mavlink", {}),
-    keys.mission_state_key.any: (mission_state.MissionState.decode, mission_state.JSON_SCHEMA),
-    keys.COALITION_KEY: (coalition_schema.CoalitionAssignment.decode, coalition_schema.JSON_SCHEMA),
-    keys.start_key.any: (lambda payload: {"start_us": int(bytes(payload).decode())}, MISSION_START_SCHEMA),
+# key family -> its _Family; the first match decides (the UDP families before mav/*/in)
+_FAMILIES: dict[str, _Family] = {
+    **{pattern: _Family(cls.decode, wire_json_schema(cls)) for pattern, cls in _PAYLOADS.items()},
+    keys.mav_out.any: _Family(None, {}),  # one schema per message type: mavlink_json_schema
+    keys.mav_in.any: _Family(None, {}),
+    keys.mission_state_key.any: _Family(mission_state.MissionState.decode, mission_state.JSON_SCHEMA),
+    keys.COALITION_KEY: _Family(coalition_schema.CoalitionAssignment.decode, coalition_schema.JSON_SCHEMA),
+    keys.start_key.any: _Family(lambda payload: {"start_us": int(bytes(payload).decode())}, MISSION_START_SCHEMA),
 }
 
 
@@ -333,7 +341,7 @@ class FoxgloveView:
 
     def __init__(self, epoch_us: int) -> None:
         self.epoch_us = epoch_us
-        self._router = Router({pattern: family for pattern, family in _FAMILIES.items()})
+        self._router = Router(_FAMILIES)
         self._channels: dict[str, Channel] = {}
         self._mavlink_parsers: dict[str, mavlink.MAVLink] = {}
         self._positions: dict[str, np.ndarray] = {}  # last known body positions (link lines)
@@ -356,7 +364,7 @@ class FoxgloveView:
                 out.append(self._raw(f"/bus/{message.key}", t_us, message.payload))
                 continue
             decode, schema = hit[1]
-            if decode == "mavlink":
+            if decode is None:
                 sysid, direction = message.key.split("/")[1:3]
                 out += self._mavlink(f"/mavlink/{sysid}/{direction}", message.key, t_us, message.payload)
                 continue

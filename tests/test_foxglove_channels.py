@@ -21,7 +21,8 @@ from test_payload_golden import _instances
 EPOCH_US = 1_704_067_200_000_000
 
 _KEYS = {
-    net.RssReport: keys.rss_key("quad1"), net.OpticalReport: keys.optical_key("a", "b"), net.GraphReport: keys.GRAPH_KEY,
+    net.RssReport: keys.rss_key("quad1"), net.OpticalReport: keys.optical_key("a", "b"),
+    net.GraphReport: keys.GRAPH_KEY,
     net.PayloadTx: keys.tx_key("a"), net.PayloadRx: keys.rx_key("b"), net.GimbalReport: keys.gimbal_key("a"),
     state.BodyState: keys.state("quad1"), mocap.MocapSample: keys.mocap("quad1"), fmu.FmuOutputs: keys.fmu_key("f"),
     udp.UdpDatagram: keys.mav_in_udp(1), udp.UdpPeers: keys.mav_udp_peers(1),
