@@ -47,7 +47,7 @@ def _rules_of(acl: dict, name: str) -> dict[str, list[str]]:
 def test_lift_scenario_declarations_are_read_from_the_participants():
     assert declared_keys(load("lift")) == {
         "quad1": (("state/quad1", "mocap/quad1", "mav/1/out", "mav/1/udp/peers"), ("mav/1/in", "mav/1/in/udp")),
-        "lift": (("mav/1/in",), ("mocap/quad1", "mav/1/out")),
+        "lift": (("mav/1/in", "mission/lift/state"), ("mocap/quad1", "mav/1/out")),
     }
 
 
