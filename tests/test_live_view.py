@@ -11,6 +11,7 @@ import asyncio
 import base64
 import json
 import os
+import re
 import socket
 import struct
 import subprocess
@@ -71,6 +72,17 @@ async def _watch(port: int, run: subprocess.Popen, timeout_s: float = 60.0) -> d
                 message = json.loads(raw)
                 if message["op"] == "serverInfo":
                     seen["server"] = message
+                elif message["op"] == "status":
+                    seen.setdefault("status", []).append(message)
+                    # foxglove-sdk 0.30 can advertise a channel a moment before it takes
+                    # subscriptions to it (seen under load): subscribe again, a few times at most
+                    unknown = re.fullmatch(r"Unknown channel ID: (\d+)", message["message"])
+                    retry = unknown and next((sid for sid, c in subscriptions.items()
+                                              if c["id"] == int(unknown.group(1))), None)
+                    if retry and len(seen["status"]) <= 10:
+                        await asyncio.sleep(0.05)
+                        await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                            {"id": retry, "channelId": subscriptions[retry]["id"]}]}))
                 elif message["op"] == "advertise":
                     for channel in message["channels"]:
                         seen["channels"][channel["topic"]] = channel
@@ -82,8 +94,11 @@ async def _watch(port: int, run: subprocess.Popen, timeout_s: float = 60.0) -> d
             elif raw[0] == MESSAGE_DATA:
                 sid, log_time = struct.unpack_from("<IQ", raw, 1)
                 channel = subscriptions[sid]
-                if channel["topic"] not in seen["messages"]:
-                    seen["messages"][channel["topic"]] = (log_time, _decode(channel, raw[13:]), run.poll())
+                value = _decode(channel, raw[13:])
+                # the first of each topic (of the scene: the first showing the vehicle)
+                if channel["topic"] not in seen["messages"] and (
+                        channel["topic"] != "/scene" or any(e["id"] == "quad1" for e in value["entities"])):
+                    seen["messages"][channel["topic"]] = (log_time, value, run.poll())
             elif raw[0] == TIME:
                 seen["times"].append((struct.unpack_from("<Q", raw, 1)[0], run.poll()))
     return seen
@@ -114,7 +129,7 @@ def test_a_websocket_client_sees_lift_while_it_runs(tmp_path, bus):
     assert f"ws://localhost:{port}" in out
     assert seen["protocol"] in SUBPROTOCOLS and "time" in seen["server"]["capabilities"]
     channels = seen["channels"]
-    assert set(seen["messages"]) == set(WANTED), (sorted(seen["messages"]), sorted(channels), len(seen["times"]))
+    assert set(seen["messages"]) == set(WANTED), (sorted(seen["messages"]), seen.get("status"), len(seen["times"]))
     assert {"/scene", "/tf", "/pose/quad1", "/bus/state/quad1", "/bus/mission/lift/state",
             "/mavlink/1/out/HEARTBEAT", "/mavlink/1/in/SET_ATTITUDE_TARGET"} <= set(channels)
     assert channels["/scene"]["schemaName"] == "foxglove.SceneUpdate"
@@ -127,7 +142,8 @@ def test_a_websocket_client_sees_lift_while_it_runs(tmp_path, bus):
     _, pose, _ = seen["messages"]["/pose/quad1"]
     assert pose["frame_id"] == "world" and stamp_ns(pose["timestamp"]) == seen["messages"]["/pose/quad1"][0]
     _, scene, _ = seen["messages"]["/scene"]
-    assert scene["entities"][0]["id"] == "quad1" and scene["entities"][0]["cubes"]
+    (quad,) = [e for e in scene["entities"] if e["id"] == "quad1"]
+    assert quad["cubes"] and quad["texts"][0]["text"] == "quad1"
     _, state, _ = seen["messages"]["/bus/mission/lift/state"]
     assert state["mission"] == "lift" and "reference" in state["points"]
     assert all(epoch_ns <= t <= end_ns and code is None for t, code in seen["times"])
