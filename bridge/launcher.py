@@ -25,9 +25,9 @@ from bridge.connection import FAILED_CLOSE_WAIT_S, hub_and_spokes, open_session
 from bridge.coordinator import Coordinator, CoordinatorError, RunResult
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from bridge.provenance import write_scenario
-from bridge.recording import run_epoch_us
 from bridge.runner import Faults, RunnerConfig
 from bridge.scenario import Scenario
+from bridge.schemas.clock import DEFAULT_EPOCH_US
 from bridge.schemas.keys import RunKeys
 from bridge.security.run import secure_run
 from bridge.stop_signals import LaunchStops, handling
@@ -292,7 +292,11 @@ def _launch(scenario: Scenario, options: LaunchOptions, stops: LaunchStops) -> L
         # message of the run
         local = sorted(p.name for p in scenario.participants if not p.external)
         recorder_name = local[0] if (options.record or options.view_port) and local else None
-        epoch_us = run_epoch_us([p.params for p in scenario.participants])
+        epoch_us = DEFAULT_EPOCH_US
+        if recorder_name is not None:
+            from bridge.recording import run_epoch_us  # here: a run that is not tapped never loads it
+
+            epoch_us = run_epoch_us([p.params for p in scenario.participants])
         try:
             for spec in scenario.participants:
                 if stops.stopped_by is not None:  # stopped already: the coordinator says so

@@ -35,6 +35,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from bridge.barrier import BarrierMode
 from bridge.modules import load_participant_module
@@ -42,10 +43,12 @@ from bridge.params import ParamError
 from bridge.participant import Mounted, StepInfo, create_context
 from bridge.provenance import write_scenario
 from bridge.runner.config import RunAborted
-from bridge.recording import RunTap, run_epoch_us
 from bridge.scenario import Scenario, ScenarioError
 from bridge.schemas.clock import RUNNER_SUMMARY_KEY, Message
 from bridge.summary import build_summary, cpu_report, write_summary
+
+if TYPE_CHECKING:
+    from bridge.recording import RunTap
 
 log = logging.getLogger(__name__)
 IN_PROCESS_MODE = BarrierMode.IN_PROCESS
@@ -225,6 +228,8 @@ class LocalBus:
         self.out_dir.mkdir(parents=True, exist_ok=True)
         write_scenario(self.out_dir, self.scenario)
         if self.record or self.view_port:
+            from bridge.recording import RunTap, run_epoch_us  # here: a run that is not tapped never loads it
+
             self.recorder = RunTap(self.out_dir, self.record, self.view_port,
                                    run_epoch_us([p.params for p in self.scenario.participants]))
         try:
