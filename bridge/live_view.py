@@ -20,6 +20,10 @@ DEFAULT_VIEW_PORT = 8765
 VIEW_HOST = "127.0.0.1"
 
 
+class ViewUnavailable(RuntimeError):
+    """The live view's server could not start."""
+
+
 class LiveView:
     """A Foxglove WebSocket server showing a run (see the module docstring).
 
@@ -34,15 +38,18 @@ class LiveView:
 
     Raises
     ------
-    RuntimeError
+    ViewUnavailable
         The server could not start (the port is taken).
     """
 
     def __init__(self, port: int, epoch_us: int, name: str = "skyground") -> None:
         self.epoch_us = epoch_us
         self._context = foxglove.Context()
-        self._server = foxglove.start_server(name=name, host=VIEW_HOST, port=port,
-                                             capabilities=[foxglove.Capability.Time], context=self._context)
+        try:
+            self._server = foxglove.start_server(name=name, host=VIEW_HOST, port=port,
+                                                 capabilities=[foxglove.Capability.Time], context=self._context)
+        except RuntimeError as exc:  # foxglove's FoxgloveError
+            raise ViewUnavailable(f"live view: cannot listen on {VIEW_HOST}:{port}: {exc}") from None
         self._channels: dict[str, foxglove.Channel] = {}
 
     @property

@@ -217,7 +217,7 @@ class LocalBus:
         Raises
         ------
         ScenarioError
-            A participant refused its parameters.
+            A participant refused its parameters, or the live view's port is taken.
         ParticipantFailed
             A participant failed to start.
 
@@ -227,17 +227,24 @@ class LocalBus:
         self._started = self._loop_start = time.perf_counter()
         self.out_dir.mkdir(parents=True, exist_ok=True)
         write_scenario(self.out_dir, self.scenario)
-        if self.record or self.view_port:
-            from bridge.recording import RunTap, run_epoch_us  # here: a run that is not tapped never loads it
-
-            self.recorder = RunTap(self.out_dir, self.record, self.view_port,
-                                   run_epoch_us([p.params for p in self.scenario.participants]))
         try:
+            if self.record or self.view_port:
+                self._tap()
             self._mount()
         except (ParticipantFailed, ScenarioError) as exc:
             self.error = str(exc)
             raise
         self._loop_start = time.perf_counter()
+
+    def _tap(self) -> None:
+        from bridge.live_view import ViewUnavailable  # here: a run that is not tapped never loads them
+        from bridge.recording import RunTap, run_epoch_us
+
+        try:
+            self.recorder = RunTap(self.out_dir, self.record, self.view_port,
+                                   run_epoch_us([p.params for p in self.scenario.participants]))
+        except ViewUnavailable as exc:
+            raise ScenarioError(str(exc)) from None
 
     @property
     def ended(self) -> bool:

@@ -50,7 +50,8 @@ class RunFailed(RuntimeError):
 
 def open(scenario: str | Path, *, seed: int | None = None,  # skyground.open, as io.open is open
          overrides: Mapping[str, Any] | Sequence[str] | None = None, out: str | Path | None = None,
-         in_process: bool = True, name: str = "api", publishes: Sequence[str] = ()) -> Simulation:
+         in_process: bool = True, name: str = "api", publishes: Sequence[str] = (), record: str = "",
+         view: int = 0) -> Simulation:
     """Open ``scenario`` as a :class:`Simulation` at step 0, its participants started.
 
     Parameters
@@ -71,6 +72,12 @@ def open(scenario: str | Path, *, seed: int | None = None,  # skyground.open, as
     publishes : sequence of str
         Keys (or key patterns) :meth:`Simulation.publish` may publish on, besides
         ``mav/<sysid>/in``.
+    record : str
+        ``"mcap"``: also write ``run.mcap`` (as ``skyground run --record mcap``).
+    view : int
+        A TCP port: serve the run to Foxglove on ``ws://localhost:<view>`` as it is stepped
+        (as ``skyground run --view``, without pacing: each step shows when it is computed);
+        0: no live view.
 
     Raises
     ------
@@ -94,7 +101,7 @@ def open(scenario: str | Path, *, seed: int | None = None,  # skyground.open, as
     out_dir = Path(out) if out is not None else default_out_dir(base)
     if out_dir.exists() and any(out_dir.iterdir()):
         raise ScenarioError(f"{out_dir}: output folder exists and is not empty")
-    return Simulation(with_api, out_dir, name)
+    return Simulation(with_api, out_dir, name, record, view)
 
 
 def _assignments(overrides: Mapping[str, Any] | Sequence[str] | None) -> list[str]:
@@ -120,13 +127,17 @@ class Simulation:
         Output folder.
     name : str
         The API participant's name.
+    record : str
+        ``"mcap"``: also write ``run.mcap``.
+    view : int
+        Port of the live view (:mod:`bridge.live_view`); 0: none.
     """
 
-    def __init__(self, scenario: Scenario, out_dir: Path, name: str) -> None:
+    def __init__(self, scenario: Scenario, out_dir: Path, name: str, record: str = "", view: int = 0) -> None:
         self.scenario = scenario
         self.out_dir = Path(out_dir)
         self.name = name
-        self._bus = LocalBus(scenario, self.out_dir)
+        self._bus = LocalBus(scenario, self.out_dir, record, view)
         self._outcome: LocalOutcome | None = None
         self._decoders = KeyDecoders()
         self._vehicles = _vehicle_ids(scenario)

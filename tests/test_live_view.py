@@ -169,3 +169,30 @@ def test_view_refuses_a_port_in_use(tmp_path):
     assert result.returncode == 2
     assert f"--view {port}: cannot listen on 127.0.0.1:{port}" in result.stderr
     assert not (tmp_path / "run").exists()
+
+
+def test_a_simulation_stepped_from_python_is_served_and_recorded(tmp_path):
+    """skyground.open(..., record="mcap", view=PORT): each step goes to Foxglove as it is computed."""
+    from mcap.reader import make_reader
+    from websockets.sync.client import connect
+
+    import skyground
+    from bridge.scenario import ScenarioError
+
+    port = _free_tcp_port()
+    with skyground.open("lift", out=tmp_path / "api", overrides={"duration_s": 1.0}, record="mcap", view=port) as sim:
+        # close_timeout: foxglove-sdk 0.30 was seen not to answer a close handshake while it serves
+        with connect(f"ws://127.0.0.1:{port}", subprotocols=SUBPROTOCOLS, open_timeout=10, close_timeout=0.5) as ws:
+            assert json.loads(ws.recv(timeout=10))["op"] == "serverInfo"
+            sim.step(20)
+            topics = set()
+            while "/pose/quad1" not in topics:
+                raw = ws.recv(timeout=10)
+                if isinstance(raw, str) and (message := json.loads(raw))["op"] == "advertise":
+                    topics |= {c["topic"] for c in message["channels"]}
+        with pytest.raises(ScenarioError, match=f"live view: cannot listen on 127.0.0.1:{port}"):
+            skyground.open("lift", out=tmp_path / "taken", view=port)
+        steps = sim.steps
+    with open(tmp_path / "api" / "run.mcap", "rb") as stream:
+        poses = [m for _, channel, m in make_reader(stream).iter_messages() if channel.topic == "/pose/quad1"]
+    assert steps == 20 and len(poses) == steps
