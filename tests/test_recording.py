@@ -18,7 +18,8 @@ from bus_helpers import deterministic
 from conftest import read_summary, run_cli
 from foxglove_helpers import decode, stamp_ns
 
-pytestmark = pytest.mark.slow
+# one worker reads the module's runs (pytest-xdist would make the module fixture once per worker)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("recording-runs")]
 
 mcap_reader = pytest.importorskip("mcap.reader")
 
