@@ -53,6 +53,9 @@ class LaunchOptions:
     mirror_data: bool = True
     record: str = ""  # "mcap": <out_dir>/run.mcap (bridge.recording)
     view_port: int = 0  # serve the run to Foxglove on this port (bridge.live_view); 0: no
+    # pace at this real-time factor instead of the scenario's (--view: real time); unlike
+    # --rtf it is not the scenario's, so scenario.toml does not record it
+    pace_rtf: float | None = None
     faults: Faults | None = None  # test-only fault injection (bridge.runner.faults); never set in a real run
     tls: Path | None = None  # certificate folder of a secure run (bridge.security); None: the scenario's
 
@@ -278,7 +281,7 @@ def _launch(scenario: Scenario, options: LaunchOptions, stops: LaunchStops) -> L
             [p.name for p in scenario.participants],
             scenario.step_us,
             scenario.steps,
-            rtf=scenario.rtf,
+            rtf=scenario.rtf if options.pace_rtf is None else options.pace_rtf,
             timeout_s=scenario.timeout_s,
             join_timeout_s=scenario.join_timeout_s,
             health_check=children.health,

@@ -107,9 +107,13 @@ class LocalBus:
         ``"mcap"``: every message into ``run.mcap`` too (:mod:`bridge.recording`).
     view_port : int
         Serve the run to Foxglove on this port (``--view``, :mod:`bridge.live_view`); 0: no.
+    pace_rtf : float, optional
+        Pace at this real-time factor instead of the scenario's (``--view``: real time); not
+        written into ``scenario.toml``.
     """
 
-    def __init__(self, scenario: Scenario, out_dir: Path, record: str = "", view_port: int = 0) -> None:
+    def __init__(self, scenario: Scenario, out_dir: Path, record: str = "", view_port: int = 0,
+                 pace_rtf: float | None = None) -> None:
         external = [p.name for p in scenario.participants if p.external]
         if external:
             raise ScenarioError(f"{scenario.source}: {', '.join(external)}: external participants "
@@ -119,6 +123,7 @@ class LocalBus:
         self.mounted: list[Mounted] = []
         self.record = record  # "mcap": every message into run.mcap (bridge.recording)
         self.view_port = view_port  # serve the run to Foxglove on this port (bridge.live_view); 0: no
+        self.rtf = scenario.rtf if pace_rtf is None else pace_rtf
         self.recorder: RunTap | None = None
         self.cpu_ns = {spec.name: 0 for spec in scenario.participants}
         self.deferred_ns = dict(self.cpu_ns)
@@ -286,7 +291,7 @@ class LocalBus:
 
     def pace(self) -> None:
         """With ``rtf > 0``, sleep until step ``k`` ends no earlier than ``k dt / rtf`` after the start."""
-        rtf = self.scenario.rtf
+        rtf = self.rtf
         if rtf > 0:
             lag = self._loop_start + self.steps * self.scenario.step_us * 1e-6 / rtf - time.perf_counter()
             if lag > 0:

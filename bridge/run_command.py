@@ -65,7 +65,8 @@ def add_run_parser(subparsers) -> None:
                         help="also record every bus message and Foxglove views into <out>/run.mcap")
     parser.add_argument("--view", type=_port, nargs="?", const=DEFAULT_VIEW_PORT, metavar="PORT",
                         help="serve the run live to Foxglove over its WebSocket protocol on "
-                        f"ws://localhost:PORT (default {DEFAULT_VIEW_PORT}); paced to real time unless --rtf is given")
+                        f"ws://localhost:PORT (default {DEFAULT_VIEW_PORT}); paced to real time unless --rtf "
+                        "or the scenario sets a pace")
     parser.add_argument("--tlog-epoch", choices=("fixed", "wall"), default="fixed",
                         help="Unix time of sim time 0 in the vehicles' .tlog and MAVLink time stamps: "
                         "fixed (2024-01-01, default, same bytes every run) or wall (now; needs --rtf 1, "
@@ -118,13 +119,15 @@ class _BeforeRun:
 
 def _run_scenario(args, before_run: _BeforeRun) -> int:
     assignments = list(args.assignments)
-    rtf = 1.0 if args.view and args.rtf is None else args.rtf  # a live view plays in real time
-    for flag, key in ((args.seed, "seed"), (rtf, "rtf"), (args.duration, "duration_s")):
+    for flag, key in ((args.seed, "seed"), (args.rtf, "rtf"), (args.duration, "duration_s")):
         if flag is not None:
             assignments.append(f"{key}={flag}")
     scenario = scenarios.apply_overrides(scenarios.load(args.scenario), assignments)
+    # a live view plays in real time unless --rtf (or the scenario) sets a pace; the pace is
+    # the command's, not the scenario's: scenario.toml keeps its bytes
+    pace_rtf = 1.0 if args.view and args.rtf is None and scenario.rtf == 0 else None
     if args.tlog_epoch == "wall":
-        scenario = _wall_clock_epoch(scenario)
+        scenario = _wall_clock_epoch(scenario, scenario.rtf if pace_rtf is None else pace_rtf)
     scenario = scenarios.mark_external(scenario, args.external)
     if args.describe:
         print(describe_scenario(scenario))
@@ -145,7 +148,7 @@ def _run_scenario(args, before_run: _BeforeRun) -> int:
             return EXIT_BAD_INPUT
         print(f"live view: ws://localhost:{args.view} (Foxglove: Open connection, Foxglove WebSocket)", flush=True)
     if args.in_process:
-        return _run_in_process(scenario, out_dir, _progress(args), args.record or "", args.view or 0)
+        return _run_in_process(scenario, out_dir, _progress(args), args.record or "", args.view or 0, pace_rtf)
     options = LaunchOptions(
         out_dir=out_dir,
         connect=tuple(args.connect),
@@ -154,6 +157,7 @@ def _run_scenario(args, before_run: _BeforeRun) -> int:
         progress_lines=_progress(args) == "lines",
         record=args.record or "",
         view_port=args.view or 0,
+        pace_rtf=pace_rtf,
         tls=args.tls,
     )
     before_run.armed = False  # the launcher handles every stop signal from here on
@@ -194,11 +198,11 @@ def _udp_endpoints(scenario) -> list[str]:
     return lines
 
 
-def _wall_clock_epoch(scenario):
+def _wall_clock_epoch(scenario, rtf: float):
     """``scenario`` with every MAVLink vehicle's ``mavlink.epoch_us`` set to now.
 
     It is an override like ``--set``, so ``scenario.toml`` keeps it and a rerun gives the
-    same bytes. Only paced real-time runs have a wall clock for sim time to match.
+    same bytes. Only paced real-time runs (``rtf`` 1) have a wall clock for sim time to match.
     """
     import dataclasses
     import time
@@ -206,8 +210,8 @@ def _wall_clock_epoch(scenario):
     from bridge.modules import load_participant_module
     from bridge.params import params_class
 
-    if scenario.rtf != 1:
-        raise scenarios.ScenarioError(f"--tlog-epoch wall: needs --rtf 1 (the run's rtf is {scenario.rtf:g})")
+    if rtf != 1:
+        raise scenarios.ScenarioError(f"--tlog-epoch wall: needs --rtf 1 (the run's rtf is {rtf:g})")
     now_us = time.time_ns() // 1000
     names = [spec.name for spec in scenario.participants if "mavlink" in {
         f.name for f in dataclasses.fields(params_class(load_participant_module(spec.module, spec.module_dir)))}]
@@ -230,9 +234,10 @@ def _progress(args) -> str:
     return "bar" if sys.stderr.isatty() else "lines"
 
 
-def _run_in_process(scenario, out_dir: Path, progress: str, record: str = "", view_port: int = 0) -> int:
+def _run_in_process(scenario, out_dir: Path, progress: str, record: str = "", view_port: int = 0,
+                    pace_rtf: float | None = None) -> int:
     bar = ProgressBar(scenario) if progress == "bar" else ProgressLines(scenario) if progress else None
-    bus = LocalBus(scenario, out_dir, record, view_port)
+    bus = LocalBus(scenario, out_dir, record, view_port, pace_rtf)
     # Ctrl-C, SIGTERM and SIGHUP stop the run at a step boundary (LocalBus.stop_signal),
     # also when this process inherited SIGINT ignored, as a background job of a
     # non-interactive shell does; it stays in place until the command returns (_run)

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO
+from conftest import REPO, read_summary
 from foxglove_helpers import decode, stamp_ns
 
 pytestmark = pytest.mark.slow
@@ -111,7 +111,7 @@ def _decode(channel: dict, data: bytes) -> dict:
 
 
 def _outputs(folder: Path) -> dict[str, bytes]:
-    return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.suffix in (".csv", ".tlog")}
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.suffix in (".csv", ".tlog", ".toml")}
 
 
 @pytest.mark.parametrize("bus", ["multi-process", "in-process"])
@@ -127,6 +127,7 @@ def test_a_websocket_client_sees_lift_while_it_runs(tmp_path, bus):
         out, err = run.communicate(timeout=120)
     assert run.returncode == 0, err
     assert f"ws://localhost:{port}" in out
+    assert read_summary(tmp_path / "view")["rtf"] <= 1.05  # paced to real time (lift alone runs at ~5x)
     assert seen["protocol"] in SUBPROTOCOLS and "time" in seen["server"]["capabilities"]
     channels = seen["channels"]
     assert set(seen["messages"]) == set(WANTED), (sorted(seen["messages"]), seen.get("status"), len(seen["times"]))
@@ -154,7 +155,7 @@ def test_a_websocket_client_sees_lift_while_it_runs(tmp_path, bus):
                                 env={**os.environ, "PYTHONPATH": str(REPO)}, capture_output=True, text=True,
                                 timeout=120)
         assert result.returncode == 0, result.stderr
-        assert _outputs(tmp_path / "view") == _outputs(plain) and len(_outputs(plain)) == 3
+        assert _outputs(tmp_path / "view") == _outputs(plain) and len(_outputs(plain)) == 4  # scenario.toml too
     assert not (tmp_path / "view" / "run.mcap").exists()
 
 def test_view_refuses_a_port_in_use(tmp_path):
