@@ -15,9 +15,7 @@ from __future__ import annotations
 import foxglove
 
 from bridge.foxglove_channels import Channel, ViewMessage, epoch_ns
-
-DEFAULT_VIEW_PORT = 8765
-VIEW_HOST = "127.0.0.1"
+from bridge.recording import VIEW_HOST
 
 
 class ViewUnavailable(RuntimeError):

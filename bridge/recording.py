@@ -17,12 +17,17 @@ never wall time, so the same seed gives the same file and its messages line up w
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from bridge.foxglove_channels import FoxgloveView, ViewMessage, epoch_ns
 from bridge.schemas.clock import DEFAULT_EPOCH_US, Message
+
+if TYPE_CHECKING:  # the channels (foxglove, pymavlink's dialect) load with the first tap, not with the CLI
+    from bridge.foxglove_channels import ViewMessage
 
 RECORD_FILE = "run.mcap"
 RECORD_FORMATS = ("mcap",)
+DEFAULT_VIEW_PORT = 8765  # --view's port, as Foxglove's own examples
+VIEW_HOST = "127.0.0.1"  # the live view listens on loopback only
 
 
 def run_epoch_us(participants_params: list[dict]) -> int:
@@ -64,6 +69,8 @@ class McapRecorder:
 
     def write(self, messages: list[ViewMessage]) -> None:
         """Add ``messages`` to the file."""
+        from bridge.foxglove_channels import epoch_ns
+
         for message in messages:
             t_ns = epoch_ns(self.epoch_us, message.t_us)
             self._writer.add_message(self._channel_id(message), log_time=t_ns, publish_time=t_ns,
@@ -92,6 +99,8 @@ class RunTap:
     """
 
     def __init__(self, out_dir: Path, record: str, view_port: int, epoch_us: int) -> None:
+        from bridge.foxglove_channels import FoxgloveView
+
         self.view = FoxgloveView(epoch_us)
         self.recorder = McapRecorder(Path(out_dir) / RECORD_FILE, epoch_us) if record else None
         self.live = None

@@ -17,8 +17,7 @@ from bridge.describe import describe_scenario
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from bridge.launcher import LaunchOptions, ProgressBar, ProgressLines, default_out_dir, launch
 from bridge.local_bus import LocalBus, StopSignal
-from bridge.live_view import DEFAULT_VIEW_PORT, VIEW_HOST
-from bridge.recording import RECORD_FORMATS
+from bridge.recording import DEFAULT_VIEW_PORT, RECORD_FORMATS, VIEW_HOST
 from bridge.stop_signals import STOP_SIGNALS, handling
 from bridge.run_result import run_result
 from bridge.summary import format_rtf
