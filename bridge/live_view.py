@@ -15,7 +15,6 @@ from __future__ import annotations
 import foxglove
 
 from bridge.foxglove_channels import Channel, ViewMessage, epoch_ns
-from bridge.recording import VIEW_HOST
 
 
 class ViewUnavailable(RuntimeError):
@@ -28,9 +27,11 @@ class LiveView:
     Parameters
     ----------
     port : int
-        TCP port on 127.0.0.1.
+        TCP port.
     epoch_us : int
         Unix time of sim time 0, µs.
+    host : str
+        Address to listen on (``skyground run --view``: 127.0.0.1, :data:`bridge.recording.VIEW_HOST`).
     name : str
         Server name shown in Foxglove.
 
@@ -40,14 +41,14 @@ class LiveView:
         The server could not start (the port is taken).
     """
 
-    def __init__(self, port: int, epoch_us: int, name: str = "skyground") -> None:
+    def __init__(self, port: int, epoch_us: int, host: str, name: str = "skyground") -> None:
         self.epoch_us = epoch_us
         self._context = foxglove.Context()
         try:
-            self._server = foxglove.start_server(name=name, host=VIEW_HOST, port=port,
+            self._server = foxglove.start_server(name=name, host=host, port=port,
                                                  capabilities=[foxglove.Capability.Time], context=self._context)
         except RuntimeError as exc:  # foxglove's FoxgloveError
-            raise ViewUnavailable(f"live view: cannot listen on {VIEW_HOST}:{port}: {exc}") from None
+            raise ViewUnavailable(f"live view: cannot listen on {host}:{port}: {exc}") from None
         self._channels: dict[str, foxglove.Channel] = {}
 
     @property

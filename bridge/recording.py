@@ -108,7 +108,7 @@ class RunTap:
             from bridge.live_view import LiveView  # here: runs without --view never start a server
 
             try:
-                self.live = LiveView(view_port, epoch_us)
+                self.live = LiveView(view_port, epoch_us, VIEW_HOST)
             except BaseException:
                 self.close()
                 raise
