@@ -1,7 +1,8 @@
 """``--view``: the run served live over the Foxglove WebSocket protocol (``foxglove-sdk``).
 
-:class:`LiveView` starts the SDK's WebSocket server (protocol ``foxglove.websocket.v1``) on
-the loopback interface and logs every channel message of :mod:`bridge.foxglove_channels`
+:class:`LiveView` starts the SDK's WebSocket server (subprotocol ``foxglove.sdk.v1``, the
+successor of ``foxglove.websocket.v1`` with the same operations) on the loopback interface
+(``skyground run --view``) and logs every channel message of :mod:`bridge.foxglove_channels`
 to it as the run goes, the same channels ``run.mcap`` holds. It advertises the ``time``
 capability and broadcasts each step's sim time (on the ``.tlog`` epoch), so Foxglove's
 clock is the simulation's. The server has its own SDK context: nothing else logged in the
