@@ -28,6 +28,7 @@ from bridge.figure_files import DEFAULT_PLOT_FORMAT
 from bridge.provenance import write_scenario
 from bridge.runner import Faults, RunnerConfig
 from bridge.scenario import Scenario
+from bridge.schemas.clock import DEFAULT_EPOCH_US
 from bridge.schemas.keys import RunKeys
 from bridge.security.run import secure_run
 from bridge.stop_signals import LaunchStops, handling
@@ -52,6 +53,10 @@ class LaunchOptions:
     run_id: str = field(default_factory=lambda: secrets.token_hex(6))
     mirror_data: bool = True
     record: str = ""  # "mcap": <out_dir>/run.mcap (bridge.recording)
+    view_port: int = 0  # serve the run to Foxglove on this port (bridge.live_view); 0: no
+    # pace at this real-time factor instead of the scenario's (--view: real time); unlike
+    # --rtf it is not the scenario's, so scenario.toml does not record it
+    pace_rtf: float | None = None
     faults: Faults | None = None  # test-only fault injection (bridge.runner.faults); never set in a real run
     tls: Path | None = None  # certificate folder of a secure run (bridge.security); None: the scenario's
     # the participant a Python caller's own process is (skyground.api): started by nobody,
@@ -284,7 +289,7 @@ def _launch(scenario: Scenario, options: LaunchOptions, stops: LaunchStops) -> L
             [p.name for p in scenario.participants],
             scenario.step_us,
             scenario.steps,
-            rtf=scenario.rtf,
+            rtf=scenario.rtf if options.pace_rtf is None else options.pace_rtf,
             timeout_s=scenario.timeout_s,
             join_timeout_s=scenario.join_timeout_s,
             health_check=children.health,
@@ -295,9 +300,15 @@ def _launch(scenario: Scenario, options: LaunchOptions, stops: LaunchStops) -> L
             untimed=(options.caller,) if options.caller else (),
         )
         stops.attach(coordinator)
-        # one participant records: every one is handed every message of the run
+        # one participant records and serves the live view: every one is handed every
+        # message of the run
         local = sorted(p.name for p in scenario.participants if not p.external and p.name != options.caller)
-        recorder_name = local[0] if options.record and local else None
+        recorder_name = local[0] if (options.record or options.view_port) and local else None
+        epoch_us = DEFAULT_EPOCH_US
+        if recorder_name is not None:
+            from bridge.recording import run_epoch_us  # here: a run that is not tapped never loads it
+
+            epoch_us = run_epoch_us([p.params for p in scenario.participants])
         try:
             for spec in scenario.participants:
                 if stops.stopped_by is not None:  # stopped already: the coordinator says so
@@ -321,6 +332,8 @@ def _launch(scenario: Scenario, options: LaunchOptions, stops: LaunchStops) -> L
                     faults=options.faults,
                     record=options.record if spec.name == recorder_name else "",
                     plot_format=options.plot_format,
+                    view_port=options.view_port if spec.name == recorder_name else 0,
+                    epoch_us=epoch_us,
                 )
                 if spec.external or spec.name == options.caller:
                     _announce_external(config, out_dir, how=spec.name != options.caller)

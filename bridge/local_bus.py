@@ -35,6 +35,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from bridge.barrier import BarrierMode
 from bridge.figure_files import DEFAULT_PLOT_FORMAT
@@ -43,10 +44,12 @@ from bridge.params import ParamError
 from bridge.participant import Mounted, StepInfo, create_context
 from bridge.provenance import write_scenario
 from bridge.runner.config import RunAborted
-from bridge.recording import RECORD_FILE, McapRecorder
 from bridge.scenario import Scenario, ScenarioError
 from bridge.schemas.clock import RUNNER_SUMMARY_KEY, Message
 from bridge.summary import build_summary, cpu_report, write_summary
+
+if TYPE_CHECKING:
+    from bridge.recording import RunTap
 
 log = logging.getLogger(__name__)
 IN_PROCESS_MODE = BarrierMode.IN_PROCESS
@@ -102,13 +105,18 @@ class LocalBus:
     out_dir : Path
         Output folder (created); participants write their files here.
     record : str
-        ``"mcap"``: also every message into run.mcap (:mod:`bridge.recording`).
+        ``"mcap"``: every message into ``run.mcap`` too (:mod:`bridge.recording`).
+    view_port : int
+        Serve the run to Foxglove on this port (``--view``, :mod:`bridge.live_view`); 0: no.
+    pace_rtf : float, optional
+        Pace at this real-time factor instead of the scenario's (``--view``: real time); not
+        written into ``scenario.toml``.
     plot_format : str
         File type of the participants' figures (:mod:`bridge.figure_files`).
     """
 
-    def __init__(self, scenario: Scenario, out_dir: Path, record: str = "",
-                 plot_format: str = DEFAULT_PLOT_FORMAT) -> None:
+    def __init__(self, scenario: Scenario, out_dir: Path, record: str = "", view_port: int = 0,
+                 pace_rtf: float | None = None, plot_format: str = DEFAULT_PLOT_FORMAT) -> None:
         external = [p.name for p in scenario.participants if p.external]
         if external:
             raise ScenarioError(f"{scenario.source}: {', '.join(external)}: external participants "
@@ -117,8 +125,10 @@ class LocalBus:
         self.out_dir = Path(out_dir)
         self.mounted: list[Mounted] = []
         self.record = record  # "mcap": every message into run.mcap (bridge.recording)
+        self.view_port = view_port  # serve the run to Foxglove on this port (bridge.live_view); 0: no
+        self.rtf = scenario.rtf if pace_rtf is None else pace_rtf
         self.plot_format = plot_format
-        self.recorder: McapRecorder | None = None
+        self.recorder: RunTap | None = None
         self.cpu_ns = {spec.name: 0 for spec in scenario.participants}
         self.deferred_ns = dict(self.cpu_ns)
         self.stop_requested: str | None = None  # the first stop signal's name
@@ -217,7 +227,7 @@ class LocalBus:
         Raises
         ------
         ScenarioError
-            A participant refused its parameters.
+            A participant refused its parameters, or the live view's port is taken.
         ParticipantFailed
             A participant failed to start.
 
@@ -227,14 +237,24 @@ class LocalBus:
         self._started = self._loop_start = time.perf_counter()
         self.out_dir.mkdir(parents=True, exist_ok=True)
         write_scenario(self.out_dir, self.scenario)
-        if self.record:
-            self.recorder = McapRecorder(self.out_dir / RECORD_FILE)
         try:
+            if self.record or self.view_port:
+                self._tap()
             self._mount()
         except (ParticipantFailed, ScenarioError) as exc:
             self.error = str(exc)
             raise
         self._loop_start = time.perf_counter()
+
+    def _tap(self) -> None:
+        from bridge.live_view import ViewUnavailable  # here: a run that is not tapped never loads them
+        from bridge.recording import RunTap, run_epoch_us
+
+        try:
+            self.recorder = RunTap(self.out_dir, self.record, self.view_port,
+                                   run_epoch_us([p.params for p in self.scenario.participants]))
+        except ViewUnavailable as exc:
+            raise ScenarioError(str(exc)) from None
 
     @property
     def ended(self) -> bool:
@@ -276,7 +296,7 @@ class LocalBus:
 
     def pace(self) -> None:
         """With ``rtf > 0``, sleep until step ``k`` ends no earlier than ``k dt / rtf`` after the start."""
-        rtf = self.scenario.rtf
+        rtf = self.rtf
         if rtf > 0:
             lag = self._loop_start + self.steps * self.scenario.step_us * 1e-6 / rtf - time.perf_counter()
             if lag > 0:
@@ -352,4 +372,4 @@ def run_in_process(scenario: Scenario, out_dir: Path,
                    plot_format: str = DEFAULT_PLOT_FORMAT) -> LocalOutcome:
     """Run ``scenario`` on the in-process bus into ``out_dir`` (``record="mcap"``: also run.mcap;
     ``plot_format``: the figures' file type)."""
-    return LocalBus(scenario, out_dir, record, plot_format).run(progress)
+    return LocalBus(scenario, out_dir, record, plot_format=plot_format).run(progress)

@@ -18,7 +18,7 @@ from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from bridge.figure_files import DEFAULT_PLOT_FORMAT, add_plot_format_argument
 from bridge.launcher import LaunchOptions, ProgressBar, ProgressLines, default_out_dir, launch
 from bridge.local_bus import LocalBus, StopSignal
-from bridge.recording import RECORD_FORMATS
+from bridge.recording import DEFAULT_VIEW_PORT, RECORD_FORMATS, VIEW_HOST
 from bridge.stop_signals import STOP_SIGNALS, handling
 from bridge.run_result import run_result
 from bridge.summary import format_rtf
@@ -28,6 +28,13 @@ def _positive_float(text: str) -> float:
     value = float(text)
     if not value >= 0:
         raise argparse.ArgumentTypeError(f"{text}: must be >= 0")
+    return value
+
+
+def _port(text: str) -> int:
+    value = int(text)
+    if not 1 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"{text}: a TCP port is 1-65535")
     return value
 
 
@@ -56,6 +63,10 @@ def add_run_parser(subparsers) -> None:
     )
     parser.add_argument("--record", choices=RECORD_FORMATS,
                         help="also record every bus message and Foxglove views into <out>/run.mcap")
+    parser.add_argument("--view", type=_port, nargs="?", const=DEFAULT_VIEW_PORT, metavar="PORT",
+                        help="serve the run live to Foxglove over its WebSocket protocol on "
+                        f"ws://localhost:PORT (default {DEFAULT_VIEW_PORT}); paced to real time unless --rtf "
+                        "or the scenario sets a pace")
     parser.add_argument("--tlog-epoch", choices=("fixed", "wall"), default="fixed",
                         help="Unix time of sim time 0 in the vehicles' .tlog and MAVLink time stamps: "
                         "fixed (2024-01-01, default, same bytes every run) or wall (now; needs --rtf 1, "
@@ -113,8 +124,11 @@ def _run_scenario(args, before_run: _BeforeRun) -> int:
         if flag is not None:
             assignments.append(f"{key}={flag}")
     scenario = scenarios.apply_overrides(scenarios.load(args.scenario), assignments)
+    # a live view plays in real time unless --rtf (or the scenario) sets a pace; the pace is
+    # the command's, not the scenario's: scenario.toml keeps its bytes
+    pace_rtf = 1.0 if args.view and args.rtf is None and scenario.rtf == 0 else None
     if args.tlog_epoch == "wall":
-        scenario = _wall_clock_epoch(scenario)
+        scenario = _wall_clock_epoch(scenario, scenario.rtf if pace_rtf is None else pace_rtf)
     scenario = scenarios.mark_external(scenario, args.external)
     if args.describe:
         print(describe_scenario(scenario))
@@ -128,8 +142,15 @@ def _run_scenario(args, before_run: _BeforeRun) -> int:
     if args.in_process and args.tls:
         print("skyground: --tls: an in-process run has no bus to secure; drop one of the two", file=sys.stderr)
         return EXIT_BAD_INPUT
+    if args.view:
+        problem = _port_taken(args.view)
+        if problem:
+            print(f"skyground: --view {args.view}: {problem}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        print(f"live view: ws://localhost:{args.view} (Foxglove: Open connection, Foxglove WebSocket)", flush=True)
     if args.in_process:
-        return _run_in_process(scenario, out_dir, _progress(args), args.record or "", args.plot_format)
+        return _run_in_process(scenario, out_dir, _progress(args), args.record or "", args.view or 0, pace_rtf,
+                               args.plot_format)
     options = LaunchOptions(
         out_dir=out_dir,
         connect=tuple(args.connect),
@@ -137,6 +158,8 @@ def _run_scenario(args, before_run: _BeforeRun) -> int:
         progress=_progress(args) == "bar",
         progress_lines=_progress(args) == "lines",
         record=args.record or "",
+        view_port=args.view or 0,
+        pace_rtf=pace_rtf,
         tls=args.tls,
         plot_format=args.plot_format,
     )
@@ -148,6 +171,19 @@ def _run_scenario(args, before_run: _BeforeRun) -> int:
     else:
         print(_run_line(out_dir, outcome.summary, ""))
     return outcome.exit_code
+
+
+def _port_taken(port: int) -> str:
+    """Why the live view cannot listen on ``port`` of the loopback interface, or ``""``."""
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the server binds it
+        try:
+            probe.bind((VIEW_HOST, port))
+        except OSError as exc:
+            return f"cannot listen on {VIEW_HOST}:{port}: {exc.strerror}"
+    return ""
 
 
 def _udp_endpoints(scenario) -> list[str]:
@@ -165,11 +201,11 @@ def _udp_endpoints(scenario) -> list[str]:
     return lines
 
 
-def _wall_clock_epoch(scenario):
+def _wall_clock_epoch(scenario, rtf: float):
     """``scenario`` with every MAVLink vehicle's ``mavlink.epoch_us`` set to now.
 
     It is an override like ``--set``, so ``scenario.toml`` keeps it and a rerun gives the
-    same bytes. Only paced real-time runs have a wall clock for sim time to match.
+    same bytes. Only paced real-time runs (``rtf`` 1) have a wall clock for sim time to match.
     """
     import dataclasses
     import time
@@ -177,8 +213,8 @@ def _wall_clock_epoch(scenario):
     from bridge.modules import load_participant_module
     from bridge.params import params_class
 
-    if scenario.rtf != 1:
-        raise scenarios.ScenarioError(f"--tlog-epoch wall: needs --rtf 1 (the run's rtf is {scenario.rtf:g})")
+    if rtf != 1:
+        raise scenarios.ScenarioError(f"--tlog-epoch wall: needs --rtf 1 (the run's rtf is {rtf:g})")
     now_us = time.time_ns() // 1000
     names = [spec.name for spec in scenario.participants if "mavlink" in {
         f.name for f in dataclasses.fields(params_class(load_participant_module(spec.module, spec.module_dir)))}]
@@ -201,10 +237,10 @@ def _progress(args) -> str:
     return "bar" if sys.stderr.isatty() else "lines"
 
 
-def _run_in_process(scenario, out_dir: Path, progress: str, record: str = "",
-                    plot_format: str = DEFAULT_PLOT_FORMAT) -> int:
+def _run_in_process(scenario, out_dir: Path, progress: str, record: str = "", view_port: int = 0,
+                    pace_rtf: float | None = None, plot_format: str = DEFAULT_PLOT_FORMAT) -> int:
     bar = ProgressBar(scenario) if progress == "bar" else ProgressLines(scenario) if progress else None
-    bus = LocalBus(scenario, out_dir, record, plot_format)
+    bus = LocalBus(scenario, out_dir, record, view_port, pace_rtf, plot_format)
     # Ctrl-C, SIGTERM and SIGHUP stop the run at a step boundary (LocalBus.stop_signal),
     # also when this process inherited SIGINT ignored, as a background job of a
     # non-interactive shell does; it stays in place until the command returns (_run)

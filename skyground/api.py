@@ -60,8 +60,8 @@ __all__ = ["RunFailed", "Simulation", "open"]
 
 def open(scenario: str | Path, *, seed: int | None = None,  # skyground.open, as io.open is open
          overrides: Mapping[str, Any] | Sequence[str] | None = None, out: str | Path | None = None,
-         in_process: bool = True, name: str = "api", publishes: Sequence[str] = (),
-         plot_format: str = DEFAULT_PLOT_FORMAT) -> Simulation:
+         in_process: bool = True, name: str = "api", publishes: Sequence[str] = (), record: str = "",
+         view: int = 0, plot_format: str = DEFAULT_PLOT_FORMAT) -> Simulation:
     """Open ``scenario`` as a :class:`Simulation` at step 0, its participants started.
 
     Parameters
@@ -84,6 +84,12 @@ def open(scenario: str | Path, *, seed: int | None = None,  # skyground.open, as
     publishes : sequence of str
         Keys (or key patterns) :meth:`Simulation.publish` may publish on, besides
         ``mav/<sysid>/in``.
+    record : str
+        ``"mcap"``: also write ``run.mcap`` (as ``skyground run --record mcap``).
+    view : int
+        A TCP port: serve the run to Foxglove on ``ws://localhost:<view>`` as it is stepped
+        (as ``skyground run --view``, without pacing: each step shows when it is computed);
+        0: no live view.
     plot_format : str
         File type of the figures the participants write at the end: ``png`` (default),
         ``pdf`` or ``svg``, as ``skyground run --plot-format``.
@@ -114,7 +120,8 @@ def open(scenario: str | Path, *, seed: int | None = None,  # skyground.open, as
     out_dir = Path(out) if out is not None else default_out_dir(base)
     if out_dir.exists() and any(out_dir.iterdir()):
         raise ScenarioError(f"{out_dir}: output folder exists and is not empty")
-    return Simulation(with_api, out_dir, name, in_process=in_process, plot_format=plot_format)
+    return Simulation(with_api, out_dir, name, in_process=in_process, record=record, view=view,
+                      plot_format=plot_format)
 
 
 def _assignments(overrides: Mapping[str, Any] | Sequence[str] | None) -> list[str]:
@@ -143,12 +150,16 @@ class Simulation:
         The API participant's name.
     in_process : bool
         Which bus (:func:`open`).
+    record : str
+        ``"mcap"``: also write ``run.mcap``.
+    view : int
+        Port of the live view (:mod:`bridge.live_view`); 0: none.
     plot_format : str
         File type of the participants' figures (:mod:`bridge.figure_files`).
     """
 
     def __init__(self, scenario: Scenario, out_dir: Path, name: str, in_process: bool = True,
-                 plot_format: str = DEFAULT_PLOT_FORMAT) -> None:
+                 record: str = "", view: int = 0, plot_format: str = DEFAULT_PLOT_FORMAT) -> None:
         self.scenario = scenario
         self.out_dir = Path(out_dir)
         self.name = name
@@ -156,7 +167,8 @@ class Simulation:
         self._decoders = KeyDecoders()
         self._vehicles = _vehicle_ids(scenario)
         bus = InProcessTransport if in_process else ProcessTransport
-        self._transport: Transport = bus(scenario, self.out_dir, name, plot_format)
+        self._transport: Transport = bus(scenario, self.out_dir, name, record=record, view=view,
+                                              plot_format=plot_format)
         self._api: ApiParticipant = self._transport.api
         # a simulation dropped without close, or open at the interpreter's exit, is closed
         # all the same; the finalizer holds the transport, not the simulation

@@ -104,9 +104,9 @@ class InProcessTransport:
         A participant failed to start.
     """
 
-    def __init__(self, scenario: Scenario, out_dir: Path, name: str,
+    def __init__(self, scenario: Scenario, out_dir: Path, name: str, record: str = "", view: int = 0,
                  plot_format: str = DEFAULT_PLOT_FORMAT) -> None:
-        self._bus = LocalBus(scenario, out_dir, plot_format=plot_format)
+        self._bus = LocalBus(scenario, out_dir, record=record, view_port=view, plot_format=plot_format)
         self._step_us = scenario.step_us
         self._summary: dict | None = None
         try:
@@ -157,7 +157,7 @@ class ProcessTransport:
         The run could not start (the launcher's or a participant's reason); it is torn down.
     """
 
-    def __init__(self, scenario: Scenario, out_dir: Path, name: str,
+    def __init__(self, scenario: Scenario, out_dir: Path, name: str, record: str = "", view: int = 0,
                  plot_format: str = DEFAULT_PLOT_FORMAT) -> None:
         self.scenario = scenario
         self.out_dir = Path(out_dir)
@@ -180,8 +180,8 @@ class ProcessTransport:
         )
         try:
             assert self._launcher.stdin is not None
-            self._launcher.stdin.write(pickle.dumps((scenario, LaunchOptions(out_dir=self.out_dir, caller=name,
-                                                                           plot_format=plot_format))))
+            self._launcher.stdin.write(pickle.dumps((scenario, LaunchOptions(
+                out_dir=self.out_dir, caller=name, record=record, view_port=view, plot_format=plot_format))))
             self._launcher.stdin.flush()
             config = self._config()
             part = self._joined.enter_context(joined(config, clock_handler=zenoh.handlers.RingChannel(CLOCK_RING)))

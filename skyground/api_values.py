@@ -14,6 +14,7 @@ from bridge.inbox import Router
 from bridge.schemas import keys
 from bridge.schemas.coalition import CoalitionAssignment
 from bridge.schemas.fmu import FmuOutputs
+from bridge.schemas.mission_state import MissionState
 from bridge.schemas.mocap import MocapSample
 from bridge.schemas.net import GimbalReport, GraphReport, OpticalReport, PayloadRx, PayloadTx, RssReport
 from bridge.schemas.relay_agent import RelayDecision, decode_move
@@ -43,6 +44,7 @@ _DECODERS: dict[str, Callable[[bytes], Any]] = {
     keys.gimbal_key.any: GimbalReport.decode,
     keys.start_key.any: lambda payload: int(payload.decode()),
     keys.COALITION_KEY: CoalitionAssignment.decode,
+    keys.mission_state_key.any: MissionState.decode,
     keys.fmu_key.any: FmuOutputs.decode,
     keys.decision_key.any: RelayDecision.decode,
     keys.move_key.any: decode_move,

@@ -68,6 +68,9 @@ start_key = KeyTemplate("mission/{participant}/start")
 # Algorithm 3.2 (a JSON Decision), and the agent's move back (the action's number, decimal text)
 decision_key = KeyTemplate("mission/{participant}/decision")
 move_key = KeyTemplate("mission/{participant}/move")
+# a mission's mode, numbers and target points for the recording and the live view
+# (bridge.schemas.mission_state.MissionState, JSON); no participant subscribes to it
+mission_state_key = KeyTemplate("mission/{participant}/state")
 fmu_key = KeyTemplate("fmu/{participant}")  # FmuOutputs of an FMU participant (bridge.schemas.fmu)
 GRAPH_KEY = "net/graph"  # GraphReport (3.22)-(3.24)
 COALITION_KEY = "mission/coalition"  # CoalitionAssignment (bridge.schemas.coalition), Ch. 5
