@@ -105,7 +105,7 @@ def open(scenario: str | Path, *, seed: int | None = None,  # skyground.open, as
     if plot_format not in PLOT_FORMATS:
         raise ScenarioError(f"skyground.open: plot_format={plot_format!r}: choose one of {', '.join(PLOT_FORMATS)}")
     base = load(str(scenario))
-    assignments = _assignments(overrides) + ([] if seed is None else [f"seed={int(seed)}"])
+    assignments = override_assignments(overrides) + ([] if seed is None else [f"seed={int(seed)}"])
     base = apply_overrides(base, assignments) if assignments else base
     if base.tls_dir and not in_process:
         raise ScenarioError(f"{base.source}: skyground.open: a secure run (bus.security) cannot be driven from "
@@ -124,7 +124,9 @@ def open(scenario: str | Path, *, seed: int | None = None,  # skyground.open, as
                       plot_format=plot_format)
 
 
-def _assignments(overrides: Mapping[str, Any] | Sequence[str] | None) -> list[str]:
+def override_assignments(overrides: Mapping[str, Any] | Sequence[str] | None) -> list[str]:
+    """``overrides`` as ``skyground run --set`` assignments: ``{"duration_s": 5.0}`` gives
+    ``["duration_s=5.0"]``; strings ``"key=value"`` pass as they are."""
     if overrides is None:
         return []
     if isinstance(overrides, Mapping):

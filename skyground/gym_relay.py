@@ -46,7 +46,7 @@ from bridge.scenario import ParticipantSpec, Scenario, ScenarioError, apply_over
 from bridge.schemas.relay_agent import RelayDecision, decision_key, encode_move, move_key
 from mission.relays.agent_relay import N_STATES
 from mission.relays.qlearning import N_ACTIONS
-from skyground.api import Simulation, _assignments
+from skyground.api import Simulation, override_assignments
 from skyground.api import open as open_simulation
 
 ENV_ID = "skyground/RelayMove-v0"
@@ -71,7 +71,7 @@ def agent_scenario(scenario: str | Path, learner: str,
         The scenario or an override is wrong, or ``learner`` is not a learning relay of it.
     """
     base = load(str(scenario))
-    assignments = _assignments(overrides)
+    assignments = override_assignments(overrides)
     base = apply_overrides(base, assignments) if assignments else base
     learners = [spec.name for spec in base.participants if spec.module == LEARNING_MODULE]
     if learner not in learners:
