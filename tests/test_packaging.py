@@ -45,7 +45,11 @@ def test_version_comes_from_the_metadata_else_from_the_checkout(monkeypatch, tmp
         raise importlib.metadata.PackageNotFoundError(name)
 
     monkeypatch.setattr(importlib.metadata, "version", missing)
-    assert version.installed_version() == PYPROJECT["project"]["version"]  # a source checkout
+    # without metadata: the pyproject.toml beside the package where it runs from a checkout;
+    # an installed copy (site-packages, as in CI) has none and says so
+    beside = Path(version.__file__).resolve().parent.parent / "pyproject.toml"
+    assert version.installed_version() == (PYPROJECT["project"]["version"] if beside.is_file() else version.UNKNOWN)
+    assert version.checkout_version(REPO / "pyproject.toml") == PYPROJECT["project"]["version"]
     assert version.checkout_version(tmp_path / "pyproject.toml") == version.UNKNOWN
     (tmp_path / "pyproject.toml").write_text("[project]\nname = 'x'\n")
     assert version.checkout_version(tmp_path / "pyproject.toml") == version.UNKNOWN
