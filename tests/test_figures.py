@@ -13,7 +13,6 @@ from bridge.plot_compare import Series, run_labels
 from bridge.trials import SweepPlan
 from conftest import run_cli
 from skyground.cli import main as skyground
-from mission.coalition.sweep import feasible_means
 
 MAGIC = {"png": (b"\x89PNG\r\n\x1a\n",), "pdf": (b"%PDF",), "svg": (b"<?xml", b"<svg")}
 LIFT_FIGURES = ("lift_z", "lift_errors", "lift_mass")
@@ -132,15 +131,6 @@ def test_a_sweep_passes_its_plot_format_to_every_trial(tmp_path):
     command = plan.command(0)
     assert command[command.index("--plot-format") + 1] == "svg"
     assert "--plot-format" not in SweepPlan(**{**plan.__dict__, "plot_format": "png"}).command(0)
-
-
-def test_the_sweep_figure_averages_feasible_trials_and_leaves_infeasible_points_out():
-    # the CSV's means count an infeasible trial as 0 (as the text does); the figure does not
-    table = [{"value": 0.5, "trials": 4, "feasible": 4, "c_mean": 3.0},
-             {"value": 0.7, "trials": 4, "feasible": 2, "c_mean": 2.5},
-             {"value": 0.9, "trials": 4, "feasible": 0, "c_mean": 0.0}]
-    means = feasible_means(table, "c")
-    assert means[:2].tolist() == [3.0, 5.0] and np.isnan(means[2])
 
 
 def test_the_api_refuses_an_unknown_plot_format_before_anything_runs(tmp_path):

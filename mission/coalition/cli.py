@@ -133,8 +133,10 @@ def _sweep(args) -> int:
     rows = sweep.run(experiment, args.seed, progress=not args.no_progress and sys.stderr.isatty())
     paths = sweep.write_outputs(args.out, experiment, rows, args.seed, args.plot_format)
     for r in sweep.means(rows):
-        print(f"{args.sweep} {r['value']:>6g}: c {r['c_mean']:5.2f} (opt {r['c_opt_mean']:5.2f})  "
-              f"w {r['w_mean']:6.3f} (opt {r['w_opt_mean']:6.3f})  H {r['H_mean']:8.4f}  "
-              f"feasible {r['feasible']}/{r['trials']}")
+        w, w_opt = ("   -  ", "   -  ") if not r["feasible"] else (f"{r['w_mean_feasible']:6.3f}",
+                                                                    f"{r['w_opt_mean_feasible']:6.3f}")
+        print(f"{args.sweep} {r['value']:>6g}: feasible {r['feasible']}/{r['trials']}  "
+              f"c {r['c_mean']:5.2f} (opt {r['c_opt_mean']:5.2f})  "
+              f"over the feasible: w {w} (opt {w_opt})  H {r['H_mean']:8.4f}")
     print("  ".join(str(p) for p in paths.values()))
     return EXIT_OK
