@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import csv
+import json
 
 import pytest
+
+from conftest import shared_run
 
 from bridge.inbox import Inbox, Received
 from bridge.local_bus import LocalBus
@@ -63,6 +66,52 @@ def test_planner_refuses_an_infeasible_task_or_a_bad_fleet_before_step_0():
         check_parameters(apply_overrides(scenario, ["planner.agents.relays-9={radio = 1}"]))
     with pytest.raises(ScenarioError, match="sensorz"):  # the wrapped module's own parameters are checked
         check_parameters(apply_overrides(scenario, ["sensor0.params.sensor=sensorz"]))
+
+
+# two agents with the same vector (alpha, zulu), declared out of name order: Algorithm 5.2
+# needs one of them, and which one follows the order the planner sees the agents in
+TIED_FLEET = """
+seed = 0
+step_s = 0.01
+duration_s = 0.05
+[[participants]]
+name = "zulu"
+module = "vehicles.fixed_participant"
+params = { position = [0.0, 0.0, 0.0] }
+[[participants]]
+name = "alpha"
+module = "vehicles.fixed_participant"
+params = { position = [1.0, 0.0, 0.0] }
+[[participants]]
+name = "mike"
+module = "vehicles.fixed_participant"
+params = { position = [2.0, 0.0, 0.0] }
+[[participants]]
+name = "planner"
+module = "mission.coalition.planner"
+[participants.params]
+requires = { sensing = 2, radio = 2 }
+plots = false
+[participants.params.agents]
+zulu = { sensing = 2 }
+alpha = { sensing = 2 }
+mike = { radio = 2 }
+"""
+
+
+@pytest.mark.slow
+def test_the_planner_picks_the_same_team_on_both_buses_when_agents_tie(tmp_path):
+    # the multi-process bus hands the planner its tables with sorted keys, the in-process
+    # bus in the scenario's order; before the planner sorted by name, zulu was chosen in
+    # process and alpha on the bus
+    scenario = tmp_path / "tied.toml"
+    scenario.write_text(TIED_FLEET)
+    members = {}
+    for bus, extra in (("bus", ()), ("local", ("--in-process",))):
+        out, _ = shared_run(tmp_path / bus, str(scenario), *extra, timeout=120.0)
+        planner = json.loads((out / "summary.json").read_text())["participants"]["planner"]
+        members[bus] = planner["members"]
+    assert members["bus"] == members["local"] == ["mike", "alpha"]
 
 
 def _csv_column(path, name):

@@ -11,6 +11,12 @@ The problem is checked when the scenario loads: a fleet breaking (5.9)/(5.10), a
 that is not a body of the scenario, or a task no coalition can execute (Proposition 5.2)
 stops the run before step 0 with one line (exit 2): there is no team to fly.
 
+The planner orders the resources and the agents by name before it solves. The in-process
+bus hands it ``requires`` and ``agents`` in the scenario's order, the multi-process bus with
+sorted keys (its parameters travel as JSON, ``RunnerConfig.to_json``); with ties (two agents
+with the same vector, two resources with the same requirement) Algorithm 5.2 and the MILP
+then pick different, equally good agents. Sorted by name, the team is the same on both buses.
+
 At the end it draws the coalition, ``<name>_coalition`` (:mod:`mission.coalition.figures`).
 """
 
@@ -48,7 +54,7 @@ class Params:
 
     def __post_init__(self) -> None:
         try:
-            problem = problem_from_tables(self.requires, self.agents, other_resources="ignore")
+            problem = self.problem()
         except CoalitionInputError as exc:
             raise ParamError("agents", str(exc)) from None
         if problem.uncovered():
@@ -56,7 +62,9 @@ class Params:
         object.__setattr__(self, "vehicles", problem.agents)
 
     def problem(self) -> Problem:
-        return problem_from_tables(self.requires, self.agents, other_resources="ignore")
+        """The task and fleet with resources and agents ordered by name (the module docstring)."""
+        return problem_from_tables(dict(sorted(self.requires.items())), dict(sorted(self.agents.items())),
+                                   other_resources="ignore")
 
 
 class Planner:
