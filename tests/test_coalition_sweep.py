@@ -51,3 +51,17 @@ def test_the_sweep_csvs_carry_the_feasible_fraction_and_leave_an_infeasible_w_em
             assert float(point["w_mean_feasible"]) == pytest.approx(np.mean(feasible))
         else:
             assert point["w_mean_feasible"] == "" and point["c_mean"] == "0"
+
+
+def test_the_as_run_reading_is_the_generator_and_the_printed_one_its_mirror():
+    from mission.coalition.readings import READINGS, feasible_fraction, text_outcome_probability
+
+    rng = np.random.default_rng(3)
+    as_run, as_printed = (READINGS[k] for k in ("as run: P(0) = eps, integers 1..w_j", "as printed: P(0) = 1 - eps"))
+    vectorised = feasible_fraction(rng, 0.8, 4000, *as_run)
+    (_, generator), = sweep.feasibility([0.8], draws=300, seed=3)
+    assert abs(vectorised - generator) < 0.12  # 4 standard errors of the 300 generator draws
+    assert 0.3 < vectorised < 0.55  # the reading decides: as printed, 0.8 is the dense end
+    assert feasible_fraction(rng, 0.2, 4000, *as_printed) == pytest.approx(vectorised, abs=0.05)
+    assert text_outcome_probability({0.8: 1.0, 0.85: 0.0, 0.9: 0.0}) == 1.0
+    assert text_outcome_probability({0.8: 0.43, 0.85: 0.16, 0.9: 0.02}) == pytest.approx(0.143, abs=0.002)
