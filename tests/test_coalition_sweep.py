@@ -13,7 +13,8 @@ from mission.coalition.model import Problem, surplus
 
 def _row(value, feasible, c=0, w=None, H=0.0):
     return {"value": value, "trial": 0, "feasible": int(feasible), "c": c, "w": w, "H": H,
-            "c_opt": c, "w_opt": w, "H_opt": H, "opt_proven": 1, "redrawn": 0}
+            "c_opt": c, "w_opt": w, "H_opt": H, "opt_proven": 1, "w_fleet": None if w is None else 10 * w,
+            "redrawn": 0}
 
 
 def test_the_empty_coalition_would_weigh_minus_m_not_zero():
@@ -28,6 +29,7 @@ def test_w_is_averaged_over_the_feasible_trials_and_c_h_over_every_trial():
     sparse, empty = sweep.means(rows)
     assert sparse["feasible"] == 2 and sparse["feasible_fraction"] == 0.5
     assert sparse["w_mean_feasible"] == 3.0  # (2 + 4) / 2; counting the infeasible as 0 would give 1.5
+    assert sparse["w_fleet_mean_feasible"] == 30.0
     assert sparse["c_mean"] == 2.5 and sparse["c_mean_feasible"] == 5.0  # the text's c_mean counts |{}| = 0
     assert sparse["H_mean"] == 4.0 and sparse["H_mean_feasible"] == 8.0  # (5.21) with n = 0 is 0
     assert empty["feasible_fraction"] == 0.0 and empty["c_mean"] == 0.0
@@ -42,7 +44,10 @@ def test_the_sweep_csvs_carry_the_feasible_fraction_and_leave_an_infeasible_w_em
     sweep.write_csv(tmp_path / "means.csv", sweep.MEAN_FIELDS, sweep.means(rows))
     trials = list(csv.DictReader(open(tmp_path / "trials.csv")))
     for t in trials:
-        assert (t["w"] == "" and t["w_opt"] == "" and t["c"] == "0") if t["feasible"] == "0" else float(t["c"]) >= 2
+        if t["feasible"] == "0":
+            assert t["w"] == t["w_opt"] == t["w_fleet"] == "" and t["c"] == "0"
+        else:  # the whole fleet holds every member's resources: the most surplus of any coalition
+            assert float(t["c"]) >= 2 and float(t["w_opt"]) <= float(t["w_fleet"]) >= float(t["w"])
     for point in csv.DictReader(open(tmp_path / "means.csv")):
         mine = [t for t in trials if t["value"] == point["value"]]
         feasible = [float(t["w"]) for t in mine if t["feasible"] == "1"]

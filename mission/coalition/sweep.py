@@ -13,7 +13,9 @@ formulas (|C| = 0; (5.21) with n = 0), which is how the text counts them ("c_mea
 "H_mean ... is zero for the cases that a coalition cannot be found"): ``c_mean`` and
 ``H_mean`` average every trial that way, ``c_mean_feasible`` and ``H_mean_feasible`` the
 feasible ones. ``feasible_fraction`` is the share of trials with a coalition, the figure
-the text's "no coalition exists when epsilon > 0.8" is about.
+the text's "no coalition exists when epsilon > 0.8" is about. ``w_fleet`` is the weight of
+the whole fleet C = A, the coalition Proposition 5.2 gives without any planning: the
+do-nothing baseline beside Algorithm 5.2 and the optimum (its c is N).
 
 The figure draws the means over the feasible trials, the feasible fraction in a panel of
 its own (the text's claim shaded), and marks the points where no trial had a coalition.
@@ -30,14 +32,15 @@ import numpy as np
 from bridge.figure_files import DEFAULT_PLOT_FORMAT, save_figure
 from bridge.progress import CountProgress
 from mission.coalition.generate import random_instance
-from mission.coalition.model import InfeasibleTask
+from mission.coalition.model import InfeasibleTask, surplus
 from mission.coalition.solution import heuristic, optimum
 
 NODE_LIMIT = 100_000  # branch-and-bound nodes per MILP stage; N = 20 needs a few
-TRIAL_FIELDS = ("value", "trial", "feasible", "c", "w", "H", "c_opt", "w_opt", "H_opt", "opt_proven", "redrawn")
+TRIAL_FIELDS = ("value", "trial", "feasible", "c", "w", "H", "c_opt", "w_opt", "H_opt", "opt_proven", "w_fleet",
+                "redrawn")
 MEAN_FIELDS = ("value", "trials", "feasible", "feasible_fraction", "c_mean", "c_mean_feasible", "w_mean_feasible",
                "H_mean", "H_mean_feasible", "c_opt_mean", "c_opt_mean_feasible", "w_opt_mean_feasible",
-               "H_opt_mean", "H_opt_mean_feasible", "gap_mean", "gap_max")
+               "H_opt_mean", "H_opt_mean_feasible", "w_fleet_mean_feasible", "gap_mean", "gap_max")
 TEXT_NO_COALITION_ABOVE = 0.8  # Sec. 5.4: "no coalition exists when epsilon > 0.8" (c_mean = 0)
 
 
@@ -76,10 +79,11 @@ def run_trial(experiment: Experiment, point: int, trial: int, seed: int) -> dict
     except InfeasibleTask:
         # the empty coalition: c = 0 and H = 0 by their formulas; w undefined (it would be -M)
         return {**row, "feasible": 0, "c": 0, "w": None, "H": 0.0, "c_opt": 0, "w_opt": None, "H_opt": 0.0,
-                "opt_proven": 1}
+                "opt_proven": 1, "w_fleet": None}
     o, proven = optimum(inst.problem, time_limit_s=None, node_limit=NODE_LIMIT)  # no wall clock: same bytes
     return {**row, "feasible": 1, "c": h.cardinality, "w": h.surplus, "H": h.heterogeneity,
-            "c_opt": o.cardinality, "w_opt": o.surplus, "H_opt": o.heterogeneity, "opt_proven": int(proven)}
+            "c_opt": o.cardinality, "w_opt": o.surplus, "H_opt": o.heterogeneity, "opt_proven": int(proven),
+            "w_fleet": surplus(inst.problem, range(inst.problem.n_agents))}
 
 
 def run(experiment: Experiment, seed: int, progress: bool = False) -> list[dict]:
@@ -108,8 +112,9 @@ def feasibility(values, draws: int, seed: int, **instance) -> list[tuple[float, 
 
 def means(rows: list[dict]) -> list[dict]:
     """Per point: the trial count, the feasible count and fraction, c and H over every trial
-    (the empty coalition's 0) and over the feasible ones, w over the feasible ones only (NaN
-    where none was feasible), and Algorithm 5.2's gap to the optimum over the feasible ones."""
+    (the empty coalition's 0) and over the feasible ones, w (and the whole fleet's w) over
+    the feasible ones only (NaN where none was feasible), and Algorithm 5.2's gap to the
+    optimum over the feasible ones."""
     out = []
     for value in dict.fromkeys(r["value"] for r in rows):
         group = [r for r in rows if r["value"] == value]
@@ -122,6 +127,7 @@ def means(rows: list[dict]) -> list[dict]:
             entry[f"{H}_mean"] = float(np.mean([r[H] for r in group]))
             for key in (c, w, H):
                 entry[f"{key}_mean_feasible"] = float(np.mean([r[key] for r in feasible])) if feasible else np.nan
+        entry["w_fleet_mean_feasible"] = float(np.mean([r["w_fleet"] for r in feasible])) if feasible else np.nan
         gaps = np.array([r["c"] - r["c_opt"] for r in feasible], dtype=float)
         entry["gap_mean"] = float(gaps.mean()) if gaps.size else 0.0
         entry["gap_max"] = int(gaps.max()) if gaps.size else 0
