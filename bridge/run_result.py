@@ -42,12 +42,12 @@ def _team(name: str, entry: dict) -> str | None:
 
 
 def _tracking(name: str, entry: dict) -> str | None:
-    """``mission.datamule.tracking_mission``: when the receiver stays in the cone."""
+    """``mission.datamule.tracking_mission``: when the transmitter stays in the cone over the receiver."""
     if "stays_in_cone" not in entry:
         return None
     if entry["stays_in_cone"]:
-        return f"receiver in the connectivity cone from {entry['t_s']:g} s"
-    return "receiver never stays in the connectivity cone"
+        return f"transmitter in the connectivity cone from {entry['t_s']:g} s"
+    return "transmitter never stays in the connectivity cone"
 
 
 def _mule(name: str, entry: dict) -> str | None:

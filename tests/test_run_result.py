@@ -31,7 +31,9 @@ def test_datamule_tracking_and_relays_say_their_headline():
                           completed_after_search_start_s=None)  # stopped before the request
     assert run_result(_summary(False, mule=mule)) == "upload not started (0 MB received); did not complete"
     assert run_result(_summary(track={"stays_in_cone": True, "t_s": 3.5})) == \
-        "receiver in the connectivity cone from 3.5 s"
+        "transmitter in the connectivity cone from 3.5 s"
+    assert run_result(_summary(track={"stays_in_cone": False, "t_s": None})) == \
+        "transmitter never stays in the connectivity cone"
     monitor = {"all_targets_sensed": False, "targets": {"T1": {"first_sensed_s": 20.2},
                                                         "T2": {"first_sensed_s": None}},
                "max_relay_sensor_distance_m": 0.71}
