@@ -10,7 +10,8 @@ the parsed instance, and parses nothing itself.
 
 Supported annotations: ``bool``, ``int``, ``float``, ``str``; ``tuple[float, float, float]``
 (a fixed-length array) and ``tuple[X, ...]`` (any length) of those or of tables; a nested
-frozen dataclass (a sub-table, parsed recursively); ``X | None`` (absent means None);
+frozen dataclass (a sub-table, parsed recursively); ``X | None`` (absent means None; TOML
+has no null, so for a non-string X the string ``"none"`` also means None: ``--set k=none``);
 ``dict`` (a free table, optionally restricted to ``keys``).
 
 Every number must be finite unless its field says ``allow_inf=True`` (``inf`` meaning
@@ -194,7 +195,7 @@ def _convert(path: str, value: Any, tp: Any, spec: Spec) -> Any:
     origin = typing.get_origin(tp)
     if origin in (typing.Union, types.UnionType):
         inner = [a for a in typing.get_args(tp) if a is not type(None)]
-        if value is None:
+        if value is None or (value == "none" and inner[0] is not str):
             return None
         return _convert(path, value, inner[0], spec)
     if origin is tuple:

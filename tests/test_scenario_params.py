@@ -164,3 +164,31 @@ def test_parse_converts_to_frozen_typed_values():
     parsed = parse_params(_Outer, {"count": 2, "point": [1, 2, 3], "items": [{"gain": 2}]})
     assert parsed.point == (1.0, 2.0, 3.0) and isinstance(parsed.point[0], float)
     assert parsed.items == (_Inner(2.0),) and parsed.inner is None and parsed.name == "a"
+
+
+def test_none_switches_an_optional_number_off_from_toml_and_from_set():
+    """The literal data mule (no ground floor, docs/datamule.md decision 8) can be run:
+    ``min_height_m = "none"`` in TOML and ``--set datamule.min_height_m=none`` both give
+    None, a number still gives the floor, and 0 stays refused."""
+    from bridge.scenario import apply_overrides
+    from mission.datamule.datamule_mission import Params as MuleParams
+
+    def floor(scenario):
+        spec = next(s for s in scenario.participants if s.name == "datamule")
+        return parse_params(MuleParams, spec.params).min_height_m
+
+    assert floor(load("datamule")) == 1.0
+    assert floor(apply_overrides(load("datamule"), ["datamule.min_height_m=none"])) is None
+    assert floor(apply_overrides(load("datamule"), ['datamule.min_height_m="none"'])) is None
+    assert floor(apply_overrides(load("datamule-sweep"), ["datamule.min_height_m=0.5"])) == 0.5
+    with pytest.raises(ScenarioError, match="min_height_m"):
+        apply_overrides(load("datamule"), ["datamule.min_height_m=0"])
+
+
+@dataclass(frozen=True)
+class _Labelled:
+    label: str | None = param(None)
+
+
+def test_none_is_a_plain_string_for_an_optional_string():
+    assert parse_params(_Labelled, {"label": "none"}).label == "none"

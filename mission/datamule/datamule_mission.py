@@ -75,7 +75,7 @@ class Params:
     hover_height_hold: bool = param(True, doc="hold the height where a hover began instead of (4.42)'s "
                                     "k_v a_z (mission.datamule.mule_flight)")
     min_height_m: float | None = param(1.0, unit="m", gt=0, doc="ground-clearance floor above the pad "
-                                       "while searching (not in the text; none: no floor)")
+                                       "while searching (not in the text; \"none\": no floor, as printed)")
     request_retry_s: float = param(2.0, unit="s", gt=0, doc="ask again after this long without a new chunk")
     plots: bool = param(True, doc="write the Figs. 4.15-4.16 PNGs at the end")
     max_total_thrust_n: float | None = param(None, unit="N", gt=0, symbol="4 f_max",
