@@ -203,16 +203,22 @@ def test_bad_margin_is_one_line_before_anything_runs(tmp_path):
 
 
 def test_printed_algorithm_on_point_masses_reproduces_the_first_set():
-    """Without the vehicle: (4.12) and (4.13) point masses, Alg. 4.5 as printed (margin 0,
-    (4.22) unbounded), the same filter and the channel's link budget. The dissertation:
-    in the cone at 0.92 s, downlink min 17.38 / mean 78.31 Mbit/s, uplink min 9.04."""
+    """Without the vehicle: (4.12) and (4.13) point masses, Alg. 4.5's controller as printed
+    (margin 0, (4.22) unbounded), the same filter and the channel's link budget. The
+    dissertation: in the cone at 0.92 s, downlink min 17.38 / mean 78.31 Mbit/s, uplink
+    min 9.04. With line 12 as printed (no pointing while the *estimate* puts Tx outside the
+    cone) the beam goes dark after t_s wherever the estimated and the true cone disagree."""
     from mission.datamule.point_mass import simulate
 
-    s = simulate(seed=1, printed=True)
+    s = simulate(seed=1, margin_m=0.0, max_approach_speed_m_s=math.inf)   # pointing kept (C2)
     assert s["t_s"] is not None and s["t_s"] < 1.5
     assert 10.0 < s["downlink"]["min_mbps"] < 30.0 and 50.0 < s["downlink"]["mean_mbps"] < 200.0
     assert s["uplink"]["min_mbps"] < 10.0 < s["uplink"]["mean_mbps"]   # the uplink dips below B_min at entry
     assert s["max_acceleration_m_s2"] > 50.0                           # what no quadrotor can fly
+    assert s["beam_lost_after_t_s_s"] == 0.0
+    literal = simulate(seed=1, printed=True)
+    assert literal["t_s"] == s["t_s"]                                  # the gimbal does not steer Tx
+    assert literal["beam_lost_after_t_s_s"] > 0.0 and literal["downlink"]["min_mbps"] == 0.0
 
 
 def test_sweep_starts_cover_the_12_distances_outside_the_cone():
