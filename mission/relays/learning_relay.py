@@ -32,7 +32,7 @@ from bridge.schemas.keys import mission_state_key, rx_key, tx_key
 from bridge.schemas.mission_state import MissionState
 from bridge.schemas.net import Medium, PayloadRx, PayloadTx
 from bridge.timeseries import TimeSeriesWriter
-from mission.relays.records import LearningRecord
+from mission.relays.records import HOLD, NO_SENSOR, LearningRecord
 from mission.relays.antenna_state import antenna_state, reward, sensor_aggregate
 from mission.relays.exchange import ExchangeLedger, encode_table
 from mission.relays.obstacles import load_world
@@ -72,6 +72,8 @@ class Params:
     takeoff_s: float = param(3.0, unit="s", gt=0, doc="minimum-jerk climb to the height")
     deploy_at_s: float = param(4.0, unit="s", ge=0, doc="bus time the deployment starts (every relay is up)")
     deploy_s: float = param(4.0, unit="s", gt=0, doc="length of the deployment, Sec. 3.2.5 (~4 s)")
+    learn: bool = param(True, doc="false: the hold baseline, no Algorithm 3.2: the deployment's (3.26) "
+                                  "goes on to the end (q_ref kept, k4 = 0 without one)")
     learn_period_s: float = param(0.25, unit="s", gt=0, doc="Algorithm 3.2 is called this often, Sec. 3.2.5")
     settle_s: float = param(0.2, unit="s", gt=0, doc="a table not arrived this long after it was sent is lost")
     max_total_thrust_n: float | None = param(None, unit="N", gt=0, symbol="4 f_max",
@@ -95,7 +97,9 @@ class LearningRelay:
         thrust = p.max_total_thrust_n or load_quadrotor_params().max_total_thrust_n
         self.flight = OffboardFlight(p.system_id, FlightConfig(p.height_m, thrust, takeoff_s=p.takeoff_s,
                                                              step_s=step * 1e-6))
-        self.base_position = np.array([*load_world(p.world).base, 0.0])  # fixed: no mocap stream
+        world = load_world(p.world)
+        self.workspace = world.workspace
+        self.base_position = np.array([*world.base, 0.0])  # fixed: no mocap stream
         self.bodies = BodyTracker(dict.fromkeys((p.relay, *(n for n in p.springs if n != p.base), *p.sensors)),
                                   velocities=(p.relay,))  # only its own velocity enters (3.26)
         self.rss = RssTracker(p.relay)
@@ -114,7 +118,11 @@ class LearningRelay:
         self.q_ref: np.ndarray | None = None if p.deploy_reference is None else np.array(p.deploy_reference)
         self.rewards: list[float] = []
         self.states = np.zeros(4, int)
+        self.no_sensor_calls = 0
         self.actions = np.zeros(len(ACTIONS), int)
+        self.refs_clamped = 0
+        self.ref_outside_m = 0.0  # largest x-y distance of a learned q_ref outside the workspace (0 by the clamp)
+        self.outside_m = 0.0  # largest x-y distance of the relay outside the workspace
         self.message_id = 0
         self.series = TimeSeriesWriter(Path(context.out_dir) / f"{context.name}.csv", LearningRecord)
 
@@ -123,8 +131,9 @@ class LearningRelay:
         if not self.flight.flying or not self.bodies.ready() or t < self.deploy_us:
             return None
         me = self.bodies.get(p.relay)
+        self.outside_m = max(self.outside_m, outside_distance(me.position, self.workspace))
         neighbours = [self.base_position if n == p.base else self.bodies.position(n) for n in p.springs]
-        if t < self.learn_us:  # initial deployment, Sec. 3.2.5
+        if t < self.learn_us or not p.learn:  # initial deployment, Sec. 3.2.5 (to the end: hold)
             return spring_acceleration(me.position, me.velocity, neighbours, self.q_ref, self.gains,
                                        k4=None if self.q_ref is not None else 0.0)
         if (t - self.learn_us) % self.period_us == 0:
@@ -144,22 +153,32 @@ class LearningRelay:
         rss_rj, x = antenna_state(sensor_aggregate(rss, near))
         rho = reward(rss_rj, p.threshold_db)
         tables = self.ledger.take()
-        u = self.learner.learn(x, rho, tables)
-        self.q_ref = reference_position(position, u, p.delta_l)
+        if not any(near):  # no sensor in the vicinity: no state of (3.28), the relay holds
+            u = self.learner.learn(None, rho, tables)
+            self.no_sensor_calls += 1
+            if self.q_ref is None:  # r1 after a k4 = 0 deployment: hold where it is (inside W)
+                self.q_ref = reference_position(position, ACTIONS.index("stay"), p.delta_l, self.workspace)
+        else:
+            u = self.learner.learn(x, rho, tables)
+            free = reference_position(position, u, p.delta_l)
+            self.q_ref = reference_position(position, u, p.delta_l, self.workspace)
+            self.refs_clamped += bool(np.any(free != self.q_ref))
+            self.states[x] += 1
+            self.actions[u] += 1
         self.rewards.append(rho)
-        self.states[x] += 1
-        self.actions[u] += 1
+        self.ref_outside_m = max(self.ref_outside_m, outside_distance(self.q_ref, self.workspace))
         for dst in self.ledger.neighbours:
             payload = encode_table(self.learner.t - 1, self.learner.q_bar)
             self.context.publish(self.tx, PayloadTx(self.message_id, dst, Medium.RF, payload,
                                                     reliable=False).encode())
             self.message_id += 1
         self.ledger.record_sent(info.step, len(self.ledger.neighbours))
-        row = LearningRecord(info.t_us / 1e6, self.learner.t - 1, x + 1, rss_rj, rho, u + 1,
+        row = LearningRecord(info.t_us / 1e6, self.learner.t - 1, NO_SENSOR if u is None else x + 1, rss_rj, rho,
+                             HOLD if u is None else u + 1,
                              float(self.q_ref[0]), float(self.q_ref[1]), len(tables))
         self.context.defer(functools.partial(self.series.write_record, row))
         self.context.publish(self.state_key, MissionState(
-            info.t_us, "relays", f"{self.flight.phase.name}/{ACTIONS[u]}", dataclasses.asdict(row),
+            info.t_us, "relays", f"{self.flight.phase.name}/{'hold' if u is None else ACTIONS[u]}", dataclasses.asdict(row),
             {"q_ref": (row.q_ref_x_m, row.q_ref_y_m, p.height_m)}).encode())
 
     def step(self, info: StepInfo, inbox: Inbox) -> None:
@@ -180,17 +199,30 @@ class LearningRelay:
             "phase": self.flight.phase.name.lower(),
             "learning_steps": learned,
             "reward_fraction": round(float(np.mean(self.rewards)) / 100.0, 4) if learned else None,
-            "states": {f"antenna_{k + 1}": int(n) for k, n in enumerate(self.states)},
+            "learn": self.p.learn,
+            "states": {**{f"antenna_{k + 1}": int(n) for k, n in enumerate(self.states)},
+                       "no_sensor": self.no_sensor_calls},
             "actions": {a: int(n) for a, n in zip(ACTIONS, self.actions)},
             "q_exchange": {"sent": self.ledger.sent, "received": self.ledger.delivered,
                            "expected": self.ledger.settled(info.step), "lost": self.ledger.lost(info.step),
                            "rejected": self.ledger.rejected},
             "q_max": round(float(self.learner.q.max()), 4),
+            "q_refs_clamped": self.refs_clamped,
+            "max_q_ref_outside_workspace_m": round(self.ref_outside_m, 4),
+            "max_outside_workspace_m": round(self.outside_m, 4),
             "refused_commands": self.flight.refused,
         }
 
     def close(self) -> None:
         self.series.close()
+
+
+def outside_distance(position: np.ndarray, workspace: tuple[float, ...]) -> float:
+    """x-y distance of ``position`` outside the workspace (x_min, x_max, y_min, y_max, ...), m; 0 inside."""
+    x0, x1, y0, y1 = workspace[:4]
+    dx = max(x0 - position[0], 0.0, position[0] - x1)
+    dy = max(y0 - position[1], 0.0, position[1] - y1)
+    return float(math.hypot(dx, dy))
 
 
 def create(context: ParticipantContext) -> LearningRelay:

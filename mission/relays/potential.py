@@ -246,3 +246,48 @@ class TargetSchedule:
             self.sensed_us.append(int(t_us))
             self.index += 1
         return self.current
+
+
+class RegionRoam:
+    """Moving around inside an assigned target region once there (Sec. 3.2.5).
+
+    "Once a sensor gets to its predefined target region, it continues moving around within
+    the region" (Sec. 3.2.5); the text says no more. Read here: the sensor heads for the
+    region's centre phi_tau as before; once within ``d_osens`` of its aim point it draws the
+    next aim point uniformly in the region's disc, at least ``d_osens`` from where it is (so
+    it moves), and heads there under the same (3.25) field; an aim point not reached within
+    ``give_up_s`` (the other sensor of the region can stand on it: (3.8) keeps them d_ocol
+    apart) is replaced the same way. The aim point is handed to (3.6) as a zero-radius
+    :class:`TargetRegion` named after the region.
+    """
+
+    def __init__(self, region: TargetRegion, d_osens: float, rng: np.random.Generator,
+                 give_up_s: float = 4.0) -> None:
+        self.region, self.d_osens, self.rng = region, d_osens, rng
+        self.give_up_us = round(give_up_s * 1e6)
+        self.aim = region
+        self.aimed_at_us: int | None = None  # when the current aim point was drawn (None: the centre)
+        self.reached_us: int | None = None  # first time the region's centre was sensed
+        self.aims_drawn = 0
+
+    def _draw(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        for _ in range(100):
+            radius = self.region.radius_m * math.sqrt(self.rng.random())
+            angle = 2.0 * math.pi * self.rng.random()
+            point = self.region.centre + radius * np.array([math.cos(angle), math.sin(angle)])
+            if math.hypot(*(point - q)) >= self.d_osens:
+                return point
+        return self.region.centre  # a region smaller than d_osens: head back to the centre
+
+    def update(self, t_us: int, position: ArrayLike) -> TargetRegion:
+        """The aim point to head for now, given the sensor's position at ``t_us``."""
+        q = np.asarray(position, float)[:2]
+        reached = math.hypot(*(q - self.aim.centre)) < self.d_osens
+        if reached and self.reached_us is None:
+            self.reached_us = int(t_us)
+        stale = self.aimed_at_us is not None and t_us - self.aimed_at_us >= self.give_up_us
+        if reached or stale:
+            self.aim = TargetRegion(self.region.name, self._draw(q), 0.0)
+            self.aimed_at_us = int(t_us)
+            self.aims_drawn += 1
+        return self.aim

@@ -36,14 +36,17 @@ def empty_table() -> NDArray[np.float64]:
     return np.zeros((N_ANTENNAS, N_ACTIONS))
 
 
-def individual_update(q: NDArray[np.float64], x: int, u: int, rho: float, x_next: int,
+def individual_update(q: NDArray[np.float64], x: int, u: int, rho: float, x_next: int | None,
                       eta: float, gamma: float) -> NDArray[np.float64]:
     """Q-bar^{t+1} of (3.30): a copy of ``q`` with the entry (x, u) updated.
 
     Q-bar(x, u) = Q(x, u) + eta [rho + gamma max_u' Q(x', u') - Q(x, u)].
+    ``x_next = None`` (the move left no sensor in the vicinity: no state of (3.28)) ends
+    the episode there: nothing is bootstrapped, Q-bar(x, u) = Q(x, u) + eta [rho - Q(x, u)].
     """
     q_bar = q.copy()
-    q_bar[x, u] = q[x, u] + eta * (rho + gamma * q[x_next].max() - q[x, u])
+    future = 0.0 if x_next is None else gamma * q[x_next].max()
+    q_bar[x, u] = q[x, u] + eta * (rho + future - q[x, u])
     return q_bar
 
 
@@ -80,9 +83,19 @@ def choose_action(q: NDArray[np.float64], x: int, t: int, rng: np.random.Generat
     return int(best[rng.integers(best.size)]) if best.size > 1 else int(best[0])
 
 
-def reference_position(q_r: NDArray[np.float64], u: int, delta_l: float) -> NDArray[np.float64]:
-    """q_ref = q_rj + Delta_l e_u, m, x-y, shape (2,) (Sec. 3.2.4, e.g. East: + Delta_l e_3)."""
-    return np.asarray(q_r, dtype=float)[:2] + delta_l * ACTION_VECTORS[u]
+def reference_position(q_r: NDArray[np.float64], u: int, delta_l: float,
+                       workspace: tuple[float, ...] | None = None) -> NDArray[np.float64]:
+    """q_ref = q_rj + Delta_l e_u, m, x-y, shape (2,) (Sec. 3.2.4, e.g. East: + Delta_l e_3).
+
+    With ``workspace`` (x_min, x_max, y_min, y_max, ...) q_ref is clamped into it: the relays
+    serve sensors that stay in W (Sec. 3.2.5), and a reference outside W would pull a relay
+    out of the lab (docs/relays.md, "Decisions").
+    """
+    q_ref = np.asarray(q_r, dtype=float)[:2] + delta_l * ACTION_VECTORS[u]
+    if workspace is not None:
+        x0, x1, y0, y1 = workspace[:4]
+        q_ref = np.clip(q_ref, (x0, y0), (x1, y1))
+    return q_ref
 
 
 class RelayLearner:
@@ -103,14 +116,29 @@ class RelayLearner:
         self.previous: tuple[int, int] | None = None  # (x^t, u^t) waiting for its reward
         self.combined_with: list[int] = []  # neighbours combined per step (for the summary)
 
-    def learn(self, x: int, rho: float, neighbour_tables: Sequence[NDArray[np.float64]]) -> int:
-        """One call of Algorithm 3.2: update with (x, rho) and return the action u^t."""
+    def learn(self, x: int | None, rho: float, neighbour_tables: Sequence[NDArray[np.float64]]) -> int | None:
+        """One call of Algorithm 3.2: update with (x, rho) and return the action u^t.
+
+        ``x = None`` is the no-sensor case (no sensor in the vicinity, so (3.27)-(3.28) give
+        no state): the previous pair's update ends there (:func:`individual_update` with no
+        next state), the neighbours' tables are still combined, no action is chosen (None:
+        the relay holds its reference, docs/relays.md "Decisions") and the next call starts
+        a new episode with no pair waiting for its reward; while it holds, Q-bar is its Q
+        as it stands, so (3.31) is a consensus step with the tables that arrived. The call
+        still counts in t.
+        """
         if self.previous is not None:
             x_prev, u_prev = self.previous
             self.q_bar = individual_update(self.q, x_prev, u_prev, rho, x, self.eta, self.gamma)
+        elif x is None:  # holding with no pair to update: its own knowledge as it stands
+            self.q_bar = self.q.copy()
+        if self.previous is not None or (x is None and neighbour_tables):
             self.q = cooperative_combine(self.q_bar, neighbour_tables, self.w, self.reduce)
             self.combined_with.append(len(neighbour_tables))
-        u = choose_action(self.q, x, self.t, self.rng)
-        self.previous = (x, u)
         self.t += 1
+        if x is None:
+            self.previous = None
+            return None
+        u = choose_action(self.q, x, self.t - 1, self.rng)
+        self.previous = (x, u)
         return u

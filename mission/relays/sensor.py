@@ -27,7 +27,7 @@ from bridge.schemas.keys import tx_key
 from bridge.schemas.net import Medium, PayloadTx
 from mission.relays.obstacles import load_world
 from mission.kit.bodies import BodyTracker
-from mission.relays.potential import SensorGains, TargetSchedule, sensor_command, sensor_terms
+from mission.relays.potential import RegionRoam, SensorGains, TargetSchedule, sensor_command, sensor_terms
 from mission.kit.flight import at_height
 from mission.kit.rover import RoverDriver
 
@@ -63,6 +63,10 @@ class Params:
     eta: tuple[float, float, float] | None = param(None, symbol="eta_t, eta_c, eta_rep (3.25)",
                                                    doc="fixed weights of (3.25) (Sec. 3.2.4, Table 3.1: "
                                                        "0.6, 0.4, 0.4), no cohesion term; none: Algorithm 3.1")
+    roam: bool = param(True, doc="with target: keep moving inside the region once there (Sec. 3.2.5, "
+                                 "mission.relays.potential.RegionRoam); false: stop at its centre")
+    roam_give_up_s: float = param(4.0, unit="s", gt=0, doc="an aim point inside the region not reached "
+                                                           "this long is replaced (chosen)")
     report_to: str | None = param("base", doc="radio node the sensor data goes to (none: no reports)")
     report_bytes: int = param(100, unit="B", ge=1, doc="size of one sensor report")
     report_every_s: float = param(0.1, unit="s", gt=0, doc="period of the reports")
@@ -91,6 +95,8 @@ class SensorController:
         self.gains = SensorGains(p.beta, p.k0, p.k1, p.delta_r, p.d_osens, p.d_ocol, p.d_obj,
                                  p.footprint_radius_m, p.eta)
         self.assigned = None if p.target is None else {t.name: t for t in self.world.targets}[p.target]
+        self.roam = (RegionRoam(self.assigned, p.d_osens, context.rng("roam"), p.roam_give_up_s)
+                     if self.assigned is not None and p.roam else None)
         self.team = tuple(dict.fromkeys((p.sensor, *p.team)))
         self.others = tuple(n for n in self.team if n != p.sensor)
         self.bodies = BodyTracker((*self.team, p.relay), velocities=(p.sensor,))
@@ -116,7 +122,12 @@ class SensorController:
         me = self.bodies.get(p.sensor)
         if self.start_us is not None and me is not None and self.bodies.ready():
             positions = [self.bodies.position(n) for n in self.team]
-            target = self.schedule.update(info.t_us, positions) if self.assigned is None else self.assigned
+            if self.assigned is None:
+                target = self.schedule.update(info.t_us, positions)
+            elif self.roam is not None:
+                target = self.roam.update(info.t_us, me.position)
+            else:
+                target = self.assigned
             terms = sensor_terms(me.position, [self.bodies.position(n) for n in self.others], target,
                                  self.world.obstacles, self.gains)
             if terms.eta != self._last_eta:
@@ -145,6 +156,9 @@ class SensorController:
             "refused_commands": self.rover.refused,
             "weight_switches": self.weight_switches,
             "reports_sent": self.reports_sent,
+            **({"region_reached_after_start_s": None if self.roam.reached_us is None or start is None
+                else round((self.roam.reached_us - start) / 1e6, 3),
+                "roam_aims_drawn": self.roam.aims_drawn} if self.roam is not None else {}),
         }
 
 
