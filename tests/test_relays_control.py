@@ -165,3 +165,37 @@ def test_bundled_world_fig_3_3_is_the_sec_3_1_3_set_up():
     assert len(w.obstacles) == 4 and len(w.targets) == 2
     for t in w.targets:  # targets and obstacles do not overlap (O and T disjoint, Sec. 3.1.1)
         assert min(o.distance(t.centre) for o in w.obstacles) > t.radius_m
+
+
+def test_a_sensor_keeps_moving_inside_its_target_region():
+    """Sec. 3.2.5: once there it "continues moving around within the region" (point robot, (3.25) field)."""
+    from mission.relays.potential import RegionRoam, SensorGains, sensor_terms
+
+    region = TargetRegion("tau", np.array([1.0, -0.5]), 0.2)
+    gains = SensorGains(d_osens=0.1, d_ocol=0.2, d_obj=0.3, fixed_eta=(0.6, 0.4, 0.4))
+    roam = RegionRoam(region, gains.d_osens, np.random.default_rng(3))
+    q, dt, speed = np.array([0.0, 0.0]), 0.05, 0.15  # m, s, m/s: the rovers' pace
+    inside, path = [], 0.0
+    for k in range(int(60.0 / dt)):
+        aim = roam.update(round(k * dt * 1e6), q)
+        assert math.hypot(*(aim.centre - region.centre)) <= region.radius_m + 1e-12
+        grad = sensor_terms(q, [], aim, [], gains).gradient
+        step = -grad / max(np.linalg.norm(grad), 1e-9) * speed * dt if np.linalg.norm(grad) > 0 else 0.0
+        q = q + step
+        if roam.reached_us is not None:
+            inside.append(math.hypot(*(q - region.centre)))
+            path += float(np.linalg.norm(step))
+    assert roam.reached_us is not None and roam.aims_drawn >= 10
+    assert max(inside) <= region.radius_m + 0.1  # never strays past d_osens of the disc
+    assert path > 2.0  # it moves on: the earlier controller stopped at the centre (path ~0)
+
+
+def test_an_aim_point_not_reached_is_replaced():
+    from mission.relays.potential import RegionRoam
+
+    region = TargetRegion("tau", np.array([0.0, 0.0]), 0.2)
+    roam = RegionRoam(region, 0.1, np.random.default_rng(4), give_up_s=4.0)
+    first = roam.update(0, np.array([0.0, 0.0])).centre  # at the centre: draws an aim point
+    assert math.hypot(*first) >= 0.1 and roam.aims_drawn == 1
+    assert roam.update(3_900_000, np.array([0.0, 0.0])).centre is first  # blocked, still waiting
+    assert roam.update(4_000_000, np.array([0.0, 0.0])).centre is not first and roam.aims_drawn == 2

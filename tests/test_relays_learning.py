@@ -10,6 +10,7 @@ from mission.relays.exchange import ExchangeLedger, decode_table, encode_table
 from mission.relays.qlearning import (ACTION_VECTORS, RelayLearner, choose_action, cooperative_combine,
                                       empty_table, exploration_probability, individual_update,
                                       reference_position)
+from mission.relays.learning_relay import outside_distance
 from mission.relays.springs import SpringGains, spring_acceleration
 
 G = SpringGains()
@@ -144,3 +145,45 @@ def test_ledger_counts_lost_tables():
     assert ledger.lost(40) == 0 and ledger.lost(49) == 1 and ledger.settled(49) == 4
     tables = ledger.take()
     assert len(tables) == 2 and tables[0].max() == 1.0 and ledger.take() == []
+
+
+def test_no_sensor_call_holds_and_ends_the_episode_without_bootstrapping():
+    learner = RelayLearner(eta=0.2, gamma=0.25, w=1.0, rng=np.random.default_rng(1))
+    learner.q[:] = 50.0  # a future worth bootstrapping, if there were a next state
+    u0 = learner.learn(2, 0.0, [])
+    assert learner.learn(None, 0.0, []) is None  # no state of (3.28): no action
+    # the move that lost every sensor earns 0 and nothing from the (undefined) next state
+    assert learner.q[2, u0] == pytest.approx(50.0 + 0.2 * (0.0 - 50.0))
+    assert learner.previous is None and learner.t == 2
+    before = learner.q.copy()
+    u2 = learner.learn(1, 100.0, [])  # a new episode: no pair waited for this reward
+    np.testing.assert_array_equal(learner.q, before)
+    assert learner.previous == (1, u2)
+
+
+def test_a_holding_relay_still_averages_the_tables_that_arrive():
+    learner = RelayLearner(eta=0.2, gamma=0.25, w=0.5, rng=np.random.default_rng(2))
+    learner.learn(None, 0.0, [])
+    assert learner.learn(None, 0.0, [np.full((4, 5), 10.0)]) is None
+    np.testing.assert_allclose(learner.q, 5.0)  # 0.5 own (0) + 0.5 neighbour's
+    np.testing.assert_allclose(learner.q_bar, 0.0)  # what it sends: its own, unchanged
+
+
+@pytest.mark.parametrize("position, action, expected", [
+    ((1.8, 0.0), 0, (2.0, 0.0)),     # North (+x) past x_max
+    ((-1.9, 1.9), 2, (-1.9, 2.0)),   # East (+y) past y_max
+    ((-1.5, -1.6), 3, (-1.5, -2.0)),  # West (-y) past y_min
+    ((0.0, 0.0), 1, (-0.75, 0.0)),   # inside: unchanged
+])
+def test_reference_is_clamped_into_the_workspace(position, action, expected):
+    workspace = (-2.0, 2.0, -2.0, 2.0, 1.5)
+    q_ref = reference_position(np.array([*position, 1.0]), action, 0.75, workspace)
+    np.testing.assert_allclose(q_ref, expected)
+    assert outside_distance(q_ref, workspace) == 0.0
+
+
+def test_outside_distance_is_the_planar_gap_to_the_workspace():
+    workspace = (-2.0, 2.0, -2.0, 2.0, 1.5)
+    assert outside_distance(np.array([2.3, 2.4, 1.0]), workspace) == pytest.approx(0.5)
+    assert outside_distance(np.array([-2.5, 0.0, 1.0]), workspace) == pytest.approx(0.5)
+    assert outside_distance(np.array([1.0, -1.0, 1.0]), workspace) == 0.0

@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 
 from bridge.local_bus import LocalBus
@@ -90,3 +91,34 @@ def test_fig_3_8_plots_both_sweeps_and_sums_the_exchange(tmp_path):
     assert out.stat().st_size > 10_000
     summary = fig_3_8.summarize_sweep(tmp_path / "coop")
     assert summary["c_mean"]["mean"] == 0.9 and summary["q_exchange"]["lost"]["total"] == 9
+
+
+def test_fig_3_8_pairs_the_arms_seed_by_seed(tmp_path):
+    from scipy import stats
+
+    from mission.relays import fig_3_8
+
+    seeds = [0, 1, 2, 3]
+    arms = {"hold": [1.0, 1.0, 1.0, 1.0], "ind": [0.80, 0.90, 0.85, 0.70], "coop": [0.82, 0.95, 0.84, 0.80]}
+    for arm, values in arms.items():
+        sweep = tmp_path / arm
+        (sweep / "timeseries").mkdir(parents=True)
+        rows = ["t_s,n,c_mean,c_std"] + [f"{k * 0.5!r},4,{float(np.mean(values))!r},0.05" for k in range(5)]
+        (sweep / "timeseries" / "team.csv").write_text("\n".join(rows) + "\n")
+        outside = [0.0, 0.3, 0.0, 0.0] if arm == "ind" else [0.0] * 4
+        metrics = {"participants.team.c_mean": {"mean": 0, "std": 0, "min": 0, "max": 0, "values": values},
+                   **{f"participants.{r}.max_outside_workspace_m": {"values": outside} for r in fig_3_8.RELAYS}}
+        (sweep / "aggregate.json").write_text(json.dumps({"seeds": seeds, "metrics": metrics}))
+    out, report = tmp_path / "fig.png", tmp_path / "paired.json"
+    assert fig_3_8.main([str(tmp_path / "ind"), str(tmp_path / "coop"), "--hold", str(tmp_path / "hold"),
+                         "--out", str(out), "--json", str(report), "--paired"]) == 0
+    assert out.stat().st_size > 10_000
+    result = json.loads(report.read_text())
+    d = np.array(arms["coop"]) - np.array(arms["ind"])
+    coop_ind = result["paired"]["c_mean"]["cooperative-independent"]
+    assert coop_ind["mean"] == pytest.approx(d.mean()) and coop_ind["seeds"] == 4
+    assert coop_ind["ci95"] == pytest.approx(list(stats.t.interval(0.95, 3, d.mean(), stats.sem(d))))
+    assert (coop_ind["a_higher"], coop_ind["b_higher"]) == (3, 1)
+    assert result["paired"]["c_mean"]["independent-hold"]["ci95"][1] < 0  # holding still wins here
+    assert result["independent"]["workspace"]["trials_relay_outside"] == 1
+    assert result["hold"]["workspace"]["max_outside_workspace_m"] == 0.0

@@ -1,14 +1,17 @@
-"""Fig. 3.8 from two ``skyground trials`` sweeps, and the comparison of the learning modes.
+"""Fig. 3.8 from ``skyground trials`` sweeps, and the paired comparison of the arms.
 
     python -m mission.relays.fig_3_8 sweeps/relays-independent sweeps/relays-cooperative \
-        --out fig_3_8.png [--json comparison.json]
+        [--hold sweeps/relays-hold] --out fig_3_8.png [--json comparison.json] [--paired]
 
 (``--out`` ending in .pdf or .svg writes that format.)
 
 Reads each sweep's ``timeseries/team.csv`` (mean and std over the seeds of the relative
 connectivity index c at every row of the team monitor) and ``aggregate.json`` (each seed's
-time-average c, fraction of time with 3 or 4 sensors connected, Q-table messages), plots
-mean +- std of c every 0.5 s for both modes (Fig. 3.8 (a) and (b)) and prints the figures.
+time-average c, fraction of time with 3 or 4 sensors connected, Q-table messages, how far
+any relay reference and relay went outside the workspace), plots mean +- std of c every
+0.5 s per arm (Fig. 3.8 (a) and (b), and the hold baseline) and prints the figures.
+``--paired`` adds, per pair of arms, the per-seed differences of :data:`PAIRED_METRICS`
+over the seeds every arm completed: mean, 95 % t interval, paired t and p (scipy.stats).
 """
 
 from __future__ import annotations
@@ -31,6 +34,57 @@ METRICS = {
     "min_sensor_obstacle_clearance_m": "participants.monitor.min_sensor_obstacle_clearance_m",
 }
 RELAYS = ("r1_learn", "r2_learn", "r3_learn")
+PAIRED_METRICS = ("c_mean", "connected_fraction")
+PAIRS = (("cooperative", "independent"), ("independent", "hold"), ("cooperative", "hold"))
+
+
+def per_seed(sweep: Path, key: str) -> dict[int, float]:
+    """Seed -> value of the aggregate metric ``key`` (seeds without it left out)."""
+    agg = json.loads((sweep / "aggregate.json").read_text())
+    m = agg["metrics"].get(key)
+    if m is None:
+        return {}
+    return {seed: float(v) for seed, v in zip(agg["seeds"], m["values"]) if v is not None}
+
+
+def paired_difference(a: dict[int, float], b: dict[int, float], confidence: float = 0.95) -> dict:
+    """a - b per seed over the seeds both have: mean, the t interval, paired t and p, wins."""
+    from scipy import stats
+
+    seeds = sorted(set(a) & set(b))
+    d = np.array([a[s] - b[s] for s in seeds])
+    out = {"seeds": len(seeds), "mean": float(d.mean()) if d.size else None,
+           "a_higher": int(np.sum(d > 0)), "b_higher": int(np.sum(d < 0)), "equal": int(np.sum(d == 0))}
+    if d.size > 1:
+        sem = float(stats.sem(d))
+        low, high = (stats.t.interval(confidence, d.size - 1, loc=d.mean(), scale=sem) if sem > 0
+                     else (float(d.mean()), float(d.mean())))
+        test = stats.ttest_rel([a[s] for s in seeds], [b[s] for s in seeds]) if sem > 0 else None
+        out.update({"std": float(d.std(ddof=1)), f"ci{round(confidence * 100)}": [float(low), float(high)],
+                    "t": None if test is None else float(test.statistic),
+                    "p": None if test is None else float(test.pvalue)})
+    return out
+
+
+def paired_comparison(sweeps: dict[str, Path]) -> dict:
+    """:func:`paired_difference` of every :data:`PAIRS` pair present, per :data:`PAIRED_METRICS` metric."""
+    out = {}
+    for metric in PAIRED_METRICS:
+        values = {arm: per_seed(path, METRICS[metric]) for arm, path in sweeps.items()}
+        out[metric] = {f"{a}-{b}": paired_difference(values[a], values[b])
+                       for a, b in PAIRS if a in values and b in values}
+    return out
+
+
+def workspace_excursions(sweep: Path) -> dict:
+    """Largest x-y distance outside the workspace over the seeds and relays: of q_ref and of the relays."""
+    out = {}
+    for name in ("max_q_ref_outside_workspace_m", "max_outside_workspace_m"):
+        worst = [max(per_seed(sweep, f"participants.{r}.{name}").values(), default=0.0) for r in RELAYS]
+        out[name] = max(worst)
+    out["trials_relay_outside"] = len({seed for r in RELAYS for seed, v in
+                                       per_seed(sweep, f"participants.{r}.max_outside_workspace_m").items() if v > 0})
+    return out
 
 
 def read_series(sweep: Path, every_s: float = 0.5) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -65,19 +119,22 @@ def summarize_sweep(sweep: Path) -> dict:
                 per_seed += np.array([v or 0 for v in m["values"]], float)
         totals[field] = {"mean": float(per_seed.mean()), "total": int(per_seed.sum())}
     out["q_exchange"] = totals
+    out["workspace"] = workspace_excursions(sweep)
     return out
 
 
 def plot(series: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]], out: Path) -> Path:
-    """Mean +- std of c per learning mode, one panel each, into ``out`` (.png, .pdf or .svg)."""
+    """Mean +- std of c per arm, one panel each, into ``out`` (.png, .pdf or .svg)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     from bridge.figure_files import save_figure_to
 
-    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    fig, axes = plt.subplots(len(series), 1, figsize=(7, 3 * len(series)), sharex=True, squeeze=False)
+    axes = axes[:, 0]
     for ax, (label, (t, mean, std)) in zip(axes, series.items()):
+        ax.fill_between(t, mean - std, np.minimum(mean + std, 1.0), alpha=0.25, lw=0, label="mean +- std")
         ax.errorbar(t, mean, yerr=std, fmt="x", capsize=2, lw=0.8, label="mean and std over the seeds")
         ax.axhline(1.0, color="k", ls=":", lw=0.8, label="c = 1: every sensor connected")
         ax.legend(loc="lower right", fontsize=8)
@@ -94,14 +151,24 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("independent", type=Path, help="sweep folder of relays-independent")
     parser.add_argument("cooperative", type=Path, help="sweep folder of relays-cooperative")
+    parser.add_argument("--hold", type=Path, default=None,
+                        help="sweep folder of the hold baseline (relays-independent with r*_learn.learn=false)")
     parser.add_argument("--out", type=Path, default=Path("fig_3_8.png"))
     parser.add_argument("--json", type=Path, default=None, help="also write the comparison here")
+    parser.add_argument("--paired", action="store_true",
+                        help="paired differences of the arms per seed with 95 %% t intervals")
     args = parser.parse_args(argv)
+    sweeps = {"independent": args.independent, "cooperative": args.cooperative}
     series = {"(a) independent learning, w = 1": read_series(args.independent),
               "(b) cooperative learning, w = 0.5": read_series(args.cooperative)}
+    if args.hold is not None:
+        sweeps["hold"] = args.hold
+        series["(c) hold baseline: the deployment's references kept, no learning"] = read_series(args.hold)
     plot(series, args.out)
-    comparison = {"independent": summarize_sweep(args.independent),
-                  "cooperative": summarize_sweep(args.cooperative), "figure": str(args.out)}
+    comparison = {arm: summarize_sweep(path) for arm, path in sweeps.items()}
+    comparison["figure"] = str(args.out)
+    if args.paired:
+        comparison["paired"] = paired_comparison(sweeps)
     text = json.dumps(comparison, indent=1, default=lambda x: None if isinstance(x, float) and math.isnan(x) else x)
     if args.json:
         args.json.write_text(text)
