@@ -8,15 +8,16 @@ publishes what the relay observes on ``mission/<name>/decision``: the state of (
 the reward of (3.29) (:class:`bridge.schemas.relay_agent.RelayDecision`). The move comes
 back on ``mission/<name>/move`` (:func:`bridge.schemas.relay_agent.encode_move`: 0-4,
 North, South, East, West, Stay of :data:`mission.relays.qlearning.ACTIONS`); from the step
-it arrives q_ref is q_rj + Delta_l e_u (Sec. 3.2.4), with q_rj the relay's position then. Through the API the
+it arrives q_ref is q_rj + Delta_l e_u (Sec. 3.2.4), with q_rj the relay's position then,
+clamped into the workspace as the learning relay's is. Through the API the
 move published right after a decision's step arrives two bus steps after it (the lockstep
 delivery of docs/bus.md), 20 ms of the 0.25 s period at the 10 ms step.
 
 The state (:func:`observe`) has a fifth value beside the four antennas of (3.28): no sensor
 in the vicinity (none heard there). Then the sum of (3.27) is empty, every antenna's RSS is -inf and (3.28)
-names no antenna; :mod:`~mission.relays.learning_relay` reads it as antenna 1, as MATLAB's
-max does (docs/relays.md), which makes a relay far from every sensor look like one whose
-first antenna hears them best. The reward is (3.29) as printed: 0 then.
+names no antenna (:mod:`~mission.relays.learning_relay` holds its reference then,
+docs/relays.md "Decisions"; here the agent sees the fifth state and chooses). The reward
+is (3.29) as printed: 0 then.
 
 :mod:`skyground.gym_relay` puts this participant in place of one learning relay and makes a
 gymnasium environment of it.
@@ -114,7 +115,9 @@ class AgentRelay:
         thrust = p.max_total_thrust_n or load_quadrotor_params().max_total_thrust_n
         self.flight = OffboardFlight(p.system_id, FlightConfig(p.height_m, thrust, takeoff_s=p.takeoff_s,
                                                              step_s=step * 1e-6))
-        self.base_position = np.array([*load_world(p.world).base, 0.0])  # fixed: no mocap stream
+        world = load_world(p.world)
+        self.workspace = world.workspace
+        self.base_position = np.array([*world.base, 0.0])  # fixed: no mocap stream
         self.bodies = BodyTracker(dict.fromkeys((p.relay, *(n for n in p.springs if n != p.base), *p.sensors)),
                                   velocities=(p.relay,))  # only its own velocity enters (3.26)
         self.rss = RssTracker(p.relay)
@@ -142,7 +145,7 @@ class AgentRelay:
             except SchemaError:
                 self.refused_moves += 1
                 continue
-            self.q_ref = reference_position(position, u, self.p.delta_l)
+            self.q_ref = reference_position(position, u, self.p.delta_l, self.workspace)
             self.moves[u] += 1
 
     def _decide(self, info: StepInfo, position: np.ndarray) -> None:
