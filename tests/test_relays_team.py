@@ -93,6 +93,7 @@ def test_fig_3_8_plots_both_sweeps_and_sums_the_exchange(tmp_path):
     assert summary["c_mean"]["mean"] == 0.9 and summary["q_exchange"]["lost"]["total"] == 9
 
 
+@pytest.mark.slow  # ~3 s: matplotlib and scipy
 def test_fig_3_8_pairs_the_arms_seed_by_seed(tmp_path):
     from scipy import stats
 
