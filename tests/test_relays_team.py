@@ -123,3 +123,19 @@ def test_fig_3_8_pairs_the_arms_seed_by_seed(tmp_path):
     assert result["paired"]["c_mean"]["independent-hold"]["ci95"][1] < 0  # holding still wins here
     assert result["independent"]["workspace"]["trials_relay_outside"] == 1
     assert result["hold"]["workspace"]["max_outside_workspace_m"] == 0.0
+
+
+def test_excursions_are_read_from_each_trials_references_and_flown_positions(tmp_path):
+    from mission.relays import fig_3_8
+
+    for seed, (ref_x, relay_y) in enumerate([(1.9, 1.5), (1.9, 2.2)]):
+        folder = tmp_path / f"seed-{seed}"
+        folder.mkdir()
+        (folder / "summary.json").write_text("{}")
+        (folder / "r1_learn.csv").write_text(f"t_s,q_ref_x_m,q_ref_y_m\n8.0,{ref_x},0.0\n8.25,2.0,-2.0\n")
+        # 2.5 m during the deployment (before 8 s) does not count; after it, relay_y does
+        (folder / "relays-0.csv").write_text(f"t_s,x_m,y_m\n5.0,0.0,2.5\n9.0,0.0,{relay_y}\n")
+    got = fig_3_8.recorded_excursions(tmp_path, world="fig_3_5", start_s=8.0)
+    assert got["trials"] == 2 and got["q_ref_max_outside_m"] == 0.0 and got["trials_q_ref_outside"] == 0
+    assert got["relays_after_start_max_outside_m"] == pytest.approx(0.2)
+    assert got["trials_relay_outside_after_start"] == 1

@@ -76,14 +76,60 @@ def paired_comparison(sweeps: dict[str, Path]) -> dict:
     return out
 
 
+def _outside(x: np.ndarray, y: np.ndarray, workspace: tuple[float, ...]) -> np.ndarray:
+    """x-y distance of each point outside the workspace box, m (0 inside)."""
+    x0, x1, y0, y1 = workspace[:4]
+    return np.hypot(np.maximum.reduce([x0 - x, np.zeros_like(x), x - x1]),
+                    np.maximum.reduce([y0 - y, np.zeros_like(y), y - y1]))
+
+
+def _column(path: Path, *names: str) -> list[np.ndarray]:
+    with path.open() as stream:
+        rows = list(csv.DictReader(stream))
+    return [np.array([float(r[n]) for r in rows]) for n in names]
+
+
+def recorded_excursions(sweep: Path, world: str = "fig_3_5", start_s: float = 8.0) -> dict:
+    """From each trial's own CSVs: how far the recorded q_ref and the relays went outside W.
+
+    ``q_ref``: every learning call's reference (``r<j>_learn.csv``); ``relays_after_start``:
+    the relays' flown x-y positions (``relays-<k>.csv``) from ``start_s`` (the end of the
+    deployment) on. Per sweep: the largest distance outside, m, and the trials with any.
+    """
+    from mission.relays.obstacles import load_world
+
+    workspace = load_world(world).workspace
+    worst_ref, worst_relay, refs_out, relays_out = 0.0, 0.0, 0, 0
+    trials = sorted(sweep.glob("seed-*/summary.json"))
+    for summary in trials:
+        folder = summary.parent
+        ref = max((float(_outside(*_column(f, "q_ref_x_m", "q_ref_y_m"), workspace).max(initial=0.0))
+                   for f in folder.glob("r*_learn.csv")), default=0.0)
+        relay = 0.0
+        for f in folder.glob("relays-*.csv"):
+            t, x, y = _column(f, "t_s", "x_m", "y_m")
+            relay = max(relay, float(_outside(x[t >= start_s], y[t >= start_s], workspace).max(initial=0.0)))
+        worst_ref, worst_relay = max(worst_ref, ref), max(worst_relay, relay)
+        refs_out += ref > 0.0
+        relays_out += relay > 0.0
+    return {"trials": len(trials), "q_ref_max_outside_m": worst_ref, "trials_q_ref_outside": refs_out,
+            "relays_after_start_max_outside_m": worst_relay, "trials_relay_outside_after_start": relays_out}
+
+
 def workspace_excursions(sweep: Path) -> dict:
-    """Largest x-y distance outside the workspace over the seeds and relays: of q_ref and of the relays."""
+    """Largest x-y distance outside the workspace over the seeds and relays: of q_ref and of the relays.
+
+    From the summaries (the relay's excursion counted from the start of the deployment)
+    and, where the trials' folders are there, from their CSVs (:func:`recorded_excursions`).
+    """
     out = {}
     for name in ("max_q_ref_outside_workspace_m", "max_outside_workspace_m"):
         worst = [max(per_seed(sweep, f"participants.{r}.{name}").values(), default=0.0) for r in RELAYS]
         out[name] = max(worst)
     out["trials_relay_outside"] = len({seed for r in RELAYS for seed, v in
                                        per_seed(sweep, f"participants.{r}.max_outside_workspace_m").items() if v > 0})
+    if any(sweep.glob("seed-*/summary.json")):
+        out["recorded"] = recorded_excursions(sweep)
     return out
 
 
