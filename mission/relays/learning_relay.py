@@ -9,8 +9,11 @@ takeoff to its height, then the horizontal acceleration of (3.26) by dynamic inv
 Schedule (bus time): takeoff; from ``deploy_at_s`` the initial deployment (Sec. 3.2.5:
 (3.26) with q_ref fixed at ``deploy_reference``, or k4 = 0 without one) for ``deploy_s``;
 then Algorithm 3.2 every ``learn_period_s`` on a grid shared by every relay, each call
-choosing q_ref = q_rj + Delta_l e_u and sending Q-bar_j to each relay in ``learn_with``
-as a payload through the channel (``net/tx/<relay>``); tables arrive on ``net/rx/<relay>``.
+choosing q_ref = q_rj + Delta_l e_u, clamped into the world's workspace, and sending Q-bar_j
+to each relay in ``learn_with`` as a payload through the channel (``net/tx/<relay>``);
+tables arrive on ``net/rx/<relay>``. A call with no sensor in the vicinity has no state of
+(3.28): the relay holds its q_ref (docs/relays.md, "Decisions"). ``learn = false`` is the
+hold baseline: the deployment's (3.26) runs to the end and Algorithm 3.2 is never called.
 Each call's row of ``<name>.csv`` and the chosen q_ref go out on ``mission/<name>/state``
 too (:class:`bridge.schemas.mission_state.MissionState`), for the recording and the live view.
 """
