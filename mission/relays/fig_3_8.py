@@ -89,18 +89,22 @@ def _column(path: Path, *names: str) -> list[np.ndarray]:
     return [np.array([float(r[n]) for r in rows]) for n in names]
 
 
-def recorded_excursions(sweep: Path, world: str = "fig_3_5", start_s: float = 8.0) -> dict:
+def recorded_excursions(sweep: Path, world: str = "fig_3_5", start_s: float = 8.0,
+                        seeds: list[int] | None = None) -> dict:
     """From each trial's own CSVs: how far the recorded q_ref and the relays went outside W.
 
     ``q_ref``: every learning call's reference (``r<j>_learn.csv``); ``relays_after_start``:
     the relays' flown x-y positions (``relays-<k>.csv``) from ``start_s`` (the end of the
-    deployment) on. Per sweep: the largest distance outside, m, and the trials with any.
+    deployment) on. Per sweep (``seeds``: only those; default every completed trial's
+    folder): the largest distance outside, m, and the trials with any.
     """
     from mission.relays.obstacles import load_world
 
     workspace = load_world(world).workspace
     worst_ref, worst_relay, refs_out, relays_out = 0.0, 0.0, 0, 0
     trials = sorted(sweep.glob("seed-*/summary.json"))
+    if seeds is not None:
+        trials = [t for t in trials if int(t.parent.name.removeprefix("seed-")) in set(seeds)]
     for summary in trials:
         folder = summary.parent
         ref = max((float(_outside(*_column(f, "q_ref_x_m", "q_ref_y_m"), workspace).max(initial=0.0))
@@ -129,7 +133,7 @@ def workspace_excursions(sweep: Path) -> dict:
     out["trials_relay_outside"] = len({seed for r in RELAYS for seed, v in
                                        per_seed(sweep, f"participants.{r}.max_outside_workspace_m").items() if v > 0})
     if any(sweep.glob("seed-*/summary.json")):
-        out["recorded"] = recorded_excursions(sweep)
+        out["recorded"] = recorded_excursions(sweep, seeds=json.loads((sweep / "aggregate.json").read_text())["seeds"])
     return out
 
 
