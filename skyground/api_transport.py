@@ -29,6 +29,7 @@ import select
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import IO, Protocol
@@ -91,6 +92,30 @@ class Transport(Protocol):
     def finish(self) -> dict:
         """Finish the run at the last step computed, or tear it down; its summary (the
         same on later calls). Nothing of the run stays open or running."""
+
+
+@contextlib.contextmanager
+def _ctrl_c_after_the_step():
+    """Hold a Ctrl-C back while a step is answered, then raise it.
+
+    Answering is computing the step and sending its done, then counting it; a
+    KeyboardInterrupt between the done and the count left the count one step behind the
+    bus, so the stop that :meth:`ProcessTransport.finish` waits for came as "a tick of a
+    later step" and the run ended as "participant 'api' left the bus". Only in the main
+    thread with Python's own Ctrl-C handler in place (signal handlers belong to it).
+    """
+    if threading.current_thread() is not threading.main_thread() or \
+            signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield
+        return
+    held: list[int] = []
+    signal.signal(signal.SIGINT, lambda signum, frame: held.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if held:
+        raise KeyboardInterrupt
 
 
 class InProcessTransport:
@@ -212,7 +237,8 @@ class ProcessTransport:
         assert self._stepper is not None and self._tick is not None
         try:
             tick, self._tick = self._tick, None
-            self._stepper.answer(tick)
+            with _ctrl_c_after_the_step():
+                self._stepper.answer(tick)
             self._tick = self._stepper.next_tick()
         except (RunAborted, BusError) as exc:
             raise RunFailed(self._failure(exc)) from exc
