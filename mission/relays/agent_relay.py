@@ -30,7 +30,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
 from bridge.inbox import Inbox
 from bridge.params import ParamError, param
@@ -40,7 +39,7 @@ from bridge.schemas.net import RssReport
 from bridge.schemas.relay_agent import RelayDecision, decision_key, decode_move, move_key
 from mission.kit.bodies import BodyTracker, RssTracker
 from mission.kit.flight import FlightConfig, OffboardFlight
-from mission.relays.antenna_state import N_ANTENNAS, antenna_state, reward, sensor_aggregate
+from mission.relays.antenna_state import N_ANTENNAS, antenna_state, reward, sensor_aggregate, sensor_rss
 from mission.relays.obstacles import load_world
 from mission.relays.qlearning import ACTIONS, N_ACTIONS, reference_position
 from mission.relays.springs import SpringGains, spring_acceleration
@@ -94,12 +93,7 @@ def observe(report: RssReport | None, sensors: Sequence[str], in_vicinity: Seque
     sensors : the sensors' names; in_vicinity : whether each is in N_rj (3.15).
     threshold_db : v of (3.29).
     """
-    rss: NDArray[np.float64] = np.full((len(sensors), N_ANTENNAS), -np.inf)
-    if report is not None:
-        for i, sensor in enumerate(sensors):
-            if sensor in report.neighbours:
-                rss[i] = report.rss_per_antenna[report.neighbours.index(sensor)]
-    rss_rj, antenna = antenna_state(sensor_aggregate(rss, in_vicinity))
+    rss_rj, antenna = antenna_state(sensor_aggregate(sensor_rss(report, sensors), in_vicinity))
     state = antenna if math.isfinite(rss_rj) else NO_SENSOR_STATE
     return state, rss_rj, reward(rss_rj, threshold_db)
 

@@ -8,11 +8,27 @@ RSS is RSS_rj and its number is the learner's state x_j = A_rj.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bridge.schemas.net import RssReport
+
 N_ANTENNAS = 4
 REWARD_CONNECTED = 100.0
+
+
+def sensor_rss(report: RssReport | None, sensors: Sequence[str]) -> NDArray[np.float64]:
+    """RSS_rj^k per sensor (rows, in ``sensors``' order) and antenna k (columns), dBW, from
+    the relay radio's newest table (``net/rss/<relay>``); -inf where a sensor is not in it
+    or no table came yet."""
+    rss = np.full((len(sensors), N_ANTENNAS), -np.inf)
+    if report is not None:
+        for i, sensor in enumerate(sensors):
+            if sensor in report.neighbours:
+                rss[i] = report.rss_per_antenna[report.neighbours.index(sensor)]
+    return rss
 
 
 def sensor_aggregate(rss_per_antenna_db: ArrayLike, in_vicinity: ArrayLike) -> NDArray[np.float64]:

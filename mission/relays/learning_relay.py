@@ -36,7 +36,7 @@ from bridge.schemas.mission_state import MissionState
 from bridge.schemas.net import Medium, PayloadRx, PayloadTx
 from bridge.timeseries import TimeSeriesWriter
 from mission.relays.records import HOLD, NO_SENSOR, LearningRecord
-from mission.relays.antenna_state import antenna_state, reward, sensor_aggregate
+from mission.relays.antenna_state import antenna_state, reward, sensor_aggregate, sensor_rss
 from mission.relays.exchange import ExchangeLedger, encode_table
 from mission.relays.obstacles import load_world
 from mission.kit.bodies import BodyTracker, RssTracker
@@ -146,14 +146,8 @@ class LearningRelay:
     def _learn(self, info: StepInfo, position: np.ndarray) -> None:
         """One call of Algorithm 3.2 and the exchange of Q-bar."""
         p = self.p
-        report = self.rss.report
-        rss = np.full((len(p.sensors), 4), -np.inf)
-        if report is not None:
-            for i, s in enumerate(p.sensors):
-                if s in report.neighbours:
-                    rss[i] = report.rss_per_antenna[report.neighbours.index(s)]
         near = [math.hypot(*(self.bodies.position(s)[:2] - position[:2])) <= p.vicinity_m for s in p.sensors]
-        rss_rj, x = antenna_state(sensor_aggregate(rss, near))
+        rss_rj, x = antenna_state(sensor_aggregate(sensor_rss(self.rss.report, p.sensors), near))
         rho = reward(rss_rj, p.threshold_db)
         tables = self.ledger.take()
         if not any(near):  # no sensor in the vicinity: no state of (3.28), the relay holds
