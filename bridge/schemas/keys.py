@@ -74,6 +74,10 @@ mission_state_key = KeyTemplate("mission/{participant}/state")
 fmu_key = KeyTemplate("fmu/{participant}")  # FmuOutputs of an FMU participant (bridge.schemas.fmu)
 GRAPH_KEY = "net/graph"  # GraphReport (3.22)-(3.24)
 COALITION_KEY = "mission/coalition"  # CoalitionAssignment (bridge.schemas.coalition), Ch. 5
+# the roles of the team, each revision of the plan (bridge.schemas.team.RoleAssignment)
+ROLES_KEY = "mission/coalition/roles"
+# a phase of a chained mission started, finished or failed (bridge.schemas.team.PhaseEvent)
+phase_key = KeyTemplate("mission/{participant}/phase")
 # the first chunks of every data key above: what an observer may read (bridge.security.acl)
 DATA_ROOTS = ("mav", "state", "mocap", "net", "mission", "fmu")
 
