@@ -13,6 +13,7 @@ import numpy as np
 
 from bridge.params import ParamError, param, parse_params
 from bridge.participant import ParticipantContext
+from vehicles.battery import BatteryFault, BatteryPacks, BatteryParams
 from vehicles.mav.config import load_endpoint_config
 from vehicles.params import check_position, substeps
 from vehicles.realism import MODEL_NAMES, PROFILES, RealismParams, resolve
@@ -123,6 +124,9 @@ class VehicleParams(PlacementParams):
                          doc="noise and disturbance profile (docs/vehicles.md, Realism models)")
     realism_overrides: dict = param(default_factory=dict, keys=MODEL_NAMES,
                                     doc="single model fields over the profile, e.g. wind.mean_m_s")
+    battery: BatteryParams | None = param(None, doc="model each vehicle's battery (vehicles.battery); "
+                                          "absent: none, SYS_STATUS reports it unknown")
+    faults: tuple[BatteryFault, ...] = param((), doc="battery cuts at bus times (needs battery)")
 
     physics_table: typing.ClassVar[type | None] = None  # what `physics` may set (vehicles.params)
     vehicle_kind: typing.ClassVar[str] = ""  # its vehicles.mav.profile name
@@ -142,6 +146,9 @@ class VehicleParams(PlacementParams):
             except (ValueError, TypeError, KeyError) as exc:
                 raise ParamError("mavlink", str(exc)) from None
         self.realism_params()  # an unknown model or field is refused here, before step 0
+        if self.faults and self.battery is None:
+            raise ParamError("faults", "a battery fault needs a modelled battery: add a battery table "
+                             "(battery = {} for the defaults)")
 
     def physics_params(self):
         """The vehicle's physics parameters with the scenario's ``physics`` table applied."""
@@ -167,6 +174,13 @@ class VehicleParams(PlacementParams):
     def provides(self, name: str) -> dict[str, set]:
         return {"body": set(body_names(name, self.count)),
                 "system_id": set(range(self.system_id, self.system_id + self.count))}
+
+
+def battery_packs(context: ParticipantContext, names: Sequence[str], cells: float) -> BatteryPacks | None:
+    """The participant's battery packs (vehicles.battery) of ``cells`` in series unless its
+    table says (the vehicles' BAT1_N_CELLS), or None when it models none."""
+    p = context.params
+    return None if p.battery is None else BatteryPacks(p.battery, int(cells), names, p.faults)
 
 
 def read_batch(context: ParticipantContext) -> Batch:

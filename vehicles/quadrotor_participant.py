@@ -28,6 +28,12 @@ realism_overrides : table
     Fields of single models over the profile, e.g. ``{ wind = { mean_m_s = [1, 0, 0] } }``.
 timeseries : bool
     Write ``<name>.csv`` (default true).
+battery : table
+    Model each vehicle's battery (``vehicles.battery.BatteryParams``; ``{}``: the
+    Hummingbird's 3S 2.1 Ah pack), drained by the rotors' power; reported in SYS_STATUS and
+    watched by the autopilot's battery failsafe. Absent (default): no battery.
+faults : list of tables
+    ``{ vehicle, at_s, battery_remaining }``: cut a vehicle's charge at a bus time.
 physics_model : str
     ``native`` (default: :func:`vehicles.quadrotor.step` in this process) or ``fmu``: the
     same step inside the quadrotor FMU (vehicles.fmu.host, docs/fmi.md), stepped with fmpy.
@@ -63,7 +69,8 @@ from vehicles import quadrotor
 from vehicles.attitude_control import AttitudeCommand
 from vehicles.load import LoadMode, initial_load_state
 from vehicles.mav import VehicleSnapshot
-from vehicles.batch import VehicleParams, open_series, read_batch, with_overrides
+from vehicles.batch import VehicleParams, battery_packs, open_series, read_batch, with_overrides
+from vehicles.battery import rotor_power_w
 from vehicles.mav.config import load_endpoint_config
 from vehicles.mav.profile import QUADROTOR
 from vehicles.mav_group import MavlinkGroup
@@ -157,6 +164,7 @@ class QuadrotorParticipant:
         self.series = open_series(context, self.names, QuadrotorRecord)
         self.max_altitude = np.full(count, -np.inf)
         self.armed_steps = np.zeros(count, dtype=int)
+        self.battery = battery_packs(context, self.names, self.mav.endpoints[0].params.get("BAT1_N_CELLS"))
 
     def _command(self, t_us: int) -> AttitudeCommand:
         commands = self.mav.commands(t_us)
@@ -183,9 +191,12 @@ class QuadrotorParticipant:
         s = self.state
         quats = quaternion_from_rotation(s.rotation)
         accel, gyro = self.realism.imu(quadrotor.specific_force_body(self.params, s), s.angular_rate)
+        if self.battery is not None:
+            self.battery.step(t_next, self.dt_s, rotor_power_w(self.battery.params, command.thrust_n),
+                              command.armed)
         snapshots = [
             VehicleSnapshot(s.position[i], s.velocity[i], quats[i], gyro[i], accel[i],
-                            landed=bool(s.on_ground[i]))
+                            landed=bool(s.on_ground[i]), **({} if self.battery is None else self.battery.reading(i)))
             for i in range(len(self.names))
         ]
         self.mav.report(t_next, snapshots)
@@ -256,6 +267,8 @@ class QuadrotorParticipant:
                 vehicles[name]["thrust_gain"] = round(float(self.realism.thrust_gains[i]), 6)
             if self.state.load is not None:
                 vehicles[name]["load_transitions"] = self.load_transitions.summary(i)
+            if self.battery is not None:
+                vehicles[name]["battery"] = self.battery.summary(i)
         return {"vehicles": vehicles}
 
     def close(self) -> None:

@@ -2,10 +2,11 @@
 
 Takes SET_POSITION_TARGET_LOCAL_NED acceleration + yaw-rate setpoints in offboard
 (docs/mavlink.md). Parameters as for ``vehicles.quadrotor_participant`` (system_id, count,
-position(s), yaw_deg, physics, mavlink, timeseries, realism, realism_overrides), without a
-load. Of the realism models a ground rover meets the command latency, the IMU noise and
-the motion capture (``mocap/<name>``); thrust, drag, wind and the attitude estimate are
-quadrotor models and do not act on it.
+position(s), yaw_deg, physics, mavlink, timeseries, realism, realism_overrides, battery,
+faults), without a load; a rover's battery (``vehicles.battery``) draws its
+``idle_current_a`` while armed. Of the realism models a ground rover meets the command
+latency, the IMU noise and the motion capture (``mocap/<name>``); thrust, drag, wind and the
+attitude estimate are quadrotor models and do not act on it.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from vehicles.mav import VehicleSnapshot
 from vehicles.mav.profile import ROVER
 from vehicles.mav_group import MavlinkGroup
 from vehicles.params import RoverOverrides, RoverParams, load_rover_params, substeps
-from vehicles.batch import VehicleParams, open_series, read_batch, with_overrides
+from vehicles.batch import VehicleParams, battery_packs, open_series, read_batch, with_overrides
 from vehicles.realism_models import RealismModels
 from vehicles.records import RoverRecord
 
@@ -65,6 +66,7 @@ class RoverParticipant:
         self.subscribes = self.mav.subscribes
         self.series = open_series(context, self.names, RoverRecord)
         self.distance = np.zeros(batch.count)
+        self.battery = battery_packs(context, self.names, self.mav.endpoints[0].params.get("BAT1_N_CELLS"))
 
     def step(self, info: StepInfo, inbox: Sequence[Message]) -> None:
         self.mav.receive(inbox, info.t_us)
@@ -90,11 +92,13 @@ class RoverParticipant:
         forces = np.stack((command.acceleration_m_s2, command.turn_rate_rad_s * s.speed_m_s,
                            np.full_like(half, GRAVITY)), axis=1)
         accel, gyro = self.realism.imu(forces, rates)
+        if self.battery is not None:
+            self.battery.step(t_next, self.dt_s, None, armed)
         snapshots = []
         for i, name in enumerate(self.names):
             yaw_rate = command.turn_rate_rad_s[i]
-            snapshots.append(VehicleSnapshot(s.position[i], velocity[i], quats[i], gyro[i], accel[i],
-                                             landed=True))
+            snapshots.append(VehicleSnapshot(s.position[i], velocity[i], quats[i], gyro[i], accel[i], landed=True,
+                                             **({} if self.battery is None else self.battery.reading(i))))
             body = BodyState(
                 self.mav.profile.body_kind, t_next, s.position[i], velocity[i], quats[i],
                 np.array([0.0, 0.0, yaw_rate]), np.zeros(3), bool(armed[i]), True, self.system_ids[i],
@@ -126,6 +130,8 @@ class RoverParticipant:
                 distance_m=round(float(self.distance[i]), 6),
                 realism=self.context.params.realism,
             )
+            if self.battery is not None:
+                vehicles[name]["battery"] = self.battery.summary(i)
         return {"vehicles": vehicles}
 
     def close(self) -> None:

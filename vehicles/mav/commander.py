@@ -5,6 +5,11 @@ only decides. Each decision is a :class:`~vehicles.mav.control_mode.ControlMode`
 (armed, mode, failsafe) and STATUSTEXT events; entering a mode tells the navigator
 (:class:`NavigatorPort`, PX4's ``on_activation``), which owns every target. All times are
 sim microseconds passed in by the caller; nothing here reads a clock.
+
+Failsafes decided here: offboard setpoint loss (COM_OF_LOSS_T, COM_OBL_RC_ACT) and the
+battery (BAT_LOW_THR, BAT_CRIT_THR, BAT_EMERGEN_THR, COM_LOW_BAT_ACT, COM_FAIL_ACT_T; levels
+and actions in :mod:`vehicles.mav.battery_failsafe`), from the snapshot's
+``battery_remaining`` (NaN: no battery, never a failsafe).
 """
 
 from __future__ import annotations
@@ -16,6 +21,8 @@ from typing import Protocol
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from vehicles.mav.battery_failsafe import (LEVEL_WORDS, WARN, WARNING_TEXTS, BatteryWarning, action_mode,
+                                           battery_action, battery_warning)
 from vehicles.mav.control_mode import ControlMode
 from vehicles.mav.offboard import OffboardSetpoints
 from vehicles.mav.params_protocol import ParamTable
@@ -75,6 +82,8 @@ class Commander:
     ----------
     armed, mode, failsafe
         The decision (:meth:`control_mode`).
+    battery_warning : BatteryWarning
+        The battery's level at the last :meth:`observe`.
     arming_checks : list of callable
         Each gives why arming is refused, or None (PX4's preflight checks).
     mission_checks : list of callable
@@ -95,7 +104,10 @@ class Commander:
         self._landed_since_us: int | None = None
         self._airborne = False
         self._entry = 0  # mode entries so far (ControlMode.entry)
-        self.arming_checks: list[Callable[[], str | None]] = []
+        self.battery_warning = BatteryWarning.NONE
+        self._battery_mode: FlightMode | None = None  # the battery failsafe's mode, while it holds
+        self._battery_due_us: int | None = None  # when a delayed (COM_FAIL_ACT_T) battery action is taken
+        self.arming_checks: list[Callable[[], str | None]] = [self._battery_arming_refusal]
         self.mission_checks: list[Callable[[Sequence], str | None]] = []
 
     def _param(self, name: str, default: float) -> float:
@@ -128,6 +140,9 @@ class Commander:
                 and t_us - self._landed_since_us >= disarm_after * 1e6):
             self.armed = False
             self.events.append((INFO, "Disarmed by landing"))
+            if self._battery_mode is not None:  # PX4: a disarmed vehicle is in no failsafe (HEARTBEAT STANDBY)
+                self.failsafe, self._battery_mode, self._battery_due_us = False, None, None
+        self._battery_failsafe(t_us, snapshot.battery_remaining)
         self.tick(t_us)
 
     def tick(self, t_us: int) -> None:
@@ -146,6 +161,56 @@ class Commander:
         self.events.append((CRITICAL, f"Failsafe: offboard control lost, {mode_name(self.mode)}"
                             + (" and disarmed" if action in (6, 7) else "")))
 
+    def _battery_failsafe(self, t_us: int, remaining: float) -> None:
+        """PX4's battery failsafe: on a worse level while armed, warn or take COM_LOW_BAT_ACT's
+        action, the first one after COM_FAIL_ACT_T in Hold (a later one at once, as PX4 clears
+        the delay once in a failsafe); a battery never recovers, so neither does the failsafe."""
+        level = battery_warning(remaining, self._param("BAT_LOW_THR", 0.15), self._param("BAT_CRIT_THR", 0.07),
+                                self._param("BAT_EMERGEN_THR", 0.05))
+        worse, self.battery_warning = level > self.battery_warning, max(level, self.battery_warning)
+        if worse and self.armed:
+            action = battery_action(level, self._param("COM_LOW_BAT_ACT", 0))
+            if action == WARN:
+                self.events.append(WARNING_TEXTS[level])
+            else:
+                first = self._battery_mode is None
+                self._battery_mode = action_mode(action, self.profile.enterable_modes, self.profile.multicopter)
+                delay_us = round(self._param("COM_FAIL_ACT_T", 5.0) * 1e6)
+                if first and self.mode is not self._battery_mode and delay_us > 0:
+                    self._battery_due_us = t_us + delay_us
+                    if self.mode is not FlightMode.AUTO_LOITER:
+                        self._enter(FlightMode.AUTO_LOITER)
+                    self.events.append((CRITICAL, f"Failsafe activated: entering Hold for {delay_us / 1e6:g} seconds"))
+                elif self._battery_due_us is None:  # no delay running: act now
+                    self._battery_due_us = t_us
+                self.failsafe = True
+        if self._battery_due_us is not None and t_us >= self._battery_due_us and self.armed:
+            self._battery_due_us = None
+            if self.mode is not self._battery_mode:
+                self._enter(self._battery_mode)
+            self.events.append((CRITICAL, f"Failsafe: {LEVEL_WORDS[self.battery_warning]}, "
+                                f"{mode_name(self._battery_mode)}"))
+
+    def _battery_refusal(self, mode: FlightMode) -> str | None:
+        """Why ``mode`` may not be entered now: while armed under a battery failsafe, only its
+        own mode (and Land) may be (PX4 would let a mode switch take over: see docs/mavlink.md)."""
+        if not self.armed or self._battery_mode is None or mode in (self._battery_mode, FlightMode.AUTO_LAND):
+            return None
+        return f"{mode_name(mode)} denied: {LEVEL_WORDS[self.battery_warning]}"
+
+    def _battery_arming_refusal(self) -> str | None:
+        """PX4's preflight battery check: no arming at a critical or emergency level."""
+        if self.battery_warning >= BatteryWarning.CRITICAL:
+            return LEVEL_WORDS[self.battery_warning]
+        return None
+
+    def _refuse(self, mode: FlightMode) -> bool:
+        """Whether the battery failsafe refuses entering ``mode`` (and say so)."""
+        denied = self._battery_refusal(mode)
+        if denied is not None:
+            self.events.append((CRITICAL, denied))
+        return denied is not None
+
     # --- commands (return MAV_RESULT) ------------------------------------------------
     def arm(self, t_us: int, arm: bool, force: bool) -> int:
         """MAV_CMD_COMPONENT_ARM_DISARM."""
@@ -160,6 +225,7 @@ class Commander:
                 self.events.append((CRITICAL, f"Arming denied: {denied}"))
                 return REJECTED
             self.armed, self._airborne = True, False
+            self._battery_mode = self._battery_due_us = None  # a new flight: PX4 acts on worse levels only
             if self.mode.holds_position:
                 self._navigator.capture_hold()
             if self.mode in (FlightMode.AUTO_MISSION, FlightMode.AUTO_RTL):
@@ -181,6 +247,8 @@ class Commander:
         if mode not in self.profile.enterable_modes:
             self.events.append((CRITICAL, f"Switching to {mode_name(mode)} is currently not available"))
             return REJECTED
+        if self._refuse(mode):
+            return REJECTED
         if mode is FlightMode.OFFBOARD and not self._setpoints_fresh(t_us):
             self.events.append((CRITICAL, "Switching to Offboard is currently not available"))
             return REJECTED
@@ -200,7 +268,9 @@ class Commander:
             return REJECTED
         if mode is not self.mode:
             self._enter(mode)
-        self.failsafe = False
+        self.failsafe = self.armed and self._battery_mode is not None  # a battery failsafe holds on
+        if self.failsafe:  # its mode or Land, entered by command: that is the failsafe's now
+            self._battery_mode, self._battery_due_us = mode, None
         return ACCEPTED
 
     def takeoff(self, t_us: int, up_m: float) -> int:
@@ -209,6 +279,8 @@ class Commander:
             return UNSUPPORTED
         if not self.armed or self.snapshot is None:
             self.events.append((CRITICAL, "Takeoff denied: disarm or no state"))
+            return REJECTED
+        if self._refuse(FlightMode.AUTO_TAKEOFF):
             return REJECTED
         target = self._navigator.takeoff_altitude(up_m)
         if target is None:
@@ -225,6 +297,8 @@ class Commander:
             return UNSUPPORTED
         if not self.armed or self.snapshot is None:
             self.events.append((CRITICAL, "Reposition denied: disarmed"))
+            return REJECTED
+        if self._refuse(FlightMode.AUTO_LOITER):
             return REJECTED
         self._enter(FlightMode.AUTO_LOITER)
         self._navigator.reposition(position_m, yaw_rad)

@@ -36,7 +36,8 @@ class ControlMode:
     mode : FlightMode
         Current flight mode (PX4 navigation state).
     failsafe : bool
-        The offboard setpoint-loss failsafe fired (until a new mode is set).
+        The offboard setpoint-loss failsafe fired (until a new mode is set), or a battery
+        failsafe holds (while armed).
     entry : int
         Counts mode entries (a mode entered again counts again): a controller restarts its
         integrators when it changes.

@@ -100,9 +100,11 @@ def heartbeat(mav_type: int, mode: FlightMode, armed: bool, failsafe: bool,
         mode.custom_mode, state, 3)
 
 
-def sys_status(snapshot: VehicleSnapshot, geofence_ok: bool = True) -> mavlink.MAVLink_sys_status_message:
+def sys_status(snapshot: VehicleSnapshot, geofence_ok: bool = True, battery_ok: bool = True,
+               ) -> mavlink.MAVLink_sys_status_message:
     """SYS_STATUS: all simulated sensors present, enabled and healthy (GEOFENCE unhealthy
-    while ``geofence_ok`` is False, a breach); battery if modeled."""
+    while ``geofence_ok`` is False, a breach; BATTERY while ``battery_ok`` is False, a
+    critical or emergency level); voltage, current and remaining if modeled."""
     volt = 0xFFFF if math.isnan(snapshot.battery_voltage_v) else int(
         np.clip(snapshot.battery_voltage_v * 1000.0, 0, 0xFFFE))
     amp = -1 if math.isnan(snapshot.battery_current_a) else int(
@@ -110,6 +112,8 @@ def sys_status(snapshot: VehicleSnapshot, geofence_ok: bool = True) -> mavlink.M
     rem = -1 if math.isnan(snapshot.battery_remaining) else int(
         np.clip(round(snapshot.battery_remaining * 100.0), 0, 100))
     health = _SENSORS if geofence_ok else _SENSORS & ~mavlink.MAV_SYS_STATUS_GEOFENCE
+    if not battery_ok:
+        health &= ~mavlink.MAV_SYS_STATUS_SENSOR_BATTERY
     return mavlink.MAVLink_sys_status_message(
         _SENSORS, _SENSORS, health, 0, volt, amp, rem, 0, 0, 0, 0, 0, 0)
 

@@ -13,6 +13,7 @@ from typing import Protocol
 from pymavlink.dialects.v20 import common as mavlink
 
 from vehicles.mav import telemetry
+from vehicles.mav.battery_failsafe import BatteryWarning
 from vehicles.mav.config import EndpointConfig
 from vehicles.mav.px4_modes import FlightMode
 from vehicles.mav.types import VehicleCommand, VehicleSnapshot
@@ -25,6 +26,7 @@ class VehicleStatus(Protocol):
     mode: FlightMode
     failsafe: bool
     snapshot: VehicleSnapshot | None
+    battery_warning: int  # vehicles.mav.battery_failsafe.BatteryWarning
 
     def landed_state(self) -> int: ...
 
@@ -57,7 +59,8 @@ class TelemetryStreams:
         self._builders: dict[str, Callable[[VehicleSnapshot, int], mavlink.MAVLink_message]] = {
             "HEARTBEAT": lambda snap, t: telemetry.heartbeat(config.profile.mav_type, cmd.mode, cmd.armed,
                                                              cmd.failsafe),
-            "SYS_STATUS": lambda snap, t: telemetry.sys_status(snap, not fence.breached),
+            "SYS_STATUS": lambda snap, t: telemetry.sys_status(snap, not fence.breached,
+                                                               cmd.battery_warning < BatteryWarning.CRITICAL),
             "EXTENDED_SYS_STATE": lambda snap, t: telemetry.extended_sys_state(cmd.landed_state()),
             "ATTITUDE": telemetry.attitude,
             "ATTITUDE_QUATERNION": telemetry.attitude_quaternion,
