@@ -26,7 +26,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from bridge.geometry import flu_to_frd, quaternion_enu_flu_to_ned_frd, quaternion_from_euler_zxy
 from bridge.schemas.keys import mav_in, mav_out
 from vehicles.mav.client_telemetry import (
-    DECODERS, Attitude, CommandAck, CommandResult, CommandStatus, Heartbeat, Imu, LocalPosition,
+    DECODERS, Attitude, Battery, CommandAck, CommandResult, CommandStatus, Heartbeat, Imu, LocalPosition,
     StatusText, Telemetry,
 )
 from vehicles.mav.codec import MavCodec, command_long, new_parser, parse_datagram
@@ -39,7 +39,7 @@ _RATES_IGNORED = (mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE
 _ROVER_MASK = (0b111111 | mavlink.POSITION_TARGET_TYPEMASK_AY_IGNORE  # position, velocity, afy
                | mavlink.POSITION_TARGET_TYPEMASK_AZ_IGNORE | mavlink.POSITION_TARGET_TYPEMASK_YAW_IGNORE)
 
-__all__ = ["Attitude", "CommandAck", "CommandResult", "CommandStatus", "Heartbeat", "Imu",
+__all__ = ["Attitude", "Battery", "CommandAck", "CommandResult", "CommandStatus", "Heartbeat", "Imu",
            "LocalPosition", "StatusText", "Telemetry", "VehicleClient"]
 
 
@@ -97,6 +97,7 @@ class VehicleClient:
         self.imu: Imu | None = None
         self.local_position: LocalPosition | None = None
         self.attitude: Attitude | None = None
+        self.battery: Battery | None = None  # SYS_STATUS
         self.acks: list[CommandAck] = []
         self.statustexts: list[StatusText] = []
 
@@ -142,6 +143,8 @@ class VehicleClient:
             self.local_position = value
         elif isinstance(value, Attitude):
             self.attitude = value
+        elif isinstance(value, Battery):
+            self.battery = value
         elif isinstance(value, CommandAck):
             self.acks.append(value)
             self._on_ack(value)

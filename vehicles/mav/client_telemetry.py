@@ -8,6 +8,7 @@ ENU/FLU in :mod:`bridge.geometry` only.
 from __future__ import annotations
 
 import enum
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -139,7 +140,20 @@ class StatusText:
     text: str
 
 
-Telemetry = CommandAck | Heartbeat | Imu | LocalPosition | Attitude | StatusText
+@dataclass(frozen=True)
+class Battery:
+    """The battery of SYS_STATUS: voltage, V, current, A, remaining charge, fraction (each
+    NaN when the vehicle reports it unknown), and whether the autopilot counts it healthy
+    (unhealthy at a critical or emergency level)."""
+
+    t_us: int
+    voltage_v: float
+    current_a: float
+    remaining: float
+    healthy: bool
+
+
+Telemetry = CommandAck | Heartbeat | Imu | LocalPosition | Attitude | StatusText | Battery
 
 
 def _heartbeat(msg: mavlink.MAVLink_heartbeat_message, t_us: int) -> Heartbeat:
@@ -166,6 +180,13 @@ def _attitude(msg: mavlink.MAVLink_attitude_message, t_us: int) -> Attitude:
                     frd_to_flu(np.array([msg.rollspeed, msg.pitchspeed, msg.yawspeed])))
 
 
+def _battery(msg: mavlink.MAVLink_sys_status_message, t_us: int) -> Battery:
+    return Battery(t_us, math.nan if msg.voltage_battery == 0xFFFF else msg.voltage_battery / 1000.0,
+                   math.nan if msg.current_battery == -1 else msg.current_battery / 100.0,
+                   math.nan if msg.battery_remaining == -1 else msg.battery_remaining / 100.0,
+                   bool(msg.onboard_control_sensors_health & mavlink.MAV_SYS_STATUS_SENSOR_BATTERY))
+
+
 DECODERS: dict[str, Callable[[mavlink.MAVLink_message, int], Telemetry]] = {
     "HEARTBEAT": _heartbeat,
     "COMMAND_ACK": lambda msg, t_us: CommandAck(t_us, int(msg.command), int(msg.result)),
@@ -173,4 +194,5 @@ DECODERS: dict[str, Callable[[mavlink.MAVLink_message, int], Telemetry]] = {
     "LOCAL_POSITION_NED": _local_position,
     "ATTITUDE": _attitude,
     "STATUSTEXT": lambda msg, t_us: StatusText(t_us, int(msg.severity), str(msg.text)),
+    "SYS_STATUS": _battery,
 }
