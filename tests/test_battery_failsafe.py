@@ -33,9 +33,9 @@ def test_hover_power_drains_the_pack_as_the_closed_form_says():
     p = BatteryParams(cells=3)
     hover_n = 0.531 * 9.81  # the Hummingbird's weight
     area = 4 * math.pi * 0.2032 ** 2 / 4
-    power = hover_n ** 1.5 / math.sqrt(2 * 1.204 * area) / 0.45
+    power = hover_n ** 1.5 / math.sqrt(2 * 1.204 * area) / 0.30
     assert rotor_power_w(p, np.array([hover_n]))[0] == pytest.approx(power, rel=1e-12)
-    assert 40.0 < power < 60.0  # W: ~4.3 A from 11 V, ~29 min on 2.1 Ah (docs/vehicles.md)
+    assert power == pytest.approx(70.9, abs=0.1)  # W: 2.1 Ah last ~20 min at hover (docs/vehicles.md)
     packs = BatteryPacks(p, 3, ["a", "b"], [])
     for k in range(100):  # 1 s, the second vehicle disarmed
         packs.step((k + 1) * 10_000, 0.01, np.full(2, power), np.array([True, False]))
@@ -47,6 +47,12 @@ def test_hover_power_drains_the_pack_as_the_closed_form_says():
     reading = packs.reading(0)
     assert reading["battery_voltage_v"] == pytest.approx(packs.open_circuit_v()[0] - 0.015 * current)
     assert reading["battery_remaining"] == packs.remaining[0]
+    hovering = BatteryPacks(p, 3, ["a"], [])
+    seconds = 0
+    while hovering.remaining[0] > 0.0:
+        hovering.step(seconds * 1_000_000, 1.0, np.array([power]), np.array([True]))
+        seconds += 1
+    assert 19 * 60 <= seconds <= 21 * 60  # AscTec's ~20 min on the Hummingbird's pack
 
 
 def test_a_fault_cuts_the_charge_at_the_first_step_boundary_at_or_after_its_time():

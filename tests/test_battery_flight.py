@@ -130,7 +130,9 @@ def test_the_mission_client_sees_the_failsafe_and_cannot_take_the_vehicle_back(f
     assert f.offboard_again is CommandStatus.REFUSED
     assert any(text == "Offboard denied: critical battery level" for _, _, text in said)
     assert f.client.battery.remaining == pytest.approx(CUT_TO, abs=0.011) and not f.client.battery.healthy
-    assert f.client.battery.voltage_v == pytest.approx(3 * (3.5 + CUT_TO * 0.55), abs=0.05)
+    # disarmed at the end: no current, the open-circuit voltage of 3 cells at CUT_TO (docs/vehicles.md)
+    assert f.client.battery.current_a == 0.0
+    assert f.client.battery.voltage_v == pytest.approx(3 * (3.5 + CUT_TO * (4.05 - 3.5)), abs=0.02)
 
 
 def _run(tmp_path, name: str, quad_params: dict) -> dict[str, bytes]:

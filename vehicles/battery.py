@@ -56,7 +56,7 @@ class BatteryParams:
     remaining: float = param(1.0, ge=0, le=1, doc="state of charge at the start")
     idle_current_a: float = param(0.0, unit="A", ge=0, le=100, doc="drawn while armed besides the rotors")
     rotor_diameter_m: float = param(0.2032, unit="m", gt=0, le=2, doc="propeller diameter (Hummingbird: 8 in)")
-    efficiency: float = param(0.45, gt=0, le=1, doc="rotor figure of merit x motor and ESC efficiency")
+    efficiency: float = param(0.30, gt=0, le=1, doc="rotor figure of merit x motor and ESC efficiency")
     air_density_kg_m3: float = param(1.204, unit="kg/m^3", gt=0, le=2, doc="air density (ISA, 20 C)")
 
     def __post_init__(self) -> None:
