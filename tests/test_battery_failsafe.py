@@ -237,4 +237,5 @@ def test_no_battery_means_no_battery_failsafe():
     command, out = step(ep, gcs, 1_000_000, math.nan)
     assert command.mode is FlightMode.OFFBOARD and not command.failsafe and not texts(out)
     status = next(m for m in out if m.get_type() == "SYS_STATUS")
-    assert status.battery_remaining == -1 and status.onboard_control_sensors_health & mavlink.MAV_SYS_STATUS_SENSOR_BATTERY
+    assert status.battery_remaining == -1
+    assert status.onboard_control_sensors_health & mavlink.MAV_SYS_STATUS_SENSOR_BATTERY

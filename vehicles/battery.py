@@ -2,8 +2,8 @@
 
 Opt-in per participant (its ``battery`` table); without one no battery is modelled and the
 telemetry reports none (SYS_STATUS "unknown"), as before. A modelled pack is a LiPo of
-``cells`` in series (by default the vehicle's PX4 BAT1_N_CELLS) with ``capacity_ah``; its state of charge ``q`` (PX4's "remaining", a
-fraction in [0, 1]) falls by the current drawn,
+``cells`` in series (by default the vehicle's PX4 BAT1_N_CELLS) with ``capacity_ah``; its
+state of charge ``q`` (PX4's "remaining", a fraction in [0, 1]) falls by the current drawn,
 
     dq/dt = -I / (3600 C),                                   C in Ah, I in A,
 
@@ -50,9 +50,12 @@ class BatteryParams:
 
     cells: int | None = param(None, ge=1, le=16, doc="cells in series (default: the vehicle's BAT1_N_CELLS)")
     capacity_ah: float = param(2.1, unit="Ah", gt=0, le=100, doc="charge of a full pack")
-    full_cell_v: float = param(4.05, unit="V", gt=0, le=5, doc="open-circuit cell voltage when full (PX4 BAT1_V_CHARGED)")
-    empty_cell_v: float = param(3.5, unit="V", gt=0, le=5, doc="open-circuit cell voltage when empty (PX4 BAT1_V_EMPTY)")
-    cell_resistance_ohm: float = param(0.005, unit="ohm", ge=0, le=1, doc="internal resistance per cell (PX4 BAT1_R_INTERNAL)")
+    full_cell_v: float = param(4.05, unit="V", gt=0, le=5,
+                               doc="open-circuit cell voltage when full (PX4 BAT1_V_CHARGED)")
+    empty_cell_v: float = param(3.5, unit="V", gt=0, le=5,
+                                doc="open-circuit cell voltage when empty (PX4 BAT1_V_EMPTY)")
+    cell_resistance_ohm: float = param(0.005, unit="ohm", ge=0, le=1,
+                                       doc="internal resistance per cell (PX4 BAT1_R_INTERNAL)")
     remaining: float = param(1.0, ge=0, le=1, doc="state of charge at the start")
     idle_current_a: float = param(0.0, unit="A", ge=0, le=100, doc="drawn while armed besides the rotors")
     rotor_diameter_m: float = param(0.2032, unit="m", gt=0, le=2, doc="propeller diameter (Hummingbird: 8 in)")
@@ -141,7 +144,8 @@ class BatteryPacks:
             power = np.where(armed, power_w, 0.0)
             resistance = p.cells * p.cell_resistance_ohm
             if resistance > 0.0:  # P = (V_oc - R I) I, the root on the battery's working side
-                current = current + (v_oc - np.sqrt(np.maximum(v_oc ** 2 - 4.0 * resistance * power, 0.0))) / (2.0 * resistance)
+                discriminant = np.maximum(v_oc ** 2 - 4.0 * resistance * power, 0.0)
+                current = current + (v_oc - np.sqrt(discriminant)) / (2.0 * resistance)
             else:
                 current = current + power / v_oc
         self.current_a = current
