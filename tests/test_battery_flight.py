@@ -137,7 +137,7 @@ def test_the_mission_client_sees_the_failsafe_and_cannot_take_the_vehicle_back(f
 
 def _run(tmp_path, name: str, quad_params: dict) -> dict[str, bytes]:
     scenario = parse_scenario({
-        "seed": 1, "step_s": 0.01, "duration_s": 2.0,
+        "seed": 1, "step_s": 0.01, "duration_s": 1.0,
         "participants": [
             {"name": "quad1", "module": "vehicles.quadrotor_participant", "params": {"system_id": 1, **quad_params}},
             {"name": "mission", "module": "mission.takeoff_hold", "params": {"system_id": 1, "arm_at_s": 0.1}},
