@@ -35,6 +35,12 @@ step a participant's rates cannot divide) is reported as one :class:`ScenarioErr
 the file, the TOML path and the nearest valid key, before anything runs. Every number is
 bounded: non-finite values are refused (``duration_s = inf`` runs until stopped), and the
 bounds and their reasons are in docs/sdk.md (Parameters).
+
+A participant whose ``Params`` class names a field in ``scenario_field`` (a class variable;
+the coalition planner's ``others``) is given, in that field, every other participant's
+``module`` and ``params`` as the scenario holds them after ``--set`` overrides
+(:func:`share_scenario`): it reads the vehicles' and the channel's own parameters instead
+of a copy. A value written in the file for that field is replaced.
 """
 
 from __future__ import annotations
@@ -267,7 +273,8 @@ def parse_scenario(data: dict, source: str, default_name: str, folder: Path | No
 
 
 def check_values(scenario: Scenario) -> Scenario:
-    """Range checks that apply after overrides too (the bounds and their reasons: docs/sdk.md)."""
+    """Range checks that apply after overrides too (the bounds and their reasons: docs/sdk.md);
+    the scenario returned carries the tables :func:`share_scenario` hands out."""
     src = scenario.source
     _check_step(src, scenario.step_s)
     if scenario.duration_s != math.inf and not 0 < scenario.duration_s <= MAX_DURATION_S:
@@ -289,8 +296,32 @@ def check_values(scenario: Scenario) -> Scenario:
                             f"got {scenario.seed}")
     if scenario.barrier not in SCENARIO_CHOICES:
         raise ScenarioError(f"{src}: bus.barrier: must be one of {', '.join(SCENARIO_CHOICES)}, got {scenario.barrier!r}")
+    scenario = share_scenario(scenario)
     check_parameters(scenario)
     return scenario
+
+
+def share_scenario(scenario: Scenario) -> Scenario:
+    """``scenario`` with every participant that asks for it (``Params.scenario_field``) given
+    the other participants' ``{name: {"module", "params"}}`` in that field (module docstring).
+
+    The tables travel in the participant's parameters, so both buses hand it the same ones.
+    """
+    wanted = {}
+    for index, spec in enumerate(scenario.participants):
+        module, _ = _check_module(scenario.source, f"participants[{index}].module", spec.module, spec.module_dir)
+        name = getattr(params_class(module), "scenario_field", None)
+        if name:
+            wanted[spec.name] = name
+    if not wanted:
+        return scenario
+    tables = {spec.name: {"module": spec.module,
+                          "params": {k: v for k, v in spec.params.items() if k != wanted.get(spec.name)}}
+              for spec in scenario.participants}
+    specs = tuple(replace(spec, params={**spec.params, wanted[spec.name]: {
+        other: table for other, table in tables.items() if other != spec.name}})
+                  if spec.name in wanted else spec for spec in scenario.participants)
+    return replace(scenario, participants=specs)
 
 
 def _check_step(src: str, step_s: float) -> None:

@@ -146,6 +146,8 @@ class RoverParams:
         Sensor range (d_o_sens of Sec. 3.1.1), m.
     physics_rate_hz : int
         Integration rate, Hz.
+    mass_kg : float
+        Mass with its battery and sensor, kg: what a quadrotor lifting it carries.
     """
 
     length_m: float
@@ -158,6 +160,7 @@ class RoverParams:
     fov_half_angle_rad: float
     fov_range_m: float
     physics_rate_hz: int
+    mass_kg: float
 
 
 def load_quadrotor_params(path: str | Path | None = None) -> QuadrotorParams:
@@ -282,3 +285,4 @@ class RoverOverrides:
     fov_half_angle_rad: float | None = param(None, unit="rad", gt=0, le=math.pi)
     fov_range_m: float | None = param(None, unit="m", ge=0, le=WORKSPACE_HALF_WIDTH_M)
     physics_rate_hz: int | None = param(None, unit="Hz", ge=1, le=1_000_000)
+    mass_kg: float | None = param(None, unit="kg", gt=0, le=MAX_MASS_KG)
