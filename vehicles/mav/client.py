@@ -27,7 +27,7 @@ from bridge.geometry import flu_to_frd, quaternion_enu_flu_to_ned_frd, quaternio
 from bridge.schemas.keys import mav_in, mav_out
 from vehicles.mav.client_telemetry import (
     DECODERS, Attitude, CommandAck, CommandResult, CommandStatus, Heartbeat, Imu, LocalPosition,
-    StatusText, Telemetry,
+    StatusText, SysStatus, Telemetry,
 )
 from vehicles.mav.codec import MavCodec, command_long, new_parser, parse_datagram
 from vehicles.mav.px4_modes import FlightMode
@@ -40,7 +40,7 @@ _ROVER_MASK = (0b111111 | mavlink.POSITION_TARGET_TYPEMASK_AY_IGNORE  # position
                | mavlink.POSITION_TARGET_TYPEMASK_AZ_IGNORE | mavlink.POSITION_TARGET_TYPEMASK_YAW_IGNORE)
 
 __all__ = ["Attitude", "CommandAck", "CommandResult", "CommandStatus", "Heartbeat", "Imu",
-           "LocalPosition", "StatusText", "Telemetry", "VehicleClient"]
+           "LocalPosition", "StatusText", "SysStatus", "Telemetry", "VehicleClient"]
 
 
 class _Command:
@@ -97,6 +97,7 @@ class VehicleClient:
         self.imu: Imu | None = None
         self.local_position: LocalPosition | None = None
         self.attitude: Attitude | None = None
+        self.sys_status: SysStatus | None = None
         self.acks: list[CommandAck] = []
         self.statustexts: list[StatusText] = []
 
@@ -145,6 +146,8 @@ class VehicleClient:
         elif isinstance(value, CommandAck):
             self.acks.append(value)
             self._on_ack(value)
+        elif isinstance(value, SysStatus):
+            self.sys_status = value
         elif isinstance(value, StatusText):
             self.statustexts.append(value)
             log.info("vehicle %d says (severity %d): %s", self.target_system, value.severity, value.text)

@@ -139,7 +139,20 @@ class StatusText:
     text: str
 
 
-Telemetry = CommandAck | Heartbeat | Imu | LocalPosition | Attitude | StatusText
+@dataclass(frozen=True)
+class SysStatus:
+    """SYS_STATUS: the battery as the vehicle reports it (what a ground station shows).
+
+    ``battery_remaining`` is the fraction 0..1 (None: the vehicle does not model it, -1 on
+    the wire), ``voltage_v`` in volts (None: UINT16_MAX, not sent).
+    """
+
+    t_us: int
+    battery_remaining: float | None
+    voltage_v: float | None
+
+
+Telemetry = CommandAck | Heartbeat | Imu | LocalPosition | Attitude | StatusText | SysStatus
 
 
 def _heartbeat(msg: mavlink.MAVLink_heartbeat_message, t_us: int) -> Heartbeat:
@@ -173,4 +186,7 @@ DECODERS: dict[str, Callable[[mavlink.MAVLink_message, int], Telemetry]] = {
     "LOCAL_POSITION_NED": _local_position,
     "ATTITUDE": _attitude,
     "STATUSTEXT": lambda msg, t_us: StatusText(t_us, int(msg.severity), str(msg.text)),
+    "SYS_STATUS": lambda msg, t_us: SysStatus(
+        t_us, None if msg.battery_remaining < 0 else msg.battery_remaining / 100.0,
+        None if msg.voltage_battery == 0xFFFF else msg.voltage_battery / 1000.0),
 }
