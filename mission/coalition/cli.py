@@ -1,6 +1,7 @@
 """``skyground coalition``: solve a user's fleet and task; reproduce Figs. 5.4 and 5.5.
 
     skyground coalition solve FLEET.toml [--json]
+    skyground coalition solve --scenario SCENARIO [--json]    (capabilities from the models, roles)
     skyground coalition sweep-epsilon [--out DIR] [--seed S] [--trials T]
     skyground coalition sweep-diameter [--out DIR] [--seed S] [--trials T]
     skyground coalition feasibility [--draws D] [--seed S]
@@ -36,10 +37,13 @@ def add_coalition_parser(subparsers) -> argparse.ArgumentParser:
     parser = subparsers.add_parser("coalition", help="coalition formation (Chapter 5): solve, sweeps",
                                    description="Form a coalition of heterogeneous agents for a task (Ch. 5).")
     what = parser.add_subparsers(dest="what", required=True)
-    solve = what.add_parser("solve", help="the coalition of a fleet and task in a TOML file",
+    solve = what.add_parser("solve", help="the coalition of a fleet and task in a TOML file, or of a scenario",
                             description="Print the coalition of Algorithm 5.2 and the optimum for FILE "
-                            "(see docs/coalition.md for the format).")
-    solve.add_argument("file", type=Path, help="TOML with [task] requires = {...} and [agents]")
+                            "(see docs/coalition.md for the format), or, with --scenario, the capability "
+                            "vectors its planner derives from the models (with their sources), the roles' "
+                            "requirements, both coalitions and the roles.")
+    solve.add_argument("file", type=Path, nargs="?", help="TOML with [task] requires = {...} and [agents]")
+    solve.add_argument("--scenario", help="a bundled scenario or file whose planner has a roles table")
     solve.add_argument("--json", action="store_true", help="print JSON")
     solve.add_argument("--time-limit", type=float, default=60.0, help="seconds for the MILP (default 60)")
     solve.set_defaults(handler=_solve)
@@ -96,6 +100,10 @@ def _table(task: str, method: str, s: Solution) -> str:
 def _solve(args) -> int:
     from mission.coalition.solution import heuristic, optimum
 
+    if (args.file is None) == (args.scenario is None):
+        return _fail("solve takes a fleet FILE or --scenario SCENARIO (one of them)")
+    if args.scenario is not None:
+        return _solve_scenario(args)
     try:
         task, problem = fleet.load(args.file)
         h = heuristic(problem)
@@ -139,4 +147,53 @@ def _sweep(args) -> int:
               f"c {r['c_mean']:5.2f} (opt {r['c_opt_mean']:5.2f})  "
               f"over the feasible: w {w} (opt {w_opt})  H {r['H_mean']:8.4f}")
     print("  ".join(str(p) for p in paths.values()))
+    return EXIT_OK
+
+
+def _solve_scenario(args) -> int:
+    from bridge.scenario import ScenarioError, check_parameters, load
+    from mission.coalition.planner import flown, team_record
+
+    try:
+        parsed = check_parameters(load(args.scenario))
+    except ScenarioError as exc:
+        return _fail(str(exc))
+    planners = [(name, p) for name, p in parsed.items() if getattr(p, "roles", None)]
+    if len(planners) != 1:
+        return _fail(f"{args.scenario}: needs exactly one mission.coalition.planner with a roles table, "
+                     f"found {len(planners)}")
+    name, params = planners[0]
+    d = params.derived()
+    team = d.team
+    if args.json:
+        print(json.dumps({
+            "planner": name, "task": params.task,
+            "capabilities": {v: {r: c.to_json() for r, c in vec.items()} for v, vec in d.vectors.items()},
+            "roles_needed": {r.name: {res: {"amount": n.amount, "why": n.why} for res, n in r.needs.items()}
+                             for r in d.task.roles},
+            "heuristic": team.heuristic.as_dict(), "optimum": {**team.optimum.as_dict(), "proven": team.proven},
+            "team": {**team_record(team), **flown(team).as_dict()},
+            "roles": [r.to_json() for r in team.assignment.roles]}, indent=2))
+        return EXIT_OK
+    print(f"capability vectors (5.7) derived from the models of {args.scenario} (planner {name!r}):")
+    for vehicle, vector in d.vectors.items():
+        amounts = ", ".join(f"{r} {c.amount:.4g} {c.unit}" for r, c in vector.items()) or "nothing"
+        print(f"  {vehicle}: {amounts}")
+        for r, c in vector.items():
+            print(f"      {r}: {c.source}")
+    print(f"\nroles of task {params.task!r} and what each holder needs:")
+    for role in d.task.roles:
+        needs = "; ".join(f"{r} >= {n.amount:.4g} ({n.why})" for r, n in role.needs.items())
+        print(f"  {role.name} ({role.kind}): {needs}")
+    print("\nW^A counts a vehicle's resource only up to one role's need, and 0 below it "
+          "(docs/coalition.md, Roles):\n")
+    print(_table(params.task, "Algorithm 5.2", team.heuristic))
+    print()
+    print(_table(params.task, "optimum: fewest agents, then least surplus (MILP"
+                 + ("" if team.proven else ", node limit") + ")", team.optimum))
+    print(f"\nroles ({params.method}'s coalition; released: {', '.join(team.released) or 'none'}; "
+          f"added: {', '.join(team.added) or 'none'}):")
+    for role in team.assignment.roles:
+        extra = f"  {json.dumps(role.params, sort_keys=True)}" if role.params else ""
+        print(f"  {role.name:<8} {role.vehicle}{extra}")
     return EXIT_OK
