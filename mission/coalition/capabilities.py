@@ -171,9 +171,11 @@ def median_range_m(rf: RfParams, g_tx_db: float, g_rx_db: float) -> float:
     """Distance, m, at which P_TX + G_Tx + G_Rx - PL(d) = v: (3.16)/(4.35) inverted.
 
     Free space (slope 20 dB/decade) up to d_o, 10 alpha dB/decade beyond, as
-    :func:`channel.rf.path_loss_db`.
+    :func:`channel.rf.path_loss_db` (whose loss reaches 0 dB at lambda / (4 pi), no nearer).
     """
     budget = rf.tx_power_dbw + g_tx_db + g_rx_db - rf.rss_threshold_db
+    if budget < 0:  # below v even without path loss (it is never negative): no range at all
+        return 0.0
     excess = budget - float(reference_path_loss_db(rf))
     slope = 20.0 if excess <= 0 else 10.0 * rf.path_loss_exponent
     return rf.reference_distance_m * 10.0 ** (excess / slope)
@@ -234,9 +236,10 @@ def capabilities(tables: Mapping[str, Mapping]) -> dict[str, dict[str, Capabilit
                 out[name]["optical"] = Capability(1.0, UNITS["optical"],
                                                   f"channel {channel!r} optical.nodes.{name} = "
                                                   f"{optical.modes[name]!r} (preset {parsed.optical.preset!r})")
-    for vector in out.values():  # a resource it lacks is left out
-        for resource in [r for r, c in vector.items() if not c.amount > 0 or not math.isfinite(c.amount)]:
-            if not math.isfinite(vector[resource].amount):
-                raise CapabilityError(f"capability {resource} is not finite: {vector[resource].source}")
-            del vector[resource]
+    for vector in out.values():
+        for resource, c in list(vector.items()):
+            if not math.isfinite(c.amount):
+                raise CapabilityError(f"capability {resource} is not finite: {c.source}")
+            if not c.amount > 0:  # a resource it lacks is left out
+                del vector[resource]
     return out

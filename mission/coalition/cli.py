@@ -191,7 +191,7 @@ def _solve_scenario(args) -> int:
     print()
     print(_table(params.task, "optimum: fewest agents, then least surplus (MILP"
                  + ("" if team.proven else ", node limit") + ")", team.optimum))
-    print(f"\nroles ({params.method}'s coalition; released: {', '.join(team.released) or 'none'}; "
+    print(f"\nroles ({'Algorithm 5.2' if params.method == 'heuristic' else 'the MILP'}'s coalition; released: {', '.join(team.released) or 'none'}; "
           f"added: {', '.join(team.added) or 'none'}):")
     for role in team.assignment.roles:
         extra = f"  {json.dumps(role.params, sort_keys=True)}" if role.params else ""

@@ -1,0 +1,218 @@
+"""Capabilities derived from the models, the full mission's roles, and the re-plan on a loss."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from bridge.local_bus import LocalBus
+from bridge.scenario import ScenarioError, apply_overrides, check_parameters, parse_scenario
+from channel.params import load_rf
+from channel.rf import rss_db
+from mission.coalition.capabilities import bodies, capabilities, median_range_m, tables_of
+from mission.coalition.roles import form_team, replan, task_from_table
+
+# A bundled-style fleet: a heavy lifter (stronger rotors), a plain Hummingbird, two relays
+# carrying 190 g of radio gear (too heavy to lift a rover at <= 50 % hover thrust), a quadrotor
+# with an optical transceiver and two rovers; the base station and the channel.
+FLEET = """
+seed = 0
+step_s = 0.01
+duration_s = 4.0
+[bus]
+timeout_s = 60.0
+[[participants]]
+name = "heavy"
+module = "vehicles.quadrotor_participant"
+params = { system_id = 1, position = [0.0, 0.0, 0.0], physics = { max_thrust_n = 5.0 } }
+[[participants]]
+name = "lifter"
+module = "vehicles.quadrotor_participant"
+params = { system_id = 2, position = [0.0, 1.0, 0.0], mavlink = { params = { COM_OBL_RC_ACT = 4 } } }
+[[participants]]
+name = "relays"
+module = "vehicles.quadrotor_participant"
+params = { count = 2, system_id = 3, position = [0.0, 2.0, 0.0], physics = { mass_kg = 0.72 } }
+[[participants]]
+name = "mule"
+module = "vehicles.quadrotor_participant"
+params = { system_id = 6, position = [0.0, 4.0, 0.0] }
+[[participants]]
+name = "rovers"
+module = "vehicles.rover_participant"
+params = { count = 2, system_id = 11, position = [2.0, 0.0, 0.0] }
+[[participants]]
+name = "base"
+module = "vehicles.fixed_participant"
+params = { kind = "base_station", position = [-1.0, -1.0, 0.0] }
+[[participants]]
+name = "channel"
+module = "channel.service"
+[participants.params]
+nodes = ["base", "heavy", "lifter", "relays-0", "relays-1", "mule", "rovers-0", "rovers-1"]
+rf = "rf_table_3_1"
+[participants.params.optical]
+preset = "optical_table_4_3"
+nodes = { mule = "down", rovers-0 = "up", rovers-1 = "up" }
+[[participants]]
+name = "planner"
+module = "mission.coalition.planner"
+[participants.params]
+task = "full mission"
+plots = false
+[participants.params.roles]
+lift = { drop = [1.0, 1.0, 0.0] }
+relay = { count = 1, range_m = 5.0 }
+mule = { base = "base" }
+sensor = { range_m = 0.3, speed_m_s = 0.2, target = "tau1" }
+"""
+# the lifter's mission: offboard setpoints until 1 s, then its setpoint-loss failsafe
+# (COM_OF_LOSS_T = 1 s; COM_OBL_RC_ACT = 4: Land) turns its HEARTBEAT CRITICAL
+FAILING = """
+[[participants]]
+name = "fly"
+module = "mission.takeoff_hold"
+params = { system_id = 2, method = "offboard", arm_at_s = 0.1, thrust = 0.45, stream_until_s = 1.0 }
+"""
+
+
+def _scenario(text, tmp_path, name="fleet.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    import tomllib
+    return parse_scenario(tomllib.loads(text), str(path), path.stem)
+
+
+def _without(text: str, participant: str) -> str:
+    """FLEET without the participant ``participant`` and its channel node."""
+    blocks = text.split("[[participants]]")
+    kept = [b for b in blocks if f'name = "{participant}"\n' not in b]
+    return "[[participants]]".join(kept).replace(f'"{participant}", ', "")
+
+
+def _team(scenario, method="heuristic"):
+    tables = {n: t for n, t in tables_of(scenario).items() if n != "planner"}
+    vectors, found = capabilities(tables), bodies(tables)
+    planner = next(p for p in scenario.participants if p.name == "planner")
+    task = task_from_table("full mission", planner.params["roles"], found, vectors)
+    fleet = sorted(n for n, b in found.items() if b.kind != "fixed")
+    return task, vectors, found, form_team(task, vectors, found, fleet, method)
+
+
+def test_lift_comes_from_the_thrust_margin_heavier_bodies_lift_less(tmp_path):
+    vectors = capabilities(tables_of(_scenario(FLEET, tmp_path)))
+    # 4 f_max 0.5 / g - m_q: 4 * 3.6 * 0.5 / 9.81 - 0.531 (the Hummingbird's stated 200 g)
+    assert vectors["lifter"]["lift"].amount == pytest.approx(4 * 3.6 * 0.5 / 9.81 - 0.531)
+    assert vectors["lifter"]["lift"].amount == pytest.approx(0.2, abs=0.005)
+    assert vectors["heavy"]["lift"].amount > vectors["lifter"]["lift"].amount > vectors["relays-0"]["lift"].amount
+    assert "participant 'heavy' physics.max_thrust_n" in vectors["heavy"]["lift"].source
+    assert "participant 'relays' physics.mass_kg" in vectors["relays-0"]["flight"].source
+    # rovers: the rover model's speed and sensor range; fixed nodes: only a radio
+    assert vectors["rovers-0"]["ground"].amount == 0.5 and vectors["rovers-0"]["sensing"].amount == 0.5
+    assert set(vectors["base"]) == {"radio"}
+    assert set(vectors["mule"]) == {"flight", "lift", "radio", "optical"}
+    assert "optical" not in vectors["heavy"]
+
+
+def test_radio_range_is_where_the_median_rss_meets_the_threshold(tmp_path):
+    rf = load_rf("rf_table_3_1")
+    vectors = capabilities(tables_of(_scenario(FLEET, tmp_path)))
+    quad, omni = vectors["relays-0"]["radio"].amount, vectors["base"]["radio"].amount
+    assert quad > omni  # four arm antennas at their peak gain against one omni
+    assert float(rss_db(np.array(omni), rf)) == pytest.approx(rf.rss_threshold_db, abs=1e-9)
+    assert float(rss_db(np.array(quad), rf, g_tx_db=12.15)) == pytest.approx(rf.rss_threshold_db, abs=0.01)
+    # inside the close-in distance the free-space slope applies
+    assert median_range_m(rf, -50.0, 0.0) < rf.reference_distance_m
+    assert float(rss_db(np.array(median_range_m(rf, -50.0, 0.0)), rf, g_tx_db=-50.0)) == pytest.approx(
+        rf.rss_threshold_db, abs=1e-9)
+    assert median_range_m(rf, -60.0, 0.0) == 0.0  # below v even at zero path loss
+
+
+def test_the_best_lifter_lifts_and_without_it_the_other_does(tmp_path):
+    _, _, _, team = _team(_scenario(FLEET, tmp_path))
+    first = team.assignment
+    assert first.feasible and first.role_of("heavy").name == "lifter"
+    assert {r.name for r in first.roles} == {"lifter", "relay-1", "mule", "sensor"}
+    assert first.role_of("mule").kind == "mule" and first.of_kind("sensor")[0].vehicle.startswith("rovers-")
+    lifter = first.of_kind("lift")[0]
+    assert lifter.params["pickup"] == first.of_kind("sensor")[0].vehicle and lifter.params["drop"] == [1.0, 1.0, 0.0]
+    assert first.of_kind("relay")[0].params == {"index": 1}
+    assert len(set(first.members)) == len(first.roles)
+    _, _, _, other = _team(_scenario(_without(FLEET, "heavy"), tmp_path, "no-heavy.toml"))
+    assert other.assignment.feasible and other.assignment.role_of("lifter").name == "lifter"
+    assert other.assignment.members != first.members
+
+
+def test_a_fleet_without_a_lifter_is_infeasible_with_the_reason(tmp_path):
+    text = _without(_without(FLEET, "heavy"), "lifter").replace(
+        'name = "mule"\nmodule = "vehicles.quadrotor_participant"\nparams = { system_id = 6,',
+        'name = "mule"\nmodule = "vehicles.quadrotor_participant"\nparams = { physics = { mass_kg = 0.72 }, system_id = 6,')
+    with pytest.raises(ScenarioError) as caught:
+        _scenario(text, tmp_path, "no-lifter.toml")
+    message = str(caught.value)
+    assert "infeasible" in message and "no coalition can cover resource 'lift'" in message
+    assert "no vehicle left can hold lifter" in message and "lift >= 0.045 kg" in message
+
+
+def test_a_lost_role_goes_to_a_free_vehicle_and_the_team_stays(tmp_path):
+    task, vectors, found, team = _team(_scenario(FLEET, tmp_path))
+    first = team.assignment
+    relay = first.of_kind("relay")[0].vehicle
+    second = replan(task, vectors, found, first, {relay: "test"}, 2.0, f"{relay} lost").assignment
+    assert second.revision == 1 and second.feasible and second.lost == {relay: "test"}
+    assert second.of_kind("relay")[0].vehicle not in first.members
+    kept = [r for r in first.roles if r.vehicle != relay]
+    assert all(second.role_of(r.vehicle).name == r.name for r in kept)
+    # losing every vehicle able to lift leaves no coalition, and says why
+    third = replan(task, vectors, found, second, {**second.lost, "heavy": "x", "lifter": "x", "mule": "x"},
+                   3.0, "lifters lost").assignment
+    assert not third.feasible and third.members == () and third.roles == ()
+    assert "no vehicle left can hold lifter" in third.reason and third.revision == 2
+
+
+def test_solve_scenario_prints_vectors_with_sources_and_roles(tmp_path, cli_here):
+    path = tmp_path / "fleet.toml"
+    path.write_text(FLEET)
+    result = cli_here("coalition", "solve", "--scenario", str(path))
+    assert result.returncode == 0, result.stderr
+    out = result.stdout
+    assert "heavy: flight 3.839 thrust/weight, lift 0.4884 kg, radio 13.64 m" in out
+    assert "(participant 'heavy' physics.max_thrust_n)" in out and "rf_table_3_1" in out
+    assert "lifter (lift): flight >= 2" in out and "Algorithm 5.2" in out and "MILP" in out
+    assert "  lifter   heavy  " in out
+    data = json.loads(cli_here("coalition", "solve", "--scenario", str(path), "--json").stdout)
+    assert data["team"]["roles"]["lifter"] == "heavy"
+    assert data["capabilities"]["lifter"]["lift"]["unit"] == "kg"
+
+
+@pytest.mark.slow
+def test_the_planner_replans_when_a_members_heartbeat_turns_critical(tmp_path):
+    scenario = _scenario(FLEET + FAILING, tmp_path)
+    first = _team(scenario)[3].assignment
+    assert first.role_of("lifter").name == "relay-1"  # the member the failing mission flies
+    outcome = LocalBus(scenario, tmp_path / "out").run()
+    assert outcome.error is None, outcome.error
+    planner = outcome.summary["participants"]["planner"]
+    revisions = planner["revisions"]
+    assert [r["revision"] for r in revisions] == [0, 1]
+    assert revisions[0]["roles"] == {r.name: r.vehicle for r in first.roles}
+    replanned = revisions[1]
+    assert replanned["feasible"] and "lifter" in replanned["lost"]
+    assert "MAV_STATE_CRITICAL" in replanned["lost"]["lifter"] and "relay-1" in replanned["reason"]
+    assert replanned["roles"]["relay-1"] in ("relays-0", "relays-1")
+    assert {k: v for k, v in replanned["roles"].items() if k != "relay-1"} == {
+        k: v for k, v in revisions[0]["roles"].items() if k != "relay-1"}
+    # the failsafe came after the stream stopped (1 s) and the setpoint-loss timeout (1 s)
+    assert 2.0 <= replanned["t_s"] <= 3.5
+
+
+def test_the_loader_hands_the_planner_the_other_tables_after_overrides(tmp_path):
+    scenario = _scenario(FLEET, tmp_path)
+    planner = next(p for p in scenario.participants if p.name == "planner")
+    assert set(planner.params["others"]) == {p.name for p in scenario.participants} - {"planner"}
+    changed = apply_overrides(scenario, ["heavy.physics.max_thrust_n=3.0"])
+    parsed = check_parameters(changed)["planner"]
+    assert parsed.derived().vectors["heavy"]["lift"].amount < 0.2
+    assert parsed.derived().team.assignment.role_of("heavy").name != "lifter"
