@@ -188,7 +188,7 @@ def test_solve_scenario_prints_vectors_with_sources_and_roles(tmp_path, cli_here
 
 
 @pytest.mark.slow
-def test_the_planner_replans_when_a_members_heartbeat_turns_critical(tmp_path):
+def test_the_planner_replans_when_a_member_reports_a_failsafe(tmp_path):
     scenario = _scenario(FLEET + FAILING, tmp_path)
     first = _team(scenario)[3].assignment
     assert first.role_of("lifter").name == "relay-1"  # the member the failing mission flies
@@ -200,7 +200,8 @@ def test_the_planner_replans_when_a_members_heartbeat_turns_critical(tmp_path):
     assert revisions[0]["roles"] == {r.name: r.vehicle for r in first.roles}
     replanned = revisions[1]
     assert replanned["feasible"] and "lifter" in replanned["lost"]
-    assert "MAV_STATE_CRITICAL" in replanned["lost"]["lifter"] and "relay-1" in replanned["reason"]
+    # what a ground station sees first: PX4's STATUSTEXT (the CRITICAL HEARTBEAT follows within 1 s)
+    assert "Failsafe: offboard control lost" in replanned["lost"]["lifter"] and "relay-1" in replanned["reason"]
     assert replanned["roles"]["relay-1"] in ("relays-0", "relays-1")
     assert {k: v for k, v in replanned["roles"].items() if k != "relay-1"} == {
         k: v for k, v in revisions[0]["roles"].items() if k != "relay-1"}
@@ -216,3 +217,90 @@ def test_the_loader_hands_the_planner_the_other_tables_after_overrides(tmp_path)
     parsed = check_parameters(changed)["planner"]
     assert parsed.derived().vectors["heavy"]["lift"].amount < 0.2
     assert parsed.derived().team.assignment.role_of("heavy").name != "lifter"
+
+
+def _frames(sysid, *messages):
+    from vehicles.mav.codec import MavCodec
+    codec = MavCodec(sysid, 1)
+    return b"".join(codec.pack(m) for m in messages)
+
+
+def _inbox(frames_by_sysid):
+    from bridge.inbox import Inbox, Received
+    from bridge.schemas.keys import mav_out
+    return Inbox([Received("v", 0, mav_out(s), f, f, mav_out(s)) for s, f in frames_by_sysid.items()])
+
+
+def test_loss_watch_reads_only_telemetry_rules():
+    from pymavlink.dialects.v20 import common as mavlink
+
+    from mission.coalition.watch import LossWatch
+    from vehicles.mav import telemetry
+    from vehicles.mav.px4_modes import FlightMode
+
+    def beat(armed, failsafe=False, mode=FlightMode.OFFBOARD):
+        return telemetry.heartbeat(mavlink.MAV_TYPE_QUADROTOR, mode, armed, failsafe)
+
+    def battery(fraction):
+        return mavlink.MAVLink_sys_status_message(0, 0, 0, 0, 11000, 100, round(fraction * 100), 0, 0, 0, 0, 0, 0)
+
+    watch = LossWatch({"a": 1, "b": 2, "c": 3, "d": 4}, battery_min=0.07, silence_s=3.0)
+    ok = {1: _frames(1, beat(True), battery(0.5)), 2: _frames(2, beat(True)), 3: _frames(3, beat(True)),
+          4: _frames(4, beat(True))}
+    assert watch.observe(_inbox(ok), 1_000_000) == {}
+    lost = watch.observe(_inbox({1: _frames(1, beat(True), battery(0.05)),  # battery at 5 %
+                                 2: _frames(2, beat(True, failsafe=True, mode=FlightMode.AUTO_LAND)),
+                                 3: _frames(3, beat(False))}), 2_000_000, done={"d"})
+    assert set(lost) == {"a", "b", "c"}
+    assert "SYS_STATUS battery 5%" in lost["a"]
+    assert "MAV_STATE_CRITICAL (AUTO_LAND)" in lost["b"]
+    assert "disarmed" in lost["c"]
+    # d: disarmed after its phase was done is no loss; silent for more than 3 s is
+    assert watch.observe(_inbox({4: _frames(4, beat(False))}), 3_000_000, done={"d"}) == {}
+    lost = watch.observe(_inbox({}), 6_100_000)
+    assert list(lost) == ["d"] and "no HEARTBEAT for 3.1 s" in lost["d"]
+    assert watch.observe(_inbox({}), 9_000_000) == {}  # each vehicle is lost once
+
+
+# two identical lifters declared out of name order and one rover: the planner's tables reach it
+# in the scenario's order in process and with sorted keys on the multi-process bus
+TIED = """
+seed = 0
+step_s = 0.01
+duration_s = 0.05
+[[participants]]
+name = "zulu"
+module = "vehicles.quadrotor_participant"
+params = { system_id = 1, position = [0.0, 0.0, 0.0] }
+[[participants]]
+name = "alpha"
+module = "vehicles.quadrotor_participant"
+params = { system_id = 2, position = [1.0, 0.0, 0.0] }
+[[participants]]
+name = "rover"
+module = "vehicles.rover_participant"
+params = { system_id = 11, position = [2.0, 0.0, 0.0] }
+[[participants]]
+name = "planner"
+module = "mission.coalition.planner"
+[participants.params]
+plots = false
+[participants.params.roles]
+sensor = { range_m = 0.3, speed_m_s = 0.2, target = "tau1" }
+lift = { drop = [1.0, 1.0, 0.0] }
+"""
+
+
+@pytest.mark.slow
+def test_the_roles_are_the_same_on_both_buses(tmp_path):
+    from conftest import shared_run
+
+    path = tmp_path / "tied.toml"
+    path.write_text(TIED)
+    roles = {}
+    for bus, extra in (("bus", ()), ("local", ("--in-process",))):
+        out, _ = shared_run(tmp_path / bus, str(path), *extra, timeout=120.0)
+        planner = json.loads((out / "summary.json").read_text())["participants"]["planner"]
+        roles[bus] = planner["revisions"]
+    assert roles["bus"] == roles["local"]
+    assert roles["local"][0]["roles"] == {"lifter": "alpha", "sensor": "rover"}
