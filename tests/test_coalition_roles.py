@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,62 +15,13 @@ from channel.rf import rss_db
 from mission.coalition.capabilities import bodies, capabilities, median_range_m, tables_of
 from mission.coalition.roles import form_team, replan, task_from_table
 
-# A bundled-style fleet: a heavy lifter (stronger rotors), a plain Hummingbird, two relays
-# carrying 190 g of radio gear (too heavy to lift a rover at <= 50 % hover thrust), a quadrotor
-# with an optical transceiver and two rovers; the base station and the channel.
-FLEET = """
-seed = 0
-step_s = 0.01
-duration_s = 4.0
-[bus]
-timeout_s = 60.0
-[[participants]]
-name = "heavy"
-module = "vehicles.quadrotor_participant"
-params = { system_id = 1, position = [0.0, 0.0, 0.0], physics = { max_thrust_n = 5.0 } }
-[[participants]]
-name = "lifter"
-module = "vehicles.quadrotor_participant"
-params = { system_id = 2, position = [0.0, 1.0, 0.0], mavlink = { params = { COM_OBL_RC_ACT = 4 } } }
-[[participants]]
-name = "relays"
-module = "vehicles.quadrotor_participant"
-params = { count = 2, system_id = 3, position = [0.0, 2.0, 0.0], physics = { mass_kg = 0.72 } }
-[[participants]]
-name = "mule"
-module = "vehicles.quadrotor_participant"
-params = { system_id = 6, position = [0.0, 4.0, 0.0] }
-[[participants]]
-name = "rovers"
-module = "vehicles.rover_participant"
-params = { count = 2, system_id = 11, position = [2.0, 0.0, 0.0] }
-[[participants]]
-name = "base"
-module = "vehicles.fixed_participant"
-params = { kind = "base_station", position = [-1.0, -1.0, 0.0] }
-[[participants]]
-name = "channel"
-module = "channel.service"
-[participants.params]
-nodes = ["base", "heavy", "lifter", "relays-0", "relays-1", "mule", "rovers-0", "rovers-1"]
-rf = "rf_table_3_1"
-[participants.params.optical]
-preset = "optical_table_4_3"
-nodes = { mule = "down", rovers-0 = "up", rovers-1 = "up" }
-[[participants]]
-name = "planner"
-module = "mission.coalition.planner"
-[participants.params]
-task = "full mission"
-plots = false
-[participants.params.roles]
-lift = { drop = [1.0, 1.0, 0.0] }
-relay = { count = 1, range_m = 5.0 }
-mule = { base = "base" }
-sensor = { range_m = 0.3, speed_m_s = 0.2, target = "tau1" }
-"""
+# A bundled-style fleet (docs/coalition.md, "Roles"): a heavy lifter (stronger rotors), a plain
+# Hummingbird, two relays carrying 189 g of radio gear (too heavy to lift a rover at <= 50 %
+# hover thrust), a quadrotor with an optical transceiver and two rovers; the base and the channel.
+EXAMPLE = Path(__file__).parents[1] / "mission" / "coalition" / "examples" / "roles_fleet.toml"
+FLEET = EXAMPLE.read_text()
 # the lifter's mission: offboard setpoints until 1 s, then its setpoint-loss failsafe
-# (COM_OF_LOSS_T = 1 s; COM_OBL_RC_ACT = 4: Land) turns its HEARTBEAT CRITICAL
+# (COM_OF_LOSS_T = 1 s; COM_OBL_RC_ACT = 4: Land, set by the test) turns its HEARTBEAT CRITICAL
 FAILING = """
 [[participants]]
 name = "fly"
@@ -189,7 +141,7 @@ def test_solve_scenario_prints_vectors_with_sources_and_roles(tmp_path, cli_here
 
 @pytest.mark.slow
 def test_the_planner_replans_when_a_member_reports_a_failsafe(tmp_path):
-    scenario = _scenario(FLEET + FAILING, tmp_path)
+    scenario = apply_overrides(_scenario(FLEET + FAILING, tmp_path), ["lifter.mavlink.params.COM_OBL_RC_ACT=4"])
     first = _team(scenario)[3].assignment
     assert first.role_of("lifter").name == "relay-1"  # the member the failing mission flies
     outcome = LocalBus(scenario, tmp_path / "out").run()
