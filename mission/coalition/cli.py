@@ -152,6 +152,7 @@ def _sweep(args) -> int:
 
 def _solve_scenario(args) -> int:
     from bridge.scenario import ScenarioError, check_parameters, load
+    from mission.coalition.capabilities import UNITS
     from mission.coalition.planner import flown, team_record
 
     try:
@@ -183,7 +184,7 @@ def _solve_scenario(args) -> int:
             print(f"      {r}: {c.source}")
     print(f"\nroles of task {params.task!r} and what each holder needs:")
     for role in d.task.roles:
-        needs = "; ".join(f"{r} >= {n.amount:.4g} ({n.why})" for r, n in role.needs.items())
+        needs = "; ".join(f"{r} >= {n.amount:.4g} {UNITS[r]} ({n.why})" for r, n in role.needs.items())
         print(f"  {role.name} ({role.kind}): {needs}")
     print("\nW^A counts a vehicle's resource only up to one role's need, and 0 below it "
           "(docs/coalition.md, Roles):\n")

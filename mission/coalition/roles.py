@@ -28,7 +28,8 @@ roles' needs of j (flight: one per aerial role, so it counts the aerial roles).
 
     cost(i, role) = - sum_{j needed by role} a_ij / n_j  +  OUTSIDE [i not in C']
 
-and refusing (cost FORBIDDEN) a vehicle short of any need of the role. The first term
+and refusing (cost FORBIDDEN) a vehicle short of any need of the role (between vehicles
+that cover a role equally, a member of C is taken). The first term
 prefers the vehicle with the largest margin over the role's needs; C' is C with every
 vehicle whose row of W equals a member's (Algorithm 5.2's weights cannot tell them apart, so
 the better of them may hold the role); OUTSIDE brings in another vehicle only when C' cannot
@@ -59,6 +60,7 @@ DEFAULT_MARGIN_KG = 0.01
 massless, a hook and its release are not)."""
 OUTSIDE = 1e6  # a vehicle outside C' (or changing role): dominates any margin of the cost
 FORBIDDEN = 1e12  # a vehicle short of a role's need
+TIE = 1e-9  # between vehicles that cover a role equally, a member of C
 NODE_LIMIT = 20_000  # MILP branch-and-bound nodes per stage (a node limit, never a time limit)
 
 
@@ -228,11 +230,11 @@ def _unfillable(task: Task, vectors, left) -> list[str]:
     return lines
 
 
-def assign(task: Task, vectors: Mapping[str, Mapping[str, Capability]], left, preferred,
+def assign(task: Task, vectors: Mapping[str, Mapping[str, Capability]], left, members, preferred,
            held: Mapping[str, str] | None = None, fixed: frozenset = frozenset()) -> dict[str, str] | None:
     """Role name -> vehicle, one vehicle per role, from ``left`` (module docstring's cost);
-    ``preferred`` is C', ``held`` the current role of each vehicle (re-plan), ``fixed`` the
-    vehicles that must keep theirs. None when no assignment fills every role."""
+    ``members`` is C, ``preferred`` C', ``held`` the current role of each vehicle (re-plan),
+    ``fixed`` the vehicles that must keep theirs. None when no assignment fills every role."""
     left = list(left)
     if len(left) < len(task.roles):
         return None
@@ -243,7 +245,7 @@ def assign(task: Task, vectors: Mapping[str, Mapping[str, Capability]], left, pr
             if not can_hold(vectors[v], role) or (v in fixed and held.get(v) != role.name):
                 cost[i, k] = FORBIDDEN
                 continue
-            cost[i, k] = -coverage(vectors[v], role) + OUTSIDE * (v not in preferred)
+            cost[i, k] = -coverage(vectors[v], role) + OUTSIDE * (v not in preferred) + TIE * (v not in members)
             if held and held.get(v) != role.name:
                 cost[i, k] += OUTSIDE
     rows, cols = linear_sum_assignment(cost)
@@ -276,7 +278,7 @@ def _team(task: Task, vectors, bodies, fleet, lost: Mapping[str, str], revision:
     if held:  # a re-plan: the vehicles holding a role now are the team to keep
         preferred |= set(held)
     fixed = frozenset(v for v in done if v in left)
-    holders = assign(task, vectors, left, preferred, held, fixed)
+    holders = assign(task, vectors, left, set(coalition), preferred, held, fixed)
     if holders is None:
         lines = _unfillable(task, vectors, left) or [
             "the roles cannot go to distinct vehicles left" + (" with the finished phases' members kept" if fixed else "")]
