@@ -261,7 +261,7 @@ def _team(task: Task, vectors, bodies, fleet, lost: Mapping[str, str], revision:
 
     def infeasible(why: str) -> Team:
         return Team(RoleAssignment(revision, t_s, task.name, fleet_names, dict(lost), (), False,
-                                   f"{reason}; infeasible: {why}"), None, None, None, False, (), (), ())
+                                   f"{reason}; {why}"), None, None, None, False, (), (), ())
 
     try:
         p = problem(task, vectors, left)
