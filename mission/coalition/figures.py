@@ -24,8 +24,9 @@ CHOSEN, LEFT_OUT = "tab:blue", "0.7"
 
 
 def write_coalition_figure(solution: Solution, task: str, out_dir: Path, name: str,
-                           plot_format: str = DEFAULT_PLOT_FORMAT) -> Path:
-    """Write ``<name>_coalition`` (module docstring) and return its path."""
+                           plot_format: str = DEFAULT_PLOT_FORMAT, relative: bool = False) -> Path:
+    """Write ``<name>_coalition`` (module docstring) and return its path. ``relative``: panel
+    (b) in shares of w^tau (resources in different units, the planner's roles)."""
     problem = solution.problem
     # resources by name: the multi-process bus hands the planner its tables with sorted
     # keys, the in-process bus in the scenario's order; the figure is the same on both
@@ -67,13 +68,14 @@ def write_coalition_figure(solution: Solution, task: str, out_dir: Path, name: s
     x = np.arange(n_resources)
     bottom = np.zeros(n_resources)
     colours = plt.get_cmap("tab20")(np.linspace(0.0, 1.0, max(len(members), 1), endpoint=False))
+    scale = w_tau if relative else np.ones(n_resources)
     for k, i in enumerate(members):
-        ax.bar(x, W[i], 0.55, bottom=bottom, color=colours[k], edgecolor="k", lw=0.5,
+        ax.bar(x, W[i] / scale, 0.55, bottom=bottom, color=colours[k], edgecolor="k", lw=0.5,
                label=f"{k + 1}. {problem.agents[i]}")
-        bottom += W[i]
-    ax.hlines(w_tau, x - 0.38, x + 0.38, color="r", lw=2.5, label="requirement w^tau (5.6)")
+        bottom += W[i] / scale
+    ax.hlines(w_tau / scale, x - 0.38, x + 0.38, color="r", lw=2.5, label="requirement w^tau (5.6)")
     ax.set_xticks(x, resources)
-    ax.set(ylabel="amount", title=f"(b) the coalition's resources: |C| = {len(members)}, "
+    ax.set(ylabel="share of w^tau" if relative else "amount", title=f"(b) the coalition's resources: |C| = {len(members)}, "
            f"w = {solution.surplus:.3g}, H = {solution.heterogeneity:.3g}")
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.grid(axis="y", alpha=0.3)

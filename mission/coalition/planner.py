@@ -156,12 +156,12 @@ class Planner:
         if info.step == 0:
             self.context.publish(COALITION_KEY, self.message.encode())
 
-    def _figure(self, solution: Solution) -> None:
+    def _figure(self, solution: Solution, relative: bool = False) -> None:
         if self.p.plots:
             try:
                 from mission.coalition.figures import write_coalition_figure  # matplotlib only when plotting
                 write_coalition_figure(solution, self.p.task, self.context.out_dir, self.context.name,
-                                       self.context.plot_format)
+                                       self.context.plot_format, relative)
             except Exception:  # a figure must not lose the run's summary
                 log.exception("coalition figure failed")
 
@@ -254,7 +254,7 @@ class RolePlanner(Planner):
 
     def finish(self, info: StepInfo, inbox) -> dict:
         first = self.revisions[0]
-        self._figure(self.solution)
+        self._figure(self.solution, relative=True)  # kg, m, m/s side by side: in shares of w^tau
         p = first.problem
         return {
             "task": self.p.task,
