@@ -18,7 +18,7 @@ Two ways to state the fleet's capabilities:
   next revision: the team kept, the lost roles refilled from the vehicles left, or
   ``feasible = False`` with the reason no coalition can. ``mission/<p>/phase`` events tell
   it which members are done (their phase: ``lift``, ``relay`` for relays and the sensor,
-  ``mule``), and those keep their roles.
+  ``mule``, or the phase named as the role's kind), and those keep their roles.
 
 The problem is checked when the scenario loads: a fleet breaking (5.9)/(5.10), an agent
 that is not a body of the scenario, or a task no coalition can execute (Proposition 5.2)
@@ -231,7 +231,8 @@ class RolePlanner(Planner):
 
     def _done_members(self) -> frozenset:
         current = self.team.assignment
-        return frozenset(r.vehicle for r in current.roles if PHASE_OF_KIND[r.kind] in self.done_phases)
+        return frozenset(r.vehicle for r in current.roles
+                         if {r.kind, PHASE_OF_KIND[r.kind]} & self.done_phases)
 
     def step(self, info: StepInfo, inbox) -> None:
         if info.step == 0:
