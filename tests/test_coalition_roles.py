@@ -256,3 +256,44 @@ def test_the_roles_are_the_same_on_both_buses(tmp_path):
         roles[bus] = planner["revisions"]
     assert roles["bus"] == roles["local"]
     assert roles["local"][0]["roles"] == {"lifter": "alpha", "sensor": "rover"}
+
+
+def test_the_planner_spares_a_member_whose_phase_is_done_and_replans_otherwise(tmp_path):
+    from pymavlink.dialects.v20 import common as mavlink
+
+    from bridge.participant import StepInfo, in_process
+    from bridge.schemas.clock import Message
+    from bridge.schemas.keys import mav_out
+    from bridge.schemas.team import ROLES_KEY, PhaseEvent, RoleAssignment, phase_key
+    from mission.coalition import planner
+    from vehicles.mav import telemetry
+    from vehicles.mav.px4_modes import FlightMode
+
+    spec = next(p for p in _scenario(FLEET, tmp_path).participants if p.name == "planner")
+    systems = {"heavy": 1, "lifter": 2, "relays-0": 3, "relays-1": 4, "mule": 6, "rovers-0": 11, "rovers-1": 12}
+
+    def beats(armed_relay: bool):
+        msgs = []
+        for name, sysid in systems.items():
+            armed = armed_relay if name == "lifter" else name in ("heavy", "mule")
+            beat = telemetry.heartbeat(mavlink.MAV_TYPE_QUADROTOR, FlightMode.OFFBOARD, armed, False)
+            msgs.append(Message(name, 0, mav_out(sysid), _frames(sysid, beat)))
+        return msgs
+
+    def run(done_phase):
+        mounted = in_process(planner, "planner", spec.params, tmp_path)
+        published = []
+        for step, (t_s, extra) in enumerate([(0.0, []), (1.0, []), (2.0, done_phase)]):
+            armed = t_s < 2.0
+            mounted.step(StepInfo(step, round(t_s * 1e6), 10_000), beats(armed) + extra)
+            published += [RoleAssignment.decode(p) for _, k, p in mounted.context.take_outbox()[2] if k == ROLES_KEY]
+        return published
+
+    # the lifter (relay-1) disarms at 2 s: lost while its relay phase is running ...
+    replanned = run([])
+    assert [a.revision for a in replanned] == [0, 1]
+    assert "lifter" in replanned[1].lost and "disarmed" in replanned[1].lost["lifter"]
+    assert replanned[1].role_of("lifter") is None and replanned[1].of_kind("relay")[0].vehicle.startswith("relays-")
+    # ... not once the relay phase said done (the phase event of the same step counts)
+    done = [Message("relays", 0, phase_key("relays"), PhaseEvent("relay", "done", 2.0).encode())]
+    assert [a.revision for a in run(done)] == [0]
