@@ -297,3 +297,16 @@ def test_the_planner_spares_a_member_whose_phase_is_done_and_replans_otherwise(t
     # ... not once the relay phase said done (the phase event of the same step counts)
     done = [Message("relays", 0, phase_key("relays"), PhaseEvent("relay", "done", 2.0).encode())]
     assert [a.revision for a in run(done)] == [0]
+
+
+def test_solve_takes_a_file_or_a_scenario_not_both(tmp_path, cli_here):
+    path = tmp_path / "fleet.toml"
+    path.write_text(FLEET)
+    for args in ((), (str(path), "--scenario", str(path))):
+        result = cli_here("coalition", "solve", *args)
+        assert result.returncode == 2 and result.stdout == ""
+        assert "solve takes a fleet FILE or --scenario SCENARIO" in result.stderr
+    without_roles = FLEET.split('[participants.params.roles]')[0].replace('plots = false', 'plots = false\nrequires = { radio = 1 }\nagents = { heavy = { radio = 0.5 }, lifter = { radio = 0.5 } }')
+    path.write_text(without_roles)
+    result = cli_here("coalition", "solve", "--scenario", str(path))
+    assert result.returncode == 2 and "needs exactly one mission.coalition.planner with a roles table" in result.stderr
