@@ -177,3 +177,62 @@ def test_slow_arrival_at_r_pull_enters_pull_not_a_hop():
     assert s.load.mode[0] == LoadMode.PULL
     np.testing.assert_array_equal(s.load.position[0], [0.0, 0.0, Z0])
     assert s.load.tension_n[0] == pytest.approx(0.3, rel=1e-9)
+
+
+# --- placing the load: contact on the way down, release (docs/vehicles.md) -----------------
+def hanging(height, v=(0.0, 0.0, 0.0)):
+    """The load hanging at rest in Raise ``height`` above its resting height, quad above it."""
+    s = system([0.0, 0.0, Z0 + height + L], [0.0, 0.0, Z0 + height], (MQ + ML) * G)
+    assert s.load.mode[0] == LoadMode.RAISE
+    v = np.array([v], dtype=float)
+    return dataclasses.replace(s, velocity=v, load=dataclasses.replace(s.load, velocity=v.copy()))
+
+
+def test_slow_descent_sets_the_load_down_and_it_rests_in_setup():
+    s = hanging(0.05)
+    # 0.1 N short of the system's weight: the pair sinks at 0.14 m/s^2
+    cmd = thrust_cmd((MQ + ML) * G - 0.1)
+    steps = 0
+    while s.load.mode[0] == LoadMode.RAISE and steps < 200:
+        s, steps = q.step(P, s, cmd, 0.01, None, LP), steps + 1
+    # (2.20) Raise -> Pull at the touchdown; the quadrotor still sinking, the cable cannot
+    # push and goes slack in the same substep, (2.17) Pull -> Setup
+    assert 50 < steps < 200 and s.load.mode[0] == LoadMode.SETUP
+    np.testing.assert_array_equal(s.load.position[0], [0.0, 0.0, Z0])   # inelastic, no sliding
+    s = run(s, thrust_cmd(MQ * G - 0.05), 1.0)                           # the quad alone sinks
+    assert s.load.mode[0] == LoadMode.SETUP and s.load.tension_n[0] == 0.0
+    np.testing.assert_array_equal(s.load.position[0], [0.0, 0.0, Z0])
+    np.testing.assert_array_equal(s.load.velocity[0], 0.0)
+
+
+def test_touchdown_with_the_quadrotor_stopped_is_pull():
+    p_l, v_l = np.array([[0.0, 0.0, Z0 - 1e-4]]), np.array([[0.0, 0.0, -0.01]])
+    p_q, v_q = p_l + [0.0, 0.0, L], np.zeros((1, 3))
+    out = ld.resolve_cable(LP, MQ, G * 1e-3, Z0, p_q, v_q, p_l, v_l, np.array([LoadMode.RAISE], np.int8))
+    assert out[4][0] == LoadMode.PULL and out[2][0, 2] == Z0             # (2.20), Dom(Pull)
+
+
+def test_load_released_on_the_ground_stays_where_it_rests():
+    s = system([0.2, 0.0, Z0 + 0.6], [0.0, 0.0, Z0], MQ * G)       # Setup, cable slack
+    s = dataclasses.replace(s, load=ld.release(s.load, np.array([True])))
+    cmd = q.AttitudeCommand(np.zeros(1), np.full(1, 0.3), np.zeros(1), np.full(1, 1.3 * MQ * G))
+    s = run(s, cmd, 2.0)                                          # the quad flies off, far past l
+    assert np.linalg.norm(s.position[0] - s.load.position[0]) > 2 * L
+    assert s.load.mode[0] == LoadMode.DETACHED and s.load.tension_n[0] == 0.0
+    np.testing.assert_array_equal(s.load.position[0], [0.0, 0.0, Z0])
+
+
+def test_load_released_in_the_air_falls_ballistically_and_rests():
+    height, vx = 0.5, 0.4
+    s = hanging(height, (vx, 0.0, 0.0))
+    s = dataclasses.replace(s, load=ld.release(s.load, np.array([True])))
+    fall_s = np.sqrt(2 * height / G)                              # 0.319 s
+    record = []
+    s = run(s, thrust_cmd(MQ * G), 1.0, record)
+    landed = next(k for k, r in enumerate(record) if r.load.velocity[0, 2] == 0.0)
+    assert abs((landed + 1) * 0.01 - fall_s) <= 0.01 + 1e-9           # lands within the bus step
+    assert s.load.mode[0] == LoadMode.DETACHED
+    # rests where the parabola met the ground (inelastic landing: no bounce, no slide)
+    assert s.load.position[0, 0] == pytest.approx(vx * fall_s, abs=vx * 1e-3)
+    assert s.load.position[0, 2] == Z0
+    np.testing.assert_array_equal(s.load.velocity[0], 0.0)

@@ -1,7 +1,9 @@
 """Cable-suspended point load: the hybrid automaton of Sec. 2.2-2.3, batched.
 
 Modes (``LoadMode``): Setup, Pull, Raise of Fig. 2.3, plus Slack (cable slack with the load
-in the air: ballistic load, not in the dissertation) and Detached (no load on this row).
+in the air: ballistic load, not in the dissertation) and Detached (no cable on this row:
+the hook released the load, or the row never had one).  Placing the load, the extension
+Chapter 2 names as future work, adds the release (:func:`release`) and Detached's dynamics:
 The massless unstretchable cable is a unilateral distance constraint ||r_q - r_l|| <= l:
 
 * taut (Pull, Raise): the tension T is the constraint force that keeps the distance, from
@@ -12,7 +14,12 @@ The massless unstretchable cable is a unilateral distance constraint ||r_q - r_l
 * Pull -> Setup, Raise -> Slack when T <= epsilon (guard (2.17));
 * Raise -> Pull, Slack -> Setup when the load touches the ground (guard (2.20));
 * Setup -> Pull / Raise and Slack -> Raise when ||r_q - r_l|| >= l (guard (2.10)) while
-  separating: cable collision reset (2.11)-(2.13) with the impulse (2.14).
+  separating: cable collision reset (2.11)-(2.13) with the impulse (2.14);
+* any mode -> Detached when the hook opens (:func:`release`): the tension is zero from
+  then on; a load above the ground falls ballistically (gravity and the external forces
+  on the load, the last component of (2.18) with T = 0) and lands inelastically, as in
+  (2.20); a load on the ground stays where it rests (static friction holds it, no
+  sliding).  Detached is final: re-attaching a load is not modelled.
 """
 
 from __future__ import annotations
@@ -72,6 +79,23 @@ class LoadState:
 def contact_height(params: LoadParams, ground_height_m: float) -> float:
     """Height of the load centre resting on the ground, m."""
     return ground_height_m + params.radius_m
+
+
+def release(state: LoadState, rows: np.ndarray) -> LoadState:
+    """The loads of ``rows`` (bool, shape (N,)) after their hooks opened: Detached, T = 0.
+
+    Position and velocity are kept (the release is instantaneous and exerts no impulse);
+    from the next substep a load in the air falls, one on the ground stays.
+    """
+    rows = np.asarray(rows, dtype=bool)
+    mode = np.where(rows, DETACHED, state.mode).astype(np.int8)
+    return dataclasses.replace(state, mode=mode, tension_n=np.where(rows, 0.0, state.tension_n))
+
+
+def free_flying(mode: np.ndarray, p_l: np.ndarray, z_contact: float) -> np.ndarray:
+    """Rows whose load moves under gravity: in the air on a taut or slack cable (Raise,
+    Slack) or released above the ground (Detached), bool, shape (N,)."""
+    return (mode >= RAISE) | ((mode == DETACHED) & (p_l[:, 2] > z_contact))
 
 
 def initial_load_state(params: LoadParams, quad_positions: np.ndarray, load_positions: np.ndarray,
@@ -148,7 +172,7 @@ def resolve_cable(params: LoadParams, mass_q: float, hop_speed_m_s: float, z_con
                   mode: np.ndarray) -> tuple[np.ndarray, ...]:
     """End-of-substep resets: load ground contact (2.20), cable collision (2.10)-(2.14).
 
-    A load landing stops (inelastic, no sliding).  A collision that would give a grounded
+    A load landing stops (inelastic, no sliding), on a cable or released (Detached).  A collision that would give a grounded
     load less than ``hop_speed_m_s`` upward (what gravity removes in one substep) is
     absorbed by the ground, so the quadrotor alone loses its radial velocity; this avoids
     Zeno chatter.  Taut cables are projected back to length l (mass-weighted).
@@ -166,6 +190,12 @@ def resolve_cable(params: LoadParams, mass_q: float, hop_speed_m_s: float, z_con
         p_l[:, 2] = np.where(landed, z_contact, p_l[:, 2])
         v_l = np.where(landed[:, None], 0.0, v_l)
         mode = np.where(landed, np.where(mode == RAISE, PULL, SETUP), mode).astype(np.int8)
+    dropped = (mode == DETACHED) & (p_l[:, 2] <= z_contact) & (v_l[:, 2] <= 0.0)
+    if dropped.any():
+        # a released load lands like (2.20): inelastic, no sliding; it stays Detached
+        p_l = p_l.copy()
+        p_l[:, 2] = np.where(dropped, z_contact, p_l[:, 2])
+        v_l = np.where(dropped[:, None], 0.0, v_l)
     active = mode >= 0
     d = p_q - p_l
     dist = np.sqrt(np.einsum("ij,ij->i", d, d))

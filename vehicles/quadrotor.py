@@ -281,7 +281,7 @@ def step_batched(params: QuadrotorParams, state: QuadrotorState, command: Attitu
             tension, mu, mode = load_model.cable_tension(load_params, m, g, a, p, v, p_l, v_l, mode,
                                                          a_l_ext)
             a = a - (tension / m)[:, None] * mu
-            airborne = mode >= load_model.RAISE
+            airborne = load_model.free_flying(mode, p_l, z_lc)
             a_l = (tension / m_l)[:, None] * mu
             a_l[:, 2] -= g
             if a_l_ext is not None:

@@ -20,7 +20,7 @@ from typing import NamedTuple
 import numpy as np
 
 from bridge.geometry import euler_zxy_from_rotation, level_rotation, wrap_pi
-from vehicles.load import APPROACH_TOLERANCE_M_S, PULL, RAISE, SETUP, SLACK, contact_height
+from vehicles.load import APPROACH_TOLERANCE_M_S, DETACHED, PULL, RAISE, SETUP, SLACK, contact_height
 from vehicles.params import LoadParams, QuadrotorParams
 from vehicles.rotor import allocation_matrix, lag_factor, mixer_matrix
 
@@ -214,6 +214,8 @@ def step_vehicle(params: QuadrotorParams, load_params: LoadParams | None, n_sub:
             tension, mode, a0, a1, a2, la0, la1, la2 = _cable_tension(
                 load_params, m, g, mode, a0, a1, a2, p0, p1, p2, v0, v1, v2, l0, l1, l2, u0, u1, u2,
                 ext_l)
+            if mode == DETACHED and l2 > z_lc:   # released above the ground: falls, T = 0
+                la0, la1, la2 = (0.0, 0.0, -g) if ext_l is None else (ext_l[0], ext_l[1], ext_l[2] - g)
         on_ground = p2 <= zg and a2 <= 0.0
         if on_ground:
             # normal force and static friction hold a resting vehicle: no sinking, no jitter
@@ -299,11 +301,14 @@ def _reorthonormalize(r00, r01, r02, r10, r11, r12, r20, r21, r22) -> tuple:
 
 def resolve_cable(params: LoadParams, m_q: float, hop: float, z_c: float,
                   p0, p1, p2, v0, v1, v2, l0, l1, l2, u0, u1, u2, mode: int) -> tuple:
-    """Scalar :func:`vehicles.load.resolve_cable`: (2.20), (2.10)-(2.14), cable projection."""
+    """Scalar :func:`vehicles.load.resolve_cable`: (2.20) on a cable or released,
+    (2.10)-(2.14), cable projection."""
     m_l, length, el = params.mass_kg, params.cable_length_m, params.elasticity
     if mode >= RAISE and l2 <= z_c and u2 <= 0.0:              # guard (2.20)
         l2, u0, u1, u2 = z_c, 0.0, 0.0, 0.0
         mode = PULL if mode == RAISE else SETUP
+    elif mode == DETACHED and l2 <= z_c and u2 <= 0.0:          # a released load lands
+        l2, u0, u1, u2 = z_c, 0.0, 0.0, 0.0
     active = mode >= 0
     d0, d1, d2 = p0 - l0, p1 - l1, p2 - l2
     dist = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
