@@ -1,6 +1,12 @@
 """A quadrotor participant's ``load`` table: the cable-suspended load it starts with, and
 the checks that need the vehicle too (where the load rests, whether the vehicle can hover
-with it), made before step 0 under the names the scenario wrote."""
+with it), made before step 0 under the names the scenario wrote.
+
+The load may be a ground rover of the scenario (``body = "rovers-0"``): its mass and
+radius then come from the rover's model (``params/octoroach.toml``: m_l = mass_kg, the
+centre rests half the platform's height above the ground), and the rover participant
+marked ``carried_by`` this quadrotor takes its pose from the load's state while carried.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +15,9 @@ import dataclasses
 import numpy as np
 
 from bridge.params import ParamError, param
-from vehicles.params import MAX_MASS_KG, LoadParams, QuadrotorParams, check_position, load_load_params
+from vehicles.params import (
+    MAX_MASS_KG, LoadParams, QuadrotorParams, check_position, load_load_params, load_rover_params,
+)
 
 MAX_CABLE_M = 100.0  # the cable is massless (Sec. 2.1): a longer real cable would outweigh its load
 MAX_RADIUS_M = 10.0
@@ -20,8 +28,10 @@ class LoadTable:
     """The cable-suspended load of Sec. 2.1-2.3 (Experiment 1 values: Sec. 2.6.2-2.6.3)."""
 
     position: tuple[float, float, float] = param(unit="m", doc="start of the load centre, ENU", symbol="r_l0")
+    body: str | None = param(None, ref="body", doc="the rover this load is (mass and radius from its "
+                             "model; that rover participant says carried_by this vehicle)")
     mass_kg: float | None = param(None, unit="kg", gt=0, le=MAX_MASS_KG, symbol="m_l",
-                                  doc="load mass (default: params/load_experiment1.toml)")
+                                  doc="load mass (default: the body's model, else params/load_experiment1.toml)")
     cable_length_m: float | None = param(None, unit="m", gt=0, le=MAX_CABLE_M, symbol="l", doc="cable length")
     radius_m: float | None = param(None, unit="m", ge=0, le=MAX_RADIUS_M, doc="ball radius: the centre rests this high")
     elasticity: float | None = param(None, ge=0, le=1, symbol="k_e (2.13)", doc="cable-collision restitution")
@@ -29,10 +39,15 @@ class LoadTable:
                                             doc="Pull -> Raise guard")
 
     def load_params(self) -> LoadParams:
-        """The experiment's load parameters with the values given here."""
+        """The load's parameters: the values given here over the body's model (a rover:
+        its mass, half its height as the radius) or over the experiment's load."""
         given = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
-                 if f.name != "position" and getattr(self, f.name) is not None}
-        return dataclasses.replace(load_load_params(), **given)
+                 if f.name not in ("position", "body") and getattr(self, f.name) is not None}
+        base = load_load_params()
+        if self.body is not None:
+            rover = load_rover_params()
+            base = dataclasses.replace(base, mass_kg=rover.mass_kg, radius_m=0.5 * rover.height_m)
+        return dataclasses.replace(base, **given)
 
     def check(self, physics: QuadrotorParams, first_position) -> None:
         """Refuse a load the vehicle starting at ``first_position`` (m, ENU) cannot start with.
@@ -64,7 +79,7 @@ def check_hover(packaged: QuadrotorParams, physics: dict, load: LoadTable | None
     The error names the field the scenario wrote whose packaged value would make the
     vehicle hover in range (e.g. ``physics.max_thrust_n``), else the first one it wrote.
     """
-    default_load = 0.0 if load is None else load_load_params().mass_kg
+    default_load = 0.0 if load is None else dataclasses.replace(load, mass_kg=None).load_params().mass_kg
     base = {"physics.mass_kg": packaged.mass_kg, "load.mass_kg": default_load,
             "physics.max_thrust_n": packaged.max_thrust_n, "physics.gravity_m_s2": packaged.gravity_m_s2}
     written = {f"physics.{key}": float(physics[key]) for key in ("mass_kg", "max_thrust_n", "gravity_m_s2")

@@ -39,6 +39,10 @@ class MavlinkGroup:
         What kind of vehicles they are (vehicles.mav.profile).
     overrides : dict
         The scenario's ``mavlink`` table (streams, home, params, signing, epoch_us).
+    airframe_limits : dict, optional
+        Parameter defaults the airframe sets (vehicles.mav.config.load_endpoint_config).
+    grippers : bool
+        Whether the vehicles have a cargo hook (MAV_CMD_DO_GRIPPER, vehicles.mav.gripper).
     """
 
     def __init__(
@@ -49,6 +53,7 @@ class MavlinkGroup:
         profile: VehicleProfile,
         overrides: dict,
         airframe_limits: dict[str, float] | None = None,
+        grippers: bool = False,
     ) -> None:
         if len(set(system_ids)) != len(system_ids):
             raise ValueError(f"duplicate MAVLink system ids {list(system_ids)}")
@@ -60,7 +65,7 @@ class MavlinkGroup:
         self.system_ids = list(system_ids)
         self.profile = profile
         self.endpoints = [load_endpoint_config(s, profile, overrides, airframe_limits) for s in system_ids]
-        self.endpoints = [VehicleEndpoint(config) for config in self.endpoints]
+        self.endpoints = [VehicleEndpoint(config, grippers) for config in self.endpoints]
         self._index = {sysid: i for i, sysid in enumerate(system_ids)}
         self._sources = {}
         for sysid in system_ids:

@@ -134,6 +134,8 @@ class RoverParams:
     ----------
     length_m, width_m, height_m : float
         Platform footprint g_i (Sec. 3.1.1), m.
+    mass_kg : float
+        Mass, kg (what a quadrotor lifting the rover as its load carries).
     max_speed_m_s, min_speed_m_s : float
         Bounds on v_{s_i}, m/s.
     max_acceleration_m_s2 : float
@@ -151,6 +153,7 @@ class RoverParams:
     length_m: float
     width_m: float
     height_m: float
+    mass_kg: float
     max_speed_m_s: float
     min_speed_m_s: float
     max_acceleration_m_s2: float
@@ -275,6 +278,7 @@ class RoverOverrides:
     length_m: float | None = param(None, unit="m", gt=0, le=100)
     width_m: float | None = param(None, unit="m", gt=0, le=100)
     height_m: float | None = param(None, unit="m", gt=0, le=100)
+    mass_kg: float | None = param(None, unit="kg", gt=0, le=MAX_MASS_KG)
     max_speed_m_s: float | None = param(None, unit="m/s", ge=0, le=1000)
     min_speed_m_s: float | None = param(None, unit="m/s", ge=0, le=1000)
     max_acceleration_m_s2: float | None = param(None, unit="m/s^2", gt=0, le=1000)

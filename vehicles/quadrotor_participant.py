@@ -16,7 +16,10 @@ yaw_deg : float
     Start heading, deg, ENU (0 = east).
 load : table
     Cable-suspended load: ``mass_kg``, ``cable_length_m``, ``position`` (start, m, ENU),
-    and any other ``vehicles.params.LoadParams`` field.
+    and any other ``vehicles.params.LoadParams`` field; ``body`` names a rover of the
+    scenario as the load (vehicles.load_table). The vehicle then has a cargo hook: the
+    MAVLink command MAV_CMD_DO_GRIPPER (release) opens it and the load goes Detached
+    (vehicles.mav.gripper, vehicles.load.release), from the step that received it.
 physics : table
     Overrides of ``vehicles.params.QuadrotorParams`` fields.
 mavlink : table
@@ -61,7 +64,7 @@ from bridge.schemas.mocap import MocapSample
 from bridge.schemas.state import BodyState
 from vehicles import quadrotor
 from vehicles.attitude_control import AttitudeCommand
-from vehicles.load import LoadMode, initial_load_state
+from vehicles.load import LoadMode, initial_load_state, release
 from vehicles.mav import VehicleSnapshot
 from vehicles.batch import VehicleParams, open_series, read_batch, with_overrides
 from vehicles.mav.config import load_endpoint_config
@@ -149,8 +152,10 @@ class QuadrotorParticipant:
         hover = (params.mass_kg + carried) * params.gravity_m_s2 / params.max_total_thrust_n
         mav_params.setdefault("MPC_THR_HOVER", round(float(hover), 4))
         mavlink["params"] = mav_params
+        # the hook acts on the native physics' load state (the FMU keeps its own)
+        hook = p.load is not None and self.fmu is None
         self.mav = MavlinkGroup(context, self.names, self.system_ids, QUADROTOR, mavlink,
-                                p.airframe_limits())
+                                p.airframe_limits(), grippers=hook)
         self.publishes = ([state_key(n) for n in self.names] + [mocap_key(n) for n in self.names]
                           + self.mav.publishes)
         self.subscribes = self.mav.subscribes
@@ -172,6 +177,7 @@ class QuadrotorParticipant:
 
     def step(self, info: StepInfo, inbox: Sequence[Message]) -> None:
         self.mav.receive(inbox, info.t_us)
+        self._release_loads()
         command = self._command(info.t_us)
         external = self.realism.external_force(self.state)
         if self.fmu is None:
@@ -195,6 +201,16 @@ class QuadrotorParticipant:
             self.load_transitions.observe(t_next, s.load.mode)
         self.max_altitude = np.maximum(self.max_altitude, s.position[:, 2])
         self.armed_steps += command.armed
+
+    def _release_loads(self) -> None:
+        """Detach the loads whose hook a DO_GRIPPER release opened (vehicles.load.release)."""
+        load = self.state.load
+        if load is None or self.fmu is not None:
+            return
+        opened = np.array([endpoint.gripper.released for endpoint in self.mav.endpoints])
+        opened &= load.mode != LoadMode.DETACHED
+        if opened.any():
+            self.state = dataclasses.replace(self.state, load=release(load, opened))
 
     def _publish_states(self, t_us: int, command: AttitudeCommand, quats: np.ndarray) -> None:
         s, load = self.state, self.state.load
@@ -256,6 +272,10 @@ class QuadrotorParticipant:
                 vehicles[name]["thrust_gain"] = round(float(self.realism.thrust_gains[i]), 6)
             if self.state.load is not None:
                 vehicles[name]["load_transitions"] = self.load_transitions.summary(i)
+                released_us = self.mav.endpoints[i].gripper.released_us
+                if released_us is not None:
+                    vehicles[name].update(load_released_s=released_us / 1e6, load_final_position_m=[
+                        round(float(v), 6) for v in self.state.load.position[i]])
         return {"vehicles": vehicles}
 
     def close(self) -> None:

@@ -191,6 +191,11 @@ class VehicleClient:
         """MAV_CMD_NAV_LAND where the vehicle is."""
         return self.command_long(mavlink.MAV_CMD_NAV_LAND)
 
+    def release_gripper(self, instance: int = 1) -> int:
+        """MAV_CMD_DO_GRIPPER GRIPPER_ACTION_RELEASE: open the cargo hook, let the load go
+        (MAVSDK's ``gripper.release``); the vehicle says "Gripper released"."""
+        return self.command_long(mavlink.MAV_CMD_DO_GRIPPER, instance, mavlink.GRIPPER_ACTION_RELEASE)
+
     def request_interval(self, message_id: int, rate_hz: float) -> int:
         """MAV_CMD_SET_MESSAGE_INTERVAL: stream ``message_id`` at ``rate_hz`` (0 stops it)."""
         interval_us = 1e6 / rate_hz if rate_hz > 0.0 else -1.0

@@ -28,6 +28,7 @@ from vehicles.mav.config import EndpointConfig
 from vehicles.mav.control_mode import Setpoints
 from vehicles.mav.dispatch import MessageRouter, RouterPorts
 from vehicles.mav.geofence_monitor import GeofenceMonitor
+from vehicles.mav.gripper import Gripper
 from vehicles.mav.handlers import CommandHandlers, CommandPorts
 from vehicles.mav.mission_protocol import FENCE, MissionProtocol
 from vehicles.mav.navigator import Navigator
@@ -53,6 +54,8 @@ class VehicleEndpoint:
     ----------
     config : EndpointConfig
         Ids, vehicle profile, home, stream rates, parameter table, signing.
+    gripper : bool
+        Whether the vehicle has a cargo hook (MAV_CMD_DO_GRIPPER; :attr:`gripper`).
 
     Attributes
     ----------
@@ -64,9 +67,11 @@ class VehicleEndpoint:
         The profile's controller.
     handlers : dict
         MAVLink message type -> handler ``(msg, t_us) -> bool`` (handled).
+    gripper : Gripper
+        The cargo hook; its ``released`` tells the vehicle's physics to let the load go.
     """
 
-    def __init__(self, config: EndpointConfig) -> None:
+    def __init__(self, config: EndpointConfig, gripper: bool = False) -> None:
         self.config = config
         self.counters = EndpointCounters()
         self.params = ParamTable(config.params)
@@ -75,6 +80,7 @@ class VehicleEndpoint:
         self.navigator = Navigator(self.params.value_or, config.home, self._events)
         self.commander = Commander(config.profile, self.params, self.offboard, self.navigator, self._events)
         self.controller = config.profile.controller(self.params.value_or, config.gravity_mps2)
+        self.gripper = Gripper(gripper)
         self.geofence = GeofenceMonitor(self.commander, config.home)
         self.commander.arming_checks.append(self.geofence.arming_refusal)
         self.commander.mission_checks.append(self.geofence.mission_refusal)
@@ -93,7 +99,7 @@ class VehicleEndpoint:
                                   lambda: self.commander.snapshot, self)
         commands = CommandHandlers(CommandPorts(
             self, self.commander, self.missions, self.jump_to_current, self.streams, self.stream_message,
-            config.profile, config.home, config.system_id))
+            config.profile, config.home, config.system_id, self.gripper))
         self._telemetry = TelemetryStreams(config, self.commander, self.geofence, self._vehicle_command)
         self._router = MessageRouter(RouterPorts(
             self, config.system_id, config.component_id, commands, setpoints, self.missions,

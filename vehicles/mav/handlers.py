@@ -17,6 +17,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from vehicles.mav.config import HomeConfig
+from vehicles.mav.gripper import Gripper
 from vehicles.mav.outbox import Outbox
 from vehicles.mav.profile import VehicleProfile
 from vehicles.mav.px4_modes import FlightMode, decode_custom_mode, mode_from_px4
@@ -59,7 +60,8 @@ class CommandPorts:
     outbox : where ACKs and replies go; decisions : the commander; missions : the current
     mission item; jump_to_current : called after the current item changed (in flight, go
     there); streams : message intervals; telemetry : ``telemetry(name, t_us)``, a stream
-    message now; profile, home, system_id : the vehicle's kind, home and MAVLink id.
+    message now; profile, home, system_id : the vehicle's kind, home and MAVLink id;
+    gripper : its cargo hook (DO_GRIPPER).
     """
 
     outbox: Outbox
@@ -71,6 +73,7 @@ class CommandPorts:
     profile: VehicleProfile
     home: HomeConfig
     system_id: int
+    gripper: Gripper
 
 
 def _command_params(msg: mavlink.MAVLink_message) -> list[float]:
@@ -145,6 +148,12 @@ class CommandHandlers:
                 return self._deny(msg, f"DO_SET_MISSION_CURRENT: item {seq} out of range")
             ports.jump_to_current()
             self._ack(msg, ACCEPTED)
+        elif c == mavlink.MAV_CMD_DO_GRIPPER:
+            result, text = ports.gripper.actuate(t_us, p[0], p[1])
+            if text is not None:
+                out.statustext(mavlink.MAV_SEVERITY_INFO if result == ACCEPTED else mavlink.MAV_SEVERITY_WARNING,
+                               text)
+            self._ack(msg, result)
         elif c == mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             self._ack(msg, ACCEPTED)
             out.send(autopilot_version(ports.system_id, ports.profile.setpoint_messages))

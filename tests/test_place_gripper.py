@@ -1,0 +1,72 @@
+"""The cargo hook over MAVLink: MAV_CMD_DO_GRIPPER as a flight stack takes it (COMMAND_LONG,
+COMMAND_ACK, STATUSTEXT), and the load it lets go (vehicles.mav.gripper, vehicles.load)."""
+
+from __future__ import annotations
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from bridge.participant import StepInfo, in_process
+from bridge.schemas.clock import Message
+from bridge.schemas.keys import state as state_key
+from bridge.schemas.state import BodyState
+from vehicles import quadrotor_participant
+from vehicles.load import LoadMode
+from vehicles.mav.client import CommandStatus, VehicleClient
+
+STEP_US = 10_000
+GRIPPER = mavlink.MAV_CMD_DO_GRIPPER
+LOAD_AT = [0.3, 0.0, 0.038]
+
+
+def fly(tmp_path, params: dict, steps: int, plan) -> tuple[VehicleClient, list[BodyState]]:
+    """A quadrotor participant and a client in lockstep (one step each way)."""
+    client = VehicleClient(1)
+    quad = in_process(quadrotor_participant, "quad1", {"system_id": 1, "timeseries": False, **params},
+                      tmp_path, STEP_US)
+    to_vehicle: list[Message] = []
+    to_client, states = b"", []
+    try:
+        for k in range(steps):
+            info = StepInfo(k, k * STEP_US, STEP_US)
+            quad.step(info, to_vehicle)
+            out = quad.context.take_outbox()[2]
+            quad.context.run_deferred()
+            client.receive(to_client, info.t_us)
+            plan(k, client)
+            frames = client.take_frames()
+            to_vehicle = [Message("mission", k, client.in_key, frames)] if frames else []
+            to_client = b"".join(payload for _, key, payload in out if key == client.out_key)
+            states += [BodyState.decode(payload) for _, key, payload in out if key == state_key("quad1")]
+    finally:
+        quad.close()
+    return client, states
+
+
+def test_gripper_release_is_acked_said_and_detaches_the_load_where_it_rests(tmp_path):
+    def plan(k, mav):
+        if k == 5:
+            mav.release_gripper()
+        if k == 20:
+            mav.command_long(GRIPPER, 1, mavlink.GRIPPER_ACTION_GRAB)
+
+    client, states = fly(tmp_path, {"load": {"position": LOAD_AT}}, 30, plan)
+    release, grab = (r for r in client.results() if r.command == GRIPPER)
+    assert release.status is CommandStatus.ACCEPTED and release.tries == 1
+    assert release.updated_us - release.issued_us == 2 * STEP_US        # one step there, one back
+    texts = [s.text for s in client.statustexts]
+    assert "Gripper released" in texts
+    # re-attaching a released load is not modelled: refused with its reason
+    assert grab.status is CommandStatus.REFUSED and grab.result == mavlink.MAV_RESULT_DENIED
+    assert any("grabbing a released load" in t for t in texts)
+    modes = [s.load_mode for s in states]
+    # sent at step 5, received and applied at step 6
+    assert modes[:6] == [LoadMode.SETUP] * 6 and set(modes[6:]) == {LoadMode.DETACHED}
+    np.testing.assert_array_equal(states[-1].load_position, LOAD_AT)
+
+
+def test_a_vehicle_without_a_load_has_no_gripper(tmp_path):
+    client, _ = fly(tmp_path, {}, 5, lambda k, mav: mav.release_gripper() if k == 0 else None)
+    result = client.last(GRIPPER)
+    assert result.status is CommandStatus.REFUSED and result.result == mavlink.MAV_RESULT_UNSUPPORTED
+    assert "Gripper: none fitted" in [s.text for s in client.statustexts]
