@@ -3,7 +3,9 @@
 Takes SET_POSITION_TARGET_LOCAL_NED acceleration + yaw-rate setpoints in offboard
 (docs/mavlink.md). Parameters as for ``vehicles.quadrotor_participant`` (system_id, count,
 position(s), yaw_deg, physics, mavlink, timeseries, realism, realism_overrides), without a
-load. Of the realism models a ground rover meets the command latency, the IMU noise and
+load, and ``carried_by``: the quadrotor whose cable-suspended load this rover is
+(``load.body`` there); while carried the rover follows the load's state, refuses to arm,
+and drives only once released and at rest (vehicles.rover_carried). Of the realism models a ground rover meets the command latency, the IMU noise and
 the motion capture (``mocap/<name>``); thrust, drag, wind and the attitude estimate are
 quadrotor models and do not act on it.
 """
@@ -17,6 +19,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from bridge.geometry import quaternion_from_rotation, rotation_from_yaw
+from bridge.params import ParamError, param
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.clock import Message
 from bridge.schemas.keys import mocap as mocap_key
@@ -31,6 +34,7 @@ from vehicles.params import RoverOverrides, RoverParams, load_rover_params, subs
 from vehicles.batch import VehicleParams, open_series, read_batch, with_overrides
 from vehicles.realism_models import RealismModels
 from vehicles.records import RoverRecord
+from vehicles.rover_carried import Carriage
 
 GRAVITY = 9.81
 
@@ -39,8 +43,17 @@ GRAVITY = 9.81
 class Params(VehicleParams):
     """Scenario parameters of a rover participant (see vehicles.batch.VehicleParams)."""
 
+    carried_by: str | None = param(None, ref="body", doc="the quadrotor whose load this rover starts as "
+                                   "(its load.body names this rover; vehicles.rover_carried)")
+
     physics_table: typing.ClassVar[type] = RoverOverrides
     vehicle_kind: typing.ClassVar[str] = "rover"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.carried_by is not None and self.count != 1:
+            raise ParamError("carried_by", "one rover is one load: give the carried rover its own "
+                             f"participant (count = {self.count})")
 
     def physics_params(self) -> RoverParams:
         return with_overrides(load_rover_params(), self.physics)
@@ -63,6 +76,11 @@ class RoverParticipant:
         self.publishes = ([state_key(n) for n in self.names] + [mocap_key(n) for n in self.names]
                           + self.mav.publishes)
         self.subscribes = self.mav.subscribes
+        self.carriage = None
+        if p.carried_by is not None:
+            self.carriage = Carriage(p.carried_by, 0.5 * self.params.height_m, batch.positions[0])
+            self.mav.endpoints[0].commander.arming_checks.append(self.carriage.arming_refusal)
+            self.subscribes = {**self.subscribes, state_key(p.carried_by): BodyState.decode}
         self.series = open_series(context, self.names, RoverRecord)
         self.distance = np.zeros(batch.count)
 
@@ -74,18 +92,27 @@ class RoverParticipant:
             np.where(armed, [c.forward_accel_mps2 for c in commands], 0.0),
             np.where(armed, [c.turn_rate_radps for c in commands], 0.0),
         ))
-        before = self.state.position
-        self.state = rover.step(self.params, self.state, command, self.dt_s)
-        # a disarmed rover brakes to rest
-        speed = np.where(armed, self.state.speed_m_s, 0.0)
-        self.state = dataclasses.replace(self.state, speed_m_s=speed)
-        self.distance += np.linalg.norm(self.state.position - before, axis=1)
         t_next = info.t_us + info.dt_us
+        carried = self._carried(inbox, info.t_us)
+        if carried is None:
+            before = self.state.position
+            self.state = rover.step(self.params, self.state, command, self.dt_s)
+            # a disarmed rover brakes to rest
+            speed = np.where(armed, self.state.speed_m_s, 0.0)
+            self.state = dataclasses.replace(self.state, speed_m_s=speed)
+            self.distance += np.linalg.norm(self.state.position - before, axis=1)
+        else:
+            # hanging from the cable: no wheel turns, whatever was commanded
+            command = rover.RoverCommand(np.zeros(1), np.zeros(1))
         s = self.state
         half = 0.5 * s.heading_rad
         quats = np.stack((np.cos(half), np.zeros_like(half), np.zeros_like(half), np.sin(half)), axis=1)
         velocity = np.stack((s.speed_m_s * np.cos(s.heading_rad), s.speed_m_s * np.sin(s.heading_rad),
                              np.zeros_like(half)), axis=1)
+        on_ground = np.ones(len(self.names), dtype=bool)
+        if carried is not None:
+            velocity = carried[1][None, :]
+            on_ground[0] = not velocity.any()
         rates = np.stack((np.zeros_like(half), np.zeros_like(half), command.turn_rate_rad_s), axis=1)
         forces = np.stack((command.acceleration_m_s2, command.turn_rate_rad_s * s.speed_m_s,
                            np.full_like(half, GRAVITY)), axis=1)
@@ -94,10 +121,11 @@ class RoverParticipant:
         for i, name in enumerate(self.names):
             yaw_rate = command.turn_rate_rad_s[i]
             snapshots.append(VehicleSnapshot(s.position[i], velocity[i], quats[i], gyro[i], accel[i],
-                                             landed=True))
+                                             landed=bool(on_ground[i])))
             body = BodyState(
                 self.mav.profile.body_kind, t_next, s.position[i], velocity[i], quats[i],
-                np.array([0.0, 0.0, yaw_rate]), np.zeros(3), bool(armed[i]), True, self.system_ids[i],
+                np.array([0.0, 0.0, yaw_rate]), np.zeros(3), bool(armed[i]), bool(on_ground[i]),
+                self.system_ids[i],
             )
             self.context.publish(state_key(name), body.encode())
             if self.series:
@@ -108,6 +136,20 @@ class RoverParticipant:
                 ))
         self.mav.report(t_next, snapshots)
         self._publish_mocap(t_next)
+
+    def _carried(self, inbox, t_us: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """While carried: move the rover to the load's newest pose, return (position,
+        velocity); None when the rover drives (never carried, or set down free)."""
+        carriage = self.carriage
+        if carriage is None or carriage.free:
+            return None
+        pose = carriage.pose(inbox.latest(state_key(carriage.carrier)), t_us)
+        if pose is not None:
+            self.state = dataclasses.replace(self.state, position=pose[0][None, :].copy(),
+                                             speed_m_s=np.zeros(1))
+        if carriage.free:
+            return None  # set down at this step: it may drive from the next one
+        return self.state.position[0], (np.zeros(3) if pose is None else pose[1])
 
     def _publish_mocap(self, t_us: int) -> None:
         s = self.state
@@ -126,6 +168,10 @@ class RoverParticipant:
                 distance_m=round(float(self.distance[i]), 6),
                 realism=self.context.params.realism,
             )
+        if self.carriage is not None:
+            free_us = self.carriage.free_t_us
+            vehicles[self.names[0]].update(carried_by=self.carriage.carrier,
+                                           set_down_s=None if free_us is None else free_us / 1e6)
         return {"vehicles": vehicles}
 
     def close(self) -> None:
