@@ -47,11 +47,15 @@ AIRBORNE_HEIGHT_M = 0.02  # above the first mocap height: the quadrotor has left
 
 
 class Phase(enum.IntEnum):
-    """Where the mission is."""
+    """Where the mission is (CARRY to CLIMB: placing the load, mission.lift.place)."""
 
     PREFLIGHT = 0
     TAKEOFF = 1
     LIFT = 2
+    CARRY = 3
+    LOWER = 4
+    RELEASE = 5
+    CLIMB = 6
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ from pathlib import Path
 from bridge.inbox import Inbox
 from bridge.params import ParamError, nearest, param
 from bridge.participant import ParticipantContext, StepInfo
-from bridge.schemas.keys import mav_in, mav_out, mission_state_key, mocap as mocap_key
+from bridge.schemas.keys import mav_in, mav_out, mission_state_key, mocap as mocap_key, phase_key
 from bridge.schemas.mission_state import MissionState
 from bridge.schemas.mocap import MocapSample
 from bridge.timeseries import TimeSeriesWriter
@@ -31,7 +31,8 @@ from mission.lift.client import ClientConfig, LiftClient, Phase
 from mission.lift.geometric_client import GeometricLiftClient
 from mission.lift.metrics import lift_series, summarize
 from mission.lift.modes import LiftMode
-from mission.lift.params import load_params
+from mission.lift.params import LiftParams, load_params
+from mission.lift.place import PlaceClient, PlaceTable
 from mission.lift.record import LiftRecord
 from vehicles.params import MAX_MASS_KG, load_quadrotor_params
 
@@ -54,12 +55,27 @@ class Params:
                                              doc="thrust of normalized command 1 (default: the vehicle's)")
     plots: bool = param(True, doc="write the PNG figures")
     lift_toml: str | None = param(None, doc="controller and experiment parameters (default: the bundled lift.toml)")
+    load_mass_kg: float | None = param(None, unit="kg", gt=0, le=MAX_MASS_KG, symbol="m_l",
+                                       doc="the load mass the mission knows (default: lift.toml's)")
+    place: PlaceTable | None = param(None, doc="after the lift, carry the load to a drop point, set it down "
+                                     "and release it (mission.lift.place, docs/lift.md)")
 
     def __post_init__(self) -> None:
         experiments = load_params(self.lift_toml).experiments
         if self.experiment not in experiments:
             raise ParamError("experiment", f"unknown lift experiment {self.experiment!r}"
                              f"{nearest(self.experiment, sorted(experiments))}")
+        if self.place is not None and experiments[self.experiment].controller != "cascade":
+            raise ParamError("place", f"placing flies the cascade controller; experiment {self.experiment!r} "
+                             "is geometric")
+
+    def lift_params(self) -> LiftParams:
+        """lift.toml's parameters with the load mass the scenario gave."""
+        params = load_params(self.lift_toml)
+        if self.load_mass_kg is None:
+            return params
+        return dataclasses.replace(params, load_mass=self.load_mass_kg,
+                                   guards=dataclasses.replace(params.guards, load_mass=self.load_mass_kg))
 
 
 def mission_state(t_us: int, row: LiftRecord) -> MissionState:
@@ -75,7 +91,7 @@ class LiftParticipant:
     def __init__(self, context: ParticipantContext) -> None:
         p = context.params
         self.context = context
-        self.params = load_params(p.lift_toml)
+        self.params = p.lift_params()
         self.experiment = self.params.experiments[p.experiment]
         self.quad = p.quad
         self.system_id = p.system_id
@@ -84,11 +100,18 @@ class LiftParticipant:
         thrust = p.max_total_thrust_n or load_quadrotor_params().max_total_thrust_n
         config = ClientConfig(target_system=self.system_id, max_total_thrust_n=thrust,
                               takeoff_s=p.takeoff_s, settle_s=p.settle_s, step_s=context.step_us * 1e-6)
-        client = GeometricLiftClient if self.experiment.controller == "geometric" else LiftClient
-        self.client = client(self.params, self.experiment, config)
+        self._phase_key = None
+        if p.place is not None:
+            self.client = PlaceClient(self.params, self.experiment, config, p.place)
+            self._phase_key = phase_key(context.name)
+        elif self.experiment.controller == "geometric":
+            self.client = GeometricLiftClient(self.params, self.experiment, config)
+        else:
+            self.client = LiftClient(self.params, self.experiment, config)
         self._mocap_key, self._mav_key = mocap_key(self.quad), mav_out(self.system_id)
         self._state_key = mission_state_key(context.name)
-        self.publishes = (mav_in(self.system_id), self._state_key)
+        self.publishes = (mav_in(self.system_id), self._state_key) + (() if self._phase_key is None
+                                                                       else (self._phase_key,))
         self.subscribes = {self._mocap_key: MocapSample.decode, self._mav_key: None}
         self.state: MocapSample | None = None
         self.rows: list[LiftRecord] = []
@@ -99,6 +122,9 @@ class LiftParticipant:
         out, row = self.client.step(info.t_us, self.state, inbox.payload(self._mav_key))
         if out:
             self.context.publish(mav_in(self.system_id), b"".join(out))
+        if self._phase_key is not None:
+            for event in self.client.take_events():
+                self.context.publish(self._phase_key, event.encode())
         if row is not None:
             self.rows.append(row)
             self.context.publish(self._state_key, mission_state(info.t_us, row).encode())
@@ -109,20 +135,23 @@ class LiftParticipant:
         s = lift_series(self.rows)
         start_us = self.client.t_lift0_us
         start_s = None if start_us is None else start_us / 1e6  # sim time, as every *_s
-        summary = {"experiment": self.experiment.name, **summarize(
-            s, self.experiment.r_l0, self.experiment.height, self.params.cable_length,
+        experiment = self.client.experiment  # placing moves it to where the load was
+        summary = {"experiment": experiment.name, **summarize(
+            s, experiment.r_l0, experiment.height, self.params.cable_length,
             (self.params.quad_mass, self.params.load_mass), start_s)}
         summary.update(imu_samples=self.client.imu_used, imu_missing=self.client.imu_missing,
                        refused_commands=list(self.client.refused),
                        reached_lift_phase=bool(s.t.size))
         if start_s is not None:
             summary["maneuver_start_s"] = start_s
+        if self._phase_key is not None:
+            summary.update(self.client.summary())
         if self.plots and s.t.size:
             try:
                 self.series.close()
                 from mission.lift.plots import write_plots  # matplotlib only when plotting
-                paths = write_plots(s, Path(self.context.out_dir), self.context.name, self.experiment.r_l0,
-                                    self.experiment.height, self.true_mass, self.context.plot_format)
+                paths = write_plots(s, Path(self.context.out_dir), self.context.name, experiment.r_l0,
+                                    experiment.height, self.true_mass, self.context.plot_format)
                 summary["plots"] = [p.name for p in paths]
             except Exception:  # a plotting failure must not lose the summary
                 log.exception("lift plots failed")

@@ -21,7 +21,8 @@ class LiftRecord:
     t_s: float = column("sim time of the step (bus time)", unit="s")
     t_after_start_s: float = column("sim time since the manoeuvre's start (summary.json maneuver_start_s), "
                                     "negative before it", unit="s")
-    phase: int = column("mission.lift.client.Phase: 0 PREFLIGHT, 1 TAKEOFF, 2 LIFT")
+    phase: int = column("mission.lift.client.Phase: 0 PREFLIGHT, 1 TAKEOFF, 2 LIFT; placing: "
+                         "3 CARRY, 4 LOWER, 5 RELEASE, 6 CLIMB")
     mode: int = column("mission.lift.modes.LiftMode (q of Sec. 2.3): 0 SETUP, 1 PULL, 2 RAISE")
     x_m: float = column("quadrotor position x as the mission sees it (mocap)", unit="m", frame=_ENU)
     y_m: float = column("quadrotor position y (mocap)", unit="m", frame=_ENU)
