@@ -19,8 +19,9 @@ with four phases after its ``LIFT``:
     automaton out of Raise, for ``touch_s``.
 ``RELEASE``
     MAV_CMD_DO_GRIPPER release through the vehicle client, tracked to its COMMAND_ACK.
-    When accepted the load is placed: its mocap position then is the placement, its
-    horizontal distance to the drop point the placement error.
+    When accepted the load is placed: its mocap position, averaged from the touchdown to
+    the ACK (it rests, nothing moves it), is the placement, its horizontal distance to the
+    drop point the placement error.
 ``CLIMB``
     The quadrotor flies alone (the Setup controller with m_l = 0: the hook is open, the
     automaton no longer describes the system) ``climb_m`` up and holds there.
@@ -95,6 +96,10 @@ class PlaceClient(LiftClient):
         Why the placing failed.
     released_s : float or None
         Sim time the release was accepted, s.
+    touchdown : dict or None
+        ``t_s`` (sim time) and the quadrotor's mocap ``quad_xy`` (m) when the load was first
+        seen resting: the load lands within its residual swing of the point below the
+        quadrotor (docs/lift.md).
     """
 
     def __init__(self, params: LiftParams, experiment: Experiment, config: ClientConfig, plan: PlaceTable) -> None:
@@ -109,6 +114,8 @@ class PlaceClient(LiftClient):
         self._touch_since_t: float | None = None
         self._release: int | None = None
         self._climb: LiftTrajectory | None = None
+        self._resting_xy: list[tuple[float, float]] = []
+        self.touchdown: dict | None = None
 
     # --- before the maneuver ----------------------------------------------------------
     def _preflight(self, t_us: int, state: MocapSample) -> None:
@@ -126,10 +133,10 @@ class PlaceClient(LiftClient):
         if before == Phase.TAKEOFF and self.phase == Phase.LIFT:
             self._event(t_us, "started", {"body": self.plan.body, "drop_xy": list(self.plan.drop_xy)})
         if self.phase != Phase.TAKEOFF and self.failure is None:
-            self._advance(t_us, row, state)
+            self._advance(t_us, row)
         return row
 
-    def _advance(self, t_us: int, row: LiftRecord, state: MocapSample) -> None:
+    def _advance(self, t_us: int, row: LiftRecord) -> None:
         t, memory, plan = row.t_after_start_s, self.memory, self.plan
         if self.phase == Phase.LIFT and t >= memory.trajectory.t_end + plan.lift_hold_s:
             if memory.mode != LiftMode.RAISE:
@@ -141,7 +148,7 @@ class PlaceClient(LiftClient):
         elif self.phase == Phase.LOWER:
             self._watch_touchdown(t_us, t, row)
         elif self.phase == Phase.RELEASE:
-            self._watch_release(t_us, t, row, state)
+            self._watch_release(t_us, t, row)
 
     def _carry_and_lower(self, lift: LiftTrajectory, t: float) -> LiftTrajectory:
         """The lift's segments, then the carry and the descent (mission time ``t`` on)."""
@@ -159,18 +166,21 @@ class PlaceClient(LiftClient):
         resting = (abs(row.load_z_m - self.memory.z_l0) <= self.params.guards.ground_epsilon
                    and self.memory.mode != LiftMode.RAISE)
         if not resting:
-            self._touch_since_t = None
+            self._touch_since_t, self._resting_xy = None, []
             if t > self._lowered_t + self.plan.touch_timeout_s:
                 self._fail(t_us, f"the load did not touch the ground within {self.plan.touch_timeout_s:g} s "
                            f"of the descent's end (load at z = {row.load_z_m:.3f} m)")
             return
         if self._touch_since_t is None:
             self._touch_since_t = t
+            self.touchdown = {"t_s": round(row.t_s, 6), "quad_xy": [round(row.x_m, 6), round(row.y_m, 6)]}
+        self._resting_xy.append((row.load_x_m, row.load_y_m))
         if t - self._touch_since_t >= self.plan.touch_s - 1e-9:
             self._release = self.mav.release_gripper()
             self.phase = Phase.RELEASE
 
-    def _watch_release(self, t_us: int, t: float, row: LiftRecord, state: MocapSample) -> None:
+    def _watch_release(self, t_us: int, t: float, row: LiftRecord) -> None:
+        self._resting_xy.append((row.load_x_m, row.load_y_m))
         result = self.mav.result(self._release)
         if result.status is CommandStatus.PENDING:
             return
@@ -178,7 +188,8 @@ class PlaceClient(LiftClient):
             return self._fail(t_us, f"the gripper release was {result.status.value} (MAV_RESULT {result.result})")
         self.released_s = t_us / 1e6
         drop = np.array(self.plan.drop_xy, dtype=float)
-        placed = np.array([row.load_x_m, row.load_y_m])
+        # the load rests (no sliding): its mocap samples since touchdown, averaged
+        placed = np.mean(self._resting_xy, axis=0)
         self.placed = {"placed_body": self.plan.body, "placed_xy": [round(float(v), 6) for v in placed],
                        "drop_xy": [float(v) for v in drop],
                        "error_m": round(float(np.linalg.norm(placed - drop)), 6)}
@@ -229,5 +240,6 @@ class PlaceClient(LiftClient):
             "placed_xy_m": placed.get("placed_xy"),
             "placement_error_m": placed.get("error_m"),
             "t_placed_s": self.released_s,
+            "touchdown": self.touchdown,
             "place_failure": self.failure,
         }
