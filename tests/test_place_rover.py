@@ -10,6 +10,7 @@ from pymavlink.dialects.v20 import common as mavlink
 import skyground
 from bridge.scenario import ScenarioError
 from vehicles.mav import FlightMode
+from vehicles.mav.client import CommandStatus
 
 SCENARIO = """
 seed = 1
@@ -38,31 +39,33 @@ def open_run(tmp_path, x=0.3):
 def test_a_carried_rover_refuses_to_arm_and_drives_once_released(tmp_path):
     with open_run(tmp_path) as sim:
         rover, quad = sim.mavlink("rover1"), sim.mavlink("quad1")
-        rover.arm()
+        ticket = rover.arm()
         sim.step(5)
         assert rover.last(ARM).result == mavlink.MAV_RESULT_TEMPORARILY_REJECTED
         assert any("carried by quad1" in s.text for s in rover.statustexts)
-        for _ in range(50):                        # setpoints while carried move nothing
-            rover.rover_setpoint(sim.steps * 10_000, 1.0, 0.0)
-            sim.step()
-        np.testing.assert_allclose(sim.state("rover1").position, [0.3, 0.0, 0.0], atol=1e-12)
-        quad.release_gripper()
-        sim.step(4)                                # there, back, and the rover reads the load
-        assert quad.last(mavlink.MAV_CMD_DO_GRIPPER).accepted
-        if rover.last(ARM).done:                   # else its retry goes through now
-            rover.arm()
-        for _ in range(150):
+        while not rover.result(ticket).done:       # refused at every retry while carried
+            sim.step(10)
+        assert rover.result(ticket).status is CommandStatus.REFUSED and rover.result(ticket).tries == 5
+        rover.arm(force=True)                      # forced: armed, in OFFBOARD, streaming ...
+        for _ in range(60):
             rover.rover_setpoint(sim.steps * 10_000, 0.5, 0.0)
             if rover.last(ARM).accepted and rover.last(mavlink.MAV_CMD_DO_SET_MODE) is None:
                 rover.set_mode(FlightMode.OFFBOARD)
             sim.step()
-        assert rover.last(ARM).accepted
+        assert rover.last(ARM).accepted and rover.last(mavlink.MAV_CMD_DO_SET_MODE).accepted
+        # ... and still no wheel turns while it hangs from the hook
+        np.testing.assert_allclose(sim.state("rover1").position, [0.3, 0.0, 0.0], atol=1e-12)
+        quad.release_gripper()
+        for _ in range(150):
+            rover.rover_setpoint(sim.steps * 10_000, 0.5, 0.0)
+            sim.step()
+        assert quad.last(mavlink.MAV_CMD_DO_GRIPPER).accepted
         position = sim.state("rover1").position
         # set down free where it rested, then drove along the heading it kept (90 deg: north)
         assert position[1] > 0.1 and abs(position[0] - 0.3) < 1e-6
         summary = sim.close()
     rover_summary = summary["participants"]["rover1"]["vehicles"]["rover1"]
-    assert rover_summary["carried_by"] == "quad1" and 0.0 < rover_summary["set_down_s"] < 1.0
+    assert rover_summary["carried_by"] == "quad1" and 2.5 < rover_summary["set_down_s"] < 3.5
 
 
 def test_a_load_that_starts_away_from_its_rover_is_an_error(tmp_path):
