@@ -24,6 +24,7 @@ import numpy as np
 from bridge.schemas.state import BodyState
 
 DETACHED = -1  # vehicles.load.LoadMode.DETACHED, as the state schema carries it
+START_TOLERANCE_M = 0.01  # the load's start and the rover's start must agree to this, m
 
 
 class Carriage:
@@ -45,8 +46,6 @@ class Carriage:
     free_t_us : int or None
         Sim time of the bus step the rover became free, us.
     """
-
-    START_TOLERANCE_M = 0.01  # the load's start and the rover's start must agree to this
 
     def __init__(self, carrier: str, half_height_m: float, start_m: np.ndarray) -> None:
         self.carrier = carrier
@@ -73,7 +72,7 @@ class Carriage:
         if not self._checked:
             self._checked = True
             apart = float(np.linalg.norm(position[:2] - self.start_m[:2]))
-            if apart > self.START_TOLERANCE_M:
+            if apart > START_TOLERANCE_M:
                 raise ValueError(f"carried_by {self.carrier!r}: its load starts {apart:.3g} m from "
                                  f"this rover; give load.position the rover's position")
         velocity = np.asarray(body.load_velocity, dtype=float)
