@@ -9,8 +9,11 @@ from pymavlink.dialects.v20 import common as mavlink
 
 import skyground
 from bridge.scenario import ScenarioError
+from bridge.schemas.state import BodyKind, BodyState
 from vehicles.mav import FlightMode
+from vehicles.load import LoadMode
 from vehicles.mav.client import CommandStatus
+from vehicles.rover_carried import Carriage
 
 SCENARIO = """
 seed = 1
@@ -72,3 +75,23 @@ def test_a_load_that_starts_away_from_its_rover_is_an_error(tmp_path):
     with pytest.raises((skyground.api.RunFailed, ScenarioError, ValueError), match="starts 0.2 m from"):
         with open_run(tmp_path, x=0.5) as sim:
             sim.step(3)
+
+
+def carrier_state(load_z, load_vz, mode):
+    """The carrier's state with its load at (1, 2, load_z) moving up at load_vz."""
+    return BodyState(BodyKind.QUADROTOR, 0, np.array([1.0, 2.0, 2.0]), np.zeros(3), np.array([1.0, 0, 0, 0]),
+                     np.zeros(3), np.zeros(3), True, False, 1, load_position=np.array([1.0, 2.0, load_z]),
+                     load_velocity=np.array([0.0, 0.0, load_vz]), load_mode=mode)
+
+
+def test_a_rover_released_in_the_air_is_free_only_once_it_rests():
+    carriage = Carriage("quad1", 0.015, np.array([1.0, 2.0, 0.0]))
+    carriage.pose(carrier_state(0.015, 0.0, LoadMode.SETUP), 0)         # at rest, on the hook
+    assert not carriage.free
+    position, _ = carriage.pose(carrier_state(0.8, 0.0, LoadMode.RAISE), 10_000)
+    np.testing.assert_allclose(position, [1.0, 2.0, 0.785])            # the load's centre less h / 2
+    carriage.pose(carrier_state(0.5, -2.4, LoadMode.DETACHED), 20_000)  # released, falling
+    assert not carriage.free and "carried by quad1" in carriage.arming_refusal()
+    position, velocity = carriage.pose(carrier_state(0.015, 0.0, LoadMode.DETACHED), 30_000)
+    assert carriage.free and carriage.free_t_us == 30_000 and carriage.arming_refusal() is None
+    np.testing.assert_allclose(position, [1.0, 2.0, 0.0])
