@@ -10,8 +10,14 @@ from bridge.participant import StepInfo, in_process
 from bridge.schemas.clock import Message
 from bridge.schemas.keys import state as state_key
 from bridge.schemas.state import BodyState
+from mission.lift.cascade import AttitudeCommand
+from mission.lift.client import ClientConfig, Phase
+from mission.lift.params import load_params
+from mission.lift.place import PlaceClient, PlaceTable
+from mission.lift.record import lift_record
 from vehicles import quadrotor_participant
 from vehicles.load import LoadMode
+from vehicles.mav import VehicleEndpoint, load_endpoint_config
 from vehicles.mav.client import CommandStatus, VehicleClient
 
 STEP_US = 10_000
@@ -70,3 +76,22 @@ def test_a_vehicle_without_a_load_has_no_gripper(tmp_path):
     result = client.last(GRIPPER)
     assert result.status is CommandStatus.REFUSED and result.result == mavlink.MAV_RESULT_UNSUPPORTED
     assert "Gripper: none fitted" in [s.text for s in client.statustexts]
+
+
+def test_a_refused_release_fails_the_placing_with_its_reason():
+    """The lift mission's RELEASE phase against a vehicle without a hook (real MAVLink both ways)."""
+    params = load_params()
+    client = PlaceClient(params, params.experiments["exp1"], ClientConfig(target_system=1, max_total_thrust_n=20.0),
+                         PlaceTable(drop_xy=(2.5, 0.0), body="rover1"))
+    vehicle = VehicleEndpoint(load_endpoint_config(1, "quadrotor"))
+    client.phase, client._release = Phase.RELEASE, client.mav.release_gripper()
+    vehicle.receive(client.mav.take_frames(), 0, "bus")
+    client.mav.receive(b"".join(vehicle.drain()), STEP_US)
+    zero = np.zeros(3)
+    row = lift_record(0.01, 20.0, Phase.RELEASE, 0, zero, zero, [2.5, 0.0, 0.015], zero, zero, np.nan, 0.035,
+                      False, AttitudeCommand(0.0, 0.0, 0.0, 5.0, np.eye(3)), zero)
+    client._advance(STEP_US, row)
+    (event,) = client.take_events()
+    assert (event.phase, event.event) == ("lift", "failed")
+    assert event.detail["reason"] == f"the gripper release was refused (MAV_RESULT {mavlink.MAV_RESULT_UNSUPPORTED})"
+    assert client.summary()["placed"] is False and client.summary()["place_failure"] == event.detail["reason"]
