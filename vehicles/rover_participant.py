@@ -5,9 +5,10 @@ Takes SET_POSITION_TARGET_LOCAL_NED acceleration + yaw-rate setpoints in offboar
 position(s), yaw_deg, physics, mavlink, timeseries, realism, realism_overrides), without a
 load, and ``carried_by``: the quadrotor whose cable-suspended load this rover is
 (``load.body`` there); while carried the rover follows the load's state, refuses to arm,
-and drives only once released and at rest (vehicles.rover_carried). Of the realism models a ground rover meets the command latency, the IMU noise and
-the motion capture (``mocap/<name>``); thrust, drag, wind and the attitude estimate are
-quadrotor models and do not act on it.
+and drives only once released and at rest (vehicles.rover_carried). Of the realism
+models a ground rover meets the command latency, the IMU noise and the motion capture
+(``mocap/<name>``); thrust, drag, wind and the attitude estimate are quadrotor models and
+do not act on it.
 """
 
 from __future__ import annotations
@@ -148,7 +149,7 @@ class RoverParticipant:
             self.state = dataclasses.replace(self.state, position=pose[0][None, :].copy(),
                                              speed_m_s=np.zeros(1))
         if carriage.free:
-            return None  # set down at this step: it may drive from the next one
+            return None  # set down: a normal rover from this step on
         return self.state.position[0], (np.zeros(3) if pose is None else pose[1])
 
     def _publish_mocap(self, t_us: int) -> None:
