@@ -23,7 +23,7 @@ from mission.kit.minimum_jerk import minimum_jerk
 from mission.lift.place import PlaceTable
 from vehicles.load import LoadMode
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("lift-place")]  # one run for both tests
 MOCAP_SIGMA_M = 1.0e-3     # lab profile (vehicles/realism.py): averaged over >= 30 samples
 
 
