@@ -152,10 +152,10 @@ class PlaceClient(LiftClient):
 
     def _carry_and_lower(self, lift: LiftTrajectory, t: float) -> LiftTrajectory:
         """The lift's segments, then the carry and the descent (mission time ``t`` on)."""
-        plan, l = self.plan, self.params.cable_length
+        plan, cable = self.plan, self.params.cable_length
         r_qf = lift.segments[-1].p_end
         above = np.array([plan.drop_xy[0], plan.drop_xy[1], r_qf[2]])
-        lowered = np.array([plan.drop_xy[0], plan.drop_xy[1], self.memory.z_l0 + l - plan.slack_m])
+        lowered = np.array([plan.drop_xy[0], plan.drop_xy[1], self.memory.z_l0 + cable - plan.slack_m])
         t_lower = t + plan.carry_s + plan.swing_s
         self._lowered_t = t_lower + plan.lower_s
         return LiftTrajectory(lift.segments + (Segment(t, plan.carry_s, r_qf, above),
