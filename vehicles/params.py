@@ -134,6 +134,8 @@ class RoverParams:
     ----------
     length_m, width_m, height_m : float
         Platform footprint g_i (Sec. 3.1.1), m.
+    mass_kg : float
+        Mass, kg (what a quadrotor lifting the rover as its load carries).
     max_speed_m_s, min_speed_m_s : float
         Bounds on v_{s_i}, m/s.
     max_acceleration_m_s2 : float
@@ -146,13 +148,12 @@ class RoverParams:
         Sensor range (d_o_sens of Sec. 3.1.1), m.
     physics_rate_hz : int
         Integration rate, Hz.
-    mass_kg : float
-        Mass with its battery and sensor, kg: what a quadrotor lifting it carries.
     """
 
     length_m: float
     width_m: float
     height_m: float
+    mass_kg: float
     max_speed_m_s: float
     min_speed_m_s: float
     max_acceleration_m_s2: float
@@ -160,7 +161,6 @@ class RoverParams:
     fov_half_angle_rad: float
     fov_range_m: float
     physics_rate_hz: int
-    mass_kg: float
 
 
 def load_quadrotor_params(path: str | Path | None = None) -> QuadrotorParams:
@@ -278,6 +278,7 @@ class RoverOverrides:
     length_m: float | None = param(None, unit="m", gt=0, le=100)
     width_m: float | None = param(None, unit="m", gt=0, le=100)
     height_m: float | None = param(None, unit="m", gt=0, le=100)
+    mass_kg: float | None = param(None, unit="kg", gt=0, le=MAX_MASS_KG)
     max_speed_m_s: float | None = param(None, unit="m/s", ge=0, le=1000)
     min_speed_m_s: float | None = param(None, unit="m/s", ge=0, le=1000)
     max_acceleration_m_s2: float | None = param(None, unit="m/s^2", gt=0, le=1000)
