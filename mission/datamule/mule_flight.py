@@ -11,6 +11,12 @@ Phases (bus time):
 ``SEARCH``     the dissertation's controller (4.39)-(4.42) for the desired direction the
                caller hands in (mu or zero, Sec. 4.3.3), sent as body-rate/thrust setpoints
                (PX4 offboard rate mode; :mod:`mission.datamule.mule_control`).
+``RETURN``     after :meth:`MuleFlight.fly_to` (the data is on board): a minimum-jerk path
+               (2.30) from where the mule is to the delivery point, tracked with PID
+               (:class:`mission.datamule.staging.Staging`) and flown by dynamic inversion
+               (2.50) as attitude/thrust setpoints;
+``DELIVER``    from the first step the mule is still at the point: hold it (the same tracker);
+``LANDING``    after :meth:`OffboardFlight.land`: the vehicle's own AUTO_LAND.
 
 Hover (v = 0 while O > tau_OW): (4.39)-(4.41) as printed (a = -r_dot); with
 ``hover_height_hold`` the vertical term of (4.42) is a height hold at the height where
@@ -39,13 +45,14 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from bridge.geometry import euler_zxy_from_rotation, rotation_from_quaternion
+from bridge.geometry import euler_zxy_from_rotation, rotation_from_quaternion, wrap_pi
 from mission.datamule.mule_control import HoverThrustEstimator, MuleCommand, MuleGains, mule_command
+from mission.datamule.staging import Staging, StagingConfig
 from mission.kit.bodies import BodyView
 from mission.kit.flight import FlightConfig as KitFlightConfig
 from mission.kit.flight import OffboardFlight
 from mission.kit.holds import AltitudeGains
-from mission.kit.inversion import InversionLimits
+from mission.kit.inversion import InversionLimits, invert_dynamics
 from mission.kit.link import MISSION_SYSID
 
 
@@ -54,6 +61,9 @@ class Phase(enum.IntEnum):
     TAKEOFF = 1
     SETTLE = 2
     SEARCH = 3
+    RETURN = 4
+    DELIVER = 5
+    LANDING = 6
 
 
 @dataclass(frozen=True)
@@ -138,6 +148,15 @@ class MuleFlight(OffboardFlight):
         self.last_command: MuleCommand | None = None
         self.hover_height: float | None = None
         self.floor_active = False
+        self.path: Staging | None = None
+        self.return_since_us: int | None = None
+        self.arrived_us: int | None = None
+
+    def fly_to(self, target: ArrayLike, speed_m_s: float, t_us: int) -> None:
+        """Leave the search for ``target`` (m, ENU): RETURN along a minimum-jerk path at
+        ``speed_m_s`` mean (at least 3 s), then DELIVER there (module docstring)."""
+        self.path = Staging(np.asarray(target, float), StagingConfig(speed_m_s=speed_m_s))
+        self.phase, self.return_since_us = Phase.RETURN, t_us
 
     def normalised_thrust(self, thrust_n: float) -> float:
         """The command of ``thrust_n`` through the hover-thrust estimate."""
@@ -164,6 +183,8 @@ class MuleFlight(OffboardFlight):
             self.yaw_ref = euler_zxy_from_rotation(rotation)[2]   # gamma* = gamma_o
         if self.phase == Phase.SEARCH:
             self._search(t_us, view, rotation, np.zeros(3) if direction is None else direction, hover)
+        elif self.phase in (Phase.RETURN, Phase.DELIVER):
+            self._follow_path(t_us, view)
         else:
             self.hold(t_us, view)
         self.hte.command(self.last_thrust, float(rotation[2, 2]))
@@ -186,3 +207,15 @@ class MuleFlight(OffboardFlight):
                 specific = max(specific, floor)
         self.last_thrust = self.hte.normalised(specific)
         self.mav.rate_setpoint(t_us, *(float(w) for w in cmd.body_rate), self.last_thrust)
+
+    def _follow_path(self, t_us: int, view: BodyView) -> None:
+        """RETURN and DELIVER: the path's acceleration through (2.50), heading held."""
+        c, kit = self.mule_config, self.config
+        accel = self.path.command(t_us, view.position, view.velocity)
+        if self.phase == Phase.RETURN and self.path.done_us is not None:
+            self.phase, self.arrived_us = Phase.DELIVER, t_us
+        roll, pitch, thrust = invert_dynamics(accel, np.zeros(3), c.quad_mass, view.heading, c.gravity, kit.limits)
+        self.last_accel = accel
+        self.last_thrust = self.normalised_thrust(thrust)
+        yaw_rate = -kit.k_yaw * wrap_pi(view.heading - self.yaw_ref)
+        self.mav.attitude_setpoint(t_us, roll, pitch, None, yaw_rate, self.last_thrust)

@@ -123,7 +123,7 @@ class OffboardFlight:
         The participant publishing the frames (for :meth:`pump`).
     """
 
-    phases: type[enum.IntEnum] = Phase  # a subclass's own phases begin PREFLIGHT, TAKEOFF
+    phases: type[enum.IntEnum] = Phase  # a subclass's own phases begin PREFLIGHT, TAKEOFF and have LANDING
 
     def __init__(self, target_system: int, config: FlightConfig, system_id: int = MISSION_SYSID,
                  context: ParticipantContext | None = None) -> None:
@@ -147,7 +147,7 @@ class OffboardFlight:
     @property
     def landed(self) -> bool:
         """Whether the vehicle landed (and disarmed) after :meth:`land`."""
-        return self.phase is Phase.LANDING and self.mav.heartbeat is not None and not self.mav.armed
+        return self.phase is self.phases.LANDING and self.mav.heartbeat is not None and not self.mav.armed
 
     @property
     def refused(self) -> list[str]:
@@ -163,8 +163,8 @@ class OffboardFlight:
 
     def land(self) -> None:
         """Hand the vehicle to its AUTO_LAND where it is (once; later calls do nothing)."""
-        if self.phase is not Phase.LANDING:
-            self.phase = Phase.LANDING
+        if self.phase is not self.phases.LANDING:
+            self.phase = self.phases.LANDING
             self.mav.land()
 
     def pump(self, t_us: int, inbox: Inbox, view: BodyView | None, *command) -> None:
@@ -174,7 +174,7 @@ class OffboardFlight:
     def step(self, t_us: int, frames: bytes, view: BodyView | None, *command) -> bytes:
         """Frames to send this step; ``command`` goes to :meth:`fly` once the climb began."""
         self.link.receive(frames, t_us)
-        if self.phase is Phase.LANDING:
+        if self.phase is self.phases.LANDING:
             return self.link.take_frames()
         if view is None or self.phase == self.phases.PREFLIGHT:
             self.mav.attitude_setpoint(t_us, 0.0, 0.0, 0.0, 0.0, 0.0)
