@@ -33,6 +33,7 @@ rover's name.
 
 from __future__ import annotations
 
+import math
 import struct
 from dataclasses import dataclass
 
@@ -130,10 +131,10 @@ class SensorStore:
         """What the store holds at ``t_us``: data_bytes plus what was sensed by then, bytes."""
         if self.sensing_from_us is None or t_us <= self.sensing_from_us:
             return self.p.data_bytes
-        sensed_s = (t_us - self.sensing_from_us) * 1e-6
+        sensed_us = t_us - self.sensing_from_us
         if self.p.sensing_s is not None:
-            sensed_s = min(sensed_s, self.p.sensing_s)
-        return self.p.data_bytes + int(self.p.data_rate_bps / 8.0 * sensed_s)
+            sensed_us = min(sensed_us, round(self.p.sensing_s * 1e6))
+        return self.p.data_bytes + math.floor(self.p.data_rate_bps * sensed_us / 8e6)   # whole bytes sensed
 
     def _chunk_count(self, total: int) -> int:
         return -(-total // self.p.chunk_bytes)
