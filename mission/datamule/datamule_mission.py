@@ -266,10 +266,9 @@ class DataMule:
     def step(self, info: StepInfo, inbox: Inbox) -> None:
         p = self.p
         flight = self.flight
-        if not self.handoff.started:
-            flight.link.receive(inbox.payload(flight.out_key), info.t_us)
-            if not self.handoff.update(info.t_us, inbox):
-                return
+        if not self.handoff.started and not self.handoff.update(info.t_us, inbox):
+            flight.link.receive(inbox.payload(flight.out_key), info.t_us)   # telemetry only: nothing sent
+            return
         if not self.events:
             self._phase("started", info.t_us, sensor=p.sensor, base=p.base)
         self.bodies.update(inbox)

@@ -16,7 +16,7 @@ class MuleStepRecord:
 
     t_s: float = column("sim time", unit="s")
     t_search_s: float = column("time since the search started (nan before)", unit="s")
-    phase: int = column("mission.datamule.mule_flight.Phase: 0 PREFLIGHT, 1 TAKEOFF, 2 SETTLE, 3 SEARCH")
+    phase: int = column("mission.datamule.mule_flight.Phase: 0 PREFLIGHT, 1 TAKEOFF, 2 SETTLE, 3 SEARCH, 4 RETURN, 5 DELIVER, 6 LANDING")
     x_m: float = column("mule position x (mocap)", unit="m", frame="ENU")
     y_m: float = column("mule position y (mocap)", unit="m", frame="ENU")
     z_m: float = column("mule position z (mocap)", unit="m", frame="ENU")
