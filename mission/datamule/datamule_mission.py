@@ -13,13 +13,8 @@ Upload: while hovering and until the data is in, it asks the sensor for the firs
 is missing (a small optical payload on ``net/tx/<mule>``, again after ``request_retry_s``
 without progress); the chunks arrive on ``net/rx/<mule>`` at the optical link's bit rate.
 
-Delivering to the base (with ``base`` set): once the upload is complete the mule flies a
-minimum-jerk path (2.30) to a delivery point ``base_standoff_m`` beside the base station
-(towards the mule, at ``deliver_height_m``; the base's position from its fixed
-``state/<base>``), and while its radio table reports the base as a connected neighbour it
-hands the data to its RF radio as chunks for the base (:mod:`mission.datamule.delivery`);
-once the base has acknowledged every chunk and the mule is at the point, it lands (the
-vehicle's AUTO_LAND).
+Delivering to the base (with ``base`` set): once the upload is complete the mule flies
+home, delivers the data to the base over RF and lands (:mod:`mission.datamule.homecoming`).
 
 Hand-off: with ``start_after`` the mule sends nothing to its vehicle (which stays disarmed
 on the ground) until that phase event arrives (:mod:`mission.datamule.handoff`). It
@@ -54,8 +49,8 @@ from bridge.schemas.team import phase_key
 from bridge.schemas.state import BodyState
 from bridge.timeseries import TimeSeriesWriter
 from mission.datamule.datamule_sensor import CHUNK, encode_request
-from mission.datamule.delivery import DeliverySender
 from mission.datamule.handoff import HandOff, StartAfter, publish_phase
+from mission.datamule.homecoming import Homecoming, HomecomingConfig
 from mission.datamule.mule_control import MuleGains
 from mission.datamule.mule_flight import FlightConfig, MuleFlight, Phase
 from mission.datamule.mule_summary import MuleRecord, summarise
@@ -142,15 +137,14 @@ class DataMule:
         self.tx, self.rx = tx_key(p.mule), rx_key(p.mule)
         self.handoff = HandOff(p.start_after)
         self.phase_key = phase_key(context.name)
-        self.base_key = None if p.base is None else state_key(p.base)
+        self.home = None if p.base is None else Homecoming(HomecomingConfig(
+            p.base, p.base_standoff_m, p.deliver_height_m, p.return_speed_m_s, p.deliver_chunk_bytes,
+            p.deliver_retry_s))
         self.publishes = (self.flight.in_key, self.tx, self.phase_key)
         self.subscribes = {**self.bodies.subscribes, **self.rss.subscribes, self.flight.out_key: None,
                            self.optical_key: OpticalReport.decode, self.sensor_key: BodyState.decode,
-                           self.rx: PayloadRx.decode, **self.handoff.subscribes}
-        if self.base_key is not None:
-            self.subscribes[self.base_key] = BodyState.decode
-        self.base_position: np.ndarray | None = None
-        self.delivery: DeliverySender | None = None
+                           self.rx: PayloadRx.decode, **self.handoff.subscribes,
+                           **({} if self.home is None else self.home.subscribes)}
         self.events: list[dict] = []
         self.ended = False
         self.record = MuleRecord()
@@ -173,8 +167,8 @@ class DataMule:
 
     def _receive(self, info: StepInfo, inbox: Inbox) -> None:
         for rx in inbox.values(self.rx):
-            if self.delivery is not None and rx.medium == Medium.RF:
-                self.delivery.receive(rx, info.t_us)
+            if self.home is not None and rx.medium == Medium.RF:
+                self.home.receive(rx, info.t_us)
                 continue
             if rx.src != self.p.sensor or len(rx.payload) != CHUNK.size:
                 continue
@@ -212,36 +206,6 @@ class DataMule:
         self.events.append({"event": message.event, "t_s": message.t_s, **message.detail})
         self.ended = event != "started"
 
-    def _in_range_of_base(self) -> bool:
-        """C_ij of (3.22) between the mule and the base, from the mule's radio table."""
-        report = self.rss.report
-        if report is None or self.p.base not in report.neighbours:
-            return False
-        return bool(report.connected[report.neighbours.index(self.p.base)])
-
-    def _delivery_point(self, me) -> np.ndarray:
-        """base_standoff_m beside the base towards the mule, deliver_height_m above it."""
-        p = self.p
-        away = me.position[:2] - self.base_position[:2]
-        norm = float(np.hypot(*away))
-        offset = away / norm * p.base_standoff_m if norm > 0 else np.zeros(2)
-        return np.array([*(self.base_position[:2] + offset), self.base_position[2] + p.deliver_height_m])
-
-    def _deliver(self, info: StepInfo, me) -> None:
-        """Go home once the data is on board; hand the chunks to the radio in range; land when acknowledged."""
-        p, flight = self.p, self.flight
-        if flight.phase == Phase.SEARCH and self.upload_complete and self.base_position is not None:
-            flight.fly_to(self._delivery_point(me), p.return_speed_m_s, info.t_us)
-            self.delivery = DeliverySender(p.base, self.record.bytes_delivered, p.deliver_chunk_bytes,
-                                           p.deliver_retry_s)
-        if self.delivery is None:
-            return
-        for tx in self.delivery.send(info.t_us, self._in_range_of_base(), self.message_id):
-            self.context.publish(self.tx, tx.encode())
-            self.message_id += 1
-        if self.delivery.complete and flight.phase == Phase.DELIVER:
-            flight.land()
-
     def _check_outcome(self, info: StepInfo) -> None:
         """The phase's done / failed events (module docstring)."""
         p, flight, rec = self.p, self.flight, self.record
@@ -254,9 +218,10 @@ class DataMule:
         elif p.base is None and self.upload_complete:
             self._phase("done", info.t_us, bytes_uploaded=rec.bytes_delivered, bytes_delivered=0,
                         t_delivered_s=None)
-        elif p.base is not None and self.delivery is not None and self.delivery.complete and flight.landed:
+        elif self.home is not None and self.home.delivered and flight.landed:
+            delivery = self.home.delivery
             self._phase("done", info.t_us, bytes_uploaded=rec.bytes_delivered,
-                        bytes_delivered=self.delivery.bytes_acked, t_delivered_s=self.delivery.delivered_us / 1e6)
+                        bytes_delivered=delivery.bytes_acked, t_delivered_s=delivery.delivered_us / 1e6)
         elif (p.search_timeout_s is not None and flight.phase == Phase.SEARCH and flight.search_since_us is not None
               and info.t_us - flight.search_since_us >= round(p.search_timeout_s * 1e6)):
             flight.land()
@@ -276,10 +241,6 @@ class DataMule:
         sensor = inbox.latest(self.sensor_key)
         if sensor is not None:
             self.sensor_position = np.asarray(sensor.position, float)
-        if self.base_key is not None:
-            base = inbox.latest(self.base_key)
-            if base is not None:
-                self.base_position = np.asarray(base.position, float)
         self._receive(info, inbox)
         me = self.bodies.get(p.mule)
         if me is not None and flight.pad is None and self.placement is not None:
@@ -298,8 +259,11 @@ class DataMule:
             direction = self.search.desired_direction()
             if self.search.optical_above_threshold:
                 self._request(info)
-        if me is not None and p.base is not None:
-            self._deliver(info, me)
+        if me is not None and self.home is not None:
+            on_board = self.record.bytes_delivered if self.upload_complete else None
+            for tx in self.home.step(info.t_us, inbox, flight, me, self.rss.report, on_board, self.message_id):
+                self.context.publish(self.tx, tx.encode())
+                self.message_id += 1
         frames = flight.step(info.t_us, inbox.payload(flight.out_key), me, direction,
                              searching and self.search.optical_above_threshold)
         if frames:
@@ -330,32 +294,13 @@ class DataMule:
         if self.p.start_after is not None or self.p.base is not None:
             summary["started_s"] = None if self.handoff.started_us is None else self.handoff.started_us / 1e6
             summary["phase_events"] = self.events
-        if self.p.base is not None:
-            summary["delivery"] = self._delivery_summary()
+        if self.home is not None:
+            summary["delivery"] = self.home.summary(self.flight)
         if self.p.plots:
             from mission.datamule.mule_plots import write_figures  # matplotlib only when plotting
             write_figures(Path(self.context.out_dir), self.context.name, self.sensor_position,
                           self.context.plot_format)
         return summary
-
-    def _delivery_summary(self) -> dict:
-        """The flight home and the RF delivery (module docstring); instants in sim time, s."""
-        f, d = self.flight, self.delivery
-        sim = (lambda t_us: None if t_us is None else t_us / 1e6)
-        return {
-            "base": self.p.base,
-            "target_m": None if f.path is None else [round(float(v), 6) for v in f.path.target],
-            "return_started_s": sim(f.return_since_us),
-            "arrived_s": sim(f.arrived_us),
-            "first_chunk_sent_s": None if d is None else sim(d.first_sent_us),
-            "bytes_to_deliver": None if d is None else d.total,
-            "bytes_acknowledged": 0 if d is None else d.bytes_acked,
-            "chunks": None if d is None else d.count,
-            "chunks_handed_to_radio": 0 if d is None else d.handed,
-            "t_delivered_s": None if d is None else sim(d.delivered_us),
-            "complete": d is not None and d.complete,
-            "landed": f.landed,
-        }
 
     def close(self) -> None:
         self.series.close()
