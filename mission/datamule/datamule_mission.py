@@ -295,7 +295,13 @@ class DataMule:
             summary["started_s"] = None if self.handoff.started_us is None else self.handoff.started_us / 1e6
             summary["phase_events"] = self.events
         if self.home is not None:
-            summary["delivery"] = self.home.summary(self.flight)
+            summary["delivery"] = delivery = self.home.summary(self.flight)
+            if summary["failure_reason"] is None and not (delivery["complete"] and delivery["landed"]):
+                summary["failure_reason"] = (
+                    "never left for the base (its position unknown)" if delivery["return_started_s"] is None
+                    else f"delivery incomplete: {delivery['bytes_acknowledged']} of {delivery['bytes_to_deliver']} "
+                         f"bytes acknowledged by the base" if not delivery["complete"]
+                    else "delivered but not landed by the end of the run")
         if self.p.plots:
             from mission.datamule.mule_plots import write_figures  # matplotlib only when plotting
             write_figures(Path(self.context.out_dir), self.context.name, self.sensor_position,
