@@ -21,9 +21,9 @@ from bridge.schemas.keys import rx_key
 from bridge.schemas.net import Medium, PayloadRx, PayloadTx
 from bridge.schemas.team import PhaseEvent, phase_key
 from conftest import read_summary, run_cli
-from mission.datamule import datamule_sensor
+from mission.datamule import base_station, datamule_sensor
 from mission.datamule.datamule_sensor import CHUNK, SensorStore, encode_request
-from mission.datamule.delivery import DeliverySender, decode_chunk, encode_ack
+from mission.datamule.delivery import DeliverySender, decode_ack, decode_chunk, encode_ack, encode_chunk
 from mission.datamule.handoff import HandOff, StartAfter
 
 STEP_US = 10_000
@@ -122,6 +122,27 @@ def test_delivery_waits_for_range_retries_and_completes_on_the_acknowledgements(
     d.receive(_ack(2, 2_900_000), 2_900_000)
     assert d.complete and d.bytes_acked == 25_000 and d.delivered_us == 2_900_000 and d.handed == 5
     assert d.send(9_000_000, True, 10) == []
+
+
+def test_base_counts_each_chunk_once_and_acknowledges_every_one():
+    sent: list[tuple[str, bytes]] = []
+    context = SimpleNamespace(params=parse_params(base_station.Params, {"node": "base"}), name="base_rx",
+                              publish=lambda key, value: sent.append((key, value)))
+    base = base_station.BaseStation(context)
+
+    def chunk(index: int, size: int, t_us: int, medium=Medium.RF) -> PayloadRx:
+        return PayloadRx(index, "mule", "base", medium, 1, size, t_us - 5000, t_us, encode_chunk(index, 2, 15_000))
+
+    arrivals = [chunk(0, 10_000, 1_000_000), chunk(0, 10_000, 1_200_000), chunk(1, 5000, 1_500_000),
+                chunk(1, 5000, 1_600_000, Medium.OPTICAL)]           # not over RF: not the delivery
+    for k, rx in enumerate(arrivals):
+        base.step(_info(k * STEP_US), _inbox(rx_key("base"), rx))
+    acks = [PayloadTx.decode(v) for k, v in sent]
+    assert [(a.dst, a.medium, decode_ack(a.payload)) for a in acks] == [("mule", Medium.RF, 0)] * 2 + [
+        ("mule", Medium.RF, 1)]
+    summary = base.finish(_info(0), Inbox([]))
+    assert (summary["bytes_delivered"], summary["t_delivered_s"], summary["duplicate_chunks"]) == (15_000, 1.5, 1)
+    assert summary["sources"]["mule"]["first_chunk_s"] == 1.0 and summary["sources"]["mule"]["complete"]
 
 
 @pytest.fixture(scope="module")
