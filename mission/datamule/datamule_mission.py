@@ -91,6 +91,8 @@ class Params:
                                     "k_v a_z (mission.datamule.mule_flight)")
     min_height_m: float | None = param(1.0, unit="m", gt=0, doc="ground-clearance floor above the pad "
                                        "while searching (not in the text; \"none\": no floor, as printed)")
+    max_height_m: float | None = param(None, unit="m", gt=0, doc="ceiling above the pad while searching "
+                                       "(not in the text; none: no ceiling; mission.datamule.mule_flight)")
     request_retry_s: float = param(2.0, unit="s", gt=0, doc="ask again after this long without a new chunk")
     plots: bool = param(True, doc="write the Figs. 4.15-4.16 PNGs at the end")
     max_total_thrust_n: float | None = param(None, unit="N", gt=0, symbol="4 f_max",
@@ -116,6 +118,8 @@ class DataMule:
         if round(p.period_s * 1e6) != p.samples_per_period * step_us:
             raise ParamError("samples_per_period", f"N = {p.samples_per_period} samples of the bus step "
                              f"({step_us} us) must span T = {p.period_s} s")
+        if p.max_height_m is not None and p.min_height_m is not None and p.max_height_m <= p.min_height_m:
+            raise ParamError("max_height_m", f"the ceiling must be above the floor min_height_m = {p.min_height_m} m")
         if p.placement == "sweep":
             self.placement = draw_placement(context.seed, p.pad)
             height = float(self.placement.start[2])
@@ -127,7 +131,8 @@ class DataMule:
         self.flight = MuleFlight(p.system_id, FlightConfig(
             height, max(3.0, height / p.climb_rate_m_s), p.settle_s, thrust, vehicle.mass_kg, gains,
             hte_tau_s=p.hte_tau_s, hover_height_hold=p.hover_height_hold,
-            min_height_m=p.min_height_m, step_s=step_us * 1e-6, gravity=vehicle.gravity_m_s2))
+            min_height_m=p.min_height_m, max_height_m=p.max_height_m, step_s=step_us * 1e-6,
+            gravity=vehicle.gravity_m_s2))
         self.search = DirectionSearch(SearchConfig(p.eta, p.samples_per_period, p.optical_floor_dbm, p.tau_ow_dbm),
                                       antenna_layout())
         self.bodies = BodyTracker((p.mule,))

@@ -27,7 +27,8 @@ descending keeps descending onto the sensor (decision 7 of docs/datamule.md, Par
 Ground clearance (not in the text, whose simulations have no ground): while searching,
 the specific thrust is at least that of a height floor at ``min_height_m`` above the pad,
 g + k_hover_p (h_min - z) - k_hover_d z_dot; above the floor, descending slowly, (4.42)
-alone acts (decision 8).
+alone acts (decision 8). A ceiling (``max_height_m``, none by default) is the same bound
+from above, for a room: the specific thrust is at most that of a height hold at h_max.
 
 The takeoff and settle are not in the text (its simulations start in the air at rest);
 they stand for getting there. t = 0 of Sec. 4.3.4 is the start of ``SEARCH``.
@@ -98,6 +99,8 @@ class FlightConfig:
         Gains of that height hold and of the ground-clearance floor, 1/s^2 and 1/s.
     min_height_m : float or None
         Ground-clearance floor above the pad while searching, m (None: none).
+    max_height_m : float or None
+        Ceiling above the pad while searching, m (None: none).
     step_s, gravity : float
     """
 
@@ -119,6 +122,7 @@ class FlightConfig:
     k_hover_p: float = 1.0
     k_hover_d: float = 2.0
     min_height_m: float | None = 1.0
+    max_height_m: float | None = None
     step_s: float = 0.01
     gravity: float = 9.81
 
@@ -205,6 +209,9 @@ class MuleFlight(OffboardFlight):
                 floor = c.gravity + c.k_hover_p * (float(self.pad[2]) + c.min_height_m - z) - c.k_hover_d * vz
                 self.floor_active = floor > specific
                 specific = max(specific, floor)
+            if c.max_height_m is not None:
+                ceiling = c.gravity + c.k_hover_p * (float(self.pad[2]) + c.max_height_m - z) - c.k_hover_d * vz
+                specific = min(specific, ceiling)
         self.last_thrust = self.hte.normalised(specific)
         self.mav.rate_setpoint(t_us, *(float(w) for w in cmd.body_rate), self.last_thrust)
 
