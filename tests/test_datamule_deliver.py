@@ -88,6 +88,8 @@ def test_sensing_waits_for_its_start_event_and_an_empty_store_does_not_answer():
 def test_a_sensor_that_neither_stores_nor_senses_is_refused():
     with pytest.raises(ParamError, match="data_bytes"):
         _store(data_bytes=0)
+    with pytest.raises(ParamError, match="sensing_s"):
+        _store(sensing_s=5.0)
 
 
 def test_handoff_starts_only_on_the_awaited_event():

@@ -70,7 +70,7 @@ def decode_request(payload: bytes) -> int | None:
 class Params:
     """Scenario parameters of the sensor node's data side."""
 
-    node: str = param(ref="body", doc="the sensor's radio node (its body)")
+    node: str = param(ref="body", doc="the sensor's radio node (its body: a fixed node or a rover)")
     mule: str = param(ref="body", doc="the data mule's node: the destination of the upload")
     data_bytes: int = param(50_000_000, unit="B", ge=0, doc="data stored on the sensor at the start (Sec. 4.3: bulk transfer)")
     data_rate_bps: float = param(0.0, unit="bit/s", ge=0, doc="data sensed per second while sensing (0: a fixed store)")
@@ -93,6 +93,9 @@ class Params:
         if self.placement == "sweep" and not self.body:
             raise ParamError("placement", "sweep places the node's body: needs body = true")
         if self.data_rate_bps == 0:
+            for name in ("start_after", "sensing_s"):
+                if getattr(self, name) is not None:
+                    raise ParamError(name, "only a sensor that senses (data_rate_bps > 0) has a sensing phase")
             if self.data_bytes == 0:
                 raise ParamError("data_bytes", "a sensor that does not sense (data_rate_bps = 0) needs data")
             if self.chunk_bytes > self.data_bytes:
