@@ -17,7 +17,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 PACKAGES = ("bridge", "vehicles", "channel", "mission", "skyground")
-MISSIONS = ("lift", "relays", "datamule", "coalition")
+MISSIONS = ("lift", "relays", "datamule", "coalition", "team")
 # what each package may import besides itself
 BELOW = {"bridge": set(), "vehicles": {"bridge"}, "channel": {"bridge"},
          "mission": {"bridge", "vehicles", "channel"}, "skyground": {"bridge", "vehicles", "channel", "mission"}}

@@ -71,6 +71,7 @@ class Params:
     params: dict = param(default_factory=dict, doc="its parameters, with templates for vehicles and role "
                          "parameters (docs/full-mission.md, Templates)")
     start_after: StartAfter | None = param(None, doc="wait for this phase event before mounting (none: at once)")
+    phase: str = param("", doc="the phase its events name (empty: the role's kind)")
 
     def __post_init__(self) -> None:
         fields = {f.name for f in dataclasses.fields(params_class(_module(self.module)))}
@@ -153,7 +154,7 @@ class RoleTaker:
             if self.inner is not None or self.reason != why:
                 self._stop(info, inbox, why)
             return
-        self.kind = role.kind
+        self.kind = self.p.phase or role.kind
         if not self.may_start:
             self.reason = f"waiting for {self.p.start_after.participant} {self.p.start_after.event}"
             return
