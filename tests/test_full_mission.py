@@ -1,0 +1,124 @@
+"""The full mission in process: every phase takes its role at run time, a re-plan hands a
+relay's role over, and the timeline writes its fields and its map.
+
+The roles come from a scripted planner (tests/team_script.py) standing in the bundled
+scenario's planner: these tests are about what the phases do with the roles.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from bridge.local_bus import LocalBus
+from bridge.scenario import ParticipantSpec, apply_overrides, check_parameters, load
+from bridge.schemas.net import GraphReport
+from mission.team.measures import CollisionCounter, team_connectivity_index
+
+FLEET = ["heavy", "quads-0", "quads-1", "quads-2", "quads-3", "rovers-0", "rovers-1"]
+ROLES = {"lifter": {"kind": "lift", "vehicle": "heavy", "params": {"drop_xy": [0.5, -0.5]}},
+         "relay-1": {"kind": "relay", "vehicle": "quads-0"}, "relay-2": {"kind": "relay", "vehicle": "quads-1"},
+         "mule": {"kind": "mule", "vehicle": "quads-2"}, "sensor": {"kind": "sensor", "vehicle": "rovers-1"}}
+REPLAN_S = 2.5
+REPLAN = {**ROLES, "relay-2": {"kind": "relay", "vehicle": "quads-3"}}
+
+
+def scripted(scenario, revisions):
+    """``scenario`` with its planner replaced by one publishing ``revisions``."""
+    specs = [ParticipantSpec("planner", "team_script", {"fleet": FLEET, "revisions": revisions})
+             if p.name == "planner" else p for p in scenario.participants]
+    return dataclasses.replace(scenario, participants=tuple(specs))
+
+
+def test_the_bundled_scenarios_name_no_vehicle_for_a_role():
+    for name in ("full-mission", "full-mission-loss"):
+        scenario = load(name)
+        check_parameters(scenario)
+        for spec in scenario.participants:
+            if spec.module == "mission.team.role_taker":
+                assert not set(json.dumps(spec.params["params"]).replace('"', " ").split()) & set(FLEET), spec.name
+
+
+def test_the_team_index_is_3_24_of_the_teams_own_graph():
+    # base - r1 - s connected, r2 alone, idle q linked to everyone: c of {base, r1, r2, s} = 2/3
+    nodes = ("base", "r1", "r2", "s", "q")
+    c = np.zeros((5, 5), dtype=np.uint8)
+    for a, b in ((0, 1), (1, 3), (4, 0), (4, 1), (4, 2), (4, 3)):
+        c[a, b] = c[b, a] = 1
+    graph = GraphReport(0, nodes, c, 4, 1.0, np.zeros(5, dtype=np.uint16), 1)
+    assert team_connectivity_index(graph, ["base", "r1", "r2", "s"]) == pytest.approx(2 / 3)
+    assert team_connectivity_index(graph, ["base", "r1", "s"]) == 1.0
+    assert team_connectivity_index(graph, ["base", "gone"]) == 0.0  # a radio the channel lost
+
+
+def test_a_collision_is_counted_once_per_approach():
+    counter = CollisionCounter(0.3)
+    for gap in (1.0, 0.2, 0.1, 0.5, 0.25):  # two approaches
+        counter.observe({"a": np.zeros(3), "b": np.array([gap, 0.0, 0.0]), "c": np.array([5.0, 0.0, 0.0])})
+    assert counter.count == 2 and counter.pairs == {("a", "b"): 2}
+    assert counter.closest_m == pytest.approx(0.1) and counter.closest_pair == ("a", "b")
+
+
+@pytest.fixture(scope="module")
+def full_mission(tmp_path_factory):
+    out = tmp_path_factory.mktemp("full-mission")
+    # 6 s: the relays take off 0-3 s; the sensor sets off at 4 s (8 s in the scenario, after the deployment)
+    scenario = scripted(apply_overrides(load("full-mission"), ["duration_s=6.0", "sensing.params.start_at_s=4.0"]), [
+        {"roles": ROLES},
+        {"at_s": REPLAN_S, "roles": REPLAN, "lost": {"quads-1": "silent for 1 s"}, "reason": "quads-1 lost"}])
+    outcome = LocalBus(scenario, out).run()
+    assert outcome.error is None, outcome.error
+    return out, json.loads((out / "summary.json").read_text())["participants"]
+
+
+@pytest.mark.slow
+def test_each_phase_flies_the_vehicle_its_role_names(full_mission):
+    out, parts = full_mission
+    taking = {name: parts[name]["role_taking"] for name in ("lift", "relay1", "sensing", "sensor_data", "mule")}
+    assert {n: t["vehicle"] for n, t in taking.items()} == {
+        "lift": "heavy", "relay1": "quads-0", "sensing": "rovers-1", "sensor_data": "rovers-1", "mule": "quads-2"}
+    quads = {**parts["quads"]["vehicles"], **parts["heavy"]["vehicles"]}
+    for quad in ("heavy", "quads-0", "quads-2"):
+        assert quads[quad]["max_altitude_m"] > 0.5 and quads[quad]["armed_time_s"] > 5.0, quad
+    rovers = parts["rovers"]["vehicles"]
+    assert rovers["rovers-1"]["distance_m"] > 0.1 and rovers["rovers-0"]["distance_m"] == 0
+    # the chain: the sensing starts after the lift started, the mule after the sensing
+    phases = parts["timeline"]["phases"]
+    assert phases["lift"]["started_s"] < phases["sensing"]["started_s"] < phases["mule"]["started_s"]
+
+
+@pytest.mark.slow
+def test_a_replan_hands_relay_2_to_the_new_holder(full_mission):
+    out, parts = full_mission
+    relay2 = parts["relay2"]
+    assert relay2["relay"] == "quads-3" and relay2["role_taking"]["revision"] == 1
+    old = relay2["role_taking"]["handed_over"]
+    assert [h["vehicle"] for h in old] == ["quads-1"] and old[0]["to_s"] == pytest.approx(REPLAN_S + 0.01)
+    assert old[0]["summary"]["relay"] == "quads-1"
+    # the new holder flies from the hand-over on; its files beside the first holder's
+    assert parts["quads"]["vehicles"]["quads-3"]["max_altitude_m"] > 0.5
+    assert (out / "relay2.csv").exists() and (out / "relay2-revision-1" / "relay2.csv").exists()
+    # the others kept their vehicles: the revision moved only relay-2
+    assert parts["relay1"]["role_taking"]["handed_over"] == []
+
+
+@pytest.mark.slow
+def test_the_timeline_reports_decisions_phases_and_the_end_to_end_figures(full_mission):
+    out, parts = full_mission
+    t = parts["timeline"]
+    decisions = [e for e in t["timeline"] if e["what"] != "phase"]
+    assert [(d["what"], d["revision"]) for d in decisions] == [("coalition", 0), ("re-plan", 1)]
+    assert decisions[1]["lost"] == {"quads-1": "silent for 1 s"} and decisions[1]["roles"]["relay-2"] == "quads-3"
+    assert t["replans"] == 1
+    assert set(t["phases"]) == {"lift", "relay1", "relay2", "sensing", "sensor_data", "mule"}
+    assert t["phases"]["relay2"]["starts"] == 2  # the first holder and the new one
+    assert t["collisions"] == 0 and t["closest_approach_m"] > t["collision_distance_m"]
+    assert 0.0 <= t["c_min_deployed"] <= t["c_mean_deployed"] <= 1.0
+    assert t["deployed_from_s"] == parts["timeline"]["phases"]["sensing"]["started_s"]
+    # no phase of today's modules says done: the run reports what is still open
+    assert t["outcome"] == "incomplete" and "mule" in t["reason"] and t["bytes_delivered"] == 0
+    data = (out / "timeline_map.png").read_bytes()
+    assert data.startswith(b"\x89PNG\r\n\x1a\n") and len(data) > 50_000
