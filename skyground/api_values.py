@@ -19,6 +19,7 @@ from bridge.schemas.mocap import MocapSample
 from bridge.schemas.net import GimbalReport, GraphReport, OpticalReport, PayloadRx, PayloadTx, RssReport
 from bridge.schemas.relay_agent import RelayDecision, decode_move
 from bridge.schemas.state import BodyState
+from bridge.schemas.team import PhaseEvent, RoleAssignment
 from bridge.schemas.udp import UdpDatagram, UdpPeers
 from vehicles.mav.codec import new_parser, parse_datagram
 
@@ -44,6 +45,8 @@ _DECODERS: dict[str, Callable[[bytes], Any]] = {
     keys.gimbal_key.any: GimbalReport.decode,
     keys.start_key.any: lambda payload: int(payload.decode()),
     keys.COALITION_KEY: CoalitionAssignment.decode,
+    keys.ROLES_KEY: RoleAssignment.decode,
+    keys.phase_key.any: PhaseEvent.decode,
     keys.mission_state_key.any: MissionState.decode,
     keys.fmu_key.any: FmuOutputs.decode,
     keys.decision_key.any: RelayDecision.decode,

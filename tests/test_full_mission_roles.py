@@ -179,3 +179,19 @@ def test_the_wrapped_modules_parameter_names_are_checked_before_step_0(tmp_path)
     with pytest.raises(ParamError, match="not a template"):
         in_process(role_taker, "t", {"module": "team_probe", "role": "sensor", "params": {"vehicle": "{role!}"}},
                    tmp_path)
+
+
+def test_the_roles_and_phase_events_are_json_channels_of_the_recording():
+    from bridge.foxglove_channels import FoxgloveView
+    from foxglove_helpers import decode
+
+    event = PhaseEvent("lift", "done", 12.5, {"placed_xy": [1.5, -0.5], "error_m": 0.04})
+    messages = FoxgloveView(0).messages(10_000, [_roles(_assignment()),
+                                                 _message("lift", phase_key("lift"), event.encode())])
+    decoded = {m.channel.topic: decode(m.channel.schema_name, m.channel.schema_encoding, m.channel.schema_data,
+                                       m.channel.message_encoding, m.data) for m in messages}
+    roles = decoded[f"/bus/{ROLES_KEY}"]  # validated against its JSON Schema
+    assert roles["roles"][0] == {"name": "lifter", "kind": "lift", "vehicle": "quads-2",
+                                 "params": {"drop_xy": [1.5, -0.5], "hook": {"depth_m": 0.2}}}
+    assert decoded[f"/bus/{phase_key('lift')}"] == {"phase": "lift", "event": "done", "t_s": 12.5,
+                                                    "detail": {"placed_xy": [1.5, -0.5], "error_m": 0.04}}
