@@ -37,7 +37,7 @@ class Script:
         for number, r in enumerate(p.revisions):
             if number == self.sent and info.t_s >= r.at_s - 1e-9:
                 roles = tuple(Role(name, v["kind"], v["vehicle"], dict(v.get("params", {})))
-                              for name, v in r.roles.items()) if r.feasible else ()
+                              for name, v in sorted(r.roles.items())) if r.feasible else ()
                 members = tuple(dict.fromkeys(role.vehicle for role in roles))
                 message = RoleAssignment(number, info.t_s, "test", p.fleet, dict(r.lost), members, r.feasible,
                                          r.reason, roles)
