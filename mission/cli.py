@@ -38,12 +38,19 @@ def _datamule(sim_s: float, repeats: int) -> dict:
     return run_bench(sim_s=sim_s, repeats=repeats)
 
 
+def _full_mission(sim_s: float, repeats: int) -> dict:
+    from mission.team.bench import run_bench
+
+    return run_bench(sim_s=sim_s, repeats=repeats)
+
+
 # mission benchmark: (its sim-seconds flag, default, the function taking sim_s and repeats)
 MISSION_BENCHES = {
     "lift": ("--sim-s", 21.0, _lift),
     "relays-cooperative": ("--relays-sim-s", 12.0, _relays),
     "optical-tracking": ("--tracking-sim-s", 10.0, _tracking),
     "datamule": ("--datamule-sim-s", 30.0, _datamule),
+    "full-mission": ("--full-mission-sim-s", 10.0, _full_mission),
 }
 
 
@@ -53,7 +60,7 @@ def register(commands, benches) -> None:
     from mission.coalition.bench import add_bench_parser
     from mission.coalition.cli import add_coalition_parser
 
-    missions = benches.add_parser("missions", help="real-time factor of the lift, relays and data-mule missions")
+    missions = benches.add_parser("missions", help="real-time factor of the lift, relays, data-mule and full missions")
     missions.add_argument("--json", action="store_true", help="print JSON only")
     missions.add_argument("--repeats", type=int, default=3,
                           help="alternating runs of the bus and each baseline; medians reported")

@@ -120,5 +120,57 @@ def test_the_timeline_reports_decisions_phases_and_the_end_to_end_figures(full_m
     assert t["deployed_from_s"] == parts["timeline"]["phases"]["sensing"]["started_s"]
     # no phase of today's modules says done: the run reports what is still open
     assert t["outcome"] == "incomplete" and "mule" in t["reason"] and t["bytes_delivered"] == 0
+    assert t["delivered"] is False
     data = (out / "timeline_map.png").read_bytes()
     assert data.startswith(b"\x89PNG\r\n\x1a\n") and len(data) > 50_000
+
+
+def _timeline_summary(tmp_path, steps):
+    """The timeline's summary after ``steps``: one list of (key, payload) per bus step."""
+    from bridge.participant import StepInfo, in_process
+    from bridge.schemas.clock import Message
+    from mission.team import timeline
+
+    mounted = in_process(timeline, "timeline", {"plots": False}, tmp_path)
+    for k, messages in enumerate(steps):
+        mounted.step(StepInfo(k, k * 10_000, 10_000), [Message("p", i, key, payload)
+                                                       for i, (key, payload) in enumerate(messages)])
+    return mounted.finish(StepInfo(len(steps), len(steps) * 10_000, 10_000), [])
+
+
+def test_the_timeline_reports_a_delivery_with_the_phases_own_figures(tmp_path):
+    from bridge.schemas.team import ROLES_KEY, PhaseEvent, Role, RoleAssignment, phase_key
+
+    roles = RoleAssignment(0, 0.0, "t", ("q0", "q1", "r0"), {}, ("q0", "q1", "r0"), True, "initial plan",
+                           (Role("lifter", "lift", "q0"), Role("mule", "mule", "q1"), Role("sensor", "sensor", "r0")))
+    lift_done = PhaseEvent("lift", "done", 0.02, {"placed_body": "r0", "error_m": 0.04})
+    mule_done = PhaseEvent("mule", "done", 0.03, {"bytes_uploaded": 5_000_000, "bytes_delivered": 5_000_000,
+                                                  "t_delivered_s": 0.03})
+    t = _timeline_summary(tmp_path, [
+        [(ROLES_KEY, roles.encode())],
+        [(phase_key("lift"), PhaseEvent("lift", "started", 0.01).encode())],
+        [(phase_key("lift"), lift_done.encode()),
+         (phase_key("sensing"), PhaseEvent("sensor", "started", 0.02).encode())],
+        [(phase_key("mule"), mule_done.encode())]])
+    assert (t["outcome"], t["delivered"], t["bytes_delivered"], t["t_delivered_s"]) == (
+        "delivered", True, 5_000_000, 0.03)
+    assert t["placement_error_m"] == 0.04 and t["deployed_from_s"] == 0.02
+    assert t["phases"]["lift"] | {"detail": None} == {"phase": "lift", "started_s": 0.01, "ended_s": 0.02,
+                                                      "event": "done", "duration_s": 0.01, "starts": 1,
+                                                      "detail": None}
+    assert [e["what"] for e in t["timeline"]] == ["coalition", "phase", "phase", "phase", "phase"]
+
+
+def test_the_timeline_reports_why_no_coalition_can_or_which_phase_failed(tmp_path):
+    from bridge.schemas.team import ROLES_KEY, PhaseEvent, Role, RoleAssignment, phase_key
+
+    first = RoleAssignment(0, 0.0, "t", ("q0", "q1"), {}, ("q0",), True, "initial plan",
+                           (Role("relay-1", "relay", "q0"),))
+    none_left = RoleAssignment(1, 0.01, "t", ("q0", "q1"), {"q0": "battery failsafe"}, (), False,
+                               "q0 lost: no vehicle left has the radio range relay-1 needs")
+    t = _timeline_summary(tmp_path / "a", [[(ROLES_KEY, first.encode())], [(ROLES_KEY, none_left.encode())]])
+    assert (t["outcome"], t["replans"]) == ("infeasible", 1) and "no vehicle left" in t["reason"]
+    failed = PhaseEvent("lift", "failed", 0.01, {"reason": "the load never left the ground"})
+    (tmp_path / "b").mkdir()
+    t = _timeline_summary(tmp_path / "b", [[(ROLES_KEY, first.encode())], [(phase_key("lift"), failed.encode())]])
+    assert t["outcome"] == "failed" and t["reason"] == "lift: the load never left the ground"

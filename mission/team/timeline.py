@@ -8,7 +8,8 @@ every body's ground-truth state (``state/*``) and writes, into summary.json:
   reason and the vehicles lost) and every phase event, with its bus time ``t_s``;
 * ``phases``: per phase participant, when it started and ended and the detail of its last
   event (the phase's own metrics: placement error, bytes uploaded, ...);
-* the end-to-end figures: ``outcome`` and its ``reason``; ``t_delivered_s`` and
+* the end-to-end figures: ``outcome`` and its ``reason`` (``delivered``: true when data
+  reached the base, so that ``skyground trials`` counts the seeds that did); ``t_delivered_s`` and
   ``bytes_delivered`` (from the mule phase's ``done``); ``c_min_deployed``, the smallest
   relative connectivity index (3.24) of the team (the base, the sensor and the relays of the
   current revision) from the sensing phase's start to the end of the run; ``collisions``,
@@ -181,7 +182,7 @@ class Timeline:
         c = [v for _, v in self.c]
         col = self.collisions
         return {
-            "outcome": outcome, "reason": reason,
+            "outcome": outcome, "reason": reason, "delivered": outcome == "delivered",
             "timeline": self.timeline,
             "replans": sum(1 for e in self.timeline if e["what"] == "re-plan"),
             "phases": {name: p.to_json() for name, p in sorted(self.phases.items())},
