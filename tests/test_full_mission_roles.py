@@ -13,7 +13,7 @@ from bridge.scenario import load
 from bridge.schemas.clock import Message
 from bridge.schemas.team import ROLES_KEY, PhaseEvent, Role, RoleAssignment, phase_key
 from mission.team import role_taker
-from mission.team.fleet import system_ids
+from mission.team.fleet import vehicle_facts
 from mission.team.templates import Filler, TemplateError, check_templates
 
 FLEET = """
@@ -23,7 +23,7 @@ duration_s = 0.1
 [[participants]]
 name = "quads"
 module = "vehicles.quadrotor_participant"
-params = { count = 3, system_id = 4 }
+params = { count = 3, system_id = 4, physics = { max_thrust_n = 4.5 } }
 [[participants]]
 name = "rovers"
 module = "vehicles.rover_participant"
@@ -34,6 +34,8 @@ module = "vehicles.fixed_participant"
 params = { kind = "base_station" }
 """
 IDS = {"quads-0": 4, "quads-1": 5, "quads-2": 6, "rovers-0": 21, "rovers-1": 22}
+FACTS = {body: {"system_id": n, **({"max_total_thrust_n": 18.0} if body.startswith("quads") else {})}
+         for body, n in IDS.items()}
 ROLES = (Role("lifter", "lift", "quads-2", {"drop_xy": [1.5, -0.5], "hook": {"depth_m": 0.2}}),
          Role("relay-1", "relay", "quads-0"), Role("relay-2", "relay", "quads-1"),
          Role("sensor", "sensor", "rovers-1"))
@@ -46,18 +48,20 @@ def _assignment(revision=0, roles=ROLES, feasible=True, reason="initial plan", l
                           reason, roles)
 
 
-def test_system_ids_count_up_from_each_vehicle_participant(tmp_path):
+def test_vehicle_facts_count_system_ids_up_and_take_the_physics_overrides(tmp_path):
     (tmp_path / "fleet.toml").write_text(FLEET)
-    assert system_ids(load(str(tmp_path / "fleet.toml"))) == IDS  # the fixed node has no MAVLink
+    # 4 x 4.5 N (the Hummingbird's 4 x 3.6 N overridden); the fixed node has no MAVLink
+    assert vehicle_facts(load(str(tmp_path / "fleet.toml"))) == FACTS
 
 
 def test_templates_give_vehicles_ids_and_role_parameters_with_their_types():
-    fill = Filler(_assignment(), "lifter", IDS).fill
-    assert fill({"quad": "{role}", "id": "{role.system_id}", "load": "{sensor}", "drop": "{role.params.drop_xy}",
+    fill = Filler(_assignment(), "lifter", FACTS).fill
+    assert fill({"quad": "{role}", "id": "{role.system_id}", "thrust": "{role.max_total_thrust_n}",
+                 "load": "{sensor}", "drop": "{role.params.drop_xy}",
                  "depth": "{lifter.params.hook.depth_m}", "relays": "{kind:relay}",
                  "relay_ids": "{kind:relay.system_id}", "nested": [{"r": "{relay-2.vehicle}"}],
                  "text": "at {role}", "n": 3}) == {
-        "quad": "quads-2", "id": 6, "load": "rovers-1", "drop": [1.5, -0.5], "depth": 0.2,
+        "quad": "quads-2", "id": 6, "thrust": 18.0, "load": "rovers-1", "drop": [1.5, -0.5], "depth": 0.2,
         "relays": ["quads-0", "quads-1"], "relay_ids": [4, 5], "nested": [{"r": "quads-1"}],
         "text": "at {role}", "n": 3}
     assert fill("{kind:mule}") == []  # no role of that kind in this revision
@@ -67,10 +71,11 @@ def test_templates_give_vehicles_ids_and_role_parameters_with_their_types():
     ("{relay-9}", "has no role 'relay-9'"),
     ("{role.params.speed}", "has no parameter 'speed'"),
     ("{role.params.hook.width}", "has no parameter 'hook.width'"),
+    ("{sensor.max_total_thrust_n}", "'rovers-1' has no 4 f_max"),
 ])
 def test_templates_name_what_the_revision_lacks(text, why):
     with pytest.raises(TemplateError, match=why):
-        Filler(_assignment(), "lifter", IDS).fill(text)
+        Filler(_assignment(), "lifter", FACTS).fill(text)
 
 
 @pytest.mark.parametrize("text", ["{role.mass}", "{kind:relay.params.x}", "{role sensor}", "{role.params}"])

@@ -21,7 +21,7 @@ parameter in them is a template (:mod:`mission.team.templates`: ``"{role}"``,
 * at a revision with ``feasible = false``, or without its role, or when the phase it waits
   for fails, it finishes the running participant and publishes ``failed`` with the reason.
 
-The system id a template asks for is the vehicle's, from the run's scenario
+The system id or thrust a template asks for is the vehicle's, from the run's scenario
 (:mod:`mission.team.fleet`). Like :mod:`mission.coalition.staffed`, the wrapper cannot
 know its participant's keys before the roles arrive, so it subscribes to every key and
 routes the messages through the participant's own subscriptions.
@@ -40,7 +40,7 @@ from bridge.params import ParamError, nearest, param, params_class, parse_params
 from bridge.participant import ParticipantContext, StepInfo, expand_keys, jsonable
 from bridge.schemas.clock import Message
 from bridge.schemas.team import ROLES_KEY, PhaseEvent, RoleAssignment, phase_key
-from mission.team.fleet import run_system_ids
+from mission.team.fleet import FACTS, run_vehicle_facts
 from mission.team.templates import Filler, TemplateError, templates_in
 
 
@@ -105,7 +105,7 @@ class RoleTaker:
         self.phase_key = phase_key(context.name)
         self.awaited = None if self.p.start_after is None else phase_key(self.p.start_after.participant)
         self.may_start = self.awaited is None
-        self.needs_ids = any(e.path == ("system_id",) for e in templates_in(self.p.params))
+        self.needs_facts = any(e.path[:1] and e.path[0] in FACTS for e in templates_in(self.p.params))
         self.assignment: RoleAssignment | None = None
         self.kind = ""  # the phase: the role's kind, once known
         self.inner: Any = None
@@ -183,9 +183,9 @@ class RoleTaker:
 
     def _mount(self, info: StepInfo, a: RoleAssignment, vehicle: str) -> None:
         context, module = self.context, self.module
-        ids = run_system_ids(self.out_dir) if self.needs_ids else {}
+        facts = run_vehicle_facts(self.out_dir) if self.needs_facts else {}
         try:
-            filled = Filler(a, self.p.role, ids).fill(self.p.params)
+            filled = Filler(a, self.p.role, facts).fill(self.p.params)
             context.params = parse_params(params_class(module), filled)
         except (TemplateError, ParamError) as exc:
             raise ParamError("params", f"{exc} (filled from roles revision {a.revision})") from None

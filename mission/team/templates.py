@@ -8,11 +8,13 @@ by a value of the current :class:`bridge.schemas.team.RoleAssignment`:
 ``"{role}"``                       the vehicle holding the taker's own role
 ``"{relay-2}"``, ``"{sensor}"``    the vehicle holding the role of that name
 ``"{role.system_id}"``             that vehicle's MAVLink system id (an integer)
+``"{role.max_total_thrust_n}"``    a quadrotor's 4 f_max, N (what its normalised thrust
+                                   setpoint is scaled by: a stronger rotor, a larger one)
 ``"{sensor.params.drop_xy}"``      a parameter of that role (any JSON value; dotted
                                    names go into nested tables)
 ``"{kind:relay}"``                 the vehicles of every role of that kind, in the
                                    assignment's order (a list)
-``"{kind:relay.system_id}"``       their system ids (a list)
+``"{kind:relay.system_id}"``       their system ids (a list; any vehicle fact likewise)
 =================================  ==================================================
 
 Only whole strings are replaced (``"at {role}"`` stays as written), so a value keeps its
@@ -30,6 +32,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from bridge.schemas.team import RoleAssignment
+from mission.team.fleet import FACTS
 
 OWN_ROLE = "role"
 _EXPRESSION = re.compile(r"^\{(?:kind:(?P<kind>[a-z]+)|(?P<role>[A-Za-z0-9_-]+))"
@@ -46,7 +49,7 @@ class Expression:
 
     role: str  # a role name, OWN_ROLE, or "" for a kind
     kind: str  # a role kind, or ""
-    path: tuple[str, ...]  # () the vehicle, ("system_id",), ("params", ...)
+    path: tuple[str, ...]  # () the vehicle, (fact,) of mission.team.fleet.FACTS, ("params", ...)
 
     @classmethod
     def parse(cls, text: str) -> Expression | None:
@@ -58,11 +61,12 @@ class Expression:
                 raise TemplateError(f"{text!r} is not a template (docs/full-mission.md, Templates)")
             return None
         path = tuple(p for p in match["path"].split(".") if p)
-        if path and not (path == ("system_id",) or (path[0] == "params" and len(path) > 1)
-                         or path == ("vehicle",)):
-            raise TemplateError(f"{text!r}: after the role comes .vehicle, .system_id or .params.<name>")
+        if path and not (path == ("vehicle",) or (len(path) == 1 and path[0] in FACTS)
+                         or (path[0] == "params" and len(path) > 1)):
+            raise TemplateError(f"{text!r}: after the role comes .vehicle, .params.<name> or one of "
+                                f"{', '.join('.' + f for f in FACTS)}")
         if match["kind"] and path[:1] == ("params",):
-            raise TemplateError(f"{text!r}: a kind gives vehicles or system ids, not role parameters")
+            raise TemplateError(f"{text!r}: a kind gives vehicles or their facts, not role parameters")
         return cls(match["role"] or "", match["kind"] or "", path)
 
 
@@ -92,13 +96,13 @@ class Filler:
         The revision the parameters are filled from.
     own : str
         The role name ``{role}`` stands for.
-    system_ids : mapping of str to int
-        Body -> MAVLink system id (:func:`mission.team.fleet.system_ids`).
+    facts : mapping of str to mapping
+        Body -> its facts (:func:`mission.team.fleet.vehicle_facts`).
     """
 
-    def __init__(self, assignment: RoleAssignment, own: str, system_ids: Mapping[str, int]) -> None:
+    def __init__(self, assignment: RoleAssignment, own: str, facts: Mapping[str, Mapping[str, Any]]) -> None:
         self.roles = {r.name: r for r in assignment.roles}
-        self.assignment, self.own, self.system_ids = assignment, own, system_ids
+        self.assignment, self.own, self.facts = assignment, own, facts
 
     def fill(self, value: Any) -> Any:
         """``value`` with every template replaced (module docstring)."""
@@ -111,23 +115,26 @@ class Filler:
             return [self.fill(v) for v in value]
         return value
 
-    def _system_id(self, vehicle: str, text: str) -> int:
-        if vehicle not in self.system_ids:
-            raise TemplateError(f"{text!r}: vehicle {vehicle!r} has no MAVLink system id in the scenario")
-        return self.system_ids[vehicle]
+    def _fact(self, vehicle: str, fact: str, text: str) -> Any:
+        value = self.facts.get(vehicle, {}).get(fact)
+        if value is None:
+            raise TemplateError(f"{text!r}: vehicle {vehicle!r} has no {FACTS[fact]} in the scenario")
+        return value
 
     def _value(self, e: Expression, text: str) -> Any:
         if e.kind:
             vehicles = [r.vehicle for r in self.assignment.of_kind(e.kind)]
-            return [self._system_id(v, text) for v in vehicles] if e.path else vehicles
+            if e.path in ((), ("vehicle",)):
+                return vehicles
+            return [self._fact(v, e.path[0], text) for v in vehicles]
         name = self.own if e.role == OWN_ROLE else e.role
         role = self.roles.get(name)
         if role is None:
             raise TemplateError(f"{text!r}: revision {self.assignment.revision} has no role {name!r}")
         if e.path in ((), ("vehicle",)):
             return role.vehicle
-        if e.path == ("system_id",):
-            return self._system_id(role.vehicle, text)
+        if e.path[0] in FACTS:
+            return self._fact(role.vehicle, e.path[0], text)
         value: Any = role.params
         for step, part in enumerate(e.path[1:]):
             if not isinstance(value, Mapping) or part not in value:
