@@ -1,5 +1,7 @@
 """A participant for the role-taking tests: it reports the parameters it was mounted with,
-how many steps it was stepped, and writes ``<name>.txt`` into its output folder."""
+how many steps it was stepped, and writes ``<name>.txt`` into its output folder; with
+``phase_events`` it publishes its own ``started`` at its first step, as a phase module that
+drives the chain itself (the lift's placing mode, the mule's delivery) does."""
 
 from __future__ import annotations
 
@@ -7,6 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from bridge.params import param
+from bridge.schemas.team import PhaseEvent, phase_key
 
 
 @dataclass(frozen=True)
@@ -15,17 +18,20 @@ class Params:
     system_id: int = param(1, ge=1, le=255)
     drop_xy: tuple[float, float] = param((0.0, 0.0))
     team: tuple[str, ...] = param(())
+    phase_events: bool = param(False)
 
 
 class Probe:
-    publishes = ()
     subscribes = ()
 
     def __init__(self, context) -> None:
-        self.context, self.steps, self.closed = context, 0, False
+        self.context, self.steps = context, 0
+        self.publishes = (phase_key("{name}"),) if context.params.phase_events else ()
         (Path(context.out_dir) / f"{context.name}.txt").write_text(context.params.vehicle)
 
     def step(self, info, inbox) -> None:
+        if self.steps == 0 and self.publishes:
+            self.context.publish(phase_key(self.context.name), PhaseEvent("probe", "started", info.t_s).encode())
         self.steps += 1
 
     def finish(self, info, inbox) -> dict:

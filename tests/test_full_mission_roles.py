@@ -123,6 +123,12 @@ def test_the_taker_mounts_the_module_on_its_roles_vehicle_with_its_system_id(tmp
     assert (tmp_path / "relay2.txt").read_text() == "quads-1"
 
 
+def test_a_module_with_its_own_phase_events_publishes_them_alone(tmp_path):
+    mounted = _taker(tmp_path, phase_events=True)
+    events = _step(mounted, 0, _roles(_assignment()))
+    assert [(e.phase, e.event) for _, e in events] == [("probe", "started")]  # the module's, not the wrapper's
+
+
 def test_a_replan_hands_the_role_to_the_new_holder_and_keeps_the_old_ones_files(tmp_path):
     mounted = _taker(tmp_path)
     _step(mounted, 0, _roles(_assignment()))
