@@ -63,6 +63,17 @@ def _mule(name: str, entry: dict) -> str | None:
     return f"upload not complete ({upload['bytes_delivered'] / 1e6:g} of {upload['bytes_expected'] / 1e6:g} MB)"
 
 
+def _full_mission(name: str, entry: dict) -> str | None:
+    """``mission.team.timeline``: the mission's outcome, re-plans and collisions."""
+    if "outcome" not in entry or "collisions" not in entry:
+        return None
+    replans = entry["replans"]
+    words = f"mission {entry['outcome']} ({entry['reason']})"
+    if entry["outcome"] == "delivered" and entry.get("t_delivered_s") is not None:
+        words = f"mission delivered {entry['bytes_delivered'] / 1e6:g} MB at the base at {entry['t_delivered_s']:g} s"
+    return f"{words}, {replans} re-plan{'' if replans == 1 else 's'}, {entry['collisions']} collisions"
+
+
 def _coalition(name: str, entry: dict) -> str | None:
     """``mission.coalition.planner``."""
     if "members" not in entry or "optimum_cardinality" not in entry:
@@ -81,7 +92,7 @@ def _probe(name: str, entry: dict) -> str | None:
 
 
 _READERS: tuple[Callable[[str, dict], str | None], ...] = (
-    _lift, _relays, _team, _tracking, _mule, _coalition, _probe)
+    _lift, _relays, _team, _tracking, _mule, _full_mission, _coalition, _probe)
 
 
 def run_result(summary: dict) -> str:

@@ -174,3 +174,15 @@ def test_the_timeline_reports_why_no_coalition_can_or_which_phase_failed(tmp_pat
     (tmp_path / "b").mkdir()
     t = _timeline_summary(tmp_path / "b", [[(ROLES_KEY, first.encode())], [(phase_key("lift"), failed.encode())]])
     assert t["outcome"] == "failed" and t["reason"] == "lift: the load never left the ground"
+
+
+def test_the_run_line_says_the_missions_outcome():
+    from bridge.run_result import run_result
+
+    entry = {"outcome": "delivered", "reason": "5000000 bytes at the base", "bytes_delivered": 5_000_000,
+             "t_delivered_s": 52.3, "replans": 1, "collisions": 0}
+    said = run_result({"completed": True, "participants": {"timeline": entry}})
+    assert said == "mission delivered 5 MB at the base at 52.3 s, 1 re-plan, 0 collisions"
+    entry = {**entry, "outcome": "infeasible", "reason": "no vehicle left can lift", "replans": 2}
+    assert run_result({"completed": True, "participants": {"timeline": entry}}) == (
+        "mission infeasible (no vehicle left can lift), 2 re-plans, 0 collisions")
