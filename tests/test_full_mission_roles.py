@@ -150,6 +150,13 @@ def test_a_replan_hands_the_role_to_the_new_holder_and_keeps_the_old_ones_files(
     json.dumps(summary)  # summary.json takes it as it is
 
 
+def test_of_two_revisions_in_one_step_the_later_one_counts(tmp_path):
+    mounted = _taker(tmp_path)
+    replan = _assignment(1, (ROLES[1], Role("relay-2", "relay", "quads-2"), ROLES[3]), reason="quads-1 lost")
+    events = _step(mounted, 0, _roles(replan), _roles(_assignment()))
+    assert [e.detail["vehicle"] for _, e in events] == ["quads-2"]
+
+
 def test_an_infeasible_revision_stops_the_participant_and_says_why(tmp_path):
     mounted = _taker(tmp_path)
     _step(mounted, 0, _roles(_assignment()))

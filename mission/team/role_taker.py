@@ -122,7 +122,8 @@ class RoleTaker:
         for item in inbox:
             if item.key == ROLES_KEY:
                 assignment = RoleAssignment.decode(item.payload)
-                if self.assignment is None or assignment.revision > self.assignment.revision:
+                latest = newest or self.assignment
+                if latest is None or assignment.revision > latest.revision:
                     newest = assignment
             elif item.key == self.awaited:
                 awaited = PhaseEvent.decode(item.payload)
