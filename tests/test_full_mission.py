@@ -19,11 +19,15 @@ from bridge.schemas.net import GraphReport
 from mission.team.measures import CollisionCounter, team_connectivity_index
 
 FLEET = ["heavy", "quads-0", "quads-1", "quads-2", "quads-3", "rovers-0", "rovers-1"]
-ROLES = {"lifter": {"kind": "lift", "vehicle": "heavy", "params": {"drop_xy": [0.5, -0.5]}},
-         "relay-1": {"kind": "relay", "vehicle": "quads-0"}, "relay-2": {"kind": "relay", "vehicle": "quads-1"},
-         "mule": {"kind": "mule", "vehicle": "quads-2"}, "sensor": {"kind": "sensor", "vehicle": "rovers-1"}}
+# the role parameters the roles planner sends (docs/coalition.md, Roles)
+ROLES = {"lifter": {"kind": "lift", "vehicle": "heavy",
+                    "params": {"drop": [0.5, -0.5, 0.0], "pickup": "rovers-1", "load_mass_kg": 0.035}},
+         "relay-1": {"kind": "relay", "vehicle": "quads-0", "params": {"index": 1}},
+         "relay-2": {"kind": "relay", "vehicle": "quads-1", "params": {"index": 2}},
+         "mule": {"kind": "mule", "vehicle": "quads-2", "params": {"base": "base"}},
+         "sensor": {"kind": "sensor", "vehicle": "rovers-1", "params": {"target": "tau1"}}}
 REPLAN_S = 2.5
-REPLAN = {**ROLES, "relay-2": {"kind": "relay", "vehicle": "quads-3"}}
+REPLAN = {**ROLES, "relay-2": {"kind": "relay", "vehicle": "quads-3", "params": {"index": 2}}}
 
 
 def scripted(scenario, revisions):
