@@ -60,10 +60,11 @@ def test_templates_give_vehicles_ids_and_role_parameters_with_their_types():
                  "load": "{sensor}", "drop": "{role.params.drop_xy}",
                  "depth": "{lifter.params.hook.depth_m}", "relays": "{kind:relay}",
                  "relay_ids": "{kind:relay.system_id}", "nested": [{"r": "{relay-2.vehicle}"}],
+                 "drop_xy": ["{role.params.drop_xy.0}", "{role.params.drop_xy.1}"],
                  "text": "at {role}", "n": 3}) == {
         "quad": "quads-2", "id": 6, "thrust": 18.0, "load": "rovers-1", "drop": [1.5, -0.5], "depth": 0.2,
         "relays": ["quads-0", "quads-1"], "relay_ids": [4, 5], "nested": [{"r": "quads-1"}],
-        "text": "at {role}", "n": 3}
+        "drop_xy": [1.5, -0.5], "text": "at {role}", "n": 3}
     assert fill("{kind:mule}") == []  # no role of that kind in this revision
 
 
@@ -72,6 +73,7 @@ def test_templates_give_vehicles_ids_and_role_parameters_with_their_types():
     ("{role.params.speed}", "has no parameter 'speed'"),
     ("{role.params.hook.width}", "has no parameter 'hook.width'"),
     ("{sensor.max_total_thrust_n}", "'rovers-1' has no 4 f_max"),
+    ("{role.params.drop_xy.2}", "'drop_xy.2': the list has 2 items"),
 ])
 def test_templates_name_what_the_revision_lacks(text, why):
     with pytest.raises(TemplateError, match=why):

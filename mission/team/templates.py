@@ -10,8 +10,9 @@ by a value of the current :class:`bridge.schemas.team.RoleAssignment`:
 ``"{role.system_id}"``             that vehicle's MAVLink system id (an integer)
 ``"{role.max_total_thrust_n}"``    a quadrotor's 4 f_max, N (what its normalised thrust
                                    setpoint is scaled by: a stronger rotor, a larger one)
-``"{sensor.params.drop_xy}"``      a parameter of that role (any JSON value; dotted
-                                   names go into nested tables)
+``"{lifter.params.drop}"``         a parameter of that role (any JSON value; dotted
+                                   names go into nested tables, numbers into lists:
+                                   ``"{role.params.drop.0}"`` is its first item)
 ``"{kind:relay}"``                 the vehicles of every role of that kind, in the
                                    assignment's order (a list)
 ``"{kind:relay.system_id}"``       their system ids (a list; any vehicle fact likewise)
@@ -137,9 +138,14 @@ class Filler:
             return self._fact(role.vehicle, e.path[0], text)
         value: Any = role.params
         for step, part in enumerate(e.path[1:]):
-            if not isinstance(value, Mapping) or part not in value:
+            where = ".".join(e.path[1:step + 2])
+            if isinstance(value, list) and part.isdigit():
+                if int(part) >= len(value):
+                    raise TemplateError(f"{text!r}: role {name!r} parameter {where!r}: the list has {len(value)} items")
+                value = value[int(part)]
+            elif isinstance(value, Mapping) and part in value:
+                value = value[part]
+            else:
                 have = sorted(value) if isinstance(value, Mapping) else []
-                where = ".".join(e.path[1:step + 2])
                 raise TemplateError(f"{text!r}: role {name!r} has no parameter {where!r} (it has {have})")
-            value = value[part]
         return value
