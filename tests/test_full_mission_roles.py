@@ -173,9 +173,10 @@ def test_an_infeasible_revision_stops_the_participant_and_says_why(tmp_path):
 def test_start_after_waits_for_the_phase_event_and_follows_its_failure(tmp_path):
     lift_done = PhaseEvent("lift", "done", 1.0, {"placed_xy": [1.5, -0.5]})
     (tmp_path / "a").mkdir()
-    mounted = _taker(tmp_path / "a", start_after={"participant": "lift", "event": "done"})
+    mounted = _taker(tmp_path / "a", start_after={"participant": "lift", "event": "done", "phase": "lift"})
     _step(mounted, 0, _roles(_assignment()))
-    _step(mounted, 1, _message("lift", phase_key("lift"), PhaseEvent("lift", "started", 0.5).encode()))
+    _step(mounted, 1, _message("lift", phase_key("lift"), PhaseEvent("lift", "started", 0.5).encode()),
+          _message("lift", phase_key("lift"), PhaseEvent("hook", "done", 0.5).encode()))  # not its phase
     assert not (tmp_path / "a" / "relay2.txt").exists()
     assert [e.event for _, e in _step(mounted, 2, _message("lift", phase_key("lift"), lift_done.encode()))] == [
         "started"]

@@ -60,6 +60,7 @@ class StartAfter:
 
     participant: str = param(ref="participant", doc="the participant whose mission/<p>/phase is watched")
     event: str = param("done", choices=("started", "done"), doc="the event that starts this one")
+    phase: str = param("", doc="only an event of this phase (empty: of any phase the participant reports)")
 
 
 @dataclass(frozen=True)
@@ -130,9 +131,9 @@ class RoleTaker:
         return newest, awaited
 
     def _wait(self, awaited: PhaseEvent | None, info: StepInfo, inbox) -> None:
-        if awaited is None or self.may_start or self.stopped:
-            return
         start = self.p.start_after
+        if awaited is None or self.may_start or self.stopped or start.phase not in ("", awaited.phase):
+            return
         if awaited.event == start.event:
             self.may_start = True
             self._note(info, "start", f"{start.participant} {start.event}")
