@@ -1,7 +1,8 @@
 """A participant for the role-taking tests: it reports the parameters it was mounted with,
 how many steps it was stepped, and writes ``<name>.txt`` into its output folder; with
-``phase_events`` it publishes its own ``started`` at its first step, as a phase module that
-drives the chain itself (the lift's placing mode, the mule's delivery) does."""
+``phase_events`` it publishes its own ``started`` at its first step (and ``done`` at
+``done_at_step``), as a phase module that drives the chain itself (the lift's placing mode,
+the mule's delivery) does."""
 
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ class Params:
     drop_xy: tuple[float, float] = param((0.0, 0.0))
     team: tuple[str, ...] = param(())
     phase_events: bool = param(False)
+    done_at_step: int = param(-1, doc="with phase_events: publish done at this step of its own (-1: never)")
 
 
 class Probe:
@@ -30,8 +32,9 @@ class Probe:
         (Path(context.out_dir) / f"{context.name}.txt").write_text(context.params.vehicle)
 
     def step(self, info, inbox) -> None:
-        if self.steps == 0 and self.publishes:
-            self.context.publish(phase_key(self.context.name), PhaseEvent("probe", "started", info.t_s).encode())
+        if self.publishes and self.steps in (0, self.context.params.done_at_step):
+            event = "started" if self.steps == 0 else "done"
+            self.context.publish(phase_key(self.context.name), PhaseEvent("probe", event, info.t_s).encode())
         self.steps += 1
 
     def finish(self, info, inbox) -> dict:

@@ -131,6 +131,23 @@ def test_a_module_with_its_own_phase_events_publishes_them_alone(tmp_path):
     assert [(e.phase, e.event) for _, e in events] == [("probe", "started")]  # the module's, not the wrapper's
 
 
+def test_a_phase_that_reported_done_keeps_its_vehicle_through_a_replan(tmp_path):
+    # the data mule of an integrated run published done the step the planner saw it disarm
+    # after landing: the re-plan that followed must not send another vehicle to fly it again
+    mounted = _taker(tmp_path, phase_events=True, done_at_step=1)
+    _step(mounted, 0, _roles(_assignment()))
+    assert [e.event for _, e in _step(mounted, 1)] == ["done"]
+    replan = _assignment(1, (ROLES[1], Role("relay-2", "relay", "quads-2"), ROLES[3]), reason="quads-1 lost")
+    assert _step(mounted, 2, _roles(replan)) == []
+    assert _step(mounted, 3, _roles(_assignment(2, (), feasible=False, reason="none left"))) == []
+    summary = mounted.finish(StepInfo(4, 40_000, 10_000), [])
+    assert summary["vehicle"] == "quads-1" and summary["steps"] == 4
+    taking = summary["role_taking"]
+    assert taking["state"] == "done" and taking["handed_over"] == []
+    assert [d["decision"] for d in taking["decisions"]].count("keep") == 2
+    assert not (tmp_path / "relay2-revision-1").exists()
+
+
 def test_a_replan_hands_the_role_to_the_new_holder_and_keeps_the_old_ones_files(tmp_path):
     mounted = _taker(tmp_path)
     _step(mounted, 0, _roles(_assignment()))

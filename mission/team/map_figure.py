@@ -2,8 +2,9 @@
 
 Top: the x-y map: the world's workspace, obstacles and target regions, the base station,
 the path of every body (quadrotors dashed, ground vehicles solid, the end of each path
-marked), and the channel's RF links (3.22) every ``links_every_s``, each a thin segment
-between its two ends coloured by the time it was up. Beneath it, on the same run's time
+marked), and the channel's RF links (3.22) every ``links_every_s`` (at most 40 such
+times, evenly spread), each a thin segment between its two ends coloured by the time it
+was up. Beneath it, on the same run's time
 axis: one bar per phase participant from its ``started`` to its ``done`` (green) or
 ``failed`` (red) or the end of the run (grey: still running), the planner's decisions as
 ticks (the coalition, each re-plan with its reason), and the team's connectivity index c
@@ -12,6 +13,7 @@ ticks (the coalition, each re-plan with its reason), and the team's connectivity
 
 from __future__ import annotations
 
+import math
 import tomllib
 from pathlib import Path
 
@@ -29,6 +31,7 @@ from bridge.schemas.state import BodyKind  # noqa: E402
 # the relays' worlds are data files: read here as data, not imported as that mission's code
 WORLDS = Path(__file__).resolve().parent.parent / "relays" / "worlds"
 _BAR = {"done": "tab:green", "failed": "tab:red", "started": "0.6"}
+MAX_LINK_SAMPLES = 40  # times at which the RF links are drawn, at most
 
 
 def read_world(name: str) -> dict:
@@ -78,9 +81,13 @@ def write_map(out_dir: Path, name: str, world: dict, paths: dict[str, np.ndarray
     """
     fig, (ax, bars, index) = plt.subplots(3, 1, figsize=(11, 13), layout="constrained", height_ratios=(3, 1.1, 0.5))
     _draw_world(ax, world)
+    times = sorted({t for t, _, _ in links})
+    if len(times) > MAX_LINK_SAMPLES:  # a long run: evenly spaced samples, so the map stays readable
+        kept = set(times[::math.ceil(len(times) / MAX_LINK_SAMPLES)])
+        links = [link for link in links if link[0] in kept]
     if links:
         segments = np.array([[a, b] for _, a, b in links])
-        lines = LineCollection(segments, cmap="viridis", linewidths=0.6, alpha=0.35)
+        lines = LineCollection(segments, cmap="viridis", linewidths=0.6, alpha=0.25)
         lines.set_array(np.array([t for t, _, _ in links]))
         lines.set_clim(0.0, max(end_s, 1e-9))
         ax.add_collection(lines)
@@ -115,14 +122,16 @@ def write_map(out_dir: Path, name: str, world: dict, paths: dict[str, np.ndarray
     for d in decisions:
         bars.axvline(d["t_s"], color="tab:purple", lw=1.0, ls=":")
         label = f"{d['what']} r{d['revision']}" + ("" if d["what"] == "coalition" else f": {d['reason']}")
-        bars.annotate(label[:60], (d["t_s"], 1.0), xycoords=("data", "axes fraction"), rotation=90, va="top",
+        if len(label) > 34:  # the whole reason is in summary.json; the tick names it
+            label = label[:33] + "…"
+        bars.annotate(label, (d["t_s"], 0.98), xycoords=("data", "axes fraction"), rotation=90, va="top",
                       ha="right", fontsize=7, color="tab:purple")
     bars.set(xlim=(0.0, end_s), ylim=(-0.7, max(len(phases), 1) - 0.3),
              title="phases (green done, red failed, grey running) and the planner's decisions (ticks)")
     bars.grid(axis="x", alpha=0.3)
     if c:
         t, v = np.array(c).T
-        index.plot(t, v, "b-", lw=1.0)
+        index.plot(t, v, "b-", lw=1.0, drawstyle="steps-post")
     index.set(xlim=(0.0, end_s), ylim=(-0.05, 1.1), xlabel="sim time t (s)", ylabel="c (3.24)",
               title="the team's connectivity index (base, sensor, relays) while the sensor is deployed")
     index.grid(alpha=0.3)

@@ -19,7 +19,10 @@ parameter in them is a template (:mod:`mission.team.templates`: ``"{role}"``,
   a revision that keeps its vehicle keeps the running participant (restarting it would fly
   its takeoff again), even where a teammate changed;
 * at a revision with ``feasible = false``, or without its role, or when the phase it waits
-  for fails, it finishes the running participant and publishes ``failed`` with the reason.
+  for fails, it finishes the running participant and publishes ``failed`` with the reason;
+* once the wrapped module has published its own ``done``, the phase is over: later
+  revisions neither move nor stop it (the module may still be landing its vehicle), as the
+  planner keeps a member whose phase is done.
 
 The system id or thrust a template asks for is the vehicle's, from the run's scenario
 (:mod:`mission.team.fleet`). Like :mod:`mission.coalition.staffed`, the wrapper cannot
@@ -31,6 +34,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -94,6 +98,22 @@ class Holding:
     t_s: float
 
 
+class PhaseWatch:
+    """The context the wrapped module gets: the wrapper's own, with the module's own phase
+    events (on the wrapper's phase key) passed to ``seen`` as it publishes them."""
+
+    def __init__(self, context: ParticipantContext, key: str, seen: Callable[[PhaseEvent], None]) -> None:
+        self._context, self._key, self._seen = context, key, seen
+
+    def publish(self, key: str, payload: bytes) -> None:
+        self._context.publish(key, payload)
+        if key == self._key:
+            self._seen(PhaseEvent.decode(payload))
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._context, name)
+
+
 class RoleTaker:
     """The wrapper participant (see the module docstring)."""
 
@@ -114,6 +134,7 @@ class RoleTaker:
         self.holding: Holding | None = None
         self.handed_over: list[dict] = []
         self.stopped = ""  # why it stopped for good (the phase it waits for failed)
+        self.done_s: float | None = None  # when the wrapped module reported its phase done
         self.reason = ""  # why nothing runs now
         self.decisions: list[dict] = []
 
@@ -148,6 +169,9 @@ class RoleTaker:
     def _decide(self, info: StepInfo, inbox) -> None:
         a = self.assignment
         if a is None or self.stopped:
+            return
+        if self.done_s is not None:  # its job is over: a later revision neither moves nor stops it
+            self._note(info, "keep", f"revision {a.revision}: the phase is done since {self.done_s:g} s")
             return
         role = next((r for r in a.roles if r.name == self.p.role), None)
         if not a.feasible or role is None:
@@ -194,7 +218,7 @@ class RoleTaker:
         if self.handed_over:  # a later holder: its files beside the first holder's, not over them
             context.out_dir = self.out_dir / f"{context.name}-revision-{a.revision}"
             context.out_dir.mkdir(parents=True, exist_ok=True)
-        self.inner = module.create(context)
+        self.inner = module.create(PhaseWatch(context, self.phase_key, self._seen))
         subscriptions = subscriptions_of(self.inner.subscribes)
         patterns = expand_keys(tuple(subscriptions), context.name)
         self.router = Router(dict(zip(patterns, subscriptions.values(), strict=True)))
@@ -206,6 +230,10 @@ class RoleTaker:
         if self.phase_key not in own:
             self.context.publish(self.phase_key, PhaseEvent(self.kind, "started", info.t_s, {
                 "role": self.p.role, "vehicle": vehicle, "revision": a.revision}).encode())
+
+    def _seen(self, event: PhaseEvent) -> None:
+        if event.event == "done" and self.done_s is None:
+            self.done_s = round(event.t_s, 6)
 
     # -- the SDK's calls ----------------------------------------------------------------
     def _inbox(self, inbox):
@@ -223,6 +251,8 @@ class RoleTaker:
             self.inner.step(info, self._inbox(inbox))
 
     def _state(self) -> str:
+        if self.done_s is not None:
+            return "done"
         if self.inner is not None:
             return "running"
         if self.assignment is None:
