@@ -163,6 +163,13 @@ def test_the_timeline_reports_a_delivery_with_the_phases_own_figures(tmp_path):
                                                       "event": "done", "duration_s": 0.01, "starts": 1,
                                                       "detail": None}
     assert [e["what"] for e in t["timeline"]] == ["coalition", "phase", "phase", "phase", "phase"]
+    # an integrated run's mule was counted lost after it delivered (it landed before it said
+    # done), and no coalition was left: the data at the base is still the outcome
+    none_left = RoleAssignment(1, 0.04, "t", ("q0", "q1", "r0"), {"q1": "disarmed"}, (), False, "no flight left")
+    later = _timeline_summary(tmp_path / "later", [
+        [(ROLES_KEY, roles.encode())], [(phase_key("mule"), mule_done.encode())], [(ROLES_KEY, none_left.encode())]])
+    assert later["outcome"] == "delivered" and later["reason"] == (
+        "5000000 bytes at the base; then revision 1: no flight left")
 
 
 def test_the_timeline_reports_why_no_coalition_can_or_which_phase_failed(tmp_path):

@@ -161,11 +161,12 @@ class Timeline:
         a = self.assignment
         if a is None:
             return "no plan", "the planner published no roles"
+        mule = next((p for p in self.phases.values() if p.phase == MULE and p.event == "done"), None)
+        if mule is not None and (mule.detail or {}).get("bytes_delivered", 0) > 0:  # the goal, whatever came after
+            after = "" if a.feasible else f"; then revision {a.revision}: {a.reason}"
+            return "delivered", f"{mule.detail['bytes_delivered']} bytes at the base{after}"
         if not a.feasible:
             return "infeasible", a.reason
-        mule = next((p for p in self.phases.values() if p.phase == MULE and p.event == "done"), None)
-        if mule is not None and (mule.detail or {}).get("bytes_delivered", 0) > 0:
-            return "delivered", f"{mule.detail['bytes_delivered']} bytes at the base"
         failed = [p for p in self.phases.values() if p.event == "failed"]
         if failed:
             return "failed", f"{failed[0].participant}: {(failed[0].detail or {}).get('reason', 'no reason given')}"
