@@ -19,7 +19,11 @@ The massless unstretchable cable is a unilateral distance constraint ||r_q - r_l
   then on; a load above the ground falls ballistically (gravity and the external forces
   on the load, the last component of (2.18) with T = 0) and lands inelastically, as in
   (2.20); a load on the ground stays where it rests (static friction holds it, no
-  sliding).  Detached is final: re-attaching a load is not modelled.
+  sliding);
+* Detached -> Setup when an empty hook catches a body resting on the ground within a
+  cable length (:func:`attach`, the hooking of docs/vehicles.md): the load starts at the
+  body's point with the cable slack, the set Init of Sec. 2.3, and the automaton lifts it
+  as any load (Pull, Raise).
 """
 
 from __future__ import annotations
@@ -90,6 +94,23 @@ def release(state: LoadState, rows: np.ndarray) -> LoadState:
     rows = np.asarray(rows, dtype=bool)
     mode = np.where(rows, DETACHED, state.mode).astype(np.int8)
     return dataclasses.replace(state, mode=mode, tension_n=np.where(rows, 0.0, state.tension_n))
+
+
+def attach(state: LoadState, rows: np.ndarray, positions: np.ndarray) -> LoadState:
+    """The loads of ``rows`` (bool, shape (N,)) after their empty hooks caught a body at
+    rest at ``positions`` (load centres, m, ENU, (N, 3); other rows ignored): Setup, at
+    rest, T = 0.
+
+    The caller guarantees the geometry of Init (Sec. 2.3): the body rests on the ground
+    and lies within a cable length of the quadrotor, so the cable starts slack.
+    """
+    rows = np.asarray(rows, dtype=bool)
+    positions = np.asarray(positions, dtype=float).reshape(-1, 3)
+    return dataclasses.replace(
+        state, position=np.where(rows[:, None], positions, state.position),
+        velocity=np.where(rows[:, None], 0.0, state.velocity),
+        mode=np.where(rows, SETUP, state.mode).astype(np.int8),
+        tension_n=np.where(rows, 0.0, state.tension_n))
 
 
 def free_flying(mode: np.ndarray, p_l: np.ndarray, z_contact: float) -> np.ndarray:

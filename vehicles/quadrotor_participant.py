@@ -20,6 +20,14 @@ load : table
     scenario as the load (vehicles.load_table). The vehicle then has a cargo hook: the
     MAVLink command MAV_CMD_DO_GRIPPER (release) opens it and the load goes Detached
     (vehicles.mav.gripper, vehicles.load.release), from the step that received it.
+hook : table
+    An empty cargo hook instead of a load (vehicles.hook.HookTable): ``carryable`` (the
+    bodies it may catch), ``cable_length_m``, ``reach_m``. The load row starts Detached;
+    MAV_CMD_DO_GRIPPER grab catches a carryable body resting within reach (its
+    ``state/<body>``), which becomes the load (vehicles.load.attach), Setup; release lets
+    it go as above. Each step ``hook/<name>`` (bridge.schemas.hook) says which body the
+    load is and its state; ``state/<name>`` and ``mocap/<name>`` carry no load until a
+    body is caught.
 physics : table
     Overrides of ``vehicles.params.QuadrotorParams`` fields.
 mavlink : table
@@ -64,13 +72,15 @@ from bridge.geometry import euler_zxy_from_rotation, quaternion_from_rotation
 from bridge.params import ParamError, param
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.clock import Message
+from bridge.schemas.hook import HookReport, hook_key
 from bridge.schemas.keys import mocap as mocap_key
 from bridge.schemas.keys import state as state_key
 from bridge.schemas.mocap import MocapSample
 from bridge.schemas.state import BodyState
 from vehicles import quadrotor
 from vehicles.attitude_control import AttitudeCommand
-from vehicles.load import LoadMode, initial_load_state, release
+from vehicles.hook import HookTable, within_reach
+from vehicles.load import LoadMode, attach, initial_load_state, release
 from vehicles.mav import VehicleSnapshot
 from vehicles.batch import VehicleParams, battery_packs, open_series, read_batch, with_overrides
 from vehicles.battery import rotor_power_w
@@ -88,6 +98,8 @@ class Params(VehicleParams):
     """Scenario parameters of a quadrotor participant (see the module docstring)."""
 
     load: LoadTable | None = param(None, doc="a cable-suspended load under every vehicle")
+    hook: HookTable | None = param(None, doc="an empty cargo hook on every vehicle, catching a carryable "
+                                   "body at run time (vehicles.hook; instead of load)")
     physics_model: str = param("native", choices=("native", "fmu"),
                                doc="native: the physics in this process; fmu: inside the quadrotor FMU (docs/fmi.md)")
     fmu: str = param("", doc="quadrotor FMU file for physics_model = 'fmu' (empty: build it at start)")
@@ -104,10 +116,18 @@ class Params(VehicleParams):
                              f"the physics rate ({rates.physics_rate_hz} Hz)")
         if self.load is not None:
             self.load.check(self.physics_params(), self.start_positions()[0])
+        if self.hook is not None:
+            if self.load is not None:
+                raise ParamError("hook", "a vehicle starts with a load or with an empty hook, not both")
+            if self.physics_model != "native":
+                raise ParamError("hook", "hooking at run time acts on the native physics' load state "
+                                 "(the FMU keeps its own): use physics_model = 'native'")
         if "MPC_THR_HOVER" not in self.mavlink.get("params", {}):  # else the scenario set it
             hover = next(spec for spec in load_endpoint_config(self.system_id, self.vehicle_kind).params
                          if spec.name == "MPC_THR_HOVER")
-            check_hover(load_quadrotor_params(), self.physics, self.load, (hover.minimum, hover.maximum))
+            # an empty hook: the vehicle must also hover with what it may catch
+            load = self.load if self.hook is None else self.hook.heaviest()
+            check_hover(load_quadrotor_params(), self.physics, load, (hover.minimum, hover.maximum))
 
     def physics_params(self) -> QuadrotorParams:
         return with_overrides(load_quadrotor_params(), self.physics)
@@ -145,6 +165,17 @@ class QuadrotorParticipant:
             load_positions = np.broadcast_to(load_position, (count, 3)) + (positions - positions[0])
             load_state = initial_load_state(self.load_params, positions, load_positions,
                                             params.ground_height_m)
+        self.hook = p.hook
+        self.hooked = [""] * count                  # the body each row's load is ("" none yet)
+        self._hooked_from_us: list[int | None] = [None] * count  # first state stamp with it
+        self._bodies: dict[str, BodyState | None] = {}
+        if p.hook is not None:
+            self.load_params = p.hook.load_params()
+            # the empty row rests on the ground below the vehicle, Detached: it exerts nothing
+            parked = positions.copy()
+            parked[:, 2] = params.ground_height_m + self.load_params.radius_m
+            load_state = initial_load_state(self.load_params, positions, parked, params.ground_height_m,
+                                            attached=np.zeros(count, dtype=bool))
         self.state = quadrotor.initial_state(params, positions, yaw=yaw, load=load_state)
         self.fmu = None
         if p.physics_model == "fmu":
@@ -160,12 +191,17 @@ class QuadrotorParticipant:
         mav_params.setdefault("MPC_THR_HOVER", round(float(hover), 4))
         mavlink["params"] = mav_params
         # the hook acts on the native physics' load state (the FMU keeps its own)
-        hook = p.load is not None and self.fmu is None
+        hook = (p.load is not None or p.hook is not None) and self.fmu is None
         self.mav = MavlinkGroup(context, self.names, self.system_ids, QUADROTOR, mavlink,
                                 p.airframe_limits(), grippers=hook)
         self.publishes = ([state_key(n) for n in self.names] + [mocap_key(n) for n in self.names]
                           + self.mav.publishes)
         self.subscribes = self.mav.subscribes
+        if p.hook is not None:
+            for i, endpoint in enumerate(self.mav.endpoints):
+                endpoint.gripper.fit_empty(functools.partial(self._reach, i))
+            self.publishes += [hook_key(n) for n in self.names]
+            self.subscribes = {**self.subscribes, **{state_key(b): BodyState.decode for b in p.hook.carryable}}
         self.series = open_series(context, self.names, QuadrotorRecord)
         self.max_altitude = np.full(count, -np.inf)
         self.armed_steps = np.zeros(count, dtype=int)
@@ -184,8 +220,13 @@ class QuadrotorParticipant:
         return self.realism.command(t_us, command)  # latency, thrust-map error, battery sag
 
     def step(self, info: StepInfo, inbox: Sequence[Message]) -> None:
+        if self.hook is not None:
+            for body in self.hook.carryable:
+                self._bodies[body] = inbox.latest(state_key(body), self._bodies.get(body))
         self.mav.receive(inbox, info.t_us)
         self._release_loads()
+        if self.hook is not None:
+            self._attach_caught(info.t_us, info.t_us + info.dt_us)
         command = self._command(info.t_us)
         external = self.realism.external_force(self.state)
         if self.fmu is None:
@@ -223,19 +264,46 @@ class QuadrotorParticipant:
         if opened.any():
             self.state = dataclasses.replace(self.state, load=release(load, opened))
 
+    def _reach(self, i: int, t_us: int) -> tuple[str | None, str]:
+        """What vehicle i's empty hook would catch now (vehicles.hook.within_reach)."""
+        taken = {body for j, body in enumerate(self.hooked) if j != i and self.mav.endpoints[j].gripper.holding}
+        return within_reach(self.hook, self.load_params, self.state.position[i], self._bodies, taken)
+
+    def _attach_caught(self, t_us: int, t_next_us: int) -> None:
+        """Attach the bodies the hooks caught this step (vehicles.load.attach): each load
+        starts at its body's attachment point, in Setup."""
+        grippers = [endpoint.gripper for endpoint in self.mav.endpoints]
+        caught = np.array([g.holding and g.grabbed_us == t_us for g in grippers])
+        if not caught.any():
+            return
+        points = self.state.load.position.copy()
+        for i in np.flatnonzero(caught).tolist():
+            body = grippers[i].body
+            points[i] = np.asarray(self._bodies[body].position, dtype=float) + [0.0, 0.0, self.load_params.radius_m]
+            self.hooked[i], self._hooked_from_us[i] = body, t_next_us
+        self.state = dataclasses.replace(self.state, load=attach(self.state.load, caught, points))
+
+    def _carries(self, i: int) -> bool:
+        """Whether row i's load is a body (a load table, or a caught body since)."""
+        return self.state.load is not None and (self.hook is None or bool(self.hooked[i]))
+
     def _publish_states(self, t_us: int, command: AttitudeCommand, quats: np.ndarray) -> None:
         s, load = self.state, self.state.load
         for i, name in enumerate(self.names):
+            carries = self._carries(i)
             body = BodyState(
                 self.mav.profile.body_kind, t_us, s.position[i], s.velocity[i], quats[i],
                 s.angular_rate[i], s.acceleration[i], bool(command.armed[i]),
                 bool(s.on_ground[i]), self.system_ids[i],
-                load_position=None if load is None else load.position[i],
-                load_velocity=None if load is None else load.velocity[i],
-                load_mode=-1 if load is None else int(load.mode[i]),
-                cable_tension_n=0.0 if load is None else float(load.tension_n[i]),
+                load_position=load.position[i] if carries else None,
+                load_velocity=load.velocity[i] if carries else None,
+                load_mode=int(load.mode[i]) if carries else -1,
+                cable_tension_n=float(load.tension_n[i]) if carries else 0.0,
             )
             self.context.publish(state_key(name), body.encode())
+            if self.hook is not None:
+                self.context.publish(hook_key(name), HookReport(t_us, self.hooked[i], int(load.mode[i]),
+                                                                load.position[i], load.velocity[i]).encode())
         if self.series:
             # the CSV rows wait until the done is sent (states and commands are not mutated)
             self.context.defer(functools.partial(self._write_series, t_us, s, command))
@@ -249,9 +317,18 @@ class QuadrotorParticipant:
         # the exact attitude (no mocap noise) is the state's: its quaternions are at hand
         quats = true_quats if out.rotation is s.rotation else quaternion_from_rotation(out.rotation)
         for i, name in enumerate(self.names):
-            sample = MocapSample(out.t_us, t_us, out.position[i], quats[i],
-                                 None if out.load_position is None else out.load_position[i])
+            seen = out.load_position is not None and self._load_seen(i, out.t_us)
+            sample = MocapSample(out.t_us, t_us, out.position[i], quats[i], out.load_position[i] if seen else None)
             self.context.publish(mocap_key(name), sample.encode())
+
+    def _load_seen(self, i: int, sample_us: int) -> bool:
+        """Whether the mocap sample of ``sample_us`` shows row i's load: always for a load
+        table; for a hook, from the first state stamped after the catch (the mocap's
+        latency still delivers older samples of the empty hook)."""
+        if self.hook is None:
+            return True
+        since = self._hooked_from_us[i]
+        return since is not None and sample_us >= since
 
     def _write_series(self, t_us: int, s: quadrotor.QuadrotorState, command: AttitudeCommand) -> None:
         load = s.load
@@ -263,10 +340,11 @@ class QuadrotorParticipant:
             load_position, load_mode, tension = load.position.tolist(), load.mode.tolist(), load.tension_n.tolist()
         t_s = t_us / 1e6
         for i, series in enumerate(self.series):
+            carries = self._carries(i)
             series.write((
                 t_s, *position[i], *velocity[i], roll[i], pitch[i], yaw[i], thrust[i], armed[i],
-                on_ground[i], *(load_position[i] if load is not None else (np.nan,) * 3),
-                -1 if load is None else load_mode[i], 0.0 if load is None else tension[i],
+                on_ground[i], *(load_position[i] if carries else (np.nan,) * 3),
+                load_mode[i] if carries else -1, tension[i] if carries else 0.0,
             ))
 
     def finish(self, info: StepInfo, inbox: Sequence[Message]) -> dict:
@@ -283,7 +361,11 @@ class QuadrotorParticipant:
                 vehicles[name]["thrust_gain"] = round(float(self.realism.thrust_gains[i]), 6)
             if self.state.load is not None:
                 vehicles[name]["load_transitions"] = self.load_transitions.summary(i)
-                released_us = self.mav.endpoints[i].gripper.released_us
+                gripper = self.mav.endpoints[i].gripper
+                released_us = gripper.released_us
+                if self.hook is not None:
+                    vehicles[name].update(hooked_body=self.hooked[i] or None, load_grabbed_s=(
+                        None if gripper.grabbed_us is None else gripper.grabbed_us / 1e6))
                 if released_us is not None:
                     vehicles[name].update(load_released_s=released_us / 1e6, load_final_position_m=[
                         round(float(v), 6) for v in self.state.load.position[i]])

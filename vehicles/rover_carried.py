@@ -15,12 +15,17 @@ pose lags the load by one bus step, as every bus reading does (lockstep contract
 * Free: once the load is Detached (the hook released it, MAV_CMD_DO_GRIPPER) and at rest
   on the ground; from then on it is a normal rover at that point. Until then arming is
   refused with the reason (:meth:`Carriage.arming_refusal`) and no setpoint moves it.
+
+The same carriage serves a rover hooked at run time (vehicles.hook): its pose then comes
+from the quadrotor's ``hook/<quad>`` report (bridge.schemas.hook.HookReport, the same
+``load_*`` fields), and it starts at the step that report first names the rover.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from bridge.schemas.hook import HookReport
 from bridge.schemas.state import BodyState
 
 DETACHED = -1  # vehicles.load.LoadMode.DETACHED, as the state schema carries it
@@ -55,7 +60,7 @@ class Carriage:
         self.free_t_us: int | None = None
         self._checked = False
 
-    def pose(self, body: BodyState | None, t_us: int) -> tuple[np.ndarray, np.ndarray] | None:
+    def pose(self, body: BodyState | HookReport | None, t_us: int) -> tuple[np.ndarray, np.ndarray] | None:
         """The rover's position and velocity (m, m/s, ENU, (3,)) from the carrier's newest
         state, or None when there is none yet; marks the rover free when it is set down.
 

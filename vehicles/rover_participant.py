@@ -5,7 +5,10 @@ Takes SET_POSITION_TARGET_LOCAL_NED acceleration + yaw-rate setpoints in offboar
 position(s), yaw_deg, physics, mavlink, timeseries, realism, realism_overrides, battery,
 faults), without a load, and ``carried_by``: the quadrotor whose cable-suspended load this
 rover is (``load.body`` there); while carried the rover follows the load's state, refuses to
-arm, and drives only once released and at rest (vehicles.rover_carried). A rover's battery
+arm, and drives only once released and at rest (vehicles.rover_carried). Without
+``carried_by`` every rover of the batch may be hooked at run time: it listens to
+``hook/*`` (bridge.schemas.hook) and is carried, as above, from the report of a quadrotor
+whose empty hook caught it (vehicles.hook) until it is set down free. A rover's battery
 (``vehicles.battery``) draws its ``idle_current_a`` while armed. Of the realism models a
 ground rover meets the command latency, the IMU noise and the motion capture
 (``mocap/<name>``); thrust, drag, wind and the attitude estimate are quadrotor models and
@@ -15,6 +18,7 @@ do not act on it.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import typing
 from collections.abc import Sequence
 
@@ -24,6 +28,7 @@ from bridge.geometry import quaternion_from_rotation, rotation_from_yaw
 from bridge.params import ParamError, param
 from bridge.participant import ParticipantContext, StepInfo
 from bridge.schemas.clock import Message
+from bridge.schemas.hook import HookReport, hook_key
 from bridge.schemas.keys import mocap as mocap_key
 from bridge.schemas.keys import state as state_key
 from bridge.schemas.mocap import MocapSample
@@ -36,7 +41,7 @@ from vehicles.params import RoverOverrides, RoverParams, load_rover_params, subs
 from vehicles.batch import VehicleParams, battery_packs, open_series, read_batch, with_overrides
 from vehicles.realism_models import RealismModels
 from vehicles.records import RoverRecord
-from vehicles.rover_carried import Carriage
+from vehicles.rover_carried import DETACHED, Carriage
 
 GRAVITY = 9.81
 
@@ -83,6 +88,13 @@ class RoverParticipant:
             self.carriage = Carriage(p.carried_by, 0.5 * self.params.height_m, batch.positions[0])
             self.mav.endpoints[0].commander.arming_checks.append(self.carriage.arming_refusal)
             self.subscribes = {**self.subscribes, state_key(p.carried_by): BodyState.decode}
+        # without carried_by: any quadrotor's empty hook may catch a rover of this batch
+        self.hooks: list[Carriage | None] = [None] * batch.count
+        self.picked_up_us: list[int | None] = [None] * batch.count
+        if p.carried_by is None:
+            self.subscribes = {**self.subscribes, hook_key.any: HookReport.decode}
+            for i, endpoint in enumerate(self.mav.endpoints):
+                endpoint.commander.arming_checks.append(functools.partial(self._hook_refusal, i))
         self.series = open_series(context, self.names, RoverRecord)
         self.distance = np.zeros(batch.count)
         self.battery = battery_packs(context, self.names, self.mav.endpoints[0].params.get("BAT1_N_CELLS"))
@@ -96,6 +108,13 @@ class RoverParticipant:
             np.where(armed, [c.turn_rate_radps for c in commands], 0.0),
         ))
         t_next = info.t_us + info.dt_us
+        hooked = self._hooked(inbox, info.t_us) if self.carriage is None else {}
+        if hooked:
+            # hanging from a cable: no wheel turns, whatever was commanded
+            held = np.zeros(len(self.names), dtype=bool)
+            held[list(hooked)] = True
+            command = rover.RoverCommand(np.where(held, 0.0, command.acceleration_m_s2),
+                                         np.where(held, 0.0, command.turn_rate_rad_s))
         carried = self._carried(inbox, info.t_us)
         if carried is None:
             before = self.state.position
@@ -116,6 +135,9 @@ class RoverParticipant:
         if carried is not None:
             velocity = carried[1][None, :]
             on_ground[0] = not velocity.any()
+        for i, load_velocity in hooked.items():
+            velocity[i] = load_velocity
+            on_ground[i] = not load_velocity.any()
         rates = np.stack((np.zeros_like(half), np.zeros_like(half), command.turn_rate_rad_s), axis=1)
         forces = np.stack((command.acceleration_m_s2, command.turn_rate_rad_s * s.speed_m_s,
                            np.full_like(half, GRAVITY)), axis=1)
@@ -157,6 +179,39 @@ class RoverParticipant:
             return None  # set down: a normal rover from this step on
         return self.state.position[0], (np.zeros(3) if pose is None else pose[1])
 
+    def _hooked(self, inbox, t_us: int) -> dict[int, np.ndarray]:
+        """The rovers of the batch on a quadrotor's hook: each moved to its load's newest
+        pose (vehicles.rover_carried.Carriage), index -> the load's velocity (m/s, ENU);
+        a rover set down free drops out (it drives from this step on)."""
+        reports = {item.key.rsplit("/", 1)[-1]: item.value for item in inbox.get(hook_key.any)}
+        held: dict[int, np.ndarray] = {}
+        positions = None
+        for i, name in enumerate(self.names):
+            carriage = self.hooks[i]
+            if carriage is None or carriage.free:
+                carrier = next((quad for quad, r in reports.items() if r.body == name and r.load_mode != DETACHED),
+                               None)
+                if carrier is None:
+                    continue
+                carriage = self.hooks[i] = Carriage(carrier, 0.5 * self.params.height_m, self.state.position[i])
+                self.picked_up_us[i] = int(t_us)
+            report = reports.get(carriage.carrier)
+            pose = carriage.pose(report if report is not None and report.body == name else None, t_us)
+            if pose is not None:
+                positions = self.state.position.copy() if positions is None else positions
+                positions[i] = pose[0]
+            if not carriage.free:
+                held[i] = np.zeros(3) if pose is None else pose[1]
+        if positions is not None:
+            speed = np.where([i in held for i in range(len(self.names))], 0.0, self.state.speed_m_s)
+            self.state = dataclasses.replace(self.state, position=positions, speed_m_s=speed)
+        return held
+
+    def _hook_refusal(self, i: int) -> str | None:
+        """Why rover i may not arm while on a hook (commander arming check), else None."""
+        carriage = self.hooks[i]
+        return None if carriage is None else carriage.arming_refusal()
+
     def _publish_mocap(self, t_us: int) -> None:
         s = self.state
         out = self.realism.mocap(t_us, s.position, rotation_from_yaw(s.heading_rad), None)
@@ -176,6 +231,11 @@ class RoverParticipant:
             )
             if self.battery is not None:
                 vehicles[name]["battery"] = self.battery.summary(i)
+        for i, carriage in enumerate(self.hooks):
+            if carriage is not None:
+                free_us = carriage.free_t_us
+                vehicles[self.names[i]].update(carried_by=carriage.carrier, picked_up_s=self.picked_up_us[i] / 1e6,
+                                               set_down_s=None if free_us is None else free_us / 1e6)
         if self.carriage is not None:
             free_us = self.carriage.free_t_us
             vehicles[self.names[0]].update(carried_by=self.carriage.carrier,

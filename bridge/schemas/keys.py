@@ -55,6 +55,8 @@ mav_in_udp = KeyTemplate("mav/{sysid}/in/udp")
 mav_udp_peers = KeyTemplate("mav/{sysid}/udp/peers")
 state = KeyTemplate("state/{name}")  # ground-truth state of body name (bridge.schemas.state)
 mocap = KeyTemplate("mocap/{name}")  # motion-capture sample of body name (bridge.schemas.mocap)
+# the body on the cargo hook of quadrotor name, and its load (bridge.schemas.hook.HookReport)
+hook_key = KeyTemplate("hook/{name}")
 # the channel service's topics (payloads in bridge.schemas.net)
 rss_key = KeyTemplate("net/rss/{node}")  # RssReport: node's whole neighbour table
 optical_key = KeyTemplate("net/optical/{tx}/{rx}")  # OpticalReport of the link tx -> rx
