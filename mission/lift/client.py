@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import enum
 import logging
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -47,7 +48,8 @@ AIRBORNE_HEIGHT_M = 0.02  # above the first mocap height: the quadrotor has left
 
 
 class Phase(enum.IntEnum):
-    """Where the mission is (CARRY to CLIMB: placing the load, mission.lift.place)."""
+    """Where the mission is (CARRY to CLIMB: placing the load, PICKUP: hooking it first,
+    mission.lift.place; PICKUP is numbered last so the others keep their CSV values)."""
 
     PREFLIGHT = 0
     TAKEOFF = 1
@@ -56,6 +58,7 @@ class Phase(enum.IntEnum):
     LOWER = 4
     RELEASE = 5
     CLIMB = 6
+    PICKUP = 7
 
 
 @dataclass(frozen=True)
@@ -191,7 +194,8 @@ class LiftClient:
             self.imu_missing += 1
         if self._ground_z is None:
             self._ground_z = float(r_q[2])
-        t = (t_us - (self.t_lift0_us or 0)) * 1e-6
+        # mission time; NaN while a pickup has not yet fixed when the maneuver starts
+        t = math.nan if self.t_lift0_us is None else (t_us - self.t_lift0_us) * 1e-6
         return LiftObservation(t, dt, r_q, v_q, r, r_l, a_l, a_q,
                                airborne=bool(r_q[2] > self._ground_z + AIRBORNE_HEIGHT_M))
 
@@ -212,7 +216,7 @@ class LiftClient:
                 memory = replace(memory, error_integral=bumpless_integral(
                     self._takeoff_integral, change, self.params.quad_mass, self.params.cascade))
             self.memory = memory
-        if self.phase == Phase.TAKEOFF:
+        if self.phase in (Phase.TAKEOFF, Phase.PICKUP):
             ref = evaluate(self._takeoff, t_us * 1e-6)
             gains = self.params.cascade.with_switching(True)
             integral = None

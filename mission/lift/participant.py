@@ -68,6 +68,8 @@ class Params:
         if self.place is not None and experiments[self.experiment].controller != "cascade":
             raise ParamError("place", f"placing flies the cascade controller; experiment {self.experiment!r} "
                              "is geometric")
+        if self.place is not None and self.place.pickup and not self.place.body:
+            raise ParamError("place.body", "a pickup needs the body to hook (its mocap/<body> shows where it is)")
 
     def lift_params(self) -> LiftParams:
         """lift.toml's parameters with the load mass the scenario gave."""
@@ -113,12 +115,18 @@ class LiftParticipant:
         self.publishes = (mav_in(self.system_id), self._state_key) + (() if self._phase_key is None
                                                                        else (self._phase_key,))
         self.subscribes = {self._mocap_key: MocapSample.decode, self._mav_key: None}
+        self._body_key = None
+        if p.place is not None and p.place.pickup:
+            self._body_key = mocap_key(p.place.body)  # the body to hook, seen by its own mocap
+            self.subscribes[self._body_key] = MocapSample.decode
         self.state: MocapSample | None = None
         self.rows: list[LiftRecord] = []
         self.series = TimeSeriesWriter(Path(context.out_dir) / f"{context.name}.csv", LiftRecord)
 
     def step(self, info: StepInfo, inbox: Inbox) -> None:
         self.state = inbox.latest(self._mocap_key, self.state)
+        if self._body_key is not None:
+            self.client.see_body(inbox.latest(self._body_key))
         out, row = self.client.step(info.t_us, self.state, inbox.payload(self._mav_key))
         if out:
             self.context.publish(mav_in(self.system_id), b"".join(out))

@@ -1,8 +1,19 @@
-"""Placing the load: after the lift, carry it to a drop point, set it down, release it.
+"""Placing the load: after the lift, carry it to a drop point, set it down, release it;
+with ``pickup``, hook it first.
 
 Placing a cable-suspended load on the ground is the extension Chapter 2 names as future
 work (Sec. 2.7). :class:`PlaceClient` is the lift client (:class:`mission.lift.client.LiftClient`)
-with four phases after its ``LIFT``:
+with four phases after its ``LIFT``, and with ``pickup`` one before it:
+
+``PICKUP``
+    For a quadrotor with an empty hook (vehicles.hook): the load is the body ``body``,
+    seen in its own motion capture ``mocap/<body>``. The quadrotor climbs straight up to
+    ``grab_height_m`` above the body's attachment point, flies level to above it, holds
+    ``grab_settle_s`` and, once its mocap is within ``grab_aim_m`` of the point above the
+    body, sends MAV_CMD_DO_GRIPPER grab; a denial is retried after another hold, up to
+    ``grab_tries``, then the mission fails with the vehicle's reason. Caught, the cable
+    slack, it flies to the experiment's r_q0 (relocated to the body) and the lift starts
+    after ``settle_s``, as after the takeoff.
 
 ``CARRY``
     Once the lift's reference has rested at r_qf for :attr:`PlaceTable.lift_hold_s` (the
@@ -51,6 +62,7 @@ from mission.lift.params import Experiment, LiftParams
 from mission.lift.record import LiftRecord, lift_record
 from mission.lift.trajectory import LiftTrajectory, Segment, evaluate
 from vehicles.mav.client import CommandStatus
+from vehicles.params import load_rover_params
 
 PHASE = "lift"
 """The PhaseEvent phase name of the lift mission."""
@@ -72,6 +84,17 @@ class PlaceTable:
     touch_timeout_s: float = param(4.0, unit="s", gt=0, doc="after the descent: no touchdown by then is a failure")
     climb_m: float = param(1.0, unit="m", gt=0, doc="climb after the release")
     climb_s: float = param(3.0, unit="s", gt=0, doc="duration of the climb")
+    pickup: bool = param(False, doc="hook the body first with the vehicle's empty hook (vehicles.hook): "
+                         "fly above it, GRAB, then lift")
+    grab_height_m: float = param(0.8, unit="m", gt=0, doc="pickup: the quadrotor's height above the body's "
+                                 "attachment point at the grab (below the cable length: the cable reaches)")
+    approach_s: float = param(4.0, unit="s", gt=0, doc="pickup: level flight to above the body")
+    grab_settle_s: float = param(1.0, unit="s", ge=0, doc="pickup: hold above the body before each grab")
+    grab_aim_m: float = param(0.05, unit="m", gt=0, doc="pickup: grab once the mocap is this close (horizontal) "
+                              "to above the body (the hook catches within 0.1 m)")
+    grab_tries: int = param(3, ge=1, le=100, doc="pickup: grabs before the mission fails")
+    body_radius_m: float | None = param(None, unit="m", ge=0, le=10, doc="pickup: height of the body's "
+                                        "attachment point above its origin (default: half the rover model's height)")
 
 
 def relocated(params: LiftParams, experiment: Experiment, r_l0: NDArray[np.float64]
@@ -116,13 +139,49 @@ class PlaceClient(LiftClient):
         self._climb: LiftTrajectory | None = None
         self._resting_xy: list[tuple[float, float]] = []
         self.touchdown: dict | None = None
+        self.body_sample: MocapSample | None = None  # the body's own mocap (pickup)
+        self._grab: int | None = None
+        self._grab_after_us: int | None = None
+        self.grabs = 0
+        self.picked_up: dict | None = None
+
+    def see_body(self, sample: MocapSample | None) -> None:
+        """The body's newest motion-capture sample (``mocap/<body>``), before each step."""
+        if sample is not None:
+            self.body_sample = sample
 
     # --- before the maneuver ----------------------------------------------------------
     def _preflight(self, t_us: int, state: MocapSample) -> None:
+        if self.plan.pickup:
+            return self._preflight_pickup(t_us, state)
         if not self._relocated and state.load_position is not None:
             self._relocated = True
             self.params, self.experiment = relocated(self.params, self.experiment, state.load_position)
         super()._preflight(t_us, state)
+
+    def _preflight_pickup(self, t_us: int, state: MocapSample) -> None:
+        """Arm and OFFBOARD once the body is seen; then climb and fly to above it (PICKUP)."""
+        self._setpoint(t_us, 0.0, 0.0, 0.0, 0.0, 0.0)
+        if self.body_sample is None:
+            return  # the load's point is not known yet
+        if not self._relocated:
+            self._relocated = True
+            point = np.asarray(self.body_sample.position, dtype=float) + [0.0, 0.0, self._body_radius()]
+            self.params, self.experiment = relocated(self.params, self.experiment, point)
+        if self.link.advance():
+            t0, start = t_us * 1e-6, np.asarray(state.position, dtype=float)
+            grab = self.experiment.r_l0 + [0.0, 0.0, self.plan.grab_height_m]
+            up = np.array([start[0], start[1], grab[2]])
+            t_level = t0 + self.config.takeoff_s
+            self._takeoff = LiftTrajectory((Segment(t0, self.config.takeoff_s, start, up),
+                                            Segment(t_level, self.plan.approach_s, up, grab)))
+            self._grab_after_us = round((t_level + self.plan.approach_s + self.plan.grab_settle_s) * 1e6)
+            self.phase = Phase.PICKUP
+
+    def _body_radius(self) -> float:
+        if self.plan.body_radius_m is not None:
+            return self.plan.body_radius_m
+        return 0.5 * load_rover_params().height_m
 
     # --- flying -----------------------------------------------------------------------
     def _fly(self, t_us: int, state: MocapSample, force: NDArray[np.float64] | None) -> LiftRecord:
@@ -132,9 +191,37 @@ class PlaceClient(LiftClient):
         row = super()._fly(t_us, state, force)
         if before == Phase.TAKEOFF and self.phase == Phase.LIFT:
             self._event(t_us, "started", {"body": self.plan.body, "drop_xy": list(self.plan.drop_xy)})
-        if self.phase != Phase.TAKEOFF and self.failure is None:
+        if self.phase == Phase.PICKUP and self.failure is None:
+            self._watch_pickup(t_us, row)
+        elif self.phase not in (Phase.TAKEOFF, Phase.PICKUP) and self.failure is None:
             self._advance(t_us, row)
         return row
+
+    def _watch_pickup(self, t_us: int, row: LiftRecord) -> None:
+        """Grab when settled above the body; caught, fly to r_q0 and hand over to the lift."""
+        if self._grab is None:
+            above = self.experiment.r_l0[:2]
+            aim = float(np.hypot(row.x_m - above[0], row.y_m - above[1]))
+            if t_us >= self._grab_after_us and aim <= self.plan.grab_aim_m:
+                self._grab, self.grabs = self.mav.grab_gripper(), self.grabs + 1
+            return
+        result = self.mav.result(self._grab)
+        if result.status is CommandStatus.PENDING:
+            return
+        self._grab = None
+        if not result.accepted:
+            said = [s.text for s in self.mav.statustexts if s.text.startswith("Gripper")]
+            why = said[-1] if said else f"MAV_RESULT {result.result}"
+            if self.grabs >= self.plan.grab_tries:
+                return self._fail(t_us, f"the gripper grab was {result.status.value} {self.grabs} times ({why})")
+            self._grab_after_us = t_us + round(self.plan.grab_settle_s * 1e6)
+            return
+        t0, here = t_us * 1e-6, np.array([row.x_ref_m, row.y_ref_m, row.z_ref_m])
+        self._takeoff = LiftTrajectory((Segment(t0, self.config.takeoff_s, here, self.experiment.r_q0),))
+        self.t_lift0_us = t_us + round((self.config.takeoff_s + self.config.settle_s) * 1e6)
+        self.picked_up = {"t_s": round(t_us / 1e6, 6), "grabs": self.grabs,
+                          "quad_xy": [round(row.x_m, 6), round(row.y_m, 6)]}
+        self.phase = Phase.TAKEOFF
 
     def _advance(self, t_us: int, row: LiftRecord) -> None:
         t, memory, plan = row.t_after_start_s, self.memory, self.plan
@@ -242,4 +329,5 @@ class PlaceClient(LiftClient):
             "t_placed_s": self.released_s,
             "touchdown": self.touchdown,
             "place_failure": self.failure,
+            **({"picked_up": self.picked_up, "grabs": self.grabs} if self.plan.pickup else {}),
         }

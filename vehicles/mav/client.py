@@ -199,6 +199,12 @@ class VehicleClient:
         (MAVSDK's ``gripper.release``); the vehicle says "Gripper released"."""
         return self.command_long(mavlink.MAV_CMD_DO_GRIPPER, instance, mavlink.GRIPPER_ACTION_RELEASE)
 
+    def grab_gripper(self, instance: int = 1) -> int:
+        """MAV_CMD_DO_GRIPPER GRIPPER_ACTION_GRAB: close the cargo hook on what hangs within
+        its reach (MAVSDK's ``gripper.grab``); the vehicle says "Gripper grabbed <body>" or
+        why nothing was caught (vehicles.mav.gripper)."""
+        return self.command_long(mavlink.MAV_CMD_DO_GRIPPER, instance, mavlink.GRIPPER_ACTION_GRAB)
+
     def request_interval(self, message_id: int, rate_hz: float) -> int:
         """MAV_CMD_SET_MESSAGE_INTERVAL: stream ``message_id`` at ``rate_hz`` (0 stops it)."""
         interval_us = 1e6 / rate_hz if rate_hz > 0.0 else -1.0
