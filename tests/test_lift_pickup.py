@@ -94,3 +94,17 @@ def test_the_hooked_rover_is_carried_and_drives_only_once_set_down(pickup_run):
     assert leg["started_s"] >= rover["set_down_s"] and leg["refused_commands"] == []
     assert leg["driven_m"] == pytest.approx(0.3 * 1.0 * (1.0 + 1.0), rel=0.05)
     assert rover["distance_m"] == pytest.approx(leg["driven_m"], abs=1e-6)
+
+
+def test_a_pickup_out_of_reach_fails_with_the_vehicles_reason(tmp_path):
+    # a hook whose reach (1 mm) the hovering quadrotor cannot hold: every grab is denied
+    overrides = {"quad1.hook.reach_m": 0.001, "duration_s": 11.0}
+    with skyground.open("lift-pickup", overrides=overrides, out=tmp_path / "run") as sim:
+        sim.run()
+        summary = sim.close()
+    lift = summary["participants"]["lift"]
+    assert lift["grabs"] == PlaceTable((0, 0)).grab_tries and lift["picked_up"] is None
+    assert lift["place_failure"].startswith("the gripper grab was refused 3 times (Gripper: nothing in reach, rover1 ")
+    assert "m aside" in lift["place_failure"] and not lift["placed"] and not lift["reached_lift_phase"]
+    assert summary["participants"]["quad1"]["vehicles"]["quad1"]["hooked_body"] is None
+    assert summary["participants"]["rover1"]["vehicles"]["rover1"].get("carried_by") is None
