@@ -81,7 +81,7 @@ ROLES_KEY = "mission/coalition/roles"
 # a phase of a chained mission started, finished or failed (bridge.schemas.team.PhaseEvent)
 phase_key = KeyTemplate("mission/{participant}/phase")
 # the first chunks of every data key above: what an observer may read (bridge.security.acl)
-DATA_ROOTS = ("mav", "state", "mocap", "net", "mission", "fmu")
+DATA_ROOTS = ("mav", "state", "mocap", "hook", "net", "mission", "fmu")
 
 # -- the lockstep protocol's keys (bridge.schemas.clock), reserved ----------------------
 TICK = "clock/tick"  # coordinator -> everyone: compute step k (carries step k-1's messages)
