@@ -55,7 +55,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from bridge.inbox import Router
-from bridge.schemas import coalition as coalition_schema, keys, mission_state, team as team_schema
+from bridge.schemas import coalition as coalition_schema, hook as hook_schema, keys, mission_state, team as team_schema
 from bridge.schemas.clock import Message
 from bridge.schemas.codec import SchemaError
 from bridge.schemas.fmu import FmuOutputs
@@ -290,6 +290,7 @@ _FAMILIES: dict[str, _Family] = {
     keys.COALITION_KEY: _Family(coalition_schema.CoalitionAssignment.decode, coalition_schema.JSON_SCHEMA),
     keys.ROLES_KEY: _Family(team_schema.RoleAssignment.decode, team_schema.JSON_SCHEMA_ROLES),
     keys.phase_key.any: _Family(team_schema.PhaseEvent.decode, team_schema.JSON_SCHEMA_PHASE),
+    keys.hook_key.any: _Family(hook_schema.HookReport.decode, hook_schema.JSON_SCHEMA),
     keys.start_key.any: _Family(lambda payload: {"start_us": int(bytes(payload).decode())}, MISSION_START_SCHEMA),
 }
 

@@ -9,6 +9,8 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
 from bridge.params import ParamError
+from bridge.foxglove_channels import FoxgloveView
+from foxglove_helpers import decode
 from bridge.participant import StepInfo, in_process
 from bridge.schemas.clock import Message
 from bridge.schemas.hook import HookReport, hook_key
@@ -143,3 +145,17 @@ def test_a_hooked_rover_follows_its_load_refuses_to_drive_and_is_free_after_the_
     assert arm.status is CommandStatus.ACCEPTED and arm.tries == 2 and states[-1].armed
     rover1 = summary["vehicles"]["rover1"]
     assert rover1["carried_by"] == "quad1" and rover1["picked_up_s"] == 0.02 and rover1["set_down_s"] == 0.2
+
+
+def test_the_hook_report_round_trips_and_is_valid_json_in_the_recording():
+    report = HookReport(30_000, "rovers-1", int(LoadMode.RAISE), np.array([1.0, 2.0, 0.5]), np.array([0.0, 0.1, 0.2]))
+    back = HookReport.decode(report.encode())
+    assert (back.t_us, back.body, back.load_mode) == (30_000, "rovers-1", LoadMode.RAISE)
+    np.testing.assert_array_equal(back.load_position, report.load_position)
+    messages = FoxgloveView(0).messages(30_000, [Message("quad1", 0, hook_key("quad1"), report.encode())])
+    (m,) = [m for m in messages if m.channel.topic == "/bus/hook/quad1"]
+    # validated against the channel's JSON Schema by the helper
+    decoded = decode(m.channel.schema_name, m.channel.schema_encoding, m.channel.schema_data,
+                     m.channel.message_encoding, m.data)
+    assert decoded == {"t_us": 30_000, "body": "rovers-1", "load_mode": 2, "load_position": [1.0, 2.0, 0.5],
+                       "load_velocity": [0.0, 0.1, 0.2]}
