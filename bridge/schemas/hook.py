@@ -51,7 +51,8 @@ class HookReport:
     load_mode : int
         ``vehicles.load.LoadMode`` of the load (-1 Detached: released, or nothing caught).
     load_position, load_velocity : ndarray
-        The load's centre, m, and velocity, m/s, ENU, shape (3,).
+        The load's centre, m, and velocity, m/s, ENU, shape (3,); with ``body`` "" the
+        empty row's, parked on the ground below the vehicle's start (no body's).
     """
 
     t_us: int
