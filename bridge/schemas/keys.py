@@ -55,6 +55,8 @@ mav_in_udp = KeyTemplate("mav/{sysid}/in/udp")
 mav_udp_peers = KeyTemplate("mav/{sysid}/udp/peers")
 state = KeyTemplate("state/{name}")  # ground-truth state of body name (bridge.schemas.state)
 mocap = KeyTemplate("mocap/{name}")  # motion-capture sample of body name (bridge.schemas.mocap)
+# the body on the cargo hook of quadrotor name, and its load (bridge.schemas.hook.HookReport)
+hook_key = KeyTemplate("hook/{name}")
 # the channel service's topics (payloads in bridge.schemas.net)
 rss_key = KeyTemplate("net/rss/{node}")  # RssReport: node's whole neighbour table
 optical_key = KeyTemplate("net/optical/{tx}/{rx}")  # OpticalReport of the link tx -> rx
@@ -79,7 +81,7 @@ ROLES_KEY = "mission/coalition/roles"
 # a phase of a chained mission started, finished or failed (bridge.schemas.team.PhaseEvent)
 phase_key = KeyTemplate("mission/{participant}/phase")
 # the first chunks of every data key above: what an observer may read (bridge.security.acl)
-DATA_ROOTS = ("mav", "state", "mocap", "net", "mission", "fmu")
+DATA_ROOTS = ("mav", "state", "mocap", "hook", "net", "mission", "fmu")
 
 # -- the lockstep protocol's keys (bridge.schemas.clock), reserved ----------------------
 TICK = "clock/tick"  # coordinator -> everyone: compute step k (carries step k-1's messages)
