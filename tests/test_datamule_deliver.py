@@ -180,8 +180,12 @@ def test_deliver_run_brings_every_sensed_byte_to_the_base_and_lands(run):
     done = mule["phase_events"][-1]
     assert done["bytes_uploaded"] == done["bytes_delivered"] == sensed
     assert done["t_delivered_s"] == d["t_delivered_s"] >= base["t_delivered_s"]
-    # the mule landed beside the base, within its radio's 1 m vicinity
+    # done at the delivery, in the air: a team's planner counts a member that disarms before its done as lost
     rows = list(csv.DictReader((folder / "mule.csv").open()))
+    assert done["t_s"] == pytest.approx(d["t_delivered_s"], abs=0.011)
+    at_done = next(r for r in rows if float(r["t_s"]) >= done["t_s"])
+    assert at_done["armed"] in ("1", "True") and float(at_done["z_m"]) > 0.5
+    # the mule landed beside the base, within its radio's 1 m vicinity
     last = rows[-1]
     assert last["armed"] in ("0", "False") and last["on_ground"] in ("1", "True")
     assert ((float(last["x_m"]) + 1.75) ** 2 + (float(last["y_m"]) - 1.75) ** 2) ** 0.5 < 1.0

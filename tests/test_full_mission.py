@@ -18,14 +18,14 @@ from bridge.scenario import ParticipantSpec, apply_overrides, check_parameters, 
 from bridge.schemas.net import GraphReport
 from mission.team.measures import CollisionCounter, team_connectivity_index
 
-FLEET = ["heavy", "quads-0", "quads-1", "quads-2", "quads-3", "rovers-0", "rovers-1"]
+FLEET = ["heavy", "quads-0", "quads-1", "quads-2", "quads-3", "rover", "spare"]
 # the role parameters the roles planner sends (docs/coalition.md, Roles)
 ROLES = {"lifter": {"kind": "lift", "vehicle": "heavy",
-                    "params": {"drop": [0.5, -0.5, 0.0], "pickup": "rovers-1", "load_mass_kg": 0.035}},
+                    "params": {"drop": [0.9, -0.3, 0.0], "pickup": "rover", "load_mass_kg": 0.035}},
          "relay-1": {"kind": "relay", "vehicle": "quads-0", "params": {"index": 1}},
          "relay-2": {"kind": "relay", "vehicle": "quads-1", "params": {"index": 2}},
          "mule": {"kind": "mule", "vehicle": "quads-2", "params": {"base": "base"}},
-         "sensor": {"kind": "sensor", "vehicle": "rovers-1", "params": {"target": "tau1"}}}
+         "sensor": {"kind": "sensor", "vehicle": "rover", "params": {"target": "tau1"}}}
 REPLAN_S = 2.5
 REPLAN = {**ROLES, "relay-2": {"kind": "relay", "vehicle": "quads-3", "params": {"index": 2}}}
 
@@ -69,8 +69,8 @@ def test_a_collision_is_counted_once_per_approach():
 @pytest.fixture(scope="module")
 def full_mission(tmp_path_factory):
     out = tmp_path_factory.mktemp("full-mission")
-    # 6 s: the relays take off 0-3 s; the sensor sets off at 4 s (8 s in the scenario, after the deployment)
-    scenario = scripted(apply_overrides(load("full-mission"), ["duration_s=6.0", "sensing.params.start_at_s=4.0"]), [
+    # 6 s: the relays take off 0-3 s, the lifter takes off and starts the lift at ~4 s
+    scenario = scripted(apply_overrides(load("full-mission"), ["duration_s=6.0"]), [
         {"roles": ROLES},
         {"at_s": REPLAN_S, "roles": REPLAN, "lost": {"quads-1": "silent for 1 s"}, "reason": "quads-1 lost"}])
     outcome = LocalBus(scenario, out).run()
@@ -82,16 +82,18 @@ def full_mission(tmp_path_factory):
 def test_each_phase_flies_the_vehicle_its_role_names(full_mission):
     out, parts = full_mission
     taking = {name: parts[name]["role_taking"] for name in ("lift", "relay1", "sensing", "sensor_data", "mule")}
+    # the sensing waits for the placement; the store and the mule are mounted and wait in their modules
     assert {n: t["vehicle"] for n, t in taking.items()} == {
-        "lift": "heavy", "relay1": "quads-0", "sensing": "rovers-1", "sensor_data": "rovers-1", "mule": "quads-2"}
+        "lift": "heavy", "relay1": "quads-0", "sensing": None, "sensor_data": "rover", "mule": "quads-2"}
+    assert taking["sensing"]["state"] == "waiting for lift done"
     quads = {**parts["quads"]["vehicles"], **parts["heavy"]["vehicles"]}
-    for quad in ("heavy", "quads-0", "quads-2"):
-        assert quads[quad]["max_altitude_m"] > 0.5 and quads[quad]["armed_time_s"] > 5.0, quad
-    rovers = parts["rovers"]["vehicles"]
-    assert rovers["rovers-1"]["distance_m"] > 0.1 and rovers["rovers-0"]["distance_m"] == 0
-    # the chain: the sensing starts after the lift started, the mule after the sensing
+    for quad in ("heavy", "quads-0"):
+        assert quads[quad]["max_altitude_m"] > 0.5 and quads[quad]["armed_time_s"] > 4.0, quad
+    assert quads["quads-2"]["armed_time_s"] == 0  # the mule waits for the sensing to end
+    assert parts["spare"]["vehicles"]["spare"]["distance_m"] == 0
+    # the chain: the lift phase started, the sensing and the mule wait for it
     phases = parts["timeline"]["phases"]
-    assert phases["lift"]["started_s"] < phases["sensing"]["started_s"] < phases["mule"]["started_s"]
+    assert phases["lift"]["event"] == "started" and "sensing" not in phases and "mule" not in phases
 
 
 @pytest.mark.slow
@@ -117,13 +119,12 @@ def test_the_timeline_reports_decisions_phases_and_the_end_to_end_figures(full_m
     assert [(d["what"], d["revision"]) for d in decisions] == [("coalition", 0), ("re-plan", 1)]
     assert decisions[1]["lost"] == {"quads-1": "silent for 1 s"} and decisions[1]["roles"]["relay-2"] == "quads-3"
     assert t["replans"] == 1
-    assert set(t["phases"]) == {"lift", "relay1", "relay2", "sensing", "sensor_data", "mule"}
+    assert set(t["phases"]) == {"lift", "relay1", "relay2"}
     assert t["phases"]["relay2"]["starts"] == 2  # the first holder and the new one
     assert t["collisions"] == 0 and t["closest_approach_m"] > t["collision_distance_m"]
     assert 0.0 <= t["c_min_deployed"] <= t["c_mean_deployed"] <= 1.0
-    assert t["deployed_from_s"] == parts["timeline"]["phases"]["sensing"]["started_s"]
-    # no phase of today's modules says done: the run reports what is still open
-    assert t["outcome"] == "incomplete" and "mule" in t["reason"] and t["bytes_delivered"] == 0
+    # 6 s in, no phase is done: the run reports what is still open
+    assert t["outcome"] == "incomplete" and "lift" in t["reason"] and t["bytes_delivered"] == 0
     assert t["delivered"] is False
     data = (out / "timeline_map.png").read_bytes()
     assert data.startswith(b"\x89PNG\r\n\x1a\n") and len(data) > 50_000

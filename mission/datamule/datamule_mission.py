@@ -20,9 +20,11 @@ Hand-off: with ``start_after`` the mule sends nothing to its vehicle (which stay
 on the ground) until that phase event arrives (:mod:`mission.datamule.handoff`). It
 announces its own ``mule`` phase on ``mission/<participant>/phase``: ``started`` when it
 begins, ``done`` {``bytes_uploaded``, ``bytes_delivered``, ``t_delivered_s``} when the
-upload is complete (without ``base``) or when it landed after delivering (with ``base``),
-``failed`` {``reason``} when the vehicle refused a command, the mule touched the ground
-while searching, or ``search_timeout_s`` passed without the upload.
+upload is complete (without ``base``) or when the base has acknowledged every chunk (with
+``base``: the data is home, the mule lands after it; a team's planner counts a member that
+disarms before its phase said ``done`` as lost), ``failed`` {``reason``} when the vehicle
+refused a command, the mule touched the ground while searching, or ``search_timeout_s``
+passed without the upload.
 
 The sensor's true position (``state/<sensor>``) is read only for the proximity indices
 (4.48) of the summary, never by the controller. The mule knows the sensor only by its radio
@@ -223,7 +225,7 @@ class DataMule:
         elif p.base is None and self.upload_complete:
             self._phase("done", info.t_us, bytes_uploaded=rec.bytes_delivered, bytes_delivered=0,
                         t_delivered_s=None)
-        elif self.home is not None and self.home.delivered and flight.landed:
+        elif self.home is not None and self.home.delivered:
             delivery = self.home.delivery
             self._phase("done", info.t_us, bytes_uploaded=rec.bytes_delivered,
                         bytes_delivered=delivery.bytes_acked, t_delivered_s=delivery.delivered_us / 1e6)

@@ -20,6 +20,9 @@ parameter in them is a template (:mod:`mission.team.templates`: ``"{role}"``,
   its takeoff again), even where a teammate changed;
 * at a revision with ``feasible = false``, or without its role, or when the phase it waits
   for fails, it finishes the running participant and publishes ``failed`` with the reason;
+* with ``carries`` (a body, or a template of one), a holder without that body on its hook
+  from takeoff (``load = { body = ... }`` in the run's scenario, :func:`mission.team.fleet.
+  hooked_loads`) is refused: the phase publishes ``failed`` naming the vehicle that has it;
 * once the wrapped module has published its own ``done``, the phase is over: later
   revisions neither move nor stop it (the module may still be landing its vehicle), as the
   planner keeps a member whose phase is done.
@@ -44,7 +47,7 @@ from bridge.params import ParamError, nearest, param, params_class, parse_params
 from bridge.participant import ParticipantContext, StepInfo, expand_keys, jsonable
 from bridge.schemas.clock import Message
 from bridge.schemas.team import ROLES_KEY, PhaseEvent, RoleAssignment, phase_key
-from mission.team.fleet import FACTS, run_vehicle_facts
+from mission.team.fleet import FACTS, run_hooked_loads, run_vehicle_facts
 from mission.team.templates import Filler, TemplateError, templates_in
 
 
@@ -77,16 +80,20 @@ class Params:
                          "parameters (docs/full-mission.md, Templates)")
     start_after: StartAfter | None = param(None, doc="wait for this phase event before mounting (none: at once)")
     phase: str = param("", doc="the phase its events name (empty: the role's kind)")
+    carries: str = param("", doc="a body the role's vehicle must have on its hook from takeoff, usually a "
+                         "template (\"{role.params.pickup}\"); a holder without it fails the phase with the "
+                         "reason (empty: no check)")
 
     def __post_init__(self) -> None:
         fields = {f.name for f in dataclasses.fields(params_class(_module(self.module)))}
         for key in self.params:
             if key not in fields:
                 raise ParamError(f"params.{key}", f"{self.module} has no parameter {key!r}{nearest(key, fields)}")
-        try:
-            templates_in(self.params)
-        except TemplateError as exc:
-            raise ParamError("params", str(exc)) from None
+        for name in ("params", "carries"):
+            try:
+                templates_in(getattr(self, name))
+            except TemplateError as exc:
+                raise ParamError(name, str(exc)) from None
 
 
 @dataclass
@@ -186,9 +193,31 @@ class RoleTaker:
             return
         if self.holding is not None and self.holding.vehicle == role.vehicle:
             return
+        short = self._short_of_load(a, role.vehicle)
+        if short:
+            self.stopped = short
+            self._stop(info, inbox, short)
+            return
         if self.inner is not None:
             self._end(info, inbox, f"{self.p.role} handed to {role.vehicle}: {a.reason}")
         self._mount(info, a, role.vehicle)
+
+    def _short_of_load(self, a: RoleAssignment, vehicle: str) -> str:
+        """Why ``vehicle`` cannot take the role for want of the ``carries`` body ("" when it can)."""
+        if not self.p.carries:
+            return ""
+        try:
+            body = Filler(a, self.p.role, {}).fill(self.p.carries)
+        except TemplateError as exc:
+            raise ParamError("carries", f"{exc} (filled from roles revision {a.revision})") from None
+        hooked = run_hooked_loads(self.out_dir)
+        if hooked.get(vehicle) == body:
+            return ""
+        under = sorted(q for q, b in hooked.items() if b == body)
+        where = (f"{body} is hooked under {', '.join(under)} before takeoff" if under
+                 else f"no quadrotor of the scenario has {body} on its hook")
+        return (f"{self.p.role} {vehicle} does not carry {body}: {where}, and a lifter cannot hook a load "
+                f"in flight (revision {a.revision})")
 
     def _stop(self, info: StepInfo, inbox, why: str) -> None:
         if self.inner is not None:
