@@ -37,13 +37,33 @@ def scripted(scenario, revisions):
     return dataclasses.replace(scenario, participants=tuple(specs))
 
 
+@pytest.mark.slow
 def test_the_bundled_scenarios_name_no_vehicle_for_a_role():
-    for name in ("full-mission", "full-mission-loss"):
+    for name in ("full-mission", "full-mission-loss", "full-mission-no-heavy"):
         scenario = load(name)
         check_parameters(scenario)
         for spec in scenario.participants:
             if spec.module == "mission.team.role_taker":
                 assert not set(json.dumps(spec.params["params"]).replace('"', " ").split()) & set(FLEET), spec.name
+
+
+def _planned_roles(name):
+    from bridge.params import params_class, parse_params
+    from mission.coalition import planner
+
+    spec = next(p for p in load(name).participants if p.name == "planner")
+    return {r.name: r.vehicle for r in parse_params(params_class(planner), spec.params).derived().team.assignment.roles}
+
+
+@pytest.mark.slow
+def test_the_fleet_without_the_best_lifter_gives_another_team():
+    bundled = _planned_roles("full-mission")
+    assert bundled == {"lifter": "heavy", "relay-1": "quads-0", "relay-2": "quads-1", "mule": "quads-2",
+                       "sensor": "rover"}
+    # the loss variant cuts quads-1's battery: it must be a relay there (the planner is deterministic)
+    assert _planned_roles("full-mission-loss") == bundled
+    assert _planned_roles("full-mission-no-heavy") == {"lifter": "quads-0", "relay-1": "quads-1", "relay-2": "quads-2",
+                                                       "mule": "quads-3", "sensor": "rover"}
 
 
 def test_the_team_index_is_3_24_of_the_teams_own_graph():
@@ -122,7 +142,7 @@ def test_the_timeline_reports_decisions_phases_and_the_end_to_end_figures(full_m
     assert set(t["phases"]) == {"lift", "relay1", "relay2"}
     assert t["phases"]["relay2"]["starts"] == 2  # the first holder and the new one
     assert t["collisions"] == 0 and t["closest_approach_m"] > t["collision_distance_m"]
-    assert 0.0 <= t["c_min_deployed"] <= t["c_mean_deployed"] <= 1.0
+    assert t["deployed_from_s"] is None and t["c_min_deployed"] is None  # the window opens with the sensing
     # 6 s in, no phase is done: the run reports what is still open
     assert t["outcome"] == "incomplete" and "lift" in t["reason"] and t["bytes_delivered"] == 0
     assert t["delivered"] is False
