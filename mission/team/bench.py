@@ -1,8 +1,9 @@
 """Benchmark of the full mission: multi-process bus against the in-process bus.
 
-``run_bench()`` runs the bundled ``full-mission`` scenario (seven vehicles in three vehicle
+``run_bench()`` runs the bundled ``full-mission`` scenario (seven vehicles in four vehicle
 processes, the base station, the channel service with RF and optical links, the planner,
-six role-taking phase participants and the timeline: 14 participants) as real processes
+six role-taking phase participants, the base station's receiver and the timeline: 15
+participants) as real processes
 over zenoh (``skyground run``) and, alternated with it, on the in-process bus
 (``skyground run --in-process``), with :func:`bridge.bench_run.compare_buses`. Figures, not
 assertions: ``python -m mission.team.bench`` prints them.
