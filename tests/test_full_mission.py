@@ -31,10 +31,15 @@ REPLAN = {**ROLES, "relay-2": {"kind": "relay", "vehicle": "quads-3", "params": 
 
 
 def scripted(scenario, revisions):
-    """``scenario`` with its planner replaced by one publishing ``revisions``."""
-    specs = [ParticipantSpec("planner", "team_script", {"fleet": FLEET, "revisions": revisions})
-             if p.name == "planner" else p for p in scenario.participants]
-    return dataclasses.replace(scenario, participants=tuple(specs))
+    """``scenario`` with its planner replaced by one publishing ``revisions``, and relay-2
+    deployed at once (in the scenario it waits for the lift's done, ~32 s in)."""
+    def replaced(p):
+        if p.name == "planner":
+            return ParticipantSpec("planner", "team_script", {"fleet": FLEET, "revisions": revisions})
+        if p.name == "relay2":
+            return dataclasses.replace(p, params={k: v for k, v in p.params.items() if k != "start_after"})
+        return p
+    return dataclasses.replace(scenario, participants=tuple(replaced(p) for p in scenario.participants))
 
 
 @pytest.mark.slow
