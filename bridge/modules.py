@@ -49,6 +49,8 @@ from importlib.machinery import ModuleSpec
 from pathlib import Path
 from types import ModuleType
 
+from bridge.params import ParamError
+
 FILE_SUFFIX = ".py"
 _FILE_MODULE_PREFIX = "skyground_user_"
 
@@ -153,6 +155,23 @@ def load_participant_module(module: str, module_dir: str = "") -> ModuleType:
     if not module_dir:
         return importlib.import_module(module)
     return _load_from_folder(module, Path(module_dir))
+
+
+def wrapped_module(name: str) -> ModuleType:
+    """The participant module a wrapper participant mounts (its ``module`` parameter).
+
+    Raises
+    ------
+    bridge.params.ParamError
+        At ``module``: it cannot be imported, or it has no ``create()``.
+    """
+    try:
+        module = importlib.import_module(name)
+    except ImportError as exc:
+        raise ParamError("module", f"cannot import {name!r}: {exc}") from None
+    if not callable(getattr(module, "create", None)):
+        raise ParamError("module", f"{name!r} is not a participant module (no create())")
+    return module
 
 
 def _check_name(module: str) -> None:

@@ -24,26 +24,16 @@ cannot do without (``needs``).
 from __future__ import annotations
 
 import dataclasses
-import importlib
 from dataclasses import dataclass
 from typing import Any
 
 from bridge.inbox import Router, subscriptions_of
+from bridge.modules import wrapped_module
 from bridge.params import ParamError, param, params_class, parse_params
 from bridge.participant import ParticipantContext, StepInfo, expand_keys
 from bridge.schemas.clock import Message
 from bridge.schemas.coalition import COALITION_KEY, CoalitionAssignment
 from mission.coalition.membership import CoalitionGate, Membership
-
-
-def _module(name: str):
-    try:
-        module = importlib.import_module(name)
-    except ImportError as exc:
-        raise ParamError("module", f"cannot import {name!r}: {exc}") from None
-    if not callable(getattr(module, "create", None)):
-        raise ParamError("module", f"{name!r} is not a participant module (no create())")
-    return module
 
 
 @dataclass(frozen=True)
@@ -58,7 +48,7 @@ class Params:
     inner: Any = dataclasses.field(init=False, default=None)
 
     def __post_init__(self) -> None:
-        module = _module(self.module)
+        module = wrapped_module(self.module)
         try:
             inner = parse_params(params_class(module), self.params, path="params")
         except ParamError as exc:
@@ -89,7 +79,7 @@ class Staffed:
         self.context, self.p = context, context.params
         self.subscribes = {"**": None}  # the wrapped participant's keys are known once it is built
         self.publishes = ("**",)  # the wrapper publishes nothing itself; narrowed when the participant is built
-        self.module = _module(self.p.module)
+        self.module = wrapped_module(self.p.module)
         self.gate = CoalitionGate(self.p.needs)
         self.inner = None
         self.router: Router | None = None

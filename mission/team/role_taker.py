@@ -36,29 +36,19 @@ routes the messages through the participant's own subscriptions.
 from __future__ import annotations
 
 import dataclasses
-import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from bridge.inbox import Router, subscriptions_of
+from bridge.modules import wrapped_module
 from bridge.params import ParamError, nearest, param, params_class, parse_params
 from bridge.participant import ParticipantContext, StepInfo, expand_keys, jsonable
 from bridge.schemas.clock import Message
 from bridge.schemas.team import ROLES_KEY, PhaseEvent, RoleAssignment, phase_key
 from mission.team.fleet import FACTS, run_hooked_loads, run_vehicle_facts
 from mission.team.templates import Filler, TemplateError, templates_in
-
-
-def _module(name: str):
-    try:
-        module = importlib.import_module(name)
-    except ImportError as exc:
-        raise ParamError("module", f"cannot import {name!r}: {exc}") from None
-    if not callable(getattr(module, "create", None)):
-        raise ParamError("module", f"{name!r} is not a participant module (no create())")
-    return module
 
 
 @dataclass(frozen=True)
@@ -85,7 +75,7 @@ class Params:
                          "reason (empty: no check)")
 
     def __post_init__(self) -> None:
-        fields = {f.name for f in dataclasses.fields(params_class(_module(self.module)))}
+        fields = {f.name for f in dataclasses.fields(params_class(wrapped_module(self.module)))}
         for key in self.params:
             if key not in fields:
                 raise ParamError(f"params.{key}", f"{self.module} has no parameter {key!r}{nearest(key, fields)}")
@@ -128,7 +118,7 @@ class RoleTaker:
         self.context, self.p = context, context.params
         self.subscribes = {"**": None}  # the wrapped participant's keys are known once it is mounted
         self.publishes = ("**",)  # narrowed to its keys and the phase key at the mount
-        self.module = _module(self.p.module)
+        self.module = wrapped_module(self.p.module)
         self.out_dir = Path(context.out_dir)
         self.phase_key = phase_key(context.name)
         self.awaited = None if self.p.start_after is None else phase_key(self.p.start_after.participant)
