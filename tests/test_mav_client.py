@@ -12,41 +12,13 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
-from bridge.participant import StepInfo, in_process
-from bridge.schemas.clock import Message
-from bridge.schemas.keys import state as state_key
-from bridge.schemas.state import BodyState
-from vehicles import quadrotor_participant
 from vehicles.mav import FlightMode, VehicleEndpoint, VehicleSnapshot, load_endpoint_config
 from vehicles.mav.client import CommandStatus, VehicleClient
 from vehicles.mav.codec import new_parser, parse_datagram
 
-STEP_US = 10_000
+from mav_helpers import STEP_US, fly
+
 ARM, SET_MODE = mavlink.MAV_CMD_COMPONENT_ARM_DISARM, mavlink.MAV_CMD_DO_SET_MODE
-
-
-def fly(tmp_path, client: VehicleClient, steps: int, plan) -> list[BodyState]:
-    """Step a quadrotor participant and ``client`` in lockstep: what either sends at step k
-    the other gets at step k+1. ``plan(info, client)`` runs after the client's receive."""
-    quad = in_process(quadrotor_participant, "quad1", {"system_id": client.target_system,
-                                                        "timeseries": False}, tmp_path, STEP_US)
-    to_vehicle: list[Message] = []
-    to_client, states = b"", []
-    try:
-        for k in range(steps):
-            info = StepInfo(k, k * STEP_US, STEP_US)
-            quad.step(info, to_vehicle)
-            out = quad.context.take_outbox()[2]
-            quad.context.run_deferred()
-            client.receive(to_client, info.t_us)
-            plan(info, client)
-            frames = client.take_frames()
-            to_vehicle = [Message("mission", k, client.in_key, frames)] if frames else []
-            to_client = b"".join(payload for _, key, payload in out if key == client.out_key)
-            states += [BodyState.decode(payload) for _, key, payload in out if key == state_key("quad1")]
-    finally:
-        quad.close()
-    return states
 
 
 def test_arm_and_offboard_handshake_reaches_offboard_armed_and_climbs(tmp_path):

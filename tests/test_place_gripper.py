@@ -6,47 +6,27 @@ from __future__ import annotations
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from bridge.participant import StepInfo, in_process
-from bridge.schemas.clock import Message
-from bridge.schemas.keys import state as state_key
 from bridge.schemas.state import BodyState
 from mission.lift.cascade import AttitudeCommand
 from mission.lift.client import ClientConfig, Phase
 from mission.lift.params import load_params
 from mission.lift.place import PlaceClient, PlaceTable
 from mission.lift.record import lift_record
-from vehicles import quadrotor_participant
 from vehicles.load import LoadMode
 from vehicles.mav import VehicleEndpoint, load_endpoint_config
 from vehicles.mav.client import CommandStatus, VehicleClient
 
-STEP_US = 10_000
+from mav_helpers import STEP_US
+from mav_helpers import fly as fly_quadrotor
+
 GRIPPER = mavlink.MAV_CMD_DO_GRIPPER
 LOAD_AT = [0.3, 0.0, 0.038]
 
 
 def fly(tmp_path, params: dict, steps: int, plan) -> tuple[VehicleClient, list[BodyState]]:
-    """A quadrotor participant and a client in lockstep (one step each way)."""
+    """A quadrotor participant and a client in lockstep; ``plan(step, client)``."""
     client = VehicleClient(1)
-    quad = in_process(quadrotor_participant, "quad1", {"system_id": 1, "timeseries": False, **params},
-                      tmp_path, STEP_US)
-    to_vehicle: list[Message] = []
-    to_client, states = b"", []
-    try:
-        for k in range(steps):
-            info = StepInfo(k, k * STEP_US, STEP_US)
-            quad.step(info, to_vehicle)
-            out = quad.context.take_outbox()[2]
-            quad.context.run_deferred()
-            client.receive(to_client, info.t_us)
-            plan(k, client)
-            frames = client.take_frames()
-            to_vehicle = [Message("mission", k, client.in_key, frames)] if frames else []
-            to_client = b"".join(payload for _, key, payload in out if key == client.out_key)
-            states += [BodyState.decode(payload) for _, key, payload in out if key == state_key("quad1")]
-    finally:
-        quad.close()
-    return client, states
+    return client, fly_quadrotor(tmp_path, client, steps, lambda info, mav: plan(info.step, mav), params)
 
 
 def test_gripper_release_is_acked_said_and_detaches_the_load_where_it_rests(tmp_path):
