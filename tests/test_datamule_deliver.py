@@ -24,7 +24,7 @@ from conftest import read_summary, run_cli
 from mission.datamule import base_station, datamule_sensor
 from mission.datamule.datamule_sensor import CHUNK, SensorStore, encode_request
 from mission.datamule.delivery import DeliverySender, decode_ack, decode_chunk, encode_ack, encode_chunk
-from mission.datamule.handoff import HandOff, StartAfter
+from mission.kit.handoff import HandOff, StartAfter
 
 STEP_US = 10_000
 
@@ -85,6 +85,18 @@ def test_sensing_waits_for_its_start_event_and_an_empty_store_does_not_answer():
     assert store.held_bytes(2 * STEP_US + 1_000_000) == 1000
 
 
+def test_a_store_whose_start_phase_failed_fails_with_its_reason_and_never_senses():
+    store, sent = _store(data_bytes=0, data_rate_bps=8000.0, start_after={"participant": "lift", "phase": "lift"})
+    failed = PhaseEvent("lift", "failed", 0.01, {"reason": "the gripper grab was refused 3 times"})
+    for k, inbox in enumerate((_inbox(phase_key("lift"), failed), Inbox([]),
+                               _inbox(phase_key("lift"), PhaseEvent("lift", "done", 0.03)))):
+        store.step(_info(k * STEP_US), inbox)
+    phases = [PhaseEvent.decode(v) for k, v in sent if k == phase_key("rover_data")]
+    assert [(e.phase, e.event, e.t_s, e.detail) for e in phases] == [
+        ("sensor", "failed", 0.0, {"reason": "lift failed: the gripper grab was refused 3 times"})]
+    assert store.sensing_from_us is None and store.held_bytes(10_000_000) == 0
+
+
 def test_a_sensor_that_neither_stores_nor_senses_is_refused():
     with pytest.raises(ParamError, match="data_bytes"):
         _store(data_bytes=0)
@@ -100,6 +112,21 @@ def test_handoff_starts_only_on_the_awaited_event():
     assert handoff.update(20, _inbox(key, PhaseEvent("sensor", "done", 0.0)))
     assert handoff.started_us == 20 and handoff.update(30, Inbox([]))
     assert HandOff(None).started and HandOff(None).subscribes == {}
+
+
+def test_handoff_fails_for_good_on_a_failed_of_the_awaited_phase_only():
+    handoff = HandOff(parse_params(StartAfter, {"participant": "sensor_data", "phase": "sensor"}))
+    key = phase_key("sensor_data")
+    assert not handoff.update(0, _inbox(key, PhaseEvent("store", "failed", 0.0, {"reason": "not this phase"})))
+    assert handoff.failure == "" and not handoff.settled
+    failed = PhaseEvent("sensor", "failed", 0.01, {"reason": "lift failed: nothing in reach"})
+    assert not handoff.update(10, _inbox(key, failed))
+    assert handoff.failure == "sensor_data failed: lift failed: nothing in reach" and handoff.settled
+    assert not handoff.update(20, _inbox(key, PhaseEvent("sensor", "done", 0.02)))  # too late: it failed
+    assert handoff.started_us is None and handoff.event is failed
+    reasonless = HandOff(parse_params(StartAfter, {"participant": "lift"}))
+    reasonless.update(0, _inbox(phase_key("lift"), PhaseEvent("lift", "failed", 0.0)))
+    assert reasonless.failure == "lift failed: no reason given"
 
 
 def _ack(index: int, t_us: int) -> PayloadRx:

@@ -155,6 +155,30 @@ def test_the_timeline_reports_decisions_phases_and_the_end_to_end_figures(full_m
     assert data.startswith(b"\x89PNG\r\n\x1a\n") and len(data) > 50_000
 
 
+@pytest.mark.slow
+def test_a_failed_lift_fails_every_phase_waiting_after_it_with_the_reason(tmp_path):
+    # the no-heavy fleet, whose hooks may catch only the spare: quads-0's grabs above the rover are
+    # refused, and the relay, the sensing, the store and the mule that wait for the placement fail too
+    scenario = apply_overrides(load("full-mission-no-heavy"), ["duration_s=11.5", 'quads.hook.carryable=["spare"]'])
+    outcome = LocalBus(scenario, tmp_path).run()
+    assert outcome.error is None, outcome.error
+    parts = json.loads((tmp_path / "summary.json").read_text())["participants"]
+    phases = parts["timeline"]["phases"]
+    lift = phases["lift"]["detail"]["reason"]
+    assert phases["lift"]["event"] == "failed" and lift.startswith("the gripper grab was refused 3 times")
+    assert "spare" in lift and parts["lift"]["role_taking"]["vehicle"] == "quads-0"
+    after = {name: (phases[name]["event"], phases[name]["detail"]["reason"])
+             for name in ("relay2", "sensing", "sensor_data", "mule")}
+    assert after == {"relay2": ("failed", f"lift failed: {lift}"), "sensing": ("failed", f"lift failed: {lift}"),
+                     "sensor_data": ("failed", f"lift failed: {lift}"),
+                     "mule": ("failed", f"sensor_data failed: lift failed: {lift}")}
+    assert phases["mule"]["ended_s"] - phases["lift"]["ended_s"] <= 0.05  # within a few bus steps
+    assert parts["timeline"]["outcome"] == "failed" and parts["timeline"]["reason"] == f"lift: {lift}"
+    # the mule's vehicle never left the ground, and its summary says why
+    assert parts["quads"]["vehicles"]["quads-3"]["armed_time_s"] == 0
+    assert parts["mule"]["failure_reason"] == f"never took off: sensor_data failed: lift failed: {lift}"
+
+
 def _timeline_summary(tmp_path, steps):
     """The timeline's summary after ``steps``: one list of (key, payload) per bus step."""
     from bridge.participant import StepInfo, in_process

@@ -210,50 +210,6 @@ def test_start_after_waits_for_the_phase_event_and_follows_its_failure(tmp_path)
     assert not (tmp_path / "b" / "relay2.txt").exists()
 
 
-HOOKED = """
-seed = 0
-step_s = 0.01
-duration_s = 0.1
-[[participants]]
-name = "heavy"
-module = "vehicles.quadrotor_participant"
-params = { system_id = 1, position = [-0.5, 0.5, 0.0], load = { body = "rover", cable_length_m = 1.0, position = [0.0, 0.0, 0.015] } }
-[[participants]]
-name = "quads"
-module = "vehicles.quadrotor_participant"
-params = { count = 2, system_id = 2, positions = [[2.0, 0.0, 0.0], [3.0, 0.0, 0.0]] }
-[[participants]]
-name = "rover"
-module = "vehicles.rover_participant"
-params = { system_id = 11, carried_by = "heavy" }
-"""
-
-
-def _hooked_assignment(revision, lifter):
-    roles = (Role("lifter", "lift", lifter, {"pickup": "rover"}), Role("sensor", "sensor", "rover"))
-    return RoleAssignment(revision, 0.0, "full mission", ("heavy", "quads-0", "quads-1", "rover"), {},
-                          (lifter, "rover"), True, "initial plan", roles)
-
-
-@pytest.mark.parametrize("lifter, started", [("heavy", True), ("quads-1", False)])
-def test_a_lifter_without_the_load_on_its_hook_fails_the_phase_naming_the_one_with_it(tmp_path, lifter, started):
-    (tmp_path / "scenario.toml").write_text(HOOKED)
-    mounted = in_process(role_taker, "relay2", {"module": "team_probe", "role": "lifter",
-                                                "carries": "{role.params.pickup}",
-                                                "params": {"vehicle": "{role}"}}, tmp_path)
-    events = _step(mounted, 0, _roles(_hooked_assignment(0, lifter)))
-    assert (tmp_path / "relay2.txt").exists() is started
-    if started:
-        assert [e.event for _, e in events] == ["started"]
-        return
-    assert [(e.phase, e.event) for _, e in events] == [("lift", "failed")]
-    assert events[0][1].detail["reason"] == ("lifter quads-1 does not carry rover: rover is hooked under heavy "
-                                             "before takeoff, and a lifter cannot hook a load in flight (revision 0)")
-    # a later revision giving it the right vehicle does not fly a phase that failed
-    _step(mounted, 1, _roles(_hooked_assignment(1, "heavy")))
-    assert not (tmp_path / "relay2.txt").exists()
-
-
 def test_the_wrapped_modules_parameter_names_are_checked_before_step_0(tmp_path):
     with pytest.raises(ParamError, match="no parameter 'vehicel'.*vehicle"):
         in_process(role_taker, "t", {"module": "team_probe", "role": "sensor", "params": {"vehicel": "{role}"}},

@@ -17,14 +17,15 @@ Delivering to the base (with ``base`` set): once the upload is complete the mule
 home, delivers the data to the base over RF and lands (:mod:`mission.datamule.homecoming`).
 
 Hand-off: with ``start_after`` the mule sends nothing to its vehicle (which stays disarmed
-on the ground) until that phase event arrives (:mod:`mission.datamule.handoff`). It
+on the ground) until that phase event arrives (:mod:`mission.kit.handoff`); if the awaited
+phase fails instead, the mule's phase fails with it and its vehicle never leaves the ground. It
 announces its own ``mule`` phase on ``mission/<participant>/phase``: ``started`` when it
 begins, ``done`` {``bytes_uploaded``, ``bytes_delivered``, ``t_delivered_s``} when the
 upload is complete (without ``base``) or when the base has acknowledged every chunk (with
 ``base``: the data is home, the mule lands after it; a team's planner counts a member that
 disarms before its phase said ``done`` as lost), ``failed`` {``reason``} when the vehicle
-refused a command, the mule touched the ground while searching, or ``search_timeout_s``
-passed without the upload.
+refused a command, the mule touched the ground while searching, ``search_timeout_s``
+passed without the upload, or the phase it waits for failed ("<participant> failed: ...").
 
 The sensor's true position (``state/<sensor>``) is read only for the proximity indices
 (4.48) of the summary, never by the controller. The mule knows the sensor only by its radio
@@ -51,7 +52,7 @@ from bridge.schemas.team import phase_key
 from bridge.schemas.state import BodyState
 from bridge.timeseries import TimeSeriesWriter
 from mission.datamule.datamule_sensor import CHUNK, encode_request
-from mission.datamule.handoff import HandOff, StartAfter, publish_phase
+from mission.kit.handoff import HandOff, StartAfter, publish_phase
 from mission.datamule.homecoming import Homecoming, HomecomingConfig
 from mission.datamule.mule_control import MuleGains
 from mission.datamule.mule_flight import FlightConfig, MuleFlight, Phase
@@ -240,6 +241,8 @@ class DataMule:
         flight = self.flight
         if not self.handoff.started and not self.handoff.update(info.t_us, inbox):
             flight.link.receive(inbox.payload(flight.out_key), info.t_us)   # telemetry only: nothing sent
+            if self.handoff.failure and not self.ended:
+                self._phase("failed", info.t_us, reason=self.handoff.failure)
             return
         if not self.events:
             self._phase("started", info.t_us, sensor=p.sensor, base=p.base)
@@ -301,6 +304,8 @@ class DataMule:
         if self.p.start_after is not None or self.p.base is not None:
             summary["started_s"] = None if self.handoff.started_us is None else self.handoff.started_us / 1e6
             summary["phase_events"] = self.events
+        if self.handoff.failure:
+            summary["failure_reason"] = f"never took off: {self.handoff.failure}"
         if self.home is not None:
             summary["delivery"] = delivery = self.home.summary(self.flight)
             if summary["failure_reason"] is None and not (delivery["complete"] and delivery["landed"]):

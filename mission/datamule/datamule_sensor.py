@@ -6,7 +6,8 @@ start (``sensing_start_s``, or a phase event of another participant, ``start_aft
 whichever is later) for ``sensing_s`` (or to the end of the run). A sensing sensor
 announces its ``sensor`` phase on ``mission/<participant>/phase``
 (:class:`bridge.schemas.team.PhaseEvent`): ``started`` when sensing begins, ``done``
-{``bytes_sensed``} when it ends.
+{``bytes_sensed``} when it ends, ``failed`` {``reason``} when the phase it waits for
+(``start_after``) failed instead (:mod:`mission.kit.handoff`): it never senses then.
 
 Upload. When an upload request from the mule arrives (``net/rx/<node>``, a small payload
 sent by the mule over the optical uplink), it hands its radio the data as
@@ -47,7 +48,7 @@ from bridge.schemas.keys import state as state_key
 from bridge.schemas.net import Medium, PayloadRx, PayloadTx
 from bridge.schemas.state import BodyKind, BodyState
 from bridge.schemas.team import phase_key
-from mission.datamule.handoff import HandOff, StartAfter, publish_phase
+from mission.kit.handoff import HandOff, StartAfter, publish_phase
 from mission.datamule.placement import draw_placement
 
 REQUEST = b"DMREQ"
@@ -146,9 +147,13 @@ class SensorStore:
         """Begin and end sensing; the phase events (module docstring)."""
         p = self.p
         if self.sensing_from_us is None:
+            if self.handoff.failure:
+                return
             if self.handoff.update(info.t_us, inbox) and info.t_us >= round(p.sensing_start_s * 1e6):
                 self.sensing_from_us = info.t_us
                 publish_phase(self.context, "sensor", "started", info.t_us, data_rate_bps=p.data_rate_bps)
+            elif self.handoff.failure:
+                publish_phase(self.context, "sensor", "failed", info.t_us, reason=self.handoff.failure)
         elif (self.sensing_done_us is None and p.sensing_s is not None
               and info.t_us >= self.sensing_from_us + round(p.sensing_s * 1e6)):
             self.sensing_done_us = info.t_us

@@ -38,9 +38,11 @@ with four phases after its ``LIFT``, and with ``pickup`` one before it:
     automaton no longer describes the system) ``climb_m`` up and holds there.
 
 The mission's phase travels on the bus as :class:`bridge.schemas.team.PhaseEvent` (phase
-``lift``): ``started`` when the maneuver starts, ``done`` when the load is placed, with
-``placed_body``, ``placed_xy``, ``drop_xy``, ``error_m``; ``failed`` with the reason (the
-load never lifted, never touched down, or the release was refused).
+``lift``): ``started`` when the maneuver starts (with ``pickup``, when the quadrotor sets
+off for the body: the phase is flying from then on, and a team's timeline shows it), ``done``
+when the load is placed, with ``placed_body``, ``placed_xy``, ``drop_xy``, ``error_m``;
+``failed`` with the reason (the grab was refused, the load never lifted, never touched
+down, or the release was refused).
 """
 
 from __future__ import annotations
@@ -177,6 +179,8 @@ class PlaceClient(LiftClient):
                                             Segment(t_level, self.plan.approach_s, up, grab)))
             self._grab_after_us = round((t_level + self.plan.approach_s + self.plan.grab_settle_s) * 1e6)
             self.phase = Phase.PICKUP
+            self._event(t_us, "started", {"body": self.plan.body, "drop_xy": list(self.plan.drop_xy),
+                                          "pickup": True})
 
     def _body_radius(self) -> float:
         if self.plan.body_radius_m is not None:
@@ -189,7 +193,7 @@ class PlaceClient(LiftClient):
             return self._fly_alone(t_us, state, force)
         before = self.phase
         row = super()._fly(t_us, state, force)
-        if before == Phase.TAKEOFF and self.phase == Phase.LIFT:
+        if before == Phase.TAKEOFF and self.phase == Phase.LIFT and not self.plan.pickup:
             self._event(t_us, "started", {"body": self.plan.body, "drop_xy": list(self.plan.drop_xy)})
         if self.phase == Phase.PICKUP and self.failure is None:
             self._watch_pickup(t_us, row)

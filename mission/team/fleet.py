@@ -4,8 +4,7 @@ A vehicle participant (``vehicles.quadrotor_participant``, ``vehicles.rover_part
 names its bodies ``<name>`` or ``<name>-<i>`` and numbers them from its ``system_id`` up
 (:func:`vehicles.batch.read_batch`); a mission that commands one of them needs that number
 and, for a quadrotor, the total thrust its normalised thrust setpoint is scaled by (4 f_max
-of its physics, with the participant's ``physics`` overrides: a heavier rotor gives more);
-a lift must know which quadrotor has the load on its hook (:func:`hooked_loads`).
+of its physics, with the participant's ``physics`` overrides: a heavier rotor gives more).
 A role is given at run time as a body name, so a role-taking participant looks these
 *facts* up here, in the scenario as it runs: the run folder's ``scenario.toml``
 (:mod:`bridge.provenance`), written by both buses before any participant starts, with every
@@ -42,25 +41,6 @@ def vehicle_facts(scenario: Scenario) -> dict[str, dict[str, float | int]]:
     return out
 
 
-def hooked_loads(scenario: Scenario) -> dict[str, str]:
-    """Quadrotor body -> the body hooked under it before takeoff (its ``load = { body = ... }``)."""
-    out: dict[str, str] = {}
-    for spec in scenario.participants:
-        cls = params_class(load_participant_module(spec.module, spec.module_dir))
-        if not (isinstance(cls, type) and issubclass(cls, VehicleParams)):
-            continue
-        p = parse_params(cls, spec.params)
-        body = getattr(getattr(p, "load", None), "body", None)
-        if body is not None:
-            out |= {quad: body for quad in body_names(spec.name, p.count)}
-    return out
-
-
 def run_vehicle_facts(out_dir: Path) -> dict[str, dict[str, float | int]]:
     """:func:`vehicle_facts` of the run writing into ``out_dir`` (its ``scenario.toml``)."""
     return vehicle_facts(load(str(Path(out_dir) / SCENARIO_FILE)))
-
-
-def run_hooked_loads(out_dir: Path) -> dict[str, str]:
-    """:func:`hooked_loads` of the run writing into ``out_dir`` (its ``scenario.toml``)."""
-    return hooked_loads(load(str(Path(out_dir) / SCENARIO_FILE)))

@@ -7,7 +7,9 @@ parameter in them is a template (:mod:`mission.team.templates`: ``"{role}"``,
 
 * waits for the planner's :class:`bridge.schemas.team.RoleAssignment` (``mission/coalition/roles``)
   and, with ``start_after``, for a :class:`bridge.schemas.team.PhaseEvent` of another phase
-  (``start_after = { participant = "lift", event = "done" }``);
+  (``start_after = { participant = "lift", event = "done" }``), by the one hand-off rule of
+  every waiting phase (:mod:`mission.kit.handoff`: a ``failed`` of the awaited phase fails
+  this one, "lift failed: <its reason>");
 * then fills the templates from the assignment and mounts the wrapped participant, which
   from then on is stepped as if it were mounted directly (its own keys and decoders); a
   wrapped module that does not publish its own phase events gets a ``started`` from the
@@ -20,9 +22,6 @@ parameter in them is a template (:mod:`mission.team.templates`: ``"{role}"``,
   its takeoff again), even where a teammate changed;
 * at a revision with ``feasible = false``, or without its role, or when the phase it waits
   for fails, it finishes the running participant and publishes ``failed`` with the reason;
-* with ``carries`` (a body, or a template of one), a holder without that body on its hook
-  from takeoff (``load = { body = ... }`` in the run's scenario, :func:`mission.team.fleet.
-  hooked_loads`) is refused: the phase publishes ``failed`` naming the vehicle that has it;
 * once the wrapped module has published its own ``done``, the phase is over: later
   revisions neither move nor stop it (the module may still be landing its vehicle), as the
   planner keeps a member whose phase is done.
@@ -47,17 +46,9 @@ from bridge.params import ParamError, nearest, param, params_class, parse_params
 from bridge.participant import ParticipantContext, StepInfo, expand_keys, jsonable
 from bridge.schemas.clock import Message
 from bridge.schemas.team import ROLES_KEY, PhaseEvent, RoleAssignment, phase_key
-from mission.team.fleet import FACTS, run_hooked_loads, run_vehicle_facts
+from mission.kit.handoff import HandOff, StartAfter
+from mission.team.fleet import FACTS, run_vehicle_facts
 from mission.team.templates import Filler, TemplateError, templates_in
-
-
-@dataclass(frozen=True)
-class StartAfter:
-    """The phase event the wrapped participant starts after."""
-
-    participant: str = param(ref="participant", doc="the participant whose mission/<p>/phase is watched")
-    event: str = param("done", choices=("started", "done"), doc="the event that starts this one")
-    phase: str = param("", doc="only an event of this phase (empty: of any phase the participant reports)")
 
 
 @dataclass(frozen=True)
@@ -70,20 +61,16 @@ class Params:
                          "parameters (docs/full-mission.md, Templates)")
     start_after: StartAfter | None = param(None, doc="wait for this phase event before mounting (none: at once)")
     phase: str = param("", doc="the phase its events name (empty: the role's kind)")
-    carries: str = param("", doc="a body the role's vehicle must have on its hook from takeoff, usually a "
-                         "template (\"{role.params.pickup}\"); a holder without it fails the phase with the "
-                         "reason (empty: no check)")
 
     def __post_init__(self) -> None:
         fields = {f.name for f in dataclasses.fields(params_class(wrapped_module(self.module)))}
         for key in self.params:
             if key not in fields:
                 raise ParamError(f"params.{key}", f"{self.module} has no parameter {key!r}{nearest(key, fields)}")
-        for name in ("params", "carries"):
-            try:
-                templates_in(getattr(self, name))
-            except TemplateError as exc:
-                raise ParamError(name, str(exc)) from None
+        try:
+            templates_in(self.params)
+        except TemplateError as exc:
+            raise ParamError("params", str(exc)) from None
 
 
 @dataclass
@@ -121,8 +108,7 @@ class RoleTaker:
         self.module = wrapped_module(self.p.module)
         self.out_dir = Path(context.out_dir)
         self.phase_key = phase_key(context.name)
-        self.awaited = None if self.p.start_after is None else phase_key(self.p.start_after.participant)
-        self.may_start = self.awaited is None
+        self.handoff = HandOff(self.p.start_after)
         self.needs_facts = any(e.path[:1] and e.path[0] in FACTS for e in templates_in(self.p.params))
         self.assignment: RoleAssignment | None = None
         self.kind = ""  # the phase: the role's kind, once known
@@ -136,27 +122,28 @@ class RoleTaker:
         self.decisions: list[dict] = []
 
     # -- what arrives -------------------------------------------------------------------
-    def _read(self, inbox) -> tuple[RoleAssignment | None, PhaseEvent | None]:
-        newest, awaited = None, None
+    def _read(self, info: StepInfo, inbox) -> RoleAssignment | None:
+        """The newest roles revision of this step; the awaited phase's events go to the hand-off."""
+        newest = None
         for item in inbox:
             if item.key == ROLES_KEY:
                 assignment = RoleAssignment.decode(item.payload)
                 latest = newest or self.assignment
                 if latest is None or assignment.revision > latest.revision:
                     newest = assignment
-            elif item.key == self.awaited:
-                awaited = PhaseEvent.decode(item.payload)
-        return newest, awaited
+            elif item.key == self.handoff.key:
+                self.handoff.see(info.t_us, PhaseEvent.decode(item.payload))
+        return newest
 
-    def _wait(self, awaited: PhaseEvent | None, info: StepInfo, inbox) -> None:
-        start = self.p.start_after
-        if awaited is None or self.may_start or self.stopped or start.phase not in ("", awaited.phase):
+    def _wait(self, was_settled: bool, info: StepInfo, inbox) -> None:
+        """Note the hand-off's outcome in the step it settled (mission.kit.handoff's rule)."""
+        if was_settled or not self.handoff.settled:
             return
-        if awaited.event == start.event:
-            self.may_start = True
+        start = self.p.start_after
+        if self.handoff.started:
             self._note(info, "start", f"{start.participant} {start.event}")
-        elif awaited.event == "failed":
-            self.stopped = f"{start.participant} failed: {awaited.detail.get('reason', 'no reason given')}"
+        else:
+            self.stopped = self.handoff.failure
             self._stop(info, inbox, self.stopped)
 
     # -- decisions ----------------------------------------------------------------------
@@ -178,36 +165,14 @@ class RoleTaker:
                 self._stop(info, inbox, why)
             return
         self.kind = self.p.phase or role.kind
-        if not self.may_start:
+        if not self.handoff.started:
             self.reason = f"waiting for {self.p.start_after.participant} {self.p.start_after.event}"
             return
         if self.holding is not None and self.holding.vehicle == role.vehicle:
             return
-        short = self._short_of_load(a, role.vehicle)
-        if short:
-            self.stopped = short
-            self._stop(info, inbox, short)
-            return
         if self.inner is not None:
             self._end(info, inbox, f"{self.p.role} handed to {role.vehicle}: {a.reason}")
         self._mount(info, a, role.vehicle)
-
-    def _short_of_load(self, a: RoleAssignment, vehicle: str) -> str:
-        """Why ``vehicle`` cannot take the role for want of the ``carries`` body ("" when it can)."""
-        if not self.p.carries:
-            return ""
-        try:
-            body = Filler(a, self.p.role, {}).fill(self.p.carries)
-        except TemplateError as exc:
-            raise ParamError("carries", f"{exc} (filled from roles revision {a.revision})") from None
-        hooked = run_hooked_loads(self.out_dir)
-        if hooked.get(vehicle) == body:
-            return ""
-        under = sorted(q for q, b in hooked.items() if b == body)
-        where = (f"{body} is hooked under {', '.join(under)} before takeoff" if under
-                 else f"no quadrotor of the scenario has {body} on its hook")
-        return (f"{self.p.role} {vehicle} does not carry {body}: {where}, and a lifter cannot hook a load "
-                f"in flight (revision {a.revision})")
 
     def _stop(self, info: StepInfo, inbox, why: str) -> None:
         if self.inner is not None:
@@ -259,12 +224,13 @@ class RoleTaker:
         return self.router.inbox([Message(m.sender, m.seq, m.key, m.payload) for m in inbox])
 
     def step(self, info: StepInfo, inbox) -> None:
-        newest, awaited = self._read(inbox)
-        self._wait(awaited, info, inbox)
+        was_settled = self.handoff.settled
+        newest = self._read(info, inbox)
+        self._wait(was_settled, info, inbox)
         if newest is not None:
             self.assignment = newest
             self._note(info, "roles", f"revision {newest.revision}: {newest.reason}")
-        if newest is not None or (self.inner is None and self.may_start):
+        if newest is not None or (self.inner is None and self.handoff.started):
             self._decide(info, inbox)
         if self.inner is not None:
             self.inner.step(info, self._inbox(inbox))
