@@ -32,10 +32,10 @@ def rover_state(t_us: int, position, velocity=(0.0, 0.0, 0.0)) -> Message:
     return Message("rover1", t_us // STEP_US, state_key("rover1"), body.encode())
 
 
-def hook_and_grab(tmp_path, quad_at, rover_at, grab_at=(3,), steps=8, rover_velocity=(0.0, 0.0, 0.0)):
+def hook_and_grab(tmp_path, quad_at, rover_at, grab_at=(3,), steps=8, rover_velocity=(0.0, 0.0, 0.0), others=()):
     """A hooked quadrotor in lockstep with a client that sends GRAB at the steps
-    ``grab_at``, the rover's state on the bus every step; the client, the quad's states and
-    its hook reports."""
+    ``grab_at``, the rover's state (and the messages ``others``) on the bus every step; the
+    client, the quad's states and its hook reports."""
     client = VehicleClient(1)
     quad = in_process(quadrotor_participant, "quad1", {"system_id": 1, "timeseries": False,
                                                        "position": list(quad_at), "hook": HOOK}, tmp_path, STEP_US)
@@ -44,7 +44,7 @@ def hook_and_grab(tmp_path, quad_at, rover_at, grab_at=(3,), steps=8, rover_velo
     try:
         for k in range(steps):
             info = StepInfo(k, k * STEP_US, STEP_US)
-            quad.step(info, to_vehicle + [rover_state(info.t_us, rover_at, rover_velocity)])
+            quad.step(info, to_vehicle + [rover_state(info.t_us, rover_at, rover_velocity), *others])
             out = quad.context.take_outbox()[2]
             quad.context.run_deferred()
             client.receive(to_client, info.t_us)
@@ -93,6 +93,51 @@ def test_a_moving_rover_is_not_caught(tmp_path):
     client, _, _ = hook_and_grab(tmp_path, [0.0, 0.0, 0.8], [0.0, 0.0, 0.0], steps=6, rover_velocity=(0.2, 0, 0))
     assert client.last(GRIPPER).status is CommandStatus.REFUSED
     assert "Gripper: nothing in reach, rover1 moving" in [s.text for s in client.statustexts]
+
+
+@pytest.mark.parametrize(("mode", "caught"), [(LoadMode.SETUP, False), (LoadMode.DETACHED, True)])
+def test_a_body_another_participants_hook_holds_is_not_caught(tmp_path, mode, caught):
+    # heavy, a quadrotor of another participant, reports rover1 on its hook (Setup: held on a
+    # slack cable) or released there (Detached): only a released body may be caught again
+    held = HookReport(0, "rover1", int(mode), np.array([0.0, 0.0, HALF_HEIGHT_M]), np.zeros(3))
+    client, _, reports = hook_and_grab(tmp_path, [0.0, 0.0, 0.8], [0.0, 0.0, 0.0], steps=6,
+                                       others=[Message("heavy", 0, hook_key("heavy"), held.encode())])
+    texts = [t.text for t in client.statustexts]
+    assert (client.last(GRIPPER).status is CommandStatus.ACCEPTED) is caught
+    assert ("Gripper grabbed rover1" in texts) is caught
+    assert ("Gripper: nothing in reach, rover1 on a hook" in texts) is not caught
+    assert (reports[-1].body == "rover1") is caught
+
+
+def test_two_hooks_of_one_participant_grabbing_one_rover_in_one_step_catch_it_once(tmp_path):
+    # two quadrotors 0.08 m apart, both above the rover, send GRAB in the same step
+    quads = in_process(quadrotor_participant, "quad", {"system_id": 1, "count": 2, "timeseries": False,
+                                                       "positions": [[-0.04, 0.0, 0.8], [0.04, 0.0, 0.8]],
+                                                       "hook": HOOK}, tmp_path, STEP_US)
+    clients = [VehicleClient(1), VehicleClient(2)]
+    to_vehicle, to_client, reports = [], [b"", b""], []
+    try:
+        for k in range(6):
+            info = StepInfo(k, k * STEP_US, STEP_US)
+            quads.step(info, to_vehicle + [rover_state(info.t_us, [0.0, 0.0, 0.0])])
+            out = quads.context.take_outbox()[2]
+            quads.context.run_deferred()
+            to_vehicle = []
+            for i, client in enumerate(clients):
+                client.receive(to_client[i], info.t_us)
+                if k == 2:
+                    client.command_long(GRIPPER, 1, mavlink.GRIPPER_ACTION_GRAB)
+                frames = client.take_frames()
+                if frames:
+                    to_vehicle.append(Message(f"mission{i}", k, client.in_key, frames))
+                to_client[i] = b"".join(payload for _, key, payload in out if key == client.out_key)
+            reports.append({key: HookReport.decode(payload).body for _, key, payload in out if key.startswith("hook/")})
+    finally:
+        quads.close()
+    statuses = [client.last(GRIPPER).status for client in clients]
+    assert statuses == [CommandStatus.ACCEPTED, CommandStatus.REFUSED]
+    assert "Gripper: nothing in reach, rover1 on a hook" in [t.text for t in clients[1].statustexts]
+    assert reports[-1] == {hook_key("quad-0"): "rover1", hook_key("quad-1"): ""}
 
 
 def test_a_hook_and_a_load_on_one_vehicle_are_refused(tmp_path):

@@ -21,6 +21,16 @@ The body's position is its ``state/<body>`` as published at the end of the previ
 step, which holds for the time this step starts at: the same instant as the quadrotor's
 own state the grab is judged with (lockstep contract).
 
+One hook holds a body at a time: ``taken`` are the bodies another vehicle's hook holds,
+which no grab catches ("rover1 on a hook"). The quadrotor participant counts its own
+vehicles' hooks as of the grab (a grab earlier in the same step included, so two of them
+never catch one body in one step) and another participant's from its ``hook/<quad>``
+report of the previous step (bridge.schemas.hook). That report is one step old: two
+vehicles of *different* participants granted a grab of one body in the very same step
+would both catch it. Both hooks then lie within ``reach_m`` of the same point, their
+vehicles' centres within 0.2 m of each other, a collision of the two airframes before it
+is a question of the hook; it is not arbitrated.
+
 The carryable bodies are ground rovers of the packaged model: the load's mass and radius
 are the rover's (``params/octoroach.toml``: 35 g, half its 3 cm height), unless the table
 gives ``mass_kg`` / ``radius_m``.

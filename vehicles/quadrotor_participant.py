@@ -27,7 +27,9 @@ hook : table
     ``state/<body>``), which becomes the load (vehicles.load.attach), Setup; release lets
     it go as above. Each step ``hook/<name>`` (bridge.schemas.hook) says which body the
     load is and its state; ``state/<name>`` and ``mocap/<name>`` carry no load until a
-    body is caught.
+    body is caught. One hook holds a body at a time: a grab is denied a body another
+    vehicle's hook holds (of this participant, as of this step; of another, as its
+    ``hook/<quad>`` of the previous step says, vehicles.hook).
 physics : table
     Overrides of ``vehicles.params.QuadrotorParams`` fields.
 mavlink : table
@@ -169,6 +171,7 @@ class QuadrotorParticipant:
         self.hooked = [""] * count                  # the body each row's load is ("" none yet)
         self._hooked_from_us: list[int | None] = [None] * count  # first state stamp with it
         self._bodies: dict[str, BodyState | None] = {}
+        self._held_elsewhere: dict[str, str] = {}  # another participant's quadrotor -> the body its hook holds
         if p.hook is not None:
             self.load_params = p.hook.load_params()
             # the empty row rests on the ground below the vehicle, Detached: it exerts nothing
@@ -201,7 +204,8 @@ class QuadrotorParticipant:
             for i, endpoint in enumerate(self.mav.endpoints):
                 endpoint.gripper.fit_empty(functools.partial(self._reach, i))
             self.publishes += [hook_key(n) for n in self.names]
-            self.subscribes = {**self.subscribes, **{state_key(b): BodyState.decode for b in p.hook.carryable}}
+            self.subscribes = {**self.subscribes, **{state_key(b): BodyState.decode for b in p.hook.carryable},
+                               hook_key.any: HookReport.decode}
         self.series = open_series(context, self.names, QuadrotorRecord)
         self.max_altitude = np.full(count, -np.inf)
         self.armed_steps = np.zeros(count, dtype=int)
@@ -223,6 +227,7 @@ class QuadrotorParticipant:
         if self.hook is not None:
             for body in self.hook.carryable:
                 self._bodies[body] = inbox.latest(state_key(body), self._bodies.get(body))
+            self._read_other_hooks(inbox)
         self.mav.receive(inbox, info.t_us)
         self._release_loads()
         if self.hook is not None:
@@ -264,9 +269,26 @@ class QuadrotorParticipant:
         if opened.any():
             self.state = dataclasses.replace(self.state, load=release(load, opened))
 
+    def _read_other_hooks(self, inbox) -> None:
+        """The bodies other participants' hooks hold, from their newest ``hook/<quad>`` reports
+        (published at the end of the previous step): a named body not Detached is held."""
+        for item in inbox.get(hook_key.any):
+            quad = item.key.rsplit("/", 1)[-1]
+            report = item.value
+            if quad in self.names or not isinstance(report, HookReport):
+                continue
+            if report.body and report.load_mode != LoadMode.DETACHED:
+                self._held_elsewhere[quad] = report.body
+            else:
+                self._held_elsewhere.pop(quad, None)
+
     def _reach(self, i: int, t_us: int) -> tuple[str | None, str]:
-        """What vehicle i's empty hook would catch now (vehicles.hook.within_reach)."""
-        taken = {body for j, body in enumerate(self.hooked) if j != i and self.mav.endpoints[j].gripper.holding}
+        """What vehicle i's empty hook would catch now (vehicles.hook.within_reach): not a body
+        another of this participant's hooks holds (a grab earlier in this step counts), nor
+        one another participant's hook reported held."""
+        grippers = [endpoint.gripper for endpoint in self.mav.endpoints]
+        taken = {g.body for j, g in enumerate(grippers) if j != i and g.holding and g.body}
+        taken |= set(self._held_elsewhere.values())
         return within_reach(self.hook, self.load_params, self.state.position[i], self._bodies, taken)
 
     def _attach_caught(self, t_us: int, t_next_us: int) -> None:
