@@ -97,6 +97,34 @@ def test_the_best_lifter_lifts_and_without_it_the_other_does(tmp_path):
     assert other.assignment.members != first.members
 
 
+def test_the_mule_needs_the_radio_range_to_the_base_and_a_row_counts_one_roles_worth():
+    from mission.coalition.capabilities import Capability
+    from mission.coalition.roles import DEFAULT_MULE_RANGE_M, problem
+
+    def quad(radio_m):
+        return {"flight": Capability(2.5, "thrust/weight", "t"), "radio": Capability(radio_m, "m", "t"),
+                "optical": Capability(1.0, "transceiver", "t")}
+
+    vectors = {"far": quad(13.6), "near": quad(2.0), "deaf": quad(1.0)}
+    task = task_from_table("t", {"relay": {"count": 1, "range_m": 5.0}, "mule": {"base": "base"}}, {}, vectors)
+    mule = task.roles[1]
+    # the base from the delivery point, 0.5 m beside and 1.0 m above it
+    assert mule.needs["radio"].amount == pytest.approx(1.1180, abs=1e-4) == DEFAULT_MULE_RANGE_M
+    assert mule.params == {"base": "base"}
+    p = problem(task, vectors, ["far", "near", "deaf"])
+    radio = p.resources.index("radio")
+    # far covers a relay's 5 m, near only the mule's 1.12 m, deaf neither
+    assert list(p.capabilities[:, radio]) == pytest.approx([5.0, DEFAULT_MULE_RANGE_M, 0.0])
+    assert p.requirement[radio] == pytest.approx(5.0 + DEFAULT_MULE_RANGE_M)
+    team = form_team(task, vectors, {}, ["far", "near", "deaf"]).assignment
+    assert {r.name: r.vehicle for r in team.roles} == {"relay-1": "far", "mule": "near"}
+    # a mule that must reach 3 m: near no longer counts for it, and far alone cannot relay and mule
+    longer = task_from_table("t", {"relay": {"count": 1, "range_m": 5.0}, "mule": {"range_m": 3.0}}, {}, vectors)
+    refused = form_team(longer, vectors, {}, ["far", "near", "deaf"]).assignment
+    assert not refused.feasible
+    assert "no coalition can cover resource 'radio' (all 3 agents together have 5, the task needs 8" in refused.reason
+
+
 def test_a_fleet_without_a_lifter_is_infeasible_with_the_reason(tmp_path):
     text = _without(_without(FLEET, "heavy"), "lifter").replace(
         'name = "mule"\nmodule = "vehicles.quadrotor_participant"\nparams = { system_id = 6,',

@@ -11,17 +11,20 @@ lifter     ``lift``                   flight >= 1 / HOVER_FRACTION; lift >= the 
                                       ``margin_kg`` (the load: the heaviest rover that could be
                                       the sensor, so whichever is chosen can be carried)
 relay-k    ``relay`` (k = 1..count)   flight >= 1 / HOVER_FRACTION; radio >= ``range_m``
-mule       ``mule``                   flight >= 1 / HOVER_FRACTION; an optical transceiver
+mule       ``mule``                   flight >= 1 / HOVER_FRACTION; an optical transceiver; radio
+                                      >= ``range_m`` (default :data:`DEFAULT_MULE_RANGE_M`: it
+                                      delivers to the base over RF)
 sensor     ``sensor``                 ground >= ``speed_m_s``; sensing >= ``range_m``; with a
                                       mule, an optical transceiver (the mule's upload is an
                                       optical link, both ends need one)
 =========  =========================  ===========================================================
 
 **Task vector and capability matrix.** A member holds one role, so its amount of a
-resource counts only as far as one role's need of it: W(i, j) = n_j when a_ij >= n_j, else
-0, with n_j the need of one role for resource j (the same for every role needing j: flight's
-is the hover limit). That is (5.9) by construction, and w^tau_j (5.6) is the sum of the
-roles' needs of j (flight: one per aerial role, so it counts the aerial roles).
+resource counts only as far as one role's need of it: W(i, j) = the largest need n_rj of a
+role r for resource j with a_ij >= n_rj, else 0 (one amount when every role needing j needs
+the same: flight's is the hover limit; radio's differ, a relay's ``range_m`` and the mule's).
+That is (5.9) by construction, and w^tau_j (5.6) is the sum of the roles' needs of j
+(flight: one per aerial role, so it counts the aerial roles).
 
 **Team.** Algorithm 5.2 (or the MILP) forms the coalition C on that problem; then
 ``scipy.optimize.linear_sum_assignment`` gives each role one vehicle, minimising
@@ -54,10 +57,18 @@ from mission.coalition.model import CoalitionInputError, InfeasibleTask, Problem
 from mission.coalition.solution import Solution, heuristic, optimum
 
 KINDS = ("lift", "relay", "mule", "sensor")
-NEED_KEYS = {"lift": ("margin_kg",), "relay": ("count", "range_m"), "mule": (), "sensor": ("range_m", "speed_m_s")}
+NEED_KEYS = {"lift": ("margin_kg",), "relay": ("count", "range_m"), "mule": ("range_m",),
+             "sensor": ("range_m", "speed_m_s")}
 DEFAULT_MARGIN_KG = 0.01
 """Cable and hook of a lift, kg, added to the load's mass (assumed: the cable of Sec. 2.1 is
 massless, a hook and its release are not)."""
+DEFAULT_MULE_RANGE_M = math.hypot(0.5, 1.0)
+"""What a data mule's radio must reach, m: the base station from its delivery point, 0.5 m
+beside the base and 1.0 m above it (``mission.datamule.datamule_mission``'s
+``base_standoff_m`` and ``deliver_height_m`` defaults), where it hands the data over RF
+once the base is its connected neighbour (C_ij of (3.22)). Its search for the rover uses
+the RSS of the rover's own radio, which (3.22) does not gate (docs/datamule.md), so the
+search adds no need of the mule's range."""
 OUTSIDE = 1e6  # a vehicle outside C' (or changing role): dominates any margin of the cost
 FORBIDDEN = 1e12  # a vehicle short of a role's need
 TIE = 1e-9  # between vehicles that cover a role equally, a member of C
@@ -153,8 +164,12 @@ def task_from_table(name: str, table: Mapping, bodies: Mapping[str, Body],
         roles += [RoleSpec(f"relay-{k}", "relay", {"flight": flight, "radio": radio}, {"index": k, **rest})
                   for k in range(1, count + 1)]
     if "mule" in table:
-        roles.append(RoleSpec("mule", "mule", {"flight": flight, "optical": Need(1.0, "an optical transceiver")},
-                              dict(table["mule"])))
+        spec = table["mule"]
+        reach = (Need(_number("roles.mule.range_m", spec["range_m"]), "roles.mule.range_m") if "range_m" in spec
+                 else Need(DEFAULT_MULE_RANGE_M, "the base from its delivery point 0.5 m beside and 1.0 m above it"))
+        roles.append(RoleSpec("mule", "mule", {"flight": flight, "optical": Need(1.0, "an optical transceiver"),
+                                               "radio": reach},
+                              {k: v for k, v in spec.items() if k not in NEED_KEYS["mule"]}))
     if "sensor" in table:
         roles.append(sensor)
     return Task(name, tuple(roles))
@@ -170,23 +185,26 @@ def coverage(vector: Mapping[str, Capability], role: RoleSpec) -> float:
     return sum(vector[r].amount / n.amount for r, n in role.needs.items() if r in vector)
 
 
-def one_role_needs(task: Task) -> dict[str, float]:
-    """n_j: one role's need of each resource (refused if two roles need different amounts)."""
-    needs: dict[str, float] = {}
+def one_role_needs(task: Task) -> dict[str, tuple[float, ...]]:
+    """The amounts one role needs of each resource, by resource (sorted), each ascending."""
+    needs: dict[str, set[float]] = {}
     for role in task.roles:
         for r, n in role.needs.items():
-            if needs.setdefault(r, n.amount) != n.amount:
-                raise CoalitionInputError(f"resource {r!r}: roles need {needs[r]:g} and {n.amount:g}; "
-                                          "a member holds one role, so its row needs one amount per resource")
-    return dict(sorted(needs.items()))
+            needs.setdefault(r, set()).add(n.amount)
+    return {r: tuple(sorted(needs[r])) for r in sorted(needs)}
+
+
+def one_role_worth(amount: float | None, needs: tuple[float, ...]) -> float:
+    """W(i, j): the largest of one role's ``needs`` of a resource that ``amount`` meets, else 0."""
+    return max((n for n in needs if amount is not None and amount >= n), default=0.0)
 
 
 def problem(task: Task, vectors: Mapping[str, Mapping[str, Capability]], fleet) -> Problem:
     """w^tau (5.6) and W^A (5.8) of ``fleet`` (names, in this order) for ``task`` (module docstring)."""
     needs = one_role_needs(task)
     requires = {r: sum(role.needs[r].amount for role in task.roles if r in role.needs) for r in needs}
-    rows = [[n if vectors[a].get(r) is not None and vectors[a][r].amount >= n else 0.0
-             for r, n in needs.items()] for a in fleet]
+    rows = [[one_role_worth(getattr(vectors[a].get(r), "amount", None), amounts) for r, amounts in needs.items()]
+            for a in fleet]
     if not rows:
         raise CoalitionInputError("no vehicle left in the fleet")
     return Problem(list(requires.values()), rows, agents=tuple(fleet), resources=tuple(requires))
