@@ -13,5 +13,7 @@ another mission's package. One concern a module:
 * :mod:`~mission.kit.inversion`: dynamic inversion (2.46)-(2.50) and its limits;
 * :mod:`~mission.kit.holds`: altitude and position holds, (2.51);
 * :mod:`~mission.kit.bodies`: mocap and RSS trackers; :mod:`~mission.kit.differentiator`:
-  velocity and acceleration from mocap positions (Sec. 2.6.2).
+  velocity and acceleration from mocap positions (Sec. 2.6.2);
+* :mod:`~mission.kit.handoff`: the hand-off between chained phases (wait for a phase
+  event, fail with a failed one, publish one's own).
 """
