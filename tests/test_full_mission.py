@@ -156,6 +156,20 @@ def test_the_timeline_reports_decisions_phases_and_the_end_to_end_figures(full_m
 
 
 @pytest.mark.slow
+def test_the_fleet_without_heavy_hooks_the_rover_on_the_planners_other_lifter(tmp_path):
+    # the planner's roles, the real lift: quads-0 flies to the rover and its hook catches it (~8.1 s)
+    outcome = LocalBus(apply_overrides(load("full-mission-no-heavy"), ["duration_s=8.5"]), tmp_path).run()
+    assert outcome.error is None, outcome.error
+    parts = json.loads((tmp_path / "summary.json").read_text())["participants"]
+    assert parts["lift"]["role_taking"]["vehicle"] == "quads-0"
+    quads = parts["quads"]["vehicles"]
+    assert quads["quads-0"]["hooked_body"] == "rover" and 7.5 < quads["quads-0"]["load_grabbed_s"] < 8.5
+    assert all(quads[q]["hooked_body"] is None for q in ("quads-1", "quads-2", "quads-3"))
+    assert parts["rover"]["vehicles"]["rover"]["carried_by"] == "quads-0"
+    assert parts["timeline"]["phases"]["lift"]["event"] == "started" and parts["timeline"]["collisions"] == 0
+
+
+@pytest.mark.slow
 def test_a_failed_lift_fails_every_phase_waiting_after_it_with_the_reason(tmp_path):
     # the no-heavy fleet, whose hooks may catch only the spare: quads-0's grabs above the rover are
     # refused, and the relay, the sensing, the store and the mule that wait for the placement fail too
