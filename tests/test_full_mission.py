@@ -173,7 +173,7 @@ def test_the_fleet_without_heavy_hooks_the_rover_on_the_planners_other_lifter(tm
 def test_a_failed_lift_fails_every_phase_waiting_after_it_with_the_reason(tmp_path):
     # the no-heavy fleet, whose hooks may catch only the spare: quads-0's grabs above the rover are
     # refused, and the relay, the sensing, the store and the mule that wait for the placement fail too
-    scenario = apply_overrides(load("full-mission-no-heavy"), ["duration_s=11.5", 'quads.hook.carryable=["spare"]'])
+    scenario = apply_overrides(load("full-mission-no-heavy"), ["duration_s=10.5", 'quads.hook.carryable=["spare"]'])
     outcome = LocalBus(scenario, tmp_path).run()
     assert outcome.error is None, outcome.error
     parts = json.loads((tmp_path / "summary.json").read_text())["participants"]
