@@ -52,7 +52,6 @@ from bridge.schemas.team import phase_key
 from bridge.schemas.state import BodyState
 from bridge.timeseries import TimeSeriesWriter
 from mission.datamule.datamule_sensor import CHUNK, encode_request
-from mission.kit.handoff import HandOff, StartAfter, publish_phase
 from mission.datamule.homecoming import Homecoming, HomecomingConfig
 from mission.datamule.mule_control import MuleGains
 from mission.datamule.mule_flight import FlightConfig, MuleFlight, Phase
@@ -61,6 +60,7 @@ from mission.datamule.records import MuleStepRecord
 from mission.datamule.placement import draw_placement
 from mission.datamule.search import DirectionSearch, SearchConfig, antenna_layout, dbw_to_dbm
 from mission.kit.bodies import BodyTracker, RssTracker
+from mission.kit.handoff import HandOff, StartAfter, publish_phase
 from vehicles.params import load_quadrotor_params
 
 

@@ -48,8 +48,8 @@ from bridge.schemas.keys import state as state_key
 from bridge.schemas.net import Medium, PayloadRx, PayloadTx
 from bridge.schemas.state import BodyKind, BodyState
 from bridge.schemas.team import phase_key
-from mission.kit.handoff import HandOff, StartAfter, publish_phase
 from mission.datamule.placement import draw_placement
+from mission.kit.handoff import HandOff, StartAfter, publish_phase
 
 REQUEST = b"DMREQ"
 _REQUEST = struct.Struct("<I")          # first chunk wanted
