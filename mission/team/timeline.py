@@ -12,7 +12,8 @@ every body's ground-truth state (``state/*``) and writes, into summary.json:
   reached the base, so that ``skyground trials`` counts the seeds that did); ``t_delivered_s`` and
   ``bytes_delivered`` (from the mule phase's ``done``); ``c_min_deployed``, the smallest
   relative connectivity index (3.24) of the team (the base, the sensor and the relays of the
-  current revision) from the sensing phase's start to the end of the run; ``collisions``,
+  current revision) from the sensing phase's start to the end of the run, with its mean and
+  ``c_one_fraction_deployed``, the fraction of those graph reports with c = 1; ``collisions``,
   the approaches of two bodies closer than ``collision_distance_m`` (centre to centre).
 
 It is an observer, not a team member: the collisions come from the ground-truth state keys,
@@ -193,6 +194,7 @@ class Timeline:
             "deployed_from_s": self.deployed_s,
             "c_min_deployed": round(min(c), 6) if c else None,
             "c_mean_deployed": round(float(np.mean(c)), 6) if c else None,
+            "c_one_fraction_deployed": round(float(np.mean(np.isclose(c, 1.0))), 4) if c else None,
             "collisions": col.count, "collision_distance_m": self.p.collision_distance_m,
             "collision_pairs": [[a, b, n] for (a, b), n in sorted(col.pairs.items())],
             "closest_approach_m": round(col.closest_m, 4) if np.isfinite(col.closest_m) else None,
