@@ -13,7 +13,8 @@ every body's ground-truth state (``state/*``) and writes, into summary.json:
   ``bytes_delivered`` (from the mule phase's ``done``); ``c_min_deployed``, the smallest
   relative connectivity index (3.24) of the team (the base, the sensor and the relays of the
   current revision) from the sensing phase's start to the end of the run, with its mean and
-  ``c_one_fraction_deployed``, the fraction of those graph reports with c = 1; ``collisions``,
+  ``c_one_fraction_deployed``, the fraction of those graph reports with c = 1, and
+  ``c_one_from_s``, the bus time from which c stayed 1 to the end; ``collisions``,
   the approaches of two bodies closer than ``collision_distance_m`` (centre to centre).
 
 It is an observer, not a team member: the collisions come from the ground-truth state keys,
@@ -195,6 +196,7 @@ class Timeline:
             "c_min_deployed": round(min(c), 6) if c else None,
             "c_mean_deployed": round(float(np.mean(c)), 6) if c else None,
             "c_one_fraction_deployed": round(float(np.mean(np.isclose(c, 1.0))), 4) if c else None,
+            "c_one_from_s": _connected_from(self.c),
             "collisions": col.count, "collision_distance_m": self.p.collision_distance_m,
             "collision_pairs": [[a, b, n] for (a, b), n in sorted(col.pairs.items())],
             "closest_approach_m": round(col.closest_m, 4) if np.isfinite(col.closest_m) else None,
@@ -212,6 +214,16 @@ class Timeline:
                       self.context.scenario)
         except Exception:  # a figure must not lose the run's summary
             log.exception("full-mission map failed")
+
+
+def _connected_from(c: list[tuple[float, float]]) -> float | None:
+    """The first time of the last run of c = 1 reaching the end of ``c`` ((t_s, c) pairs), s; None if it ends below 1."""
+    start = None
+    for t, value in reversed(c):
+        if not np.isclose(value, 1.0):
+            break
+        start = t
+    return None if start is None else round(start, 6)
 
 
 def create(context: ParticipantContext) -> Timeline:
