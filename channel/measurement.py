@@ -12,6 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from channel.antenna import RadioBatch, antenna_geometry
+from channel.cutoff import (KeptPairs, PairShadowing, cutoff_distances, cutoff_is_on,
+                            kept_aggregate, kept_pair_rss, scatter_per_antenna)
 from channel.network import Connectivity, connectivity
 from channel.params import AntennaParams, RfParams
 from channel.rf import aggregate_rss, diversity, neighbours
@@ -33,6 +35,8 @@ class RfMeasurement:
     shadowing_db : the chi used, dB, float32, on distinct antennas, shape (M, M) with
         M = 4 N_directional + N_omni (:class:`channel.rf_kernel.AntennaIndex`); the state
         for correlated shadowing. Expand with ``chi[np.ix_(index.slot, index.slot)]``.
+        With the cutoff (``rf.cutoff_sigmas`` finite) a
+        :class:`channel.cutoff.PairShadowing` on the kept pairs instead (None if sigma = 0).
     graph : connectivity graph, (3.22)-(3.24).
     link_allowed : pairs mutually in each other's vicinity (3.15), bool, (N, N), when the
         vicinity gates the edges (``rf.vicinity_gates_links``), else None.
@@ -67,6 +71,9 @@ def measure_rf(radios: RadioBatch, rf: RfParams, antenna: AntennaParams,
         ``rf.vicinity_gates_links``, the edges of (3.22) (both ends in each other's vicinity).
     """
     directional = radios.directional
+    if cutoff_is_on(rf):
+        return _measure_kept_pairs(radios, rf, antenna, rng, previous_shadowing_db, rho,
+                                   rf.vicinity_m if vicinity_m is None else vicinity_m)
     index = AntennaIndex.of(directional)
     m = index.size
     if rf.shadowing_sigma_db <= 0.0:
@@ -89,5 +96,36 @@ def measure_rf(radios: RadioBatch, rf: RfParams, antenna: AntennaParams,
     if chi is None:
         chi = np.zeros((m, m), np.float32)
     allowed = (vicinity & vicinity.T) if rf.vicinity_gates_links else None
+    return RfMeasurement(per_antenna, best, best_k, agg_k, agg, chi,
+                         connectivity(best, rf.rss_threshold_db, allowed), allowed)
+
+
+def _measure_kept_pairs(radios: RadioBatch, rf: RfParams, antenna: AntennaParams,
+                        rng: np.random.Generator, previous: PairShadowing | None,
+                        rho: float | np.ndarray, vicinity_m: float | np.ndarray) -> RfMeasurement:
+    """:func:`measure_rf` with the sensitivity cutoff (decision 22, :mod:`channel.cutoff`).
+
+    Only the node pairs a k-d tree finds within :func:`channel.cutoff.cutoff_distances`
+    are evaluated, by the float64 model; every other pair is ``-inf`` (no link, not in the
+    aggregate). Outputs have the shapes of the full model's.
+    """
+    n = radios.positions.shape[0]
+    directional = radios.directional
+    pairs = KeptPairs.within(radios.positions, directional,
+                             cutoff_distances(rf, antenna, rf.cutoff_sigmas))
+    chi = None
+    if rf.shadowing_sigma_db > 0.0:
+        chi = PairShadowing.draw(rng, pairs, directional, rf.shadowing_sigma_db, previous, rho)
+    rss = kept_pair_rss(antenna_geometry(radios, antenna), pairs, rf, antenna, chi)
+    per_antenna, best, best_k = scatter_per_antenna(rss, pairs, n)
+    agg_k, near = kept_aggregate(rss, pairs, radios.positions, vicinity_m, rf.vicinity_horizontal)
+    agg_k = agg_k.astype(np.float32)
+    agg, _ = diversity(agg_k)
+    allowed = None
+    if rf.vicinity_gates_links:
+        allowed = np.zeros((n, n), bool)
+        both = near[0] & near[1]
+        allowed[pairs.first[both], pairs.second[both]] = True
+        allowed |= allowed.T
     return RfMeasurement(per_antenna, best, best_k, agg_k, agg, chi,
                          connectivity(best, rf.rss_threshold_db, allowed), allowed)

@@ -9,6 +9,7 @@ an undirected graph) instead of a floating-point SVD.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.sparse import csr_matrix
@@ -22,7 +23,6 @@ class Connectivity:
     Attributes
     ----------
     matrix : connectivity matrix C of (3.22), int8, shape (N, N), symmetric, zero diagonal.
-    laplacian : L = diag(delta_i) - C of (3.23), int, shape (N, N).
     rank : rank of L.
     index : relative connectivity index c = rank(L) / (N - 1) of (3.24); 1 iff connected.
     labels : connected-component label of each node, shape (N,).
@@ -30,11 +30,15 @@ class Connectivity:
     """
 
     matrix: np.ndarray
-    laplacian: np.ndarray
     rank: int
     index: float
     labels: np.ndarray
     n_components: int
+
+    @cached_property
+    def laplacian(self) -> np.ndarray:
+        """L = diag(delta_i) - C of (3.23), int, shape (N, N); built when first read."""
+        return laplacian(self.matrix)
 
 
 def connectivity_matrix(pair_rss_db: np.ndarray, threshold_db: float | np.ndarray,
@@ -97,5 +101,4 @@ def connectivity(pair_rss_db: np.ndarray, threshold_db: float | np.ndarray,
     n = c.shape[0]
     count, labels = components(c)
     rank = n - count
-    return Connectivity(c, laplacian(c), rank, relative_connectivity_index(rank, n),
-                        labels, count)
+    return Connectivity(c, rank, relative_connectivity_index(rank, n), labels, count)

@@ -47,6 +47,9 @@ class RfParams:
     vicinity_gates_links : an edge of (3.22) also needs each end in the other's vicinity
         (3.15), not only RSS >= v (the disconnections of Sec. 3.2.5 / Fig. 3.7).
     omni_gain_db : gain of an omnidirectional antenna, dBi (0 means G = 1).
+    cutoff_sigmas : k of the sensitivity cutoff (decision 22, :mod:`channel.cutoff`): node
+        pairs too far apart to reach v with peak gains and chi = k sigma are not evaluated
+        (no link, ``-inf`` RSS); ``inf`` (the default): every pair is evaluated.
     """
 
     tx_power_dbw: float = param(unit="dBW", symbol="p_TX (3.16), Table 3.1")
@@ -60,6 +63,9 @@ class RfParams:
     vicinity_gates_links: bool = param(False, symbol="(3.15) in (3.22)",
                                        doc="an edge also needs both ends in each other's vicinity")
     omni_gain_db: float = param(0.0, unit="dBi", symbol="G, Section 3.2.1")
+    cutoff_sigmas: float = param(math.inf, ge=0, allow_inf=True, symbol="k, decision 22",
+                                 doc="evaluate only pairs that can reach v with peak gains and "
+                                 "k sigma of shadowing; inf: every pair")
 
     @property
     def wavelength_m(self) -> float:

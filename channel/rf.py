@@ -106,9 +106,19 @@ def diversity(rss_per_antenna: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     Returns
     -------
     rss : dB, shape (...): the maximum over antennas.
-    antenna : 0-based index of that antenna (the dissertation's A_{r_j} minus one).
+    antenna : 0-based index of that antenna (the dissertation's A_{r_j} minus one), the
+        first one on a tie, as ``argmax``.
     """
-    return rss_per_antenna.max(axis=-1), rss_per_antenna.argmax(axis=-1)
+    # elementwise over the antenna slices: much faster than a reduction over a short last axis
+    slices = [rss_per_antenna[..., k] for k in range(rss_per_antenna.shape[-1])]
+    best = slices[0]
+    for values in slices[1:]:
+        best = np.maximum(best, values)
+    index = np.zeros(best.shape, np.intp)
+    for k in range(len(slices) - 1, 0, -1):  # the last assignment wins: the first maximum
+        index[slices[k] == best] = k
+    index[slices[0] == best] = 0
+    return best, index
 
 
 def pair_rss(rss_per_antenna: np.ndarray) -> np.ndarray:

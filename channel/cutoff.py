@@ -1,0 +1,248 @@
+"""The sensitivity cutoff: the RF model evaluated only on node pairs that can matter.
+
+A pair of nodes farther apart than the distance at which (3.16)/(4.35) cannot reach the
+sensitivity v of (3.22), even with both antennas at their peak gain and a shadowing draw
+k sigma above its mean, is not evaluated: it is reported as "no link", ``-inf`` RSS, left
+out of the aggregate (3.19). The pairs within reach are found with a k-d tree
+(:class:`scipy.spatial.cKDTree`), so the cost grows with the neighbours, not with N^2.
+
+Bound. With every other term at its maximum, a cut antenna pair reaches v only if its
+chi exceeds k sigma: probability Q(k). A node pair has ``n_i n_j`` distinct antenna pairs
+(16, 4 or 1, decision 5), so a cut pair would have been above v (in either direction) with
+probability at most ``n_i n_j Q(k)`` per step: 4.6e-6 for two quadrotors at k = 5. With
+sigma = 0 the cutoff is exact.
+
+Shadowing on the kept pairs is held per node pair, padded to (4, 4) antennas
+(:class:`PairShadowing`); one standard normal per distinct antenna pair, drawn in the
+order of the sorted pair keys. A pair kept at consecutive steps evolves by the
+Gauss-Markov rule of :mod:`channel.shadowing`; a pair entering the kept set gets a fresh
+draw (its stationary distribution).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+from scipy.special import ndtr
+
+from channel.antenna import N_ANTENNAS, AntennaGeometry, directional_gain_db
+from channel.params import AntennaParams, RfParams
+from channel.rf import diversity, path_loss_db, rss_db
+
+
+def path_loss_inverse_m(loss_db: float, rf: RfParams) -> float:
+    """The antenna distance at which :func:`channel.rf.path_loss_db` reaches ``loss_db``, m.
+
+    The two-segment log-distance loss of (3.16)/(4.35) inverted: 20 dB/decade up to
+    d_o, 10 alpha dB/decade beyond; 0 where the loss asked for is at or below 0 dB (the
+    near-field clamp).
+    """
+    ref = float(path_loss_db(rf.reference_distance_m, rf))
+    if loss_db <= 0.0:
+        return 0.0
+    slope = 20.0 if loss_db <= ref else 10.0 * rf.path_loss_exponent
+    return rf.reference_distance_m * 10.0 ** ((loss_db - ref) / slope)
+
+
+def cutoff_distances(rf: RfParams, antenna: AntennaParams, k_sigma: float) -> np.ndarray:
+    """Node distance beyond which a pair cannot reach v, m, (2, 2) by [directional i, j].
+
+    RSS <= p_TX + G_i,max + G_j,max - PL(d_ant) + k sigma < v once
+    ``d_ant > PL^-1(p_TX + G_i,max + G_j,max + k sigma - v)``; antennas sit at most the
+    arm length from the body origin, so node distance d >= d_ant - r_i - r_j.
+    """
+    peak = (rf.omni_gain_db, antenna.peak_gain_dbi)
+    arm = (0.0, antenna.arm_length_m)
+    table = np.empty((2, 2))
+    for a in (0, 1):
+        for b in (0, 1):
+            budget = (rf.tx_power_dbw + peak[a] + peak[b] + k_sigma * rf.shadowing_sigma_db
+                      - rf.rss_threshold_db)
+            table[a, b] = path_loss_inverse_m(budget, rf) + arm[a] + arm[b]
+    return table
+
+
+def cut_link_probability(k_sigma: float, sigma_db: float, n_antenna_pairs: int = 16) -> float:
+    """Upper bound of the probability that a cut node pair is above v at one step.
+
+    ``n_antenna_pairs`` Q(k) (a union bound over the distinct antenna pairs); 0 without
+    shadowing.
+    """
+    if sigma_db <= 0.0:
+        return 0.0
+    return min(1.0, n_antenna_pairs * float(ndtr(-k_sigma)))
+
+
+@dataclass(frozen=True)
+class KeptPairs:
+    """Node pairs within the cutoff, i < j, sorted by ``key = i * N + j``.
+
+    Attributes
+    ----------
+    first, second : node indices i and j, shape (P,).
+    keys : ``i * N + j``, int64, increasing, shape (P,).
+    distance : node distance, m, shape (P,).
+    """
+
+    first: np.ndarray
+    second: np.ndarray
+    keys: np.ndarray
+    distance: np.ndarray
+
+    @classmethod
+    def within(cls, positions: np.ndarray, directional: np.ndarray,
+               distances: np.ndarray) -> KeptPairs:
+        """Pairs of ``positions`` (N, 3) closer than ``distances[dir_i, dir_j]`` (k-d tree)."""
+        n = positions.shape[0]
+        if n < 2:
+            empty = np.zeros(0, np.intp)
+            return cls(empty, empty, empty.astype(np.int64), np.zeros(0))
+        pairs = cKDTree(positions).query_pairs(float(distances.max()), output_type="ndarray")
+        keys = np.sort(pairs[:, 0].astype(np.int64) * n + pairs[:, 1])
+        first, second = np.divmod(keys, n)
+        distance = np.linalg.norm(positions[second] - positions[first], axis=1)
+        keep = distance <= distances[directional[first].astype(np.intp),
+                                     directional[second].astype(np.intp)]
+        return cls(first[keep].astype(np.intp), second[keep].astype(np.intp), keys[keep],
+                   distance[keep])
+
+    @classmethod
+    def every(cls, n: int) -> KeptPairs:
+        """All N (N - 1) / 2 pairs (distances not computed: zeros)."""
+        first, second = np.triu_indices(n, 1)
+        keys = first.astype(np.int64) * n + second
+        return cls(first.astype(np.intp), second.astype(np.intp), keys, np.zeros(keys.shape))
+
+
+def _distinct_slots(directional: np.ndarray) -> np.ndarray:
+    """Antenna slot used for each padded slot k: k on a directional node, 0 on an omni one."""
+    return np.arange(N_ANTENNAS)[None, :] * directional[:, None].astype(np.intp)
+
+
+@dataclass(frozen=True)
+class PairShadowing:
+    """Shadowing chi on the kept node pairs, dB, padded ``[p, k of i, l of j]``, (P, 4, 4).
+
+    An omni node's four padded antennas hold one value (the draws of its slot 0), as in
+    :mod:`channel.shadowing`. ``keys`` are those of :class:`KeptPairs`.
+    """
+
+    keys: np.ndarray
+    chi_db: np.ndarray
+
+    @classmethod
+    def draw(cls, rng: np.random.Generator, pairs: KeptPairs, directional: np.ndarray,
+             sigma_db: float, previous: PairShadowing | None = None,
+             rho: float | np.ndarray = 0.0) -> PairShadowing:
+        """chi for ``pairs``: fresh draws, evolved from ``previous`` where a pair persists.
+
+        One ``standard_normal((P, 4, 4))`` per step; ``rho`` is a scalar or per node pair,
+        (N, N) or (N, 1, N, 1) (see :mod:`channel.shadowing`).
+        """
+        p = pairs.keys.shape[0]
+        z = rng.standard_normal((p, N_ANTENNAS, N_ANTENNAS), dtype=np.float32)
+        slots = _distinct_slots(directional)
+        chi = z[np.arange(p)[:, None, None], slots[pairs.first][:, :, None],
+                slots[pairs.second][:, None, :]]
+        chi *= np.float32(sigma_db)
+        if previous is not None and previous.keys.size and p:
+            at = np.minimum(np.searchsorted(previous.keys, pairs.keys), previous.keys.size - 1)
+            kept = previous.keys[at] == pairs.keys
+            r = np.asarray(rho, dtype=np.float32)
+            if r.ndim:
+                n = directional.shape[0]
+                r = r.reshape(n, n)[pairs.first, pairs.second][kept][:, None, None]
+            chi[kept] *= np.sqrt(np.float32(1.0) - r * r)
+            chi[kept] += r * previous.chi_db[at[kept]]
+        return cls(pairs.keys, chi)
+
+    @classmethod
+    def from_distinct(cls, chi_db: np.ndarray, directional: np.ndarray) -> PairShadowing:
+        """The pairs' chi from a full-model draw on distinct antennas (M, M), every pair.
+
+        Lets the cutoff and the full model be compared on one shadowing realisation.
+        """
+        from channel.rf_kernel import AntennaIndex
+
+        index = AntennaIndex.of(directional)
+        pairs = KeptPairs.every(directional.shape[0])
+        padded = index.slot.reshape(-1, N_ANTENNAS)
+        chi = np.asarray(chi_db)[padded[pairs.first][:, :, None], padded[pairs.second][:, None, :]]
+        return cls(pairs.keys, chi.astype(np.float32))
+
+
+def kept_pair_rss(geometry: AntennaGeometry, pairs: KeptPairs, rf: RfParams,
+                  antenna: AntennaParams, chi: PairShadowing | None) -> np.ndarray:
+    """RSS of the kept pairs, dBW, float64, ``[p, k of i, l of j]``, shape (P, 4, 4).
+
+    :func:`channel.rf.antenna_pair_rss` (the float64 reference of the model) on those
+    pairs only: the same pattern (:func:`channel.antenna.directional_gain_db`) and
+    (4.35)-(4.36) (:func:`channel.rf.rss_db`). Reciprocal: the value is the RSS at
+    antenna k of i from antenna l of j and at l of j from k of i.
+    """
+    i, j = pairs.first, pairs.second
+    pos = np.moveaxis(geometry.positions, -1, 0)  # (3, N, 4): component-major, elementwise below
+    bore = np.moveaxis(geometry.boresights, -1, 0)
+    offset = pos[:, j][:, :, None, :] - pos[:, i][:, :, :, None]  # (3, P, 4, 4), from i's to j's
+    distance = np.sqrt(offset[0] ** 2 + offset[1] ** 2 + offset[2] ** 2)
+    inv = 1.0 / np.maximum(distance, np.finfo(float).tiny)
+    cos_i = sum(bore[c, i][:, :, None] * offset[c] for c in range(3)) * inv
+    cos_j = sum(bore[c, j][:, None, :] * offset[c] for c in range(3)) * -inv
+    directional = geometry.directional
+    g_i = np.where(directional[i][:, None, None], directional_gain_db(cos_i, antenna, out=cos_i),
+                   rf.omni_gain_db)
+    g_j = np.where(directional[j][:, None, None], directional_gain_db(cos_j, antenna, out=cos_j),
+                   rf.omni_gain_db)
+    return rss_db(distance, rf, g_j, g_i, 0.0 if chi is None else chi.chi_db)
+
+
+def scatter_per_antenna(rss: np.ndarray, pairs: KeptPairs,
+                        n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The kept pairs' RSS on all N nodes, ``-inf`` (no link) on every cut pair.
+
+    Returns ``(rss_per_antenna, pair_rss, best_antenna)`` as
+    :class:`channel.measurement.RfMeasurement`: float32 (N, N, 4) with transmit
+    selection (decision 5), float32 (N, N) and int (N, N) after diversity (3.20)-(3.21),
+    which is taken on the kept pairs only (antenna 0 on a cut pair, as on an all ``-inf`` row).
+    """
+    per_antenna = np.full((n, n, N_ANTENNAS), -np.inf, np.float32)
+    pair = np.full((n, n), -np.inf, np.float32)
+    best = np.zeros((n, n), np.int64)
+    for rx, tx, values in ((pairs.first, pairs.second, rss.max(axis=2)),
+                           (pairs.second, pairs.first, rss.max(axis=1))):
+        values = values.astype(np.float32)
+        per_antenna[rx, tx] = values
+        pair[rx, tx], best[rx, tx] = diversity(values)
+    return per_antenna, pair, best
+
+
+def kept_aggregate(rss: np.ndarray, pairs: KeptPairs, positions: np.ndarray,
+                   vicinity_m: float | np.ndarray, horizontal: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Aggregate RSS per antenna (3.19) over the kept pairs in the vicinity, and the mask.
+
+    Returns ``(aggregate, in_vicinity)``: dBW, (N, 4), ``-inf`` for a node with no kept
+    neighbour in its vicinity; and per kept pair ``(j in the vicinity of i, i in that of j)``,
+    bool, (2, P).
+    """
+    n = positions.shape[0]
+    axes = 2 if horizontal else 3
+    delta = np.broadcast_to(np.asarray(vicinity_m, dtype=float), (n,))
+    d = np.linalg.norm(positions[pairs.second, :axes] - positions[pairs.first, :axes], axis=1)
+    near = np.stack([d <= delta[pairs.first], d <= delta[pairs.second]])
+    lin_i = 10.0 ** (rss.max(axis=2) / 10.0) * near[0][:, None]  # at i from j
+    lin_j = 10.0 ** (rss.max(axis=1) / 10.0) * near[1][:, None]  # at j from i
+    slots = np.arange(N_ANTENNAS)
+    index = np.concatenate([(pairs.first[:, None] * N_ANTENNAS + slots).ravel(),
+                            (pairs.second[:, None] * N_ANTENNAS + slots).ravel()])
+    total = np.bincount(index, np.concatenate([lin_i.ravel(), lin_j.ravel()]),
+                        minlength=n * N_ANTENNAS).reshape(n, N_ANTENNAS)
+    with np.errstate(divide="ignore"):
+        return 10.0 * np.log10(total), near
+
+
+def cutoff_is_on(rf: RfParams) -> bool:
+    """Whether ``rf.cutoff_sigmas`` asks for the cutoff (``inf``: every pair evaluated)."""
+    return math.isfinite(rf.cutoff_sigmas)
