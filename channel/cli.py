@@ -31,7 +31,9 @@ def register(commands, benches) -> None:
     add_compare_parser(what)
     bench = benches.add_parser("channel", help="channel service cost per step beside a naive loop")
     bench.add_argument("--json", action="store_true", help="print JSON only")
-    bench.add_argument("--counts", default="10,50,200", help="radio counts")
+    bench.add_argument("--counts", default="10,50,200", help="radio counts of the full model (20 m cube)")
+    bench.add_argument("--cutoff-counts", default="200,1000",
+                       help="radio counts of the sensitivity cutoff (a field growing with the count)")
     bench.add_argument("--steps", type=int, default=30, help="steps per measurement")
     bench.set_defaults(handler=_bench_channel)
 
@@ -46,6 +48,7 @@ def _plot_channel(args) -> int:
 def _bench_channel(args) -> int:
     from channel.bench import run_bench
 
-    report = run_bench([int(c) for c in args.counts.split(",")], steps=args.steps)
+    report = run_bench([int(c) for c in args.counts.split(",")], steps=args.steps,
+                       cutoff_counts=[int(c) for c in args.cutoff_counts.split(",") if c])
     print(json.dumps(report, indent=2))
     return EXIT_OK

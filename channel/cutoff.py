@@ -117,11 +117,6 @@ class KeptPairs:
         return cls(first.astype(np.intp), second.astype(np.intp), keys, np.zeros(keys.shape))
 
 
-def _distinct_slots(directional: np.ndarray) -> np.ndarray:
-    """Antenna slot used for each padded slot k: k on a directional node, 0 on an omni one."""
-    return np.arange(N_ANTENNAS)[None, :] * directional[:, None].astype(np.intp)
-
-
 @dataclass(frozen=True)
 class PairShadowing:
     """Shadowing chi on the kept node pairs, dB, padded ``[p, k of i, l of j]``, (P, 4, 4).
@@ -143,10 +138,10 @@ class PairShadowing:
         (N, N) or (N, 1, N, 1) (see :mod:`channel.shadowing`).
         """
         p = pairs.keys.shape[0]
-        z = rng.standard_normal((p, N_ANTENNAS, N_ANTENNAS), dtype=np.float32)
-        slots = _distinct_slots(directional)
-        chi = z[np.arange(p)[:, None, None], slots[pairs.first][:, :, None],
-                slots[pairs.second][:, None, :]]
+        chi = rng.standard_normal((p, N_ANTENNAS, N_ANTENNAS), dtype=np.float32)
+        omni_first, omni_second = ~directional[pairs.first], ~directional[pairs.second]
+        chi[omni_first] = chi[omni_first][:, :1, :]  # one antenna: its slot 0 everywhere
+        chi[omni_second] = chi[omni_second][:, :, :1]
         chi *= np.float32(sigma_db)
         if previous is not None and previous.keys.size and p:
             at = np.minimum(np.searchsorted(previous.keys, pairs.keys), previous.keys.size - 1)
@@ -167,9 +162,8 @@ class PairShadowing:
         """
         from channel.rf_kernel import AntennaIndex
 
-        index = AntennaIndex.of(directional)
         pairs = KeptPairs.every(directional.shape[0])
-        padded = index.slot.reshape(-1, N_ANTENNAS)
+        padded = AntennaIndex.of(directional).slot.reshape(-1, N_ANTENNAS)
         chi = np.asarray(chi_db)[padded[pairs.first][:, :, None], padded[pairs.second][:, None, :]]
         return cls(pairs.keys, chi.astype(np.float32))
 
@@ -199,48 +193,83 @@ def kept_pair_rss(geometry: AntennaGeometry, pairs: KeptPairs, rf: RfParams,
     return rss_db(distance, rf, g_j, g_i, 0.0 if chi is None else chi.chi_db)
 
 
-def scatter_per_antenna(rss: np.ndarray, pairs: KeptPairs,
+def transmit_selection(rss: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per receive antenna RSS of the kept pairs, float32, (P, 4) each way (decision 5).
+
+    Returns ``(at_first, at_second)``: at antenna k of i the best over j's antennas, and at
+    antenna l of j the best over i's. Elementwise maxima of the four slices (a reduction
+    over a length-4 axis is several times slower); the same values as ``max``.
+    """
+    rss = rss.astype(np.float32)
+    at_first = np.maximum(np.maximum(rss[:, :, 0], rss[:, :, 1]), np.maximum(rss[:, :, 2], rss[:, :, 3]))
+    at_second = np.maximum(np.maximum(rss[:, 0], rss[:, 1]), np.maximum(rss[:, 2], rss[:, 3]))
+    return at_first, at_second
+
+
+def scatter_per_antenna(at_first: np.ndarray, at_second: np.ndarray, pairs: KeptPairs,
                         n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The kept pairs' RSS on all N nodes, ``-inf`` (no link) on every cut pair.
 
     Returns ``(rss_per_antenna, pair_rss, best_antenna)`` as
-    :class:`channel.measurement.RfMeasurement`: float32 (N, N, 4) with transmit
-    selection (decision 5), float32 (N, N) and int (N, N) after diversity (3.20)-(3.21),
-    which is taken on the kept pairs only (antenna 0 on a cut pair, as on an all ``-inf`` row).
+    :class:`channel.measurement.RfMeasurement`: float32 (N, N, 4), float32 (N, N) and
+    int (N, N) after diversity (3.20)-(3.21), which is taken on the kept pairs only
+    (antenna 0 on a cut pair, as on any all ``-inf`` row).
     """
-    per_antenna = np.full((n, n, N_ANTENNAS), -np.inf, np.float32)
-    pair = np.full((n, n), -np.inf, np.float32)
-    best = np.zeros((n, n), np.int64)
-    for rx, tx, values in ((pairs.first, pairs.second, rss.max(axis=2)),
-                           (pairs.second, pairs.first, rss.max(axis=1))):
-        values = values.astype(np.float32)
-        per_antenna[rx, tx] = values
-        pair[rx, tx], best[rx, tx] = diversity(values)
-    return per_antenna, pair, best
+    per_antenna = np.full((n * n, N_ANTENNAS), -np.inf, np.float32)
+    pair = np.full(n * n, -np.inf, np.float32)
+    best = np.zeros(n * n, np.intp)
+    for rx, tx, values in ((pairs.first, pairs.second, at_first),
+                           (pairs.second, pairs.first, at_second)):
+        flat = rx * n + tx
+        per_antenna[flat] = values
+        pair[flat], best[flat] = diversity(values)
+    return per_antenna.reshape(n, n, N_ANTENNAS), pair.reshape(n, n), best.reshape(n, n)
 
 
-def kept_aggregate(rss: np.ndarray, pairs: KeptPairs, positions: np.ndarray,
-                   vicinity_m: float | np.ndarray, horizontal: bool) -> tuple[np.ndarray, np.ndarray]:
+def kept_aggregate(at_first: np.ndarray, at_second: np.ndarray, pairs: KeptPairs,
+                   positions: np.ndarray, vicinity_m: float | np.ndarray,
+                   horizontal: bool) -> tuple[np.ndarray, np.ndarray]:
     """Aggregate RSS per antenna (3.19) over the kept pairs in the vicinity, and the mask.
 
-    Returns ``(aggregate, in_vicinity)``: dBW, (N, 4), ``-inf`` for a node with no kept
-    neighbour in its vicinity; and per kept pair ``(j in the vicinity of i, i in that of j)``,
-    bool, (2, P).
+    Returns ``(aggregate, in_vicinity)``: dBW, float32, (N, 4), ``-inf`` for a node with no
+    kept neighbour in its vicinity; and per kept pair ``(j in the vicinity of i, i in that
+    of j)``, bool, (2, P).
     """
     n = positions.shape[0]
     axes = 2 if horizontal else 3
     delta = np.broadcast_to(np.asarray(vicinity_m, dtype=float), (n,))
     d = np.linalg.norm(positions[pairs.second, :axes] - positions[pairs.first, :axes], axis=1)
     near = np.stack([d <= delta[pairs.first], d <= delta[pairs.second]])
-    lin_i = 10.0 ** (rss.max(axis=2) / 10.0) * near[0][:, None]  # at i from j
-    lin_j = 10.0 ** (rss.max(axis=1) / 10.0) * near[1][:, None]  # at j from i
+    lin_first = 10.0 ** (at_first / np.float32(10.0)) * near[0][:, None]
+    lin_second = 10.0 ** (at_second / np.float32(10.0)) * near[1][:, None]
     slots = np.arange(N_ANTENNAS)
     index = np.concatenate([(pairs.first[:, None] * N_ANTENNAS + slots).ravel(),
                             (pairs.second[:, None] * N_ANTENNAS + slots).ravel()])
-    total = np.bincount(index, np.concatenate([lin_i.ravel(), lin_j.ravel()]),
+    total = np.bincount(index, np.concatenate([lin_first.ravel(), lin_second.ravel()]),
                         minlength=n * N_ANTENNAS).reshape(n, N_ANTENNAS)
     with np.errstate(divide="ignore"):
-        return 10.0 * np.log10(total), near
+        return (10.0 * np.log10(total)).astype(np.float32), near
+
+
+def above_threshold_bound(distance_m: np.ndarray, directional_i: np.ndarray,
+                          directional_j: np.ndarray, rf: RfParams,
+                          antenna: AntennaParams) -> np.ndarray:
+    """Upper bound of the probability that a node pair is above v at one step, per pair.
+
+    With peak gains at both ends and the antennas as close as the arms allow, the pair
+    reaches v only if some antenna pair's chi exceeds the margin m = v - RSS_max(d):
+    ``n_i n_j Q(m / sigma)`` (union bound; 1 where m <= 0, 0 without shadowing where m > 0).
+    For a cut pair m >= k sigma, so this is at most :func:`cut_link_probability`.
+    """
+    peak = np.where(directional_i, antenna.peak_gain_dbi, rf.omni_gain_db) + np.where(
+        directional_j, antenna.peak_gain_dbi, rf.omni_gain_db)
+    arms = antenna.arm_length_m * (directional_i.astype(float) + directional_j)
+    closest = np.maximum(distance_m - arms, 0.0)
+    margin = rf.rss_threshold_db - (rf.tx_power_dbw + peak - path_loss_db(closest, rf))
+    pairs = np.where(directional_i, N_ANTENNAS, 1) * np.where(directional_j, N_ANTENNAS, 1)
+    if rf.shadowing_sigma_db <= 0.0:
+        return (margin <= 0.0).astype(float)
+    return np.minimum(1.0, pairs * ndtr(-margin / rf.shadowing_sigma_db))
 
 
 def cutoff_is_on(rf: RfParams) -> bool:

@@ -13,7 +13,8 @@ import numpy as np
 
 from channel.antenna import RadioBatch, antenna_geometry
 from channel.cutoff import (KeptPairs, PairShadowing, cutoff_distances, cutoff_is_on,
-                            kept_aggregate, kept_pair_rss, scatter_per_antenna)
+                            kept_aggregate, kept_pair_rss, scatter_per_antenna,
+                            transmit_selection)
 from channel.network import Connectivity, connectivity
 from channel.params import AntennaParams, RfParams
 from channel.rf import aggregate_rss, diversity, neighbours
@@ -116,10 +117,11 @@ def _measure_kept_pairs(radios: RadioBatch, rf: RfParams, antenna: AntennaParams
     chi = None
     if rf.shadowing_sigma_db > 0.0:
         chi = PairShadowing.draw(rng, pairs, directional, rf.shadowing_sigma_db, previous, rho)
-    rss = kept_pair_rss(antenna_geometry(radios, antenna), pairs, rf, antenna, chi)
-    per_antenna, best, best_k = scatter_per_antenna(rss, pairs, n)
-    agg_k, near = kept_aggregate(rss, pairs, radios.positions, vicinity_m, rf.vicinity_horizontal)
-    agg_k = agg_k.astype(np.float32)
+    at_first, at_second = transmit_selection(
+        kept_pair_rss(antenna_geometry(radios, antenna), pairs, rf, antenna, chi))
+    per_antenna, best, best_k = scatter_per_antenna(at_first, at_second, pairs, n)
+    agg_k, near = kept_aggregate(at_first, at_second, pairs, radios.positions, vicinity_m,
+                                 rf.vicinity_horizontal)
     agg, _ = diversity(agg_k)
     allowed = None
     if rf.vicinity_gates_links:
