@@ -149,8 +149,8 @@ class TrafficEngine:
             loss = None if loss_probability is None else loss_probability.get(medium)
             self._expand_broadcasts(medium, rates)
             next_hop = self._routes(medium, rates)
-            for node in range(self.n_nodes):
-                queue = self._queues.get((medium, node), [])
+            for node in self._busy(medium):
+                queue = self._queues[(medium, node)]
                 keep: list[_Message] = []
                 for msg in queue:
                     done = self._advance(msg, rates, capacity, next_hop)
@@ -170,9 +170,13 @@ class TrafficEngine:
             self._admit(msg, node)
         return deliveries
 
+    def _busy(self, medium: str) -> list[int]:
+        """Nodes with a message queued on ``medium``, in node order (an empty queue has no work)."""
+        return sorted(node for (med, node), queue in self._queues.items() if med == medium and queue)
+
     def _expand_broadcasts(self, medium: str, rates: np.ndarray) -> None:
-        for node in range(self.n_nodes):
-            queue = self._queues.get((medium, node), [])
+        for node in self._busy(medium):
+            queue = self._queues[(medium, node)]
             out: list[_Message] = []
             for msg in queue:
                 neighbours = np.flatnonzero(rates[node] > 0.0)
