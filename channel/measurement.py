@@ -15,7 +15,7 @@ from channel.antenna import RadioBatch, antenna_geometry
 from channel.cutoff import (KeptPairs, PairShadowing, cutoff_distances, cutoff_is_on,
                             kept_aggregate, kept_pair_rss, scatter_per_antenna,
                             transmit_selection)
-from channel.network import Connectivity, connectivity
+from channel.network import Connectivity, connectivity, connectivity_of_pairs
 from channel.params import AntennaParams, RfParams
 from channel.rf import aggregate_rss, diversity, neighbours
 from channel.rf_kernel import AntennaIndex, distinct_pair_rss, rss_per_antenna
@@ -124,10 +124,10 @@ def _measure_kept_pairs(radios: RadioBatch, rf: RfParams, antenna: AntennaParams
                                  rf.vicinity_horizontal)
     agg, _ = diversity(agg_k)
     allowed = None
-    if rf.vicinity_gates_links:
+    both = near[0] & near[1] if rf.vicinity_gates_links else None
+    if both is not None:
         allowed = np.zeros((n, n), bool)
-        both = near[0] & near[1]
         allowed[pairs.first[both], pairs.second[both]] = True
         allowed |= allowed.T
-    return RfMeasurement(per_antenna, best, best_k, agg_k, agg, chi,
-                         connectivity(best, rf.rss_threshold_db, allowed), allowed)
+    graph = connectivity_of_pairs(n, pairs.first, pairs.second, best, rf.rss_threshold_db, both)
+    return RfMeasurement(per_antenna, best, best_k, agg_k, agg, chi, graph, allowed)

@@ -72,10 +72,7 @@ def components(matrix: np.ndarray) -> tuple[int, np.ndarray]:
     if n == 0:
         return 0, np.zeros(0, dtype=np.int64)
     if n > 64:  # large graphs: scipy on a sparse matrix (its dense-input path is slow)
-        count, labels = connected_components(csr_matrix(matrix), directed=False)
-        first = np.full(count, n, dtype=np.int64)
-        np.minimum.at(first, labels, np.arange(n))
-        return int(count), first[labels]
+        return _sparse_components(csr_matrix(matrix))
     # small graphs: transitive closure by repeated squaring of (C + I): at most ceil(log2 N) + 1
     # products of an N x N matrix, cheaper than scipy's call overhead for N <= 64
     reach = (matrix != 0) | np.eye(n, dtype=bool)
@@ -87,6 +84,40 @@ def components(matrix: np.ndarray) -> tuple[int, np.ndarray]:
         reach = grown
     labels = reach.argmax(axis=1)  # smallest node index in each component
     return int(np.count_nonzero(labels == np.arange(n))), labels
+
+
+def _sparse_components(graph: csr_matrix) -> tuple[int, np.ndarray]:
+    """:func:`components` of a sparse graph, each labelled by its smallest node index."""
+    n = graph.shape[0]
+    count, labels = connected_components(graph, directed=False)
+    first = np.full(count, n, dtype=np.int64)
+    np.minimum.at(first, labels, np.arange(n))
+    return int(count), first[labels]
+
+
+def connectivity_of_pairs(n: int, first: np.ndarray, second: np.ndarray,
+                          pair_rss_db: np.ndarray, threshold_db: float,
+                          allowed: np.ndarray | None = None) -> Connectivity:
+    """:func:`connectivity` when only the pairs (first[p], second[p]) can link (i < j).
+
+    Used by the sensitivity cutoff (decision 22): every other pair is below v, so the
+    edges, (3.22) on those pairs, and the components come from the pair list, without a
+    pass over the N x N matrix. ``pair_rss_db`` is (N, N) as in :func:`connectivity`;
+    ``allowed`` per pair, bool (P,), or None.
+    """
+    linked = (pair_rss_db[first, second] >= threshold_db) & (pair_rss_db[second, first] >= threshold_db)
+    if allowed is not None:
+        linked &= allowed
+    i, j = first[linked], second[linked]
+    c = np.zeros((n, n), np.int8)
+    c[i, j] = 1
+    c[j, i] = 1
+    if n <= 64:
+        count, labels = components(c)
+    else:
+        count, labels = _sparse_components(csr_matrix((np.ones(i.size, np.int8), (i, j)), shape=(n, n)))
+    rank = n - count
+    return Connectivity(c, rank, relative_connectivity_index(rank, n), labels, count)
 
 
 def relative_connectivity_index(rank: int, n_nodes: int) -> float:

@@ -58,9 +58,9 @@ def test_cutoff_distance_is_where_the_best_case_reaches_v():
     assert table[0, 1] == table[1, 0] and table[0, 0] < table[0, 1] < table[1, 1]
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_cutoff_equals_the_full_model_on_kept_pairs_and_cut_pairs_are_below_v(seed):
-    rf = load_rf("rf_table_3_1")
+@pytest.mark.parametrize("seed, gated", [(0, False), (1, False), (2, True)])
+def test_cutoff_equals_the_full_model_on_kept_pairs_and_cut_pairs_are_below_v(seed, gated):
+    rf = load_rf("rf_table_3_1", vicinity_m=3.0 if gated else 1.0, vicinity_gates_links=gated)
     radios = field(seed, 120)
     full, cut = full_and_cut(radios, rf, CUTOFF_SIGMAS, seed)
     others = ~np.eye(120, dtype=bool)
@@ -71,7 +71,8 @@ def test_cutoff_equals_the_full_model_on_kept_pairs_and_cut_pairs_are_below_v(se
     assert full.pair_rss[others & ~kept].max() < rf.rss_threshold_db
     np.testing.assert_array_equal(cut.graph.matrix, full.graph.matrix)  # no link lost or gained
     assert cut.graph.index == full.graph.index and cut.graph.n_components == full.graph.n_components
-    # the vicinity (1 m, Table 3.1) lies well inside the cutoff: the aggregate (3.19) is unchanged
+    np.testing.assert_array_equal(cut.link_allowed, full.link_allowed)
+    # the vicinity (1 m, Table 3.1; 3 m) lies inside the cutoff: the aggregate (3.19) is unchanged
     np.testing.assert_allclose(cut.aggregate, full.aggregate, atol=1e-3)
 
 
