@@ -76,6 +76,9 @@ def cut_link_probability(k_sigma: float, sigma_db: float, n_antenna_pairs: int =
     return min(1.0, n_antenna_pairs * float(ndtr(-k_sigma)))
 
 
+_WIDER = 1.0 + 1e-9
+
+
 @dataclass(frozen=True)
 class KeptPairs:
     """Node pairs within the cutoff, i < j, sorted by ``key = i * N + j``.
@@ -95,13 +98,24 @@ class KeptPairs:
     @classmethod
     def within(cls, positions: np.ndarray, directional: np.ndarray,
                distances: np.ndarray) -> KeptPairs:
-        """Pairs of ``positions`` (N, 3) closer than ``distances[dir_i, dir_j]`` (k-d tree)."""
+        """Pairs of ``positions`` (N, 3) closer than ``distances[dir_i, dir_j]``.
+
+        One k-d tree per radio kind, each queried at its own kind pair's distance (a
+        hair wider, so the tree's rounding cannot drop a pair the exact test keeps).
+        """
         n = positions.shape[0]
-        if n < 2:
-            empty = np.zeros(0, np.intp)
-            return cls(empty, empty, empty.astype(np.int64), np.zeros(0))
-        pairs = cKDTree(positions).query_pairs(float(distances.max()), output_type="ndarray")
-        keys = np.sort(pairs[:, 0].astype(np.int64) * n + pairs[:, 1])
+        quads, omnis = np.flatnonzero(directional), np.flatnonzero(~directional)
+        trees = {True: cKDTree(positions[quads]), False: cKDTree(positions[omnis])}
+        nodes = {True: quads, False: omnis}
+        found = []
+        for kind in (True, False):
+            same = trees[kind].query_pairs(distances[int(kind), int(kind)] * _WIDER, output_type="ndarray")
+            found.append(nodes[kind][same.reshape(-1, 2)])
+        across = trees[True].sparse_distance_matrix(trees[False], distances[1, 0] * _WIDER,
+                                                    output_type="ndarray")
+        found.append(np.column_stack([quads[across["i"]], omnis[across["j"]]]))
+        pairs = np.concatenate(found)
+        keys = np.sort(pairs.min(axis=1).astype(np.int64) * n + pairs.max(axis=1))
         first, second = np.divmod(keys, n)
         distance = np.linalg.norm(positions[second] - positions[first], axis=1)
         keep = distance <= distances[directional[first].astype(np.intp),
