@@ -145,3 +145,19 @@ def test_service_with_the_cutoff_reports_far_nodes_as_no_link(tmp_path):
     assert np.all(np.isneginf(far.pair_rss)) and not far.connected.any()
     a = table["net/rss/a"]
     assert a.connected[list(a.neighbours).index("b")]
+
+
+def test_bench_reports_the_cutoff_beside_the_full_model():
+    from channel.bench import run_bench
+
+    report = run_bench([10], steps=2, baseline_max=0, cutoff_counts=[60, 120], full_max=60)
+    rows = report["cutoff"]["counts"]
+    assert rows["60"]["full_model_ms_per_step"] > 0 and rows["120"]["full_model_ms_per_step"] is None
+    assert rows["120"]["model_ms_per_step"] > 0 and rows["120"]["service_ms_per_step"] > 0
+    effect = report["cutoff"]["effect"]
+    assert effect["radios"] == 60 and 0 < effect["pairs_kept_fraction"] < 1
+    assert effect["links_lost"] == effect["links_gained"] == 0
+    assert effect["index_cutoff"] == effect["index_full"]
+    assert effect["max_rss_difference_on_kept_db"] < 1e-3
+    assert effect["max_full_rss_of_cut_pair_dbw"] < effect["threshold_dbw"]
+    assert 0 <= effect["expected_links_lost_bound"] < 1e-3
