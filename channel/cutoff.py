@@ -187,9 +187,9 @@ def kept_pair_rss(geometry: AntennaGeometry, pairs: KeptPairs, rf: RfParams,
     """RSS of the kept pairs, dBW, float64, ``[p, k of i, l of j]``, shape (P, 4, 4).
 
     :func:`channel.rf.antenna_pair_rss` (the float64 reference of the model) on those
-    pairs only: the same pattern (:func:`channel.antenna.directional_gain_db`) and
-    (4.35)-(4.36) (:func:`channel.rf.rss_db`). Reciprocal: the value is the RSS at
-    antenna k of i from antenna l of j and at l of j from k of i.
+    pairs only: the same pattern (:func:`channel.antenna.directional_gain_db`, evaluated in
+    float32, within 1e-5 dB) and (4.35)-(4.36) (:func:`channel.rf.rss_db`). Reciprocal:
+    the value is the RSS at antenna k of i from antenna l of j and at l of j from k of i.
     """
     i, j = pairs.first, pairs.second
     pos = np.moveaxis(geometry.positions, -1, 0)  # (3, N, 4): component-major, elementwise below
@@ -197,8 +197,9 @@ def kept_pair_rss(geometry: AntennaGeometry, pairs: KeptPairs, rf: RfParams,
     offset = pos[:, j][:, :, None, :] - pos[:, i][:, :, :, None]  # (3, P, 4, 4), from i's to j's
     distance = np.sqrt(offset[0] ** 2 + offset[1] ** 2 + offset[2] ** 2)
     inv = 1.0 / np.maximum(distance, np.finfo(float).tiny)
-    cos_i = sum(bore[c, i][:, :, None] * offset[c] for c in range(3)) * inv
-    cos_j = sum(bore[c, j][:, None, :] * offset[c] for c in range(3)) * -inv
+    # the pattern in float32 (1e-5 dB, as the full model's kernel): half the cost of its arccos
+    cos_i = (sum(bore[c, i][:, :, None] * offset[c] for c in range(3)) * inv).astype(np.float32)
+    cos_j = (sum(bore[c, j][:, None, :] * offset[c] for c in range(3)) * -inv).astype(np.float32)
     directional = geometry.directional
     g_i = np.where(directional[i][:, None, None], directional_gain_db(cos_i, antenna, out=cos_i),
                    rf.omni_gain_db)
