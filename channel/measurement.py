@@ -54,7 +54,8 @@ class RfMeasurement:
 
 
 def measure_rf(radios: RadioBatch, rf: RfParams, antenna: AntennaParams,
-               rng: np.random.Generator, previous_shadowing_db: np.ndarray | None = None,
+               rng: np.random.Generator,
+               previous_shadowing_db: np.ndarray | PairShadowing | None = None,
                rho: float | np.ndarray = 0.0,
                vicinity_m: float | np.ndarray | None = None) -> RfMeasurement:
     """Full RF measurement update for one step.
@@ -64,7 +65,8 @@ def measure_rf(radios: RadioBatch, rf: RfParams, antenna: AntennaParams,
     radios : poses and radio kinds of every radio-carrying body.
     rf, antenna : parameters (e.g. ``load_rf("rf_table_3_1")``, ``load_antenna()``).
     rng : seeded generator of the channel participant.
-    previous_shadowing_db : last step's chi for correlated shadowing, or None.
+    previous_shadowing_db : last step's chi for correlated shadowing
+        (``RfMeasurement.shadowing_db``), or None.
     rho : correlation with the previous chi, scalar or per node pair, (N, N) or
         (N, 1, N, 1) (see :mod:`channel.shadowing`); ignored without ``previous_shadowing_db``.
     vicinity_m : delta_{n_i} of (3.15) per node, m, shape (N,), or a scalar; ``None``:
