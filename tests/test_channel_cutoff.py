@@ -98,7 +98,8 @@ def test_cut_pairs_bound_is_below_the_k_sigma_bound():
     d = np.linalg.norm(radios.positions[i] - radios.positions[j], axis=1)
     dir_i, dir_j = radios.directional[i], radios.directional[j]
     bound = above_threshold_bound(d[cut], dir_i[cut], dir_j[cut], rf, ANTENNA)
-    assert bound.max() <= cut_link_probability(5.0, rf.shadowing_sigma_db, 16) == pytest.approx(4.6e-6, rel=0.01)
+    k_sigma_bound = cut_link_probability(5.0, rf.shadowing_sigma_db, 16)
+    assert k_sigma_bound == pytest.approx(4.6e-6, rel=0.01) and bound.max() <= k_sigma_bound
     kept_bound = above_threshold_bound(d[~cut], dir_i[~cut], dir_j[~cut], rf, ANTENNA)
     assert kept_bound.max() == 1.0  # some kept pairs are well inside the range
 
