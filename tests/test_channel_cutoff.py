@@ -126,16 +126,18 @@ def test_kept_shadowing_evolves_and_new_pairs_draw_fresh():
     assert np.all(later.chi_db[omni_first] == later.chi_db[omni_first][:, :1, :])
 
 
-def test_service_with_the_cutoff_reports_far_nodes_as_no_link(tmp_path):
-    params = {"nodes": ["a", "b", "far"],
-              "rf_overrides": {"cutoff_sigmas": 5.0, "shadowing_sigma_db": 0.0}}
+@pytest.mark.parametrize("shadowing", ["iid", "temporal", "spatial", "frozen"])
+def test_service_with_the_cutoff_reports_far_nodes_as_no_link(tmp_path, shadowing):
+    params = {"nodes": ["a", "b", "far"], "shadowing": shadowing,
+              "rf_overrides": {"cutoff_sigmas": 5.0}}
     svc = in_process(service, "channel", params, tmp_path, 10_000, 0)
     try:
         bodies = [("a", BodyKind.QUADROTOR, (0, 0, 0.5)), ("b", BodyKind.ROVER, (3, 0, 0)),
                   ("far", BodyKind.QUADROTOR, (60, 0, 0.5))]  # 47.2 m: quad-quad cutoff
-        for k in range(2):
-            messages = [Message(n, 0, f"state/{n}", BodyState(kind, k * 10_000, np.array(p, float)).encode())
-                        for n, kind, p in bodies]
+        for k in range(4):  # "far" joins at step 1: the shadowing restarts
+            messages = [Message(n, 0, f"state/{n}", BodyState(kind, k * 10_000,
+                                                             np.array(p, float) + 0.01 * k).encode())
+                        for n, kind, p in bodies if k or n != "far"]
             svc.step(StepInfo(k, k * 10_000, 10_000), messages)
             out = svc.context.take_outbox()[2]
             svc.context.run_deferred()
@@ -143,9 +145,11 @@ def test_service_with_the_cutoff_reports_far_nodes_as_no_link(tmp_path):
         svc.close()
     table = {k: net.RssReport.decode(p) for _, k, p in out if k.startswith("net/rss/")}
     far = table["net/rss/far"]
+    assert far.neighbours == ("a", "b")
     assert np.all(np.isneginf(far.pair_rss)) and not far.connected.any()
     a = table["net/rss/a"]
-    assert a.connected[list(a.neighbours).index("b")]
+    assert a.connected[list(a.neighbours).index("b")] and not a.connected[list(a.neighbours).index("far")]
+    assert np.isfinite(a.pair_rss[list(a.neighbours).index("b")])
 
 
 def test_bench_reports_the_cutoff_beside_the_full_model():
