@@ -31,7 +31,8 @@ def register(commands, benches) -> None:
     add_compare_parser(what)
     bench = benches.add_parser("channel", help="channel service cost per step beside a naive loop")
     bench.add_argument("--json", action="store_true", help="print JSON only")
-    bench.add_argument("--counts", default="10,50,200", help="radio counts of the full model, 20 m cube (counts above 200 are skipped)")
+    bench.add_argument("--counts", default="10,50,200",
+                       help="radio counts of the full model, 20 m cube (counts above 200 are skipped)")
     bench.add_argument("--cutoff-counts", default="200,1000",
                        help="radio counts of the sensitivity cutoff (a field growing with the count)")
     bench.add_argument("--steps", type=int, default=30, help="steps per measurement")
