@@ -15,8 +15,6 @@ import functools
 from collections.abc import Sequence
 from pathlib import Path
 
-from pymavlink.dialects.v20 import common
-
 from bridge.inbox import Received
 from bridge.participant import ParticipantContext
 from bridge.schemas.keys import mav_in, mav_in_udp, mav_out, mav_udp_peers
@@ -74,8 +72,6 @@ class MavlinkGroup:
         epoch = self.endpoints[0].config.epoch_us
         out_dir = Path(context.out_dir)
         self.tlogs = [TlogWriter(out_dir / f"{name}.tlog", epoch) for name in self.names]
-        # one parser per vehicle, only to cut what arrived into frames for its tlog
-        self._framers = [_framer() for _ in self.names]
 
     @property
     def publishes(self) -> list[str]:
@@ -94,9 +90,9 @@ class MavlinkGroup:
             if target is not None:
                 index, source = target
                 data = message.value.data if source == "udp" else message.payload
-                if self.endpoints[index].receive(data, t_us, source) and source == "udp":
+                authentic, frames = self.endpoints[index].receive_logged(data, t_us, source)
+                if authentic and source == "udp":
                     heard.setdefault(index, {})[message.value.peer] = None
-                frames = _frames(self._framers[index], data)
                 if frames:
                     self.context.defer(functools.partial(self.tlogs[index].write_all, t_us, frames))
         for index, peers in heard.items():
@@ -126,14 +122,3 @@ class MavlinkGroup:
         for tlog in self.tlogs:
             tlog.close()
 
-
-def _framer() -> common.MAVLink:
-    mav = common.MAVLink(None)
-    mav.robust_parsing = True  # a bad frame is skipped, as the endpoint skips it
-    return mav
-
-
-def _frames(framer: common.MAVLink, data: bytes) -> list[bytes]:
-    """The MAVLink frames in ``data``, each as received (signature included)."""
-    messages = framer.parse_buffer(data) or []
-    return [bytes(m.get_msgbuf()) for m in messages if m.get_type() != "BAD_DATA"]

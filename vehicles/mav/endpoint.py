@@ -95,6 +95,7 @@ class VehicleEndpoint:
         self._parsers = {source: new_parser() for source in SOURCES}
         if config.signing.required:
             require_signatures(self._parsers["udp"], config.signing)
+        self._unchecked_parser = new_parser()  # frames a signature-checking source for the tlog
         setpoints = SetpointInput(config.profile, self.params, config.home, self.offboard,
                                   lambda: self.commander.snapshot, self)
         commands = CommandHandlers(CommandPorts(
@@ -233,6 +234,24 @@ class VehicleEndpoint:
             and where this source requires signatures, validly signed (a HEARTBEAT let
             through unsigned does not count). The UDP link admits a sender only on this.
         """
+        return self._consume(data, t_us, source)[0]
+
+    def receive_logged(self, data: bytes, t_us: int, source: str) -> tuple[bool, list[bytes]]:
+        """:meth:`receive`, and the frames of ``data`` as received for the tlog.
+
+        The frames are every one with a good CRC, signature included, signed or not (the
+        tlog shows what arrived, not what was accepted). They come from the parse that
+        :meth:`receive` made, so each frame is decoded once; only a source that checks
+        signatures is framed again without the check, since it turns a refused frame into
+        BAD_DATA.
+        """
+        authentic, messages = self._consume(data, t_us, source)
+        if self._parsers[source].signing.secret_key is not None:
+            messages = parse_datagram(self._unchecked_parser, data).messages
+        return authentic, [bytes(m.get_msgbuf()) for m in messages if m.get_type() != "BAD_DATA"]
+
+    def _consume(self, data: bytes, t_us: int, source: str) -> tuple[bool, list[mavlink.MAVLink_message]]:
+        """Parse ``data`` and dispatch its messages; whether one was authentic, and the messages."""
         if source not in SOURCES:
             raise ValueError(f"source must be one of {SOURCES}, not {source!r}")
         t_us = self._advance(t_us)
@@ -247,7 +266,7 @@ class VehicleEndpoint:
                 authentic = authentic or msg.get_signed() or not signed_only
             self._router.dispatch(msg, t_us)
         self._flush_events()
-        return authentic
+        return authentic, messages
 
     def counters_dict(self) -> dict[str, int]:
         """Counters as a plain dict (summary.json)."""
