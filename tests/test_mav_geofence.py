@@ -177,6 +177,20 @@ def test_a_predicted_breach_holds_short_of_the_boundary():
     np.testing.assert_allclose(ep.navigator.hold_target().position_m, [4.0, 0.0, 3.0], atol=0.01)  # 5 m edge - HOLD_MARGIN_M
 
 
+def test_clearing_the_fence_clears_the_breach_and_a_new_fence_acts_again():
+    ep, gcs, setpoint = _armed_in_offboard(1)  # warn only: the vehicle stays in OFFBOARD
+    texts = [m.text for m in _step(ep, gcs, setpoint, 1_000_000, _flying(6.0, 0.0)) if m.get_type() == "STATUSTEXT"]
+    assert any(t.startswith("Geofence violation") for t in texts) and ep.geofence.breached
+    fence_plan = list(ep.navigator.plans[FENCE])
+    ep.geofence.set_plan([])  # no area and no distance limit: nothing left to break
+    status = [m for m in _step(ep, gcs, setpoint, 2_000_000, _flying(60.0, 0.0)) if m.get_type() == "SYS_STATUS"]
+    assert not ep.geofence.breached and ep.geofence.reason is None
+    assert status[-1].onboard_control_sensors_health & mavlink.MAV_SYS_STATUS_GEOFENCE
+    ep.geofence.set_plan(fence_plan)  # the same fence again: outside it, the vehicle warns again
+    texts = [m.text for m in _step(ep, gcs, setpoint, 3_000_000, _flying(6.0, 0.0)) if m.get_type() == "STATUSTEXT"]
+    assert any(t.startswith("Geofence violation: fence area") for t in texts), texts
+
+
 def test_max_distance_and_altitude_parameters_breach_without_a_fence_plan():
     ep = VehicleEndpoint(load_endpoint_config(SYSID, "quadrotor", {"params": {
         "GF_MAX_HOR_DIST": 20.0, "GF_MAX_VER_DIST": 10.0, "GF_ACTION": 1, "GF_PREDICT": 0}}))

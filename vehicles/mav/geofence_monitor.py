@@ -104,6 +104,10 @@ class GeofenceMonitor:
         """Check ``snapshot``'s position; on a new breach in flight, warn and act."""
         cmd = self._commander
         limits = (self._param("GF_MAX_HOR_DIST"), self._param("GF_MAX_VER_DIST"))
+        if self.fence.empty and not (limits[0] > 0.0 or limits[1] > 0.0):
+            # nothing to break (no area, both distances disabled): inside, every boundary at infinity
+            self.reason, self.breached, self._acted = None, False, False
+            return
         here = np.asarray(snapshot.position_m, dtype=float)
         stop = here
         if int(self._param("GF_PREDICT")) and not snapshot.landed:
