@@ -170,3 +170,62 @@ def test_setpoints_reach_the_vehicle_as_the_enu_flu_values_sent():
     assert cmd.mode is FlightMode.OFFBOARD and rover.counters.rejected_setpoints == 0
     assert (cmd.forward_accel_mps2, cmd.turn_rate_radps) == pytest.approx((0.4, -0.25))
     assert not math.isnan(cmd.forward_accel_mps2)
+
+
+def _endpoint_stream(steps: int, signed: bool = False) -> list[bytes]:
+    """What a bare quadrotor endpoint sends in ``steps`` bus steps, armed from step 1: every
+    stream at its PX4 rate, COMMAND_ACKs and STATUSTEXTs (the frames of one step joined);
+    ``signed``: every frame signed (MAVLink 2 signing, 13 more bytes a frame)."""
+    signing = {"signing": {"secret_key_hex": "ab" * 32, "sign_outgoing": True}} if signed else {}
+    quad = VehicleEndpoint(load_endpoint_config(1, "quadrotor", signing))
+    pilot = VehicleClient(1)
+    stream = []
+    for k in range(steps):
+        t_us = k * STEP_US
+        if k == 1:
+            pilot.arm()
+        quad.receive(pilot.take_frames(), t_us, "bus")
+        quad.update(t_us, VehicleSnapshot.at_rest(np.array([1.0, 2.0, 0.0]), yaw_rad=0.3))
+        stream.append(b"".join(quad.drain()))
+    return stream
+
+
+@pytest.mark.parametrize("signed", [False, True])
+def test_the_client_decodes_what_a_full_parse_would_and_skips_the_rest_unread(signed):
+    from vehicles.mav.client_telemetry import DECODERS, Imu, LocalPosition
+
+    stream = _endpoint_stream(120, signed)
+    everything = [m for data in stream for m in parse_datagram(new_parser(), data).messages]
+    unread = {m.get_type() for m in everything} - set(DECODERS)
+    assert {"ATTITUDE_QUATERNION", "GLOBAL_POSITION_INT", "VFR_HUD"} <= unread  # streamed, never read
+    client, values, oracle = VehicleClient(1), [], []
+    for k, data in enumerate(stream):
+        values += client.receive(data, k * STEP_US)
+        oracle += _decoded_by_a_full_parse(data, k * STEP_US)
+    assert repr(values) == repr(oracle) and len(values) > 40
+    assert client.armed and [a.command for a in client.acks] == [ARM] and client.imu is not None
+
+    narrow = VehicleClient(1, telemetry=(LocalPosition,))  # reads positions only
+    for k, data in enumerate(stream):
+        narrow.receive(data, k * STEP_US)
+    assert narrow.imu is None and narrow.attitude is None and narrow.battery is None
+    assert repr(narrow.local_position) == repr(client.local_position)
+    assert narrow.armed and any("Armed" in s.text for s in narrow.statustexts)  # always decoded
+    with pytest.raises(ValueError, match="telemetry takes"):
+        VehicleClient(1, telemetry=(Imu, int))
+
+
+def _decoded_by_a_full_parse(data: bytes, t_us: int) -> list:
+    from vehicles.mav.client_telemetry import DECODERS
+
+    return [DECODERS[m.get_type()](m, t_us) for m in parse_datagram(new_parser(), data).messages
+            if m.get_type() in DECODERS]
+
+
+def test_bytes_that_are_not_whole_frames_are_parsed_as_a_full_parse_would():
+    frames = _endpoint_stream(1)[0]  # HEARTBEAT, SYS_STATUS, ... of step 0
+    cut = len(frames) - 5
+    for junk in (b"\x00" + frames, frames + b"\xfd\x09", frames[:cut], frames[:7] + frames):
+        values = VehicleClient(1).receive(junk, 0)
+        assert repr(values) == repr(_decoded_by_a_full_parse(junk, 0))
+    assert VehicleClient(1).receive(b"\x00" + frames, 0)[0].mav_type == mavlink.MAV_TYPE_QUADROTOR

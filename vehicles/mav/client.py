@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Collection
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -29,7 +30,7 @@ from vehicles.mav.client_telemetry import (
     DECODERS, Attitude, Battery, CommandAck, CommandResult, CommandStatus, Heartbeat, Imu, LocalPosition,
     StatusText, Telemetry,
 )
-from vehicles.mav.codec import MavCodec, command_long, new_parser, parse_datagram
+from vehicles.mav.codec import MavCodec, command_long, new_parser, parse_datagram, select_frames
 from vehicles.mav.px4_modes import FlightMode
 
 log = logging.getLogger(__name__)
@@ -38,6 +39,10 @@ _RATES_IGNORED = (mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE
                   | mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE)
 _ROVER_MASK = (0b111111 | mavlink.POSITION_TARGET_TYPEMASK_AY_IGNORE  # position, velocity, afy
                | mavlink.POSITION_TARGET_TYPEMASK_AZ_IGNORE | mavlink.POSITION_TARGET_TYPEMASK_YAW_IGNORE)
+# what the client itself acts on (state, command tracking, the log), decoded whatever the user reads
+_ALWAYS_DECODED = ("HEARTBEAT", "COMMAND_ACK", "STATUSTEXT")
+_TELEMETRY_MESSAGES = {Imu: "HIGHRES_IMU", LocalPosition: "LOCAL_POSITION_NED", Attitude: "ATTITUDE",
+                       Battery: "SYS_STATUS"}
 
 __all__ = ["Attitude", "Battery", "CommandAck", "CommandResult", "CommandStatus", "Heartbeat", "Imu",
            "LocalPosition", "StatusText", "Telemetry", "VehicleClient"]
@@ -76,13 +81,25 @@ class VehicleClient:
         Sim time between sends of an unanswered command, s.
     max_tries : int
         Sends of one command before it is given up.
+    telemetry : collection of type, optional
+        The telemetry values the user reads, of :class:`Imu`, :class:`LocalPosition`,
+        :class:`Attitude` and :class:`Battery` (default: all four). HEARTBEAT, COMMAND_ACK
+        and STATUSTEXT are always decoded (mode, armed, command tracking, the log). Frames
+        of any other message type are skipped by their header, never decoded.
     """
 
     def __init__(self, target_system: int, *, system_id: int = 245,
                  component_id: int = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER, target_component: int = 1,
-                 retry_s: float = 0.5, max_tries: int = 5) -> None:
+                 retry_s: float = 0.5, max_tries: int = 5,
+                 telemetry: Collection[type] = tuple(_TELEMETRY_MESSAGES)) -> None:
         if max_tries < 1 or not retry_s > 0.0:
             raise ValueError("max_tries must be >= 1 and retry_s > 0")
+        unknown = set(telemetry) - set(_TELEMETRY_MESSAGES)
+        if unknown:
+            raise ValueError(f"telemetry takes {sorted(t.__name__ for t in _TELEMETRY_MESSAGES)}, "
+                             f"not {sorted(getattr(t, '__name__', repr(t)) for t in unknown)}")
+        names = _ALWAYS_DECODED + tuple(_TELEMETRY_MESSAGES[kind] for kind in telemetry)
+        self._decoded_ids = frozenset(getattr(mavlink, f"MAVLINK_MSG_ID_{name}") for name in names)
         self.target_system, self.target_component = target_system, target_component
         self.system_id, self.component_id = system_id, component_id
         self.in_key, self.out_key = mav_in(target_system), mav_out(target_system)
@@ -107,10 +124,12 @@ class VehicleClient:
 
         Updates the latest telemetry, resolves commands by their COMMAND_ACK and resends or
         gives up the unanswered ones: ``t_us`` is the client's clock. Returns the values
-        decoded from ``frames``, in order (frames from other systems are skipped).
+        decoded from ``frames``, in order (frames from other systems, and of types the
+        client does not read, are skipped).
         """
         self.t_us = int(t_us)
         decoded = []
+        frames = select_frames(frames, self._decoded_ids) if frames else frames
         messages = parse_datagram(self._parser, frames).messages if frames else []
         for msg in messages:
             decode = DECODERS.get(msg.get_type())

@@ -8,7 +8,7 @@ frames by hand.
 from __future__ import annotations
 
 import logging
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from typing import NamedTuple
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -73,6 +73,29 @@ class Datagram(NamedTuple):
     messages: list[mavlink.MAVLink_message]
     truncated: bool  # it ended in a partial frame (dropped)
     failed: bool  # pymavlink raised; nothing of it was decoded
+
+
+def select_frames(data: bytes, message_ids: Collection[int]) -> bytes:
+    """The frames of ``data`` whose message id is in ``message_ids``, read from the MAVLink 2
+    headers alone (nothing decoded: the parser checks what is kept).
+
+    A reader that acts on a few message types skips the others before pymavlink decodes
+    them. ``data`` not being whole MAVLink 2 frames end to end (a v1 frame, a stray byte, a
+    frame cut short) comes back whole, for the parser to resynchronise as it always does.
+    """
+    kept, start, end = [], 0, len(data)
+    while start < end:
+        if data[start] != mavlink.PROTOCOL_MARKER_V2 or start + mavlink.HEADER_LEN_V2 > end:
+            return data
+        length, incompat = data[start + 1], data[start + 2]
+        stop = (start + mavlink.HEADER_LEN_V2 + length + 2
+                + (mavlink.MAVLINK_SIGNATURE_BLOCK_LEN if incompat & mavlink.MAVLINK_IFLAG_SIGNED else 0))
+        if stop > end:
+            return data
+        if int.from_bytes(data[start + 7:start + 10], "little") in message_ids:
+            kept.append(data[start:stop])
+        start = stop
+    return b"".join(kept)
 
 
 def parse_datagram(parser: mavlink.MAVLink, data: bytes) -> Datagram:
