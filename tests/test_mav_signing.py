@@ -118,3 +118,15 @@ def test_bare_parser_keeps_the_stream_timestamp_of_verified_frames_only():
     assert parser.signing.stream_timestamps == stamps
     assert parse_datagram(parser, gcs.command_long(SYSID, ARM, 0)).messages[0].get_type() == "COMMAND_LONG"
     assert parse_datagram(parser, first).messages[0].get_type() == "BAD_DATA"  # replay
+
+
+def test_the_tlog_gets_every_frame_that_arrived_refused_or_not():
+    ep = make()
+    unsigned, wrong, good = GroundStation(), GroundStation(secret_key=bytes(32)), GroundStation(
+        secret_key=KEY, signing_timestamp=10**12)
+    sent = [unsigned.command_long(SYSID, ARM, 1), wrong.command_long(SYSID, ARM, 1),
+            good.command_long(SYSID, ARM, 1)]
+    logged = [ep.receive_logged(frame, 0, "udp") for frame in sent]
+    assert [authentic for authentic, _ in logged] == [False, False, True]
+    assert [frames for _, frames in logged] == [[frame] for frame in sent]  # as received, signature included
+    assert ep.receive_logged(b"\x00" + sent[0], 10, "bus") == (True, [sent[0]])  # junk is not a frame
