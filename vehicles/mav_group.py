@@ -121,4 +121,3 @@ class MavlinkGroup:
     def close(self) -> None:
         for tlog in self.tlogs:
             tlog.close()
-
