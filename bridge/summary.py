@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.metadata
 import json
 import platform
+import resource
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -43,6 +44,36 @@ def cpu_report(steps: int, step_ns: int, deferred_ns: int) -> dict:
     per_step = 1e-3 / steps if steps else 0.0
     return {"steps": steps, "step_us": round(step_ns * per_step, 1),
             "deferred_us": round(deferred_ns * per_step, 1)}
+
+
+def process_cpu_s() -> float:
+    """This process's CPU so far, every thread (the participant's, zenoh's), user + system, s."""
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
+
+
+def process_report(cpu_at_start_s: float) -> dict:
+    """A participant process's CPU since ``cpu_at_start_s`` (a :func:`process_cpu_s`) and its
+    peak resident memory, for ``summary.json`` ``cpu`` of a multi-process run.
+
+    Unlike ``step_us`` the CPU counts the bus's work too: zenoh's threads and the step loop.
+    The memory is ``VmHWM`` of ``/proc/self/status``, not ``ru_maxrss``: Linux carries
+    ``ru_maxrss`` over ``fork`` and ``exec``, so every participant would report at least the
+    launcher's size.
+    """
+    return {"process_cpu_s": round(process_cpu_s() - cpu_at_start_s, 3), "max_rss_mb": peak_rss_mb()}
+
+
+def peak_rss_mb(status: Path = Path("/proc/self/status")) -> float | None:
+    """Peak resident memory (``VmHWM``) of the process whose ``status`` file this is, MB;
+    None where there is no such line (not Linux)."""
+    try:
+        for line in status.read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return round(int(line.split()[1]) / 1024.0, 1)  # kB
+    except OSError:
+        pass
+    return None
 
 
 def real_time_factor(sim_s: float, loop_s: float) -> float:

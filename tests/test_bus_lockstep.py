@@ -76,6 +76,7 @@ def test_same_seed_same_bytes_under_cpu_load(tmp_path):
             # and the deterministic part is byte-for-byte the same text
             varying = ("wall_time_s", "startup_s", "rtf", "barrier", "ticks_sent", "grants_sent", "mode",
                        "step_us", "deferred_us",  # these two: "cpu", measured CPU per step
+                       "process_cpu_s", "max_rss_mb",  # and the process's CPU and peak memory
                        "git_commit")  # "software": another session may commit between the runs
             strip = lambda b: b"\n".join(l for l in b.splitlines() if not any(
                 f'"{k}":' in l.decode() for k in varying))

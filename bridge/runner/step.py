@@ -3,7 +3,7 @@
 The tail is what follows :meth:`bridge.participant.Mounted.step`: take the outbox, encode
 the done, send it (the lockstep critical path ends there), mirror the messages for
 observers, run the deferred file output, and count this thread's CPU in the step and in
-the deferred work (``summary.json`` ``cpu``).
+the deferred work, and the whole process's CPU and peak memory (``summary.json`` ``cpu``).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 from bridge.participant import Mounted, StepInfo, SummaryError
 from bridge.runner.config import RunAborted
 from bridge.runner.mirror import Mirror
-from bridge.summary import cpu_report
+from bridge.summary import cpu_report, process_cpu_s, process_report
 from bridge.schemas.clock import (
     RUNNER_SUMMARY_KEY,
     Message,
@@ -68,6 +68,7 @@ class StepTail:
         self.mirror = mirror
         self.step_ns = 0  # this thread's CPU in the participant's step
         self.deferred_ns = 0  # and in its deferred work
+        self.process_cpu_at_start_s = process_cpu_s()  # imports and the participant's set-up left out
 
     def step(self, info: StepInfo, messages: list[Message], send: Callable[[bytes], None],
              on_peers: bool = False) -> tuple[bytes, int, bytes]:
@@ -102,5 +103,6 @@ class StepTail:
             self.recorder.record(info.t_us, messages)
             self.recorder.close()
         n, block, _ = self.context.take_outbox()
-        summary[RUNNER_SUMMARY_KEY] = {"cpu": cpu_report(info.step, self.step_ns, self.deferred_ns)}
+        summary[RUNNER_SUMMARY_KEY] = {"cpu": {**cpu_report(info.step, self.step_ns, self.deferred_ns),
+                                               **process_report(self.process_cpu_at_start_s)}}
         send(encode_done(info.step, n, block, final=True, summary=summary))
