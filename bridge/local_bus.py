@@ -46,7 +46,7 @@ from bridge.provenance import write_scenario
 from bridge.runner.config import RunAborted
 from bridge.scenario import Scenario, ScenarioError
 from bridge.schemas.clock import RUNNER_SUMMARY_KEY, Message
-from bridge.summary import build_summary, cpu_report, write_summary
+from bridge.summary import build_summary, cpu_report, peak_rss_mb, write_summary
 
 if TYPE_CHECKING:
     from bridge.recording import RunTap
@@ -215,8 +215,9 @@ class LocalBus:
                 mounted.context.take_outbox()  # nobody steps after the stop
             except Exception as exc:
                 raise ParticipantFailed(mounted.name, info.step, exc) from exc
-            summary[RUNNER_SUMMARY_KEY] = {"cpu": cpu_report(
-                info.step, self.cpu_ns[mounted.name], self.deferred_ns[mounted.name])}
+            summary[RUNNER_SUMMARY_KEY] = {"cpu": {**cpu_report(
+                info.step, self.cpu_ns[mounted.name], self.deferred_ns[mounted.name]),
+                "max_rss_mb": peak_rss_mb()}}  # of the one process they all run in
             summaries[mounted.name] = summary
         return summaries
 
