@@ -2,7 +2,8 @@
 
 :func:`register` adds them (``skyground.cli`` collects it with the other packages').
 ``skyground bench missions`` times each mission's own benchmark (its ``bench`` module's
-``run_bench(sim_s=..., repeats=...)``), imported only when it runs.
+``run_bench(sim_s=..., repeats=...)``), imported only when it runs; with ``--against
+COMMIT``, alternated with that commit's own ``bench missions`` (:mod:`bridge.bench_against`).
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from __future__ import annotations
 import json
 import sys
 
+from bridge.bench_against import AgainstError, add_against_arguments, run_against
 from bridge.exit_codes import EXIT_BAD_INPUT, EXIT_OK
 
 
@@ -68,6 +70,7 @@ def register(commands, benches) -> None:
         missions.add_argument(flag, type=float, default=default, help=f"simulated seconds per {name} run")
     missions.add_argument("--missions", default=",".join(MISSION_BENCHES),
                           help=f"comma-separated: {', '.join(MISSION_BENCHES)}")
+    add_against_arguments(missions)
     missions.set_defaults(handler=_bench_missions)
     add_bench_parser(benches)
     add_coalition_parser(commands)
@@ -87,9 +90,33 @@ def _bench_missions(args) -> int:
         print(f"skyground bench missions: unknown mission(s) {', '.join(unknown) or '(none)'}; "
               f"choose from {', '.join(MISSION_BENCHES)}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    if args.against:
+        return _against(args, chosen)
     report = {}
     for name, (flag, _, run_bench) in MISSION_BENCHES.items():
         if name in chosen:
             report[name] = run_bench(sim_s=getattr(args, flag[2:].replace("-", "_")), repeats=args.repeats)
     print(json.dumps(report, indent=2))
     return EXIT_OK
+
+
+# what ``--against`` compares of each mission (the lift bench's in-process baseline is the harness)
+AGAINST_FIGURES = ("rtf", "in_process_rtf", "ideal_rtf", "baseline_in_process_rtf")
+
+
+def _against(args, chosen: list[str]) -> int:
+    """``--against COMMIT``: each side's ``bench missions --repeats 1``, alternated ``--pairs``
+    times (the pairs are the repeats); the reference's own flags where it has them."""
+    options = ["--json", "--repeats", "1", "--missions", ",".join(chosen)]
+    for name, (flag, _, _) in MISSION_BENCHES.items():
+        if name in chosen:
+            options += [flag, str(getattr(args, flag[2:].replace("-", "_")))]
+
+    def check(reference: dict) -> None:
+        missing = [name for name in chosen if name not in reference]
+        if missing:
+            raise AgainstError(f"the reference's bench missions does not measure {', '.join(missing)} "
+                               f"(it reports {', '.join(reference) or 'nothing'})")
+
+    figures = [f"{name}.{key}" for name in chosen for key in AGAINST_FIGURES]
+    return run_against(args, ("bench", "missions"), options, figures, check)

@@ -72,7 +72,7 @@ def measure_inprocess(n: int, sim_s: float) -> float:
     return float(outcome.summary["rtf"])
 
 
-def run_bench(counts: tuple[int, ...] = (1, 10, 50), sim_s: float = 10.0) -> dict:
+def run_bench(counts: tuple[int, ...] = (1, 10, 50, 200), sim_s: float = 10.0) -> dict:
     """Sim-seconds per wall-second on the bus and in-process, for each vehicle count.
 
     Returns
@@ -131,7 +131,7 @@ def physics_step_cost_s(n: int, with_load: bool, steps: int = 100, repeats: int 
 class Params:
     """Parameters of the benchmark's pilot."""
 
-    vehicles: int = param(1, ge=1, le=255, doc="how many vehicles to fly: MAVLink system ids 1..N")
+    vehicles: int = param(1, ge=1, le=254, doc="how many vehicles to fly: MAVLink system ids 1..N")
 
 
 class _Pilot:
@@ -139,7 +139,8 @@ class _Pilot:
 
     def __init__(self, context: ParticipantContext) -> None:
         self.context = context
-        self.clients = [VehicleClient(s, system_id=190) for s in range(1, context.params.vehicles + 1)]
+        # the pilot is MAVLink's ground-station id 255, apart from every vehicle's 1..N
+        self.clients = [VehicleClient(s, system_id=255) for s in range(1, context.params.vehicles + 1)]
         self.publishes = tuple(mav.in_key for mav in self.clients)
         self.subscribes = {mav.out_key: None for mav in self.clients}
 
