@@ -50,6 +50,9 @@ def test_bus_floor_pair_burns_the_work_it_is_given_and_keeps_the_contract(tmp_pa
     for name in ("alpha", "bravo"):
         cpu = summary["cpu"][name]
         assert cpu["steps"] == 30 and 1000 <= cpu["step_us"] <= 10_000 and cpu["deferred_us"] < 1000, cpu
+        # its process's CPU holds the busy steps and zenoh's threads; its own peak memory
+        assert cpu["process_cpu_s"] >= 30 * cpu["step_us"] * 1e-6, cpu
+        assert 10 < cpu["max_rss_mb"] < 1000, cpu
     assert "cpu" in summary["nondeterministic_keys"]
 
 

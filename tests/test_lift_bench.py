@@ -37,6 +37,18 @@ def test_bench_missions_reports_the_bus_beside_both_baselines():
     assert all(rtf > 0.5 for rtf in lift["baseline_equal_work_pair_runs"]), lift
     assert lift["bus_over_equal_work_pair"] == pytest.approx(
         lift["rtf"] / lift["baseline_equal_work_pair_rtf"], rel=1e-2)
+    # per bus and profile: rtf, CPU per simulated second per participant, peak memory per process
+    for buses in (lift["buses"], lift["ideal_buses"]):
+        multi, single = buses["multi_process"], buses["in_process"]
+        assert len(multi["rtf_runs"]) == len(single["rtf_runs"]) == 2
+        assert set(multi["participants"]) == set(single["participants"]) == {"lift", "quad1"}
+        for row in multi["participants"].values():
+            # the process holds its participant's thread and zenoh's
+            assert 0.005 < row["cpu_s_per_sim_s"] <= row["process_cpu_s_per_sim_s"] + 0.01, multi
+            assert 20 < row["max_rss_mb"] < 1000, multi
+        assert 20 < single["max_rss_mb"] < 1000 and single["command_cpu_s_per_sim_s"] > 0, single
+    assert lift["rtf"] == lift["buses"]["multi_process"]["rtf"]
+    assert lift["ideal_rtf"] == lift["ideal_buses"]["multi_process"]["rtf"]
 
 
 def test_bench_missions_refuses_zero_repeats_and_durations():
