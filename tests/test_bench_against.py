@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-import skyground.cli  # noqa: F401  (installs the application whose command the current side runs)
+import skyground  # noqa: F401  (installs the application whose command the current side runs)
 from bridge.bench_against import (BadReference, Side, _figure, compare, current_side, pick,
                                   reference_side, supported_options)
 from conftest import run_cli
