@@ -8,8 +8,8 @@ reference, current, ... Load on the shared machine then falls on both alike. Eac
 JSON is read for the figures the bench names (dotted paths such as ``counts.50.bus_rtf``);
 the report gives each figure's median on both sides, the ratio current / reference of the
 medians, and the spread of the ratio over the pairs (each pair's current over its
-reference: median, min, max). A ratio above 1 is an improvement for rates (rtf), below 1
-for costs (ms per step).
+reference: median, min, max), and the current side's last report whole. A ratio above 1 is
+an improvement for rates (rtf), below 1 for costs (ms per step).
 
 The reference runs its own command as it was: the ``skyground`` module where it has one,
 else ``python -m bridge`` (the command before the application package existed), with only
@@ -102,13 +102,13 @@ def _git(repo: Path, *args: str) -> str:
     return result.stdout.strip()
 
 
-def current_side(repo: Path | None = None) -> Side:
+def current_side() -> Side:
     """This checkout, run with the application's own command."""
     root = source_root()
     commit = "(not a git checkout)"
     with contextlib.suppress(AgainstError, OSError):
-        commit = _git(repo or root, "rev-parse", "--short=12", "HEAD")
-        if _git(repo or root, "status", "--porcelain", "--untracked-files=no"):
+        commit = _git(root, "rev-parse", "--short=12", "HEAD")
+        if _git(root, "status", "--porcelain", "--untracked-files=no"):
             commit += "+dirty"
     return Side("current", commit, root, tuple(application.command()))
 
@@ -198,7 +198,7 @@ def compare(bench: Sequence[str], options: Sequence[str], figures: Sequence[str]
     """
     if pairs < 1:
         raise BadReference("--pairs must be >= 1")
-    current = current_side(repo)
+    current = current_side()
     with reference_side(commit, repo) as reference:
         reference_options, dropped = supported_options(reference, bench, options)
         runs: dict[str, list[dict]] = {"current": [], "reference": []}
@@ -221,6 +221,7 @@ def compare(bench: Sequence[str], options: Sequence[str], figures: Sequence[str]
         "figures": {path: _figure(path, runs) for path in figures},
         "load_average_1min": load,
         "cpus": os.cpu_count(),
+        "current_last_report": runs["current"][-1],  # every figure of this checkout's bench
     }
 
 
