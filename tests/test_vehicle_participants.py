@@ -18,3 +18,6 @@ def test_bench_flies_every_vehicle_on_the_bus_and_reports_both_rates():
     assert row["flying"] == 3
     assert row["bus_rtf"] > 0 and row["inprocess_rtf"] > 0
     assert row["ratio"] == pytest.approx(row["bus_rtf"] / row["inprocess_rtf"], rel=1e-2)
+    # the vehicle process's own figures: its step thread inside its process's CPU, its peak memory
+    assert 0.01 < row["vehicle_cpu_s_per_sim_s"] <= row["vehicle_process_cpu_s_per_sim_s"] + 0.01, row
+    assert 20 < row["vehicle_process_max_rss_mb"] < 1000, row

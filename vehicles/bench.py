@@ -57,8 +57,13 @@ def measure_bus(n: int, sim_s: float) -> dict:
     summary = outcome.summary
     vehicles = summary["participants"]["quad"]["vehicles"]
     flying = sum(v["max_altitude_m"] > 0.5 for v in vehicles.values())
+    cpu = summary["cpu"]["quad"]
     return {"sim_s_per_wall_s": summary["sim_time_s"] / outcome.result.loop_wall_s,
-            "flying": flying}
+            "flying": flying,
+            # the vehicle process (summary.json cpu): its own step thread, the whole process, its peak
+            "cpu_s_per_sim_s": (cpu["step_us"] + cpu["deferred_us"]) * 1e-6 * cpu["steps"] / summary["sim_time_s"],
+            "process_cpu_s_per_sim_s": cpu["process_cpu_s"] / summary["sim_time_s"],
+            "max_rss_mb": cpu["max_rss_mb"]}
 
 
 def measure_inprocess(n: int, sim_s: float) -> float:
@@ -79,7 +84,9 @@ def run_bench(counts: tuple[int, ...] = (1, 10, 50, 200), sim_s: float = 10.0) -
     -------
     dict
         ``{"sim_s": ..., "physics_rate_hz": 1000, "counts": {"N": {"bus_rtf": ...,
-        "inprocess_rtf": ..., "ratio": bus/inprocess, "flying": vehicles above 0.5 m}}}``.
+        "inprocess_rtf": ..., "ratio": bus/inprocess, "flying": vehicles above 0.5 m,
+        "vehicle_cpu_s_per_sim_s", "vehicle_process_cpu_s_per_sim_s",
+        "vehicle_process_max_rss_mb": the vehicle process on the bus}}}``.
     """
     report: dict = {"sim_s": sim_s, "step_s": STEP_US * 1e-6, "physics_rate_hz": 1000,
                     "counts": {}}
@@ -92,6 +99,9 @@ def run_bench(counts: tuple[int, ...] = (1, 10, 50, 200), sim_s: float = 10.0) -
             "inprocess_rtf": round(base, 3),
             "ratio": round(bus["sim_s_per_wall_s"] / base, 3),
             "flying": bus["flying"],
+            "vehicle_cpu_s_per_sim_s": round(bus["cpu_s_per_sim_s"], 3),
+            "vehicle_process_cpu_s_per_sim_s": round(bus["process_cpu_s_per_sim_s"], 3),
+            "vehicle_process_max_rss_mb": bus["max_rss_mb"],
         }
         log.info("%d vehicles: bus %.2fx, in-process %.2fx", n, bus["sim_s_per_wall_s"], base)
     return report
