@@ -113,3 +113,8 @@ def test_bench_vehicles_against_head_alternates_both_sides():
     assert report["reference"]["reference_dropped_options"] == []
     assert len(report["load_average_1min"]) == 3
     assert set(Path(tempfile.gettempdir()).glob("skyground-ref-*")) <= before  # export removed
+
+
+def test_bench_vehicles_refuses_counts_beyond_the_mavlink_ids():
+    result = run_cli("bench", "vehicles", "--counts", "10,255")
+    assert result.returncode == 2 and "--counts of 1 to 254" in result.stderr
