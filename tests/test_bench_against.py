@@ -55,6 +55,7 @@ def test_the_reference_imports_its_own_tree_and_is_removed_after(repo):
 @pytest.mark.parametrize("stop", ["interrupt", "sigterm"])
 def test_the_reference_is_removed_on_ctrl_c_and_sigterm(repo, stop):
     root, old, _ = repo
+    before = signal.getsignal(signal.SIGTERM)
     with pytest.raises(KeyboardInterrupt):
         with reference_side(old, root) as reference:
             folder = reference.root
@@ -63,7 +64,7 @@ def test_the_reference_is_removed_on_ctrl_c_and_sigterm(repo, stop):
                 os.kill(os.getpid(), signal.SIGTERM)
             raise KeyboardInterrupt
     assert not folder.exists()
-    assert signal.getsignal(signal.SIGTERM) is not None  # the previous handler is back
+    assert signal.getsignal(signal.SIGTERM) == before  # the previous handler is back
 
 
 def test_unknown_commit_and_non_repository_are_refused_with_one_line(repo, tmp_path):
