@@ -50,6 +50,9 @@ def test_bus_floor_pair_burns_the_work_it_is_given_and_keeps_the_contract(tmp_pa
     for name in ("alpha", "bravo"):
         cpu = summary["cpu"][name]
         assert cpu["steps"] == 30 and 1000 <= cpu["step_us"] <= 10_000 and cpu["deferred_us"] < 1000, cpu
+        # its process's CPU holds the busy steps and zenoh's threads; its own peak memory
+        assert cpu["process_cpu_s"] >= 30 * cpu["step_us"] * 1e-6, cpu
+        assert 10 < cpu["max_rss_mb"] < 1000, cpu
     assert "cpu" in summary["nondeterministic_keys"]
 
 
@@ -76,6 +79,7 @@ def test_same_seed_same_bytes_under_cpu_load(tmp_path):
             # and the deterministic part is byte-for-byte the same text
             varying = ("wall_time_s", "startup_s", "rtf", "barrier", "ticks_sent", "grants_sent", "mode",
                        "step_us", "deferred_us",  # these two: "cpu", measured CPU per step
+                       "process_cpu_s", "max_rss_mb",  # and the process's CPU and peak memory
                        "git_commit")  # "software": another session may commit between the runs
             strip = lambda b: b"\n".join(l for l in b.splitlines() if not any(
                 f'"{k}":' in l.decode() for k in varying))
