@@ -127,7 +127,9 @@ def reference_side(commit: str, repo: Path | None = None) -> Iterator[Side]:
     if not Path(repo).is_dir():
         raise BadReference(f"--repo {repo}: no such folder")
     try:
-        _git(repo, "rev-parse", "--git-dir")
+        # the work tree's top: git archive refuses to run from an untracked folder inside it
+        # (an installed copy in a virtual environment kept in the checkout)
+        repo = Path(_git(repo, "rev-parse", "--show-toplevel"))
     except AgainstError as exc:
         raise BadReference(f"{repo} is not a git repository (give one with --repo)") from exc
     try:
