@@ -41,6 +41,7 @@ from bridge.schemas.keys import state as state_key
 from bridge.schemas.state import BodyKind, BodyState
 from bridge.timeseries import TimeSeriesWriter
 from channel.records import GraphRecord
+from channel.cutoff import cutoff_is_on
 from channel.links import Poses, link_rates, optical_axes, optical_step, rf_step, shadowing_rho
 from channel.service_config import Params, ServiceConfig
 from channel.traffic import BROADCAST, TrafficEngine
@@ -200,9 +201,12 @@ class ChannelService:
         active = np.flatnonzero(poses.active)
         if active.size:
             antennas = np.array([4 if k == "quad4" else 1 for k in poses.kinds])
+            # with the cutoff a node reports the neighbours within its reach (decision 22):
+            # the evaluated pairs, the only ones with a finite RSS
+            heard = np.isfinite(rf.pair_rss) if cutoff_is_on(self.config.rf) else None
             payloads = net.encode_rss_batch(t_us, nodes, active, antennas, rf.rss_per_antenna,
                                             rf.pair_rss, rf.best_antenna, g.matrix,
-                                            rf.aggregate_per_antenna, rf.aggregate)
+                                            rf.aggregate_per_antenna, rf.aggregate, heard)
             for i, payload in zip(active, payloads):
                 self.context.publish(net.rss_key(nodes[i]), payload)
         report = net.GraphReport(t_us, nodes, g.matrix, g.rank, g.index,

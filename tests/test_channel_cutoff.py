@@ -144,12 +144,11 @@ def test_service_with_the_cutoff_reports_far_nodes_as_no_link(tmp_path, shadowin
     finally:
         svc.close()
     table = {k: net.RssReport.decode(p) for _, k, p in out if k.startswith("net/rss/")}
-    far = table["net/rss/far"]
-    assert far.neighbours == ("a", "b")
-    assert np.all(np.isneginf(far.pair_rss)) and not far.connected.any()
+    # a node reports only the neighbours within the cutoff: "far" hears nobody, nobody hears it
+    assert table["net/rss/far"].neighbours == ()
     a = table["net/rss/a"]
-    assert a.connected[list(a.neighbours).index("b")] and not a.connected[list(a.neighbours).index("far")]
-    assert np.isfinite(a.pair_rss[list(a.neighbours).index("b")])
+    assert a.neighbours == ("b",) and a.connected[0] and np.isfinite(a.pair_rss[0])
+    assert a.rss_from("far") == -np.inf
 
 
 def test_bench_reports_the_cutoff_beside_the_full_model():

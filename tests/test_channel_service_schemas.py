@@ -95,8 +95,9 @@ def test_bulk_size_must_cover_the_payload():
 
 
 @settings(max_examples=30)
-@given(st.integers(2, 7), st.integers(0, 2**31))
-def test_batch_encoding_equals_one_report_per_node(n, seed):
+@given(st.integers(2, 7), st.integers(0, 2**31), st.booleans())
+def test_batch_encoding_equals_one_report_per_node(n, seed, only_heard):
+    """Every active node's table, or (the cutoff) only the neighbours it hears."""
     rng = np.random.default_rng(seed)
     names_ = tuple(f"node{i}" for i in range(n))
     active = np.flatnonzero(rng.random(n) < 0.8)
@@ -107,10 +108,12 @@ def test_batch_encoding_equals_one_report_per_node(n, seed):
     conn = (rng.random((n, n)) < 0.5).astype(np.int8)
     agg_k = rng.normal(-55, 5, (n, 4))
     agg = agg_k.max(axis=1)
-    batch = net.encode_rss_batch(7, names_, active, antennas, per_antenna, pair, best, conn, agg_k, agg)
+    heard = rng.random((n, n)) < 0.5 if only_heard else None
+    batch = net.encode_rss_batch(7, names_, active, antennas, per_antenna, pair, best, conn, agg_k, agg,
+                                 heard)
     assert len(batch) == len(active)
     for payload, i in zip(batch, active):
-        nb = [j for j in active if j != i]
+        nb = [j for j in active if j != i and (heard is None or heard[i, j])]
         a = antennas[i]
         one = net.RssReport(7, names_[i], tuple(names_[j] for j in nb), per_antenna[i, nb, :a],
                             pair[i, nb], best[i, nb].astype(np.uint8), conn[i, nb].astype(bool),

@@ -26,6 +26,7 @@ payload (``what``).
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Callable
 
 from bridge.schemas.layout import Layout
@@ -97,6 +98,12 @@ def _items(cls: type, order: tuple[str, ...]) -> list[Item]:
     return list(named.values())
 
 
+@functools.cache
+def _text_item(what: str) -> Text:
+    """The :class:`Text` item bound to field ``what`` (one per field name, made once)."""
+    return Text().bind(what)
+
+
 def encode_text(text: str, what: str = "name") -> bytes:
     """``text`` as UTF-8 after its u8 length, as a :class:`Text` item encodes it."""
-    return Text().bind(what).encode_value(text)
+    return _text_item(what).encode_value(text)

@@ -77,7 +77,9 @@ class RssReport:
     node : str
         Receiving node.
     neighbours : tuple of str
-        Transmitting nodes reported, length M (every other radio on the air).
+        Transmitting nodes reported, length M: every other radio on the air, or with the
+        sensitivity cutoff (docs/channel.md decision 22) those within its reach; a node
+        not listed is not heard (``-inf``, no link).
     rss_per_antenna : ndarray
         RSS at each receive antenna from each neighbour, dBW, float32, shape (M, A),
         A = 4 arm antennas (Fig. 3.4) or 1 omnidirectional antenna, (3.16)-(3.18).
@@ -310,33 +312,45 @@ _COUNT = struct.Struct("<H")
 def encode_rss_batch(t_us: int, names: tuple[str, ...], active: np.ndarray, antennas: np.ndarray,
                      rss_per_antenna: np.ndarray, pair_rss: np.ndarray, best_antenna: np.ndarray,
                      connected: np.ndarray, aggregate_per_antenna: np.ndarray,
-                     aggregate: np.ndarray) -> list[bytes]:
+                     aggregate: np.ndarray, heard: np.ndarray | None = None) -> list[bytes]:
     """The :class:`RssReport` payloads of every active node at once (byte-identical).
 
-    Each active node reports every other active node. Arrays are all-node, indexed
+    Each active node reports every other active node, or, with ``heard`` (N, N) bool
+    ``[rx, tx]``, only the active nodes it hears (the pairs the sensitivity cutoff
+    evaluates, docs/channel.md decision 22). Arrays are all-node, indexed
     ``[rx, tx, antenna]`` as in :class:`channel.measurement.RfMeasurement`; ``antennas``
     (N,) is 4 or 1 per node; ``active`` the indices of the nodes on the air, increasing.
 
-    Every table is gathered and serialised once for all receivers (one ``tobytes`` per
-    field and antenna count); each payload is then a join of memoryview slices of those
-    buffers, the receiver's own entry cut out, so no per-neighbour or per-field numpy
-    work remains in the per-node loop.
+    The reported (rx, tx) pairs are gathered once, in row-major order (each receiver's
+    neighbours by increasing index), and each field serialised once for all receivers; a
+    payload is then a join of memoryview slices of those buffers, so no per-neighbour or
+    per-field numpy work remains in the per-node loop and the cost grows with the reported
+    pairs.
     """
     act = np.asarray(active, dtype=np.intp)
     m = act.size
+    if heard is None:
+        reported = np.ones((m, m), bool)
+    else:
+        reported = np.asarray(heard, dtype=bool)
+        reported = reported[act][:, act] if m < reported.shape[0] else reported.copy()
+    np.fill_diagonal(reported, False)
+    rows, cols = np.nonzero(reported)
+    rx, tx = act[rows], act[cols]
+    per_node = np.bincount(rows, minlength=m)
+    first = np.concatenate([[0], np.cumsum(per_node)]).tolist()
     encoded = [encode_text(names[i], "node") for i in act]
-    offsets = np.concatenate([[0], np.cumsum([len(e) for e in encoded], dtype=np.int64)]).tolist()
-    all_names = memoryview(b"".join(encoded))
+    name_len = np.array([len(e) for e in encoded], dtype=np.int64)
+    name_at = np.concatenate([[0], np.cumsum(name_len[cols])]).tolist()
+    neighbour_names = memoryview(b"".join([encoded[c] for c in cols.tolist()]))
     head = RssReport.wire_layout.head  # version, tag and the fixed items up to the node name
-    count = _COUNT.pack(max(m - 1, 0))
-    grid = np.ix_(act, act)
-    per_antenna = np.asarray(rss_per_antenna)[grid]
     a_of = np.asarray(antennas)[act].astype(np.intp)
-    blobs = {int(a): memoryview(np.ascontiguousarray(per_antenna[..., :a], "<f4").tobytes())
-             for a in np.unique(a_of)}
-    pair = memoryview(np.ascontiguousarray(np.asarray(pair_rss)[grid], "<f4").tobytes())
-    best = memoryview(np.asarray(best_antenna)[grid].astype("u1").tobytes())
-    conn = memoryview(np.asarray(connected)[grid].astype("u1").tobytes())
+    own = np.arange(4)[None, :] < a_of[rows][:, None]  # a receiver's own antennas, per pair
+    per_antenna = memoryview(np.asarray(rss_per_antenna)[rx, tx, :4][own].astype("<f4").tobytes())
+    cell_at = np.concatenate([[0], np.cumsum(4 * a_of * per_node)]).tolist()
+    pair = memoryview(np.asarray(pair_rss)[rx, tx].astype("<f4").tobytes())
+    best = memoryview(np.asarray(best_antenna)[rx, tx].astype("u1").tobytes())
+    conn = memoryview(np.asarray(connected)[rx, tx].astype("u1").tobytes())
     agg_k = np.asarray(aggregate_per_antenna, "<f4")[act]
     agg_blob, agg_stride = memoryview(agg_k.tobytes()), 4 * agg_k.shape[1]
     # argmax over each node's own antennas: slots beyond A masked with -inf (A = 0 -> 0)
@@ -345,15 +359,12 @@ def encode_rss_batch(t_us: int, names: tuple[str, ...], active: np.ndarray, ante
     aggregate_row = np.asarray(aggregate, dtype=float)[act].tolist()
     out = []
     for p, a in enumerate(a_of.tolist()):
-        row, cell = p * m, 4 * a
-        blob = blobs[a]
+        lo, hi = first[p], first[p + 1]
         out.append(b"".join((
             head.pack(VERSION, Tag.RSS, t_us, a, aggregate_row[p], arg[p]),
-            encoded[p], count, all_names[:offsets[p]], all_names[offsets[p + 1]:],
-            agg_blob[agg_stride * p:agg_stride * p + cell],
-            blob[row * cell:(row + p) * cell], blob[(row + p + 1) * cell:(row + m) * cell],
-            pair[4 * row:4 * (row + p)], pair[4 * (row + p + 1):4 * (row + m)],
-            best[row:row + p], best[row + p + 1:row + m],
-            conn[row:row + p], conn[row + p + 1:row + m],
+            encoded[p], _COUNT.pack(hi - lo), neighbour_names[name_at[lo]:name_at[hi]],
+            agg_blob[agg_stride * p:agg_stride * p + 4 * a],
+            per_antenna[cell_at[p]:cell_at[p + 1]],
+            pair[4 * lo:4 * hi], best[lo:hi], conn[lo:hi],
         )))
     return out
