@@ -1,4 +1,4 @@
-"""The bus floor's subcommands of ``skyground``: run, list, show, trials, certs, bench bus.
+"""The bus floor's subcommands of ``skyground``: run, list, show, trials, certs, router, bench bus.
 
 :func:`register` adds them (``skyground.cli`` collects it with the other packages');
 ``run`` is :mod:`bridge.run_command`. Exit codes: 0 success, 1 failed, 2 bad input.
@@ -90,8 +90,14 @@ def _add_certs(subparsers) -> None:
     add_certs_parser(subparsers)
 
 
+def _add_router(subparsers) -> None:
+    from bridge.router import add_router_parser
+
+    add_router_parser(subparsers)
+
+
 def register(commands, benches) -> None:
-    """Add run, list, show, trials and certs to ``commands`` and ``bus`` to ``benches``
+    """Add run, list, show, trials, certs and router to ``commands`` and ``bus`` to ``benches``
     (argparse sub-parser actions of ``skyground`` and ``skyground bench``)."""
     add_run_parser(commands)
     _add_list(commands)
@@ -99,3 +105,4 @@ def register(commands, benches) -> None:
     _add_bench_bus(benches)
     _add_trials(commands)
     _add_certs(commands)
+    _add_router(commands)
