@@ -3,21 +3,24 @@
 # scenario (docs/multihost.md, "Secure deployment"). First, on the Docker host:
 #
 #   skyground certs init docker/certs --scenario docker/scenarios/pingpong-split.toml --host router
-#   docker compose -f docker/docker-compose.secure.yml up --build --exit-code-from coordinator
-#   docker compose -f docker/docker-compose.secure.yml cp coordinator:/runs/pingpong ./runs/
-#   docker compose -f docker/docker-compose.secure.yml down -v   # before the next run
+#   chown -R 1000 docker/certs   # unless made by uid 1000: the image's skyground user reads the keys
+#   docker compose -p skyground -f docker/docker-compose.secure.yml up --build --exit-code-from coordinator
+#   docker cp "$(docker compose -p skyground -f docker/docker-compose.secure.yml ps -q coordinator)":/runs/pingpong ./runs/
+#   docker compose -p skyground -f docker/docker-compose.secure.yml down -v   # before the next run
 #
-# docker/certs holds the CA, a certificate and key per process, and zenohd.json5 (the
-# router's configuration with TLS and the generated access control). It is mounted
-# read-only, never copied into the image. The keys (mode 0600) must belong to uid 1000,
-# the image's skyground user: run `certs init` as that user or `chown -R 1000 docker/certs`.
-name: skyground-secure
+# (`docker-compose` for `docker compose` with 1.29.) docker/certs holds the CA, a
+# certificate and key per process, and zenohd.json5 (the router's configuration with TLS
+# and the generated access control, read by `skyground router` and zenohd alike). It is
+# mounted read-only, never copied into the image. The keys (mode 0600) must belong to
+# uid 1000, the image's skyground user.
 
 x-skyground: &skyground
   image: skyground:0.1.0
   build:
     context: ..
     dockerfile: docker/Dockerfile
+    args:
+      BASE_IMAGE: ${SKYGROUND_BASE_IMAGE:-python:3.11-slim}
   init: true  # signals reach python, zombies are reaped
   environment:
     SKYGROUND_LOG: INFO
@@ -42,20 +45,21 @@ x-participant: &participant
 
 services:
   router:
-    image: eclipse/zenoh:1.10.2  # same zenoh release as the eclipse-zenoh Python package
-    init: true
-    # written by `skyground certs init`: TLS on 7447 only, the scenario's access control
-    command: ["-c", "/etc/zenoh/certs/zenohd.json5"]
+    <<: *skyground
+    # written by `skyground certs init`: TLS on 7447 only, the scenario's access control.
+    # zenohd instead (same zenoh release as the eclipse-zenoh Python package): image
+    # eclipse/zenoh:1.10.2, command ["-c", "/etc/zenoh/certs/zenohd.json5"]
+    command: ["skyground", "router", "--config", "/etc/zenoh/certs/zenohd.json5"]
     volumes:
       - ./certs:/etc/zenoh/certs:ro
     ports:
       - "7447:7447"  # TLS only: participants on other hosts connect to tls/<docker-host>:7447
     healthcheck:
-      # a TCP accept on the TLS port (no handshake: the probe holds no certificate)
-      test: ["CMD", "nc", "-z", "127.0.0.1", "7447"]
+      # a TLS client session with the router's own certificate reaches the router
+      test: ["CMD", "skyground", "router", "--probe", "tls/127.0.0.1:7447", "--tls", "/etc/zenoh/certs"]
       interval: 2s
-      timeout: 2s
-      retries: 15
+      timeout: 10s
+      retries: 30
       start_period: 2s
 
   coordinator:

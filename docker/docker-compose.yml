@@ -1,15 +1,20 @@
 # skyground across containers (or hosts): a zenoh router, the coordinator, and the
-# participants that run outside the coordinator's container.
+# participants that run outside the coordinator's container (docs/multihost.md, section 2
+# and "Containers"). Accepted by Compose v2 and by docker-compose 1.29 (Debian bookworm):
+# no top-level `name:` (1.29 refuses it), so give the project name with -p.
 #
-#   docker compose -f docker/docker-compose.yml up --build --exit-code-from coordinator
-#   docker compose -f docker/docker-compose.yml cp coordinator:/runs/pingpong ./runs/
-#   docker compose -f docker/docker-compose.yml down -v   # before the next run
+#   docker compose -p skyground -f docker/docker-compose.yml up --build --exit-code-from coordinator
+#   docker cp "$(docker compose -p skyground -f docker/docker-compose.yml ps -q coordinator)":/runs/pingpong ./runs/
+#   docker compose -p skyground -f docker/docker-compose.yml down -v   # before the next run
+#
+# (`docker-compose` for `docker compose` with 1.29; `docker cp` because 1.29 has no `cp`.)
+# Without an image registry: SKYGROUND_BASE_IMAGE=skyground-base:bookworm (docker/build-base.sh).
 #
 # The summary does not depend on how compose ends the run: --exit-code-from (which
 # implies --abort-on-container-exit), `docker compose stop` and Ctrl-C all send the
 # coordinator SIGTERM, which stops the run at a step boundary and writes summary.json
 # (completed: false, stopped_by: "SIGTERM") within its stop_grace_period. The router has a
-# healthcheck, and nothing that connects to it starts before it accepts connections.
+# healthcheck, and nothing that connects to it starts before it answers.
 #
 # The coordinator runs the pingpong scenario with charlie and delta marked external: its
 # launcher spawns alpha and bravo in its own container, writes
@@ -18,15 +23,16 @@
 # shared `runs` volume and join through the router. On a real second host, copy that
 # config file over and run the same `python -m bridge.runner ...` command with
 # --connect tcp/<docker-host-ip>:7447 (the router's published port). See docs/multihost.md.
-name: skyground
 
 x-skyground: &skyground
   image: skyground:0.1.0
   # Every skyground service names the build, so none of them tries to pull the image
-  # (the second and third builds are cache hits).
+  # (the second and later builds are cache hits).
   build:
     context: ..
     dockerfile: docker/Dockerfile
+    args:
+      BASE_IMAGE: ${SKYGROUND_BASE_IMAGE:-python:3.11-slim}
   init: true  # signals reach python, zombies are reaped
   environment:
     SKYGROUND_LOG: INFO
@@ -50,19 +56,24 @@ x-participant: &participant
 
 services:
   router:
-    image: eclipse/zenoh:1.10.2  # same zenoh release as the eclipse-zenoh Python package
-    init: true
-    command: ["-c", "/etc/zenoh/zenohd.json5"]
+    <<: *skyground
+    # `skyground router` (bridge/router.py) reads zenohd's own configuration file. The
+    # alternative is zenohd itself, from the image of the same zenoh release as the
+    # eclipse-zenoh Python package, with the same mount:
+    #   image: eclipse/zenoh:1.10.2
+    #   command: ["-c", "/etc/zenoh/zenohd.json5"]
+    #   healthcheck: test: ["CMD", "nc", "-z", "127.0.0.1", "7447"]  (busybox nc of that image)
+    command: ["skyground", "router", "--config", "/etc/zenoh/zenohd.json5"]
     volumes:
       - ./zenohd.json5:/etc/zenoh/zenohd.json5:ro
     ports:
       - "7447:7447"  # participants on other hosts connect to tcp/<docker-host>:7447
     healthcheck:
-      # the image is Alpine: busybox nc; healthy once zenohd accepts TCP on its listen port
-      test: ["CMD", "nc", "-z", "127.0.0.1", "7447"]
+      # healthy once a zenoh client session to the listen port reaches a router
+      test: ["CMD", "skyground", "router", "--probe", "tcp/127.0.0.1:7447"]
       interval: 2s
-      timeout: 2s
-      retries: 15
+      timeout: 10s
+      retries: 30
       start_period: 2s
 
   coordinator:

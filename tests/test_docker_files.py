@@ -40,12 +40,35 @@ def compose() -> dict:
     return yaml.safe_load(COMPOSE.read_text())
 
 
-@pytest.fixture(scope="module")
-def dockerfile() -> list[tuple[str, str]]:
+def _instructions() -> list[tuple[str, str]]:
     """(instruction, arguments) pairs, continuation lines joined, comments dropped."""
     text = re.sub(r"\\\n", " ", DOCKERFILE.read_text())
     lines = [line.strip() for line in text.splitlines()]
     return [tuple(line.split(None, 1)) for line in lines if line and not line.startswith("#")]
+
+
+def _stages() -> list[list[tuple[str, str]]]:
+    """The Dockerfile's build stages, each its instructions from its FROM on."""
+    stages = []
+    for instruction, args in _instructions():
+        if instruction == "FROM":
+            stages.append([])
+        if stages:
+            stages[-1].append((instruction, args))
+    return stages
+
+
+@pytest.fixture(scope="module")
+def build_stage() -> list[tuple[str, str]]:
+    """The stage that installs the project (``pip install .``)."""
+    (stage,) = [s for s in _stages() if any(i == "RUN" and "pip install ." in a for i, a in s)]
+    return stage
+
+
+@pytest.fixture(scope="module")
+def dockerfile() -> list[tuple[str, str]]:
+    """The final image's stage: what every container runs."""
+    return _stages()[-1]
 
 
 def _services(compose: dict) -> dict:
@@ -62,7 +85,8 @@ def _image_workdir_paths(dockerfile) -> dict[str, Path]:
             workdir = workdir / args
         elif instruction == "COPY":
             *sources, dest = shlex.split(args)
-            assert not any(s.startswith("--from") for s in sources)
+            if any(s.startswith("--from") for s in sources):
+                continue  # from another stage, not from the context
             target = workdir / dest
             for source in sources:
                 src = context / source
@@ -74,7 +98,9 @@ def _image_workdir_paths(dockerfile) -> dict[str, Path]:
 
 
 def _skyground_services(compose: dict) -> dict:
-    return {name: s for name, s in _services(compose).items() if s.get("image", "").startswith("skyground")}
+    """The services of the run (coordinator and participants): every one but the router."""
+    return {name: s for name, s in _services(compose).items()
+            if s.get("image", "").startswith("skyground") and name != "router"}
 
 
 def _argv(service: dict) -> list[str]:
@@ -86,38 +112,55 @@ def _argv(service: dict) -> list[str]:
 # -- Dockerfile --------------------------------------------------------------------------
 
 
-def test_dockerfile_base_image_and_copy_sources_exist(dockerfile):
-    assert dockerfile[0] == ("FROM", "python:3.11-slim")
-    copies = [args for instruction, args in dockerfile if instruction == "COPY"]
+def test_dockerfile_base_image_is_an_argument_of_both_stages():
+    """``--build-arg BASE_IMAGE=...`` (docker/build-base.sh's image where no registry is
+    reachable) changes the base of the build and the final image alike."""
+    assert _instructions()[0] == ("ARG", "BASE_IMAGE=python:3.11-slim")
+    assert [stage[0][1].split()[0] for stage in _stages()] == ["${BASE_IMAGE}", "${BASE_IMAGE}"]
+
+
+def test_dockerfile_copy_sources_exist():
+    copies = [a for i, a in _instructions() if i == "COPY" and not a.startswith("--from")]
     assert copies, "the Dockerfile copies nothing"
     for args in copies:
         for source in shlex.split(args)[:-1]:
             assert (REPO / source).exists(), f"COPY source {source} does not exist"
 
 
-def test_dockerfile_copies_everything_pip_install_needs(dockerfile):
-    """pyproject's packages and its readme must be in the image before `pip install .`."""
+def test_dockerfile_copies_everything_pip_install_needs(build_stage):
+    """pyproject's packages and its readme must be in the build stage before `pip install .`."""
     project = tomllib.loads((REPO / "pyproject.toml").read_text())
-    mapping = _image_workdir_paths(dockerfile)
+    mapping = _image_workdir_paths(build_stage)
     copied = {src.resolve() for src in mapping.values()}
     needed = {REPO / "pyproject.toml", REPO / project["project"]["readme"]}
     needed |= {REPO / pattern.rstrip("*") for pattern in project["tool"]["setuptools"]["packages"]["find"]["include"]}
     assert needed <= copied, f"not copied: {sorted(str(p) for p in needed - copied)}"
-    instructions = [i for i, _ in dockerfile]
-    install = next(n for n, (i, a) in enumerate(dockerfile) if i == "RUN" and "pip install ." in a)
+    install = next(n for n, (i, a) in enumerate(build_stage) if i == "RUN" and "pip install ." in a)
     last_package_copy = max(
-        n for n, (i, a) in enumerate(dockerfile)
+        n for n, (i, a) in enumerate(build_stage)
         if i == "COPY" and any(p.name in a for p in needed)
     )
     assert last_package_copy < install, "pip install runs before the sources are copied"
-    assert instructions.count("FROM") == 1
 
 
-def test_dockerignore_keeps_what_the_dockerfile_copies(dockerfile):
-    ignore = (DOCKER / "Dockerfile.dockerignore").read_text().splitlines()
+def test_the_final_image_takes_the_venv_and_no_build_certificate(build_stage, dockerfile):
+    """The extra CA certificates of docker/build-ca/ reach the build stage only."""
+    assert any(i == "COPY" and "build-ca" in a for i, a in build_stage)
+    copies = [shlex.split(a) for i, a in dockerfile if i == "COPY"]
+    assert ["--from=build", "/opt/skyground/venv", "/opt/skyground/venv"] in copies
+    assert not any("build-ca" in " ".join(c) for c in copies)
+    assert "/opt/skyground/venv/bin" in dict(i.split("=", 1) for i in _env(dockerfile))["PATH"]
+
+
+def _env(stage) -> list[str]:
+    return [item for i, a in stage if i == "ENV" for item in a.split()]
+
+
+def test_dockerignore_keeps_what_the_dockerfile_copies():
+    ignore = (REPO / ".dockerignore").read_text().splitlines()
     allowed = {line[1:].rstrip("/") for line in ignore if line.startswith("!")}
-    for instruction, args in dockerfile:
-        if instruction == "COPY":
+    for instruction, args in _instructions():
+        if instruction == "COPY" and not args.startswith("--from"):
             for source in shlex.split(args)[:-1]:
                 assert source.rstrip("/") in allowed, f"{source} is copied but excluded from the context"
 
@@ -133,16 +176,21 @@ def test_compose_builds_from_this_dockerfile(compose):
         assert (context / build["dockerfile"]).resolve() == DOCKERFILE.resolve()
 
 
-def test_router_service_uses_zenohd_config_and_matching_zenoh(compose):
+def _router_args(service: dict) -> argparse.Namespace:
+    """The router service's command, parsed by the real ``skyground`` parser."""
+    assert service["command"][0] == "skyground"
+    args = build_parser().parse_args(service["command"][1:])
+    assert args.command == "router" and args.probe is None
+    return args
+
+
+def test_router_service_is_skyground_router_on_the_zenohd_config(compose):
     router = _services(compose)["router"]
-    image, _, tag = router["image"].partition(":")
-    assert image == "eclipse/zenoh"
-    # zenoh's wire protocol is only promised within a release line: match the Python package
-    installed = importlib.metadata.version("eclipse-zenoh")
-    assert tag.split(".")[:2] == installed.split(".")[:2], (tag, installed)
+    assert router["image"] == _services(compose)["coordinator"]["image"]
+    assert router["build"] == _services(compose)["coordinator"]["build"]
     mounts = dict(volume.rsplit(":", 2)[:2] if volume.count(":") == 2 else volume.split(":")
                   for volume in router["volumes"])
-    config_arg = router["command"][router["command"].index("-c") + 1]
+    config_arg = str(_router_args(router).config)
     assert config_arg in mounts.values()
     host_file = next(h for h, c in mounts.items() if c == config_arg)
     assert (DOCKER / host_file).resolve() == ZENOHD.resolve()
@@ -156,6 +204,16 @@ def _router_port(compose) -> int:
     match = re.fullmatch(r"tcp/0\.0\.0\.0:(\d+)", endpoint)
     assert match, f"the router must listen on every interface, not {endpoint}"
     return int(match.group(1))
+
+
+def test_the_documented_zenohd_alternative_matches_the_installed_zenoh():
+    """The compose files name eclipse/zenoh as the alternative router: zenoh's wire
+    protocol is only promised within a release line, so its tag is the Python package's."""
+    installed = importlib.metadata.version("eclipse-zenoh")
+    for path in (COMPOSE, DOCKER / "docker-compose.secure.yml"):
+        tags = re.findall(r"eclipse/zenoh:(\S+)", path.read_text())
+        assert tags, f"{path.name} does not name the zenohd alternative"
+        assert all(tag.split(".")[:2] == installed.split(".")[:2] for tag in tags), (tags, installed)
 
 
 def test_router_ports_match_zenohd_config(compose):
@@ -294,12 +352,22 @@ def test_participant_entrypoint_waits_for_the_config_then_execs(compose, tmp_pat
                 proc.wait()
 
 
+def _probe_args(service: dict) -> argparse.Namespace:
+    test = service["healthcheck"]["test"]
+    assert test[:2] == ["CMD", "skyground"]
+    args = build_parser().parse_args(test[2:])
+    assert args.command == "router" and args.probe is not None
+    return args
+
+
 def test_router_healthcheck_probes_its_listen_port(compose):
-    """The router is healthy once it accepts TCP on the port zenohd listens on, and every
-    skyground service waits for that, not only for the container to start."""
+    """The router is healthy once a zenoh session reaches it on the port it listens on,
+    and every skyground service waits for that, not only for the container to start."""
     port = _router_port(compose)
-    check = _services(compose)["router"]["healthcheck"]
-    assert check["test"] == ["CMD", "nc", "-z", "127.0.0.1", str(port)]
+    router = _services(compose)["router"]
+    assert _probe_args(router).probe == f"tcp/127.0.0.1:{port}"
+    # a probe is a Python start and a zenoh session: seconds on a busy host
+    assert _seconds(router["healthcheck"]["timeout"]) >= 5.0
     for name, service in _skyground_services(compose).items():
         depends = service["depends_on"]
         assert isinstance(depends, dict), f"{name}: depends_on without conditions"
@@ -363,6 +431,7 @@ def test_secure_compose_is_the_plain_one_over_tls(compose, secure):
     plain, tls = _services(compose), _services(secure)
     assert set(plain) == set(tls)
     assert tls["router"]["image"] == plain["router"]["image"]
+    assert tls["router"]["build"] == plain["router"]["build"]
     for name in _skyground_services(compose):
         assert _skyground_services(secure)[name]["build"] == plain[name]["build"]
         argv, argv_tls = _argv(plain[name]), _argv(tls[name])
@@ -372,14 +441,15 @@ def test_secure_compose_is_the_plain_one_over_tls(compose, secure):
         assert stripped == argv, name
         assert "./certs:/certs:ro" in tls[name]["volumes"], f"{name} does not see the certificates"
         assert tls[name]["depends_on"] == plain[name]["depends_on"]
-    assert tls["router"]["healthcheck"] == plain["router"]["healthcheck"]
+    plain_check, tls_check = dict(plain["router"]["healthcheck"]), dict(tls["router"]["healthcheck"])
+    assert plain_check.pop("test") != tls_check.pop("test") and plain_check == tls_check
 
 
 def test_secure_router_runs_the_generated_config_from_the_certs_mount(secure, secure_certs):
     from bridge.security import cli as certs_cli
 
     router = _services(secure)["router"]
-    config_arg = router["command"][router["command"].index("-c") + 1]
+    config_arg = str(_router_args(router).config)
     host, target, mode = router["volumes"][0].split(":")
     assert (host, mode) == ("./certs", "ro")
     # certs init writes the router's config with the paths of that mount (its default)
@@ -391,6 +461,10 @@ def test_secure_router_runs_the_generated_config_from_the_certs_mount(secure, se
     assert endpoint == "tls/0.0.0.0:7447"
     assert ["7447", "7447"] in [str(p).split(":") for p in router["ports"]]
     assert json.loads(config.get_json("access_control/default_permission")) == "deny"
+    # the health probe speaks TLS, with the router's certificate from that mount
+    probe = _probe_args(router)
+    assert probe.probe == "tls/127.0.0.1:7447" and str(probe.tls) == target
+    assert (secure_certs / "router.crt").is_file()
 
 
 def test_secure_compose_commands_parse_with_the_real_parsers(secure, secure_certs, monkeypatch, tmp_path):
@@ -420,6 +494,7 @@ def test_secure_compose_commands_parse_with_the_real_parsers(secure, secure_cert
 
 
 def test_certificates_stay_out_of_the_image_and_the_repository():
-    ignore = (DOCKER / "Dockerfile.dockerignore").read_text().splitlines()
-    assert ignore[1] == "*" and not any("certs" in line for line in ignore if line.startswith("!"))
+    ignore = [line for line in (REPO / ".dockerignore").read_text().splitlines() if not line.startswith("#")]
+    assert ignore[0] == "*" and not any("certs" in line for line in ignore if line.startswith("!"))
     assert "certs/" in (DOCKER / ".gitignore").read_text().splitlines()
+    assert "*.crt" in (DOCKER / "build-ca" / ".gitignore").read_text().splitlines()
