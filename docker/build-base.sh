@@ -26,6 +26,7 @@ debootstrap --variant=minbase --include=python3,python3-venv,python3-pip,ca-cert
 # the downloaded packages and the package lists are of no use in an image
 rm -rf "$root"/rootfs/var/cache/apt/archives/*.deb "$root"/rootfs/var/lib/apt/lists/*
 tar -C "$root/rootfs" --numeric-owner -c . \
-    | docker import --change 'ENV LANG=C.UTF-8' --change 'CMD ["python3"]' \
+    | docker import --change 'ENV LANG=C.UTF-8' \
+        --change 'ENV PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin' --change 'CMD ["python3"]' \
         --message "debootstrap --variant=minbase bookworm from $mirror (docker/build-base.sh)" - "$image"
 echo "build-base: $image made from $mirror" >&2

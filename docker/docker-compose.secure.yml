@@ -12,7 +12,7 @@
 # certificate and key per process, and zenohd.json5 (the router's configuration with TLS
 # and the generated access control, read by `skyground router` and zenohd alike). It is
 # mounted read-only, never copied into the image. The keys (mode 0600) must belong to
-# uid 1000, the image's skyground user.
+# uid 1000, the image's skyground user. SKYGROUND_CERTS=DIR mounts another folder.
 
 x-skyground: &skyground
   image: skyground:0.1.0
@@ -26,7 +26,7 @@ x-skyground: &skyground
     SKYGROUND_LOG: INFO
   volumes:
     - runs:/runs
-    - ./certs:/certs:ro
+    - ${SKYGROUND_CERTS:-./certs}:/certs:ro
 
 x-participant: &participant
   <<: *skyground
@@ -51,9 +51,9 @@ services:
     # eclipse/zenoh:1.10.2, command ["-c", "/etc/zenoh/certs/zenohd.json5"]
     command: ["skyground", "router", "--config", "/etc/zenoh/certs/zenohd.json5"]
     volumes:
-      - ./certs:/etc/zenoh/certs:ro
+      - ${SKYGROUND_CERTS:-./certs}:/etc/zenoh/certs:ro
     ports:
-      - "7447:7447"  # TLS only: participants on other hosts connect to tls/<docker-host>:7447
+      - "${SKYGROUND_ROUTER_PORT:-7447}:7447"  # TLS only: participants on other hosts connect to tls/<docker-host>:7447
     healthcheck:
       # a TLS client session with the router's own certificate reaches the router
       test: ["CMD", "skyground", "router", "--probe", "tls/127.0.0.1:7447", "--tls", "/etc/zenoh/certs"]

@@ -9,6 +9,7 @@
 #
 # (`docker-compose` for `docker compose` with 1.29; `docker cp` because 1.29 has no `cp`.)
 # Without an image registry: SKYGROUND_BASE_IMAGE=skyground-base:bookworm (docker/build-base.sh).
+# SKYGROUND_ROUTER_PORT=N publishes the router on host port N instead of 7447.
 #
 # The summary does not depend on how compose ends the run: --exit-code-from (which
 # implies --abort-on-container-exit), `docker compose stop` and Ctrl-C all send the
@@ -67,7 +68,7 @@ services:
     volumes:
       - ./zenohd.json5:/etc/zenoh/zenohd.json5:ro
     ports:
-      - "7447:7447"  # participants on other hosts connect to tcp/<docker-host>:7447
+      - "${SKYGROUND_ROUTER_PORT:-7447}:7447"  # participants on other hosts connect to tcp/<docker-host>:7447
     healthcheck:
       # healthy once a zenoh client session to the listen port reaches a router
       test: ["CMD", "skyground", "router", "--probe", "tcp/127.0.0.1:7447"]

@@ -35,9 +35,15 @@ DOCKERFILE = DOCKER / "Dockerfile"
 ZENOHD = DOCKER / "zenohd.json5"
 
 
+def _load_compose(path: Path) -> dict:
+    """A compose file as compose reads it with none of its variables set: ``${VAR:-default}``
+    is ``default`` (SKYGROUND_BASE_IMAGE, SKYGROUND_ROUTER_PORT, SKYGROUND_CERTS)."""
+    return yaml.safe_load(re.sub(r"\$\{[A-Z_]+:-([^}]*)\}", r"\1", path.read_text()))
+
+
 @pytest.fixture(scope="module")
 def compose() -> dict:
-    return yaml.safe_load(COMPOSE.read_text())
+    return _load_compose(COMPOSE)
 
 
 def _instructions() -> list[tuple[str, str]]:
@@ -410,7 +416,7 @@ CERTS_MOUNT = "/certs"
 
 @pytest.fixture(scope="module")
 def secure() -> dict:
-    return yaml.safe_load(SECURE.read_text())
+    return _load_compose(SECURE)
 
 
 @pytest.fixture(scope="module")
