@@ -38,7 +38,8 @@ from bridge.connection import free_loopback_endpoint
 from bus_helpers import assert_lockstep, deterministic
 from conftest import REPO, read_summary, run_cli
 
-pytestmark = [pytest.mark.docker, pytest.mark.slow]
+# one xdist worker for the module: one engine, one image build
+pytestmark = [pytest.mark.docker, pytest.mark.slow, pytest.mark.xdist_group("docker")]
 
 DOCKER = REPO / "docker"
 PLAIN = DOCKER / "docker-compose.yml"
