@@ -38,8 +38,9 @@ from bridge.connection import free_loopback_endpoint
 from bus_helpers import assert_lockstep, deterministic
 from conftest import REPO, read_summary, run_cli
 
-# one xdist worker for the module: one engine, one image build
-pytestmark = [pytest.mark.docker, pytest.mark.slow, pytest.mark.xdist_group("docker")]
+# one xdist worker for the module: one engine, one image build; the first test's setup
+# may debootstrap and build (pyproject's 300 s per test would cut it)
+pytestmark = [pytest.mark.docker, pytest.mark.slow, pytest.mark.xdist_group("docker"), pytest.mark.timeout(2400)]
 
 DOCKER = REPO / "docker"
 PLAIN = DOCKER / "docker-compose.yml"
