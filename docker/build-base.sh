@@ -19,7 +19,8 @@ if docker image inspect "$image" > /dev/null 2>&1; then
 fi
 
 root="$(mktemp -d)"
-trap 'rm -rf "$root"' EXIT
+trap 'rm -rf --one-file-system "$root"' EXIT  # never into a /proc or /sys debootstrap left mounted
+trap 'exit 1' INT TERM  # a stopped build leaves no half-made root file system behind
 debootstrap --variant=minbase --include=python3,python3-venv,python3-pip,ca-certificates \
     bookworm "$root/rootfs" "$mirror" > "$root/debootstrap.log" 2>&1 \
     || { tail -n 20 "$root/debootstrap.log" >&2; exit 1; }
