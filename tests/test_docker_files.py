@@ -14,6 +14,7 @@ import importlib.util
 import json
 import re
 import shlex
+import shutil
 import subprocess
 import time
 import tomllib
@@ -210,6 +211,16 @@ def _router_port(compose) -> int:
     match = re.fullmatch(r"tcp/0\.0\.0\.0:(\d+)", endpoint)
     assert match, f"the router must listen on every interface, not {endpoint}"
     return int(match.group(1))
+
+
+@pytest.mark.skipif(shutil.which("docker-compose") is None, reason="docker-compose (1.29) is not installed")
+@pytest.mark.parametrize("path", [COMPOSE, DOCKER / "docker-compose.secure.yml"], ids=lambda p: p.name)
+def test_docker_compose_1_29_accepts_the_file(path):
+    """Debian's docker-compose 1.29 refuses what Compose v2 added (a top-level `name:`);
+    `config` validates without an engine."""
+    checked = subprocess.run(["docker-compose", "-f", str(path), "config", "-q"], capture_output=True, text=True,
+                             timeout=60)
+    assert checked.returncode == 0, checked.stderr
 
 
 def test_the_documented_zenohd_alternative_matches_the_installed_zenoh():
