@@ -109,3 +109,10 @@ def row_getter(cls: type) -> Callable[[Any], tuple]:
     if len(columns(cls)) == 1:  # attrgetter of one name returns the bare value
         return lambda instance: (getter(instance),)
     return getter
+
+
+def record_dict(instance: Any) -> dict[str, Any]:
+    """A record's columns as ``name -> value`` in column order: what ``dataclasses.asdict``
+    gives for a record (whose columns are plain values), without its deep copy of each value."""
+    cls = type(instance)
+    return dict(zip(column_names(cls), row_getter(cls)(instance), strict=True))

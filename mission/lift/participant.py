@@ -23,6 +23,7 @@ from pathlib import Path
 from bridge.inbox import Inbox
 from bridge.params import ParamError, nearest, param
 from bridge.participant import ParticipantContext, StepInfo
+from bridge.records import record_dict
 from bridge.schemas.keys import mav_in, mav_out, mission_state_key, mocap as mocap_key, phase_key
 from bridge.schemas.mission_state import MissionState
 from bridge.schemas.mocap import MocapSample
@@ -84,7 +85,7 @@ def mission_state(t_us: int, row: LiftRecord) -> MissionState:
     """The lift mission's state at a step: ``PHASE/MODE`` (mode q of Sec. 2.3), every
     column of its CSV row, and the reference position r_q,des (2.23)-(2.31) as a point."""
     return MissionState(t_us, "lift", f"{Phase(row.phase).name}/{LiftMode(row.mode).name}",
-                        dataclasses.asdict(row), {"reference": (row.x_ref_m, row.y_ref_m, row.z_ref_m)})
+                        record_dict(row), {"reference": (row.x_ref_m, row.y_ref_m, row.z_ref_m)})
 
 
 class LiftParticipant:

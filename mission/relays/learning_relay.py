@@ -20,7 +20,6 @@ too (:class:`bridge.schemas.mission_state.MissionState`), for the recording and 
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import math
 from dataclasses import dataclass
@@ -31,6 +30,7 @@ import numpy as np
 from bridge.inbox import Inbox
 from bridge.params import ParamError, param
 from bridge.participant import ParticipantContext, StepInfo
+from bridge.records import record_dict
 from bridge.schemas.keys import mission_state_key, rx_key, tx_key
 from bridge.schemas.mission_state import MissionState
 from bridge.schemas.net import Medium, PayloadRx, PayloadTx
@@ -175,7 +175,7 @@ class LearningRelay:
                              float(self.q_ref[0]), float(self.q_ref[1]), len(tables))
         self.context.defer(functools.partial(self.series.write_record, row))
         self.context.publish(self.state_key, MissionState(
-            info.t_us, "relays", f"{self.flight.phase.name}/{'hold' if u is None else ACTIONS[u]}", dataclasses.asdict(row),
+            info.t_us, "relays", f"{self.flight.phase.name}/{'hold' if u is None else ACTIONS[u]}", record_dict(row),
             {"q_ref": (row.q_ref_x_m, row.q_ref_y_m, p.height_m)}).encode())
 
     def step(self, info: StepInfo, inbox: Inbox) -> None:
