@@ -101,6 +101,7 @@ class Inbox(Sequence[Received]):
 
 
 EMPTY_INBOX = Inbox([])
+Routed = tuple[Message, str, Decoder]  # a message, the pattern it is routed by and its decoder
 
 
 class Router:
@@ -133,20 +134,61 @@ class Router:
             self._routes[key] = hit
             return hit
 
-    def inbox(self, messages: Sequence[Message]) -> Inbox:
-        """The :class:`Inbox` of ``messages`` (already in delivery order)."""
-        if not messages:
-            return EMPTY_INBOX
-        items = []
+    def routed(self, messages: Sequence[Message]) -> list[Routed]:
+        """The ``messages`` this router routes, each with its pattern and decoder."""
+        routed = []
         for message in messages:
             hit = self.route(message.key)
-            if hit is None:
-                continue
-            pattern, decoder = hit
-            payload = message.payload
-            value = payload if decoder is None else decoder(payload)
-            items.append(Received(message.sender, message.seq, message.key, payload, value, pattern))
-        return Inbox(items) if items else EMPTY_INBOX
+            if hit is not None:
+                routed.append((message, *hit))
+        return routed
+
+    def inbox(self, messages: Sequence[Message]) -> Inbox:
+        """The :class:`Inbox` of ``messages`` (already in delivery order)."""
+        return decoded_inbox(self.routed(messages)) if messages else EMPTY_INBOX
+
+
+def decoded_inbox(routed: Sequence[Routed]) -> Inbox:
+    """The :class:`Inbox` of messages already routed (in delivery order), each decoded here."""
+    if not routed:
+        return EMPTY_INBOX
+    return Inbox([Received(message.sender, message.seq, message.key, message.payload,
+                           message.payload if decoder is None else decoder(message.payload), pattern)
+                  for message, pattern, decoder in routed])
+
+
+class Fanout:
+    """Routes each step's messages to several participants' :class:`Router` at once.
+
+    Which routers take a key, and by which pattern, is found once per key for the whole
+    run; a step then costs one look-up per message and one entry per delivery, instead of
+    every participant routing every message (the in-process bus, 13 participants and
+    about 32 messages a step in ``relays-cooperative``, each message reaching 2-3).
+
+    Parameters
+    ----------
+    routers : sequence of Router
+        One per participant, in the order :meth:`split` returns their messages.
+    """
+
+    def __init__(self, routers: Sequence[Router]) -> None:
+        self.routers = tuple(routers)
+        self._takers: dict[str, tuple[tuple[int, str, Decoder], ...]] = {}
+
+    def split(self, messages: Sequence[Message]) -> list[list[Routed]]:
+        """Per router, the ``messages`` it routes (in delivery order) with pattern and decoder."""
+        out: list[list[Routed]] = [[] for _ in self.routers]
+        for message in messages:
+            takers = self._takers.get(message.key)
+            if takers is None:
+                takers = self._takers[message.key] = self._find_takers(message.key)
+            for index, pattern, decoder in takers:
+                out[index].append((message, pattern, decoder))
+        return out
+
+    def _find_takers(self, key: str) -> tuple[tuple[int, str, Decoder], ...]:
+        hits = ((index, router.route(key)) for index, router in enumerate(self.routers))
+        return tuple((index, *hit) for index, hit in hits if hit is not None)
 
 
 def subscriptions_of(subscribes: Sequence[str] | Mapping[str, Decoder]) -> dict[str, Decoder]:

@@ -39,6 +39,7 @@ from typing import TYPE_CHECKING
 
 from bridge.barrier import BarrierMode
 from bridge.figure_files import DEFAULT_PLOT_FORMAT
+from bridge.inbox import Fanout
 from bridge.modules import load_participant_module
 from bridge.params import ParamError
 from bridge.participant import Mounted, StepInfo, create_context
@@ -124,6 +125,7 @@ class LocalBus:
         self.scenario = scenario
         self.out_dir = Path(out_dir)
         self.mounted: list[Mounted] = []
+        self.fanout = Fanout([])  # routes a step's messages to the mounted participants
         self.record = record  # "mcap": every message into run.mcap (bridge.recording)
         self.view_port = view_port  # serve the run to Foxglove on this port (bridge.live_view); 0: no
         self.rtf = scenario.rtf if pace_rtf is None else pace_rtf
@@ -173,6 +175,7 @@ class LocalBus:
                                     f"with these parameters: {exc}") from None
             except Exception as exc:  # as the runner's exit 1: a participant that fails to start
                 raise ParticipantFailed(spec.name, 0, exc) from exc
+        self.fanout = Fanout([mounted.router for mounted in self.mounted])
 
     def _step_all(self, info: StepInfo, inbox: list[Message]) -> list[Message]:
         """Step every participant on ``inbox``; return the step's messages in delivery order."""
@@ -180,11 +183,11 @@ class LocalBus:
         cpu = time.thread_time_ns
         self._computing = True
         try:
-            for mounted in self.mounted:
+            for mounted, routed in zip(self.mounted, self.fanout.split(inbox), strict=True):
                 name = mounted.name
                 t0 = cpu()
                 try:
-                    mounted.step(info, inbox)
+                    mounted.step_routed(info, routed)
                 except Exception as exc:
                     raise ParticipantFailed(name, info.step, exc) from exc
                 self.cpu_ns[name] += cpu() - t0
@@ -208,9 +211,9 @@ class LocalBus:
         summaries = {}
         if self.recorder is not None:
             self.recorder.record(info.t_us, inbox)
-        for mounted in self.mounted:
+        for mounted, routed in zip(self.mounted, self.fanout.split(inbox), strict=True):
             try:
-                summary = mounted.finish(info, inbox)
+                summary = mounted.finish_routed(info, routed)
                 mounted.context.run_deferred()
                 mounted.context.take_outbox()  # nobody steps after the stop
             except Exception as exc:

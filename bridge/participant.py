@@ -38,7 +38,7 @@ import numpy as np
 import zenoh
 
 from bridge.figure_files import DEFAULT_PLOT_FORMAT
-from bridge.inbox import Decoder, Inbox, Router, subscriptions_of
+from bridge.inbox import Decoder, Inbox, Routed, Router, decoded_inbox, subscriptions_of
 from bridge.params import params_class, parse_params
 from bridge.schemas.clock import Message, encode_messages
 from bridge.schemas.keys import validate_relative_key
@@ -275,10 +275,19 @@ class Mounted:
         """Route the previous step's ``messages`` and compute one step."""
         self.participant.step(info, self.router.inbox(messages))
 
+    def step_routed(self, info: StepInfo, routed: Sequence[Routed]) -> None:
+        """Compute one step on messages already routed to this participant
+        (:class:`bridge.inbox.Fanout`, the in-process bus)."""
+        self.participant.step(info, decoded_inbox(routed))
+
     def finish(self, info: StepInfo, messages: Sequence[Message]) -> dict:
         """The participant's summary (``{}`` without a ``finish``), JSON-ready."""
+        return self.finish_routed(info, self.router.routed(messages))
+
+    def finish_routed(self, info: StepInfo, routed: Sequence[Routed]) -> dict:
+        """:meth:`finish` on messages already routed to this participant."""
         finish = getattr(self.participant, "finish", None)
-        summary = jsonable(finish(info, self.router.inbox(messages))) if finish else None
+        summary = jsonable(finish(info, decoded_inbox(routed))) if finish else None
         if summary is None:
             return {}
         if not isinstance(summary, dict):
