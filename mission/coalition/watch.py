@@ -43,7 +43,8 @@ class LossWatch:
 
     def __init__(self, system_ids: Mapping[str, int], battery_min: float = BATTERY_MIN,
                  silence_s: float = SILENCE_S) -> None:
-        self.clients = {name: VehicleClient(sysid, system_id=PLANNER_SYSID) for name, sysid in system_ids.items()}
+        self.clients = {name: VehicleClient(sysid, system_id=PLANNER_SYSID, telemetry=(Battery,))
+                        for name, sysid in system_ids.items()}
         self.battery_min, self.silence_us = battery_min, round(silence_s * 1e6)
         self.was_armed: set[str] = set()
         self.last_beat_us = {name: 0 for name in system_ids}

@@ -23,6 +23,8 @@ A mission's own MAVLink system id is :data:`MISSION_SYSID` unless it says otherw
 
 from __future__ import annotations
 
+from collections.abc import Collection
+
 from pymavlink.dialects.v20 import common as mavlink
 
 from bridge.inbox import Inbox
@@ -44,12 +46,18 @@ class OffboardLink:
         The participant whose bus the frames go over (needed by :meth:`send` only).
     system_id, component_id : int, optional
         The mission's own MAVLink ids (default :data:`MISSION_SYSID`, an onboard computer).
+    telemetry : collection of type, optional
+        The telemetry values the mission reads (:class:`vehicles.mav.client.VehicleClient`'s
+        ``telemetry``: ``Imu``, ``LocalPosition``, ``Attitude``, ``Battery``). Default none:
+        the flight kit acts on HEARTBEAT and COMMAND_ACK, which are always decoded, and the
+        frames of the other streams are skipped by their header, never decoded.
     """
 
     def __init__(self, target_system: int, context: ParticipantContext | None = None,
-                 system_id: int = MISSION_SYSID, component_id: int | None = None) -> None:
+                 system_id: int = MISSION_SYSID, component_id: int | None = None,
+                 telemetry: Collection[type] = ()) -> None:
         ids = {"system_id": system_id} | ({} if component_id is None else {"component_id": component_id})
-        self.mav = VehicleClient(target_system, **ids)
+        self.mav = VehicleClient(target_system, telemetry=telemetry, **ids)
         self.handshake = OffboardHandshake(self.mav)
         self.context = context
         self.in_key, self.out_key = self.mav.in_key, self.mav.out_key

@@ -103,7 +103,7 @@ class LiftClient:
     def __init__(self, params: LiftParams, experiment: Experiment, config: ClientConfig) -> None:
         self.params, self.experiment, self.config = params, experiment, config
         self.link = OffboardLink(config.target_system, system_id=config.system_id,
-                                 component_id=config.component_id)
+                                 component_id=config.component_id, telemetry=(Imu,))
         self.mav = self.link.mav
         self.phase = Phase.PREFLIGHT
         self._takeoff: LiftTrajectory | None = None
