@@ -137,6 +137,23 @@ def test_bad_done_is_a_schema_error(data):
         Done.decode(data)
 
 
+@given(messages_st, st.sets(st.sampled_from(["a", "b1", "state", "net", "rx", "x-y"])))
+def test_message_block_decodes_only_the_wanted_keys_in_order(messages, first_chunks):
+    wanted = lambda key: key.split("/")[0] in first_chunks  # noqa: E731
+    decoded = decode_messages("sender", encode_messages(messages), len(messages), wanted)
+    assert [(m.seq, m.key, m.payload) for m in decoded] == [m for m in messages if wanted(m[1])]
+
+
+def test_skipped_messages_are_still_checked():
+    block = encode_messages([(0, "a/b", b"payload"), (1, "c", b"x")])
+    nothing = lambda key: False  # noqa: E731
+    assert decode_messages("s", block, 2, nothing) == []
+    with pytest.raises(SchemaError):
+        decode_messages("s", block[:-2], 2, nothing)
+    with pytest.raises(SchemaError):
+        decode_messages("s", block + b"zz", 2, nothing)
+
+
 def test_truncated_message_block_is_a_schema_error():
     block = encode_messages([(0, "a/b", b"payload")])
     with pytest.raises(SchemaError):

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import ast
+import dataclasses
 from pathlib import Path
 
 import pytest
 
-from bridge.records import column, column_names, is_record, record
+from bridge.records import column, column_names, is_record, record, record_dict
 from bridge.records_doc import documented, main, record_class, stale
 from bridge.timeseries import TimeSeriesWriter
 
@@ -95,3 +96,15 @@ def test_writer_takes_header_and_rows_from_the_record(tmp_path):
         with pytest.raises(TypeError, match="tuple"):
             series.write_record((0.3, True, 0.0))
     assert path.read_text() == "t_s,armed,omega_radps\n0.1,1,-0.0\n0.2,0,1e-300\n"
+
+
+def test_record_dict_is_the_records_columns_as_dataclasses_asdict_gives_them():
+    @record
+    class Sample:
+        t_s: float = column("sim time", unit="s")
+        count: int = column("a count")
+        active: bool = column("a flag", unit="1/0")
+
+    sample = Sample(0.25, 3, True)
+    assert record_dict(sample) == dataclasses.asdict(sample) == {"t_s": 0.25, "count": 3, "active": True}
+    assert list(record_dict(sample)) == list(column_names(Sample))

@@ -100,9 +100,9 @@ class OneHopLoop:
             on_peers = step > 0 and len(self.before) == len(self.peers)
             info = StepInfo(step, t_us, self.step_us)
             if kind == TickKind.STOP:
-                self.tail.finish(info, messages_of(blocks), self.to_coordinator)
+                self.tail.finish(info, messages_of(blocks, self.tail.wanted), self.to_coordinator)
                 return True
-            self._step(info, messages_of(blocks), on_peers)
+            self._step(info, messages_of(blocks, self.tail.wanted), on_peers)
         elif step > self.expected:
             raise RunAborted(f"tick {step} arrived while expecting {self.expected}")
         else:
@@ -117,7 +117,7 @@ class OneHopLoop:
             self.before[self.me] = self.own
             blocks = [(name, *self.before[name]) for name in self.names if self.before[name][0]]
             info = StepInfo(self.expected, self.expected * self.step_us, self.step_us)
-            self._step(info, messages_of(blocks), True)
+            self._step(info, messages_of(blocks, self.tail.wanted), True)
 
     def _step(self, info: StepInfo, messages: list, on_peers: bool) -> None:
         """Compute step ``expected``; the dones and blocks move on by one step."""

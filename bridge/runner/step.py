@@ -39,10 +39,11 @@ def read_tick(raw: bytes) -> tuple[int, int, int, Blocks]:
         raise RunAborted(f"bad tick: {exc}") from exc
 
 
-def messages_of(blocks: Blocks) -> list[Message]:
-    """The messages of a step's sender blocks, in delivery order."""
+def messages_of(blocks: Blocks, wanted: Callable[[str], object] | None = None) -> list[Message]:
+    """The messages of a step's sender blocks, in delivery order (``wanted``: only those
+    whose key it answers truthy for; :func:`bridge.schemas.clock.decode_messages`)."""
     try:
-        return block_messages(blocks) if blocks else []
+        return block_messages(blocks, wanted) if blocks else []
     except SchemaError as exc:
         raise RunAborted(f"bad message block: {exc}") from exc
 
@@ -69,6 +70,9 @@ class StepTail:
         self.step_ns = 0  # this thread's CPU in the participant's step
         self.deferred_ns = 0  # and in its deferred work
         self.process_cpu_at_start_s = process_cpu_s()  # imports and the participant's set-up left out
+        # the messages of a tick worth decoding: those the participant routes, or every one
+        # for the recording
+        self.wanted = participant.router.route if recorder is None else None
 
     def step(self, info: StepInfo, messages: list[Message], send: Callable[[bytes], None],
              on_peers: bool = False) -> tuple[bytes, int, bytes]:

@@ -78,7 +78,7 @@ class TickStepper:
                 return Tick(StepInfo(self.expected, self.expected * step_us, step_us), [], False)
             step, t_us, kind, blocks = read_tick(raw)
             if step == self.expected:
-                return Tick(StepInfo(step, t_us, step_us), messages_of(blocks), kind == TickKind.STOP)
+                return Tick(StepInfo(step, t_us, step_us), messages_of(blocks, self.tail.wanted), kind == TickKind.STOP)
             if step > self.expected:
                 raise RunAborted(f"tick {step} arrived while expecting {self.expected}")
             if self.last_done is not None and step == self.expected - 1:

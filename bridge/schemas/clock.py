@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import json
 import struct
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import IntEnum
 
@@ -106,8 +107,13 @@ def encode_messages(messages: list[tuple[int, str, bytes]]) -> bytes:
     return b"".join(parts)
 
 
-def decode_messages(sender: str, block: memoryview | bytes, count: int) -> list[Message]:
-    """Decode a message block produced by :func:`encode_messages`."""
+def decode_messages(sender: str, block: memoryview | bytes, count: int,
+                    wanted: Callable[[str], object] | None = None) -> list[Message]:
+    """Decode a message block produced by :func:`encode_messages`.
+
+    ``wanted``: called with each message's key; a message it answers falsy for is checked
+    and skipped, not decoded (a participant's process decodes only what it routes).
+    """
     view = memoryview(block)
     messages = []
     offset = 0
@@ -117,11 +123,11 @@ def decode_messages(sender: str, block: memoryview | bytes, count: int) -> list[
             offset += _MESSAGE_HEADER.size
             key = bytes(view[offset : offset + key_len]).decode()
             offset += key_len
-            payload = bytes(view[offset : offset + payload_len])
-            if len(payload) != payload_len:
+            if offset + payload_len > len(view):
                 raise SchemaError("truncated message payload")
+            if wanted is None or wanted(key):
+                messages.append(Message(sender, seq, key, bytes(view[offset : offset + payload_len])))
             offset += payload_len
-            messages.append(Message(sender, seq, key, payload))
     except (struct.error, UnicodeDecodeError) as exc:
         raise SchemaError(f"malformed message block from {sender!r}: {exc}") from exc
     if offset != len(view):
@@ -387,9 +393,11 @@ def decode_tick(data: bytes) -> tuple[int, int, int, list[tuple[str, int, bytes]
     return step, t_us, kind, blocks
 
 
-def block_messages(blocks: list[tuple[str, int, bytes]]) -> list[Message]:
-    """All messages of decoded tick blocks, in delivery order."""
+def block_messages(blocks: list[tuple[str, int, bytes]],
+                   wanted: Callable[[str], object] | None = None) -> list[Message]:
+    """All messages of decoded tick blocks, in delivery order (``wanted``: only the
+    messages whose key it answers truthy for, :func:`decode_messages`)."""
     out: list[Message] = []
     for sender, n_messages, block in blocks:
-        out.extend(decode_messages(sender, block, n_messages))
+        out.extend(decode_messages(sender, block, n_messages, wanted))
     return out

@@ -34,7 +34,8 @@ class MovingAverage:
 
     def __call__(self, value: NDArray[np.float64]) -> NDArray[np.float64]:
         self._window.append(value)
-        return np.mean(self._window, axis=0)
+        # np.mean's arithmetic (the same bits), without its slow conversion of a deque
+        return np.array(self._window).sum(axis=0) / len(self._window)
 
 
 class MocapDifferentiator:
