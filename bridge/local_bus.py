@@ -191,8 +191,8 @@ class LocalBus:
                 except Exception as exc:
                     raise ParticipantFailed(name, info.step, exc) from exc
                 self.cpu_ns[name] += cpu() - t0
-                _, _, outbox = mounted.context.take_outbox()
-                published[name] = [Message(name, seq, key, payload) for seq, key, payload in outbox]
+                published[name] = [Message(name, seq, key, payload)
+                                   for seq, key, payload in mounted.context.take_published()]
         finally:
             self._computing = False
         # the step is whole from here on: its file output runs even when a stop is requested
@@ -215,7 +215,7 @@ class LocalBus:
             try:
                 summary = mounted.finish_routed(info, routed)
                 mounted.context.run_deferred()
-                mounted.context.take_outbox()  # nobody steps after the stop
+                mounted.context.take_published()  # nobody steps after the stop
             except Exception as exc:
                 raise ParticipantFailed(mounted.name, info.step, exc) from exc
             summary[RUNNER_SUMMARY_KEY] = {"cpu": {**cpu_report(

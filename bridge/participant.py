@@ -205,10 +205,16 @@ class ParticipantContext:
 
     def take_outbox(self) -> tuple[int, bytes, list[tuple[int, str, bytes]]]:
         """Remove and return what was published since the last call (count, block, raw)."""
+        outbox = self.take_published()
+        return (len(outbox), encode_messages(outbox), outbox) if outbox else (0, b"", outbox)
+
+    def take_published(self) -> list[tuple[int, str, bytes]]:
+        """Remove and return the ``(seq, key, payload)`` published since the last call,
+        not encoded into a block (the in-process bus, which hands messages on as they are)."""
         if not self._outbox:
-            return 0, b"", []
+            return []
         outbox, self._outbox = self._outbox, []
-        return len(outbox), encode_messages(outbox), outbox
+        return outbox
 
 
 def expand_keys(patterns: Sequence[str], name: str) -> tuple[str, ...]:
