@@ -1,7 +1,7 @@
 """CSV time series written by participants: deterministic text, readable while running.
 
-Floats are written with ``repr`` (shortest round-trip form), so the same run gives the
-same bytes; the file is flushed every ``flush_every`` rows so a crashed run leaves at
+Floats are written with ``repr`` (shortest round-trip form), booleans as 1 and 0, so the
+same run gives the same bytes; the file is flushed every ``flush_every`` rows so a crashed run leaves at
 worst a partial last line. The header comes from a record class (bridge.records: the one
 declaration of the columns, their units and meanings) or, for files whose columns depend
 on the scenario (one per body, per FMU output), from a list of names.
@@ -14,6 +14,11 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from bridge.records import column_names, is_record, row_getter
+
+
+_PLAIN_CELLS = frozenset((float, int, str))
+"""Cell types the csv module writes as :func:`_cell` would (float ``repr``, int and str as
+they are): a row of only these goes to it as it is, without a Python call per cell."""
 
 
 def _cell(value) -> str:
@@ -54,7 +59,10 @@ class TimeSeriesWriter:
     def write(self, row: Sequence) -> None:
         if len(row) != len(self.columns):
             raise ValueError(f"row of {len(row)} values for {len(self.columns)} columns")
-        self._writer.writerow([_cell(v) for v in row])
+        if _PLAIN_CELLS.issuperset(map(type, row)):
+            self._writer.writerow(row)
+        else:  # bools, None, numpy scalars (csv would write True, '', the float of a float64)
+            self._writer.writerow([_cell(v) for v in row])
         self._rows += 1
         if self._rows % self._flush_every == 0:
             self._file.flush()

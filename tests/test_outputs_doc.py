@@ -5,6 +5,7 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from bridge.records import column, column_names, is_record, record
@@ -95,3 +96,15 @@ def test_writer_takes_header_and_rows_from_the_record(tmp_path):
         with pytest.raises(TypeError, match="tuple"):
             series.write_record((0.3, True, 0.0))
     assert path.read_text() == "t_s,armed,omega_radps\n0.1,1,-0.0\n0.2,0,1e-300\n"
+
+
+def test_writer_cells_are_the_same_whether_or_not_a_row_needs_converting(tmp_path):
+    """Rows of floats, ints and strings go to csv as they are; a bool, None or numpy scalar
+    anywhere in a row converts every cell: both give each value's own text."""
+    path = tmp_path / "cells.csv"
+    with TimeSeriesWriter(path, ["a", "b", "c", "d"]) as series:
+        series.write((0.1, -1, "x,y", float("nan")))           # as they are
+        series.write((0.1, -1, "x,y", True))                   # converted
+        series.write((np.float64(0.25), np.int64(3), None, 1e16))
+    assert path.read_text().splitlines()[1:] == [
+        '0.1,-1,"x,y",nan', '0.1,-1,"x,y",1', "np.float64(0.25),3,None,1e+16"]

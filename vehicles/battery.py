@@ -155,11 +155,15 @@ class BatteryPacks:
             self.remaining[i] = min(self.remaining[i], value)
             self.applied[i].append((t_next_us / 1e6, value))
 
+    def readings(self) -> dict[str, np.ndarray]:
+        """The battery fields of the vehicles' ``VehicleSnapshot`` (voltage V, current A,
+        remaining fraction), (N,) each (``VehicleSnapshot.batch``)."""
+        return {"battery_voltage_v": self.voltage_v(), "battery_current_a": self.current_a,
+                "battery_remaining": self.remaining}
+
     def reading(self, i: int) -> dict[str, float]:
-        """Vehicle ``i``'s battery fields of its ``VehicleSnapshot`` (voltage V, current A,
-        remaining fraction)."""
-        return {"battery_voltage_v": float(self.voltage_v()[i]), "battery_current_a": float(self.current_a[i]),
-                "battery_remaining": float(self.remaining[i])}
+        """Vehicle ``i``'s battery fields of its ``VehicleSnapshot``."""
+        return {name: float(values[i]) for name, values in self.readings().items()}
 
     def summary(self, i: int) -> dict:
         """Vehicle ``i``'s battery for summary.json."""

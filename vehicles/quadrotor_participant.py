@@ -246,11 +246,8 @@ class QuadrotorParticipant:
         if self.battery is not None:
             self.battery.step(t_next, self.dt_s, rotor_power_w(self.battery.params, command.thrust_n),
                               command.armed)
-        snapshots = [
-            VehicleSnapshot(s.position[i], s.velocity[i], quats[i], gyro[i], accel[i],
-                            landed=bool(s.on_ground[i]), **({} if self.battery is None else self.battery.reading(i)))
-            for i in range(len(self.names))
-        ]
+        snapshots = VehicleSnapshot.batch(s.position, s.velocity, quats, gyro, accel, s.on_ground,
+                                          None if self.battery is None else self.battery.readings())
         self.mav.report(t_next, snapshots)
         self._publish_states(t_next, command, quats)
         self._publish_mocap(t_next, quats)
@@ -354,10 +351,11 @@ class QuadrotorParticipant:
 
     def _write_series(self, t_us: int, s: quadrotor.QuadrotorState, command: AttitudeCommand) -> None:
         load = s.load
-        # the arrays as Python lists (CSV cells), one QuadrotorRecord row per vehicle
+        # the arrays as Python lists (CSV cells, the flags as 1 and 0), one QuadrotorRecord row per vehicle
         roll, pitch, yaw = (angle.tolist() for angle in euler_zxy_from_rotation(s.rotation))
         position, velocity = s.position.tolist(), s.velocity.tolist()
-        thrust, armed, on_ground = command.thrust_n.tolist(), command.armed.tolist(), s.on_ground.tolist()
+        thrust, armed = command.thrust_n.tolist(), command.armed.astype(int).tolist()
+        on_ground = s.on_ground.astype(int).tolist()
         if load is not None:
             load_position, load_mode, tension = load.position.tolist(), load.mode.tolist(), load.tension_n.tolist()
         t_s = t_us / 1e6

@@ -144,12 +144,10 @@ class RoverParticipant:
         accel, gyro = self.realism.imu(forces, rates)
         if self.battery is not None:
             self.battery.step(t_next, self.dt_s, None, armed)
-        snapshots = []
+        snapshots = VehicleSnapshot.batch(s.position, velocity, quats, gyro, accel, on_ground,
+                                          None if self.battery is None else self.battery.readings())
         for i, name in enumerate(self.names):
             yaw_rate = command.turn_rate_rad_s[i]
-            snapshots.append(VehicleSnapshot(s.position[i], velocity[i], quats[i], gyro[i], accel[i],
-                                             landed=bool(on_ground[i]),
-                                             **({} if self.battery is None else self.battery.reading(i))))
             body = BodyState(
                 self.mav.profile.body_kind, t_next, s.position[i], velocity[i], quats[i],
                 np.array([0.0, 0.0, yaw_rate]), np.zeros(3), bool(armed[i]), bool(on_ground[i]),

@@ -52,23 +52,40 @@ class VehicleSnapshot:
 
     def __post_init__(self) -> None:
         values = []
-        for name, size in _SNAPSHOT_FIELDS:
+        for name, _ in _SNAPSHOT_FIELDS:
             value = getattr(self, name)
             if type(value) is not np.ndarray or value.dtype != _FLOAT:  # the participants pass float arrays
                 value = np.asarray(value, dtype=float)
                 object.__setattr__(self, name, value)
-            if value.shape != (size,):
-                raise ValueError(f"VehicleSnapshot.{name} must have shape ({size},), got {value!r}")
             values.append(value)
-        # one finiteness check for all fields (built per vehicle and step: keep it cheap)
-        if not np.isfinite(np.concatenate(values)).all():
-            for name, value in zip((n for n, _ in _SNAPSHOT_FIELDS), values, strict=True):
-                if not np.isfinite(value).all():
-                    raise ValueError(f"VehicleSnapshot.{name} must be finite, got {value!r}")
-        q = self.attitude_q
-        norm = math.sqrt(float(q @ q))
-        if abs(norm - 1.0) > 1e-3:
-            raise ValueError(f"VehicleSnapshot.attitude_q must be a unit quaternion (|q| = {norm})")
+        _check_fields(values, ())
+
+    @classmethod
+    def batch(cls, position_m: np.ndarray, velocity_mps: np.ndarray, attitude_q: np.ndarray,
+              angular_rate_radps: np.ndarray, specific_force_mps2: np.ndarray, landed: np.ndarray,
+              battery: dict[str, np.ndarray] | None = None) -> list[VehicleSnapshot]:
+        """One snapshot per row of a batch of vehicles: the fields as (N, 3) and (N, 4) arrays,
+        ``landed`` (N,), ``battery`` the three battery fields as (N,) arrays (None: not modeled).
+
+        The arrays are checked once for the batch, as ``__post_init__`` checks one vehicle's
+        (a participant builds N snapshots a step); each snapshot's fields are rows (views) of
+        them, so the caller must not mutate them afterwards.
+        """
+        values = [np.asarray(v, dtype=float) for v in
+                  (position_m, velocity_mps, attitude_q, angular_rate_radps, specific_force_mps2)]
+        count = len(landed)
+        _check_fields(values, (count,))
+        columns = [dict(zip((name for name, _ in _SNAPSHOT_FIELDS), row, strict=True))
+                   for row in zip(*values, strict=True)]
+        extra = {"landed": [bool(v) for v in landed]}
+        for name in ("battery_voltage_v", "battery_current_a", "battery_remaining"):
+            extra[name] = [math.nan] * count if battery is None else [float(v) for v in battery[name]]
+        snapshots = []
+        for i, fields in enumerate(columns):
+            snapshot = cls.__new__(cls)  # checked above: the frozen fields set without __init__
+            snapshot.__dict__.update(fields, **{name: column[i] for name, column in extra.items()})
+            snapshots.append(snapshot)
+        return snapshots
 
     @classmethod
     def at_rest(cls, position_m: np.ndarray | None = None, yaw_rad: float = 0.0,
@@ -126,3 +143,20 @@ class VehicleCommand:
     turn_rate_radps: float = 0.0
     yaw_rad: float = math.nan
     body_rate_radps: tuple[float, float, float] | None = None
+
+
+def _check_fields(values: list[np.ndarray], batch: tuple[int, ...]) -> None:
+    """Refuse snapshot fields (in _SNAPSHOT_FIELDS order, float arrays of shape ``batch`` +
+    the field's) of the wrong shape, not finite, or with a quaternion that is not unit."""
+    names = [name for name, _ in _SNAPSHOT_FIELDS]
+    for name, (_, size), value in zip(names, _SNAPSHOT_FIELDS, values, strict=True):
+        if value.shape != batch + (size,):
+            raise ValueError(f"VehicleSnapshot.{name} must have shape {batch + (size,)}, got {value!r}")
+    if not all(np.isfinite(value).all() for value in values):
+        for name, value in zip(names, values, strict=True):
+            if not np.isfinite(value).all():
+                raise ValueError(f"VehicleSnapshot.{name} must be finite, got {value!r}")
+    q = values[2]
+    norm = np.sqrt(np.einsum("...i,...i->...", q, q))
+    if (np.abs(norm - 1.0) > 1e-3).any():
+        raise ValueError(f"VehicleSnapshot.attitude_q must be a unit quaternion (|q| = {norm})")
