@@ -10,7 +10,8 @@ from bridge.geometry import rotation_from_euler_zxy
 from vehicles.attitude_control import AttitudeCommand, attitude_moment, prepare_setpoint
 from vehicles.mav import FlightMode, VehicleEndpoint, VehicleSnapshot, load_endpoint_config
 from vehicles.mav.client import VehicleClient
-from vehicles.mav.commands import decode_set_attitude_target
+from bridge.geometry import euler_zxy_from_quaternion, quaternion_ned_frd_to_enu_flu
+from vehicles.mav.commands import decode_set_attitude_target, target_attitudes
 from vehicles.params import load_quadrotor_params
 
 P = load_quadrotor_params()
@@ -80,3 +81,26 @@ def test_fcu_rate_loop_is_gyro_minus_k_omega_rate_error_and_mixes_with_attitude_
                           np.ones((n, 1)), np.zeros((n, 1)))
     np.testing.assert_array_equal(m[1], att[1])
     assert np.abs(m[1] - (gyro[1] - P.k_omega * (omega[1] - rates[0]))).max() > 1e-3
+
+
+def test_a_batch_of_attitude_targets_decodes_each_as_it_would_alone():
+    """The batch conversion (one per vehicle participant and step) gives every message the
+    bits it gets alone, and refuses the same ones for the same reasons."""
+    rng = np.random.default_rng(7)
+    quats = [list(q) for q in rng.normal(size=(6, 4))]
+    quats[0] = [float(v) for v in quats[0] / np.linalg.norm(quats[0])]
+    quats += [[math.nan, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 0.0], [0.999, 0.02, -0.03, 0.01]]
+    msgs = [mavlink.MAVLink_set_attitude_target_message(0, 3, 1, 0, q, 0.0, 0.0, 0.1, 0.5) for q in quats]
+    batch = target_attitudes(msgs)
+    for msg, attitude in zip(msgs, batch, strict=True):
+        alone = target_attitudes([msg])[0]
+        assert repr(attitude) == repr(alone)
+        assert decode_set_attitude_target(msg, 0.8, 3.5, attitude=attitude) == decode_set_attitude_target(msg, 0.8, 3.5)
+    q = np.asarray(quats[-1]) / np.linalg.norm(quats[-1])
+    roll, pitch, yaw = euler_zxy_from_quaternion(quaternion_ned_frd_to_enu_flu(q))
+    assert batch[-1][1:] == pytest.approx((roll, pitch, yaw), abs=1e-15)
+    decoded = decode_set_attitude_target(msgs[-1], 0.8, 3.5, attitude=batch[-1])
+    assert (decoded.roll_rad, decoded.pitch_rad, decoded.yaw_rad) == batch[-1][1:]
+    assert "not finite" in decode_set_attitude_target(msgs[-3], 0.8, 3.5, attitude=batch[-3])
+    assert "norm 0 not 1" in decode_set_attitude_target(msgs[-2], 0.8, 3.5, attitude=batch[-2])
+    assert target_attitudes([]) == []

@@ -20,6 +20,7 @@ from bridge.participant import ParticipantContext
 from bridge.schemas.keys import mav_in, mav_in_udp, mav_out, mav_udp_peers
 from bridge.schemas.udp import UdpDatagram, UdpPeers
 from vehicles.mav import TlogWriter, VehicleCommand, VehicleEndpoint, VehicleSnapshot, load_endpoint_config
+from vehicles.mav.commands import attitudes_by_message
 from vehicles.mav.profile import VehicleProfile
 
 
@@ -84,17 +85,24 @@ class MavlinkGroup:
 
     def receive(self, inbox: Sequence[Received], t_us: int) -> None:
         """Hand every frame addressed to our vehicles to its endpoint; tell the links who is authentic."""
-        heard: dict[int, dict] = {}
+        arrived = []
         for message in inbox:
             target = self._sources.get(message.key)
             if target is not None:
                 index, source = target
                 data = message.value.data if source == "udp" else message.payload
-                authentic, frames = self.endpoints[index].receive_logged(data, t_us, source)
-                if authentic and source == "udp":
-                    heard.setdefault(index, {})[message.value.peer] = None
-                if frames:
-                    self.context.defer(functools.partial(self.tlogs[index].write_all, t_us, frames))
+                arrived.append((message, index, source, data, self.endpoints[index].parse(data, source)))
+        # every vehicle's SET_ATTITUDE_TARGET of the step converted at once (vehicles.mav.commands)
+        attitudes = attitudes_by_message([msg for *_, datagram in arrived for msg in datagram.messages])
+        heard: dict[int, dict] = {}
+        for message, index, source, data, datagram in arrived:
+            endpoint = self.endpoints[index]
+            authentic = endpoint.consume(datagram, t_us, source, attitudes)
+            if authentic and source == "udp":
+                heard.setdefault(index, {})[message.value.peer] = None
+            frames = endpoint.logged_frames(data, source, datagram.messages)
+            if frames:
+                self.context.defer(functools.partial(self.tlogs[index].write_all, t_us, frames))
         for index, peers in heard.items():
             self.context.publish(mav_udp_peers(self.system_ids[index]), UdpPeers(tuple(peers)).encode())
 

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 
@@ -74,11 +76,51 @@ def _finite(*values: float) -> bool:
     return all(math.isfinite(v) for v in values)
 
 
+class TargetAttitude(NamedTuple):
+    """A SET_ATTITUDE_TARGET quaternion's norm and, normalised, its ENU/FLU attitude as the
+    z-x-y angles of (2.48), rad (NaN where the quaternion is not finite or zero)."""
+
+    norm: float
+    roll_rad: float
+    pitch_rad: float
+    yaw_rad: float
+
+
+def target_attitudes(msgs: Sequence[mavlink.MAVLink_set_attitude_target_message]) -> list[TargetAttitude]:
+    """The :class:`TargetAttitude` of each message, computed for the whole batch at once.
+
+    A vehicle participant receives one SET_ATTITUDE_TARGET per vehicle and step: the frame
+    conversion (bridge.geometry) and the angles run as arrays over all of them (the same
+    formula, so the same bits, as for one quaternion). Whether the quaternion is acceptable
+    is :func:`decode_set_attitude_target`'s.
+    """
+    if not msgs:
+        return []
+    w, x, y, z = np.array([msg.q for msg in msgs], dtype=float).T
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        norm = np.sqrt(w * w + x * x + y * y + z * z)
+        unit = np.stack((w / norm, x / norm, y / norm, z / norm), axis=-1)
+        roll, pitch, yaw = euler_zxy_from_quaternion(quaternion_ned_frd_to_enu_flu(unit))
+    return [TargetAttitude(*row) for row in zip(norm.tolist(), roll.tolist(), pitch.tolist(), yaw.tolist(),
+                                                strict=True)]
+
+
+def attitudes_by_message(msgs: Sequence[mavlink.MAVLink_message]) -> dict[int, TargetAttitude]:
+    """:func:`target_attitudes` of the SET_ATTITUDE_TARGET messages among ``msgs``, by ``id``
+    of the message (valid while the messages live)."""
+    targets = [msg for msg in msgs if msg.get_type() == "SET_ATTITUDE_TARGET"]
+    return {id(msg): attitude for msg, attitude in zip(targets, target_attitudes(targets), strict=True)}
+
+
 def decode_set_attitude_target(msg: mavlink.MAVLink_set_attitude_target_message,
                                tilt_max_rad: float, yaw_rate_max_radps: float,
                                roll_pitch_rate_max_radps: float = math.radians(220.0),
+                               attitude: TargetAttitude | None = None,
                                ) -> AttitudeSetpoint | str:
     """SET_ATTITUDE_TARGET -> AttitudeSetpoint, or the reason it is refused.
+
+    ``attitude`` is the message's :func:`target_attitudes` entry, when a batch computed it
+    (None: computed here, a batch of one).
 
     Two setpoints are accepted, as PX4's offboard attitude and rate modes (MAVSDK
     ``set_attitude`` and ``set_attitude_rate``):
@@ -109,15 +151,11 @@ def decode_set_attitude_target(msg: mavlink.MAVLink_set_attitude_target_message,
             return f"body roll/pitch rate {max(abs(p), abs(q)):.3g} rad/s out of range"
         fields.update(roll_rate_radps=p, pitch_rate_radps=-q)
     if use_att:
-        q = [float(v) for v in msg.q]
-        if not _finite(*q):
+        if not _finite(*msg.q):
             return "attitude quaternion not finite"
-        w, x, y, z = q
-        norm = math.sqrt(w * w + x * x + y * y + z * z)
+        norm, roll, pitch, yaw = attitude or target_attitudes([msg])[0]
         if abs(norm - 1.0) > 0.1:
             return f"attitude quaternion norm {norm:.3g} not 1"
-        q_enu_flu = quaternion_ned_frd_to_enu_flu((w / norm, x / norm, y / norm, z / norm))
-        roll, pitch, yaw = euler_zxy_from_quaternion(q_enu_flu)
         tilt = math.acos(max(-1.0, min(1.0, math.cos(roll) * math.cos(pitch))))
         if tilt > tilt_max_rad:
             return f"tilt {math.degrees(tilt):.0f} deg above {math.degrees(tilt_max_rad):.0f}"

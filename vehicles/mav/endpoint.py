@@ -22,7 +22,8 @@ import logging
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from vehicles.mav.codec import MavCodec, new_parser, parse_datagram
+from vehicles.mav.codec import Datagram, MavCodec, new_parser, parse_datagram
+from vehicles.mav.commands import TargetAttitude, attitudes_by_message
 from vehicles.mav.commander import Commander
 from vehicles.mav.config import EndpointConfig
 from vehicles.mav.control_mode import Setpoints
@@ -96,8 +97,8 @@ class VehicleEndpoint:
         if config.signing.required:
             require_signatures(self._parsers["udp"], config.signing)
         self._unchecked_parser = new_parser()  # frames a signature-checking source for the tlog
-        setpoints = SetpointInput(config.profile, self.params, config.home, self.offboard,
-                                  lambda: self.commander.snapshot, self)
+        setpoints = self._setpoint_input = SetpointInput(config.profile, self.params, config.home, self.offboard,
+                                                         lambda: self.commander.snapshot, self)
         commands = CommandHandlers(CommandPorts(
             self, self.commander, self.missions, self.jump_to_current, self.streams, self.stream_message,
             config.profile, config.home, config.system_id, self.gripper))
@@ -246,27 +247,52 @@ class VehicleEndpoint:
         BAD_DATA.
         """
         authentic, messages = self._consume(data, t_us, source)
+        return authentic, self.logged_frames(data, source, messages)
+
+    def logged_frames(self, data: bytes, source: str, messages: list[mavlink.MAVLink_message]) -> list[bytes]:
+        """The frames of ``data`` for the tlog (:meth:`receive_logged`), from its :meth:`parse`."""
         if self._parsers[source].signing.secret_key is not None:
             messages = parse_datagram(self._unchecked_parser, data).messages
-        return authentic, [bytes(m.get_msgbuf()) for m in messages if m.get_type() != "BAD_DATA"]
+        return [bytes(m.get_msgbuf()) for m in messages if m.get_type() != "BAD_DATA"]
 
-    def _consume(self, data: bytes, t_us: int, source: str) -> tuple[bool, list[mavlink.MAVLink_message]]:
-        """Parse ``data`` and dispatch its messages; whether one was authentic, and the messages."""
+    def parse(self, data: bytes, source: str) -> Datagram:
+        """The frames of ``data`` from ``source``, parsed but not yet handled (:meth:`consume`)."""
         if source not in SOURCES:
             raise ValueError(f"source must be one of {SOURCES}, not {source!r}")
+        return parse_datagram(self._parsers[source], data)
+
+    def consume(self, datagram: Datagram, t_us: int, source: str,
+                attitudes: dict[int, TargetAttitude] | None = None) -> bool:
+        """Dispatch the messages of a :meth:`parse`; whether one was authentic.
+
+        ``attitudes``: the :func:`~vehicles.mav.commands.target_attitudes` of its
+        SET_ATTITUDE_TARGET messages by ``id`` of the message, where a batch of vehicles
+        computed them at once (None: here, for this datagram's).
+        """
         t_us = self._advance(t_us)
-        messages, truncated, failed = parse_datagram(self._parsers[source], data)
+        messages, truncated, failed = datagram
         self.counters.internal_errors += failed
         self.counters.truncated += truncated
         signed_only = source == "udp" and self.config.signing.required
         authentic = False
-        for msg in messages:
-            kind = msg.get_type()
-            if kind != "BAD_DATA" and not kind.startswith("UNKNOWN"):
-                authentic = authentic or msg.get_signed() or not signed_only
-            self._router.dispatch(msg, t_us)
+        if attitudes is None:
+            attitudes = attitudes_by_message(messages)
+        self._setpoint_input.prepare(attitudes)
+        try:
+            for msg in messages:
+                kind = msg.get_type()
+                if kind != "BAD_DATA" and not kind.startswith("UNKNOWN"):
+                    authentic = authentic or msg.get_signed() or not signed_only
+                self._router.dispatch(msg, t_us)
+        finally:
+            self._setpoint_input.prepare({})
         self._flush_events()
-        return authentic, messages
+        return authentic
+
+    def _consume(self, data: bytes, t_us: int, source: str) -> tuple[bool, list[mavlink.MAVLink_message]]:
+        """Parse ``data`` and dispatch its messages; whether one was authentic, and the messages."""
+        datagram = self.parse(data, source)
+        return self.consume(datagram, t_us, source), datagram.messages
 
     def counters_dict(self) -> dict[str, int]:
         """Counters as a plain dict (summary.json)."""

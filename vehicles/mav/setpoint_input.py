@@ -15,7 +15,7 @@ from collections.abc import Callable
 from pymavlink.dialects.v20 import common as mavlink
 
 from bridge.geometry import heading_from_quaternion
-from vehicles.mav.commands import (decode_position_target, decode_rover_position_target,
+from vehicles.mav.commands import (TargetAttitude, decode_position_target, decode_rover_position_target,
                                    decode_set_attitude_target)
 from vehicles.mav.config import HomeConfig
 from vehicles.mav.offboard import OffboardSetpoints
@@ -54,6 +54,14 @@ class SetpointInput:
                  outbox: Outbox) -> None:
         self._profile, self._params, self._home = profile, params, home
         self._setpoints, self._snapshot, self._out = setpoints, snapshot, outbox
+        self._attitudes: dict[int, TargetAttitude] = {}
+
+    def prepare(self, attitudes: dict[int, TargetAttitude]) -> None:
+        """The :func:`~vehicles.mav.commands.target_attitudes` of the SET_ATTITUDE_TARGET
+        messages about to be handled, by ``id`` of the message (a vehicle participant computes
+        them for all its vehicles at once); replaces the previous ones (the endpoint clears
+        them once its messages are handled: an id is only unique while its message lives)."""
+        self._attitudes = attitudes
 
     def handle(self, msg: mavlink.MAVLink_message, t_us: int) -> bool:
         """Take one setpoint message addressed to this vehicle; whether it was accepted."""
@@ -74,7 +82,8 @@ class SetpointInput:
         p = self._params.get
         rp_max = min(p("MC_ROLLRATE_MAX"), p("MC_PITCHRATE_MAX"))
         result = decode_set_attitude_target(msg, math.radians(p("MPC_TILTMAX_AIR")),
-                                            math.radians(p("MC_YAWRATE_MAX")), math.radians(rp_max))
+                                            math.radians(p("MC_YAWRATE_MAX")), math.radians(rp_max),
+                                            self._attitudes.pop(id(msg), None))
         if isinstance(result, str):
             return self._refuse("SET_ATT_TARGET", result)
         self._setpoints.accept_attitude(t_us, result)
