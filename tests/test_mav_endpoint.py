@@ -268,6 +268,10 @@ def test_snapshot_batch_gives_each_vehicle_its_own_snapshot_and_checks_every_row
                               **{name: float(values[i]) for name, values in battery.items()})
         assert repr(snapshot) == repr(one)
         assert type(snapshot.landed) is bool and type(snapshot.battery_remaining) is float
+        for name in ("position_ned_m", "velocity_ned_mps", "attitude_q_ned_frd", "angular_rate_frd_radps",
+                     "specific_force_frd_mps2"):  # the telemetry's frames, converted for the batch at once
+            assert getattr(snapshot, name).tobytes() == getattr(one, name).tobytes(), name
+    assert batch[1].position_ned_m.tolist() == [position[1, 1], position[1, 0], -position[1, 2]]
     assert math.isnan(VehicleSnapshot.batch(position, velocity, q, rate, force, landed)[1].battery_voltage_v)
     bad = velocity.copy()
     bad[2, 1] = math.inf

@@ -2,7 +2,8 @@
 
 Every function returns a pymavlink message object; the endpoint packs it. Time fields
 come from the simulated time ``t_us`` (time since boot = sim time). World quantities are
-converted ENU -> NED and body quantities FLU -> FRD in :mod:`bridge.geometry` only.
+converted ENU -> NED and body quantities FLU -> FRD in :mod:`bridge.geometry` only (the
+snapshot carries its fields in NED/FRD, :class:`~vehicles.mav.types.VehicleSnapshot`).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import math
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from bridge.geometry import (enu_to_ned, euler_zxy_from_quaternion, euler_zyx_from_quaternion, flu_to_frd,
+from bridge.geometry import (euler_zxy_from_quaternion, euler_zyx_from_quaternion, flu_to_frd,
                              quaternion_enu_flu_to_ned_frd, quaternion_from_euler_zxy, rotation_from_quaternion)
 from vehicles.mav.config import HomeConfig
 from vehicles.mav.px4_modes import FlightMode, base_mode_flags
@@ -120,16 +121,16 @@ def sys_status(snapshot: VehicleSnapshot, geofence_ok: bool = True, battery_ok: 
 
 def attitude(snapshot: VehicleSnapshot, t_us: int) -> mavlink.MAVLink_attitude_message:
     """ATTITUDE: z-y-x Euler angles of body FRD in NED and FRD body rates."""
-    roll, pitch, yaw = euler_zyx_from_quaternion(quaternion_enu_flu_to_ned_frd(snapshot.attitude_q))
-    p, q, r = flu_to_frd(snapshot.angular_rate_radps)
+    roll, pitch, yaw = euler_zyx_from_quaternion(snapshot.attitude_q_ned_frd)
+    p, q, r = snapshot.angular_rate_frd_radps
     return mavlink.MAVLink_attitude_message(_ms(t_us), roll, pitch, yaw, p, q, r)
 
 
 def attitude_quaternion(snapshot: VehicleSnapshot, t_us: int,
                         ) -> mavlink.MAVLink_attitude_quaternion_message:
     """ATTITUDE_QUATERNION: q (w, x, y, z) of body FRD -> NED and FRD body rates."""
-    w, x, y, z = quaternion_enu_flu_to_ned_frd(snapshot.attitude_q)
-    p, q, r = flu_to_frd(snapshot.angular_rate_radps)
+    w, x, y, z = snapshot.attitude_q_ned_frd
+    p, q, r = snapshot.angular_rate_frd_radps
     return mavlink.MAVLink_attitude_quaternion_message(_ms(t_us), w, x, y, z, p, q, r,
                                                         [0.0, 0.0, 0.0, 0.0])
 
@@ -137,8 +138,8 @@ def attitude_quaternion(snapshot: VehicleSnapshot, t_us: int,
 def local_position_ned(snapshot: VehicleSnapshot, t_us: int,
                        ) -> mavlink.MAVLink_local_position_ned_message:
     """LOCAL_POSITION_NED: position and velocity in NED about the ENU origin."""
-    x, y, z = enu_to_ned(snapshot.position_m)
-    vx, vy, vz = enu_to_ned(snapshot.velocity_mps)
+    x, y, z = snapshot.position_ned_m
+    vx, vy, vz = snapshot.velocity_ned_mps
     return mavlink.MAVLink_local_position_ned_message(_ms(t_us), x, y, z, vx, vy, vz)
 
 
@@ -146,8 +147,8 @@ def global_position_int(snapshot: VehicleSnapshot, home: HomeConfig, t_us: int,
                         ) -> mavlink.MAVLink_global_position_int_message:
     """GLOBAL_POSITION_INT from :func:`geodetic_from_enu`; velocities cm/s NED."""
     lat, lon, alt = geodetic_from_enu(snapshot.position_m, home)
-    vn, ve, vd = enu_to_ned(snapshot.velocity_mps)
-    _, _, yaw = euler_zyx_from_quaternion(quaternion_enu_flu_to_ned_frd(snapshot.attitude_q))
+    vn, ve, vd = snapshot.velocity_ned_mps
+    _, _, yaw = euler_zyx_from_quaternion(snapshot.attitude_q_ned_frd)
     return mavlink.MAVLink_global_position_int_message(
         _ms(t_us), int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000.0)),
         int(round(float(snapshot.position_m[2]) * 1000.0)), _i16(vn * 100.0),
@@ -158,7 +159,7 @@ def gps_raw_int(snapshot: VehicleSnapshot, home: HomeConfig, t_us: int,
                 ) -> mavlink.MAVLink_gps_raw_int_message:
     """GPS_RAW_INT: a perfect 3D fix (12 satellites, HDOP 1.0) at the true position."""
     lat, lon, alt = geodetic_from_enu(snapshot.position_m, home)
-    vn, ve, _ = enu_to_ned(snapshot.velocity_mps)
+    vn, ve, _ = snapshot.velocity_ned_mps
     speed = math.hypot(vn, ve)
     cog = _cdeg_heading(math.atan2(ve, vn)) if speed > 0.01 else 0xFFFF
     return mavlink.MAVLink_gps_raw_int_message(
@@ -169,8 +170,8 @@ def gps_raw_int(snapshot: VehicleSnapshot, home: HomeConfig, t_us: int,
 def highres_imu(snapshot: VehicleSnapshot, home: HomeConfig, field_gauss: np.ndarray,
                 t_us: int) -> mavlink.MAVLink_highres_imu_message:
     """HIGHRES_IMU: FRD specific force, rates, magnetometer; ISA barometer at altitude."""
-    ax, ay, az = flu_to_frd(snapshot.specific_force_mps2).tolist()
-    gx, gy, gz = flu_to_frd(snapshot.angular_rate_radps).tolist()
+    ax, ay, az = snapshot.specific_force_frd_mps2.tolist()
+    gx, gy, gz = snapshot.angular_rate_frd_radps.tolist()
     # the earth field in the body frame: R^T b
     body_field = rotation_from_quaternion(snapshot.attitude_q).T @ np.asarray(field_gauss, dtype=float)
     mx, my, mz = flu_to_frd(body_field).tolist()
@@ -185,8 +186,8 @@ def highres_imu(snapshot: VehicleSnapshot, home: HomeConfig, field_gauss: np.nda
 def vfr_hud(snapshot: VehicleSnapshot, command: VehicleCommand, home: HomeConfig,
             ) -> mavlink.MAVLink_vfr_hud_message:
     """VFR_HUD: ground speed as airspeed (no wind), heading deg, throttle %."""
-    vn, ve, vd = enu_to_ned(snapshot.velocity_mps)
-    _, _, yaw = euler_zyx_from_quaternion(quaternion_enu_flu_to_ned_frd(snapshot.attitude_q))
+    vn, ve, vd = snapshot.velocity_ned_mps
+    _, _, yaw = euler_zyx_from_quaternion(snapshot.attitude_q_ned_frd)
     speed = math.hypot(vn, ve)
     throttle = int(round(100.0 * command.thrust_normalized)) if command.armed else 0
     return mavlink.MAVLink_vfr_hud_message(speed, speed, _cdeg_heading(yaw) // 100, throttle,

@@ -7,12 +7,28 @@ import math
 
 import numpy as np
 
+from bridge.geometry import enu_to_ned, flu_to_frd, quaternion_enu_flu_to_ned_frd
 from vehicles.mav.px4_modes import FlightMode
 
 
 _FLOAT = np.dtype(float)
 _SNAPSHOT_FIELDS = (("position_m", 3), ("velocity_mps", 3), ("attitude_q", 4),
                     ("angular_rate_radps", 3), ("specific_force_mps2", 3))
+
+
+_MAVLINK_FIELDS = ("position_ned_m", "velocity_ned_mps", "attitude_q_ned_frd", "angular_rate_frd_radps",
+                   "specific_force_frd_mps2")
+
+
+def _derived():
+    return dataclasses.field(init=False, repr=False, compare=False)
+
+
+def _mavlink_frames(values: list[np.ndarray]) -> tuple[np.ndarray, ...]:
+    """The _SNAPSHOT_FIELDS arrays (one vehicle's or a batch's) in world NED and body FRD."""
+    position, velocity, attitude, rate, force = values
+    return (enu_to_ned(position), enu_to_ned(velocity), quaternion_enu_flu_to_ned_frd(attitude),
+            flu_to_frd(rate), flu_to_frd(force))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -38,6 +54,9 @@ class VehicleSnapshot:
         Battery voltage, V, and current, A; NaN when not modeled.
     battery_remaining : float
         Remaining charge as a fraction in [0, 1]; NaN when not modeled.
+    position_ned_m, velocity_ned_mps, attitude_q_ned_frd, angular_rate_frd_radps, specific_force_frd_mps2 : ndarray
+        The same five in MAVLink's frames (world NED, body FRD: bridge.geometry.frames), set
+        from the fields, for the telemetry; :meth:`batch` converts a batch's at once.
     """
 
     position_m: np.ndarray
@@ -49,6 +68,11 @@ class VehicleSnapshot:
     battery_voltage_v: float = math.nan
     battery_current_a: float = math.nan
     battery_remaining: float = math.nan
+    position_ned_m: np.ndarray = _derived()
+    velocity_ned_mps: np.ndarray = _derived()
+    attitude_q_ned_frd: np.ndarray = _derived()
+    angular_rate_frd_radps: np.ndarray = _derived()
+    specific_force_frd_mps2: np.ndarray = _derived()
 
     def __post_init__(self) -> None:
         values = []
@@ -59,6 +83,7 @@ class VehicleSnapshot:
                 object.__setattr__(self, name, value)
             values.append(value)
         _check_fields(values, ())
+        self.__dict__.update(zip(_MAVLINK_FIELDS, _mavlink_frames(values), strict=True))
 
     @classmethod
     def batch(cls, position_m: np.ndarray, velocity_mps: np.ndarray, attitude_q: np.ndarray,
@@ -67,16 +92,16 @@ class VehicleSnapshot:
         """One snapshot per row of a batch of vehicles: the fields as (N, 3) and (N, 4) arrays,
         ``landed`` (N,), ``battery`` the three battery fields as (N,) arrays (None: not modeled).
 
-        The arrays are checked once for the batch, as ``__post_init__`` checks one vehicle's
-        (a participant builds N snapshots a step); each snapshot's fields are rows (views) of
-        them, so the caller must not mutate them afterwards.
+        The arrays are checked and converted to MAVLink's frames once for the batch, as
+        ``__post_init__`` does for one vehicle (a participant builds N snapshots a step); each
+        snapshot's fields are rows (views) of them, so the caller must not mutate them afterwards.
         """
         values = [np.asarray(v, dtype=float) for v in
                   (position_m, velocity_mps, attitude_q, angular_rate_radps, specific_force_mps2)]
         count = len(landed)
         _check_fields(values, (count,))
-        columns = [dict(zip((name for name, _ in _SNAPSHOT_FIELDS), row, strict=True))
-                   for row in zip(*values, strict=True)]
+        names = [name for name, _ in _SNAPSHOT_FIELDS] + list(_MAVLINK_FIELDS)
+        columns = [dict(zip(names, row, strict=True)) for row in zip(*values, *_mavlink_frames(values), strict=True)]
         extra = {"landed": [bool(v) for v in landed]}
         for name in ("battery_voltage_v", "battery_current_a", "battery_remaining"):
             extra[name] = [math.nan] * count if battery is None else [float(v) for v in battery[name]]
