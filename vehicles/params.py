@@ -11,6 +11,7 @@ docs/vehicles.md, "Bounds").
 from __future__ import annotations
 
 import dataclasses
+import functools
 import importlib.resources
 import math
 import tomllib
@@ -28,10 +29,17 @@ MAX_MASS_KG = 1000.0  # a vehicle's or a load's mass: a tonne, above any multiro
 
 def _read_toml(path: str | Path | None, default_name: str) -> dict:
     if path is None:
-        text = importlib.resources.files(_PACKAGE).joinpath("params", default_name).read_text()
-        return tomllib.loads(text)
+        return _packaged_toml(default_name)
     with open(path, "rb") as handle:
         return tomllib.load(handle)
+
+
+@functools.cache
+def _packaged_toml(name: str) -> dict:
+    """A packaged parameter file, parsed once per process: scenario parameter classes build
+    vehicle parameters many times (missions that plan with them do so during the run). The
+    tables are shared, so the loaders only read them."""
+    return tomllib.loads(importlib.resources.files(_PACKAGE).joinpath("params", name).read_text())
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

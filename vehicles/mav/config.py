@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import importlib.resources
 import math
 import tomllib
@@ -100,7 +101,10 @@ class EndpointConfig:
                 raise ValueError(f"stream rate of {name} must be finite and >= 0")
 
 
+@functools.cache
 def _defaults() -> dict[str, Any]:
+    """px4_defaults.toml, parsed once per process (every vehicle's and every scenario
+    parameter check's endpoint configuration starts from it); shared, so only read."""
     text = importlib.resources.files("vehicles.mav").joinpath("px4_defaults.toml").read_text()
     return tomllib.loads(text)
 
