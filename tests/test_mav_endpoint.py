@@ -255,31 +255,34 @@ def test_snapshot_rejects_nan_and_bad_shapes_and_telemetry_saturates():
 
 
 def test_snapshot_batch_gives_each_vehicle_its_own_snapshot_and_checks_every_row():
+    from vehicles.mav.types import ARRAY_ROWS
+
     rng = np.random.default_rng(3)
-    position, velocity, rate, force = (rng.normal(size=(3, 3)) for _ in range(4))
-    q = rng.normal(size=(3, 4))
-    q /= np.linalg.norm(q, axis=1)[:, None]
-    landed = np.array([True, False, True])
-    battery = {"battery_voltage_v": np.array([12.1, 11.9, 11.5]), "battery_current_a": np.array([3.0, 4.0, 5.0]),
-               "battery_remaining": np.array([0.9, 0.5, 0.2])}
-    batch = VehicleSnapshot.batch(position, velocity, q, rate, force, landed, battery)
-    for i, snapshot in enumerate(batch):
-        one = VehicleSnapshot(position[i], velocity[i], q[i], rate[i], force[i], landed=bool(landed[i]),
-                              **{name: float(values[i]) for name, values in battery.items()})
-        assert repr(snapshot) == repr(one)
-        assert type(snapshot.landed) is bool and type(snapshot.battery_remaining) is float
-        for name in ("position_ned_m", "velocity_ned_mps", "attitude_q_ned_frd", "angular_rate_frd_radps",
-                     "specific_force_frd_mps2"):  # the telemetry's frames, converted for the batch at once
-            assert getattr(snapshot, name).tobytes() == getattr(one, name).tobytes(), name
-    assert batch[1].position_ned_m.tolist() == [position[1, 1], position[1, 0], -position[1, 2]]
-    assert math.isnan(VehicleSnapshot.batch(position, velocity, q, rate, force, landed)[1].battery_voltage_v)
-    bad = velocity.copy()
-    bad[2, 1] = math.inf
-    with pytest.raises(ValueError, match="velocity_mps must be finite"):
-        VehicleSnapshot.batch(position, bad, q, rate, force, landed)
-    skew = q.copy()
-    skew[1] *= 1.01
-    with pytest.raises(ValueError, match="unit quaternion"):
-        VehicleSnapshot.batch(position, velocity, skew, rate, force, landed)
-    with pytest.raises(ValueError, match=r"must have shape \(3, 3\)"):
-        VehicleSnapshot.batch(position[:, :2], velocity, q, rate, force, landed)
+    for count in (3, ARRAY_ROWS + 2):  # snapshot by snapshot, and as arrays
+        position, velocity, rate, force = (rng.normal(size=(count, 3)) for _ in range(4))
+        q = rng.normal(size=(count, 4))
+        q /= np.linalg.norm(q, axis=1)[:, None]
+        landed = np.arange(count) % 2 == 0
+        battery = {"battery_voltage_v": rng.uniform(11, 12, count), "battery_current_a": rng.uniform(3, 5, count),
+                   "battery_remaining": rng.uniform(0, 1, count)}
+        batch = VehicleSnapshot.batch(position, velocity, q, rate, force, landed, battery)
+        for i, snapshot in enumerate(batch):
+            one = VehicleSnapshot(position[i], velocity[i], q[i], rate[i], force[i], landed=bool(landed[i]),
+                                  **{name: float(values[i]) for name, values in battery.items()})
+            assert repr(snapshot) == repr(one)
+            assert type(snapshot.landed) is bool and type(snapshot.battery_remaining) is float
+            for name in ("position_ned_m", "velocity_ned_mps", "attitude_q_ned_frd", "angular_rate_frd_radps",
+                         "specific_force_frd_mps2"):  # the telemetry's frames, the same bits either way
+                assert getattr(snapshot, name).tobytes() == getattr(one, name).tobytes(), name
+        assert batch[1].position_ned_m.tolist() == [position[1, 1], position[1, 0], -position[1, 2]]
+        assert math.isnan(VehicleSnapshot.batch(position, velocity, q, rate, force, landed)[1].battery_voltage_v)
+        bad = velocity.copy()
+        bad[2, 1] = math.inf
+        with pytest.raises(ValueError, match="velocity_mps must be finite"):
+            VehicleSnapshot.batch(position, bad, q, rate, force, landed)
+        skew = q.copy()
+        skew[1] *= 1.01
+        with pytest.raises(ValueError, match="unit quaternion"):
+            VehicleSnapshot.batch(position, velocity, skew, rate, force, landed)
+        with pytest.raises(ValueError, match=r"must have shape \("):
+            VehicleSnapshot.batch(position[:, :2], velocity, q, rate, force, landed)

@@ -12,6 +12,7 @@ from vehicles.mav import FlightMode, VehicleEndpoint, VehicleSnapshot, load_endp
 from vehicles.mav.client import VehicleClient
 from bridge.geometry import euler_zxy_from_quaternion, quaternion_ned_frd_to_enu_flu
 from vehicles.mav.commands import decode_set_attitude_target, target_attitudes
+from vehicles.mav.types import ARRAY_ROWS
 from vehicles.params import load_quadrotor_params
 
 P = load_quadrotor_params()
@@ -91,6 +92,7 @@ def test_a_batch_of_attitude_targets_decodes_each_as_it_would_alone():
     quats[0] = [float(v) for v in quats[0] / np.linalg.norm(quats[0])]
     quats += [[math.nan, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 0.0], [0.999, 0.02, -0.03, 0.01]]
     msgs = [mavlink.MAVLink_set_attitude_target_message(0, 3, 1, 0, q, 0.0, 0.0, 0.1, 0.5) for q in quats]
+    assert len(msgs) >= ARRAY_ROWS  # as arrays; alone, on floats
     batch = target_attitudes(msgs)
     for msg, attitude in zip(msgs, batch, strict=True):
         alone = target_attitudes([msg])[0]

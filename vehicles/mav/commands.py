@@ -17,6 +17,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from bridge.geometry import euler_zxy_from_quaternion, quaternion_ned_frd_to_enu_flu
+from vehicles.mav.types import ARRAY_ROWS
 
 _ATT_ROLL_RATE = mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE
 _ATT_PITCH_RATE = mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE
@@ -89,13 +90,14 @@ class TargetAttitude(NamedTuple):
 def target_attitudes(msgs: Sequence[mavlink.MAVLink_set_attitude_target_message]) -> list[TargetAttitude]:
     """The :class:`TargetAttitude` of each message, computed for the whole batch at once.
 
-    A vehicle participant receives one SET_ATTITUDE_TARGET per vehicle and step: the frame
-    conversion (bridge.geometry) and the angles run as arrays over all of them (the same
-    formula, so the same bits, as for one quaternion). Whether the quaternion is acceptable
-    is :func:`decode_set_attitude_target`'s.
+    A vehicle participant receives one SET_ATTITUDE_TARGET per vehicle and step: from
+    ``ARRAY_ROWS`` messages on (vehicles.mav.types) the frame conversion (bridge.geometry) and
+    the angles run as arrays over all of them, below one message at a time on floats (the
+    same formulas, so the same bits). Whether the quaternion is acceptable is
+    :func:`decode_set_attitude_target`'s.
     """
-    if not msgs:
-        return []
+    if len(msgs) < ARRAY_ROWS:
+        return [_target_attitude(msg) for msg in msgs]
     w, x, y, z = np.array([msg.q for msg in msgs], dtype=float).T
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         norm = np.sqrt(w * w + x * x + y * y + z * z)
@@ -103,6 +105,16 @@ def target_attitudes(msgs: Sequence[mavlink.MAVLink_set_attitude_target_message]
         roll, pitch, yaw = euler_zxy_from_quaternion(quaternion_ned_frd_to_enu_flu(unit))
     return [TargetAttitude(*row) for row in zip(norm.tolist(), roll.tolist(), pitch.tolist(), yaw.tolist(),
                                                 strict=True)]
+
+
+def _target_attitude(msg: mavlink.MAVLink_set_attitude_target_message) -> TargetAttitude:
+    """:func:`target_attitudes` of one message, on floats."""
+    w, x, y, z = (float(v) for v in msg.q)
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    if not (math.isfinite(norm) and norm > 0.0):
+        return TargetAttitude(norm, math.nan, math.nan, math.nan)
+    q_enu_flu = quaternion_ned_frd_to_enu_flu((w / norm, x / norm, y / norm, z / norm))
+    return TargetAttitude(norm, *euler_zxy_from_quaternion(q_enu_flu))
 
 
 def attitudes_by_message(msgs: Sequence[mavlink.MAVLink_message]) -> dict[int, TargetAttitude]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -18,10 +19,9 @@ _SNAPSHOT_FIELDS = (("position_m", 3), ("velocity_mps", 3), ("attitude_q", 4),
 
 _MAVLINK_FIELDS = ("position_ned_m", "velocity_ned_mps", "attitude_q_ned_frd", "angular_rate_frd_radps",
                    "specific_force_frd_mps2")
-
-
-def _derived():
-    return dataclasses.field(init=False, repr=False, compare=False)
+ARRAY_ROWS = 8
+"""Vehicles from which a participant's snapshots are checked and converted as arrays
+(:meth:`VehicleSnapshot.batch`): numpy's per-call cost is paid once, not per vehicle."""
 
 
 def _mavlink_frames(values: list[np.ndarray]) -> tuple[np.ndarray, ...]:
@@ -55,8 +55,9 @@ class VehicleSnapshot:
     battery_remaining : float
         Remaining charge as a fraction in [0, 1]; NaN when not modeled.
     position_ned_m, velocity_ned_mps, attitude_q_ned_frd, angular_rate_frd_radps, specific_force_frd_mps2 : ndarray
-        The same five in MAVLink's frames (world NED, body FRD: bridge.geometry.frames), set
-        from the fields, for the telemetry; :meth:`batch` converts a batch's at once.
+        The same five in MAVLink's frames (world NED, body FRD: bridge.geometry.frames), for
+        the telemetry: properties converted when first read; :meth:`batch` converts a large
+        batch's at once.
     """
 
     position_m: np.ndarray
@@ -68,11 +69,6 @@ class VehicleSnapshot:
     battery_voltage_v: float = math.nan
     battery_current_a: float = math.nan
     battery_remaining: float = math.nan
-    position_ned_m: np.ndarray = _derived()
-    velocity_ned_mps: np.ndarray = _derived()
-    attitude_q_ned_frd: np.ndarray = _derived()
-    angular_rate_frd_radps: np.ndarray = _derived()
-    specific_force_frd_mps2: np.ndarray = _derived()
 
     def __post_init__(self) -> None:
         values = []
@@ -83,7 +79,28 @@ class VehicleSnapshot:
                 object.__setattr__(self, name, value)
             values.append(value)
         _check_fields(values, ())
-        self.__dict__.update(zip(_MAVLINK_FIELDS, _mavlink_frames(values), strict=True))
+
+    # MAVLink's frames, converted when the telemetry first reads them (bridge.geometry);
+    # batch() sets them for a large batch at once
+    @functools.cached_property
+    def position_ned_m(self) -> np.ndarray:
+        return enu_to_ned(self.position_m)
+
+    @functools.cached_property
+    def velocity_ned_mps(self) -> np.ndarray:
+        return enu_to_ned(self.velocity_mps)
+
+    @functools.cached_property
+    def attitude_q_ned_frd(self) -> np.ndarray:
+        return quaternion_enu_flu_to_ned_frd(self.attitude_q)
+
+    @functools.cached_property
+    def angular_rate_frd_radps(self) -> np.ndarray:
+        return flu_to_frd(self.angular_rate_radps)
+
+    @functools.cached_property
+    def specific_force_frd_mps2(self) -> np.ndarray:
+        return flu_to_frd(self.specific_force_mps2)
 
     @classmethod
     def batch(cls, position_m: np.ndarray, velocity_mps: np.ndarray, attitude_q: np.ndarray,
@@ -92,13 +109,20 @@ class VehicleSnapshot:
         """One snapshot per row of a batch of vehicles: the fields as (N, 3) and (N, 4) arrays,
         ``landed`` (N,), ``battery`` the three battery fields as (N,) arrays (None: not modeled).
 
-        The arrays are checked and converted to MAVLink's frames once for the batch, as
-        ``__post_init__`` does for one vehicle (a participant builds N snapshots a step); each
-        snapshot's fields are rows (views) of them, so the caller must not mutate them afterwards.
+        From ``ARRAY_ROWS`` vehicles on, the arrays are checked and converted to MAVLink's
+        frames once for the batch, as ``__post_init__`` and the NED/FRD properties do for one
+        vehicle (a participant builds N snapshots a step); below, where numpy's per-call cost
+        exceeds the per-vehicle formulas, each snapshot is built and converted on its own (the
+        same formulas on floats: the same bits). Each snapshot's fields are rows (views) of the
+        arrays, so the caller must not mutate them afterwards.
         """
         values = [np.asarray(v, dtype=float) for v in
                   (position_m, velocity_mps, attitude_q, angular_rate_radps, specific_force_mps2)]
         count = len(landed)
+        if count < ARRAY_ROWS:
+            return [cls(*(value[i] for value in values), landed=bool(landed[i]),
+                        **({} if battery is None else {name: float(column[i]) for name, column in battery.items()}))
+                    for i in range(count)]
         _check_fields(values, (count,))
         names = [name for name, _ in _SNAPSHOT_FIELDS] + list(_MAVLINK_FIELDS)
         columns = [dict(zip(names, row, strict=True)) for row in zip(*values, *_mavlink_frames(values), strict=True)]
@@ -177,7 +201,7 @@ def _check_fields(values: list[np.ndarray], batch: tuple[int, ...]) -> None:
     for name, (_, size), value in zip(names, _SNAPSHOT_FIELDS, values, strict=True):
         if value.shape != batch + (size,):
             raise ValueError(f"VehicleSnapshot.{name} must have shape {batch + (size,)}, got {value!r}")
-    if not all(np.isfinite(value).all() for value in values):
+    if not np.isfinite(np.concatenate(values, axis=-1)).all():
         for name, value in zip(names, values, strict=True):
             if not np.isfinite(value).all():
                 raise ValueError(f"VehicleSnapshot.{name} must be finite, got {value!r}")
