@@ -6,6 +6,7 @@ import ast
 import dataclasses
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from bridge.records import column, column_names, is_record, record, record_dict
@@ -108,3 +109,16 @@ def test_record_dict_is_the_records_columns_as_dataclasses_asdict_gives_them():
     sample = Sample(0.25, 3, True)
     assert record_dict(sample) == dataclasses.asdict(sample) == {"t_s": 0.25, "count": 3, "active": True}
     assert list(record_dict(sample)) == list(column_names(Sample))
+
+
+def test_writer_cells_are_the_same_whether_or_not_a_row_needs_converting(tmp_path):
+    """Rows of floats, ints and strings go to csv as they are; a bool, None or numpy scalar
+    anywhere in a row converts every cell: both give each value's own text (a numpy float
+    its number, not numpy 2's ``np.float64(...)`` repr)."""
+    path = tmp_path / "cells.csv"
+    with TimeSeriesWriter(path, ["a", "b", "c", "d"]) as series:
+        series.write((0.1, -1, "x,y", float("nan")))           # as they are
+        series.write((0.1, -1, "x,y", True))                   # converted
+        series.write((np.float64(0.25), np.int64(3), None, 1e16))
+    assert path.read_text().splitlines()[1:] == [
+        '0.1,-1,"x,y",nan', '0.1,-1,"x,y",1', "0.25,3,None,1e+16"]
