@@ -31,7 +31,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from bridge.geometry import euler_zxy_from_rotation, rotation_from_quaternion
 from bridge.schemas.mocap import MocapSample
 from mission.lift.cascade import (
-    AttitudeCommand, CascadeInput, bumpless_integral, cable_force, cascade_command, integrate_error,
+    CascadeInput, bumpless_integral, cable_force, cascade_command, integrate_error,
 )
 from mission.lift.modes import LiftMode
 from mission.lift.params import Experiment, LiftParams
