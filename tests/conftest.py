@@ -156,13 +156,34 @@ SHARED_RUN_GROUPS = {
 }
 
 
+# The same holds for a module-scoped run of one test module: --dist loadgroup hands every
+# ungrouped test to whichever worker is free, so the tests reading one module's run were
+# split over both workers and each worker ran it (relay-single's whole in-process run, 50 s
+# on one worker, twice). (test module, fixture) of the module runs that cost seconds:
+MODULE_RUNS = {
+    ("test_battery_flight.py", "flight"),
+    ("test_coalition_mission.py", "staffed_run"),
+    ("test_datamule_deliver.py", "run"),
+    ("test_datamule_mule_run.py", "run"),
+    ("test_figures.py", "short_lifts"),
+    ("test_full_mission.py", "full_mission"),
+    ("test_lift_closed_loop.py", "exp1"),
+    ("test_relays_single.py", "in_process"),
+    ("test_relays_team.py", "cooperative"),
+    ("test_trials.py", "sweep"),
+}
+
+
 def pytest_collection_modifyitems(config, items):
-    """The xdist group of each test that reads a shared run, by the fixtures it asks for.
+    """The xdist group of each test that reads a shared run, by the fixtures it asks for:
+    a run shared by several modules (SHARED_RUN_GROUPS) first, else its module's run.
 
     A test that asks for one with ``request.getfixturevalue`` marks its group itself.
     """
     for item in items:
         groups = sorted({SHARED_RUN_GROUPS[name] for name in item.fixturenames if name in SHARED_RUN_GROUPS})
+        groups = groups or sorted(f"{item.path.stem}-{name}" for name in item.fixturenames
+                                  if (item.path.name, name) in MODULE_RUNS)
         if groups and item.get_closest_marker("xdist_group") is None:
             item.add_marker(pytest.mark.xdist_group(groups[0]))
 
