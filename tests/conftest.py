@@ -152,6 +152,9 @@ SHARED_RUN_GROUPS = {
     "lift_bus_run": "lift-runs",
     "optical_tracking_run": "optical-tracking-run",
     "coalition_relays_short_runs": "coalition-relays-runs",
+    "relay_single_bus_run": "relay-single-bus-run",
+    "optical_tracking_bus_run": "optical-tracking-run",  # judged against optical_tracking_run
+    "lift_fmu_bus_run": "lift-runs",  # judged against lift_bus_run
     "dask_cluster": "dask-cluster",
 }
 
@@ -278,6 +281,37 @@ def coalition_relays_short_runs(tmp_path_factory):
     root = tmp_path_factory.mktemp("coalition-relays-short")
     return {bus: shared_run(root / bus, "coalition-relays", "--duration", COALITION_SHORT_S, *extra, timeout=240.0)[0]
             for bus, extra in (("bus", ()), ("local", ("--in-process",)))}
+
+
+# The first seconds of a bundled scenario on the multi-process bus, judged against its
+# in-process run or a longer bus run by its own module and, as the bundled scenario's smoke
+# run, by test_bundled_scenarios.py: {scenario: simulated seconds}. relay-single's 10 s are
+# past the relay's climb (~2.5 s), with every sensor's reports reaching the base.
+BUS_RUNS_SHORT_S = {"relay-single": "10", "optical-tracking": "3", "lift-fmu": "4"}
+
+
+def _short_bus_run(tmp_path_factory, name: str) -> Path:
+    """``skyground run <name> --duration BUS_RUNS_SHORT_S[name]`` on the multi-process bus."""
+    folder = tmp_path_factory.mktemp(f"{name}-bus-short") / "run"
+    return shared_run(folder, name, "--duration", BUS_RUNS_SHORT_S[name], timeout=600.0)[0]
+
+
+@pytest.fixture(scope="session")
+def relay_single_bus_run(tmp_path_factory):
+    """``skyground run relay-single --duration 10`` on the multi-process bus: the run's folder."""
+    return _short_bus_run(tmp_path_factory, "relay-single")
+
+
+@pytest.fixture(scope="session")
+def optical_tracking_bus_run(tmp_path_factory):
+    """``skyground run optical-tracking --duration 3`` on the multi-process bus: the run's folder."""
+    return _short_bus_run(tmp_path_factory, "optical-tracking")
+
+
+@pytest.fixture(scope="session")
+def lift_fmu_bus_run(tmp_path_factory):
+    """``skyground run lift-fmu --duration 4`` on the multi-process bus: the run's folder."""
+    return _short_bus_run(tmp_path_factory, "lift-fmu")
 
 
 def wait_rows(path: Path, rows: int, timeout_s: float = 60.0) -> None:

@@ -3,8 +3,9 @@
 Each one is run for half a simulated second (50 steps of 10 ms) as fast as possible,
 whatever its own duration and pacing; the scenario tests of each subsystem judge the
 outcomes of full-length runs. A scenario another module already runs on the multi-process
-bus (the lift family whole, coalition-relays for 3 s; conftest.py) is checked on that run
-instead of being started again. Scenarios with a MAVLink UDP endpoint get free loopback
+bus (the lift family whole, coalition-relays for 3 s, relay-single, optical-tracking and
+lift-fmu for their first seconds; conftest.py) is checked on that run instead of being
+started again. Scenarios with a MAVLink UDP endpoint get free loopback
 ports, so a run does not collide with another test or a ground tool on 14550.
 """
 
@@ -19,7 +20,7 @@ from pathlib import Path
 import pytest
 
 from bridge.scenario import bundled_scenarios, load
-from conftest import REPO, SHARED_RUN_GROUPS, read_summary
+from conftest import BUS_RUNS_SHORT_S, REPO, SHARED_RUN_GROUPS, read_summary
 
 pytestmark = pytest.mark.usefixtures("no_leftover_processes")
 
@@ -87,18 +88,24 @@ def _shared_run(request, name):
     if name == "coalition-relays":
         from conftest import COALITION_SHORT_S
         return request.getfixturevalue("coalition_relays_short_runs")["bus"], float(COALITION_SHORT_S)
+    if name in BUS_RUNS_SHORT:
+        return request.getfixturevalue(BUS_RUNS_SHORT[name]), float(BUS_RUNS_SHORT_S[name])
     return None
 
 
 # run whole on the multi-process bus by test_lift_scenarios.py (as fast as possible, no
 # UDP endpoint): their checks below read those runs
 BUS_RUNS_AT_FULL_LENGTH = ("lift", "lift-no-switching", "lift-no-viapoint", "lift-unknown-mass", "lift-no-estimator")
+# their first seconds on the multi-process bus, judged by their own modules (conftest.py)
+BUS_RUNS_SHORT = {"relay-single": "relay_single_bus_run", "optical-tracking": "optical_tracking_bus_run",
+                  "lift-fmu": "lift_fmu_bus_run"}
 
 
 def _cases() -> list:
     """Every bundled scenario; one judged from a shared run goes with that run's group."""
     groups = (dict.fromkeys(BUS_RUNS_AT_FULL_LENGTH, SHARED_RUN_GROUPS["bundled_bus_run"])
-              | {"coalition-relays": SHARED_RUN_GROUPS["coalition_relays_short_runs"]})
+              | {"coalition-relays": SHARED_RUN_GROUPS["coalition_relays_short_runs"]}
+              | {name: SHARED_RUN_GROUPS[fixture] for name, fixture in BUS_RUNS_SHORT.items()})
     return [pytest.param(name, marks=pytest.mark.xdist_group(groups[name])) if name in groups else name
             for name in sorted(bundled_scenarios())]
 

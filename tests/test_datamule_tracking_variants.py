@@ -24,14 +24,11 @@ def test_rover_receiver_at_a_realistic_speed(tmp_path):
     assert t["downlink"]["min_mbps"] >= 10.0
 
 
-def test_multi_process_run_gives_the_same_bytes(optical_tracking_run, tmp_path):
+def test_multi_process_run_gives_the_same_bytes(optical_tracking_run, optical_tracking_bus_run):
     """The same participants on the zenoh bus for 3 s: their time series and tlog are the
     first bytes of the in-process run's (lockstep, same seed, same bytes)."""
     folder = optical_tracking_run   # the full in-process run (conftest.py)
-    bus = tmp_path / "bus"
-    result = run_cli("run", "optical-tracking", "--duration", "3", "--no-progress", "--out", str(bus),
-                     timeout=300.0)
-    assert result.returncode == 0, result.stderr
+    bus = optical_tracking_bus_run  # `--duration 3` on the bus, test_bundled_scenarios.py's smoke run too
     assert read_summary(bus)["completed"] is True
     for name in ("track.csv", "track_optical.csv", "tx.csv", "rx.csv", "tx.tlog", "channel_graph.csv"):
         short, full = (bus / name).read_bytes(), (folder / name).read_bytes()

@@ -129,15 +129,14 @@ def test_lift_fmu_reproduces_lift(built, lift_in_process_run, tmp_path):
 
 
 @pytest.mark.slow
-def test_lift_fmu_on_the_bus_builds_its_fmu_and_flies_the_same(lift_bus_run, tmp_path):
+def test_lift_fmu_on_the_bus_builds_its_fmu_and_flies_the_same(lift_bus_run, lift_fmu_bus_run):
     """The bundled scenario as real processes: the participant builds the FMU at start.
 
-    Its first 4 s are the first bytes of lift's whole run on the bus (shared, conftest.py;
-    a shorter run's rows are the first rows of a longer one).
+    Its first 4 s (`--duration 4`, test_bundled_scenarios.py's smoke run too) are the first
+    bytes of lift's whole run on the bus (both shared, conftest.py; a shorter run's rows are
+    the first rows of a longer one).
     """
-    out = tmp_path / "lift-fmu"
-    result = run_cli("run", "lift-fmu", "--no-progress", "--duration", "4", "--out", str(out))
-    assert result.returncode == 0, result.stderr
+    out = lift_fmu_bus_run
     short, full = (out / "quad1.csv").read_bytes(), (lift_bus_run[0] / "quad1.csv").read_bytes()
     assert len(short.splitlines()) == 1 + 400 and full.startswith(short)
     assert not list(out.glob("*.fmu"))  # built in a temporary folder, not an output

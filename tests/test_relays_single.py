@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import read_summary, run_cli
+from conftest import BUS_RUNS_SHORT_S, read_summary, run_cli
 
 DELTA_R = 1.0
 
@@ -83,24 +83,20 @@ def test_a_controller_parameter_out_of_range_is_refused_before_the_run(tmp_path)
     assert not (tmp_path / "x").exists()
 
 
-BUS_CHECK_S = "10"   # past the relay's climb (~2.5 s) with every sensor's reports reaching the base
-
-
 @pytest.mark.slow
 @pytest.mark.usefixtures("no_leftover_processes")
-def test_multi_process_bus_gives_the_in_process_figures(tmp_path):
+def test_multi_process_bus_gives_the_in_process_figures(relay_single_bus_run, tmp_path):
     """Both buses for the first 10 s: every file and every participant's figures equal.
 
     Lockstep delivery is the same at every step, so 10 s prove what the whole 70 s would
     (the whole run on the zenoh bus took 60-90 s here); the in-process acceptance above is the
-    full mission.
+    full mission. The bus run is test_bundled_scenarios.py's smoke run too (conftest.py, which
+    checks that it leaves no process behind).
     """
-    out = {}
-    for bus, extra in (("mp", ()), ("local", ("--in-process",))):
-        out[bus] = tmp_path / bus
-        result = run_cli("run", "relay-single", "--duration", BUS_CHECK_S, "--out", str(out[bus]), "--no-progress",
-                         *extra, timeout=600.0)
-        assert result.returncode == 0, result.stderr
+    out = {"mp": relay_single_bus_run, "local": tmp_path / "local"}
+    result = run_cli("run", "relay-single", "--duration", BUS_RUNS_SHORT_S["relay-single"], "--out",
+                     str(out["local"]), "--no-progress", "--in-process", timeout=600.0)
+    assert result.returncode == 0, result.stderr
 
     def files(folder):
         return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
