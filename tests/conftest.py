@@ -160,9 +160,10 @@ SHARED_RUN_GROUPS = {
 
 
 # The same holds for a module-scoped run of one test module: --dist loadgroup hands every
-# ungrouped test to whichever worker is free, so the tests reading one module's run were
-# split over both workers and each worker ran it (relay-single's whole in-process run, 50 s
-# on one worker, twice). (test module, fixture) of the module runs that cost seconds:
+# ungrouped test to whichever worker is free, so the tests reading one module's run can be
+# split over both workers, each of which then makes the run (xdist's scheduler replayed on
+# this collection did so for relay-single's whole in-process run, 50 s on one worker).
+# (test module, fixture) of the module runs that cost seconds:
 MODULE_RUNS = {
     ("test_battery_flight.py", "flight"),
     ("test_coalition_mission.py", "staffed_run"),
