@@ -152,17 +152,42 @@ SHARED_RUN_GROUPS = {
     "lift_bus_run": "lift-runs",
     "optical_tracking_run": "optical-tracking-run",
     "coalition_relays_short_runs": "coalition-relays-runs",
+    "relay_single_bus_run": "relay-single-bus-run",
+    "optical_tracking_bus_run": "optical-tracking-run",  # judged against optical_tracking_run
+    "lift_fmu_bus_run": "lift-runs",  # judged against lift_bus_run
     "dask_cluster": "dask-cluster",
 }
 
 
+# The same holds for a module-scoped run of one test module: --dist loadgroup hands every
+# ungrouped test to whichever worker is free, so the tests reading one module's run can be
+# split over both workers, each of which then makes the run (xdist's scheduler replayed on
+# this collection did so for relay-single's whole in-process run, 50 s on one worker).
+# (test module, fixture) of the module runs that cost seconds:
+MODULE_RUNS = {
+    ("test_battery_flight.py", "flight"),
+    ("test_coalition_mission.py", "staffed_run"),
+    ("test_datamule_deliver.py", "run"),
+    ("test_datamule_mule_run.py", "run"),
+    ("test_figures.py", "short_lifts"),
+    ("test_full_mission.py", "full_mission"),
+    ("test_lift_closed_loop.py", "exp1"),
+    ("test_relays_single.py", "in_process"),
+    ("test_relays_team.py", "cooperative"),
+    ("test_trials.py", "sweep"),
+}
+
+
 def pytest_collection_modifyitems(config, items):
-    """The xdist group of each test that reads a shared run, by the fixtures it asks for.
+    """The xdist group of each test that reads a shared run, by the fixtures it asks for:
+    a run shared by several modules (SHARED_RUN_GROUPS) first, else its module's run.
 
     A test that asks for one with ``request.getfixturevalue`` marks its group itself.
     """
     for item in items:
         groups = sorted({SHARED_RUN_GROUPS[name] for name in item.fixturenames if name in SHARED_RUN_GROUPS})
+        groups = groups or sorted(f"{item.path.stem}-{name}" for name in item.fixturenames
+                                  if (item.path.name, name) in MODULE_RUNS)
         if groups and item.get_closest_marker("xdist_group") is None:
             item.add_marker(pytest.mark.xdist_group(groups[0]))
 
@@ -257,6 +282,37 @@ def coalition_relays_short_runs(tmp_path_factory):
     root = tmp_path_factory.mktemp("coalition-relays-short")
     return {bus: shared_run(root / bus, "coalition-relays", "--duration", COALITION_SHORT_S, *extra, timeout=240.0)[0]
             for bus, extra in (("bus", ()), ("local", ("--in-process",)))}
+
+
+# The first seconds of a bundled scenario on the multi-process bus, judged against its
+# in-process run or a longer bus run by its own module and, as the bundled scenario's smoke
+# run, by test_bundled_scenarios.py: {scenario: simulated seconds}. relay-single's 10 s are
+# past the relay's climb (~2.5 s), with every sensor's reports reaching the base.
+BUS_RUNS_SHORT_S = {"relay-single": "10", "optical-tracking": "3", "lift-fmu": "4"}
+
+
+def _short_bus_run(tmp_path_factory, name: str) -> Path:
+    """``skyground run <name> --duration BUS_RUNS_SHORT_S[name]`` on the multi-process bus."""
+    folder = tmp_path_factory.mktemp(f"{name}-bus-short") / "run"
+    return shared_run(folder, name, "--duration", BUS_RUNS_SHORT_S[name], timeout=600.0)[0]
+
+
+@pytest.fixture(scope="session")
+def relay_single_bus_run(tmp_path_factory):
+    """``skyground run relay-single --duration 10`` on the multi-process bus: the run's folder."""
+    return _short_bus_run(tmp_path_factory, "relay-single")
+
+
+@pytest.fixture(scope="session")
+def optical_tracking_bus_run(tmp_path_factory):
+    """``skyground run optical-tracking --duration 3`` on the multi-process bus: the run's folder."""
+    return _short_bus_run(tmp_path_factory, "optical-tracking")
+
+
+@pytest.fixture(scope="session")
+def lift_fmu_bus_run(tmp_path_factory):
+    """``skyground run lift-fmu --duration 4`` on the multi-process bus: the run's folder."""
+    return _short_bus_run(tmp_path_factory, "lift-fmu")
 
 
 def wait_rows(path: Path, rows: int, timeout_s: float = 60.0) -> None:
