@@ -144,6 +144,8 @@ class TrafficEngine:
         deliveries: list[Delivery] = []
         arrivals: list[tuple[_Message, int]] = []
         for medium in MEDIA:
+            if not self._busy(medium):
+                continue  # nothing queued on this medium: no work, and no (N, N) capacity to build
             rates = np.asarray(link_rates_bytes_per_s.get(medium, np.zeros((self.n_nodes,) * 2)))
             capacity = rates * dt
             loss = None if loss_probability is None else loss_probability.get(medium)
