@@ -144,14 +144,15 @@ class TrafficEngine:
         deliveries: list[Delivery] = []
         arrivals: list[tuple[_Message, int]] = []
         for medium in MEDIA:
-            if not self._busy(medium):
+            busy = self._busy(medium)  # broadcasts expand within a node's queue: the same nodes after
+            if not busy:
                 continue  # nothing queued on this medium: no work, and no (N, N) capacity to build
             rates = np.asarray(link_rates_bytes_per_s.get(medium, np.zeros((self.n_nodes,) * 2)))
             capacity = rates * dt
             loss = None if loss_probability is None else loss_probability.get(medium)
             self._expand_broadcasts(medium, rates)
             next_hop = self._routes(medium, rates)
-            for node in self._busy(medium):
+            for node in busy:
                 queue = self._queues[(medium, node)]
                 keep: list[_Message] = []
                 for msg in queue:
